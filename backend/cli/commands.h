@@ -1,0 +1,15 @@
+// Registration of the command-line subcommands, one function per group. Each command runs inside
+// its CLI11 callback; user errors surface as segnav::Error and main() prints them.
+#pragma once
+
+namespace CLI {
+class App;
+}
+
+namespace segnav::backend::cli {
+
+void add_scene_commands(CLI::App& app);   // scene generate | info | stats
+void add_render_commands(CLI::App& app);  // render
+void add_bench_commands(CLI::App& app);   // bench render
+
+}  // namespace segnav::backend::cli

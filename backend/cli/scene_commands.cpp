@@ -1,0 +1,108 @@
+// segnav scene generate | info | stats
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "backend/cli/commands.h"
+#include "backend/cli/scene_source.h"
+#include "sims/core/check.h"
+#include "sims/scene/procgen.h"
+#include "sims/scene/scene_io.h"
+
+namespace segnav::backend::cli {
+namespace {
+
+nlohmann::json scene_summary(const sim::Scene& scene) {
+  nlohmann::json objects = nlohmann::json::object();
+  for (const auto& [category, count] : scene.instances_per_category())
+    objects[std::string(sim::category_info(category).name)] = count;
+  nlohmann::json rooms = nlohmann::json::array();
+  for (const auto& room : scene.rooms)
+    rooms.push_back({{"name", room.name},
+                     {"kind", sim::room_kind_name(room.kind)},
+                     {"min_xz", {room.min_xz.x(), room.min_xz.y()}},
+                     {"max_xz", {room.max_xz.x(), room.max_xz.y()}}});
+  const sim::Bounds b = scene.bounds();
+  return {{"name", scene.name},
+          {"triangles", scene.triangle_count()},
+          {"vertices", scene.positions.size()},
+          {"instances", scene.instances.size()},
+          {"rooms", rooms},
+          {"objects_per_category", objects},
+          {"bounds", {{"min", {b.min.x(), b.min.y(), b.min.z()}}, {"max", {b.max.x(), b.max.y(), b.max.z()}}}}};
+}
+
+void print_summary(const nlohmann::json& s) {
+  std::cout << s["name"].get<std::string>() << ": " << s["triangles"] << " triangles, "
+            << s["instances"] << " instances, " << s["rooms"].size() << " rooms\n";
+  for (const auto& room : s["rooms"])
+    std::cout << "  room " << room["name"].get<std::string>() << " (" << room["kind"].get<std::string>() << ")\n";
+  for (const auto& [name, count] : s["objects_per_category"].items())
+    std::cout << "  " << name << ": " << count << "\n";
+  const auto& b = s["bounds"];
+  std::cout << "  bounds " << b["min"].dump() << " .. " << b["max"].dump() << "\n";
+}
+
+}  // namespace
+
+void add_scene_commands(CLI::App& app) {
+  auto* scene = app.add_subcommand("scene", "generate, inspect and measure scenes");
+  scene->require_subcommand(1);
+
+  {
+    auto* cmd = scene->add_subcommand("generate", "generate a procedural apartment as GLB");
+    auto seed = std::make_shared<std::uint64_t>(0);
+    auto rooms = std::make_shared<int>(0);
+    auto out = std::make_shared<std::string>();
+    cmd->add_option("--seed", *seed, "generator seed")->required();
+    cmd->add_option("--rooms", *rooms, "rooms (1-6; 0 = drawn from the seed)")->check(CLI::Range(0, 6));
+    cmd->add_option("--out", *out, "output .glb file")->required();
+    cmd->callback([=] {
+      sim::ApartmentConfig config;
+      config.rooms = *rooms;
+      const sim::Scene s = sim::generate_apartment(*seed, config);
+      sim::export_glb(s, *out);
+      std::cout << "wrote " << *out << ": " << s.rooms.size() << " rooms, " << s.instances.size()
+                << " instances, " << s.triangle_count() << " triangles\n";
+    });
+  }
+  {
+    auto* cmd = scene->add_subcommand("info", "rooms, objects per category, triangles, bounds");
+    auto file = std::make_shared<std::string>();
+    auto categories = std::make_shared<std::string>();
+    auto json = std::make_shared<bool>(false);
+    cmd->add_option("file", *file, "scene file")->required();
+    cmd->add_option("--categories", *categories, "JSON mapping of names to mpcat40 categories");
+    cmd->add_flag("--json", *json, "print JSON");
+    cmd->callback([=] {
+      const auto summary = scene_summary(sim::load_scene(*file, {*categories}));
+      if (*json) std::cout << summary.dump(2) << "\n";
+      else print_summary(summary);
+    });
+  }
+  {
+    auto* cmd = scene->add_subcommand(
+        "stats", "layout statistics (co-occurrence per room kind) of generated apartments, as JSON");
+    auto first = std::make_shared<std::uint64_t>(0);
+    auto count = std::make_shared<int>(100);
+    auto out = std::make_shared<std::string>();
+    cmd->add_option("--first-seed", *first, "first seed");
+    cmd->add_option("--count", *count, "number of apartments")->check(CLI::Range(1, 100000));
+    cmd->add_option("--out", *out, "write to this file instead of standard output");
+    cmd->callback([=] {
+      sim::LayoutStatistics stats;
+      for (int i = 0; i < *count; ++i) stats.add(sim::generate_apartment(*first + static_cast<std::uint64_t>(i)));
+      const std::string text = stats.to_json().dump(2);
+      if (out->empty()) {
+        std::cout << text << "\n";
+      } else {
+        std::ofstream file(*out);
+        SEGNAV_CHECK(file.good(), *out + ": cannot write the statistics file");
+        file << text << "\n";
+      }
+    });
+  }
+}
+
+}  // namespace segnav::backend::cli

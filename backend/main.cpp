@@ -1,0 +1,23 @@
+// The one segnav executable: every capability is a subcommand (segnav --help lists them).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "backend/cli/commands.h"
+#include "sims/core/check.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"segnav: simulate indoor scenes, train and evaluate object-navigation agents"};
+  app.require_subcommand(1);
+  segnav::backend::cli::add_scene_commands(app);
+  segnav::backend::cli::add_render_commands(app);
+  segnav::backend::cli::add_bench_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const segnav::Error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,8 @@
+# segnav_models: libtorch networks and training. Sees sims/ only through observation structs.
+add_library(segnav_models
+  core/torch_runtime.cpp
+)
+target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
+# Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.
+target_link_libraries(segnav_models PUBLIC segnav_sim ${TORCH_LIBRARIES})
+target_compile_options(segnav_models PRIVATE -Wno-unused-parameter)

@@ -1,0 +1,27 @@
+// The libtorch process settings every segnav entry point applies before touching a tensor:
+// intra-op thread count (Debian's libtorch starts with one) and the compute device, which stays a
+// parameter everywhere so that a CUDA-enabled libtorch runs the same code on a GPU.
+#pragma once
+
+#include <string>
+
+namespace c10 {
+struct Device;
+}
+
+namespace segnav::models {
+
+struct TorchRuntimeInfo {
+  int intra_op_threads;
+  bool cuda_available;
+  std::string version;
+};
+
+// threads <= 0 means one per hardware thread. Returns what is now in effect.
+TorchRuntimeInfo configure_torch(int threads);
+
+// "cpu", "cuda", "cuda:1": throws segnav::Error for anything else, or for CUDA when this libtorch
+// has no CUDA device.
+c10::Device parse_device(const std::string& name);
+
+}  // namespace segnav::models

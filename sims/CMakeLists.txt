@@ -1,0 +1,28 @@
+# segnav_sim: scenes, loaders, the procedural generator, the renderer, navigation.
+# It depends on nothing of models/ or backend/.
+
+# The category alias table is data; it is compiled in so a binary needs no data folder.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/category_aliases.json SEGNAV_CATEGORY_ALIASES_JSON)
+configure_file(scene/category_aliases_data.h.in
+               ${CMAKE_BINARY_DIR}/generated/sims/scene/category_aliases_data.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/category_aliases.json)
+
+add_library(segnav_sim
+  core/thread_pool.cpp
+  scene/categories.cpp
+  scene/scene.cpp
+  scene/procgen.cpp
+  scene/scene_io.cpp
+  render/camera.cpp
+  render/ray_caster.cpp
+  render/renderer.cpp
+  render/flow.cpp
+  render/image_io.cpp
+  render/render_bench.cpp
+  task/metrics.cpp
+  task/episode.cpp
+)
+target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(segnav_sim
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads ${OpenCV_LIBS}
+  PRIVATE embree assimp::assimp ZLIB::ZLIB)

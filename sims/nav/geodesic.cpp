@@ -1,0 +1,243 @@
+// Any-angle Dijkstra distance fields, object view cells, the per-goal cache and its benchmark.
+#include "sims/nav/geodesic.h"
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <functional>
+#include <queue>
+#include <random>
+
+namespace segnav::sim::nav {
+
+DistanceField::DistanceField(const NavGrid& grid)
+    : origin_x_(grid.origin().x()),
+      origin_z_(grid.origin().y()),
+      cell_size_(grid.cell_size()),
+      inv_cell_size_(1.f / grid.cell_size()),
+      width_f_(static_cast<float>(grid.width())),
+      height_f_(static_cast<float>(grid.height())),
+      width_(grid.width()),
+      height_(grid.height()),
+      dist_(static_cast<std::size_t>(grid.cell_count()), kInfinity),
+      parent_(static_cast<std::size_t>(grid.cell_count()), -1) {}
+
+bool line_of_sight(const NavGrid& grid, int a, int b) {
+  // Walks the cells the segment between the two centres crosses, in order. Centre-to-centre
+  // segments cross x borders at parameters (2k+1)/(2|dx|) and z borders at (2k+1)/(2|dz|), so
+  // the comparison of the next crossings is exact in integers.
+  const std::uint8_t* free = grid.free_mask().data();
+  const int w = grid.width();
+  int i = a % w, j = a / w;
+  const int bi = b % w, bj = b / w;
+  const int dx = bi - i, dz = bj - j;
+  const int sx = dx > 0 ? 1 : -1, sz = dz > 0 ? 1 : -1;
+  const long long ax = std::abs(dx), az = std::abs(dz);
+  long long kx = 0, kz = 0;
+  while (kx < ax || kz < az) {
+    const long long ex = (2 * kx + 1) * az, ez = (2 * kz + 1) * ax;
+    if (ex < ez) {
+      i += sx, ++kx;
+    } else if (ez < ex) {
+      j += sz, ++kz;
+    } else {  // exactly through a corner
+      if (!free[j * w + i + sx] || !free[(j + sz) * w + i]) return false;
+      i += sx, j += sz, ++kx, ++kz;
+    }
+    if (!free[j * w + i]) return false;
+  }
+  return true;
+}
+
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& sources,
+                                     const std::vector<float>& initial) {
+  SEGNAV_ASSERT(initial.empty() || initial.size() == sources.size());
+  DistanceField field(grid);
+  const int w = grid.width(), h = grid.height();
+  const float cs = grid.cell_size();
+  const std::uint8_t* free = grid.free_mask().data();
+  auto& dist = field.dist_;
+  auto& parent = field.parent_;
+
+  using Item = std::pair<float, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
+  for (std::size_t k = 0; k < sources.size(); ++k) {
+    const int s = sources[k];
+    if (!grid.is_free(s)) continue;
+    const float d0 = initial.empty() ? 0.f : initial[k];
+    if (d0 < dist[static_cast<std::size_t>(s)]) {
+      dist[static_cast<std::size_t>(s)] = d0;
+      parent[static_cast<std::size_t>(s)] = s;
+      open.emplace(d0, s);
+    }
+  }
+  std::vector<std::uint8_t> closed(dist.size(), 0);
+  auto euclid = [&](int a, int b) {
+    const float ddx = static_cast<float>(a % w - b % w), ddz = static_cast<float>(a / w - b / w);
+    return std::sqrt(ddx * ddx + ddz * ddz) * cs;
+  };
+  constexpr int kDi[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  constexpr int kDj[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  const float kStep[8] = {cs, cs, cs, cs, cs * std::sqrt(2.f), cs * std::sqrt(2.f),
+                          cs * std::sqrt(2.f), cs * std::sqrt(2.f)};
+  while (!open.empty()) {
+    const auto [d, c] = open.top();
+    open.pop();
+    if (closed[static_cast<std::size_t>(c)]) continue;
+    closed[static_cast<std::size_t>(c)] = 1;
+    const int ci = c % w, cj = c / w;
+    const int p = parent[static_cast<std::size_t>(c)];
+    const float dp = dist[static_cast<std::size_t>(p)];
+    for (int k = 0; k < 8; ++k) {
+      const int ni = ci + kDi[k], nj = cj + kDj[k];
+      if (ni < 0 || nj < 0 || ni >= w || nj >= h) continue;
+      const int nb = nj * w + ni;
+      if (!free[nb] || closed[static_cast<std::size_t>(nb)]) continue;
+      // Theta*: go straight to c's parent when it is in sight (never longer than via c).
+      const float via_parent = dp + euclid(p, nb);
+      if (via_parent < dist[static_cast<std::size_t>(nb)] && line_of_sight(grid, p, nb)) {
+        dist[static_cast<std::size_t>(nb)] = via_parent;
+        parent[static_cast<std::size_t>(nb)] = p;
+        open.emplace(via_parent, nb);
+        continue;
+      }
+      const float via_c = d + kStep[k];
+      if (via_c < dist[static_cast<std::size_t>(nb)]) {
+        dist[static_cast<std::size_t>(nb)] = via_c;
+        parent[static_cast<std::size_t>(nb)] = c;
+        open.emplace(via_c, nb);
+      }
+    }
+  }
+  return field;
+}
+
+DistanceField point_goal_field(const NavGrid& grid, const Eigen::Vector3f& goal) {
+  const int s = grid.snap_cell(goal);
+  if (s < 0) return DistanceField(grid);
+  const float d0 = (grid.cell_center_xz(s) - Eigen::Vector2f(goal.x(), goal.z())).norm();
+  return compute_distance_field(grid, {s}, {d0});
+}
+
+namespace {
+
+// Distance from p to the triangle (a, b, c), all in (x, z); a degenerate (vertical) triangle is
+// its edges.
+float distance_to_triangle(const Eigen::Vector2f& p, const Eigen::Vector2f& a,
+                           const Eigen::Vector2f& b, const Eigen::Vector2f& c) {
+  auto cross = [](const Eigen::Vector2f& u, const Eigen::Vector2f& v) {
+    return u.x() * v.y() - u.y() * v.x();
+  };
+  const float area = cross(b - a, c - a);
+  if (std::abs(area) > 1e-12f) {
+    const float s0 = cross(b - a, p - a), s1 = cross(c - b, p - b), s2 = cross(a - c, p - c);
+    if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) return 0.f;
+  }
+  auto segment = [](const Eigen::Vector2f& q, const Eigen::Vector2f& u, const Eigen::Vector2f& v) {
+    const Eigen::Vector2f e = v - u;
+    const float len2 = e.squaredNorm();
+    const float t = len2 > 0 ? std::clamp((q - u).dot(e) / len2, 0.f, 1.f) : 0.f;
+    return (u + t * e - q).norm();
+  };
+  return std::min({segment(p, a, b), segment(p, b, c), segment(p, c, a)});
+}
+
+}  // namespace
+
+std::vector<ViewCell> object_view_cells(const NavGrid& grid, const Scene& scene, int instance,
+                                        float radius) {
+  SEGNAV_CHECK(instance >= 0 && static_cast<std::size_t>(instance) < scene.instances.size(),
+               "object_view_cells: instance " + std::to_string(instance) + " is not in scene '" +
+                   scene.name + "' (" + std::to_string(scene.instances.size()) + " instances)");
+  const float cs = grid.cell_size();
+  std::vector<float> best(static_cast<std::size_t>(grid.cell_count()), kInfinity);
+  std::vector<int> touched;
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    if (scene.triangle_instance[t] != instance) continue;
+    const auto& idx = scene.triangles[t];
+    auto xz = [&](std::uint32_t v) {
+      return Eigen::Vector2f(scene.positions[v].x(), scene.positions[v].z());
+    };
+    const Eigen::Vector2f a = xz(idx[0]), b = xz(idx[1]), c = xz(idx[2]);
+    const Eigen::Vector2f lo = a.cwiseMin(b).cwiseMin(c).array() - radius;
+    const Eigen::Vector2f hi = a.cwiseMax(b).cwiseMax(c).array() + radius;
+    const int i0 = std::max(0, static_cast<int>(std::floor((lo.x() - grid.origin().x()) / cs)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((lo.y() - grid.origin().y()) / cs)));
+    const int i1 = std::min(grid.width() - 1, static_cast<int>(std::floor((hi.x() - grid.origin().x()) / cs)));
+    const int j1 = std::min(grid.height() - 1, static_cast<int>(std::floor((hi.y() - grid.origin().y()) / cs)));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const int cell = grid.index(i, j);
+        if (!grid.is_free(cell)) continue;
+        const float d = distance_to_triangle(grid.cell_center_xz(cell), a, b, c);
+        if (d > radius) continue;
+        float& slot = best[static_cast<std::size_t>(cell)];
+        if (slot == kInfinity) touched.push_back(cell);
+        slot = std::min(slot, d);
+      }
+  }
+  std::sort(touched.begin(), touched.end());
+  std::vector<ViewCell> cells;
+  cells.reserve(touched.size());
+  for (int cell : touched) cells.push_back({cell, best[static_cast<std::size_t>(cell)]});
+  return cells;
+}
+
+DistanceField object_goal_field(const NavGrid& grid, const std::vector<ViewCell>& view_cells) {
+  std::vector<int> sources;
+  std::vector<float> initial;
+  sources.reserve(view_cells.size());
+  initial.reserve(view_cells.size());
+  for (const auto& v : view_cells) {
+    sources.push_back(v.cell);
+    initial.push_back(v.distance);
+  }
+  return compute_distance_field(grid, sources, initial);
+}
+
+GeodesicCache::GeodesicCache(const NavGrid& grid, std::size_t capacity)
+    : grid_(&grid), capacity_(std::max<std::size_t>(capacity, 1)) {}
+
+GeodesicCache::Key GeodesicCache::point_key(const Eigen::Vector3f& goal) {
+  return {std::bit_cast<std::uint32_t>(goal.x()), std::bit_cast<std::uint32_t>(goal.z())};
+}
+
+GeodesicCache::Key GeodesicCache::object_key(int instance, float radius) {
+  // The top bit keeps object keys apart from point keys (whose `a` has 32 bits).
+  return {(1ull << 63) | static_cast<std::uint32_t>(instance), std::bit_cast<std::uint32_t>(radius)};
+}
+
+std::shared_ptr<const DistanceField> GeodesicCache::point_field(const Eigen::Vector3f& goal) {
+  return get(point_key(goal), [&] { return point_goal_field(*grid_, goal); });
+}
+
+void GeodesicCache::clear() {
+  lru_.clear();
+  index_.clear();
+  last_.reset();
+  last_key_ = {};
+}
+
+double bench_geodesic_queries(const NavGrid& grid, int queries, unsigned seed) {
+  std::mt19937 rng(seed);
+  GeodesicCache cache(grid);
+  const Eigen::Vector3f goal = grid.random_navigable_point(rng, grid.largest_island());
+  // Points inside free cells of the main island, jittered within their cell.
+  constexpr int kPoints = 4096;
+  std::vector<Eigen::Vector3f> points(kPoints);
+  std::uniform_real_distribution<float> jitter(-0.49f * grid.cell_size(), 0.49f * grid.cell_size());
+  for (auto& p : points)
+    p = grid.random_navigable_point(rng, grid.largest_island()) +
+        Eigen::Vector3f(jitter(rng), 0.f, jitter(rng));
+  volatile float sink = cache.geodesic_distance(points[0], goal);  // computes the field
+  const auto start = std::chrono::steady_clock::now();
+  float sum = 0.f;
+  for (int q = 0; q < queries; ++q) sum += cache.geodesic_distance(points[static_cast<std::size_t>(q & (kPoints - 1))], goal);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  sink = sum;
+  (void)sink;
+  return seconds > 0 ? static_cast<double>(queries) / seconds : 0.0;
+}
+
+}  // namespace segnav::sim::nav

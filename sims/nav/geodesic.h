@@ -1,0 +1,163 @@
+// Geodesic distance fields on the navigability grid, and a cache of them per goal.
+//
+// A field holds, per free cell, the length of the shortest obstacle-free path from the cell centre
+// to the goal (+inf where the goal cannot be reached). It is computed once per goal with an
+// any-angle Dijkstra (Theta*-style: a cell inherits its neighbour's parent whenever it can see
+// it), so distances follow straight lines in any direction instead of the 8 grid directions
+// (plain 8-connected Dijkstra overestimates by up to 8%). After that a query is one array load.
+//
+// A query from a continuous point p is field[cell(p)] + |p - centre(cell(p))| in (x, z): cheap,
+// consistent everywhere, and at most half a cell diagonal above the exact value.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <list>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "sims/nav/nav_grid.h"
+#include "sims/scene/scene.h"
+
+namespace segnav::sim::nav {
+
+inline constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+class DistanceField {
+ public:
+  DistanceField() = default;
+  explicit DistanceField(const NavGrid& grid);
+
+  // Geodesic distance (metres) from p to the goal; +inf off free space or when unreachable.
+  float distance(const Eigen::Vector3f& p) const {
+    const float fx = (p.x() - origin_x_) * inv_cell_size_;
+    const float fz = (p.z() - origin_z_) * inv_cell_size_;
+    if (!(fx >= 0.f && fz >= 0.f && fx < width_f_ && fz < height_f_)) return kInfinity;
+    const int i = static_cast<int>(fx), j = static_cast<int>(fz);
+    const float ox = (fx - static_cast<float>(i) - 0.5f) * cell_size_;
+    const float oz = (fz - static_cast<float>(j) - 0.5f) * cell_size_;
+    return dist_[static_cast<std::size_t>(j * width_ + i)] + std::sqrt(ox * ox + oz * oz);
+  }
+  // Distance from a cell centre.
+  float at(int cell) const { return dist_[static_cast<std::size_t>(cell)]; }
+  // The cell whose centre the shortest path from `cell` heads to in a straight line (the cell
+  // itself for a goal cell; -1 when unreachable).
+  int parent(int cell) const { return parent_[static_cast<std::size_t>(cell)]; }
+  bool reachable(int cell) const { return cell >= 0 && std::isfinite(at(cell)); }
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  const std::vector<float>& data() const { return dist_; }
+
+ private:
+  friend DistanceField compute_distance_field(const NavGrid&, const std::vector<int>&,
+                                              const std::vector<float>&);
+  float origin_x_ = 0, origin_z_ = 0, cell_size_ = 1, inv_cell_size_ = 1;
+  float width_f_ = 0, height_f_ = 0;
+  int width_ = 0, height_ = 0;
+  std::vector<float> dist_;
+  std::vector<std::int32_t> parent_;
+};
+
+// The field of the goal set `sources` (free cell indices), where reaching source k costs
+// initial[k] more (empty `initial`: 0 for all). Non-free sources are ignored; no usable source
+// gives a field that is +inf everywhere.
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& sources,
+                                     const std::vector<float>& initial = {});
+
+// The field of a point goal: the goal's nearest free cell, entered at the straight-line
+// distance from the goal point to that cell's centre.
+DistanceField point_goal_field(const NavGrid& grid, const Eigen::Vector3f& goal);
+
+// True when the straight segment between the centres of cells a and b crosses free cells only
+// (through a grid corner both side cells must be free).
+bool line_of_sight(const NavGrid& grid, int a, int b);
+
+// An object's "view points": the free cells whose centre lies within `radius` (x, z) of the 2D
+// footprint of the instance's triangles, with that distance. Empty when none is that close.
+struct ViewCell {
+  int cell;
+  float distance;  // from the cell centre to the object's footprint, metres
+};
+std::vector<ViewCell> object_view_cells(const NavGrid& grid, const Scene& scene, int instance,
+                                        float radius);
+
+// The field of an object: the distance to its view cells plus their distance to the object, so
+// values approximate the geodesic distance to the object's surface (exact where the last
+// `radius` metres are a straight line).
+DistanceField object_goal_field(const NavGrid& grid, const std::vector<ViewCell>& view_cells);
+
+// Fields per goal, least recently used evicted beyond `capacity`. Not thread-safe: keep one per
+// worker. Fields are shared_ptr so that a caller may hold one past its eviction.
+class GeodesicCache {
+ public:
+  explicit GeodesicCache(const NavGrid& grid, std::size_t capacity = 256);
+
+  // Goal keys: a point goal is keyed by its exact (x, z); objects by instance and view radius.
+  struct Key {
+    std::uint64_t a = 0, b = 0;
+    bool operator==(const Key&) const = default;
+  };
+  static Key point_key(const Eigen::Vector3f& goal);
+  static Key object_key(int instance, float radius);
+
+  std::shared_ptr<const DistanceField> point_field(const Eigen::Vector3f& goal);
+  // `make` computes the field on a miss.
+  template <class Make>
+  std::shared_ptr<const DistanceField> get(const Key& key, Make&& make) {
+    if (last_ && key == last_key_) return last_;
+    auto it = index_.find(key);
+    if (it != index_.end()) {
+      lru_.splice(lru_.begin(), lru_, it->second);
+    } else {
+      ++misses_;
+      lru_.emplace_front(key, std::make_shared<const DistanceField>(make()));
+      index_[key] = lru_.begin();
+      if (lru_.size() > capacity_) {
+        index_.erase(lru_.back().first);
+        lru_.pop_back();
+      }
+    }
+    last_key_ = key;
+    last_ = lru_.front().second;
+    return last_;
+  }
+
+  // Geodesic distance from `from` to a point goal. Repeated queries for the same goal skip the
+  // hash map (one key compare, one array load).
+  float geodesic_distance(const Eigen::Vector3f& from, const Eigen::Vector3f& goal) {
+    const Key key = point_key(goal);
+    if (last_ && key == last_key_) return last_->distance(from);
+    return point_field(goal)->distance(from);
+  }
+
+  std::size_t size() const { return lru_.size(); }
+  std::size_t misses() const { return misses_; }
+  void clear();
+
+ private:
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const {
+      return static_cast<std::size_t>(k.a * 0x9E3779B97F4A7C15ull ^ (k.b + 0x632BE59BD9B4E019ull));
+    }
+  };
+  using Entry = std::pair<Key, std::shared_ptr<const DistanceField>>;
+  const NavGrid* grid_;
+  std::size_t capacity_;
+  std::list<Entry> lru_;
+  std::unordered_map<Key, std::list<Entry>::iterator, KeyHash> index_;
+  Key last_key_;
+  std::shared_ptr<const DistanceField> last_;
+  std::size_t misses_ = 0;
+};
+
+// Benchmark for `segnav bench`: `queries` cached geodesic_distance() calls from random points of
+// the largest island to one random goal; returns queries per second (the field is computed
+// before timing starts).
+double bench_geodesic_queries(const NavGrid& grid, int queries = 10'000'000,
+                              unsigned seed = 1);
+
+}  // namespace segnav::sim::nav

@@ -1,0 +1,95 @@
+#include "sims/render/render_bench.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace segnav::sim::render {
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_height) {
+  std::vector<Eigen::Vector2f> waypoints;
+  for (const auto& room : scene.rooms) waypoints.push_back((room.min_xz + room.max_xz) / 2.f);
+  if (waypoints.size() < 2) {
+    const Bounds b = scene.bounds();
+    const Eigen::Vector2f lo(b.min.x(), b.min.z()), hi(b.max.x(), b.max.z());
+    const Eigen::Vector2f c = (lo + hi) / 2.f, r = (hi - lo) / 4.f;
+    waypoints = {c + Eigen::Vector2f(-r.x(), -r.y()), c + Eigen::Vector2f(r.x(), -r.y()),
+                 c + Eigen::Vector2f(r.x(), r.y()), c + Eigen::Vector2f(-r.x(), r.y())};
+  }
+  const float floor_y = scene.rooms.empty() ? scene.bounds().min.y() : 0.f;
+  std::vector<CameraPose> poses;
+  poses.reserve(static_cast<std::size_t>(frames));
+  const int legs = static_cast<int>(waypoints.size());
+  for (int i = 0; i < frames; ++i) {
+    const float s = static_cast<float>(i) / static_cast<float>(std::max(1, frames)) * legs;
+    const int leg = static_cast<int>(s) % legs;
+    const float u = s - std::floor(s);
+    const Eigen::Vector2f a = waypoints[leg], b = waypoints[(leg + 1) % legs];
+    const Eigen::Vector2f p = a + u * (b - a), d = b - a;
+    CameraPose pose;
+    pose.position = Eigen::Vector3f(p.x(), floor_y + camera_height, p.y());
+    // Heading of travel (yaw 0 looks along -Z) plus a sweep so every frame sees something new.
+    pose.yaw = std::atan2(-d.x(), -d.y()) + 0.6f * std::sin(0.05f * static_cast<float>(i));
+    pose.pitch = 0.2f * std::sin(0.031f * static_cast<float>(i));
+    poses.push_back(pose);
+  }
+  return poses;
+}
+
+nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config) {
+  RendererConfig renderer_config;
+  renderer_config.threads = config.threads;
+  Renderer renderer(scene, renderer_config);
+  const auto poses = bench_path(scene, config.frames, config.camera_height);
+  const auto outputs = kOutputRgbDepthSemantic;
+
+  Frame frame;
+  std::vector<Frame> batch_frames(static_cast<std::size_t>(std::max(1, config.batch)));
+  renderer.render(config.camera, poses.front(), outputs, frame);  // warm caches and the pool
+
+  double best_full = 1e30, best_raw = 1e30, best_batched = 1e30;
+  std::int64_t hits = 0;
+  for (int r = 0; r < config.repeats; ++r) {
+    auto start = std::chrono::steady_clock::now();
+    for (const auto& pose : poses) renderer.render(config.camera, pose, outputs, frame);
+    best_full = std::min(best_full, seconds_since(start));
+
+    start = std::chrono::steady_clock::now();
+    hits = 0;
+    for (const auto& pose : poses) hits += renderer.cast_primary_rays(config.camera, pose);
+    best_raw = std::min(best_raw, seconds_since(start));
+
+    start = std::chrono::steady_clock::now();
+    for (std::size_t i = 0; i < poses.size(); i += batch_frames.size()) {
+      const std::size_t n = std::min(batch_frames.size(), poses.size() - i);
+      renderer.render_batch(config.camera, std::span<const CameraPose>(poses).subspan(i, n),
+                            outputs, std::span<Frame>(batch_frames).first(n));
+    }
+    best_batched = std::min(best_batched, seconds_since(start));
+  }
+  const double rays = static_cast<double>(config.camera.width) * config.camera.height * poses.size();
+  const double fps_full = poses.size() / best_full, fps_raw = poses.size() / best_raw;
+  return {
+      {"outputs", "rgb+depth+semantic+instance"},
+      {"width", config.camera.width},
+      {"height", config.camera.height},
+      {"threads", renderer.threads()},
+      {"frames", poses.size()},
+      {"triangles", scene.triangle_count()},
+      {"fps", fps_full},
+      {"fps_batched", poses.size() / best_batched},
+      {"batch", batch_frames.size()},
+      {"raw_fps", fps_raw},
+      {"raw_rays_per_s", rays / best_raw},
+      {"ratio_full_to_raw", fps_full / fps_raw},
+      {"hit_fraction", static_cast<double>(hits) / rays},
+  };
+}
+
+}  // namespace segnav::sim::render

@@ -1,0 +1,27 @@
+// The renderer benchmark behind `segnav bench render`: F frames along a path through the scene,
+// the full RGB + depth + semantic output against the raw Embree ray cast of the same rays.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "sims/render/renderer.h"
+
+namespace segnav::sim::render {
+
+struct RenderBenchConfig {
+  CameraSpec camera;
+  int frames = 2000;
+  int threads = 2;
+  int repeats = 3;       // full and raw runs alternate; the best of each is reported
+  int batch = 8;         // frames per render_batch call in the batched measurement
+  float camera_height = 0.88f;
+};
+
+// Poses along a loop through the room centres (or the scene's bounds when it has no rooms), at
+// camera height, looking along the direction of travel and sweeping the yaw.
+std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_height);
+
+nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config);
+
+}  // namespace segnav::sim::render

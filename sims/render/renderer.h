@@ -1,0 +1,82 @@
+// The Embree renderer: one primary ray per pixel, traced in 16-ray packets (4x4 pixels) over
+// tiles spread on a thread pool. Each ray yields, as requested: RGB (Lambert shading with a fixed
+// light plus ambient, over per-vertex colour x material pattern), depth in metres along the
+// optical axis, category id, instance id and the world-frame unit surface normal.
+//
+// Headless by nature: no display, no GPU, no EGL. Optical and scene flow are derived from the
+// depth of two frames (flow.h).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "sims/core/thread_pool.h"
+#include "sims/render/camera.h"
+#include "sims/render/ray_caster.h"
+#include "sims/scene/scene.h"
+
+namespace segnav::sim::render {
+
+enum Output : std::uint32_t {
+  kOutputRgb = 1u << 0,
+  kOutputDepth = 1u << 1,
+  kOutputCategory = 1u << 2,
+  kOutputInstance = 1u << 3,
+  kOutputNormal = 1u << 4,
+  kOutputRgbDepthSemantic = kOutputRgb | kOutputDepth | kOutputCategory | kOutputInstance,
+  kOutputAll = kOutputRgbDepthSemantic | kOutputNormal,
+};
+
+// One rendered frame; buffers that were not requested stay empty. Row-major, top row first.
+struct Frame {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;        // 3 per pixel
+  std::vector<float> depth;             // metres along the optical axis; 0 = nothing in range
+  std::vector<std::uint8_t> category;   // mpcat40 id; 0 (void) = nothing hit
+  std::vector<std::int32_t> instance;   // index into Scene::instances; -1 = nothing hit
+  std::vector<float> normal;            // 3 per pixel, world frame, unit; 0 = nothing hit
+  void allocate(int w, int h, std::uint32_t outputs);
+};
+
+struct RendererConfig {
+  int threads = 2;                       // total threads rendering one frame (caller included)
+  Eigen::Vector3f light_direction{0.35f, 1.f, 0.25f};  // towards the light; normalised on use
+  float ambient = 0.4f;
+};
+
+class Renderer {
+ public:
+  Renderer(const Scene& scene, const RendererConfig& config = {});
+  ~Renderer();
+
+  const Scene& scene() const { return scene_; }
+  const RayCaster& ray_caster() const { return caster_; }
+  int threads() const { return pool_.size(); }
+
+  void render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs, Frame& frame);
+
+  // Renders several poses at once, with the tiles of all frames in one parallel loop (better
+  // use of the threads at small resolutions).
+  void render_batch(const CameraSpec& spec, std::span<const CameraPose> poses,
+                    std::uint32_t outputs, std::span<Frame> frames);
+
+  // The same primary rays as render(), intersected and nothing else (no shading, no writes):
+  // the raw Embree throughput the benchmark compares against. Returns the number of hits.
+  std::int64_t cast_primary_rays(const CameraSpec& spec, const CameraPose& pose);
+
+ private:
+  struct TriangleShade;
+  void render_tile(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
+                   Frame& frame, int tile_index) const;
+
+  const Scene& scene_;
+  RendererConfig config_;
+  RayCaster caster_;
+  std::vector<TriangleShade> shades_;
+  ThreadPool pool_;
+};
+
+}  // namespace segnav::sim::render

@@ -1,0 +1,45 @@
+// Procedural apartments: deterministic per seed, 1-6 typed rooms joined by doorways, furnished by
+// room type with realistic co-occurrence, varied sizes, colours and surface patterns, no
+// overlapping objects. Also the layout statistics (category counts and co-occurrence per room
+// kind) measured on generated scenes, from which L-sTDE estimates its Dirichlet priors.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "sims/scene/scene.h"
+
+namespace segnav::sim {
+
+struct ApartmentConfig {
+  int rooms = 0;               // 1..6; 0 = drawn from the seed
+  float wall_height = 2.6f;    // metres
+  float wall_thickness = 0.1f;
+  float door_width = 1.0f;     // wide enough for a 0.18 m radius agent with margin
+  float door_height = 2.1f;
+  float min_room_size = 2.6f;  // shortest side of a room, metres
+  float max_room_size = 5.5f;
+  bool small_objects = true;   // cushions, books, lamps, towels, ... on and around furniture
+};
+
+// Same seed and config -> the same scene, bit for bit, on every machine.
+Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config = {});
+
+// Scene name used for generated apartments ("apt_<seed>").
+std::string apartment_name(std::uint64_t seed);
+
+// Counts measured on scenes (generated or loaded ones with rooms): for every room kind, the number
+// of rooms, the number of instances of each category, the number of rooms containing each
+// category, and for every category pair the number of rooms containing both.
+struct LayoutStatistics {
+  int scenes = 0;
+  std::array<int, kRoomKindCount> rooms{};
+  std::array<std::array<int, kCategoryCount>, kRoomKindCount> instances{};
+  std::array<std::array<int, kCategoryCount>, kRoomKindCount> rooms_with{};
+  std::array<std::array<int, kCategoryCount>, kCategoryCount> co_occurrence{};  // same room
+  void add(const Scene& scene);
+  nlohmann::json to_json() const;
+};
+
+}  // namespace segnav::sim

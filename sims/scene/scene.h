@@ -1,0 +1,91 @@
+// The scene: triangle meshes where every triangle belongs to an object instance, and every instance
+// has one category of the mpcat40 table (categories.h) and a material.
+//
+// Coordinates are metres, Y up (Habitat's convention); the floor of a generated apartment is y = 0.
+// A Scene is plain data: generators and loaders fill it, the renderer and navigation read it.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "sims/scene/categories.h"
+
+namespace segnav::sim {
+
+// A procedural surface pattern evaluated at the hit point (world coordinates), so that colour
+// alone never gives a category away.
+enum class Pattern : std::uint8_t { kPlain = 0, kChecker = 1, kStripes = 2, kGrain = 3 };
+
+struct Material {
+  Eigen::Vector3f color{0.7f, 0.7f, 0.7f};   // linear RGB in [0,1]; multiplies the vertex colour
+  Eigen::Vector3f color2{0.5f, 0.5f, 0.5f};  // second colour of the pattern
+  Pattern pattern = Pattern::kPlain;
+  float pattern_scale = 0.25f;  // metres per pattern period
+};
+
+struct Instance {
+  std::string name;  // unique within the scene, e.g. "bedroom_1/bed_0"
+  CategoryId category = category::kUnlabeled;
+  int room = -1;  // index into Scene::rooms, -1 when not in a room (or unknown)
+  Material material;
+};
+
+enum class RoomKind : std::uint8_t { kKitchen, kLivingRoom, kBedroom, kBathroom, kHallway, kOffice };
+inline constexpr int kRoomKindCount = 6;
+const char* room_kind_name(RoomKind kind);
+
+struct Room {
+  RoomKind kind = RoomKind::kLivingRoom;
+  std::string name;               // "bedroom_1"
+  Eigen::Vector2f min_xz{0, 0};   // axis-aligned footprint, metres
+  Eigen::Vector2f max_xz{0, 0};
+};
+
+struct Bounds {
+  Eigen::Vector3f min{0, 0, 0};
+  Eigen::Vector3f max{0, 0, 0};
+};
+
+struct Scene {
+  std::string name;
+  std::vector<Eigen::Vector3f> positions;
+  std::vector<Eigen::Vector3f> colors;  // one per position; linear RGB in [0,1]
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+  std::vector<std::int32_t> triangle_instance;  // one per triangle, index into instances
+  std::vector<Instance> instances;
+  std::vector<Room> rooms;  // empty for loaded scenes without room information
+
+  std::size_t triangle_count() const { return triangles.size(); }
+  Bounds bounds() const;
+
+  // Appends an instance and returns its index.
+  int add_instance(Instance instance);
+  // Appends one triangle of `instance` with a flat vertex colour (counter-clockwise = front).
+  void add_triangle(int instance, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                    const Eigen::Vector3f& c, const Eigen::Vector3f& color);
+  // Appends a quad a-b-c-d as two triangles.
+  void add_quad(int instance, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                const Eigen::Vector3f& c, const Eigen::Vector3f& d, const Eigen::Vector3f& color);
+  // Appends a closed box centred at `center` (its bottom at center.y - half.y), rotated by `yaw`
+  // radians about +Y; faces point outwards.
+  void add_box(int instance, const Eigen::Vector3f& center, const Eigen::Vector3f& half_extents,
+               float yaw, const Eigen::Vector3f& color);
+  // Appends all of `other`, re-indexing its instances and rooms.
+  void append(const Scene& other);
+
+  // Number of instances per category (categories without instances are absent).
+  std::map<CategoryId, int> instances_per_category() const;
+  // Triangles per instance.
+  std::vector<int> triangles_per_instance() const;
+
+  // Throws segnav::Error naming `source` when the scene is unusable: no triangles, arrays of
+  // inconsistent sizes, out-of-range indices, or no instance with a category other than
+  // void/unlabeled.
+  void validate(const std::string& source) const;
+};
+
+}  // namespace segnav::sim

@@ -1,0 +1,87 @@
+#include "sims/task/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace segnav::sim::task {
+namespace {
+
+void accumulate(EpisodeMetrics& sum, const EpisodeMetrics& m) {
+  sum.success += m.success;
+  sum.spl += m.spl;
+  sum.soft_spl += m.soft_spl;
+  sum.dts += m.dts;
+  sum.path_length += m.path_length;
+  sum.steps += m.steps;
+  sum.collisions += m.collisions;
+}
+
+EpisodeMetrics divided(EpisodeMetrics m, int n) {
+  if (n == 0) return m;
+  const float k = 1.f / static_cast<float>(n);
+  return {m.success * k, m.spl * k, m.soft_spl * k, m.dts * k, m.path_length * k, m.steps * k, m.collisions * k};
+}
+
+}  // namespace
+
+EpisodeMetrics compute_metrics(const EpisodeOutcome& o, float success_distance) {
+  EpisodeMetrics m;
+  const float d0 = o.start_distance;
+  const float efficiency = d0 > 0 ? d0 / std::max(d0, o.path_length) : (o.path_length > 0 ? 0.f : 1.f);
+  const float progress = std::isfinite(o.final_distance) && d0 > 0
+                             ? std::max(0.f, 1.f - o.final_distance / d0)
+                             : (o.success ? 1.f : 0.f);
+  m.success = o.success ? 1.f : 0.f;
+  m.spl = m.success * efficiency;
+  m.soft_spl = (o.success ? 1.f : progress) * efficiency;
+  m.dts = std::isfinite(o.final_distance) ? std::max(o.final_distance - success_distance, 0.f) : d0;
+  m.path_length = o.path_length;
+  m.steps = static_cast<float>(o.steps);
+  m.collisions = static_cast<float>(o.collisions);
+  return m;
+}
+
+MetricsSummary summarise(const std::vector<EpisodeOutcome>& outcomes, float success_distance) {
+  MetricsSummary s;
+  s.episodes = static_cast<int>(outcomes.size());
+  for (const auto& o : outcomes) {
+    const auto m = compute_metrics(o, success_distance);
+    accumulate(s.mean, m);
+    auto& [count, sum] = s.per_category[o.goal_category];
+    ++count;
+    accumulate(sum, m);
+  }
+  s.mean = divided(s.mean, s.episodes);
+  for (auto& [name, entry] : s.per_category) entry.second = divided(entry.second, entry.first);
+  return s;
+}
+
+nlohmann::json to_json(const EpisodeMetrics& m) {
+  return {{"success", m.success}, {"spl", m.spl},       {"soft_spl", m.soft_spl},
+          {"dts", m.dts},         {"path_length", m.path_length},
+          {"steps", m.steps},     {"collisions", m.collisions}};
+}
+
+nlohmann::json to_json(const EpisodeOutcome& o, const EpisodeMetrics& m) {
+  auto j = to_json(m);
+  j["episode_id"] = o.episode_id;
+  j["scene_id"] = o.scene_id;
+  j["goal_category"] = o.goal_category;
+  j["start_distance"] = o.start_distance;
+  j["final_distance"] = std::isfinite(o.final_distance) ? nlohmann::json(o.final_distance) : nlohmann::json(nullptr);
+  return j;
+}
+
+nlohmann::json to_json(const MetricsSummary& s) {
+  nlohmann::json per = nlohmann::json::object();
+  for (const auto& [name, entry] : s.per_category) {
+    auto j = to_json(entry.second);
+    j["episodes"] = entry.first;
+    per[name.empty() ? "none" : name] = j;
+  }
+  auto overall = to_json(s.mean);
+  overall["episodes"] = s.episodes;
+  return {{"overall", overall}, {"per_category", per}};
+}
+
+}  // namespace segnav::sim::task

@@ -1,0 +1,48 @@
+// Navigation metrics per episode and aggregated (overall and per goal category):
+// success, SPL, SoftSPL, DTS, path length, steps, collisions.
+//
+// SPL (Anderson et al. 2018): S * d0 / max(d0, path length).
+// SoftSPL (Datta et al. 2020): SPL with S replaced by progress max(0, 1 - dT / d0).
+// DTS (distance to success, Habitat ObjectNav): max(dT - success distance, 0).
+#pragma once
+
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace segnav::sim::task {
+
+struct EpisodeOutcome {
+  std::string episode_id;
+  std::string scene_id;
+  std::string goal_category;   // empty for PointGoal
+  bool success = false;
+  float start_distance = 0;    // geodesic d0, metres
+  float final_distance = 0;    // geodesic dT, metres (infinity when unreachable)
+  float path_length = 0;       // metres actually travelled
+  int steps = 0;
+  int collisions = 0;
+};
+
+struct EpisodeMetrics {
+  float success = 0, spl = 0, soft_spl = 0, dts = 0;
+  float path_length = 0, steps = 0, collisions = 0;
+};
+
+EpisodeMetrics compute_metrics(const EpisodeOutcome& outcome, float success_distance);
+
+// Means over episodes, overall and per goal category.
+struct MetricsSummary {
+  int episodes = 0;
+  EpisodeMetrics mean;
+  std::map<std::string, std::pair<int, EpisodeMetrics>> per_category;
+};
+
+MetricsSummary summarise(const std::vector<EpisodeOutcome>& outcomes, float success_distance);
+
+nlohmann::json to_json(const EpisodeMetrics& metrics);
+nlohmann::json to_json(const EpisodeOutcome& outcome, const EpisodeMetrics& metrics);
+nlohmann::json to_json(const MetricsSummary& summary);
+
+}  // namespace segnav::sim::task

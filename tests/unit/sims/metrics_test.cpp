@@ -1,0 +1,61 @@
+#include "sims/task/metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+namespace segnav::sim::task {
+namespace {
+
+TEST(Metrics, SuccessfulEpisodeWithDetour) {
+  // d0 = 4 m, walked 5 m, stopped 0.5 m from the goal: SPL = 4/5.
+  const EpisodeOutcome o{"1", "s", "chair", true, 4.f, 0.5f, 5.f, 20, 2};
+  const auto m = compute_metrics(o, 1.f);
+  EXPECT_FLOAT_EQ(m.success, 1.f);
+  EXPECT_FLOAT_EQ(m.spl, 0.8f);
+  EXPECT_FLOAT_EQ(m.soft_spl, 0.8f);
+  EXPECT_FLOAT_EQ(m.dts, 0.f);
+  EXPECT_FLOAT_EQ(m.collisions, 2.f);
+}
+
+TEST(Metrics, FailedEpisodeKeepsProgressInSoftSpl) {
+  // d0 = 4, dT = 3 (progress 0.25), path 2 m (shorter than d0: efficiency 1).
+  const EpisodeOutcome o{"2", "s", "bed", false, 4.f, 3.f, 2.f, 64, 0};
+  const auto m = compute_metrics(o, 1.f);
+  EXPECT_FLOAT_EQ(m.success, 0.f);
+  EXPECT_FLOAT_EQ(m.spl, 0.f);
+  EXPECT_FLOAT_EQ(m.soft_spl, 0.25f);
+  EXPECT_FLOAT_EQ(m.dts, 2.f);
+  // Moving away gives no negative progress.
+  const auto away = compute_metrics({"3", "s", "bed", false, 4.f, 6.f, 8.f, 64, 0}, 1.f);
+  EXPECT_FLOAT_EQ(away.soft_spl, 0.f);
+  EXPECT_FLOAT_EQ(away.dts, 5.f);
+}
+
+TEST(Metrics, UnreachableFinalDistanceIsNotANumberTrap) {
+  const EpisodeOutcome o{"4", "s", "tv_monitor", false, 3.f, std::numeric_limits<float>::infinity(), 1.f, 5, 0};
+  const auto m = compute_metrics(o, 1.f);
+  EXPECT_FLOAT_EQ(m.soft_spl, 0.f);
+  EXPECT_FLOAT_EQ(m.dts, 3.f);
+}
+
+TEST(Metrics, SummaryAveragesOverallAndPerCategory) {
+  const std::vector<EpisodeOutcome> outcomes = {
+      {"1", "s", "chair", true, 4.f, 0.5f, 5.f, 20, 2},
+      {"2", "s", "bed", false, 4.f, 3.f, 2.f, 64, 0},
+      {"3", "s", "chair", true, 2.f, 0.2f, 2.f, 10, 0},
+  };
+  const auto s = summarise(outcomes, 1.f);
+  EXPECT_EQ(s.episodes, 3);
+  EXPECT_FLOAT_EQ(s.mean.success, 2.f / 3.f);
+  EXPECT_FLOAT_EQ(s.mean.spl, (0.8f + 0.f + 1.f) / 3.f);
+  EXPECT_EQ(s.per_category.at("chair").first, 2);
+  EXPECT_FLOAT_EQ(s.per_category.at("chair").second.spl, 0.9f);
+  EXPECT_FLOAT_EQ(s.per_category.at("bed").second.soft_spl, 0.25f);
+  const auto j = to_json(s);
+  EXPECT_EQ(j["overall"]["episodes"], 3);
+  EXPECT_EQ(j["per_category"]["chair"]["episodes"], 2);
+}
+
+}  // namespace
+}  // namespace segnav::sim::task

@@ -1,0 +1,127 @@
+#include "sims/render/renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sims/render/flow.h"
+
+namespace segnav::sim::render {
+namespace {
+
+// A room-sized box of walls around the origin with a chair-like box straight ahead.
+struct TestScene {
+  Scene scene;
+  int wall = -1, chair = -1;
+  TestScene() {
+    wall = scene.add_instance({"wall_0", category::kWall, -1, {}});
+    chair = scene.add_instance({"chair_0", category::kChair, -1, {}});
+    // The wall plane z = -4 facing +z, spanning x, y in [-10, 10].
+    scene.add_quad(wall, {-10, -10, -4}, {10, -10, -4}, {10, 10, -4}, {-10, 10, -4}, {1, 1, 1});
+    // A box 2 m ahead of the camera, 0.2 m half size, centred on the view axis.
+    scene.add_box(chair, {0, 0, -2}, {0.2f, 0.2f, 0.2f}, 0.f, {0.5f, 0.2f, 0.2f});
+  }
+};
+
+TEST(Renderer, DepthOfAPlaneIsExactAlongTheOpticalAxis) {
+  Scene scene;
+  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
+  scene.add_quad(wall, {-50, -50, -3}, {50, -50, -3}, {50, 50, -3}, {-50, 50, -3}, {1, 1, 1});
+  Renderer renderer(scene, {.threads = 2});
+  CameraSpec spec{.width = 64, .height = 48, .hfov_deg = 90.f};
+  Frame frame;
+  renderer.render(spec, CameraPose{}, kOutputAll, frame);
+  // Depth is along the optical axis: every pixel of a fronto-parallel plane reads 3 m.
+  for (int py : {0, 10, 24, 47})
+    for (int px : {0, 13, 32, 63}) EXPECT_NEAR(frame.depth[py * 64 + px], 3.f, 1e-4f) << px << "," << py;
+  // Tilted camera: depth of the centre pixel is 3 / cos(pitch).
+  const float pitch = 0.3f;
+  renderer.render(spec, CameraPose{{0, 0, 0}, 0, pitch}, kOutputDepth, frame);
+  const float expected = 3.f / std::cos(pitch);
+  // The centre of a 64x48 image lies between pixels; average the four around it.
+  const float centre = (frame.depth[23 * 64 + 31] + frame.depth[23 * 64 + 32] + frame.depth[24 * 64 + 31] +
+                        frame.depth[24 * 64 + 32]) / 4.f;
+  EXPECT_NEAR(centre, expected, 2e-3f);
+}
+
+TEST(Renderer, CategoryAndInstanceUnderTheCentreMatchTheObjectPlacedThere) {
+  TestScene t;
+  Renderer renderer(t.scene, {.threads = 2});
+  CameraSpec spec{.width = 65, .height = 65};
+  Frame frame;
+  renderer.render(spec, CameraPose{}, kOutputAll, frame);
+  const int centre = 32 * 65 + 32;
+  EXPECT_EQ(frame.category[centre], category::kChair);
+  EXPECT_EQ(frame.instance[centre], t.chair);
+  EXPECT_NEAR(frame.depth[centre], 1.8f, 1e-4f);  // front face of the box
+  EXPECT_EQ(frame.category[0], category::kWall);
+  EXPECT_EQ(frame.instance[0], t.wall);
+  // Facing away, nothing is in view.
+  renderer.render(spec, CameraPose{{0, 0, 0}, static_cast<float>(M_PI), 0}, kOutputAll, frame);
+  EXPECT_EQ(frame.category[centre], category::kVoid);
+  EXPECT_EQ(frame.instance[centre], -1);
+  EXPECT_EQ(frame.depth[centre], 0.f);
+}
+
+TEST(Renderer, NormalsOfAnAxisAlignedWallFaceTheCamera) {
+  TestScene t;
+  Renderer renderer(t.scene, {.threads = 1});
+  CameraSpec spec{.width = 32, .height = 32};
+  Frame frame;
+  renderer.render(spec, CameraPose{}, kOutputAll, frame);
+  const float* n = &frame.normal[0];  // corner pixel: the wall z = -4
+  EXPECT_NEAR(n[0], 0.f, 1e-5f);
+  EXPECT_NEAR(n[1], 0.f, 1e-5f);
+  EXPECT_NEAR(n[2], 1.f, 1e-5f);
+  // Turned 90 degrees left (looking along -X) at a wall x = -4: normal +X.
+  Scene side;
+  const int wall = side.add_instance({"wall", category::kWall, -1, {}});
+  side.add_quad(wall, {-4, -10, 10}, {-4, -10, -10}, {-4, 10, -10}, {-4, 10, 10}, {1, 1, 1});
+  Renderer side_renderer(side, {.threads = 1});
+  side_renderer.render(spec, CameraPose{{0, 0, 0}, static_cast<float>(M_PI / 2), 0}, kOutputAll, frame);
+  const float* m = &frame.normal[(16 * 32 + 16) * 3];
+  EXPECT_NEAR(m[0], 1.f, 1e-5f);
+  EXPECT_NEAR(m[1], 0.f, 1e-5f);
+  EXPECT_NEAR(m[2], 0.f, 1e-5f);
+  EXPECT_NEAR(frame.depth[16 * 32 + 16], 4.f, 1e-4f);
+}
+
+TEST(Renderer, ThreadCountAndBatchingDoNotChangeTheImage) {
+  TestScene t;
+  CameraSpec spec{.width = 70, .height = 50};
+  const CameraPose pose{{0.1f, 0.2f, 0.3f}, 0.2f, -0.1f};
+  Renderer one(t.scene, {.threads = 1}), two(t.scene, {.threads = 2});
+  Frame a, b;
+  one.render(spec, pose, kOutputAll, a);
+  two.render(spec, pose, kOutputAll, b);
+  EXPECT_EQ(a.rgb, b.rgb);
+  EXPECT_EQ(a.depth, b.depth);
+  EXPECT_EQ(a.instance, b.instance);
+  std::vector<CameraPose> poses{pose, CameraPose{}, pose};
+  std::vector<Frame> frames(3);
+  two.render_batch(spec, poses, kOutputAll, frames);
+  EXPECT_EQ(frames[0].rgb, a.rgb);
+  EXPECT_EQ(frames[2].depth, a.depth);
+  EXPECT_EQ(one.cast_primary_rays(spec, pose), 70 * 50);  // walls all around: every ray hits
+}
+
+TEST(Flow, PureForwardMotionGivesAnalyticFlow) {
+  Scene scene;
+  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
+  scene.add_quad(wall, {-50, -50, -4}, {50, -50, -4}, {50, 50, -4}, {-50, 50, -4}, {1, 1, 1});
+  Renderer renderer(scene, {.threads = 1});
+  CameraSpec spec{.width = 32, .height = 32, .hfov_deg = 90.f};
+  Frame frame;
+  renderer.render(spec, CameraPose{}, kOutputDepth, frame);
+  // Move 2 m forward: the plane is twice as close, so image offsets from the centre double.
+  const FlowField flow = compute_flow(spec, CameraPose{}, frame.depth, CameraPose{{0, 0, -2}, 0, 0});
+  const int px = 4, py = 20, i = py * 32 + px;
+  ASSERT_TRUE(flow.valid[i]);
+  EXPECT_NEAR(flow.optical[2 * i], (px + 0.5f) - 16.f, 1e-3f);
+  EXPECT_NEAR(flow.optical[2 * i + 1], (py + 0.5f) - 16.f, 1e-3f);
+  EXPECT_NEAR(flow.scene[3 * i + 2], -2.f, 1e-4f);  // the point came 2 m closer
+  EXPECT_NEAR(flow.scene[3 * i], 0.f, 1e-4f);
+}
+
+}  // namespace
+}  // namespace segnav::sim::render

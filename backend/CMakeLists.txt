@@ -5,6 +5,8 @@ add_library(segnav_backend
   cli/scene_commands.cpp
   cli/render_commands.cpp
   cli/bench_commands.cpp
+  cli/task_options.cpp
+  cli/nav_commands.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(segnav_backend

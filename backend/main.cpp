@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   segnav::backend::cli::add_scene_commands(app);
   segnav::backend::cli::add_render_commands(app);
+  segnav::backend::cli::add_nav_commands(app);
   segnav::backend::cli::add_bench_commands(app);
   try {
     app.parse(argc, argv);

@@ -19,10 +19,23 @@ add_library(segnav_sim
   render/flow.cpp
   render/image_io.cpp
   render/render_bench.cpp
+  nav/nav_grid.cpp
+  nav/geodesic.cpp
+  nav/path_finder.cpp
+  nav/follower.cpp
+  nav/top_down_map.cpp
   task/metrics.cpp
   task/episode.cpp
+  task/task_config.cpp
+  env/scene_library.cpp
+  env/environment.cpp
+  env/vector_env.cpp
+  env/agents.cpp
+  env/evaluation.cpp
 )
 target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(segnav_sim
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads ${OpenCV_LIBS}
   PRIVATE embree assimp::assimp ZLIB::ZLIB)
+# The generator must give the same scene for a seed on every CPU: no fused multiply-adds there.
+set_source_files_properties(scene/procgen.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -4,6 +4,11 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/scene_source.h"
+#include "backend/cli/task_options.h"
+#include "sims/env/evaluation.h"
+#include "sims/nav/geodesic.h"
+#include "sims/nav/path_finder.h"
+#include "sims/env/scene_library.h"
 #include "sims/render/render_bench.h"
 
 namespace segnav::backend::cli {
@@ -28,6 +33,28 @@ void add_bench_commands(CLI::App& app) {
     auto result = sim::render::run_render_bench(scene, *config);
     result["scene"] = scene.name;
     std::cout << (*json ? result.dump() : result.dump(2)) << "\n";
+  });
+
+  auto* env = bench->add_subcommand("env", "vectorised environment steps/s and cached geodesic queries/s");
+  auto task = std::make_shared<TaskOptions>();
+  auto env_counts = std::make_shared<std::vector<int>>(std::vector<int>{1, 8, 16});
+  auto steps = std::make_shared<int>(20000);
+  auto threads = std::make_shared<int>(2);
+  auto env_json = std::make_shared<bool>(false);
+  task->add_options(*env);
+  env->add_option("--envs", *env_counts, "environment counts to measure")->capture_default_str();
+  env->add_option("--steps", *steps, "environment steps per measurement")->capture_default_str();
+  env->add_option("--threads", *threads, "threads")->capture_default_str();
+  env->add_flag("--json", *env_json, "print JSON on one line");
+  env->callback([=] {
+    const auto config = task->load();
+    nlohmann::json runs = nlohmann::json::array();
+    for (int n : *env_counts) runs.push_back(sim::env::bench_env(config, n, *steps, *threads));
+    const sim::nav::PathFinder finder(sim::env::load_scene_by_id("apt_0"), config.agent);
+    const nlohmann::json result = {{"task", sim::task::task_kind_name(config.kind)},
+                                   {"runs", runs},
+                                   {"geodesic_queries_per_s", sim::nav::bench_geodesic_queries(finder.grid())}};
+    std::cout << (*env_json ? result.dump() : result.dump(2)) << "\n";
   });
 }
 

@@ -19,8 +19,15 @@ DistanceField::DistanceField(const NavGrid& grid)
       height_f_(static_cast<float>(grid.height())),
       width_(grid.width()),
       height_(grid.height()),
-      dist_(static_cast<std::size_t>(grid.cell_count()), kInfinity),
+      sight_(static_cast<std::size_t>(grid.cell_count())),
       parent_(static_cast<std::size_t>(grid.cell_count()), -1) {}
+
+float DistanceField::at(int cell) const {
+  const Sight& s = sight_[static_cast<std::size_t>(cell)];
+  const float dx = origin_x_ + (static_cast<float>(cell % width_) + 0.5f) * cell_size_ - s.x;
+  const float dz = origin_z_ + (static_cast<float>(cell / width_) + 0.5f) * cell_size_ - s.z;
+  return s.d + std::sqrt(dx * dx + dz * dz);
+}
 
 bool line_of_sight(const NavGrid& grid, int a, int b) {
   // Walks the cells the segment between the two centres crosses, in order. Centre-to-centre
@@ -49,37 +56,30 @@ bool line_of_sight(const NavGrid& grid, int a, int b) {
   return true;
 }
 
-DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& sources,
-                                     const std::vector<float>& initial) {
-  SEGNAV_ASSERT(initial.empty() || initial.size() == sources.size());
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<GoalSource>& sources) {
   DistanceField field(grid);
   const int w = grid.width(), h = grid.height();
-  const float cs = grid.cell_size();
   const std::uint8_t* free = grid.free_mask().data();
-  auto& dist = field.dist_;
+  auto& sight = field.sight_;
   auto& parent = field.parent_;
+  std::vector<float> dist(sight.size(), kInfinity);  // from each cell centre
+  auto centre = [&](int c) { return grid.cell_center_xz(c); };
 
   using Item = std::pair<float, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
-  for (std::size_t k = 0; k < sources.size(); ++k) {
-    const int s = sources[k];
-    if (!grid.is_free(s)) continue;
-    const float d0 = initial.empty() ? 0.f : initial[k];
-    if (d0 < dist[static_cast<std::size_t>(s)]) {
-      dist[static_cast<std::size_t>(s)] = d0;
-      parent[static_cast<std::size_t>(s)] = s;
-      open.emplace(d0, s);
+  for (const auto& s : sources) {
+    if (!grid.is_free(s.cell)) continue;
+    const float d = s.initial + (centre(s.cell) - s.anchor).norm();
+    if (d < dist[static_cast<std::size_t>(s.cell)]) {
+      dist[static_cast<std::size_t>(s.cell)] = d;
+      sight[static_cast<std::size_t>(s.cell)] = {s.anchor.x(), s.anchor.y(), s.initial};
+      parent[static_cast<std::size_t>(s.cell)] = s.cell;
+      open.emplace(d, s.cell);
     }
   }
   std::vector<std::uint8_t> closed(dist.size(), 0);
-  auto euclid = [&](int a, int b) {
-    const float ddx = static_cast<float>(a % w - b % w), ddz = static_cast<float>(a / w - b / w);
-    return std::sqrt(ddx * ddx + ddz * ddz) * cs;
-  };
   constexpr int kDi[8] = {1, -1, 0, 0, 1, 1, -1, -1};
   constexpr int kDj[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-  const float kStep[8] = {cs, cs, cs, cs, cs * std::sqrt(2.f), cs * std::sqrt(2.f),
-                          cs * std::sqrt(2.f), cs * std::sqrt(2.f)};
   while (!open.empty()) {
     const auto [d, c] = open.top();
     open.pop();
@@ -87,23 +87,28 @@ DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>
     closed[static_cast<std::size_t>(c)] = 1;
     const int ci = c % w, cj = c / w;
     const int p = parent[static_cast<std::size_t>(c)];
-    const float dp = dist[static_cast<std::size_t>(p)];
+    const auto seen = sight[static_cast<std::size_t>(c)];  // c's straight-line point
+    const Eigen::Vector2f pc = centre(c);
     for (int k = 0; k < 8; ++k) {
       const int ni = ci + kDi[k], nj = cj + kDj[k];
       if (ni < 0 || nj < 0 || ni >= w || nj >= h) continue;
       const int nb = nj * w + ni;
       if (!free[nb] || closed[static_cast<std::size_t>(nb)]) continue;
-      // Theta*: go straight to c's parent when it is in sight (never longer than via c).
-      const float via_parent = dp + euclid(p, nb);
-      if (via_parent < dist[static_cast<std::size_t>(nb)] && line_of_sight(grid, p, nb)) {
-        dist[static_cast<std::size_t>(nb)] = via_parent;
+      const Eigen::Vector2f pn = centre(nb);
+      // Theta*: go straight to the point c heads to when it is in sight (never longer than
+      // via c's centre).
+      const float via_sight = seen.d + (pn - Eigen::Vector2f(seen.x, seen.z)).norm();
+      if (via_sight < dist[static_cast<std::size_t>(nb)] && line_of_sight(grid, p, nb)) {
+        dist[static_cast<std::size_t>(nb)] = via_sight;
+        sight[static_cast<std::size_t>(nb)] = seen;
         parent[static_cast<std::size_t>(nb)] = p;
-        open.emplace(via_parent, nb);
+        open.emplace(via_sight, nb);
         continue;
       }
-      const float via_c = d + kStep[k];
+      const float via_c = d + (pn - pc).norm();
       if (via_c < dist[static_cast<std::size_t>(nb)]) {
         dist[static_cast<std::size_t>(nb)] = via_c;
+        sight[static_cast<std::size_t>(nb)] = {pc.x(), pc.y(), d};
         parent[static_cast<std::size_t>(nb)] = c;
         open.emplace(via_c, nb);
       }
@@ -112,34 +117,44 @@ DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>
   return field;
 }
 
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& cells) {
+  std::vector<GoalSource> sources;
+  sources.reserve(cells.size());
+  for (int c : cells)
+    if (grid.is_free(c)) sources.push_back({c, grid.cell_center_xz(c), 0.f});
+  return compute_distance_field(grid, sources);
+}
+
 DistanceField point_goal_field(const NavGrid& grid, const Eigen::Vector3f& goal) {
   const int s = grid.snap_cell(goal);
   if (s < 0) return DistanceField(grid);
-  const float d0 = (grid.cell_center_xz(s) - Eigen::Vector2f(goal.x(), goal.z())).norm();
-  return compute_distance_field(grid, {s}, {d0});
+  return compute_distance_field(grid, std::vector<GoalSource>{{s, {goal.x(), goal.z()}, 0.f}});
 }
 
 namespace {
 
 // Distance from p to the triangle (a, b, c), all in (x, z); a degenerate (vertical) triangle is
 // its edges.
-float distance_to_triangle(const Eigen::Vector2f& p, const Eigen::Vector2f& a,
-                           const Eigen::Vector2f& b, const Eigen::Vector2f& c) {
+Eigen::Vector2f nearest_on_triangle(const Eigen::Vector2f& p, const Eigen::Vector2f& a,
+                                    const Eigen::Vector2f& b, const Eigen::Vector2f& c) {
   auto cross = [](const Eigen::Vector2f& u, const Eigen::Vector2f& v) {
     return u.x() * v.y() - u.y() * v.x();
   };
   const float area = cross(b - a, c - a);
   if (std::abs(area) > 1e-12f) {
     const float s0 = cross(b - a, p - a), s1 = cross(c - b, p - b), s2 = cross(a - c, p - c);
-    if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) return 0.f;
+    if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) return p;
   }
   auto segment = [](const Eigen::Vector2f& q, const Eigen::Vector2f& u, const Eigen::Vector2f& v) {
     const Eigen::Vector2f e = v - u;
     const float len2 = e.squaredNorm();
     const float t = len2 > 0 ? std::clamp((q - u).dot(e) / len2, 0.f, 1.f) : 0.f;
-    return (u + t * e - q).norm();
+    return Eigen::Vector2f(u + t * e);
   };
-  return std::min({segment(p, a, b), segment(p, b, c), segment(p, c, a)});
+  Eigen::Vector2f best = segment(p, a, b);
+  for (const Eigen::Vector2f& q : {segment(p, b, c), segment(p, c, a)})
+    if ((q - p).squaredNorm() < (best - p).squaredNorm()) best = q;
+  return best;
 }
 
 }  // namespace
@@ -151,6 +166,7 @@ std::vector<ViewCell> object_view_cells(const NavGrid& grid, const Scene& scene,
                    scene.name + "' (" + std::to_string(scene.instances.size()) + " instances)");
   const float cs = grid.cell_size();
   std::vector<float> best(static_cast<std::size_t>(grid.cell_count()), kInfinity);
+  std::vector<Eigen::Vector2f> nearest(static_cast<std::size_t>(grid.cell_count()));
   std::vector<int> touched;
   for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
     if (scene.triangle_instance[t] != instance) continue;
@@ -169,30 +185,31 @@ std::vector<ViewCell> object_view_cells(const NavGrid& grid, const Scene& scene,
       for (int i = i0; i <= i1; ++i) {
         const int cell = grid.index(i, j);
         if (!grid.is_free(cell)) continue;
-        const float d = distance_to_triangle(grid.cell_center_xz(cell), a, b, c);
+        const Eigen::Vector2f centre = grid.cell_center_xz(cell);
+        const Eigen::Vector2f q = nearest_on_triangle(centre, a, b, c);
+        const float d = (q - centre).norm();
         if (d > radius) continue;
         float& slot = best[static_cast<std::size_t>(cell)];
         if (slot == kInfinity) touched.push_back(cell);
-        slot = std::min(slot, d);
+        if (d < slot) {
+          slot = d;
+          nearest[static_cast<std::size_t>(cell)] = q;
+        }
       }
   }
   std::sort(touched.begin(), touched.end());
   std::vector<ViewCell> cells;
   cells.reserve(touched.size());
-  for (int cell : touched) cells.push_back({cell, best[static_cast<std::size_t>(cell)]});
+  for (int cell : touched)
+    cells.push_back({cell, best[static_cast<std::size_t>(cell)], nearest[static_cast<std::size_t>(cell)]});
   return cells;
 }
 
 DistanceField object_goal_field(const NavGrid& grid, const std::vector<ViewCell>& view_cells) {
-  std::vector<int> sources;
-  std::vector<float> initial;
+  std::vector<GoalSource> sources;
   sources.reserve(view_cells.size());
-  initial.reserve(view_cells.size());
-  for (const auto& v : view_cells) {
-    sources.push_back(v.cell);
-    initial.push_back(v.distance);
-  }
-  return compute_distance_field(grid, sources, initial);
+  for (const auto& v : view_cells) sources.push_back({v.cell, v.nearest, 0.f});
+  return compute_distance_field(grid, sources);
 }
 
 GeodesicCache::GeodesicCache(const NavGrid& grid, std::size_t capacity)

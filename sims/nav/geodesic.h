@@ -26,50 +26,67 @@ namespace segnav::sim::nav {
 
 inline constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
+// Where a goal set starts: a free cell, the point inside or next to it that distances are
+// measured to in a straight line (the goal point, or an object's nearest surface point), and a
+// cost already spent at that point.
+struct GoalSource {
+  int cell = -1;
+  Eigen::Vector2f anchor{0, 0};  // (x, z)
+  float initial = 0.f;
+};
+
 class DistanceField {
  public:
   DistanceField() = default;
   explicit DistanceField(const NavGrid& grid);
 
   // Geodesic distance (metres) from p to the goal; +inf off free space or when unreachable.
+  // Each cell keeps the point its shortest path heads to in a straight line and that point's
+  // distance, so a query is exact for any p inside the cell, not just its centre.
   float distance(const Eigen::Vector3f& p) const {
     const float fx = (p.x() - origin_x_) * inv_cell_size_;
     const float fz = (p.z() - origin_z_) * inv_cell_size_;
     if (!(fx >= 0.f && fz >= 0.f && fx < width_f_ && fz < height_f_)) return kInfinity;
-    const int i = static_cast<int>(fx), j = static_cast<int>(fz);
-    const float ox = (fx - static_cast<float>(i) - 0.5f) * cell_size_;
-    const float oz = (fz - static_cast<float>(j) - 0.5f) * cell_size_;
-    return dist_[static_cast<std::size_t>(j * width_ + i)] + std::sqrt(ox * ox + oz * oz);
+    const Sight& s = sight_[static_cast<std::size_t>(static_cast<int>(fz) * width_ + static_cast<int>(fx))];
+    const float dx = p.x() - s.x, dz = p.z() - s.z;
+    return s.d + std::sqrt(dx * dx + dz * dz);
   }
   // Distance from a cell centre.
-  float at(int cell) const { return dist_[static_cast<std::size_t>(cell)]; }
-  // The cell whose centre the shortest path from `cell` heads to in a straight line (the cell
-  // itself for a goal cell; -1 when unreachable).
+  float at(int cell) const;
+  // The cell whose centre (or, for a goal cell, whose anchor) the shortest path from `cell`
+  // heads to in a straight line: itself for a goal cell, -1 when unreachable.
   int parent(int cell) const { return parent_[static_cast<std::size_t>(cell)]; }
-  bool reachable(int cell) const { return cell >= 0 && std::isfinite(at(cell)); }
+  // The point that straight line goes to (x, z).
+  Eigen::Vector2f sight_point(int cell) const {
+    const Sight& s = sight_[static_cast<std::size_t>(cell)];
+    return {s.x, s.z};
+  }
+  bool reachable(int cell) const {
+    return cell >= 0 && std::isfinite(sight_[static_cast<std::size_t>(cell)].d);
+  }
 
   int width() const { return width_; }
   int height() const { return height_; }
-  const std::vector<float>& data() const { return dist_; }
 
  private:
-  friend DistanceField compute_distance_field(const NavGrid&, const std::vector<int>&,
-                                              const std::vector<float>&);
+  friend DistanceField compute_distance_field(const NavGrid&, const std::vector<GoalSource>&);
+  struct Sight {
+    float x = 0, z = 0, d = kInfinity;  // the visible point and its distance to the goal
+  };
   float origin_x_ = 0, origin_z_ = 0, cell_size_ = 1, inv_cell_size_ = 1;
   float width_f_ = 0, height_f_ = 0;
   int width_ = 0, height_ = 0;
-  std::vector<float> dist_;
+  std::vector<Sight> sight_;
   std::vector<std::int32_t> parent_;
 };
 
-// The field of the goal set `sources` (free cell indices), where reaching source k costs
-// initial[k] more (empty `initial`: 0 for all). Non-free sources are ignored; no usable source
-// gives a field that is +inf everywhere.
-DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& sources,
-                                     const std::vector<float>& initial = {});
+// The field of a goal set. Sources on non-free cells are ignored; no usable source gives a
+// field that is +inf everywhere.
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<GoalSource>& sources);
+// Goal cells entered at their centres.
+DistanceField compute_distance_field(const NavGrid& grid, const std::vector<int>& cells);
 
-// The field of a point goal: the goal's nearest free cell, entered at the straight-line
-// distance from the goal point to that cell's centre.
+// The field of a point goal: its nearest free cell, anchored at the goal point itself.
 DistanceField point_goal_field(const NavGrid& grid, const Eigen::Vector3f& goal);
 
 // True when the straight segment between the centres of cells a and b crosses free cells only
@@ -80,14 +97,15 @@ bool line_of_sight(const NavGrid& grid, int a, int b);
 // footprint of the instance's triangles, with that distance. Empty when none is that close.
 struct ViewCell {
   int cell;
-  float distance;  // from the cell centre to the object's footprint, metres
+  float distance;           // from the cell centre to the object's footprint, metres
+  Eigen::Vector2f nearest;  // the footprint point at that distance (x, z)
 };
 std::vector<ViewCell> object_view_cells(const NavGrid& grid, const Scene& scene, int instance,
                                         float radius);
 
-// The field of an object: the distance to its view cells plus their distance to the object, so
-// values approximate the geodesic distance to the object's surface (exact where the last
-// `radius` metres are a straight line).
+// The field of an object: the path to a view cell, then straight to that cell's nearest
+// footprint point, so values approximate the geodesic distance to the object's surface (the
+// last leg is straight, and ends within `radius` of the object).
 DistanceField object_goal_field(const NavGrid& grid, const std::vector<ViewCell>& view_cells);
 
 // Fields per goal, least recently used evicted beyond `capacity`. Not thread-safe: keep one per

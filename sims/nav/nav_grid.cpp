@@ -70,7 +70,7 @@ void clip(const Poly& in, Poly& out, int axis, float bound, float sign) {
 enum class Facing { kUp, kDown, kSide };
 
 struct PreparedTriangle {
-  Poly poly;  // the three vertices, shifted as explained in prepare()
+  std::array<Eigen::Vector3f, 3> v;  // the vertices, nudged as explained in build()
   Facing facing = Facing::kSide;
   float y0 = 0, y1 = 0;  // height range
   Box2 box;              // (x, z) range
@@ -79,8 +79,10 @@ struct PreparedTriangle {
 // Part of `t` above the cell (i, j) of the grid, or n == 0 when it does not overlap the cell's
 // interior. `eps` shrinks the cell so that a triangle only touching a cell's side is not in it.
 bool clip_to_cell(const PreparedTriangle& t, float x0, float z0, float cs, float eps, Poly& out) {
-  Poly a;
-  clip(t.poly, a, 0, x0 + eps, 1.f);
+  Poly tri, a;
+  tri.n = 3;
+  for (int k = 0; k < 3; ++k) tri.v[static_cast<std::size_t>(k)] = t.v[static_cast<std::size_t>(k)];
+  clip(tri, a, 0, x0 + eps, 1.f);
   if (a.n == 0) return false;
   clip(a, out, 0, x0 + cs - eps, -1.f);
   if (out.n == 0) return false;
@@ -170,14 +172,10 @@ void NavGrid::build(const Scene& scene) {
       const Eigen::Vector2f d = -nxz.normalized() * (2.f * eps);
       shift = Eigen::Vector3f(d.x(), 0.f, d.y());
     }
-    p.poly.n = 3;
-    p.poly.v[0] = a + shift;
-    p.poly.v[1] = b + shift;
-    p.poly.v[2] = c + shift;
+    p.v = {a + shift, b + shift, c + shift};
     p.y0 = std::min({a.y(), b.y(), c.y()});
     p.y1 = std::max({a.y(), b.y(), c.y()});
-    for (int k = 0; k < 3; ++k) p.box.extend(p.poly.v[static_cast<std::size_t>(k)].x(),
-                                             p.poly.v[static_cast<std::size_t>(k)].z());
+    for (const auto& v : p.v) p.box.extend(v.x(), v.z());
     if (p.facing == Facing::kUp) up_heights_cm.insert(static_cast<int>(std::lround((p.y0 + p.y1) * 50.f)));
     // Only geometry that can be a floor or can be inside some agent's body matters.
     if (p.y1 < fh - climb - kRestingTolerance || p.y0 > fh + climb + body) continue;

@@ -49,26 +49,31 @@ ShortestPath PathFinder::find_path(const Eigen::Vector3f& start,
   if (s < 0 || !field->reachable(s)) return path;
   path.geodesic_distance = distance(*field, start);
 
-  // The parent chain already bends only at corners (Theta*); dropping every corner that the
-  // previous kept one can see removes what is left of grid staircase.
-  std::vector<int> chain{s};
-  for (int c = s; field->parent(c) != c;) {
+  // Each cell's straight line goes to its sight point (a parent cell's centre, or the goal
+  // itself), so the chain of sight points is a path of exactly the field's length. Dropping
+  // every point that the last kept one can see removes what is left of grid staircase.
+  struct Corner {
+    int cell;
+    Eigen::Vector2f xz;
+  };
+  std::vector<Corner> chain{{s, {start.x(), start.z()}}};
+  for (int c = s;;) {
+    chain.push_back({field->parent(c), field->sight_point(c)});
+    if (field->parent(c) == c) break;
     c = field->parent(c);
-    chain.push_back(c);
   }
-  std::vector<int> kept{chain.front()};
+  std::vector<Corner> kept{chain.front()};
   for (std::size_t k = 1; k < chain.size(); ++k) {
-    if (k + 1 < chain.size() && line_of_sight(grid_, kept.back(), chain[k + 1])) continue;
+    if (k + 1 < chain.size() && line_of_sight(grid_, kept.back().cell, chain[k + 1].cell)) continue;
     kept.push_back(chain[k]);
   }
-  Eigen::Vector3f first = start;
-  first.y() = grid_.floor_y(s);
-  path.points.push_back(first);
-  for (std::size_t k = 1; k < kept.size(); ++k) path.points.push_back(grid_.cell_to_world(kept[k]));
-  const int g = field->parent(kept.back()) == kept.back() ? kept.back() : -1;
-  Eigen::Vector3f last = goal;
-  last.y() = g >= 0 ? grid_.floor_y(g) : goal.y();
-  if ((path.points.back() - last).norm() > 1e-6f) path.points.push_back(last);
+  for (const auto& corner : kept) {
+    const Eigen::Vector3f p(corner.xz.x(), grid_.floor_y(corner.cell), corner.xz.y());
+    if (path.points.empty() || (path.points.back() - p).norm() > 1e-6f) path.points.push_back(p);
+  }
+  path.points.front() = start;
+  path.points.front().y() = grid_.floor_y(s);
+  if (path.points.size() == 1) path.points.push_back(path.points.front());
   return path;
 }
 
@@ -109,6 +114,7 @@ Eigen::Vector3f PathFinder::try_step(const Eigen::Vector3f& from, const Eigen::V
     else
       break;  // a corner: nothing to slide along
   }
+  if (!hit && free_at(Eigen::Vector3f(to.x(), p.y(), to.z()))) p = to;  // no drift from sub-steps
   if (collided) *collided = hit;
   p.y() = grid_.floor_y(grid_.cell_index(p));
   return p;

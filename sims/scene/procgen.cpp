@@ -40,7 +40,7 @@ constexpr float kDoorClearDepth = 1.0f;
 constexpr float kDoorClearSide = 0.1f;
 // Distance kept between a doorway and the perpendicular walls at the ends of a shared wall.
 constexpr float kDoorCornerMargin = 0.15f;
-constexpr float kFloorTile = 0.3f;
+constexpr float kFloorTile = 0.2f;
 constexpr float kEps = 1e-4f;
 
 // splitmix64: tiny, fast, and the same sequence everywhere.
@@ -136,9 +136,12 @@ Material random_material(Rng& rng, float s_lo = 0.05f, float s_hi = 0.8f, float 
 }
 
 // An object in its own frame: centred on x = 0, front towards +z, bottom at y = 0.
+// A part is a box, or an upright 12-sided prism inscribed in that box (legs, pots, lamp shades).
+// The prism has vertices on the box's side midpoints, so the part's bounds stay exact.
 struct Part {
   Vector3f lo, hi;
   float shade;  // vertex grey level: multiplies the material, so parts of one object differ
+  bool round = false;
 };
 
 struct Model {
@@ -148,6 +151,9 @@ struct Model {
   // A box given by its centre in x/z and its y range.
   void add_c(float cx, float cz, float hx, float hz, float y0, float y1, float shade = 1.0f) {
     add({cx - hx, y0, cz - hz}, {cx + hx, y1, cz + hz}, shade);
+  }
+  void add_round(float cx, float cz, float rx, float rz, float y0, float y1, float shade = 1.0f) {
+    parts.push_back({{cx - rx, y0, cz - rz}, {cx + rx, y1, cz + rz}, shade, true});
   }
   Aabb bounds() const {
     Aabb b{parts.front().lo, parts.front().hi};
@@ -168,7 +174,27 @@ float vary(Rng& rng, float nominal) { return nominal * rng.uniform(0.8f, 1.2f); 
 void add_legs(Model& m, float hx, float hz, float h, float t, float shade = 0.6f) {
   for (float sx : {-1.0f, 1.0f})
     for (float sz : {-1.0f, 1.0f})
-      m.add_c(sx * (hx - t / 2), sz * (hz - t / 2), t / 2, t / 2, 0, h, shade);
+      m.add_round(sx * (hx - t / 2), sz * (hz - t / 2), t / 2, t / 2, 0, h, shade);
+}
+
+// The unit circle at 30° steps, as literals: no libm call, so the same bits everywhere.
+constexpr float kCircle[12][2] = {
+    {1.0f, 0.0f},         {0.8660254f, 0.5f},   {0.5f, 0.8660254f},   {0.0f, 1.0f},
+    {-0.5f, 0.8660254f},  {-0.8660254f, 0.5f},  {-1.0f, 0.0f},        {-0.8660254f, -0.5f},
+    {-0.5f, -0.8660254f}, {0.0f, -1.0f},        {0.5f, -0.8660254f},  {0.8660254f, -0.5f}};
+
+void add_prism(Scene& scene, int instance, const Vector3f& lo, const Vector3f& hi,
+               const Vector3f& color) {
+  const Vector3f c = (lo + hi) * 0.5f, r = (hi - lo) * 0.5f;
+  auto at = [&](int i, float y) {
+    return Vector3f(c.x() + r.x() * kCircle[i % 12][0], y, c.z() + r.z() * kCircle[i % 12][1]);
+  };
+  const Vector3f top(c.x(), hi.y(), c.z()), bottom(c.x(), lo.y(), c.z());
+  for (int i = 0; i < 12; ++i) {
+    scene.add_quad(instance, at(i + 1, lo.y()), at(i, lo.y()), at(i, hi.y()), at(i + 1, hi.y()), color);
+    scene.add_triangle(instance, top, at(i + 1, hi.y()), at(i, hi.y()), color);
+    scene.add_triangle(instance, bottom, at(i, lo.y()), at(i + 1, lo.y()), color);
+  }
 }
 
 // ---- Object builders ---------------------------------------------------------------------
@@ -230,9 +256,9 @@ Model make_lamp(Rng& rng, bool floor) {
   const float base = floor ? rng.uniform(0.14f, 0.18f) : rng.uniform(0.05f, 0.08f);
   const float shade = floor ? rng.uniform(0.16f, 0.24f) : rng.uniform(0.1f, 0.15f);
   const float sh = floor ? rng.uniform(0.25f, 0.35f) : rng.uniform(0.14f, 0.2f);
-  m.add_c(0, 0, base, base, 0, 0.03f, 0.5f);
-  m.add_c(0, 0, 0.015f, 0.015f, 0.03f, h - sh, 0.6f);
-  m.add_c(0, 0, shade, shade, h - sh, h, 1.0f);
+  m.add_round(0, 0, base, base, 0, 0.03f, 0.5f);
+  m.add_round(0, 0, 0.015f, 0.015f, 0.03f, h - sh, 0.6f);
+  m.add_round(0, 0, shade, shade, h - sh, h, 1.0f);
   return m;
 }
 
@@ -266,10 +292,10 @@ Model make_plant(Rng& rng, bool small) {
   const float pot = small ? rng.uniform(0.06f, 0.1f) : rng.uniform(0.11f, 0.2f);
   const float ph = small ? rng.uniform(0.08f, 0.14f) : rng.uniform(0.22f, 0.45f);
   const float h = small ? rng.uniform(0.2f, 0.35f) : rng.uniform(0.6f, 1.5f);
-  m.add_c(0, 0, pot, pot, 0, ph, 0.6f);
-  m.add_c(0, 0, pot * 0.85f, pot * 0.85f, ph, ph + 0.02f, 0.3f);  // soil
-  m.add_c(0, 0, 0.012f, 0.012f, ph, ph + (h - ph) * 0.7f, 0.5f);   // stem
-  const int leaves = small ? rng.range(4, 7) : rng.range(8, 16);
+  m.add_round(0, 0, pot, pot, 0, ph, 0.6f);
+  m.add_round(0, 0, pot * 0.85f, pot * 0.85f, ph, ph + 0.02f, 0.3f);  // soil
+  m.add_round(0, 0, 0.012f, 0.012f, ph, ph + (h - ph) * 0.7f, 0.5f);   // stem
+  const int leaves = small ? rng.range(4, 8) : rng.range(10, 22);
   const float spread = small ? pot * 1.6f : std::max(pot * 1.8f, 0.25f);
   for (int i = 0; i < leaves; ++i) {
     const float y = ph + (h - ph) * rng.uniform(0.2f, 0.9f);
@@ -313,7 +339,7 @@ Model make_office_chair(Rng& rng) {
   const float w = vary(rng, 0.5f), sh = rng.uniform(0.44f, 0.52f);
   m.add_c(0, 0, w / 2, 0.025f, 0, 0.05f, 0.3f);  // star base, as a cross
   m.add_c(0, 0, 0.025f, w / 2, 0, 0.05f, 0.3f);
-  m.add_c(0, 0, 0.03f, 0.03f, 0.05f, sh - 0.06f, 0.4f);
+  m.add_round(0, 0, 0.03f, 0.03f, 0.05f, sh - 0.06f, 0.4f);
   m.add_c(0, 0, w / 2 * 0.9f, w / 2 * 0.9f, sh - 0.06f, sh, 1.0f);
   m.add({-w / 2 * 0.85f, sh, -w / 2 * 0.9f}, {w / 2 * 0.85f, sh + rng.uniform(0.4f, 0.6f),
                                               -w / 2 * 0.9f + 0.06f}, 0.9f);
@@ -454,8 +480,8 @@ Model make_toilet(Rng& rng) {
   const float w = vary(rng, 0.38f), l = vary(rng, 0.68f), h = rng.uniform(0.38f, 0.44f);
   const float tank_d = 0.18f, tank_h = rng.uniform(0.7f, 0.85f);
   m.add({-w / 2 + 0.06f, 0, -l / 2 + tank_d}, {w / 2 - 0.06f, h - 0.12f, l / 2 - 0.1f}, 0.9f);
-  m.add({-w / 2, h - 0.12f, -l / 2 + tank_d}, {w / 2, h - 0.02f, l / 2}, 1.0f);  // bowl
-  m.add({-w / 2, h - 0.02f, -l / 2 + tank_d}, {w / 2, h, l / 2}, 0.8f);          // seat
+  m.parts.push_back({{-w / 2, h - 0.12f, -l / 2 + tank_d}, {w / 2, h - 0.02f, l / 2}, 1.0f, true});  // bowl
+  m.parts.push_back({{-w / 2, h - 0.02f, -l / 2 + tank_d}, {w / 2, h, l / 2}, 0.8f, true});          // seat
   m.add({-w / 2 - 0.02f, h - 0.1f, -l / 2}, {w / 2 + 0.02f, tank_h, -l / 2 + tank_d}, 0.95f);
   return m;
 }
@@ -465,7 +491,7 @@ Model make_basin(Rng& rng, float max_w, float max_d) {
   m.category = category::kSink;
   const float w = std::min(max_w, rng.uniform(0.4f, 0.6f)), d = std::min(max_d, rng.uniform(0.35f, 0.45f));
   m.add({-w / 2, 0, -d / 2 + 0.06f}, {w / 2, 0.12f, d / 2}, 1.0f);
-  m.add_c(0, -d / 2 + 0.03f, 0.02f, 0.02f, 0, 0.22f, 0.4f);  // faucet
+  m.add_round(0, -d / 2 + 0.03f, 0.02f, 0.02f, 0, 0.22f, 0.4f);  // faucet
   m.add({-0.015f, 0.19f, -d / 2 + 0.03f}, {0.015f, 0.22f, -d / 2 + 0.15f}, 0.4f);
   return m;
 }
@@ -474,9 +500,9 @@ Model make_pedestal_sink(Rng& rng) {
   Model m;
   m.category = category::kSink;
   const float w = rng.uniform(0.45f, 0.6f), d = rng.uniform(0.38f, 0.48f), h = rng.uniform(0.8f, 0.88f);
-  m.add_c(0, -d / 2 + 0.12f, 0.08f, 0.08f, 0, h - 0.15f, 0.8f);
+  m.add_round(0, -d / 2 + 0.12f, 0.08f, 0.08f, 0, h - 0.15f, 0.8f);
   m.add({-w / 2, h - 0.15f, -d / 2}, {w / 2, h, d / 2}, 1.0f);
-  m.add_c(0, -d / 2 + 0.04f, 0.02f, 0.02f, h, h + 0.15f, 0.4f);
+  m.add_round(0, -d / 2 + 0.04f, 0.02f, 0.02f, h, h + 0.15f, 0.4f);
   return m;
 }
 
@@ -499,7 +525,7 @@ Model make_bathtub(Rng& rng) {
   m.add({-l / 2, 0.1f, w / 2 - t}, {l / 2, h, w / 2}, 1.0f);
   m.add({-l / 2, 0.1f, -w / 2 + t}, {-l / 2 + t, h, w / 2 - t}, 1.0f);
   m.add({l / 2 - t, 0.1f, -w / 2 + t}, {l / 2, h, w / 2 - t}, 1.0f);
-  m.add_c(-l / 2 + 0.15f, -w / 2 + 0.03f, 0.02f, 0.02f, h, h + 0.15f, 0.4f);
+  m.add_round(-l / 2 + 0.15f, -w / 2 + 0.03f, 0.02f, 0.02f, h, h + 0.15f, 0.4f);
   return m;
 }
 
@@ -510,7 +536,7 @@ Model make_shower(Rng& rng, float max_h) {
   m.add({-s / 2, 0, -s / 2}, {s / 2, 0.08f, s / 2}, 1.0f);                      // tray
   m.add({-s / 2, 0.08f, s / 2 - 0.01f}, {s / 2, h, s / 2}, 0.95f);             // glass front
   m.add({s / 2 - 0.01f, 0.08f, -s / 2}, {s / 2, h, s / 2 - 0.01f}, 0.95f);     // glass side
-  m.add_c(0, -s / 2 + 0.02f, 0.015f, 0.015f, 1.0f, h - 0.05f, 0.4f);            // riser
+  m.add_round(0, -s / 2 + 0.02f, 0.015f, 0.015f, 1.0f, h - 0.05f, 0.4f);        // riser
   m.add({-0.1f, h - 0.1f, -s / 2 + 0.03f}, {0.1f, h - 0.07f, -s / 2 + 0.25f}, 0.5f);  // head
   return m;
 }
@@ -555,7 +581,7 @@ Model make_cooktop(Rng& rng) {
   const float w = rng.uniform(0.55f, 0.65f), d = 0.45f;
   m.add_c(0, 0, w / 2, d / 2, 0, 0.02f, 0.2f);
   for (float sx : {-1.0f, 1.0f})
-    for (float sz : {-1.0f, 1.0f}) m.add_c(sx * w / 4, sz * d / 4, 0.08f, 0.08f, 0.02f, 0.03f, 0.05f);
+    for (float sz : {-1.0f, 1.0f}) m.add_round(sx * w / 4, sz * d / 4, 0.08f, 0.08f, 0.02f, 0.03f, 0.05f);
   return m;
 }
 
@@ -599,8 +625,24 @@ Model make_bowl(Rng& rng) {
   Model m;
   m.category = category::kObjects;
   const float r = rng.uniform(0.08f, 0.14f);
-  m.add_c(0, 0, r * 0.6f, r * 0.6f, 0, 0.02f, 0.7f);
-  m.add_c(0, 0, r, r, 0.02f, rng.uniform(0.06f, 0.1f), 1.0f);
+  m.add_round(0, 0, r * 0.6f, r * 0.6f, 0, 0.02f, 0.7f);
+  m.add_round(0, 0, r, r, 0.02f, rng.uniform(0.06f, 0.1f), 1.0f);
+  return m;
+}
+
+// A few jars, bottles or vases standing together in a w x d patch (one instance: a cluster).
+Model make_clutter(Rng& rng, float w, float d, float max_h) {
+  Model m;
+  m.category = category::kObjects;
+  const int n = rng.range(2, 4);
+  const float slot = w / static_cast<float>(n);
+  for (int i = 0; i < n; ++i) {
+    const float r = std::min({slot / 2 - 0.005f, d / 2, rng.uniform(0.03f, 0.07f)});
+    const float x = -w / 2 + slot * (static_cast<float>(i) + 0.5f);
+    const float h = std::min(max_h, rng.uniform(0.08f, 0.3f));
+    m.add_round(x, 0, r, r, 0, h, rng.uniform(0.5f, 1.0f));
+    if (rng.chance(0.5f)) m.add_round(x, 0, r * 0.4f, r * 0.4f, h, std::min(max_h, h + 0.05f), 0.4f);
+  }
   return m;
 }
 
@@ -612,6 +654,44 @@ Model make_bench(Rng& rng) {
   m.add({-w / 2, 0, -d / 2}, {-w / 2 + 0.05f, h - 0.05f, d / 2}, 0.7f);
   m.add({w / 2 - 0.05f, 0, -d / 2}, {w / 2, h - 0.05f, d / 2}, 0.7f);
   m.add({-w / 2 + 0.05f, 0.1f, -d / 2 + 0.03f}, {w / 2 - 0.05f, 0.13f, d / 2 - 0.03f}, 0.8f);
+  return m;
+}
+
+Model make_window(Rng& rng, float w, float h) {
+  Model m;
+  m.category = category::kWindow;
+  const float f = rng.uniform(0.04f, 0.07f), d = 0.05f;
+  m.add({-w / 2, 0, 0}, {-w / 2 + f, h, d}, 0.9f);
+  m.add({w / 2 - f, 0, 0}, {w / 2, h, d}, 0.9f);
+  m.add({-w / 2 + f, h - f, 0}, {w / 2 - f, h, d}, 0.9f);
+  m.add({-w / 2 + f, 0, 0}, {w / 2 - f, f, d}, 0.9f);
+  if (w > 1.0f) m.add({-f / 2, f, 0}, {f / 2, h - f, d}, 0.9f);  // mullion
+  m.add({-w / 2 + f, f, 0.02f}, {w / 2 - f, h - f, 0.03f}, 0.3f);   // glass
+  m.add({-w / 2 - 0.03f, -0.03f, 0}, {w / 2 + 0.03f, 0, rng.uniform(0.08f, 0.14f)}, 0.8f);  // sill
+  return m;
+}
+
+Model make_curtain(Rng& rng, float h) {
+  Model m;
+  m.category = category::kCurtain;
+  const float w = rng.uniform(0.2f, 0.4f);
+  const int folds = rng.range(2, 4);
+  const float fw = w / static_cast<float>(folds);
+  for (int i = 0; i < folds; ++i) {
+    const float x0 = -w / 2 + fw * static_cast<float>(i);
+    const float z = i % 2 == 0 ? 0.06f : 0.08f;
+    m.add({x0, 0, 0.03f}, {x0 + fw, h, z}, rng.uniform(0.8f, 1.0f));
+  }
+  return m;
+}
+
+Model make_ceiling_lamp(Rng& rng) {
+  Model m;
+  m.category = category::kLighting;
+  const float r = rng.uniform(0.12f, 0.3f), h = rng.uniform(0.12f, 0.3f);
+  m.add_round(0, 0, r, r, 0, h * 0.7f, 1.0f);
+  m.add_round(0, 0, r * 0.6f, r * 0.6f, h * 0.7f, h, 0.8f);
+  m.add_round(0, 0, 0.01f, 0.01f, h, h + 0.02f, 0.3f);
   return m;
 }
 
@@ -804,8 +884,9 @@ struct Placed {
 class Furnisher {
  public:
   Furnisher(Scene& scene, Rng& rng, const ApartmentConfig& config, int room, const Rect& inner,
-            const std::vector<Door>& doors)
-      : scene_(scene), rng_(rng), config_(config), room_(room), inner_(inner), doors_(doors) {
+            const std::vector<Door>& doors, std::array<bool, 4> outer)
+      : scene_(scene), rng_(rng), config_(config), room_(room), inner_(inner), doors_(doors),
+        outer_(outer) {
     for (const auto& d : doors_) {
       Aabb zone;
       zone.min.y() = 0;
@@ -827,6 +908,8 @@ class Furnisher {
   const Rect& inner() const { return inner_; }
   const Placed& placed(int i) const { return placed_[i]; }
   float side_length(int side) const { return side % 2 == 0 ? inner_.w() : inner_.d(); }
+  bool outer(int side) const { return outer_[side]; }
+  const ApartmentConfig& config() const { return config_; }
 
   // The one gate every object goes through (see the file comment).
   int place(const Model& model, Vector2f origin, int quarter, float base_y, int support = -1,
@@ -860,8 +943,11 @@ class Furnisher {
     const int id = scene_.add_instance(std::move(inst));
     for (const auto& part : model.parts) {
       const Aabb b = world_box(p, {part.lo, part.hi});
-      scene_.add_box(id, (b.min + b.max) * 0.5f, (b.max - b.min) * 0.5f, 0.0f,
-                     Vector3f::Constant(part.shade));
+      if (part.round)
+        add_prism(scene_, id, b.min, b.max, Vector3f::Constant(part.shade));
+      else
+        scene_.add_box(id, (b.min + b.max) * 0.5f, (b.max - b.min) * 0.5f, 0.0f,
+                       Vector3f::Constant(part.shade));
     }
     placed_.push_back(p);
     return static_cast<int>(placed_.size()) - 1;
@@ -891,14 +977,14 @@ class Furnisher {
   }
 
   // Next to `anchor` along the same wall (sign = +1 / -1 along the anchor's right).
-  int beside(int anchor, const Model& model, float sign, float gap) {
+  int beside(int anchor, const Model& model, float sign, float gap, float base_y = 0) {
     const Placed& a = placed_[anchor];
     if (a.side < 0) return -1;
     const Aabb b = model.bounds();
     const float a_ext = sign > 0 ? a.local.max.x() : -a.local.min.x();
     const float m_ext = sign > 0 ? -b.min.x() : b.max.x();
     const Vector2f p = a.origin + right_dir(a.quarter) * (sign * (a_ext + gap + m_ext));
-    return at_wall(model, a.side, a.side % 2 == 0 ? p.x() : p.y());
+    return at_wall(model, a.side, a.side % 2 == 0 ? p.x() : p.y(), base_y);
   }
 
   // Facing `anchor` from its side `dir` (0 front, 1 right, 2 back, 3 left), shifted by `shift`.
@@ -1040,11 +1126,13 @@ class Furnisher {
     for (const auto& d : doors_) {
       const float u = (d.lo + d.hi) / 2;
       int i = 0, k = 0;
+      // A point just inside the doorway, in the opening the wall inflation leaves free.
+      constexpr float kIn = 0.08f;
       switch (d.side) {
-        case 0: i = cell_x(u); k = 0; break;
-        case 2: i = cell_x(u); k = nz_ - 1; break;
-        case 1: k = cell_z(u); i = nx_ - 1; break;
-        default: k = cell_z(u); i = 0; break;
+        case 0: i = cell_x(u); k = cell_z(inner_.z0 + kIn); break;
+        case 2: i = cell_x(u); k = cell_z(inner_.z1 - kIn); break;
+        case 1: k = cell_z(u); i = cell_x(inner_.x1 - kIn); break;
+        default: k = cell_z(u); i = cell_x(inner_.x0 + kIn); break;
       }
       const int l = label[static_cast<std::size_t>(k) * nx_ + i];
       if (l < 0 || (main >= 0 && l != main)) return false;
@@ -1062,6 +1150,7 @@ class Furnisher {
   int room_;
   Rect inner_;
   std::vector<Door> doors_;
+  std::array<bool, 4> outer_;
   std::vector<Aabb> blocked_;
   std::vector<Placed> placed_;
   std::array<int, kCategoryCount> per_category_{};
@@ -1076,13 +1165,43 @@ void add_plants(Furnisher& f, int count) {
 void add_shelving(Furnisher& f, const ApartmentConfig& c, bool narrow) {
   const Shelf shelf = make_shelving(f.rng(), c.wall_height - 0.3f, narrow);
   const int s = f.any_wall(shelf.model, 40);
-  if (s >= 0 && c.small_objects) f.on(s, make_books(f.rng(), shelf), {0, 0}, 0);
+  if (s >= 0 && c.small_objects) {
+    f.on(s, make_books(f.rng(), shelf), {0, 0}, 0);
+    const float top = shelf.model.height();
+    if (f.rng().chance(0.6f))
+      f.on(s, make_clutter(f.rng(), shelf.inner_w * 0.5f, shelf.depth * 0.6f, c.wall_height - 0.1f - top),
+           {f.rng().uniform(-0.2f, 0.2f) * shelf.inner_w, 0}, top);
+  }
 }
 
 void add_picture(Furnisher& f, float min_y) {
   Rng& rng = f.rng();
   const Model pic = make_picture(rng);
   f.any_wall(pic, 30, std::max(min_y, rng.uniform(1.2f, 1.6f)));
+}
+
+// Windows on the apartment's outer walls, after the furniture so that they fit around it (low
+// furniture may stand under a window, a wardrobe may not), with curtains sometimes; a ceiling lamp.
+void add_windows_and_lights(Furnisher& f) {
+  Rng& rng = f.rng();
+  const auto& c = f.config();
+  for (int side = 0; side < 4; ++side) {
+    if (!f.outer(side) || !rng.chance(0.8f)) continue;
+    const float w = std::min(rng.uniform(0.7f, 1.8f), f.side_length(side) - 0.9f);
+    const float sill = rng.uniform(0.8f, 1.0f);
+    const float h = std::min(c.door_height, c.wall_height - 0.35f) - sill;
+    if (w < 0.5f || h < 0.6f) continue;
+    const int win = f.any_wall(make_window(rng, w, h), 20, sill, side);
+    if (win >= 0 && rng.chance(0.5f)) {
+      const float ch = std::min(c.wall_height - 0.15f, sill + h + 0.1f) - 0.3f;
+      const Model curtain = make_curtain(rng, ch);
+      f.beside(win, curtain, 1.0f, 0.01f, 0.3f);
+      f.beside(win, curtain, -1.0f, 0.01f, 0.3f);
+    }
+  }
+  const Model lamp = make_ceiling_lamp(rng);
+  f.place(lamp, {(f.inner().x0 + f.inner().x1) / 2, (f.inner().z0 + f.inner().z1) / 2}, 0,
+          c.wall_height - 0.03f - lamp.height());
 }
 
 void furnish_bedroom(Furnisher& f, const ApartmentConfig& c) {
@@ -1127,6 +1246,8 @@ void furnish_bathroom(Furnisher& f, const ApartmentConfig& c) {
     const int v = f.any_wall(make_low_cabinet(rng, w, d, h), 50);
     if (v >= 0) {
       f.on(v, make_basin(rng, w - 0.1f, d - 0.05f), {0, 0}, h);
+      if (c.small_objects && w > 0.8f)
+        f.on(v, make_clutter(rng, 0.15f, 0.12f, 0.25f), {w / 2 - 0.1f, -d / 2 + 0.1f}, h);
       sink = v;
       sink_top = h;
     }
@@ -1173,6 +1294,9 @@ void furnish_living_room(Furnisher& f, const ApartmentConfig& c) {
     const float tw = std::min(1.2f, sofa.inner_w * rng.uniform(0.5f, 0.8f));
     table = f.in_front(s, make_table(tw, rng.uniform(0.5f, 0.7f), rng.uniform(0.38f, 0.46f), true),
                        rng.uniform(0.35f, 0.45f));
+    if (table >= 0 && c.small_objects && rng.chance(0.6f))
+      f.on(table, rng.chance(0.5f) ? make_bowl(rng) : make_clutter(rng, 0.3f, 0.15f, 0.3f), {0, 0},
+           f.placed(table).local.max.y());
     add_picture(f, 1.25f);
   }
   // TV stand opposite the sofa when that wall is free, else any wall.
@@ -1203,10 +1327,12 @@ void furnish_kitchen(Furnisher& f, const ApartmentConfig& c) {
   Rng& rng = f.rng();
   int counter = -1;
   Counter ct;
-  for (int attempt = 0; attempt < 3 && counter < 0; ++attempt) {
+  // Shorter and shorter runs until one fits between the doorways.
+  for (int attempt = 0; attempt < 12 && counter < 0; ++attempt) {
     const int side = rng.range(0, 3);
-    const float len = std::min(f.side_length(side) - 0.2f, rng.uniform(1.6f, 3.0f) * (1.0f - 0.2f * attempt));
-    if (len < 1.2f) continue;
+    const float len = std::min(f.side_length(side) - 0.2f,
+                               rng.uniform(1.6f, 3.0f) * (1.0f - 0.06f * static_cast<float>(attempt)));
+    if (len < 1.0f) continue;
     ct = make_counter(rng, std::round(len / 0.05f) * 0.05f);
     counter = f.any_wall(ct.model, 30, 0, side);
   }
@@ -1218,6 +1344,9 @@ void furnish_kitchen(Furnisher& f, const ApartmentConfig& c) {
     if (ct.length >= 1.6f) f.on(counter, make_cooktop(rng), {-sign * (half - 0.4f), 0}, ct.height);
     if (c.small_objects && ct.length >= 2.2f && rng.chance(0.6f))
       f.on(counter, make_microwave(rng), {0, -0.05f}, ct.height);
+    if (c.small_objects)
+      for (int i = 0; i < 4; ++i)
+        f.on(counter, make_clutter(rng, 0.35f, 0.25f, 0.35f), {rng.uniform(-half + 0.2f, half - 0.2f), -0.1f}, ct.height);
     const float top = std::min(c.wall_height - 0.1f, 2.3f);
     const float bottom = 1.55f;
     if (top - bottom > 0.4f)
@@ -1253,7 +1382,8 @@ void furnish_office(Furnisher& f, const ApartmentConfig& c) {
   const float dw = rng.uniform(1.0f, 1.6f), dd = rng.uniform(0.6f, 0.75f), dh = rng.uniform(0.72f, 0.76f);
   const int desk = f.any_wall(make_table(dw, dd, dh, false), 60);
   if (desk >= 0) {
-    f.facing(desk, make_office_chair(rng), 0, 0.05f);
+    const Model chair = make_office_chair(rng);
+    if (f.facing(desk, chair, 0, 0.05f) < 0) f.any_wall(chair, 40);
     f.on(desk, make_monitor(rng), {rng.uniform(-0.15f, 0.15f), -dd / 2 + 0.15f}, dh);
     if (c.small_objects && rng.chance(0.6f)) f.on(desk, make_lamp(rng, false), {dw / 2 - 0.15f, -dd / 2 + 0.15f}, dh);
     if (c.small_objects && rng.chance(0.4f)) f.on(desk, make_plant(rng, true), {-dw / 2 + 0.15f, -dd / 2 + 0.15f}, dh);
@@ -1313,6 +1443,8 @@ void build_room_structure(Scene& scene, Rng& rng, const ApartmentConfig& c, cons
     else { lo = {std::min(p0, p1), y0, a}; hi = {std::max(p0, p1), y1, b}; }
     scene.add_box(wi, (lo + hi) * 0.5f, (hi - lo) * 0.5f, 0.0f, Vector3f::Constant(1.0f));
   };
+  int door_count = 0;
+  const Material door_material = random_material(rng);
   for (int side = 0; side < 4; ++side) {
     const float line = side == 0 ? rect.z0 : side == 1 ? rect.x1 : side == 2 ? rect.z1 : rect.x0;
     const float inward = (side == 0 || side == 3) ? 1.0f : -1.0f;
@@ -1323,6 +1455,18 @@ void build_room_structure(Scene& scene, Rng& rng, const ApartmentConfig& c, cons
     std::sort(doors.begin(), doors.end(), [](const Door& x, const Door& y) { return x.lo < y.lo; });
     float cursor = a;
     for (const auto& d : doors) {
+      // Casing around the opening on this room's face of the wall.
+      const float face = line + inward * t / 2, cw = 0.07f, cd = 0.02f;
+      const int di = scene.add_instance({name + "/door_" + std::to_string(door_count++), category::kDoor, r, door_material});
+      auto casing = [&](float p, float q, float y0, float y1) {
+        Vector3f lo, hi;
+        if (side % 2 == 0) { lo = {p, y0, std::min(face, face + inward * cd)}; hi = {q, y1, std::max(face, face + inward * cd)}; }
+        else { lo = {std::min(face, face + inward * cd), y0, p}; hi = {std::max(face, face + inward * cd), y1, q}; }
+        scene.add_box(di, (lo + hi) * 0.5f, (hi - lo) * 0.5f, 0.0f, Vector3f::Constant(0.9f));
+      };
+      casing(d.lo - cw, d.lo, 0, c.door_height + cw);
+      casing(d.hi, d.hi + cw, 0, c.door_height + cw);
+      casing(d.lo, d.hi, c.door_height, c.door_height + cw);
       wall_box(side, cursor, d.lo, line, line + inward * t / 2, 0, h);
       wall_box(side, d.lo, d.hi, line, line + inward * t / 2, c.door_height, h);  // lintel
       cursor = d.hi;
@@ -1384,7 +1528,11 @@ Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config) {
     const Rect& rect = layout.rooms[r];
     const float ht = c.wall_thickness / 2;
     const Rect inner{rect.x0 + ht, rect.z0 + ht, rect.x1 - ht, rect.z1 - ht};
-    Furnisher f(scene, rng, c, r, inner, layout.doors[r]);
+    const std::array<bool, 4> outer = {std::abs(rect.z0 - layout.outline.z0) < kEps,
+                                       std::abs(rect.x1 - layout.outline.x1) < kEps,
+                                       std::abs(rect.z1 - layout.outline.z1) < kEps,
+                                       std::abs(rect.x0 - layout.outline.x0) < kEps};
+    Furnisher f(scene, rng, c, r, inner, layout.doors[r], outer);
     switch (layout.kinds[r]) {
       case RoomKind::kBedroom: furnish_bedroom(f, c); break;
       case RoomKind::kBathroom: furnish_bathroom(f, c); break;
@@ -1393,6 +1541,7 @@ Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config) {
       case RoomKind::kOffice: furnish_office(f, c); break;
       case RoomKind::kHallway: furnish_hallway(f, c); break;
     }
+    add_windows_and_lights(f);
   }
   return scene;
 }

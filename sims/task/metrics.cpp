@@ -27,7 +27,9 @@ EpisodeMetrics divided(EpisodeMetrics m, int n) {
 EpisodeMetrics compute_metrics(const EpisodeOutcome& o, float success_distance) {
   EpisodeMetrics m;
   const float d0 = o.start_distance;
-  const float efficiency = d0 > 0 ? d0 / std::max(d0, o.path_length) : (o.path_length > 0 ? 0.f : 1.f);
+  const float shortest = o.shortest_path_length >= 0 ? o.shortest_path_length : d0;
+  const float efficiency =
+      shortest > 0 ? shortest / std::max(shortest, o.path_length) : (o.path_length > 0 ? 0.f : 1.f);
   const float progress = std::isfinite(o.final_distance) && d0 > 0
                              ? std::max(0.f, 1.f - o.final_distance / d0)
                              : (o.success ? 1.f : 0.f);

@@ -1,7 +1,7 @@
 // Navigation metrics per episode and aggregated (overall and per goal category):
 // success, SPL, SoftSPL, DTS, path length, steps, collisions.
 //
-// SPL (Anderson et al. 2018): S * d0 / max(d0, path length).
+// SPL (Anderson et al. 2018): S * L / max(L, path length), L the shortest path to success.
 // SoftSPL (Datta et al. 2020): SPL with S replaced by progress max(0, 1 - dT / d0).
 // DTS (distance to success, Habitat ObjectNav): max(dT - success distance, 0).
 #pragma once
@@ -18,11 +18,15 @@ struct EpisodeOutcome {
   std::string scene_id;
   std::string goal_category;   // empty for PointGoal
   bool success = false;
-  float start_distance = 0;    // geodesic d0, metres
+  float start_distance = 0;    // geodesic d0 to the goal, metres
   float final_distance = 0;    // geodesic dT, metres (infinity when unreachable)
   float path_length = 0;       // metres actually travelled
   int steps = 0;
   int collisions = 0;
+  // The shortest path to success: for object goals the agent need only come within the success
+  // distance, so this is d0 - success distance (Habitat measures ObjectNav SPL to the goal's view
+  // points). Negative: use start_distance (PointGoal).
+  float shortest_path_length = -1;
 };
 
 struct EpisodeMetrics {

@@ -18,6 +18,15 @@ TEST(Metrics, SuccessfulEpisodeWithDetour) {
   EXPECT_FLOAT_EQ(m.collisions, 2.f);
 }
 
+TEST(Metrics, ObjectGoalSplIsMeasuredToTheSuccessRegion) {
+  // 4 m from the object with a 1 m success radius: the shortest successful path is 3 m.
+  EpisodeOutcome o{"1", "s", "chair", true, 4.f, 0.8f, 3.2f, 14, 0};
+  o.shortest_path_length = 3.f;
+  EXPECT_FLOAT_EQ(compute_metrics(o, 1.f).spl, 3.f / 3.2f);
+  o.path_length = 2.9f;  // cannot beat the shortest path: efficiency capped at 1
+  EXPECT_FLOAT_EQ(compute_metrics(o, 1.f).spl, 1.f);
+}
+
 TEST(Metrics, FailedEpisodeKeepsProgressInSoftSpl) {
   // d0 = 4, dT = 3 (progress 0.25), path 2 m (shorter than d0: efficiency 1).
   const EpisodeOutcome o{"2", "s", "bed", false, 4.f, 3.f, 2.f, 64, 0};

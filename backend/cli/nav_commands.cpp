@@ -1,0 +1,203 @@
+// segnav episodes generate | eval | map
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+
+#include "backend/cli/commands.h"
+#include "backend/cli/task_options.h"
+#include "sims/core/check.h"
+#include "sims/core/thread_pool.h"
+#include "sims/env/evaluation.h"
+#include "sims/env/scene_library.h"
+#include "sims/nav/top_down_map.h"
+
+namespace segnav::backend::cli {
+namespace {
+
+void print_table(const nlohmann::json& summary) {
+  auto row = [](const std::string& name, const nlohmann::json& m) {
+    std::cout << std::left << std::setw(14) << name << std::right << std::fixed << std::setprecision(3)
+              << std::setw(9) << m["episodes"].get<int>() << std::setw(9) << m["success"].get<float>()
+              << std::setw(9) << m["spl"].get<float>() << std::setw(9) << m["soft_spl"].get<float>()
+              << std::setw(9) << m["dts"].get<float>() << std::setw(9) << m["steps"].get<float>()
+              << std::setw(11) << m["collisions"].get<float>() << "\n";
+  };
+  std::cout << std::left << std::setw(14) << "category" << std::right << std::setw(9) << "episodes"
+            << std::setw(9) << "SR" << std::setw(9) << "SPL" << std::setw(9) << "SoftSPL" << std::setw(9)
+            << "DTS" << std::setw(9) << "steps" << std::setw(11) << "collisions" << "\n";
+  for (const auto& [name, m] : summary["per_category"].items()) row(name, m);
+  row("overall", summary["overall"]);
+}
+
+void add_episodes_generate(CLI::App& app) {
+  auto* episodes = app.add_subcommand("episodes", "episode datasets (Habitat json.gz)");
+  episodes->require_subcommand(1);
+  auto* cmd = episodes->add_subcommand("generate", "generate episodes over a scene set");
+  auto task = std::make_shared<TaskOptions>();
+  auto scenes = std::make_shared<std::string>("val");
+  auto count = std::make_shared<int>(100);
+  auto out = std::make_shared<std::string>();
+  auto seed = std::make_shared<std::uint64_t>(0);
+  auto threads = std::make_shared<int>(2);
+  task->add_options(*cmd);
+  cmd->add_option("--scenes", *scenes, "scene set: train | val | test, optionally :N for the first N")->capture_default_str();
+  cmd->add_option("--count", *count, "episodes in all (spread evenly over the scenes)")->check(CLI::Range(1, 10000000));
+  cmd->add_option("--seed", *seed, "sampling seed")->capture_default_str();
+  cmd->add_option("--threads", *threads, "scenes generated in parallel")->capture_default_str();
+  cmd->add_option("--out", *out, "output file (.json.gz)")->required();
+  cmd->callback([=] {
+    const auto config = task->load();
+    const auto ids = sim::env::scene_ids(sim::env::scene_set(*scenes));
+    const int scenes_used = std::min<int>(static_cast<int>(ids.size()), *count);
+    const int per_scene = (*count + scenes_used - 1) / scenes_used;
+    std::vector<std::vector<sim::task::Episode>> per(static_cast<std::size_t>(scenes_used));
+    std::vector<std::string> errors(static_cast<std::size_t>(scenes_used));
+    std::atomic<int> done{0};
+    std::mutex print;
+    ThreadPool pool(*threads);
+    pool.parallel_for(scenes_used, [&](int i, int) {
+      const auto k = static_cast<std::size_t>(i);
+      try {
+        auto scene = sim::env::load_scene_by_id(ids[k]);
+        sim::env::SceneAssets assets(ids[k], std::move(scene), config);
+        per[k] = sim::env::generate_episodes(assets, config, per_scene, *seed * 1000003 + k);
+      } catch (const std::exception& e) {
+        errors[k] = e.what();
+      }
+      std::lock_guard<std::mutex> lock(print);
+      std::cerr << "\rscenes " << ++done << "/" << scenes_used << std::flush;
+    });
+    std::cerr << "\n";
+    sim::task::EpisodeDataset dataset;
+    for (std::size_t k = 0; k < per.size(); ++k) {
+      if (!errors[k].empty()) std::cerr << "skipped " << ids[k] << ": " << errors[k] << "\n";
+      for (auto& e : per[k])
+        if (static_cast<int>(dataset.episodes.size()) < *count) dataset.episodes.push_back(std::move(e));
+    }
+    SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + *scenes + "' could host a " +
+                                                sim::task::task_kind_name(config.kind) + " episode");
+    dataset.extra["segnav"] = {{"task", config.to_json()}, {"scenes", *scenes}, {"seed", *seed}};
+    sim::task::write_episodes(dataset, *out);
+    std::cout << "wrote " << dataset.episodes.size() << " episodes over " << scenes_used << " scenes to " << *out << "\n";
+  });
+}
+
+void add_eval(CLI::App& app) {
+  auto* cmd = app.add_subcommand("eval", "evaluate an agent on an episode file");
+  auto task = std::make_shared<TaskOptions>();
+  auto agent_name = std::make_shared<std::string>("spf");
+  auto episodes_file = std::make_shared<std::string>();
+  auto scene_dir = std::make_shared<std::string>();
+  auto envs = std::make_shared<int>(8);
+  auto threads = std::make_shared<int>(2);
+  auto json = std::make_shared<bool>(false);
+  task->add_options(*cmd);
+  cmd->add_option("--agent", *agent_name, "spf | random")->capture_default_str();
+  cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)")->required();
+  cmd->add_option("--scene-dir", *scene_dir, "folder the episodes' scene ids are relative to");
+  cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
+  cmd->add_option("--threads", *threads, "threads")->capture_default_str();
+  cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode)");
+  cmd->callback([=] {
+    sim::env::EvaluationConfig config;
+    config.task = task->load();
+    config.scene_dir = *scene_dir;
+    config.envs = *envs;
+    config.threads = *threads;
+    const auto dataset = sim::task::read_episodes(*episodes_file);
+    auto agent = sim::env::make_baseline_agent(*agent_name, 1);
+    std::size_t finished = 0;
+    const auto result = sim::env::evaluate(config, dataset.episodes, *agent, [&](const auto&) {
+      if (++finished % 10 == 0 || finished == dataset.episodes.size())
+        std::cerr << "\repisodes " << finished << "/" << dataset.episodes.size() << std::flush;
+    });
+    std::cerr << "\n";
+    auto out = result.to_json(config.task.success_distance);
+    out["agent"] = *agent_name;
+    out["task"] = sim::task::task_kind_name(config.task.kind);
+    out["episodes_file"] = *episodes_file;
+    if (*json) std::cout << out.dump() << "\n";
+    else print_table(out);
+  });
+}
+
+void add_map(CLI::App& app) {
+  auto* cmd = app.add_subcommand("map", "top-down map of a scene with an episode: start, goal, paths");
+  auto task = std::make_shared<TaskOptions>();
+  auto scene_id = std::make_shared<std::string>();
+  auto episodes_file = std::make_shared<std::string>();
+  auto episode_id = std::make_shared<std::string>();
+  auto agent_name = std::make_shared<std::string>("spf");
+  auto out = std::make_shared<std::string>("map.png");
+  task->add_options(*cmd);
+  cmd->add_option("--scene", *scene_id, "scene file or generated id (apt_<seed>); default: the episode's");
+  cmd->add_option("--episodes", *episodes_file, "episode file; default: sample one episode");
+  cmd->add_option("--episode", *episode_id, "episode id in the file (default: the first of the scene)");
+  cmd->add_option("--agent", *agent_name, "agent whose path is drawn: spf | random")->capture_default_str();
+  cmd->add_option("--out", *out, "output PNG")->capture_default_str();
+  cmd->callback([=] {
+    const auto config = task->load();
+    std::vector<sim::task::Episode> chosen;
+    if (!episodes_file->empty()) {
+      for (const auto& e : sim::task::read_episodes(*episodes_file).episodes)
+        if ((episode_id->empty() || e.episode_id == *episode_id) && (scene_id->empty() || e.scene_id == *scene_id)) {
+          chosen.push_back(e);
+          break;
+        }
+      SEGNAV_CHECK(!chosen.empty(), *episodes_file + ": no episode " + (episode_id->empty() ? "" : "'" + *episode_id + "' ") +
+                                        (scene_id->empty() ? "" : "of scene " + *scene_id));
+    }
+    const std::string id = chosen.empty() ? (scene_id->empty() ? "apt_0" : *scene_id) : chosen[0].scene_id;
+    sim::env::VectorEnvConfig vc;
+    vc.task = config;
+    vc.scene_ids = {id};
+    vc.threads = 1;
+    sim::env::VectorEnv envs(vc, chosen.empty() ? std::vector<std::vector<sim::task::Episode>>{}
+                                                : std::vector<std::vector<sim::task::Episode>>{chosen});
+    auto& env = envs.env(0);
+    const sim::task::Episode episode = env.episode();
+    sim::nav::MapOverlay overlay;
+    overlay.start = episode.start_position;
+    for (const auto& g : episode.goals) {
+      overlay.goals.push_back(g.position);
+      overlay.goal_view_points.insert(overlay.goal_view_points.end(), g.view_points.begin(), g.view_points.end());
+    }
+    // The shortest path: down the goal field from the start.
+    const auto& field = env.goal_field();
+    const auto& grid = env.assets().path_finder->grid();
+    for (int c = grid.cell_index(episode.start_position); c >= 0 && field.reachable(c); c = field.parent(c)) {
+      overlay.shortest_path.push_back(grid.cell_to_world(c));
+      if (field.parent(c) == c) break;
+    }
+    auto agent = sim::env::make_baseline_agent(*agent_name, 1);
+    std::optional<sim::task::EpisodeOutcome> outcome;
+    std::vector<Eigen::Vector3f> taken;
+    while (!outcome) {
+      taken = env.path_taken();
+      const auto& obs = envs.step(agent->act(envs, envs.observations()));
+      outcome = obs.outcome[0];
+    }
+    const Eigen::Vector3f last = taken.back();
+    overlay.path_taken = taken;
+    overlay.agent_position = last;
+    sim::nav::TopDownMap map(env.assets().scene, grid);
+    SEGNAV_CHECK(cv::imwrite(*out, map.draw(overlay)), *out + ": cannot write the map");
+    const auto m = sim::task::compute_metrics(*outcome, config.success_distance);
+    std::cout << *out << ": episode " << episode.episode_id << " in " << id << ", " << *agent_name
+              << (outcome->success ? " succeeded" : " failed") << " in " << outcome->steps << " steps, SPL "
+              << m.spl << "\n";
+  });
+}
+
+}  // namespace
+
+void add_nav_commands(CLI::App& app) {
+  add_episodes_generate(app);
+  add_eval(app);
+  add_map(app);
+}
+
+}  // namespace segnav::backend::cli

@@ -1,0 +1,414 @@
+#include "sims/env/environment.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sims/core/check.h"
+
+namespace segnav::sim::env {
+namespace {
+
+constexpr float kMaxPitch = static_cast<float>(M_PI) / 3;  // two 30° look steps either way
+constexpr int kMaxSampleTries = 2000;
+constexpr std::size_t kMaxViewPointsPerGoal = 32;  // keeps episode files small
+
+float uniform(std::mt19937_64& rng, float lo, float hi) {
+  // From the raw bits: identical on every standard library.
+  return lo + (hi - lo) * static_cast<float>(rng() >> 40) / static_cast<float>(1ull << 24);
+}
+
+float wrap_angle(float a) { return std::remainder(a, 2.f * static_cast<float>(M_PI)); }
+
+Eigen::Vector3f left_direction(float yaw) { return nav::forward_direction(yaw + static_cast<float>(M_PI) / 2); }
+
+render::CameraPose camera_pose_at(const task::TaskConfig& config, const nav::AgentPose& pose, float pitch) {
+  return {pose.position + Eigen::Vector3f(0, config.camera_height, 0), pose.yaw, pitch};
+}
+
+// Fraction of the frame whose category is `category`, rendering categories only.
+float visible_fraction(SceneAssets& assets, const task::TaskConfig& config, const nav::AgentPose& pose,
+                       float pitch, CategoryId category) {
+  render::Frame frame;
+  assets.renderer->render(config.camera, camera_pose_at(config, pose, pitch), render::kOutputCategory, frame);
+  const auto n = std::count(frame.category.begin(), frame.category.end(), category);
+  return static_cast<float>(n) / static_cast<float>(frame.category.size());
+}
+
+Eigen::Vector3f instance_center(const Scene& scene, int instance) {
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = Eigen::Vector3f::Constant(-1e30f);
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    if (scene.triangle_instance[t] != instance) continue;
+    for (auto v : scene.triangles[t]) {
+      lo = lo.cwiseMin(scene.positions[v]);
+      hi = hi.cwiseMax(scene.positions[v]);
+    }
+  }
+  return (lo + hi) / 2;
+}
+
+// Start distances are drawn evenly over [min, max] (in kDistanceBins bins) rather than evenly
+// over floor area, which in small apartments would make most episodes a metre or two long.
+constexpr int kDistanceBins = 4;
+
+struct DistanceBin {
+  float lo, hi;
+  int misses = 0;
+  DistanceBin(const task::TaskConfig& config, std::mt19937_64& rng) { pick(config, rng); }
+  void pick(const task::TaskConfig& config, std::mt19937_64& rng) {
+    const float width = (config.max_start_distance - config.min_start_distance) / kDistanceBins;
+    const auto bin = static_cast<float>(rng() % kDistanceBins);
+    lo = config.min_start_distance + bin * width;
+    hi = lo + width;
+    misses = 0;
+  }
+  // True when d is in the bin; after many misses the bin is redrawn (it may be empty here).
+  bool accept(float d, const task::TaskConfig& config, std::mt19937_64& rng) {
+    if (d >= lo && d <= hi) return true;
+    if (++misses > kMaxSampleTries / 8) pick(config, rng);
+    return false;
+  }
+};
+
+std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig& config, std::mt19937_64& rng) {
+  const auto& finder = *assets.path_finder;
+  const auto& grid = finder.grid();
+  const int island = grid.largest_island();
+  task::Episode ep;
+  ep.scene_id = assets.scene_id;
+  DistanceBin bin(config, rng);
+  if (config.kind == task::TaskKind::kPointGoal) {
+    for (int attempt = 0; attempt < kMaxSampleTries; ++attempt) {
+      const Eigen::Vector3f start = grid.random_navigable_point(rng, island);
+      const Eigen::Vector3f goal = grid.random_navigable_point(rng, island);
+      const float d = finder.geodesic_distance(start, goal);
+      if (!bin.accept(d, config, rng)) continue;
+      ep.start_position = start;
+      ep.start_rotation = task::rotation_from_yaw(uniform(rng, -M_PI, M_PI));
+      ep.geodesic_distance = d;
+      ep.euclidean_distance = (goal - start).norm();
+      task::Goal g;
+      g.position = goal;
+      g.radius = config.success_distance;
+      ep.goals.push_back(g);
+      return ep;
+    }
+    return std::nullopt;
+  }
+  const auto categories = assets.goal_categories_present();
+  if (categories.empty()) return std::nullopt;
+  for (int attempt = 0; attempt < kMaxSampleTries; ++attempt) {
+    const CategoryId category = categories[rng() % categories.size()];
+    const auto field = assets.category_field(category, config.success_distance);
+    const Eigen::Vector3f start = grid.random_navigable_point(rng, island);
+    const float d = finder.distance(*field, start);
+    if (!bin.accept(d, config, rng)) continue;
+    const auto instances = assets.instances_of(category);
+    std::vector<Eigen::Vector3f> centers;
+    for (int i : instances) centers.push_back(instance_center(assets.scene, i));
+    float yaw = uniform(rng, -M_PI, M_PI);
+    if (config.goal_visible_at_start) {
+      // Aim roughly at the nearest goal object, then check the first frame really shows it.
+      std::size_t nearest = 0;
+      for (std::size_t k = 1; k < centers.size(); ++k)
+        if ((centers[k] - start).squaredNorm() < (centers[nearest] - start).squaredNorm()) nearest = k;
+      const Eigen::Vector3f to = centers[nearest] - start;
+      const float toward = std::atan2(-to.x(), -to.z());
+      const float spread = 0.35f * config.camera.hfov_deg * static_cast<float>(M_PI) / 180.f;
+      bool seen = false;
+      for (int look = 0; look < 3 && !seen; ++look) {
+        yaw = wrap_angle(toward + uniform(rng, -spread, spread));
+        seen = visible_fraction(assets, config, {start, yaw}, 0.f, category) >= config.min_goal_pixels;
+      }
+      if (!seen) continue;
+    }
+    ep.start_position = start;
+    ep.start_rotation = task::rotation_from_yaw(yaw);
+    ep.object_category = std::string(category_info(category).name);
+    ep.geodesic_distance = d;
+    float euclid = 1e30f;
+    for (std::size_t k = 0; k < instances.size(); ++k) {
+      task::Goal g;
+      g.position = centers[k];
+      g.object_category = ep.object_category;
+      g.object_id = instances[k];
+      g.object_name = assets.scene.instances[static_cast<std::size_t>(instances[k])].name;
+      const auto cells = finder.object_view_cells(instances[k], config.success_distance);
+      const std::size_t stride = std::max<std::size_t>(1, cells.size() / kMaxViewPointsPerGoal);
+      for (std::size_t c = 0; c < cells.size(); c += stride) g.view_points.push_back(grid.cell_to_world(cells[c].cell));
+      euclid = std::min(euclid, (centers[k] - start).norm());
+      ep.goals.push_back(std::move(g));
+    }
+    ep.euclidean_distance = euclid;
+    return ep;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+SceneAssets::SceneAssets(std::string id, Scene s, const task::TaskConfig& config)
+    : scene_id(std::move(id)), scene(std::move(s)) {
+  path_finder = std::make_unique<nav::PathFinder>(scene, config.agent);
+  render::RendererConfig rc;
+  rc.threads = 1;
+  renderer = std::make_unique<render::Renderer>(scene, rc);
+}
+
+std::vector<int> SceneAssets::instances_of(CategoryId category) const {
+  std::vector<int> out;
+  const auto tris = scene.triangles_per_instance();
+  for (std::size_t i = 0; i < scene.instances.size(); ++i)
+    if (scene.instances[i].category == category && tris[i] > 0) out.push_back(static_cast<int>(i));
+  return out;
+}
+
+std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId category, float view_radius) {
+  const auto key = std::make_pair(static_cast<int>(category), view_radius);
+  auto it = category_fields_.find(key);
+  if (it != category_fields_.end()) return it->second;
+  std::vector<nav::ViewCell> cells;
+  for (int instance : instances_of(category)) {
+    const auto more = path_finder->object_view_cells(instance, view_radius);
+    cells.insert(cells.end(), more.begin(), more.end());
+  }
+  auto field = std::make_shared<const nav::DistanceField>(nav::object_goal_field(path_finder->grid(), cells));
+  category_fields_.emplace(key, field);
+  return field;
+}
+
+std::vector<CategoryId> SceneAssets::goal_categories_present() {
+  std::vector<CategoryId> out;
+  const auto& grid = path_finder->grid();
+  for (CategoryId c : kGoalCategories) {
+    if (instances_of(c).empty()) continue;
+    const auto field = category_field(c, 1.0f);
+    // Reachable from the largest island?
+    const auto& cells = grid.cells_by_island();
+    const int begin = grid.island_offsets()[0], end = grid.island_offsets()[1];
+    bool reachable = false;
+    for (int k = begin; k < end && !reachable; k += 7) reachable = field->reachable(cells[static_cast<std::size_t>(k)]);
+    if (reachable) out.push_back(c);
+  }
+  return out;
+}
+
+Environment::Environment(std::shared_ptr<SceneAssets> assets, const task::TaskConfig& config,
+                         std::uint64_t seed, std::vector<task::Episode> episodes)
+    : assets_(std::move(assets)),
+      config_(config),
+      rng_(seed),
+      episodes_(std::move(episodes)),
+      outputs_(render::kOutputDepth | render::kOutputCategory | (config.rgb ? render::kOutputRgb : 0u)),
+      follower_(*assets_->path_finder, config.actions) {
+  config_.validate();
+  reset();
+}
+
+bool Environment::reset() {
+  if (!episodes_.empty()) {
+    if (next_episode_ >= episodes_.size()) {
+      idle_ = true;
+      return false;
+    }
+    begin(episodes_[next_episode_++]);
+    return true;
+  }
+  auto ep = sample_episode();
+  SEGNAV_CHECK(ep.has_value(), assets_->scene_id + ": cannot sample a " + task_kind_name(config_.kind) +
+                                   " episode (no goal object reachable within " +
+                                   std::to_string(config_.max_start_distance) + " m?)");
+  ep->episode_id = std::to_string(next_episode_++);
+  begin(*ep);
+  return true;
+}
+
+void Environment::reset(const task::Episode& episode) {
+  idle_ = false;
+  begin(episode);
+}
+
+std::optional<task::Episode> Environment::sample_episode() { return sample(*assets_, config_, rng_); }
+
+void Environment::begin(const task::Episode& episode) {
+  episode_ = episode;
+  const auto& finder = *assets_->path_finder;
+  if (config_.kind == task::TaskKind::kPointGoal) {
+    SEGNAV_CHECK(!episode.goals.empty(), "episode " + episode.episode_id + " has no goal");
+    goal_category_ = category::kVoid;
+    goal_field_ = finder.goal_field(episode.goals.front().position);
+  } else {
+    const auto category = category_from_name(episode.object_category);
+    SEGNAV_CHECK(category.has_value(), "episode " + episode.episode_id + ": unknown goal category '" +
+                                           episode.object_category + "'");
+    goal_category_ = *category;
+    goal_field_ = assets_->category_field(goal_category_, config_.success_distance);
+  }
+  pose_ = {episode.start_position, task::yaw_from_rotation(episode.start_rotation)};
+  start_pose_ = pose_;
+  pitch_ = 0;
+  steps_ = collisions_ = 0;
+  previous_action_ = -1;
+  path_length_ = 0;
+  path_.assign(1, pose_.position);
+  start_distance_ = last_distance_ = distance_to_goal();
+  follower_.reset();
+  observe();
+}
+
+render::CameraPose Environment::camera_pose() const { return camera_pose_at(config_, pose_, pitch_); }
+
+float Environment::distance_to_goal() const { return assets_->path_finder->distance(*goal_field_, pose_.position); }
+
+int Environment::goal_category() const {
+  return config_.kind == task::TaskKind::kPointGoal ? -1 : static_cast<int>(goal_category_);
+}
+
+void Environment::observe() {
+  assets_->renderer->render(config_.camera, camera_pose(), outputs_, frame_);
+  goal_mask_.resize(frame_.category.size());
+  const CategoryId goal = config_.kind == task::TaskKind::kPointGoal ? 255 : goal_category_;
+  for (std::size_t i = 0; i < goal_mask_.size(); ++i) goal_mask_[i] = frame_.category[i] == goal;
+}
+
+float Environment::goal_fraction() const {
+  if (goal_mask_.empty()) return 0.f;
+  return static_cast<float>(std::count(goal_mask_.begin(), goal_mask_.end(), 1)) / static_cast<float>(goal_mask_.size());
+}
+
+std::array<float, 3> Environment::gps_compass() const {
+  const Eigen::Vector3f d = pose_.position - start_pose_.position;
+  return {d.dot(nav::forward_direction(start_pose_.yaw)), d.dot(left_direction(start_pose_.yaw)),
+          wrap_angle(pose_.yaw - start_pose_.yaw)};
+}
+
+std::array<float, 2> Environment::point_goal() const {
+  if (episode_.goals.empty()) return {0, 0};
+  const Eigen::Vector3f v = episode_.goals.front().position - pose_.position;
+  const float forward = v.dot(nav::forward_direction(pose_.yaw)), left = v.dot(left_direction(pose_.yaw));
+  return {std::hypot(forward, left), std::atan2(left, forward)};
+}
+
+nav::Action Environment::oracle_action() {
+  return follower_.next_action(pose_.position, pose_.yaw, *goal_field_, config_.success_distance);
+}
+
+StepResult Environment::step(nav::Action action) {
+  SEGNAV_CHECK(!config_.continuous, "this task uses continuous actions: call step_continuous");
+  if (idle_) return {0.f, true, std::nullopt};
+  previous_action_ = static_cast<int>(action);
+  const float look = config_.actions.look_deg * static_cast<float>(M_PI) / 180.f;
+  bool collided = false;
+  const Eigen::Vector3f before = pose_.position;
+  switch (action) {
+    case nav::Action::kLookUp: pitch_ = std::min(kMaxPitch, pitch_ + look); break;
+    case nav::Action::kLookDown: pitch_ = std::max(-kMaxPitch, pitch_ - look); break;
+    default: pose_ = nav::apply_action(*assets_->path_finder, pose_, action, config_.actions, &collided);
+  }
+  const Eigen::Vector3f delta = pose_.position - before;
+  return finish_step(action == nav::Action::kStop, collided, std::hypot(delta.x(), delta.z()));
+}
+
+StepResult Environment::step_continuous(float linear_mps, float angular_dps) {
+  SEGNAV_CHECK(config_.continuous, "this task uses discrete actions: call step");
+  if (idle_) return {0.f, true, std::nullopt};
+  const float v = std::clamp(linear_mps, -config_.max_linear_mps, config_.max_linear_mps);
+  const float w = std::clamp(angular_dps, -config_.max_angular_dps, config_.max_angular_dps);
+  pose_.yaw = wrap_angle(pose_.yaw + w * config_.time_step_s * static_cast<float>(M_PI) / 180.f);
+  bool collided = false;
+  const Eigen::Vector3f before = pose_.position;
+  const Eigen::Vector3f target = before + v * config_.time_step_s * nav::forward_direction(pose_.yaw);
+  pose_.position = assets_->path_finder->try_step(before, target, true, &collided);
+  const Eigen::Vector3f delta = pose_.position - before;
+  return finish_step(false, collided, std::hypot(delta.x(), delta.z()));
+}
+
+StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
+  ++steps_;
+  collisions_ += collided;
+  path_length_ += moved;
+  if (moved > 0) path_.push_back(pose_.position);
+  observe();
+  const float d = distance_to_goal();
+  StepResult result;
+  const float progress = std::isfinite(d) && std::isfinite(last_distance_) ? last_distance_ - d : 0.f;
+  last_distance_ = d;
+  result.reward = progress + config_.slack_reward;
+  if (config_.kind == task::TaskKind::kPointGoal) result.reward -= collided ? config_.collision_penalty : 0.f;
+
+  bool success = false;
+  bool ended = stopped;
+  if (config_.kind == task::TaskKind::kPointGoal && config_.continuous) {
+    success = d <= config_.success_distance;
+    ended = success;
+  } else if (stopped) {
+    success = d <= config_.success_distance &&
+              (!config_.goal_visible_at_stop || goal_fraction() >= config_.min_goal_pixels);
+  }
+  ended = ended || steps_ >= config_.max_steps;
+  if (!ended) return result;
+
+  task::EpisodeOutcome o;
+  o.episode_id = episode_.episode_id;
+  o.scene_id = episode_.scene_id;
+  o.goal_category = episode_.object_category;
+  o.success = success;
+  o.start_distance = start_distance_;
+  if (config_.kind != task::TaskKind::kPointGoal)
+    o.shortest_path_length = std::max(0.f, start_distance_ - config_.success_distance);
+  o.final_distance = d;
+  o.path_length = path_length_;
+  o.steps = steps_;
+  o.collisions = collisions_;
+  const auto metrics = task::compute_metrics(o, config_.success_distance);
+  result.reward += config_.spl_reward * metrics.spl;
+  if (success && config_.kind == task::TaskKind::kPointGoal) result.reward += config_.success_reward;
+  result.done = true;
+  result.outcome = o;
+  reset();
+  return result;
+}
+
+std::vector<task::Episode> generate_episodes(SceneAssets& assets, const task::TaskConfig& config, int count,
+                                             std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<task::Episode> out;
+  for (int i = 0; i < count; ++i) {
+    auto ep = sample(assets, config, rng);
+    if (!ep) break;  // the scene cannot host this task
+    ep->episode_id = assets.scene_id + ":" + std::to_string(i);
+    out.push_back(std::move(*ep));
+  }
+  return out;
+}
+
+bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode,
+                   std::string* why) {
+  auto fail = [&](const std::string& reason) {
+    if (why) *why = reason;
+    return false;
+  };
+  const auto& finder = *assets.path_finder;
+  if (!finder.is_navigable(episode.start_position)) return fail("start is not navigable");
+  if (episode.goals.empty()) return fail("no goals");
+  float d;
+  std::optional<CategoryId> category;
+  if (config.kind == task::TaskKind::kPointGoal) {
+    d = finder.geodesic_distance(episode.start_position, episode.goals.front().position);
+  } else {
+    category = category_from_name(episode.object_category);
+    if (!category) return fail("unknown category " + episode.object_category);
+    d = finder.distance(*assets.category_field(*category, config.success_distance), episode.start_position);
+  }
+  if (!std::isfinite(d)) return fail("goal unreachable");
+  if (d > config.max_start_distance + 1e-3f) return fail("start " + std::to_string(d) + " m from the goal");
+  if (d < config.min_start_distance - 1e-3f) return fail("start too close: " + std::to_string(d) + " m");
+  if (std::fabs(d - episode.geodesic_distance) > 1e-3f) return fail("stored geodesic distance differs");
+  if (category && config.goal_visible_at_start) {
+    const nav::AgentPose pose{episode.start_position, task::yaw_from_rotation(episode.start_rotation)};
+    if (visible_fraction(assets, config, pose, 0.f, *category) < config.min_goal_pixels)
+      return fail("goal not visible at the start");
+  }
+  return true;
+}
+
+}  // namespace segnav::sim::env

@@ -1,0 +1,131 @@
+// One navigation environment: a scene, a task, an agent. It samples (or replays) episodes, applies
+// actions with the task's motion model, renders the observation, and scores the episode with the
+// task's reward and metrics. When an episode ends, step() records its outcome and starts the next
+// episode, so the returned observation is always the current one (auto-reset).
+//
+// Not thread-safe; the vectorised environment runs one per thread at a time.
+#pragma once
+
+#include <array>
+#include <map>
+#include <memory>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "sims/nav/follower.h"
+#include "sims/nav/path_finder.h"
+#include "sims/render/renderer.h"
+#include "sims/task/episode.h"
+#include "sims/task/metrics.h"
+#include "sims/task/task_config.h"
+
+namespace segnav::sim::env {
+
+// A scene with what every environment on it needs: navigation and a one-thread renderer
+// (parallelism comes from running environments side by side).
+struct SceneAssets {
+  std::string scene_id;
+  Scene scene;
+  std::unique_ptr<nav::PathFinder> path_finder;
+  std::unique_ptr<render::Renderer> renderer;
+
+  SceneAssets(std::string id, Scene s, const task::TaskConfig& config);
+
+  // Instances of a category, and the multi-source field to all of their surfaces (cached).
+  std::vector<int> instances_of(CategoryId category) const;
+  std::shared_ptr<const nav::DistanceField> category_field(CategoryId category, float view_radius);
+  // Goal categories with at least one instance reachable in the largest island.
+  std::vector<CategoryId> goal_categories_present();
+
+ private:
+  std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
+};
+
+struct StepResult {
+  float reward = 0;
+  bool done = false;  // the step ended an episode (the observation is already the next one's)
+  std::optional<task::EpisodeOutcome> outcome;  // set when done
+};
+
+class Environment {
+ public:
+  // `episodes` empty: sample episodes from the scene forever. Otherwise replay them in order and
+  // become idle after the last one.
+  Environment(std::shared_ptr<SceneAssets> assets, const task::TaskConfig& config, std::uint64_t seed,
+              std::vector<task::Episode> episodes = {});
+
+  const task::TaskConfig& config() const { return config_; }
+  SceneAssets& assets() { return *assets_; }
+  const SceneAssets& assets() const { return *assets_; }
+
+  // Starts the next episode (sampled or replayed). Returns false when no episode is left.
+  bool reset();
+  void reset(const task::Episode& episode);
+
+  StepResult step(nav::Action action);
+  StepResult step_continuous(float linear_mps, float angular_dps);  // PointGoal, continuous
+
+  bool idle() const { return idle_; }
+
+  // The current observation.
+  const render::Frame& frame() const { return frame_; }        // rgb, depth, category
+  const std::vector<std::uint8_t>& goal_mask() const { return goal_mask_; }  // 1 = goal category
+  int goal_category() const;  // mpcat40 id, -1 for PointGoal
+  // Agent position relative to the episode start, in the start frame (forward, left), and the
+  // heading change since the start (radians): Habitat's GPS+compass.
+  std::array<float, 3> gps_compass() const;
+  // The goal in the agent frame: (distance, angle) polar coordinates, angle positive to the left.
+  std::array<float, 2> point_goal() const;
+  int previous_action() const { return previous_action_; }
+
+  // Privileged state, for oracles, maps and metrics.
+  const task::Episode& episode() const { return episode_; }
+  const nav::AgentPose& pose() const { return pose_; }
+  float pitch() const { return pitch_; }
+  render::CameraPose camera_pose() const;
+  float distance_to_goal() const;
+  const std::vector<Eigen::Vector3f>& path_taken() const { return path_; }
+  int steps() const { return steps_; }
+  int collisions() const { return collisions_; }
+  float goal_fraction() const;  // fraction of the current frame showing the goal category
+  nav::Action oracle_action();  // the shortest-path follower's action from here
+  const nav::DistanceField& goal_field() const { return *goal_field_; }
+
+ private:
+  std::optional<task::Episode> sample_episode();
+  void begin(const task::Episode& episode);
+  void observe();
+  StepResult finish_step(bool stopped, bool collided, float moved);
+
+  std::shared_ptr<SceneAssets> assets_;
+  task::TaskConfig config_;
+  std::mt19937_64 rng_;
+  std::vector<task::Episode> episodes_;
+  std::size_t next_episode_ = 0;
+  bool idle_ = false;
+  std::uint32_t outputs_;
+  nav::GreedyFollower follower_;
+
+  task::Episode episode_;
+  CategoryId goal_category_ = category::kVoid;
+  std::shared_ptr<const nav::DistanceField> goal_field_;
+  nav::AgentPose pose_, start_pose_;
+  float pitch_ = 0;
+  float start_distance_ = 0, last_distance_ = 0, path_length_ = 0;
+  int steps_ = 0, collisions_ = 0, previous_action_ = -1;
+  std::vector<Eigen::Vector3f> path_;
+  render::Frame frame_;
+  std::vector<std::uint8_t> goal_mask_;
+};
+
+// Episodes for one scene under a task (the generator behind `segnav episodes generate`): every
+// one satisfies the task's constraints (distance, reachability, visibility at start).
+std::vector<task::Episode> generate_episodes(SceneAssets& assets, const task::TaskConfig& config,
+                                             int count, std::uint64_t seed);
+
+// True when `episode` satisfies the task's constraints on this scene; otherwise *why says which.
+bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode,
+                   std::string* why = nullptr);
+
+}  // namespace segnav::sim::env

@@ -1,0 +1,85 @@
+#include "sims/env/evaluation.h"
+
+#include <chrono>
+#include <map>
+
+#include "sims/env/scene_library.h"
+
+namespace segnav::sim::env {
+
+nlohmann::json EvaluationResult::to_json(float success_distance) const {
+  nlohmann::json j = task::to_json(summary);
+  nlohmann::json episodes = nlohmann::json::array();
+  for (const auto& o : outcomes) episodes.push_back(task::to_json(o, task::compute_metrics(o, success_distance)));
+  j["episodes"] = episodes;
+  j["seconds"] = seconds;
+  j["steps"] = steps;
+  return j;
+}
+
+EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes, Agent& agent,
+                          const std::function<void(const task::EpisodeOutcome&)>& on_episode) {
+  const auto start = std::chrono::steady_clock::now();
+  std::map<std::string, std::vector<task::Episode>> by_scene;
+  for (const auto& e : episodes) by_scene[e.scene_id].push_back(e);
+  std::vector<std::pair<std::string, std::vector<task::Episode>>> groups(by_scene.begin(), by_scene.end());
+
+  EvaluationResult result;
+  const std::size_t wave = static_cast<std::size_t>(std::max(1, config.envs));
+  for (std::size_t first = 0; first < groups.size(); first += wave) {
+    VectorEnvConfig vc;
+    vc.task = config.task;
+    vc.scene_dir = config.scene_dir;
+    vc.seed = config.seed + first;
+    vc.threads = config.threads;
+    std::vector<std::vector<task::Episode>> lists;
+    for (std::size_t g = first; g < std::min(groups.size(), first + wave); ++g) {
+      vc.scene_ids.push_back(groups[g].first);
+      lists.push_back(groups[g].second);
+    }
+    VectorEnv envs(vc, lists);
+    while (!envs.all_idle()) {
+      const auto& obs = envs.step(agent.act(envs, envs.observations()));
+      for (const auto& o : obs.outcome)
+        if (o) {
+          result.outcomes.push_back(*o);
+          if (on_episode) on_episode(*o);
+        }
+      for (int i = 0; i < envs.size(); ++i) result.steps += !envs.env(i).idle() || obs.done[static_cast<std::size_t>(i)];
+    }
+  }
+  result.summary = task::summarise(result.outcomes, config.task.success_distance);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads) {
+  VectorEnvConfig vc;
+  vc.task = task;
+  vc.scene_ids = scene_ids(scene_set("train:" + std::to_string(envs)));
+  vc.threads = threads;
+  VectorEnv vector_env(vc);
+  RandomAgent agent(1);
+  std::vector<std::vector<nav::Action>> actions;
+  for (int s = 0; s < 64; ++s) actions.push_back(agent.act(vector_env, vector_env.observations()));
+  for (int s = 0; s < 16; ++s) vector_env.step(actions[static_cast<std::size_t>(s)]);  // warm up
+  const auto start = std::chrono::steady_clock::now();
+  int episodes = 0;
+  const int iterations = std::max(1, steps / envs);
+  for (int s = 0; s < iterations; ++s) {
+    const auto& obs = vector_env.step(actions[static_cast<std::size_t>(s % 64)]);
+    for (auto d : obs.done) episodes += d;
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return {{"envs", envs},
+          {"threads", threads},
+          {"width", task.camera.width},
+          {"height", task.camera.height},
+          {"rgb", task.rgb},
+          {"steps", static_cast<long long>(iterations) * envs},
+          {"episodes_finished", episodes},
+          {"seconds", seconds},
+          {"steps_per_s", iterations * envs / seconds}};
+}
+
+}  // namespace segnav::sim::env

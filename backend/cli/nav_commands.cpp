@@ -165,13 +165,8 @@ void add_map(CLI::App& app) {
       overlay.goals.push_back(g.position);
       overlay.goal_view_points.insert(overlay.goal_view_points.end(), g.view_points.begin(), g.view_points.end());
     }
-    // The shortest path: down the goal field from the start.
-    const auto& field = env.goal_field();
     const auto& grid = env.assets().path_finder->grid();
-    for (int c = grid.cell_index(episode.start_position); c >= 0 && field.reachable(c); c = field.parent(c)) {
-      overlay.shortest_path.push_back(grid.cell_to_world(c));
-      if (field.parent(c) == c) break;
-    }
+    overlay.shortest_path = env.assets().path_finder->path_along(env.goal_field(), episode.start_position).points;
     auto agent = sim::env::make_baseline_agent(*agent_name, 1);
     std::optional<sim::task::EpisodeOutcome> outcome;
     std::vector<Eigen::Vector3f> taken;

@@ -1,5 +1,7 @@
 #include "sims/core/thread_pool.h"
 
+#include <utility>
+
 namespace segnav {
 
 ThreadPool::ThreadPool(int threads) {
@@ -22,7 +24,12 @@ void ThreadPool::run_items(int thread_index) {
   for (;;) {
     const int item = next_item_.fetch_add(1, std::memory_order_relaxed);
     if (item >= job_count_) return;
-    (*job_)(item, thread_index);
+    try {
+      (*job_)(item, thread_index);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
   }
 }
 
@@ -54,6 +61,7 @@ void ThreadPool::parallel_for(int count, const std::function<void(int, int)>& fn
     for (int i = 0; i < count; ++i) fn(i, 0);
     return;
   }
+  error_ = nullptr;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     job_ = &fn;
@@ -70,6 +78,7 @@ void ThreadPool::parallel_for(int count, const std::function<void(int, int)>& fn
     __builtin_ia32_pause();
 #endif
   }
+  if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
 }
 
 }  // namespace segnav

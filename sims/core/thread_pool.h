@@ -5,6 +5,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -23,7 +24,8 @@ class ThreadPool {
   int size() const { return static_cast<int>(workers_.size()) + 1; }
 
   // Calls fn(item, thread_index) once for every item in [0, count), spread over the pool, and
-  // returns when all are done. thread_index is in [0, size()). Not re-entrant.
+  // returns when all are done. thread_index is in [0, size()). Not re-entrant. If fn throws, the
+  // remaining items still run and the first exception is rethrown here.
   void parallel_for(int count, const std::function<void(int item, int thread)>& fn);
 
  private:
@@ -40,6 +42,8 @@ class ThreadPool {
   std::atomic<int> busy_workers_{0};
   std::atomic<std::uint64_t> published_generation_{0};
   bool stopping_ = false;
+  std::mutex error_mutex_;
+  std::exception_ptr error_;
 };
 
 }  // namespace segnav

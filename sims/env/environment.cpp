@@ -52,7 +52,7 @@ constexpr int kDistanceBins = 4;
 
 struct DistanceBin {
   float lo, hi;
-  int misses = 0;
+  int misses = 0, total_misses = 0;
   DistanceBin(const task::TaskConfig& config, std::mt19937_64& rng) { pick(config, rng); }
   void pick(const task::TaskConfig& config, std::mt19937_64& rng) {
     const float width = (config.max_start_distance - config.min_start_distance) / kDistanceBins;
@@ -62,8 +62,11 @@ struct DistanceBin {
     misses = 0;
   }
   // True when d is in the bin; after many misses the bin is redrawn (it may be empty here).
+  // Late in a hard scene any distance within the task's range is taken.
   bool accept(float d, const task::TaskConfig& config, std::mt19937_64& rng) {
     if (d >= lo && d <= hi) return true;
+    if (++total_misses > kMaxSampleTries / 2)
+      return d >= config.min_start_distance && d <= config.max_start_distance;
     if (++misses > kMaxSampleTries / 8) pick(config, rng);
     return false;
   }

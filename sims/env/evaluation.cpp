@@ -62,7 +62,9 @@ nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int 
   RandomAgent agent(1);
   std::vector<std::vector<nav::Action>> actions;
   for (int s = 0; s < 64; ++s) actions.push_back(agent.act(vector_env, vector_env.observations()));
-  for (int s = 0; s < 16; ++s) vector_env.step(actions[static_cast<std::size_t>(s)]);  // warm up
+  // Warm up until every scene has computed the distance fields of its goal categories (once per
+  // scene, then cached): the steady state is what training sees.
+  for (int s = 0; s < 4 * task.max_steps; ++s) vector_env.step(actions[static_cast<std::size_t>(s % 64)]);
   const auto start = std::chrono::steady_clock::now();
   int episodes = 0;
   const int iterations = std::max(1, steps / envs);

@@ -42,8 +42,12 @@ float PathFinder::distance_off_grid(const DistanceField& field, const Eigen::Vec
 
 ShortestPath PathFinder::find_path(const Eigen::Vector3f& start,
                                    const Eigen::Vector3f& goal) const {
+  return path_along(*goal_field(goal), start);
+}
+
+ShortestPath PathFinder::path_along(const DistanceField& goal, const Eigen::Vector3f& start) const {
   ShortestPath path;
-  const auto field = goal_field(goal);
+  const DistanceField* field = &goal;
   const int s = grid_.is_free(grid_.cell_index(start)) ? grid_.cell_index(start)
                                                         : grid_.snap_cell(start);
   if (s < 0 || !field->reachable(s)) return path;

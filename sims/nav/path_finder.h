@@ -34,6 +34,8 @@ class PathFinder {
   const NavGrid& grid() const { return grid_; }
 
   ShortestPath find_path(const Eigen::Vector3f& start, const Eigen::Vector3f& goal) const;
+  // The shortest path from `start` down any goal field (a point's, an object's, a category's).
+  ShortestPath path_along(const DistanceField& field, const Eigen::Vector3f& start) const;
 
   // Moves from `from` towards `to` over free cells. Without sliding it stops at the first
   // blocked cell; with sliding it keeps the unblocked axis of the motion, sliding along walls

@@ -1,7 +1,7 @@
-// The Embree renderer: one primary ray per pixel, traced in 16-ray packets (4x4 pixels) over
-// tiles spread on a thread pool. Each ray yields, as requested: RGB (Lambert shading with a fixed
-// light plus ambient, over per-vertex colour x material pattern), depth in metres along the
+// The Embree renderer: one primary ray per pixel, traced in 16-ray packets (4x4 pixels). Each
+// ray yields, as requested: RGB (Lambert shading with a fixed light plus ambient, over per-vertex colour x material pattern), depth in metres along the
 // optical axis, category id, instance id and the world-frame unit surface normal.
+// Work is split into strips of full rows spread over a thread pool.
 //
 // Headless by nature: no display, no GPU, no EGL. Optical and scene flow are derived from the
 // depth of two frames (flow.h).
@@ -47,6 +47,10 @@ struct RendererConfig {
   float ambient = 0.4f;
 };
 
+namespace detail {
+struct ShadeTable;  // per-triangle shading data, renderer.cpp
+}
+
 class Renderer {
  public:
   Renderer(const Scene& scene, const RendererConfig& config = {});
@@ -58,7 +62,7 @@ class Renderer {
 
   void render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs, Frame& frame);
 
-  // Renders several poses at once, with the tiles of all frames in one parallel loop (better
+  // Renders several poses at once, with the strips of all frames in one parallel loop (better
   // use of the threads at small resolutions).
   void render_batch(const CameraSpec& spec, std::span<const CameraPose> poses,
                     std::uint32_t outputs, std::span<Frame> frames);
@@ -68,14 +72,13 @@ class Renderer {
   std::int64_t cast_primary_rays(const CameraSpec& spec, const CameraPose& pose);
 
  private:
-  struct TriangleShade;
-  void render_tile(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
-                   Frame& frame, int tile_index) const;
+  void render_strip(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
+                   Frame& frame, int strip) const;
 
   const Scene& scene_;
   RendererConfig config_;
   RayCaster caster_;
-  std::vector<TriangleShade> shades_;
+  std::unique_ptr<detail::ShadeTable> shades_;
   ThreadPool pool_;
 };
 

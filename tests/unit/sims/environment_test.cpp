@@ -1,0 +1,167 @@
+#include "sims/env/environment.h"
+
+#include <gtest/gtest.h>
+
+#include "sims/core/check.h"
+#include "sims/env/agents.h"
+#include "sims/env/evaluation.h"
+#include "sims/env/scene_library.h"
+#include "sims/env/vector_env.h"
+
+namespace segnav::sim::env {
+namespace {
+
+std::shared_ptr<SceneAssets> assets(const std::string& id, const task::TaskConfig& config) {
+  return std::make_shared<SceneAssets>(id, load_scene_by_id(id), config);
+}
+
+TEST(SceneSets, TrainAndValAreDisjoint) {
+  const auto train = scene_ids(scene_set("train")), val = scene_ids(scene_set("val"));
+  for (const auto& v : val) EXPECT_EQ(std::find(train.begin(), train.end(), v), train.end()) << v;
+  EXPECT_EQ(scene_ids(scene_set("val:3")).size(), 3u);
+  EXPECT_THROW(scene_set("nope"), Error);
+  EXPECT_THROW(load_scene_by_id("no_such_scene.glb"), Error);
+}
+
+TEST(Episodes, EveryGeneratedObjectGoalEpisodeSatisfiesItsConstraints) {
+  const auto config = task::TaskConfig::objectgoal();
+  for (const std::string id : {"apt_100000", "apt_100001", "apt_100002"}) {
+    auto a = assets(id, config);
+    const auto episodes = generate_episodes(*a, config, 15, 7);
+    ASSERT_FALSE(episodes.empty()) << id;
+    for (const auto& e : episodes) {
+      std::string why;
+      EXPECT_TRUE(check_episode(*a, config, e, &why)) << id << " " << e.episode_id << ": " << why;
+      EXPECT_LE(e.geodesic_distance, config.max_start_distance);
+      EXPECT_TRUE(is_goal_category(*category_from_name(e.object_category)));
+      ASSERT_FALSE(e.goals.empty());
+      EXPECT_FALSE(e.goals[0].view_points.empty());
+    }
+  }
+}
+
+TEST(Episodes, CheckRejectsEpisodesThatBreakTheConstraints) {
+  const auto config = task::TaskConfig::objectgoal();
+  auto a = assets("apt_100000", config);
+  auto e = generate_episodes(*a, config, 1, 3).at(0);
+  std::string why;
+  auto far = e;
+  far.geodesic_distance += 1.f;  // stored distance no longer matches
+  EXPECT_FALSE(check_episode(*a, config, far, &why));
+  auto facing_away = e;
+  facing_away.start_rotation = task::rotation_from_yaw(task::yaw_from_rotation(e.start_rotation) + static_cast<float>(M_PI));
+  // Facing away the goal is (almost always) out of view; the check must say so when it is.
+  if (!check_episode(*a, config, facing_away, &why)) EXPECT_EQ(why, "goal not visible at the start");
+  auto outside = e;
+  outside.start_position = {1000.f, 0.f, 1000.f};
+  EXPECT_FALSE(check_episode(*a, config, outside, &why));
+  EXPECT_EQ(why, "start is not navigable");
+}
+
+TEST(Environment, ObjectGoalRewardAndSuccessFollowTheTask) {
+  auto config = task::TaskConfig::objectgoal();
+  auto a = assets("apt_100003", config);
+  Environment env(a, config, 11);
+  const float d0 = env.distance_to_goal();
+  ASSERT_TRUE(std::isfinite(d0));
+  EXPECT_GE(env.goal_fraction(), config.min_goal_pixels);  // goal in the first frame
+  float total = 0;
+  StepResult r;
+  for (int i = 0; i < config.max_steps && !r.done; ++i) {
+    const float before = env.distance_to_goal();
+    const auto action = env.oracle_action();
+    r = env.step(action);
+    total += r.reward;
+    if (!r.done) {
+      EXPECT_NEAR(r.reward, (before - env.distance_to_goal()) + config.slack_reward, 1e-4f);
+    }
+  }
+  ASSERT_TRUE(r.done);
+  ASSERT_TRUE(r.outcome.has_value());
+  EXPECT_TRUE(r.outcome->success);
+  EXPECT_LE(r.outcome->final_distance, config.success_distance);
+  const auto m = task::compute_metrics(*r.outcome, config.success_distance);
+  EXPECT_GT(m.spl, 0.5f);
+  EXPECT_EQ(env.steps(), 0);  // auto-reset started the next episode
+}
+
+TEST(Environment, StoppingFarFromTheGoalFails) {
+  const auto config = task::TaskConfig::objectgoal();
+  Environment env(assets("apt_100004", config), config, 5);
+  const auto r = env.step(nav::Action::kStop);
+  ASSERT_TRUE(r.done);
+  EXPECT_FALSE(r.outcome->success);  // episodes start > success distance away
+  EXPECT_EQ(r.outcome->steps, 1);
+}
+
+TEST(Environment, PointGoalContinuousControlReachesTheGoalWhenSteeredAtIt) {
+  auto config = task::TaskConfig::pointgoal();
+  config.continuous = true;
+  config.max_steps = 400;
+  Environment env(assets("apt_100005", config), config, 2);
+  StepResult r;
+  for (int i = 0; i < config.max_steps && !r.done; ++i) {
+    // Steer along the shortest path: aim at the follower's preferred heading.
+    const auto a = env.oracle_action();
+    const float angular = a == nav::Action::kTurnLeft ? 60.f : a == nav::Action::kTurnRight ? -60.f : 0.f;
+    r = env.step_continuous(a == nav::Action::kForward ? 1.f : 0.f, angular);
+  }
+  ASSERT_TRUE(r.done);
+  EXPECT_TRUE(r.outcome->success);
+  EXPECT_LE(r.outcome->final_distance, config.success_distance);
+}
+
+TEST(VectorEnv, MatchesSingleEnvironmentsWithTheSameSeeds) {
+  auto config = task::TaskConfig::objectgoal();
+  VectorEnvConfig vc;
+  vc.task = config;
+  vc.scene_ids = {"apt_3", "apt_4", "apt_5"};
+  vc.seed = 40;
+  vc.threads = 2;
+  VectorEnv vector_env(vc);
+  std::vector<std::unique_ptr<Environment>> singles;
+  for (std::size_t i = 0; i < vc.scene_ids.size(); ++i)
+    singles.push_back(std::make_unique<Environment>(assets(vc.scene_ids[i], config), config, vc.seed + i));
+  RandomAgent agent(9);
+  const std::size_t pixels = static_cast<std::size_t>(config.camera.width) * config.camera.height;
+  for (int step = 0; step < 80; ++step) {
+    const auto actions = agent.act(vector_env, vector_env.observations());
+    const auto& batch = vector_env.step(actions);
+    for (std::size_t i = 0; i < singles.size(); ++i) {
+      const auto r = singles[i]->step(actions[i]);
+      const auto& f = singles[i]->frame();
+      ASSERT_TRUE(std::equal(f.depth.begin(), f.depth.end(), batch.depth.begin() + static_cast<long>(i * pixels)))
+          << "env " << i << " step " << step;
+      ASSERT_TRUE(std::equal(f.rgb.begin(), f.rgb.end(), batch.rgb.begin() + static_cast<long>(3 * i * pixels)));
+      ASSERT_TRUE(std::equal(singles[i]->goal_mask().begin(), singles[i]->goal_mask().end(),
+                             batch.goal_mask.begin() + static_cast<long>(i * pixels)));
+      EXPECT_EQ(batch.reward[i], r.reward);
+      EXPECT_EQ(batch.done[i], r.done);
+      EXPECT_EQ(batch.goal_category[i], singles[i]->goal_category());
+      EXPECT_EQ(batch.gps_compass[3 * i + 2], singles[i]->gps_compass()[2]);
+    }
+  }
+}
+
+TEST(Evaluation, ShortestPathFollowerSucceedsOnGeneratedEpisodes) {
+  const auto config = task::TaskConfig::objectgoal();
+  std::vector<task::Episode> episodes;
+  for (const std::string id : {"apt_100006", "apt_100007"}) {
+    auto a = assets(id, config);
+    const auto more = generate_episodes(*a, config, 10, 1);
+    episodes.insert(episodes.end(), more.begin(), more.end());
+  }
+  EvaluationConfig ec;
+  ec.task = config;
+  ec.envs = 2;
+  ShortestPathAgent spf;
+  const auto result = evaluate(ec, episodes, spf);
+  ASSERT_EQ(result.outcomes.size(), episodes.size());
+  EXPECT_GE(result.summary.mean.success, 0.95f);
+  EXPECT_GE(result.summary.mean.spl, 0.75f);
+  RandomAgent random(3);
+  EXPECT_LT(evaluate(ec, episodes, random).summary.mean.success, result.summary.mean.success);
+}
+
+}  // namespace
+}  // namespace segnav::sim::env

@@ -1,5 +1,6 @@
 # segnav_backend: the command line now; the HTTP/WebSocket server, job supervisor, store and DDS
 # telemetry join it. Sits on both sims/ and models/.
+add_subdirectory(telemetry)
 add_library(segnav_backend
   cli/scene_source.cpp
   cli/scene_commands.cpp
@@ -7,10 +8,36 @@ add_library(segnav_backend
   cli/bench_commands.cpp
   cli/task_options.cpp
   cli/nav_commands.cpp
+  cli/serve_commands.cpp
+  cli/telemetry_commands.cpp
+  store/store.cpp
+  jobs/job_kind.cpp
+  jobs/builtin_kinds.cpp
+  jobs/events.cpp
+  jobs/job_context.cpp
+  jobs/supervisor.cpp
+  jobs/frame_composer.cpp
+  jobs/eval_job.cpp
+  http/static_files.cpp
+  http/server.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(segnav_backend
-  PUBLIC segnav_sim segnav_models CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
+  PUBLIC segnav_sim segnav_models segnav_telemetry CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
+         Boost::boost SQLite::SQLite3)
+# The dashboard is served from the source tree unless --web says otherwise.
+target_compile_definitions(segnav_backend PRIVATE SEGNAV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web_static")
+
+# uPlot comes from npm (package.json); the build copies it into the served folder.
+if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/uplot/dist)
+  add_custom_target(segnav_web_vendor ALL
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_SOURCE_DIR}/web_static/vendor/uplot
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different
+            ${PROJECT_SOURCE_DIR}/node_modules/uplot/dist/uPlot.iife.min.js
+            ${PROJECT_SOURCE_DIR}/node_modules/uplot/dist/uPlot.min.css
+            ${PROJECT_SOURCE_DIR}/web_static/vendor/uplot/
+    COMMENT "copying uPlot into web_static/vendor")
+endif()
 
 add_executable(segnav main.cpp)
 target_link_libraries(segnav PRIVATE segnav_backend)

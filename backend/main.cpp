@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_render_commands(app);
   segnav::backend::cli::add_nav_commands(app);
   segnav::backend::cli::add_bench_commands(app);
+  segnav::backend::cli::add_telemetry_commands(app);
+  segnav::backend::cli::add_serve_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

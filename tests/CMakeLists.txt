@@ -10,3 +10,4 @@ function(segnav_add_test name source library)
 endfunction()
 
 add_subdirectory(unit)
+add_subdirectory(integration)

@@ -1,15 +1,12 @@
 // segnav episodes generate | eval | map
 #include <CLI/CLI.hpp>
-#include <atomic>
 #include <iomanip>
 #include <iostream>
-#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 
 #include "backend/cli/commands.h"
 #include "backend/cli/task_options.h"
 #include "sims/core/check.h"
-#include "sims/core/thread_pool.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
 #include "sims/nav/top_down_map.h"
@@ -50,38 +47,14 @@ void add_episodes_generate(CLI::App& app) {
   cmd->add_option("--out", *out, "output file (.json.gz)")->required();
   cmd->callback([=] {
     const auto config = task->load();
-    const auto ids = sim::env::scene_ids(sim::env::scene_set(*scenes));
-    const int scenes_used = std::min<int>(static_cast<int>(ids.size()), *count);
-    const int per_scene = (*count + scenes_used - 1) / scenes_used;
-    std::vector<std::vector<sim::task::Episode>> per(static_cast<std::size_t>(scenes_used));
-    std::vector<std::string> errors(static_cast<std::size_t>(scenes_used));
-    std::atomic<int> done{0};
-    std::mutex print;
-    ThreadPool pool(*threads);
-    pool.parallel_for(scenes_used, [&](int i, int) {
-      const auto k = static_cast<std::size_t>(i);
-      try {
-        auto scene = sim::env::load_scene_by_id(ids[k]);
-        sim::env::SceneAssets assets(ids[k], std::move(scene), config);
-        per[k] = sim::env::generate_episodes(assets, config, per_scene, *seed * 1000003 + k);
-      } catch (const std::exception& e) {
-        errors[k] = e.what();
-      }
-      std::lock_guard<std::mutex> lock(print);
-      std::cerr << "\rscenes " << ++done << "/" << scenes_used << std::flush;
-    });
+    std::vector<std::string> skipped;
+    const auto dataset = sim::env::generate_dataset(
+        config, {*scenes, *count, *seed, *threads},
+        [](int done, int total) { std::cerr << "\rscenes " << done << "/" << total << std::flush; }, &skipped);
     std::cerr << "\n";
-    sim::task::EpisodeDataset dataset;
-    for (std::size_t k = 0; k < per.size(); ++k) {
-      if (!errors[k].empty()) std::cerr << "skipped " << ids[k] << ": " << errors[k] << "\n";
-      for (auto& e : per[k])
-        if (static_cast<int>(dataset.episodes.size()) < *count) dataset.episodes.push_back(std::move(e));
-    }
-    SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + *scenes + "' could host a " +
-                                                sim::task::task_kind_name(config.kind) + " episode");
-    dataset.extra["segnav"] = {{"task", config.to_json()}, {"scenes", *scenes}, {"seed", *seed}};
+    for (const auto& s : skipped) std::cerr << "skipped " << s << "\n";
     sim::task::write_episodes(dataset, *out);
-    std::cout << "wrote " << dataset.episodes.size() << " episodes over " << scenes_used << " scenes to " << *out << "\n";
+    std::cout << "wrote " << dataset.episodes.size() << " episodes to " << *out << "\n";
   });
 }
 
@@ -110,10 +83,12 @@ void add_eval(CLI::App& app) {
     const auto dataset = sim::task::read_episodes(*episodes_file);
     auto agent = sim::env::make_baseline_agent(*agent_name, 1);
     std::size_t finished = 0;
-    const auto result = sim::env::evaluate(config, dataset.episodes, *agent, [&](const auto&) {
+    sim::env::EvaluationHooks hooks;
+    hooks.on_episode = [&](const auto&) {
       if (++finished % 10 == 0 || finished == dataset.episodes.size())
         std::cerr << "\repisodes " << finished << "/" << dataset.episodes.size() << std::flush;
-    });
+    };
+    const auto result = sim::env::evaluate(config, dataset.episodes, *agent, hooks);
     std::cerr << "\n";
     auto out = result.to_json(config.task.success_distance);
     out["agent"] = *agent_name;

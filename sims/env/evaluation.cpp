@@ -1,7 +1,12 @@
 #include "sims/env/evaluation.h"
 
+#include <atomic>
 #include <chrono>
 #include <map>
+#include <mutex>
+
+#include "sims/core/check.h"
+#include "sims/core/thread_pool.h"
 
 #include "sims/env/scene_library.h"
 
@@ -18,7 +23,7 @@ nlohmann::json EvaluationResult::to_json(float success_distance) const {
 }
 
 EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes, Agent& agent,
-                          const std::function<void(const task::EpisodeOutcome&)>& on_episode) {
+                          const EvaluationHooks& hooks) {
   const auto start = std::chrono::steady_clock::now();
   std::map<std::string, std::vector<task::Episode>> by_scene;
   for (const auto& e : episodes) by_scene[e.scene_id].push_back(e);
@@ -26,7 +31,8 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
 
   EvaluationResult result;
   const std::size_t wave = static_cast<std::size_t>(std::max(1, config.envs));
-  for (std::size_t first = 0; first < groups.size(); first += wave) {
+  bool stopped = false;
+  for (std::size_t first = 0; first < groups.size() && !stopped; first += wave) {
     VectorEnvConfig vc;
     vc.task = config.task;
     vc.scene_dir = config.scene_dir;
@@ -38,19 +44,55 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
       lists.push_back(groups[g].second);
     }
     VectorEnv envs(vc, lists);
-    while (!envs.all_idle()) {
+    while (!envs.all_idle() && !stopped) {
       const auto& obs = envs.step(agent.act(envs, envs.observations()));
       for (const auto& o : obs.outcome)
         if (o) {
           result.outcomes.push_back(*o);
-          if (on_episode) on_episode(*o);
+          if (hooks.on_episode) hooks.on_episode(*o);
         }
       for (int i = 0; i < envs.size(); ++i) result.steps += !envs.env(i).idle() || obs.done[static_cast<std::size_t>(i)];
+      if (hooks.on_step && !hooks.on_step(envs)) stopped = true;
     }
   }
   result.summary = task::summarise(result.outcomes, config.task.success_distance);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
+                                      const std::function<void(int, int)>& progress, std::vector<std::string>* skipped) {
+  SEGNAV_CHECK(request.count >= 1, "episode count must be at least 1");
+  const auto ids = scene_ids(scene_set(request.scenes));
+  const int scenes_used = std::min<int>(static_cast<int>(ids.size()), request.count);
+  const int per_scene = (request.count + scenes_used - 1) / scenes_used;
+  std::vector<std::vector<task::Episode>> per(static_cast<std::size_t>(scenes_used));
+  std::vector<std::string> errors(static_cast<std::size_t>(scenes_used));
+  std::atomic<int> done{0};
+  std::mutex progress_mutex;
+  ThreadPool pool(request.threads);
+  pool.parallel_for(scenes_used, [&](int i, int) {
+    const auto k = static_cast<std::size_t>(i);
+    try {
+      SceneAssets assets(ids[k], load_scene_by_id(ids[k]), task);
+      per[k] = generate_episodes(assets, task, per_scene, request.seed * 1000003 + k);
+      if (per[k].empty()) errors[k] = "no " + std::string(task_kind_name(task.kind)) + " episode fits this scene";
+    } catch (const std::exception& e) {
+      errors[k] = e.what();
+    }
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    if (progress) progress(++done, scenes_used);
+  });
+  task::EpisodeDataset dataset;
+  for (std::size_t k = 0; k < per.size(); ++k) {
+    if (!errors[k].empty() && skipped) skipped->push_back(ids[k] + ": " + errors[k]);
+    for (auto& e : per[k])
+      if (static_cast<int>(dataset.episodes.size()) < request.count) dataset.episodes.push_back(std::move(e));
+  }
+  SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + request.scenes + "' could host a " +
+                                              task_kind_name(task.kind) + " episode");
+  dataset.extra["segnav"] = {{"task", task.to_json()}, {"scenes", request.scenes}, {"seed", request.seed}};
+  return dataset;
 }
 
 nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads) {

@@ -26,10 +26,25 @@ struct EvaluationResult {
   nlohmann::json to_json(float success_distance) const;
 };
 
-// `on_episode` (optional) is called after every finished episode.
+struct EvaluationHooks {
+  std::function<void(const task::EpisodeOutcome&)> on_episode;  // after every finished episode
+  std::function<bool(VectorEnv&)> on_step;  // after every vector step; false stops the evaluation
+};
+
 EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
-                          Agent& agent,
-                          const std::function<void(const task::EpisodeOutcome&)>& on_episode = {});
+                          Agent& agent, const EvaluationHooks& hooks = {});
+
+// Episodes spread evenly over the scenes of a scene set (train | val | test[:N]), generated in
+// parallel; scenes that cannot host the task are skipped (and named in `skipped`).
+struct DatasetRequest {
+  std::string scenes = "val";
+  int count = 100;
+  std::uint64_t seed = 0;
+  int threads = 2;
+};
+task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
+                                      const std::function<void(int done, int total)>& progress = {},
+                                      std::vector<std::string>* skipped = nullptr);
 
 // Steps/s of the whole environment loop (render + step + observation batch) with a random agent.
 nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads);

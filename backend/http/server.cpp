@@ -1,0 +1,507 @@
+#include "backend/http/server.h"
+
+#include <utility>  // before Boost 1.74 asio, whose awaitable.hpp needs std::exchange under C++20
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <sstream>
+
+#include "backend/http/static_files.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/supervisor.h"
+#include "backend/store/store.h"
+#include "sims/core/check.h"
+#include "sims/env/scene_library.h"
+#include "sims/task/episode.h"
+
+namespace segnav::backend::http {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace bhttp = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using Request = bhttp::request<bhttp::string_body>;
+using Response = bhttp::response<bhttp::string_body>;
+
+constexpr const char* kVersion = "0.1.0";
+
+class WebSocketSession;
+
+// Everything the sessions share; lives on the io_context thread.
+struct App {
+  ServerConfig config;
+  asio::io_context& io;
+  store::Store store;
+  std::unique_ptr<jobs::Supervisor> supervisor;
+  std::map<std::int64_t, std::vector<std::weak_ptr<WebSocketSession>>> viewers;
+  App(const ServerConfig& c, asio::io_context& io_context)
+      : config(c), io(io_context), store((std::filesystem::path(c.data_dir) / "segnav.db").string()) {}
+  void broadcast_text(std::int64_t job, const std::string& text);
+  void broadcast_frame(std::int64_t job, std::shared_ptr<const std::string> frame);
+  int viewer_count(std::int64_t job);
+};
+
+Response json_response(const Request& req, bhttp::status status, const nlohmann::json& body) {
+  Response res{status, req.version()};
+  res.set(bhttp::field::server, "segnav");
+  res.set(bhttp::field::content_type, "application/json");
+  res.set(bhttp::field::cache_control, "no-store");
+  res.keep_alive(req.keep_alive());
+  res.body() = body.dump();
+  res.prepare_payload();
+  return res;
+}
+
+Response error_response(const Request& req, bhttp::status status, const std::string& code, const std::string& message,
+                        const std::string& field = "") {
+  nlohmann::json error = {{"code", code}, {"message", message}};
+  if (!field.empty()) error["field"] = field;
+  return json_response(req, status, {{"error", error}});
+}
+
+// "Authorization: Bearer T" (or ?token=T on WebSocket URLs, which browsers cannot give headers).
+bool authorised(const App& app, const Request& req, const std::string& query_token) {
+  if (app.config.token.empty()) return true;
+  const auto header = req[bhttp::field::authorization];
+  return header == "Bearer " + app.config.token || query_token == app.config.token;
+}
+
+std::map<std::string, std::string> parse_query(std::string_view query) {
+  std::map<std::string, std::string> out;
+  std::stringstream in{std::string(query)};
+  std::string pair;
+  while (std::getline(in, pair, '&')) {
+    const auto eq = pair.find('=');
+    out[percent_decode(pair.substr(0, eq), true).value_or("")] =
+        eq == std::string::npos ? "" : percent_decode(pair.substr(eq + 1), true).value_or("");
+  }
+  return out;
+}
+
+std::optional<std::int64_t> parse_id(const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const long long v = std::stoll(text, &used);
+    if (used == text.size() && v > 0) return v;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
+nlohmann::json episode_files(const std::string& data_dir) {
+  nlohmann::json files = nlohmann::json::array();
+  const auto dir = std::filesystem::path(data_dir) / "episodes";
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_regular_file() || name.find(".json") == std::string::npos) continue;
+    nlohmann::json f = {{"name", name}, {"bytes", entry.file_size()}};
+    try {
+      f["episodes"] = sim::task::read_episodes(entry.path().string()).episodes.size();
+    } catch (const std::exception& e) {
+      f["error"] = e.what();
+    }
+    files.push_back(f);
+  }
+  return {{"files", files}};
+}
+
+Response handle_api(App& app, const Request& req, const std::string& path, const std::map<std::string, std::string>& query) {
+  const auto method = req.method();
+  const bool mutating = method == bhttp::verb::post || method == bhttp::verb::delete_;
+  if (mutating && !authorised(app, req, ""))
+    return error_response(req, bhttp::status::unauthorized, "unauthorized", "this server needs Authorization: Bearer <token>");
+  auto& sup = *app.supervisor;
+  auto method_not_allowed = [&] {
+    return error_response(req, bhttp::status::method_not_allowed, "method_not_allowed",
+                          std::string(req.method_string()) + " is not allowed on " + path);
+  };
+
+  if (path == "/api/health") {
+    return json_response(req, bhttp::status::ok,
+                         {{"status", "ok"}, {"version", kVersion}, {"jobs_running", sup.running()}, {"jobs_queued", sup.queued()}});
+  }
+  if (path == "/api/job-kinds") {
+    nlohmann::json kinds = nlohmann::json::array();
+    for (const auto& k : jobs::builtin_job_kinds().all()) kinds.push_back(k.to_json());
+    return json_response(req, bhttp::status::ok, {{"kinds", kinds}});
+  }
+  if (path == "/api/scenes") {
+    nlohmann::json sets = nlohmann::json::array();
+    for (const char* name : {"train", "val", "test"}) {
+      const auto s = sim::env::scene_set(name);
+      sets.push_back({{"name", s.name}, {"first_seed", s.first_seed}, {"count", s.count}});
+    }
+    return json_response(req, bhttp::status::ok, {{"sets", sets}});
+  }
+  if (path == "/api/episodes") return json_response(req, bhttp::status::ok, episode_files(app.config.data_dir));
+  if (path == "/api/checkpoints") {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& c : app.store.checkpoints()) list.push_back(c.to_json());
+    return json_response(req, bhttp::status::ok, {{"checkpoints", list}});
+  }
+  if (path == "/api/jobs") {
+    if (method == bhttp::verb::get) {
+      nlohmann::json list = nlohmann::json::array();
+      for (const auto& [id, job] : sup.jobs()) list.push_back(job.to_json());
+      return json_response(req, bhttp::status::ok, {{"jobs", list}});
+    }
+    if (method != bhttp::verb::post) return method_not_allowed();
+    const auto body = nlohmann::json::parse(req.body(), nullptr, false);
+    if (body.is_discarded() || !body.is_object())
+      return error_response(req, bhttp::status::bad_request, "bad_request", "the body must be a JSON object {\"kind\": ..., \"config\": {...}}");
+    if (!body.contains("kind") || !body["kind"].is_string())
+      return error_response(req, bhttp::status::bad_request, "invalid_kind", "\"kind\" must name a job kind", "kind");
+    const auto* kind = jobs::builtin_job_kinds().find(body["kind"].get<std::string>());
+    if (!kind)
+      return error_response(req, bhttp::status::bad_request, "invalid_kind",
+                            "unknown job kind '" + body["kind"].get<std::string>() + "' (see GET /api/job-kinds)", "kind");
+    for (const auto& [key, value] : body.items())
+      if (key != "kind" && key != "config")
+        return error_response(req, bhttp::status::bad_request, "bad_request", "unknown key '" + key + "'", key);
+    try {
+      const auto config = jobs::validate_config(*kind, body.value("config", nlohmann::json::object()));
+      return json_response(req, bhttp::status::created, sup.submit(kind->name, config).to_json());
+    } catch (const jobs::ConfigError& e) {
+      return error_response(req, bhttp::status::bad_request, "invalid_config", e.what(), e.field);
+    }
+  }
+  static const std::regex job_route(R"(/api/jobs/([^/]+)(/(stop|metrics|log))?)");
+  std::smatch m;
+  if (std::regex_match(path, m, job_route)) {
+    const auto id = parse_id(m[1].str());
+    const auto job = id ? sup.job(*id) : std::nullopt;
+    if (!job) return error_response(req, bhttp::status::not_found, "not_found", "no job " + m[1].str());
+    const std::string action = m[3].str();
+    if (action.empty()) {
+      if (method == bhttp::verb::get) return json_response(req, bhttp::status::ok, job->to_json());
+      if (method != bhttp::verb::delete_) return method_not_allowed();
+      if (!store::is_finished(job->state))
+        return error_response(req, bhttp::status::conflict, "conflict",
+                              "job " + std::to_string(*id) + " is " + store::job_state_name(job->state) + "; stop it first");
+      sup.remove(*id);
+      Response res{bhttp::status::no_content, req.version()};
+      res.keep_alive(req.keep_alive());
+      res.prepare_payload();
+      return res;
+    }
+    if (action == "stop") {
+      if (method != bhttp::verb::post) return method_not_allowed();
+      return json_response(req, bhttp::status::accepted, sup.stop(*id)->to_json());
+    }
+    if (method != bhttp::verb::get) return method_not_allowed();
+    if (action == "metrics") {
+      std::int64_t since = 0;
+      if (query.count("since")) {
+        const auto s = parse_id(query.at("since"));
+        if (!s && query.at("since") != "0")
+          return error_response(req, bhttp::status::bad_request, "bad_request", "since must be a sequence number", "since");
+        since = s.value_or(0);
+      }
+      const auto metrics = app.store.metrics(*id, since, query.count("kind") ? query.at("kind") : "");
+      nlohmann::json list = nlohmann::json::array();
+      for (const auto& mt : metrics) list.push_back(mt.to_json());
+      return json_response(req, bhttp::status::ok, {{"metrics", list}, {"next", metrics.empty() ? since : metrics.back().seq}});
+    }
+    // log
+    std::ifstream in(std::filesystem::path(app.config.data_dir) / "jobs" / std::to_string(*id) / "log.txt");
+    std::stringstream text;
+    text << in.rdbuf();
+    Response res{bhttp::status::ok, req.version()};
+    res.set(bhttp::field::content_type, "text/plain; charset=utf-8");
+    res.keep_alive(req.keep_alive());
+    res.body() = text.str();
+    res.prepare_payload();
+    return res;
+  }
+  return error_response(req, bhttp::status::not_found, "not_found", "no API endpoint " + path);
+}
+
+Response handle_static(const App& app, const Request& req, const std::string& path) {
+  if (req.method() != bhttp::verb::get && req.method() != bhttp::verb::head)
+    return error_response(req, bhttp::status::method_not_allowed, "method_not_allowed", "static files are GET only");
+  const auto file = resolve_static_path(app.config.web_root, path);
+  if (!file) return error_response(req, bhttp::status::not_found, "not_found", "no file " + path);
+  std::ifstream in(*file, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  Response res{bhttp::status::ok, req.version()};
+  res.set(bhttp::field::server, "segnav");
+  res.set(bhttp::field::content_type, mime_type(*file));
+  res.set(bhttp::field::cache_control, "no-cache");
+  res.keep_alive(req.keep_alive());
+  res.body() = req.method() == bhttp::verb::head ? std::string() : bytes.str();
+  res.prepare_payload();
+  return res;
+}
+
+// One viewer of one job. Text messages are never dropped; frames beyond the queue cap drop the
+// oldest queued frame, so a slow viewer costs only itself.
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(App& app, tcp::socket socket, std::int64_t job) : app_(app), ws_(std::move(socket)), job_(job) {}
+
+  void start(Request req) {
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(64 << 10);
+    ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::on_accept, shared_from_this()));
+  }
+
+  void send_text(std::shared_ptr<const std::string> text) { enqueue({std::move(text), false}); }
+  void send_frame(std::shared_ptr<const std::string> frame) {
+    std::size_t frames = 0;
+    for (std::size_t i = 1; i < queue_.size(); ++i) frames += queue_[i].binary;
+    if (frames >= app_.config.viewer_frame_queue) {
+      for (std::size_t i = 1; i < queue_.size(); ++i)
+        if (queue_[i].binary) {
+          queued_bytes_ -= queue_[i].data->size();
+          queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+          ++dropped_;
+          break;
+        }
+    }
+    enqueue({std::move(frame), true});
+  }
+
+ private:
+  struct Message {
+    std::shared_ptr<const std::string> data;
+    bool binary;
+  };
+
+  void on_accept(beast::error_code ec) {
+    if (ec) return;
+    app_.viewers[job_].push_back(weak_from_this());
+    const auto job = app_.supervisor->job(job_);
+    if (job) send_text(std::make_shared<const std::string>(nlohmann::json{{"type", "hello"}, {"job", job->to_json()}}.dump()));
+    read();
+  }
+
+  void read() {
+    ws_.async_read(read_buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;  // closed: the hub forgets expired sessions
+      self->read_buffer_.consume(self->read_buffer_.size());
+      self->read();
+    });
+  }
+
+  void enqueue(Message m) {
+    queued_bytes_ += m.data->size();
+    // A viewer that has not read 64 MiB of metrics is gone for practical purposes.
+    if (queued_bytes_ > (64u << 20)) {
+      beast::get_lowest_layer(ws_).close();
+      return;
+    }
+    queue_.push_back(std::move(m));
+    if (queue_.size() == 1) write();
+  }
+
+  void write() {
+    ws_.binary(queue_.front().binary);
+    ws_.async_write(asio::buffer(*queue_.front().data), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      self->queued_bytes_ -= self->queue_.front().data->size();
+      self->queue_.pop_front();
+      if (!self->queue_.empty()) self->write();
+    });
+  }
+
+  App& app_;
+  websocket::stream<beast::tcp_stream> ws_;
+  std::int64_t job_;
+  beast::flat_buffer read_buffer_;
+  std::deque<Message> queue_;
+  std::size_t queued_bytes_ = 0;
+  std::size_t dropped_ = 0;
+};
+
+void App::broadcast_text(std::int64_t job, const std::string& text) {
+  const auto it = viewers.find(job);
+  if (it == viewers.end()) return;
+  const auto shared = std::make_shared<const std::string>(text);
+  for (auto& w : it->second)
+    if (auto s = w.lock()) s->send_text(shared);
+}
+
+void App::broadcast_frame(std::int64_t job, std::shared_ptr<const std::string> frame) {
+  const auto it = viewers.find(job);
+  if (it == viewers.end()) return;
+  for (auto& w : it->second)
+    if (auto s = w.lock()) s->send_frame(frame);
+}
+
+int App::viewer_count(std::int64_t job) {
+  auto& list = viewers[job];
+  list.erase(std::remove_if(list.begin(), list.end(), [](const auto& w) { return w.expired(); }), list.end());
+  return static_cast<int>(list.size());
+}
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(App& app, tcp::socket socket) : app_(app), stream_(std::move(socket)) {}
+  void start() { read(); }
+
+ private:
+  void read() {
+    parser_.emplace();
+    parser_->header_limit(static_cast<std::uint32_t>(app_.config.header_limit));
+    parser_->body_limit(app_.config.body_limit);
+    stream_.expires_after(std::chrono::seconds(30));
+    bhttp::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+  }
+
+  void on_read(beast::error_code ec, std::size_t) {
+    if (ec == bhttp::error::end_of_stream || ec == beast::error::timeout) return close();
+    if (ec == bhttp::error::header_limit || ec == bhttp::error::body_limit) {
+      Request probe;
+      probe.version(11);
+      probe.keep_alive(false);
+      const bool header = ec == bhttp::error::header_limit;
+      return send(error_response(probe, header ? bhttp::status::request_header_fields_too_large : bhttp::status::payload_too_large,
+                                 header ? "headers_too_large" : "body_too_large",
+                                 header ? "request headers exceed " + std::to_string(app_.config.header_limit) + " bytes"
+                                        : "request body exceeds " + std::to_string(app_.config.body_limit) + " bytes"));
+    }
+    if (ec) return close();
+    Request req = parser_->release();
+    const std::string target(req.target());
+    const auto q = target.find('?');
+    const std::string raw_path = target.substr(0, q);
+    const auto query = parse_query(q == std::string::npos ? "" : std::string_view(target).substr(q + 1));
+    const auto path = percent_decode(raw_path);
+    if (!path || path->empty() || path->front() != '/')
+      return send(error_response(req, bhttp::status::bad_request, "bad_request", "malformed request target"));
+
+    static const std::regex ws_route(R"(/ws/jobs/(\d+))");
+    std::smatch m;
+    if (websocket::is_upgrade(req)) {
+      if (!std::regex_match(*path, m, ws_route))
+        return send(error_response(req, bhttp::status::not_found, "not_found", "no stream " + *path));
+      const auto id = parse_id(m[1].str());
+      if (!authorised(app_, req, query.count("token") ? query.at("token") : ""))
+        return send(error_response(req, bhttp::status::unauthorized, "unauthorized", "this server needs a token"));
+      if (!id || !app_.supervisor->job(*id))
+        return send(error_response(req, bhttp::status::not_found, "not_found", "no job " + m[1].str()));
+      if (app_.viewer_count(*id) >= app_.config.max_viewers_per_job)
+        return send(error_response(req, bhttp::status::too_many_requests, "too_many_viewers",
+                                   "job " + m[1].str() + " already has " + std::to_string(app_.config.max_viewers_per_job) + " viewers"));
+      stream_.expires_never();
+      std::make_shared<WebSocketSession>(app_, stream_.release_socket(), *id)->start(std::move(req));
+      return;
+    }
+    Response res;
+    try {
+      res = path->rfind("/api/", 0) == 0 ? handle_api(app_, req, *path, query) : handle_static(app_, req, *path);
+    } catch (const std::exception& e) {
+      res = error_response(req, bhttp::status::internal_server_error, "internal", e.what());
+    }
+    send(std::move(res));
+  }
+
+  void send(Response res) {
+    auto shared = std::make_shared<Response>(std::move(res));
+    bhttp::async_write(stream_, *shared, [self = shared_from_this(), shared](beast::error_code ec, std::size_t) {
+      if (ec || shared->need_eof()) return self->close();
+      self->read();
+    });
+  }
+
+  void close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  }
+
+  App& app_;
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
+};
+
+class Listener : public std::enable_shared_from_this<Listener> {
+ public:
+  Listener(App& app, tcp::endpoint endpoint) : app_(app), acceptor_(app.io) {
+    beast::error_code ec;
+    acceptor_.open(endpoint.protocol(), ec);
+    acceptor_.set_option(asio::socket_base::reuse_address(true), ec);
+    acceptor_.bind(endpoint, ec);
+    SEGNAV_CHECK(!ec, "cannot listen on " + endpoint.address().to_string() + ":" + std::to_string(endpoint.port()) + ": " +
+                          ec.message() + " (is another segnav serve running? pick another --port)");
+    acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+    SEGNAV_CHECK(!ec, "cannot listen: " + ec.message());
+  }
+  unsigned short port() const { return acceptor_.local_endpoint().port(); }
+  void start() { accept(); }
+
+ private:
+  void accept() {
+    acceptor_.async_accept(asio::make_strand(app_.io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+      if (!ec) std::make_shared<HttpSession>(self->app_, std::move(socket))->start();
+      self->accept();
+    });
+  }
+  App& app_;
+  tcp::acceptor acceptor_;
+};
+
+}  // namespace
+
+void serve(const ServerConfig& config) {
+  boost::system::error_code ec;
+  const auto address = asio::ip::make_address(config.host, ec);
+  SEGNAV_CHECK(!ec, "--host '" + config.host + "' is not an IP address");
+  SEGNAV_CHECK(address.is_loopback() || !config.token.empty(),
+               "binding " + config.host + " exposes the server beyond this machine: pass --token T as well");
+  SEGNAV_CHECK(std::filesystem::is_regular_file(std::filesystem::path(config.web_root) / "index.html"),
+               "--web '" + config.web_root + "' has no index.html (point it at segnav's web_static folder)");
+  std::filesystem::create_directories(std::filesystem::path(config.data_dir) / "episodes");
+
+  asio::io_context io(1);
+  App app(config, io);
+  jobs::SupervisorConfig sc;
+  sc.data_dir = std::filesystem::absolute(config.data_dir).string();
+  sc.worker_executable = std::filesystem::read_symlink("/proc/self/exe").string();
+  sc.max_running = config.max_running_jobs;
+  sc.stop_timeout_s = config.stop_timeout_s;
+  app.supervisor = std::make_unique<jobs::Supervisor>(
+      io, app.store, sc,
+      jobs::SupervisorListener{[&app](std::int64_t job, const std::string& text) { app.broadcast_text(job, text); },
+                               [&app](std::int64_t job, std::shared_ptr<const std::string> frame) {
+                                 app.broadcast_frame(job, std::move(frame));
+                               }});
+  auto listener = std::make_shared<Listener>(app, tcp::endpoint(address, config.port));
+  listener->start();
+  std::cout << "segnav serving http://" << config.host << ":" << listener->port() << "/ (data " << config.data_dir << ")"
+            << std::endl;
+
+  // Clean stop: stop the jobs gracefully (their last metrics land), then leave.
+  asio::signal_set signals(io, SIGINT, SIGTERM);
+  asio::steady_timer drain(io);
+  auto deadline = std::chrono::steady_clock::now();
+  std::function<void()> wait_for_jobs = [&] {
+    if (app.supervisor->running() == 0 ||
+        std::chrono::steady_clock::now() - deadline > std::chrono::seconds(static_cast<int>(config.stop_timeout_s) + 5)) {
+      io.stop();
+      return;
+    }
+    drain.expires_after(std::chrono::milliseconds(50));
+    drain.async_wait([&](beast::error_code) { wait_for_jobs(); });
+  };
+  signals.async_wait([&](beast::error_code, int) {
+    std::cout << "segnav stopping: " << app.supervisor->running() << " running job(s)" << std::endl;
+    deadline = std::chrono::steady_clock::now();
+    app.supervisor->stop_all();
+    wait_for_jobs();
+  });
+  io.run();
+}
+
+}  // namespace segnav::backend::http

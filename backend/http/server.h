@@ -1,0 +1,30 @@
+// The segnav HTTP/WebSocket server (Boost.Beast, one port): the dashboard's static files, the
+// REST API of docs/api.md, and /ws/jobs/{id} live streams. Shaped after Beast's advanced_server:
+// a listener accepts, an http_session reads requests and hands WebSocket upgrades to a
+// websocket_session. One io_context thread runs the network, the job supervisor and the store.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace segnav::backend::http {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";
+  unsigned short port = 8080;   // 0: any free port (printed at start-up)
+  std::string data_dir = "data";
+  std::string web_root;         // the dashboard folder (web_static/)
+  std::string token;            // required when host is not 127.0.0.1
+  int max_running_jobs = 2;
+  double stop_timeout_s = 5;
+  std::size_t body_limit = 1 << 20;      // 413 beyond
+  std::size_t header_limit = 16 << 10;   // 431 beyond
+  int max_viewers_per_job = 16;          // 429 beyond
+  std::size_t viewer_frame_queue = 8;    // frames queued per viewer before the oldest is dropped
+};
+
+// Runs until SIGINT/SIGTERM, then stops the running jobs gracefully and returns.
+// Throws segnav::Error for an unusable config (a public address without a token, a busy port).
+void serve(const ServerConfig& config);
+
+}  // namespace segnav::backend::http

@@ -1,0 +1,14 @@
+#include "backend/jobs/builtin_kinds.h"
+
+namespace segnav::backend::jobs {
+
+const JobKindRegistry& builtin_job_kinds() {
+  static const JobKindRegistry registry = [] {
+    JobKindRegistry r;
+    register_eval_job(r);  // a new kind is one more line here
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,10 @@
+// The registration functions of every shipped job kind, one per kind.
+#pragma once
+
+#include "backend/jobs/job_kind.h"
+
+namespace segnav::backend::jobs {
+
+void register_eval_job(JobKindRegistry& registry);
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,56 @@
+#include "backend/jobs/frame_composer.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "sims/render/image_io.h"
+
+namespace segnav::backend::jobs {
+
+ComposedFrame FrameComposer::encode(const std::string& stream, const cv::Mat& bgr) const {
+  ComposedFrame f{stream, bgr.cols, bgr.rows, {}};
+  cv::imencode(".jpg", bgr, f.jpeg, {cv::IMWRITE_JPEG_QUALITY, quality_});
+  return f;
+}
+
+std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
+  std::vector<ComposedFrame> out;
+  const auto& frame = env.frame();
+  cv::Mat rgb = frame.rgb.empty() ? cv::Mat(frame.height, frame.width, CV_8UC3, cv::Scalar(0, 0, 0))
+                                  : sim::render::rgb_image(frame);
+  out.push_back(encode("rgb", rgb));
+
+  cv::Mat depth8(frame.height, frame.width, CV_8UC1);
+  const float far = env.config().camera.far_m;
+  for (int i = 0; i < frame.width * frame.height; ++i)
+    depth8.data[i] = static_cast<unsigned char>(std::clamp(frame.depth[i] / far, 0.f, 1.f) * 255.f);
+  cv::Mat depth_color;
+  cv::applyColorMap(depth8, depth_color, cv::COLORMAP_TURBO);
+  out.push_back(encode("depth", depth_color));
+
+  cv::Mat overlay = rgb.clone();
+  const auto& mask = env.goal_mask();
+  for (int i = 0; i < frame.width * frame.height; ++i)
+    if (mask[i]) {
+      auto* p = overlay.data + 3 * i;
+      p[0] = static_cast<unsigned char>(p[0] / 3);
+      p[1] = static_cast<unsigned char>(p[1] / 3 + 160);
+      p[2] = static_cast<unsigned char>(p[2] / 3);
+    }
+  out.push_back(encode("goal_mask", overlay));
+
+  auto& map = maps_[&env.assets()];
+  if (!map) map = std::make_unique<sim::nav::TopDownMap>(env.assets().scene, env.assets().path_finder->grid());
+  sim::nav::MapOverlay o;
+  const auto& episode = env.episode();
+  o.start = episode.start_position;
+  for (const auto& g : episode.goals) o.goals.push_back(g.position);
+  o.path_taken = env.path_taken();
+  o.agent_position = env.pose().position;
+  o.agent_yaw = env.pose().yaw;
+  map->draw_into(o, scratch_);
+  out.push_back(encode("map", scratch_));
+  return out;
+}
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,102 @@
+#include "backend/jobs/job_context.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "backend/jobs/job_kind.h"
+#include "backend/store/store.h"
+#include "sims/core/check.h"
+
+namespace segnav::backend::jobs {
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+void on_stop_signal(int) { g_stop = 1; }
+
+}  // namespace
+
+JobContext::JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, int event_fd)
+    : job_id_(job_id), config_(std::move(config)), data_dir_(std::move(data_dir)), event_fd_(event_fd) {}
+
+std::string JobContext::job_dir() const {
+  const auto dir = std::filesystem::path(data_dir_) / "jobs" / std::to_string(job_id_);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+bool JobContext::stop_requested() const { return g_stop != 0; }
+
+void JobContext::request_stop() { g_stop = 1; }
+
+void JobContext::send(EventType type, const std::string& payload) {
+  if (event_fd_ < 0 || channel_broken_) return;
+  const std::string bytes = encode_event(type, payload);
+  std::size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(event_fd_, bytes.data() + written, bytes.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      // The server is gone: keep running (the job's files still land), stop sending.
+      channel_broken_ = true;
+      return;
+    }
+    written += static_cast<std::size_t>(n);
+  }
+}
+
+void JobContext::metric(const std::string& kind, std::int64_t step, const nlohmann::json& values) {
+  send(EventType::kMetric, nlohmann::json{{"kind", kind}, {"step", step}, {"time", store::now_seconds()}, {"values", values}}.dump());
+}
+
+void JobContext::frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg) {
+  header["stream"] = stream;
+  header["t"] = store::now_seconds();
+  const std::string text = header.dump();
+  SEGNAV_ASSERT(text.size() < 256);
+  std::string payload;
+  payload.reserve(1 + text.size() + jpeg.size());
+  payload.push_back(static_cast<char>(text.size()));
+  payload += text;
+  payload.append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  send(EventType::kFrame, payload);
+}
+
+void JobContext::log(const std::string& line) {
+  std::cerr << line << std::endl;
+  send(EventType::kLog, line);
+}
+
+int run_worker(std::int64_t job_id, const std::string& data_dir) {
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+  const char* fd_text = std::getenv("SEGNAV_EVENT_FD");
+  const int event_fd = fd_text ? std::atoi(fd_text) : -1;
+
+  std::optional<store::Job> job;
+  {
+    store::Store db((std::filesystem::path(data_dir) / "segnav.db").string(), true);
+    job = db.job(job_id);
+  }
+  SEGNAV_CHECK(job.has_value(), "job " + std::to_string(job_id) + " is not in " + data_dir + "/segnav.db");
+  const JobKind* kind = builtin_job_kinds().find(job->kind);
+  SEGNAV_CHECK(kind != nullptr, "job " + std::to_string(job_id) + ": unknown kind '" + job->kind + "'");
+  JobContext context(job_id, validate_config(*kind, job->config), data_dir, event_fd);
+  context.log("job " + std::to_string(job_id) + " (" + job->kind + ") started, pid " + std::to_string(::getpid()));
+  try {
+    const int status = kind->run(context);
+    context.log(context.stop_requested() ? "stopped on request" : "finished");
+    return status;
+  } catch (const std::exception& e) {
+    context.log(std::string("error: ") + e.what());
+    return 1;
+  }
+}
+
+}  // namespace segnav::backend::jobs

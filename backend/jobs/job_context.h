@@ -1,0 +1,47 @@
+// What a job sees inside its worker process: its id, validated config and data folder, a stop
+// flag set by SIGTERM, and the event channel to the server (metrics, frames, log lines).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "backend/jobs/events.h"
+
+namespace segnav::backend::jobs {
+
+class JobContext {
+ public:
+  // event_fd < 0: events are dropped (a job run by hand, outside a server).
+  JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, int event_fd);
+
+  std::int64_t job_id() const { return job_id_; }
+  const nlohmann::json& config() const { return config_; }
+  const std::string& data_dir() const { return data_dir_; }
+  std::string job_dir() const;  // DATA/jobs/<id>, created on demand
+
+  bool stop_requested() const;
+  static void request_stop();  // async-signal-safe; installed for SIGTERM/SIGINT by the worker
+
+  void metric(const std::string& kind, std::int64_t step, const nlohmann::json& values);
+  // `header` gets "stream" and "t" (now) added; `jpeg` is the encoded image.
+  void frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg);
+  void log(const std::string& line);  // to the job log (stderr) and live to viewers
+
+ private:
+  void send(EventType type, const std::string& payload);
+
+  std::int64_t job_id_;
+  nlohmann::json config_;
+  std::string data_dir_;
+  int event_fd_;
+  bool channel_broken_ = false;
+};
+
+// The worker process: reads job `job_id` from DATA/segnav.db, runs its kind with the event channel
+// on the fd named by SEGNAV_EVENT_FD, and returns the exit status.
+int run_worker(std::int64_t job_id, const std::string& data_dir);
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,74 @@
+#include "backend/jobs/job_kind.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace segnav::backend::jobs {
+
+nlohmann::json FieldSpec::to_json() const {
+  nlohmann::json j = {{"name", name}, {"type", type}, {"default", default_value}, {"description", description}};
+  if (min) j["min"] = *min;
+  if (max) j["max"] = *max;
+  if (!choices.empty()) j["choices"] = choices;
+  return j;
+}
+
+nlohmann::json JobKind::to_json() const {
+  nlohmann::json f = nlohmann::json::array();
+  for (const auto& field : fields) f.push_back(field.to_json());
+  return {{"name", name}, {"description", description}, {"fields", f}};
+}
+
+nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config) {
+  if (!config.is_object()) throw ConfigError("config", "config must be a JSON object");
+  for (const auto& [key, value] : config.items()) {
+    const bool known = std::any_of(kind.fields.begin(), kind.fields.end(), [&](const auto& f) { return f.name == key; });
+    if (!known) throw ConfigError("config." + key, "unknown config key '" + key + "' for job kind " + kind.name);
+  }
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& f : kind.fields) {
+    const std::string where = "config." + f.name;
+    if (!config.contains(f.name)) {
+      out[f.name] = f.default_value;
+      continue;
+    }
+    const auto& v = config[f.name];
+    auto range = [&](double x) {
+      if ((f.min && x < *f.min) || (f.max && x > *f.max) || !std::isfinite(x))
+        throw ConfigError(where, where + " must be in [" + (f.min ? nlohmann::json(*f.min).dump() : "-inf") + ", " +
+                                     (f.max ? nlohmann::json(*f.max).dump() : "inf") + "], got " + v.dump());
+    };
+    if (f.type == "integer") {
+      if (!v.is_number_integer()) throw ConfigError(where, where + " must be an integer, got " + v.dump());
+      range(v.get<double>());
+    } else if (f.type == "number") {
+      if (!v.is_number()) throw ConfigError(where, where + " must be a number, got " + v.dump());
+      range(v.get<double>());
+    } else if (f.type == "boolean") {
+      if (!v.is_boolean()) throw ConfigError(where, where + " must be true or false, got " + v.dump());
+    } else if (f.type == "string") {
+      if (!v.is_string()) throw ConfigError(where, where + " must be a string, got " + v.dump());
+    } else if (f.type == "enum") {
+      if (!v.is_string() || std::find(f.choices.begin(), f.choices.end(), v.get<std::string>()) == f.choices.end()) {
+        std::string list;
+        for (const auto& c : f.choices) list += (list.empty() ? "" : ", ") + c;
+        throw ConfigError(where, where + " must be one of " + list + ", got " + v.dump());
+      }
+    }
+    out[f.name] = v;
+  }
+  return out;
+}
+
+void JobKindRegistry::add(JobKind kind) {
+  SEGNAV_ASSERT(find(kind.name) == nullptr);
+  kinds_.push_back(std::move(kind));
+}
+
+const JobKind* JobKindRegistry::find(const std::string& name) const {
+  for (const auto& k : kinds_)
+    if (k.name == name) return &k;
+  return nullptr;
+}
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,61 @@
+// Job kinds: what the server can run. A kind is its name, a config schema (the dashboard builds
+// its launch form from it; the server validates every request against it) and the function the
+// worker process runs. Adding a kind is one registration in builtin_kinds.cpp.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sims/core/check.h"
+
+namespace segnav::backend::jobs {
+
+class JobContext;
+
+struct FieldSpec {
+  std::string name;
+  std::string type;  // integer | number | string | boolean | enum
+  nlohmann::json default_value;
+  std::string description;
+  std::optional<double> min, max;
+  std::vector<std::string> choices;  // enum only
+  nlohmann::json to_json() const;
+};
+
+struct JobKind {
+  std::string name;
+  std::string description;
+  std::vector<FieldSpec> fields;
+  // Runs in the worker process; returns the process exit status (0 = succeeded). Throwing
+  // segnav::Error fails the job with that message.
+  std::function<int(JobContext&)> run;
+  nlohmann::json to_json() const;
+};
+
+// A config that does not fit the schema; `field` is "config.<name>".
+class ConfigError : public Error {
+ public:
+  ConfigError(std::string field, const std::string& message) : Error(message), field(std::move(field)) {}
+  std::string field;
+};
+
+// Fills defaults and checks types and ranges; unknown keys are errors.
+nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config);
+
+class JobKindRegistry {
+ public:
+  void add(JobKind kind);
+  const JobKind* find(const std::string& name) const;
+  const std::vector<JobKind>& all() const { return kinds_; }
+
+ private:
+  std::vector<JobKind> kinds_;
+};
+
+// Every kind segnav ships (eval now; the training kinds register here as they land).
+const JobKindRegistry& builtin_job_kinds();
+
+}  // namespace segnav::backend::jobs

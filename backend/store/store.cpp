@@ -1,0 +1,270 @@
+#include "backend/store/store.h"
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+
+#include "sims/core/check.h"
+
+namespace segnav::backend::store {
+namespace {
+
+// A prepared statement that finalises itself.
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) : db_(db) {
+    SEGNAV_CHECK(sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) == SQLITE_OK,
+                 std::string("store: cannot prepare '") + sql + "': " + sqlite3_errmsg(db));
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement& bind(int i, std::int64_t v) { sqlite3_bind_int64(stmt_, i, v); return *this; }
+  Statement& bind(int i, double v) { sqlite3_bind_double(stmt_, i, v); return *this; }
+  Statement& bind(int i, const std::string& v) {
+    sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Statement& bind_null(int i) { sqlite3_bind_null(stmt_, i); return *this; }
+  bool step() {
+    const int rc = sqlite3_step(stmt_);
+    SEGNAV_CHECK(rc == SQLITE_ROW || rc == SQLITE_DONE, std::string("store: ") + sqlite3_errmsg(db_));
+    return rc == SQLITE_ROW;
+  }
+  void reset() { sqlite3_reset(stmt_); sqlite3_clear_bindings(stmt_); }
+  std::int64_t integer(int c) const { return sqlite3_column_int64(stmt_, c); }
+  double real(int c) const { return sqlite3_column_double(stmt_, c); }
+  bool null(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+  std::string text(int c) const {
+    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, c));
+    return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, c))) : std::string();
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+nlohmann::json parse_or_empty(const std::string& text) {
+  if (text.empty()) return nlohmann::json::object();
+  return nlohmann::json::parse(text, nullptr, false);
+}
+
+std::string iso_time(double seconds) {
+  if (seconds <= 0) return "";
+  const std::time_t t = static_cast<std::time_t>(seconds);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buffer;
+}
+
+nlohmann::json time_or_null(double seconds) {
+  return seconds > 0 ? nlohmann::json(iso_time(seconds)) : nlohmann::json(nullptr);
+}
+
+constexpr const char* kJobColumns =
+    "id, kind, config, state, created_at, started_at, finished_at, exit_status, error, summary";
+
+Job read_job(const Statement& s) {
+  Job j;
+  j.id = s.integer(0);
+  j.kind = s.text(1);
+  j.config = parse_or_empty(s.text(2));
+  const std::string state = s.text(3);
+  for (auto candidate : {JobState::kQueued, JobState::kRunning, JobState::kSucceeded, JobState::kFailed, JobState::kStopped})
+    if (state == job_state_name(candidate)) j.state = candidate;
+  j.created_at = s.real(4);
+  j.started_at = s.real(5);
+  j.finished_at = s.real(6);
+  if (!s.null(7)) j.exit_status = static_cast<int>(s.integer(7));
+  j.error = s.text(8);
+  j.summary = parse_or_empty(s.text(9));
+  return j;
+}
+
+}  // namespace
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+const char* job_state_name(JobState state) {
+  switch (state) {
+    case JobState::kQueued: return "queued";
+    case JobState::kRunning: return "running";
+    case JobState::kSucceeded: return "succeeded";
+    case JobState::kFailed: return "failed";
+    case JobState::kStopped: return "stopped";
+  }
+  return "unknown";
+}
+
+bool is_finished(JobState state) {
+  return state == JobState::kSucceeded || state == JobState::kFailed || state == JobState::kStopped;
+}
+
+nlohmann::json Job::to_json() const {
+  return {{"id", id},
+          {"kind", kind},
+          {"config", config},
+          {"state", job_state_name(state)},
+          {"created_at", time_or_null(created_at)},
+          {"started_at", time_or_null(started_at)},
+          {"finished_at", time_or_null(finished_at)},
+          {"exit_status", exit_status ? nlohmann::json(*exit_status) : nlohmann::json(nullptr)},
+          {"error", error.empty() ? nlohmann::json(nullptr) : nlohmann::json(error)},
+          {"summary", summary}};
+}
+
+nlohmann::json Metric::to_json() const {
+  return {{"seq", seq}, {"kind", kind}, {"step", step}, {"time", time}, {"values", values}};
+}
+
+nlohmann::json Checkpoint::to_json() const {
+  return {{"id", id},     {"job_id", job_id},   {"kind", kind},
+          {"path", path}, {"step", step},       {"metrics", metrics},
+          {"created_at", time_or_null(created_at)}};
+}
+
+Store::Store(const std::string& path, bool read_only) : path_(path) {
+  const int flags = read_only ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  if (sqlite3_open_v2(path.c_str(), &db_, flags | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
+    const std::string message = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw Error(path + ": cannot open the job database: " + message);
+  }
+  sqlite3_busy_timeout(db_, 5000);
+  if (read_only) return;
+  exec("PRAGMA journal_mode=WAL");
+  exec("PRAGMA synchronous=NORMAL");  // WAL + NORMAL: durable across process kills
+  exec("PRAGMA foreign_keys=ON");
+  exec(R"sql(
+    CREATE TABLE IF NOT EXISTS jobs (
+      id INTEGER PRIMARY KEY AUTOINCREMENT, kind TEXT NOT NULL, config TEXT NOT NULL,
+      state TEXT NOT NULL, created_at REAL NOT NULL, started_at REAL NOT NULL DEFAULT 0,
+      finished_at REAL NOT NULL DEFAULT 0, exit_status INTEGER, error TEXT NOT NULL DEFAULT '',
+      summary TEXT NOT NULL DEFAULT '{}');
+    CREATE TABLE IF NOT EXISTS metrics (
+      seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+      kind TEXT NOT NULL, step INTEGER NOT NULL, time REAL NOT NULL, "values" TEXT NOT NULL);
+    CREATE INDEX IF NOT EXISTS metrics_by_job ON metrics(job_id, seq);
+    CREATE TABLE IF NOT EXISTS checkpoints (
+      id INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER, kind TEXT NOT NULL, path TEXT NOT NULL,
+      step INTEGER NOT NULL, metrics TEXT NOT NULL, created_at REAL NOT NULL);
+  )sql");
+}
+
+Store::~Store() {
+  if (db_) sqlite3_close(db_);
+}
+
+void Store::exec(const char* sql) const {
+  char* message = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+    const std::string text = message ? message : "unknown error";
+    sqlite3_free(message);
+    throw Error(path_ + ": " + text);
+  }
+}
+
+Job Store::create_job(const std::string& kind, const nlohmann::json& config) {
+  Statement s(db_, "INSERT INTO jobs (kind, config, state, created_at) VALUES (?, ?, 'queued', ?)");
+  s.bind(1, kind).bind(2, config.dump()).bind(3, now_seconds()).step();
+  return *job(sqlite3_last_insert_rowid(db_));
+}
+
+std::optional<Job> Store::job(std::int64_t id) const {
+  Statement s(db_, (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?").c_str());
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_job(s);
+}
+
+std::vector<Job> Store::jobs() const {
+  Statement s(db_, (std::string("SELECT ") + kJobColumns + " FROM jobs ORDER BY id DESC").c_str());
+  std::vector<Job> out;
+  while (s.step()) out.push_back(read_job(s));
+  return out;
+}
+
+void Store::update_job(const Job& j) {
+  Statement s(db_,
+              "UPDATE jobs SET state = ?, started_at = ?, finished_at = ?, exit_status = ?, error = ?, "
+              "summary = ? WHERE id = ?");
+  s.bind(1, std::string(job_state_name(j.state))).bind(2, j.started_at).bind(3, j.finished_at);
+  if (j.exit_status) s.bind(4, static_cast<std::int64_t>(*j.exit_status));
+  else s.bind_null(4);
+  s.bind(5, j.error).bind(6, j.summary.dump()).bind(7, j.id).step();
+}
+
+void Store::delete_job(std::int64_t id) {
+  Statement(db_, "DELETE FROM metrics WHERE job_id = ?").bind(1, id).step();
+  Statement(db_, "DELETE FROM jobs WHERE id = ?").bind(1, id).step();
+}
+
+int Store::fail_interrupted_jobs() {
+  Statement s(db_,
+              "UPDATE jobs SET state = 'failed', finished_at = ?, error = 'the server stopped while the job "
+              "was running' WHERE state = 'running'");
+  s.bind(1, now_seconds()).step();
+  return sqlite3_changes(db_);
+}
+
+std::int64_t Store::add_metric(std::int64_t job_id, const std::string& kind, std::int64_t step, double time,
+                               const nlohmann::json& values) {
+  std::vector<Metric> one{{0, job_id, kind, step, time, values}};
+  add_metrics(one);
+  return one[0].seq;
+}
+
+void Store::add_metrics(std::vector<Metric>& metrics) {
+  if (metrics.empty()) return;
+  exec("BEGIN");
+  try {
+    Statement s(db_, "INSERT INTO metrics (job_id, kind, step, time, \"values\") VALUES (?, ?, ?, ?, ?)");
+    for (auto& m : metrics) {
+      s.bind(1, m.job_id).bind(2, m.kind).bind(3, m.step).bind(4, m.time).bind(5, m.values.dump()).step();
+      m.seq = sqlite3_last_insert_rowid(db_);
+      s.reset();
+    }
+    exec("COMMIT");
+  } catch (...) {
+    exec("ROLLBACK");
+    throw;
+  }
+}
+
+std::vector<Metric> Store::metrics(std::int64_t job_id, std::int64_t since, const std::string& kind, int limit) const {
+  Statement s(db_, kind.empty()
+                       ? "SELECT seq, job_id, kind, step, time, \"values\" FROM metrics WHERE job_id = ? AND seq > ? "
+                         "ORDER BY seq LIMIT ?"
+                       : "SELECT seq, job_id, kind, step, time, \"values\" FROM metrics WHERE job_id = ? AND seq > ? "
+                         "AND kind = ? ORDER BY seq LIMIT ?");
+  s.bind(1, job_id).bind(2, since);
+  if (kind.empty()) s.bind(3, static_cast<std::int64_t>(limit));
+  else s.bind(3, kind).bind(4, static_cast<std::int64_t>(limit));
+  std::vector<Metric> out;
+  while (s.step())
+    out.push_back({s.integer(0), s.integer(1), s.text(2), s.integer(3), s.real(4), parse_or_empty(s.text(5))});
+  return out;
+}
+
+std::int64_t Store::add_checkpoint(const Checkpoint& c) {
+  Statement s(db_, "INSERT INTO checkpoints (job_id, kind, path, step, metrics, created_at) VALUES (?, ?, ?, ?, ?, ?)");
+  s.bind(1, c.job_id).bind(2, c.kind).bind(3, c.path).bind(4, c.step).bind(5, c.metrics.dump());
+  s.bind(6, c.created_at > 0 ? c.created_at : now_seconds()).step();
+  return sqlite3_last_insert_rowid(db_);
+}
+
+std::vector<Checkpoint> Store::checkpoints() const {
+  Statement s(db_, "SELECT id, job_id, kind, path, step, metrics, created_at FROM checkpoints ORDER BY id DESC");
+  std::vector<Checkpoint> out;
+  while (s.step())
+    out.push_back({s.integer(0), s.integer(1), s.text(2), s.text(3), s.integer(4), parse_or_empty(s.text(5)), s.real(6)});
+  return out;
+}
+
+}  // namespace segnav::backend::store

@@ -1,0 +1,87 @@
+// The job store: jobs, their metrics history and the checkpoint registry, in one SQLite database
+// (DATA/segnav.db, WAL). The server is its only writer; workers read their job's config.
+// Every write is committed before the call returns, so nothing acknowledged is lost when a worker
+// or the server is killed.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+struct sqlite3;
+
+namespace segnav::backend::store {
+
+enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kStopped };
+const char* job_state_name(JobState state);
+bool is_finished(JobState state);
+
+struct Job {
+  std::int64_t id = 0;
+  std::string kind;
+  nlohmann::json config = nlohmann::json::object();
+  JobState state = JobState::kQueued;
+  double created_at = 0, started_at = 0, finished_at = 0;  // unix seconds; 0 = not yet
+  std::optional<int> exit_status;
+  std::string error;
+  nlohmann::json summary = nlohmann::json::object();
+  nlohmann::json to_json() const;
+};
+
+struct Metric {
+  std::int64_t seq = 0;
+  std::int64_t job_id = 0;
+  std::string kind;  // step | episode | summary | train
+  std::int64_t step = 0;
+  double time = 0;
+  nlohmann::json values;
+  nlohmann::json to_json() const;
+};
+
+struct Checkpoint {
+  std::int64_t id = 0, job_id = 0;
+  std::string kind, path;
+  std::int64_t step = 0;
+  nlohmann::json metrics;
+  double created_at = 0;
+  nlohmann::json to_json() const;
+};
+
+class Store {
+ public:
+  // Opens (creating if needed) DATA/segnav.db. Throws segnav::Error naming the file.
+  explicit Store(const std::string& path, bool read_only = false);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  Job create_job(const std::string& kind, const nlohmann::json& config);
+  std::optional<Job> job(std::int64_t id) const;
+  std::vector<Job> jobs() const;  // newest first
+  void update_job(const Job& job);  // state, timestamps, exit status, error, summary
+  void delete_job(std::int64_t id);  // with its metrics
+  // Jobs left queued or running by a server that died: running ones become failed
+  // ("server stopped while running"); queued ones stay queued. Returns how many were failed.
+  int fail_interrupted_jobs();
+
+  std::int64_t add_metric(std::int64_t job_id, const std::string& kind, std::int64_t step, double time,
+                          const nlohmann::json& values);
+  // Several metrics in one transaction (what a burst of worker events becomes).
+  void add_metrics(std::vector<Metric>& metrics);  // fills seq
+  std::vector<Metric> metrics(std::int64_t job_id, std::int64_t since = 0, const std::string& kind = "",
+                              int limit = 10000) const;
+
+  std::int64_t add_checkpoint(const Checkpoint& checkpoint);
+  std::vector<Checkpoint> checkpoints() const;
+
+ private:
+  void exec(const char* sql) const;
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+double now_seconds();
+
+}  // namespace segnav::backend::store

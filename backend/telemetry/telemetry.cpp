@@ -1,0 +1,238 @@
+// The publishing side of DDS telemetry (see telemetry.h).
+#include "backend/telemetry/telemetry.h"
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <chrono>
+#include <map>
+#include <mutex>
+
+#include "EpisodePubSubTypes.h"
+#include "ImagePubSubTypes.h"
+#include "PoseStampedPubSubTypes.h"
+#include "StatusPubSubTypes.h"
+#include "TrainPubSubTypes.h"
+#include "backend/telemetry/telemetry_topics.h"
+
+namespace segnav::backend::telemetry {
+
+namespace dds = eprosima::fastdds::dds;
+
+namespace {
+
+// ROS time: wall clock (std_msgs/Header stamps are system time in ROS 2).
+void stamp(std_msgs::msg::dds_::Header_& header, const char* frame_id) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count();
+  header.stamp().sec(static_cast<int32_t>(ns / 1000000000));
+  header.stamp().nanosec(static_cast<uint32_t>(ns % 1000000000));
+  header.frame_id(frame_id);
+}
+
+dds::TypeSupport type_for_stream(const std::string& stream) {
+  if (stream == kStatusStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Status_PubSubType());
+  if (stream == kEpisodeStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Episode_PubSubType());
+  if (stream == kTrainStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Train_PubSubType());
+  if (stream == kPoseStream) return dds::TypeSupport(new geometry_msgs::msg::dds_::PoseStamped_PubSubType());
+  return dds::TypeSupport(new sensor_msgs::msg::dds_::Image_PubSubType());
+}
+
+}  // namespace
+
+struct Telemetry::Impl {
+  TelemetryConfig config;
+  std::string error;
+  dds::DomainParticipant* participant = nullptr;
+  std::map<std::string, dds::DataWriter*> writers;  // by stream; complete only when ok
+  std::mutex image_mutex;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_image;  // by stream
+
+  void create() {
+    if (config.job.empty() || config.job.find('/') != std::string::npos) {
+      error = "telemetry: job id '" + config.job + "' is empty or has a '/'; use a plain id";
+      return;
+    }
+    if (config.domain < 0 || config.domain > 232) {
+      error = "telemetry: domain " + std::to_string(config.domain) + " is outside 0..232";
+      return;
+    }
+    auto* factory = dds::DomainParticipantFactory::get_instance();
+    participant = factory->create_participant(
+        config.domain, detail::participant_qos("segnav/" + config.job, config.localhost_only));
+    if (!participant) {
+      error = "telemetry: could not create a DDS participant on domain " + std::to_string(config.domain) +
+              " (see the Fast DDS log above)";
+      return;
+    }
+    dds::Publisher* publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    for (const std::string& stream : detail::all_streams()) {
+      if (stream.rfind("image/", 0) == 0 && config.image_rate_hz <= 0) continue;
+      dds::TypeSupport type = type_for_stream(stream);
+      type.register_type(participant);  // registering the same type twice is fine
+      dds::Topic* topic = participant->create_topic(detail::topic_name(config.job, stream), type.get_type_name(),
+                                                    dds::TOPIC_QOS_DEFAULT);
+      dds::DataWriter* writer =
+          (publisher && topic) ? publisher->create_datawriter(topic, detail::writer_qos(stream)) : nullptr;
+      if (!writer) {
+        error = "telemetry: could not create the DDS writer for " + detail::topic_name(config.job, stream);
+        destroy();
+        return;
+      }
+      writers[stream] = writer;
+    }
+  }
+
+  void destroy() {
+    if (!participant) return;
+    writers.clear();
+    participant->delete_contained_entities();
+    dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+    participant = nullptr;
+  }
+
+  dds::DataWriter* writer(const std::string& stream) const {
+    auto it = writers.find(stream);
+    return it == writers.end() ? nullptr : it->second;
+  }
+};
+
+Telemetry::Telemetry(const TelemetryConfig& config) : impl_(std::make_unique<Impl>()) {
+  impl_->config = config;
+  if (!config.enabled) return;
+  try {
+    impl_->create();
+  } catch (const std::exception& e) {
+    impl_->error = std::string("telemetry: ") + e.what();
+    impl_->destroy();
+  }
+}
+
+Telemetry::~Telemetry() {
+  try {
+    for (const auto& [stream, writer] : impl_->writers)
+      if (detail::is_history_stream(stream)) writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
+    impl_->destroy();
+  } catch (...) {
+  }
+}
+
+bool Telemetry::ok() const { return impl_->participant != nullptr; }
+const std::string& Telemetry::error() const { return impl_->error; }
+
+void Telemetry::status(const std::string& state, const std::string& message) {
+  dds::DataWriter* w = impl_->writer(kStatusStream);
+  if (!w) return;
+  try {
+    segnav_msgs::msg::dds_::Status_ msg;
+    stamp(msg.header(), "");
+    msg.state(state);
+    msg.message(message);
+    w->write(&msg);
+  } catch (...) {
+  }
+}
+
+void Telemetry::episode(const EpisodeSample& s) {
+  dds::DataWriter* w = impl_->writer(kEpisodeStream);
+  if (!w) return;
+  try {
+    segnav_msgs::msg::dds_::Episode_ msg;
+    stamp(msg.header(), "");
+    msg.episode_id(s.episode_id);
+    msg.scene(s.scene);
+    msg.goal_category(s.goal_category);
+    msg.success(s.success);
+    msg.spl(s.spl);
+    msg.soft_spl(s.soft_spl);
+    msg.dts(s.dts);
+    msg.steps(s.steps);
+    msg.path_length(s.path_length);
+    msg.collisions(s.collisions);
+    w->write(&msg);
+  } catch (...) {
+  }
+}
+
+void Telemetry::train(const TrainSample& s) {
+  dds::DataWriter* w = impl_->writer(kTrainStream);
+  if (!w) return;
+  try {
+    segnav_msgs::msg::dds_::Train_ msg;
+    stamp(msg.header(), "");
+    msg.step(s.step);
+    msg.policy_loss(s.policy_loss);
+    msg.value_loss(s.value_loss);
+    msg.entropy(s.entropy);
+    msg.total_loss(s.total_loss);
+    msg.learning_rate(s.learning_rate);
+    msg.steps_per_second(s.steps_per_second);
+    w->write(&msg);
+  } catch (...) {
+  }
+}
+
+void Telemetry::pose(double x, double y, double z, double qx, double qy, double qz, double qw) {
+  dds::DataWriter* w = impl_->writer(kPoseStream);
+  if (!w) return;
+  try {
+    geometry_msgs::msg::dds_::PoseStamped_ msg;
+    stamp(msg.header(), "map");
+    msg.pose().position().x(x);
+    msg.pose().position().y(y);
+    msg.pose().position().z(z);
+    msg.pose().orientation().x(qx);
+    msg.pose().orientation().y(qy);
+    msg.pose().orientation().z(qz);
+    msg.pose().orientation().w(qw);
+    w->write(&msg);
+  } catch (...) {
+  }
+}
+
+bool Telemetry::image(const std::string& stream, int height, int width, const std::string& encoding,
+                      const uint8_t* data, size_t bytes) {
+  dds::DataWriter* w = impl_->writer("image/" + stream);
+  if (!w || height <= 0 || width <= 0 || (!data && bytes > 0)) return false;
+  const size_t channels = encoding == "rgb8" ? 3 : encoding == "mono8" ? 1 : 0;
+  if (channels == 0 || bytes != static_cast<size_t>(height) * static_cast<size_t>(width) * channels) return false;
+  {
+    // Throttle before copying anything: callers may offer every rendered frame.
+    std::lock_guard lock(impl_->image_mutex);
+    const auto now = std::chrono::steady_clock::now();
+    const auto period = std::chrono::duration<double>(1.0 / impl_->config.image_rate_hz);
+    auto [it, first] = impl_->last_image.try_emplace(stream, now);
+    if (!first) {
+      if (now - it->second < period) return false;
+      it->second = now;
+    }
+  }
+  try {
+    sensor_msgs::msg::dds_::Image_ msg;
+    stamp(msg.header(), "camera");
+    msg.height(static_cast<uint32_t>(height));
+    msg.width(static_cast<uint32_t>(width));
+    msg.encoding(encoding);
+    msg.is_bigendian(0);
+    msg.step(static_cast<uint32_t>(width * channels));
+    msg.data().assign(data, data + bytes);
+    return w->write(&msg);
+  } catch (...) {
+    return false;
+  }
+}
+
+int Telemetry::subscribers(const std::string& stream) const {
+  dds::DataWriter* w = impl_->writer(stream);
+  if (!w) return 0;
+  dds::PublicationMatchedStatus status;
+  if (w->get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) return 0;
+  return status.current_count;
+}
+
+}  // namespace segnav::backend::telemetry

@@ -1,0 +1,172 @@
+// Browser test of the dashboard (web_static/) against a running `segnav serve`.
+// Env: SEGNAV_URL (server base URL, required), SEGNAV_TEST_OUT (folder for screenshots; default
+// out/e2e), SEGNAV_TEST_EPISODES (episodes for the launched eval job; default 200, so that it is
+// still running when the test stops it), SEGNAV_TOKEN (optional, appended as ?token=).
+// Drives Debian's /usr/bin/chromium through playwright-core; no browser is downloaded.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const BASE = process.env.SEGNAV_URL;
+const OUT = process.env.SEGNAV_TEST_OUT || path.resolve('out/e2e');
+const EPISODES = Number(process.env.SEGNAV_TEST_EPISODES || 200);
+const TOKEN = process.env.SEGNAV_TOKEN || '';
+const CHROMIUM = process.env.SEGNAV_CHROMIUM || '/usr/bin/chromium';
+const FRAME_TIMEOUT = 60_000;
+
+let context;
+let page;
+let profile;
+const pageErrors = [];
+
+before(async () => {
+  assert.ok(BASE, 'SEGNAV_URL must name the server, e.g. http://127.0.0.1:8080');
+  fs.mkdirSync(OUT, { recursive: true });
+  profile = fs.mkdtempSync(path.join(os.tmpdir(), 'segnav-chromium-'));
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ['--headless=new', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport: { width: 1280, height: 800 },
+  });
+  page = context.pages()[0] || await context.newPage();
+  page.on('pageerror', (e) => pageErrors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') console.log(`[browser] ${m.text()}`); });
+});
+
+after(async () => {
+  await context?.close();
+  if (profile) fs.rmSync(profile, { recursive: true, force: true });
+});
+
+/** Summary of a canvas's pixels: how many are not fully transparent black, how many look like the
+ *  map's path colour (saturated blue/cyan), and a cheap hash to see it change. */
+function canvasStats(selector) {
+  return page.evaluate((sel) => {
+    const c = document.querySelector(sel);
+    if (!c || !c.width || !c.height) return null;
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let nonBlank = 0, bluish = 0, hash = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i] || d[i + 1] || d[i + 2]) nonBlank++;
+      if (d[i + 2] > 150 && d[i + 2] > d[i] + 60) bluish++;
+      if ((i & 63) === 0) hash = (hash * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) | 0;
+    }
+    return { nonBlank, bluish, hash, pixels: c.width * c.height };
+  }, selector);
+}
+
+async function waitFor(what, fn, timeout, { failOnJobFailure = true } = {}) {
+  const end = Date.now() + timeout;
+  let last;
+  while (Date.now() < end) {
+    if (failOnJobFailure && (await page.locator('#job-state').textContent().catch(() => '')) === 'failed') {
+      await page.screenshot({ path: path.join(OUT, 'dashboard-failure.png') }).catch(() => {});
+      const err = await page.locator('#job-error').textContent().catch(() => '');
+      const log = await page.locator('#log').textContent().catch(() => '');
+      assert.fail(`the job failed while waiting for ${what}: ${err}\n--- job log ---\n${log.slice(-3000)}`);
+    }
+    last = await fn();
+    if (last) return last;
+    await page.waitForTimeout(250);
+  }
+  await page.screenshot({ path: path.join(OUT, 'dashboard-failure.png') }).catch(() => {});
+  assert.fail(`timed out after ${timeout} ms waiting for ${what}`);
+}
+
+test('launch an eval job from the dashboard, watch it stream, stop it', { timeout: 180_000 }, async () => {
+  const url = new URL(BASE);
+  if (TOKEN) url.searchParams.set('token', TOKEN);
+  await page.goto(url.href);
+  await page.locator('#connection', { hasText: 'connected' }).waitFor({ timeout: 15_000 });
+
+  // The launch form, built from /api/job-kinds.
+  await page.click('#new-job');
+  const form = page.locator('form#launch-form');
+  await form.waitFor({ state: 'visible' });
+  await page.locator('#launch-kind option[value="eval"]').waitFor({ state: 'attached' });
+  await page.selectOption('#launch-kind', 'eval');
+  await form.locator('#launch-fields .field').first().waitFor({ state: 'attached' });
+
+  // An out-of-range value is reported next to its field, and nothing is launched.
+  const bounded = form.locator('#launch-fields .field-integer input[max]').first();
+  if (await bounded.count()) {
+    const name = await bounded.getAttribute('name');
+    const before = await bounded.inputValue();
+    await bounded.fill(String(Number(await bounded.getAttribute('max')) + 1));
+    await form.locator('button[type=submit]').click();
+    await form.locator(`.field[data-field="${name}"] .field-error`).filter({ hasText: /\S/ }).waitFor({ timeout: 5_000 });
+    assert.ok(await form.isVisible(), 'the form stays open on a field error');
+    await bounded.fill(before);
+  }
+  // Enough episodes that the job is still running when the test stops it.
+  const episodes = form.locator('[name="episodes"]');
+  if (await episodes.count()) {
+    const max = await episodes.getAttribute('max');
+    await episodes.fill(String(max != null ? Math.min(EPISODES, Number(max)) : EPISODES));
+  }
+  await form.locator('button[type=submit]').click();
+  await form.waitFor({ state: 'hidden', timeout: 15_000 });
+
+  // The job page of the new job.
+  await page.waitForFunction(() => /^#\/jobs\/\d+$/.test(location.hash), null, { timeout: 10_000 });
+  const jobId = Number((await page.evaluate(() => location.hash)).split('/').pop());
+  assert.ok(jobId > 0, 'opened the new job');
+  await page.locator('#job-title', { hasText: `#${jobId}` }).waitFor();
+  await page.locator(`.job-item[data-job-id="${jobId}"]`).waitFor();
+
+  // A real RGB frame drawn into its canvas.
+  const rgb = await waitFor('a non-blank RGB frame', async () => {
+    const s = await canvasStats('canvas[data-stream=rgb]');
+    return s && s.nonBlank > s.pixels * 0.1 ? s : null;
+  }, FRAME_TIMEOUT);
+  console.log(`rgb: ${rgb.nonBlank}/${rgb.pixels} pixels drawn`);
+
+  // The trajectory map: drawn, and changing as the agent moves (or showing path-coloured pixels).
+  const map1 = await waitFor('a non-blank map frame', async () => {
+    const s = await canvasStats('canvas[data-stream=map]');
+    return s && s.nonBlank > s.pixels * 0.1 ? s : null;
+  }, FRAME_TIMEOUT);
+  const map2 = await waitFor('the map to change (the path growing)', async () => {
+    const s = await canvasStats('canvas[data-stream=map]');
+    return s && s.hash !== map1.hash ? s : null;
+  }, FRAME_TIMEOUT).catch((e) => {
+    if (map1.bluish > 0) return map1; // no change seen, but a path is drawn
+    throw e;
+  });
+  console.log(`map: ${map2.nonBlank}/${map2.pixels} drawn, ${map2.bluish} path-coloured`);
+
+  await page.screenshot({ path: path.join(OUT, 'dashboard-running.png') });
+
+  // Stop it (it may have finished on its own on a fast machine).
+  const stop = page.locator('#stop-job');
+  if (await stop.isVisible()) {
+    await stop.click();
+  } else {
+    console.log('job finished before Stop could be clicked');
+  }
+  await page.locator('#job-state', { hasText: /^(stopped|succeeded)$/ }).waitFor({ timeout: 60_000 });
+  const state = await page.locator('#job-state').textContent();
+  console.log(`job #${jobId} ended ${state}`);
+  await page.locator('#delete-job').waitFor({ state: 'visible' });
+  assert.equal(await stop.isVisible(), false, 'Stop is hidden once the job has ended');
+  const listed = await page.locator(`.job-item[data-job-id="${jobId}"]`).getAttribute('data-state');
+  await page.locator(`.job-item[data-job-id="${jobId}"][data-state="${state}"]`).waitFor({ timeout: 10_000 })
+    .catch(() => assert.fail(`jobs list shows ${listed}, job page ${state}`));
+
+  // Open the log so that the screenshot shows it too.
+  await page.locator('#log-panel > summary').click();
+  await page.evaluate(() => document.querySelector('main').scrollTo(0, 0));
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: path.join(OUT, 'dashboard.png') });
+  // The page scrolls inside <main>; a tall viewport shows all of it at once.
+  await page.setViewportSize({ width: 1280, height: 1900 });
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: path.join(OUT, 'dashboard-tall.png') });
+
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

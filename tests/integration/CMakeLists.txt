@@ -1,0 +1,16 @@
+# Integration tests: real processes talking to each other (DDS, server, multi-process).
+# Adding a GoogleTest one is one line: segnav_add_integration_test(<name> <source> <library>).
+function(segnav_add_integration_test name source library)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${library} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${name} PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
+endfunction()
+
+# DDS telemetry: the test drives segnav_telemetry_tool (segnav's telemetry commands alone) as
+# publisher and subscriber processes.
+add_executable(segnav_telemetry_tool telemetry_tool_main.cpp ${PROJECT_SOURCE_DIR}/backend/cli/telemetry_commands.cpp)
+target_link_libraries(segnav_telemetry_tool PRIVATE segnav_telemetry CLI11::CLI11)
+segnav_add_integration_test(telemetry_test telemetry_test.cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(telemetry_test PRIVATE SEGNAV_TELEMETRY_TOOL="$<TARGET_FILE:segnav_telemetry_tool>")
+add_dependencies(telemetry_test segnav_telemetry_tool)

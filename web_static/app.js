@@ -1,0 +1,739 @@
+// segnav dashboard: the jobs list (polled), the launch form, and one job page at a time with its live
+// stream, charts, episode table and log. Talks only to the API of docs/api.md.
+import { api, ApiError, NetworkError, isFinished } from './api.js';
+import { JobStream, FrameView } from './stream.js';
+import { LineChart, fmtNum } from './charts.js';
+import { LaunchForm } from './form.js';
+
+const POLL_MS = 2000;
+const POLL_MAX_MS = 15000;
+const MAX_TABLE_ROWS = 1000;
+const MAX_LOG_LINES = 5000;
+const STREAMS = ['rgb', 'depth', 'goal_mask', 'map', 'predicted_mask', 'baseline_mask'];
+
+const $ = (sel, root = document) => root.querySelector(sel);
+const COLORS = { sr: '#3fb950', spl: '#58a6ff', softspl: '#d2a8ff', sps: '#f0883e' };
+const TRAIN_COLORS = ['#f0883e', '#58a6ff', '#d2a8ff', '#3fb950', '#ff7b72', '#e3b341', '#79c0ff', '#a5d6ff'];
+const STATE_ICON = { queued: '◌', running: '●', succeeded: '✓', failed: '✗', stopped: '■' };
+
+const fmt3 = (v) => (v == null || Number.isNaN(v) ? '—' : Number(v).toFixed(3));
+const fmtPct = (v) => (v == null || Number.isNaN(v) ? '—' : `${(100 * v).toFixed(1)}%`);
+
+function parseTime(s) {
+  if (!s) return null;
+  const t = Date.parse(s);
+  return Number.isNaN(t) ? null : t;
+}
+function fmtDuration(ms) {
+  if (ms == null || ms < 0) return '';
+  const s = Math.round(ms / 1000);
+  if (s < 60) return `${s}s`;
+  if (s < 3600) return `${Math.floor(s / 60)}m ${String(s % 60).padStart(2, '0')}s`;
+  return `${Math.floor(s / 3600)}h ${String(Math.floor(s / 60) % 60).padStart(2, '0')}m`;
+}
+function fmtAgo(t) {
+  if (t == null) return '';
+  const s = Math.max(0, Math.round((Date.now() - t) / 1000));
+  if (s < 60) return `${s}s ago`;
+  if (s < 3600) return `${Math.floor(s / 60)}m ago`;
+  if (s < 86400) return `${Math.floor(s / 3600)}h ago`;
+  return new Date(t).toLocaleDateString();
+}
+/** The config keys worth a glance, in this order, for the list and the job header. */
+function configGist(job) {
+  const c = job.config || {};
+  const parts = [];
+  for (const k of ['agent', 'algo', 'policy', 'task', 'scenes', 'split']) if (c[k] != null && c[k] !== '') parts.push(String(c[k]));
+  return parts.join(' · ');
+}
+
+// ---------------------------------------------------------------- connection indicator
+
+const conn = {
+  apiOk: null,
+  ws: 'none', // none | open | reconnecting | closed
+  render() {
+    const node = $('#connection');
+    let state;
+    if (this.apiOk === null) state = 'connecting';
+    else if (!this.apiOk || this.ws === 'reconnecting') state = 'reconnecting';
+    else state = 'connected';
+    node.dataset.state = state;
+    node.textContent = state === 'connected' ? '● connected' : state === 'reconnecting' ? 'reconnecting…' : 'connecting…';
+    node.title = state === 'connected' ? 'API reachable' + (this.ws === 'open' ? ', live stream open' : '')
+      : 'the server cannot be reached; retrying with backoff';
+  },
+};
+
+// ---------------------------------------------------------------- jobs list
+
+const list = {
+  jobs: [],
+  items: new Map(),
+  render(jobs) {
+    this.jobs = jobs;
+    const ul = $('#job-list');
+    $('#job-list-empty').hidden = jobs.length > 0;
+    const keep = new Set();
+    let prev = null;
+    for (const job of jobs) {
+      keep.add(job.id);
+      let li = this.items.get(job.id);
+      if (!li) {
+        li = document.createElement('li');
+        li.className = 'job-item';
+        li.dataset.jobId = job.id;
+        li.innerHTML = `<a class="job-link" href="#/jobs/${job.id}">
+            <span class="job-icon"></span>
+            <span class="job-name"></span>
+            <span class="job-when"></span>
+            <span class="job-gist"></span>
+            <span class="job-metrics"></span>
+          </a>`;
+        this.items.set(job.id, li);
+      }
+      this.fill(li, job);
+      const want = prev ? prev.nextSibling : ul.firstChild;
+      if (want !== li) ul.insertBefore(li, want);
+      prev = li;
+    }
+    for (const [id, li] of this.items) if (!keep.has(id)) { li.remove(); this.items.delete(id); }
+    this.markActive();
+  },
+  fill(li, job) {
+    li.dataset.state = job.state;
+    $('.job-icon', li).textContent = STATE_ICON[job.state] || '?';
+    $('.job-icon', li).title = job.state;
+    $('.job-name', li).textContent = `#${job.id} ${job.kind}`;
+    $('.job-when', li).textContent = fmtAgo(parseTime(job.created_at));
+    $('.job-gist', li).textContent = configGist(job) || job.state;
+    const s = job.summary || {};
+    const total = job.config?.episodes;
+    const parts = [];
+    if (s.success != null) parts.push(`SR ${(100 * s.success).toFixed(0)}%`);
+    if (s.spl != null) parts.push(`SPL ${Number(s.spl).toFixed(2)}`);
+    if (s.episodes != null) parts.push(`ep ${s.episodes}${total ? '/' + total : ''}`);
+    $('.job-metrics', li).textContent = parts.length ? parts.join('  ') : job.state;
+  },
+  markActive() {
+    for (const [id, li] of this.items) li.classList.toggle('active', id === router.id);
+  },
+};
+
+let pollDelay = POLL_MS;
+let pollTimer = null;
+let healthShown = false;
+
+async function poll() {
+  clearTimeout(pollTimer);
+  try {
+    const { jobs } = await api.jobs();
+    if (conn.apiOk === false) healthShown = false; // the server came back: it may be a new version
+    conn.apiOk = true;
+    pollDelay = POLL_MS;
+    list.render(jobs || []);
+    const running = jobs.filter((j) => j.state === 'running').length;
+    const queued = jobs.filter((j) => j.state === 'queued').length;
+    if (!healthShown) {
+      healthShown = true;
+      api.health().then((h) => { serverVersion = h.version ? `v${h.version}` : ''; showServerInfo(running, queued); }).catch(() => {});
+    }
+    showServerInfo(running, queued);
+    if (view) {
+      const j = jobs.find((x) => x.id === view.job.id);
+      if (j) view.updateJob(j, 'poll');
+      else if (!view.deleting) view.gone();
+    }
+    if (!router.id && !router.autoOpened && jobs.length) {
+      router.autoOpened = true;
+      router.go(jobs[0].id, true);
+    }
+    router.autoOpened = true;
+  } catch (e) {
+    if (!(e instanceof NetworkError || (e instanceof ApiError && e.status >= 500))) console.warn(e);
+    conn.apiOk = false;
+    pollDelay = Math.min(pollDelay * 2, POLL_MAX_MS);
+  }
+  conn.render();
+  pollTimer = setTimeout(poll, pollDelay);
+}
+
+let serverVersion = '';
+function showServerInfo(running, queued) {
+  const parts = [];
+  if (serverVersion) parts.push(serverVersion);
+  parts.push(`${running} running`, `${queued} queued`);
+  $('#server-info').textContent = parts.join(' · ');
+}
+
+// ---------------------------------------------------------------- one job page
+
+class JobView {
+  constructor(job) {
+    this.job = job;
+    this.root = $('#job');
+    this.episodes = [];     // episode metric values, in seq order
+    this.summaries = [];    // summary metrics
+    this.train = [];        // train metrics
+    this.seen = new Set();  // metric seqs already applied
+    this.cum = { s: 0, p: 0, q: 0, d: 0, xs: [], sr: [], spl: [], sspl: [] };
+    this.pendingRows = [];  // episode rows from history, added to the table in one go
+    this.syncing = 0;
+    this.buffer = [];       // live messages held back while history loads
+    this.logLines = [];
+    this.disposed = false;
+    this.stopping = false;
+    this.deleting = false;
+
+    this.frames = {};
+    for (const s of STREAMS) {
+      const canvas = $(`canvas[data-stream="${s}"]`, this.root);
+      this.frames[s] = new FrameView(canvas, { smooth: s !== 'map' });
+      canvas.closest('.frame-box').classList.remove('has-frame');
+    }
+    $('#mask-pair').dataset.count = '0';
+    for (const s of ['predicted_mask', 'baseline_mask']) $(`canvas[data-stream="${s}"]`).hidden = true;
+    $('#masks-wait').hidden = false;
+    $('#iou').textContent = 'IoU —';
+    for (const m of this.root.querySelectorAll('.tile-meta')) m.textContent = '';
+    this.frameTimes = [];
+    this.lastLatency = null;
+
+    $('#episodes-body').replaceChildren();
+    $('#episodes-empty').hidden = false;
+    $('#episodes-count').textContent = '';
+    $('#log').textContent = '';
+    $('#log-count').textContent = '';
+    $('#config').textContent = JSON.stringify(job.config || {}, null, 2);
+    $('#card-train').hidden = job.kind !== 'train';
+    this.root.hidden = false;
+    $('#no-job').hidden = true;
+
+    const pct = (v) => (v == null ? '—' : v.toFixed(2));
+    this.qualityChart = new LineChart($('#chart-quality'), {
+      xLabel: 'episode',
+      series: [
+        { label: 'SR', color: COLORS.sr, fmt: fmt3 },
+        { label: 'SPL', color: COLORS.spl, fmt: fmt3 },
+        { label: 'SoftSPL', color: COLORS.softspl, fmt: fmt3 },
+      ],
+      scales: { y: { range: [0, 1] } },
+      yAxes: [{ scale: 'y', fmt: pct }],
+    });
+    this.spsChart = new LineChart($('#chart-sps'), {
+      xLabel: 'time',
+      xFmt: (v) => (v < 60 ? `${Number(v.toPrecision(3))}s` : fmtDuration(v * 1000)),
+      series: [{ label: 'steps/s', color: COLORS.sps, fmt: (v) => v.toFixed(0) }],
+      scales: { y: { range: (u, min, max) => [0, Math.max(1, max * 1.1)] } },
+    });
+    this.trainChart = null;
+    this.trainKeys = [];
+
+    this.bindButtons();
+    this.renderHeader();
+    this.renderKpis();
+    this.clock = setInterval(() => { this.renderTime(); this.renderLive(); }, 1000);
+
+    this.stream = new JobStream(job.id, {
+      onText: (msg) => this.onText(msg),
+      onFrame: (h, jpeg) => this.onFrame(h, jpeg),
+      onStatus: (s) => {
+        conn.ws = s;
+        conn.render();
+        if (s === 'open' && this.hadSocket) this.sync(); // reconnected: fetch what we missed
+        if (s === 'open') this.hadSocket = true;
+        this.renderLive();
+      },
+    }, () => !isFinished(this.job) && !this.disposed);
+    this.sync();
+  }
+
+  bindButtons() {
+    const stop = $('#stop-job');
+    const del = $('#delete-job');
+    stop.onclick = async () => {
+      this.stopping = true;
+      this.renderHeader();
+      try {
+        const j = await api.stopJob(this.job.id);
+        if (j && j.id) this.updateJob(j, 'stop');
+      } catch (e) {
+        this.stopping = false;
+        this.showError(`stop failed: ${e.message}`);
+        this.renderHeader();
+      }
+    };
+    let armed = null;
+    del.textContent = 'Delete';
+    del.classList.remove('btn-danger');
+    del.onclick = async () => {
+      if (!armed) {
+        del.textContent = 'Click again to delete';
+        del.classList.add('btn-danger');
+        armed = setTimeout(() => { armed = null; del.textContent = 'Delete'; del.classList.remove('btn-danger'); }, 3000);
+        return;
+      }
+      clearTimeout(armed);
+      armed = null;
+      this.deleting = true;
+      try {
+        await api.deleteJob(this.job.id);
+        router.go(null);
+        poll();
+      } catch (e) {
+        this.deleting = false;
+        del.textContent = 'Delete';
+        this.showError(`delete failed: ${e.message}`);
+      }
+    };
+  }
+
+  showError(msg) {
+    const e = $('#job-error');
+    e.hidden = !msg;
+    e.textContent = msg || '';
+  }
+
+  updateJob(job, source) {
+    const prevState = this.job.state;
+    // The poll may be a little behind the stream; a finished state never goes back.
+    if (source === 'poll' && isFinished(this.job) && !isFinished(job)) return;
+    this.job = { ...this.job, ...job };
+    if (job.state !== prevState) this.stopping = false;
+    if (source !== 'summary' && job.summary && !this.summaries.length && !this.episodes.length) this.renderKpis();
+    this.renderHeader();
+  }
+
+  gone() {
+    this.showError('This job no longer exists on the server.');
+  }
+
+  renderHeader() {
+    const j = this.job;
+    // A finished job streams nothing: say so instead of "waiting" in boxes that got no frame.
+    for (const w of this.root.querySelectorAll('.frame-box:not(.mask-pair) .frame-wait')) {
+      w.dataset.wait ??= w.textContent;
+      w.textContent = isFinished(j) ? 'no live frames: the job has ended' : w.dataset.wait;
+    }
+    $('#job-title').textContent = `${j.kind} #${j.id}`;
+    const badge = $('#job-state');
+    badge.textContent = this.stopping && !isFinished(j) ? 'stopping…' : j.state;
+    badge.dataset.state = j.state;
+    $('#job-dot').dataset.state = j.state;
+    const gist = configGist(j);
+    const total = j.config?.episodes;
+    $('#job-sub').textContent = [gist, total ? `${total} episodes` : '', j.exit_status != null ? `exit ${j.exit_status}` : '']
+      .filter(Boolean).join(' · ');
+    const stop = $('#stop-job');
+    stop.hidden = !(j.state === 'queued' || j.state === 'running');
+    stop.disabled = this.stopping;
+    stop.textContent = this.stopping ? 'Stopping…' : 'Stop';
+    $('#delete-job').hidden = !isFinished(j);
+    if (j.error) this.showError(String(j.error));
+    this.renderTime();
+    list.markActive();
+  }
+
+  renderTime() {
+    const j = this.job;
+    const created = parseTime(j.created_at);
+    const started = parseTime(j.started_at);
+    const finished = parseTime(j.finished_at);
+    let text = '';
+    if (j.state === 'queued') text = `queued ${fmtAgo(created)}`;
+    else if (started && finished) text = `ran ${fmtDuration(finished - started)}, finished ${fmtAgo(finished)}`;
+    else if (started) text = `running for ${fmtDuration(Date.now() - started)}`;
+    else if (finished) text = `finished ${fmtAgo(finished)}`;
+    $('#job-time').textContent = text;
+  }
+
+  renderLive() {
+    const now = performance.now();
+    this.frameTimes = this.frameTimes.filter((t) => now - t < 2000);
+    const node = $('#live-info');
+    if (conn.ws === 'open' && !isFinished(this.job)) {
+      const fps = this.frameTimes.length / 2;
+      const lat = this.lastLatency != null && this.frameTimes.length ? ` · ${Math.max(0, Math.round(this.lastLatency * 1000))} ms` : '';
+      node.textContent = `live · ${fps.toFixed(fps < 10 ? 1 : 0)} frames/s${lat}`;
+      node.dataset.state = 'live';
+    } else if (conn.ws === 'reconnecting') {
+      node.textContent = 'stream reconnecting…';
+      node.dataset.state = 'warn';
+    } else {
+      node.textContent = isFinished(this.job) ? 'finished' : '';
+      node.dataset.state = '';
+    }
+  }
+
+  // --- history + live merge ------------------------------------------------
+
+  async sync() {
+    this.syncing++;
+    const id = this.job.id;
+    try {
+      let since = 0;
+      for (const q of this.seen) if (q > since) since = q;
+      const [episode, summary, train, log] = await Promise.all([
+        this.fetchAll(id, 'episode', since),
+        this.fetchAll(id, 'summary', since),
+        this.fetchAll(id, 'train', since),
+        api.log(id).catch(() => null),
+      ]);
+      if (this.disposed) return;
+      for (const m of [...episode, ...summary, ...train].sort((a, b) => a.seq - b.seq)) this.applyMetric(m, true);
+      if (this.pendingRows.length) { this.addEpisodeRows(this.pendingRows); this.pendingRows = []; }
+      this.renderKpis();
+      if (typeof log === 'string') this.setLog(log);
+    } catch (e) {
+      if (!this.disposed && !(e instanceof NetworkError)) this.showError(`could not load history: ${e.message}`);
+    } finally {
+      this.syncing--;
+    }
+    if (this.disposed || this.syncing) return;
+    const held = this.buffer;
+    this.buffer = [];
+    const fetched = new Set(this.logLines.slice(-Math.max(1, held.length * 2)));
+    for (const msg of held) {
+      if (msg.type === 'log' && fetched.has(msg.line)) continue; // already in the fetched log
+      this.onText(msg);
+    }
+    this.refreshCharts();
+  }
+
+  async fetchAll(id, kind, since) {
+    const out = [];
+    for (let page = 0; page < 100; page++) {
+      const r = await api.metrics(id, { since, kind });
+      const ms = r.metrics || [];
+      out.push(...ms);
+      if (!ms.length || r.next == null || r.next <= since) break;
+      since = r.next;
+    }
+    return out;
+  }
+
+  onText(msg) {
+    if (this.disposed) return;
+    if (this.syncing && (msg.type === 'metric' || msg.type === 'log')) { this.buffer.push(msg); return; }
+    switch (msg.type) {
+      case 'hello':
+      case 'state':
+        if (msg.job) this.updateJob(msg.job, msg.type);
+        this.renderLive();
+        break;
+      case 'metric':
+        if (msg.metric) { this.applyMetric(msg.metric, false); this.chartsDirty(); }
+        break;
+      case 'log':
+        this.appendLog(String(msg.line ?? ''));
+        break;
+      default:
+        break;
+    }
+  }
+
+  applyMetric(m, fromHistory) {
+    if (m.seq != null) {
+      if (this.seen.has(m.seq)) return;
+      this.seen.add(m.seq);
+    }
+    const v = m.values || {};
+    if (m.kind === 'episode') {
+      this.episodes.push(v);
+      this.accumulate(v);
+      if (fromHistory) this.pendingRows.push(v);
+      else { this.addEpisodeRows([v]); this.renderKpis(); }
+    } else if (m.kind === 'summary') {
+      this.summaries.push(m);
+      this.job.summary = v;
+      if (!fromHistory) {
+        this.renderKpis();
+        const li = list.items.get(this.job.id);
+        const j = list.jobs.find((x) => x.id === this.job.id);
+        if (li && j) { j.summary = v; list.fill(li, j); }
+      }
+    } else if (m.kind === 'train') {
+      this.train.push(m);
+      $('#card-train').hidden = false;
+    } else if (m.kind === 'step' || m.kind == null) {
+      if (v.iou != null) $('#iou').textContent = `IoU ${Number(v.iou).toFixed(2)}`;
+    }
+  }
+
+  /** Running means over finished episodes, kept incrementally (histories can be long). */
+  accumulate(v) {
+    const c = this.cum;
+    c.s += Number(v.success) || 0;
+    c.p += Number(v.spl) || 0;
+    c.q += Number(v.soft_spl ?? v.spl) || 0;
+    c.d += Number(v.dts) || 0;
+    const n = c.xs.length + 1;
+    c.xs.push(n); c.sr.push(c.s / n); c.spl.push(c.p / n); c.sspl.push(c.q / n);
+  }
+
+  cumulativeLast() {
+    const c = this.cum;
+    const n = c.xs.length;
+    return n ? { episodes: n, success: c.s / n, spl: c.p / n, soft_spl: c.q / n, dts: c.d / n } : null;
+  }
+
+  /** Adds rows (oldest first in vs) on top of the table, newest first, keeping at most MAX_TABLE_ROWS. */
+  addEpisodeRows(vs) {
+    const frag = document.createDocumentFragment();
+    for (const v of vs.slice(-MAX_TABLE_ROWS).reverse()) frag.append(this.episodeRow(v));
+    const body = $('#episodes-body');
+    body.prepend(frag);
+    while (body.rows.length > MAX_TABLE_ROWS) body.deleteRow(body.rows.length - 1);
+    $('#episodes-empty').hidden = this.episodes.length > 0;
+    const n = this.episodes.length;
+    $('#episodes-count').textContent = n ? `${n} finished${n > MAX_TABLE_ROWS ? `, newest ${MAX_TABLE_ROWS} shown` : ''}` : '';
+  }
+
+  episodeRow(v) {
+    const tr = document.createElement('tr');
+    const ok = Number(v.success) > 0;
+    tr.className = ok ? 'ok' : 'fail';
+    const cells = [
+      [v.episode_id ?? '', 'mono'],
+      [v.scene_id ?? '', ''],
+      [v.goal_category ?? v.goal ?? '', ''],
+      [ok ? '✓' : '✗', 'c ' + (ok ? 'yes' : 'no')],
+      [fmt3(v.spl), 'r mono'],
+      [fmt3(v.soft_spl), 'r mono'],
+      [v.dts == null ? '—' : Number(v.dts).toFixed(2), 'r mono'],
+      [v.steps ?? '—', 'r mono'],
+      [v.collisions ?? '—', 'r mono'],
+    ];
+    for (const [text, cls] of cells) {
+      const td = document.createElement('td');
+      td.textContent = String(text);
+      if (cls) td.className = cls;
+      tr.append(td);
+    }
+    return tr;
+  }
+
+  renderKpis() {
+    const s = this.summaries.length ? this.summaries[this.summaries.length - 1].values
+      : (this.cumulativeLast() || this.job.summary || {});
+    $('#kpi-sr').textContent = fmtPct(s.success);
+    $('#kpi-spl').textContent = fmt3(s.spl);
+    $('#kpi-softspl').textContent = fmt3(s.soft_spl);
+    $('#kpi-dts').textContent = s.dts == null ? '—' : `${Number(s.dts).toFixed(2)} m`;
+    const total = this.job.config?.episodes;
+    const n = s.episodes ?? this.episodes.length;
+    $('#kpi-episodes').textContent = n == null ? '—' : `${n}${total ? `\u2009/\u2009${total}` : ''}`;
+    const sps = s.steps_per_s ?? this.latestTrainSps();
+    $('#kpi-sps').textContent = sps == null ? '—' : Number(sps).toFixed(0);
+  }
+
+  latestTrainSps() {
+    for (let i = this.train.length - 1; i >= 0; i--) {
+      const v = this.train[i].values || {};
+      const x = v.steps_per_s ?? v.sps ?? v.fps;
+      if (x != null) return x;
+    }
+    return null;
+  }
+
+  /** Live metrics can come in bursts: recompute the chart columns at most every 250 ms. */
+  chartsDirty() {
+    if (this.chartTimer) return;
+    this.chartTimer = setTimeout(() => { this.chartTimer = null; if (!this.disposed) this.refreshCharts(); }, 250);
+  }
+
+  refreshCharts() {
+    // Quality: cumulative means over finished episodes; the server's summaries when there are no
+    // per-episode metrics (e.g. a job that only reports aggregates).
+    if (this.episodes.length) {
+      const c = this.cum;
+      this.qualityChart.setData(c.xs, c.sr, c.spl, c.sspl);
+    } else if (this.summaries.length) {
+      const s = this.summaries.map((m) => m.values);
+      this.qualityChart.setData(s.map((v, i) => v.episodes ?? i + 1), s.map((v) => v.success), s.map((v) => v.spl),
+        s.map((v) => v.soft_spl));
+    } else {
+      this.qualityChart.setData([], [], [], []);
+    }
+
+    // Throughput over wall time since the job started.
+    const t0 = (parseTime(this.job.started_at) ?? parseTime(this.job.created_at) ?? 0) / 1000;
+    const pts = [];
+    for (const m of this.summaries) if (m.values?.steps_per_s != null) pts.push([m.time, m.values.steps_per_s]);
+    for (const m of this.train) {
+      const v = m.values || {};
+      const x = v.steps_per_s ?? v.sps ?? v.fps;
+      if (x != null) pts.push([m.time, x]);
+    }
+    pts.sort((a, b) => a[0] - b[0]);
+    const base = t0 || (pts.length ? pts[0][0] : 0);
+    this.spsChart.setData(pts.map((p) => Math.max(0, p[0] - base)), pts.map((p) => p[1]));
+
+    if (this.train.length) this.refreshTrain();
+  }
+
+  refreshTrain() {
+    const keys = new Set();
+    for (const m of this.train) for (const [k, v] of Object.entries(m.values || {})) {
+      if (typeof v === 'number' && !['steps_per_s', 'sps', 'fps', 'step', 'update', 'lr'].includes(k)) keys.add(k);
+    }
+    const ordered = [...keys].sort((a, b) => rank(a) - rank(b) || a.localeCompare(b));
+    if (!this.trainChart || ordered.join() !== this.trainKeys.join()) {
+      this.trainChart?.dispose();
+      this.trainKeys = ordered;
+      const hasReward = ordered.some((k) => !/loss/i.test(k));
+      const hasLoss = ordered.some((k) => /loss/i.test(k));
+      this.trainChart = new LineChart($('#chart-train'), {
+        xLabel: 'step',
+        xFmt: (v) => (v >= 1e6 ? `${(v / 1e6).toFixed(1)}M` : v >= 1e3 ? `${(v / 1e3).toFixed(0)}k` : String(v)),
+        series: ordered.map((k, i) => ({ label: k, color: TRAIN_COLORS[i % TRAIN_COLORS.length], scale: /loss/i.test(k) ? 'loss' : 'y' })),
+        scales: { y: { auto: true }, loss: { auto: true } },
+        yAxes: [hasReward ? { scale: 'y', fmt: fmtNum } : null, hasLoss ? { scale: 'loss', side: 1, fmt: fmtNum } : null].filter(Boolean),
+      });
+    }
+    const xs = this.train.map((m) => m.step ?? m.seq);
+    this.trainChart.setData(xs, ...ordered.map((k) => this.train.map((m) => {
+      const v = m.values?.[k];
+      return typeof v === 'number' ? v : null;
+    })));
+
+    function rank(k) { return k === 'reward' ? 0 : /reward|return/.test(k) ? 1 : k === 'loss' ? 2 : /loss/.test(k) ? 3 : 4; }
+  }
+
+  // --- frames ------------------------------------------------------------------
+
+  onFrame(header, jpeg) {
+    if (this.disposed) return;
+    const view = this.frames[header.stream];
+    if (!view) return;
+    view.push(header, jpeg);
+    const box = view.canvas.closest('.frame-box');
+    if (header.stream === 'predicted_mask' || header.stream === 'baseline_mask') {
+      if (view.canvas.hidden) {
+        view.canvas.hidden = false;
+        const n = ['predicted_mask', 'baseline_mask'].filter((s) => !this.frames[s].canvas.hidden).length;
+        $('#mask-pair').dataset.count = String(n);
+        $('#masks-wait').hidden = true;
+        $('#masks-title').textContent = n === 2 ? 'Predicted · baseline' : header.stream === 'predicted_mask' ? 'Predicted mask' : 'Baseline mask';
+        view.resize();
+      }
+      if (header.iou != null) $('#iou').textContent = `IoU ${Number(header.iou).toFixed(2)}`;
+    } else {
+      box.classList.add('has-frame');
+    }
+    const meta = $(`.tile-meta[data-meta="${header.stream}"]`, this.root);
+    if (meta) meta.textContent = [header.episode, header.step != null ? `step ${header.step}` : ''].filter(Boolean).join(' · ');
+    if (header.stream === 'rgb') {
+      this.frameTimes.push(performance.now());
+      if (typeof header.t === 'number') this.lastLatency = Date.now() / 1000 - header.t;
+    }
+  }
+
+  // --- log -------------------------------------------------------------------------
+
+  setLog(text) {
+    const lines = text.split('\n');
+    if (lines.length && lines[lines.length - 1] === '') lines.pop();
+    this.logLines = lines.slice(-MAX_LOG_LINES);
+    const pre = $('#log');
+    pre.textContent = this.logLines.length ? this.logLines.join('\n') + '\n' : '';
+    this.renderLogCount();
+    pre.scrollTop = pre.scrollHeight;
+  }
+
+  appendLog(line) {
+    const pre = $('#log');
+    const atBottom = pre.scrollHeight - pre.scrollTop - pre.clientHeight < 24;
+    this.logLines.push(line);
+    if (this.logLines.length > MAX_LOG_LINES * 1.2) {
+      this.logLines = this.logLines.slice(-MAX_LOG_LINES);
+      pre.textContent = this.logLines.join('\n') + '\n';
+    } else {
+      pre.append(line + '\n');
+    }
+    this.renderLogCount();
+    if (atBottom) pre.scrollTop = pre.scrollHeight;
+  }
+
+  renderLogCount() {
+    const n = this.logLines.length;
+    const last = n ? this.logLines[n - 1] : '';
+    $('#log-count').textContent = n ? `${n} lines · ${last.length > 90 ? last.slice(0, 90) + '…' : last}` : 'empty';
+  }
+
+  dispose() {
+    this.disposed = true;
+    clearInterval(this.clock);
+    clearTimeout(this.chartTimer);
+    this.stream.close();
+    for (const f of Object.values(this.frames)) f.dispose();
+    this.qualityChart.dispose();
+    this.spsChart.dispose();
+    this.trainChart?.dispose();
+    conn.ws = 'none';
+    conn.render();
+  }
+}
+
+// ---------------------------------------------------------------- routing: #/jobs/{id}
+
+let view = null;
+
+const router = {
+  id: null,
+  autoOpened: false,
+  parse() {
+    const m = window.location.hash.match(/^#\/jobs\/(\d+)$/);
+    return m ? Number(m[1]) : null;
+  },
+  go(id, replace = false) {
+    const hash = id == null ? '#/' : `#/jobs/${id}`;
+    if (replace) history.replaceState(null, '', hash);
+    else if (window.location.hash !== hash) { window.location.hash = hash; return; } // hashchange opens it
+    this.open(id);
+  },
+  async open(id) {
+    if (id === this.id && view) return;
+    view?.dispose();
+    view = null;
+    this.id = id;
+    list.markActive();
+    $('#job-error').hidden = true;
+    if (id == null) {
+      $('#job').hidden = true;
+      $('#no-job').hidden = false;
+      return;
+    }
+    let job = list.jobs.find((j) => j.id === id);
+    if (!job) {
+      try {
+        job = await api.job(id);
+      } catch (e) {
+        if (this.id !== id) return;
+        $('#job').hidden = true;
+        $('#no-job').hidden = false;
+        $('#no-job .empty-title').textContent = e instanceof ApiError && e.status === 404 ? `Job #${id} not found` : `Could not load job #${id}`;
+        return;
+      }
+      if (this.id !== id) return;
+    }
+    $('#no-job .empty-title').textContent = 'No job selected';
+    view = new JobView(job);
+  },
+};
+
+window.addEventListener('hashchange', () => router.open(router.parse()));
+
+// ---------------------------------------------------------------- start
+
+const launch = new LaunchForm($('#launch-dialog'), (job) => {
+  list.render([job, ...list.jobs.filter((j) => j.id !== job.id)]);
+  router.go(job.id);
+  poll();
+});
+$('#new-job').addEventListener('click', () => launch.open());
+
+conn.render();
+router.autoOpened = router.parse() != null;
+router.open(router.parse());
+poll();

@@ -1,0 +1,163 @@
+// The launch form, built from GET /api/job-kinds: one input per FIELD of the chosen kind, defaults
+// filled in. enum -> select, boolean -> checkbox, integer/number -> number input with min/max,
+// string -> text. Errors (ours or the server's 400 with `field`) are shown next to the field.
+import { api, ApiError } from './api.js';
+
+const el = (tag, attrs = {}, ...children) => {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === 'class') e.className = v;
+    else if (k === 'text') e.textContent = v;
+    else e.setAttribute(k, v === true ? '' : v);
+  }
+  e.append(...children);
+  return e;
+};
+
+export class LaunchForm {
+  /** dialog: the <dialog>; onLaunched(job) is called after a 201. */
+  constructor(dialog, onLaunched) {
+    this.dialog = dialog;
+    this.form = dialog.querySelector('form#launch-form');
+    this.kindSelect = this.form.querySelector('#launch-kind');
+    this.kindDesc = this.form.querySelector('#launch-kind-desc');
+    this.fieldsBox = this.form.querySelector('#launch-fields');
+    this.formError = this.form.querySelector('#launch-error');
+    this.submit = this.form.querySelector('button[type=submit]');
+    this.onLaunched = onLaunched;
+    this.kinds = [];
+    this.kindSelect.addEventListener('change', () => this.renderFields());
+    this.form.addEventListener('submit', (ev) => { ev.preventDefault(); this.send(); });
+    this.form.querySelector('#launch-cancel').addEventListener('click', () => this.dialog.close());
+    this.form.querySelector('#launch-reset').addEventListener('click', () => this.renderFields());
+  }
+
+  async open() {
+    this.formError.textContent = '';
+    this.dialog.showModal();
+    try {
+      this.kinds = (await api.jobKinds()).kinds || [];
+    } catch (e) {
+      this.formError.textContent = `Could not load job kinds: ${e.message}`;
+      return;
+    }
+    const current = this.kindSelect.value;
+    this.kindSelect.replaceChildren(...this.kinds.map((k) => el('option', { value: k.name, text: k.name })));
+    if (this.kinds.some((k) => k.name === current)) this.kindSelect.value = current;
+    this.renderFields();
+    this.kindSelect.focus();
+  }
+
+  kind() { return this.kinds.find((k) => k.name === this.kindSelect.value); }
+
+  renderFields() {
+    const kind = this.kind();
+    this.formError.textContent = '';
+    this.kindDesc.textContent = kind?.description || '';
+    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)));
+  }
+
+  fieldRow(f) {
+    const id = `f-${f.name}`;
+    let input;
+    if (f.type === 'enum') {
+      input = el('select', { id, name: f.name },
+        ...(f.choices || []).map((c) => el('option', { value: c, text: c })));
+      if (f.default != null) input.value = String(f.default);
+    } else if (f.type === 'boolean') {
+      input = el('input', { id, name: f.name, type: 'checkbox' });
+      input.checked = !!f.default;
+    } else if (f.type === 'integer' || f.type === 'number') {
+      input = el('input', {
+        id, name: f.name, type: 'number', inputmode: f.type === 'integer' ? 'numeric' : 'decimal',
+        step: f.type === 'integer' ? '1' : 'any', min: f.min, max: f.max,
+      });
+      if (f.default != null) input.value = String(f.default);
+    } else {
+      input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off' });
+      if (f.default != null) input.value = String(f.default);
+    }
+    input.dataset.field = f.name;
+    input.dataset.type = f.type;
+    input.addEventListener('input', () => this.setFieldError(f.name, ''));
+    const range = (f.min != null || f.max != null) ? ` [${f.min ?? '−∞'}, ${f.max ?? '∞'}]` : '';
+    const label = el('label', { for: id, class: 'field-name' }, f.name,
+      range ? el('span', { class: 'field-range', text: range }) : '');
+    const row = el('div', { class: `field field-${f.type}`, 'data-field': f.name },
+      label, input,
+      el('div', { class: 'field-hint', text: f.description || '' }),
+      el('div', { class: 'field-error', id: `err-${f.name}`, role: 'alert', 'data-testid': `error-${f.name}` }));
+    return row;
+  }
+
+  setFieldError(name, message) {
+    const row = this.fieldsBox.querySelector(`.field[data-field="${CSS.escape(name)}"]`);
+    if (!row) return false;
+    row.classList.toggle('invalid', !!message);
+    row.querySelector('.field-error').textContent = message;
+    return true;
+  }
+
+  /** Reads the inputs into a config object; returns {config, errors: {name: message}}. */
+  collect() {
+    const config = {};
+    const errors = {};
+    for (const f of this.kind()?.fields || []) {
+      const input = this.fieldsBox.querySelector(`[data-field="${CSS.escape(f.name)}"]:is(input, select)`);
+      if (!input) continue;
+      if (f.type === 'boolean') { config[f.name] = input.checked; continue; }
+      const raw = input.value.trim();
+      if (f.type === 'integer' || f.type === 'number') {
+        if (raw === '') continue; // the server fills in the default
+        const v = Number(raw);
+        if (!Number.isFinite(v) || (f.type === 'integer' && !Number.isInteger(v))) {
+          errors[f.name] = `must be ${f.type === 'integer' ? 'an integer' : 'a number'}`;
+        } else if ((f.min != null && v < f.min) || (f.max != null && v > f.max)) {
+          errors[f.name] = `must be in [${f.min ?? '−∞'}, ${f.max ?? '∞'}]`;
+        } else {
+          config[f.name] = v;
+        }
+        continue;
+      }
+      config[f.name] = raw;
+    }
+    return { config, errors };
+  }
+
+  async send() {
+    const kind = this.kind();
+    if (!kind) return;
+    this.formError.textContent = '';
+    for (const f of kind.fields) this.setFieldError(f.name, '');
+    const { config, errors } = this.collect();
+    if (Object.keys(errors).length) {
+      for (const [name, msg] of Object.entries(errors)) this.setFieldError(name, msg);
+      this.fieldsBox.querySelector('.field.invalid :is(input, select)')?.focus();
+      return;
+    }
+    this.submit.disabled = true;
+    try {
+      const job = await api.createJob(kind.name, config);
+      this.dialog.close();
+      this.onLaunched(job);
+    } catch (e) {
+      if (e instanceof ApiError && e.field) {
+        const name = e.field.replace(/^config\./, '');
+        if (name === 'kind') {
+          this.formError.textContent = e.message;
+        } else if (!this.setFieldError(name, e.message)) {
+          this.formError.textContent = e.message;
+        } else {
+          this.fieldsBox.querySelector(`[data-field="${CSS.escape(name)}"]:is(input, select)`)?.focus();
+        }
+      } else if (e instanceof ApiError && e.status === 401) {
+        this.formError.textContent = `${e.message}: open the dashboard with ?token=YOUR_TOKEN in its URL`;
+      } else {
+        this.formError.textContent = e.message;
+      }
+    } finally {
+      this.submit.disabled = false;
+    }
+  }
+}

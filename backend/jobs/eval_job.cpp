@@ -1,6 +1,7 @@
 // The "eval" job kind: a baseline agent (shortest-path follower or random) on an episode set,
 // streaming one environment live and reporting every episode's metrics.
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -20,6 +21,25 @@ sim::task::TaskConfig task_config(const nlohmann::json& c) {
   task.camera.height = c["height"].get<int>();
   task.validate();
   return task;
+}
+
+// Pose every step and the throttled images of the first busy environment, on DDS.
+void publish_live(JobContext& job, sim::env::VectorEnv& envs) {
+  auto* t = job.telemetry();
+  if (!t) return;
+  for (int i = 0; i < envs.size(); ++i) {
+    auto& env = envs.env(i);
+    if (env.idle()) continue;
+    const auto& p = env.pose();
+    t->pose(p.position.x(), p.position.y(), p.position.z(), 0, std::sin(p.yaw / 2), 0, std::cos(p.yaw / 2));
+    const auto& f = env.frame();
+    // Both image streams run at the same throttled rate: build the mask only when RGB went out.
+    if (!f.rgb.empty() && !t->image("rgb", f.height, f.width, "rgb8", f.rgb.data(), f.rgb.size())) return;
+    std::vector<std::uint8_t> mask(env.goal_mask().size());
+    for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = env.goal_mask()[k] ? 255 : 0;
+    t->image("goal_mask", f.height, f.width, "mono8", mask.data(), mask.size());
+    return;
+  }
 }
 
 int run_eval(JobContext& job) {
@@ -68,10 +88,14 @@ int run_eval(JobContext& job) {
     values["steps_per_s"] = env_steps / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start).count());
     values["episodes_total"] = dataset.episodes.size();
     job.metric("summary", env_steps, values);
+    if (auto* t = job.telemetry())
+      t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
+                  o.collisions});
   };
   hooks.on_step = [&](sim::env::VectorEnv& envs) {
     ++vector_steps;
     for (int i = 0; i < envs.size(); ++i) env_steps += !envs.env(i).idle();
+    publish_live(job, envs);
     const auto now = Clock::now();
     if (stream_fps > 0 && now >= next_frame) {
       next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));

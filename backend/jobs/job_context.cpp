@@ -72,6 +72,21 @@ void JobContext::log(const std::string& line) {
   send(EventType::kLog, line);
 }
 
+void JobContext::start_telemetry() {
+  if (!config_.value("dds", false)) return;
+  telemetry::TelemetryConfig tc;
+  tc.domain = config_.value("dds_domain", 0);
+  tc.job = std::to_string(job_id_);
+  auto t = std::make_unique<telemetry::Telemetry>(tc);
+  if (!t->ok()) {
+    log("warning: DDS telemetry unavailable, the job runs without it: " + t->error());
+    metric("status", 0, {{"dds", "unavailable"}, {"reason", t->error()}});
+    return;
+  }
+  telemetry_ = std::move(t);
+  log("DDS telemetry on domain " + std::to_string(tc.domain) + ": rt/segnav/" + tc.job + "/...");
+}
+
 int run_worker(std::int64_t job_id, const std::string& data_dir) {
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGINT, on_stop_signal);
@@ -89,12 +104,20 @@ int run_worker(std::int64_t job_id, const std::string& data_dir) {
   SEGNAV_CHECK(kind != nullptr, "job " + std::to_string(job_id) + ": unknown kind '" + job->kind + "'");
   JobContext context(job_id, validate_config(*kind, job->config), data_dir, event_fd);
   context.log("job " + std::to_string(job_id) + " (" + job->kind + ") started, pid " + std::to_string(::getpid()));
+  context.start_telemetry();
+  auto publish_status = [&](const std::string& state, const std::string& message) {
+    if (auto* t = context.telemetry()) t->status(state, message);
+  };
+  publish_status("running", job->kind);
   try {
     const int status = kind->run(context);
-    context.log(context.stop_requested() ? "stopped on request" : "finished");
+    const bool stopped = context.stop_requested();
+    context.log(stopped ? "stopped on request" : "finished");
+    publish_status(stopped ? "stopped" : (status == 0 ? "succeeded" : "failed"), "exit status " + std::to_string(status));
     return status;
   } catch (const std::exception& e) {
     context.log(std::string("error: ") + e.what());
+    publish_status("failed", e.what());
     return 1;
   }
 }

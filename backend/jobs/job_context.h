@@ -3,12 +3,14 @@
 #pragma once
 
 #include <atomic>
+#include <memory>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "backend/jobs/events.h"
+#include "backend/telemetry/telemetry.h"
 
 namespace segnav::backend::jobs {
 
@@ -30,6 +32,11 @@ class JobContext {
   void frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg);
   void log(const std::string& line);  // to the job log (stderr) and live to viewers
 
+  // The job's DDS telemetry, published by the worker itself (null when the job's config has
+  // "dds": false, or when no participant could be created: the job runs on and says so).
+  telemetry::Telemetry* telemetry() { return telemetry_.get(); }
+  void start_telemetry();
+
  private:
   void send(EventType type, const std::string& payload);
 
@@ -38,6 +45,7 @@ class JobContext {
   std::string data_dir_;
   int event_fd_;
   bool channel_broken_ = false;
+  std::unique_ptr<telemetry::Telemetry> telemetry_;
 };
 
 // The worker process: reads job `job_id` from DATA/segnav.db, runs its kind with the event channel

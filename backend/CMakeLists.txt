@@ -9,7 +9,9 @@ add_library(segnav_backend
   cli/task_options.cpp
   cli/nav_commands.cpp
   cli/serve_commands.cpp
+  cli/bench_stream.cpp
   cli/telemetry_commands.cpp
+  cli/train_commands.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp
@@ -18,6 +20,7 @@ add_library(segnav_backend
   jobs/supervisor.cpp
   jobs/frame_composer.cpp
   jobs/eval_job.cpp
+  jobs/train_job.cpp
   http/static_files.cpp
   http/server.cpp
 )

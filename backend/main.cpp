@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_bench_commands(app);
   segnav::backend::cli::add_telemetry_commands(app);
   segnav::backend::cli::add_serve_commands(app);
+  segnav::backend::cli::add_train_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -35,6 +35,8 @@ void add_bench_commands(CLI::App& app) {
     std::cout << (*json ? result.dump() : result.dump(2)) << "\n";
   });
 
+  add_bench_stream_command(*bench);
+
   auto* env = bench->add_subcommand("env", "vectorised environment steps/s and cached geodesic queries/s");
   auto task = std::make_shared<TaskOptions>();
   auto env_counts = std::make_shared<std::vector<int>>(std::vector<int>{1, 8, 16});

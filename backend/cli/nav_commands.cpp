@@ -6,6 +6,8 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/task_options.h"
+#include "models/core/torch_runtime.h"
+#include "models/rl/trainer.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
@@ -67,8 +69,14 @@ void add_eval(CLI::App& app) {
   auto envs = std::make_shared<int>(8);
   auto threads = std::make_shared<int>(2);
   auto json = std::make_shared<bool>(false);
+  auto ckpt = std::make_shared<std::string>();
+  auto device = std::make_shared<std::string>("cpu");
+  auto sample = std::make_shared<bool>(false);
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | random")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher")->capture_default_str();
+  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher)");
+  cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
+  cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)")->required();
   cmd->add_option("--scene-dir", *scene_dir, "folder the episodes' scene ids are relative to");
   cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
@@ -81,7 +89,14 @@ void add_eval(CLI::App& app) {
     config.envs = *envs;
     config.threads = *threads;
     const auto dataset = sim::task::read_episodes(*episodes_file);
-    auto agent = sim::env::make_baseline_agent(*agent_name, 1);
+    std::unique_ptr<sim::env::Agent> agent;
+    if (*agent_name == "goalreacher") {
+      SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
+      models::configure_torch(*threads);
+      agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample);
+    } else {
+      agent = sim::env::make_baseline_agent(*agent_name, 1);
+    }
     std::size_t finished = 0;
     sim::env::EvaluationHooks hooks;
     hooks.on_episode = [&](const auto&) {
@@ -92,6 +107,7 @@ void add_eval(CLI::App& app) {
     std::cerr << "\n";
     auto out = result.to_json(config.task.success_distance);
     out["agent"] = *agent_name;
+    if (!ckpt->empty()) out["checkpoint"] = *ckpt;
     out["task"] = sim::task::task_kind_name(config.task.kind);
     out["episodes_file"] = *episodes_file;
     if (*json) std::cout << out.dump() << "\n";

@@ -126,6 +126,11 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
                           std::string(req.method_string()) + " is not allowed on " + path);
   };
 
+  // The read-only endpoints answer GET alone (405 otherwise, as the API contract says).
+  if ((path == "/api/health" || path == "/api/job-kinds" || path == "/api/scenes" || path == "/api/episodes" ||
+       path == "/api/checkpoints") &&
+      method != bhttp::verb::get)
+    return method_not_allowed();
   if (path == "/api/health") {
     return json_response(req, bhttp::status::ok,
                          {{"status", "ok"}, {"version", kVersion}, {"jobs_running", sup.running()}, {"jobs_queued", sup.queued()}});

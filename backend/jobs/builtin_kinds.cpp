@@ -6,6 +6,7 @@ const JobKindRegistry& builtin_job_kinds() {
   static const JobKindRegistry registry = [] {
     JobKindRegistry r;
     register_eval_job(r);  // a new kind is one more line here
+    register_train_goalreacher_job(r);
     return r;
   }();
   return registry;

@@ -6,5 +6,6 @@
 namespace segnav::backend::jobs {
 
 void register_eval_job(JobKindRegistry& registry);
+void register_train_goalreacher_job(JobKindRegistry& registry);
 
 }  // namespace segnav::backend::jobs

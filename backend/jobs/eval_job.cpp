@@ -59,7 +59,11 @@ int run_eval(JobContext& job) {
     dataset = sim::env::generate_dataset(
         task, {c["scenes"].get<std::string>(), c["episodes"].get<int>(), static_cast<std::uint64_t>(c["seed"].get<int>()),
                c["threads"].get<int>()},
-        {}, &skipped);
+        [&](int done, int total) {
+          job.log("generated episodes for " + std::to_string(done) + "/" + std::to_string(total) + " scenes");
+          if (job.stop_requested()) throw Error("stopped while generating episodes");
+        },
+        &skipped);
     for (const auto& s : skipped) job.log("skipped scene " + s);
   }
   job.log(std::to_string(dataset.episodes.size()) + " episodes");

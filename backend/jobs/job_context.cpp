@@ -1,5 +1,6 @@
 #include "backend/jobs/job_context.h"
 
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -42,8 +43,9 @@ void JobContext::send(EventType type, const std::string& payload) {
     const ssize_t n = ::write(event_fd_, bytes.data() + written, bytes.size() - written);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
-      // The server is gone: keep running (the job's files still land), stop sending.
+      // The server is gone, and with it whoever would read this job's results: stop the job.
       channel_broken_ = true;
+      request_stop();
       return;
     }
     written += static_cast<std::size_t>(n);
@@ -88,6 +90,10 @@ void JobContext::start_telemetry() {
 }
 
 int run_worker(std::int64_t job_id, const std::string& data_dir) {
+  // A worker outlives no server: when the parent dies, this process gets SIGTERM.
+  const pid_t parent = ::getppid();
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (::getppid() != parent) g_stop = 1;
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGPIPE, SIG_IGN);

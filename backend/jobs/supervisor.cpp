@@ -136,6 +136,8 @@ void Supervisor::spawn(store::Job& job) {
     fds[1] = moved;
   }
   posix_spawn_file_actions_adddup2(&actions, fds[1], 3);
+  // Nothing else of the server's crosses over: not its listening socket, not its connections.
+  posix_spawn_file_actions_addclosefrom_np(&actions, 4);
 
   const std::string id = std::to_string(job.id);
   std::vector<std::string> args = {config_.worker_executable, "worker", "--job", id, "--data", config_.data_dir};
@@ -245,7 +247,9 @@ void Supervisor::maybe_finish(std::int64_t id) {
   job.finished_at = store::now_seconds();
   if (WIFEXITED(w.wait_status)) {
     job.exit_status = WEXITSTATUS(w.wait_status);
-    if (*job.exit_status == 0) job.state = w.stop_requested ? store::JobState::kStopped : store::JobState::kSucceeded;
+    // A job asked to stop counts as stopped however it wound down.
+    if (w.stop_requested) job.state = store::JobState::kStopped;
+    else if (*job.exit_status == 0) job.state = store::JobState::kSucceeded;
     else {
       job.state = store::JobState::kFailed;
       job.error = w.last_error.empty() ? "worker exited with status " + std::to_string(*job.exit_status) : w.last_error;

@@ -1,0 +1,119 @@
+// segnav train goalreacher | bench train: training learned agents from the command line.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "backend/cli/commands.h"
+#include "models/core/torch_runtime.h"
+#include "models/rl/trainer.h"
+#include "sims/core/check.h"
+
+namespace segnav::backend::cli {
+namespace {
+
+std::string duration(double s) {
+  const long t = static_cast<long>(s);
+  char buf[32];
+  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, t / 60 % 60);
+  else std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  return buf;
+}
+
+void print_progress(const models::rl::TrainProgress& p, bool tty) {
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "%s%lld/%lld steps (%.1f%%) | %.0f steps/s | elapsed %s ETA %s | %s beta %.2f | SR %.3f SPL %.3f "
+                "(%d ep) | loss %.4f pi %.4f v %.4f H %.3f acc %.3f",
+                tty ? "\r" : "", p.step, p.total_steps, 100.0 * static_cast<double>(p.step) / std::max(1LL, p.total_steps),
+                p.steps_per_s, duration(p.elapsed_s).c_str(), duration(p.eta_s).c_str(), p.phase.c_str(), p.beta,
+                p.success, p.spl, p.episodes, p.total_loss, p.policy_loss, p.value_loss, p.entropy, p.accuracy);
+  std::fputs(line, stderr);
+  if (!tty) std::fputc('\n', stderr);
+  std::fflush(stderr);
+}
+
+void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
+  cmd.add_option("--world-size", d.world_size, "data-parallel ranks (DD-PPO over Gloo)")->capture_default_str();
+  cmd.add_option("--rank", d.rank, "this process's rank")->capture_default_str();
+  cmd.add_option("--master-addr", d.master_addr, "TCPStore rendezvous address (rank 0 serves it)")->capture_default_str();
+  cmd.add_option("--master-port", d.master_port, "TCPStore rendezvous port")->capture_default_str();
+  cmd.add_option("--dist-timeout", d.timeout_s, "seconds before a missing or dead rank fails the others")
+      ->capture_default_str();
+}
+
+}  // namespace
+
+void add_train_commands(CLI::App& app) {
+  auto* train = app.add_subcommand("train", "train a learned agent");
+  train->require_subcommand(1);
+  auto* cmd = train->add_subcommand("goalreacher", "GoalReacher: DAgger from the follower, then PPO (DD-PPO ranks)");
+  struct Args {
+    std::string config, resume, out = "runs/goalreacher", device = "cpu";
+    int threads = 2;
+    long long max_updates = -1;
+    models::rl::DistributedConfig distributed;
+  };
+  auto args = std::make_shared<Args>();
+  cmd->add_option("--config", args->config, "GoalReacher config JSON (models/configs/goalreacher.json)");
+  cmd->add_option("--resume", args->resume, "checkpoint to continue from");
+  cmd->add_option("--out", args->out, "folder for latest.pt / best.pt")->capture_default_str();
+  cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
+  cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
+  cmd->add_option("--max-updates", args->max_updates, "stop after this many updates (default: the config's steps)");
+  add_distributed_options(*cmd, args->distributed);
+  cmd->callback([args] {
+    SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
+    const auto info = models::configure_torch(args->threads);
+    models::rl::TrainOptions o;
+    o.config_given = !args->config.empty();
+    if (o.config_given) o.config = models::policy::GoalReacherConfig::load(args->config);
+    o.resume = args->resume;
+    o.out_dir = args->out;
+    o.device = args->device;
+    o.distributed = args->distributed;
+    o.max_updates = args->max_updates;
+    const bool tty = ::isatty(2);
+    std::cerr << "segnav train goalreacher: rank " << o.distributed.rank << "/" << o.distributed.world_size << ", "
+              << info.intra_op_threads << " torch threads, libtorch " << info.version << ", out " << o.out_dir << "\n";
+    models::rl::TrainHooks hooks;
+    hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
+    const auto result = models::rl::train_goalreacher(o, hooks);
+    if (tty) std::cerr << "\n";
+    nlohmann::json out = result.last.to_json();
+    out["checkpoint"] = result.checkpoint;
+    out["seconds"] = result.seconds;
+    std::cout << out.dump() << "\n";
+  });
+
+  auto* bench = app.get_subcommand("bench");
+  auto* b = bench->add_subcommand("train", "training loop env steps/s (collect + learn) for 1..N ranks, per phase");
+  struct BenchArgs {
+    std::string config, algo = "ppo";
+    std::vector<int> ranks{1, 2};
+    int updates = 3, threads = 2, envs = 0, rollout = 0;
+    bool json = false;
+  };
+  auto bargs = std::make_shared<BenchArgs>();
+  b->add_option("--config", bargs->config, "GoalReacher config JSON (default: built-in defaults)");
+  b->add_option("--algo", bargs->algo, "ppo | dagger")->capture_default_str();
+  b->add_option("--ranks", bargs->ranks, "world sizes to measure (ranks run as threads, Gloo on loopback)")
+      ->capture_default_str();
+  b->add_option("--updates", bargs->updates, "timed updates after one warm-up")->capture_default_str();
+  b->add_option("--threads", bargs->threads, "threads in all (split over the ranks)")->capture_default_str();
+  b->add_option("--envs", bargs->envs, "environments per rank (default: the config's)");
+  b->add_option("--rollout", bargs->rollout, "rollout steps T (default: the config's)");
+  b->add_flag("--json", bargs->json, "print JSON on one line");
+  b->callback([bargs] {
+    auto config = bargs->config.empty() ? models::policy::GoalReacherConfig{}
+                                        : models::policy::GoalReacherConfig::load(bargs->config);
+    if (bargs->envs > 0) config.train.envs = bargs->envs;
+    if (bargs->rollout > 0) config.train.rollout_steps = bargs->rollout;
+    config.validate();
+    auto result = models::rl::bench_train(config, bargs->ranks, bargs->updates, bargs->threads, bargs->algo);
+    std::cout << (bargs->json ? result.dump() : result.dump(2)) << "\n";
+  });
+}
+
+}  // namespace segnav::backend::cli

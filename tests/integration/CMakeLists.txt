@@ -14,3 +14,14 @@ target_link_libraries(segnav_telemetry_tool PRIVATE segnav_telemetry CLI11::CLI1
 segnav_add_integration_test(telemetry_test telemetry_test.cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(telemetry_test PRIVATE SEGNAV_TELEMETRY_TOOL="$<TARGET_FILE:segnav_telemetry_tool>")
 add_dependencies(telemetry_test segnav_telemetry_tool)
+
+# The service against a real `segnav serve` process (REST API, token, static files, limits, the
+# WebSocket stream, killed workers, restarts). CTest passes the binary in SEGNAV_BINARY.
+add_executable(server_test server_test.cpp)
+target_link_libraries(server_test PRIVATE GTest::gtest GTest::gtest_main Boost::boost Threads::Threads
+                      nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_compile_definitions(server_test PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+add_dependencies(server_test segnav)
+gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

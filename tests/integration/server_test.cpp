@@ -1,0 +1,1103 @@
+// The segnav service against a real `segnav serve` process: REST API, token, static files and
+// traversal, limits, the WebSocket stream (frames decoded, metrics against the store), a worker
+// killed with SIGKILL, and server restarts (clean and crashed) on the same data folder.
+// The binary comes from $SEGNAV_BINARY (set by CTest), else the path compiled in.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <utility>  // before Boost 1.74 asio, whose awaitable.hpp needs std::exchange under C++20
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <optional>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace bhttp = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using nlohmann::json;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+std::string segnav_binary() {
+  if (const char* env = std::getenv("SEGNAV_BINARY"); env && *env) return env;
+#ifdef SEGNAV_BINARY_DEFAULT
+  return SEGNAV_BINARY_DEFAULT;
+#else
+  return "segnav";
+#endif
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "segnav_server_test_XXXXXX").string();
+    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+    path = fs::canonical(tmpl);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// --- processes ------------------------------------------------------------------------------
+
+std::vector<std::string> cmdline(const fs::path& proc_dir) {
+  const std::string text = read_text(proc_dir / "cmdline");
+  std::vector<std::string> args;
+  std::string cur;
+  for (char c : text) {
+    if (c == '\0') {
+      args.push_back(cur);
+      cur.clear();
+    } else {
+      cur.push_back(c);
+    }
+  }
+  if (!cur.empty()) args.push_back(cur);
+  return args;
+}
+
+// Workers the server started for `data_dir` (`segnav worker --job ID --data DIR`); job < 0: any.
+std::vector<pid_t> worker_pids(const fs::path& data_dir, std::int64_t job = -1) {
+  std::vector<pid_t> pids;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator("/proc", ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const auto args = cmdline(entry.path());
+    if (args.size() >= 6 && args[1] == "worker" && args[2] == "--job" && args[4] == "--data" &&
+        args[5] == data_dir.string() && (job < 0 || args[3] == std::to_string(job)))
+      pids.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return pids;
+}
+
+bool process_gone(pid_t pid) {
+  if (::kill(pid, 0) != 0) return true;
+  const std::string stat = read_text("/proc/" + std::to_string(pid) + "/stat");
+  const auto close = stat.rfind(')');
+  return close == std::string::npos || (close + 2 < stat.size() && stat[close + 2] == 'Z');
+}
+
+bool wait_gone(pid_t pid, std::chrono::milliseconds timeout) {
+  const auto end = Clock::now() + timeout;
+  while (!process_gone(pid)) {
+    if (Clock::now() > end) return false;
+    std::this_thread::sleep_for(20ms);
+  }
+  return true;
+}
+
+void kill_workers(const fs::path& data_dir) {
+  for (pid_t pid : worker_pids(data_dir)) {
+    ::kill(pid, SIGKILL);
+    wait_gone(pid, 5s);
+  }
+}
+
+// One `segnav serve` child with stdout and stderr into a file. Killed (with its workers) when it
+// goes out of scope.
+class Server {
+ public:
+  Server(fs::path data_dir, std::vector<std::string> extra = {}) : data_(std::move(data_dir)), extra_(std::move(extra)) {
+    static int counter = 0;
+    log_ = data_.parent_path() / ("server-" + std::to_string(++counter) + ".log");
+  }
+  ~Server() {
+    if (pid_ > 0 && !reaped_) {
+      ::kill(pid_, SIGKILL);
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+    }
+    kill_workers(data_);
+  }
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Spawns the server and waits for its "serving http://HOST:PORT/" line.
+  bool start(std::chrono::milliseconds timeout = 30s) {
+    spawn();
+    if (pid_ <= 0) return false;
+    static const std::regex serving(R"(serving http://127\.0\.0\.1:(\d+)/)");
+    const auto end = Clock::now() + timeout;
+    while (Clock::now() < end) {
+      std::smatch m;
+      const std::string text = output();
+      if (std::regex_search(text, m, serving)) {
+        port_ = std::stoi(m[1].str());
+        return true;
+      }
+      if (wait_exit(0ms)) return false;
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  }
+
+  void spawn() {
+    std::vector<std::string> args = {segnav_binary(), "serve", "--port", "0", "--data", data_.string()};
+    if (std::find(extra_.begin(), extra_.end(), "--host") == extra_.end()) {
+      args.push_back("--host");
+      args.push_back("127.0.0.1");
+    }
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    const int rc = ::posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) {
+      pid_ = -1;
+      ADD_FAILURE() << "cannot start " << args[0] << ": " << std::strerror(rc);
+    }
+    reaped_ = false;
+  }
+
+  // The wait status once the server has exited within `timeout`.
+  std::optional<int> wait_exit(std::chrono::milliseconds timeout) {
+    if (reaped_) return status_;
+    const auto end = Clock::now() + timeout;
+    do {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        reaped_ = true;
+        status_ = status;
+        return status;
+      }
+      if (Clock::now() >= end) break;
+      std::this_thread::sleep_for(20ms);
+    } while (true);
+    return std::nullopt;
+  }
+
+  void signal(int sig) const { ::kill(pid_, sig); }
+  int port() const { return port_; }
+  pid_t pid() const { return pid_; }
+  const fs::path& data() const { return data_; }
+  std::string output() const { return read_text(log_); }
+
+ private:
+  fs::path data_, log_;
+  std::vector<std::string> extra_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+  bool reaped_ = false;
+  int status_ = 0;
+};
+
+// --- clients ------------------------------------------------------------------------------
+
+// Runs one asynchronous operation on `io`; past `timeout`, `cancel` runs (closing the socket) and
+// the result is timed_out.
+template <class Start>
+beast::error_code run_op(asio::io_context& io, std::chrono::milliseconds timeout, const std::function<void()>& cancel,
+                         Start&& start) {
+  std::optional<beast::error_code> result;
+  bool timed_out = false;
+  asio::steady_timer timer(io);
+  timer.expires_after(timeout);
+  timer.async_wait([&](beast::error_code ec) {
+    if (!ec && !result) {
+      timed_out = true;
+      cancel();
+    }
+  });
+  start([&](beast::error_code ec, auto&&...) {
+    result = ec;
+    timer.cancel();
+  });
+  io.restart();
+  io.run();
+  if (timed_out) return asio::error::timed_out;
+  return result.value_or(asio::error::operation_aborted);
+}
+
+using Headers = std::vector<std::pair<std::string, std::string>>;
+
+struct HttpResult {
+  int status = 0;  // 0: no answer (see error)
+  std::string body, content_type, error;
+  json body_json() const { return json::parse(body, nullptr, false); }
+};
+
+HttpResult http_request(int port, bhttp::verb method, const std::string& target, const std::string& body = "",
+                        const Headers& headers = {}, std::chrono::milliseconds timeout = 15s) {
+  HttpResult out;
+  asio::io_context io;
+  tcp::socket socket(io);
+  auto cancel = [&] {
+    beast::error_code ignored;
+    socket.close(ignored);
+  };
+  auto ec = run_op(io, timeout, cancel, [&](auto handler) {
+    socket.async_connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)), handler);
+  });
+  if (ec) {
+    out.error = "connect: " + ec.message();
+    return out;
+  }
+  bhttp::request<bhttp::string_body> req{method, target, 11};
+  req.set(bhttp::field::host, "127.0.0.1:" + std::to_string(port));
+  req.set(bhttp::field::connection, "close");
+  for (const auto& [k, v] : headers) req.set(k, v);
+  if (!body.empty() || method == bhttp::verb::post) {
+    req.set(bhttp::field::content_type, "application/json");
+    req.body() = body;
+  }
+  req.prepare_payload();
+  ec = run_op(io, timeout, cancel, [&](auto handler) { bhttp::async_write(socket, req, handler); });
+  // A server that answers early (413, 431) may reset the connection before the whole request is
+  // written: read its answer anyway.
+  const std::string write_error = ec ? ec.message() : "";
+  beast::flat_buffer buffer;
+  bhttp::response_parser<bhttp::string_body> parser;
+  parser.body_limit(64 << 20);
+  ec = run_op(io, timeout, cancel, [&](auto handler) { bhttp::async_read(socket, buffer, parser, handler); });
+  if (ec) {
+    out.error = "read: " + ec.message() + (write_error.empty() ? "" : " (write: " + write_error + ")");
+    return out;
+  }
+  const auto& res = parser.get();
+  out.status = static_cast<int>(res.result_int());
+  out.body = res.body();
+  out.content_type = std::string(res[bhttp::field::content_type]);
+  beast::error_code ignored;
+  socket.close(ignored);
+  return out;
+}
+
+HttpResult get(int port, const std::string& target) { return http_request(port, bhttp::verb::get, target); }
+HttpResult post(int port, const std::string& target, const json& body, const Headers& headers = {}) {
+  return http_request(port, bhttp::verb::post, target, body.dump(), headers);
+}
+HttpResult del(int port, const std::string& target, const Headers& headers = {}) {
+  return http_request(port, bhttp::verb::delete_, target, "", headers);
+}
+
+std::string describe(const HttpResult& r) {
+  return "status " + std::to_string(r.status) + " body " + r.body.substr(0, 500) + (r.error.empty() ? "" : " error " + r.error);
+}
+
+class WsClient {
+ public:
+  struct Message {
+    bool binary = false;
+    std::string data;
+    json text_json() const { return json::parse(data, nullptr, false); }
+  };
+
+  // The handshake; handshake_status() is 101 on success, else the server's refusal (401, 429, ...).
+  beast::error_code connect(int port, const std::string& target, const Headers& headers = {},
+                            std::chrono::milliseconds timeout = 10s) {
+    auto ec = run_op(io_, timeout, [this] { close_socket(); }, [&](auto handler) {
+      beast::get_lowest_layer(ws_).async_connect(
+          tcp::endpoint(asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)), handler);
+    });
+    if (ec) return ec;
+    ws_.set_option(websocket::stream_base::decorator([headers](websocket::request_type& req) {
+      for (const auto& [k, v] : headers) req.set(k, v);
+    }));
+    ws_.read_message_max(16 << 20);
+    ec = run_op(io_, timeout, [this] { close_socket(); },
+                [&](auto handler) { ws_.async_handshake(response_, "127.0.0.1:" + std::to_string(port), target, handler); });
+    return ec;
+  }
+  int handshake_status() const { return static_cast<int>(response_.result_int()); }
+
+  std::optional<Message> read(std::chrono::milliseconds timeout, beast::error_code* error = nullptr) {
+    buffer_.clear();
+    const auto ec = run_op(io_, timeout, [this] { close_socket(); }, [&](auto handler) { ws_.async_read(buffer_, handler); });
+    if (error) *error = ec;
+    if (ec) return std::nullopt;
+    return Message{ws_.got_binary(), beast::buffers_to_string(buffer_.data())};
+  }
+
+  // The next text message, parsed (binary ones skipped); nullopt on timeout or close.
+  std::optional<json> read_text(std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    while (Clock::now() < end) {
+      auto m = read(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()));
+      if (!m) return std::nullopt;
+      if (!m->binary) return m->text_json();
+    }
+    return std::nullopt;
+  }
+
+  void close() {
+    beast::error_code ec;
+    if (ws_.is_open()) run_op(io_, 2s, [this] { close_socket(); }, [&](auto handler) { ws_.async_close(websocket::close_code::normal, handler); });
+    close_socket();
+  }
+  ~WsClient() { close_socket(); }
+
+ private:
+  void close_socket() {
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).close(ignored);
+  }
+  asio::io_context io_;
+  websocket::stream<tcp::socket> ws_{io_};
+  websocket::response_type response_;
+  beast::flat_buffer buffer_;
+};
+
+// --- helpers ------------------------------------------------------------------------------
+
+// Small, quiet eval configs: 64x64, no DDS, light on the CPUs.
+json eval_config(json overrides = json::object()) {
+  json c = {{"episodes", 2},    {"width", 64},   {"height", 64}, {"stream_fps", 0}, {"steps_per_s", 0},
+            {"dds", false},     {"envs", 2},     {"threads", 1}};
+  c.update(overrides);
+  return c;
+}
+
+json create_job(int port, const json& config, const Headers& headers = {}) {
+  const auto r = post(port, "/api/jobs", {{"kind", "eval"}, {"config", config}}, headers);
+  EXPECT_EQ(r.status, 201) << describe(r);
+  return r.body_json();
+}
+
+json get_job(int port, std::int64_t id) {
+  const auto r = get(port, "/api/jobs/" + std::to_string(id));
+  EXPECT_EQ(r.status, 200) << describe(r);
+  return r.body_json();
+}
+
+json metrics(int port, std::int64_t id, const std::string& query = "") {
+  const auto r = get(port, "/api/jobs/" + std::to_string(id) + "/metrics" + query);
+  EXPECT_EQ(r.status, 200) << describe(r);
+  const auto j = r.body_json();
+  return j.is_object() && j.contains("metrics") ? j["metrics"] : json::array();
+}
+
+// Polls the job until its state is `state` (or any finished state when "finished").
+json wait_for_state(int port, std::int64_t id, const std::string& state, std::chrono::milliseconds timeout = 60s) {
+  static const std::set<std::string> finished = {"succeeded", "failed", "stopped"};
+  const auto end = Clock::now() + timeout;
+  json job;
+  while (Clock::now() < end) {
+    job = get_job(port, id);
+    if (!job.is_object()) break;
+    const std::string s = job.value("state", "");
+    if (s == state || (state == "finished" && finished.count(s))) return job;
+    if (finished.count(s) && state != s) break;  // finished otherwise: no point waiting
+    std::this_thread::sleep_for(50ms);
+  }
+  ADD_FAILURE() << "job " << id << " did not reach state " << state << "; last: " << job.dump();
+  return job;
+}
+
+void expect_healthy(int port) {
+  const auto r = get(port, "/api/health");
+  ASSERT_EQ(r.status, 200) << describe(r);
+  EXPECT_EQ(r.body_json().value("status", ""), "ok") << r.body;
+}
+
+void expect_error(const HttpResult& r, int status, const std::string& field = "") {
+  EXPECT_EQ(r.status, status) << describe(r);
+  const auto j = r.body_json();
+  ASSERT_TRUE(j.is_object() && j.contains("error") && j["error"].is_object()) << describe(r);
+  EXPECT_TRUE(j["error"].contains("code") && j["error"]["code"].is_string()) << r.body;
+  EXPECT_TRUE(j["error"].contains("message") && j["error"]["message"].is_string()) << r.body;
+  if (!field.empty()) {
+    EXPECT_EQ(j["error"].value("field", ""), field) << r.body;
+  }
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(fs::is_regular_file(segnav_binary())) << "no segnav binary at " << segnav_binary() << " (set SEGNAV_BINARY)";
+    data_ = dir_.path / "data";
+  }
+  TempDir dir_;
+  fs::path data_;
+};
+
+std::int64_t id_of(const json& job) { return job.is_object() && job.contains("id") ? job["id"].get<std::int64_t>() : -1; }
+
+// --- 1. API -------------------------------------------------------------------------------
+
+TEST_F(ServerTest, CreateListGetStopDelete) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+
+  const auto kinds = get(port, "/api/job-kinds");
+  ASSERT_EQ(kinds.status, 200) << describe(kinds);
+  json fields;
+  const json kinds_json = kinds.body_json();
+  for (const auto& k : kinds_json["kinds"])
+    if (k["name"] == "eval") fields = k["fields"];
+  ASSERT_TRUE(fields.is_array() && !fields.empty()) << kinds.body;
+
+  // Create: 201, every schema field present, the ones not given at their defaults.
+  const json given = eval_config();
+  const json first = create_job(port, given);
+  ASSERT_GT(id_of(first), 0) << first.dump();
+  EXPECT_EQ(first["kind"], "eval");
+  EXPECT_TRUE(first["state"] == "queued" || first["state"] == "running") << first.dump();
+  EXPECT_TRUE(first["created_at"].is_string());
+  EXPECT_TRUE(first["finished_at"].is_null());
+  EXPECT_TRUE(first["exit_status"].is_null());
+  EXPECT_TRUE(first["error"].is_null());
+  for (const auto& f : fields) {
+    const std::string name = f["name"];
+    ASSERT_TRUE(first["config"].contains(name)) << "config lacks " << name << ": " << first.dump();
+    EXPECT_EQ(first["config"][name], given.contains(name) ? given[name] : f["default"]) << name;
+  }
+  EXPECT_EQ(first["config"].size(), fields.size());
+
+  const json second = create_job(port, given);
+  const json long_job = create_job(port, eval_config({{"episodes", 30}, {"steps_per_s", 10}, {"stream_fps", 5}}));
+  const std::int64_t a = id_of(first), b = id_of(second), c = id_of(long_job);
+  EXPECT_LT(a, b);
+  EXPECT_LT(b, c);
+
+  // List: newest first.
+  const auto list = get(port, "/api/jobs");
+  ASSERT_EQ(list.status, 200) << describe(list);
+  std::vector<std::int64_t> ids;
+  const json list_json = list.body_json();
+  for (const auto& j : list_json["jobs"]) ids.push_back(id_of(j));
+  EXPECT_EQ(ids, (std::vector<std::int64_t>{c, b, a}));
+
+  // Get.
+  const json got = get_job(port, a);
+  EXPECT_EQ(id_of(got), a);
+  EXPECT_EQ(got["config"], first["config"]);
+  EXPECT_EQ(got["created_at"], first["created_at"]);
+
+  // Delete a running job: 409, and it is still there.
+  wait_for_state(port, c, "running", 30s);
+  expect_error(del(port, "/api/jobs/" + std::to_string(c)), 409);
+  EXPECT_EQ(get_job(port, c)["state"], "running");
+
+  // Stop: 202 with the job, then stopped.
+  const auto stop = post(port, "/api/jobs/" + std::to_string(c) + "/stop", json::object());
+  EXPECT_EQ(stop.status, 202) << describe(stop);
+  EXPECT_EQ(id_of(stop.body_json()), c) << stop.body;
+  const json stopped = wait_for_state(port, c, "stopped", 30s);
+  EXPECT_TRUE(stopped["finished_at"].is_string()) << stopped.dump();
+
+  // Delete a finished job: 204, then 404 for it and for deleting it again.
+  wait_for_state(port, a, "succeeded");
+  const auto deleted = del(port, "/api/jobs/" + std::to_string(a));
+  EXPECT_EQ(deleted.status, 204) << describe(deleted);
+  EXPECT_TRUE(deleted.body.empty());
+  expect_error(get(port, "/api/jobs/" + std::to_string(a)), 404);
+  expect_error(get(port, "/api/jobs/" + std::to_string(a) + "/metrics"), 404);
+  expect_error(del(port, "/api/jobs/" + std::to_string(a)), 404);
+  EXPECT_FALSE(fs::exists(data_ / "jobs" / std::to_string(a)));
+  const auto deleted_stopped = del(port, "/api/jobs/" + std::to_string(c));
+  EXPECT_EQ(deleted_stopped.status, 204) << describe(deleted_stopped);
+
+  ids.clear();
+  const json after = get(port, "/api/jobs").body_json();
+  for (const auto& j : after["jobs"]) ids.push_back(id_of(j));
+  EXPECT_EQ(ids, (std::vector<std::int64_t>{b}));
+  expect_healthy(port);
+}
+
+TEST_F(ServerTest, ValidationErrors) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  auto job = [](json config) { return json{{"kind", "eval"}, {"config", std::move(config)}}; };
+
+  expect_error(post(port, "/api/jobs", job({{"bogus", 1}})), 400, "config.bogus");
+  expect_error(post(port, "/api/jobs", job({{"width", "wide"}})), 400, "config.width");
+  expect_error(post(port, "/api/jobs", job({{"width", 64.5}})), 400, "config.width");
+  expect_error(post(port, "/api/jobs", job({{"dds", 1}})), 400, "config.dds");
+  expect_error(post(port, "/api/jobs", job({{"agent", "genius"}})), 400, "config.agent");
+  const auto narrow = post(port, "/api/jobs", job({{"width", 8}}));
+  expect_error(narrow, 400, "config.width");
+  EXPECT_EQ(narrow.body_json()["error"].value("code", ""), "invalid_config") << narrow.body;
+  expect_error(post(port, "/api/jobs", job({{"width", 513}})), 400, "config.width");
+  expect_error(post(port, "/api/jobs", job({{"stream_fps", -1}})), 400, "config.stream_fps");
+  expect_error(post(port, "/api/jobs", job(json::array())), 400, "config");
+  expect_error(post(port, "/api/jobs", {{"kind", "teleport"}, {"config", json::object()}}), 400, "kind");
+  expect_error(post(port, "/api/jobs", {{"config", json::object()}}), 400, "kind");
+  expect_error(http_request(port, bhttp::verb::post, "/api/jobs", "{\"kind\": \"eval\", \"config\": {"), 400);
+  expect_error(http_request(port, bhttp::verb::post, "/api/jobs", "[1, 2]"), 400);
+  expect_error(http_request(port, bhttp::verb::post, "/api/jobs", ""), 400);
+
+  // None of them made a job.
+  const auto list = get(port, "/api/jobs");
+  ASSERT_EQ(list.status, 200);
+  EXPECT_TRUE(list.body_json()["jobs"].empty()) << list.body;
+  expect_healthy(port);
+}
+
+TEST_F(ServerTest, NotFoundAndMethodNotAllowed) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const std::int64_t id = id_of(create_job(port, eval_config()));
+  ASSERT_GT(id, 0);
+  const std::string job = "/api/jobs/" + std::to_string(id);
+
+  expect_error(get(port, "/api/jobs/99999"), 404);
+  expect_error(get(port, "/api/jobs/99999/metrics"), 404);
+  expect_error(get(port, "/api/jobs/99999/log"), 404);
+  expect_error(post(port, "/api/jobs/99999/stop", json::object()), 404);
+  expect_error(del(port, "/api/jobs/99999"), 404);
+  expect_error(get(port, "/api/jobs/abc"), 404);
+  expect_error(get(port, "/api/jobs/0"), 404);
+  expect_error(get(port, "/api/nope"), 404);
+  expect_error(get(port, "/api/jobs/1/bogus"), 404);
+  expect_error(get(port, "/api/"), 404);
+
+  expect_error(http_request(port, bhttp::verb::put, "/api/jobs", "{}"), 405);
+  expect_error(http_request(port, bhttp::verb::delete_, "/api/jobs"), 405);
+  expect_error(http_request(port, bhttp::verb::put, job, "{}"), 405);
+  expect_error(http_request(port, bhttp::verb::post, job, "{}"), 405);
+  expect_error(get(port, job + "/stop"), 405);
+  expect_error(http_request(port, bhttp::verb::post, job + "/metrics", "{}"), 405);
+  expect_error(http_request(port, bhttp::verb::delete_, job + "/log"), 405);
+  expect_error(http_request(port, bhttp::verb::post, "/api/health", "{}"), 405);
+  expect_error(http_request(port, bhttp::verb::delete_, "/api/job-kinds"), 405);
+  expect_error(http_request(port, bhttp::verb::post, "/index.html", "{}"), 405);
+
+  // The job is untouched by all that.
+  EXPECT_EQ(id_of(get_job(port, id)), id);
+  expect_healthy(port);
+}
+
+// --- 2. token -----------------------------------------------------------------------------
+
+TEST_F(ServerTest, TokenGuardsMutationsAndWebSockets) {
+  Server server(data_, {"--token", "secret"});
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const json body = {{"kind", "eval"}, {"config", eval_config()}};
+
+  expect_error(post(port, "/api/jobs", body), 401);
+  expect_error(post(port, "/api/jobs", body, {{"Authorization", "Bearer wrong"}}), 401);
+  expect_error(post(port, "/api/jobs", body, {{"Authorization", "secret"}}), 401);
+  expect_error(post(port, "/api/jobs?token=secret", body), 401);  // the query token is for WebSockets only
+  const auto created = post(port, "/api/jobs", body, {{"Authorization", "Bearer secret"}});
+  ASSERT_EQ(created.status, 201) << describe(created);
+  const std::int64_t id = id_of(created.body_json());
+  EXPECT_TRUE(get(port, "/api/jobs").body_json()["jobs"].size() == 1);
+  EXPECT_EQ(get(port, "/api/jobs/" + std::to_string(id)).status, 200);  // reading needs no token
+
+  wait_for_state(port, id, "finished");
+  expect_error(del(port, "/api/jobs/" + std::to_string(id)), 401);
+  expect_error(post(port, "/api/jobs/" + std::to_string(id) + "/stop", json::object()), 401);
+
+  const std::string stream = "/ws/jobs/" + std::to_string(id);
+  {
+    WsClient ws;
+    EXPECT_TRUE(ws.connect(port, stream));
+    EXPECT_EQ(ws.handshake_status(), 401);
+  }
+  {
+    WsClient ws;
+    EXPECT_TRUE(ws.connect(port, stream + "?token=wrong"));
+    EXPECT_EQ(ws.handshake_status(), 401);
+  }
+  {
+    WsClient ws;
+    ASSERT_FALSE(ws.connect(port, stream + "?token=secret"));
+    EXPECT_EQ(ws.handshake_status(), 101);
+    const auto hello = ws.read_text(10s);
+    ASSERT_TRUE(hello.has_value());
+    EXPECT_EQ((*hello)["type"], "hello") << hello->dump();
+    EXPECT_EQ(id_of((*hello)["job"]), id);
+  }
+  {
+    WsClient ws;
+    ASSERT_FALSE(ws.connect(port, stream, {{"Authorization", "Bearer secret"}}));
+    EXPECT_EQ(ws.handshake_status(), 101);
+    ASSERT_TRUE(ws.read_text(10s).has_value());
+  }
+  const auto deleted = del(port, "/api/jobs/" + std::to_string(id), {{"Authorization", "Bearer secret"}});
+  EXPECT_EQ(deleted.status, 204) << describe(deleted);
+  expect_healthy(port);
+}
+
+TEST_F(ServerTest, PublicAddressWithoutTokenRefusesToStart) {
+  Server server(data_, {"--host", "0.0.0.0"});
+  EXPECT_FALSE(server.start(15s)) << "the server started on 0.0.0.0 without a token: " << server.output();
+  const auto status = server.wait_exit(15s);
+  ASSERT_TRUE(status.has_value()) << "still running: " << server.output();
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) != 0) << "wait status " << *status;
+  EXPECT_NE(server.output().find("--token"), std::string::npos) << server.output();
+}
+
+// --- 3. static files ----------------------------------------------------------------------
+
+TEST_F(ServerTest, StaticFilesAndTraversal) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const fs::path web = fs::path(SEGNAV_SOURCE_DIR) / "web_static";
+
+  const auto index = get(port, "/");
+  ASSERT_EQ(index.status, 200) << describe(index);
+  EXPECT_EQ(index.content_type.rfind("text/html", 0), 0u) << index.content_type;
+  EXPECT_EQ(index.body, read_text(web / "index.html"));
+  const auto index2 = get(port, "/index.html");
+  EXPECT_EQ(index2.status, 200);
+  EXPECT_EQ(index2.body, index.body);
+  const auto app = get(port, "/app.js");
+  ASSERT_EQ(app.status, 200) << describe(app);
+  EXPECT_EQ(app.content_type.rfind("text/javascript", 0), 0u) << app.content_type;
+  EXPECT_EQ(app.body, read_text(web / "app.js"));
+  const auto css = get(port, "/style.css");
+  ASSERT_EQ(css.status, 200) << describe(css);
+  EXPECT_EQ(css.content_type.rfind("text/css", 0), 0u) << css.content_type;
+  EXPECT_EQ(get(port, "/missing.js").status, 404);
+  EXPECT_EQ(get(port, "/vendor/").status, 404);
+
+  for (const std::string target :
+       {"/../CMakeLists.txt", "/%2e%2e/CMakeLists.txt", "/%2E%2E%2FCMakeLists.txt", "/..%2fCMakeLists.txt",
+        "/..%2FCMakeLists.txt", "/%2e%2e%2f%2e%2e%2fetc%2fpasswd", "//etc/passwd", "/web_static/../../etc/passwd",
+        "/vendor/../../CMakeLists.txt", "/vendor/..%2f..%2fCMakeLists.txt", "/..", "/.%2e/CMakeLists.txt",
+        "/%2e%2e", "/..\\CMakeLists.txt", "/%00index.html", "/index.html%00.js", "/%zz"}) {
+    const auto r = get(port, target);
+    EXPECT_TRUE(r.status == 404 || r.status == 400) << target << ": " << describe(r);
+    EXPECT_EQ(r.body.find("root:"), std::string::npos) << target;
+    EXPECT_EQ(r.body.find("cmake_minimum_required"), std::string::npos) << target;
+  }
+  expect_healthy(port);
+}
+
+TEST_F(ServerTest, SymlinkOutOfWebRootIsNotServed) {
+  const fs::path web = dir_.path / "web";
+  fs::copy(fs::path(SEGNAV_SOURCE_DIR) / "web_static", web, fs::copy_options::recursive);
+  fs::create_symlink("/etc/passwd", web / "evil.txt");
+  fs::create_directory_symlink("/etc", web / "evil_dir");
+  fs::create_symlink(web / "app.js", web / "alias.js");  // inside the root: fine
+  std::ofstream(web / "marker.txt") << "served from the copy\n";
+
+  Server server(data_, {"--web", web.string()});
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto marker = get(port, "/marker.txt");
+  ASSERT_EQ(marker.status, 200) << describe(marker);  // it serves the copy
+  EXPECT_EQ(marker.body, "served from the copy\n");
+  for (const std::string target : {"/evil.txt", "/evil_dir/passwd", "/evil_dir/hostname", "/evil_dir/"}) {
+    const auto r = get(port, target);
+    EXPECT_TRUE(r.status == 404 || r.status == 400) << target << ": " << describe(r);
+    EXPECT_EQ(r.body.find("root:"), std::string::npos) << target;
+  }
+  EXPECT_EQ(get(port, "/alias.js").status, 200);
+  expect_healthy(port);
+}
+
+// --- 4. limits ----------------------------------------------------------------------------
+
+TEST_F(ServerTest, BodyAndHeaderLimits) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+
+  // Exactly at the limit is parsed (and refused as JSON: 400), one byte more is 413.
+  std::string padded = "{\"kind\": \"eval\", \"config\": {}, \"pad\": \"";
+  padded += std::string((1 << 20) - padded.size() - 2, 'x') + "\"}";
+  ASSERT_EQ(padded.size(), 1u << 20);
+  const auto at_limit = http_request(port, bhttp::verb::post, "/api/jobs", padded);
+  expect_error(at_limit, 400, "pad");
+  expect_healthy(port);
+
+  const auto big = http_request(port, bhttp::verb::post, "/api/jobs", std::string((1 << 20) + 1, ' '));
+  expect_error(big, 413);
+  expect_healthy(port);
+  const auto bigger = http_request(port, bhttp::verb::post, "/api/jobs", std::string(4 << 20, ' '));
+  expect_error(bigger, 413);
+  expect_healthy(port);
+
+  const auto small_headers = http_request(port, bhttp::verb::get, "/api/health", "", {{"X-Pad", std::string(8 << 10, 'p')}});
+  EXPECT_EQ(small_headers.status, 200) << describe(small_headers);
+  const auto huge_headers = http_request(port, bhttp::verb::get, "/api/health", "", {{"X-Pad", std::string(20 << 10, 'p')}});
+  expect_error(huge_headers, 431);
+  expect_healthy(port);
+  const auto many_headers = [&] {
+    Headers h;
+    for (int i = 0; i < 400; ++i) h.push_back({"X-Pad-" + std::to_string(i), std::string(60, 'p')});
+    return http_request(port, bhttp::verb::get, "/api/health", "", h);
+  }();
+  expect_error(many_headers, 431);
+  expect_healthy(port);
+  EXPECT_TRUE(get(port, "/api/jobs").body_json()["jobs"].empty());
+}
+
+TEST_F(ServerTest, SeventeenthViewerIsRefused) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const std::int64_t id = id_of(create_job(port, eval_config({{"episodes", 1}})));
+  ASSERT_GT(id, 0);
+  wait_for_state(port, id, "finished");
+  const std::string stream = "/ws/jobs/" + std::to_string(id);
+
+  std::vector<std::unique_ptr<WsClient>> viewers;
+  for (int i = 0; i < 16; ++i) {
+    viewers.push_back(std::make_unique<WsClient>());
+    ASSERT_FALSE(viewers.back()->connect(port, stream)) << "viewer " << i;
+    ASSERT_EQ(viewers.back()->handshake_status(), 101) << "viewer " << i;
+    const auto hello = viewers.back()->read_text(10s);  // the server has registered it
+    ASSERT_TRUE(hello.has_value()) << "viewer " << i;
+    EXPECT_EQ((*hello)["type"], "hello");
+  }
+  {
+    WsClient extra;
+    EXPECT_TRUE(extra.connect(port, stream));
+    EXPECT_EQ(extra.handshake_status(), 429);
+  }
+  expect_healthy(port);
+  // Other jobs have their own budget.
+  const std::int64_t other = id_of(create_job(port, eval_config({{"episodes", 1}})));
+  {
+    WsClient ws;
+    ASSERT_FALSE(ws.connect(port, "/ws/jobs/" + std::to_string(other)));
+    EXPECT_EQ(ws.handshake_status(), 101);
+  }
+  // A viewer that leaves frees its place.
+  viewers.back()->close();
+  viewers.pop_back();
+  bool admitted = false;
+  for (int attempt = 0; attempt < 50 && !admitted; ++attempt) {
+    WsClient again;
+    if (!again.connect(port, stream) && again.handshake_status() == 101) admitted = true;
+    else std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_TRUE(admitted);
+  // Unknown streams.
+  {
+    WsClient ws;
+    EXPECT_TRUE(ws.connect(port, "/ws/jobs/99999"));
+    EXPECT_EQ(ws.handshake_status(), 404);
+  }
+  {
+    WsClient ws;
+    EXPECT_TRUE(ws.connect(port, "/ws/nope"));
+    EXPECT_EQ(ws.handshake_status(), 404);
+  }
+  viewers.clear();
+  expect_healthy(port);
+}
+
+// --- 5. the live stream -------------------------------------------------------------------
+
+TEST_F(ServerTest, StreamFramesAndMetricsMatchTheStore) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const std::int64_t id =
+      id_of(create_job(port, eval_config({{"episodes", 12}, {"steps_per_s", 60}, {"stream_fps", 30}})));
+  ASSERT_GT(id, 0);
+
+  WsClient ws;
+  ASSERT_FALSE(ws.connect(port, "/ws/jobs/" + std::to_string(id)));
+  ASSERT_EQ(ws.handshake_status(), 101);
+  const auto hello = ws.read_text(10s);
+  ASSERT_TRUE(hello.has_value());
+  ASSERT_EQ((*hello)["type"], "hello") << hello->dump();
+  EXPECT_EQ(id_of((*hello)["job"]), id);
+
+  std::vector<json> ws_metrics;
+  std::map<std::string, int> decoded;  // stream -> frames decoded
+  int frames = 0, logs = 0;
+  json final_job;
+  const double wall_start = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const auto end = Clock::now() + 60s;
+  while (Clock::now() < end && final_job.is_null()) {
+    beast::error_code ec;
+    const auto m = ws.read(10s, &ec);
+    ASSERT_TRUE(m.has_value()) << "stream ended: " << ec.message();
+    if (m->binary) {
+      ++frames;
+      ASSERT_GE(m->data.size(), 2u);
+      const std::size_t h = static_cast<unsigned char>(m->data[0]);
+      ASSERT_LT(h + 1, m->data.size());
+      const json header = json::parse(m->data.substr(1, h), nullptr, false);
+      ASSERT_TRUE(header.is_object()) << m->data.substr(1, h);
+      ASSERT_TRUE(header.contains("stream") && header.contains("t") && header.contains("width") && header.contains("height"))
+          << header.dump();
+      EXPECT_TRUE(header.contains("step") && header.contains("episode")) << header.dump();
+      EXPECT_NEAR(header["t"].get<double>(), wall_start, 120.0);
+      const std::string stream = header["stream"];
+      if (decoded[stream] < 3) {
+        const std::vector<unsigned char> jpeg(m->data.begin() + static_cast<std::ptrdiff_t>(h) + 1, m->data.end());
+        ASSERT_GE(jpeg.size(), 4u);
+        EXPECT_EQ(jpeg[0], 0xFF);
+        EXPECT_EQ(jpeg[1], 0xD8);
+        const cv::Mat image = cv::imdecode(jpeg, cv::IMREAD_UNCHANGED);
+        ASSERT_FALSE(image.empty()) << stream << " frame does not decode";
+        EXPECT_EQ(image.cols, header["width"].get<int>()) << stream;
+        EXPECT_EQ(image.rows, header["height"].get<int>()) << stream;
+        if (stream == "rgb" || stream == "depth" || stream == "goal_mask") {
+          EXPECT_EQ(image.cols, 64) << stream;
+          EXPECT_EQ(image.rows, 64) << stream;
+        }
+        ++decoded[stream];
+      }
+      continue;
+    }
+    const json msg = m->text_json();
+    ASSERT_TRUE(msg.is_object()) << m->data;
+    const std::string type = msg.value("type", "");
+    if (type == "metric") {
+      ws_metrics.push_back(msg["metric"]);
+    } else if (type == "log") {
+      ++logs;
+      EXPECT_TRUE(msg["line"].is_string());
+    } else if (type == "state") {
+      EXPECT_EQ(id_of(msg["job"]), id);
+      const std::string state = msg["job"].value("state", "");
+      if (state != "running" && state != "queued") final_job = msg["job"];
+    } else {
+      ADD_FAILURE() << "unexpected message " << m->data;
+    }
+  }
+  ASSERT_FALSE(final_job.is_null()) << "no final state message";
+  EXPECT_EQ(final_job["state"], "succeeded") << final_job.dump();
+  EXPECT_EQ(final_job["exit_status"], 0);
+  for (const char* s : {"rgb", "depth", "goal_mask", "map"}) EXPECT_GT(decoded[s], 0) << "no " << s << " frames";
+  EXPECT_GT(frames, 8);
+  ASSERT_FALSE(ws_metrics.empty());
+
+  // What the viewer saw equals the store from its first metric on: no gaps, no duplicates.
+  std::int64_t first_seq = ws_metrics.front()["seq"];
+  for (std::size_t i = 1; i < ws_metrics.size(); ++i)
+    EXPECT_GT(ws_metrics[i]["seq"].get<std::int64_t>(), ws_metrics[i - 1]["seq"].get<std::int64_t>());
+  std::vector<json> ws_episodes, store_episodes, store_all;
+  json last_summary;
+  for (const auto& m : ws_metrics) {
+    if (m["kind"] == "episode") ws_episodes.push_back(m);
+    if (m["kind"] == "summary") last_summary = m;
+  }
+  for (const auto& m : metrics(port, id, "?kind=episode"))
+    if (m["seq"].get<std::int64_t>() >= first_seq) store_episodes.push_back(m);
+  for (const auto& m : metrics(port, id, "?since=" + std::to_string(first_seq - 1))) store_all.push_back(m);
+  EXPECT_GE(ws_episodes.size(), 6u) << "the viewer saw only " << ws_episodes.size() << " of 12 episodes";
+  EXPECT_EQ(ws_episodes, store_episodes);
+  EXPECT_EQ(ws_metrics, store_all);
+  for (const auto& m : store_episodes) {
+    EXPECT_EQ(m["kind"], "episode");
+    for (const char* k : {"episode_id", "scene_id", "success", "spl", "soft_spl", "steps"})
+      EXPECT_TRUE(m["values"].contains(k)) << k << " missing: " << m.dump();
+  }
+  EXPECT_EQ(metrics(port, id, "?kind=episode").size(), 12u);
+
+  // The job's summary is the last summary metric.
+  ASSERT_TRUE(last_summary.is_object());
+  const json job = get_job(port, id);
+  EXPECT_EQ(job["state"], "succeeded");
+  EXPECT_EQ(job["summary"], last_summary["values"]);
+  EXPECT_EQ(final_job["summary"], last_summary["values"]);
+  EXPECT_EQ(job["summary"].value("episodes", 0), 12);
+  const auto stored_summaries = metrics(port, id, "?kind=summary");
+  ASSERT_FALSE(stored_summaries.empty());
+  EXPECT_EQ(stored_summaries.back(), last_summary);
+
+  // next / since paging.
+  const auto page = get(port, "/api/jobs/" + std::to_string(id) + "/metrics?since=" + std::to_string(first_seq));
+  ASSERT_EQ(page.status, 200);
+  const json pj = page.body_json();
+  ASSERT_FALSE(pj["metrics"].empty());
+  EXPECT_EQ(pj["metrics"].front()["seq"].get<std::int64_t>(), first_seq + 1);
+  EXPECT_EQ(pj["next"], pj["metrics"].back()["seq"]);
+  const auto log = get(port, "/api/jobs/" + std::to_string(id) + "/log");
+  EXPECT_EQ(log.status, 200);
+  EXPECT_NE(log.body.find("finished"), std::string::npos) << log.body;
+  EXPECT_GT(logs, 0);
+}
+
+// --- 6. a worker killed with SIGKILL ------------------------------------------------------
+
+TEST_F(ServerTest, KilledWorkerFailsItsJobOnly) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const std::int64_t id =
+      id_of(create_job(port, eval_config({{"episodes", 30}, {"steps_per_s", 10}, {"stream_fps", 10}})));
+  ASSERT_GT(id, 0);
+
+  WsClient ws;
+  ASSERT_FALSE(ws.connect(port, "/ws/jobs/" + std::to_string(id)));
+  std::vector<json> seen;
+  int episodes_seen = 0;
+  const auto end = Clock::now() + 30s;
+  while (Clock::now() < end && (episodes_seen < 1 || seen.size() < 5)) {
+    const auto m = ws.read_text(10s);
+    ASSERT_TRUE(m.has_value()) << "stream ended";
+    if ((*m)["type"] == "metric") {
+      seen.push_back((*m)["metric"]);
+      episodes_seen += (*m)["metric"]["kind"] == "episode";
+    }
+  }
+  ASSERT_GE(episodes_seen, 1);
+  const auto pids = worker_pids(data_, id);
+  ASSERT_EQ(pids.size(), 1u) << "expected one worker for job " << id;
+  ASSERT_EQ(::kill(pids[0], SIGKILL), 0);
+
+  json failed;
+  const auto end2 = Clock::now() + 30s;
+  while (Clock::now() < end2 && failed.is_null()) {
+    const auto m = ws.read_text(10s);
+    ASSERT_TRUE(m.has_value()) << "stream ended before the failure";
+    if ((*m)["type"] == "metric") seen.push_back((*m)["metric"]);
+    if ((*m)["type"] == "state" && (*m)["job"]["state"] != "running") failed = (*m)["job"];
+  }
+  ASSERT_FALSE(failed.is_null());
+  EXPECT_EQ(failed["state"], "failed") << failed.dump();
+  const json job = get_job(port, id);
+  EXPECT_EQ(job["state"], "failed") << job.dump();
+  EXPECT_EQ(job["exit_status"], 137) << job.dump();
+  ASSERT_TRUE(job["error"].is_string()) << job.dump();
+  EXPECT_NE(job["error"].get<std::string>().find("signal 9"), std::string::npos) << job.dump();
+  EXPECT_TRUE(job["finished_at"].is_string());
+  EXPECT_TRUE(wait_gone(pids[0], 5s));
+  expect_healthy(port);
+  EXPECT_EQ(get(port, "/api/health").body_json()["jobs_running"], 0);
+
+  // Every metric the viewer saw is in the store, as it was seen.
+  std::map<std::int64_t, json> stored;
+  for (const auto& m : metrics(port, id)) stored[m["seq"].get<std::int64_t>()] = m;
+  for (const auto& m : seen) {
+    const auto it = stored.find(m["seq"].get<std::int64_t>());
+    ASSERT_NE(it, stored.end()) << "metric not in the store: " << m.dump();
+    EXPECT_EQ(it->second, m);
+  }
+
+  // The server goes on running jobs.
+  const std::int64_t next = id_of(create_job(port, eval_config({{"episodes", 3}})));
+  const json done = wait_for_state(port, next, "succeeded");
+  EXPECT_EQ(done["exit_status"], 0);
+  EXPECT_EQ(metrics(port, next, "?kind=episode").size(), 3u);
+  EXPECT_EQ(get_job(port, id)["state"], "failed");
+}
+
+// --- 7. restarts --------------------------------------------------------------------------
+
+TEST_F(ServerTest, HistorySurvivesCleanRestart) {
+  json before_jobs;
+  std::map<std::int64_t, json> before_metrics;
+  std::int64_t a = 0, b = 0, running = 0;
+  {
+    Server server(data_);
+    ASSERT_TRUE(server.start()) << server.output();
+    const int port = server.port();
+    a = id_of(create_job(port, eval_config({{"episodes", 3}})));
+    b = id_of(create_job(port, eval_config({{"episodes", 2}, {"agent", "random"}})));
+    wait_for_state(port, a, "succeeded");
+    wait_for_state(port, b, "finished");
+    running = id_of(create_job(port, eval_config({{"episodes", 30}, {"steps_per_s", 10}, {"stream_fps", 5}})));
+    wait_for_state(port, running, "running");
+    const auto end = Clock::now() + 20s;
+    while (Clock::now() < end && metrics(port, running).empty()) std::this_thread::sleep_for(50ms);
+    ASSERT_FALSE(metrics(port, running).empty());
+    before_jobs = get(port, "/api/jobs").body_json()["jobs"];
+    for (auto id : {a, b}) before_metrics[id] = metrics(port, id);
+    ASSERT_FALSE(before_metrics[a].empty());
+
+    // SIGTERM: the running job is stopped gracefully and the server exits 0.
+    server.signal(SIGTERM);
+    const auto status = server.wait_exit(30s);
+    ASSERT_TRUE(status.has_value()) << "the server did not stop: " << server.output();
+    EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << "wait status " << *status << "\n" << server.output();
+    EXPECT_TRUE(worker_pids(data_).empty()) << "a worker outlived the clean stop";
+  }
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const json after_jobs = get(port, "/api/jobs").body_json()["jobs"];
+  ASSERT_EQ(after_jobs.size(), 3u) << after_jobs.dump();
+  EXPECT_EQ(id_of(after_jobs[0]), running);
+  EXPECT_EQ(after_jobs[0]["state"], "stopped") << after_jobs[0].dump();
+  EXPECT_EQ(after_jobs[0]["exit_status"], 0) << after_jobs[0].dump();
+  EXPECT_TRUE(after_jobs[0]["error"].is_null()) << after_jobs[0].dump();
+  EXPECT_EQ(after_jobs[1], before_jobs[1]);
+  EXPECT_EQ(after_jobs[2], before_jobs[2]);
+  EXPECT_EQ(after_jobs[2]["state"], "succeeded");
+  for (auto id : {a, b}) EXPECT_EQ(metrics(port, id), before_metrics[id]) << "job " << id;
+  EXPECT_FALSE(get(port, "/api/jobs/" + std::to_string(a) + "/log").body.empty());
+
+  // New ids continue after the old ones.
+  const std::int64_t next = id_of(create_job(port, eval_config({{"episodes", 1}})));
+  EXPECT_GT(next, running);
+  wait_for_state(port, next, "succeeded");
+}
+
+TEST_F(ServerTest, JobRunningWhenTheServerDiesIsFailedAfterRestart) {
+  std::int64_t done = 0, id = 0;
+  std::size_t stored_before = 0;
+  {
+    Server server(data_);
+    ASSERT_TRUE(server.start()) << server.output();
+    const int port = server.port();
+    done = id_of(create_job(port, eval_config({{"episodes", 2}})));
+    wait_for_state(port, done, "succeeded");
+    id = id_of(create_job(port, eval_config({{"episodes", 30}, {"steps_per_s", 10}, {"stream_fps", 5}})));
+    wait_for_state(port, id, "running");
+    const auto end = Clock::now() + 20s;
+    while (Clock::now() < end && metrics(port, id).empty()) std::this_thread::sleep_for(50ms);
+    stored_before = metrics(port, id).size();
+    ASSERT_GT(stored_before, 0u);
+    const auto workers = worker_pids(data_, id);
+    ASSERT_EQ(workers.size(), 1u);
+
+    server.signal(SIGKILL);
+    ASSERT_TRUE(server.wait_exit(10s).has_value());
+    // The orphaned worker would run on; end it.
+    for (pid_t pid : workers) {
+      ::kill(pid, SIGKILL);
+      EXPECT_TRUE(wait_gone(pid, 5s));
+    }
+  }
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const json job = get_job(port, id);
+  EXPECT_EQ(job["state"], "failed") << job.dump();
+  ASSERT_TRUE(job["error"].is_string()) << job.dump();
+  EXPECT_NE(job["error"].get<std::string>().find("the server stopped while the job was running"), std::string::npos)
+      << job.dump();
+  EXPECT_TRUE(job["finished_at"].is_string()) << job.dump();
+  EXPECT_GE(metrics(port, id).size(), stored_before);
+  EXPECT_EQ(get_job(port, done)["state"], "succeeded");
+  EXPECT_EQ(get(port, "/api/health").body_json()["jobs_running"], 0);
+  EXPECT_EQ(del(port, "/api/jobs/" + std::to_string(id)).status, 204);  // a failed job is finished
+}
+
+}  // namespace

@@ -1,6 +1,13 @@
-# segnav_models: libtorch networks and training. Sees sims/ only through observation structs.
+# segnav_models: libtorch networks and training. Sees sims/ only through observation structs
+# (the training loop in rl/trainer.cpp drives sims/env's VectorEnv).
 add_library(segnav_models
   core/torch_runtime.cpp
+  policy/goalreacher_config.cpp
+  policy/goalreacher.cpp
+  rl/ppo.cpp
+  rl/checkpoint.cpp
+  rl/data_parallel.cpp
+  rl/trainer.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -1,1 +1,2 @@
 add_subdirectory(sims)
+add_subdirectory(models)

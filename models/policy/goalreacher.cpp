@@ -1,0 +1,176 @@
+#include "models/policy/goalreacher.h"
+
+#include "sims/core/check.h"
+
+namespace segnav::models::policy {
+namespace {
+
+// No normalisation layers: GroupNorm's backward dominates a CPU update at these sizes, and the
+// network is shallow enough to train without it.
+struct ResBlockImpl : torch::nn::Module {
+  explicit ResBlockImpl(int c)
+      : conv1(register_module("conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)))),
+        conv2(register_module("conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)))) {}
+  torch::Tensor forward(torch::Tensor x) { return torch::relu(x + conv2(torch::relu(conv1(x)))); }
+  torch::nn::Conv2d conv1, conv2;
+};
+TORCH_MODULE(ResBlock);
+
+void down(torch::nn::Sequential& seq, int in, int out) {
+  seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(2).padding(1)));
+  seq->push_back(torch::nn::Functional(torch::relu));
+  seq->push_back(ResBlock(out));
+}
+
+}  // namespace
+
+PolicyInput PolicyInput::index(const torch::Tensor& rows) const {
+  return {visual.index_select(0, rows), category.index_select(0, rows), previous_action.index_select(0, rows),
+          episode_start.index_select(0, rows)};
+}
+
+PolicyInput PolicyInput::to(const torch::Device& device) const {
+  return {visual.to(device), category.to(device), previous_action.to(device), episode_start.to(device)};
+}
+
+std::pair<torch::Tensor, torch::Tensor> RecurrentPolicy::act_sequence(const PolicyInput& steps,
+                                                                      const torch::Tensor& state, int T) {
+  const auto B = steps.visual.size(0) / T;
+  std::vector<torch::Tensor> logits, values;
+  auto h = state;
+  for (int t = 0; t < T; ++t) {
+    auto rows = torch::arange(t * B, (t + 1) * B, torch::TensorOptions().dtype(torch::kLong).device(state.device()));
+    auto out = act(steps.index(rows), h);
+    logits.push_back(out.logits);
+    values.push_back(out.value);
+    h = out.state;
+  }
+  return {torch::cat(logits), torch::cat(values)};
+}
+
+GoalReacherNetImpl::GoalReacherNetImpl(const GoalReacherModelConfig& config) : config_(config) {
+  config_.validate();
+  const int c = config_.base_channels, in = config_.use_rgb ? 5 : 2;
+  torch::nn::Sequential enc;
+  down(enc, in, c);
+  down(enc, c, 2 * c);
+  down(enc, 2 * c, 4 * c);
+  enc->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(4 * c, config_.compress_channels, 1)));
+  enc->push_back(torch::nn::Functional(torch::relu));
+  enc->push_back(torch::nn::Flatten());
+  encoder_ = register_module("encoder", enc);
+  const int side = config_.resolution / 8;
+  visual_fc_ = register_module("visual_fc", torch::nn::Linear(config_.compress_channels * side * side, config_.visual_dim));
+  category_ = register_module("category", torch::nn::Embedding(kCategoryVocabulary, config_.category_embedding));
+  action_ = register_module("previous_action", torch::nn::Embedding(sim::nav::kActionCount + 1, config_.action_embedding));
+  const int gru_in = config_.visual_dim + config_.category_embedding + config_.action_embedding +
+                     (config_.mask_features ? kMaskFeatures : 0);
+  gru_ = register_module("gru", torch::nn::GRUCell(gru_in, config_.hidden_size));
+  actor_ = register_module("actor", torch::nn::Linear(config_.hidden_size, config_.num_actions));
+  critic_ = register_module("critic", torch::nn::Linear(config_.hidden_size, 1));
+  torch::NoGradGuard no_grad;
+  actor_->weight.mul_(0.01);  // near-uniform initial action distribution (PPO practice)
+  actor_->bias.zero_();
+}
+
+torch::Tensor GoalReacherNetImpl::initial_state(int batch, const torch::Device& device) const {
+  return torch::zeros({batch, config_.hidden_size}, torch::TensorOptions().device(device));
+}
+
+PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const {
+  const long N = obs.envs, H = obs.height, W = obs.width;
+  SEGNAV_CHECK(static_cast<long>(obs.depth.size()) == N * H * W && static_cast<long>(obs.goal_mask.size()) == N * H * W,
+               "GoalReacher needs depth and the goal mask in the observations");
+  auto depth = torch::from_blob(const_cast<float*>(obs.depth.data()), {N, 1, H, W}, torch::kFloat)
+                   .div(config_.max_depth)
+                   .clamp(0, 1);
+  auto mask = torch::from_blob(const_cast<std::uint8_t*>(obs.goal_mask.data()), {N, 1, H, W}, torch::kUInt8)
+                  .to(torch::kFloat);
+  std::vector<torch::Tensor> channels{depth, mask};
+  if (config_.use_rgb) {
+    SEGNAV_CHECK(static_cast<long>(obs.rgb.size()) == N * H * W * 3,
+                 "this GoalReacher config uses RGB but the task renders none: set task.rgb true");
+    channels.push_back(torch::from_blob(const_cast<std::uint8_t*>(obs.rgb.data()), {N, H, W, 3}, torch::kUInt8)
+                           .permute({0, 3, 1, 2})
+                           .to(torch::kFloat)
+                           .div(255.f));
+  }
+  auto visual = torch::cat(channels, 1);
+  if (H != config_.resolution || W != config_.resolution)
+    visual = torch::adaptive_avg_pool2d(visual, {config_.resolution, config_.resolution});
+  auto category = torch::from_blob(const_cast<std::int32_t*>(obs.goal_category.data()), {N}, torch::kInt)
+                      .to(torch::kLong)
+                      .clamp(0, kCategoryVocabulary - 1);
+  auto prev = torch::from_blob(const_cast<std::int32_t*>(obs.previous_action.data()), {N}, torch::kInt).to(torch::kLong);
+  auto start = prev.lt(0).to(torch::kFloat);
+  prev = (prev + 1).clamp(0, sim::nav::kActionCount);
+  return PolicyInput{visual.contiguous(), category, prev, start}.to(device);
+}
+
+torch::Tensor GoalReacherNetImpl::embed(const PolicyInput& input) {
+  std::vector<torch::Tensor> parts{torch::relu(visual_fc_(encoder_->forward(input.visual))), category_(input.category),
+                                   action_(input.previous_action)};
+  if (config_.mask_features) {
+    // Explicit statistics of the goal mask: where the goal is and how far, cheap cues for steering
+    // and for when to stop that the encoder would otherwise have to discover.
+    auto depth = input.visual.select(1, 0), mask = input.visual.select(1, 1).gt(0.25).to(torch::kFloat);
+    const auto R = depth.size(1);
+    auto grid = torch::linspace(-1, 1, R, input.visual.options());
+    auto area = mask.sum({1, 2});
+    auto denom = area.clamp_min(1.f);
+    auto cx = (mask * grid.view({1, 1, R})).sum({1, 2}) / denom;
+    auto cy = (mask * grid.view({1, R, 1})).sum({1, 2}) / denom;
+    auto mean_depth = torch::where(area.gt(0), (mask * depth).sum({1, 2}) / denom, torch::ones_like(area));
+    auto min_depth = torch::where(mask.gt(0), depth, torch::ones_like(depth)).flatten(1).amin(1);
+    parts.push_back(torch::stack({area / static_cast<float>(R * R), cx, cy, mean_depth, min_depth}, 1));
+  }
+  return torch::cat(parts, 1);
+}
+
+std::pair<torch::Tensor, torch::Tensor> GoalReacherNetImpl::heads(const torch::Tensor& h) {
+  return {actor_(h), critic_(h).squeeze(1)};
+}
+
+PolicyOutput GoalReacherNetImpl::act(const PolicyInput& input, const torch::Tensor& state) {
+  auto h = state * (1 - input.episode_start).unsqueeze(1);
+  h = gru_(embed(input), h);
+  auto [logits, value] = heads(h);
+  return {logits, value, h};
+}
+
+std::pair<torch::Tensor, torch::Tensor> GoalReacherNetImpl::act_sequence(const PolicyInput& steps,
+                                                                         const torch::Tensor& state, int T) {
+  const auto B = state.size(0);
+  SEGNAV_ASSERT(steps.visual.size(0) == T * B);
+  auto x = embed(steps).view({T, B, -1});
+  auto starts = steps.episode_start.view({T, B, 1});
+  std::vector<torch::Tensor> hs;
+  auto h = state;
+  for (int t = 0; t < T; ++t) {
+    h = gru_(x[t], h * (1 - starts[t]));
+    hs.push_back(h);
+  }
+  return heads(torch::cat(hs));
+}
+
+PolicyAgent::PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device device, bool sample,
+                         std::uint64_t seed, std::string name)
+    : policy_(std::move(policy)),
+      device_(device),
+      sample_(sample),
+      generator_(at::detail::createCPUGenerator(seed)),
+      name_(name.empty() ? policy_->model_name() : std::move(name)) {}
+
+std::vector<sim::nav::Action> PolicyAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
+  torch::NoGradGuard no_grad;
+  if (!state_.defined() || state_.size(0) != envs.size()) state_ = policy_->initial_state(envs.size(), device_);
+  auto out = policy_->act(policy_->make_input(obs, device_), state_);
+  state_ = out.state;
+  auto picks = sample_ ? torch::multinomial(torch::softmax(out.logits, 1).cpu(), 1, false, generator_).squeeze(1)
+                       : out.logits.argmax(1).cpu();
+  std::vector<sim::nav::Action> actions;
+  for (int i = 0; i < envs.size(); ++i) actions.push_back(to_action(static_cast<int>(picks[i].item<long>())));
+  return actions;
+}
+
+}  // namespace segnav::models::policy

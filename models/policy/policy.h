@@ -1,0 +1,48 @@
+// The policy interface every segnav agent implements (GoalReacher now; SegDT, L-sTDE and SAC
+// later), and the observation tensors it reads. A policy maps a batch of observations and its
+// recurrent state to action logits, a value and the next state; the evaluator, the trainers and
+// the dashboard see only this. Tensors live on the policy's device; the device is a parameter.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "sims/env/vector_env.h"
+
+namespace segnav::models::policy {
+
+// One step of observations for B environments, as tensors.
+struct PolicyInput {
+  torch::Tensor visual;           // [B, C, R, R] float: depth / max_depth, goal mask (, rgb / 255)
+  torch::Tensor category;         // [B] int64: goal category (mpcat40 id, clamped)
+  torch::Tensor previous_action;  // [B] int64: previous action + 1, 0 at an episode start
+  torch::Tensor episode_start;    // [B] float: 1 where the recurrent state must be reset first
+
+  PolicyInput index(const torch::Tensor& rows) const;  // a subset of environments
+  PolicyInput to(const torch::Device& device) const;
+};
+
+struct PolicyOutput {
+  torch::Tensor logits;  // [B, A]
+  torch::Tensor value;   // [B]
+  torch::Tensor state;   // [B, S]: the state after this step
+};
+
+class RecurrentPolicy : public torch::nn::Module {
+ public:
+  virtual std::string model_name() const = 0;
+  virtual int num_actions() const = 0;
+  virtual torch::Tensor initial_state(int batch, const torch::Device& device) const = 0;
+  // Tensors for the current observations of a vectorised environment (on `device`).
+  virtual PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const = 0;
+  // One step: resets the state where input.episode_start is set, then steps it.
+  virtual PolicyOutput act(const PolicyInput& input, const torch::Tensor& state) = 0;
+  // T steps of B sequences (inputs stacked time-major, [T*B, ...]) from `state` [B, S]:
+  // logits [T*B, A] and values [T*B]. The default loops act(); encoders batch the frames.
+  virtual std::pair<torch::Tensor, torch::Tensor> act_sequence(const PolicyInput& steps, const torch::Tensor& state,
+                                                               int T);
+};
+
+// The numeric action of a policy index (policies with 4 actions have no look up/down).
+inline sim::nav::Action to_action(int index) { return static_cast<sim::nav::Action>(index); }
+
+}  // namespace segnav::models::policy

@@ -1,0 +1,136 @@
+#include "models/rl/checkpoint.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "sims/core/check.h"
+
+namespace segnav::models::rl {
+namespace {
+
+nlohmann::json meta_json(const CheckpointMeta& m) {
+  return {{"segnav_checkpoint", m.format}, {"model", m.model}, {"step", m.step},
+          {"updates", m.updates},         {"config", m.config}, {"metrics", m.metrics}};
+}
+
+CheckpointMeta check_meta(torch::serialize::InputArchive& archive, const std::string& path,
+                          const std::string& expected_model) {
+  c10::IValue value;
+  SEGNAV_CHECK(archive.try_read("segnav_meta", value) && value.isString(),
+               path + ": not a segnav checkpoint (no segnav_meta record)");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(value.toStringRef());
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": damaged checkpoint metadata (" + e.what() + ")");
+  }
+  CheckpointMeta m;
+  m.format = j.value("segnav_checkpoint", 0);
+  m.model = j.value("model", "");
+  SEGNAV_CHECK(m.format >= 1 && m.format <= kCheckpointFormat,
+               path + ": checkpoint format " + std::to_string(m.format) + " is newer than this segnav reads (" +
+                   std::to_string(kCheckpointFormat) + "); update segnav");
+  SEGNAV_CHECK(expected_model.empty() || m.model == expected_model,
+               path + ": a '" + m.model + "' checkpoint, but a '" + expected_model + "' one is needed");
+  m.step = j.value("step", 0LL);
+  m.updates = j.value("updates", 0LL);
+  m.config = j.value("config", nlohmann::json::object());
+  m.metrics = j.value("metrics", nlohmann::json::object());
+  return m;
+}
+
+torch::serialize::InputArchive open_archive(const std::string& path) {
+  SEGNAV_CHECK(std::filesystem::is_regular_file(path), path + ": no such checkpoint");
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path, torch::kCPU);
+  } catch (const c10::Error& e) {
+    throw Error(path + ": not a readable checkpoint (" + std::string(e.what_without_backtrace()) + ")");
+  }
+  return archive;
+}
+
+}  // namespace
+
+void write_file_atomically(const std::string& path, const std::string& bytes, const std::function<void()>& before_rename) {
+  const auto target = std::filesystem::path(path);
+  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  SEGNAV_CHECK(fd >= 0, tmp + ": cannot create (" + std::strerror(errno) + ")");
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const auto n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = std::strerror(errno);
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw Error(tmp + ": write failed (" + why + ")");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  ::close(fd);
+  try {
+    SEGNAV_CHECK(synced, tmp + ": fsync failed");
+    if (before_rename) before_rename();
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    ::unlink(tmp.c_str());
+    throw Error(path + ": cannot rename the new checkpoint into place (" + ec.message() + ")");
+  }
+}
+
+void save_checkpoint(const std::string& path, const CheckpointMeta& meta, torch::nn::Module& model,
+                     torch::optim::Optimizer* optimizer) {
+  torch::serialize::OutputArchive archive, model_archive;
+  archive.write("segnav_meta", c10::IValue(meta_json(meta).dump()));
+  model.save(model_archive);
+  archive.write("model", model_archive);
+  if (optimizer) {
+    torch::serialize::OutputArchive opt_archive;
+    optimizer->save(opt_archive);
+    archive.write("optimizer", opt_archive);
+  }
+  std::ostringstream out;
+  archive.save_to(out);
+  write_file_atomically(path, out.str());
+}
+
+CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& expected_model) {
+  auto archive = open_archive(path);
+  return check_meta(archive, path, expected_model);
+}
+
+CheckpointMeta load_checkpoint(const std::string& path, const std::string& expected_model, torch::nn::Module& model,
+                               torch::optim::Optimizer* optimizer) {
+  auto archive = open_archive(path);
+  auto meta = check_meta(archive, path, expected_model);
+  try {
+    torch::serialize::InputArchive model_archive;
+    archive.read("model", model_archive);
+    model.load(model_archive);
+    if (optimizer) {
+      torch::serialize::InputArchive opt_archive;
+      if (archive.try_read("optimizer", opt_archive)) optimizer->load(opt_archive);
+    }
+  } catch (const c10::Error& e) {
+    throw Error(path + ": the checkpoint does not fit this model's config (" +
+                std::string(e.what_without_backtrace()).substr(0, 300) + ")");
+  }
+  return meta;
+}
+
+}  // namespace segnav::models::rl

@@ -1,0 +1,41 @@
+// Training checkpoints: model parameters, optimiser state, step counts, the full config and the
+// latest metrics in one torch archive, tagged with the model name and a format version. Writes are
+// atomic (temporary file in the same folder, fsync, rename): a crash mid-write leaves the previous
+// checkpoint as it was. Loading refuses another model's checkpoint or a newer format.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <torch/torch.h>
+
+namespace segnav::models::rl {
+
+inline constexpr int kCheckpointFormat = 1;
+
+struct CheckpointMeta {
+  std::string model;     // e.g. "goalreacher"
+  int format = kCheckpointFormat;
+  long long step = 0;    // environment steps (all ranks)
+  long long updates = 0;
+  nlohmann::json config;   // the model's whole config (GoalReacherConfig::to_json)
+  nlohmann::json metrics;  // latest training metrics
+};
+
+void save_checkpoint(const std::string& path, const CheckpointMeta& meta, torch::nn::Module& model,
+                     torch::optim::Optimizer* optimizer);
+
+// Reads the metadata only; throws segnav::Error when the file is not a segnav checkpoint, is
+// another model's (expected_model non-empty) or has a newer format.
+CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& expected_model);
+
+// Metadata checked as above, then the parameters (and the optimiser state when given) loaded.
+CheckpointMeta load_checkpoint(const std::string& path, const std::string& expected_model, torch::nn::Module& model,
+                               torch::optim::Optimizer* optimizer);
+
+// path.tmp.<pid> written and synced, then renamed over path. `before_rename` (tests) runs between
+// the two; if it throws, the temporary file is removed and path is untouched.
+void write_file_atomically(const std::string& path, const std::string& bytes,
+                           const std::function<void()>& before_rename = {});
+
+}  // namespace segnav::models::rl

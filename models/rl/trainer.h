@@ -1,0 +1,79 @@
+// Training GoalReacher: DAgger-style behaviour cloning from the shortest-path follower (the
+// learner acts, the follower labels), then PPO fine-tuning, on a vectorised environment over the
+// training scenes, data-parallel over ranks (DD-PPO) when world_size > 1. Checkpoints, resume and
+// the progress/metrics hooks the command line and the dashboard use. Torch-free interface.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "models/policy/goalreacher_config.h"
+#include "models/rl/distributed_config.h"
+#include "sims/env/agents.h"
+#include "sims/task/metrics.h"
+
+namespace segnav::models::rl {
+
+struct TrainOptions {
+  policy::GoalReacherConfig config;
+  bool config_given = true;    // false with resume: continue with the checkpoint's config
+  std::string out_dir;         // checkpoints (latest.pt, best.pt, final.pt); empty: none written
+  std::string resume;          // checkpoint to continue from
+  std::string device = "cpu";
+  DistributedConfig distributed;
+  long long max_updates = -1;  // stop after this many updates of this run (bench, tests)
+};
+
+// Seconds spent per phase of the loop, summed over this run (this rank).
+struct PhaseSeconds {
+  double env = 0;        // VectorEnv.step: simulation + render + observation batch
+  double policy = 0;     // tensors from observations and the acting forward pass
+  double teacher = 0;    // shortest-path follower labels
+  double learn = 0;      // updates, less the all-reduce
+  double allreduce = 0;  // Gloo collectives
+  nlohmann::json to_json() const;
+};
+
+struct TrainProgress {
+  long long step = 0, total_steps = 0;  // environment steps, all ranks
+  long long updates = 0;
+  std::string phase;  // "dagger" | "ppo"
+  double beta = 0;    // DAgger: probability that the follower acts
+  double steps_per_s = 0, eta_s = 0, elapsed_s = 0;
+  // Rolling over the last metrics_window episodes (this rank; only learner-driven ones count).
+  double reward = 0, success = 0, spl = 0;
+  int episodes = 0;
+  double total_loss = 0, policy_loss = 0, value_loss = 0, entropy = 0, accuracy = 0, clip_fraction = 0;
+  double learning_rate = 0;
+  PhaseSeconds phases;
+  nlohmann::json to_json() const;
+};
+
+struct TrainHooks {
+  std::function<void(const TrainProgress&)> on_update;  // rank 0, after every update
+  std::function<void(const sim::task::EpisodeOutcome&, double episode_return)> on_episode;  // rank 0
+  std::function<bool(sim::env::VectorEnv&)> on_step;  // rank 0, after every vector step; false stops
+};
+
+struct TrainResult {
+  long long step = 0, updates = 0;
+  double seconds = 0;
+  std::string checkpoint;  // the last one written (empty when out_dir is empty)
+  TrainProgress last;
+};
+
+TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hooks = {});
+
+// The whole loop (collect + learn) for `updates` PPO updates after one warm-up, for each world size
+// (ranks as threads in this process, Gloo over loopback), with the per-phase split.
+nlohmann::json bench_train(const policy::GoalReacherConfig& config, const std::vector<int>& world_sizes, int updates,
+                           int threads, const std::string& algo);
+
+// An evaluator agent from a GoalReacher checkpoint.
+std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,
+                                                        bool sample = false);
+
+}  // namespace segnav::models::rl

@@ -1,0 +1,165 @@
+#include "models/rl/checkpoint.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "models/policy/goalreacher_config.h"
+#include "models/rl/trainer.h"
+#include "sims/core/check.h"
+#include "test_policy.h"
+
+namespace segnav::models::rl {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CheckpointTest : ::testing::Test {
+  void SetUp() override {
+    dir = fs::temp_directory_path() / ("segnav_ckpt_" + std::to_string(::getpid()) + "_" +
+                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir);
+  }
+  void TearDown() override { fs::remove_all(dir); }
+  std::string path(const std::string& name) const { return (dir / name).string(); }
+  CheckpointMeta meta(const std::string& model = "goalreacher") const {
+    CheckpointMeta m;
+    m.model = model;
+    m.step = 1234;
+    m.updates = 5;
+    m.config = {{"model", {{"hidden_size", 16}}}};
+    m.metrics = {{"success", 0.5}};
+    return m;
+  }
+  torch::Tensor logits(policy::GoalReacherNetImpl& net) {
+    torch::NoGradGuard no_grad;
+    net.eval();
+    auto in = testing::random_input(6, 16, 42);
+    return net.act(in, torch::zeros({6, 16})).logits;
+  }
+  fs::path dir;
+};
+
+TEST_F(CheckpointTest, SaveLoadGivesIdenticalActionDistributionsAndOptimizerState) {
+  torch::manual_seed(1);
+  policy::GoalReacherNet a(testing::tiny_model());
+  torch::optim::Adam adam_a(a->parameters(), torch::optim::AdamOptions(1e-3));
+  auto g = at::detail::createCPUGenerator(1);
+  policy::PpoConfig config;
+  bc_update(*a, adam_a, testing::random_rollout(*a, 4, 2, 3), 1, 1, 0.5f, config, g);
+  save_checkpoint(path("a.pt"), meta(), *a, &adam_a);
+
+  torch::manual_seed(2);
+  policy::GoalReacherNet b(testing::tiny_model());
+  torch::optim::Adam adam_b(b->parameters(), torch::optim::AdamOptions(1e-3));
+  ASSERT_FALSE(torch::equal(logits(*a), logits(*b)));
+  const auto m = load_checkpoint(path("a.pt"), "goalreacher", *b, &adam_b);
+  EXPECT_EQ(m.step, 1234);
+  EXPECT_EQ(m.updates, 5);
+  EXPECT_EQ(m.metrics["success"], 0.5);
+  EXPECT_EQ(m.config["model"]["hidden_size"], 16);
+  EXPECT_TRUE(torch::equal(logits(*a), logits(*b)));
+  EXPECT_EQ(adam_b.state().size(), adam_a.state().size());
+}
+
+TEST_F(CheckpointTest, RefusesAnotherModelsCheckpoint) {
+  policy::GoalReacherNet a(testing::tiny_model());
+  save_checkpoint(path("other.pt"), meta("segdt"), *a, nullptr);
+  try {
+    load_checkpoint(path("other.pt"), "goalreacher", *a, nullptr);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("a 'segdt' checkpoint"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(CheckpointTest, RefusesANewerFormat) {
+  policy::GoalReacherNet a(testing::tiny_model());
+  auto m = meta();
+  m.format = kCheckpointFormat + 1;
+  save_checkpoint(path("new.pt"), m, *a, nullptr);
+  try {
+    read_checkpoint_meta(path("new.pt"), "goalreacher");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(CheckpointTest, RefusesAFileThatIsNoCheckpoint) {
+  write_file_atomically(path("junk.pt"), "not a checkpoint");
+  EXPECT_THROW(read_checkpoint_meta(path("junk.pt"), ""), Error);
+  EXPECT_THROW(read_checkpoint_meta(path("missing.pt"), ""), Error);
+}
+
+TEST_F(CheckpointTest, AnInterruptedWriteLeavesThePreviousCheckpointIntact) {
+  torch::manual_seed(1);
+  policy::GoalReacherNet a(testing::tiny_model());
+  save_checkpoint(path("latest.pt"), meta(), *a, nullptr);
+  const auto expected = logits(*a);
+  // The next write dies after its temporary file is complete, before the rename.
+  EXPECT_THROW(write_file_atomically(path("latest.pt"), std::string(1 << 16, 'x'),
+                                     [] { throw Error("simulated crash"); }),
+               Error);
+  torch::manual_seed(9);
+  policy::GoalReacherNet b(testing::tiny_model());
+  load_checkpoint(path("latest.pt"), "goalreacher", *b, nullptr);
+  EXPECT_TRUE(torch::equal(expected, logits(*b)));
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);  // no temporary left behind
+}
+
+TEST(GoalReacherConfig, ShippedConfigLoadsAndUnknownKeysAreErrors) {
+  const auto c = policy::GoalReacherConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/goalreacher.json");
+  EXPECT_EQ(c.model.num_actions, 4);
+  EXPECT_EQ(policy::GoalReacherConfig::from_json(c.to_json()).to_json(), c.to_json());
+  try {
+    policy::GoalReacherConfig::from_json({{"model", {{"hiden_size", 3}}}});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model.hiden_size"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
+  policy::GoalReacherConfig c;
+  c.model = testing::tiny_model();
+  c.task.rgb = false;
+  c.train.envs = 2;
+  c.train.rollout_steps = 8;
+  c.train.scenes = "train:4";
+  c.train.threads = 1;
+  c.train.dagger_steps = 16;  // two DAgger updates, then PPO
+  c.train.ppo_steps = 16;
+  c.train.ppo.minibatches = 1;
+  c.train.bc_minibatches = 1;
+  c.train.checkpoint_every = 1;
+  TrainOptions o;
+  o.config = c;
+  o.out_dir = dir.string();
+  o.max_updates = 3;
+  std::vector<std::string> phases;
+  TrainHooks hooks;
+  hooks.on_update = [&](const TrainProgress& p) { phases.push_back(p.phase); };
+  auto first = train_goalreacher(o, hooks);
+  EXPECT_EQ(first.step, 48);
+  EXPECT_EQ(first.updates, 3);
+  EXPECT_EQ(phases, (std::vector<std::string>{"dagger", "dagger", "ppo"}));
+  const auto meta = read_checkpoint_meta(first.checkpoint, "goalreacher");
+  EXPECT_EQ(meta.step, 48);
+
+  o.resume = first.checkpoint;
+  o.config.train.ppo_steps = 48;  // continue to 64 steps: one more update
+  o.max_updates = -1;
+  auto second = train_goalreacher(o, hooks);
+  EXPECT_EQ(second.step, 64);
+  EXPECT_EQ(second.updates, 4);
+  EXPECT_NE(load_goalreacher_agent(second.checkpoint, "cpu"), nullptr);
+
+  o.config.model.hidden_size = 24;  // another model: refused
+  EXPECT_THROW(train_goalreacher(o, hooks), Error);
+}
+
+}  // namespace
+}  // namespace segnav::models::rl

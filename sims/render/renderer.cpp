@@ -227,59 +227,66 @@ void shade_packet(const ShadeTable& table, const RTCRayHit16& packet, std::uint3
 #endif
 }
 
+// Traces one strip of primary rays packet by packet and hands each traced packet, with the
+// pixel of its top-left lane, to on_packet(packet, valid, bx, by).
+template <class OnPacket>
+void trace_strip(RTCScene scene, const CameraSpec& spec, const CameraPose& pose, int strip, OnPacket&& on_packet) {
+  const int ty = strip * kStripRows;
+  const CameraBasis basis(pose);
+  const ImagePlane plane(spec);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 packet;
+  alignas(64) int valid[16];
+  for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide)
+    for (int bx = 0; bx < spec.width; bx += kPacketSide) {
+      fill_packet(spec, basis, plane, bx, by, packet, valid);
+      rtcIntersect16(valid, scene, &context, &packet);
+      on_packet(packet, valid, bx, by);
+    }
+}
+
 }  // namespace
 
 void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
                            Frame& frame, int strip) const {
-  const int ty = strip * kStripRows;
-  const CameraBasis basis(pose);
-  const ImagePlane plane(spec);
-  auto* scene = static_cast<RTCScene>(caster_.embree_scene());
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   const bool want_rgb = outputs & kOutputRgb, want_depth = outputs & kOutputDepth,
              want_category = outputs & kOutputCategory, want_instance = outputs & kOutputInstance,
              want_normal = outputs & kOutputNormal;
   const ShadeTable& table = *shades_;
   const auto miss = static_cast<std::uint32_t>(table.instance.size() - 1);
-  const float ox = basis.origin.x(), oy = basis.origin.y(), oz = basis.origin.z();
-
-  alignas(64) RTCRayHit16 packet;
-  alignas(64) int valid[16];
+  const float ox = pose.position.x(), oy = pose.position.y(), oz = pose.position.z();
   alignas(64) PacketShading lanes;
   const std::uint32_t* prim = lanes.prim;
   const std::uint32_t* color = lanes.color;
   const std::int32_t* instance = lanes.instance;
   const float* t = lanes.t;
-  for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide) {
+  trace_strip(static_cast<RTCScene>(caster_.embree_scene()), spec, pose, strip,
+              [&](const RTCRayHit16& packet, const int*, int bx, int by) {
     const int rows = std::min(kPacketSide, spec.height - by);
-    for (int bx = 0; bx < spec.width; bx += kPacketSide) {
-      const int columns = std::min(kPacketSide, spec.width - bx);
-      fill_packet(spec, basis, plane, bx, by, packet, valid);
-      rtcIntersect16(valid, scene, &context, &packet);
-      shade_packet(table, packet, miss, ox, oy, oz, want_instance, want_rgb, lanes);
-      // Writes, one packet row (4 pixels) at a time.
-      for (int r = 0; r < rows; ++r) {
-        const std::size_t pixel = static_cast<std::size_t>(by + r) * spec.width + bx;
-        const int l0 = 4 * r;
-        if (want_depth) std::copy_n(&t[l0], columns, &frame.depth[pixel]);
-        if (want_instance) std::copy_n(&instance[l0], columns, &frame.instance[pixel]);
-        if (want_category)
-          for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
-        if (want_rgb)
-          for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &lanes.rgbx[l0 + c], 3);
-        if (want_normal)
-          for (int c = 0; c < columns; ++c) {
-            const int l = l0 + c;
-            const float* n = &table.normal[3 * static_cast<std::size_t>(prim[l])];
-            const float facing =
-                (n[0] * packet.ray.dir_x[l] + n[1] * packet.ray.dir_y[l] + n[2] * packet.ray.dir_z[l]) > 0 ? -1.f : 1.f;
-            for (int k = 0; k < 3; ++k) frame.normal[3 * (pixel + c) + k] = facing * n[k];
-          }
-      }
+    const int columns = std::min(kPacketSide, spec.width - bx);
+    shade_packet(table, packet, miss, ox, oy, oz, want_instance, want_rgb, lanes);
+    // Writes, one packet row (4 pixels) at a time.
+    for (int r = 0; r < rows; ++r) {
+      const std::size_t pixel = static_cast<std::size_t>(by + r) * spec.width + bx;
+      const int l0 = 4 * r;
+      if (want_depth) std::copy_n(&t[l0], columns, &frame.depth[pixel]);
+      if (want_instance) std::copy_n(&instance[l0], columns, &frame.instance[pixel]);
+      if (want_category)
+        for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
+      if (want_rgb)
+        for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &lanes.rgbx[l0 + c], 3);
+      if (want_normal)
+        for (int c = 0; c < columns; ++c) {
+          const int l = l0 + c;
+          const float* n = &table.normal[3 * static_cast<std::size_t>(prim[l])];
+          const float facing =
+              (n[0] * packet.ray.dir_x[l] + n[1] * packet.ray.dir_y[l] + n[2] * packet.ray.dir_z[l]) > 0 ? -1.f : 1.f;
+          for (int k = 0; k < 3; ++k) frame.normal[3 * (pixel + c) + k] = facing * n[k];
+        }
     }
-  }
+  });
 }
 
 void Renderer::render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
@@ -303,23 +310,12 @@ std::int64_t Renderer::cast_primary_rays(const CameraSpec& spec, const CameraPos
   spec.validate();
   std::vector<std::int64_t> hits_per_thread(static_cast<std::size_t>(pool_.size()), 0);
   pool_.parallel_for(strip_count(spec), [&](int strip, int thread) {
-    const int ty = strip * kStripRows;
-    const CameraBasis basis(pose);
-    const ImagePlane plane(spec);
-    auto* scene = static_cast<RTCScene>(caster_.embree_scene());
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
     std::int64_t hits = 0;
-    for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide)
-      for (int bx = 0; bx < spec.width; bx += kPacketSide) {
-        fill_packet(spec, basis, plane, bx, by, packet, valid);
-        rtcIntersect16(valid, scene, &context, &packet);
-        for (int lane = 0; lane < 16; ++lane)
-          hits += (valid[lane] != 0) & (packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID);
-      }
+    trace_strip(static_cast<RTCScene>(caster_.embree_scene()), spec, pose, strip,
+                [&](const RTCRayHit16& packet, const int* valid, int, int) {
+                  for (int lane = 0; lane < 16; ++lane)
+                    hits += (valid[lane] != 0) & (packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID);
+                });
     hits_per_thread[static_cast<std::size_t>(thread)] += hits;
   });
   std::int64_t total = 0;

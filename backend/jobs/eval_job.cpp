@@ -106,14 +106,7 @@ int run_eval(JobContext& job) {
       for (int i = 0; i < envs.size(); ++i) {
         auto& env = envs.env(i);
         if (env.idle()) continue;
-        const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
-                                       {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
-        for (auto& f : composer.compose(env)) {
-          auto h = header;
-          h["width"] = f.width;
-          h["height"] = f.height;
-          job.frame(f.stream, h, f.jpeg);
-        }
+        composer.stream(job, env);
         job.metric("step", env_steps, {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}});
         break;
       }

@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "backend/jobs/job_context.h"
 #include "sims/render/image_io.h"
 
 namespace segnav::backend::jobs {
@@ -51,6 +52,17 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   map->draw_into(o, scratch_);
   out.push_back(encode("map", scratch_));
   return out;
+}
+
+void FrameComposer::stream(JobContext& job, sim::env::Environment& env) {
+  const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
+                                 {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
+  for (auto& f : compose(env)) {
+    auto h = header;
+    h["width"] = f.width;
+    h["height"] = f.height;
+    job.frame(f.stream, h, f.jpeg);
+  }
 }
 
 }  // namespace segnav::backend::jobs

@@ -19,10 +19,14 @@ struct ComposedFrame {
   std::vector<unsigned char> jpeg;
 };
 
+class JobContext;
+
 class FrameComposer {
  public:
   explicit FrameComposer(int jpeg_quality = 80) : quality_(jpeg_quality) {}
   std::vector<ComposedFrame> compose(sim::env::Environment& env);
+  // Composes `env` and sends every stream to the job's viewers, with the episode in the header.
+  void stream(JobContext& job, sim::env::Environment& env);
 
  private:
   ComposedFrame encode(const std::string& stream, const cv::Mat& bgr) const;

@@ -63,15 +63,7 @@ int run_train_goalreacher(JobContext& job) {
     const auto now = Clock::now();
     if (stream_fps > 0 && now >= next_frame && envs.size() > 0) {
       next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
-      auto& env = envs.env(0);
-      const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
-                                     {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
-      for (auto& f : composer.compose(env)) {
-        auto h = header;
-        h["width"] = f.width;
-        h["height"] = f.height;
-        job.frame(f.stream, h, f.jpeg);
-      }
+      composer.stream(job, envs.env(0));
     }
     return !job.stop_requested();
   };

@@ -26,11 +26,12 @@ void down(torch::nn::Sequential& seq, int in, int out) {
 
 PolicyInput PolicyInput::index(const torch::Tensor& rows) const {
   return {visual.index_select(0, rows), category.index_select(0, rows), previous_action.index_select(0, rows),
-          episode_start.index_select(0, rows)};
+          episode_start.index_select(0, rows), features.index_select(0, rows)};
 }
 
 PolicyInput PolicyInput::to(const torch::Device& device) const {
-  return {visual.to(device), category.to(device), previous_action.to(device), episode_start.to(device)};
+  return {visual.to(device), category.to(device), previous_action.to(device), episode_start.to(device),
+          features.to(device)};
 }
 
 std::pair<torch::Tensor, torch::Tensor> RecurrentPolicy::act_sequence(const PolicyInput& steps,
@@ -96,6 +97,18 @@ PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs
                            .div(255.f));
   }
   auto visual = torch::cat(channels, 1);
+  // Goal-mask statistics at the full observation resolution, depths in metres (a 10 cm change is
+  // what separates stopping in the success radius from stopping short): where the goal is and how
+  // far, cheap cues for steering and stopping that the encoder would otherwise have to discover.
+  auto m = mask.squeeze(1), d = depth.squeeze(1) * config_.max_depth;
+  auto area = m.sum({1, 2});
+  auto denom = area.clamp_min(1.f);
+  auto cx = (m * torch::linspace(-1, 1, W).view({1, 1, W})).sum({1, 2}) / denom;
+  auto cy = (m * torch::linspace(-1, 1, H).view({1, H, 1})).sum({1, 2}) / denom;
+  auto far = torch::full_like(area, config_.max_depth);
+  auto mean_depth = torch::where(area.gt(0), (m * d).sum({1, 2}) / denom, far);
+  auto min_depth = torch::where(m.gt(0), d, torch::full_like(d, config_.max_depth)).flatten(1).amin(1);
+  auto features = torch::stack({area / static_cast<float>(H * W), cx, cy, mean_depth, min_depth}, 1);
   if (H != config_.resolution || W != config_.resolution)
     visual = torch::adaptive_avg_pool2d(visual, {config_.resolution, config_.resolution});
   auto category = torch::from_blob(const_cast<std::int32_t*>(obs.goal_category.data()), {N}, torch::kInt)
@@ -104,26 +117,13 @@ PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs
   auto prev = torch::from_blob(const_cast<std::int32_t*>(obs.previous_action.data()), {N}, torch::kInt).to(torch::kLong);
   auto start = prev.lt(0).to(torch::kFloat);
   prev = (prev + 1).clamp(0, sim::nav::kActionCount);
-  return PolicyInput{visual.contiguous(), category, prev, start}.to(device);
+  return PolicyInput{visual.contiguous(), category, prev, start, features}.to(device);
 }
 
 torch::Tensor GoalReacherNetImpl::embed(const PolicyInput& input) {
   std::vector<torch::Tensor> parts{torch::relu(visual_fc_(encoder_->forward(input.visual))), category_(input.category),
                                    action_(input.previous_action)};
-  if (config_.mask_features) {
-    // Explicit statistics of the goal mask: where the goal is and how far, cheap cues for steering
-    // and for when to stop that the encoder would otherwise have to discover.
-    auto depth = input.visual.select(1, 0), mask = input.visual.select(1, 1).gt(0.25).to(torch::kFloat);
-    const auto R = depth.size(1);
-    auto grid = torch::linspace(-1, 1, R, input.visual.options());
-    auto area = mask.sum({1, 2});
-    auto denom = area.clamp_min(1.f);
-    auto cx = (mask * grid.view({1, 1, R})).sum({1, 2}) / denom;
-    auto cy = (mask * grid.view({1, R, 1})).sum({1, 2}) / denom;
-    auto mean_depth = torch::where(area.gt(0), (mask * depth).sum({1, 2}) / denom, torch::ones_like(area));
-    auto min_depth = torch::where(mask.gt(0), depth, torch::ones_like(depth)).flatten(1).amin(1);
-    parts.push_back(torch::stack({area / static_cast<float>(R * R), cx, cy, mean_depth, min_depth}, 1));
-  }
+  if (config_.mask_features) parts.push_back(input.features);
   return torch::cat(parts, 1);
 }
 

@@ -16,6 +16,7 @@ struct PolicyInput {
   torch::Tensor category;         // [B] int64: goal category (mpcat40 id, clamped)
   torch::Tensor previous_action;  // [B] int64: previous action + 1, 0 at an episode start
   torch::Tensor episode_start;    // [B] float: 1 where the recurrent state must be reset first
+  torch::Tensor features;         // [B, F] float: per-step vector features (GoalReacher: goal-mask statistics)
 
   PolicyInput index(const torch::Tensor& rows) const;  // a subset of environments
   PolicyInput to(const torch::Device& device) const;

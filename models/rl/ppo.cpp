@@ -51,7 +51,8 @@ Rollout Rollout::select_envs(const torch::Tensor& envs) const {
     out[0] = T * r.B;
     return y.reshape(out);
   };
-  r.steps = {pick(steps.visual), pick(steps.category), pick(steps.previous_action), pick(steps.episode_start)};
+  r.steps = {pick(steps.visual), pick(steps.category), pick(steps.previous_action), pick(steps.episode_start),
+             pick(steps.features)};
   r.state0 = state0.index_select(0, envs);
   auto cols = [&](const torch::Tensor& x) { return x.defined() ? x.index_select(1, envs) : x; };
   r.actions = cols(actions);

@@ -144,7 +144,7 @@ Rollout Trainer::collect(bool dagger, double beta) {
   r.T = T;
   r.B = N;
   r.state0 = state_.clone();
-  std::vector<torch::Tensor> visual, category, previous, starts, actions, log_probs, values, rewards, dones, labels;
+  std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
   std::uniform_real_distribution<double> coin(0, 1);
   const auto long_cpu = torch::TensorOptions().dtype(torch::kLong);
   for (int t = 0; t < T; ++t) {
@@ -182,6 +182,7 @@ Rollout Trainer::collect(bool dagger, double beta) {
     category.push_back(in.category);
     previous.push_back(in.previous_action);
     starts.push_back(in.episode_start);
+    features.push_back(in.features);
     actions.push_back(taken_dev);
     log_probs.push_back(log_probs_all.gather(1, taken_dev.unsqueeze(1)).squeeze(1));
     values.push_back(out.value);
@@ -213,7 +214,7 @@ Rollout Trainer::collect(bool dagger, double beta) {
   auto begin = Clock::now();
   r.last_value = net_->act(net_->make_input(env_->observations(), device_), state_).value;
   phases_.policy += since(begin);
-  r.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts)};
+  r.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts), torch::cat(features)};
   r.actions = torch::stack(actions);
   r.log_probs = torch::stack(log_probs);
   r.values = torch::stack(values);

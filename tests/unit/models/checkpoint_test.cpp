@@ -130,7 +130,7 @@ TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
   c.train.rollout_steps = 8;
   c.train.scenes = "train:4";
   c.train.threads = 1;
-  c.train.dagger_steps = 16;  // two DAgger updates, then PPO
+  c.train.dagger_steps = 32;  // 16 steps per update: two DAgger updates, then PPO
   c.train.ppo_steps = 16;
   c.train.ppo.minibatches = 1;
   c.train.bc_minibatches = 1;
@@ -150,7 +150,7 @@ TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
   EXPECT_EQ(meta.step, 48);
 
   o.resume = first.checkpoint;
-  o.config.train.ppo_steps = 48;  // continue to 64 steps: one more update
+  o.config.train.ppo_steps = 32;  // continue to 64 steps: one more update
   o.max_updates = -1;
   auto second = train_goalreacher(o, hooks);
   EXPECT_EQ(second.step, 64);

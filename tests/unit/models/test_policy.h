@@ -23,7 +23,7 @@ inline policy::PolicyInput random_input(int n, int resolution, std::uint64_t see
   auto visual = torch::rand({n, 2, resolution, resolution}, g);
   visual.select(1, 1).copy_(visual.select(1, 1).gt(0.7).to(torch::kFloat));
   return {visual, torch::randint(0, 40, {n}, g, torch::kLong), torch::randint(0, 5, {n}, g, torch::kLong),
-          torch::rand({n}, g).lt(0.2).to(torch::kFloat)};
+          torch::rand({n}, g).lt(0.2).to(torch::kFloat), torch::rand({n, policy::kMaskFeatures}, g)};
 }
 
 // A rollout of T steps over B environments with random observations, actions and rewards, and

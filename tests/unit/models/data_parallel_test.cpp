@@ -52,7 +52,11 @@ TEST(DataParallel, TwoRanksHoldIdenticalParametersAfterSeveralUpdates) {
   ASSERT_EQ(final_params[0].size(), final_params[1].size());
   for (std::size_t i = 0; i < final_params[0].size(); ++i)
     EXPECT_TRUE(torch::equal(final_params[0][i], final_params[1][i])) << "parameter " << i;
-  EXPECT_FALSE(torch::equal(final_params[0][0], first_params[0][0]));  // the updates ran
+  // The updates ran: some parameter moved (not necessarily the first, which may get no gradient
+  // from this tiny batch).
+  bool moved = false;
+  for (std::size_t i = 0; i < final_params[0].size(); ++i) moved |= !torch::equal(final_params[0][i], first_params[0][i]);
+  EXPECT_TRUE(moved);
 }
 
 TEST(DataParallel, ARankThatDiesMakesTheOtherFailWithAClearError) {

@@ -32,8 +32,7 @@ struct Supervisor::Worker {
 
 Supervisor::Supervisor(asio::io_context& io, store::Store& store, SupervisorConfig config, SupervisorListener listener)
     : io_(io), store_(store), config_(std::move(config)), listener_(std::move(listener)), sigchld_(io, SIGCHLD) {
-  const int failed = store_.fail_interrupted_jobs();
-  (void)failed;
+  store_.fail_interrupted_jobs();  // running when the last server died: nobody supervised their end
   for (auto& j : store_.jobs()) jobs_.emplace(j.id, std::move(j));
   sigchld_.async_wait([this](const boost::system::error_code& ec, int) {
     if (!ec) on_sigchld();

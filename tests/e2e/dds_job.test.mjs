@@ -76,7 +76,8 @@ test('episode samples reach an early and a late subscriber, equal to the store',
     const early = subscribe(1, episodes, 200);
     await sleep(1500);  // discovery
     const job = await api(url, '/api/jobs', {
-      kind: 'eval', config: { episodes, steps_per_s: 400, stream_fps: 0, width: 64, height: 64, dds: true, dds_domain: domain },
+      // Paced (vector steps of 4 environments) so the job outlives the late joiner's discovery by ~10 s.
+      kind: 'eval', config: { episodes, steps_per_s: 25, stream_fps: 0, width: 64, height: 64, dds: true, dds_domain: domain },
     });
     assert.equal(job.id, 1);
     await waitFor(async () => (await api(url, `/api/jobs/1/metrics?kind=episode`)).metrics.length >= episodes / 2, 120000, 'half of the episodes');

@@ -1,9 +1,8 @@
 // The one segnav executable: every capability is a subcommand (segnav --help lists them).
 #include <CLI/CLI.hpp>
-#include <cstdio>
 
 #include "backend/cli/commands.h"
-#include "sims/core/check.h"
+#include "backend/cli/run_cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"segnav: simulate indoor scenes, train and evaluate object-navigation agents"};
@@ -15,13 +14,5 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_telemetry_commands(app);
   segnav::backend::cli::add_serve_commands(app);
   segnav::backend::cli::add_train_commands(app);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const segnav::Error& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
-  return 0;
+  return segnav::backend::cli::run_cli(app, argc, argv);
 }

@@ -34,18 +34,6 @@ float visible_fraction(SceneAssets& assets, const task::TaskConfig& config, cons
   return static_cast<float>(n) / static_cast<float>(frame.category.size());
 }
 
-Eigen::Vector3f instance_center(const Scene& scene, int instance) {
-  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = Eigen::Vector3f::Constant(-1e30f);
-  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
-    if (scene.triangle_instance[t] != instance) continue;
-    for (auto v : scene.triangles[t]) {
-      lo = lo.cwiseMin(scene.positions[v]);
-      hi = hi.cwiseMax(scene.positions[v]);
-    }
-  }
-  return (lo + hi) / 2;
-}
-
 // Start distances are drawn evenly over [min, max] (in kDistanceBins bins) rather than evenly
 // over floor area, which in small apartments would make most episodes a metre or two long.
 constexpr int kDistanceBins = 4;
@@ -97,7 +85,7 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
     }
     return std::nullopt;
   }
-  const auto categories = assets.goal_categories_present();
+  const auto& categories = assets.goal_categories_present(config.success_distance);
   if (categories.empty()) return std::nullopt;
   for (int attempt = 0; attempt < kMaxSampleTries; ++attempt) {
     const CategoryId category = categories[rng() % categories.size()];
@@ -107,7 +95,7 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
     if (!bin.accept(d, config, rng)) continue;
     const auto instances = assets.instances_of(category);
     std::vector<Eigen::Vector3f> centers;
-    for (int i : instances) centers.push_back(instance_center(assets.scene, i));
+    for (int i : instances) centers.push_back(assets.instance_center(i));
     float yaw = uniform(rng, -M_PI, M_PI);
     if (config.goal_visible_at_start) {
       // Aim roughly at the nearest goal object, then check the first frame really shows it.
@@ -155,13 +143,25 @@ SceneAssets::SceneAssets(std::string id, Scene s, const task::TaskConfig& config
   render::RendererConfig rc;
   rc.threads = 1;
   renderer = std::make_unique<render::Renderer>(scene, rc);
+  // Per-instance facts episode sampling asks for at every reset, computed once.
+  instance_triangles_ = scene.triangles_per_instance();
+  std::vector<Eigen::Vector3f> lo(scene.instances.size(), Eigen::Vector3f::Constant(1e30f)),
+      hi(scene.instances.size(), Eigen::Vector3f::Constant(-1e30f));
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    const auto i = static_cast<std::size_t>(scene.triangle_instance[t]);
+    for (auto v : scene.triangles[t]) {
+      lo[i] = lo[i].cwiseMin(scene.positions[v]);
+      hi[i] = hi[i].cwiseMax(scene.positions[v]);
+    }
+  }
+  instance_centers_.resize(scene.instances.size());
+  for (std::size_t i = 0; i < instance_centers_.size(); ++i) instance_centers_[i] = (lo[i] + hi[i]) / 2;
 }
 
 std::vector<int> SceneAssets::instances_of(CategoryId category) const {
   std::vector<int> out;
-  const auto tris = scene.triangles_per_instance();
   for (std::size_t i = 0; i < scene.instances.size(); ++i)
-    if (scene.instances[i].category == category && tris[i] > 0) out.push_back(static_cast<int>(i));
+    if (scene.instances[i].category == category && instance_triangles_[i] > 0) out.push_back(static_cast<int>(i));
   return out;
 }
 
@@ -179,12 +179,14 @@ std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId
   return field;
 }
 
-std::vector<CategoryId> SceneAssets::goal_categories_present() {
+const std::vector<CategoryId>& SceneAssets::goal_categories_present(float view_radius) {
+  const auto cached = goal_categories_.find(view_radius);
+  if (cached != goal_categories_.end()) return cached->second;
   std::vector<CategoryId> out;
   const auto& grid = path_finder->grid();
   for (CategoryId c : kGoalCategories) {
     if (instances_of(c).empty()) continue;
-    const auto field = category_field(c, 1.0f);
+    const auto field = category_field(c, view_radius);
     // Reachable from the largest island?
     const auto& cells = grid.cells_by_island();
     const int begin = grid.island_offsets()[0], end = grid.island_offsets()[1];
@@ -192,7 +194,7 @@ std::vector<CategoryId> SceneAssets::goal_categories_present() {
     for (int k = begin; k < end && !reachable; k += 7) reachable = field->reachable(cells[static_cast<std::size_t>(k)]);
     if (reachable) out.push_back(c);
   }
-  return out;
+  return goal_categories_.emplace(view_radius, std::move(out)).first->second;
 }
 
 Environment::Environment(std::shared_ptr<SceneAssets> assets, const task::TaskConfig& config,

@@ -32,14 +32,19 @@ struct SceneAssets {
 
   SceneAssets(std::string id, Scene s, const task::TaskConfig& config);
 
-  // Instances of a category, and the multi-source field to all of their surfaces (cached).
+  // Instances of a category (with triangles), the centre of an instance's bounding box, and the
+  // multi-source field to all of a category's surfaces (cached).
   std::vector<int> instances_of(CategoryId category) const;
+  const Eigen::Vector3f& instance_center(int instance) const { return instance_centers_[static_cast<std::size_t>(instance)]; }
   std::shared_ptr<const nav::DistanceField> category_field(CategoryId category, float view_radius);
-  // Goal categories with at least one instance reachable in the largest island.
-  std::vector<CategoryId> goal_categories_present();
+  // Goal categories with at least one instance reachable in the largest island (cached).
+  const std::vector<CategoryId>& goal_categories_present(float view_radius);
 
  private:
+  std::vector<int> instance_triangles_;
+  std::vector<Eigen::Vector3f> instance_centers_;
   std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
+  std::map<float, std::vector<CategoryId>> goal_categories_;
 };
 
 struct StepResult {

@@ -1,9 +1,8 @@
 // segnav_telemetry_tool: the telemetry commands of segnav (backend/cli/telemetry_commands.cpp) in an
 // executable of their own, so the DDS integration tests need not link the whole segnav (libtorch).
 #include <CLI/CLI.hpp>
-#include <cstdio>
 
-#include "sims/core/check.h"
+#include "backend/cli/run_cli.h"
 
 namespace segnav::backend::cli {
 void add_telemetry_commands(CLI::App& app);
@@ -13,13 +12,5 @@ int main(int argc, char** argv) {
   CLI::App app{"segnav telemetry commands (test tool)"};
   app.require_subcommand(1);
   segnav::backend::cli::add_telemetry_commands(app);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const segnav::Error& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
-  return 0;
+  return segnav::backend::cli::run_cli(app, argc, argv);
 }

@@ -9,8 +9,9 @@ namespace {
 
 constexpr float kDegToRad = std::numbers::pi_v<float> / 180.f;
 // Stop this far inside the success radius (at most half of it): an agent that stops on the
-// border must still count as a success.
-constexpr float kStopMargin = 0.05f;
+// border must still count as a success. 1 cm is far above float noise at room scale; a wider
+// margin costs a whole forward step whenever the agent is within it of the border.
+constexpr float kStopMargin = 0.01f;
 // Candidates within this fraction of a step of the best progress count as equally good; the
 // one with fewer turns wins (no turning for a fraction of a centimetre).
 constexpr float kTieFraction = 0.02f;

@@ -8,10 +8,12 @@ add_library(segnav_backend
   cli/bench_commands.cpp
   cli/task_options.cpp
   cli/nav_commands.cpp
+  cli/dataset_commands.cpp
   cli/serve_commands.cpp
   cli/bench_stream.cpp
   cli/telemetry_commands.cpp
   cli/train_commands.cpp
+  cli/segmenter_commands.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp
@@ -19,7 +21,9 @@ add_library(segnav_backend
   jobs/job_context.cpp
   jobs/supervisor.cpp
   jobs/frame_composer.cpp
+  jobs/job_episodes.cpp
   jobs/eval_job.cpp
+  jobs/segmenter_jobs.cpp
   jobs/train_job.cpp
   http/static_files.cpp
   http/server.cpp

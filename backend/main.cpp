@@ -10,9 +10,11 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_scene_commands(app);
   segnav::backend::cli::add_render_commands(app);
   segnav::backend::cli::add_nav_commands(app);
+  segnav::backend::cli::add_dataset_commands(app);
   segnav::backend::cli::add_bench_commands(app);
   segnav::backend::cli::add_telemetry_commands(app);
   segnav::backend::cli::add_serve_commands(app);
   segnav::backend::cli::add_train_commands(app);
+  segnav::backend::cli::add_segmenter_commands(app);
   return segnav::backend::cli::run_cli(app, argc, argv);
 }

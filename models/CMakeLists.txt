@@ -8,6 +8,12 @@ add_library(segnav_models
   rl/checkpoint.cpp
   rl/data_parallel.cpp
   rl/trainer.cpp
+  seg/segmenter_config.cpp
+  seg/hungarian.cpp
+  seg/segmenter.cpp
+  seg/segmentation_loss.cpp
+  seg/segmenter_trainer.cpp
+  seg/predicted_mask_agent.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -1,4 +1,5 @@
-# segnav_sim: scenes, loaders, the procedural generator, the renderer, navigation.
+# segnav_sim: scenes, loaders, the procedural generator, the renderer, navigation, tasks,
+# environments and the segmentation data (dataset/).
 # It depends on nothing of models/ or backend/.
 
 # The category alias table is data; it is compiled in so a binary needs no data folder.
@@ -32,6 +33,7 @@ add_library(segnav_sim
   env/vector_env.cpp
   env/agents.cpp
   env/evaluation.cpp
+  dataset/segmentation_data.cpp
 )
 target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(segnav_sim

@@ -77,12 +77,14 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher)");
   cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
-  cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)")->required();
+  cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
   cmd->add_option("--scene-dir", *scene_dir, "folder the episodes' scene ids are relative to");
   cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
   cmd->add_option("--threads", *threads, "threads")->capture_default_str();
   cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode)");
   cmd->callback([=] {
+    if (!cmd->get_subcommands().empty()) return;  // eval segmenter
+    SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
     sim::env::EvaluationConfig config;
     config.task = task->load();
     config.scene_dir = *scene_dir;

@@ -6,20 +6,13 @@
 #include <iostream>
 
 #include "backend/cli/commands.h"
+#include "backend/cli/progress.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/trainer.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::cli {
 namespace {
-
-std::string duration(double s) {
-  const long t = static_cast<long>(s);
-  char buf[32];
-  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, t / 60 % 60);
-  else std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
-  return buf;
-}
 
 void print_progress(const models::rl::TrainProgress& p, bool tty) {
   char line[320];

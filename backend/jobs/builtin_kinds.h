@@ -7,5 +7,6 @@ namespace segnav::backend::jobs {
 
 void register_eval_job(JobKindRegistry& registry);
 void register_train_goalreacher_job(JobKindRegistry& registry);
+void register_segmenter_jobs(JobKindRegistry& registry);  // train-segmenter, eval-segmenter
 
 }  // namespace segnav::backend::jobs

@@ -1,5 +1,7 @@
-// The "eval" job kind: a baseline agent (shortest-path follower or random) on an episode set,
-// streaming one environment live and reporting every episode's metrics.
+// The "eval" job kind: an agent (shortest-path follower, random, or a GoalReacher checkpoint on
+// ground-truth or predicted goal masks) on an episode set, streaming one environment live and
+// reporting every episode's metrics. With a segmenter checkpoint the stream carries its goal mask
+// (baseline_mask) next to the ground truth, with the per-frame IoU.
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -8,20 +10,16 @@
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/job_episodes.h"
+#include "models/core/torch_runtime.h"
+#include "models/rl/trainer.h"
+#include "models/seg/predicted_mask_agent.h"
 #include "sims/env/evaluation.h"
 
 namespace segnav::backend::jobs {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-sim::task::TaskConfig task_config(const nlohmann::json& c) {
-  auto task = sim::task::TaskConfig::for_kind(sim::task::task_kind_from_name(c["task"].get<std::string>()));
-  task.camera.width = c["width"].get<int>();
-  task.camera.height = c["height"].get<int>();
-  task.validate();
-  return task;
-}
 
 // Pose every step and the throttled images of the first busy environment, on DDS.
 void publish_live(JobContext& job, sim::env::VectorEnv& envs) {
@@ -44,28 +42,8 @@ void publish_live(JobContext& job, sim::env::VectorEnv& envs) {
 
 int run_eval(JobContext& job) {
   const auto& c = job.config();
-  const auto task = task_config(c);
-  sim::task::EpisodeDataset dataset;
-  const std::string file = c["episodes_file"].get<std::string>();
-  if (!file.empty()) {
-    const auto path = std::filesystem::path(job.data_dir()) / "episodes" / file;
-    SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
-                 "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
-    dataset = sim::task::read_episodes(path.string());
-  } else {
-    job.log("generating " + std::to_string(c["episodes"].get<int>()) + " " + sim::task::task_kind_name(task.kind) +
-            " episodes over scene set " + c["scenes"].get<std::string>());
-    std::vector<std::string> skipped;
-    dataset = sim::env::generate_dataset(
-        task, {c["scenes"].get<std::string>(), c["episodes"].get<int>(), static_cast<std::uint64_t>(c["seed"].get<int>()),
-               c["threads"].get<int>()},
-        [&](int done, int total) {
-          job.log("generated episodes for " + std::to_string(done) + "/" + std::to_string(total) + " scenes");
-          if (job.stop_requested()) throw Error("stopped while generating episodes");
-        },
-        &skipped);
-    for (const auto& s : skipped) job.log("skipped scene " + s);
-  }
+  const auto task = job_task_config(c);
+  const auto dataset = job_episodes(job, task);
   job.log(std::to_string(dataset.episodes.size()) + " episodes");
 
   sim::env::EvaluationConfig ec;
@@ -73,7 +51,37 @@ int run_eval(JobContext& job) {
   ec.envs = c["envs"].get<int>();
   ec.threads = c["threads"].get<int>();
   ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  auto agent = sim::env::make_baseline_agent(c["agent"].get<std::string>(), ec.seed + 1);
+  const std::string agent_name = c["agent"].get<std::string>();
+  auto server_path = [](const nlohmann::json& v, const char* field) {
+    const auto path = v.get<std::string>();
+    SEGNAV_CHECK(path.find("..") == std::string::npos, std::string(field) + " must not contain '..'");
+    return path;
+  };
+  std::shared_ptr<models::seg::Segmenter> segmenter;
+  const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
+  const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
+  SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty(), "goal_masks 'predicted' needs a segmenter checkpoint");
+  if (agent_name == "goalreacher" || !segmenter_file.empty()) models::configure_torch(ec.threads);
+  if (!segmenter_file.empty()) {
+    segmenter = models::seg::Segmenter::load(segmenter_file);
+    job.log("segmenter " + segmenter_file + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
+  }
+  std::unique_ptr<sim::env::Agent> agent;
+  if (agent_name == "goalreacher") {
+    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+    agent = models::rl::load_goalreacher_agent(checkpoint, "cpu");
+    job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
+  } else {
+    agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
+  }
+  models::seg::PredictedMaskAgent* predicted_agent = nullptr;
+  if (predicted_masks) {
+    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter);
+    predicted_agent = wrapped.get();
+    agent = std::move(wrapped);
+  }
+  double streamed_iou = 0;
+  long long streamed_iou_frames = 0;
 
   const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
   FrameComposer composer;
@@ -91,6 +99,8 @@ int run_eval(JobContext& job) {
     auto values = sim::task::to_json(summary)["overall"];
     values["steps_per_s"] = env_steps / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start).count());
     values["episodes_total"] = dataset.episodes.size();
+    if (predicted_agent) values["goal_mask_iou"] = predicted_agent->mean_goal_iou();
+    else if (streamed_iou_frames > 0) values["goal_mask_iou"] = streamed_iou / static_cast<double>(streamed_iou_frames);
     job.metric("summary", env_steps, values);
     if (auto* t = job.telemetry())
       t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
@@ -106,8 +116,23 @@ int run_eval(JobContext& job) {
       for (int i = 0; i < envs.size(); ++i) {
         auto& env = envs.env(i);
         if (env.idle()) continue;
-        composer.stream(job, env);
-        job.metric("step", env_steps, {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}});
+        nlohmann::json step = {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
+        if (segmenter && !env.frame().rgb.empty()) {
+          const auto& f = env.frame();
+          const auto map = segmenter->predict(f.rgb.data(), 1, f.height, f.width);
+          std::vector<std::uint8_t> mask(map.size());
+          for (std::size_t k = 0; k < map.size(); ++k) mask[k] = map[k] == env.goal_category();
+          const double iou = models::seg::mask_iou(mask.data(), env.goal_mask().data(), mask.size());
+          composer.stream(job, env, &mask, iou);
+          if (iou >= 0) {
+            step["goal_iou"] = iou;
+            streamed_iou += iou;
+            ++streamed_iou_frames;
+          }
+        } else {
+          composer.stream(job, env);
+        }
+        job.metric("step", env_steps, step);
         break;
       }
     }
@@ -126,9 +151,17 @@ int run_eval(JobContext& job) {
 void register_eval_job(JobKindRegistry& registry) {
   JobKind kind;
   kind.name = "eval";
-  kind.description = "Evaluate a baseline agent on ObjectGoal / ObjectNav / PointGoal episodes, streaming one environment live.";
+  kind.description =
+      "Evaluate an agent (follower, random, GoalReacher) on ObjectGoal / ObjectNav / PointGoal episodes, streaming one "
+      "environment live; with a segmenter, its goal mask and IoU stream next to the ground truth.";
   kind.fields = {
-      {"agent", "enum", "spf", "agent: shortest-path follower (oracle) or random", {}, {}, {"spf", "random"}},
+      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher checkpoint", {}, {},
+       {"spf", "random", "goalreacher"}},
+      {"checkpoint", "string", "models/checkpoints/goalreacher.pt", "GoalReacher checkpoint on the server (agent goalreacher)",
+       {}, {}, {}},
+      {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},
+      {"goal_masks", "enum", "ground_truth", "goal masks the agent sees: ground truth, or the segmenter's prediction", {}, {},
+       {"ground_truth", "predicted"}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
       {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {}},
       {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},

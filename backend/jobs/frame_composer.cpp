@@ -8,6 +8,24 @@
 
 namespace segnav::backend::jobs {
 
+namespace {
+const cv::Scalar kGroundTruthTint(0, 240, 0), kBaselineTint(200, 0, 200);  // BGR: green, magenta
+}  // namespace
+
+cv::Mat FrameComposer::mask_overlay(const std::uint8_t* rgb, const std::uint8_t* mask, int width, int height,
+                                    const cv::Scalar& tint_bgr) {
+  cv::Mat bgr(height, width, CV_8UC3);
+  for (int i = 0; i < width * height; ++i) {
+    auto* p = bgr.data + 3 * i;
+    const auto* q = rgb + 3 * i;
+    for (int c = 0; c < 3; ++c) {
+      const int v = q[2 - c];  // RGB in, BGR out
+      p[c] = static_cast<unsigned char>(mask[i] ? v / 3 + static_cast<int>(tint_bgr[c]) * 2 / 3 : v);
+    }
+  }
+  return bgr;
+}
+
 ComposedFrame FrameComposer::encode(const std::string& stream, const cv::Mat& bgr) const {
   ComposedFrame f{stream, bgr.cols, bgr.rows, {}};
   cv::imencode(".jpg", bgr, f.jpeg, {cv::IMWRITE_JPEG_QUALITY, quality_});
@@ -29,16 +47,9 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   cv::applyColorMap(depth8, depth_color, cv::COLORMAP_TURBO);
   out.push_back(encode("depth", depth_color));
 
-  cv::Mat overlay = rgb.clone();
-  const auto& mask = env.goal_mask();
-  for (int i = 0; i < frame.width * frame.height; ++i)
-    if (mask[i]) {
-      auto* p = overlay.data + 3 * i;
-      p[0] = static_cast<unsigned char>(p[0] / 3);
-      p[1] = static_cast<unsigned char>(p[1] / 3 + 160);
-      p[2] = static_cast<unsigned char>(p[2] / 3);
-    }
-  out.push_back(encode("goal_mask", overlay));
+  out.push_back(encode("goal_mask", frame.rgb.empty() ? rgb
+                                                     : mask_overlay(frame.rgb.data(), env.goal_mask().data(),
+                                                                    frame.width, frame.height, kGroundTruthTint)));
 
   auto& map = maps_[&env.assets()];
   if (!map) map = std::make_unique<sim::nav::TopDownMap>(env.assets().scene, env.assets().path_finder->grid());
@@ -54,13 +65,20 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   return out;
 }
 
-void FrameComposer::stream(JobContext& job, sim::env::Environment& env) {
+void FrameComposer::stream(JobContext& job, sim::env::Environment& env,
+                           const std::vector<std::uint8_t>* baseline_goal_mask, double iou) {
   const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
                                  {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
-  for (auto& f : compose(env)) {
+  auto frames = compose(env);
+  const auto& frame = env.frame();
+  if (baseline_goal_mask && !frame.rgb.empty())
+    frames.push_back(encode("baseline_mask", mask_overlay(frame.rgb.data(), baseline_goal_mask->data(), frame.width,
+                                                          frame.height, kBaselineTint)));
+  for (auto& f : frames) {
     auto h = header;
     h["width"] = f.width;
     h["height"] = f.height;
+    if (f.stream == "baseline_mask" && iou >= 0) h["iou"] = iou;
     job.frame(f.stream, h, f.jpeg);
   }
 }

@@ -1,6 +1,8 @@
 // Composes the live view of one environment into the JPEG streams the dashboard shows:
-// rgb, depth (colour-mapped), goal_mask (ground-truth goal mask tinted over the RGB) and the
-// top-down trajectory map. Runs in the worker, so the server only relays bytes.
+// rgb, depth (colour-mapped), goal_mask (ground-truth goal mask tinted over the RGB), the
+// top-down trajectory map and, when a segmenter runs, baseline_mask (its goal mask tinted over
+// the RGB, with the IoU against the ground truth in the header). Runs in the worker, so the
+// server only relays bytes.
 #pragma once
 
 #include <map>
@@ -26,10 +28,15 @@ class FrameComposer {
   explicit FrameComposer(int jpeg_quality = 80) : quality_(jpeg_quality) {}
   std::vector<ComposedFrame> compose(sim::env::Environment& env);
   // Composes `env` and sends every stream to the job's viewers, with the episode in the header.
-  void stream(JobContext& job, sim::env::Environment& env);
+  // With `baseline_goal_mask` (H x W, 1 = goal) the baseline_mask stream goes too, with `iou`.
+  void stream(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>* baseline_goal_mask = nullptr,
+              double iou = -1);
+  // A mask tinted over an RGB frame (H x W x 3 bytes), as a BGR image.
+  static cv::Mat mask_overlay(const std::uint8_t* rgb, const std::uint8_t* mask, int width, int height,
+                              const cv::Scalar& tint_bgr);
+  ComposedFrame encode(const std::string& stream, const cv::Mat& bgr) const;
 
  private:
-  ComposedFrame encode(const std::string& stream, const cv::Mat& bgr) const;
   int quality_;
   std::map<const sim::env::SceneAssets*, std::unique_ptr<sim::nav::TopDownMap>> maps_;
   cv::Mat scratch_;

@@ -1,43 +1,14 @@
 #include "models/policy/goalreacher_config.h"
 
-#include <fstream>
-#include <set>
+#include <algorithm>
 
+#include "models/core/config_reader.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::policy {
 namespace {
 
-// Reads the keys of one JSON object into fields; any key not read is an error naming it.
-class Reader {
- public:
-  Reader(const nlohmann::json& j, std::string where) : j_(j), where_(std::move(where)) {
-    SEGNAV_CHECK(j.is_object(), where_ + ": expected an object");
-  }
-  template <typename T>
-  void operator()(const char* key, T& field) {
-    seen_.insert(key);
-    if (!j_.contains(key)) return;
-    try {
-      field = j_.at(key).get<T>();
-    } catch (const nlohmann::json::exception&) {
-      throw Error(where_ + "." + key + ": wrong type (" + j_.at(key).dump() + ")");
-    }
-  }
-  const nlohmann::json* child(const char* key) {
-    seen_.insert(key);
-    return j_.contains(key) ? &j_.at(key) : nullptr;
-  }
-  void finish() const {
-    for (const auto& [key, value] : j_.items())
-      SEGNAV_CHECK(seen_.count(key), where_ + "." + key + ": unknown key");
-  }
-
- private:
-  const nlohmann::json& j_;
-  std::string where_;
-  std::set<std::string> seen_;
-};
+using core::Reader;
 
 template <typename F>
 void visit_model(GoalReacherModelConfig& m, F&& f) {
@@ -79,6 +50,8 @@ void visit_train(TrainScheduleConfig& t, F&& f) {
   f("dagger_beta_start", t.dagger_beta_start);
   f("dagger_beta_steps", t.dagger_beta_steps);
   f("bc_lr", t.bc_lr);
+  f("bc_lr_end", t.bc_lr_end);
+  f("bc_lr_decay_start", t.bc_lr_decay_start);
   f("bc_epochs", t.bc_epochs);
   f("bc_minibatches", t.bc_minibatches);
   f("bc_value_coef", t.bc_value_coef);
@@ -105,6 +78,8 @@ void GoalReacherConfig::validate() const {
   SEGNAV_CHECK(t.dagger_steps >= 0 && t.ppo_steps >= 0, "train.dagger_steps / ppo_steps must be >= 0");
   SEGNAV_CHECK(t.bc_minibatches >= 1 && t.bc_minibatches <= t.envs, "train.bc_minibatches: 1..envs");
   SEGNAV_CHECK(t.ppo.minibatches >= 1 && t.ppo.minibatches <= t.envs, "train.ppo.minibatches: 1..envs");
+  SEGNAV_CHECK(t.bc_lr > 0 && t.bc_lr_decay_start >= 0 && t.bc_lr_decay_start <= t.dagger_steps,
+               "train.bc_lr must be positive and bc_lr_decay_start within 0..dagger_steps");
   SEGNAV_CHECK(t.bc_epochs >= 1 && t.ppo.epochs >= 1, "train epochs must be at least 1");
   SEGNAV_CHECK(t.ppo.clip > 0 && t.ppo.gamma > 0 && t.ppo.gamma <= 1 && t.ppo.tau >= 0 && t.ppo.tau <= 1,
                "train.ppo: clip > 0, gamma in (0, 1], tau in [0, 1]");
@@ -112,6 +87,14 @@ void GoalReacherConfig::validate() const {
                "train.checkpoint_every, metrics_window, threads >= 1; scene_rotation >= 0");
   SEGNAV_CHECK(!task.continuous, "GoalReacher needs a discrete-action task (objectgoal or objectnav)");
   task.validate();
+}
+
+double GoalReacherConfig::bc_learning_rate(long long step) const {
+  const auto& t = train;
+  if (t.bc_lr_end < 0 || step <= t.bc_lr_decay_start) return t.bc_lr;
+  const double span = static_cast<double>(std::max(1LL, t.dagger_steps - t.bc_lr_decay_start));
+  const double f = std::min(1.0, static_cast<double>(step - t.bc_lr_decay_start) / span);
+  return t.bc_lr + f * (t.bc_lr_end - t.bc_lr);
 }
 
 nlohmann::json GoalReacherConfig::to_json() const {
@@ -157,19 +140,7 @@ GoalReacherConfig GoalReacherConfig::from_json(const nlohmann::json& json) {
 }
 
 GoalReacherConfig GoalReacherConfig::load(const std::string& path) {
-  std::ifstream in(path);
-  SEGNAV_CHECK(in.good(), path + ": cannot read the GoalReacher config");
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(path + ": not valid JSON (" + e.what() + ")");
-  }
-  try {
-    return from_json(json);
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
-  }
+  return core::load_config_file<GoalReacherConfig>(path, "GoalReacher");
 }
 
 }  // namespace segnav::models::policy

@@ -56,6 +56,11 @@ struct TrainScheduleConfig {
   float dagger_beta_start = 1.0f;
   long long dagger_beta_steps = 100000;
   float bc_lr = 1e-3f;
+  // Negative: bc_lr throughout. Otherwise the rate falls linearly from bc_lr at step
+  // bc_lr_decay_start to bc_lr_end at dagger_steps (a function of the global step, so a resumed
+  // run continues the same schedule).
+  float bc_lr_end = -1.f;
+  long long bc_lr_decay_start = 0;
   int bc_epochs = 2;
   int bc_minibatches = 2;
   float bc_value_coef = 0.5f;        // the critic learns returns during cloning, ready for PPO
@@ -72,6 +77,7 @@ struct GoalReacherConfig {
   sim::task::TaskConfig task = sim::task::TaskConfig::objectgoal();
 
   long long total_steps() const { return train.dagger_steps + train.ppo_steps; }
+  double bc_learning_rate(long long step) const;  // the cloning schedule at a global step
   void validate() const;
   nlohmann::json to_json() const;
   static GoalReacherConfig from_json(const nlohmann::json& json);  // throws segnav::Error

@@ -289,7 +289,7 @@ TrainResult Trainer::run() {
         dagger ? std::max(0.0, t.dagger_beta_start * (1.0 - static_cast<double>(step_) /
                                                                 std::max(1LL, t.dagger_beta_steps)))
                : 0.0;
-    const double lr = dagger ? t.bc_lr : t.ppo.lr;
+    const double lr = dagger ? config_.bc_learning_rate(step_) : t.ppo.lr;
     set_lr(lr);
     net_->train();
     auto rollout = collect(dagger, beta);

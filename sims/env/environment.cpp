@@ -218,7 +218,11 @@ bool Environment::reset() {
     begin(episodes_[next_episode_++]);
     return true;
   }
+  // Sampling is random: a scene with few valid starts can miss once after many successes, which
+  // must not end a long training run. Only a scene that misses every round is an error.
+  constexpr int kSampleRounds = 4;
   auto ep = sample_episode();
+  for (int round = 1; round < kSampleRounds && !ep; ++round) ep = sample_episode();
   SEGNAV_CHECK(ep.has_value(), assets_->scene_id + ": cannot sample a " + task_kind_name(config_.kind) +
                                    " episode (no goal object reachable within " +
                                    std::to_string(config_.max_start_distance) + " m?)");

@@ -1101,3 +1101,98 @@ TEST_F(ServerTest, JobRunningWhenTheServerDiesIsFailedAfterRestart) {
 }
 
 }  // namespace
+
+// --- 7. the segmenter's jobs: train, then stream its masks next to the ground truth -------------
+
+json create_kind(int port, const std::string& kind, const json& config) {
+  const auto r = post(port, "/api/jobs", {{"kind", kind}, {"config", config}});
+  EXPECT_EQ(r.status, 201) << describe(r);
+  return r.body_json();
+}
+
+// Reads a job's stream until its final state: headers of every frame, and the final job.
+std::pair<std::vector<json>, json> watch(int port, std::int64_t id) {
+  WsClient ws;
+  std::vector<json> headers;
+  if (ws.connect(port, "/ws/jobs/" + std::to_string(id))) return {headers, json()};
+  const auto end = Clock::now() + 120s;
+  while (Clock::now() < end) {
+    beast::error_code ec;
+    const auto m = ws.read(30s, &ec);
+    if (!m) break;
+    if (m->binary) {
+      const std::size_t h = static_cast<unsigned char>(m->data[0]);
+      headers.push_back(json::parse(m->data.substr(1, h), nullptr, false));
+      continue;
+    }
+    const json msg = m->text_json();
+    if (msg.value("type", "") == "state") {
+      const std::string state = msg["job"].value("state", "");
+      if (state != "running" && state != "queued") return {headers, msg["job"]};
+    }
+  }
+  return {headers, json()};
+}
+
+TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  // A real, tiny run: 48 frames generated from two training scenes, 6 steps.
+  const auto train_id = id_of(create_kind(port, "train-segmenter",
+                                          {{"config_file", ""}, {"dataset", "segmentation/tiny"}, {"dataset_frames", 48},
+                                           {"dataset_scenes", "train:2"}, {"steps", 6}, {"batch", 4}, {"threads", 1},
+                                           {"dds", false}}));
+  ASSERT_GT(train_id, 0);
+  const auto trained = wait_for_state(port, train_id, "succeeded", 180s);
+  ASSERT_EQ(trained["state"], "succeeded") << trained.dump();
+  EXPECT_TRUE(fs::exists(data_ / "segmentation" / "tiny" / "index.json"));
+  const auto train_metrics = metrics(port, train_id, "?kind=train");
+  ASSERT_FALSE(train_metrics.empty());
+  EXPECT_EQ(train_metrics.back()["values"]["step"], 6);
+  EXPECT_GT(train_metrics.back()["values"]["loss"].get<double>(), 0);
+  const auto checkpoint = data_ / "jobs" / std::to_string(train_id) / "latest.pt";
+  ASSERT_TRUE(fs::is_regular_file(checkpoint));
+
+  // GoalReacher on the segmenter's goal masks: the stream carries baseline_mask frames.
+  const auto goalreacher = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt";
+  const auto eval_id = id_of(create_job(
+      port, eval_config({{"agent", "goalreacher"}, {"checkpoint", goalreacher.string()}, {"segmenter", checkpoint.string()},
+                         {"goal_masks", "predicted"}, {"stream_fps", 30}, {"steps_per_s", 40}, {"envs", 1}})));
+  ASSERT_GT(eval_id, 0);
+  const auto [headers, final_job] = watch(port, eval_id);
+  ASSERT_TRUE(final_job.is_object()) << "no final state";
+  EXPECT_EQ(final_job["state"], "succeeded") << final_job.dump();
+  int baseline = 0, truth = 0;
+  for (const auto& h : headers) {
+    baseline += h["stream"] == "baseline_mask";
+    truth += h["stream"] == "goal_mask";
+    if (h["stream"] == "baseline_mask" && h.contains("iou")) {
+      EXPECT_GE(h["iou"].get<double>(), 0);
+      EXPECT_LE(h["iou"].get<double>(), 1);
+    }
+  }
+  EXPECT_GT(baseline, 0);
+  EXPECT_EQ(baseline, truth) << "every live frame pairs the prediction with the ground truth";
+  EXPECT_TRUE(final_job["summary"].contains("goal_mask_iou")) << final_job.dump();
+
+  // Without a segmenter, goal_masks "predicted" is a clear error of the job.
+  const auto bad = id_of(create_job(port, eval_config({{"agent", "goalreacher"}, {"checkpoint", goalreacher.string()},
+                                                       {"goal_masks", "predicted"}})));
+  EXPECT_EQ(wait_for_state(port, bad, "failed", 60s)["state"], "failed");
+  const auto log = get(port, "/api/jobs/" + std::to_string(bad) + "/log");
+  EXPECT_NE(log.body.find("needs a segmenter checkpoint"), std::string::npos) << log.body;
+
+  // mIoU on follower trajectories, with the colour-only floor next to it.
+  const auto miou_id = id_of(create_kind(port, "eval-segmenter",
+                                         {{"checkpoint", checkpoint.string()}, {"scenes", "val:1"}, {"episodes", 2},
+                                          {"threads", 1}, {"stream_fps", 30}, {"dds", false}}));
+  const auto [miou_headers, miou_job] = watch(port, miou_id);
+  ASSERT_TRUE(miou_job.is_object());
+  EXPECT_EQ(miou_job["state"], "succeeded") << miou_job.dump();
+  const auto& s = miou_job["summary"];
+  for (const char* k : {"miou_goal", "miou_all", "colour_miou_goal", "frames"}) EXPECT_TRUE(s.contains(k)) << s.dump();
+  EXPECT_GT(s["frames"].get<int>(), 0);
+  EXPECT_FALSE(miou_headers.empty());
+  EXPECT_EQ(metrics(port, miou_id, "?kind=segmentation").size(), 1u);
+}

@@ -1,3 +1,4 @@
 segnav_add_test(ppo_test ppo_test.cpp segnav_models)
 segnav_add_test(data_parallel_test data_parallel_test.cpp segnav_models)
 segnav_add_test(checkpoint_test checkpoint_test.cpp segnav_models)
+segnav_add_test(segmenter_test segmenter_test.cpp segnav_models)

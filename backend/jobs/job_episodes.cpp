@@ -1,0 +1,46 @@
+#include "backend/jobs/job_episodes.h"
+
+#include <filesystem>
+
+#include "backend/jobs/job_context.h"
+#include "sims/core/check.h"
+#include "sims/env/evaluation.h"
+
+namespace segnav::backend::jobs {
+
+sim::task::TaskConfig job_task_config(const nlohmann::json& c) {
+  auto task = sim::task::TaskConfig::for_kind(sim::task::task_kind_from_name(c["task"].get<std::string>()));
+  task.camera.width = c["width"].get<int>();
+  task.camera.height = c["height"].get<int>();
+  task.validate();
+  return task;
+}
+
+sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task) {
+  const auto& c = job.config();
+  sim::task::EpisodeDataset dataset;
+  const std::string file = c["episodes_file"].get<std::string>();
+  if (!file.empty()) {
+    const auto path = std::filesystem::path(job.data_dir()) / "episodes" / file;
+    SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
+                 "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
+    dataset = sim::task::read_episodes(path.string());
+  } else {
+    job.log("generating " + std::to_string(c["episodes"].get<int>()) + " " + sim::task::task_kind_name(task.kind) +
+            " episodes over scene set " + c["scenes"].get<std::string>());
+    std::vector<std::string> skipped;
+    dataset = sim::env::generate_dataset(
+        task, {c["scenes"].get<std::string>(), c["episodes"].get<int>(), static_cast<std::uint64_t>(c["seed"].get<int>()),
+               c["threads"].get<int>()},
+        [&](int done, int total) {
+          job.log("generated episodes for " + std::to_string(done) + "/" + std::to_string(total) + " scenes");
+          if (job.stop_requested()) throw Error("stopped while generating episodes");
+        },
+        &skipped);
+    for (const auto& s : skipped) job.log("skipped scene " + s);
+  }
+  job.log(std::to_string(dataset.episodes.size()) + " episodes");
+  return dataset;
+}
+
+}  // namespace segnav::backend::jobs

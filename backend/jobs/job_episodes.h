@@ -1,0 +1,19 @@
+// What the evaluation job kinds share: the task from a job config's task/width/height fields, and
+// the episodes from an episode file under DATA/episodes or generated over a scene set.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "sims/task/episode.h"
+#include "sims/task/task_config.h"
+
+namespace segnav::backend::jobs {
+
+class JobContext;
+
+sim::task::TaskConfig job_task_config(const nlohmann::json& config);
+// episodes_file (a file name under DATA/episodes) or, when empty, `episodes` generated over
+// `scenes` with `seed` and `threads`; logs what it does and stops when the job is stopped.
+sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,41 @@
+#include "models/seg/predicted_mask_agent.h"
+
+#include "sims/core/check.h"
+
+namespace segnav::models::seg {
+
+double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
+  std::size_t both = 0, either = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    both += a[i] && b[i];
+    either += a[i] || b[i];
+  }
+  return either == 0 ? -1.0 : static_cast<double>(both) / static_cast<double>(either);
+}
+
+PredictedMaskAgent::PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter)
+    : inner_(std::move(inner)), segmenter_(std::move(segmenter)) {}
+
+std::vector<sim::nav::Action> PredictedMaskAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
+  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
+  SEGNAV_CHECK(obs.rgb.size() == pixels * 3 * static_cast<std::size_t>(obs.envs),
+               "predicted goal masks need RGB observations: the task must render rgb");
+  prediction_ = segmenter_->predict(obs.rgb.data(), obs.envs, obs.height, obs.width);
+  seen_ = obs;
+  last_iou_.assign(static_cast<std::size_t>(obs.envs), -1.0);
+  for (int e = 0; e < obs.envs; ++e) {
+    const auto offset = static_cast<std::size_t>(e) * pixels;
+    const int goal = obs.goal_category[static_cast<std::size_t>(e)];
+    for (std::size_t i = 0; i < pixels; ++i) seen_.goal_mask[offset + i] = goal >= 0 && prediction_[offset + i] == goal;
+    if (envs.env(e).idle()) continue;
+    const double iou = mask_iou(seen_.goal_mask.data() + offset, obs.goal_mask.data() + offset, pixels);
+    last_iou_[static_cast<std::size_t>(e)] = iou;
+    if (iou >= 0) {
+      iou_sum_ += iou;
+      ++iou_frames_;
+    }
+  }
+  return inner_->act(envs, seen_);
+}
+
+}  // namespace segnav::models::seg

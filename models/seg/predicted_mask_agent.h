@@ -1,0 +1,41 @@
+// An agent that sees the segmenter's goal mask instead of the ground truth (SegDT Table 1, "RNN
+// with predicted segmentation"): each step the segmenter labels every environment's RGB frame and
+// the goal mask becomes its pixels of the goal category; the wrapped agent acts on that. The IoU
+// of each predicted goal mask with the ground truth is kept for reporting.
+#pragma once
+
+#include <memory>
+
+#include "models/seg/segmenter_trainer.h"
+#include "sims/env/agents.h"
+
+namespace segnav::models::seg {
+
+class PredictedMaskAgent : public sim::env::Agent {
+ public:
+  PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter);
+  std::string name() const override { return inner_->name() + "+predicted_masks"; }
+  // Throws segnav::Error when the observations carry no RGB (the task must render it).
+  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
+
+  // IoU of the predicted and true goal masks, averaged over the steps where either is non-empty.
+  double mean_goal_iou() const { return iou_frames_ > 0 ? iou_sum_ / iou_frames_ : 0.0; }
+  long long iou_frames() const { return iou_frames_; }
+  // The last step's category maps (envs x H x W) and per-environment goal-mask IoU (-1: both empty).
+  const std::vector<std::uint8_t>& last_prediction() const { return prediction_; }
+  const std::vector<double>& last_goal_iou() const { return last_iou_; }
+
+ private:
+  std::unique_ptr<sim::env::Agent> inner_;
+  std::shared_ptr<Segmenter> segmenter_;
+  sim::env::ObservationBatch seen_;
+  std::vector<std::uint8_t> prediction_;
+  std::vector<double> last_iou_;
+  double iou_sum_ = 0;
+  long long iou_frames_ = 0;
+};
+
+// IoU of two binary masks of n pixels; -1 when both are empty.
+double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n);
+
+}  // namespace segnav::models::seg

@@ -15,7 +15,7 @@ void add_bench_commands(CLI::App& app);   // bench render | env
 void add_telemetry_commands(CLI::App& app);  // telemetry echo | list, bench dds
 void add_serve_commands(CLI::App& app);   // serve | worker
 void add_train_commands(CLI::App& app);   // train goalreacher, bench train (after add_bench_commands)
-void add_segmenter_commands(CLI::App& app);  // train | eval | bench segmenter (after train, nav, bench)
+void add_segmenter_commands(CLI::App& app);  // train | eval | bench | export segmenter (after train, nav, bench)
 void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_bench_commands)
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 

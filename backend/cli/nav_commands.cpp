@@ -8,6 +8,7 @@
 #include "backend/cli/task_options.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/trainer.h"
+#include "models/seg/predicted_mask_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
@@ -72,11 +73,14 @@ void add_eval(CLI::App& app) {
   auto ckpt = std::make_shared<std::string>();
   auto device = std::make_shared<std::string>("cpu");
   auto sample = std::make_shared<bool>(false);
+  auto segmenter_ckpt = std::make_shared<std::string>();
   task->add_options(*cmd);
   cmd->add_option("--agent", *agent_name, "spf | random | goalreacher")->capture_default_str();
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher)");
   cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
+  cmd->add_option("--segmenter", *segmenter_ckpt,
+                  "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
   cmd->add_option("--scene-dir", *scene_dir, "folder the episodes' scene ids are relative to");
   cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
@@ -99,6 +103,15 @@ void add_eval(CLI::App& app) {
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }
+    models::seg::PredictedMaskAgent* predicted = nullptr;
+    if (!segmenter_ckpt->empty()) {
+      models::configure_torch(*threads);
+      config.task.rgb = true;  // the segmenter reads RGB
+      auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(
+          std::move(agent), models::seg::Segmenter::load(*segmenter_ckpt, *device));
+      predicted = wrapped.get();
+      agent = std::move(wrapped);
+    }
     std::size_t finished = 0;
     sim::env::EvaluationHooks hooks;
     hooks.on_episode = [&](const auto&) {
@@ -110,10 +123,19 @@ void add_eval(CLI::App& app) {
     auto out = result.to_json(config.task.success_distance);
     out["agent"] = *agent_name;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
+    out["goal_masks"] = predicted ? "predicted" : "ground_truth";
+    if (predicted) {
+      out["segmenter"] = *segmenter_ckpt;
+      out["goal_mask_iou"] = predicted->mean_goal_iou();
+    }
     out["task"] = sim::task::task_kind_name(config.task.kind);
     out["episodes_file"] = *episodes_file;
     if (*json) std::cout << out.dump() << "\n";
-    else print_table(out);
+    else {
+      print_table(out);
+      if (predicted) std::cout << "goal masks predicted by " << *segmenter_ckpt << ": mean goal-mask IoU "
+                                << predicted->mean_goal_iou() << "\n";
+    }
   });
 }
 

@@ -1,8 +1,9 @@
-// segnav train segmenter | eval segmenter | bench segmenter: the single-frame segmenter.
+// segnav train | eval | bench | export segmenter: the single-frame segmenter.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "backend/cli/commands.h"
@@ -147,9 +148,23 @@ void add_bench(CLI::App& bench) {
   });
 }
 
+void add_export(CLI::App& app) {
+  auto* exp = app.add_subcommand("export", "checkpoints for inference, without optimiser state");
+  exp->require_subcommand(1);
+  auto* cmd = exp->add_subcommand("segmenter", "a segmenter checkpoint's weights, config and colour floor");
+  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
+  cmd->add_option("--ckpt", *in, "training checkpoint")->required();
+  cmd->add_option("--out", *out, "output file")->required();
+  cmd->callback([in, out] {
+    models::seg::export_segmenter(*in, *out);
+    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
+  });
+}
+
 }  // namespace
 
 void add_segmenter_commands(CLI::App& app) {
+  add_export(app);
   add_train(*app.get_subcommand("train"));
   add_eval(*app.get_subcommand("eval"));
   add_bench(*app.get_subcommand("bench"));

@@ -44,7 +44,6 @@ int run_eval(JobContext& job) {
   const auto& c = job.config();
   const auto task = job_task_config(c);
   const auto dataset = job_episodes(job, task);
-  job.log(std::to_string(dataset.episodes.size()) + " episodes");
 
   sim::env::EvaluationConfig ec;
   ec.task = task;
@@ -52,11 +51,6 @@ int run_eval(JobContext& job) {
   ec.threads = c["threads"].get<int>();
   ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
   const std::string agent_name = c["agent"].get<std::string>();
-  auto server_path = [](const nlohmann::json& v, const char* field) {
-    const auto path = v.get<std::string>();
-    SEGNAV_CHECK(path.find("..") == std::string::npos, std::string(field) + " must not contain '..'");
-    return path;
-  };
   std::shared_ptr<models::seg::Segmenter> segmenter;
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
@@ -119,9 +113,8 @@ int run_eval(JobContext& job) {
         nlohmann::json step = {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
         if (segmenter && !env.frame().rgb.empty()) {
           const auto& f = env.frame();
-          const auto map = segmenter->predict(f.rgb.data(), 1, f.height, f.width);
-          std::vector<std::uint8_t> mask(map.size());
-          for (std::size_t k = 0; k < map.size(); ++k) mask[k] = map[k] == env.goal_category();
+          const auto mask = models::seg::category_mask(segmenter->predict(f.rgb.data(), 1, f.height, f.width),
+                                                       env.goal_category());
           const double iou = models::seg::mask_iou(mask.data(), env.goal_mask().data(), mask.size());
           composer.stream(job, env, &mask, iou);
           if (iou >= 0) {

@@ -8,10 +8,6 @@
 
 namespace segnav::backend::jobs {
 
-namespace {
-const cv::Scalar kGroundTruthTint(0, 240, 0), kBaselineTint(200, 0, 200);  // BGR: green, magenta
-}  // namespace
-
 cv::Mat FrameComposer::mask_overlay(const std::uint8_t* rgb, const std::uint8_t* mask, int width, int height,
                                     const cv::Scalar& tint_bgr) {
   cv::Mat bgr(height, width, CV_8UC3);
@@ -20,7 +16,7 @@ cv::Mat FrameComposer::mask_overlay(const std::uint8_t* rgb, const std::uint8_t*
     const auto* q = rgb + 3 * i;
     for (int c = 0; c < 3; ++c) {
       const int v = q[2 - c];  // RGB in, BGR out
-      p[c] = static_cast<unsigned char>(mask[i] ? v / 3 + static_cast<int>(tint_bgr[c]) * 2 / 3 : v);
+      p[c] = static_cast<unsigned char>(mask && mask[i] ? v / 3 + static_cast<int>(tint_bgr[c]) * 2 / 3 : v);
     }
   }
   return bgr;

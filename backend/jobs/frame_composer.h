@@ -31,7 +31,8 @@ class FrameComposer {
   // With `baseline_goal_mask` (H x W, 1 = goal) the baseline_mask stream goes too, with `iou`.
   void stream(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>* baseline_goal_mask = nullptr,
               double iou = -1);
-  // A mask tinted over an RGB frame (H x W x 3 bytes), as a BGR image.
+  static inline const cv::Scalar kGroundTruthTint{0, 240, 0}, kBaselineTint{200, 0, 200};  // BGR: green, magenta
+  // A mask tinted over an RGB frame (H x W x 3 bytes), as a BGR image; no mask: the frame itself.
   static cv::Mat mask_overlay(const std::uint8_t* rgb, const std::uint8_t* mask, int width, int height,
                               const cv::Scalar& tint_bgr);
   ComposedFrame encode(const std::string& stream, const cv::Mat& bgr) const;

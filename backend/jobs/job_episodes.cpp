@@ -43,4 +43,10 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
   return dataset;
 }
 
+std::string server_path(const nlohmann::json& value, const char* field) {
+  const auto path = value.get<std::string>();
+  SEGNAV_CHECK(path.find("..") == std::string::npos, std::string(field) + " must not contain '..'");
+  return path;
+}
+
 }  // namespace segnav::backend::jobs

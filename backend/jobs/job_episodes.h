@@ -1,5 +1,5 @@
-// What the evaluation job kinds share: the task from a job config's task/width/height fields, and
-// the episodes from an episode file under DATA/episodes or generated over a scene set.
+// What the job kinds share: the task from a job config's task/width/height fields, the episodes
+// from an episode file under DATA/episodes or generated over a scene set, and server-side paths.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -15,5 +15,7 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& config);
 // episodes_file (a file name under DATA/episodes) or, when empty, `episodes` generated over
 // `scenes` with `seed` and `threads`; logs what it does and stops when the job is stopped.
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
+// A path on the server (checkpoint, config file) from a string field; '..' is refused.
+std::string server_path(const nlohmann::json& value, const char* field);
 
 }  // namespace segnav::backend::jobs

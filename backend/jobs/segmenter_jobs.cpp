@@ -20,28 +20,22 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string relative_path(const nlohmann::json& v, const char* field) {
-  const auto path = v.get<std::string>();
-  SEGNAV_CHECK(path.find("..") == std::string::npos, std::string(field) + " must not contain '..'");
-  return path;
-}
-
 int run_train_segmenter(JobContext& job) {
   const auto& c = job.config();
   models::seg::SegmenterTrainOptions o;
-  const std::string file = relative_path(c["config_file"], "config_file");
+  const std::string file = server_path(c["config_file"], "config_file");
   if (!file.empty()) o.config = models::seg::SegmenterConfig::load(file);
   auto& t = o.config.train;
   t.steps = c["steps"].get<long long>();
   t.batch = c["batch"].get<int>();
   t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  t.dataset = (std::filesystem::path(job.data_dir()) / relative_path(c["dataset"], "dataset")).string();
+  t.dataset = (std::filesystem::path(job.data_dir()) / server_path(c["dataset"], "dataset")).string();
   t.val_dataset.clear();
   t.eval_every = std::max(1, c["eval_every"].get<int>());
   t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps)));
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = relative_path(c["resume"], "resume");
+  o.resume = server_path(c["resume"], "resume");
   models::configure_torch(c["threads"].get<int>());
 
   if (!std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
@@ -77,7 +71,7 @@ int run_train_segmenter(JobContext& job) {
 int run_eval_segmenter(JobContext& job) {
   const auto& c = job.config();
   models::configure_torch(c["threads"].get<int>());
-  const auto checkpoint = relative_path(c["checkpoint"], "checkpoint");
+  const auto checkpoint = server_path(c["checkpoint"], "checkpoint");
   auto segmenter = models::seg::Segmenter::load(checkpoint);
   auto task = job_task_config(c);
   const auto dataset = job_episodes(job, task);
@@ -96,26 +90,20 @@ int run_eval_segmenter(JobContext& job) {
     if (stream_fps <= 0 || now < next_frame || f.goal_category < 0) return;
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
     const std::size_t n = f.semantic.size();
-    std::vector<std::uint8_t> truth(n), guess(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      truth[k] = f.semantic[k] == f.goal_category;
-      guess[k] = predicted[k] == f.goal_category;
-    }
+    const auto truth = models::seg::category_mask(f.semantic, f.goal_category);
+    const auto guess = models::seg::category_mask(std::vector<std::uint8_t>(predicted, predicted + n), f.goal_category);
     const double iou = models::seg::mask_iou(guess.data(), truth.data(), n);
     nlohmann::json header = {{"step", index}, {"scene", f.scene_id},
                              {"goal", std::string(sim::category_info(static_cast<sim::CategoryId>(f.goal_category)).name)},
                              {"width", f.width}, {"height", f.height}};
-    cv::Mat rgb(f.height, f.width, CV_8UC3);
-    for (std::size_t k = 0; k < n; ++k)
-      for (int ch = 0; ch < 3; ++ch) rgb.data[3 * k + static_cast<std::size_t>(ch)] = f.rgb[3 * k + 2 - static_cast<std::size_t>(ch)];
-    job.frame("rgb", header, composer.encode("rgb", rgb).jpeg);
-    job.frame("goal_mask", header,
-              composer.encode("goal_mask", FrameComposer::mask_overlay(f.rgb.data(), truth.data(), f.width, f.height,
-                                                                       cv::Scalar(0, 240, 0))).jpeg);
+    auto send = [&](const char* stream, const std::uint8_t* mask, const cv::Scalar& tint) {
+      job.frame(stream, header,
+                composer.encode(stream, FrameComposer::mask_overlay(f.rgb.data(), mask, f.width, f.height, tint)).jpeg);
+    };
+    send("rgb", nullptr, {});
+    send("goal_mask", truth.data(), FrameComposer::kGroundTruthTint);
     if (iou >= 0) header["iou"] = iou;
-    job.frame("baseline_mask", header,
-              composer.encode("baseline_mask", FrameComposer::mask_overlay(f.rgb.data(), guess.data(), f.width, f.height,
-                                                                           cv::Scalar(200, 0, 200))).jpeg);
+    send("baseline_mask", guess.data(), FrameComposer::kBaselineTint);
     if (job.stop_requested()) throw Error("stopped");
   };
   auto result = models::seg::evaluate_segmenter(*segmenter, frames, 32, [&](int done, int total) {

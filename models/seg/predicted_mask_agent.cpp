@@ -4,6 +4,12 @@
 
 namespace segnav::models::seg {
 
+std::vector<std::uint8_t> category_mask(const std::vector<std::uint8_t>& map, int category) {
+  std::vector<std::uint8_t> mask(map.size());
+  for (std::size_t i = 0; i < map.size(); ++i) mask[i] = category >= 0 && map[i] == category;
+  return mask;
+}
+
 double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
   std::size_t both = 0, either = 0;
   for (std::size_t i = 0; i < n; ++i) {

@@ -271,6 +271,14 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
   return result;
 }
 
+void export_segmenter(const std::string& checkpoint, const std::string& out) {
+  auto meta = rl::read_checkpoint_meta(checkpoint, kSegmenterModel);
+  SegmenterNet net(SegmenterConfig::from_json(meta.config).model);
+  rl::load_checkpoint(checkpoint, kSegmenterModel, *net, nullptr);
+  meta.metrics["exported_from"] = checkpoint;
+  rl::save_checkpoint(out, meta, *net, nullptr);
+}
+
 nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFrame>& frames, int batch,
                                   const std::function<void(int done, int total)>& progress,
                                   const PredictedFrameHook& on_frame) {

@@ -74,6 +74,11 @@ class Segmenter {
   std::unique_ptr<State> state_;
 };
 
+// Writes the parameters, config, metrics and colour classifier of `checkpoint` without the
+// optimiser state (a third of the size): the file for inference and for the repository. It
+// cannot be resumed from.
+void export_segmenter(const std::string& checkpoint, const std::string& out);
+
 // mIoU of the segmenter and of its colour-only classifier on the same frames:
 // {"segmenter": ConfusionMatrix json, "colour_baseline": ..., "frames", "seconds", "ms_per_frame"}.
 // on_frame sees every frame with its predicted map (H x W); progress follows every batch.

@@ -170,3 +170,57 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
 
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+/** JSON from the API (with the token when one is set). */
+async function api(pathname, body) {
+  const url = new URL(pathname, BASE);
+  if (TOKEN) url.searchParams.set('token', TOKEN);
+  const r = await fetch(url, body ? { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body) } : {});
+  assert.ok(r.ok, `${pathname}: HTTP ${r.status} ${await r.clone().text()}`);
+  return (r.headers.get('content-type') || '').includes('json') ? r.json() : r.text();
+}
+
+test('the segmenter\'s goal mask streams next to the ground truth, with its IoU', { timeout: 240_000 }, async () => {
+  // A tiny real segmenter, trained through the API: 32 generated frames, 4 steps.
+  const trained = await api('/api/jobs', { kind: 'train-segmenter', config: {
+    config_file: '', dataset: 'segmentation/e2e', dataset_frames: 32, dataset_scenes: 'train:1', steps: 4, batch: 4,
+    threads: 1, dds: false } });
+  let job = trained;
+  for (const end = Date.now() + 120_000; Date.now() < end && !['succeeded', 'failed', 'stopped'].includes(job.state);) {
+    await new Promise((r) => setTimeout(r, 500));
+    job = await api(`/api/jobs/${trained.id}`);
+  }
+  const log = await api(`/api/jobs/${trained.id}/log`);
+  assert.equal(job.state, 'succeeded', `train-segmenter ended ${job.state}\n${log.slice(-2000)}`);
+  const checkpoint = /checkpoint (\S+latest\.pt)/.exec(log)?.[1];
+  assert.ok(checkpoint, `no checkpoint in the log:\n${log.slice(-2000)}`);
+
+  // An eval job launched from the form: GoalReacher on the segmenter's masks.
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await page.click('#new-job');
+  const form = page.locator('form#launch-form');
+  await form.waitFor({ state: 'visible' });
+  await page.selectOption('#launch-kind', 'eval');
+  await form.locator('[name="segmenter"]').waitFor({ state: 'attached' });
+  await form.locator('[name="agent"]').selectOption('goalreacher');
+  await form.locator('[name="goal_masks"]').selectOption('predicted');
+  await form.locator('[name="segmenter"]').fill(checkpoint);
+  await form.locator('[name="episodes"]').fill('6');
+  await form.locator('[name="envs"]').fill('1');
+  await form.locator('button[type=submit]').click();
+  await form.waitFor({ state: 'hidden', timeout: 15_000 });
+  await page.waitForFunction((id) => /^#\/jobs\/\d+$/.test(location.hash) && Number(location.hash.split('/').pop()) > id,
+    trained.id, { timeout: 10_000 });
+
+  const baseline = await waitFor('a baseline-mask frame', async () => {
+    const visible = await page.locator('canvas[data-stream=baseline_mask]').isVisible();
+    const s = visible ? await canvasStats('canvas[data-stream=baseline_mask]') : null;
+    return s && s.nonBlank > s.pixels * 0.1 ? s : null;
+  }, FRAME_TIMEOUT);
+  console.log(`baseline_mask: ${baseline.nonBlank}/${baseline.pixels} pixels drawn`);
+  await waitFor('the IoU of the goal masks', async () => /^IoU \d\.\d\d$/.test(await page.locator('#iou').textContent()), FRAME_TIMEOUT);
+  assert.ok(await canvasStats('canvas[data-stream=goal_mask]'), 'the ground-truth mask is drawn too');
+  await page.screenshot({ path: path.join(OUT, 'dashboard-baseline-mask.png') });
+  await page.locator('#job-state', { hasText: /^succeeded$/ }).waitFor({ timeout: 120_000 });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

@@ -9,7 +9,11 @@
 #include "models/seg/hungarian.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter.h"
+#include "models/seg/segmenter_trainer.h"
 #include "sims/core/check.h"
+
+#include <filesystem>
+#include <unistd.h>
 
 namespace segnav::models::seg {
 namespace {
@@ -167,6 +171,59 @@ TEST(SegmenterNet, ShapesOfEveryModule) {
   c.backbone_depth = 50;
   SegmenterNet deep(c);
   EXPECT_EQ(deep->forward(images).pixels.mask_features.size(2), 16);
+}
+
+TEST(SegmenterTraining, OverfitsAHandfulOfRenderedFrames) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("segnav_overfit_" + std::to_string(::getpid()));
+  sim::dataset::SegDatasetRequest request;
+  request.scenes = "train:1";
+  request.count = 4;
+  request.width = request.height = 32;
+  sim::dataset::write_segmentation_dataset(request, dir.string());
+
+  SegmenterTrainOptions o;
+  auto& c = o.config;
+  c.model.resolution = 32;
+  c.model.backbone_width = 8;
+  c.model.pixel_dim = c.model.mask_dim = 32;
+  c.model.hidden_dim = 32;
+  c.model.ffn_dim = 64;
+  c.model.decoder_layers = 3;
+  c.model.queries = 12;
+  c.loss.points = 256;
+  c.train.dataset = dir.string();
+  c.train.batch = 4;
+  c.train.steps = 150;
+  c.train.lr = 2e-3f;
+  c.train.warmup_steps = 10;
+  c.train.flip = false;
+  c.train.log_every = 10;
+  o.out_dir = (dir / "run").string();
+  std::vector<double> losses;
+  SegmenterHooks hooks;
+  hooks.on_progress = [&](const SegmenterProgress& p) { losses.push_back(p.loss_average); };
+
+  const auto data = sim::dataset::SegmentationDataset::open(dir.string());
+  std::vector<sim::dataset::SegFrame> frames;
+  for (int i = 0; i < data.size(); ++i) frames.push_back(data.frame(i));
+  o.max_steps = 1;  // the untrained network, for the "before" mIoU
+  const auto before_run = train_segmenter(o, hooks);
+  const auto before = evaluate_segmenter(*Segmenter::load(before_run.checkpoint), frames);
+  o.max_steps = -1;
+  o.resume = before_run.checkpoint;
+  const auto result = train_segmenter(o, hooks);
+  EXPECT_EQ(result.step, 150);
+  const auto after = evaluate_segmenter(*Segmenter::load(result.checkpoint), frames);
+  fs::remove_all(dir);
+
+  ASSERT_GE(losses.size(), 10u);
+  EXPECT_LT(losses.back(), 0.5 * losses.front()) << "loss " << losses.front() << " -> " << losses.back();
+  const double miou_before = before["segmenter"]["miou_all"].get<double>();
+  const double miou_after = after["segmenter"]["miou_all"].get<double>();
+  EXPECT_GT(miou_after, miou_before + 0.2) << "mIoU " << miou_before << " -> " << miou_after;
+  EXPECT_GT(after["segmenter"]["pixel_accuracy"].get<double>(), 0.8);
+  EXPECT_TRUE(after["colour_baseline"].is_object());  // the colour floor travels with the checkpoint
 }
 
 }  // namespace

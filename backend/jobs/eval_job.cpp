@@ -113,8 +113,8 @@ int run_eval(JobContext& job) {
         nlohmann::json step = {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
         if (segmenter && !env.frame().rgb.empty()) {
           const auto& f = env.frame();
-          const auto mask = models::seg::category_mask(segmenter->predict(f.rgb.data(), 1, f.height, f.width),
-                                                       env.goal_category());
+          const auto map = segmenter->predict(f.rgb.data(), 1, f.height, f.width);
+          const auto mask = models::seg::category_mask(map.data(), map.size(), env.goal_category());
           const double iou = models::seg::mask_iou(mask.data(), env.goal_mask().data(), mask.size());
           composer.stream(job, env, &mask, iou);
           if (iou >= 0) {
@@ -156,9 +156,6 @@ void register_eval_job(JobKindRegistry& registry) {
       {"goal_masks", "enum", "ground_truth", "goal masks the agent sees: ground truth, or the segmenter's prediction", {}, {},
        {"ground_truth", "predicted"}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
-      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {}},
-      {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
-      {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
       {"width", "integer", 128, "observation width, pixels", 16, 512, {}},
       {"height", "integer", 128, "observation height, pixels", 16, 512, {}},
       {"envs", "integer", 4, "environments (scenes) run side by side", 1, 64, {}},
@@ -166,9 +163,8 @@ void register_eval_job(JobKindRegistry& registry) {
       {"stream_fps", "number", 10.0, "live frames per second (0: no frames)", 0, 60, {}},
       {"steps_per_s", "number", 30.0, "pace of the environment steps for watching (0: as fast as possible)", 0, 100000, {}},
       {"seed", "integer", 0, "seed of episode generation and the agent", 0, 1000000000, {}},
-      {"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}},
-      {"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}},
   };
+  add_episode_source_fields(kind.fields);
   kind.run = run_eval;
   registry.add(std::move(kind));
 }

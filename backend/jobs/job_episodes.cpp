@@ -1,5 +1,6 @@
 #include "backend/jobs/job_episodes.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "backend/jobs/job_context.h"
@@ -41,6 +42,15 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
   }
   job.log(std::to_string(dataset.episodes.size()) + " episodes");
   return dataset;
+}
+
+void add_episode_source_fields(std::vector<FieldSpec>& fields) {
+  auto task = std::find_if(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.name == "task"; });
+  fields.insert(task == fields.end() ? task : task + 1, {
+      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {}},
+      {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
+      {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
+  });
 }
 
 std::string server_path(const nlohmann::json& value, const char* field) {

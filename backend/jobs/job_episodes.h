@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "backend/jobs/job_kind.h"
 #include "sims/task/episode.h"
 #include "sims/task/task_config.h"
 
@@ -15,6 +16,9 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& config);
 // episodes_file (a file name under DATA/episodes) or, when empty, `episodes` generated over
 // `scenes` with `seed` and `threads`; logs what it does and stops when the job is stopped.
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
+// Inserts the fields job_episodes reads besides seed and threads (scenes, episodes,
+// episodes_file) after the "task" field, or at the end.
+void add_episode_source_fields(std::vector<FieldSpec>& fields);
 // A path on the server (checkpoint, config file) from a string field; '..' is refused.
 std::string server_path(const nlohmann::json& value, const char* field);
 

@@ -62,6 +62,8 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
 
 void JobKindRegistry::add(JobKind kind) {
   SEGNAV_ASSERT(find(kind.name) == nullptr);
+  kind.fields.push_back({"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}});
+  kind.fields.push_back({"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}});
   kinds_.push_back(std::move(kind));
 }
 

@@ -47,6 +47,7 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
 
 class JobKindRegistry {
  public:
+  // Adds the telemetry fields (dds, dds_domain) to the kind: JobContext reads them for every job.
   void add(JobKind kind);
   const JobKind* find(const std::string& name) const;
   const std::vector<JobKind>& all() const { return kinds_; }

@@ -90,8 +90,8 @@ int run_eval_segmenter(JobContext& job) {
     if (stream_fps <= 0 || now < next_frame || f.goal_category < 0) return;
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
     const std::size_t n = f.semantic.size();
-    const auto truth = models::seg::category_mask(f.semantic, f.goal_category);
-    const auto guess = models::seg::category_mask(std::vector<std::uint8_t>(predicted, predicted + n), f.goal_category);
+    const auto truth = models::seg::category_mask(f.semantic.data(), n, f.goal_category);
+    const auto guess = models::seg::category_mask(predicted, n, f.goal_category);
     const double iou = models::seg::mask_iou(guess.data(), truth.data(), n);
     nlohmann::json header = {{"step", index}, {"scene", f.scene_id},
                              {"goal", std::string(sim::category_info(static_cast<sim::CategoryId>(f.goal_category)).name)},
@@ -142,8 +142,6 @@ void register_segmenter_jobs(JobKindRegistry& registry) {
       {"eval_every", "integer", 1000, "steps between validations (needs val_dataset in the config)", 1, 1e9, {}},
       {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
       {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-      {"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}},
-      {"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}},
   };
   train.run = run_train_segmenter;
   registry.add(std::move(train));
@@ -154,18 +152,14 @@ void register_segmenter_jobs(JobKindRegistry& registry) {
   eval.fields = {
       {"checkpoint", "string", "models/checkpoints/segmenter.pt", "segmenter checkpoint on the server", {}, {}, {}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav"}},
-      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {}},
-      {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
-      {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
       {"width", "integer", 64, "frame width, pixels", 16, 512, {}},
       {"height", "integer", 64, "frame height, pixels", 16, 512, {}},
       {"max_frames_per_episode", "integer", 0, "frames kept per episode (0: every step)", 0, 10000, {}},
       {"threads", "integer", 2, "worker threads", 1, 64, {}},
       {"stream_fps", "number", 5.0, "frames per second streamed with their masks (0: none)", 0, 60, {}},
       {"seed", "integer", 0, "seed of episode generation", 0, 1000000000, {}},
-      {"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}},
-      {"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}},
   };
+  add_episode_source_fields(eval.fields);
   eval.run = run_eval_segmenter;
   registry.add(std::move(eval));
 }

@@ -90,8 +90,6 @@ void register_train_goalreacher_job(JobKindRegistry& registry) {
       {"threads", "integer", 2, "worker and torch threads", 1, 64, {}},
       {"seed", "integer", 0, "seed", 0, 1000000000, {}},
       {"stream_fps", "number", 5.0, "live frames per second of environment 0 (0: no frames)", 0, 60, {}},
-      {"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}},
-      {"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}},
   };
   kind.run = run_train_goalreacher;
   registry.add(std::move(kind));

@@ -4,9 +4,9 @@
 
 namespace segnav::models::seg {
 
-std::vector<std::uint8_t> category_mask(const std::vector<std::uint8_t>& map, int category) {
-  std::vector<std::uint8_t> mask(map.size());
-  for (std::size_t i = 0; i < map.size(); ++i) mask[i] = category >= 0 && map[i] == category;
+std::vector<std::uint8_t> category_mask(const std::uint8_t* map, std::size_t n, int category) {
+  std::vector<std::uint8_t> mask(n);
+  for (std::size_t i = 0; i < n; ++i) mask[i] = category >= 0 && map[i] == category;
   return mask;
 }
 

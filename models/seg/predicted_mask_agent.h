@@ -36,7 +36,7 @@ class PredictedMaskAgent : public sim::env::Agent {
 };
 
 // 1 where the category map shows `category` (none for a negative category).
-std::vector<std::uint8_t> category_mask(const std::vector<std::uint8_t>& map, int category);
+std::vector<std::uint8_t> category_mask(const std::uint8_t* map, std::size_t n, int category);
 
 // IoU of two binary masks of n pixels; -1 when both are empty.
 double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n);

@@ -286,6 +286,7 @@ nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFra
   const bool has_colour = segmenter.colour_classifier().fitted();
   const auto start = Clock::now();
   double inference_s = 0;
+  std::vector<std::uint8_t> guess;  // the colour floor's map of one frame
   std::size_t i = 0;
   while (i < frames.size()) {
     // A batch of frames of one size.
@@ -302,7 +303,7 @@ nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFra
       learned.add(predicted.data() + k * pixels, group[k]->semantic.data(), pixels);
       if (on_frame) on_frame(*group[k], predicted.data() + k * pixels);
       if (has_colour) {
-        std::vector<std::uint8_t> guess(pixels);
+        guess.resize(pixels);
         segmenter.colour_classifier().predict(group[k]->rgb.data(), pixels, guess.data());
         colour.add(guess.data(), group[k]->semantic.data(), pixels);
       }

@@ -1,7 +1,8 @@
 // The worker -> server event stream: length-prefixed frames over a pipe.
 //   u32 little-endian payload length | u8 type | payload
 // kMetric: JSON {"kind", "step", "time", "values"}; kFrame: a WebSocket binary message as sent to
-// viewers (u8 header length H, H bytes of JSON header, JPEG); kLog: one UTF-8 log line.
+// viewers (u8 header length H, H bytes of JSON header, JPEG); kLog: one UTF-8 log line;
+// kCheckpoint: JSON {"kind", "path", "step", "metrics"}, a checkpoint file the job wrote.
 #pragma once
 
 #include <cstdint>
@@ -11,7 +12,7 @@
 
 namespace segnav::backend::jobs {
 
-enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3 };
+enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3, kCheckpoint = 4 };
 
 struct Event {
   EventType type;

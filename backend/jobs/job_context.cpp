@@ -56,6 +56,12 @@ void JobContext::metric(const std::string& kind, std::int64_t step, const nlohma
   send(EventType::kMetric, nlohmann::json{{"kind", kind}, {"step", step}, {"time", store::now_seconds()}, {"values", values}}.dump());
 }
 
+void JobContext::checkpoint(const std::string& kind, const std::string& path, std::int64_t step,
+                            const nlohmann::json& metrics) {
+  const std::string absolute = std::filesystem::absolute(path).lexically_normal().string();
+  send(EventType::kCheckpoint, nlohmann::json{{"kind", kind}, {"path", absolute}, {"step", step}, {"metrics", metrics}}.dump());
+}
+
 void JobContext::frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg) {
   header["stream"] = stream;
   header["t"] = store::now_seconds();

@@ -31,6 +31,9 @@ class JobContext {
   // `header` gets "stream" and "t" (now) added; `jpeg` is the encoded image.
   void frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg);
   void log(const std::string& line);  // to the job log (stderr) and live to viewers
+  // A checkpoint file this job wrote (kind: goalreacher | segmenter), for the server's registry
+  // (GET /api/checkpoints). The path is made absolute, ready for an eval job's checkpoint field.
+  void checkpoint(const std::string& kind, const std::string& path, std::int64_t step, const nlohmann::json& metrics);
 
   // The job's DDS telemetry, published by the worker itself (null when the job's config has
   // "dds": false, or when no participant could be created: the job runs on and says so).

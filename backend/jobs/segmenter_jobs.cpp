@@ -62,6 +62,11 @@ int run_train_segmenter(JobContext& job) {
     if (auto* tel = job.telemetry()) tel->train({p.step, 0, 0, 0, p.loss, p.learning_rate, p.images_per_s});
   };
   hooks.should_stop = [&] { return job.stop_requested(); };
+  hooks.on_checkpoint = [&](const std::string& path, const models::seg::SegmenterProgress& p) {
+    auto values = p.to_json();
+    if (values["validation"].is_null()) values.erase("validation");
+    job.checkpoint("segmenter", path, p.step, values);
+  };
   const auto result = models::seg::train_segmenter(o, hooks);
   job.log("trained " + std::to_string(result.step) + " steps in " + std::to_string(static_cast<int>(result.seconds)) +
           " s; checkpoint " + result.checkpoint);

@@ -215,6 +215,14 @@ void Supervisor::handle_event(std::int64_t id, Worker& worker, const Event& even
   } else if (event.type == EventType::kLog) {
     if (event.payload.rfind("error: ", 0) == 0) worker.last_error = event.payload.substr(7);
     if (listener_.text) listener_.text(id, nlohmann::json{{"type", "log"}, {"line", event.payload}}.dump());
+  } else if (event.type == EventType::kCheckpoint) {
+    const auto j = nlohmann::json::parse(event.payload, nullptr, false);
+    if (!j.is_object() || !j.contains("kind") || !j.contains("path")) return;
+    store::Checkpoint c{0, id, j["kind"].get<std::string>(), j["path"].get<std::string>(),
+                        j.value("step", std::int64_t{0}), j.value("metrics", nlohmann::json::object()),
+                        store::now_seconds()};
+    c.id = store_.register_checkpoint(c);
+    if (listener_.text) listener_.text(id, nlohmann::json{{"type", "checkpoint"}, {"checkpoint", c.to_json()}}.dump());
   }
 }
 

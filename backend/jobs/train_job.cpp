@@ -67,6 +67,9 @@ int run_train_goalreacher(JobContext& job) {
     }
     return !job.stop_requested();
   };
+  hooks.on_checkpoint = [&](const std::string& path, const models::rl::TrainProgress& p) {
+    job.checkpoint("goalreacher", path, p.step, p.to_json());
+  };
   const auto result = models::rl::train_goalreacher(o, hooks);
   job.log("trained " + std::to_string(result.step) + " steps in " + std::to_string(static_cast<int>(result.seconds)) +
           " s; checkpoint " + result.checkpoint + "; last " + result.last.to_json().dump());

@@ -202,6 +202,7 @@ void Store::update_job(const Job& j) {
 
 void Store::delete_job(std::int64_t id) {
   Statement(db_, "DELETE FROM metrics WHERE job_id = ?").bind(1, id).step();
+  Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).step();  // its files go with the job folder
   Statement(db_, "DELETE FROM jobs WHERE id = ?").bind(1, id).step();
 }
 
@@ -252,15 +253,23 @@ std::vector<Metric> Store::metrics(std::int64_t job_id, std::int64_t since, cons
   return out;
 }
 
-std::int64_t Store::add_checkpoint(const Checkpoint& c) {
+std::int64_t Store::register_checkpoint(const Checkpoint& c) {
+  const double created = c.created_at > 0 ? c.created_at : now_seconds();
+  Statement find(db_, "SELECT id FROM checkpoints WHERE job_id = ? AND path = ?");
+  find.bind(1, c.job_id).bind(2, c.path);
+  if (find.step()) {
+    const std::int64_t id = find.integer(0);
+    Statement s(db_, "UPDATE checkpoints SET kind = ?, step = ?, metrics = ?, created_at = ? WHERE id = ?");
+    s.bind(1, c.kind).bind(2, c.step).bind(3, c.metrics.dump()).bind(4, created).bind(5, id).step();
+    return id;
+  }
   Statement s(db_, "INSERT INTO checkpoints (job_id, kind, path, step, metrics, created_at) VALUES (?, ?, ?, ?, ?, ?)");
-  s.bind(1, c.job_id).bind(2, c.kind).bind(3, c.path).bind(4, c.step).bind(5, c.metrics.dump());
-  s.bind(6, c.created_at > 0 ? c.created_at : now_seconds()).step();
+  s.bind(1, c.job_id).bind(2, c.kind).bind(3, c.path).bind(4, c.step).bind(5, c.metrics.dump()).bind(6, created).step();
   return sqlite3_last_insert_rowid(db_);
 }
 
 std::vector<Checkpoint> Store::checkpoints() const {
-  Statement s(db_, "SELECT id, job_id, kind, path, step, metrics, created_at FROM checkpoints ORDER BY id DESC");
+  Statement s(db_, "SELECT id, job_id, kind, path, step, metrics, created_at FROM checkpoints ORDER BY created_at DESC, id DESC");
   std::vector<Checkpoint> out;
   while (s.step())
     out.push_back({s.integer(0), s.integer(1), s.text(2), s.text(3), s.integer(4), parse_or_empty(s.text(5)), s.real(6)});

@@ -61,7 +61,7 @@ class Store {
   std::optional<Job> job(std::int64_t id) const;
   std::vector<Job> jobs() const;  // newest first
   void update_job(const Job& job);  // state, timestamps, exit status, error, summary
-  void delete_job(std::int64_t id);  // with its metrics
+  void delete_job(std::int64_t id);  // with its metrics and checkpoint rows
   // Jobs left queued or running by a server that died: running ones become failed
   // ("server stopped while running"); queued ones stay queued. Returns how many were failed.
   int fail_interrupted_jobs();
@@ -73,8 +73,10 @@ class Store {
   std::vector<Metric> metrics(std::int64_t job_id, std::int64_t since = 0, const std::string& kind = "",
                               int limit = 10000) const;
 
-  std::int64_t add_checkpoint(const Checkpoint& checkpoint);
-  std::vector<Checkpoint> checkpoints() const;
+  // One row per checkpoint file of a job: a file written again (latest.pt every few updates)
+  // updates its row's step, metrics and time, keeping its id. Returns the row's id.
+  std::int64_t register_checkpoint(const Checkpoint& checkpoint);
+  std::vector<Checkpoint> checkpoints() const;  // newest first
 
  private:
   void exec(const char* sql) const;

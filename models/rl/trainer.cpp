@@ -273,6 +273,7 @@ void Trainer::save(const std::string& name) {
   const auto path = (std::filesystem::path(options_.out_dir) / name).string();
   save_checkpoint(path, meta, *net_, optimizer_.get());
   last_checkpoint_ = path;
+  if (hooks_.on_checkpoint) hooks_.on_checkpoint(path, last_);
 }
 
 TrainResult Trainer::run() {

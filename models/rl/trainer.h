@@ -56,6 +56,8 @@ struct TrainHooks {
   std::function<void(const TrainProgress&)> on_update;  // rank 0, after every update
   std::function<void(const sim::task::EpisodeOutcome&, double episode_return)> on_episode;  // rank 0
   std::function<bool(sim::env::VectorEnv&)> on_step;  // rank 0, after every vector step; false stops
+  // rank 0, after every checkpoint write (latest.pt, best.pt), with the progress it records
+  std::function<void(const std::string& path, const TrainProgress&)> on_checkpoint;
 };
 
 struct TrainResult {

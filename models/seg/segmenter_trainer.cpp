@@ -186,12 +186,13 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
     std::filesystem::create_directories(options.out_dir);
     rl::CheckpointMeta m;
     m.model = kSegmenterModel;
-    m.step = m.updates = step;
+    m.step = m.updates = progress.step = step;
     m.config = config.to_json();
     m.metrics = progress.to_json();
     m.metrics["colour_classifier"] = colour.to_json();
     result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
     rl::save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
   };
   auto validate = [&] {
     if (val_frames.empty()) return;

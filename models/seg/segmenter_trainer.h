@@ -40,6 +40,7 @@ struct SegmenterProgress {
 struct SegmenterHooks {
   std::function<void(const SegmenterProgress&)> on_progress;  // every log_every steps
   std::function<bool()> should_stop;                           // checked every step
+  std::function<void(const std::string& path, const SegmenterProgress&)> on_checkpoint;  // after each write
 };
 
 struct SegmenterTrainResult {

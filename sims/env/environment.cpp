@@ -268,6 +268,11 @@ render::CameraPose Environment::camera_pose() const { return camera_pose_at(conf
 
 float Environment::distance_to_goal() const { return assets_->path_finder->distance(*goal_field_, pose_.position); }
 
+float Environment::distance_to_success_region(float distance) const {
+  if (config_.kind == task::TaskKind::kPointGoal) return distance;
+  return std::max(0.f, distance - config_.success_distance);
+}
+
 int Environment::goal_category() const {
   return config_.kind == task::TaskKind::kPointGoal ? -1 : static_cast<int>(goal_category_);
 }
@@ -339,7 +344,8 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   observe();
   const float d = distance_to_goal();
   StepResult result;
-  const float progress = std::isfinite(d) && std::isfinite(last_distance_) ? last_distance_ - d : 0.f;
+  const float left = distance_to_success_region(d), left_before = distance_to_success_region(last_distance_);
+  const float progress = std::isfinite(left) && std::isfinite(left_before) ? left_before - left : 0.f;
   last_distance_ = d;
   result.reward = progress + config_.slack_reward;
   if (config_.kind == task::TaskKind::kPointGoal) result.reward -= collided ? config_.collision_penalty : 0.f;
@@ -362,8 +368,7 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   o.goal_category = episode_.object_category;
   o.success = success;
   o.start_distance = start_distance_;
-  if (config_.kind != task::TaskKind::kPointGoal)
-    o.shortest_path_length = std::max(0.f, start_distance_ - config_.success_distance);
+  if (config_.kind != task::TaskKind::kPointGoal) o.shortest_path_length = distance_to_success_region(start_distance_);
   o.final_distance = d;
   o.path_length = path_length_;
   o.steps = steps_;

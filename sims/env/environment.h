@@ -90,6 +90,10 @@ class Environment {
   float pitch() const { return pitch_; }
   render::CameraPose camera_pose() const;
   float distance_to_goal() const;
+  // What is left to walk before a stop succeeds: for the object tasks the geodesic distance less the
+  // success radius (0 inside it), as Habitat measures ObjectNav to the goal's view points; it is
+  // what the progress reward and SPL's shortest path count. PointGoal: the distance itself.
+  float distance_to_success_region(float distance) const;
   const std::vector<Eigen::Vector3f>& path_taken() const { return path_; }
   int steps() const { return steps_; }
   int collisions() const { return collisions_; }

@@ -25,7 +25,9 @@ struct TaskConfig {
   float min_goal_pixels = 0.01f;      // fraction of the frame the goal must cover to be "visible"
   bool goal_visible_at_start = true;  // SegDT: the goal object is in the first frame
   bool goal_visible_at_stop = false;  // L-sTDE ObjectNav: success needs the goal in view
-  // Rewards. ObjectGoal (SegDT): -Δgeodesic + slack per step, terminal spl_reward * SPL.
+  // Rewards. ObjectGoal (SegDT): -Δ(geodesic distance to the success region) + slack per step,
+  // terminal spl_reward * SPL. Inside the region walking closer earns nothing, so stopping at once
+  // is what pays (measured to the object itself, PPO learned to walk on and lose SPL).
   float slack_reward = -0.01f;
   float spl_reward = 2.5f;
   float success_reward = 2.5f;        // PointGoal: bonus on success

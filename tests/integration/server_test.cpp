@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
+#include <random>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -1110,8 +1111,9 @@ json create_kind(int port, const std::string& kind, const json& config) {
   return r.body_json();
 }
 
-// Reads a job's stream until its final state: headers of every frame, and the final job.
-std::pair<std::vector<json>, json> watch(int port, std::int64_t id) {
+// Reads a job's stream until its final state: headers of every frame, and the final job; with
+// `texts`, every text message too.
+std::pair<std::vector<json>, json> watch(int port, std::int64_t id, std::vector<json>* texts = nullptr) {
   WsClient ws;
   std::vector<json> headers;
   if (ws.connect(port, "/ws/jobs/" + std::to_string(id))) return {headers, json()};
@@ -1126,6 +1128,7 @@ std::pair<std::vector<json>, json> watch(int port, std::int64_t id) {
       continue;
     }
     const json msg = m->text_json();
+    if (texts) texts->push_back(msg);
     if (msg.value("type", "") == "state") {
       const std::string state = msg["job"].value("state", "");
       if (state != "running" && state != "queued") return {headers, msg["job"]};
@@ -1153,6 +1156,12 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   EXPECT_GT(train_metrics.back()["values"]["loss"].get<double>(), 0);
   const auto checkpoint = data_ / "jobs" / std::to_string(train_id) / "latest.pt";
   ASSERT_TRUE(fs::is_regular_file(checkpoint));
+  const auto registry = get(port, "/api/checkpoints").body_json()["checkpoints"];
+  ASSERT_EQ(registry.size(), 1u) << registry.dump();
+  EXPECT_EQ(registry[0]["kind"], "segmenter");
+  EXPECT_EQ(registry[0]["job_id"], train_id);
+  EXPECT_EQ(fs::path(registry[0]["path"].get<std::string>()), fs::absolute(checkpoint));
+  EXPECT_EQ(registry[0]["step"], 6);
 
   // GoalReacher on the segmenter's goal masks: the stream carries baseline_mask frames.
   const auto goalreacher = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt";
@@ -1195,4 +1204,77 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   EXPECT_GT(s["frames"].get<int>(), 0);
   EXPECT_FALSE(miou_headers.empty());
   EXPECT_EQ(metrics(port, miou_id, "?kind=segmentation").size(), 1u);
+}
+
+// --- 8. GoalReacher training as a job: frames, curves, DDS, and its checkpoints registered -------
+
+TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCheckpoint) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const int domain = 100 + static_cast<int>(std::random_device{}() % 100);  // parallel runs do not meet
+  // A real DDS subscriber on the train topic, started before the job (job 1 of a fresh data folder).
+  const fs::path echo_file = dir_.path / "train.jsonl";
+  const std::string echo = segnav_binary() + " telemetry echo --domain " + std::to_string(domain) +
+                           " --job 1 --topic train --count 2 --timeout 120 > " + echo_file.string();
+  FILE* subscriber = popen(echo.c_str(), "r");
+  ASSERT_NE(subscriber, nullptr);
+  std::this_thread::sleep_for(1500ms);  // discovery
+
+  // Both phases, tiny: 3 DAgger updates then 3 PPO updates of 2 environments x 16 steps.
+  const auto id = id_of(create_kind(port, "train-goalreacher",
+                                    {{"envs", 2}, {"rollout_steps", 16}, {"dagger_steps", 96}, {"ppo_steps", 96},
+                                     {"threads", 1}, {"stream_fps", 30}, {"dds", true}, {"dds_domain", domain}}));
+  ASSERT_EQ(id, 1);
+  std::vector<json> texts;
+  const auto [headers, final_job] = watch(port, id, &texts);
+  ASSERT_TRUE(final_job.is_object()) << "no final state";
+  ASSERT_EQ(final_job["state"], "succeeded") << final_job.dump() << get(port, "/api/jobs/1/log").body;
+  EXPECT_FALSE(headers.empty()) << "the job streams live frames of environment 0";
+
+  const auto curves = metrics(port, id, "?kind=train");
+  ASSERT_EQ(curves.size(), 6u);
+  EXPECT_EQ(curves.front()["values"]["phase"], "dagger");
+  EXPECT_EQ(curves.back()["values"]["phase"], "ppo");
+  EXPECT_EQ(curves.back()["step"], 192);
+  for (const char* k : {"policy_loss", "value_loss", "entropy", "steps_per_s", "success", "spl"})
+    EXPECT_TRUE(curves.back()["values"].contains(k)) << k;
+  EXPECT_FALSE(metrics(port, id, "?kind=episode").empty());
+
+  // The checkpoint: announced on the stream, in the registry, and good for an eval job.
+  const auto latest = fs::absolute(data_ / "jobs" / "1" / "latest.pt");
+  ASSERT_TRUE(fs::is_regular_file(latest));
+  int announced = 0;
+  for (const auto& t : texts)
+    if (t.value("type", "") == "checkpoint") {
+      ++announced;
+      EXPECT_EQ(fs::path(t["checkpoint"]["path"].get<std::string>()), latest);
+    }
+  EXPECT_GE(announced, 1);
+  const auto registry = get(port, "/api/checkpoints").body_json()["checkpoints"];
+  ASSERT_EQ(registry.size(), 1u) << "latest.pt written again keeps one row: " << registry.dump();
+  EXPECT_EQ(registry[0]["job_id"], id);
+  EXPECT_EQ(registry[0]["kind"], "goalreacher");
+  EXPECT_EQ(fs::path(registry[0]["path"].get<std::string>()), latest);
+  EXPECT_EQ(registry[0]["step"], 192);
+  EXPECT_EQ(registry[0]["metrics"]["phase"], "ppo");
+  const auto eval_id = id_of(create_job(
+      port, eval_config({{"agent", "goalreacher"}, {"checkpoint", registry[0]["path"]}, {"episodes", 2}})));
+  EXPECT_EQ(wait_for_state(port, eval_id, "succeeded", 120s)["state"], "succeeded");
+
+  // The train topic reached the subscriber, one sample per update.
+  EXPECT_EQ(pclose(subscriber), 0);
+  std::vector<json> samples;
+  std::ifstream in(echo_file);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) samples.push_back(json::parse(line, nullptr, false));
+  ASSERT_EQ(samples.size(), 2u);
+  EXPECT_EQ(samples[0]["topic"], "rt/segnav/1/train");
+  EXPECT_EQ(samples[0]["step"], 32);
+  EXPECT_EQ(samples[1]["step"], 64);
+
+  // Deleting the job removes its folder and its registry rows.
+  EXPECT_EQ(del(port, "/api/jobs/1").status, 204);
+  EXPECT_FALSE(fs::exists(latest));
+  EXPECT_TRUE(get(port, "/api/checkpoints").body_json()["checkpoints"].empty());
 }

@@ -73,7 +73,9 @@ TEST(Environment, ObjectGoalRewardAndSuccessFollowTheTask) {
     r = env.step(action);
     total += r.reward;
     if (!r.done) {
-      EXPECT_NEAR(r.reward, (before - env.distance_to_goal()) + config.slack_reward, 1e-4f);
+      const float progress = std::max(0.f, before - config.success_distance) -
+                             std::max(0.f, env.distance_to_goal() - config.success_distance);
+      EXPECT_NEAR(r.reward, progress + config.slack_reward, 1e-4f);
     }
   }
   ASSERT_TRUE(r.done);
@@ -83,6 +85,30 @@ TEST(Environment, ObjectGoalRewardAndSuccessFollowTheTask) {
   const auto m = task::compute_metrics(*r.outcome, config.success_distance);
   EXPECT_GT(m.spl, 0.5f);
   EXPECT_EQ(env.steps(), 0);  // auto-reset started the next episode
+}
+
+TEST(Environment, WalkingOnInsideTheSuccessRegionEarnsNothing) {
+  const auto config = task::TaskConfig::objectgoal();
+  Environment env(assets("apt_100003", config), config, 11);
+  while (env.oracle_action() != nav::Action::kStop) {
+    ASSERT_FALSE(env.step(env.oracle_action()).done);
+  }
+  // The follower would stop here, just inside the radius; walk on towards the goal instead.
+  int closer = 0;
+  for (int i = 0; i < 3; ++i) {
+    const float before = env.distance_to_goal();
+    const auto r = env.step(nav::Action::kForward);
+    ASSERT_FALSE(r.done);
+    ASSERT_LE(env.distance_to_goal(), config.success_distance);
+    closer += env.distance_to_goal() < before - 0.05f;
+    EXPECT_FLOAT_EQ(r.reward, config.slack_reward);  // no progress reward for overshooting
+  }
+  EXPECT_GT(closer, 0);  // the steps did bring the agent nearer the object
+  const auto stop = env.step(nav::Action::kStop);
+  ASSERT_TRUE(stop.done);
+  EXPECT_TRUE(stop.outcome->success);
+  const auto m = task::compute_metrics(*stop.outcome, config.success_distance);
+  EXPECT_LT(m.spl, 0.95f);  // the extra steps cost SPL, and nothing paid for them
 }
 
 TEST(Environment, StoppingFarFromTheGoalFails) {

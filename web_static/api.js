@@ -60,6 +60,7 @@ export const api = {
     return request('GET', `/api/jobs/${id}/metrics?${q}`);
   },
   log: (id) => request('GET', `/api/jobs/${id}/log`),
+  checkpoints: () => request('GET', '/api/checkpoints'),
 };
 
 /** ws:// or wss:// URL of a job's live stream, with the token as a query parameter (browsers cannot

@@ -1,6 +1,7 @@
 // The launch form, built from GET /api/job-kinds: one input per FIELD of the chosen kind, defaults
 // filled in. enum -> select, boolean -> checkbox, integer/number -> number input with min/max,
 // string -> text. Errors (ours or the server's 400 with `field`) are shown next to the field.
+// Fields that name a checkpoint offer the ones training jobs registered (GET /api/checkpoints).
 import { api, ApiError } from './api.js';
 
 const el = (tag, attrs = {}, ...children) => {
@@ -15,6 +16,9 @@ const el = (tag, attrs = {}, ...children) => {
   return e;
 };
 
+const CHECKPOINT_FIELDS = new Set(['checkpoint', 'resume', 'segmenter']);
+const CHECKPOINT_LIST = 'launch-checkpoints';
+
 export class LaunchForm {
   /** dialog: the <dialog>; onLaunched(job) is called after a 201. */
   constructor(dialog, onLaunched) {
@@ -27,6 +31,7 @@ export class LaunchForm {
     this.submit = this.form.querySelector('button[type=submit]');
     this.onLaunched = onLaunched;
     this.kinds = [];
+    this.checkpoints = [];
     this.kindSelect.addEventListener('change', () => this.renderFields());
     this.form.addEventListener('submit', (ev) => { ev.preventDefault(); this.send(); });
     this.form.querySelector('#launch-cancel').addEventListener('click', () => this.dialog.close());
@@ -42,6 +47,11 @@ export class LaunchForm {
       this.formError.textContent = `Could not load job kinds: ${e.message}`;
       return;
     }
+    try {
+      this.checkpoints = (await api.checkpoints()).checkpoints || [];
+    } catch {
+      this.checkpoints = [];  // the fields stay plain text inputs
+    }
     const current = this.kindSelect.value;
     this.kindSelect.replaceChildren(...this.kinds.map((k) => el('option', { value: k.name, text: k.name })));
     if (this.kinds.some((k) => k.name === current)) this.kindSelect.value = current;
@@ -55,7 +65,9 @@ export class LaunchForm {
     const kind = this.kind();
     this.formError.textContent = '';
     this.kindDesc.textContent = kind?.description || '';
-    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)));
+    const list = el('datalist', { id: CHECKPOINT_LIST },
+      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · job ${c.job_id} · step ${c.step}` })));
+    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list);
   }
 
   fieldRow(f) {
@@ -75,7 +87,8 @@ export class LaunchForm {
       });
       if (f.default != null) input.value = String(f.default);
     } else {
-      input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off' });
+      input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off',
+        list: CHECKPOINT_FIELDS.has(f.name) ? CHECKPOINT_LIST : undefined });
       if (f.default != null) input.value = String(f.default);
     }
     input.dataset.field = f.name;

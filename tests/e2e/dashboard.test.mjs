@@ -192,8 +192,8 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   }
   const log = await api(`/api/jobs/${trained.id}/log`);
   assert.equal(job.state, 'succeeded', `train-segmenter ended ${job.state}\n${log.slice(-2000)}`);
-  const checkpoint = /checkpoint (\S+latest\.pt)/.exec(log)?.[1];
-  assert.ok(checkpoint, `no checkpoint in the log:\n${log.slice(-2000)}`);
+  const registered = (await api('/api/checkpoints')).checkpoints.find((c) => c.job_id === trained.id);
+  assert.ok(registered, 'the training job registered its checkpoint');
 
   // An eval job launched from the form: GoalReacher on the segmenter's masks.
   await page.setViewportSize({ width: 1280, height: 800 });
@@ -204,7 +204,14 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   await form.locator('[name="segmenter"]').waitFor({ state: 'attached' });
   await form.locator('[name="agent"]').selectOption('goalreacher');
   await form.locator('[name="goal_masks"]').selectOption('predicted');
-  await form.locator('[name="segmenter"]').fill(checkpoint);
+  // The checkpoint fields offer the registered checkpoints.
+  assert.equal(await form.locator('[name="segmenter"]').getAttribute('list'), 'launch-checkpoints');
+  const offered = await form.locator('datalist#launch-checkpoints option')
+    .evaluateAll((os) => os.map((o) => ({ value: o.value, label: o.label })));
+  const option = offered.find((o) => o.value === registered.path);
+  assert.ok(option, `${registered.path} not offered: ${JSON.stringify(offered)}`);
+  assert.match(option.label, new RegExp(`^segmenter · job ${trained.id} · step 4$`));
+  await form.locator('[name="segmenter"]').fill(option.value);
   await form.locator('[name="episodes"]').fill('6');
   await form.locator('[name="envs"]').fill('1');
   await form.locator('button[type=submit]').click();

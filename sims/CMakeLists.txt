@@ -16,6 +16,7 @@ add_library(segnav_sim
   scene/scene_io.cpp
   render/camera.cpp
   render/ray_caster.cpp
+  render/packet_shading.cpp
   render/renderer.cpp
   render/flow.cpp
   render/image_io.cpp

@@ -48,7 +48,7 @@ struct RendererConfig {
 };
 
 namespace detail {
-struct ShadeTable;  // per-triangle shading data, renderer.cpp
+struct ShadeTable;  // per-triangle shading data, packet_shading.h
 }
 
 class Renderer {

@@ -1,5 +1,6 @@
 segnav_add_test(categories_test categories_test.cpp segnav_sim)
 segnav_add_test(renderer_test renderer_test.cpp segnav_sim)
+segnav_add_test(packet_shading_test packet_shading_test.cpp segnav_sim)
 segnav_add_test(scene_io_test scene_io_test.cpp segnav_sim)
 segnav_add_test(procgen_test procgen_test.cpp segnav_sim)
 segnav_add_test(metrics_test metrics_test.cpp segnav_sim)

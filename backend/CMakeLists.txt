@@ -26,6 +26,7 @@ add_library(segnav_backend
   jobs/segmenter_jobs.cpp
   jobs/train_job.cpp
   http/static_files.cpp
+  http/reference_checkpoints.cpp
   http/server.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
@@ -33,7 +34,8 @@ target_link_libraries(segnav_backend
   PUBLIC segnav_sim segnav_models segnav_telemetry CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
          Boost::boost SQLite::SQLite3)
 # The dashboard is served from the source tree unless --web says otherwise.
-target_compile_definitions(segnav_backend PRIVATE SEGNAV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web_static")
+target_compile_definitions(segnav_backend PRIVATE SEGNAV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web_static"
+                                                  SEGNAV_REFERENCE_CHECKPOINTS="${PROJECT_SOURCE_DIR}/models/checkpoints")
 
 # uPlot comes from npm (package.json); the build copies it into the served folder.
 if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/uplot/dist)

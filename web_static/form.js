@@ -66,7 +66,7 @@ export class LaunchForm {
     this.formError.textContent = '';
     this.kindDesc.textContent = kind?.description || '';
     const list = el('datalist', { id: CHECKPOINT_LIST },
-      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · job ${c.job_id} · step ${c.step}` })));
+      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? 'reference' : `job ${c.job_id}`} · step ${c.step}` })));
     this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list);
   }
 

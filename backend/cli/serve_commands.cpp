@@ -6,6 +6,9 @@
 #include "backend/http/server.h"
 #include "backend/jobs/job_context.h"
 
+#ifndef SEGNAV_REFERENCE_CHECKPOINTS
+#define SEGNAV_REFERENCE_CHECKPOINTS "models/checkpoints"
+#endif
 #ifndef SEGNAV_WEB_ROOT
 #define SEGNAV_WEB_ROOT "web_static"
 #endif
@@ -16,11 +19,15 @@ void add_serve_commands(CLI::App& app) {
   auto* serve = app.add_subcommand("serve", "the dashboard and API server (HTTP + WebSocket on one port)");
   auto config = std::make_shared<http::ServerConfig>();
   config->web_root = SEGNAV_WEB_ROOT;
+  config->reference_checkpoints = SEGNAV_REFERENCE_CHECKPOINTS;
   serve->add_option("--host", config->host, "address to bind (anything but 127.0.0.1 needs --token)")->capture_default_str();
   serve->add_option("--port", config->port, "port (0: any free port)")->capture_default_str();
   serve->add_option("--data", config->data_dir, "data folder: segnav.db, job logs, episodes")->capture_default_str();
   serve->add_option("--token", config->token, "require Authorization: Bearer TOKEN on POST/DELETE and WebSockets");
   serve->add_option("--web", config->web_root, "dashboard folder")->capture_default_str();
+  serve->add_option("--checkpoints", config->reference_checkpoints,
+                    "folder of reference checkpoints (*.pt) to list with the jobs' ones (\"\": none)")
+      ->capture_default_str();
   serve->add_option("--max-jobs", config->max_running_jobs, "jobs running at once; the rest queue")
       ->capture_default_str()->check(CLI::Range(1, 64));
   serve->add_option("--stop-timeout", config->stop_timeout_s, "seconds between SIGTERM and SIGKILL on stop")

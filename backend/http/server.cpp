@@ -13,6 +13,7 @@
 #include <regex>
 #include <sstream>
 
+#include "backend/http/reference_checkpoints.h"
 #include "backend/http/static_files.h"
 #include "backend/jobs/job_kind.h"
 #include "backend/jobs/supervisor.h"
@@ -42,6 +43,7 @@ struct App {
   asio::io_context& io;
   store::Store store;
   std::unique_ptr<jobs::Supervisor> supervisor;
+  nlohmann::json reference_checkpoints = nlohmann::json::array();  // read at start-up
   std::map<std::int64_t, std::vector<std::weak_ptr<WebSocketSession>>> viewers;
   App(const ServerConfig& c, asio::io_context& io_context)
       : config(c), io(io_context), store((std::filesystem::path(c.data_dir) / "segnav.db").string()) {}
@@ -152,6 +154,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
   if (path == "/api/checkpoints") {
     nlohmann::json list = nlohmann::json::array();
     for (const auto& c : app.store.checkpoints()) list.push_back(c.to_json());
+    for (const auto& c : app.reference_checkpoints) list.push_back(c);
     return json_response(req, bhttp::status::ok, {{"checkpoints", list}});
   }
   if (path == "/api/jobs") {
@@ -471,6 +474,7 @@ void serve(const ServerConfig& config) {
 
   asio::io_context io(1);
   App app(config, io);
+  app.reference_checkpoints = read_reference_checkpoints(config.reference_checkpoints);
   jobs::SupervisorConfig sc;
   sc.data_dir = std::filesystem::absolute(config.data_dir).string();
   sc.worker_executable = std::filesystem::read_symlink("/proc/self/exe").string();

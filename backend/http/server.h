@@ -14,6 +14,7 @@ struct ServerConfig {
   unsigned short port = 8080;   // 0: any free port (printed at start-up)
   std::string data_dir = "data";
   std::string web_root;         // the dashboard folder (web_static/)
+  std::string reference_checkpoints;  // *.pt listed by GET /api/checkpoints with the jobs' ones (empty: none)
   std::string token;            // required when host is not 127.0.0.1
   int max_running_jobs = 2;
   double stop_timeout_s = 5;

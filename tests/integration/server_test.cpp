@@ -1137,6 +1137,15 @@ std::pair<std::vector<json>, json> watch(int port, std::int64_t id, std::vector<
   return {headers, json()};
 }
 
+// The registry rows of one job (the list also holds the reference checkpoints, job_id null).
+json job_checkpoints(int port, std::int64_t job) {
+  const json list = get(port, "/api/checkpoints").body_json();
+  json rows = json::array();
+  for (const auto& c : list["checkpoints"])
+    if (c["job_id"] == job) rows.push_back(c);
+  return rows;
+}
+
 TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   Server server(data_);
   ASSERT_TRUE(server.start()) << server.output();
@@ -1156,7 +1165,7 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   EXPECT_GT(train_metrics.back()["values"]["loss"].get<double>(), 0);
   const auto checkpoint = data_ / "jobs" / std::to_string(train_id) / "latest.pt";
   ASSERT_TRUE(fs::is_regular_file(checkpoint));
-  const auto registry = get(port, "/api/checkpoints").body_json()["checkpoints"];
+  const auto registry = job_checkpoints(port, train_id);
   ASSERT_EQ(registry.size(), 1u) << registry.dump();
   EXPECT_EQ(registry[0]["kind"], "segmenter");
   EXPECT_EQ(registry[0]["job_id"], train_id);
@@ -1251,7 +1260,7 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
       EXPECT_EQ(fs::path(t["checkpoint"]["path"].get<std::string>()), latest);
     }
   EXPECT_GE(announced, 1);
-  const auto registry = get(port, "/api/checkpoints").body_json()["checkpoints"];
+  const auto registry = job_checkpoints(port, id);
   ASSERT_EQ(registry.size(), 1u) << "latest.pt written again keeps one row: " << registry.dump();
   EXPECT_EQ(registry[0]["job_id"], id);
   EXPECT_EQ(registry[0]["kind"], "goalreacher");
@@ -1276,5 +1285,27 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   // Deleting the job removes its folder and its registry rows.
   EXPECT_EQ(del(port, "/api/jobs/1").status, 204);
   EXPECT_FALSE(fs::exists(latest));
-  EXPECT_TRUE(get(port, "/api/checkpoints").body_json()["checkpoints"].empty());
+  EXPECT_TRUE(job_checkpoints(port, 1).empty());
+}
+
+// --- 9. reference checkpoints: the shipped *.pt files are listed next to the jobs' ones ---------
+
+TEST_F(ServerTest, ReferenceCheckpointsAreListedAndBrokenFilesSkipped) {
+  const fs::path folder = dir_.path / "reference";
+  fs::create_directories(folder);
+  fs::copy_file(fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "segmenter.pt", folder / "segmenter.pt");
+  std::ofstream(folder / "broken.pt") << "not a checkpoint";
+  std::ofstream(folder / "notes.md") << "not a .pt file";
+  Server server(data_, {"--checkpoints", folder.string()});
+  ASSERT_TRUE(server.start()) << server.output();
+  const auto list = get(server.port(), "/api/checkpoints").body_json()["checkpoints"];
+  ASSERT_EQ(list.size(), 1u) << list.dump();
+  EXPECT_TRUE(list[0]["job_id"].is_null());
+  EXPECT_EQ(list[0]["kind"], "segmenter");
+  EXPECT_EQ(fs::path(list[0]["path"].get<std::string>()), fs::absolute(folder / "segmenter.pt"));
+  EXPECT_EQ(list[0]["step"], 30000);
+  EXPECT_FALSE(list[0]["metrics"].contains("colour_classifier"));
+  EXPECT_GT(list[0]["created_at"].get<double>(), 1.6e9);
+  EXPECT_NE(server.output().find("skipping " + fs::absolute(folder / "broken.pt").string()), std::string::npos)
+      << server.output();
 }

@@ -1,0 +1,41 @@
+#include "backend/http/reference_checkpoints.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <vector>
+
+#include "models/rl/checkpoint.h"
+#include "sims/core/check.h"
+
+namespace segnav::backend::http {
+
+nlohmann::json read_reference_checkpoints(const std::string& folder) {
+  namespace fs = std::filesystem;
+  auto rows = nlohmann::json::array();
+  std::error_code ec;
+  if (folder.empty() || !fs::is_directory(folder, ec)) return rows;
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(folder, ec))
+    if (entry.is_regular_file() && entry.path().extension() == ".pt") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  for (const auto& file : files) {
+    const std::string path = fs::absolute(file).lexically_normal().string();
+    try {
+      const auto meta = models::rl::read_checkpoint_meta(path, "");
+      auto metrics = meta.metrics;
+      if (metrics.is_object()) metrics.erase("colour_classifier");  // a lookup table, not a metric
+      const auto written = fs::last_write_time(file);
+      const auto seconds =
+          std::chrono::duration<double>(std::chrono::file_clock::to_sys(written).time_since_epoch()).count();
+      rows.push_back({{"id", nullptr}, {"job_id", nullptr}, {"kind", meta.model}, {"path", path},
+                      {"step", meta.step}, {"metrics", metrics}, {"created_at", seconds}});
+    } catch (const Error& e) {
+      std::cerr << "reference checkpoints: skipping " << path << ": " << e.what() << std::endl;
+    }
+  }
+  return rows;
+}
+
+}  // namespace segnav::backend::http

@@ -270,7 +270,7 @@ float Environment::distance_to_goal() const { return assets_->path_finder->dista
 
 float Environment::distance_to_success_region(float distance) const {
   if (config_.kind == task::TaskKind::kPointGoal) return distance;
-  return std::max(0.f, distance - config_.success_distance);
+  return task::distance_to_success_region(distance, config_.success_distance);
 }
 
 int Environment::goal_category() const {

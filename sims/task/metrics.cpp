@@ -36,7 +36,7 @@ EpisodeMetrics compute_metrics(const EpisodeOutcome& o, float success_distance) 
   m.success = o.success ? 1.f : 0.f;
   m.spl = m.success * efficiency;
   m.soft_spl = (o.success ? 1.f : progress) * efficiency;
-  m.dts = std::isfinite(o.final_distance) ? std::max(o.final_distance - success_distance, 0.f) : d0;
+  m.dts = std::isfinite(o.final_distance) ? distance_to_success_region(o.final_distance, success_distance) : d0;
   m.path_length = o.path_length;
   m.steps = static_cast<float>(o.steps);
   m.collisions = static_cast<float>(o.collisions);

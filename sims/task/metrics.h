@@ -34,6 +34,12 @@ struct EpisodeMetrics {
   float path_length = 0, steps = 0, collisions = 0;
 };
 
+// What is left to walk before a stop at `distance` succeeds (0 inside the success radius): DTS,
+// the object tasks' shortest path to success and their progress reward.
+inline float distance_to_success_region(float distance, float success_distance) {
+  return distance > success_distance ? distance - success_distance : 0.f;
+}
+
 EpisodeMetrics compute_metrics(const EpisodeOutcome& outcome, float success_distance);
 
 // Means over episodes, overall and per goal category.

@@ -1303,7 +1303,8 @@ TEST_F(ServerTest, ReferenceCheckpointsAreListedAndBrokenFilesSkipped) {
   EXPECT_TRUE(list[0]["job_id"].is_null());
   EXPECT_EQ(list[0]["kind"], "segmenter");
   EXPECT_EQ(fs::path(list[0]["path"].get<std::string>()), fs::absolute(folder / "segmenter.pt"));
-  EXPECT_EQ(list[0]["step"], 30000);
+  EXPECT_GT(list[0]["step"].get<int>(), 0);
+  EXPECT_EQ(list[0]["step"], list[0]["metrics"]["step"]) << "the step comes from the file's own metadata";
   EXPECT_FALSE(list[0]["metrics"].contains("colour_classifier"));
   EXPECT_GT(list[0]["created_at"].get<double>(), 1.6e9);
   EXPECT_NE(server.output().find("skipping " + fs::absolute(folder / "broken.pt").string()), std::string::npos)

@@ -14,6 +14,11 @@ add_library(segnav_models
   seg/segmentation_loss.cpp
   seg/segmenter_trainer.cpp
   seg/predicted_mask_agent.cpp
+  segdt/segdt_config.cpp
+  segdt/segdt.cpp
+  segdt/segdt_trainer.cpp
+  segdt/segdt_agent.cpp
+  segdt/trajectory_recorder.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -34,7 +34,9 @@ add_library(segnav_sim
   env/vector_env.cpp
   env/agents.cpp
   env/evaluation.cpp
+  dataset/shard_file.cpp
   dataset/segmentation_data.cpp
+  dataset/trajectory_data.cpp
 )
 target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(segnav_sim

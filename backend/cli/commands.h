@@ -18,5 +18,6 @@ void add_train_commands(CLI::App& app);   // train goalreacher, bench train (aft
 void add_segmenter_commands(CLI::App& app);  // train | eval | bench | export segmenter (after train, nav, bench)
 void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_bench_commands)
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
+void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
 
 }  // namespace segnav::backend::cli

@@ -9,6 +9,7 @@
 #include "models/core/torch_runtime.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
+#include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
@@ -74,9 +75,13 @@ void add_eval(CLI::App& app) {
   auto device = std::make_shared<std::string>("cpu");
   auto sample = std::make_shared<bool>(false);
   auto segmenter_ckpt = std::make_shared<std::string>();
+  auto goal_masks = std::make_shared<std::string>("predicted");
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher")->capture_default_str();
-  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher)");
+  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher | segdt")->capture_default_str();
+  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt)");
+  cmd->add_option("--goal-masks", *goal_masks,
+                  "segdt: predicted (its own) | ground_truth (with --segmenter: the single-frame segmenter's)")
+      ->capture_default_str();
   cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--segmenter", *segmenter_ckpt,
@@ -96,10 +101,18 @@ void add_eval(CLI::App& app) {
     config.threads = *threads;
     const auto dataset = sim::task::read_episodes(*episodes_file);
     std::unique_ptr<sim::env::Agent> agent;
+    models::segdt::SegDTAgent* segdt = nullptr;
     if (*agent_name == "goalreacher") {
       SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
       models::configure_torch(*threads);
       agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample);
+    } else if (*agent_name == "segdt") {
+      SEGNAV_CHECK(!ckpt->empty(), "--agent segdt needs --ckpt CHECKPOINT");
+      models::configure_torch(*threads);
+      config.task.rgb = true;  // SegDT reads RGB
+      auto made = std::make_unique<models::segdt::SegDTAgent>(*ckpt, *device, *goal_masks, *sample);
+      segdt = made.get();
+      agent = std::move(made);
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }
@@ -124,6 +137,10 @@ void add_eval(CLI::App& app) {
     out["agent"] = *agent_name;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
     out["goal_masks"] = predicted ? "predicted" : "ground_truth";
+    if (segdt && segdt->goal_masks() == "predicted") {
+      out["goal_masks"] = "segdt";
+      out["goal_mask_iou"] = segdt->mean_goal_iou();
+    }
     if (predicted) {
       out["segmenter"] = *segmenter_ckpt;
       out["goal_mask_iou"] = predicted->mean_goal_iou();
@@ -135,6 +152,8 @@ void add_eval(CLI::App& app) {
       print_table(out);
       if (predicted) std::cout << "goal masks predicted by " << *segmenter_ckpt << ": mean goal-mask IoU "
                                 << predicted->mean_goal_iou() << "\n";
+      if (segdt && segdt->goal_masks() == "predicted")
+        std::cout << "goal masks predicted by SegDT: mean goal-mask IoU " << segdt->mean_goal_iou() << "\n";
     }
   });
 }

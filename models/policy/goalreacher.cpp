@@ -1,28 +1,26 @@
 #include "models/policy/goalreacher.h"
 
+#include "models/core/conv_blocks.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::policy {
 namespace {
 
-// No normalisation layers: GroupNorm's backward dominates a CPU update at these sizes, and the
-// network is shallow enough to train without it.
-struct ResBlockImpl : torch::nn::Module {
-  explicit ResBlockImpl(int c)
-      : conv1(register_module("conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)))),
-        conv2(register_module("conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(c, c, 3).padding(1)))) {}
-  torch::Tensor forward(torch::Tensor x) { return torch::relu(x + conv2(torch::relu(conv1(x)))); }
-  torch::nn::Conv2d conv1, conv2;
-};
-TORCH_MODULE(ResBlock);
-
-void down(torch::nn::Sequential& seq, int in, int out) {
-  seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(2).padding(1)));
-  seq->push_back(torch::nn::Functional(torch::relu));
-  seq->push_back(ResBlock(out));
-}
+using core::add_down_stage;
 
 }  // namespace
+
+torch::Tensor goal_mask_statistics(const torch::Tensor& mask, const torch::Tensor& depth_m, float max_depth) {
+  const auto H = mask.size(1), W = mask.size(2);
+  auto area = mask.sum({1, 2});
+  auto denom = area.clamp_min(1.f);
+  auto cx = (mask * torch::linspace(-1, 1, W, mask.options()).view({1, 1, W})).sum({1, 2}) / denom;
+  auto cy = (mask * torch::linspace(-1, 1, H, mask.options()).view({1, H, 1})).sum({1, 2}) / denom;
+  auto far = torch::full_like(area, max_depth);
+  auto mean_depth = torch::where(area.gt(0), (mask * depth_m).sum({1, 2}) / denom, far);
+  auto min_depth = torch::where(mask.gt(0), depth_m, torch::full_like(depth_m, max_depth)).flatten(1).amin(1);
+  return torch::stack({area / static_cast<float>(H * W), cx, cy, mean_depth, min_depth}, 1);
+}
 
 PolicyInput PolicyInput::index(const torch::Tensor& rows) const {
   return {visual.index_select(0, rows), category.index_select(0, rows), previous_action.index_select(0, rows),
@@ -53,9 +51,9 @@ GoalReacherNetImpl::GoalReacherNetImpl(const GoalReacherModelConfig& config) : c
   config_.validate();
   const int c = config_.base_channels, in = config_.use_rgb ? 5 : 2;
   torch::nn::Sequential enc;
-  down(enc, in, c);
-  down(enc, c, 2 * c);
-  down(enc, 2 * c, 4 * c);
+  add_down_stage(enc, in, c);
+  add_down_stage(enc, c, 2 * c);
+  add_down_stage(enc, 2 * c, 4 * c);
   enc->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(4 * c, config_.compress_channels, 1)));
   enc->push_back(torch::nn::Functional(torch::relu));
   enc->push_back(torch::nn::Flatten());
@@ -100,15 +98,7 @@ PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs
   // Goal-mask statistics at the full observation resolution, depths in metres (a 10 cm change is
   // what separates stopping in the success radius from stopping short): where the goal is and how
   // far, cheap cues for steering and stopping that the encoder would otherwise have to discover.
-  auto m = mask.squeeze(1), d = depth.squeeze(1) * config_.max_depth;
-  auto area = m.sum({1, 2});
-  auto denom = area.clamp_min(1.f);
-  auto cx = (m * torch::linspace(-1, 1, W).view({1, 1, W})).sum({1, 2}) / denom;
-  auto cy = (m * torch::linspace(-1, 1, H).view({1, H, 1})).sum({1, 2}) / denom;
-  auto far = torch::full_like(area, config_.max_depth);
-  auto mean_depth = torch::where(area.gt(0), (m * d).sum({1, 2}) / denom, far);
-  auto min_depth = torch::where(m.gt(0), d, torch::full_like(d, config_.max_depth)).flatten(1).amin(1);
-  auto features = torch::stack({area / static_cast<float>(H * W), cx, cy, mean_depth, min_depth}, 1);
+  auto features = goal_mask_statistics(mask.squeeze(1), depth.squeeze(1) * config_.max_depth, config_.max_depth);
   if (H != config_.resolution || W != config_.resolution)
     visual = torch::adaptive_avg_pool2d(visual, {config_.resolution, config_.resolution});
   auto category = torch::from_blob(const_cast<std::int32_t*>(obs.goal_category.data()), {N}, torch::kInt)

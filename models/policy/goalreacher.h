@@ -14,6 +14,10 @@ namespace segnav::models::policy {
 inline constexpr int kCategoryVocabulary = 64;  // mpcat40 ids 0..41, with room
 inline constexpr int kMaskFeatures = 5;         // area, centroid x, centroid y, mean and min depth on the mask
 
+// The kMaskFeatures statistics of binary goal masks [B, H, W] (float) with depth in metres: area
+// fraction, centroid x and y in [-1, 1], mean and min depth on the mask (max_depth when empty).
+torch::Tensor goal_mask_statistics(const torch::Tensor& mask, const torch::Tensor& depth_m, float max_depth);
+
 class GoalReacherNetImpl : public RecurrentPolicy {
  public:
   explicit GoalReacherNetImpl(const GoalReacherModelConfig& config);

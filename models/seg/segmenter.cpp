@@ -213,7 +213,7 @@ MaskedDecoderImpl::Heads MaskedDecoderImpl::predict(const torch::Tensor& queries
   return h;
 }
 
-DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels) {
+DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset) {
   const auto B = pixels.mask_features.size(0);
   std::vector<torch::Tensor> memory, positions;
   std::vector<std::vector<int64_t>> sizes;
@@ -228,6 +228,7 @@ DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels) {
   }
   auto query_pos = query_positions_->weight.unsqueeze(1).expand({-1, B, -1});  // [Q, B, D]
   auto output = query_features_->weight.unsqueeze(1).expand({-1, B, -1}).contiguous();
+  if (query_offset.defined()) output = output + query_offset.transpose(0, 1);
 
   DecoderOutput out;
   auto heads = predict(output, pixels.mask_features, sizes[0]);

@@ -70,7 +70,9 @@ struct DecoderOutput {
 class MaskedDecoderImpl : public torch::nn::Module {
  public:
   MaskedDecoderImpl(int in_channels, const SegmenterModelConfig& config);
-  DecoderOutput forward(const PixelDecoderOutput& pixels);
+  // query_offset [B, Q, hidden_dim], when given, is added to the learned query features (SegDT
+  // conditions the queries on its transformer's history this way).
+  DecoderOutput forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset = {});
 
  private:
   struct Heads {

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <random>
 
+#include "models/core/schedule.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/checkpoint.h"
 #include "models/seg/segmentation_loss.h"
@@ -38,10 +39,7 @@ std::pair<torch::Tensor, torch::Tensor> stack_frames(const std::vector<const Seg
 
 // Linear warmup to lr, then linear decay to lr * lr_end_fraction at the last step.
 double learning_rate(const SegmenterTrainConfig& t, long long step) {
-  if (step < t.warmup_steps) return t.lr * static_cast<double>(step + 1) / t.warmup_steps;
-  const double span = static_cast<double>(std::max(1LL, t.steps - t.warmup_steps));
-  const double f = std::min(1.0, static_cast<double>(step - t.warmup_steps) / span);
-  return t.lr * (1 - f * (1 - t.lr_end_fraction));
+  return core::warmup_linear_decay(t.lr, t.warmup_steps, t.steps, t.lr_end_fraction, step);
 }
 
 // AdamW with Mask2Former's exemption of norms and biases (and embeddings) from weight decay.

@@ -1,6 +1,5 @@
 #include "sims/dataset/segmentation_data.h"
 
-#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +13,7 @@
 
 #include "sims/core/check.h"
 #include "sims/core/thread_pool.h"
+#include "sims/dataset/shard_file.h"
 #include "sims/env/agents.h"
 #include "sims/env/environment.h"
 #include "sims/env/evaluation.h"
@@ -35,9 +35,8 @@ constexpr const char* kIndexFile = "index.json";
 //   one scene id per frame, each ended by '\n'.
 // Grouped by channel, a frame's bytes are plain slices, and the stream comes out a few percent
 // smaller than frame by frame.
-constexpr char kShardMagic[8] = {'S', 'E', 'G', 'S', 'H', 'A', 'R', 'D'};
-constexpr std::uint32_t kShardVersion = 1;
-constexpr std::size_t kShardHeaderBytes = 8 + 4 * 4 + 2 * 8;
+// Header fields: width, height, frame count.
+constexpr ShardFormat kShardFormat{"SEGSHARD", 1, 3, "segnav segmentation shard"};
 // Shards are compressed between render waves, with the pool idle. On 64x64 frames level 1 runs
 // about 2.5x faster than level 6 for files about 30% larger (6.8x vs 8.9x smaller than raw).
 constexpr int kZlibLevel = 1;
@@ -68,49 +67,7 @@ void count_pixels(const SegFrame& frame, std::array<long long, kLabelCount>& cou
   for (auto c : frame.semantic) ++counts[c];
 }
 
-// ---- binary helpers (little-endian on disk) ----
-
-void put_u32(std::string& out, std::uint32_t v) {
-  for (int b = 0; b < 4; ++b) out.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
-}
-void put_u64(std::string& out, std::uint64_t v) {
-  for (int b = 0; b < 8; ++b) out.push_back(static_cast<char>((v >> (8 * b)) & 0xff));
-}
-std::uint64_t get_le(const std::string& in, std::size_t at, int bytes) {
-  std::uint64_t v = 0;
-  for (int b = 0; b < bytes; ++b) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(in[at + b])) << (8 * b);
-  return v;
-}
-
-std::string read_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  SEGNAV_CHECK(in.good(), path + ": no such file (" + what + ")");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  SEGNAV_CHECK(!in.bad(), path + ": read failed");
-  return data;
-}
-
-// Written beside the target and renamed, so a reader never sees half a file.
-void write_file(const std::string& path, const std::string& data) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    SEGNAV_CHECK(out.good(), path + ": cannot write");
-    out.write(data.data(), static_cast<std::streamsize>(data.size()));
-    SEGNAV_CHECK(out.good(), path + ": write failed (disk full?)");
-  }
-  std::error_code error;
-  fs::rename(tmp, path, error);
-  SEGNAV_CHECK(!error, path + ": cannot move the written file into place (" + error.message() + ")");
-}
-
 // ---- shards ----
-
-std::string shard_name(int index) {
-  char name[32];
-  std::snprintf(name, sizeof name, "shard_%05d.bin", index);
-  return name;
-}
 
 std::string encode_payload(const std::vector<SegFrame>& frames) {
   std::string raw;
@@ -126,74 +83,32 @@ std::string encode_payload(const std::vector<SegFrame>& frames) {
   return raw;
 }
 
-std::string encode_shard(const std::vector<SegFrame>& frames, int width, int height, const std::string& path) {
-  const std::string raw = encode_payload(frames);
-  uLongf compressed_size = compressBound(raw.size());
-  std::string compressed(compressed_size, '\0');
-  const int rc = compress2(reinterpret_cast<Bytef*>(compressed.data()), &compressed_size,
-                           reinterpret_cast<const Bytef*>(raw.data()), raw.size(), kZlibLevel);
-  SEGNAV_CHECK(rc == Z_OK, path + ": compression failed (zlib error " + std::to_string(rc) + ")");
-  compressed.resize(compressed_size);
-  std::string out(kShardMagic, sizeof kShardMagic);
-  put_u32(out, kShardVersion);
-  put_u32(out, static_cast<std::uint32_t>(width));
-  put_u32(out, static_cast<std::uint32_t>(height));
-  put_u32(out, static_cast<std::uint32_t>(frames.size()));
-  put_u64(out, raw.size());
-  put_u64(out, compressed.size());
-  return out + compressed;
-}
-
-struct ShardHeader {
-  std::uint32_t version, width, height, count;
-  std::uint64_t raw_bytes, compressed_bytes;
-};
-
-ShardHeader read_shard_header(const std::string& data, const std::string& path) {
-  SEGNAV_CHECK(data.size() >= kShardHeaderBytes, path + ": truncated shard (" + std::to_string(data.size()) +
-                                                     " bytes, shorter than its " + std::to_string(kShardHeaderBytes) +
-                                                     "-byte header)");
-  SEGNAV_CHECK(std::equal(kShardMagic, kShardMagic + sizeof kShardMagic, data.begin()),
-               path + ": not a segnav segmentation shard (bad magic)");
-  ShardHeader h;
-  h.version = static_cast<std::uint32_t>(get_le(data, 8, 4));
-  h.width = static_cast<std::uint32_t>(get_le(data, 12, 4));
-  h.height = static_cast<std::uint32_t>(get_le(data, 16, 4));
-  h.count = static_cast<std::uint32_t>(get_le(data, 20, 4));
-  h.raw_bytes = get_le(data, 24, 8);
-  h.compressed_bytes = get_le(data, 32, 8);
-  SEGNAV_CHECK(h.version == kShardVersion, path + ": shard version " + std::to_string(h.version) +
-                                               " is not supported (this build reads version " +
-                                               std::to_string(kShardVersion) + ")");
-  return h;
+std::string encode_frames(const std::vector<SegFrame>& frames, int width, int height, const std::string& path) {
+  return encode_shard(kShardFormat,
+                      {static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height),
+                       static_cast<std::uint32_t>(frames.size())},
+                      encode_payload(frames), kZlibLevel, path);
 }
 
 // The shard's frames, checked against what index.json says about them.
 std::vector<SegFrame> read_shard(const std::string& path, int width, int height, int expected_count) {
-  const std::string data = read_file(path, "a shard listed in index.json");
-  const ShardHeader h = read_shard_header(data, path);
+  const std::string data = read_whole_file(path, "a shard listed in index.json");
+  const ShardHeader header = read_shard_header(data, kShardFormat, path);
+  const struct {
+    std::uint32_t width, height, count;
+    std::uint64_t raw_bytes;
+  } h{header.fields[0], header.fields[1], header.fields[2], header.raw_bytes};
   SEGNAV_CHECK(static_cast<int>(h.width) == width && static_cast<int>(h.height) == height,
                path + ": frames are " + std::to_string(h.width) + "x" + std::to_string(h.height) +
                    " but index.json says " + std::to_string(width) + "x" + std::to_string(height));
   SEGNAV_CHECK(static_cast<int>(h.count) == expected_count, path + ": holds " + std::to_string(h.count) +
                                                                 " frames but index.json says " +
                                                                 std::to_string(expected_count));
-  const std::size_t expected_size = kShardHeaderBytes + h.compressed_bytes;
-  SEGNAV_CHECK(data.size() >= expected_size, path + ": truncated shard (" + std::to_string(data.size()) + " of " +
-                                                 std::to_string(expected_size) + " bytes)");
-  SEGNAV_CHECK(data.size() == expected_size, path + ": corrupt shard (" + std::to_string(data.size()) +
-                                                 " bytes, its header says " + std::to_string(expected_size) + ")");
   const std::size_t pixels = pixels_of(width, height);
   const std::size_t fixed = h.count * (4 * pixels + 1);
   SEGNAV_CHECK(h.raw_bytes >= fixed + h.count && h.raw_bytes <= fixed + h.count * kMaxSceneIdBytes,
                path + ": corrupt shard header (payload size " + std::to_string(h.raw_bytes) + ")");
-
-  std::string raw(h.raw_bytes, '\0');
-  uLongf raw_size = h.raw_bytes;
-  const int rc = uncompress(reinterpret_cast<Bytef*>(raw.data()), &raw_size,
-                            reinterpret_cast<const Bytef*>(data.data() + kShardHeaderBytes), h.compressed_bytes);
-  SEGNAV_CHECK(rc == Z_OK && raw_size == h.raw_bytes,
-               path + ": corrupt shard (zlib: " + (rc == Z_OK ? "size mismatch" : zError(rc)) + ")");
+  const std::string raw = inflate_shard(data, header, kShardFormat, path);
 
   std::vector<SegFrame> frames(h.count);
   std::size_t at = 0;
@@ -245,16 +160,16 @@ class ShardWriter {
     nlohmann::json index = {{"format", kIndexFormat}, {"version", kIndexVersion}, {"width", width_},
                             {"height", height_},     {"count", count_},         {"scenes", scenes},
                             {"hfov_deg", hfov_deg},  {"shards", shards_},       {"category_pixels", pixels_}};
-    write_file((fs::path(dir_) / kIndexFile).string(), index.dump(2) + "\n");
+    write_file_replacing((fs::path(dir_) / kIndexFile).string(), index.dump(2) + "\n");
     remove_stale_shards();
   }
 
  private:
   void flush() {
     if (pending_.empty()) return;
-    const std::string name = shard_name(static_cast<int>(shards_.size()));
+    const std::string name = shard_file_name(static_cast<int>(shards_.size()));
     const std::string path = (fs::path(dir_) / name).string();
-    write_file(path, encode_shard(pending_, width_, height_, path));
+    write_file_replacing(path, encode_frames(pending_, width_, height_, path));
     shards_.push_back({{"file", name}, {"count", pending_.size()}});
     count_ += static_cast<int>(pending_.size());
     pending_.clear();
@@ -264,7 +179,7 @@ class ShardWriter {
   void remove_stale_shards() const {
     for (int k = static_cast<int>(shards_.size());; ++k) {
       std::error_code error;
-      if (!fs::remove(fs::path(dir_) / shard_name(k), error)) break;
+      if (!fs::remove(fs::path(dir_) / shard_file_name(k), error)) break;
     }
   }
 
@@ -305,7 +220,7 @@ Index read_index(const std::string& dir) {
                                      dir + "`");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(read_file(path, "the dataset index"));
+    j = nlohmann::json::parse(read_whole_file(path, "the dataset index"));
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(path + ": not valid JSON (" + e.what() + ")");
   }

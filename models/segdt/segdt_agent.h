@@ -1,0 +1,41 @@
+// SegDT as an evaluator agent: one key/value cache per environment (cleared at each episode
+// start), the frozen image features batched over the environments, then one incremental step per
+// environment. Goal masks are SegDT's own prediction (`predicted`) or the ground truth
+// (`ground_truth`, the "SegDT+GT" row). The IoU of each predicted goal mask with the ground truth
+// is kept for reporting and streaming. Torch-free interface.
+#pragma once
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "sims/env/agents.h"
+
+namespace segnav::models::segdt {
+
+class SegDTAgent : public sim::env::Agent {
+ public:
+  // Throws segnav::Error for a file that is not a SegDT checkpoint or an unknown goal_masks.
+  SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
+             bool sample = false, std::uint64_t seed = 1);
+  ~SegDTAgent() override;
+  std::string name() const override;
+  // Throws segnav::Error when the observations carry no RGB or are not the model's resolution.
+  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
+
+  const std::string& goal_masks() const;
+  // IoU of the predicted and true goal masks, averaged over the steps where either is non-empty.
+  double mean_goal_iou() const;
+  long long iou_frames() const;
+  // The last step's predicted category maps (envs x H x W; empty with ground-truth masks) and
+  // per-environment goal-mask IoU (-1: both empty or not predicted).
+  const std::vector<std::uint8_t>& last_prediction() const;
+  const std::vector<double>& last_goal_iou() const;
+  const nlohmann::json& training_metrics() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace segnav::models::segdt

@@ -1,0 +1,92 @@
+// SegDT's configuration: the segmenting decision transformer (a causal GPT over per-step tokens,
+// Mask2Former's decoder reading its query tokens, actor and critic heads on the last token of
+// each observation) sized for a 2-core CPU, its offline loss (SegDT Eq. 1-2) and its training
+// schedule. Plain data with every default here; JSON in and out, an unknown key or a wrong type is
+// an error naming the field. Torch-free.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "models/seg/segmenter_config.h"
+
+namespace segnav::models::segdt {
+
+struct SegDTModelConfig {
+  // The GPT. The paper uses d 768 (GPT-2's); the layer count, heads and positional scheme are not
+  // given, so they follow Decision Transformer (GPT-2 pre-norm blocks, learned timestep embedding
+  // per step added to every token of that step) plus a learned embedding per token slot.
+  int d_model = 128;
+  int layers = 3;
+  int heads = 4;
+  int ffn_dim = 512;
+  int context_steps = 32;   // steps the transformer sees; older steps leave the cache
+  int max_timestep = 128;   // vocabulary of the timestep embedding (episode steps, clamped)
+  // Tokens per step: previous action, image_grid^2 image tokens (the coarsest pixel-decoder map
+  // average-pooled; the paper keeps all H*W/32^2), depth, goal category, `queries` segmentation
+  // query tokens (the paper: 50), then the goal-mask token, the last token of the observation,
+  // which the actor and critic read.
+  int image_grid = 2;
+  int queries = 8;
+  int depth_channels = 16;  // the depth and mask encoders' first-stage width (4 residual stages)
+  int mask_channels = 16;
+  int head_hidden = 128;    // actor and critic MLPs
+  int num_actions = 4;      // the teacher's; look up/down are left out when it has 4
+  float max_depth = 10.f;   // depth normalisation (the task camera's far plane)
+  // The single-frame segmenter whose backbone, pixel decoder and decoder SegDT reuses (filled from
+  // its checkpoint at the start of training).
+  seg::SegmenterModelConfig segmenter;
+
+  int slots_per_step() const { return 1 + image_grid * image_grid + 2 + queries + 1; }
+  int query_slot() const { return 1 + image_grid * image_grid + 2; }
+  void validate() const;
+};
+
+struct SegDTLossConfig {
+  // SegDT Eq. 1: lambda_segm = 1, lambda_act = 1, lambda_MSE = 0.1; Eq. 2 (in seg): BCE 5, Dice 5, CE 2.
+  float segmentation_weight = 1.f;
+  float action_weight = 1.f;
+  float value_weight = 0.1f;
+  seg::SegmenterLossConfig seg;
+  int seg_frames = 32;  // frames per batch that get the segmentation loss (random, valid ones)
+};
+
+struct SegDTTrainConfig {
+  std::string dataset = "data/trajectories/goalreacher";  // `segnav dataset trajectories` output
+  std::string val_dataset;         // optional: action accuracy and goal mIoU every eval_every steps
+  std::string segmenter = "models/checkpoints/segmenter.pt";  // initialisation of the segmentation modules
+  // SegDT §5.1: AdamW lr 3e-4, betas (0.9, 0.98), weight decay 0.01, linear decay, batch 8.
+  int batch = 8;
+  long long steps = 3000;
+  float lr = 3e-4f;
+  float beta1 = 0.9f, beta2 = 0.98f;
+  float weight_decay = 0.01f;
+  float lr_end_fraction = 0.f;
+  int warmup_steps = 100;
+  // The decoder starts from the trained segmenter; a smaller rate keeps what it knows while the
+  // new modules learn.
+  float decoder_lr_scale = 0.1f;
+  float max_grad_norm = 1.f;
+  // Fraction of the trajectories whose mask token reads the ground-truth goal mask instead of the
+  // predicted one, so one checkpoint acts on either (Table 2's GT / SegDT / single-frame rows).
+  float ground_truth_mask_fraction = 0.25f;
+  std::uint64_t seed = 0;
+  int checkpoint_every = 200;
+  int eval_every = 500;
+  int eval_episodes = 64;
+  int log_every = 10;
+};
+
+struct SegDTConfig {
+  SegDTModelConfig model;
+  SegDTLossConfig loss;
+  SegDTTrainConfig train;
+
+  void validate() const;
+  nlohmann::json to_json() const;
+  static SegDTConfig from_json(const nlohmann::json& json);  // throws segnav::Error
+  static SegDTConfig load(const std::string& path);          // names the file in errors
+};
+
+}  // namespace segnav::models::segdt

@@ -1,0 +1,498 @@
+#include "models/segdt/segdt_trainer.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <random>
+
+#include "models/core/schedule.h"
+#include "models/core/torch_runtime.h"
+#include "models/rl/checkpoint.h"
+#include "models/seg/segmentation_loss.h"
+#include "models/seg/segmenter_trainer.h"
+#include "models/segdt/segdt.h"
+#include "sims/core/check.h"
+#include "sims/dataset/trajectory_data.h"
+
+namespace segnav::models::segdt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using sim::dataset::Trajectory;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// B windows of trajectories as tensors; steps past a window's end repeat its last frame and are
+// not valid.
+struct Batch {
+  int B = 0, T = 0;
+  FrameInputs in;
+  torch::Tensor semantic;          // [N, R, R] uint8
+  torch::Tensor ground_truth_masks;  // [N, R, R] float
+  torch::Tensor probs;             // [B, T, A]
+  torch::Tensor value;             // [B, T]
+  torch::Tensor valid;             // [B, T] bool
+  torch::Tensor use_ground_truth;  // [B] bool
+};
+
+struct Window {
+  const Trajectory* trajectory;
+  int start, length;
+};
+
+Batch make_batch(const std::vector<Window>& windows, float ground_truth_fraction, std::mt19937_64& rng,
+                 const torch::Device& device) {
+  Batch b;
+  b.B = static_cast<int>(windows.size());
+  for (const auto& w : windows) b.T = std::max(b.T, w.length);
+  const auto& first = *windows.front().trajectory;
+  const int64_t H = first.height, W = first.width, A = first.num_actions, N = static_cast<int64_t>(b.B) * b.T;
+  const std::size_t px = first.pixels();
+  auto rgb = torch::empty({N, H, W, 3}, torch::kUInt8);
+  auto depth = torch::empty({N, 1, H, W}, torch::kFloat);
+  b.semantic = torch::empty({N, H, W}, torch::kUInt8);
+  auto category = torch::empty({N}, torch::kLong), previous = torch::empty({N}, torch::kLong),
+       timestep = torch::empty({N}, torch::kLong);
+  b.probs = torch::zeros({b.B, b.T, A});
+  b.value = torch::zeros({b.B, b.T});
+  b.valid = torch::zeros({b.B, b.T}, torch::kBool);
+  b.use_ground_truth = torch::zeros({b.B}, torch::kBool);
+  std::bernoulli_distribution truth(ground_truth_fraction);
+  for (int i = 0; i < b.B; ++i) {
+    const auto& w = windows[static_cast<std::size_t>(i)];
+    const auto& t = *w.trajectory;
+    b.use_ground_truth[i] = truth(rng);
+    for (int k = 0; k < b.T; ++k) {
+      const int s = w.start + std::min(k, w.length - 1);
+      const auto n = static_cast<int64_t>(i) * b.T + k;
+      const auto ss = static_cast<std::size_t>(s);
+      std::memcpy(rgb[n].data_ptr<std::uint8_t>(), t.rgb.data() + ss * px * 3, px * 3);
+      std::memcpy(depth[n].data_ptr<float>(), t.depth.data() + ss * px, px * sizeof(float));
+      std::memcpy(b.semantic[n].data_ptr<std::uint8_t>(), t.semantic.data() + ss * px, px);
+      category[n] = t.goal_category;
+      previous[n] = t.previous_action[ss] + 1;
+      timestep[n] = t.step[ss];
+      if (k < w.length) {
+        b.valid[i][k] = true;
+        b.value[i][k] = t.value[ss];
+        for (int a = 0; a < A; ++a) b.probs[i][k][a] = t.probs[ss * static_cast<std::size_t>(A) + static_cast<std::size_t>(a)];
+      }
+    }
+  }
+  b.ground_truth_masks = b.semantic.to(torch::kLong).eq(category.view({-1, 1, 1})).to(torch::kFloat).to(device);
+  b.in = {seg::normalise_rgb(rgb.to(device)), depth.to(device), category.to(device), previous.to(device),
+          timestep.to(device)};
+  b.semantic = b.semantic.to(device);
+  b.probs = b.probs.to(device);
+  b.value = b.value.to(device);
+  b.valid = b.valid.to(device);
+  b.use_ground_truth = b.use_ground_truth.to(device);
+  return b;
+}
+
+// Per-frame IoU of binary masks [N, R, R]; -1 where both are empty.
+torch::Tensor mask_ious(const torch::Tensor& a, const torch::Tensor& b) {
+  auto inter = (a * b).sum({1, 2}), uni = ((a + b) > 0).to(torch::kFloat).sum({1, 2});
+  return torch::where(uni > 0, inter / uni.clamp_min(1), torch::full_like(uni, -1));
+}
+
+double mean_of_valid(const torch::Tensor& iou) {
+  auto ok = iou.ge(0);
+  return ok.any().item<bool>() ? iou.masked_select(ok).mean().item<double>() : 0.0;
+}
+
+struct LossTerms {
+  torch::Tensor total;
+  double action = 0, value = 0, segmentation = 0, accuracy = 0, goal_iou = 0;
+};
+
+LossTerms offline_loss(SegDTNetImpl& net, const Batch& b, const SegDTLossConfig& config, std::mt19937_64& rng,
+                       torch::Generator& generator) {
+  auto out = net.forward_sequence(b.in, b.B, b.T, b.ground_truth_masks, b.use_ground_truth);
+  const auto valid = b.valid.to(torch::kFloat);
+  const auto count = valid.sum().clamp_min(1);
+  auto action = soft_cross_entropy(out.logits, b.probs, b.valid);
+  auto value = masked_mse(out.value, b.value, b.valid);
+  LossTerms terms;
+  terms.total = config.action_weight * action + config.value_weight * value;
+  // The segmentation loss on a random subset of the valid frames bounds the decoder's cost.
+  std::vector<int64_t> frames;
+  auto flat_valid = b.valid.flatten().cpu();
+  for (int64_t n = 0; n < flat_valid.size(0); ++n)
+    if (flat_valid[n].item<bool>()) frames.push_back(n);
+  std::shuffle(frames.begin(), frames.end(), rng);
+  frames.resize(std::min<std::size_t>(frames.size(), static_cast<std::size_t>(config.seg_frames)));
+  if (config.segmentation_weight > 0 && !frames.empty()) {
+    auto idx = torch::tensor(frames, torch::kLong).to(out.query_tokens.device());
+    seg::PixelDecoderOutput pixels{out.pixels.mask_features.index_select(0, idx), {}};
+    for (const auto& m : out.pixels.multi_scale) pixels.multi_scale.push_back(m.index_select(0, idx));
+    const auto decoded = net.segment(out.query_tokens.index_select(0, idx), pixels);
+    const auto seg_terms = seg::segmentation_loss(decoded, seg::make_targets(b.semantic.index_select(0, idx)), config.seg,
+                                                  generator);
+    terms.total = terms.total + config.segmentation_weight * seg_terms.total;
+    terms.segmentation = seg_terms.total.item<double>();
+  }
+  terms.action = action.item<double>();
+  terms.value = value.item<double>();
+  auto agree = out.logits.argmax(-1).eq(b.probs.argmax(-1)).to(torch::kFloat);
+  terms.accuracy = ((agree * valid).sum() / count).item<double>();
+  // The predicted masks' IoU (on the sequences that read them).
+  auto predicted_rows = b.use_ground_truth.logical_not().repeat_interleave(b.T) & b.valid.flatten();
+  if (predicted_rows.any().item<bool>()) {
+    auto rows = predicted_rows.nonzero().squeeze(1);
+    terms.goal_iou = mean_of_valid(mask_ious(out.goal_masks.index_select(0, rows), b.ground_truth_masks.index_select(0, rows)));
+  }
+  return terms;
+}
+
+bool exempt_from_decay(const std::string& name, const torch::Tensor& p) {
+  return p.dim() <= 1 || name.find("query_") != std::string::npos || name.find("level_embedding") != std::string::npos ||
+         name.rfind("timestep", 0) == 0 || name.rfind("slot", 0) == 0 || name.rfind("queries", 0) == 0 ||
+         name.rfind("category", 0) == 0 || name.rfind("previous_action", 0) == 0;
+}
+
+// AdamW (SegDT §5.1) over the trainable parameters; the decoder at decoder_lr_scale. Returns the
+// optimiser and each group's factor of the base learning rate.
+std::pair<std::unique_ptr<torch::optim::AdamW>, std::vector<double>> make_optimizer(SegDTNetImpl& net,
+                                                                                   const SegDTTrainConfig& t) {
+  std::vector<torch::Tensor> groups[4];  // new/decoder x decay/exempt
+  for (const auto& p : net.named_parameters()) {
+    if (!p.value().requires_grad()) continue;
+    const bool decoder = p.key().rfind("decoder.", 0) == 0;
+    groups[2 * decoder + exempt_from_decay(p.key(), p.value())].push_back(p.value());
+  }
+  std::vector<torch::optim::OptimizerParamGroup> param_groups;
+  std::vector<double> factors;
+  for (int g = 0; g < 4; ++g) {
+    if (groups[g].empty()) continue;
+    const double factor = g >= 2 ? t.decoder_lr_scale : 1.0;
+    auto options = torch::optim::AdamWOptions(t.lr * factor).betas({t.beta1, t.beta2}).weight_decay(g % 2 ? 0 : t.weight_decay);
+    param_groups.emplace_back(groups[g], std::make_unique<torch::optim::AdamWOptions>(options));
+    factors.push_back(factor);
+  }
+  return {std::make_unique<torch::optim::AdamW>(param_groups, torch::optim::AdamWOptions(t.lr)), factors};
+}
+
+// Windows of every trajectory, from their first step, for evaluation.
+nlohmann::json validate(SegDTNetImpl& net, const std::vector<Trajectory>& val, int episodes, int context,
+                        const torch::Device& device) {
+  torch::NoGradGuard no_grad;
+  net.eval();
+  std::mt19937_64 rng(0);
+  double agree = 0, frames = 0, iou_sum = 0, iou_frames = 0;
+  const int n = std::min<int>(episodes, static_cast<int>(val.size()));
+  for (int i = 0; i < n; ++i) {
+    const auto& t = val[static_cast<std::size_t>(i)];
+    const Batch b = make_batch({{&t, 0, std::min(t.steps(), context)}}, 0.f, rng, device);
+    auto out = net.forward_sequence(b.in, 1, b.T, b.ground_truth_masks, b.use_ground_truth);
+    agree += out.logits.argmax(-1).eq(b.probs.argmax(-1)).sum().item<double>();
+    frames += b.T;
+    auto iou = mask_ious(out.goal_masks, b.ground_truth_masks);
+    auto ok = iou.ge(0);
+    iou_sum += iou.masked_select(ok).sum().item<double>();
+    iou_frames += ok.sum().item<double>();
+  }
+  net.train();
+  return {{"episodes", n},
+          {"frames", frames},
+          {"action_accuracy", frames > 0 ? agree / frames : 0.0},
+          {"goal_iou", iou_frames > 0 ? iou_sum / iou_frames : 0.0}};
+}
+
+}  // namespace
+
+nlohmann::json SegDTProgress::to_json() const {
+  return {{"step", step},
+          {"total_steps", total_steps},
+          {"loss", loss},
+          {"action_loss", action_loss},
+          {"value_loss", value_loss},
+          {"segmentation_loss", segmentation_loss},
+          {"action_accuracy", action_accuracy},
+          {"goal_iou", goal_iou},
+          {"learning_rate", learning_rate},
+          {"steps_per_s", steps_per_s},
+          {"elapsed_s", elapsed_s},
+          {"eta_s", eta_s},
+          {"validation", validation}};
+}
+
+SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const SegDTHooks& hooks) {
+  auto config = options.config;
+  rl::CheckpointMeta meta;
+  const bool resuming = !options.resume.empty();
+  if (resuming) {
+    meta = rl::read_checkpoint_meta(options.resume, kSegDTModel);
+    const auto saved = SegDTConfig::from_json(meta.config);
+    if (!options.config_given) config = saved;
+    config.model.segmenter = saved.model.segmenter;
+    SEGNAV_CHECK(saved.to_json()["model"] == config.to_json()["model"],
+                 options.resume + ": its model config differs from the given config's; resume without --config or "
+                                  "with the config it was trained with");
+  }
+  const auto& t = config.train;
+  const auto device = parse_device(options.device);
+  torch::manual_seed(t.seed);
+  auto generator = at::detail::createCPUGenerator(t.seed * 7919 + 1);
+  std::mt19937_64 rng(t.seed);
+
+  if (!resuming) {
+    const auto seg_meta = rl::read_checkpoint_meta(t.segmenter, seg::kSegmenterModel);
+    config.model.segmenter = seg::SegmenterConfig::from_json(seg_meta.config).model;
+  }
+  const auto data = sim::dataset::TrajectoryDataset::open(t.dataset);
+  const int R = config.model.segmenter.resolution;
+  SEGNAV_CHECK(data.width == R && data.height == R,
+               t.dataset + ": frames are " + std::to_string(data.width) + "x" + std::to_string(data.height) +
+                   " but the segmenter's resolution is " + std::to_string(R) + "; record at that size");
+  SEGNAV_CHECK(data.num_actions == config.model.num_actions,
+               t.dataset + ": the teacher has " + std::to_string(data.num_actions) + " actions but model.num_actions is " +
+                   std::to_string(config.model.num_actions));
+  std::vector<Trajectory> val;
+  if (!t.val_dataset.empty()) val = sim::dataset::TrajectoryDataset::open(t.val_dataset).trajectories;
+
+  SegDTNet net(config.model);
+  if (!resuming) {
+    seg::SegmenterNet segmenter(config.model.segmenter);
+    rl::load_checkpoint(t.segmenter, seg::kSegmenterModel, *segmenter, nullptr);
+    load_segmenter_modules(*net, *segmenter);
+  }
+  net->to(device);
+  auto [optimizer, factors] = make_optimizer(*net, t);
+  std::vector<torch::Tensor> trainable, decoder_params;
+  for (const auto& p : net->named_parameters())
+    if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? decoder_params : trainable).push_back(p.value());
+  long long step = 0;
+  if (resuming) step = rl::load_checkpoint(options.resume, kSegDTModel, *net, optimizer.get()).step;
+
+  SegDTTrainResult result;
+  SegDTProgress progress;
+  progress.total_steps = t.steps;
+  auto save = [&] {
+    if (options.out_dir.empty()) return;
+    std::filesystem::create_directories(options.out_dir);
+    rl::CheckpointMeta m;
+    m.model = kSegDTModel;
+    m.step = m.updates = progress.step = step;
+    m.config = config.to_json();
+    m.metrics = progress.to_json();
+    m.metrics["phase"] = "offline";
+    m.metrics["dataset"] = data.meta_json.empty() ? nlohmann::json() : nlohmann::json::parse(data.meta_json);
+    result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
+    rl::save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
+  };
+
+  // Windows start anywhere a full context fits, so every step is seen.
+  std::uniform_int_distribution<std::size_t> pick(0, data.trajectories.size() - 1);
+  const int context = config.model.context_steps;
+  const auto start = Clock::now();
+  const long long first = step;
+  LossTerms sum;
+  int reported = 0;
+  net->train();
+  while (step < t.steps && (options.max_steps < 0 || step - first < options.max_steps)) {
+    if (hooks.should_stop && hooks.should_stop()) break;
+    const double lr = core::warmup_linear_decay(t.lr, t.warmup_steps, t.steps, t.lr_end_fraction, step);
+    for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
+      static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(lr * factors[g]);
+    std::vector<Window> windows;
+    for (int i = 0; i < t.batch; ++i) {
+      const auto& trajectory = data.trajectories[pick(rng)];
+      const int span = std::max(0, trajectory.steps() - context);
+      const int begin = std::uniform_int_distribution<int>(0, span)(rng);
+      windows.push_back({&trajectory, begin, std::min(context, trajectory.steps() - begin)});
+    }
+    const auto batch = make_batch(windows, t.ground_truth_mask_fraction, rng, device);
+    auto terms = offline_loss(*net, batch, config.loss, rng, generator);
+    optimizer->zero_grad();
+    terms.total.backward();
+    // The decoder's gradients (from the segmentation loss, an order of magnitude larger than the
+    // action loss) are clipped on their own, so they do not shrink the rest of the model's.
+    torch::nn::utils::clip_grad_norm_(trainable, t.max_grad_norm);
+    torch::nn::utils::clip_grad_norm_(decoder_params, t.max_grad_norm);
+    optimizer->step();
+    ++step;
+
+    sum.action += terms.action;
+    sum.value += terms.value;
+    sum.segmentation += terms.segmentation;
+    sum.accuracy += terms.accuracy;
+    sum.goal_iou += terms.goal_iou;
+    ++reported;
+    progress.step = step;
+    progress.learning_rate = lr;
+    if (!val.empty() && step % t.eval_every == 0) {
+      progress.validation = validate(*net, val, t.eval_episodes, context, device);
+      progress.validation["step"] = step;
+    }
+    if (step % t.log_every == 0 || step == t.steps) {
+      progress.action_loss = sum.action / reported;
+      progress.value_loss = sum.value / reported;
+      progress.segmentation_loss = sum.segmentation / reported;
+      progress.loss = config.loss.action_weight * progress.action_loss + config.loss.value_weight * progress.value_loss +
+                      config.loss.segmentation_weight * progress.segmentation_loss;
+      progress.action_accuracy = sum.accuracy / reported;
+      progress.goal_iou = sum.goal_iou / reported;
+      progress.elapsed_s = since(start);
+      progress.steps_per_s = static_cast<double>(step - first) / std::max(1e-9, progress.elapsed_s);
+      progress.eta_s = progress.steps_per_s > 0 ? static_cast<double>(t.steps - step) / progress.steps_per_s : 0;
+      sum = {};
+      reported = 0;
+      if (hooks.on_progress) hooks.on_progress(progress);
+    }
+    if (step % t.checkpoint_every == 0) save();
+  }
+  progress.elapsed_s = since(start);
+  save();
+  result.step = step;
+  result.seconds = since(start);
+  result.last = progress;
+  return result;
+}
+
+void export_segdt(const std::string& checkpoint, const std::string& out) {
+  auto meta = rl::read_checkpoint_meta(checkpoint, kSegDTModel);
+  SegDTNet net(SegDTConfig::from_json(meta.config).model);
+  rl::load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
+  meta.metrics["exported_from"] = checkpoint;
+  rl::save_checkpoint(out, meta, *net, nullptr);
+}
+
+}  // namespace segnav::models::segdt
+
+namespace segnav::models::segdt {
+
+nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, int train_steps) {
+  const auto runtime = configure_torch(threads);
+  auto config = given;
+  try {
+    const auto meta = rl::read_checkpoint_meta(config.train.segmenter, seg::kSegmenterModel);
+    config.model.segmenter = seg::SegmenterConfig::from_json(meta.config).model;
+  } catch (const Error&) {
+    // No segmenter checkpoint: the defaults' sizes.
+  }
+  const int R = config.model.segmenter.resolution, A = config.model.num_actions;
+  torch::manual_seed(0);
+  std::mt19937_64 rng(0);
+  auto generator = at::detail::createCPUGenerator(1);
+  // A synthetic episode: random frames, a 4x4 grid of category blocks per frame.
+  auto make_trajectory = [&](int steps) {
+    Trajectory t;
+    t.width = t.height = R;
+    t.num_actions = A;
+    t.goal_category = 3;
+    auto rgb = torch::randint(0, 256, {steps, R, R, 3}).to(torch::kUInt8).contiguous();
+    auto blocks = torch::randint(1, 9, {steps, 4, 4}).mul(3).to(torch::kUInt8);
+    auto semantic = blocks.repeat_interleave(R / 4, 1).repeat_interleave(R / 4, 2).contiguous();
+    auto depth = torch::rand({steps, R, R}).mul(5).contiguous();
+    std::vector<float> probs(static_cast<std::size_t>(A), 1.f / static_cast<float>(A));
+    const std::size_t px = static_cast<std::size_t>(R) * R;
+    for (int s = 0; s < steps; ++s)
+      t.add_step(rgb.data_ptr<std::uint8_t>() + s * px * 3, depth.data_ptr<float>() + s * px,
+                 semantic.data_ptr<std::uint8_t>() + s * px, 1, s == 0 ? -1 : 1, s, probs.data(), 0.f, 0.f);
+    return t;
+  };
+
+  // Latency: the model with a 64-step context, so the history at t = 64 is whole.
+  auto latency_model = config.model;
+  latency_model.context_steps = std::max(64, latency_model.context_steps);
+  SegDTNet net(latency_model);
+  net->eval();
+  const int longest = 64;
+  const auto episode = make_trajectory(longest + 1);
+  const Batch all = make_batch({{&episode, 0, longest + 1}}, 0.f, rng, torch::kCPU);
+  nlohmann::json latency = nlohmann::json::array();
+  {
+    torch::NoGradGuard no_grad;
+    const auto pixels = net->frame_features(all.in.images);
+    auto frame = [&](int s) {
+      seg::PixelDecoderOutput one{pixels.mask_features.slice(0, s, s + 1), {}};
+      for (const auto& m : pixels.multi_scale) one.multi_scale.push_back(m.slice(0, s, s + 1));
+      FrameInputs in{all.in.images.slice(0, s, s + 1), all.in.depth.slice(0, s, s + 1), all.in.category.slice(0, s, s + 1),
+                     all.in.previous_action.slice(0, s, s + 1), all.in.timestep.slice(0, s, s + 1)};
+      return std::make_pair(one, in);
+    };
+    // Tokens of every step, as an uncached implementation would keep them.
+    const int S1 = latency_model.slots_per_step() - 1, d = latency_model.d_model, Q = latency_model.queries;
+    auto tokens = net->observation_tokens(pixels, all.in);
+    KVCache cache;
+    int done = 0;
+    for (int t : {1, 16, 64}) {
+      while (done < t - 1) {
+        auto [one, in] = frame(done);
+        net->step(one, in, cache);
+        ++done;
+      }
+      auto [one, in] = frame(t - 1);
+      std::vector<double> cached, uncached;
+      for (int r = 0; r < 2 + repeats; ++r) {
+        KVCache copy = cache;
+        auto begin = Clock::now();
+        net->step(one, in, copy);
+        if (r >= 2) cached.push_back(1000 * since(begin));
+        begin = Clock::now();
+        KVCache fresh;
+        const auto l1 = net->layout(0, t, false);
+        auto pass1 = net->transformer(tokens.slice(0, 0, t).reshape({1, t * S1, d}), l1.position, l1.step, l1.is_mask, fresh);
+        auto queries = pass1.view({t, S1, d}).slice(0, t - 1, t).slice(1, latency_model.query_slot(), latency_model.query_slot() + Q);
+        auto mask = SegDTNetImpl::goal_masks_of(net->segment(queries, one), in.category, R);
+        auto mask_tokens = net->mask_tokens(mask, in);
+        if (t > 1)
+          mask_tokens = torch::cat({net->mask_tokens(all.ground_truth_masks.slice(0, 0, t - 1),
+                                                     FrameInputs{{}, all.in.depth.slice(0, 0, t - 1), all.in.category.slice(0, 0, t - 1),
+                                                                 {}, all.in.timestep.slice(0, 0, t - 1)}),
+                                    mask_tokens});
+        const auto l2 = net->layout(0, t, true);
+        net->heads(net->transformer(mask_tokens.unsqueeze(0), l2.position, l2.step, l2.is_mask, fresh));
+        if (r >= 2) uncached.push_back(1000 * since(begin));
+      }
+      std::sort(cached.begin(), cached.end());
+      std::sort(uncached.begin(), uncached.end());
+      const double c = cached[cached.size() / 2], u = uncached[uncached.size() / 2];
+      latency.push_back({{"t", t}, {"tokens", t * latency_model.slots_per_step()}, {"cached_ms", c}, {"uncached_ms", u},
+                         {"speedup", u / c}});
+    }
+  }
+
+  // Offline training steps/s: batches of config.train.batch windows of context_steps steps.
+  SegDTNet train_net(config.model);
+  train_net->train();
+  auto [optimizer, factors] = make_optimizer(*train_net, config.train);
+  const auto long_episode = make_trajectory(config.model.context_steps);
+  std::vector<Window> windows(static_cast<std::size_t>(config.train.batch), Window{&long_episode, 0, config.model.context_steps});
+  const Batch batch = make_batch(windows, config.train.ground_truth_mask_fraction, rng, torch::kCPU);
+  double train_s = 0;
+  for (int i = 0; i < 1 + train_steps; ++i) {
+    const auto begin = Clock::now();
+    auto terms = offline_loss(*train_net, batch, config.loss, rng, generator);
+    optimizer->zero_grad();
+    terms.total.backward();
+    optimizer->step();
+    if (i > 0) train_s += since(begin);
+  }
+  long long parameters = 0, trainable = 0;
+  for (const auto& p : train_net->parameters()) {
+    parameters += p.numel();
+    if (p.requires_grad()) trainable += p.numel();
+  }
+  return {{"threads", runtime.intra_op_threads},
+          {"resolution", R},
+          {"d_model", config.model.d_model},
+          {"layers", config.model.layers},
+          {"tokens_per_step", config.model.slots_per_step()},
+          {"latency_context_steps", latency_model.context_steps},
+          {"step_latency", latency},
+          {"parameters", parameters},
+          {"trainable_parameters", trainable},
+          {"train_batch", config.train.batch},
+          {"train_window_steps", config.model.context_steps},
+          {"train_steps", train_steps},
+          {"train_steps_per_s", train_s > 0 ? train_steps / train_s : 0.0},
+          {"train_frames_per_s", train_s > 0 ? train_steps * config.train.batch * config.model.context_steps / train_s : 0.0}};
+}
+
+}  // namespace segnav::models::segdt

@@ -1,0 +1,55 @@
+// The file framing every segnav dataset shard shares, torch-free: an 8-byte magic naming the
+// format, a version, a few format-specific u32 fields (frame sizes, counts), then one zlib stream
+// of the payload, all little-endian. Readers get errors that name the file and say whether it is
+// truncated, corrupt, foreign or from another version; writers replace files atomically.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace segnav::sim::dataset {
+
+struct ShardFormat {
+  const char* magic;         // exactly 8 characters
+  std::uint32_t version;     // the only version this build reads
+  int fields;                // u32 fields after the version
+  const char* description;   // for errors: "segnav segmentation shard"
+};
+
+struct ShardHeader {
+  std::uint32_t version = 0;
+  std::vector<std::uint32_t> fields;
+  std::uint64_t raw_bytes = 0, compressed_bytes = 0;
+};
+
+// Header bytes of a format: magic, version, fields, raw and compressed sizes.
+std::size_t shard_header_bytes(const ShardFormat& format);
+
+// The whole file: header + payload compressed at zlib `level`.
+std::string encode_shard(const ShardFormat& format, const std::vector<std::uint32_t>& fields,
+                         const std::string& payload, int level, const std::string& path);
+
+// Checks the length, magic and version; throws segnav::Error naming `path` otherwise.
+ShardHeader read_shard_header(const std::string& data, const ShardFormat& format, const std::string& path);
+
+// The payload of a file whose header was read: checks the file length against the header
+// (truncated / corrupt) and inflates it to exactly raw_bytes.
+std::string inflate_shard(const std::string& data, const ShardHeader& header, const ShardFormat& format,
+                          const std::string& path);
+
+// Whole-file reads and atomic writes (written beside the target, then renamed).
+std::string read_whole_file(const std::string& path, const std::string& what);
+void write_file_replacing(const std::string& path, const std::string& data);
+
+// "shard_00012.bin"
+std::string shard_file_name(int index);
+
+// Little-endian appends and reads for payloads.
+void put_u32(std::string& out, std::uint32_t v);
+void put_u64(std::string& out, std::uint64_t v);
+void put_f32(std::string& out, float v);
+std::uint64_t get_le(const std::string& in, std::size_t at, int bytes);
+float get_f32(const std::string& in, std::size_t at);
+
+}  // namespace segnav::sim::dataset

@@ -1,0 +1,309 @@
+// SegDT: the key/value cache equals the full forward, the causal structure (no token sees a later
+// one, pass 1 never sees a goal-mask token), shapes, the imitation loss against hand values,
+// teacher recording that is the same at any thread count, and a real short offline run that
+// overfits four recorded episodes.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "models/rl/checkpoint.h"
+#include "models/seg/segmenter.h"
+#include "models/seg/segmenter_trainer.h"
+#include "models/segdt/segdt.h"
+#include "models/segdt/segdt_trainer.h"
+#include "models/segdt/trajectory_recorder.h"
+#include "sims/core/check.h"
+#include "sims/dataset/trajectory_data.h"
+
+namespace segnav::models::segdt {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kR = 32;
+
+SegDTModelConfig tiny_model() {
+  SegDTModelConfig m;
+  m.d_model = 32;
+  m.layers = 2;
+  m.heads = 2;
+  m.ffn_dim = 64;
+  m.context_steps = 8;
+  m.image_grid = 2;
+  m.queries = 3;
+  m.depth_channels = 4;
+  m.mask_channels = 4;
+  m.head_hidden = 16;
+  m.num_actions = 4;
+  auto& s = m.segmenter;
+  s.resolution = kR;
+  s.backbone_width = 8;
+  s.pixel_dim = 16;
+  s.mask_dim = 16;
+  s.hidden_dim = 16;
+  s.heads = 2;
+  s.ffn_dim = 32;
+  s.decoder_layers = 2;
+  s.queries = 6;
+  return m;
+}
+
+// Random frames of one sequence of T steps (batch-major for B sequences).
+FrameInputs random_inputs(int B, int T, int seed) {
+  torch::manual_seed(seed);
+  const int N = B * T;
+  FrameInputs in;
+  in.images = torch::randn({N, 3, kR, kR});
+  in.depth = torch::rand({N, 1, kR, kR}) * 5;
+  in.category = torch::full({N}, 3, torch::kLong);
+  in.previous_action = torch::randint(0, 5, {N}, torch::kLong);
+  in.timestep = torch::arange(T, torch::kLong).repeat({B});
+  return in;
+}
+
+FrameInputs frame_of(const FrameInputs& in, int n) {
+  return {in.images.slice(0, n, n + 1), in.depth.slice(0, n, n + 1), in.category.slice(0, n, n + 1),
+          in.previous_action.slice(0, n, n + 1), in.timestep.slice(0, n, n + 1)};
+}
+
+seg::PixelDecoderOutput pixels_of(const seg::PixelDecoderOutput& p, int n) {
+  seg::PixelDecoderOutput one{p.mask_features.slice(0, n, n + 1), {}};
+  for (const auto& m : p.multi_scale) one.multi_scale.push_back(m.slice(0, n, n + 1));
+  return one;
+}
+
+class SegDTNetTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    torch::manual_seed(0);
+    net_ = SegDTNet(tiny_model());
+    net_->eval();
+    torch::NoGradGuard no_grad;
+    // Non-zero query mixing, so the history reaches the decoder in these tests.
+    for (auto& p : net_->named_parameters())
+      if (p.key() == "query_mix") p.value().normal_(0, 0.5);
+  }
+  SegDTNet net_{nullptr};
+};
+
+TEST_F(SegDTNetTest, ShapesOfASequence) {
+  torch::NoGradGuard no_grad;
+  const int B = 2, T = 5;
+  const auto in = random_inputs(B, T, 1);
+  const auto out = net_->forward_sequence(in, B, T, {}, {});
+  EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{B, T, 4}));
+  EXPECT_EQ(out.value.sizes(), (std::vector<int64_t>{B, T}));
+  EXPECT_EQ(out.query_tokens.sizes(), (std::vector<int64_t>{B * T, 3, 32}));
+  EXPECT_EQ(out.goal_masks.sizes(), (std::vector<int64_t>{B * T, kR, kR}));
+  const auto decoded = net_->segment(out.query_tokens, out.pixels);
+  EXPECT_EQ(decoded.mask_logits.back().sizes(), (std::vector<int64_t>{B * T, 6, kR / 2, kR / 2}));
+  EXPECT_EQ(decoded.class_logits.back().sizes(), (std::vector<int64_t>{B * T, 6, seg::kSemanticClasses + 1}));
+  EXPECT_EQ(tiny_model().slots_per_step(), 1 + 4 + 2 + 3 + 1);
+}
+
+TEST_F(SegDTNetTest, CachedStepsEqualTheFullForward) {
+  torch::NoGradGuard no_grad;
+  const int T = 7;  // within the 8-step context
+  const auto in = random_inputs(1, T, 2);
+  const auto truth = (torch::rand({T, kR, kR}) > 0.7).to(torch::kFloat);
+  for (const bool given : {true, false}) {
+    const auto full = net_->forward_sequence(in, 1, T, given ? truth : torch::Tensor(), {});
+    const auto pixels = net_->frame_features(in.images);
+    KVCache cache;
+    for (int t = 0; t < T; ++t) {
+      const auto step = net_->step(pixels_of(pixels, t), frame_of(in, t), cache, given ? truth.slice(0, t, t + 1) : torch::Tensor());
+      ASSERT_TRUE(torch::equal(step.goal_mask, full.goal_masks[t])) << "step " << t << (given ? " (given masks)" : "");
+      EXPECT_LT((step.logits - full.logits[0][t]).abs().max().item<float>(), 1e-5f) << "step " << t;
+      EXPECT_LT((step.value - full.value[0][t]).abs().item<float>(), 1e-5f) << "step " << t;
+    }
+    EXPECT_EQ(cache.length(), T * tiny_model().slots_per_step());
+  }
+}
+
+TEST_F(SegDTNetTest, TheCacheKeepsOnlyTheContext) {
+  torch::NoGradGuard no_grad;
+  const int T = 20;
+  const auto in = random_inputs(1, T, 3);
+  const auto pixels = net_->frame_features(in.images);
+  KVCache cache;
+  for (int t = 0; t < T; ++t) net_->step(pixels_of(pixels, t), frame_of(in, t), cache);
+  EXPECT_EQ(cache.length(), 8 * tiny_model().slots_per_step());
+  EXPECT_EQ(cache.step.min().item<int64_t>(), T - 8);
+}
+
+TEST_F(SegDTNetTest, LaterStepsAndMaskTokensDoNotReachEarlierOutputs) {
+  torch::NoGradGuard no_grad;
+  const int T = 6;
+  auto in = random_inputs(1, T, 4);
+  const auto truth = (torch::rand({T, kR, kR}) > 0.5).to(torch::kFloat);
+  const auto before = net_->forward_sequence(in, 1, T, truth, {});
+  // Change the last step's frame: every earlier output stays, the last one moves.
+  auto changed = in;
+  changed.images = in.images.clone();
+  changed.images[T - 1] = torch::randn({3, kR, kR});
+  changed.depth = in.depth.clone();
+  changed.depth[T - 1] = torch::rand({1, kR, kR}) * 5;
+  const auto after = net_->forward_sequence(changed, 1, T, truth, {});
+  EXPECT_LT((after.logits.slice(1, 0, T - 1) - before.logits.slice(1, 0, T - 1)).abs().max().item<float>(), 1e-6f);
+  EXPECT_LT((after.query_tokens.slice(0, 0, T - 1) - before.query_tokens.slice(0, 0, T - 1)).abs().max().item<float>(), 1e-6f);
+  // (The actor's last layer starts near zero, so the critic shows the change.)
+  EXPECT_GT((after.value[0][T - 1] - before.value[0][T - 1]).abs().item<float>(), 1e-4f);
+  // Change a goal mask: the query tokens (pass 1) of every step stay; the actor's outputs from that step on move.
+  auto other_truth = truth.clone();
+  other_truth[2] = 1 - truth[2];
+  const auto masked = net_->forward_sequence(in, 1, T, other_truth, {});
+  EXPECT_LT((masked.query_tokens - before.query_tokens).abs().max().item<float>(), 1e-6f);
+  EXPECT_LT((masked.logits.slice(1, 0, 2) - before.logits.slice(1, 0, 2)).abs().max().item<float>(), 1e-6f);
+  EXPECT_GT((masked.value[0][2] - before.value[0][2]).abs().item<float>(), 1e-4f);
+}
+
+TEST(SegDTLoss, ImitationTermsMatchHandValues) {
+  // Two steps, the second padding: logits (0, ln 3) -> softmax (1/4, 3/4); teacher (1/2, 1/2).
+  auto logits = torch::tensor({0.f, std::log(3.f), 5.f, -5.f}).view({1, 2, 2});
+  auto probs = torch::tensor({0.5f, 0.5f, 1.f, 0.f}).view({1, 2, 2});
+  auto valid = torch::tensor({true, false}).view({1, 2});
+  const double expected = -(0.5 * std::log(0.25) + 0.5 * std::log(0.75));
+  EXPECT_NEAR(soft_cross_entropy(logits, probs, valid).item<double>(), expected, 1e-6);
+  auto value = torch::tensor({1.5f, 100.f}).view({1, 2}), target = torch::tensor({0.5f, 0.f}).view({1, 2});
+  EXPECT_NEAR(masked_mse(value, target, valid).item<double>(), 1.0, 1e-6);
+  // SegDT Eq. 1: lambda_act 1, lambda_MSE 0.1, lambda_segm 1 are the defaults.
+  const SegDTLossConfig defaults;
+  EXPECT_EQ(defaults.action_weight, 1.f);
+  EXPECT_EQ(defaults.value_weight, 0.1f);
+  EXPECT_EQ(defaults.segmentation_weight, 1.f);
+  EXPECT_EQ(defaults.seg.mask_weight, 5.f);
+  EXPECT_EQ(defaults.seg.dice_weight, 5.f);
+  EXPECT_EQ(defaults.seg.class_weight, 2.f);
+}
+
+TEST(SegDTConfig, RoundTripsAndNamesBadFields) {
+  SegDTConfig c;
+  c.model = tiny_model();
+  const auto back = SegDTConfig::from_json(c.to_json());
+  EXPECT_EQ(back.to_json(), c.to_json());
+  auto j = c.to_json();
+  j["model"]["heads"] = 3;
+  try {
+    SegDTConfig::from_json(j);
+    FAIL() << "d_model 32 with 3 heads was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model.d_model"), std::string::npos) << e.what();
+  }
+  j = c.to_json();
+  j["train"]["bogus"] = 1;
+  EXPECT_THROW(SegDTConfig::from_json(j), Error);
+}
+
+class SegDTTrainingTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::temp_directory_path() / ("segnav_segdt_test_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    RecordRequest r;
+    r.teacher = "spf";
+    r.scenes = "train:2";
+    r.episodes = 4;
+    r.width = r.height = kR;
+    r.envs = 2;
+    r.threads = 1;
+    one_thread_ = record_trajectories(r);
+    sim::dataset::write_trajectory_dataset(one_thread_, (root_ / "one").string(), "{}");
+    r.threads = 2;
+    sim::dataset::write_trajectory_dataset(record_trajectories(r), (root_ / "two").string(), "{}");
+    // A briefly trained tiny segmenter stands in for the shipped one, as the initialisation.
+    sim::dataset::SegDatasetRequest frames;
+    frames.scenes = "train:2";
+    frames.count = 96;
+    frames.width = frames.height = kR;
+    frames.threads = 1;
+    sim::dataset::write_segmentation_dataset(frames, (root_ / "frames").string());
+    seg::SegmenterTrainOptions s;
+    s.config.model = tiny_model().segmenter;
+    s.config.loss.points = 64;
+    s.config.train.dataset = (root_ / "frames").string();
+    s.config.train.batch = 8;
+    s.config.train.steps = 250;
+    s.config.train.lr = 3e-3f;
+    s.config.train.warmup_steps = 10;
+    s.config.train.checkpoint_every = 1000;
+    s.out_dir = (root_ / "segmenter").string();
+    segmenter_ = seg::train_segmenter(s).checkpoint;
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+  static fs::path root_;
+  static std::vector<sim::dataset::Trajectory> one_thread_;
+  static std::string segmenter_;
+};
+std::string SegDTTrainingTest::segmenter_;
+fs::path SegDTTrainingTest::root_;
+std::vector<sim::dataset::Trajectory> SegDTTrainingTest::one_thread_;
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST_F(SegDTTrainingTest, RecordedFollowerEpisodesAreCompleteAndThreadIndependent) {
+  ASSERT_EQ(one_thread_.size(), 4u);
+  for (const auto& t : one_thread_) {
+    EXPECT_GE(t.steps(), 1);
+    EXPECT_EQ(t.previous_action.front(), -1);
+    EXPECT_EQ(t.action.back(), 0) << "the follower's episodes end with stop";
+    EXPECT_TRUE(t.success);
+    for (int s = 0; s < t.steps(); ++s) {
+      EXPECT_EQ(t.step[static_cast<std::size_t>(s)], s);
+      EXPECT_EQ(t.probs[static_cast<std::size_t>(s * 4 + t.action[static_cast<std::size_t>(s)])], 1.f);
+    }
+    // The follower's value is the discounted return: v_T-1 = r_T-1, v_t = r_t + 0.99 v_t+1.
+    EXPECT_FLOAT_EQ(t.value.back(), t.reward.back());
+    if (t.steps() > 1) {
+      EXPECT_NEAR(t.value[0], t.reward[0] + 0.99f * t.value[1], 1e-5f);
+    }
+  }
+  for (const auto& entry : fs::directory_iterator(root_ / "one"))
+    EXPECT_EQ(read_bytes(entry.path()), read_bytes(root_ / "two" / entry.path().filename())) << entry.path();
+}
+
+TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
+  SegDTTrainOptions o;
+  o.config.model = tiny_model();
+  o.config.loss.seg_frames = 16;
+  o.config.loss.seg.points = 64;
+  auto& t = o.config.train;
+  t.dataset = (root_ / "one").string();
+  t.segmenter = segmenter_;
+  t.batch = 4;
+  t.steps = 400;
+  t.lr = 3e-3f;
+  t.warmup_steps = 5;
+  t.decoder_lr_scale = 1.f;
+  t.ground_truth_mask_fraction = 0.5f;
+  t.log_every = 30;
+  t.checkpoint_every = 1000;
+  o.out_dir = (root_ / "run").string();
+  std::vector<SegDTProgress> reports;
+  SegDTHooks hooks;
+  hooks.on_progress = [&](const SegDTProgress& p) { reports.push_back(p); };
+  const auto result = train_segdt_offline(o, hooks);
+  ASSERT_GE(reports.size(), 2u);
+  EXPECT_EQ(result.step, 400);
+  EXPECT_GT(reports.back().action_accuracy, reports.front().action_accuracy + 0.1)
+      << reports.front().action_accuracy << " -> " << reports.back().action_accuracy;
+  EXPECT_GT(reports.back().goal_iou, reports.front().goal_iou + 0.05)
+      << reports.front().goal_iou << " -> " << reports.back().goal_iou;
+  EXPECT_LT(reports.back().segmentation_loss, reports.front().segmentation_loss);
+  // The checkpoint resumes, and refuses a different model.
+  ASSERT_TRUE(fs::exists(result.checkpoint));
+  o.resume = result.checkpoint;
+  t.steps = 405;
+  EXPECT_EQ(train_segdt_offline(o).step, 405);
+  o.config.model.layers = 3;
+  EXPECT_THROW(train_segdt_offline(o), Error);
+}
+
+}  // namespace
+}  // namespace segnav::models::segdt

@@ -195,6 +195,8 @@ class JobView {
     for (const s of ['predicted_mask', 'baseline_mask']) $(`canvas[data-stream="${s}"]`).hidden = true;
     $('#masks-wait').hidden = false;
     $('#iou').textContent = 'IoU —';
+    this.iouTrace = null;
+    $('#iou-trace').hidden = true;
     for (const m of this.root.querySelectorAll('.tile-meta')) m.textContent = '';
     this.frameTimes = [];
     this.lastLatency = null;
@@ -617,7 +619,7 @@ class JobView {
         $('#masks-title').textContent = n === 2 ? 'Predicted · baseline' : header.stream === 'predicted_mask' ? 'Predicted mask' : 'Baseline mask';
         view.resize();
       }
-      if (header.iou != null) $('#iou').textContent = `IoU ${Number(header.iou).toFixed(2)}`;
+      if (header.iou != null) this.addIou(header);
     } else {
       box.classList.add('has-frame');
     }
@@ -626,6 +628,50 @@ class JobView {
     if (header.stream === 'rgb') {
       this.frameTimes.push(performance.now());
       if (typeof header.t === 'number') this.lastLatency = Date.now() / 1000 - header.t;
+    }
+  }
+
+  // --- goal-mask IoU over the episode ----------------------------------------------
+
+  /** One frame's IoU (predicted_mask or baseline_mask header): the trace restarts with each episode. */
+  addIou(header) {
+    const key = `${header.scene ?? ''}/${header.episode ?? ''}`;
+    if (!this.iouTrace || this.iouTrace.key !== key) this.iouTrace = { key, predicted_mask: [], baseline_mask: [] };
+    this.iouTrace[header.stream].push(Number(header.iou));
+    const latest = (s) => this.iouTrace[s].at(-1);
+    const mean = (s) => this.iouTrace[s].reduce((a, b) => a + b, 0) / this.iouTrace[s].length;
+    const both = this.iouTrace.predicted_mask.length && this.iouTrace.baseline_mask.length;
+    $('#iou').textContent = both
+      ? `IoU pred ${latest('predicted_mask').toFixed(2)} · base ${latest('baseline_mask').toFixed(2)}`
+      : `IoU ${Number(header.iou).toFixed(2)}`;
+    const parts = ['predicted_mask', 'baseline_mask'].filter((s) => this.iouTrace[s].length)
+      .map((s) => `${s === 'predicted_mask' ? 'SegDT' : 'single-frame'} ${mean(s).toFixed(2)}`);
+    $('#iou-mean').textContent = `episode mean IoU: ${parts.join(' · ')}`;
+    $('#iou-trace').hidden = false;
+    this.drawIou();
+  }
+
+  drawIou() {
+    const canvas = $('#iou-chart');
+    const ctx = canvas.getContext('2d');
+    const w = canvas.width, h = canvas.height;
+    ctx.clearRect(0, 0, w, h);
+    ctx.strokeStyle = 'rgba(128,128,128,0.35)';
+    ctx.beginPath();
+    ctx.moveTo(0, h / 2); ctx.lineTo(w, h / 2);
+    ctx.stroke();
+    const n = Math.max(2, this.iouTrace.predicted_mask.length, this.iouTrace.baseline_mask.length);
+    for (const [stream, colour] of [['baseline_mask', '#c800c8'], ['predicted_mask', '#ffaa00']]) {
+      const ys = this.iouTrace[stream];
+      if (!ys.length) continue;
+      ctx.strokeStyle = colour;
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ys.forEach((y, i) => {
+        const px = (i / (n - 1)) * (w - 2) + 1, py = h - 1 - y * (h - 2);
+        if (i === 0) ctx.moveTo(px, py); else ctx.lineTo(px, py);
+      });
+      ctx.stroke();
     }
   }
 

@@ -1,10 +1,13 @@
-// The "eval" job kind: an agent (shortest-path follower, random, or a GoalReacher checkpoint on
-// ground-truth or predicted goal masks) on an episode set, streaming one environment live and
-// reporting every episode's metrics. With a segmenter checkpoint the stream carries its goal mask
-// (baseline_mask) next to the ground truth, with the per-frame IoU.
+// The "eval" job kind: an agent (shortest-path follower, random, a GoalReacher checkpoint on
+// ground-truth or predicted goal masks, or a SegDT checkpoint that segments for itself) on an
+// episode set, streaming one environment live and reporting every episode's metrics. With a
+// segmenter checkpoint the single-frame segmenter labels every frame: its goal mask streams as
+// baseline_mask, SegDT's as predicted_mask, each with its IoU to the ground truth per frame and
+// per episode.
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "backend/jobs/builtin_kinds.h"
@@ -14,6 +17,7 @@
 #include "models/core/torch_runtime.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
+#include "models/segdt/segdt_agent.h"
 #include "sims/env/evaluation.h"
 
 namespace segnav::backend::jobs {
@@ -21,22 +25,50 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Pose every step and the throttled images of the first busy environment, on DDS.
-void publish_live(JobContext& job, sim::env::VectorEnv& envs) {
+// Runs the wrapped agent, then `after` with the observations it acted on: the environments still
+// show those frames, so anything streamed here pairs each frame with the predictions made on it.
+class AfterActAgent : public sim::env::Agent {
+ public:
+  using Hook = std::function<void(sim::env::VectorEnv&)>;
+  AfterActAgent(sim::env::Agent& inner, Hook after) : inner_(inner), after_(std::move(after)) {}
+  std::string name() const override { return inner_.name(); }
+  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
+    auto actions = inner_.act(envs, obs);
+    after_(envs);
+    return actions;
+  }
+
+ private:
+  sim::env::Agent& inner_;
+  Hook after_;
+};
+
+// The goal mask of environment `e` in a batch of category maps (empty: none).
+std::vector<std::uint8_t> goal_mask_of(const std::vector<std::uint8_t>& maps, int e, sim::env::Environment& env) {
+  const std::size_t px = env.goal_mask().size();
+  if (maps.size() < (static_cast<std::size_t>(e) + 1) * px) return {};
+  return models::seg::category_mask(maps.data() + static_cast<std::size_t>(e) * px, px, env.goal_category());
+}
+
+// Pose and the throttled images of one environment on DDS.
+void publish_live(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>& predicted) {
   auto* t = job.telemetry();
   if (!t) return;
-  for (int i = 0; i < envs.size(); ++i) {
-    auto& env = envs.env(i);
-    if (env.idle()) continue;
-    const auto& p = env.pose();
-    t->pose(p.position.x(), p.position.y(), p.position.z(), 0, std::sin(p.yaw / 2), 0, std::cos(p.yaw / 2));
-    const auto& f = env.frame();
-    // Both image streams run at the same throttled rate: build the mask only when RGB went out.
-    if (!f.rgb.empty() && !t->image("rgb", f.height, f.width, "rgb8", f.rgb.data(), f.rgb.size())) return;
-    std::vector<std::uint8_t> mask(env.goal_mask().size());
-    for (std::size_t k = 0; k < mask.size(); ++k) mask[k] = env.goal_mask()[k] ? 255 : 0;
-    t->image("goal_mask", f.height, f.width, "mono8", mask.data(), mask.size());
-    return;
+  const auto& p = env.pose();
+  t->pose(p.position.x(), p.position.y(), p.position.z(), 0, std::sin(p.yaw / 2), 0, std::cos(p.yaw / 2));
+  const auto& f = env.frame();
+  // The image streams run at one throttled rate: build the masks only when RGB went out.
+  if (!f.rgb.empty() && !t->image("rgb", f.height, f.width, "rgb8", f.rgb.data(), f.rgb.size())) return;
+  auto mono = [](const std::vector<std::uint8_t>& mask) {
+    std::vector<std::uint8_t> out(mask.size());
+    for (std::size_t k = 0; k < mask.size(); ++k) out[k] = mask[k] ? 255 : 0;
+    return out;
+  };
+  const auto truth = mono(env.goal_mask());
+  t->image("goal_mask", f.height, f.width, "mono8", truth.data(), truth.size());
+  if (!predicted.empty()) {
+    const auto mask = mono(predicted);
+    t->image("predicted_mask", f.height, f.width, "mono8", mask.data(), mask.size());
   }
 }
 
@@ -54,28 +86,40 @@ int run_eval(JobContext& job) {
   std::shared_ptr<models::seg::Segmenter> segmenter;
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
-  SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty(), "goal_masks 'predicted' needs a segmenter checkpoint");
-  if (agent_name == "goalreacher" || !segmenter_file.empty()) models::configure_torch(ec.threads);
+  const bool learned = agent_name == "goalreacher" || agent_name == "segdt";
+  SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty() || agent_name == "segdt",
+               "goal_masks 'predicted' needs a segmenter checkpoint (or agent segdt, which segments for itself)");
+  if (learned || !segmenter_file.empty()) models::configure_torch(ec.threads);
   if (!segmenter_file.empty()) {
     segmenter = models::seg::Segmenter::load(segmenter_file);
     job.log("segmenter " + segmenter_file + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
   }
   std::unique_ptr<sim::env::Agent> agent;
+  models::segdt::SegDTAgent* segdt = nullptr;
   if (agent_name == "goalreacher") {
     const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
     agent = models::rl::load_goalreacher_agent(checkpoint, "cpu");
     job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
+  } else if (agent_name == "segdt") {
+    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+    ec.task.rgb = true;
+    auto made = std::make_unique<models::segdt::SegDTAgent>(checkpoint, "cpu", predicted_masks ? "predicted" : "ground_truth");
+    segdt = made.get();
+    agent = std::move(made);
+    job.log("SegDT " + checkpoint + " on " + (predicted_masks ? "its own predicted" : "ground-truth") + " goal masks");
   } else {
     agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
   }
-  models::seg::PredictedMaskAgent* predicted_agent = nullptr;
-  if (predicted_masks) {
-    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter);
-    predicted_agent = wrapped.get();
+  const bool segdt_predicts = segdt && predicted_masks;
+  // The single-frame segmenter labels every frame: the agent's input (GoalReacher on predicted
+  // masks) or the baseline beside it.
+  models::seg::PredictedMaskAgent* baseline = nullptr;
+  if (segmenter) {
+    ec.task.rgb = true;
+    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter, predicted_masks && !segdt);
+    baseline = wrapped.get();
     agent = std::move(wrapped);
   }
-  double streamed_iou = 0;
-  long long streamed_iou_frames = 0;
 
   const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
   FrameComposer composer;
@@ -84,55 +128,60 @@ int run_eval(JobContext& job) {
   long long vector_steps = 0, env_steps = 0;
   std::vector<sim::task::EpisodeOutcome> outcomes;
 
+  AfterActAgent streaming(*agent, [&](sim::env::VectorEnv& envs) {
+    int shown = -1;
+    for (int i = 0; i < envs.size() && shown < 0; ++i)
+      if (!envs.env(i).idle()) shown = i;
+    if (shown < 0) return;
+    auto& env = envs.env(shown);
+    const auto predicted = segdt_predicts ? goal_mask_of(segdt->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
+    publish_live(job, env, predicted);
+    const auto now = Clock::now();
+    if (stream_fps <= 0 || now < next_frame) return;
+    next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
+    nlohmann::json step = {{"env", shown}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
+    StreamedMask shown_predicted, shown_baseline;
+    if (segdt_predicts) {
+      shown_predicted = {&predicted, segdt->last_goal_iou()[static_cast<std::size_t>(shown)]};
+      if (shown_predicted.iou >= 0) step["predicted_iou"] = shown_predicted.iou;
+    }
+    const auto baseline_mask = baseline ? goal_mask_of(baseline->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
+    if (baseline && !baseline_mask.empty()) {
+      shown_baseline = {&baseline_mask, baseline->last_goal_iou()[static_cast<std::size_t>(shown)]};
+      if (shown_baseline.iou >= 0) step["goal_iou"] = shown_baseline.iou;
+    }
+    composer.stream(job, env, shown_predicted, shown_baseline);
+    job.metric("step", env_steps, step);
+  });
+
   sim::env::EvaluationHooks hooks;
   hooks.on_episode = [&](const sim::task::EpisodeOutcome& o) {
     outcomes.push_back(o);
     const auto m = sim::task::compute_metrics(o, task.success_distance);
-    job.metric("episode", env_steps, sim::task::to_json(o, m));
+    auto episode = sim::task::to_json(o, m);
+    const double predicted_iou = segdt_predicts ? segdt->episode_iou().mean(o.scene_id, o.episode_id) : -1;
+    const double baseline_iou = baseline ? baseline->episode_iou().mean(o.scene_id, o.episode_id) : -1;
+    if (predicted_iou >= 0) episode["predicted_iou"] = predicted_iou;
+    if (baseline_iou >= 0) episode["baseline_iou"] = baseline_iou;
+    job.metric("episode", env_steps, episode);
     const auto summary = sim::task::summarise(outcomes, task.success_distance);
     auto values = sim::task::to_json(summary)["overall"];
     values["steps_per_s"] = env_steps / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start).count());
     values["episodes_total"] = dataset.episodes.size();
-    if (predicted_agent) values["goal_mask_iou"] = predicted_agent->mean_goal_iou();
-    else if (streamed_iou_frames > 0) values["goal_mask_iou"] = streamed_iou / static_cast<double>(streamed_iou_frames);
+    if (baseline) values["goal_mask_iou"] = baseline->mean_goal_iou();
+    if (segdt_predicts) values["predicted_mask_iou"] = segdt->mean_goal_iou();
     job.metric("summary", env_steps, values);
     if (auto* t = job.telemetry())
       t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
-                  o.collisions});
+                  o.collisions, predicted_iou, baseline_iou});
   };
   hooks.on_step = [&](sim::env::VectorEnv& envs) {
     ++vector_steps;
     for (int i = 0; i < envs.size(); ++i) env_steps += !envs.env(i).idle();
-    publish_live(job, envs);
-    const auto now = Clock::now();
-    if (stream_fps > 0 && now >= next_frame) {
-      next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
-      for (int i = 0; i < envs.size(); ++i) {
-        auto& env = envs.env(i);
-        if (env.idle()) continue;
-        nlohmann::json step = {{"env", i}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
-        if (segmenter && !env.frame().rgb.empty()) {
-          const auto& f = env.frame();
-          const auto map = segmenter->predict(f.rgb.data(), 1, f.height, f.width);
-          const auto mask = models::seg::category_mask(map.data(), map.size(), env.goal_category());
-          const double iou = models::seg::mask_iou(mask.data(), env.goal_mask().data(), mask.size());
-          composer.stream(job, env, &mask, iou);
-          if (iou >= 0) {
-            step["goal_iou"] = iou;
-            streamed_iou += iou;
-            ++streamed_iou_frames;
-          }
-        } else {
-          composer.stream(job, env);
-        }
-        job.metric("step", env_steps, step);
-        break;
-      }
-    }
     if (steps_per_s > 0) std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<long long>(vector_steps * 1e6 / steps_per_s)));
     return !job.stop_requested();
   };
-  const auto result = sim::env::evaluate(ec, dataset.episodes, *agent, hooks);
+  const auto result = sim::env::evaluate(ec, dataset.episodes, streaming, hooks);
   auto final_summary = result.to_json(task.success_distance);
   final_summary.erase("episodes");
   job.log("evaluated " + std::to_string(result.outcomes.size()) + " episodes: " + final_summary["overall"].dump());
@@ -145,15 +194,18 @@ void register_eval_job(JobKindRegistry& registry) {
   JobKind kind;
   kind.name = "eval";
   kind.description =
-      "Evaluate an agent (follower, random, GoalReacher) on ObjectGoal / ObjectNav / PointGoal episodes, streaming one "
-      "environment live; with a segmenter, its goal mask and IoU stream next to the ground truth.";
+      "Evaluate an agent (follower, random, GoalReacher, SegDT) on ObjectGoal / ObjectNav / PointGoal episodes, streaming "
+      "one environment live; SegDT's predicted goal mask and, with a segmenter, the single-frame baseline's stream next to "
+      "the ground truth with their IoU.";
   kind.fields = {
-      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher checkpoint", {}, {},
-       {"spf", "random", "goalreacher"}},
-      {"checkpoint", "string", "models/checkpoints/goalreacher.pt", "GoalReacher checkpoint on the server (agent goalreacher)",
-       {}, {}, {}},
+      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher or SegDT checkpoint", {}, {},
+       {"spf", "random", "goalreacher", "segdt"}},
+      {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
+       "GoalReacher or SegDT checkpoint on the server (agents goalreacher, segdt; SegDT: models/checkpoints/segdt.pt)", {},
+       {}, {}},
       {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},
-      {"goal_masks", "enum", "ground_truth", "goal masks the agent sees: ground truth, or the segmenter's prediction", {}, {},
+      {"goal_masks", "enum", "ground_truth",
+       "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)", {}, {},
        {"ground_truth", "predicted"}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
       {"width", "integer", 128, "observation width, pixels", 16, 512, {}},

@@ -1,6 +1,8 @@
 #include "backend/jobs/frame_composer.h"
 
+#include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <tuple>
 #include <opencv2/imgproc.hpp>
 
 #include "backend/jobs/job_context.h"
@@ -61,20 +63,23 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   return out;
 }
 
-void FrameComposer::stream(JobContext& job, sim::env::Environment& env,
-                           const std::vector<std::uint8_t>* baseline_goal_mask, double iou) {
+void FrameComposer::stream(JobContext& job, sim::env::Environment& env, StreamedMask predicted, StreamedMask baseline) {
   const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
                                  {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
   auto frames = compose(env);
   const auto& frame = env.frame();
-  if (baseline_goal_mask && !frame.rgb.empty())
-    frames.push_back(encode("baseline_mask", mask_overlay(frame.rgb.data(), baseline_goal_mask->data(), frame.width,
-                                                          frame.height, kBaselineTint)));
+  std::map<std::string, double> ious;
+  for (const auto& [name, m, tint] : {std::tuple{"predicted_mask", predicted, kPredictedTint},
+                                      std::tuple{"baseline_mask", baseline, kBaselineTint}}) {
+    if (!m.mask || frame.rgb.empty()) continue;
+    frames.push_back(encode(name, mask_overlay(frame.rgb.data(), m.mask->data(), frame.width, frame.height, tint)));
+    ious[name] = m.iou;
+  }
   for (auto& f : frames) {
     auto h = header;
     h["width"] = f.width;
     h["height"] = f.height;
-    if (f.stream == "baseline_mask" && iou >= 0) h["iou"] = iou;
+    if (const auto it = ious.find(f.stream); it != ious.end() && it->second >= 0) h["iou"] = it->second;
     job.frame(f.stream, h, f.jpeg);
   }
 }

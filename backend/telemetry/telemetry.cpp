@@ -150,6 +150,8 @@ void Telemetry::episode(const EpisodeSample& s) {
     msg.success(s.success);
     msg.spl(s.spl);
     msg.soft_spl(s.soft_spl);
+    msg.predicted_iou(s.predicted_iou);
+    msg.baseline_iou(s.baseline_iou);
     msg.dts(s.dts);
     msg.steps(s.steps);
     msg.path_length(s.path_length);

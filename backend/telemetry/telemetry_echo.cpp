@@ -45,7 +45,8 @@ json to_json(const segnav_msgs::msg::dds_::Episode_& m) {
   return {{"header", to_json(m.header())}, {"episode_id", m.episode_id()}, {"scene", m.scene()},
           {"goal_category", m.goal_category()}, {"success", m.success()}, {"spl", m.spl()},
           {"soft_spl", m.soft_spl()}, {"dts", m.dts()}, {"steps", m.steps()},
-          {"path_length", m.path_length()}, {"collisions", m.collisions()}};
+          {"path_length", m.path_length()}, {"collisions", m.collisions()}, {"predicted_iou", m.predicted_iou()},
+          {"baseline_iou", m.baseline_iou()}};
 }
 json to_json(const segnav_msgs::msg::dds_::Train_& m) {
   return {{"header", to_json(m.header())}, {"step", m.step()}, {"policy_loss", m.policy_loss()},

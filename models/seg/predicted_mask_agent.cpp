@@ -19,8 +19,21 @@ double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
   return either == 0 ? -1.0 : static_cast<double>(both) / static_cast<double>(either);
 }
 
-PredictedMaskAgent::PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter)
-    : inner_(std::move(inner)), segmenter_(std::move(segmenter)) {}
+void EpisodeIou::add(const std::string& scene_id, const std::string& episode_id, double iou) {
+  if (iou < 0) return;
+  auto& [sum, count] = sums_[scene_id + "\n" + episode_id];
+  sum += iou;
+  ++count;
+}
+
+double EpisodeIou::mean(const std::string& scene_id, const std::string& episode_id) const {
+  const auto it = sums_.find(scene_id + "\n" + episode_id);
+  return it == sums_.end() || it->second.second == 0 ? -1.0 : it->second.first / static_cast<double>(it->second.second);
+}
+
+PredictedMaskAgent::PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter,
+                                       bool replace_masks)
+    : inner_(std::move(inner)), segmenter_(std::move(segmenter)), replace_masks_(replace_masks) {}
 
 std::vector<sim::nav::Action> PredictedMaskAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
   const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
@@ -36,12 +49,13 @@ std::vector<sim::nav::Action> PredictedMaskAgent::act(sim::env::VectorEnv& envs,
     if (envs.env(e).idle()) continue;
     const double iou = mask_iou(seen_.goal_mask.data() + offset, obs.goal_mask.data() + offset, pixels);
     last_iou_[static_cast<std::size_t>(e)] = iou;
+    episode_iou_.add(envs.env(e).episode().scene_id, envs.env(e).episode().episode_id, iou);
     if (iou >= 0) {
       iou_sum_ += iou;
       ++iou_frames_;
     }
   }
-  return inner_->act(envs, seen_);
+  return inner_->act(envs, replace_masks_ ? seen_ : obs);
 }
 
 }  // namespace segnav::models::seg

@@ -1,20 +1,38 @@
 // An agent that sees the segmenter's goal mask instead of the ground truth (SegDT Table 1, "RNN
 // with predicted segmentation"): each step the segmenter labels every environment's RGB frame and
 // the goal mask becomes its pixels of the goal category; the wrapped agent acts on that. The IoU
-// of each predicted goal mask with the ground truth is kept for reporting.
+// of each predicted goal mask with the ground truth is kept for reporting, per step and per
+// episode. With replace_masks false it only observes: the wrapped agent still sees the ground
+// truth (the baseline next to a SegDT agent that segments for itself).
 #pragma once
 
+#include <map>
 #include <memory>
+#include <string>
 
 #include "models/seg/segmenter_trainer.h"
 #include "sims/env/agents.h"
 
 namespace segnav::models::seg {
 
+// Mean goal-mask IoU per episode (scene id + episode id), over its frames with a non-empty
+// predicted or true mask.
+class EpisodeIou {
+ public:
+  void add(const std::string& scene_id, const std::string& episode_id, double iou);  // iou < 0 is skipped
+  // The episode's mean, or -1 when no frame counted.
+  double mean(const std::string& scene_id, const std::string& episode_id) const;
+
+ private:
+  std::map<std::string, std::pair<double, long long>> sums_;
+};
+
 class PredictedMaskAgent : public sim::env::Agent {
  public:
-  PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter);
-  std::string name() const override { return inner_->name() + "+predicted_masks"; }
+  PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter,
+                     bool replace_masks = true);
+  std::string name() const override { return inner_->name() + (replace_masks_ ? "+predicted_masks" : ""); }
+  sim::env::Agent& inner() { return *inner_; }
   // Throws segnav::Error when the observations carry no RGB (the task must render it).
   std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
 
@@ -24,10 +42,13 @@ class PredictedMaskAgent : public sim::env::Agent {
   // The last step's category maps (envs x H x W) and per-environment goal-mask IoU (-1: both empty).
   const std::vector<std::uint8_t>& last_prediction() const { return prediction_; }
   const std::vector<double>& last_goal_iou() const { return last_iou_; }
+  const EpisodeIou& episode_iou() const { return episode_iou_; }
 
  private:
   std::unique_ptr<sim::env::Agent> inner_;
   std::shared_ptr<Segmenter> segmenter_;
+  bool replace_masks_;
+  EpisodeIou episode_iou_;
   sim::env::ObservationBatch seen_;
   std::vector<std::uint8_t> prediction_;
   std::vector<double> last_iou_;

@@ -23,6 +23,7 @@ struct SegDTAgent::State {
   std::vector<double> last_iou;
   double iou_sum = 0;
   long long iou_frames = 0;
+  seg::EpisodeIou episodes;
 };
 
 SegDTAgent::SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
@@ -51,6 +52,7 @@ long long SegDTAgent::iou_frames() const { return state_->iou_frames; }
 const std::vector<std::uint8_t>& SegDTAgent::last_prediction() const { return state_->prediction; }
 const std::vector<double>& SegDTAgent::last_goal_iou() const { return state_->last_iou; }
 const nlohmann::json& SegDTAgent::training_metrics() const { return state_->metrics; }
+const seg::EpisodeIou& SegDTAgent::episode_iou() const { return state_->episodes; }
 
 std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
   torch::NoGradGuard no_grad;
@@ -58,14 +60,21 @@ std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const s
   const int N = obs.envs, H = obs.height, W = obs.width, R = s.net->config().segmenter.resolution;
   const std::size_t px = static_cast<std::size_t>(H) * W;
   SEGNAV_CHECK(obs.rgb.size() == px * 3 * static_cast<std::size_t>(N), "SegDT needs RGB observations: the task must render rgb");
-  SEGNAV_CHECK(H == R && W == R, "SegDT was trained at " + std::to_string(R) + "x" + std::to_string(R) +
-                                     " but the task renders " + std::to_string(W) + "x" + std::to_string(H) +
-                                     "; set the task camera to that size");
   const bool truth = s.goal_masks == "ground_truth";
   s.caches.resize(static_cast<std::size_t>(N));
   auto images = seg::normalise_rgb(torch::from_blob(const_cast<std::uint8_t*>(obs.rgb.data()), {N, H, W, 3}, torch::kUInt8).to(s.device));
   auto depth = torch::from_blob(const_cast<float*>(obs.depth.data()), {N, 1, H, W}, torch::kFloat).to(s.device);
-  auto gt = torch::from_blob(const_cast<std::uint8_t*>(obs.goal_mask.data()), {N, H, W}, torch::kUInt8).to(torch::kFloat).to(s.device);
+  auto gt = torch::from_blob(const_cast<std::uint8_t*>(obs.goal_mask.data()), {N, 1, H, W}, torch::kUInt8).to(torch::kFloat).to(s.device);
+  // Other camera sizes are resized to the model's (as the segmenter does) and the masks back.
+  namespace F = torch::nn::functional;
+  const bool resized = H != R || W != R;
+  if (resized) {
+    const std::vector<int64_t> size{R, R};
+    images = F::interpolate(images, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(false));
+    depth = F::interpolate(depth, F::InterpolateFuncOptions().size(size).mode(torch::kNearest));
+    gt = F::interpolate(gt, F::InterpolateFuncOptions().size(size).mode(torch::kNearest));
+  }
+  gt = gt.squeeze(1);
   const auto pixels = s.net->frame_features(images);
   s.prediction.assign(truth ? 0 : px * static_cast<std::size_t>(N), 0);
   s.last_iou.assign(static_cast<std::size_t>(N), -1.0);
@@ -85,11 +94,18 @@ std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const s
                    torch::full({1}, static_cast<int64_t>(env.steps()), opts)};
     const auto out = s.net->step(one, in, cache, truth ? gt.slice(0, e, e + 1) : torch::Tensor());
     if (!truth) {
-      auto map = out.semantic.to(torch::kCPU).contiguous();
+      auto map = out.semantic;
+      if (resized)
+        map = F::interpolate(map.view({1, 1, R, R}).to(torch::kFloat),
+                             F::InterpolateFuncOptions().size(std::vector<int64_t>{H, W}).mode(torch::kNearest))
+                  .to(torch::kUInt8)
+                  .view({H, W});
+      map = map.to(torch::kCPU).contiguous();
       std::copy(map.data_ptr<std::uint8_t>(), map.data_ptr<std::uint8_t>() + px, s.prediction.begin() + static_cast<std::ptrdiff_t>(k * px));
       const auto predicted_mask = seg::category_mask(s.prediction.data() + k * px, px, obs.goal_category[k]);
       const double iou = seg::mask_iou(predicted_mask.data(), obs.goal_mask.data() + k * px, px);
       s.last_iou[k] = iou;
+      s.episodes.add(env.episode().scene_id, env.episode().episode_id, iou);
       if (iou >= 0) {
         s.iou_sum += iou;
         ++s.iou_frames;

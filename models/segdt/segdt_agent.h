@@ -2,13 +2,14 @@
 // start), the frozen image features batched over the environments, then one incremental step per
 // environment. Goal masks are SegDT's own prediction (`predicted`) or the ground truth
 // (`ground_truth`, the "SegDT+GT" row). The IoU of each predicted goal mask with the ground truth
-// is kept for reporting and streaming. Torch-free interface.
+// is kept for reporting and streaming, per step and per episode. Torch-free interface.
 #pragma once
 
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/seg/predicted_mask_agent.h"
 #include "sims/env/agents.h"
 
 namespace segnav::models::segdt {
@@ -20,7 +21,8 @@ class SegDTAgent : public sim::env::Agent {
              bool sample = false, std::uint64_t seed = 1);
   ~SegDTAgent() override;
   std::string name() const override;
-  // Throws segnav::Error when the observations carry no RGB or are not the model's resolution.
+  // Throws segnav::Error when the observations carry no RGB. Frames of another size are resized
+  // to the model's resolution, and its predicted maps back to the frame size.
   std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
 
   const std::string& goal_masks() const;
@@ -32,6 +34,8 @@ class SegDTAgent : public sim::env::Agent {
   const std::vector<std::uint8_t>& last_prediction() const;
   const std::vector<double>& last_goal_iou() const;
   const nlohmann::json& training_metrics() const;
+  // Per-episode mean IoU of the predicted goal masks.
+  const seg::EpisodeIou& episode_iou() const;
 
  private:
   struct State;

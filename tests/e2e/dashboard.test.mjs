@@ -231,3 +231,46 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   await page.locator('#job-state', { hasText: /^succeeded$/ }).waitFor({ timeout: 120_000 });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+test('SegDT\'s predicted mask streams beside the single-frame baseline, each with its IoU over the episode', { timeout: 240_000 }, async () => {
+  // The shipped SegDT and segmenter checkpoints, SegDT acting on its own masks.
+  const job = await api('/api/jobs', { kind: 'eval', config: {
+    agent: 'segdt', checkpoint: 'models/checkpoints/segdt.pt', goal_masks: 'predicted',
+    segmenter: 'models/checkpoints/segmenter.pt', width: 64, height: 64, episodes: 6, envs: 1, threads: 1,
+    stream_fps: 15, steps_per_s: 10, dds: false } });
+  await page.evaluate((id) => { location.hash = `#/jobs/${id}`; }, job.id);
+  await page.locator('#job-title', { hasText: `#${job.id}` }).waitFor();
+
+  const drawn = async (stream) => {
+    const selector = `canvas[data-stream=${stream}]`;
+    const visible = await page.locator(selector).isVisible();
+    const s = visible ? await canvasStats(selector) : null;
+    return s && s.nonBlank > s.pixels * 0.1 ? s : null;
+  };
+  const predicted = await waitFor('a predicted-mask frame', () => drawn('predicted_mask'), FRAME_TIMEOUT);
+  const baseline = await waitFor('a baseline-mask frame', () => drawn('baseline_mask'), FRAME_TIMEOUT);
+  console.log(`predicted_mask: ${predicted.nonBlank}/${predicted.pixels}, baseline_mask: ${baseline.nonBlank}/${baseline.pixels}`);
+  // The two canvases show different tints (orange vs magenta), so their pixels differ.
+  await waitFor('predicted and baseline canvases that differ', async () => {
+    const [p, b] = [await canvasStats('canvas[data-stream=predicted_mask]'), await canvasStats('canvas[data-stream=baseline_mask]')];
+    return p && b && p.hash !== b.hash;
+  }, FRAME_TIMEOUT);
+  await waitFor('both IoUs in the header', async () =>
+    /^IoU pred \d\.\d\d · base \d\.\d\d$/.test(await page.locator('#iou').textContent()), FRAME_TIMEOUT);
+  await waitFor('the episode means of both IoUs', async () =>
+    /^episode mean IoU: SegDT \d\.\d\d · single-frame \d\.\d\d$/.test(await page.locator('#iou-mean').textContent()), FRAME_TIMEOUT);
+  assert.ok(await canvasStats('#iou-chart'), 'the IoU trace is drawn');
+  await page.screenshot({ path: path.join(OUT, 'dashboard-segdt-masks.png') });
+  await page.locator('#job-state', { hasText: /^succeeded$/ }).waitFor({ timeout: 180_000 });
+  // Every finished episode carries both per-episode IoUs.
+  const metrics = await api(`/api/jobs/${job.id}/metrics?kind=episode`);
+  const episodes = (metrics.metrics || metrics).filter((m) => m.kind === 'episode');
+  assert.ok(episodes.length >= 1, 'episodes were stored');
+  for (const e of episodes) {
+    const v = e.values || e;
+    assert.ok(v.baseline_iou == null || (v.baseline_iou >= 0 && v.baseline_iou <= 1), JSON.stringify(v));
+    assert.ok(v.predicted_iou == null || (v.predicted_iou >= 0 && v.predicted_iou <= 1), JSON.stringify(v));
+  }
+  assert.ok(episodes.some((e) => (e.values || e).predicted_iou != null), 'some episode has a SegDT IoU');
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

@@ -15,6 +15,7 @@ add_library(segnav_backend
   cli/train_commands.cpp
   cli/segmenter_commands.cpp
   cli/segdt_commands.cpp
+  cli/experiment_commands.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp

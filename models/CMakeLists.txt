@@ -19,6 +19,7 @@ add_library(segnav_models
   segdt/segdt_trainer.cpp
   segdt/segdt_agent.cpp
   segdt/trajectory_recorder.cpp
+  segdt/segdt_experiment.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -19,5 +19,6 @@ void add_segmenter_commands(CLI::App& app);  // train | eval | bench | export se
 void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_bench_commands)
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
+void add_experiment_commands(CLI::App& app);  // experiment segdt
 
 }  // namespace segnav::backend::cli

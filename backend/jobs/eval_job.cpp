@@ -159,8 +159,8 @@ int run_eval(JobContext& job) {
     outcomes.push_back(o);
     const auto m = sim::task::compute_metrics(o, task.success_distance);
     auto episode = sim::task::to_json(o, m);
-    const double predicted_iou = segdt_predicts ? segdt->episode_iou().mean(o.scene_id, o.episode_id) : -1;
-    const double baseline_iou = baseline ? baseline->episode_iou().mean(o.scene_id, o.episode_id) : -1;
+    const double predicted_iou = segdt_predicts ? segdt->episode_iou().iou(o.scene_id, o.episode_id) : -1;
+    const double baseline_iou = baseline ? baseline->episode_iou().iou(o.scene_id, o.episode_id) : -1;
     if (predicted_iou >= 0) episode["predicted_iou"] = predicted_iou;
     if (baseline_iou >= 0) episode["baseline_iou"] = baseline_iou;
     job.metric("episode", env_steps, episode);

@@ -35,7 +35,7 @@ struct EpisodeSample {
   int32_t steps = 0;
   double path_length = 0.0;  // metres
   int32_t collisions = 0;
-  double predicted_iou = -1.0;  // mean goal-mask IoU of the agent's own masks (SegDT); -1: none
+  double predicted_iou = -1.0;  // goal-mask IoU of the agent's own masks (SegDT), the episode's pixels pooled; -1: none
   double baseline_iou = -1.0;   // the same for the single-frame segmenter's; -1: none
 };
 

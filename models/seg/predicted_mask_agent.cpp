@@ -19,16 +19,20 @@ double mask_iou(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
   return either == 0 ? -1.0 : static_cast<double>(both) / static_cast<double>(either);
 }
 
-void EpisodeIou::add(const std::string& scene_id, const std::string& episode_id, double iou) {
-  if (iou < 0) return;
-  auto& [sum, count] = sums_[scene_id + "\n" + episode_id];
-  sum += iou;
-  ++count;
+void EpisodeIou::add(const std::string& scene_id, const std::string& episode_id, const std::uint8_t* predicted,
+                     const std::uint8_t* truth, std::size_t n) {
+  auto& [both, either] = counts_[scene_id + "\n" + episode_id];
+  for (std::size_t i = 0; i < n; ++i) {
+    both += predicted[i] && truth[i];
+    either += predicted[i] || truth[i];
+  }
 }
 
-double EpisodeIou::mean(const std::string& scene_id, const std::string& episode_id) const {
-  const auto it = sums_.find(scene_id + "\n" + episode_id);
-  return it == sums_.end() || it->second.second == 0 ? -1.0 : it->second.first / static_cast<double>(it->second.second);
+double EpisodeIou::iou(const std::string& scene_id, const std::string& episode_id) const {
+  const auto it = counts_.find(scene_id + "\n" + episode_id);
+  return it == counts_.end() || it->second.second == 0
+             ? -1.0
+             : static_cast<double>(it->second.first) / static_cast<double>(it->second.second);
 }
 
 PredictedMaskAgent::PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter,
@@ -49,7 +53,8 @@ std::vector<sim::nav::Action> PredictedMaskAgent::act(sim::env::VectorEnv& envs,
     if (envs.env(e).idle()) continue;
     const double iou = mask_iou(seen_.goal_mask.data() + offset, obs.goal_mask.data() + offset, pixels);
     last_iou_[static_cast<std::size_t>(e)] = iou;
-    episode_iou_.add(envs.env(e).episode().scene_id, envs.env(e).episode().episode_id, iou);
+    episode_iou_.add(envs.env(e).episode().scene_id, envs.env(e).episode().episode_id, seen_.goal_mask.data() + offset,
+                     obs.goal_mask.data() + offset, pixels);
     if (iou >= 0) {
       iou_sum_ += iou;
       ++iou_frames_;

@@ -15,16 +15,18 @@
 
 namespace segnav::models::seg {
 
-// Mean goal-mask IoU per episode (scene id + episode id), over its frames with a non-empty
-// predicted or true mask.
+// Goal-mask IoU per episode (scene id + episode id) with the pixels of all its frames pooled:
+// the per-episode IoU of the goal category that SegDT's Table 2 averages over episodes.
 class EpisodeIou {
  public:
-  void add(const std::string& scene_id, const std::string& episode_id, double iou);  // iou < 0 is skipped
-  // The episode's mean, or -1 when no frame counted.
-  double mean(const std::string& scene_id, const std::string& episode_id) const;
+  // Adds one frame's n-pixel predicted and true masks.
+  void add(const std::string& scene_id, const std::string& episode_id, const std::uint8_t* predicted,
+           const std::uint8_t* truth, std::size_t n);
+  // Intersection over union of the episode's frames, or -1 when both were empty throughout.
+  double iou(const std::string& scene_id, const std::string& episode_id) const;
 
  private:
-  std::map<std::string, std::pair<double, long long>> sums_;
+  std::map<std::string, std::pair<long long, long long>> counts_;  // intersection, union
 };
 
 class PredictedMaskAgent : public sim::env::Agent {

@@ -105,7 +105,7 @@ std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const s
       const auto predicted_mask = seg::category_mask(s.prediction.data() + k * px, px, obs.goal_category[k]);
       const double iou = seg::mask_iou(predicted_mask.data(), obs.goal_mask.data() + k * px, px);
       s.last_iou[k] = iou;
-      s.episodes.add(env.episode().scene_id, env.episode().episode_id, iou);
+      s.episodes.add(env.episode().scene_id, env.episode().episode_id, predicted_mask.data(), obs.goal_mask.data() + k * px, px);
       if (iou >= 0) {
         s.iou_sum += iou;
         ++s.iou_frames;

@@ -34,7 +34,7 @@ class SegDTAgent : public sim::env::Agent {
   const std::vector<std::uint8_t>& last_prediction() const;
   const std::vector<double>& last_goal_iou() const;
   const nlohmann::json& training_metrics() const;
-  // Per-episode mean IoU of the predicted goal masks.
+  // Per-episode IoU of the predicted goal masks (pixels of the episode's frames pooled).
   const seg::EpisodeIou& episode_iou() const;
 
  private:

@@ -13,10 +13,13 @@
 #include "models/seg/segmenter.h"
 #include "models/seg/segmenter_trainer.h"
 #include "models/segdt/segdt.h"
+#include "models/segdt/segdt_agent.h"
+#include "models/segdt/segdt_experiment.h"
 #include "models/segdt/segdt_trainer.h"
 #include "models/segdt/trajectory_recorder.h"
 #include "sims/core/check.h"
 #include "sims/dataset/trajectory_data.h"
+#include "sims/env/evaluation.h"
 
 namespace segnav::models::segdt {
 namespace {
@@ -303,6 +306,40 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   EXPECT_EQ(train_segdt_offline(o).step, 405);
   o.config.model.layers = 3;
   EXPECT_THROW(train_segdt_offline(o), Error);
+
+  // The trained checkpoint as an evaluator agent, on its own masks and on the ground truth, at the
+  // model's resolution and at twice it (frames resized in, maps resized out).
+  sim::env::EvaluationConfig ec;
+  ec.task = sim::task::TaskConfig::objectgoal();
+  ec.task.rgb = true;
+  ec.envs = 2;
+  ec.threads = 1;
+  for (const int side : {kR, 2 * kR}) {
+    ec.task.camera.width = ec.task.camera.height = side;
+    const auto episodes = sim::env::generate_dataset(ec.task, {"train:2", 4, 0, 1}).episodes;
+    SegDTAgent predicted(result.checkpoint, "cpu", "predicted");
+    const auto run = sim::env::evaluate(ec, episodes, predicted);
+    EXPECT_EQ(run.outcomes.size(), episodes.size());
+    EXPECT_GT(predicted.iou_frames(), 0);
+    EXPECT_EQ(predicted.last_prediction().size(), static_cast<std::size_t>(2 * side * side));
+    EXPECT_GE(predicted.episode_iou().iou(run.outcomes[0].scene_id, run.outcomes[0].episode_id), -1.0);
+    SegDTAgent truth(result.checkpoint, "cpu", "ground_truth");
+    EXPECT_EQ(sim::env::evaluate(ec, episodes, truth).outcomes.size(), episodes.size());
+    EXPECT_EQ(truth.iou_frames(), 0) << "no prediction is made on ground-truth masks";
+  }
+  EXPECT_THROW(SegDTAgent(result.checkpoint, "cpu", "sometimes"), Error);
+  EXPECT_THROW(SegDTAgent(segmenter_, "cpu", "predicted"), Error) << "a segmenter checkpoint is not SegDT's";
+}
+
+TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {
+  const auto path = fs::temp_directory_path() / ("segnav_readme_" + std::to_string(::getpid()) + ".md");
+  std::ofstream(path) << "# x\n<!-- segnav experiment segdt: begin -->\nold\n<!-- segnav experiment segdt: end -->\ntail\n";
+  write_into_readme(path.string(), "new table\n");
+  EXPECT_EQ(read_bytes(path), "# x\n<!-- segnav experiment segdt: begin -->\nnew table\n<!-- segnav experiment segdt: end -->\ntail\n");
+  std::ofstream(path) << "# no markers\n";
+  EXPECT_THROW(write_into_readme(path.string(), "t"), Error);
+  EXPECT_EQ(read_bytes(path), "# no markers\n") << "a README without markers is left as it was";
+  fs::remove(path);
 }
 
 }  // namespace

@@ -1,0 +1,294 @@
+#include "models/segdt/segdt_experiment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "models/rl/trainer.h"
+#include "models/seg/predicted_mask_agent.h"
+#include "models/segdt/segdt_agent.h"
+#include "sims/core/check.h"
+#include "sims/env/evaluation.h"
+#include "sims/task/metrics.h"
+
+namespace segnav::models::segdt {
+namespace {
+
+using sim::task::EpisodeOutcome;
+
+constexpr const char* kBegin = "<!-- segnav experiment segdt: begin -->";
+constexpr const char* kEnd = "<!-- segnav experiment segdt: end -->";
+constexpr int kBootstrapSamples = 2000;
+
+// Acts with `actor` while the observers see the same observations and act too (their actions are
+// dropped): SegDT segmenting along the follower's trajectories.
+class RideAlongAgent : public sim::env::Agent {
+ public:
+  RideAlongAgent(std::unique_ptr<sim::env::Agent> actor, std::unique_ptr<sim::env::Agent> observer)
+      : actor_(std::move(actor)), observer_(std::move(observer)) {}
+  std::string name() const override { return actor_->name(); }
+  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
+    observer_->act(envs, obs);
+    return actor_->act(envs, obs);
+  }
+
+ private:
+  std::unique_ptr<sim::env::Agent> actor_, observer_;
+};
+
+// Mean of per-episode values and its 95 % interval from resampling scenes with replacement (the
+// episodes of a scene are not independent). Values < 0 (no measurement) are left out.
+nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes) {
+  std::map<std::string, std::pair<double, int>> by_scene;
+  double sum = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (values[i] < 0) continue;
+    auto& [s, c] = by_scene[scenes[i]];
+    s += values[i];
+    ++c;
+    sum += values[i];
+    ++n;
+  }
+  if (n == 0) return {{"mean", nullptr}, {"low", nullptr}, {"high", nullptr}, {"episodes", 0}};
+  std::vector<std::pair<double, int>> clusters;
+  for (const auto& [scene, sc] : by_scene) clusters.push_back(sc);
+  std::mt19937_64 rng(12345);
+  std::uniform_int_distribution<std::size_t> pick(0, clusters.size() - 1);
+  std::vector<double> means;
+  for (int b = 0; b < kBootstrapSamples; ++b) {
+    double s = 0;
+    int c = 0;
+    for (std::size_t k = 0; k < clusters.size(); ++k) {
+      const auto& cl = clusters[pick(rng)];
+      s += cl.first;
+      c += cl.second;
+    }
+    means.push_back(c > 0 ? s / c : 0);
+  }
+  std::sort(means.begin(), means.end());
+  return {{"mean", sum / n},
+          {"low", means[static_cast<std::size_t>(0.025 * (kBootstrapSamples - 1))]},
+          {"high", means[static_cast<std::size_t>(0.975 * (kBootstrapSamples - 1))]},
+          {"episodes", n}};
+}
+
+struct Run {
+  std::string name;
+  nlohmann::json metrics;         // sr, spl, soft_spl with intervals
+  std::vector<EpisodeOutcome> outcomes;
+  std::vector<double> success;
+  std::vector<std::string> scenes;
+  std::map<std::string, std::vector<double>> ious;  // per predictor: per-episode IoU (-1: none)
+};
+
+Run evaluate_run(const std::string& name, sim::env::Agent& agent, const sim::env::EvaluationConfig& config,
+                 const std::vector<sim::task::Episode>& episodes,
+                 const std::map<std::string, const seg::EpisodeIou*>& predictors) {
+  Run run;
+  run.name = name;
+  const auto result = sim::env::evaluate(config, episodes, agent);
+  std::vector<double> spl, soft;
+  for (const auto& o : result.outcomes) {
+    const auto m = sim::task::compute_metrics(o, config.task.success_distance);
+    run.outcomes.push_back(o);
+    run.success.push_back(m.success);
+    spl.push_back(m.spl);
+    soft.push_back(m.soft_spl);
+    run.scenes.push_back(o.scene_id);
+    for (const auto& [predictor, ious] : predictors) run.ious[predictor].push_back(ious->iou(o.scene_id, o.episode_id));
+  }
+  run.metrics = {{"sr", mean_with_interval(run.success, run.scenes)},
+                 {"spl", mean_with_interval(spl, run.scenes)},
+                 {"soft_spl", mean_with_interval(soft, run.scenes)},
+                 {"episodes", result.outcomes.size()},
+                 {"seconds", result.seconds}};
+  return run;
+}
+
+// Per-episode IoU of `predictor` over all episodes, or over the successful ones.
+nlohmann::json miou(const Run& run, const std::string& predictor, bool successful_only) {
+  const auto it = run.ious.find(predictor);
+  if (it == run.ious.end()) return nullptr;
+  std::vector<double> values = it->second;
+  if (successful_only)
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (run.success[i] < 0.5) values[i] = -1;
+  return mean_with_interval(values, run.scenes);
+}
+
+std::string cell(const nlohmann::json& m) {
+  if (!m.is_object() || !m["mean"].is_number()) return "—";
+  char s[64];
+  std::snprintf(s, sizeof s, "%.3f [%.3f, %.3f]", m["mean"].get<double>(), m["low"].get<double>(), m["high"].get<double>());
+  return s;
+}
+
+}  // namespace
+
+SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress) {
+  auto say = [&](const std::string& s) {
+    if (progress) progress(s);
+  };
+  sim::env::EvaluationConfig config;
+  config.task = sim::task::TaskConfig::objectgoal();
+  config.task.rgb = true;
+  config.envs = r.envs;
+  config.threads = r.threads;
+  sim::task::EpisodeDataset dataset;
+  if (r.episodes_file.empty()) {
+    dataset = sim::env::generate_dataset(config.task, {"val", r.episodes, 0, r.threads});
+  } else {
+    dataset = sim::task::read_episodes(r.episodes_file);
+  }
+  const auto& episodes = dataset.episodes;
+  SEGNAV_CHECK(!episodes.empty(), "experiment segdt: no episodes");
+  const auto segmenter = seg::Segmenter::load(r.segmenter, r.device);
+  std::vector<Run> runs;
+
+  say("random");
+  {
+    auto agent = sim::env::make_baseline_agent("random", 1);
+    runs.push_back(evaluate_run("Random", *agent, config, episodes, {}));
+  }
+  say("shortest-path follower, with the single-frame segmenter and SegDT segmenting along");
+  {
+    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");
+    const auto* segdt_ious = &segdt->episode_iou();
+    seg::PredictedMaskAgent agent(std::make_unique<RideAlongAgent>(sim::env::make_baseline_agent("spf", 1), std::move(segdt)),
+                                  segmenter, false);
+    runs.push_back(evaluate_run("Shortest-path follower", agent, config, episodes,
+                                {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
+  }
+  say("RNN (GoalReacher) on ground-truth masks");
+  {
+    auto agent = rl::load_goalreacher_agent(r.goalreacher, r.device);
+    runs.push_back(evaluate_run("RNN with GT segmentation", *agent, config, episodes, {}));
+  }
+  say("SegDT on ground-truth masks");
+  {
+    SegDTAgent agent(r.segdt, r.device, "ground_truth");
+    runs.push_back(evaluate_run("SegDT with GT segmentation", agent, config, episodes, {}));
+  }
+  say("RNN on the single-frame segmenter's masks");
+  {
+    seg::PredictedMaskAgent agent(rl::load_goalreacher_agent(r.goalreacher, r.device), segmenter, true);
+    runs.push_back(evaluate_run("RNN with predicted segmentation", agent, config, episodes,
+                                {{"single_frame", &agent.episode_iou()}}));
+  }
+  say("SegDT on its own masks, the single-frame segmenter alongside");
+  {
+    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");
+    const auto* segdt_ious = &segdt->episode_iou();
+    seg::PredictedMaskAgent agent(std::move(segdt), segmenter, false);
+    runs.push_back(evaluate_run("SegDT with predicted segmentation", agent, config, episodes,
+                                {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
+  }
+  say("SegDT on the single-frame segmenter's masks");
+  {
+    seg::PredictedMaskAgent agent(std::make_unique<SegDTAgent>(r.segdt, r.device, "ground_truth"), segmenter, true);
+    runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
+                                {{"single_frame", &agent.episode_iou()}}));
+  }
+  const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
+  if (have_spf_clone) {
+    say("SegDT cloned from the follower, on its own masks");
+    SegDTAgent agent(r.segdt_spf, r.device, "predicted");
+    runs.push_back(evaluate_run("SegDT cloned from the follower", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+  }
+  auto find = [&](const std::string& name) -> const Run& {
+    for (const auto& run : runs)
+      if (run.name == name) return run;
+    throw Error("experiment segdt: no run named " + name);
+  };
+
+  // Paper values (SegDT, Tables 1-3), in percent as printed there.
+  const std::map<std::string, std::string> paper1 = {
+      {"RNN with GT segmentation", "49.1 / 36.4 / 58.5"},  {"SegDT with GT segmentation", "47.3 / 44.7 / 56.3"},
+      {"RNN with predicted segmentation", "31.2 / 28.2 / 46.2"}, {"SegDT with predicted segmentation", "40.2 / 38.3 / 51.5"}};
+  std::ostringstream md;
+  md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
+     << (r.episodes_file.empty() ? " generated on the val scenes (seed 0)" : " from " + r.episodes_file)
+     << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
+     << (have_spf_clone ? ", `" + r.segdt_spf + "`" : "") << ". Brackets: 95 % intervals (bootstrap over scenes). "
+     << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
+  md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
+  for (const auto* name : {"Random", "Shortest-path follower", "RNN with GT segmentation", "SegDT with GT segmentation",
+                           "RNN with predicted segmentation", "SegDT with predicted segmentation"}) {
+    const auto& m = find(name).metrics;
+    const auto p = paper1.find(name);
+    md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
+       << (p == paper1.end() ? "—" : p->second) << " |\n";
+  }
+  const auto& spf = find("Shortest-path follower");
+  md << "\n**Table 2.** Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT "
+        "policy on each kind of mask.\n\n"
+        "| SegDT policy's masks | segmentation | mIoU, follower trajectories | mIoU, successful trajectories | SR | SPL | "
+        "SoftSPL | paper mIoU SPF / success, SR / SPL / SoftSPL |\n|---|---|---|---|---|---|---|---|\n";
+  const auto& gt = find("SegDT with GT segmentation").metrics;
+  md << "| ground truth | — | — | — | " << cell(gt["sr"]) << " | " << cell(gt["spl"]) << " | " << cell(gt["soft_spl"])
+     << " | — / —, 47.3 / 44.7 / 56.3 |\n";
+  const auto& single = find("SegDT policy on single-frame masks");
+  md << "| single-frame segmenter | single frame | " << cell(miou(spf, "single_frame", false)) << " | "
+     << cell(miou(single, "single_frame", true)) << " | " << cell(single.metrics["sr"]) << " | "
+     << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | 51.8 / 59.2, 38.0 / 36.2 / 49.9 |\n";
+  const auto& own = find("SegDT with predicted segmentation");
+  md << "| SegDT's own | navigation history | " << cell(miou(spf, "segdt", false)) << " | " << cell(miou(own, "segdt", true))
+     << " | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | " << cell(own.metrics["soft_spl"])
+     << " | 53.7 / 70.4, 40.2 / 38.3 / 51.5 |\n";
+  md << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
+     << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
+     << cell(miou(find("RNN with predicted segmentation"), "single_frame", true)) << ".\n";
+  md << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks).\n\n"
+        "| trajectories cloned | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
+  if (have_spf_clone) {
+    const auto& m = find("SegDT cloned from the follower").metrics;
+    md << "| shortest-path follower | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"])
+       << " | 8.0 / 6.7 / 27.3 |\n";
+  } else {
+    md << "| shortest-path follower | not run: " << r.segdt_spf << " is missing | | | 8.0 / 6.7 / 27.3 |\n";
+  }
+  md << "| RNN (GoalReacher) | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | "
+     << cell(own.metrics["soft_spl"]) << " | 18.0 / 16.3 / 33.9 |\n";
+
+  SegDTExperimentResult out;
+  out.markdown = md.str();
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& run : runs) {
+    nlohmann::json row = {{"name", run.name}, {"metrics", run.metrics}};
+    for (const auto& [predictor, values] : run.ious)
+      row["miou"][predictor] = {{"all", miou(run, predictor, false)}, {"successful", miou(run, predictor, true)}};
+    rows.push_back(row);
+  }
+  out.json = {{"experiment", "segdt"},
+              {"episodes", episodes.size()},
+              {"episodes_file", r.episodes_file},
+              {"checkpoints", {{"segdt", r.segdt}, {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
+                               {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},
+              {"runs", rows}};
+  return out;
+}
+
+void write_into_readme(const std::string& path, const std::string& markdown) {
+  std::ifstream in(path);
+  SEGNAV_CHECK(in.good(), path + ": cannot read");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto begin = text.find(kBegin), end = text.find(kEnd);
+  SEGNAV_CHECK(begin != std::string::npos && end != std::string::npos && begin < end,
+               path + ": needs the lines '" + std::string(kBegin) + "' and '" + kEnd + "' around the tables");
+  text = text.substr(0, begin + std::string(kBegin).size()) + "\n" + markdown + text.substr(end);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << text;
+    SEGNAV_CHECK(out.good(), tmp + ": write failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace segnav::models::segdt

@@ -1,0 +1,41 @@
+// `segnav experiment segdt`: SegDT's Tables 1-3 re-run in this world from shipped checkpoints on
+// one ObjectGoal episode set (200 val episodes by default). Table 1: random, the follower, the RNN
+// (GoalReacher) and SegDT on ground-truth and on predicted goal masks. Table 2: goal mIoU of the
+// single-frame segmenter and of SegDT along the follower's trajectories and along each run's
+// successful ones (per-episode IoU, averaged over episodes, as the paper), with the SegDT policy
+// on ground-truth, single-frame and its own masks. Table 3: offline-only SegDT cloned from the
+// follower vs from the RNN. Every rate carries a 95 % interval (bootstrap over scenes).
+// Torch-free interface.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace segnav::models::segdt {
+
+struct SegDTExperimentRequest {
+  std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
+  int episodes = 200;
+  std::string segdt = "models/checkpoints/segdt.pt";          // cloned from the RNN
+  std::string segdt_spf = "models/checkpoints/segdt_spf.pt";  // cloned from the follower (Table 3); may be absent
+  std::string goalreacher = "models/checkpoints/goalreacher.pt";
+  std::string segmenter = "models/checkpoints/segmenter.pt";
+  int envs = 8;
+  int threads = 2;
+  std::string device = "cpu";
+};
+
+struct SegDTExperimentResult {
+  nlohmann::json json;   // every row with its numbers, intervals and the inputs
+  std::string markdown;  // the three tables
+};
+
+SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& request,
+                                           const std::function<void(const std::string&)>& progress = {});
+
+// Replaces the text between "<!-- segnav experiment segdt: begin -->" and its "end" marker in the
+// file at `path` with `markdown`; throws segnav::Error naming the file when a marker is missing.
+void write_into_readme(const std::string& path, const std::string& markdown);
+
+}  // namespace segnav::models::segdt

@@ -26,6 +26,7 @@ add_library(segnav_backend
   jobs/job_episodes.cpp
   jobs/eval_job.cpp
   jobs/segmenter_jobs.cpp
+  jobs/segdt_jobs.cpp
   jobs/train_job.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp

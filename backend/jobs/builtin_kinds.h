@@ -8,5 +8,6 @@ namespace segnav::backend::jobs {
 void register_eval_job(JobKindRegistry& registry);
 void register_train_goalreacher_job(JobKindRegistry& registry);
 void register_segmenter_jobs(JobKindRegistry& registry);  // train-segmenter, eval-segmenter
+void register_segdt_jobs(JobKindRegistry& registry);      // train-segdt
 
 }  // namespace segnav::backend::jobs

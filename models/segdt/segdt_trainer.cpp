@@ -16,6 +16,7 @@
 #include "models/segdt/segdt.h"
 #include "sims/core/check.h"
 #include "sims/dataset/trajectory_data.h"
+#include "sims/scene/categories.h"
 
 namespace segnav::models::segdt {
 namespace {
@@ -107,6 +108,7 @@ double mean_of_valid(const torch::Tensor& iou) {
 struct LossTerms {
   torch::Tensor total;
   double action = 0, value = 0, segmentation = 0, accuracy = 0, goal_iou = 0;
+  torch::Tensor goal_masks;  // [N, R, R] the masks the mask tokens read
 };
 
 LossTerms offline_loss(SegDTNetImpl& net, const Batch& b, const SegDTLossConfig& config, std::mt19937_64& rng,
@@ -135,6 +137,7 @@ LossTerms offline_loss(SegDTNetImpl& net, const Batch& b, const SegDTLossConfig&
     terms.total = terms.total + config.segmentation_weight * seg_terms.total;
     terms.segmentation = seg_terms.total.item<double>();
   }
+  terms.goal_masks = out.goal_masks.detach();
   terms.action = action.item<double>();
   terms.value = value.item<double>();
   auto agree = out.logits.argmax(-1).eq(b.probs.argmax(-1)).to(torch::kFloat);
@@ -146,6 +149,32 @@ LossTerms offline_loss(SegDTNetImpl& net, const Batch& b, const SegDTLossConfig&
     terms.goal_iou = mean_of_valid(mask_ious(out.goal_masks.index_select(0, rows), b.ground_truth_masks.index_select(0, rows)));
   }
   return terms;
+}
+
+// The batch's first frame: its RGB, true goal mask and the mask the model read (predicted unless
+// the first sequence read the ground truth).
+SegDTPreview preview_of(const Batch& b, const LossTerms& terms, const Window& window, long long step) {
+  const auto& t = *window.trajectory;
+  SegDTPreview p;
+  p.step = step;
+  p.width = t.width;
+  p.height = t.height;
+  p.goal = std::string(sim::category_info(static_cast<sim::CategoryId>(t.goal_category)).name);
+  const std::size_t px = t.pixels(), s = static_cast<std::size_t>(window.start);
+  p.rgb.assign(t.rgb.begin() + static_cast<std::ptrdiff_t>(s * px * 3), t.rgb.begin() + static_cast<std::ptrdiff_t>((s + 1) * px * 3));
+  auto bytes = [&](const torch::Tensor& mask) {
+    auto m = mask.gt(0.5).to(torch::kUInt8).cpu().contiguous();
+    return std::vector<std::uint8_t>(m.data_ptr<std::uint8_t>(), m.data_ptr<std::uint8_t>() + m.numel());
+  };
+  p.truth = bytes(b.ground_truth_masks[0]);
+  p.predicted = bytes(terms.goal_masks[0]);
+  std::size_t both = 0, either = 0;
+  for (std::size_t i = 0; i < px; ++i) {
+    both += p.truth[i] && p.predicted[i];
+    either += p.truth[i] || p.predicted[i];
+  }
+  p.iou = either ? static_cast<double>(both) / static_cast<double>(either) : -1;
+  return p;
 }
 
 bool exempt_from_decay(const std::string& name, const torch::Tensor& p) {
@@ -343,6 +372,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
       sum = {};
       reported = 0;
       if (hooks.on_progress) hooks.on_progress(progress);
+      if (hooks.on_preview) hooks.on_preview(preview_of(batch, terms, windows.front(), step));
     }
     if (step % t.checkpoint_every == 0) save();
   }

@@ -8,7 +8,9 @@
 
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "models/segdt/segdt_config.h"
 
@@ -35,8 +37,19 @@ struct SegDTProgress {
   nlohmann::json to_json() const;
 };
 
+// One training frame as the model saw it, for a live view: the first valid frame of the batch.
+struct SegDTPreview {
+  long long step = 0;
+  int width = 0, height = 0;
+  std::string goal;                       // mpcat40 name
+  std::vector<std::uint8_t> rgb;          // H x W x 3
+  std::vector<std::uint8_t> truth, predicted;  // H x W goal masks (1 = goal)
+  double iou = -1;                        // predicted vs truth (-1: both empty)
+};
+
 struct SegDTHooks {
   std::function<void(const SegDTProgress&)> on_progress;  // every log_every steps
+  std::function<void(const SegDTPreview&)> on_preview;    // every log_every steps
   std::function<bool()> should_stop;                      // checked every step
   std::function<void(const std::string& path, const SegDTProgress&)> on_checkpoint;
 };

@@ -377,7 +377,6 @@ class WsClient {
   websocket::response_type response_;
   beast::flat_buffer buffer_;
 };
-
 // --- helpers ------------------------------------------------------------------------------
 
 // Small, quiet eval configs: 64x64, no DDS, light on the CPUs.
@@ -1286,6 +1285,88 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   EXPECT_EQ(del(port, "/api/jobs/1").status, 204);
   EXPECT_FALSE(fs::exists(latest));
   EXPECT_TRUE(job_checkpoints(port, 1).empty());
+}
+
+// --- 9. SegDT: offline training as a job, then SegDT evaluated live beside the baseline --------
+
+TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaseline) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const int domain = 100 + static_cast<int>(std::random_device{}() % 100);
+  const fs::path echo_file = dir_.path / "segdt_train.jsonl";
+  const std::string echo = segnav_binary() + " telemetry echo --domain " + std::to_string(domain) +
+                           " --job 1 --topic train --count 1 --timeout 180 > " + echo_file.string();
+  FILE* subscriber = popen(echo.c_str(), "r");
+  ASSERT_NE(subscriber, nullptr);
+  std::this_thread::sleep_for(1500ms);  // discovery
+
+  // A real, tiny run: 4 follower episodes recorded on two training scenes, 4 steps of 2 windows,
+  // from the shipped segmenter.
+  const auto segmenter = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "segmenter.pt";
+  const auto config = fs::path(SEGNAV_SOURCE_DIR) / "models" / "configs" / "segdt.json";
+  const auto id = id_of(create_kind(port, "train-segdt",
+                                    {{"config_file", config.string()}, {"dataset", "trajectories/tiny"},
+                                     {"dataset_teacher", "spf"}, {"dataset_episodes", 4}, {"dataset_scenes", "train:2"},
+                                     {"segmenter", segmenter.string()}, {"steps", 4}, {"batch", 2}, {"threads", 1},
+                                     {"dds", true}, {"dds_domain", domain}}));
+  ASSERT_EQ(id, 1);
+  const auto [headers, final_job] = watch(port, id);
+  ASSERT_TRUE(final_job.is_object()) << "no final state";
+  ASSERT_EQ(final_job["state"], "succeeded") << final_job.dump() << get(port, "/api/jobs/1/log").body;
+  EXPECT_TRUE(fs::exists(data_ / "trajectories" / "tiny" / "index.json"));
+  const auto curves = metrics(port, id, "?kind=train");
+  ASSERT_FALSE(curves.empty());
+  EXPECT_EQ(curves.back()["values"]["step"], 4);
+  for (const char* k : {"action_loss", "value_loss", "segmentation_loss", "action_accuracy", "goal_iou", "learning_rate"})
+    EXPECT_TRUE(curves.back()["values"].contains(k)) << k;
+  int predicted = 0, truth = 0;
+  for (const auto& h : headers) {
+    predicted += h["stream"] == "predicted_mask";
+    truth += h["stream"] == "goal_mask";
+  }
+  EXPECT_GT(predicted, 0) << "training frames stream with the predicted goal mask";
+  EXPECT_EQ(predicted, truth);
+  const auto registry = job_checkpoints(port, id);
+  ASSERT_EQ(registry.size(), 1u) << registry.dump();
+  EXPECT_EQ(registry[0]["kind"], "segdt");
+  EXPECT_EQ(registry[0]["step"], 4);
+  EXPECT_EQ(pclose(subscriber), 0);
+  std::ifstream in(echo_file);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << "no train sample on DDS";
+  EXPECT_EQ(json::parse(line)["topic"], "rt/segnav/1/train");
+
+  // The trained checkpoint evaluated on its own masks, the shipped segmenter alongside: both
+  // masks stream with their IoU, and every episode reports both.
+  const auto eval_id = id_of(create_job(
+      port, eval_config({{"agent", "segdt"}, {"checkpoint", registry[0]["path"]}, {"goal_masks", "predicted"},
+                         {"segmenter", segmenter.string()}, {"stream_fps", 30}, {"steps_per_s", 40}, {"envs", 1}})));
+  const auto [eval_headers, eval_job] = watch(port, eval_id);
+  ASSERT_TRUE(eval_job.is_object());
+  ASSERT_EQ(eval_job["state"], "succeeded") << eval_job.dump();
+  int predicted_frames = 0, baseline_frames = 0, rgb_frames = 0;
+  for (const auto& h : eval_headers) {
+    predicted_frames += h["stream"] == "predicted_mask";
+    baseline_frames += h["stream"] == "baseline_mask";
+    rgb_frames += h["stream"] == "rgb";
+    if ((h["stream"] == "predicted_mask" || h["stream"] == "baseline_mask") && h.contains("iou")) {
+      EXPECT_GE(h["iou"].get<double>(), 0);
+      EXPECT_LE(h["iou"].get<double>(), 1);
+    }
+  }
+  EXPECT_GT(predicted_frames, 0);
+  EXPECT_EQ(predicted_frames, rgb_frames) << "every live frame carries SegDT's mask";
+  EXPECT_EQ(baseline_frames, rgb_frames) << "and the baseline's";
+  EXPECT_TRUE(eval_job["summary"].contains("predicted_mask_iou")) << eval_job.dump();
+  EXPECT_TRUE(eval_job["summary"].contains("goal_mask_iou")) << eval_job.dump();
+  EXPECT_EQ(metrics(port, eval_id, "?kind=episode").size(), 2u);
+
+  // A segmenter checkpoint given as SegDT's is a clear error of the job.
+  const auto bad = id_of(create_job(port, eval_config({{"agent", "segdt"}, {"checkpoint", segmenter.string()}})));
+  EXPECT_EQ(wait_for_state(port, bad, "failed", 60s)["state"], "failed");
+  const auto log = get(port, "/api/jobs/" + std::to_string(bad) + "/log");
+  EXPECT_NE(log.body.find("segdt"), std::string::npos) << log.body;
 }
 
 // --- 9. reference checkpoints: the shipped *.pt files are listed next to the jobs' ones ---------

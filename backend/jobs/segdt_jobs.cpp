@@ -1,0 +1,117 @@
+// The "train-segdt" job kind: SegDT's offline phase (behaviour cloning on teacher trajectories
+// under DATA, recorded first when the folder has none), reporting the action, value and
+// segmentation losses, action accuracy and goal IoU, streaming a training frame with its true and
+// predicted goal masks, publishing the train DDS topic; checkpoints go to the job's folder.
+#include <filesystem>
+
+#include "backend/jobs/builtin_kinds.h"
+#include "backend/jobs/frame_composer.h"
+#include "backend/jobs/job_context.h"
+#include "backend/jobs/job_episodes.h"
+#include "models/core/torch_runtime.h"
+#include "models/segdt/segdt_trainer.h"
+#include "models/segdt/trajectory_recorder.h"
+
+namespace segnav::backend::jobs {
+namespace {
+
+int run_train_segdt(JobContext& job) {
+  const auto& c = job.config();
+  SEGNAV_CHECK(c["phase"].get<std::string>() == "offline",
+               "phase '" + c["phase"].get<std::string>() + "': only the offline phase is built");
+  models::segdt::SegDTTrainOptions o;
+  const std::string file = server_path(c["config_file"], "config_file");
+  if (!file.empty()) o.config = models::segdt::SegDTConfig::load(file);
+  auto& t = o.config.train;
+  t.steps = c["steps"].get<long long>();
+  t.batch = c["batch"].get<int>();
+  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
+  t.dataset = (std::filesystem::path(job.data_dir()) / server_path(c["dataset"], "dataset")).string();
+  t.segmenter = server_path(c["segmenter"], "segmenter");
+  t.val_dataset.clear();
+  t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps)));
+  o.config.validate();
+  o.out_dir = job.job_dir();
+  o.resume = server_path(c["resume"], "resume");
+  const int threads = c["threads"].get<int>();
+  models::configure_torch(threads);
+
+  if (!std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
+    models::segdt::RecordRequest r;
+    r.teacher = c["dataset_teacher"].get<std::string>();
+    r.teacher_checkpoint = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
+    r.scenes = c["dataset_scenes"].get<std::string>();
+    r.episodes = c["dataset_episodes"].get<int>();
+    r.seed = t.seed;
+    r.threads = threads;
+    job.log("recording " + std::to_string(r.episodes) + " " + r.teacher + " episodes over " + r.scenes + " into " + t.dataset);
+    const auto trajectories = models::segdt::record_trajectories(r, [&](int done, int total) {
+      job.metric("dataset", done, {{"episodes", done}, {"total", total}});
+      if (job.stop_requested()) throw Error("stopped while recording the trajectories");
+    });
+    sim::dataset::write_trajectory_dataset(trajectories, t.dataset,
+                                           nlohmann::json{{"teacher", r.teacher}, {"scenes", r.scenes}}.dump());
+  }
+  job.log("training SegDT offline: " + std::to_string(t.steps) + " steps of " + std::to_string(t.batch) +
+          " trajectories from " + t.dataset + ", checkpoints in " + o.out_dir);
+  FrameComposer composer;
+  models::segdt::SegDTHooks hooks;
+  hooks.on_progress = [&](const models::segdt::SegDTProgress& p) {
+    auto values = p.to_json();
+    values.erase("validation");
+    job.metric("train", p.step, values);
+    if (auto* tel = job.telemetry())
+      tel->train({p.step, p.action_loss, p.value_loss, 0, p.loss, p.learning_rate, p.steps_per_s});
+  };
+  hooks.on_preview = [&](const models::segdt::SegDTPreview& p) {
+    nlohmann::json header = {{"step", p.step}, {"goal", p.goal}, {"width", p.width}, {"height", p.height}};
+    auto send = [&](const char* stream, const std::vector<std::uint8_t>* mask, const cv::Scalar& tint) {
+      job.frame(stream, header,
+                composer.encode(stream, FrameComposer::mask_overlay(p.rgb.data(), mask ? mask->data() : nullptr, p.width,
+                                                                    p.height, tint)).jpeg);
+    };
+    send("rgb", nullptr, {});
+    send("goal_mask", &p.truth, FrameComposer::kGroundTruthTint);
+    if (p.iou >= 0) header["iou"] = p.iou;
+    send("predicted_mask", &p.predicted, FrameComposer::kPredictedTint);
+  };
+  hooks.should_stop = [&] { return job.stop_requested(); };
+  hooks.on_checkpoint = [&](const std::string& path, const models::segdt::SegDTProgress& p) {
+    auto values = p.to_json();
+    if (values["validation"].is_null()) values.erase("validation");
+    job.checkpoint("segdt", path, p.step, values);
+  };
+  const auto result = models::segdt::train_segdt_offline(o, hooks);
+  job.log("trained " + std::to_string(result.step) + " steps in " + std::to_string(static_cast<int>(result.seconds)) +
+          " s; checkpoint " + result.checkpoint);
+  return 0;
+}
+
+}  // namespace
+
+void register_segdt_jobs(JobKindRegistry& registry) {
+  JobKind train;
+  train.name = "train-segdt";
+  train.description =
+      "Train SegDT offline: behaviour cloning on teacher trajectories (recorded when missing), from the segmenter's "
+      "frozen backbone.";
+  train.fields = {
+      {"phase", "enum", "offline", "training phase (online fine-tuning is not built yet)", {}, {}, {"offline"}},
+      {"config_file", "string", "models/configs/segdt.json", "SegDT config JSON on the server (empty: defaults)", {}, {}, {}},
+      {"dataset", "string", "trajectories/goalreacher", "trajectory folder under DATA (`segnav dataset trajectories`)", {}, {}, {}},
+      {"dataset_teacher", "enum", "goalreacher", "teacher recorded when the folder has none", {}, {}, {"goalreacher", "spf"}},
+      {"teacher_checkpoint", "string", "models/checkpoints/goalreacher.pt", "GoalReacher checkpoint of the teacher", {}, {}, {}},
+      {"dataset_episodes", "integer", 200, "episodes recorded when the folder has none", 1, 1000000, {}},
+      {"dataset_scenes", "string", "train", "scene set the recorded episodes come from", {}, {}, {}},
+      {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter the segmentation modules start from", {}, {}, {}},
+      {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
+      {"steps", "integer", 200, "optimiser steps", 1, 1e9, {}},
+      {"batch", "integer", 8, "trajectory windows per step", 1, 1024, {}},
+      {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
+      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
+  };
+  train.run = run_train_segdt;
+  registry.add(std::move(train));
+}
+
+}  // namespace segnav::backend::jobs

@@ -22,6 +22,9 @@ void add_segdt(CLI::App& experiment) {
   cmd->add_option("--count", r->episodes, "episodes to generate when no file is given")->capture_default_str();
   cmd->add_option("--segdt", r->segdt, "SegDT checkpoint cloned from the RNN")->capture_default_str();
   cmd->add_option("--segdt-spf", r->segdt_spf, "SegDT checkpoint cloned from the follower (Table 3)")->capture_default_str();
+  cmd->add_option("--segdt-rnn-table3", r->segdt_rnn_table3,
+                  "SegDT checkpoint cloned from the RNN with the follower clone's schedule (Table 3)")
+      ->capture_default_str();
   cmd->add_option("--goalreacher", r->goalreacher, "GoalReacher (RNN) checkpoint")->capture_default_str();
   cmd->add_option("--segmenter", r->segmenter, "single-frame segmenter checkpoint")->capture_default_str();
   cmd->add_option("--out", *out, "folder for segdt.md and segdt.json")->capture_default_str();

@@ -196,10 +196,20 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
                                 {{"single_frame", &agent.episode_iou()}}));
   }
   const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
+  const bool have_rnn_clone = std::filesystem::exists(r.segdt_rnn_table3);
+  auto clone_steps = [](const SegDTAgent& a) { return a.training_metrics().value("step", 0LL); };
+  long long spf_steps = 0, rnn_steps = 0;
   if (have_spf_clone) {
     say("SegDT cloned from the follower, on its own masks");
     SegDTAgent agent(r.segdt_spf, r.device, "predicted");
+    spf_steps = clone_steps(agent);
     runs.push_back(evaluate_run("SegDT cloned from the follower", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+  }
+  if (have_rnn_clone) {
+    say("SegDT cloned from the RNN for Table 3, on its own masks");
+    SegDTAgent agent(r.segdt_rnn_table3, r.device, "predicted");
+    rnn_steps = clone_steps(agent);
+    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
   }
   auto find = [&](const std::string& name) -> const Run& {
     for (const auto& run : runs)
@@ -215,7 +225,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
      << (r.episodes_file.empty() ? " generated on the val scenes (seed 0)" : " from " + r.episodes_file)
      << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
-     << (have_spf_clone ? ", `" + r.segdt_spf + "`" : "") << ". Brackets: 95 % intervals (bootstrap over scenes). "
+     << ". Brackets: 95 % intervals (bootstrap over scenes). "
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
   for (const auto* name : {"Random", "Shortest-path follower", "RNN with GT segmentation", "SegDT with GT segmentation",
@@ -244,17 +254,24 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   md << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
      << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
      << cell(miou(find("RNN with predicted segmentation"), "single_frame", true)) << ".\n";
-  md << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks).\n\n"
-        "| trajectories cloned | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
-  if (have_spf_clone) {
-    const auto& m = find("SegDT cloned from the follower").metrics;
-    md << "| shortest-path follower | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"])
-       << " | 8.0 / 6.7 / 27.3 |\n";
-  } else {
-    md << "| shortest-path follower | not run: " << r.segdt_spf << " is missing | | | 8.0 / 6.7 / 27.3 |\n";
-  }
-  md << "| RNN (GoalReacher) | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | "
-     << cell(own.metrics["soft_spl"]) << " | 18.0 / 16.3 / 33.9 |\n";
+  md << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; both "
+        "clones trained with one config for the same number of steps).\n\n"
+        "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
+        "|---|---|---|---|---|---|\n";
+  auto table3_row = [&](const char* label, bool present, const std::string& path, long long steps, const char* run,
+                        const char* paper) {
+    if (!present) {
+      md << "| " << label << " | not run: " << path << " is missing | | | | " << paper << " |\n";
+      return;
+    }
+    const auto& m = find(run).metrics;
+    md << "| " << label << " | `" << path << "` (" << steps << ") | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | "
+       << cell(m["soft_spl"]) << " | " << paper << " |\n";
+  };
+  table3_row("shortest-path follower", have_spf_clone, r.segdt_spf, spf_steps, "SegDT cloned from the follower",
+             "8.0 / 6.7 / 27.3");
+  table3_row("RNN (GoalReacher)", have_rnn_clone, r.segdt_rnn_table3, rnn_steps, "SegDT cloned from the RNN (Table 3)",
+             "18.0 / 16.3 / 33.9");
 
   SegDTExperimentResult out;
   out.markdown = md.str();
@@ -269,6 +286,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
               {"episodes", episodes.size()},
               {"episodes_file", r.episodes_file},
               {"checkpoints", {{"segdt", r.segdt}, {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
+                               {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},
                                {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},
               {"runs", rows}};
   return out;

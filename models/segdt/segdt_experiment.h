@@ -18,7 +18,10 @@ struct SegDTExperimentRequest {
   std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
   int episodes = 200;
   std::string segdt = "models/checkpoints/segdt.pt";          // cloned from the RNN
-  std::string segdt_spf = "models/checkpoints/segdt_spf.pt";  // cloned from the follower (Table 3); may be absent
+  // Table 3 compares two offline clones trained alike (same config, same number of steps): from
+  // the follower and from the RNN. Either may be absent (its row says so).
+  std::string segdt_spf = "models/checkpoints/segdt_spf.pt";
+  std::string segdt_rnn_table3 = "models/checkpoints/segdt_600.pt";
   std::string goalreacher = "models/checkpoints/goalreacher.pt";
   std::string segmenter = "models/checkpoints/segmenter.pt";
   int envs = 8;

@@ -34,7 +34,6 @@ class PredictedMaskAgent : public sim::env::Agent {
   PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter,
                      bool replace_masks = true);
   std::string name() const override { return inner_->name() + (replace_masks_ ? "+predicted_masks" : ""); }
-  sim::env::Agent& inner() { return *inner_; }
   // Throws segnav::Error when the observations carry no RGB (the task must render it).
   std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
 

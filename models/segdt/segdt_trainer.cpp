@@ -62,10 +62,16 @@ Batch make_batch(const std::vector<Window>& windows, float ground_truth_fraction
   b.valid = torch::zeros({b.B, b.T}, torch::kBool);
   b.use_ground_truth = torch::zeros({b.B}, torch::kBool);
   std::bernoulli_distribution truth(ground_truth_fraction);
+  auto probs = b.probs.accessor<float, 3>();
+  auto values = b.value.accessor<float, 2>();
+  auto valid = b.valid.accessor<bool, 2>();
+  auto use_truth = b.use_ground_truth.accessor<bool, 1>();
+  auto categories = category.accessor<int64_t, 1>(), previous_actions = previous.accessor<int64_t, 1>(),
+       timesteps = timestep.accessor<int64_t, 1>();
   for (int i = 0; i < b.B; ++i) {
     const auto& w = windows[static_cast<std::size_t>(i)];
     const auto& t = *w.trajectory;
-    b.use_ground_truth[i] = truth(rng);
+    use_truth[i] = truth(rng);
     for (int k = 0; k < b.T; ++k) {
       const int s = w.start + std::min(k, w.length - 1);
       const auto n = static_cast<int64_t>(i) * b.T + k;
@@ -73,13 +79,13 @@ Batch make_batch(const std::vector<Window>& windows, float ground_truth_fraction
       std::memcpy(rgb[n].data_ptr<std::uint8_t>(), t.rgb.data() + ss * px * 3, px * 3);
       std::memcpy(depth[n].data_ptr<float>(), t.depth.data() + ss * px, px * sizeof(float));
       std::memcpy(b.semantic[n].data_ptr<std::uint8_t>(), t.semantic.data() + ss * px, px);
-      category[n] = t.goal_category;
-      previous[n] = t.previous_action[ss] + 1;
-      timestep[n] = t.step[ss];
+      categories[n] = t.goal_category;
+      previous_actions[n] = t.previous_action[ss] + 1;
+      timesteps[n] = t.step[ss];
       if (k < w.length) {
-        b.valid[i][k] = true;
-        b.value[i][k] = t.value[ss];
-        for (int a = 0; a < A; ++a) b.probs[i][k][a] = t.probs[ss * static_cast<std::size_t>(A) + static_cast<std::size_t>(a)];
+        valid[i][k] = true;
+        values[i][k] = t.value[ss];
+        for (int a = 0; a < A; ++a) probs[i][k][a] = t.probs[ss * static_cast<std::size_t>(A) + static_cast<std::size_t>(a)];
       }
     }
   }
@@ -121,10 +127,8 @@ LossTerms offline_loss(SegDTNetImpl& net, const Batch& b, const SegDTLossConfig&
   LossTerms terms;
   terms.total = config.action_weight * action + config.value_weight * value;
   // The segmentation loss on a random subset of the valid frames bounds the decoder's cost.
-  std::vector<int64_t> frames;
-  auto flat_valid = b.valid.flatten().cpu();
-  for (int64_t n = 0; n < flat_valid.size(0); ++n)
-    if (flat_valid[n].item<bool>()) frames.push_back(n);
+  const auto valid_rows = b.valid.flatten().nonzero().squeeze(1).cpu().contiguous();
+  std::vector<int64_t> frames(valid_rows.data_ptr<int64_t>(), valid_rows.data_ptr<int64_t>() + valid_rows.numel());
   std::shuffle(frames.begin(), frames.end(), rng);
   frames.resize(std::min<std::size_t>(frames.size(), static_cast<std::size_t>(config.seg_frames)));
   if (config.segmentation_weight > 0 && !frames.empty()) {

@@ -28,7 +28,6 @@ namespace fs = std::filesystem;
 constexpr int kLabelCount = ConfusionMatrix::kClasses;  // semantic ids 0..40
 constexpr const char* kIndexFormat = "segnav-seg";
 constexpr int kIndexVersion = 1;
-constexpr const char* kIndexFile = "index.json";
 
 // Shard file: a fixed header, then one zlib stream holding, for all its frames in order,
 //   every frame's rgb | every frame's semantic | goal category + 1 per frame (0 = none) |
@@ -161,7 +160,7 @@ class ShardWriter {
                             {"height", height_},     {"count", count_},         {"scenes", scenes},
                             {"hfov_deg", hfov_deg},  {"shards", shards_},       {"category_pixels", pixels_}};
     write_file_replacing((fs::path(dir_) / kIndexFile).string(), index.dump(2) + "\n");
-    remove_stale_shards();
+    remove_shards_from(dir_, static_cast<int>(shards_.size()));
   }
 
  private:
@@ -175,13 +174,6 @@ class ShardWriter {
     pending_.clear();
   }
 
-  // Shards past the last one written are left from an earlier, larger dataset in this folder.
-  void remove_stale_shards() const {
-    for (int k = static_cast<int>(shards_.size());; ++k) {
-      std::error_code error;
-      if (!fs::remove(fs::path(dir_) / shard_file_name(k), error)) break;
-    }
-  }
 
   std::string dir_;
   int width_, height_, per_shard_;
@@ -204,32 +196,10 @@ struct Index {
   std::array<long long, kLabelCount> category_pixels{};
 };
 
-template <class T>
-T index_field(const nlohmann::json& j, const char* key, const std::string& path) {
-  SEGNAV_CHECK(j.is_object() && j.contains(key), path + ": missing field '" + key + "'");
-  try {
-    return j.at(key).get<T>();
-  } catch (const nlohmann::json::exception&) {
-    throw Error(path + ": field '" + key + "' has the wrong type (" + j.at(key).dump() + ")");
-  }
-}
-
 Index read_index(const std::string& dir) {
   const std::string path = (fs::path(dir) / kIndexFile).string();
-  SEGNAV_CHECK(fs::exists(path), path + ": no such file; write the dataset with `segnav dataset segmentation --out " +
-                                     dir + "`");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_whole_file(path, "the dataset index"));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(path + ": not valid JSON (" + e.what() + ")");
-  }
-  const auto format = index_field<std::string>(j, "format", path);
-  SEGNAV_CHECK(format == kIndexFormat, path + ": format '" + format + "' is not " + kIndexFormat);
-  const int version = index_field<int>(j, "version", path);
-  SEGNAV_CHECK(version == kIndexVersion, path + ": version " + std::to_string(version) +
-                                             " is not supported (this build reads version " +
-                                             std::to_string(kIndexVersion) + ")");
+  const auto j = read_dataset_index(dir, kIndexFormat, kIndexVersion,
+                                    "write the dataset with `segnav dataset segmentation --out " + dir + "`");
   Index index;
   index.width = index_field<int>(j, "width", path);
   index.height = index_field<int>(j, "height", path);

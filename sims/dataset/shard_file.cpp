@@ -62,6 +62,31 @@ std::string shard_file_name(int index) {
   return name;
 }
 
+void remove_shards_from(const std::string& dir, int first) {
+  for (int k = first;; ++k) {
+    std::error_code error;
+    if (!fs::remove(fs::path(dir) / shard_file_name(k), error)) break;
+  }
+}
+
+nlohmann::json read_dataset_index(const std::string& dir, const std::string& format, int version,
+                                  const std::string& how_to_make) {
+  const std::string path = (fs::path(dir) / kIndexFile).string();
+  SEGNAV_CHECK(fs::exists(path), path + ": no such file; " + how_to_make);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_whole_file(path, "the dataset index"));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path + ": not valid JSON (" + e.what() + ")");
+  }
+  const auto found = index_field<std::string>(j, "format", path);
+  SEGNAV_CHECK(found == format, path + ": format '" + found + "' is not " + format);
+  const int v = index_field<int>(j, "version", path);
+  SEGNAV_CHECK(v == version, path + ": version " + std::to_string(v) + " is not supported (this build reads version " +
+                                 std::to_string(version) + ")");
+  return j;
+}
+
 std::string encode_shard(const ShardFormat& format, const std::vector<std::uint32_t>& fields,
                          const std::string& payload, int level, const std::string& path) {
   SEGNAV_ASSERT(static_cast<int>(fields.size()) == format.fields && std::strlen(format.magic) == 8);

@@ -5,8 +5,11 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include "sims/core/check.h"
 
 namespace segnav::sim::dataset {
 
@@ -44,6 +47,30 @@ void write_file_replacing(const std::string& path, const std::string& data);
 
 // "shard_00012.bin"
 std::string shard_file_name(int index);
+
+// Removes shard_<first>.bin, shard_<first + 1>.bin, ... up to the first one missing: shards left
+// in the folder by an earlier, larger dataset.
+void remove_shards_from(const std::string& dir, int first);
+
+// Every dataset folder is described by index.json, written last (a folder without one is
+// incomplete).
+inline constexpr const char* kIndexFile = "index.json";
+
+// dir/index.json parsed, with its "format" and "version" checked; a missing index names
+// `how_to_make` (the command that writes one).
+nlohmann::json read_dataset_index(const std::string& dir, const std::string& format, int version,
+                                  const std::string& how_to_make);
+
+// A field of an index object; missing or of the wrong type is an error naming `path`.
+template <class T>
+T index_field(const nlohmann::json& j, const char* key, const std::string& path) {
+  SEGNAV_CHECK(j.is_object() && j.contains(key), path + ": missing field '" + key + "'");
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw Error(path + ": field '" + key + "' has the wrong type (" + j.at(key).dump() + ")");
+  }
+}
 
 // Little-endian appends and reads for payloads.
 void put_u32(std::string& out, std::uint32_t v);

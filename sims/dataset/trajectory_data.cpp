@@ -21,7 +21,6 @@ namespace fs = std::filesystem;
 constexpr ShardFormat kFormat{"SEGTRAJS", 1, 4, "segnav trajectory shard"};
 constexpr const char* kIndexFormat = "segnav-trajectories";
 constexpr int kIndexVersion = 1;
-constexpr const char* kIndexFile = "index.json";
 constexpr int kZlibLevel = 1;  // as the segmentation shards: fast, ~7x smaller than raw
 constexpr std::size_t kMaxIdBytes = 4096;
 constexpr int kMaxSteps = 32767;
@@ -136,16 +135,6 @@ Trajectory decode_episode(Cursor& c, int width, int height, int actions, const s
   return t;
 }
 
-template <class T>
-T field(const nlohmann::json& j, const char* key, const std::string& path) {
-  SEGNAV_CHECK(j.is_object() && j.contains(key), path + ": missing field '" + key + "'");
-  try {
-    return j.at(key).get<T>();
-  } catch (const nlohmann::json::exception&) {
-    throw Error(path + ": field '" + key + "' has the wrong type (" + j.at(key).dump() + ")");
-  }
-}
-
 }  // namespace
 
 void Trajectory::add_step(const std::uint8_t* rgb_hw3, const float* depth_hw, const std::uint8_t* semantic_hw,
@@ -212,39 +201,26 @@ void write_trajectory_dataset(const std::vector<Trajectory>& trajectories, const
                           {"height", first.height}, {"num_actions", first.num_actions},
                           {"episodes", trajectories.size()}, {"steps", steps}, {"shards", shards}, {"meta", meta}};
   write_file_replacing((fs::path(out_dir) / kIndexFile).string(), index.dump(2) + "\n");
-  for (int k = static_cast<int>(shards.size());; ++k)
-    if (!fs::remove(fs::path(out_dir) / shard_file_name(k), error)) break;
+  remove_shards_from(out_dir, static_cast<int>(shards.size()));
 }
 
 TrajectoryDataset TrajectoryDataset::open(const std::string& dir) {
   const std::string path = (fs::path(dir) / kIndexFile).string();
-  SEGNAV_CHECK(fs::exists(path), path + ": no such file; record the dataset with `segnav dataset trajectories --out " +
-                                     dir + "`");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_whole_file(path, "the dataset index"));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(path + ": not valid JSON (" + e.what() + ")");
-  }
-  const auto format = field<std::string>(j, "format", path);
-  SEGNAV_CHECK(format == kIndexFormat, path + ": format '" + format + "' is not " + kIndexFormat);
-  const int version = field<int>(j, "version", path);
-  SEGNAV_CHECK(version == kIndexVersion, path + ": version " + std::to_string(version) +
-                                             " is not supported (this build reads version " +
-                                             std::to_string(kIndexVersion) + ")");
+  const auto j = read_dataset_index(dir, kIndexFormat, kIndexVersion,
+                                    "record the dataset with `segnav dataset trajectories --out " + dir + "`");
   TrajectoryDataset data;
-  data.width = field<int>(j, "width", path);
-  data.height = field<int>(j, "height", path);
-  data.num_actions = field<int>(j, "num_actions", path);
+  data.width = index_field<int>(j, "width", path);
+  data.height = index_field<int>(j, "height", path);
+  data.num_actions = index_field<int>(j, "num_actions", path);
   SEGNAV_CHECK(data.width >= 1 && data.height >= 1 && data.width <= 4096 && data.height <= 4096 &&
                    data.num_actions >= 1 && data.num_actions <= 64,
                path + ": width, height (1..4096) or num_actions (1..64) out of range");
   data.meta_json = j.contains("meta") ? j["meta"].dump() : "{}";
-  const auto shards = field<nlohmann::json>(j, "shards", path);
+  const auto shards = index_field<nlohmann::json>(j, "shards", path);
   SEGNAV_CHECK(shards.is_array(), path + ": 'shards' must be an array");
   for (const auto& s : shards) {
-    const auto file = field<std::string>(s, "file", path);
-    const auto episodes = field<int>(s, "episodes", path);
+    const auto file = index_field<std::string>(s, "file", path);
+    const auto episodes = index_field<int>(s, "episodes", path);
     SEGNAV_CHECK(!file.empty() && file.find('/') == std::string::npos && episodes >= 1,
                  path + ": bad shard entry " + s.dump());
     const std::string shard = (fs::path(dir) / file).string();
@@ -266,7 +242,7 @@ TrajectoryDataset TrajectoryDataset::open(const std::string& dir) {
       data.trajectories.push_back(decode_episode(cursor, data.width, data.height, data.num_actions, shard));
     SEGNAV_CHECK(cursor.done(), shard + ": corrupt shard (bytes after the last episode)");
   }
-  SEGNAV_CHECK(static_cast<long long>(data.trajectories.size()) == field<long long>(j, "episodes", path),
+  SEGNAV_CHECK(static_cast<long long>(data.trajectories.size()) == index_field<long long>(j, "episodes", path),
                path + ": shards hold " + std::to_string(data.trajectories.size()) + " episodes but 'episodes' says " +
                    j["episodes"].dump());
   SEGNAV_CHECK(!data.trajectories.empty(), path + ": the dataset has no episodes");

@@ -322,7 +322,15 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
     EXPECT_EQ(run.outcomes.size(), episodes.size());
     EXPECT_GT(predicted.iou_frames(), 0);
     EXPECT_EQ(predicted.last_prediction().size(), static_cast<std::size_t>(2 * side * side));
-    EXPECT_GE(predicted.episode_iou().iou(run.outcomes[0].scene_id, run.outcomes[0].episode_id), -1.0);
+    int measured = 0;
+    for (const auto& o : run.outcomes) {
+      const double iou = predicted.episode_iou().iou(o.scene_id, o.episode_id);
+      EXPECT_LE(iou, 1.0);
+      EXPECT_TRUE(iou == -1.0 || iou >= 0.0) << iou;
+      measured += iou >= 0;
+    }
+    EXPECT_GT(measured, 0) << "some episode saw its goal, predicted or true";
+    EXPECT_EQ(predicted.episode_iou().iou("no such scene", "0"), -1.0);
     SegDTAgent truth(result.checkpoint, "cpu", "ground_truth");
     EXPECT_EQ(sim::env::evaluate(ec, episodes, truth).outcomes.size(), episodes.size());
     EXPECT_EQ(truth.iou_frames(), 0) << "no prediction is made on ground-truth masks";

@@ -23,5 +23,6 @@ add_library(segnav_models
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.
-target_link_libraries(segnav_models PUBLIC segnav_sim ${TORCH_LIBRARIES})
+find_package(OpenMP REQUIRED)  # torch_runtime sets a thread's own OpenMP team size
+target_link_libraries(segnav_models PUBLIC segnav_sim ${TORCH_LIBRARIES} PRIVATE OpenMP::OpenMP_CXX)
 target_compile_options(segnav_models PRIVATE -Wno-unused-parameter)

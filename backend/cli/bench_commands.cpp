@@ -13,6 +13,11 @@
 
 namespace segnav::backend::cli {
 
+void print_bench(nlohmann::json result, bool one_line) {
+  result["machine"] = sim::render::machine_info();
+  std::cout << (one_line ? result.dump() : result.dump(2)) << "\n";
+}
+
 void add_bench_commands(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "benchmarks (JSON out)");
   bench->require_subcommand(1);
@@ -32,7 +37,7 @@ void add_bench_commands(CLI::App& app) {
     const sim::Scene scene = source->load();
     auto result = sim::render::run_render_bench(scene, *config);
     result["scene"] = scene.name;
-    std::cout << (*json ? result.dump() : result.dump(2)) << "\n";
+    print_bench(result, *json);
   });
 
   add_bench_stream_command(*bench);
@@ -56,7 +61,7 @@ void add_bench_commands(CLI::App& app) {
     const nlohmann::json result = {{"task", sim::task::task_kind_name(config.kind)},
                                    {"runs", runs},
                                    {"geodesic_queries_per_s", sim::nav::bench_geodesic_queries(finder.grid())}};
-    std::cout << (*env_json ? result.dump() : result.dump(2)) << "\n";
+    print_bench(result, *env_json);
   });
 }
 

@@ -259,7 +259,7 @@ void add_bench_stream_command(CLI::App& bench) {
         {"resolution", "128x128"}, {"streams", "rgb, depth, goal_mask, map at 30 fps"}, {"runs", runs},
         {"steps_per_s_ratio_10_viewers", base > 0 ? runs[2]["job_steps_per_s"].get<double>() / base : 0.0},
         {"rest", run_rest(server.port(), 2, std::min(*seconds, 5.0))}};
-    std::cout << (*json ? result.dump() : result.dump(2)) << "\n";
+    print_bench(result, *json);
   });
 }
 

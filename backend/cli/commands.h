@@ -2,6 +2,8 @@
 // its CLI11 callback; user errors surface as segnav::Error and main() prints them.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 namespace CLI {
 class App;
 }
@@ -20,5 +22,9 @@ void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
 void add_experiment_commands(CLI::App& app);  // experiment segdt
+
+// Prints a benchmark's result with the machine it ran on ("machine": CPU, vector extensions,
+// Embree's packet path), on one line or indented.
+void print_bench(nlohmann::json result, bool one_line);
 
 }  // namespace segnav::backend::cli

@@ -153,7 +153,7 @@ void add_bench(CLI::App& bench) {
   cmd->callback([args] {
     const auto config = args->config.empty() ? models::segdt::SegDTConfig{} : models::segdt::SegDTConfig::load(args->config);
     const auto result = models::segdt::bench_segdt(config, args->threads, args->repeats, args->steps);
-    std::cout << (args->json ? result.dump() : result.dump(2)) << "\n";
+    print_bench(result, args->json);
   });
 }
 

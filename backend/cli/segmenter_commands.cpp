@@ -144,7 +144,7 @@ void add_bench(CLI::App& bench) {
   cmd->callback([args] {
     const auto config = args->config.empty() ? models::seg::SegmenterConfig{} : models::seg::SegmenterConfig::load(args->config);
     const auto result = models::seg::bench_segmenter(config, args->threads, args->frames, args->steps);
-    std::cout << (args->json ? result.dump() : result.dump(2)) << "\n";
+    print_bench(result, args->json);
   });
 }
 

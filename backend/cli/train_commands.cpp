@@ -83,8 +83,9 @@ void add_train_commands(CLI::App& app) {
   auto* bench = app.get_subcommand("bench");
   auto* b = bench->add_subcommand("train", "training loop env steps/s (collect + learn) for 1..N ranks, per phase");
   struct BenchArgs {
-    std::string config, algo = "ppo";
+    std::string config, algo = "ppo", init;
     std::vector<int> ranks{1, 2};
+    bool serial = false;
     int updates = 3, threads = 2, envs = 0, rollout = 0;
     bool json = false;
   };
@@ -97,15 +98,19 @@ void add_train_commands(CLI::App& app) {
   b->add_option("--threads", bargs->threads, "threads in all (split over the ranks)")->capture_default_str();
   b->add_option("--envs", bargs->envs, "environments per rank (default: the config's)");
   b->add_option("--rollout", bargs->rollout, "rollout steps T (default: the config's)");
+  b->add_option("--init", bargs->init,
+                "GoalReacher checkpoint to start from (default: a fresh network, whose episodes last a few steps)");
+  b->add_flag("--serial", bargs->serial, "collect, then learn, in turn (train.overlap false)");
   b->add_flag("--json", bargs->json, "print JSON on one line");
   b->callback([bargs] {
     auto config = bargs->config.empty() ? models::policy::GoalReacherConfig{}
                                         : models::policy::GoalReacherConfig::load(bargs->config);
     if (bargs->envs > 0) config.train.envs = bargs->envs;
     if (bargs->rollout > 0) config.train.rollout_steps = bargs->rollout;
+    if (bargs->serial) config.train.overlap = false;
     config.validate();
-    auto result = models::rl::bench_train(config, bargs->ranks, bargs->updates, bargs->threads, bargs->algo);
-    std::cout << (bargs->json ? result.dump() : result.dump(2)) << "\n";
+    auto result = models::rl::bench_train(config, bargs->ranks, bargs->updates, bargs->threads, bargs->algo, bargs->init);
+    print_bench(result, bargs->json);
   });
 }
 

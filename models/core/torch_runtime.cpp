@@ -2,6 +2,9 @@
 
 #include <torch/torch.h>
 
+#include <dlfcn.h>
+#include <omp.h>
+
 #include <thread>
 
 #include "sims/core/check.h"
@@ -12,6 +15,20 @@ TorchRuntimeInfo configure_torch(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(threads);
   return {at::get_num_threads(), torch::cuda::is_available(), TORCH_VERSION};
+}
+
+void set_calling_thread_torch_threads(int threads) { omp_set_num_threads(std::max(1, threads)); }
+
+int set_blas_threads(int threads) {
+  // Looked up at run time: segnav does not link OpenBLAS itself.
+  using Get = int (*)();
+  using Set = void (*)(int);
+  auto get = reinterpret_cast<Get>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  auto set = reinterpret_cast<Set>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (!get || !set) return 0;
+  const int before = get();
+  set(std::max(1, threads));
+  return before;
 }
 
 c10::Device parse_device(const std::string& name) {

@@ -46,6 +46,7 @@ void visit_train(TrainScheduleConfig& t, F&& f) {
   f("scene_rotation", t.scene_rotation);
   f("seed", t.seed);
   f("threads", t.threads);
+  f("overlap", t.overlap);
   f("dagger_steps", t.dagger_steps);
   f("dagger_beta_start", t.dagger_beta_start);
   f("dagger_beta_steps", t.dagger_beta_steps);

@@ -50,6 +50,11 @@ struct TrainScheduleConfig {
   int scene_rotation = 8;            // updates between swapping in the next scenes of the set
   std::uint64_t seed = 0;
   int threads = 2;                   // environment threads (torch threads come from --threads)
+  // Collect the next rollout on a thread of its own while the learner updates on the last one (the
+  // actor acts with the parameters one update old, as in BPS and VER; PPO's ratio is taken to the
+  // policy that acted). The actor's forward passes run on one torch thread: at 16 frames a batch
+  // they are faster so on this 2-core machine. false: collect, then learn, in turn.
+  bool overlap = true;
   // Phase 1: DAgger from the shortest-path follower (the learner acts with probability 1 - β,
   // the follower labels every step); β decays linearly to 0 over dagger_beta_steps.
   long long dagger_steps = 600000;

@@ -1,6 +1,9 @@
 #include "models/rl/trainer.h"
 
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
 #include <deque>
 #include <filesystem>
 #include <random>
@@ -27,14 +30,32 @@ struct EpisodeRecord {
   double episode_return, success, spl;
 };
 
+// One rollout with what the learner needs to know of how it was collected: the schedule at the
+// step it started (a function of the rollout's index, so overlapped and serial runs agree), the
+// learner-driven episodes it finished, and the actor's time.
+struct Collected {
+  Rollout rollout;
+  bool dagger = false;
+  double beta = 0, lr = 0;
+  std::vector<EpisodeRecord> episodes;
+  PhaseSeconds phases;
+  bool stop = false;  // on_step asked to stop
+};
+
 class Trainer {
  public:
   Trainer(const TrainOptions& options, const TrainHooks& hooks);
   TrainResult run();
 
  private:
-  void make_envs();
-  Rollout collect(bool dagger, double beta);
+  long long steps_per_update() const {
+    return static_cast<long long>(config_.train.rollout_steps) * config_.train.envs * world_;
+  }
+  long long updates_in_run() const;  // this run's updates, by the schedule and max_updates
+  void make_envs(long long update);
+  Collected collect(policy::GoalReacherNetImpl& net, long long update);
+  void run_actor(long long count);
+  void learn(Collected& c);
   void set_lr(double lr);
   void save(const std::string& name);
   TrainProgress progress(const std::string& phase, double beta, const UpdateStats& s, double lr) const;
@@ -47,8 +68,18 @@ class Trainer {
   std::unique_ptr<torch::optim::Adam> optimizer_;
   std::unique_ptr<DataParallel> dp_;
   int rank_ = 0, world_ = 1;
-  long long step_ = 0, updates_ = 0, start_step_ = 0;
-  torch::Generator generator_;
+  long long step_ = 0, updates_ = 0, start_step_ = 0, start_updates_ = 0;
+  torch::Generator learn_generator_;
+  std::deque<EpisodeRecord> window_;
+  PhaseSeconds phases_;
+  Clock::time_point start_;
+  double best_score_ = -1;
+  std::string last_checkpoint_;
+  TrainProgress last_;
+
+  // The actor's side: environments and the recurrent state that runs across rollouts, the
+  // sampling generators, and (overlap) its own copy of the network.
+  torch::Generator act_generator_;
   std::mt19937_64 rng_;
   std::vector<std::string> scenes_;
   std::set<std::string> unusable_;
@@ -57,13 +88,17 @@ class Trainer {
   torch::Tensor state_;
   std::vector<double> episode_return_;
   std::vector<char> teacher_acted_;
-  std::deque<EpisodeRecord> window_;
-  PhaseSeconds phases_;
-  Clock::time_point start_;
-  bool stop_ = false;
-  double best_score_ = -1;
-  std::string last_checkpoint_;
-  TrainProgress last_;
+  policy::GoalReacherNet actor_net_{nullptr};
+
+  // Overlap hand-over: one rollout slot, and the parameters after each update with their version
+  // (= updates done in this run).
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::optional<Collected> slot_;
+  std::vector<torch::Tensor> published_;
+  long long version_ = 0;
+  bool actor_done_ = false, learner_done_ = false;
+  std::exception_ptr actor_error_;
 };
 
 Trainer::Trainer(const TrainOptions& options, const TrainHooks& hooks)
@@ -80,7 +115,8 @@ Trainer::Trainer(const TrainOptions& options, const TrainHooks& hooks)
                  options.resume + ": its model config differs from the given config's; resume without --config "
                                   "or with the config it was trained with");
   }
-  generator_ = at::detail::createCPUGenerator(config_.train.seed * 7919 + static_cast<std::uint64_t>(rank_));
+  act_generator_ = at::detail::createCPUGenerator(config_.train.seed * 7919 + static_cast<std::uint64_t>(rank_));
+  learn_generator_ = at::detail::createCPUGenerator(config_.train.seed * 6007 + static_cast<std::uint64_t>(rank_));
   rng_.seed(config_.train.seed * 104729 + static_cast<std::uint64_t>(rank_));
   torch::manual_seed(config_.train.seed);
   net_ = policy::GoalReacherNet(config_.model);
@@ -96,16 +132,29 @@ Trainer::Trainer(const TrainOptions& options, const TrainHooks& hooks)
     dp_ = std::make_unique<DataParallel>(options.distributed);
     dp_->broadcast_parameters(net_->parameters());
   }
+  if (config_.train.overlap) {
+    actor_net_ = policy::GoalReacherNet(config_.model);
+    actor_net_->to(device_);
+    torch::NoGradGuard no_grad;
+    for (const auto& p : net_->parameters()) published_.push_back(p.detach().clone());
+  }
   scenes_ = sim::env::scene_ids(sim::env::scene_set(config_.train.scenes));
   start_step_ = step_;
+  start_updates_ = updates_;
 }
 
-void Trainer::make_envs() {
+long long Trainer::updates_in_run() const {
+  const long long left = std::max(0LL, config_.total_steps() - start_step_);
+  long long n = (left + steps_per_update() - 1) / steps_per_update();
+  if (options_.max_updates >= 0) n = std::min(n, options_.max_updates);
+  return n;
+}
+
+void Trainer::make_envs(long long update) {
   const auto& t = config_.train;
-  const long long rotation = t.scene_rotation > 0 ? updates_ / t.scene_rotation : 0;
+  const long long rotation = t.scene_rotation > 0 ? update / t.scene_rotation : 0;
   if (env_ && rotation == rotation_) return;
   rotation_ = rotation;
-  const auto begin = Clock::now();
   env_.reset();
   // A generated scene that cannot host the task (no goal reachable within the start distance)
   // is left out of the rotation, named in the error of the VectorEnv it broke.
@@ -120,7 +169,9 @@ void Trainer::make_envs() {
     const long long offset = ((rotation * world_ + rank_) * t.envs) % n;
     for (int i = 0; i < t.envs; ++i) vc.scene_ids.push_back(usable[static_cast<std::size_t>((offset + i) % n)]);
     vc.seed = t.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919 + rank_ * 101);
-    vc.threads = t.threads;
+    // Overlapped, the learner runs beside the actor: the environments get half of the threads
+    // (on 2 cores, one: 830 env steps/s, steady; with two, runs swung between 540 and 870).
+    vc.threads = t.overlap ? std::max(1, t.threads / 2) : t.threads;
     try {
       env_ = std::make_unique<sim::env::VectorEnv>(vc);
       break;
@@ -131,50 +182,63 @@ void Trainer::make_envs() {
       unusable_.insert(id);
     }
   }
-  phases_.env += since(begin);
   state_ = net_->initial_state(t.envs, device_);
   episode_return_.assign(static_cast<std::size_t>(t.envs), 0.0);
   teacher_acted_.assign(static_cast<std::size_t>(t.envs), 0);
 }
 
-Rollout Trainer::collect(bool dagger, double beta) {
-  const int T = config_.train.rollout_steps, N = env_->size();
+Collected Trainer::collect(policy::GoalReacherNetImpl& net, long long update) {
+  const auto& t = config_.train;
+  Collected c;
+  const long long at_step = start_step_ + (update - start_updates_) * steps_per_update();
+  c.dagger = at_step < t.dagger_steps;
+  c.beta = c.dagger ? std::max(0.0, t.dagger_beta_start * (1.0 - static_cast<double>(at_step) /
+                                                                    std::max(1LL, t.dagger_beta_steps)))
+                    : 0.0;
+  c.lr = c.dagger ? config_.bc_learning_rate(at_step) : t.ppo.lr;
+  auto begin = Clock::now();
+  make_envs(update);
+  c.phases.env += since(begin);
+
+  const int T = t.rollout_steps, N = env_->size();
   torch::NoGradGuard no_grad;
-  Rollout r;
+  Rollout& r = c.rollout;
   r.T = T;
   r.B = N;
   r.state0 = state_.clone();
   std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
   std::uniform_real_distribution<double> coin(0, 1);
   const auto long_cpu = torch::TensorOptions().dtype(torch::kLong);
-  for (int t = 0; t < T; ++t) {
-    auto begin = Clock::now();
+  for (int step = 0; step < T && !c.stop; ++step) {
+    begin = Clock::now();
     const auto& obs = env_->observations();
-    auto in = net_->make_input(obs, device_);
-    auto out = net_->act(in, state_);
+    auto in = net.make_input(obs, device_);
+    auto out = net.act(in, state_);
     state_ = out.state;
     auto log_probs_all = torch::log_softmax(out.logits, 1);
-    auto sampled = torch::multinomial(log_probs_all.exp().cpu(), 1, false, generator_).squeeze(1);
-    phases_.policy += since(begin);
+    auto sampled = torch::multinomial(log_probs_all.exp().cpu(), 1, false, act_generator_).squeeze(1);
+    c.phases.policy += since(begin);
 
     begin = Clock::now();
     std::vector<long> label(static_cast<std::size_t>(N));
     for (int i = 0; i < N; ++i) {
       auto a = static_cast<int>(env_->env(i).oracle_action());
-      label[static_cast<std::size_t>(i)] = a < net_->num_actions() ? a : 0;
+      label[static_cast<std::size_t>(i)] = a < net.num_actions() ? a : 0;
     }
-    phases_.teacher += since(begin);
+    c.phases.teacher += since(begin);
 
     std::vector<sim::nav::Action> act(static_cast<std::size_t>(N));
     auto taken = torch::empty({N}, long_cpu);
+    auto* taken_data = taken.data_ptr<long>();
+    const auto* sampled_data = sampled.data_ptr<long>();
     for (int i = 0; i < N; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      long a = sampled[i].item<long>();
-      if (dagger && coin(rng_) < beta) {
+      long a = sampled_data[i];
+      if (c.dagger && coin(rng_) < c.beta) {
         a = label[k];
         teacher_acted_[k] = 1;
       }
-      taken[i] = a;
+      taken_data[i] = a;
       act[k] = policy::to_action(static_cast<int>(a));
     }
     auto taken_dev = taken.to(device_);
@@ -190,7 +254,7 @@ Rollout Trainer::collect(bool dagger, double beta) {
 
     begin = Clock::now();
     const auto& next = env_->step(act);
-    phases_.env += since(begin);
+    c.phases.env += since(begin);
     rewards.push_back(torch::tensor(next.reward).to(device_));
     std::vector<float> done(next.done.begin(), next.done.end());
     dones.push_back(torch::tensor(done).to(device_));
@@ -200,20 +264,18 @@ Rollout Trainer::collect(bool dagger, double beta) {
       if (!next.done[k]) continue;
       if (next.outcome[k]) {
         const auto m = sim::task::compute_metrics(*next.outcome[k], config_.task.success_distance);
-        if (!teacher_acted_[k]) {
-          window_.push_back({episode_return_[k], m.success, m.spl});
-          while (static_cast<int>(window_.size()) > config_.train.metrics_window) window_.pop_front();
-        }
+        if (!teacher_acted_[k]) c.episodes.push_back({episode_return_[k], m.success, m.spl});
         if (rank_ == 0 && hooks_.on_episode) hooks_.on_episode(*next.outcome[k], episode_return_[k]);
       }
       episode_return_[k] = 0;
       teacher_acted_[k] = 0;
     }
-    if (rank_ == 0 && hooks_.on_step && !hooks_.on_step(*env_)) stop_ = true;
+    if (rank_ == 0 && hooks_.on_step && !hooks_.on_step(*env_)) c.stop = true;
   }
-  auto begin = Clock::now();
-  r.last_value = net_->act(net_->make_input(env_->observations(), device_), state_).value;
-  phases_.policy += since(begin);
+  if (c.stop) return c;  // an incomplete rollout is not learned from
+  begin = Clock::now();
+  r.last_value = net.act(net.make_input(env_->observations(), device_), state_).value;
+  c.phases.policy += since(begin);
   r.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts), torch::cat(features)};
   r.actions = torch::stack(actions);
   r.log_probs = torch::stack(log_probs);
@@ -221,7 +283,73 @@ Rollout Trainer::collect(bool dagger, double beta) {
   r.rewards = torch::stack(rewards);
   r.dones = torch::stack(dones);
   r.labels = torch::stack(labels);
-  return r;
+  return c;
+}
+
+// The actor thread (overlap): rollout k acts with the parameters after update k - 1 (k = 0 and 1
+// with the initial ones). It takes them just before handing rollout k - 1 over: the learner cannot
+// have gone further by then, so which parameters act is fixed by k alone, as in a serial run.
+void Trainer::run_actor(long long count) {
+  try {
+    set_calling_thread_torch_threads(1);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      torch::NoGradGuard no_grad;
+      auto params = actor_net_->parameters();
+      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(published_[i]);
+    }
+    for (long long k = 0; k < count; ++k) {
+      Collected c = collect(*actor_net_, start_updates_ + k);
+      const bool stop = c.stop;
+      const auto begin = Clock::now();
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return learner_done_ || (!slot_ && version_ >= k); });
+      if (learner_done_) break;
+      c.phases.wait_params += since(begin);
+      torch::NoGradGuard no_grad;
+      auto params = actor_net_->parameters();
+      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(published_[i]);
+      slot_ = std::move(c);
+      changed_.notify_all();
+      if (stop) break;
+    }
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    actor_error_ = std::current_exception();
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  actor_done_ = true;
+  changed_.notify_all();
+}
+
+void Trainer::learn(Collected& c) {
+  const auto& t = config_.train;
+  phases_ += c.phases;
+  for (const auto& e : c.episodes) {
+    window_.push_back(e);
+    while (static_cast<int>(window_.size()) > t.metrics_window) window_.pop_front();
+  }
+  set_lr(c.lr);
+  net_->train();
+  GradientAverager average;
+  if (dp_) average = [this](const std::vector<torch::Tensor>& p) { dp_->average_gradients(p); };
+  const auto begin = Clock::now();
+  const double reduce_before = dp_ ? dp_->seconds() : 0;
+  const auto stats = c.dagger ? bc_update(*net_, *optimizer_, c.rollout, t.bc_epochs, t.bc_minibatches,
+                                          t.bc_value_coef, t.ppo, learn_generator_, average)
+                              : ppo_update(*net_, *optimizer_, c.rollout, t.ppo, learn_generator_, average);
+  phases_.learn += since(begin) - ((dp_ ? dp_->seconds() : 0) - reduce_before);
+  step_ += steps_per_update();
+  ++updates_;
+  last_ = progress(c.dagger ? "dagger" : "ppo", c.beta, stats, c.lr);
+  // Best = highest SR + SPL over a full window of learner-only episodes.
+  const double score = last_.success + last_.spl;
+  if (last_.episodes >= t.metrics_window / 2 && c.beta == 0 && score > best_score_) {
+    best_score_ = score;
+    save("best.pt");
+  }
+  if (updates_ % t.checkpoint_every == 0) save("latest.pt");
+  if (rank_ == 0 && hooks_.on_update) hooks_.on_update(last_);
 }
 
 void Trainer::set_lr(double lr) {
@@ -278,40 +406,56 @@ void Trainer::save(const std::string& name) {
 
 TrainResult Trainer::run() {
   start_ = Clock::now();
-  const auto& t = config_.train;
-  const long long total = config_.total_steps();
-  long long run_updates = 0;
-  GradientAverager average;
-  if (dp_) average = [this](const std::vector<torch::Tensor>& p) { dp_->average_gradients(p); };
-  while (step_ < total && !stop_ && (options_.max_updates < 0 || run_updates < options_.max_updates)) {
-    make_envs();
-    const bool dagger = step_ < t.dagger_steps;
-    const double beta =
-        dagger ? std::max(0.0, t.dagger_beta_start * (1.0 - static_cast<double>(step_) /
-                                                                std::max(1LL, t.dagger_beta_steps)))
-               : 0.0;
-    const double lr = dagger ? config_.bc_learning_rate(step_) : t.ppo.lr;
-    set_lr(lr);
-    net_->train();
-    auto rollout = collect(dagger, beta);
-    const auto begin = Clock::now();
-    const double reduce_before = dp_ ? dp_->seconds() : 0;
-    const auto stats = dagger ? bc_update(*net_, *optimizer_, rollout, t.bc_epochs, t.bc_minibatches, t.bc_value_coef,
-                                          t.ppo, generator_, average)
-                              : ppo_update(*net_, *optimizer_, rollout, t.ppo, generator_, average);
-    phases_.learn += since(begin) - ((dp_ ? dp_->seconds() : 0) - reduce_before);
-    step_ += static_cast<long long>(rollout.T) * rollout.B * world_;
-    ++updates_;
-    ++run_updates;
-    last_ = progress(dagger ? "dagger" : "ppo", beta, stats, lr);
-    // Best = highest SR + SPL over a full window of learner-only episodes.
-    const double score = last_.success + last_.spl;
-    if (last_.episodes >= t.metrics_window / 2 && beta == 0 && score > best_score_) {
-      best_score_ = score;
-      save("best.pt");
+  const long long count = updates_in_run();
+  if (!config_.train.overlap) {
+    for (long long k = 0; k < count; ++k) {
+      Collected c = collect(*net_, start_updates_ + k);
+      if (c.stop) break;
+      learn(c);
     }
-    if (updates_ % t.checkpoint_every == 0) save("latest.pt");
-    if (rank_ == 0 && hooks_.on_update) hooks_.on_update(last_);
+  } else {
+    // Actor and learner both call BLAS; OpenBLAS's own threads, spinning between their calls,
+    // would take the cores from the environments (one BLAS thread: 870 env steps/s against 560).
+    struct BlasThreads {
+      int before = set_blas_threads(1);
+      ~BlasThreads() {
+        if (before > 0) set_blas_threads(before);
+      }
+    } blas;
+    std::thread actor([this, count] { run_actor(count); });
+    // The learner stops the actor on the way out, whether it finished, was stopped or failed.
+    struct Join {
+      Trainer& t;
+      std::thread& actor;
+      ~Join() {
+        {
+          std::lock_guard<std::mutex> lock(t.mutex_);
+          t.learner_done_ = true;
+        }
+        t.changed_.notify_all();
+        actor.join();
+      }
+    } join{*this, actor};
+    for (long long k = 0; k < count; ++k) {
+      const auto begin = Clock::now();
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return slot_.has_value() || actor_done_; });
+      phases_.wait_rollout += since(begin);
+      if (!slot_) break;
+      Collected c = std::move(*slot_);
+      slot_.reset();
+      lock.unlock();
+      if (c.stop) break;
+      learn(c);
+      lock.lock();
+      torch::NoGradGuard no_grad;
+      auto params = net_->parameters();
+      for (std::size_t i = 0; i < params.size(); ++i) published_[i].copy_(params[i]);
+      version_ = updates_ - start_updates_;
+      changed_.notify_all();
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (actor_error_) std::rethrow_exception(actor_error_);
   }
   save("latest.pt");
   TrainResult result;
@@ -325,8 +469,21 @@ TrainResult Trainer::run() {
 
 }  // namespace
 
+PhaseSeconds& PhaseSeconds::operator+=(const PhaseSeconds& o) {
+  env += o.env;
+  policy += o.policy;
+  teacher += o.teacher;
+  learn += o.learn;
+  allreduce += o.allreduce;
+  wait_rollout += o.wait_rollout;
+  wait_params += o.wait_params;
+  return *this;
+}
+
 nlohmann::json PhaseSeconds::to_json() const {
-  return {{"env", env}, {"policy", policy}, {"teacher", teacher}, {"learn", learn}, {"allreduce", allreduce}};
+  return {{"env", env},           {"policy", policy},           {"teacher", teacher},
+          {"learn", learn},       {"allreduce", allreduce},     {"wait_rollout", wait_rollout},
+          {"wait_params", wait_params}};
 }
 
 nlohmann::json TrainProgress::to_json() const {
@@ -357,7 +514,7 @@ TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hoo
 }
 
 nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vector<int>& world_sizes, int updates,
-                           int threads, const std::string& algo) {
+                           int threads, const std::string& algo, const std::string& init) {
   SEGNAV_CHECK(algo == "ppo" || algo == "dagger", "--algo: ppo or dagger");
   SEGNAV_CHECK(updates >= 1, "--updates must be at least 1");
   nlohmann::json runs = nlohmann::json::array();
@@ -377,7 +534,11 @@ nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vec
     const int port = free_loopback_port();
     std::vector<TrainResult> results(static_cast<std::size_t>(world));
     std::vector<std::string> errors(static_cast<std::size_t>(world));
-    TrainProgress warm;
+    // Rank 0's progress and one clock, read when its first (warm-up) and last updates end; the
+    // ranks are in step through the all-reduce of every update.
+    TrainProgress warm, last;
+    Clock::time_point warm_at, last_at;
+    long long episodes = 0, warm_episodes = 0;
     std::vector<std::thread> ranks;
     for (int r = 0; r < world; ++r)
       ranks.emplace_back([&, r] {
@@ -385,11 +546,21 @@ nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vec
           TrainOptions o;
           o.config = config;
           o.distributed = {world, r, "127.0.0.1", port, 60};
-          o.max_updates = updates + 1;
+          o.resume = init;
           TrainHooks hooks;
+          long long first_update = -1;
           hooks.on_update = [&](const TrainProgress& p) {
-            if (p.updates == 1) warm = p;
+            if (first_update < 0) {
+              first_update = p.updates;
+              warm = p;
+              warm_at = Clock::now();
+              warm_episodes = episodes;
+            }
+            last = p;
+            last_at = Clock::now();
           };
+          hooks.on_episode = [&](const sim::task::EpisodeOutcome&, double) { ++episodes; };
+          o.max_updates = updates + 1;
           results[static_cast<std::size_t>(r)] = train_goalreacher(o, hooks);
         } catch (const std::exception& e) {
           errors[static_cast<std::size_t>(r)] = e.what();
@@ -397,27 +568,36 @@ nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vec
       });
     for (auto& t : ranks) t.join();
     for (const auto& e : errors) SEGNAV_CHECK(e.empty(), "bench train: " + e);
-    const auto& last = results[0].last;
-    const double seconds = last.elapsed_s - warm.elapsed_s;
+    const double seconds = std::chrono::duration<double>(last_at - warm_at).count();
     const long long steps = last.step - warm.step;
     auto split = [&](double a, double b) { return (a - b) / std::max(1e-9, seconds); };
+    const auto& lp = last.phases;
+    const auto& wp = warm.phases;
+    const long long rank0_steps = steps / world;
     runs.push_back({{"ranks", world},
                     {"envs_per_rank", config.train.envs},
                     {"rollout_steps", config.train.rollout_steps},
+                    {"overlap", config.train.overlap},
+                    {"env_threads_per_rank",
+                     config.train.overlap ? std::max(1, config.train.threads / 2) : config.train.threads},
                     {"torch_threads_per_rank", std::max(1, threads / world)},
                     {"updates", updates},
                     {"steps", steps},
                     {"seconds", seconds},
                     {"steps_per_s", static_cast<double>(steps) / std::max(1e-9, seconds)},
+                    {"mean_episode_steps", static_cast<double>(rank0_steps) /
+                                               std::max(1LL, episodes - warm_episodes)},
                     {"phase_fraction_rank0",
-                     {{"env", split(last.phases.env, warm.phases.env)},
-                      {"policy", split(last.phases.policy, warm.phases.policy)},
-                      {"teacher", split(last.phases.teacher, warm.phases.teacher)},
-                      {"learn", split(last.phases.learn, warm.phases.learn)},
-                      {"allreduce", split(last.phases.allreduce, warm.phases.allreduce)}}}});
+                     {{"env", split(lp.env, wp.env)},
+                      {"policy", split(lp.policy, wp.policy)},
+                      {"teacher", split(lp.teacher, wp.teacher)},
+                      {"learn", split(lp.learn, wp.learn)},
+                      {"allreduce", split(lp.allreduce, wp.allreduce)},
+                      {"wait_rollout", split(lp.wait_rollout, wp.wait_rollout)},
+                      {"wait_params", split(lp.wait_params, wp.wait_params)}}}});
   }
   configure_torch(threads);
-  return {{"algo", algo}, {"runs", runs}};
+  return {{"algo", algo}, {"init", init.empty() ? "random" : init}, {"runs", runs}};
 }
 
 std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,

@@ -27,13 +27,18 @@ struct TrainOptions {
   long long max_updates = -1;  // stop after this many updates of this run (bench, tests)
 };
 
-// Seconds spent per phase of the loop, summed over this run (this rank).
+// Seconds spent per phase of the loop, summed over this run (this rank). With train.overlap the
+// actor's phases (env, policy, teacher, wait_params) and the learner's (learn, allreduce,
+// wait_rollout) run side by side, so their fractions of the wall time add up to about 2.
 struct PhaseSeconds {
-  double env = 0;        // VectorEnv.step: simulation + render + observation batch
-  double policy = 0;     // tensors from observations and the acting forward pass
-  double teacher = 0;    // shortest-path follower labels
-  double learn = 0;      // updates, less the all-reduce
-  double allreduce = 0;  // Gloo collectives
+  double env = 0;           // VectorEnv.step: simulation + render + observation batch
+  double policy = 0;        // tensors from observations and the acting forward pass
+  double teacher = 0;       // shortest-path follower labels
+  double learn = 0;         // updates, less the all-reduce
+  double allreduce = 0;     // Gloo collectives
+  double wait_rollout = 0;  // overlap: the learner idle, waiting for the actor's next rollout
+  double wait_params = 0;   // overlap: the actor idle, waiting for the parameters it acts with
+  PhaseSeconds& operator+=(const PhaseSeconds& o);
   nlohmann::json to_json() const;
 };
 
@@ -69,10 +74,12 @@ struct TrainResult {
 
 TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hooks = {});
 
-// The whole loop (collect + learn) for `updates` PPO updates after one warm-up, for each world size
-// (ranks as threads in this process, Gloo over loopback), with the per-phase split.
+// The whole loop (collect + learn) for `updates` updates after one warm-up, for each world size
+// (ranks as threads in this process, Gloo over loopback), with the per-phase split and the mean
+// episode length (which sets how often environments reset). `init`: a GoalReacher checkpoint to
+// start from (empty: a fresh network, whose episodes are a few steps long).
 nlohmann::json bench_train(const policy::GoalReacherConfig& config, const std::vector<int>& world_sizes, int updates,
-                           int threads, const std::string& algo);
+                           int threads, const std::string& algo, const std::string& init = "");
 
 // An evaluator agent from a GoalReacher checkpoint.
 std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,

@@ -26,12 +26,28 @@ render::CameraPose camera_pose_at(const task::TaskConfig& config, const nav::Age
 }
 
 // Fraction of the frame whose category is `category`, rendering categories only.
-float visible_fraction(SceneAssets& assets, const task::TaskConfig& config, const nav::AgentPose& pose,
-                       float pitch, CategoryId category) {
+float visible_fraction(SceneAssets& assets, const render::CameraSpec& camera, const render::CameraPose& pose,
+                       CategoryId category) {
   render::Frame frame;
-  assets.renderer->render(config.camera, camera_pose_at(config, pose, pitch), render::kOutputCategory, frame);
+  assets.renderer->render(camera, pose, render::kOutputCategory, frame);
   const auto n = std::count(frame.category.begin(), frame.category.end(), category);
   return static_cast<float>(n) / static_cast<float>(frame.category.size());
+}
+
+// visible_fraction(...) >= min_goal_pixels, decided cheaply for the many candidate starts that do
+// not see the goal at all: a half-resolution render (a quarter of the rays) rejects a start whose
+// goal covers under an eighth of the threshold there; any other start is decided by the full
+// render alone. The margin is wide enough that the pre-test changes no decision in practice: the
+// generated val and test sets and 2,990 train episodes are byte-identical with and without it (at
+// a quarter of the threshold, one of the train episodes changed: a television seen edge-on).
+bool goal_visible(SceneAssets& assets, const task::TaskConfig& config, const nav::AgentPose& pose, float pitch,
+                  CategoryId category) {
+  const auto camera_pose = camera_pose_at(config, pose, pitch);
+  render::CameraSpec coarse = config.camera;
+  coarse.width = std::max(1, coarse.width / 2);
+  coarse.height = std::max(1, coarse.height / 2);
+  if (visible_fraction(assets, coarse, camera_pose, category) < config.min_goal_pixels / 8) return false;
+  return visible_fraction(assets, config.camera, camera_pose, category) >= config.min_goal_pixels;
 }
 
 // Start distances are drawn evenly over [min, max] (in kDistanceBins bins) rather than evenly
@@ -108,7 +124,7 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
       bool seen = false;
       for (int look = 0; look < 3 && !seen; ++look) {
         yaw = wrap_angle(toward + uniform(rng, -spread, spread));
-        seen = visible_fraction(assets, config, {start, yaw}, 0.f, category) >= config.min_goal_pixels;
+        seen = goal_visible(assets, config, {start, yaw}, 0.f, category);
       }
       if (!seen) continue;
     }
@@ -123,7 +139,7 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
       g.object_category = ep.object_category;
       g.object_id = instances[k];
       g.object_name = assets.scene.instances[static_cast<std::size_t>(instances[k])].name;
-      const auto cells = finder.object_view_cells(instances[k], config.success_distance);
+      const auto& cells = assets.view_cells(instances[k], config.success_distance);
       const std::size_t stride = std::max<std::size_t>(1, cells.size() / kMaxViewPointsPerGoal);
       for (std::size_t c = 0; c < cells.size(); c += stride) g.view_points.push_back(grid.cell_to_world(cells[c].cell));
       euclid = std::min(euclid, (centers[k] - start).norm());
@@ -165,13 +181,20 @@ std::vector<int> SceneAssets::instances_of(CategoryId category) const {
   return out;
 }
 
+const std::vector<nav::ViewCell>& SceneAssets::view_cells(int instance, float view_radius) {
+  const auto key = std::make_pair(instance, view_radius);
+  auto it = view_cells_.find(key);
+  if (it == view_cells_.end()) it = view_cells_.emplace(key, path_finder->object_view_cells(instance, view_radius)).first;
+  return it->second;
+}
+
 std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId category, float view_radius) {
   const auto key = std::make_pair(static_cast<int>(category), view_radius);
   auto it = category_fields_.find(key);
   if (it != category_fields_.end()) return it->second;
   std::vector<nav::ViewCell> cells;
   for (int instance : instances_of(category)) {
-    const auto more = path_finder->object_view_cells(instance, view_radius);
+    const auto& more = view_cells(instance, view_radius);
     cells.insert(cells.end(), more.begin(), more.end());
   }
   auto field = std::make_shared<const nav::DistanceField>(nav::object_goal_field(path_finder->grid(), cells));
@@ -341,8 +364,14 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   collisions_ += collided;
   path_length_ += moved;
   if (moved > 0) path_.push_back(pose_.position);
-  observe();
   const float d = distance_to_goal();
+  const bool reached = config_.kind == task::TaskKind::kPointGoal && config_.continuous && d <= config_.success_distance;
+  const bool ends = stopped || reached || steps_ >= config_.max_steps;
+  // The last frame of an episode is seen by nobody, since reset() renders the next episode's first
+  // frame over it, unless success needs the goal in view or no episode follows: one render saved
+  // per episode.
+  const bool replaying_last = !episodes_.empty() && next_episode_ >= episodes_.size();
+  if (!ends || (stopped && config_.goal_visible_at_stop) || replaying_last) observe();
   StepResult result;
   const float left = distance_to_success_region(d), left_before = distance_to_success_region(last_distance_);
   const float progress = std::isfinite(left) && std::isfinite(left_before) ? left_before - left : 0.f;
@@ -350,17 +379,11 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   result.reward = progress + config_.slack_reward;
   if (config_.kind == task::TaskKind::kPointGoal) result.reward -= collided ? config_.collision_penalty : 0.f;
 
-  bool success = false;
-  bool ended = stopped;
-  if (config_.kind == task::TaskKind::kPointGoal && config_.continuous) {
-    success = d <= config_.success_distance;
-    ended = success;
-  } else if (stopped) {
+  bool success = reached;
+  if (stopped)
     success = d <= config_.success_distance &&
               (!config_.goal_visible_at_stop || goal_fraction() >= config_.min_goal_pixels);
-  }
-  ended = ended || steps_ >= config_.max_steps;
-  if (!ended) return result;
+  if (!ends) return result;
 
   task::EpisodeOutcome o;
   o.episode_id = episode_.episode_id;
@@ -419,7 +442,7 @@ bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const ta
   if (std::fabs(d - episode.geodesic_distance) > 1e-3f) return fail("stored geodesic distance differs");
   if (category && config.goal_visible_at_start) {
     const nav::AgentPose pose{episode.start_position, task::yaw_from_rotation(episode.start_rotation)};
-    if (visible_fraction(assets, config, pose, 0.f, *category) < config.min_goal_pixels)
+    if (visible_fraction(assets, config.camera, camera_pose_at(config, pose, 0.f), *category) < config.min_goal_pixels)
       return fail("goal not visible at the start");
   }
   return true;

@@ -32,10 +32,12 @@ struct SceneAssets {
 
   SceneAssets(std::string id, Scene s, const task::TaskConfig& config);
 
-  // Instances of a category (with triangles), the centre of an instance's bounding box, and the
+  // Instances of a category (with triangles), the centre of an instance's bounding box, the free
+  // cells within view_radius of an instance (cached: episode sampling asks at every reset), and the
   // multi-source field to all of a category's surfaces (cached).
   std::vector<int> instances_of(CategoryId category) const;
   const Eigen::Vector3f& instance_center(int instance) const { return instance_centers_[static_cast<std::size_t>(instance)]; }
+  const std::vector<nav::ViewCell>& view_cells(int instance, float view_radius);
   std::shared_ptr<const nav::DistanceField> category_field(CategoryId category, float view_radius);
   // Goal categories with at least one instance reachable in the largest island (cached).
   const std::vector<CategoryId>& goal_categories_present(float view_radius);
@@ -43,6 +45,7 @@ struct SceneAssets {
  private:
   std::vector<int> instance_triangles_;
   std::vector<Eigen::Vector3f> instance_centers_;
+  std::map<std::pair<int, float>, std::vector<nav::ViewCell>> view_cells_;
   std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
   std::map<float, std::vector<CategoryId>> goal_categories_;
 };

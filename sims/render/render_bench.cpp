@@ -1,7 +1,13 @@
 #include "sims/render/render_bench.h"
 
+#include <embree3/rtcore.h>
+
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <thread>
 
 namespace segnav::sim::render {
 namespace {
@@ -90,6 +96,35 @@ nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& con
       {"ratio_full_to_raw", fps_full / fps_raw},
       {"hit_fraction", static_cast<double>(hits) / rays},
   };
+}
+
+nlohmann::json machine_info() {
+  std::string model = "unknown";
+  std::set<std::string> flags;
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  for (std::string line; std::getline(cpuinfo, line);) {
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    const std::string key = line.substr(0, line.find_last_not_of(" \t", colon - 1) + 1);
+    const std::string value = colon + 2 <= line.size() ? line.substr(colon + 2) : "";
+    if (key == "model name" && model == "unknown") model = value;
+    if (key == "flags" && flags.empty()) {
+      std::istringstream words(value);
+      for (std::string w; words >> w;) flags.insert(w);
+    }
+  }
+  nlohmann::json extensions = nlohmann::json::object();
+  for (const char* f : {"sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl"}) extensions[f] = flags.count(f) > 0;
+  nlohmann::json embree = {{"version", RTC_VERSION_STRING}};
+  if (RTCDevice device = rtcNewDevice("threads=1")) {
+    embree["native_ray16"] = rtcGetDeviceProperty(device, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) != 0;
+    embree["native_ray8"] = rtcGetDeviceProperty(device, RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED) != 0;
+    rtcReleaseDevice(device);
+  }
+  return {{"cpu", model},
+          {"logical_cpus", std::thread::hardware_concurrency()},
+          {"extensions", extensions},
+          {"embree", embree}};
 }
 
 }  // namespace segnav::sim::render

@@ -24,4 +24,9 @@ std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_
 
 nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config);
 
+// What a benchmark ran on, so that a number that slips can be explained: the CPU model, its
+// logical CPUs, its vector extensions, and whether Embree traces 16-ray packets natively (its
+// AVX-512 path) or splits them (AVX2 and below).
+nlohmann::json machine_info();
+
 }  // namespace segnav::sim::render

@@ -5,6 +5,7 @@ add_library(segnav_backend
   cli/scene_source.cpp
   cli/scene_commands.cpp
   cli/render_commands.cpp
+  cli/bench_all.cpp
   cli/bench_commands.cpp
   cli/task_options.cpp
   cli/nav_commands.cpp

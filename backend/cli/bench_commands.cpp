@@ -41,6 +41,7 @@ void add_bench_commands(CLI::App& app) {
   });
 
   add_bench_stream_command(*bench);
+  add_bench_all_command(*bench);
 
   auto* env = bench->add_subcommand("env", "vectorised environment steps/s and cached geodesic queries/s");
   auto task = std::make_shared<TaskOptions>();
@@ -48,19 +49,29 @@ void add_bench_commands(CLI::App& app) {
   auto steps = std::make_shared<int>(20000);
   auto threads = std::make_shared<int>(2);
   auto env_json = std::make_shared<bool>(false);
+  auto agents = std::make_shared<std::vector<std::string>>(std::vector<std::string>{"random", "follower"});
   task->add_options(*env);
   env->add_option("--envs", *env_counts, "environment counts to measure")->capture_default_str();
+  env->add_option("--agents", *agents,
+                  "random (long episodes, rare resets) and/or follower (episodes of the task's real length)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"random", "follower"}));
   env->add_option("--steps", *steps, "environment steps per measurement")->capture_default_str();
   env->add_option("--threads", *threads, "threads")->capture_default_str();
   env->add_flag("--json", *env_json, "print JSON on one line");
   env->callback([=] {
     const auto config = task->load();
     nlohmann::json runs = nlohmann::json::array();
-    for (int n : *env_counts) runs.push_back(sim::env::bench_env(config, n, *steps, *threads));
+    for (const auto& agent : *agents)
+      for (int n : *env_counts) runs.push_back(sim::env::bench_env(config, n, *steps, *threads, agent));
     const sim::nav::PathFinder finder(sim::env::load_scene_by_id("apt_0"), config.agent);
-    const nlohmann::json result = {{"task", sim::task::task_kind_name(config.kind)},
-                                   {"runs", runs},
-                                   {"geodesic_queries_per_s", sim::nav::bench_geodesic_queries(finder.grid())}};
+    const auto& grid = finder.grid();
+    const nlohmann::json result = {
+        {"task", sim::task::task_kind_name(config.kind)},
+        {"runs", runs},
+        {"geodesic_queries_per_s", sim::nav::bench_geodesic_queries(grid)},  // one cached goal
+        {"geodesic_queries_per_s_16_goals", sim::nav::bench_geodesic_queries(grid, 10'000'000, 1, 16)},
+        {"geodesic_queries_per_s_new_goal", sim::nav::bench_geodesic_queries(grid, 200, 1, 1'000'000)}};
     print_bench(result, *env_json);
   });
 }

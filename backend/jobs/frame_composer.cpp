@@ -65,7 +65,8 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
 
 void FrameComposer::stream(JobContext& job, sim::env::Environment& env, StreamedMask predicted, StreamedMask baseline) {
   const nlohmann::json header = {{"step", env.steps()}, {"episode", env.episode().episode_id},
-                                 {"scene", env.episode().scene_id}, {"goal", env.episode().object_category}};
+                                 {"scene", env.episode().scene_id}, {"goal", env.episode().object_category},
+                                 {"t", env.frame_time()}};
   auto frames = compose(env);
   const auto& frame = env.frame();
   std::map<std::string, double> ious;

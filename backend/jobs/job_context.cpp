@@ -64,7 +64,8 @@ void JobContext::checkpoint(const std::string& kind, const std::string& path, st
 
 void JobContext::frame(const std::string& stream, nlohmann::json header, const std::vector<unsigned char>& jpeg) {
   header["stream"] = stream;
-  header["t"] = store::now_seconds();
+  header["t_sent"] = store::now_seconds();
+  if (!header.contains("t")) header["t"] = header["t_sent"];
   const std::string text = header.dump();
   SEGNAV_ASSERT(text.size() < 256);
   std::string payload;

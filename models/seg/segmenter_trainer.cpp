@@ -342,6 +342,22 @@ nlohmann::json bench_segmenter(const SegmenterConfig& config, int threads, int i
     }
   }
   std::sort(latencies.begin(), latencies.end());
+  // Batched inference (an evaluation's or a vectorised environment's batch): per-frame time of
+  // batches of 32, the median over the batches.
+  constexpr int kInferenceBatch = 32;
+  std::vector<double> batched;
+  {
+    torch::NoGradGuard no_grad;
+    auto many = normalise_rgb(rgb.repeat({(kInferenceBatch + B - 1) / B, 1, 1, 1}).slice(0, 0, kInferenceBatch));
+    const int batches = std::max(3, inference_frames / kInferenceBatch);
+    for (int i = 0; i < 1 + batches; ++i) {
+      const auto begin = Clock::now();
+      auto out = net->forward(many);
+      semantic_inference(out.class_logits(), out.mask_logits(), r, r);
+      if (i >= 1) batched.push_back(1000 * since(begin) / kInferenceBatch);
+    }
+  }
+  std::sort(batched.begin(), batched.end());
 
   net->train();
   auto optimizer = make_optimizer(*net, config.train);
@@ -370,6 +386,8 @@ nlohmann::json bench_segmenter(const SegmenterConfig& config, int threads, int i
           {"inference_ms_median", latencies.empty() ? 0.0 : latencies[latencies.size() / 2]},
           {"inference_ms_mean", latencies.empty() ? 0.0 : std::accumulate(latencies.begin(), latencies.end(), 0.0) / latencies.size()},
           {"inference_frames", inference_frames},
+          {"batched_inference_ms_per_frame", batched[batched.size() / 2]},
+          {"batched_inference_batch", kInferenceBatch},
           {"train_batch", B},
           {"train_steps", train_steps},
           {"train_images_per_s", train_s > 0 ? train_steps * B / train_s : 0.0},

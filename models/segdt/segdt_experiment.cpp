@@ -13,6 +13,7 @@
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
+#include "sims/core/marked_section.h"
 #include "sims/env/evaluation.h"
 #include "sims/task/metrics.h"
 
@@ -21,8 +22,6 @@ namespace {
 
 using sim::task::EpisodeOutcome;
 
-constexpr const char* kBegin = "<!-- segnav experiment segdt: begin -->";
-constexpr const char* kEnd = "<!-- segnav experiment segdt: end -->";
 constexpr int kBootstrapSamples = 2000;
 
 // Acts with `actor` while the observers see the same observations and act too (their actions are
@@ -293,20 +292,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
 }
 
 void write_into_readme(const std::string& path, const std::string& markdown) {
-  std::ifstream in(path);
-  SEGNAV_CHECK(in.good(), path + ": cannot read");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto begin = text.find(kBegin), end = text.find(kEnd);
-  SEGNAV_CHECK(begin != std::string::npos && end != std::string::npos && begin < end,
-               path + ": needs the lines '" + std::string(kBegin) + "' and '" + kEnd + "' around the tables");
-  text = text.substr(0, begin + std::string(kBegin).size()) + "\n" + markdown + text.substr(end);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    out << text;
-    SEGNAV_CHECK(out.good(), tmp + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
+  replace_marked_section(path, "experiment segdt", markdown);
 }
 
 }  // namespace segnav::models::segdt

@@ -1,6 +1,7 @@
 #include "sims/env/environment.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "sims/core/check.h"
@@ -301,6 +302,7 @@ int Environment::goal_category() const {
 }
 
 void Environment::observe() {
+  frame_time_ = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   assets_->renderer->render(config_.camera, camera_pose(), outputs_, frame_);
   goal_mask_.resize(frame_.category.size());
   const CategoryId goal = config_.kind == task::TaskKind::kPointGoal ? 255 : goal_category_;

@@ -78,6 +78,9 @@ class Environment {
 
   // The current observation.
   const render::Frame& frame() const { return frame_; }        // rgb, depth, category
+  // Wall-clock seconds (Unix time) when the current observation's render began: where a live
+  // view's latency starts.
+  double frame_time() const { return frame_time_; }
   const std::vector<std::uint8_t>& goal_mask() const { return goal_mask_; }  // 1 = goal category
   int goal_category() const;  // mpcat40 id, -1 for PointGoal
   // Agent position relative to the episode start, in the start frame (forward, left), and the
@@ -128,6 +131,7 @@ class Environment {
   int steps_ = 0, collisions_ = 0, previous_action_ = -1;
   std::vector<Eigen::Vector3f> path_;
   render::Frame frame_;
+  double frame_time_ = 0;
   std::vector<std::uint8_t> goal_mask_;
 };
 

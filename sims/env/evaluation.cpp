@@ -95,35 +95,53 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   return dataset;
 }
 
-nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads) {
+nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads, const std::string& agent) {
+  SEGNAV_CHECK(agent == "random" || agent == "follower", "bench env: agent random or follower, not '" + agent + "'");
   VectorEnvConfig vc;
   vc.task = task;
   vc.scene_ids = scene_ids(scene_set("train:" + std::to_string(envs)));
   vc.threads = threads;
   VectorEnv vector_env(vc);
-  RandomAgent agent(1);
-  std::vector<std::vector<nav::Action>> actions;
-  for (int s = 0; s < 64; ++s) actions.push_back(agent.act(vector_env, vector_env.observations()));
+  RandomAgent random(1);
+  ShortestPathAgent follower;
+  std::vector<std::vector<nav::Action>> random_actions;
+  for (int s = 0; s < 64; ++s) random_actions.push_back(random.act(vector_env, vector_env.observations()));
+  double planning_s = 0;
+  auto actions = [&](int s) {
+    if (agent == "random") return random_actions[static_cast<std::size_t>(s % 64)];
+    const auto begin = std::chrono::steady_clock::now();
+    auto a = follower.act(vector_env, vector_env.observations());
+    planning_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    return a;
+  };
   // Warm up until every scene has computed the distance fields of its goal categories (once per
   // scene, then cached): the steady state is what training sees.
-  for (int s = 0; s < 4 * task.max_steps; ++s) vector_env.step(actions[static_cast<std::size_t>(s % 64)]);
-  const auto start = std::chrono::steady_clock::now();
+  for (int s = 0; s < 4 * task.max_steps; ++s) vector_env.step(actions(s));
+  planning_s = 0;
+  double stepping_s = 0;
   int episodes = 0;
   const int iterations = std::max(1, steps / envs);
   for (int s = 0; s < iterations; ++s) {
-    const auto& obs = vector_env.step(actions[static_cast<std::size_t>(s % 64)]);
+    const auto chosen = actions(s);
+    const auto begin = std::chrono::steady_clock::now();
+    const auto& obs = vector_env.step(chosen);
+    stepping_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
     for (auto d : obs.done) episodes += d;
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return {{"envs", envs},
+  const long long total = static_cast<long long>(iterations) * envs;
+  return {{"agent", agent},
+          {"envs", envs},
           {"threads", threads},
           {"width", task.camera.width},
           {"height", task.camera.height},
           {"rgb", task.rgb},
-          {"steps", static_cast<long long>(iterations) * envs},
+          {"steps", total},
           {"episodes_finished", episodes},
-          {"seconds", seconds},
-          {"steps_per_s", iterations * envs / seconds}};
+          {"mean_episode_steps", static_cast<double>(total) / std::max(1, episodes)},
+          {"seconds", stepping_s},
+          {"steps_per_s", total / stepping_s},
+          {"ms_per_step", 1000 * stepping_s / total},
+          {"follower_planning_ms_per_step", 1000 * planning_s / total}};
 }
 
 }  // namespace segnav::sim::env

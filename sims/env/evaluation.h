@@ -46,7 +46,11 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
                                       const std::function<void(int done, int total)>& progress = {},
                                       std::vector<std::string>* skipped = nullptr);
 
-// Steps/s of the whole environment loop (render + step + observation batch) with a random agent.
-nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads);
+// Steps/s of the whole environment loop (render + step + observation batch + auto-reset).
+// agent "random": uniform actions, so episodes mostly run to the step limit and resets are rare;
+// "follower": the shortest-path follower (its planning timed apart), so episodes end at the goal
+// after the task's real length and every reset's episode sampling is in the loop.
+nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads,
+                         const std::string& agent = "random");
 
 }  // namespace segnav::sim::env

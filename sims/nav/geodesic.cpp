@@ -235,10 +235,14 @@ void GeodesicCache::clear() {
   last_key_ = {};
 }
 
-double bench_geodesic_queries(const NavGrid& grid, int queries, unsigned seed) {
+double bench_geodesic_queries(const NavGrid& grid, int queries, unsigned seed, int goals) {
+  SEGNAV_CHECK(queries >= 1 && goals >= 1, "bench_geodesic_queries: queries and goals must be positive");
   std::mt19937 rng(seed);
-  GeodesicCache cache(grid);
-  const Eigen::Vector3f goal = grid.random_navigable_point(rng, grid.largest_island());
+  constexpr std::size_t kCapacity = 256;
+  GeodesicCache cache(grid, kCapacity);
+  const int distinct = std::min(goals, queries);
+  std::vector<Eigen::Vector3f> targets(static_cast<std::size_t>(distinct));
+  for (auto& g : targets) g = grid.random_navigable_point(rng, grid.largest_island());
   // Points inside free cells of the main island, jittered within their cell.
   constexpr int kPoints = 4096;
   std::vector<Eigen::Vector3f> points(kPoints);
@@ -246,10 +250,14 @@ double bench_geodesic_queries(const NavGrid& grid, int queries, unsigned seed) {
   for (auto& p : points)
     p = grid.random_navigable_point(rng, grid.largest_island()) +
         Eigen::Vector3f(jitter(rng), 0.f, jitter(rng));
-  volatile float sink = cache.geodesic_distance(points[0], goal);  // computes the field
+  volatile float sink = 0;
+  if (static_cast<std::size_t>(distinct) <= kCapacity)
+    for (const auto& g : targets) sink = cache.geodesic_distance(points[0], g);  // computes the fields
   const auto start = std::chrono::steady_clock::now();
   float sum = 0.f;
-  for (int q = 0; q < queries; ++q) sum += cache.geodesic_distance(points[static_cast<std::size_t>(q & (kPoints - 1))], goal);
+  for (int q = 0; q < queries; ++q)
+    sum += cache.geodesic_distance(points[static_cast<std::size_t>(q & (kPoints - 1))],
+                                   targets[static_cast<std::size_t>(q % distinct)]);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   sink = sum;

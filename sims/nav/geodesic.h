@@ -172,10 +172,11 @@ class GeodesicCache {
   std::size_t misses_ = 0;
 };
 
-// Benchmark for `segnav bench`: `queries` cached geodesic_distance() calls from random points of
-// the largest island to one random goal; returns queries per second (the field is computed
-// before timing starts).
-double bench_geodesic_queries(const NavGrid& grid, int queries = 10'000'000,
-                              unsigned seed = 1);
+// Benchmark for `segnav bench`: `queries` geodesic_distance() calls from random points of the
+// largest island, query q to goal q % goals of `goals` random goals; returns queries per second.
+// The goals' fields are computed before timing starts when the cache holds them all (goals up
+// to its capacity: one goal is the cache's fast path, several interleaved go through its index);
+// with more goals than queries every query computes a new field.
+double bench_geodesic_queries(const NavGrid& grid, int queries = 10'000'000, unsigned seed = 1, int goals = 1);
 
 }  // namespace segnav::sim::nav

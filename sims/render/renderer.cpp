@@ -153,10 +153,26 @@ void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std:
       const int l0 = 4 * r;
       if (want_depth) std::copy_n(&t[l0], columns, &frame.depth[pixel]);
       if (want_instance) std::copy_n(&instance[l0], columns, &frame.instance[pixel]);
-      if (want_category)
-        for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
-      if (want_rgb)
-        for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &lanes.rgbx[l0 + c], 3);
+      const std::uint32_t* rgbx = &lanes.rgbx[l0];
+      if (want_category) {
+        if (columns == kPacketSide) {  // four category bytes in one store
+          const std::uint32_t packed = (color[l0] >> 24) | (color[l0 + 1] >> 24) << 8 | (color[l0 + 2] >> 24) << 16 |
+                                       (color[l0 + 3] >> 24) << 24;
+          std::memcpy(&frame.category[pixel], &packed, 4);
+        } else {
+          for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
+        }
+      }
+      if (want_rgb) {
+        if (columns == kPacketSide) {  // four RGBX words to twelve RGB bytes in three stores
+          const std::uint32_t packed[3] = {(rgbx[0] & 0xFFFFFFu) | rgbx[1] << 24,
+                                           (rgbx[1] >> 8 & 0xFFFFu) | rgbx[2] << 16,
+                                           (rgbx[2] >> 16 & 0xFFu) | rgbx[3] << 8};
+          std::memcpy(&frame.rgb[3 * pixel], packed, 12);
+        } else {
+          for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &rgbx[c], 3);
+        }
+      }
       if (want_normal)
         for (int c = 0; c < columns; ++c) {
           const int l = l0 + c;

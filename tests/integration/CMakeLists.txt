@@ -25,3 +25,11 @@ target_compile_definitions(server_test PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOUR
 add_dependencies(server_test segnav)
 gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# `segnav bench all` with real child benchmark processes and a README written from its document.
+add_executable(bench_all_test bench_all_test.cpp)
+target_link_libraries(bench_all_test PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_all_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+add_dependencies(bench_all_test segnav)
+gtest_discover_tests(bench_all_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

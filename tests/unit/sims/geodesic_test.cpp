@@ -126,6 +126,9 @@ TEST(Geodesic, BenchmarkRuns) {
   const double qps = bench_geodesic_queries(grid, 2'000'000);
   std::printf("cached geodesic queries: %.1f M/s\n", qps / 1e6);
   EXPECT_GT(qps, 0.0);
+  EXPECT_GT(bench_geodesic_queries(grid, 100'000, 1, 16), 0.0);  // interleaved cached goals
+  EXPECT_GT(bench_geodesic_queries(grid, 20, 1, 1'000), 0.0);    // a new field per query
+  EXPECT_THROW(bench_geodesic_queries(grid, 10, 1, 0), Error);
 }
 
 }  // namespace

@@ -81,6 +81,11 @@ void shade_packet(const ShadeTable& table, const RTCRayHit16& packet, const Shad
   if (want_instance) _mm512_store_si512(out.instance, _mm512_i32gather_epi32(prim, table.instance.data(), 4));
   if (!want_rgb) return;
   const __m512i color2 = _mm512_i32gather_epi32(prim, table.color2.data(), 4);
+  const __m512i pattern = _mm512_srli_epi32(color2, 24);
+  if (_mm512_test_epi32_mask(pattern, pattern) == 0) {  // all lanes plain: the colour as it is
+    _mm512_store_si512(out.rgbx, _mm512_and_si512(color, _mm512_set1_epi32(0xFFFFFF)));
+    return;
+  }
   const __m512 inv = _mm512_i32gather_ps(prim, table.inv_scale.data(), 4);
   const __m512 hx = _mm512_mul_ps(_mm512_fmadd_ps(t, _mm512_load_ps(packet.ray.dir_x), _mm512_set1_ps(ox)), inv);
   const __m512 hy = _mm512_mul_ps(_mm512_fmadd_ps(t, _mm512_load_ps(packet.ray.dir_y), _mm512_set1_ps(oy)), inv);
@@ -101,7 +106,6 @@ void shade_packet(const ShadeTable& table, const RTCRayHit16& packet, const Shad
   h = _mm512_xor_si512(h, _mm512_srli_epi32(h, 15));
   const __m512 grain = _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_and_si512(h, _mm512_set1_epi32(255))),
                                      _mm512_set1_ps(1.f / 255.f));
-  const __m512i pattern = _mm512_srli_epi32(color2, 24);
   __m512 mix = _mm512_setzero_ps();
   mix = _mm512_mask_mov_ps(mix, _mm512_cmpeq_epi32_mask(pattern, _mm512_set1_epi32(1)), checker);
   mix = _mm512_mask_mov_ps(mix, _mm512_cmpeq_epi32_mask(pattern, _mm512_set1_epi32(2)), stripes);

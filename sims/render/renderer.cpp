@@ -1,6 +1,9 @@
 #include "sims/render/renderer.h"
 
 #include <embree3/rtcore.h>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -124,6 +127,49 @@ void trace_strip(RTCScene scene, const CameraSpec& spec, const CameraPose& pose,
     }
 }
 
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+// Row r of a 4x4 packet is 128-bit lane r of the 16-lane vector.
+template <int R>
+void store_row(float* dst, __m512 v) { _mm_storeu_ps(dst, _mm512_extractf32x4_ps(v, R)); }
+template <int R>
+void store_row(std::int32_t* dst, __m512i v) { _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm512_extracti32x4_epi32(v, R)); }
+
+void write_packet_rows(Frame& frame, std::size_t pixel, std::size_t stride, const PacketShading& lanes, bool depth,
+                       bool instance, bool category, bool rgb) {
+  if (depth) {
+    const __m512 t = _mm512_load_ps(lanes.t);
+    float* d = &frame.depth[pixel];
+    store_row<0>(d, t), store_row<1>(d + stride, t), store_row<2>(d + 2 * stride, t), store_row<3>(d + 3 * stride, t);
+  }
+  if (instance) {
+    const __m512i v = _mm512_load_si512(lanes.instance);
+    std::int32_t* d = &frame.instance[pixel];
+    store_row<0>(d, v), store_row<1>(d + stride, v), store_row<2>(d + 2 * stride, v), store_row<3>(d + 3 * stride, v);
+  }
+  if (category) {  // the top byte of each packed colour; row r is bytes 4r..4r+3
+    const __m128i bytes = _mm512_cvtepi32_epi8(_mm512_srli_epi32(_mm512_load_si512(lanes.color), 24));
+    std::uint8_t* d = &frame.category[pixel];
+    const std::uint32_t r0 = static_cast<std::uint32_t>(_mm_extract_epi32(bytes, 0)),
+                        r1 = static_cast<std::uint32_t>(_mm_extract_epi32(bytes, 1)),
+                        r2 = static_cast<std::uint32_t>(_mm_extract_epi32(bytes, 2)),
+                        r3 = static_cast<std::uint32_t>(_mm_extract_epi32(bytes, 3));
+    std::memcpy(d, &r0, 4), std::memcpy(d + stride, &r1, 4), std::memcpy(d + 2 * stride, &r2, 4),
+        std::memcpy(d + 3 * stride, &r3, 4);
+  }
+  if (rgb) {  // RGBX words to RGB bytes: each 128-bit lane keeps its low 12 bytes
+    const __m512i drop_x = _mm512_broadcast_i32x4(_mm_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1));
+    const __m512i packed = _mm512_shuffle_epi8(_mm512_load_si512(lanes.rgbx), drop_x);
+    std::uint8_t* d = &frame.rgb[3 * pixel];
+    const std::size_t row = 3 * stride;
+    constexpr __mmask16 k12 = 0x0FFF;
+    _mm_mask_storeu_epi8(d, k12, _mm512_extracti32x4_epi32(packed, 0));
+    _mm_mask_storeu_epi8(d + row, k12, _mm512_extracti32x4_epi32(packed, 1));
+    _mm_mask_storeu_epi8(d + 2 * row, k12, _mm512_extracti32x4_epi32(packed, 2));
+    _mm_mask_storeu_epi8(d + 3 * row, k12, _mm512_extracti32x4_epi32(packed, 3));
+  }
+}
+#endif
+
 }  // namespace
 
 void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
@@ -147,32 +193,25 @@ void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std:
     const int rows = std::min(kPacketSide, spec.height - by);
     const int columns = std::min(kPacketSide, spec.width - bx);
     detail::shade_packet(table, packet, args, lanes);
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+    // A whole packet without normals: each output's four rows straight from vector registers
+    // (the scalar rows below cost a fifth of a frame at 128×128).
+    if (rows == kPacketSide && columns == kPacketSide && !want_normal) {
+      write_packet_rows(frame, static_cast<std::size_t>(by) * spec.width + bx, spec.width, lanes, want_depth,
+                        want_instance, want_category, want_rgb);
+      return;
+    }
+#endif
     // Writes, one packet row (4 pixels) at a time.
     for (int r = 0; r < rows; ++r) {
       const std::size_t pixel = static_cast<std::size_t>(by + r) * spec.width + bx;
       const int l0 = 4 * r;
       if (want_depth) std::copy_n(&t[l0], columns, &frame.depth[pixel]);
       if (want_instance) std::copy_n(&instance[l0], columns, &frame.instance[pixel]);
-      const std::uint32_t* rgbx = &lanes.rgbx[l0];
-      if (want_category) {
-        if (columns == kPacketSide) {  // four category bytes in one store
-          const std::uint32_t packed = (color[l0] >> 24) | (color[l0 + 1] >> 24) << 8 | (color[l0 + 2] >> 24) << 16 |
-                                       (color[l0 + 3] >> 24) << 24;
-          std::memcpy(&frame.category[pixel], &packed, 4);
-        } else {
-          for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
-        }
-      }
-      if (want_rgb) {
-        if (columns == kPacketSide) {  // four RGBX words to twelve RGB bytes in three stores
-          const std::uint32_t packed[3] = {(rgbx[0] & 0xFFFFFFu) | rgbx[1] << 24,
-                                           (rgbx[1] >> 8 & 0xFFFFu) | rgbx[2] << 16,
-                                           (rgbx[2] >> 16 & 0xFFu) | rgbx[3] << 8};
-          std::memcpy(&frame.rgb[3 * pixel], packed, 12);
-        } else {
-          for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &rgbx[c], 3);
-        }
-      }
+      if (want_category)
+        for (int c = 0; c < columns; ++c) frame.category[pixel + c] = static_cast<std::uint8_t>(color[l0 + c] >> 24);
+      if (want_rgb)
+        for (int c = 0; c < columns; ++c) std::memcpy(&frame.rgb[3 * (pixel + c)], &lanes.rgbx[l0 + c], 3);
       if (want_normal)
         for (int c = 0; c < columns; ++c) {
           const int l = l0 + c;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sims/render/flow.h"
@@ -103,6 +104,26 @@ TEST(Renderer, ThreadCountAndBatchingDoNotChangeTheImage) {
   EXPECT_EQ(frames[0].rgb, a.rgb);
   EXPECT_EQ(frames[2].depth, a.depth);
   EXPECT_EQ(one.cast_primary_rays(spec, pose), 70 * 50);  // walls all around: every ray hits
+}
+
+TEST(Renderer, EveryOutputMatchesWhetherWrittenPacketByPacketOrRowByRow) {
+  // Whole 4x4 packets without normals are written from vector registers where the CPU has
+  // AVX-512; asking for normals too sends every packet through the row-by-row writes. 70 x 50
+  // leaves partial packets at the right and bottom edges, which always go row by row.
+  TestScene t;
+  t.scene.instances[static_cast<std::size_t>(t.wall)].material.pattern = Pattern::kChecker;  // patterned RGB
+  for (const CameraSpec spec : {CameraSpec{.width = 64, .height = 64}, CameraSpec{.width = 70, .height = 50}}) {
+    const CameraPose pose{{0.1f, 0.2f, 0.3f}, 0.3f, -0.2f};
+    Renderer renderer(t.scene, {.threads = 2});
+    Frame vector_rows, scalar_rows;
+    renderer.render(spec, pose, kOutputRgbDepthSemantic, vector_rows);
+    renderer.render(spec, pose, kOutputAll, scalar_rows);
+    EXPECT_EQ(vector_rows.rgb, scalar_rows.rgb);
+    EXPECT_EQ(vector_rows.depth, scalar_rows.depth);
+    EXPECT_EQ(vector_rows.category, scalar_rows.category);
+    EXPECT_EQ(vector_rows.instance, scalar_rows.instance);
+    EXPECT_GT(std::count(vector_rows.category.begin(), vector_rows.category.end(), category::kChair), 0);
+  }
 }
 
 TEST(Flow, PureForwardMotionGivesAnalyticFlow) {

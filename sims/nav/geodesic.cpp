@@ -251,7 +251,7 @@ double bench_geodesic_queries(const NavGrid& grid, int queries, unsigned seed, i
     p = grid.random_navigable_point(rng, grid.largest_island()) +
         Eigen::Vector3f(jitter(rng), 0.f, jitter(rng));
   volatile float sink = 0;
-  if (static_cast<std::size_t>(distinct) <= kCapacity)
+  if (static_cast<std::size_t>(goals) <= kCapacity)
     for (const auto& g : targets) sink = cache.geodesic_distance(points[0], g);  // computes the fields
   const auto start = std::chrono::steady_clock::now();
   float sum = 0.f;

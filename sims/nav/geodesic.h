@@ -175,8 +175,8 @@ class GeodesicCache {
 // Benchmark for `segnav bench`: `queries` geodesic_distance() calls from random points of the
 // largest island, query q to goal q % goals of `goals` random goals; returns queries per second.
 // The goals' fields are computed before timing starts when the cache holds them all (goals up
-// to its capacity: one goal is the cache's fast path, several interleaved go through its index);
-// with more goals than queries every query computes a new field.
+// to its capacity of 256: one goal is the cache's fast path, several interleaved go through its
+// index); with more goals than that and than queries, every query computes a new field.
 double bench_geodesic_queries(const NavGrid& grid, int queries = 10'000'000, unsigned seed = 1, int goals = 1);
 
 }  // namespace segnav::sim::nav

@@ -122,7 +122,8 @@ TEST(GoalReacherConfig, ShippedConfigLoadsAndUnknownKeysAreErrors) {
   }
 }
 
-TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
+// A tiny network on 2 environments × 8 steps (16 steps per update), DAgger for dagger_steps.
+policy::GoalReacherConfig tiny_training(long long dagger_steps, long long ppo_steps) {
   policy::GoalReacherConfig c;
   c.model = testing::tiny_model();
   c.task.rgb = false;
@@ -130,10 +131,15 @@ TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
   c.train.rollout_steps = 8;
   c.train.scenes = "train:4";
   c.train.threads = 1;
-  c.train.dagger_steps = 32;  // 16 steps per update: two DAgger updates, then PPO
-  c.train.ppo_steps = 16;
+  c.train.dagger_steps = dagger_steps;
+  c.train.ppo_steps = ppo_steps;
   c.train.ppo.minibatches = 1;
   c.train.bc_minibatches = 1;
+  return c;
+}
+
+TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
+  auto c = tiny_training(32, 16);  // two DAgger updates, then PPO
   c.train.checkpoint_every = 1;
   TrainOptions o;
   o.config = c;
@@ -161,20 +167,10 @@ TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
   EXPECT_THROW(train_goalreacher(o, hooks), Error);
 }
 
-// Trains `updates` updates of a tiny config (2 environments × 8 steps, DAgger then PPO) into
-// `out` and returns the final network's parameters flattened.
+// Trains `updates` updates of the tiny config (two DAgger updates, then PPO) into `out` and
+// returns the final network's parameters flattened.
 torch::Tensor trained_parameters(bool overlap, int updates, const std::string& out, std::vector<std::string>* phases = nullptr) {
-  policy::GoalReacherConfig c;
-  c.model = testing::tiny_model();
-  c.task.rgb = false;
-  c.train.envs = 2;
-  c.train.rollout_steps = 8;
-  c.train.scenes = "train:4";
-  c.train.threads = 1;
-  c.train.dagger_steps = 32;
-  c.train.ppo_steps = 32;
-  c.train.ppo.minibatches = 1;
-  c.train.bc_minibatches = 1;
+  auto c = tiny_training(32, 32);
   c.train.overlap = overlap;
   TrainOptions o;
   o.config = c;
@@ -209,16 +205,8 @@ TEST_F(CheckpointTest, OverlappedTrainingActsWithParametersOneUpdateOldAndIsDete
 }
 
 TEST_F(CheckpointTest, AStopRequestEndsAnOverlappedRunWithACheckpoint) {
-  policy::GoalReacherConfig c;
-  c.model = testing::tiny_model();
-  c.task.rgb = false;
-  c.train.envs = 2;
-  c.train.rollout_steps = 8;
-  c.train.scenes = "train:4";
-  c.train.threads = 1;
-  c.train.dagger_steps = 1'000'000;
   TrainOptions o;
-  o.config = c;
+  o.config = tiny_training(1'000'000, 0);
   o.out_dir = dir.string();
   int steps = 0;
   TrainHooks hooks;

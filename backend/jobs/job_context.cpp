@@ -36,8 +36,9 @@ bool JobContext::stop_requested() const { return g_stop != 0; }
 void JobContext::request_stop() { g_stop = 1; }
 
 void JobContext::send(EventType type, const std::string& payload) {
-  if (event_fd_ < 0 || channel_broken_) return;
   const std::string bytes = encode_event(type, payload);
+  std::lock_guard<std::mutex> lock(send_mutex_);
+  if (event_fd_ < 0 || channel_broken_) return;
   std::size_t written = 0;
   while (written < bytes.size()) {
     const ssize_t n = ::write(event_fd_, bytes.data() + written, bytes.size() - written);

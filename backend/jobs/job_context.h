@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -47,6 +48,9 @@ class JobContext {
   nlohmann::json config_;
   std::string data_dir_;
   int event_fd_;
+  // Events may come from several threads (a training job's actor streams frames while its learner
+  // reports metrics): one event is written whole before the next.
+  std::mutex send_mutex_;
   bool channel_broken_ = false;
   std::unique_ptr<telemetry::Telemetry> telemetry_;
 };

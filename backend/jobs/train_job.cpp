@@ -1,6 +1,7 @@
 // The "train-goalreacher" job kind: GoalReacher training (DAgger from the follower, then PPO) in a
 // worker process, streaming live frames of environment 0, the training curves and every episode,
 // and publishing the train/episode DDS topics. Checkpoints go to the job's folder.
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 
@@ -42,7 +43,8 @@ int run_train_goalreacher(JobContext& job) {
   const double stream_fps = c["stream_fps"].get<double>();
   FrameComposer composer;
   auto next_frame = Clock::now();
-  long long step = 0;
+  // Written by the learner (on_update), read by the actor (on_episode) when training overlaps.
+  std::atomic<long long> step = 0;
   models::rl::TrainHooks hooks;
   hooks.on_update = [&](const models::rl::TrainProgress& p) {
     step = p.step;
@@ -54,7 +56,7 @@ int run_train_goalreacher(JobContext& job) {
     const auto m = sim::task::compute_metrics(o2, o.config.task.success_distance);
     auto values = sim::task::to_json(o2, m);
     values["return"] = episode_return;
-    job.metric("episode", step, values);
+    job.metric("episode", step.load(), values);
     if (auto* tel = job.telemetry())
       tel->episode({o2.episode_id, o2.scene_id, o2.goal_category, o2.success, m.spl, m.soft_spl, m.dts, o2.steps,
                     m.path_length, o2.collisions});

@@ -26,13 +26,12 @@ render::CameraPose camera_pose_at(const task::TaskConfig& config, const nav::Age
   return {pose.position + Eigen::Vector3f(0, config.camera_height, 0), pose.yaw, pitch};
 }
 
-// Fraction of the frame whose category is `category`, rendering categories only.
+// Fraction of the frame whose category is `category` (only rays towards the category's
+// instances are traced).
 float visible_fraction(SceneAssets& assets, const render::CameraSpec& camera, const render::CameraPose& pose,
                        CategoryId category) {
-  render::Frame frame;
-  assets.renderer->render(camera, pose, render::kOutputCategory, frame);
-  const auto n = std::count(frame.category.begin(), frame.category.end(), category);
-  return static_cast<float>(n) / static_cast<float>(frame.category.size());
+  const auto n = assets.renderer->count_category(camera, pose, category);
+  return static_cast<float>(n) / static_cast<float>(camera.width * camera.height);
 }
 
 // visible_fraction(...) >= min_goal_pixels, decided cheaply for the many candidate starts that do

@@ -97,6 +97,18 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
     t.inv_scale[i] = inst.material.pattern_scale > 0 ? 1.f / inst.material.pattern_scale : 0.f;
     for (int k = 0; k < 3; ++k) t.normal[3 * i + k] = normal[k];
   }
+  std::vector<Bounds> bounds(scene.instances.size(), Bounds{Eigen::Vector3f::Constant(1e30f), Eigen::Vector3f::Constant(-1e30f)});
+  std::vector<char> has_triangles(scene.instances.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(scene.triangle_instance[i]);
+    has_triangles[k] = 1;
+    for (auto v : scene.triangles[i]) {
+      bounds[k].min = bounds[k].min.cwiseMin(scene.positions[v]);
+      bounds[k].max = bounds[k].max.cwiseMax(scene.positions[v]);
+    }
+  }
+  for (std::size_t k = 0; k < bounds.size(); ++k)
+    if (has_triangles[k]) instance_bounds_.push_back({scene.instances[k].category, bounds[k]});
   t.color[n] = static_cast<std::uint32_t>(category::kVoid) << 24;
   t.color2[n] = 0;
   t.instance[n] = -1;
@@ -255,6 +267,67 @@ std::int64_t Renderer::cast_primary_rays(const CameraSpec& spec, const CameraPos
   });
   std::int64_t total = 0;
   for (auto h : hits_per_thread) total += h;
+  return total;
+}
+
+std::int64_t Renderer::count_category(const CameraSpec& spec, const CameraPose& pose, CategoryId category) {
+  spec.validate();
+  // The category's boxes, grown by a millimetre so that rounding in the slab test below never
+  // turns away a ray that Embree would find on a face of the box.
+  std::vector<Bounds> boxes;
+  for (const auto& [c, b] : instance_bounds_)
+    if (c == category) boxes.push_back({b.min.array() - 1e-3f, b.max.array() + 1e-3f});
+  if (boxes.empty()) return 0;
+  const RTCScene scene = static_cast<RTCScene>(caster_.embree_scene());
+  const ShadeTable& table = *shades_;
+  std::vector<std::int64_t> per_thread(static_cast<std::size_t>(pool_.size()), 0);
+  pool_.parallel_for(strip_count(spec), [&](int strip, int thread) {
+    const int ty = strip * kStripRows;
+    const CameraBasis basis(pose);
+    const ImagePlane plane(spec);
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRayHit16 packet;
+    alignas(64) int valid[16];
+    std::int64_t count = 0;
+    for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide)
+      for (int bx = 0; bx < spec.width; bx += kPacketSide) {
+        fill_packet(spec, basis, plane, bx, by, packet, valid);
+        bool any = false;
+        for (int lane = 0; lane < 16; ++lane) {
+          if (!valid[lane]) continue;
+          const float o[3] = {packet.ray.org_x[lane], packet.ray.org_y[lane], packet.ray.org_z[lane]};
+          const float d[3] = {packet.ray.dir_x[lane], packet.ray.dir_y[lane], packet.ray.dir_z[lane]};
+          bool through = false;
+          for (const auto& b : boxes) {
+            float lo = spec.near_m, hi = spec.far_m;
+            for (int k = 0; k < 3 && lo <= hi; ++k) {
+              const float inv = 1.f / d[k];  // ±inf along an axis the ray does not move on
+              float t0 = (b.min[k] - o[k]) * inv, t1 = (b.max[k] - o[k]) * inv;
+              if (t0 > t1) std::swap(t0, t1);
+              lo = std::fmax(lo, t0);  // fmax/fmin ignore a NaN (0 × inf): no constraint
+              hi = std::fmin(hi, t1);
+            }
+            if (lo <= hi) {
+              through = true;
+              break;
+            }
+          }
+          if (!through) valid[lane] = 0;
+          any = any || through;
+        }
+        if (!any) continue;
+        rtcIntersect16(valid, scene, &context, &packet);
+        for (int lane = 0; lane < 16; ++lane)
+          if (valid[lane] && packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID &&
+              (table.color[packet.hit.primID[lane]] >> 24) == category)
+            ++count;
+      }
+    per_thread[static_cast<std::size_t>(thread)] += count;
+  });
+  std::int64_t total = 0;
+  for (auto c : per_thread) total += c;
   return total;
 }
 

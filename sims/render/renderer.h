@@ -71,6 +71,12 @@ class Renderer {
   // the raw Embree throughput the benchmark compares against. Returns the number of hits.
   std::int64_t cast_primary_rays(const CameraSpec& spec, const CameraPose& pose);
 
+  // The number of pixels of `category` in the frame render() would give at `pose`: the same count
+  // as its category output, for a fraction of the rays when the category is small in view, since
+  // only rays that pass through the bounding box of one of the category's instances are traced
+  // (a ray that passes through none cannot end on the category).
+  std::int64_t count_category(const CameraSpec& spec, const CameraPose& pose, CategoryId category);
+
  private:
   void render_strip(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
                    Frame& frame, int strip) const;
@@ -79,6 +85,7 @@ class Renderer {
   RendererConfig config_;
   RayCaster caster_;
   std::unique_ptr<detail::ShadeTable> shades_;
+  std::vector<std::pair<CategoryId, Bounds>> instance_bounds_;  // of every instance with triangles
   ThreadPool pool_;
 };
 

@@ -6,6 +6,8 @@
 #include <cmath>
 
 #include "sims/render/flow.h"
+#include "sims/render/render_bench.h"
+#include "sims/scene/procgen.h"
 
 namespace segnav::sim::render {
 namespace {
@@ -124,6 +126,31 @@ TEST(Renderer, EveryOutputMatchesWhetherWrittenPacketByPacketOrRowByRow) {
     EXPECT_EQ(vector_rows.instance, scalar_rows.instance);
     EXPECT_GT(std::count(vector_rows.category.begin(), vector_rows.category.end(), category::kChair), 0);
   }
+}
+
+TEST(Renderer, CountingACategoryGivesTheCountOfItsRenderedPixels) {
+  // Poses along a path through a furnished apartment, every category of the scene (goal objects,
+  // walls, floor): the count traced through the instances' boxes equals the rendered one.
+  const Scene scene = generate_apartment(7, {.rooms = 4});
+  Renderer renderer(scene, {.threads = 1});
+  std::vector<CategoryId> categories;
+  for (const auto& instance : scene.instances)
+    if (std::find(categories.begin(), categories.end(), instance.category) == categories.end())
+      categories.push_back(instance.category);
+  ASSERT_GT(categories.size(), 5u);
+  std::int64_t seen = 0;
+  for (const CameraSpec spec : {CameraSpec{.width = 64, .height = 64}, CameraSpec{.width = 30, .height = 18}})
+    for (const auto& pose : bench_path(scene, 24, 0.88f)) {
+      Frame frame;
+      renderer.render(spec, pose, kOutputCategory, frame);
+      for (CategoryId c : categories) {
+        const auto rendered = std::count(frame.category.begin(), frame.category.end(), c);
+        EXPECT_EQ(renderer.count_category(spec, pose, c), rendered) << "category " << int(c);
+        seen += rendered;
+      }
+    }
+  EXPECT_GT(seen, 0);
+  EXPECT_EQ(renderer.count_category({.width = 8, .height = 8}, CameraPose{}, 250), 0);  // not in the scene
 }
 
 TEST(Flow, PureForwardMotionGivesAnalyticFlow) {

@@ -85,8 +85,8 @@ class Renderer {
   RendererConfig config_;
   RayCaster caster_;
   std::unique_ptr<detail::ShadeTable> shades_;
-  std::vector<std::pair<CategoryId, Bounds>> instance_bounds_;  // of every instance with triangles
   ThreadPool pool_;
+  std::vector<std::pair<CategoryId, Bounds>> instance_bounds_;  // of every instance with triangles
 };
 
 }  // namespace segnav::sim::render

@@ -120,9 +120,13 @@ Renderer::~Renderer() = default;
 namespace {
 
 // Traces one strip of primary rays packet by packet and hands each traced packet, with the
-// pixel of its top-left lane, to on_packet(packet, valid, bx, by).
-template <class OnPacket>
-void trace_strip(RTCScene scene, const CameraSpec& spec, const CameraPose& pose, int strip, OnPacket&& on_packet) {
+// pixel of its top-left lane, to on_packet(packet, valid, bx, by). keep(packet, valid) may clear
+// lanes of a packet before it is traced; a packet it returns false for is not traced at all.
+constexpr auto kTraceAll = [](const RTCRayHit16&, int*) { return true; };
+
+template <class OnPacket, class Keep = std::remove_cv_t<decltype(kTraceAll)>>
+void trace_strip(RTCScene scene, const CameraSpec& spec, const CameraPose& pose, int strip, OnPacket&& on_packet,
+                 const Keep& keep = kTraceAll) {
   const int ty = strip * kStripRows;
   const CameraBasis basis(pose);
   const ImagePlane plane(spec);
@@ -134,6 +138,7 @@ void trace_strip(RTCScene scene, const CameraSpec& spec, const CameraPose& pose,
   for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide)
     for (int bx = 0; bx < spec.width; bx += kPacketSide) {
       fill_packet(spec, basis, plane, bx, by, packet, valid);
+      if (!keep(packet, valid)) continue;
       rtcIntersect16(valid, scene, &context, &packet);
       on_packet(packet, valid, bx, by);
     }
@@ -281,49 +286,43 @@ std::int64_t Renderer::count_category(const CameraSpec& spec, const CameraPose& 
   const RTCScene scene = static_cast<RTCScene>(caster_.embree_scene());
   const ShadeTable& table = *shades_;
   std::vector<std::int64_t> per_thread(static_cast<std::size_t>(pool_.size()), 0);
-  pool_.parallel_for(strip_count(spec), [&](int strip, int thread) {
-    const int ty = strip * kStripRows;
-    const CameraBasis basis(pose);
-    const ImagePlane plane(spec);
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(64) RTCRayHit16 packet;
-    alignas(64) int valid[16];
-    std::int64_t count = 0;
-    for (int by = ty; by < std::min(ty + kStripRows, spec.height); by += kPacketSide)
-      for (int bx = 0; bx < spec.width; bx += kPacketSide) {
-        fill_packet(spec, basis, plane, bx, by, packet, valid);
-        bool any = false;
-        for (int lane = 0; lane < 16; ++lane) {
-          if (!valid[lane]) continue;
-          const float o[3] = {packet.ray.org_x[lane], packet.ray.org_y[lane], packet.ray.org_z[lane]};
-          const float d[3] = {packet.ray.dir_x[lane], packet.ray.dir_y[lane], packet.ray.dir_z[lane]};
-          bool through = false;
-          for (const auto& b : boxes) {
-            float lo = spec.near_m, hi = spec.far_m;
-            for (int k = 0; k < 3 && lo <= hi; ++k) {
-              const float inv = 1.f / d[k];  // ±inf along an axis the ray does not move on
-              float t0 = (b.min[k] - o[k]) * inv, t1 = (b.max[k] - o[k]) * inv;
-              if (t0 > t1) std::swap(t0, t1);
-              lo = std::fmax(lo, t0);  // fmax/fmin ignore a NaN (0 × inf): no constraint
-              hi = std::fmin(hi, t1);
-            }
-            if (lo <= hi) {
-              through = true;
-              break;
-            }
-          }
-          if (!through) valid[lane] = 0;
-          any = any || through;
+  // Clears the lanes whose rays pass through none of the boxes; no lane left: nothing to trace.
+  auto towards_boxes = [&](const RTCRayHit16& packet, int* valid) {
+    bool any = false;
+    for (int lane = 0; lane < 16; ++lane) {
+      if (!valid[lane]) continue;
+      const float o[3] = {packet.ray.org_x[lane], packet.ray.org_y[lane], packet.ray.org_z[lane]};
+      const float d[3] = {packet.ray.dir_x[lane], packet.ray.dir_y[lane], packet.ray.dir_z[lane]};
+      bool through = false;
+      for (const auto& b : boxes) {
+        float lo = spec.near_m, hi = spec.far_m;
+        for (int k = 0; k < 3 && lo <= hi; ++k) {
+          const float inv = 1.f / d[k];  // ±inf along an axis the ray does not move on
+          float t0 = (b.min[k] - o[k]) * inv, t1 = (b.max[k] - o[k]) * inv;
+          if (t0 > t1) std::swap(t0, t1);
+          lo = std::fmax(lo, t0);  // fmax/fmin ignore a NaN (0 × inf): no constraint
+          hi = std::fmin(hi, t1);
         }
-        if (!any) continue;
-        rtcIntersect16(valid, scene, &context, &packet);
-        for (int lane = 0; lane < 16; ++lane)
-          if (valid[lane] && packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID &&
-              (table.color[packet.hit.primID[lane]] >> 24) == category)
-            ++count;
+        if (lo <= hi) {
+          through = true;
+          break;
+        }
       }
+      if (!through) valid[lane] = 0;
+      any = any || through;
+    }
+    return any;
+  };
+  pool_.parallel_for(strip_count(spec), [&](int strip, int thread) {
+    std::int64_t count = 0;
+    trace_strip(scene, spec, pose, strip,
+                [&](const RTCRayHit16& packet, const int* valid, int, int) {
+                  for (int lane = 0; lane < 16; ++lane)
+                    if (valid[lane] && packet.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID &&
+                        (table.color[packet.hit.primID[lane]] >> 24) == category)
+                      ++count;
+                },
+                towards_boxes);
     per_thread[static_cast<std::size_t>(thread)] += count;
   });
   std::int64_t total = 0;

@@ -1,5 +1,6 @@
 #include "models/rl/trainer.h"
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
@@ -25,6 +26,12 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 constexpr const char* kModel = "goalreacher";
+
+// The actor's and learner's parameters are the same list in the same order.
+void copy_tensors(const std::vector<torch::Tensor>& to, const std::vector<torch::Tensor>& from) {
+  torch::NoGradGuard no_grad;
+  for (std::size_t i = 0; i < to.size(); ++i) to[i].copy_(from[i]);
+}
 
 struct EpisodeRecord {
   double episode_return, success, spl;
@@ -294,9 +301,7 @@ void Trainer::run_actor(long long count) {
     set_calling_thread_torch_threads(1);
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      torch::NoGradGuard no_grad;
-      auto params = actor_net_->parameters();
-      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(published_[i]);
+      copy_tensors(actor_net_->parameters(), published_);
     }
     for (long long k = 0; k < count; ++k) {
       Collected c = collect(*actor_net_, start_updates_ + k);
@@ -306,9 +311,7 @@ void Trainer::run_actor(long long count) {
       changed_.wait(lock, [&] { return learner_done_ || (!slot_ && version_ >= k); });
       if (learner_done_) break;
       c.phases.wait_params += since(begin);
-      torch::NoGradGuard no_grad;
-      auto params = actor_net_->parameters();
-      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(published_[i]);
+      copy_tensors(actor_net_->parameters(), published_);
       slot_ = std::move(c);
       changed_.notify_all();
       if (stop) break;
@@ -448,9 +451,7 @@ TrainResult Trainer::run() {
       if (c.stop) break;
       learn(c);
       lock.lock();
-      torch::NoGradGuard no_grad;
-      auto params = net_->parameters();
-      for (std::size_t i = 0; i < params.size(); ++i) published_[i].copy_(params[i]);
+      copy_tensors(published_, net_->parameters());
       version_ = updates_ - start_updates_;
       changed_.notify_all();
     }
@@ -538,7 +539,8 @@ nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vec
     // ranks are in step through the all-reduce of every update.
     TrainProgress warm, last;
     Clock::time_point warm_at, last_at;
-    long long episodes = 0, warm_episodes = 0;
+    std::atomic<long long> episodes = 0;  // counted by the actor thread when overlapped
+    long long warm_episodes = 0;
     std::vector<std::thread> ranks;
     for (int r = 0; r < world; ++r)
       ranks.emplace_back([&, r] {

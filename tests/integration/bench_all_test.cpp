@@ -16,9 +16,10 @@ std::string segnav_binary() {
   return SEGNAV_BINARY_DEFAULT;
 }
 
-// Runs the command; returns its stdout, and its exit status in `status`.
-std::string run(const std::string& command, int& status) {
-  FILE* pipe = popen((command + " 2>/dev/null").c_str(), "r");
+// Runs the command; returns its stdout (with stderr too when `with_errors`), and its exit status
+// in `status`.
+std::string run(const std::string& command, int& status, bool with_errors = false) {
+  FILE* pipe = popen((command + (with_errors ? " 2>&1" : " 2>/dev/null")).c_str(), "r");
   if (!pipe) return {};
   std::string out;
   char buf[4096];
@@ -84,13 +85,8 @@ TEST_F(BenchAllTest, ADocumentThatIsNotOneOrAReadmeWithoutMarkersIsRefusedWithTh
   const auto bad = dir / "bad.json";
   std::ofstream(bad) << "{\"runs\": []}";
   int status = 0;
-  run("'" + segnav_binary() + "' bench all --from '" + bad.string() + "'", status);
+  const std::string err = run("'" + segnav_binary() + "' bench all --from '" + bad.string() + "'", status, true);
   EXPECT_NE(status, 0);
-  FILE* pipe = popen(("'" + segnav_binary() + "' bench all --from '" + bad.string() + "' 2>&1").c_str(), "r");
-  std::string err;
-  char buf[1024];
-  while (fgets(buf, sizeof buf, pipe)) err += buf;
-  pclose(pipe);
   EXPECT_NE(err.find("not a 'segnav bench all' document"), std::string::npos) << err;
 
   const auto good = dir / "good.json";

@@ -17,6 +17,8 @@ add_library(segnav_models
   segdt/segdt_config.cpp
   segdt/segdt.cpp
   segdt/segdt_trainer.cpp
+  segdt/segdt_training.cpp
+  segdt/segdt_online.cpp
   segdt/segdt_agent.cpp
   segdt/trajectory_recorder.cpp
   segdt/segdt_experiment.cpp

@@ -11,6 +11,7 @@
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
 #include "models/core/torch_runtime.h"
+#include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
 #include "models/segdt/trajectory_recorder.h"
 #include "sims/core/check.h"
@@ -66,15 +67,22 @@ void add_trajectories(CLI::App& dataset) {
 }
 
 void print_progress(const models::segdt::SegDTProgress& p, bool tty) {
-  char line[400];
+  char line[700];
   std::string val;
   if (p.validation.is_object() && p.validation.contains("action_accuracy"))
     val = " | val acc " + std::to_string(p.validation["action_accuracy"].get<double>()).substr(0, 5) + " goal IoU " +
           std::to_string(p.validation["goal_iou"].get<double>()).substr(0, 5);
+  if (p.phase == "online") {
+    char online[200];
+    std::snprintf(online, sizeof online, " | ppo %.3f | SR/SPL SegDT %.2f/%.2f (%d) RNN %.2f/%.2f (%d) | %lld env steps",
+                  p.ppo_loss, p.segdt_success, p.segdt_spl, p.segdt_episodes, p.rnn_success, p.rnn_spl, p.rnn_episodes,
+                  p.env_steps);
+    val += online;
+  }
   std::snprintf(line, sizeof line,
-                "%s%lld/%lld steps (%.1f%%) | %.2f steps/s | elapsed %s ETA %s | loss %.3f act %.3f value %.3f seg %.3f "
+                "%s%lld/%lld %s (%.1f%%) | %.2f steps/s | elapsed %s ETA %s | loss %.3f act %.3f value %.3f seg %.3f "
                 "acc %.3f goal IoU %.3f lr %.2e%s",
-                tty ? "\r" : "", p.step, p.total_steps, 100.0 * static_cast<double>(p.step) / std::max(1LL, p.total_steps),
+                tty ? "\r" : "", p.step, p.total_steps, p.phase == "online" ? "updates" : "steps", 100.0 * static_cast<double>(p.step) / std::max(1LL, p.total_steps),
                 p.steps_per_s, duration(p.elapsed_s).c_str(), duration(p.eta_s).c_str(), p.loss, p.action_loss,
                 p.value_loss, p.segmentation_loss, p.action_accuracy, p.goal_iou, p.learning_rate, val.c_str());
   std::fputs(line, stderr);
@@ -83,25 +91,25 @@ void print_progress(const models::segdt::SegDTProgress& p, bool tty) {
 }
 
 void add_train(CLI::App& train) {
-  auto* cmd = train.add_subcommand("segdt", "SegDT: offline behaviour cloning on teacher trajectories");
+  auto* cmd = train.add_subcommand("segdt", "SegDT: offline behaviour cloning on teacher trajectories, then online "
+                                             "fine-tuning on the RNN's rollouts (PPO + distillation)");
   struct Args {
     std::string phase = "offline", config, resume, out = "runs/segdt", device = "cpu", dataset;
     int threads = 2;
     long long max_steps = -1;
   };
   auto args = std::make_shared<Args>();
-  cmd->add_option("--phase", args->phase, "offline (online fine-tuning is not built yet)")->capture_default_str();
+  cmd->add_option("--phase", args->phase, "offline | online (starts from the config's online.init)")
+      ->capture_default_str();
   cmd->add_option("--config", args->config, "SegDT config JSON (models/configs/segdt.json)");
   cmd->add_option("--dataset", args->dataset, "trajectory folder (overrides the config's train.dataset)");
   cmd->add_option("--resume", args->resume, "checkpoint to continue from");
   cmd->add_option("--out", args->out, "folder for latest.pt")->capture_default_str();
   cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
   cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--max-steps", args->max_steps, "stop after this many steps (default: the config's)");
+  cmd->add_option("--max-steps", args->max_steps, "stop after this many steps or updates (default: the config's)");
   cmd->callback([args] {
-    SEGNAV_CHECK(args->phase == "offline", "--phase " + args->phase +
-                                               ": only the offline phase is built; online fine-tuning (PPO + distillation) "
-                                               "is not yet");
+    SEGNAV_CHECK(args->phase == "offline" || args->phase == "online", "--phase: offline or online, not '" + args->phase + "'");
     SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
     const auto info = models::configure_torch(args->threads);
     models::segdt::SegDTTrainOptions o;
@@ -113,11 +121,14 @@ void add_train(CLI::App& train) {
     o.device = args->device;
     o.max_steps = args->max_steps;
     const bool tty = ::isatty(2);
-    std::cerr << "segnav train segdt --phase offline: " << info.intra_op_threads << " torch threads, dataset "
-              << o.config.train.dataset << ", out " << o.out_dir << "\n";
+    const bool online = args->phase == "online";
+    std::cerr << "segnav train segdt --phase " << args->phase << ": " << info.intra_op_threads << " torch threads, "
+              << (online ? "from " + o.config.online.init + " with the RNN " + o.config.online.teacher
+                         : "dataset " + o.config.train.dataset)
+              << ", out " << o.out_dir << "\n";
     models::segdt::SegDTHooks hooks;
     hooks.on_progress = [tty](const models::segdt::SegDTProgress& p) { print_progress(p, tty); };
-    const auto result = models::segdt::train_segdt_offline(o, hooks);
+    const auto result = online ? models::segdt::train_segdt_online(o, hooks) : models::segdt::train_segdt_offline(o, hooks);
     if (tty) std::cerr << "\n";
     auto out = result.last.to_json();
     out["checkpoint"] = result.checkpoint;

@@ -1,7 +1,9 @@
 // The "train-segdt" job kind: SegDT's offline phase (behaviour cloning on teacher trajectories
-// under DATA, recorded first when the folder has none), reporting the action, value and
-// segmentation losses, action accuracy and goal IoU, streaming a training frame with its true and
-// predicted goal masks, publishing the train DDS topic; checkpoints go to the job's folder.
+// under DATA, recorded first when the folder has none) or its online phase (PPO + distillation on
+// the RNN's rollouts, from an offline checkpoint), reporting the action, value and segmentation
+// losses, action accuracy and goal IoU (online also the PPO loss and the training episodes' SR and
+// SPL), streaming a training frame with its true and predicted goal masks, publishing the train
+// DDS topic; checkpoints go to the job's folder.
 #include <filesystem>
 
 #include "backend/jobs/builtin_kinds.h"
@@ -9,6 +11,7 @@
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
 #include "models/core/torch_runtime.h"
+#include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
 #include "models/segdt/trajectory_recorder.h"
 
@@ -17,8 +20,7 @@ namespace {
 
 int run_train_segdt(JobContext& job) {
   const auto& c = job.config();
-  SEGNAV_CHECK(c["phase"].get<std::string>() == "offline",
-               "phase '" + c["phase"].get<std::string>() + "': only the offline phase is built");
+  const bool online = c["phase"].get<std::string>() == "online";
   models::segdt::SegDTTrainOptions o;
   const std::string file = server_path(c["config_file"], "config_file");
   if (!file.empty()) o.config = models::segdt::SegDTConfig::load(file);
@@ -30,13 +32,21 @@ int run_train_segdt(JobContext& job) {
   t.segmenter = server_path(c["segmenter"], "segmenter");
   t.val_dataset.clear();
   t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps)));
+  auto& online_config = o.config.online;
+  online_config.updates = c["updates"].get<long long>();
+  online_config.init = server_path(c["init"], "init");
+  online_config.teacher = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
+  online_config.segdt_acts = c["segdt_acts"].get<float>();
+  online_config.seed = t.seed;
+  online_config.log_every = 1;
+  online_config.checkpoint_every = std::max(1, std::min<int>(online_config.checkpoint_every, static_cast<int>(online_config.updates)));
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = server_path(c["resume"], "resume");
   const int threads = c["threads"].get<int>();
   models::configure_torch(threads);
 
-  if (!std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
+  if (!online && !std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
     models::segdt::RecordRequest r;
     r.teacher = c["dataset_teacher"].get<std::string>();
     r.teacher_checkpoint = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
@@ -52,14 +62,21 @@ int run_train_segdt(JobContext& job) {
     sim::dataset::write_trajectory_dataset(trajectories, t.dataset,
                                            nlohmann::json{{"teacher", r.teacher}, {"scenes", r.scenes}}.dump());
   }
-  job.log("training SegDT offline: " + std::to_string(t.steps) + " steps of " + std::to_string(t.batch) +
-          " trajectories from " + t.dataset + ", checkpoints in " + o.out_dir);
+  if (online)
+    job.log("training SegDT online: " + std::to_string(online_config.updates) + " updates from " + online_config.init +
+            " on the rollouts of " + online_config.teacher + ", checkpoints in " + o.out_dir);
+  else
+    job.log("training SegDT offline: " + std::to_string(t.steps) + " steps of " + std::to_string(t.batch) +
+            " trajectories from " + t.dataset + ", checkpoints in " + o.out_dir);
   FrameComposer composer;
   models::segdt::SegDTHooks hooks;
   hooks.on_progress = [&](const models::segdt::SegDTProgress& p) {
     auto values = p.to_json();
     values.erase("validation");
     job.metric("train", p.step, values);
+    if (p.phase == "online" && p.segdt_episodes > 0)
+      job.metric("episodes", p.step, {{"success", p.segdt_success}, {"spl", p.segdt_spl}, {"rnn_success", p.rnn_success},
+                                      {"rnn_spl", p.rnn_spl}});
     if (auto* tel = job.telemetry())
       tel->train({p.step, p.action_loss, p.value_loss, 0, p.loss, p.learning_rate, p.steps_per_s});
   };
@@ -81,8 +98,8 @@ int run_train_segdt(JobContext& job) {
     if (values["validation"].is_null()) values.erase("validation");
     job.checkpoint("segdt", path, p.step, values);
   };
-  const auto result = models::segdt::train_segdt_offline(o, hooks);
-  job.log("trained " + std::to_string(result.step) + " steps in " + std::to_string(static_cast<int>(result.seconds)) +
+  const auto result = online ? models::segdt::train_segdt_online(o, hooks) : models::segdt::train_segdt_offline(o, hooks);
+  job.log("trained " + std::to_string(result.step) + (online ? " updates in " : " steps in ") + std::to_string(static_cast<int>(result.seconds)) +
           " s; checkpoint " + result.checkpoint);
   return 0;
 }
@@ -93,10 +110,10 @@ void register_segdt_jobs(JobKindRegistry& registry) {
   JobKind train;
   train.name = "train-segdt";
   train.description =
-      "Train SegDT offline: behaviour cloning on teacher trajectories (recorded when missing), from the segmenter's "
-      "frozen backbone.";
+      "Train SegDT offline (behaviour cloning on teacher trajectories, recorded when missing, from the segmenter's "
+      "frozen backbone) or online (PPO + distillation on the GoalReacher RNN's rollouts, from an offline checkpoint).";
   train.fields = {
-      {"phase", "enum", "offline", "training phase (online fine-tuning is not built yet)", {}, {}, {"offline"}},
+      {"phase", "enum", "offline", "training phase", {}, {}, {"offline", "online"}},
       {"config_file", "string", "models/configs/segdt.json", "SegDT config JSON on the server (empty: defaults)", {}, {}, {}},
       {"dataset", "string", "trajectories/goalreacher", "trajectory folder under DATA (`segnav dataset trajectories`)", {}, {}, {}},
       {"dataset_teacher", "enum", "goalreacher", "teacher recorded when the folder has none", {}, {}, {"goalreacher", "spf"}},
@@ -105,7 +122,10 @@ void register_segdt_jobs(JobKindRegistry& registry) {
       {"dataset_scenes", "string", "train", "scene set the recorded episodes come from", {}, {}, {}},
       {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter the segmentation modules start from", {}, {}, {}},
       {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
-      {"steps", "integer", 200, "optimiser steps", 1, 1e9, {}},
+      {"steps", "integer", 200, "offline: optimiser steps", 1, 1e9, {}},
+      {"init", "string", "models/checkpoints/segdt.pt", "online: the offline SegDT checkpoint it starts from", {}, {}, {}},
+      {"updates", "integer", 20, "online: updates (each one rollout of the RNN, then learning)", 1, 1e9, {}},
+      {"segdt_acts", "number", 0.5, "online: fraction of environments SegDT drives (the RNN labels every step)", 0, 1, {}},
       {"batch", "integer", 8, "trajectory windows per step", 1, 1024, {}},
       {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
       {"seed", "integer", 0, "seed", 0, 1000000000, {}},

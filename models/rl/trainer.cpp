@@ -163,32 +163,13 @@ void Trainer::make_envs(long long update) {
   if (env_ && rotation == rotation_) return;
   rotation_ = rotation;
   env_.reset();
-  // A generated scene that cannot host the task (no goal reachable within the start distance)
-  // is left out of the rotation, named in the error of the VectorEnv it broke.
-  for (int attempt = 0;; ++attempt) {
-    std::vector<std::string> usable;
-    for (const auto& id : scenes_)
-      if (!unusable_.count(id)) usable.push_back(id);
-    SEGNAV_CHECK(!usable.empty(), "no scene of '" + t.scenes + "' can host the task");
-    sim::env::VectorEnvConfig vc;
-    vc.task = config_.task;
-    const auto n = static_cast<long long>(usable.size());
-    const long long offset = ((rotation * world_ + rank_) * t.envs) % n;
-    for (int i = 0; i < t.envs; ++i) vc.scene_ids.push_back(usable[static_cast<std::size_t>((offset + i) % n)]);
-    vc.seed = t.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919 + rank_ * 101);
-    // Overlapped, the learner runs beside the actor: the environments get half of the threads
-    // (on 2 cores, one: 830 env steps/s, steady; with two, runs swung between 540 and 870).
-    vc.threads = t.overlap ? std::max(1, t.threads / 2) : t.threads;
-    try {
-      env_ = std::make_unique<sim::env::VectorEnv>(vc);
-      break;
-    } catch (const Error& e) {
-      const std::string message = e.what();
-      const std::string id = message.substr(0, message.find(':'));
-      if (attempt >= 50 || std::find(vc.scene_ids.begin(), vc.scene_ids.end(), id) == vc.scene_ids.end()) throw;
-      unusable_.insert(id);
-    }
-  }
+  sim::env::VectorEnvConfig vc;
+  vc.task = config_.task;
+  vc.seed = t.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919 + rank_ * 101);
+  // Overlapped, the learner runs beside the actor: the environments get half of the threads
+  // (on 2 cores, one: 830 env steps/s, steady; with two, runs swung between 540 and 870).
+  vc.threads = t.overlap ? std::max(1, t.threads / 2) : t.threads;
+  env_ = make_training_envs(vc, scenes_, (rotation * world_ + rank_) * t.envs, t.envs, unusable_, t.scenes);
   state_ = net_->initial_state(t.envs, device_);
   episode_return_.assign(static_cast<std::size_t>(t.envs), 0.0);
   teacher_acted_.assign(static_cast<std::size_t>(t.envs), 0);
@@ -507,6 +488,31 @@ nlohmann::json TrainProgress::to_json() const {
           {"clip_fraction", clip_fraction},
           {"learning_rate", learning_rate},
           {"phases", phases.to_json()}};
+}
+
+std::unique_ptr<sim::env::VectorEnv> make_training_envs(sim::env::VectorEnvConfig config,
+                                                       const std::vector<std::string>& scenes, long long offset,
+                                                       int count, std::set<std::string>& unusable,
+                                                       const std::string& scene_set) {
+  // A generated scene that cannot host the task (no goal reachable within the start distance)
+  // is left out, named in the error of the VectorEnv it broke.
+  for (int attempt = 0;; ++attempt) {
+    std::vector<std::string> usable;
+    for (const auto& id : scenes)
+      if (!unusable.count(id)) usable.push_back(id);
+    SEGNAV_CHECK(!usable.empty(), "no scene of '" + scene_set + "' can host the task");
+    const auto n = static_cast<long long>(usable.size());
+    config.scene_ids.clear();
+    for (int i = 0; i < count; ++i) config.scene_ids.push_back(usable[static_cast<std::size_t>((offset + i) % n)]);
+    try {
+      return std::make_unique<sim::env::VectorEnv>(config);
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      const std::string id = message.substr(0, message.find(':'));
+      if (attempt >= 50 || std::find(config.scene_ids.begin(), config.scene_ids.end(), id) == config.scene_ids.end()) throw;
+      unusable.insert(id);
+    }
+  }
 }
 
 TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hooks) {

@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <memory>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -80,6 +81,14 @@ TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hoo
 // start from (empty: a fresh network, whose episodes are a few steps long).
 nlohmann::json bench_train(const policy::GoalReacherConfig& config, const std::vector<int>& world_sizes, int updates,
                            int threads, const std::string& algo, const std::string& init = "");
+
+// A VectorEnv of `count` environments on scenes[offset], scenes[offset + 1], ... (wrapping), with
+// config's task, seed and threads. A scene that cannot host the task is left out and added to
+// `unusable`; the error names `scene_set` when none is left.
+std::unique_ptr<sim::env::VectorEnv> make_training_envs(sim::env::VectorEnvConfig config,
+                                                       const std::vector<std::string>& scenes, long long offset,
+                                                       int count, std::set<std::string>& unusable,
+                                                       const std::string& scene_set);
 
 // An evaluator agent from a GoalReacher checkpoint.
 std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,

@@ -21,27 +21,42 @@ struct SegDTAgent::State {
   std::vector<KVCache> caches;
   std::vector<std::uint8_t> prediction;
   std::vector<double> last_iou;
+  std::vector<float> probs;
   double iou_sum = 0;
   long long iou_frames = 0;
   seg::EpisodeIou episodes;
 };
 
+namespace {
+
+std::shared_ptr<SegDTNetImpl> load_net(const std::string& checkpoint, const std::string& device) {
+  const auto meta = rl::read_checkpoint_meta(checkpoint, kSegDTModel);
+  auto net = std::make_shared<SegDTNetImpl>(SegDTConfig::from_json(meta.config).model);
+  rl::load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
+  net->to(parse_device(device));
+  net->eval();
+  return net;
+}
+
+}  // namespace
+
 SegDTAgent::SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
+                       bool sample, std::uint64_t seed)
+    : SegDTAgent(load_net(checkpoint, device), device, goal_masks, sample, seed) {
+  state_->metrics = rl::read_checkpoint_meta(checkpoint, kSegDTModel).metrics;
+}
+
+SegDTAgent::SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& device, const std::string& goal_masks,
                        bool sample, std::uint64_t seed)
     : state_(std::make_unique<State>()) {
   SEGNAV_CHECK(goal_masks == "predicted" || goal_masks == "ground_truth",
                "--goal-masks: predicted or ground_truth, not '" + goal_masks + "'");
   auto& s = *state_;
-  const auto meta = rl::read_checkpoint_meta(checkpoint, kSegDTModel);
-  s.net = SegDTNet(SegDTConfig::from_json(meta.config).model);
-  rl::load_checkpoint(checkpoint, kSegDTModel, *s.net, nullptr);
+  s.net = SegDTNet(std::move(net));
   s.device = parse_device(device);
-  s.net->to(s.device);
-  s.net->eval();
   s.goal_masks = goal_masks;
   s.sample = sample;
   s.generator = at::detail::createCPUGenerator(seed);
-  s.metrics = meta.metrics;
 }
 
 SegDTAgent::~SegDTAgent() = default;
@@ -51,6 +66,7 @@ double SegDTAgent::mean_goal_iou() const { return state_->iou_frames > 0 ? state
 long long SegDTAgent::iou_frames() const { return state_->iou_frames; }
 const std::vector<std::uint8_t>& SegDTAgent::last_prediction() const { return state_->prediction; }
 const std::vector<double>& SegDTAgent::last_goal_iou() const { return state_->last_iou; }
+const std::vector<float>& SegDTAgent::last_probs() const { return state_->probs; }
 const nlohmann::json& SegDTAgent::training_metrics() const { return state_->metrics; }
 const seg::EpisodeIou& SegDTAgent::episode_iou() const { return state_->episodes; }
 
@@ -78,6 +94,8 @@ std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const s
   const auto pixels = s.net->frame_features(images);
   s.prediction.assign(truth ? 0 : px * static_cast<std::size_t>(N), 0);
   s.last_iou.assign(static_cast<std::size_t>(N), -1.0);
+  const int A = s.net->config().num_actions;
+  s.probs.assign(static_cast<std::size_t>(N * A), 0.f);
   std::vector<sim::nav::Action> actions(static_cast<std::size_t>(N), sim::nav::Action::kStop);
   const auto opts = torch::TensorOptions().dtype(torch::kLong).device(s.device);
   for (int e = 0; e < N; ++e) {
@@ -111,7 +129,8 @@ std::vector<sim::nav::Action> SegDTAgent::act(sim::env::VectorEnv& envs, const s
         ++s.iou_frames;
       }
     }
-    const auto probs = torch::softmax(out.logits, 0).to(torch::kCPU);
+    const auto probs = torch::softmax(out.logits, 0).to(torch::kCPU).contiguous();
+    std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + A, s.probs.begin() + static_cast<std::ptrdiff_t>(k * A));
     const auto pick = s.sample ? torch::multinomial(probs, 1, false, s.generator)[0].item<int64_t>()
                                : probs.argmax().item<int64_t>();
     actions[k] = static_cast<sim::nav::Action>(pick);

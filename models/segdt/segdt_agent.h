@@ -14,11 +14,17 @@
 
 namespace segnav::models::segdt {
 
+class SegDTNetImpl;
+
 class SegDTAgent : public sim::env::Agent {
  public:
   // Throws segnav::Error for a file that is not a SegDT checkpoint or an unknown goal_masks.
   SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
              bool sample = false, std::uint64_t seed = 1);
+  // Acts with a network in training (the online phase): the caller keeps it in eval mode while
+  // the agent acts.
+  SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& device, const std::string& goal_masks, bool sample,
+             std::uint64_t seed);
   ~SegDTAgent() override;
   std::string name() const override;
   // Throws segnav::Error when the observations carry no RGB. Frames of another size are resized
@@ -33,6 +39,8 @@ class SegDTAgent : public sim::env::Agent {
   // per-environment goal-mask IoU (-1: both empty or not predicted).
   const std::vector<std::uint8_t>& last_prediction() const;
   const std::vector<double>& last_goal_iou() const;
+  // The last step's action distributions (envs x actions; zero for idle environments).
+  const std::vector<float>& last_probs() const;
   const nlohmann::json& training_metrics() const;
   // Per-episode IoU of the predicted goal masks (pixels of the episode's frames pooled).
   const seg::EpisodeIou& episode_iou() const;

@@ -54,6 +54,30 @@ void visit_train(SegDTTrainConfig& t, F&& f) {
   f("log_every", t.log_every);
 }
 
+template <typename F>
+void visit_online(SegDTOnlineConfig& o, F&& f) {
+  f("init", o.init);
+  f("teacher", o.teacher);
+  f("scenes", o.scenes);
+  f("envs", o.envs);
+  f("rollout_steps", o.rollout_steps);
+  f("scene_rotation", o.scene_rotation);
+  f("updates", o.updates);
+  f("epochs", o.epochs);
+  f("batch", o.batch);
+  f("lr", o.lr);
+  f("rnn_lr", o.rnn_lr);
+  f("ppo_weight", o.ppo_weight);
+  f("gamma", o.gamma);
+  f("tau", o.tau);
+  f("clip", o.clip);
+  f("entropy_coef", o.entropy_coef);
+  f("segdt_acts", o.segdt_acts);
+  f("seed", o.seed);
+  f("checkpoint_every", o.checkpoint_every);
+  f("log_every", o.log_every);
+}
+
 }  // namespace
 
 void SegDTModelConfig::validate() const {
@@ -82,17 +106,28 @@ void SegDTConfig::validate() const {
   SEGNAV_CHECK(t.warmup_steps >= 0 && t.checkpoint_every >= 1 && t.eval_every >= 1 && t.log_every >= 1 &&
                    t.eval_episodes >= 1,
                "train.warmup_steps >= 0; checkpoint_every, eval_every, eval_episodes, log_every >= 1");
+  const auto& o = online;
+  SEGNAV_CHECK(o.envs >= 1 && o.rollout_steps >= 1 && o.updates >= 1 && o.epochs >= 1 && o.batch >= 1,
+               "online.envs, online.rollout_steps, online.updates, online.epochs and online.batch must be >= 1");
+  SEGNAV_CHECK(o.scene_rotation >= 0, "online.scene_rotation must not be negative");
+  SEGNAV_CHECK(o.lr > 0 && o.rnn_lr >= 0 && o.ppo_weight >= 0 && o.entropy_coef >= 0,
+               "online.lr must be positive; online.rnn_lr, online.ppo_weight and online.entropy_coef not negative");
+  SEGNAV_CHECK(o.gamma > 0 && o.gamma <= 1 && o.tau >= 0 && o.tau <= 1 && o.clip > 0,
+               "online.gamma in (0, 1], online.tau in [0, 1], online.clip positive");
+  SEGNAV_CHECK(o.segdt_acts >= 0 && o.segdt_acts <= 1, "online.segdt_acts in [0, 1]");
+  SEGNAV_CHECK(o.checkpoint_every >= 1 && o.log_every >= 1, "online.checkpoint_every and online.log_every must be >= 1");
 }
 
 nlohmann::json SegDTConfig::to_json() const {
-  nlohmann::json m, l, t;
+  nlohmann::json m, l, t, o;
   auto copy = *this;
   visit_model(copy.model, [&](const char* k, auto& v) { m[k] = v; });
   m["segmenter"] = seg::SegmenterConfig{model.segmenter, {}, {}}.to_json()["model"];
   visit_loss(copy.loss, [&](const char* k, auto& v) { l[k] = v; });
   l["seg"] = seg::SegmenterConfig{{}, loss.seg, {}}.to_json()["loss"];
   visit_train(copy.train, [&](const char* k, auto& v) { t[k] = v; });
-  return {{"model", m}, {"loss", l}, {"train", t}};
+  visit_online(copy.online, [&](const char* k, auto& v) { o[k] = v; });
+  return {{"model", m}, {"loss", l}, {"train", t}, {"online", o}};
 }
 
 SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
@@ -114,6 +149,7 @@ SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
     if (const auto* s = r.child("seg")) c.loss.seg = seg::SegmenterConfig::from_json({{"loss", *s}}).loss;
   });
   section("train", [&](core::Reader& r) { visit_train(c.train, r); });
+  section("online", [&](core::Reader& r) { visit_online(c.online, r); });
   top.finish();
   c.validate();
   return c;

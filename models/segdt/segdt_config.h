@@ -78,10 +78,42 @@ struct SegDTTrainConfig {
   int log_every = 10;
 };
 
+// The online phase (SegDT §4.2.2, Fig. 3): the GoalReacher RNN acts on ground-truth masks and
+// learns by PPO; SegDT learns from the same rollouts by cross-entropy distillation to the RNN's
+// action distribution, Eq. 2's segmentation loss and a PPO surrogate whose ratio is taken to the
+// policy that acted. It shares the model, loss weights and optimiser settings of the offline
+// phase; the rate and schedule are its own.
+struct SegDTOnlineConfig {
+  std::string init = "models/checkpoints/segdt.pt";           // the offline SegDT it starts from
+  std::string teacher = "models/checkpoints/goalreacher.pt";  // the RNN (its task config is the task)
+  std::string scenes = "train";
+  int envs = 8;             // the paper: 18 agents per worker
+  int rollout_steps = 64;   // the paper: up to 64 frames per agent, then 5 PPO epochs
+  int scene_rotation = 4;   // updates between swapping in the next scenes of the set
+  long long updates = 100;
+  int epochs = 2;
+  int batch = 8;            // windows of up to context_steps steps per SegDT optimiser step
+  // The paper fine-tunes at Adam 1e-5. The RNN keeps that rate; SegDT, starting from behaviour
+  // cloning with a short schedule here, learns at 1e-4 (decoder at train.decoder_lr_scale).
+  float lr = 1e-4f;
+  float rnn_lr = 1e-5f;
+  float ppo_weight = 1.f;   // SegDT's PPO surrogate; the distillation and value terms use loss.*
+  // SegDT §5.1: gamma 0.99, GAE tau 0.95; clip and entropy as DD-PPO.
+  float gamma = 0.99f, tau = 0.95f, clip = 0.2f, entropy_coef = 0.01f;
+  // Fraction of the environments, drawn per rollout, in which SegDT's sampled action (on its own
+  // masks) is executed while the RNN still labels every step. The paper: 0 (the RNN always acts);
+  // above 0 SegDT also learns on the states its own actions reach (DAgger's correction).
+  float segdt_acts = 0.f;
+  std::uint64_t seed = 0;
+  int checkpoint_every = 10;
+  int log_every = 1;
+};
+
 struct SegDTConfig {
   SegDTModelConfig model;
   SegDTLossConfig loss;
   SegDTTrainConfig train;
+  SegDTOnlineConfig online;
 
   void validate() const;
   nlohmann::json to_json() const;

@@ -28,12 +28,19 @@ struct SegDTTrainOptions {
 };
 
 struct SegDTProgress {
-  long long step = 0, total_steps = 0;
+  std::string phase = "offline";
+  long long step = 0, total_steps = 0;  // optimiser steps (offline) or updates (online)
   double loss = 0, action_loss = 0, value_loss = 0, segmentation_loss = 0;  // averages since the last report
   double action_accuracy = 0;  // argmax agreement with the teacher's argmax, same frames
   double goal_iou = 0;         // mean IoU of the mask tokens' predicted goal masks (frames with a goal in view)
   double learning_rate = 0, steps_per_s = 0, elapsed_s = 0, eta_s = 0;
   nlohmann::json validation;   // the last periodic evaluation on val_dataset (null before)
+  // Online: environment steps so far, the PPO surrogate, and the rolling success rate and SPL of
+  // the last 100 training episodes driven by SegDT (on its own masks) and by the RNN.
+  long long env_steps = 0;
+  double ppo_loss = 0, rnn_policy_loss = 0;
+  double segdt_success = 0, segdt_spl = 0, rnn_success = 0, rnn_spl = 0;
+  int segdt_episodes = 0, rnn_episodes = 0;
   nlohmann::json to_json() const;
 };
 

@@ -1,7 +1,7 @@
 // SegDT: the key/value cache equals the full forward, the causal structure (no token sees a later
 // one, pass 1 never sees a goal-mask token), shapes, the imitation loss against hand values,
-// teacher recording that is the same at any thread count, and a real short offline run that
-// overfits four recorded episodes.
+// teacher recording that is the same at any thread count, a real short offline run that
+// overfits four recorded episodes, and a real short online run (rollouts, PPO, distillation).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -9,12 +9,14 @@
 #include <filesystem>
 #include <fstream>
 
+#include "models/policy/goalreacher.h"
 #include "models/rl/checkpoint.h"
 #include "models/seg/segmenter.h"
 #include "models/seg/segmenter_trainer.h"
 #include "models/segdt/segdt.h"
 #include "models/segdt/segdt_agent.h"
 #include "models/segdt/segdt_experiment.h"
+#include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
 #include "models/segdt/trajectory_recorder.h"
 #include "sims/core/check.h"
@@ -337,6 +339,105 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   }
   EXPECT_THROW(SegDTAgent(result.checkpoint, "cpu", "sometimes"), Error);
   EXPECT_THROW(SegDTAgent(segmenter_, "cpu", "predicted"), Error) << "a segmenter checkpoint is not SegDT's";
+}
+
+// Parameters of a checkpoint's module, flattened into one vector.
+torch::Tensor parameters_of(torch::nn::Module& module) {
+  std::vector<torch::Tensor> all;
+  for (const auto& p : module.parameters()) all.push_back(p.detach().flatten());
+  return torch::cat(all);
+}
+
+TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
+  // The offline SegDT it starts from, briefly cloned, and an untrained RNN at the same resolution.
+  SegDTTrainOptions offline;
+  offline.config.model = tiny_model();
+  offline.config.loss.seg.points = 64;
+  offline.config.train.dataset = (root_ / "one").string();
+  offline.config.train.segmenter = segmenter_;
+  offline.config.train.batch = 2;
+  offline.config.train.steps = 3;
+  offline.out_dir = (root_ / "offline").string();
+  const auto init = train_segdt_offline(offline).checkpoint;
+  policy::GoalReacherConfig g;
+  g.task.camera.width = g.task.camera.height = kR;
+  policy::GoalReacherNet rnn(g.model);
+  rl::CheckpointMeta rm;
+  rm.model = "goalreacher";
+  rm.config = g.to_json();
+  const auto teacher = (root_ / "rnn_init.pt").string();
+  rl::save_checkpoint(teacher, rm, *rnn, nullptr);
+
+  SegDTTrainOptions o;
+  o.config = offline.config;
+  auto& c = o.config.online;
+  c.init = init;
+  c.teacher = teacher;
+  c.scenes = "train:2";
+  c.envs = 2;
+  c.rollout_steps = 12;
+  c.updates = 3;
+  c.epochs = 1;
+  c.batch = 4;
+  c.lr = 1e-3f;
+  c.rnn_lr = 1e-3f;
+  c.segdt_acts = 0.5f;
+  c.checkpoint_every = 2;
+  o.out_dir = (root_ / "online").string();
+  std::vector<SegDTProgress> reports;
+  std::vector<SegDTPreview> previews;
+  SegDTHooks hooks;
+  hooks.on_progress = [&](const SegDTProgress& p) { reports.push_back(p); };
+  hooks.on_preview = [&](const SegDTPreview& p) { previews.push_back(p); };
+  const auto result = train_segdt_online(o, hooks);
+  EXPECT_EQ(result.step, 3);
+  ASSERT_EQ(reports.size(), 3u);
+  for (const auto& p : reports) {
+    EXPECT_EQ(p.phase, "online");
+    EXPECT_TRUE(std::isfinite(p.loss) && std::isfinite(p.ppo_loss)) << p.to_json().dump();
+    EXPECT_GT(p.action_loss, 0) << "the distillation term: cross-entropy to the RNN's distribution";
+    EXPECT_GT(p.segmentation_loss, 0);
+  }
+  EXPECT_EQ(reports.back().env_steps, 3 * 12 * 2);
+  EXPECT_EQ(reports.back().to_json()["env_steps"], 72);
+  ASSERT_EQ(previews.size(), 3u);
+  EXPECT_EQ(previews.back().rgb.size(), static_cast<std::size_t>(kR * kR * 3));
+
+  // Both models learned: SegDT moved from its initialisation, the RNN (PPO) from its own.
+  const auto online_dir = fs::path(o.out_dir);
+  ASSERT_TRUE(fs::exists(online_dir / "latest.pt") && fs::exists(online_dir / "rnn.pt"));
+  SegDTNet before(tiny_model()), after(tiny_model());
+  rl::load_checkpoint(init, kSegDTModel, *before, nullptr);
+  const auto meta = rl::load_checkpoint((online_dir / "latest.pt").string(), kSegDTModel, *after, nullptr);
+  EXPECT_EQ(meta.metrics["phase"], "online");
+  EXPECT_EQ(meta.updates, 3);
+  EXPECT_GT((parameters_of(*before) - parameters_of(*after)).abs().max().item<float>(), 0.f);
+  policy::GoalReacherNet trained(g.model);
+  rl::load_checkpoint((online_dir / "rnn.pt").string(), "goalreacher", *trained, nullptr);
+  EXPECT_GT((parameters_of(*rnn) - parameters_of(*trained)).abs().max().item<float>(), 0.f);
+
+  // It resumes with both models; an offline checkpoint is not a run to resume.
+  o.resume = (online_dir / "latest.pt").string();
+  o.config.online.updates = 4;
+  EXPECT_EQ(train_segdt_online(o).step, 4);
+  o.resume = init;
+  try {
+    train_segdt_online(o);
+    ADD_FAILURE() << "resumed from an offline checkpoint";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("online.init"), std::string::npos) << e.what();
+  }
+  // A teacher of another resolution is refused, naming both sizes.
+  o.resume.clear();
+  g.task.camera.width = g.task.camera.height = 2 * kR;
+  rm.config = g.to_json();
+  rl::save_checkpoint(teacher, rm, *rnn, nullptr);
+  try {
+    train_segdt_online(o);
+    ADD_FAILURE() << "a 64 px teacher for a 32 px SegDT";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("64x64"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {

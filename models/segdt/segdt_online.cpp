@@ -1,0 +1,436 @@
+#include "models/segdt/segdt_online.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <chrono>
+#include <deque>
+#include <filesystem>
+#include <random>
+#include <set>
+
+#include "models/core/torch_runtime.h"
+#include "models/policy/goalreacher.h"
+#include "models/rl/checkpoint.h"
+#include "models/rl/ppo.h"
+#include "models/rl/trainer.h"
+#include "models/segdt/segdt_agent.h"
+#include "models/segdt/segdt_training.h"
+#include "sims/core/check.h"
+#include "sims/env/scene_library.h"
+#include "sims/task/metrics.h"
+
+namespace segnav::models::segdt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using sim::dataset::Trajectory;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+constexpr const char* kRnnFile = "rnn.pt";
+
+// One environment's episode as it is collected. frames.probs holds the RNN's distribution (the
+// distillation target); after the rollout's GAE, frames.value holds the return (the value target).
+struct Episode {
+  Trajectory frames;
+  std::vector<float> log_prob;   // the acting policy's log-probability of the executed action
+  std::vector<float> advantage;  // GAE, from the RNN's critic
+  int first_new = 0;             // its first step collected in the current rollout
+  int segdt_steps = 0;           // steps SegDT drove
+};
+
+// Success and SPL of the last `capacity` finished episodes.
+struct Rolling {
+  std::deque<std::pair<double, double>> episodes;
+  std::size_t capacity = 100;
+  void add(double success, double spl) {
+    episodes.emplace_back(success, spl);
+    if (episodes.size() > capacity) episodes.pop_front();
+  }
+  double success() const { return mean(0); }
+  double spl() const { return mean(1); }
+  double mean(int which) const {
+    double sum = 0;
+    for (const auto& e : episodes) sum += which == 0 ? e.first : e.second;
+    return episodes.empty() ? 0.0 : sum / static_cast<double>(episodes.size());
+  }
+};
+
+// The rollout's windows over the new steps of each episode: blocks of context_steps aligned to the
+// episode's start (as an episode step at inference sees its latest steps), whose earlier steps
+// from the previous rollout are context only.
+struct EpisodeWindow {
+  Window window;
+  const Episode* episode;
+};
+
+std::vector<EpisodeWindow> rollout_windows(const std::vector<std::vector<Episode>>& touched, int context) {
+  std::vector<EpisodeWindow> windows;
+  for (const auto& episodes : touched)
+    for (const auto& e : episodes) {
+      const int steps = e.frames.steps();
+      for (int k = e.first_new / context * context; k < steps; k += context)
+        windows.push_back({{&e.frames, k, std::min(context, steps - k), std::max(0, e.first_new - k)}, &e});
+    }
+  return windows;
+}
+
+}  // namespace
+
+SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegDTHooks& hooks) {
+  auto config = options.config;
+  const bool resuming = !options.resume.empty();
+  const auto device = parse_device(options.device);
+  rl::CheckpointMeta meta;
+  std::string rnn_checkpoint;
+  if (resuming) {
+    meta = rl::read_checkpoint_meta(options.resume, kSegDTModel);
+    SEGNAV_CHECK(meta.metrics.value("phase", "") == "online",
+                 options.resume + ": not an online-phase checkpoint; start the online phase from it with online.init");
+    const auto saved = SegDTConfig::from_json(meta.config);
+    if (!options.config_given) config = saved;
+    config.model = saved.model;
+    const auto rnn = std::filesystem::path(options.resume).parent_path() / kRnnFile;
+    SEGNAV_CHECK(std::filesystem::exists(rnn), options.resume + ": the RNN it trained with, " + rnn.string() + ", is missing");
+    rnn_checkpoint = rnn.string();
+  } else {
+    const auto init = rl::read_checkpoint_meta(config.online.init, kSegDTModel);
+    config.model = SegDTConfig::from_json(init.config).model;
+    rnn_checkpoint = config.online.teacher;
+  }
+  const auto& o = config.online;
+  torch::manual_seed(o.seed);
+  auto generator = at::detail::createCPUGenerator(o.seed * 7919 + 1);
+  auto rnn_generator = at::detail::createCPUGenerator(o.seed * 7919 + 2);
+  auto act_generator = at::detail::createCPUGenerator(o.seed * 7919 + 3);
+  std::mt19937_64 rng(o.seed);
+
+  // The RNN and its task (rendering RGB too, for SegDT).
+  const auto rnn_meta = rl::read_checkpoint_meta(rnn_checkpoint, "goalreacher");
+  const auto rnn_config = policy::GoalReacherConfig::from_json(rnn_meta.config);
+  auto rnn = std::make_shared<policy::GoalReacherNetImpl>(rnn_config.model);
+  SEGNAV_CHECK(rnn->num_actions() == config.model.num_actions,
+               rnn_checkpoint + ": the RNN has " + std::to_string(rnn->num_actions()) + " actions, SegDT " +
+                   std::to_string(config.model.num_actions));
+  auto task = rnn_config.task;
+  task.rgb = true;
+  const int R = config.model.segmenter.resolution;
+  SEGNAV_CHECK(task.camera.width == R && task.camera.height == R,
+               rnn_checkpoint + ": its task renders " + std::to_string(task.camera.width) + "x" +
+                   std::to_string(task.camera.height) + " but SegDT's resolution is " + std::to_string(R));
+  task.validate();
+
+  auto net = std::make_shared<SegDTNetImpl>(config.model);
+  auto schedule = config.train;
+  schedule.lr = o.lr;
+  auto [optimizer, factors] = make_optimizer(*net, schedule);
+  for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
+    static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(o.lr * factors[g]);
+  torch::optim::Adam rnn_optimizer(rnn->parameters(), torch::optim::AdamOptions(std::max(o.rnn_lr, 1e-12f)));
+  long long update = 0, env_steps = 0;
+  if (resuming) {
+    const auto loaded = rl::load_checkpoint(options.resume, kSegDTModel, *net, optimizer.get());
+    update = loaded.updates;
+    env_steps = loaded.step;
+    rl::load_checkpoint(rnn_checkpoint, "goalreacher", *rnn, &rnn_optimizer);
+  } else {
+    rl::load_checkpoint(o.init, kSegDTModel, *net, nullptr);
+    rl::load_checkpoint(rnn_checkpoint, "goalreacher", *rnn, nullptr);
+  }
+  net->to(device);
+  rnn->to(device);
+  std::vector<torch::Tensor> trainable, decoder_params;
+  for (const auto& p : net->named_parameters())
+    if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? decoder_params : trainable).push_back(p.value());
+
+  policy::PpoConfig rnn_ppo;
+  rnn_ppo.gamma = o.gamma;
+  rnn_ppo.tau = o.tau;
+  rnn_ppo.clip = o.clip;
+  rnn_ppo.entropy_coef = o.entropy_coef;
+  rnn_ppo.lr = o.rnn_lr;
+  rnn_ppo.epochs = o.epochs;
+  policy::PpoConfig segdt_ppo = rnn_ppo;
+
+  SegDTTrainResult result;
+  SegDTProgress progress;
+  progress.phase = "online";
+  progress.total_steps = o.updates;
+  auto save = [&] {
+    if (options.out_dir.empty()) return;
+    std::filesystem::create_directories(options.out_dir);
+    rl::CheckpointMeta m;
+    m.model = kSegDTModel;
+    m.step = env_steps;
+    m.updates = progress.step = update;
+    m.config = config.to_json();
+    m.metrics = progress.to_json();
+    m.metrics["teacher"] = rnn_checkpoint;
+    m.metrics["init"] = resuming ? meta.metrics.value("init", o.init) : o.init;
+    // The RNN first: a latest.pt on disk always has the RNN it trained beside.
+    rl::CheckpointMeta r = rnn_meta;
+    r.step = env_steps;
+    r.updates = update;
+    rl::save_checkpoint((std::filesystem::path(options.out_dir) / kRnnFile).string(), r, *rnn, &rnn_optimizer);
+    result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
+    rl::save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
+  };
+
+  const auto scenes = sim::env::scene_ids(sim::env::scene_set(o.scenes));
+  std::set<std::string> unusable;
+  std::unique_ptr<sim::env::VectorEnv> envs;
+  std::unique_ptr<SegDTAgent> agent;
+  long long rotation = -1;
+  torch::Tensor rnn_state;
+  const int N = o.envs, T = o.rollout_steps, A = config.model.num_actions, context = config.model.context_steps;
+  std::vector<std::vector<Episode>> touched;  // per environment: the episodes of this rollout, the open one last
+  Rolling segdt_episodes, rnn_episodes;
+  std::bernoulli_distribution segdt_drives(o.segdt_acts);
+  const auto start = Clock::now();
+  const long long first = update;
+  net->train();
+  while (update < o.updates && (options.max_steps < 0 || update - first < options.max_steps)) {
+    if (hooks.should_stop && hooks.should_stop()) break;
+    const long long r = o.scene_rotation > 0 ? update / o.scene_rotation : 0;
+    if (!envs || r != rotation) {
+      rotation = r;
+      envs.reset();
+      sim::env::VectorEnvConfig vc;
+      vc.task = task;
+      vc.seed = o.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919);
+      vc.threads = std::max(1, at::get_num_threads());
+      envs = rl::make_training_envs(vc, scenes, rotation * N, N, unusable, o.scenes);
+      agent = std::make_unique<SegDTAgent>(net, options.device, "predicted", true, o.seed + static_cast<std::uint64_t>(rotation));
+      rnn_state = rnn->initial_state(N, device);
+      touched.assign(static_cast<std::size_t>(N), std::vector<Episode>(1));
+    }
+
+    // Collect: the RNN acts on ground-truth masks (and labels every step); SegDT drives the
+    // environments drawn for it this rollout.
+    std::vector<char> by_segdt(static_cast<std::size_t>(N));
+    for (auto& d : by_segdt) d = segdt_drives(rng);
+    const bool segdt_acting = std::any_of(by_segdt.begin(), by_segdt.end(), [](char d) { return d != 0; });
+    rl::Rollout rollout;
+    rollout.T = T;
+    rollout.B = N;
+    rollout.state0 = rnn_state.clone();
+    std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones;
+    // (environment, episode index in touched, step) of every rollout step, for the GAE results.
+    std::vector<std::array<int, 3>> where;
+    where.reserve(static_cast<std::size_t>(T * N));
+    net->eval();
+    {
+      torch::NoGradGuard no_grad;
+      for (int s = 0; s < T; ++s) {
+        const auto& obs = envs->observations();
+        auto in = rnn->make_input(obs, device);
+        auto out = rnn->act(in, rnn_state);
+        rnn_state = out.state;
+        auto rnn_log_probs = torch::log_softmax(out.logits, 1).cpu().contiguous();
+        auto rnn_probs = rnn_log_probs.exp().contiguous();
+        auto sampled = torch::multinomial(rnn_probs, 1, false, act_generator).squeeze(1).contiguous();
+        std::vector<sim::nav::Action> segdt_actions;
+        if (segdt_acting) segdt_actions = agent->act(*envs, obs);
+        const auto rnn_values = out.value.cpu().contiguous();
+        std::vector<sim::nav::Action> act(static_cast<std::size_t>(N));
+        std::vector<long> taken(static_cast<std::size_t>(N));
+        std::vector<float> rnn_taken_log_prob(static_cast<std::size_t>(N));
+        const std::size_t px = static_cast<std::size_t>(obs.width) * obs.height;
+        for (int e = 0; e < N; ++e) {
+          const auto k = static_cast<std::size_t>(e);
+          const bool segdt = by_segdt[k] != 0;
+          const long a = segdt ? static_cast<long>(segdt_actions[k]) : sampled[e].item<long>();
+          taken[k] = a;
+          act[k] = policy::to_action(static_cast<int>(a));
+          const float* p = rnn_probs.data_ptr<float>() + e * A;
+          rnn_taken_log_prob[k] = rnn_log_probs[e][a].item<float>();
+          const float behaviour = segdt ? std::log(std::max(1e-8f, agent->last_probs()[k * A + static_cast<std::size_t>(a)]))
+                                        : rnn_taken_log_prob[k];
+          auto& episodes = touched[k];
+          if (obs.previous_action[k] < 0 && episodes.back().frames.steps() > 0) episodes.emplace_back();
+          auto& ep = episodes.back();
+          auto& f = ep.frames;
+          if (f.steps() == 0) {
+            auto& env = envs->env(e);
+            f.scene_id = env.episode().scene_id;
+            f.episode_id = env.episode().episode_id;
+            f.goal_category = obs.goal_category[k];
+            f.width = obs.width;
+            f.height = obs.height;
+            f.num_actions = A;
+          }
+          where.push_back({e, static_cast<int>(episodes.size()) - 1, f.steps()});
+          f.add_step(obs.rgb.data() + k * px * 3, obs.depth.data() + k * px, obs.semantic.data() + k * px,
+                     static_cast<int>(a), obs.previous_action[k], envs->env(e).steps(), p, rnn_values[e].item<float>(), 0.f);
+          ep.log_prob.push_back(behaviour);
+          ep.segdt_steps += segdt;
+        }
+        visual.push_back(in.visual);
+        category.push_back(in.category);
+        previous.push_back(in.previous_action);
+        starts.push_back(in.episode_start);
+        features.push_back(in.features);
+        actions.push_back(torch::tensor(taken, torch::kLong).to(device));
+        log_probs.push_back(torch::tensor(rnn_taken_log_prob).to(device));
+        values.push_back(out.value);
+
+        const auto& next = envs->step(act);
+        env_steps += N;
+        rewards.push_back(torch::tensor(next.reward).to(device));
+        dones.push_back(torch::tensor(std::vector<float>(next.done.begin(), next.done.end())).to(device));
+        for (int e = 0; e < N; ++e) {
+          const auto k = static_cast<std::size_t>(e);
+          auto& ep = touched[k].back();
+          ep.frames.reward.back() = next.reward[k];
+          if (!next.done[k] || !next.outcome[k]) continue;
+          const auto m = sim::task::compute_metrics(*next.outcome[k], task.success_distance);
+          ep.frames.success = m.success > 0.5f;
+          ep.frames.spl = m.spl;
+          if (ep.segdt_steps == ep.frames.steps()) segdt_episodes.add(m.success, m.spl);
+          if (ep.segdt_steps == 0) rnn_episodes.add(m.success, m.spl);
+        }
+      }
+      rollout.last_value = rnn->act(rnn->make_input(envs->observations(), device), rnn_state).value;
+    }
+    rollout.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts), torch::cat(features)};
+    rollout.actions = torch::stack(actions);
+    rollout.log_probs = torch::stack(log_probs);
+    rollout.values = torch::stack(values);
+    rollout.rewards = torch::stack(rewards);
+    rollout.dones = torch::stack(dones);
+    const auto gae = rl::compute_gae(rollout.rewards, rollout.values, rollout.dones, rollout.last_value, o.gamma, o.tau);
+    {
+      // Advantages normalised over the rollout, as the RNN's PPO does per minibatch.
+      auto adv = gae.advantages.cpu();
+      adv = ((adv - adv.mean()) / (adv.std() + 1e-8)).contiguous();
+      auto ret = gae.returns.cpu().contiguous();
+      for (std::size_t i = 0; i < where.size(); ++i) {
+        const int s = static_cast<int>(i) / N;
+        const auto [e, j, step] = where[i];
+        auto& ep = touched[static_cast<std::size_t>(e)][static_cast<std::size_t>(j)];
+        ep.advantage.resize(static_cast<std::size_t>(ep.frames.steps()));
+        ep.advantage[static_cast<std::size_t>(step)] = adv[s][e].item<float>();
+        ep.frames.value[static_cast<std::size_t>(step)] = ret[s][e].item<float>();
+      }
+    }
+
+    // The RNN: PPO on the environments it drove.
+    net->train();
+    std::vector<long> rnn_envs;
+    for (int e = 0; e < N; ++e)
+      if (!by_segdt[static_cast<std::size_t>(e)]) rnn_envs.push_back(e);
+    if (o.rnn_lr > 0 && !rnn_envs.empty()) {
+      rnn->train();
+      const auto stats = rl::ppo_update(*rnn, rnn_optimizer, rollout.select_envs(torch::tensor(rnn_envs, torch::kLong).to(device)),
+                                        rnn_ppo, rnn_generator);
+      progress.rnn_policy_loss = stats.policy_loss;
+      rnn->eval();
+    }
+
+    // SegDT: distillation, values, segmentation and PPO on windows of the new steps.
+    auto windows = rollout_windows(touched, context);
+    LossTerms sum;
+    double ppo_sum = 0;
+    int batches = 0;
+    SegDTPreview preview;
+    for (int epoch = 0; epoch < o.epochs; ++epoch) {
+      std::shuffle(windows.begin(), windows.end(), rng);
+      for (std::size_t b0 = 0; b0 < windows.size(); b0 += static_cast<std::size_t>(o.batch)) {
+        std::vector<Window> chunk;
+        std::vector<const Episode*> of;
+        for (std::size_t i = b0; i < std::min(windows.size(), b0 + static_cast<std::size_t>(o.batch)); ++i) {
+          chunk.push_back(windows[i].window);
+          of.push_back(windows[i].episode);
+        }
+        const auto batch = make_batch(chunk, config.train.ground_truth_mask_fraction, rng, device);
+        // The windows' executed actions, behaviour log-probabilities and advantages, as make_batch lays steps out.
+        auto taken = torch::zeros({batch.B, batch.T}, torch::kLong);
+        auto old_log_prob = torch::zeros({batch.B, batch.T}), advantage = torch::zeros({batch.B, batch.T});
+        for (int i = 0; i < batch.B; ++i) {
+          const auto& w = chunk[static_cast<std::size_t>(i)];
+          const auto* ep = of[static_cast<std::size_t>(i)];
+          for (int k = 0; k < batch.T; ++k) {
+            const auto s = static_cast<std::size_t>(w.start + std::min(k, w.length - 1));
+            taken[i][k] = static_cast<long>(ep->frames.action[s]);
+            old_log_prob[i][k] = ep->log_prob[s];
+            advantage[i][k] = s < ep->advantage.size() ? ep->advantage[s] : 0.f;
+          }
+        }
+        taken = taken.to(device);
+        old_log_prob = old_log_prob.to(device);
+        advantage = advantage.to(device);
+        double ppo_value = 0;
+        const ExtraLoss surrogate = [&](const SequenceOutput& out) {
+          const auto rows = batch.valid.flatten().nonzero().squeeze(1);
+          const auto flat = [&](const torch::Tensor& x) { return x.flatten(0, 1).index_select(0, rows); };
+          const auto ppo = rl::ppo_loss(flat(out.logits), flat(out.value), flat(taken), flat(old_log_prob), flat(advantage),
+                                        flat(batch.value), segdt_ppo);
+          const auto term = ppo.policy - o.entropy_coef * ppo.entropy;
+          ppo_value = term.item<double>();
+          return o.ppo_weight * term;
+        };
+        auto terms = training_loss(*net, batch, config.loss, rng, generator, surrogate);
+        optimizer->zero_grad();
+        terms.total.backward();
+        torch::nn::utils::clip_grad_norm_(trainable, config.train.max_grad_norm);
+        torch::nn::utils::clip_grad_norm_(decoder_params, config.train.max_grad_norm);
+        optimizer->step();
+        sum.action += terms.action;
+        sum.value += terms.value;
+        sum.segmentation += terms.segmentation;
+        sum.accuracy += terms.accuracy;
+        sum.goal_iou += terms.goal_iou;
+        ppo_sum += ppo_value;
+        ++batches;
+        if (b0 == 0 && epoch == 0) preview = preview_of(batch, terms, chunk.front(), update + 1);
+      }
+    }
+    // Finished episodes leave; the open ones keep their frames as the next rollout's context.
+    for (auto& episodes : touched) {
+      Episode open = std::move(episodes.back());
+      open.first_new = open.frames.steps();
+      episodes.clear();
+      episodes.push_back(std::move(open));
+    }
+    ++update;
+
+    progress.step = update;
+    progress.env_steps = env_steps;
+    progress.learning_rate = o.lr;
+    const double n = std::max(1, batches);
+    progress.action_loss = sum.action / n;
+    progress.value_loss = sum.value / n;
+    progress.segmentation_loss = sum.segmentation / n;
+    progress.ppo_loss = ppo_sum / n;
+    progress.loss = config.loss.action_weight * progress.action_loss + config.loss.value_weight * progress.value_loss +
+                    config.loss.segmentation_weight * progress.segmentation_loss + o.ppo_weight * progress.ppo_loss;
+    progress.action_accuracy = sum.accuracy / n;
+    progress.goal_iou = sum.goal_iou / n;
+    progress.segdt_success = segdt_episodes.success();
+    progress.segdt_spl = segdt_episodes.spl();
+    progress.segdt_episodes = static_cast<int>(segdt_episodes.episodes.size());
+    progress.rnn_success = rnn_episodes.success();
+    progress.rnn_spl = rnn_episodes.spl();
+    progress.rnn_episodes = static_cast<int>(rnn_episodes.episodes.size());
+    progress.elapsed_s = since(start);
+    progress.steps_per_s = static_cast<double>(update - first) / std::max(1e-9, progress.elapsed_s);
+    progress.eta_s = static_cast<double>(o.updates - update) / std::max(1e-9, progress.steps_per_s);
+    if (update % o.log_every == 0 || update == o.updates) {
+      if (hooks.on_progress) hooks.on_progress(progress);
+      if (hooks.on_preview) hooks.on_preview(preview);
+    }
+    if (update % o.checkpoint_every == 0) save();
+  }
+  progress.elapsed_s = since(start);
+  save();
+  result.step = update;
+  result.seconds = since(start);
+  result.last = progress;
+  return result;
+}
+
+}  // namespace segnav::models::segdt

@@ -37,6 +37,8 @@ int run_train_segdt(JobContext& job) {
   online_config.init = server_path(c["init"], "init");
   online_config.teacher = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
   online_config.segdt_acts = c["segdt_acts"].get<float>();
+  online_config.envs = c["envs"].get<int>();
+  online_config.rollout_steps = c["rollout_steps"].get<int>();
   online_config.seed = t.seed;
   online_config.log_every = 1;
   online_config.checkpoint_every = std::max(1, std::min<int>(online_config.checkpoint_every, static_cast<int>(online_config.updates)));
@@ -125,6 +127,8 @@ void register_segdt_jobs(JobKindRegistry& registry) {
       {"steps", "integer", 200, "offline: optimiser steps", 1, 1e9, {}},
       {"init", "string", "models/checkpoints/segdt.pt", "online: the offline SegDT checkpoint it starts from", {}, {}, {}},
       {"updates", "integer", 20, "online: updates (each one rollout of the RNN, then learning)", 1, 1e9, {}},
+      {"envs", "integer", 8, "online: environments collecting side by side", 1, 256, {}},
+      {"rollout_steps", "integer", 64, "online: steps per environment per rollout", 1, 4096, {}},
       {"segdt_acts", "number", 0.5, "online: fraction of environments SegDT drives (the RNN labels every step)", 0, 1, {}},
       {"batch", "integer", 8, "trajectory windows per step", 1, 1024, {}},
       {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},

@@ -100,9 +100,10 @@ struct SegDTOnlineConfig {
   float ppo_weight = 1.f;   // SegDT's PPO surrogate; the distillation and value terms use loss.*
   // SegDT §5.1: gamma 0.99, GAE tau 0.95; clip and entropy as DD-PPO.
   float gamma = 0.99f, tau = 0.95f, clip = 0.2f, entropy_coef = 0.01f;
-  // Fraction of the environments, drawn per rollout, in which SegDT's sampled action (on its own
-  // masks) is executed while the RNN still labels every step. The paper: 0 (the RNN always acts);
-  // above 0 SegDT also learns on the states its own actions reach (DAgger's correction).
+  // Fraction of the environments (rounded to a count; which ones is drawn per rollout) in which
+  // SegDT's sampled action, on its own masks, is executed while the RNN still labels every step.
+  // The paper: 0 (the RNN always acts); above 0 SegDT also learns on the states its own actions
+  // reach (DAgger's correction).
   float segdt_acts = 0.f;
   std::uint64_t seed = 0;
   int checkpoint_every = 10;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <deque>
 #include <filesystem>
+#include <numeric>
 #include <random>
 #include <set>
 
@@ -189,7 +190,8 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   const int N = o.envs, T = o.rollout_steps, A = config.model.num_actions, context = config.model.context_steps;
   std::vector<std::vector<Episode>> touched;  // per environment: the episodes of this rollout, the open one last
   Rolling segdt_episodes, rnn_episodes;
-  std::bernoulli_distribution segdt_drives(o.segdt_acts);
+  // A fixed number of environments per rollout, so that every rank has as many of each.
+  const int segdt_driven = static_cast<int>(std::lround(o.segdt_acts * N));
   const auto start = Clock::now();
   const long long first = update;
   net->train();
@@ -211,8 +213,13 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
 
     // Collect: the RNN acts on ground-truth masks (and labels every step); SegDT drives the
     // environments drawn for it this rollout.
-    std::vector<char> by_segdt(static_cast<std::size_t>(N));
-    for (auto& d : by_segdt) d = segdt_drives(rng);
+    std::vector<char> by_segdt(static_cast<std::size_t>(N), 0);
+    {
+      std::vector<int> order(static_cast<std::size_t>(N));
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), rng);
+      for (int i = 0; i < segdt_driven; ++i) by_segdt[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])] = 1;
+    }
     const bool segdt_acting = std::any_of(by_segdt.begin(), by_segdt.end(), [](char d) { return d != 0; });
     rl::Rollout rollout;
     rollout.T = T;

@@ -1358,6 +1358,30 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
   EXPECT_GT(predicted_frames, 0);
   EXPECT_EQ(predicted_frames, rgb_frames) << "every live frame carries SegDT's mask";
   EXPECT_EQ(baseline_frames, rgb_frames) << "and the baseline's";
+
+  // The online phase from that checkpoint, on the shipped RNN's rollouts: curves with the PPO loss
+  // and the training episodes' success, frames with the predicted mask, both models' checkpoints.
+  const auto teacher = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt";
+  const auto online_id = id_of(create_kind(port, "train-segdt",
+                                           {{"phase", "online"}, {"config_file", config.string()},
+                                            {"init", registry[0]["path"]}, {"teacher_checkpoint", teacher.string()},
+                                            {"segmenter", segmenter.string()}, {"updates", 2}, {"envs", 2},
+                                            {"rollout_steps", 8}, {"threads", 1}}));
+  const auto [online_headers, online_job] = watch(port, online_id);
+  ASSERT_TRUE(online_job.is_object());
+  ASSERT_EQ(online_job["state"], "succeeded") << online_job.dump() << get(port, "/api/jobs/" + std::to_string(online_id) + "/log").body;
+  const auto online_curves = metrics(port, online_id, "?kind=train");
+  ASSERT_EQ(online_curves.size(), 2u);
+  EXPECT_EQ(online_curves.back()["values"]["phase"], "online");
+  EXPECT_EQ(online_curves.back()["values"]["env_steps"], 2 * 2 * 8);
+  for (const char* k : {"ppo_loss", "action_loss", "segmentation_loss", "success", "rnn_success"})
+    EXPECT_TRUE(online_curves.back()["values"].contains(k)) << k;
+  int online_predicted = 0;
+  for (const auto& h : online_headers) online_predicted += h["stream"] == "predicted_mask";
+  EXPECT_GT(online_predicted, 0);
+  const auto online_registry = job_checkpoints(port, online_id);
+  ASSERT_FALSE(online_registry.empty());
+  EXPECT_TRUE(fs::exists(fs::path(online_registry.back()["path"].get<std::string>()).parent_path() / "rnn.pt"));
   EXPECT_TRUE(eval_job["summary"].contains("predicted_mask_iou")) << eval_job.dump();
   EXPECT_TRUE(eval_job["summary"].contains("goal_mask_iou")) << eval_job.dump();
   EXPECT_EQ(metrics(port, eval_id, "?kind=episode").size(), 2u);

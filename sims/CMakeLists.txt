@@ -11,6 +11,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/category_ali
 add_library(segnav_sim
   core/thread_pool.cpp
   core/marked_section.cpp
+  core/atomic_file.cpp
   scene/categories.cpp
   scene/scene.cpp
   scene/procgen.cpp

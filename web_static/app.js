@@ -13,6 +13,9 @@ const STREAMS = ['rgb', 'depth', 'goal_mask', 'map', 'predicted_mask', 'baseline
 
 const $ = (sel, root = document) => root.querySelector(sel);
 const COLORS = { sr: '#3fb950', spl: '#58a6ff', softspl: '#d2a8ff', sps: '#f0883e' };
+// Counters and clocks in a training report, not curves to plot beside its losses and rates.
+const TRAIN_CHART_SKIPS = ['steps_per_s', 'sps', 'fps', 'step', 'update', 'lr', 'learning_rate', 'total_steps', 'env_steps',
+  'elapsed_s', 'eta_s', 'episodes', 'rnn_episodes'];
 const TRAIN_COLORS = ['#f0883e', '#58a6ff', '#d2a8ff', '#3fb950', '#ff7b72', '#e3b341', '#79c0ff', '#a5d6ff'];
 const STATE_ICON = { queued: '◌', running: '●', succeeded: '✓', failed: '✗', stopped: '■' };
 
@@ -577,7 +580,7 @@ class JobView {
   refreshTrain() {
     const keys = new Set();
     for (const m of this.train) for (const [k, v] of Object.entries(m.values || {})) {
-      if (typeof v === 'number' && !['steps_per_s', 'sps', 'fps', 'step', 'update', 'lr'].includes(k)) keys.add(k);
+      if (typeof v === 'number' && !TRAIN_CHART_SKIPS.includes(k)) keys.add(k);
     }
     const ordered = [...keys].sort((a, b) => rank(a) - rank(b) || a.localeCompare(b));
     if (!this.trainChart || ordered.join() !== this.trainKeys.join()) {

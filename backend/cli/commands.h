@@ -7,6 +7,9 @@
 namespace CLI {
 class App;
 }
+namespace segnav::models::rl {
+struct DistributedConfig;
+}
 
 namespace segnav::backend::cli {
 
@@ -23,6 +26,9 @@ void add_bench_all_command(CLI::App& bench);     // bench all (called by add_ben
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
 void add_experiment_commands(CLI::App& app);  // experiment segdt
+
+// --world-size, --rank, --master-addr, --master-port, --dist-timeout (DD-PPO over Gloo).
+void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d);
 
 // Prints a benchmark's result with the machine it ran on ("machine": CPU, vector extensions,
 // Embree's packet path), on one line or indented.

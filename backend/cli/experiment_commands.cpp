@@ -20,7 +20,9 @@ void add_segdt(CLI::App& experiment) {
   auto readme = std::make_shared<std::string>("README.md");
   cmd->add_option("--episodes", r->episodes_file, "episode file (default: generate --count episodes on the val scenes)");
   cmd->add_option("--count", r->episodes, "episodes to generate when no file is given")->capture_default_str();
-  cmd->add_option("--segdt", r->segdt, "SegDT checkpoint cloned from the RNN")->capture_default_str();
+  cmd->add_option("--segdt", r->segdt, "SegDT checkpoint after both phases (Tables 1 and 2)")->capture_default_str();
+  cmd->add_option("--segdt-offline", r->segdt_offline, "SegDT after the offline phase only (a Table 1 row; absent: none)")
+      ->capture_default_str();
   cmd->add_option("--segdt-spf", r->segdt_spf, "SegDT checkpoint cloned from the follower (Table 3)")->capture_default_str();
   cmd->add_option("--segdt-rnn-table3", r->segdt_rnn_table3,
                   "SegDT checkpoint cloned from the RNN with the follower clone's schedule (Table 3)")

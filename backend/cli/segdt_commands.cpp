@@ -11,6 +11,7 @@
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
 #include "models/core/torch_runtime.h"
+#include "models/rl/distributed_config.h"
 #include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
 #include "models/segdt/trajectory_recorder.h"
@@ -97,6 +98,7 @@ void add_train(CLI::App& train) {
     std::string phase = "offline", config, resume, out = "runs/segdt", device = "cpu", dataset;
     int threads = 2;
     long long max_steps = -1;
+    models::rl::DistributedConfig distributed;
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("--phase", args->phase, "offline | online (starts from the config's online.init)")
@@ -108,8 +110,11 @@ void add_train(CLI::App& train) {
   cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
   cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
   cmd->add_option("--max-steps", args->max_steps, "stop after this many steps or updates (default: the config's)");
+  add_distributed_options(*cmd, args->distributed);
   cmd->callback([args] {
     SEGNAV_CHECK(args->phase == "offline" || args->phase == "online", "--phase: offline or online, not '" + args->phase + "'");
+    SEGNAV_CHECK(args->phase == "online" || args->distributed.world_size == 1,
+                 "--world-size: the offline phase runs in one process (the online phase is DD-PPO)");
     SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
     const auto info = models::configure_torch(args->threads);
     models::segdt::SegDTTrainOptions o;
@@ -120,6 +125,7 @@ void add_train(CLI::App& train) {
     o.out_dir = args->out;
     o.device = args->device;
     o.max_steps = args->max_steps;
+    o.distributed = args->distributed;
     const bool tty = ::isatty(2);
     const bool online = args->phase == "online";
     std::cerr << "segnav train segdt --phase " << args->phase << ": " << info.intra_op_threads << " torch threads, "
@@ -127,7 +133,7 @@ void add_train(CLI::App& train) {
                          : "dataset " + o.config.train.dataset)
               << ", out " << o.out_dir << "\n";
     models::segdt::SegDTHooks hooks;
-    hooks.on_progress = [tty](const models::segdt::SegDTProgress& p) { print_progress(p, tty); };
+    hooks.on_progress = [tty](const models::segdt::SegDTProgress& p) { print_progress(p, tty); };  // rank 0
     const auto result = online ? models::segdt::train_segdt_online(o, hooks) : models::segdt::train_segdt_offline(o, hooks);
     if (tty) std::cerr << "\n";
     auto out = result.last.to_json();

@@ -27,6 +27,8 @@ void print_progress(const models::rl::TrainProgress& p, bool tty) {
   std::fflush(stderr);
 }
 
+}  // namespace
+
 void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
   cmd.add_option("--world-size", d.world_size, "data-parallel ranks (DD-PPO over Gloo)")->capture_default_str();
   cmd.add_option("--rank", d.rank, "this process's rank")->capture_default_str();
@@ -35,8 +37,6 @@ void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
   cmd.add_option("--dist-timeout", d.timeout_s, "seconds before a missing or dead rank fails the others")
       ->capture_default_str();
 }
-
-}  // namespace
 
 void add_train_commands(CLI::App& app) {
   auto* train = app.add_subcommand("train", "train a learned agent");

@@ -76,9 +76,6 @@ int run_train_segdt(JobContext& job) {
     auto values = p.to_json();
     values.erase("validation");
     job.metric("train", p.step, values);
-    if (p.phase == "online" && p.segdt_episodes > 0)
-      job.metric("episodes", p.step, {{"success", p.segdt_success}, {"spl", p.segdt_spl}, {"rnn_success", p.rnn_success},
-                                      {"rnn_spl", p.rnn_spl}});
     if (auto* tel = job.telemetry())
       tel->train({p.step, p.action_loss, p.value_loss, 0, p.loss, p.learning_rate, p.steps_per_s});
   };

@@ -1,14 +1,10 @@
 #include "models/rl/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::rl {
@@ -57,41 +53,6 @@ torch::serialize::InputArchive open_archive(const std::string& path) {
 }
 
 }  // namespace
-
-void write_file_atomically(const std::string& path, const std::string& bytes, const std::function<void()>& before_rename) {
-  const auto target = std::filesystem::path(path);
-  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  SEGNAV_CHECK(fd >= 0, tmp + ": cannot create (" + std::strerror(errno) + ")");
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const auto n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw Error(tmp + ": write failed (" + why + ")");
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  ::close(fd);
-  try {
-    SEGNAV_CHECK(synced, tmp + ": fsync failed");
-    if (before_rename) before_rename();
-  } catch (...) {
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    ::unlink(tmp.c_str());
-    throw Error(path + ": cannot rename the new checkpoint into place (" + ec.message() + ")");
-  }
-}
 
 void save_checkpoint(const std::string& path, const CheckpointMeta& meta, torch::nn::Module& model,
                      torch::optim::Optimizer* optimizer) {

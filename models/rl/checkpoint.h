@@ -4,10 +4,12 @@
 // checkpoint as it was. Loading refuses another model's checkpoint or a newer format.
 #pragma once
 
-#include <functional>
+#include <torch/torch.h>
+
 #include <nlohmann/json.hpp>
 #include <string>
-#include <torch/torch.h>
+
+#include "sims/core/atomic_file.h"
 
 namespace segnav::models::rl {
 
@@ -33,9 +35,7 @@ CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& 
 CheckpointMeta load_checkpoint(const std::string& path, const std::string& expected_model, torch::nn::Module& model,
                                torch::optim::Optimizer* optimizer);
 
-// path.tmp.<pid> written and synced, then renamed over path. `before_rename` (tests) runs between
-// the two; if it throws, the temporary file is removed and path is untouched.
-void write_file_atomically(const std::string& path, const std::string& bytes,
-                           const std::function<void()>& before_rename = {});
+// Checkpoints are written with segnav::write_file_atomically (sims/core/atomic_file.h).
+using segnav::write_file_atomically;
 
 }  // namespace segnav::models::rl

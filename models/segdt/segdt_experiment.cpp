@@ -40,14 +40,15 @@ class RideAlongAgent : public sim::env::Agent {
   std::unique_ptr<sim::env::Agent> actor_, observer_;
 };
 
-// Mean of per-episode values and its 95 % interval from resampling scenes with replacement (the
-// episodes of a scene are not independent). Values < 0 (no measurement) are left out.
-nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes) {
+// Mean of the measured per-episode values and its 95 % interval from resampling scenes with
+// replacement (the episodes of a scene are not independent).
+nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vector<char>& measured,
+                              const std::vector<std::string>& scenes) {
   std::map<std::string, std::pair<double, int>> by_scene;
   double sum = 0;
   int n = 0;
   for (std::size_t i = 0; i < values.size(); ++i) {
-    if (values[i] < 0) continue;
+    if (!measured[i]) continue;
     auto& [s, c] = by_scene[scenes[i]];
     s += values[i];
     ++c;
@@ -77,11 +78,18 @@ nlohmann::json mean_with_interval(const std::vector<double>& values, const std::
           {"episodes", n}};
 }
 
+// Values < 0 are no measurement (an IoU where neither mask had a pixel).
+nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes) {
+  std::vector<char> measured(values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) measured[i] = values[i] >= 0;
+  return bootstrap_mean(values, measured, scenes);
+}
+
 struct Run {
   std::string name;
   nlohmann::json metrics;         // sr, spl, soft_spl with intervals
   std::vector<EpisodeOutcome> outcomes;
-  std::vector<double> success;
+  std::vector<double> success, spl;
   std::vector<std::string> scenes;
   std::map<std::string, std::vector<double>> ious;  // per predictor: per-episode IoU (-1: none)
 };
@@ -92,33 +100,59 @@ Run evaluate_run(const std::string& name, sim::env::Agent& agent, const sim::env
   Run run;
   run.name = name;
   const auto result = sim::env::evaluate(config, episodes, agent);
-  std::vector<double> spl, soft;
+  std::vector<double> soft;
   for (const auto& o : result.outcomes) {
     const auto m = sim::task::compute_metrics(o, config.task.success_distance);
     run.outcomes.push_back(o);
     run.success.push_back(m.success);
-    spl.push_back(m.spl);
+    run.spl.push_back(m.spl);
     soft.push_back(m.soft_spl);
     run.scenes.push_back(o.scene_id);
     for (const auto& [predictor, ious] : predictors) run.ious[predictor].push_back(ious->iou(o.scene_id, o.episode_id));
   }
   run.metrics = {{"sr", mean_with_interval(run.success, run.scenes)},
-                 {"spl", mean_with_interval(spl, run.scenes)},
+                 {"spl", mean_with_interval(run.spl, run.scenes)},
                  {"soft_spl", mean_with_interval(soft, run.scenes)},
                  {"episodes", result.outcomes.size()},
                  {"seconds", result.seconds}};
   return run;
 }
 
+// A predictor's per-episode IoU with the unsuccessful episodes unmeasured.
+std::vector<double> successful_ious(const Run& run, const std::string& predictor) {
+  auto values = run.ious.at(predictor);
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (run.success[i] < 0.5) values[i] = -1;
+  return values;
+}
+
 // Per-episode IoU of `predictor` over all episodes, or over the successful ones.
 nlohmann::json miou(const Run& run, const std::string& predictor, bool successful_only) {
-  const auto it = run.ious.find(predictor);
-  if (it == run.ious.end()) return nullptr;
-  std::vector<double> values = it->second;
-  if (successful_only)
-    for (std::size_t i = 0; i < values.size(); ++i)
-      if (run.success[i] < 0.5) values[i] = -1;
-  return mean_with_interval(values, run.scenes);
+  if (!run.ious.count(predictor)) return nullptr;
+  return mean_with_interval(successful_only ? successful_ious(run, predictor) : run.ious.at(predictor), run.scenes);
+}
+
+// The paired difference of per-episode values a (of run ra) - b (of run rb) over the episodes
+// both measured (>= 0), matched by scene and episode id, with its interval.
+nlohmann::json paired_difference(const Run& ra, const std::vector<double>& a, const Run& rb, const std::vector<double>& b) {
+  std::map<std::pair<std::string, std::string>, double> of_b;
+  for (std::size_t i = 0; i < rb.outcomes.size(); ++i) of_b[{rb.outcomes[i].scene_id, rb.outcomes[i].episode_id}] = b[i];
+  std::vector<double> d(a.size(), 0.0);
+  std::vector<char> measured(a.size(), 0);
+  for (std::size_t i = 0; i < ra.outcomes.size(); ++i) {
+    const auto it = of_b.find({ra.outcomes[i].scene_id, ra.outcomes[i].episode_id});
+    if (it == of_b.end() || a[i] < 0 || it->second < 0) continue;
+    measured[i] = 1;
+    d[i] = a[i] - it->second;
+  }
+  return bootstrap_mean(d, measured, ra.scenes);
+}
+
+std::string signed_cell(const nlohmann::json& m) {
+  if (!m.is_object() || !m["mean"].is_number()) return "—";
+  char s[64];
+  std::snprintf(s, sizeof s, "%+.3f [%+.3f, %+.3f]", m["mean"].get<double>(), m["low"].get<double>(), m["high"].get<double>());
+  return s;
 }
 
 std::string cell(const nlohmann::json& m) {
@@ -194,6 +228,13 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
     runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
+  const bool have_offline = !r.segdt_offline.empty() && std::filesystem::exists(r.segdt_offline);
+  if (have_offline) {
+    say("SegDT after the offline phase only, on its own masks");
+    SegDTAgent agent(r.segdt_offline, r.device, "predicted");
+    runs.push_back(evaluate_run("SegDT offline phase only, predicted segmentation", agent, config, episodes,
+                                {{"segdt", &agent.episode_iou()}}));
+  }
   const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
   const bool have_rnn_clone = std::filesystem::exists(r.segdt_rnn_table3);
   auto clone_steps = [](const SegDTAgent& a) { return a.training_metrics().value("step", 0LL); };
@@ -228,11 +269,28 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
   for (const auto* name : {"Random", "Shortest-path follower", "RNN with GT segmentation", "SegDT with GT segmentation",
-                           "RNN with predicted segmentation", "SegDT with predicted segmentation"}) {
+                           "RNN with predicted segmentation", "SegDT with predicted segmentation",
+                           "SegDT offline phase only, predicted segmentation"}) {
+    if (!have_offline && std::string(name) == "SegDT offline phase only, predicted segmentation") continue;
     const auto& m = find(name).metrics;
     const auto p = paper1.find(name);
     md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
        << (p == paper1.end() ? "—" : p->second) << " |\n";
+  }
+  {
+    const auto& own = find("SegDT with predicted segmentation");
+    const auto& rnn = find("RNN with predicted segmentation");
+    md << "\nPaired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
+          "RNN on the single-frame segmenter's, SR "
+       << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
+       << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
+    if (have_offline) {
+      const auto& offline = find("SegDT offline phase only, predicted segmentation");
+      md << " What the online phase adds to the offline one (`" << r.segdt_offline << "`), SegDT on its own masks: SR "
+         << signed_cell(paired_difference(own, own.success, offline, offline.success)) << ", SPL "
+         << signed_cell(paired_difference(own, own.spl, offline, offline.spl)) << ".";
+    }
+    md << "\n";
   }
   const auto& spf = find("Shortest-path follower");
   md << "\n**Table 2.** Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT "
@@ -252,7 +310,11 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
      << " | 53.7 / 70.4, 40.2 / 38.3 / 51.5 |\n";
   md << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
      << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
-     << cell(miou(find("RNN with predicted segmentation"), "single_frame", true)) << ".\n";
+     << cell(miou(find("RNN with predicted segmentation"), "single_frame", true))
+     << ". SegDT minus the single-frame segmenter, paired per episode: on the follower's trajectories "
+     << signed_cell(paired_difference(spf, spf.ious.at("segdt"), spf, spf.ious.at("single_frame")))
+     << ", on SegDT's successful episodes "
+     << signed_cell(paired_difference(own, successful_ious(own, "segdt"), own, successful_ious(own, "single_frame"))) << ".\n";
   md << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; both "
         "clones trained with one config for the same number of steps).\n\n"
         "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
@@ -284,7 +346,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   out.json = {{"experiment", "segdt"},
               {"episodes", episodes.size()},
               {"episodes_file", r.episodes_file},
-              {"checkpoints", {{"segdt", r.segdt}, {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
+              {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_offline ? r.segdt_offline : ""},
+                               {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
                                {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},
                                {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},
               {"runs", rows}};

@@ -4,7 +4,9 @@
 // single-frame segmenter and of SegDT along the follower's trajectories and along each run's
 // successful ones (per-episode IoU, averaged over episodes, as the paper), with the SegDT policy
 // on ground-truth, single-frame and its own masks. Table 3: offline-only SegDT cloned from the
-// follower vs from the RNN. Every rate carries a 95 % interval (bootstrap over scenes).
+// follower vs from the RNN. Every rate carries a 95 % interval (bootstrap over scenes), and the
+// differences the tables are read for (SegDT vs the RNN on predicted masks, online vs offline
+// SegDT, SegDT vs single-frame mIoU) are paired per episode with their own intervals.
 // Torch-free interface.
 #pragma once
 
@@ -17,7 +19,9 @@ namespace segnav::models::segdt {
 struct SegDTExperimentRequest {
   std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
   int episodes = 200;
-  std::string segdt = "models/checkpoints/segdt.pt";          // cloned from the RNN
+  std::string segdt = "models/checkpoints/segdt.pt";  // after both phases (Tables 1 and 2)
+  // After the offline phase only, its Table 1 row and what the online phase adds (absent: no row).
+  std::string segdt_offline = "models/checkpoints/segdt_offline.pt";
   // Table 3 compares two offline clones trained alike (same config, same number of steps): from
   // the follower and from the RNN. Either may be absent (its row says so).
   std::string segdt_spf = "models/checkpoints/segdt_spf.pt";

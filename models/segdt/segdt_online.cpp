@@ -15,6 +15,7 @@
 #include "models/core/torch_runtime.h"
 #include "models/policy/goalreacher.h"
 #include "models/rl/checkpoint.h"
+#include "models/rl/data_parallel.h"
 #include "models/rl/ppo.h"
 #include "models/rl/trainer.h"
 #include "models/segdt/segdt_agent.h"
@@ -103,11 +104,15 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     rnn_checkpoint = config.online.teacher;
   }
   const auto& o = config.online;
+  const int rank = options.distributed.rank, world = options.distributed.world_size;
+  SEGNAV_CHECK(world >= 1 && rank >= 0 && rank < world, "rank " + std::to_string(rank) + " of world size " + std::to_string(world));
+  // Every rank draws its own rollouts and windows; rank 0's streams are the single-process ones.
+  const std::uint64_t stream = o.seed + static_cast<std::uint64_t>(rank) * 104729ULL;
   torch::manual_seed(o.seed);
-  auto generator = at::detail::createCPUGenerator(o.seed * 7919 + 1);
-  auto rnn_generator = at::detail::createCPUGenerator(o.seed * 7919 + 2);
-  auto act_generator = at::detail::createCPUGenerator(o.seed * 7919 + 3);
-  std::mt19937_64 rng(o.seed);
+  auto generator = at::detail::createCPUGenerator(stream * 7919 + 1);
+  auto rnn_generator = at::detail::createCPUGenerator(stream * 7919 + 2);
+  auto act_generator = at::detail::createCPUGenerator(stream * 7919 + 3);
+  std::mt19937_64 rng(stream);
 
   // The RNN and its task (rendering RGB too, for SegDT).
   const auto rnn_meta = rl::read_checkpoint_meta(rnn_checkpoint, "goalreacher");
@@ -146,6 +151,18 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   std::vector<torch::Tensor> trainable, decoder_params;
   for (const auto& p : net->named_parameters())
     if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? decoder_params : trainable).push_back(p.value());
+  // DD-PPO: rank 0's parameters everywhere, then one gradient all-reduce per optimiser step of
+  // either model.
+  std::unique_ptr<rl::DataParallel> dp;
+  std::vector<torch::Tensor> learned = trainable;
+  learned.insert(learned.end(), decoder_params.begin(), decoder_params.end());
+  rl::GradientAverager average;
+  if (world > 1) {
+    dp = std::make_unique<rl::DataParallel>(options.distributed);
+    dp->broadcast_parameters(net->parameters());
+    dp->broadcast_parameters(rnn->parameters());
+    average = [&dp](const std::vector<torch::Tensor>& parameters) { dp->average_gradients(parameters); };
+  }
 
   policy::PpoConfig rnn_ppo;
   rnn_ppo.gamma = o.gamma;
@@ -161,7 +178,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   progress.phase = "online";
   progress.total_steps = o.updates;
   auto save = [&] {
-    if (options.out_dir.empty()) return;
+    if (options.out_dir.empty() || rank != 0) return;
     std::filesystem::create_directories(options.out_dir);
     rl::CheckpointMeta m;
     m.model = kSegDTModel;
@@ -203,10 +220,10 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
       envs.reset();
       sim::env::VectorEnvConfig vc;
       vc.task = task;
-      vc.seed = o.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919);
+      vc.seed = o.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919 + rank * 101);
       vc.threads = std::max(1, at::get_num_threads());
-      envs = rl::make_training_envs(vc, scenes, rotation * N, N, unusable, o.scenes);
-      agent = std::make_unique<SegDTAgent>(net, options.device, "predicted", true, o.seed + static_cast<std::uint64_t>(rotation));
+      envs = rl::make_training_envs(vc, scenes, (rotation * world + rank) * N, N, unusable, o.scenes);
+      agent = std::make_unique<SegDTAgent>(net, options.device, "predicted", true, stream + static_cast<std::uint64_t>(rotation));
       rnn_state = rnn->initial_state(N, device);
       touched.assign(static_cast<std::size_t>(N), std::vector<Episode>(1));
     }
@@ -286,7 +303,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         values.push_back(out.value);
 
         const auto& next = envs->step(act);
-        env_steps += N;
+        env_steps += static_cast<long long>(N) * world;
         rewards.push_back(torch::tensor(next.reward).to(device));
         dones.push_back(torch::tensor(std::vector<float>(next.done.begin(), next.done.end())).to(device));
         for (int e = 0; e < N; ++e) {
@@ -333,7 +350,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     if (o.rnn_lr > 0 && !rnn_envs.empty()) {
       rnn->train();
       const auto stats = rl::ppo_update(*rnn, rnn_optimizer, rollout.select_envs(torch::tensor(rnn_envs, torch::kLong).to(device)),
-                                        rnn_ppo, rnn_generator);
+                                        rnn_ppo, rnn_generator, average);
       progress.rnn_policy_loss = stats.policy_loss;
       rnn->eval();
     }
@@ -344,12 +361,24 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     double ppo_sum = 0;
     int batches = 0;
     SegDTPreview preview;
+    // Every rank takes as many optimiser steps as the one with the most windows (the others go
+    // round their windows again), so that their all-reduces pair up.
+    const auto batch_size = static_cast<std::size_t>(o.batch);
+    const std::size_t own = (windows.size() + batch_size - 1) / batch_size;
+    std::size_t chunks = own;
+    if (dp) {
+      std::vector<double> counts(static_cast<std::size_t>(world), 0.0);
+      counts[static_cast<std::size_t>(rank)] = static_cast<double>(chunks);
+      counts = dp->sum(counts);
+      chunks = static_cast<std::size_t>(*std::max_element(counts.begin(), counts.end()));
+    }
     for (int epoch = 0; epoch < o.epochs; ++epoch) {
       std::shuffle(windows.begin(), windows.end(), rng);
-      for (std::size_t b0 = 0; b0 < windows.size(); b0 += static_cast<std::size_t>(o.batch)) {
+      for (std::size_t c = 0; c < chunks; ++c) {
+        const std::size_t b0 = c % own * batch_size;
         std::vector<Window> chunk;
         std::vector<const Episode*> of;
-        for (std::size_t i = b0; i < std::min(windows.size(), b0 + static_cast<std::size_t>(o.batch)); ++i) {
+        for (std::size_t i = b0; i < std::min(windows.size(), b0 + batch_size); ++i) {
           chunk.push_back(windows[i].window);
           of.push_back(windows[i].episode);
         }
@@ -383,6 +412,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         auto terms = training_loss(*net, batch, config.loss, rng, generator, surrogate);
         optimizer->zero_grad();
         terms.total.backward();
+        if (average) average(learned);
         torch::nn::utils::clip_grad_norm_(trainable, config.train.max_grad_norm);
         torch::nn::utils::clip_grad_norm_(decoder_params, config.train.max_grad_norm);
         optimizer->step();
@@ -393,7 +423,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         sum.goal_iou += terms.goal_iou;
         ppo_sum += ppo_value;
         ++batches;
-        if (b0 == 0 && epoch == 0) preview = preview_of(batch, terms, chunk.front(), update + 1);
+        if (c == 0 && epoch == 0) preview = preview_of(batch, terms, chunk.front(), update + 1);
       }
     }
     // Finished episodes leave; the open ones keep their frames as the next rollout's context.
@@ -426,7 +456,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     progress.elapsed_s = since(start);
     progress.steps_per_s = static_cast<double>(update - first) / std::max(1e-9, progress.elapsed_s);
     progress.eta_s = static_cast<double>(o.updates - update) / std::max(1e-9, progress.steps_per_s);
-    if (update % o.log_every == 0 || update == o.updates) {
+    if (rank == 0 && (update % o.log_every == 0 || update == o.updates)) {
       if (hooks.on_progress) hooks.on_progress(progress);
       if (hooks.on_preview) hooks.on_preview(preview);
     }

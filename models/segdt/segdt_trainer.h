@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "models/rl/distributed_config.h"
 #include "models/segdt/segdt_config.h"
 
 namespace segnav::models::segdt {
@@ -25,6 +26,7 @@ struct SegDTTrainOptions {
   std::string resume;
   std::string device = "cpu";
   long long max_steps = -1;  // stop after this many steps of this run (tests, bench)
+  rl::DistributedConfig distributed;  // the online phase: DD-PPO ranks over Gloo
 };
 
 struct SegDTProgress {

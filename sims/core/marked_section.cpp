@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
 namespace segnav {
@@ -17,13 +18,7 @@ void replace_marked_section(const std::string& path, const std::string& name, co
   SEGNAV_CHECK(begin != std::string::npos && end != std::string::npos && begin < end,
                path + ": needs the lines '" + begin_marker + "' and '" + end_marker + "' around the generated text");
   content = content.substr(0, begin + begin_marker.size()) + "\n" + text + content.substr(end);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    out << content;
-    SEGNAV_CHECK(out.good(), tmp + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
+  write_file_atomically(path, content);
 }
 
 }  // namespace segnav

@@ -159,7 +159,7 @@ class ShardWriter {
     nlohmann::json index = {{"format", kIndexFormat}, {"version", kIndexVersion}, {"width", width_},
                             {"height", height_},     {"count", count_},         {"scenes", scenes},
                             {"hfov_deg", hfov_deg},  {"shards", shards_},       {"category_pixels", pixels_}};
-    write_file_replacing((fs::path(dir_) / kIndexFile).string(), index.dump(2) + "\n");
+    write_file_atomically((fs::path(dir_) / kIndexFile).string(), index.dump(2) + "\n");
     remove_shards_from(dir_, static_cast<int>(shards_.size()));
   }
 
@@ -168,7 +168,7 @@ class ShardWriter {
     if (pending_.empty()) return;
     const std::string name = shard_file_name(static_cast<int>(shards_.size()));
     const std::string path = (fs::path(dir_) / name).string();
-    write_file_replacing(path, encode_frames(pending_, width_, height_, path));
+    write_file_atomically(path, encode_frames(pending_, width_, height_, path));
     shards_.push_back({{"file", name}, {"count", pending_.size()}});
     count_ += static_cast<int>(pending_.size());
     pending_.clear();

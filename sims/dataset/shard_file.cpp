@@ -43,19 +43,6 @@ std::string read_whole_file(const std::string& path, const std::string& what) {
   return data;
 }
 
-void write_file_replacing(const std::string& path, const std::string& data) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    SEGNAV_CHECK(out.good(), path + ": cannot write");
-    out.write(data.data(), static_cast<std::streamsize>(data.size()));
-    SEGNAV_CHECK(out.good(), path + ": write failed (disk full?)");
-  }
-  std::error_code error;
-  fs::rename(tmp, path, error);
-  SEGNAV_CHECK(!error, path + ": cannot move the written file into place (" + error.message() + ")");
-}
-
 std::string shard_file_name(int index) {
   char name[32];
   std::snprintf(name, sizeof name, "shard_%05d.bin", index);

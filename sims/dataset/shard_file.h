@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
 namespace segnav::sim::dataset {
@@ -41,9 +42,8 @@ ShardHeader read_shard_header(const std::string& data, const ShardFormat& format
 std::string inflate_shard(const std::string& data, const ShardHeader& header, const ShardFormat& format,
                           const std::string& path);
 
-// Whole-file reads and atomic writes (written beside the target, then renamed).
+// Whole-file reads (writes: segnav::write_file_atomically).
 std::string read_whole_file(const std::string& path, const std::string& what);
-void write_file_replacing(const std::string& path, const std::string& data);
 
 // "shard_00012.bin"
 std::string shard_file_name(int index);

@@ -190,7 +190,7 @@ void write_trajectory_dataset(const std::vector<Trajectory>& trajectories, const
     }
     const std::string name = shard_file_name(static_cast<int>(shards.size()));
     const std::string path = (fs::path(out_dir) / name).string();
-    write_file_replacing(path, encode_shard(kFormat,
+    write_file_atomically(path, encode_shard(kFormat,
                                             {static_cast<std::uint32_t>(first.width), static_cast<std::uint32_t>(first.height),
                                              static_cast<std::uint32_t>(first.num_actions),
                                              static_cast<std::uint32_t>(end - begin)},
@@ -200,7 +200,7 @@ void write_trajectory_dataset(const std::vector<Trajectory>& trajectories, const
   nlohmann::json index = {{"format", kIndexFormat}, {"version", kIndexVersion},   {"width", first.width},
                           {"height", first.height}, {"num_actions", first.num_actions},
                           {"episodes", trajectories.size()}, {"steps", steps}, {"shards", shards}, {"meta", meta}};
-  write_file_replacing((fs::path(out_dir) / kIndexFile).string(), index.dump(2) + "\n");
+  write_file_atomically((fs::path(out_dir) / kIndexFile).string(), index.dump(2) + "\n");
   remove_shards_from(out_dir, static_cast<int>(shards.size()));
 }
 

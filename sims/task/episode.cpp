@@ -6,10 +6,27 @@
 #include <filesystem>
 #include <fstream>
 
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
 namespace segnav::sim::task {
 namespace {
+
+// `contents` as a gzip stream (level 6, as gzopen's "wb6" writes it).
+std::string gzip(const std::string& contents, const std::string& path) {
+  z_stream z{};
+  SEGNAV_CHECK(deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) == Z_OK, path + ": cannot start gzip");
+  std::string out(deflateBound(&z, static_cast<uLong>(contents.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(contents.data()));
+  z.avail_in = static_cast<uInt>(contents.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  const int status = deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  SEGNAV_CHECK(status == Z_STREAM_END, path + ": gzip failed");
+  return out;
+}
 
 bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -88,21 +105,7 @@ std::string read_maybe_gzip(const std::string& path) {
 }
 
 void write_maybe_gzip(const std::string& path, const std::string& contents) {
-  const auto parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent);
-  const std::string tmp = path + ".tmp";
-  if (ends_with(path, ".gz")) {
-    gzFile f = gzopen(tmp.c_str(), "wb6");
-    SEGNAV_CHECK(f != nullptr, path + ": cannot write");
-    const bool ok = gzwrite(f, contents.data(), static_cast<unsigned>(contents.size())) ==
-                    static_cast<int>(contents.size());
-    SEGNAV_CHECK(gzclose(f) == Z_OK && ok, path + ": write failed");
-  } else {
-    std::ofstream out(tmp, std::ios::binary);
-    out << contents;
-    SEGNAV_CHECK(out.good(), path + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);  // atomic: readers never see half a file
+  write_file_atomically(path, ends_with(path, ".gz") ? gzip(contents, path) : contents);
 }
 
 EpisodeDataset episodes_from_json(const nlohmann::json& json, const std::string& source) {

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "models/policy/goalreacher.h"
 #include "models/rl/checkpoint.h"
+#include "models/rl/data_parallel.h"
 #include "models/seg/segmenter.h"
 #include "models/seg/segmenter_trainer.h"
 #include "models/segdt/segdt.h"
@@ -427,6 +429,36 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("online.init"), std::string::npos) << e.what();
   }
+  // DD-PPO: two ranks (threads here, Gloo on loopback) with different rollouts, so different
+  // window counts; their all-reduces must still pair up. Rank 0 reports the steps of both.
+  {
+    const int port = rl::free_loopback_port();
+    std::vector<SegDTTrainResult> ranks(2);
+    std::vector<std::string> errors(2);
+    std::vector<std::thread> threads;
+    for (int r = 0; r < 2; ++r)
+      threads.emplace_back([&, r] {
+        try {
+          SegDTTrainOptions d = o;
+          d.resume.clear();
+          d.config.online.updates = 2;
+          d.out_dir = r == 0 ? (root_ / "online_ddp").string() : "";
+          d.distributed = {2, r, "127.0.0.1", port, 60};
+          ranks[static_cast<std::size_t>(r)] = train_segdt_online(d);
+        } catch (const std::exception& e) {
+          errors[static_cast<std::size_t>(r)] = e.what();
+        }
+      });
+    for (auto& t : threads) t.join();
+    EXPECT_EQ(errors[0], "");
+    EXPECT_EQ(errors[1], "");
+    EXPECT_EQ(ranks[0].step, 2);
+    EXPECT_EQ(ranks[1].step, 2);
+    EXPECT_EQ(ranks[0].last.env_steps, 2 * 2 * 12 * 2);
+    EXPECT_TRUE(fs::exists(root_ / "online_ddp" / "latest.pt"));
+    EXPECT_TRUE(ranks[1].checkpoint.empty()) << "only rank 0 writes";
+  }
+
   // A teacher of another resolution is refused, naming both sizes.
   o.resume.clear();
   g.task.camera.width = g.task.camera.height = 2 * kR;

@@ -80,9 +80,9 @@ struct SegDTTrainConfig {
 
 // The online phase (SegDT §4.2.2, Fig. 3): the GoalReacher RNN acts on ground-truth masks and
 // learns by PPO; SegDT learns from the same rollouts by cross-entropy distillation to the RNN's
-// action distribution, Eq. 2's segmentation loss and a PPO surrogate whose ratio is taken to the
-// policy that acted. It shares the model, loss weights and optimiser settings of the offline
-// phase; the rate and schedule are its own.
+// action distribution, Eq. 2's segmentation loss, a value regression to the returns and, on the
+// steps it drove itself (segdt_acts), a PPO surrogate. It shares the model, loss weights and
+// optimiser settings of the offline phase; the rate and schedule are its own.
 struct SegDTOnlineConfig {
   std::string init = "models/checkpoints/segdt.pt";           // the offline SegDT it starts from
   std::string teacher = "models/checkpoints/goalreacher.pt";  // the RNN (its task config is the task)
@@ -97,7 +97,7 @@ struct SegDTOnlineConfig {
   // cloning with a short schedule here, learns at 1e-4 (decoder at train.decoder_lr_scale).
   float lr = 1e-4f;
   float rnn_lr = 1e-5f;
-  float ppo_weight = 1.f;   // SegDT's PPO surrogate; the distillation and value terms use loss.*
+  float ppo_weight = 1.f;   // SegDT's PPO surrogate (its own steps); distillation and value use loss.*
   // SegDT §5.1: gamma 0.99, GAE tau 0.95; clip and entropy as DD-PPO.
   float gamma = 0.99f, tau = 0.95f, clip = 0.2f, entropy_coef = 0.01f;
   // Fraction of the environments (rounded to a count; which ones is drawn per rollout) in which

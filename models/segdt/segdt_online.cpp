@@ -39,6 +39,7 @@ constexpr const char* kRnnFile = "rnn.pt";
 struct Episode {
   Trajectory frames;
   std::vector<float> log_prob;   // the acting policy's log-probability of the executed action
+  std::vector<char> by_segdt;    // SegDT drove the step (its PPO surrogate is on these)
   std::vector<float> advantage;  // GAE, from the RNN's critic
   int first_new = 0;             // its first step collected in the current rollout
   int segdt_steps = 0;           // steps SegDT drove
@@ -291,6 +292,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           f.add_step(obs.rgb.data() + k * px * 3, obs.depth.data() + k * px, obs.semantic.data() + k * px,
                      static_cast<int>(a), obs.previous_action[k], envs->env(e).steps(), p, rnn_values[e].item<float>(), 0.f);
           ep.log_prob.push_back(behaviour);
+          ep.by_segdt.push_back(segdt);
           ep.segdt_steps += segdt;
         }
         visual.push_back(in.visual);
@@ -383,8 +385,10 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           of.push_back(windows[i].episode);
         }
         const auto batch = make_batch(chunk, config.train.ground_truth_mask_fraction, rng, device);
-        // The windows' executed actions, behaviour log-probabilities and advantages, as make_batch lays steps out.
+        // The windows' executed actions, behaviour log-probabilities and advantages, as make_batch
+        // lays steps out, and which steps SegDT drove.
         auto taken = torch::zeros({batch.B, batch.T}, torch::kLong);
+        auto on_policy = torch::zeros({batch.B, batch.T}, torch::kBool);
         auto old_log_prob = torch::zeros({batch.B, batch.T}), advantage = torch::zeros({batch.B, batch.T});
         for (int i = 0; i < batch.B; ++i) {
           const auto& w = chunk[static_cast<std::size_t>(i)];
@@ -394,14 +398,21 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
             taken[i][k] = static_cast<long>(ep->frames.action[s]);
             old_log_prob[i][k] = ep->log_prob[s];
             advantage[i][k] = s < ep->advantage.size() ? ep->advantage[s] : 0.f;
+            on_policy[i][k] = ep->by_segdt[s] != 0;
           }
         }
         taken = taken.to(device);
         old_log_prob = old_log_prob.to(device);
         advantage = advantage.to(device);
+        on_policy = on_policy.to(device) & batch.valid;
         double ppo_value = 0;
-        const ExtraLoss surrogate = [&](const SequenceOutput& out) {
-          const auto rows = batch.valid.flatten().nonzero().squeeze(1);
+        // PPO on the steps SegDT drove, its ratio to the probability it acted with. On the RNN's
+        // steps the ratio to the RNN's probability is far from 1 wherever the two policies differ,
+        // and such a surrogate (tried first) pulled SegDT away from what it had cloned; there the
+        // distillation term teaches it.
+        const ExtraLoss surrogate = [&](const SequenceOutput& out) -> torch::Tensor {
+          const auto rows = on_policy.flatten().nonzero().squeeze(1);
+          if (rows.numel() == 0) return torch::zeros({}, out.logits.options());
           const auto flat = [&](const torch::Tensor& x) { return x.flatten(0, 1).index_select(0, rows); };
           const auto ppo = rl::ppo_loss(flat(out.logits), flat(out.value), flat(taken), flat(old_log_prob), flat(advantage),
                                         flat(batch.value), segdt_ppo);

@@ -81,6 +81,13 @@ std::vector<EpisodeWindow> rollout_windows(const std::vector<std::vector<Episode
   return windows;
 }
 
+std::vector<long> segdt_envs(const std::vector<char>& by_segdt) {
+  std::vector<long> envs;
+  for (std::size_t e = 0; e < by_segdt.size(); ++e)
+    if (by_segdt[e]) envs.push_back(static_cast<long>(e));
+  return envs;
+}
+
 }  // namespace
 
 SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegDTHooks& hooks) {
@@ -330,9 +337,14 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     rollout.dones = torch::stack(dones);
     const auto gae = rl::compute_gae(rollout.rewards, rollout.values, rollout.dones, rollout.last_value, o.gamma, o.tau);
     {
-      // Advantages normalised over the rollout, as the RNN's PPO does per minibatch.
+      // SegDT's advantages normalised over the steps it drove (its surrogate's only steps), as the
+      // RNN's PPO normalises over its own: the RNN's critic expects the RNN's returns, so over all
+      // steps SegDT's would be mostly negative.
       auto adv = gae.advantages.cpu();
-      adv = ((adv - adv.mean()) / (adv.std() + 1e-8)).contiguous();
+      if (segdt_acting) {
+        const auto own = adv.index_select(1, torch::tensor(segdt_envs(by_segdt), torch::kLong));
+        adv = ((adv - own.mean()) / (own.std() + 1e-8)).contiguous();
+      }
       auto ret = gae.returns.cpu().contiguous();
       for (std::size_t i = 0; i < where.size(); ++i) {
         const int s = static_cast<int>(i) / N;

@@ -30,6 +30,18 @@ gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60
 add_executable(bench_all_test bench_all_test.cpp)
 target_link_libraries(bench_all_test PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_all_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+target_include_directories(bench_all_test PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(bench_all_test segnav)
 gtest_discover_tests(bench_all_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# Bad command-line input (missing files, folders as files, wrong kinds, unwritable outputs) against
+# the real executable: exit status 2 and one error line naming the input.
+add_executable(cli_errors_test cli_errors_test.cpp)
+target_link_libraries(cli_errors_test PRIVATE GTest::gtest GTest::gtest_main)
+target_include_directories(cli_errors_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(cli_errors_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
+                           SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(cli_errors_test segnav)
+gtest_discover_tests(cli_errors_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

@@ -9,24 +9,12 @@
 #include <sstream>
 #include <string>
 
+#include "tests/support/process.h"
+
 namespace {
 
-std::string segnav_binary() {
-  if (const char* env = std::getenv("SEGNAV_BINARY"); env && *env) return env;
-  return SEGNAV_BINARY_DEFAULT;
-}
-
-// Runs the command; returns its stdout (with stderr too when `with_errors`), and its exit status
-// in `status`.
-std::string run(const std::string& command, int& status, bool with_errors = false) {
-  FILE* pipe = popen((command + (with_errors ? " 2>&1" : " 2>/dev/null")).c_str(), "r");
-  if (!pipe) return {};
-  std::string out;
-  char buf[4096];
-  while (fgets(buf, sizeof buf, pipe)) out += buf;
-  status = pclose(pipe);
-  return out;
-}
+using segnav::test::run;
+using segnav::test::segnav_binary;
 
 std::string read(const std::filesystem::path& p) {
   std::ifstream in(p);

@@ -1,0 +1,63 @@
+// Bad input on the command line, as a user gives it: a missing file, a folder where a file
+// belongs, a file of the wrong kind, an output place that cannot be created. Each ends the real
+// segnav process with exit status 2 and one "error:" line naming the input, never a crash.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "tests/support/process.h"
+
+namespace {
+
+using segnav::test::run;
+using segnav::test::segnav_binary;
+namespace fs = std::filesystem;
+
+struct Case {
+  std::string args, names;  // the command's arguments, and the input its error must name
+};
+
+class CliErrorsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    episodes_ = (fs::temp_directory_path() / ("segnav_cli_errors_" + std::to_string(::getpid()) + ".json.gz")).string();
+    int status = 0;
+    run(segnav_binary() + " episodes generate --task objectgoal --scenes train:1 --count 2 --out " + episodes_, status);
+    ASSERT_EQ(WEXITSTATUS(status), 0) << "could not make the episode file";
+  }
+  static void TearDownTestSuite() { fs::remove(episodes_); }
+  static std::string episodes_;
+};
+std::string CliErrorsTest::episodes_;
+
+TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
+  const std::string source = SEGNAV_SOURCE_DIR;
+  const std::vector<Case> cases = {
+      {"eval --agent random --episodes /no/such/episodes.json.gz", "/no/such/episodes.json.gz"},
+      {"eval --agent random --episodes " + fs::temp_directory_path().string(), fs::temp_directory_path().string()},
+      {"eval --agent segdt --ckpt " + source + "/models/checkpoints/segmenter.pt --episodes " + episodes_, "segmenter.pt"},
+      {"eval --agent goalreacher --ckpt " + source + "/README.md --episodes " + episodes_, "README.md"},
+      {"episodes generate --task objectgoal --scenes train:1 --count 1 --out /proc/segnav_no_dir/e.json.gz",
+       "/proc/segnav_no_dir"},
+  };
+  for (const auto& c : cases) {
+    int status = 0;
+    const auto out = run(segnav_binary() + " " + c.args, status, true);
+    ASSERT_TRUE(WIFEXITED(status)) << c.args << ": killed by a signal\n" << out;
+    EXPECT_EQ(WEXITSTATUS(status), 2) << c.args << "\n" << out;
+    const auto line = out.rfind("error: ");
+    ASSERT_NE(line, std::string::npos) << c.args << "\n" << out;
+    const auto message = out.substr(line, out.find('\n', line) - line);
+    EXPECT_NE(message.find(c.names), std::string::npos) << c.args << ": " << message;
+    EXPECT_EQ(out.find("terminate called"), std::string::npos) << c.args << "\n" << out;
+  }
+  // The positive control: the same command on good input succeeds.
+  int status = 0;
+  run(segnav_binary() + " eval --agent random --episodes " + episodes_, status);
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+}  // namespace

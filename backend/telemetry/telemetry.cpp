@@ -9,6 +9,8 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <chrono>
+#include <cstdio>
+#include <exception>
 #include <map>
 #include <mutex>
 
@@ -52,6 +54,27 @@ struct Telemetry::Impl {
   std::map<std::string, dds::DataWriter*> writers;  // by stream; complete only when ok
   std::mutex image_mutex;
   std::map<std::string, std::chrono::steady_clock::time_point> last_image;  // by stream
+  std::mutex failure_mutex;
+  std::map<std::string, long long> failures;  // by stream
+
+  // A sample that could not be written: said on stderr (the job's log) the first time for its
+  // stream and then every 1,000th, so a broken writer is visible without flooding the log.
+  void write_failed(const std::string& stream, const std::exception_ptr& failure) {
+    std::string why = "an unknown exception";
+    try {
+      std::rethrow_exception(failure);
+    } catch (const std::exception& e) {
+      why = e.what();
+    } catch (...) {
+    }
+    long long n;
+    {
+      std::lock_guard lock(failure_mutex);
+      n = ++failures[stream];
+    }
+    if (n == 1 || n % 1000 == 0)
+      std::fprintf(stderr, "telemetry: writing %s failed (%lld so far): %s\n", stream.c_str(), n, why.c_str());
+  }
 
   void create() {
     if (config.job.empty() || config.job.find('/') != std::string::npos) {
@@ -118,7 +141,10 @@ Telemetry::~Telemetry() {
     for (const auto& [stream, writer] : impl_->writers)
       if (detail::is_history_stream(stream)) writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
     impl_->destroy();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "telemetry: shutting down failed: %s\n", e.what());
   } catch (...) {
+    std::fprintf(stderr, "telemetry: shutting down failed\n");
   }
 }
 
@@ -135,6 +161,7 @@ void Telemetry::status(const std::string& state, const std::string& message) {
     msg.message(message);
     w->write(&msg);
   } catch (...) {
+    impl_->write_failed(kStatusStream, std::current_exception());
   }
 }
 
@@ -158,6 +185,7 @@ void Telemetry::episode(const EpisodeSample& s) {
     msg.collisions(s.collisions);
     w->write(&msg);
   } catch (...) {
+    impl_->write_failed(kEpisodeStream, std::current_exception());
   }
 }
 
@@ -176,6 +204,7 @@ void Telemetry::train(const TrainSample& s) {
     msg.steps_per_second(s.steps_per_second);
     w->write(&msg);
   } catch (...) {
+    impl_->write_failed(kTrainStream, std::current_exception());
   }
 }
 
@@ -194,6 +223,7 @@ void Telemetry::pose(double x, double y, double z, double qx, double qy, double 
     msg.pose().orientation().w(qw);
     w->write(&msg);
   } catch (...) {
+    impl_->write_failed(kPoseStream, std::current_exception());
   }
 }
 
@@ -225,6 +255,7 @@ bool Telemetry::image(const std::string& stream, int height, int width, const st
     msg.data().assign(data, data + bytes);
     return w->write(&msg);
   } catch (...) {
+    impl_->write_failed("image/" + stream, std::current_exception());
     return false;
   }
 }

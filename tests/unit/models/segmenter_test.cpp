@@ -7,10 +7,12 @@
 #include <random>
 
 #include "models/seg/hungarian.h"
+#include "models/seg/predicted_mask_agent.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter.h"
 #include "models/seg/segmenter_trainer.h"
 #include "sims/core/check.h"
+#include "sims/env/evaluation.h"
 
 #include <filesystem>
 #include <unistd.h>
@@ -224,6 +226,75 @@ TEST(SegmenterTraining, OverfitsAHandfulOfRenderedFrames) {
   EXPECT_GT(miou_after, miou_before + 0.2) << "mIoU " << miou_before << " -> " << miou_after;
   EXPECT_GT(after["segmenter"]["pixel_accuracy"].get<double>(), 0.8);
   EXPECT_TRUE(after["colour_baseline"].is_object());  // the colour floor travels with the checkpoint
+}
+
+}  // namespace
+}  // namespace segnav::models::seg
+
+namespace segnav::models::seg {
+namespace {
+
+TEST(MaskIou, MatchesHandCountsAndSaysWhenBothAreEmpty) {
+  const std::vector<std::uint8_t> a = {1, 1, 0, 0, 1, 0}, b = {1, 0, 0, 1, 1, 0}, none(6, 0);
+  EXPECT_DOUBLE_EQ(mask_iou(a.data(), b.data(), a.size()), 2.0 / 4.0);  // {0, 4} over {0, 1, 3, 4}
+  EXPECT_DOUBLE_EQ(mask_iou(a.data(), a.data(), a.size()), 1.0);
+  EXPECT_DOUBLE_EQ(mask_iou(a.data(), none.data(), a.size()), 0.0);
+  EXPECT_DOUBLE_EQ(mask_iou(none.data(), none.data(), none.size()), -1.0);
+  const std::vector<std::uint8_t> map = {3, 5, 3, 0, 7, 3};
+  EXPECT_EQ(category_mask(map.data(), map.size(), 3), (std::vector<std::uint8_t>{1, 0, 1, 0, 0, 1}));
+  EXPECT_EQ(category_mask(map.data(), map.size(), -1), none);
+}
+
+TEST(MaskIou, EpisodesPoolTheirFramesPixels) {
+  EpisodeIou ious;
+  const std::vector<std::uint8_t> a = {1, 1, 0, 0}, b = {1, 0, 0, 0}, none(4, 0);
+  ious.add("s", "0", a.data(), b.data(), 4);        // 1 / 2
+  ious.add("s", "0", none.data(), b.data(), 4);     // 0 / 1
+  ious.add("s", "1", none.data(), none.data(), 4);  // nothing
+  EXPECT_DOUBLE_EQ(ious.iou("s", "0"), 1.0 / 3.0) << "pooled, not the mean of 0.5 and 0";
+  EXPECT_DOUBLE_EQ(ious.iou("s", "1"), -1.0);
+  EXPECT_DOUBLE_EQ(ious.iou("other", "0"), -1.0);
+}
+
+// Records the goal masks it is shown, and acts like the follower.
+class MaskProbe : public sim::env::Agent {
+ public:
+  std::string name() const override { return "probe"; }
+  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
+    seen.push_back(obs.goal_mask);
+    truth.push_back(envs.observations().goal_mask);
+    std::vector<sim::nav::Action> actions;
+    for (int e = 0; e < envs.size(); ++e) actions.push_back(envs.env(e).idle() ? sim::nav::Action::kStop : envs.env(e).oracle_action());
+    return actions;
+  }
+  std::vector<std::vector<std::uint8_t>> seen, truth;
+};
+
+TEST(PredictedMaskAgent, TheWrappedAgentSeesThePredictionOrWithoutReplacingTheTruth) {
+  const auto segmenter = Segmenter::load(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/segmenter.pt");
+  sim::env::EvaluationConfig config;
+  config.task = sim::task::TaskConfig::objectgoal();
+  config.task.rgb = true;
+  config.envs = 2;
+  config.threads = 1;
+  const auto episodes = sim::env::generate_dataset(config.task, {"val", 2, 0, 1}).episodes;
+  for (const bool replace : {true, false}) {
+    auto probe = std::make_unique<MaskProbe>();
+    auto* p = probe.get();
+    PredictedMaskAgent agent(std::move(probe), segmenter, replace);
+    sim::env::evaluate(config, episodes, agent);
+    ASSERT_FALSE(p->seen.empty());
+    EXPECT_GT(agent.iou_frames(), 0);
+    std::size_t differing = 0;
+    for (std::size_t s = 0; s < p->seen.size(); ++s) differing += p->seen[s] != p->truth[s];
+    if (replace) {
+      EXPECT_GT(differing, 0u) << "the prediction, not the ground truth, reached the wrapped agent";
+      EXPECT_GT(agent.mean_goal_iou(), 0.2) << "and it is a goal mask, not noise";
+    } else {
+      EXPECT_EQ(differing, 0u) << "observing only, the wrapped agent sees the ground truth";
+    }
+    EXPECT_NE(agent.name().find("probe"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "sims/core/check.h"
 #include "sims/env/agents.h"
 #include "sims/env/evaluation.h"
@@ -18,6 +20,13 @@ std::shared_ptr<SceneAssets> assets(const std::string& id, const task::TaskConfi
 TEST(SceneSets, TrainAndValAreDisjoint) {
   const auto train = scene_ids(scene_set("train")), val = scene_ids(scene_set("val"));
   for (const auto& v : val) EXPECT_EQ(std::find(train.begin(), train.end(), v), train.end()) << v;
+  // Also for the largest train:N: no train scene is a val or test scene.
+  const auto big = scene_ids(scene_set("train:100000")), test = scene_ids(scene_set("test"));
+  EXPECT_EQ(big.size(), 100000u);
+  std::set<std::string> held_out(val.begin(), val.end());
+  held_out.insert(test.begin(), test.end());
+  EXPECT_EQ(held_out.size(), val.size() + test.size()) << "val and test share a scene";
+  for (const auto& id : big) ASSERT_EQ(held_out.count(id), 0u) << id;
   EXPECT_EQ(scene_ids(scene_set("val:3")).size(), 3u);
   EXPECT_THROW(scene_set("nope"), Error);
   EXPECT_THROW(load_scene_by_id("no_such_scene.glb"), Error);

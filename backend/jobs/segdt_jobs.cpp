@@ -122,7 +122,7 @@ void register_segdt_jobs(JobKindRegistry& registry) {
       {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter the segmentation modules start from", {}, {}, {}},
       {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
       {"steps", "integer", 200, "offline: optimiser steps", 1, 1e9, {}},
-      {"init", "string", "models/checkpoints/segdt.pt", "online: the offline SegDT checkpoint it starts from", {}, {}, {}},
+      {"init", "string", "models/checkpoints/segdt_offline.pt", "online: the offline SegDT checkpoint it starts from", {}, {}, {}},
       {"updates", "integer", 20, "online: updates (each one rollout of the RNN, then learning)", 1, 1e9, {}},
       {"envs", "integer", 8, "online: environments collecting side by side", 1, 256, {}},
       {"rollout_steps", "integer", 64, "online: steps per environment per rollout", 1, 4096, {}},

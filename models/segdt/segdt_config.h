@@ -84,7 +84,7 @@ struct SegDTTrainConfig {
 // steps it drove itself (segdt_acts), a PPO surrogate. It shares the model, loss weights and
 // optimiser settings of the offline phase; the rate and schedule are its own.
 struct SegDTOnlineConfig {
-  std::string init = "models/checkpoints/segdt.pt";           // the offline SegDT it starts from
+  std::string init = "models/checkpoints/segdt_offline.pt";   // the offline SegDT it starts from
   std::string teacher = "models/checkpoints/goalreacher.pt";  // the RNN (its task config is the task)
   std::string scenes = "train";
   int envs = 8;             // the paper: 18 agents per worker
@@ -93,9 +93,9 @@ struct SegDTOnlineConfig {
   long long updates = 100;
   int epochs = 2;
   int batch = 8;            // windows of up to context_steps steps per SegDT optimiser step
-  // The paper fine-tunes at Adam 1e-5. The RNN keeps that rate; SegDT, starting from behaviour
-  // cloning with a short schedule here, learns at 1e-4 (decoder at train.decoder_lr_scale).
-  float lr = 1e-4f;
+  // The paper fine-tunes at Adam 1e-5. The RNN keeps that rate; SegDT learns at 3e-5 (decoder at
+  // train.decoder_lr_scale). At 1e-4 its goal IoU and val SR fell within 50 updates.
+  float lr = 3e-5f;
   float rnn_lr = 1e-5f;
   float ppo_weight = 1.f;   // SegDT's PPO surrogate (its own steps); distillation and value use loss.*
   // SegDT §5.1: gamma 0.99, GAE tau 0.95; clip and entropy as DD-PPO.

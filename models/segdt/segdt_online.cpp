@@ -42,7 +42,6 @@ struct Episode {
   std::vector<char> by_segdt;    // SegDT drove the step (its PPO surrogate is on these)
   std::vector<float> advantage;  // GAE, from the RNN's critic
   int first_new = 0;             // its first step collected in the current rollout
-  int segdt_steps = 0;           // steps SegDT drove
 };
 
 // Success and SPL of the last `capacity` finished episodes.
@@ -81,11 +80,12 @@ std::vector<EpisodeWindow> rollout_windows(const std::vector<std::vector<Episode
   return windows;
 }
 
-std::vector<long> segdt_envs(const std::vector<char>& by_segdt) {
+// The environments SegDT drove this rollout (segdt true) or the RNN did, as an index tensor.
+torch::Tensor envs_driven_by(const std::vector<char>& by_segdt, bool segdt) {
   std::vector<long> envs;
   for (std::size_t e = 0; e < by_segdt.size(); ++e)
-    if (by_segdt[e]) envs.push_back(static_cast<long>(e));
-  return envs;
+    if ((by_segdt[e] != 0) == segdt) envs.push_back(static_cast<long>(e));
+  return torch::tensor(envs, torch::kLong);
 }
 
 }  // namespace
@@ -140,9 +140,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   auto net = std::make_shared<SegDTNetImpl>(config.model);
   auto schedule = config.train;
   schedule.lr = o.lr;
-  auto [optimizer, factors] = make_optimizer(*net, schedule);
-  for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
-    static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(o.lr * factors[g]);
+  auto optimizer = make_optimizer(*net, schedule).first;  // a constant rate: the groups keep their factors
   torch::optim::Adam rnn_optimizer(rnn->parameters(), torch::optim::AdamOptions(std::max(o.rnn_lr, 1e-12f)));
   long long update = 0, env_steps = 0;
   if (resuming) {
@@ -156,9 +154,7 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   }
   net->to(device);
   rnn->to(device);
-  std::vector<torch::Tensor> trainable, decoder_params;
-  for (const auto& p : net->named_parameters())
-    if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? decoder_params : trainable).push_back(p.value());
+  const auto [trainable, decoder_params] = learned_parameters(*net);
   // DD-PPO: rank 0's parameters everywhere, then one gradient all-reduce per optimiser step of
   // either model.
   std::unique_ptr<rl::DataParallel> dp;
@@ -172,14 +168,13 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
     average = [&dp](const std::vector<torch::Tensor>& parameters) { dp->average_gradients(parameters); };
   }
 
-  policy::PpoConfig rnn_ppo;
-  rnn_ppo.gamma = o.gamma;
-  rnn_ppo.tau = o.tau;
-  rnn_ppo.clip = o.clip;
-  rnn_ppo.entropy_coef = o.entropy_coef;
-  rnn_ppo.lr = o.rnn_lr;
-  rnn_ppo.epochs = o.epochs;
-  policy::PpoConfig segdt_ppo = rnn_ppo;
+  policy::PpoConfig ppo;  // the RNN's updates; SegDT's surrogate takes its clip
+  ppo.gamma = o.gamma;
+  ppo.tau = o.tau;
+  ppo.clip = o.clip;
+  ppo.entropy_coef = o.entropy_coef;
+  ppo.lr = o.rnn_lr;
+  ppo.epochs = o.epochs;
 
   SegDTTrainResult result;
   SegDTProgress progress;
@@ -264,10 +259,13 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         rnn_state = out.state;
         auto rnn_log_probs = torch::log_softmax(out.logits, 1).cpu().contiguous();
         auto rnn_probs = rnn_log_probs.exp().contiguous();
-        auto sampled = torch::multinomial(rnn_probs, 1, false, act_generator).squeeze(1).contiguous();
+        const auto sampled = torch::multinomial(rnn_probs, 1, false, act_generator).squeeze(1).contiguous();
+        const auto* sampled_action = sampled.data_ptr<long>();
+        const auto* log_prob_of = rnn_log_probs.data_ptr<float>();
         std::vector<sim::nav::Action> segdt_actions;
         if (segdt_acting) segdt_actions = agent->act(*envs, obs);
         const auto rnn_values = out.value.cpu().contiguous();
+        const auto* value_of = rnn_values.data_ptr<float>();
         std::vector<sim::nav::Action> act(static_cast<std::size_t>(N));
         std::vector<long> taken(static_cast<std::size_t>(N));
         std::vector<float> rnn_taken_log_prob(static_cast<std::size_t>(N));
@@ -275,11 +273,11 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         for (int e = 0; e < N; ++e) {
           const auto k = static_cast<std::size_t>(e);
           const bool segdt = by_segdt[k] != 0;
-          const long a = segdt ? static_cast<long>(segdt_actions[k]) : sampled[e].item<long>();
+          const long a = segdt ? static_cast<long>(segdt_actions[k]) : sampled_action[e];
           taken[k] = a;
           act[k] = policy::to_action(static_cast<int>(a));
           const float* p = rnn_probs.data_ptr<float>() + e * A;
-          rnn_taken_log_prob[k] = rnn_log_probs[e][a].item<float>();
+          rnn_taken_log_prob[k] = log_prob_of[e * A + a];
           const float behaviour = segdt ? std::log(std::max(1e-8f, agent->last_probs()[k * A + static_cast<std::size_t>(a)]))
                                         : rnn_taken_log_prob[k];
           auto& episodes = touched[k];
@@ -297,10 +295,9 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           }
           where.push_back({e, static_cast<int>(episodes.size()) - 1, f.steps()});
           f.add_step(obs.rgb.data() + k * px * 3, obs.depth.data() + k * px, obs.semantic.data() + k * px,
-                     static_cast<int>(a), obs.previous_action[k], envs->env(e).steps(), p, rnn_values[e].item<float>(), 0.f);
+                     static_cast<int>(a), obs.previous_action[k], envs->env(e).steps(), p, value_of[e], 0.f);
           ep.log_prob.push_back(behaviour);
           ep.by_segdt.push_back(segdt);
-          ep.segdt_steps += segdt;
         }
         visual.push_back(in.visual);
         category.push_back(in.category);
@@ -323,8 +320,9 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           const auto m = sim::task::compute_metrics(*next.outcome[k], task.success_distance);
           ep.frames.success = m.success > 0.5f;
           ep.frames.spl = m.spl;
-          if (ep.segdt_steps == ep.frames.steps()) segdt_episodes.add(m.success, m.spl);
-          if (ep.segdt_steps == 0) rnn_episodes.add(m.success, m.spl);
+          const auto driven = std::count(ep.by_segdt.begin(), ep.by_segdt.end(), 1);
+          if (driven == ep.frames.steps()) segdt_episodes.add(m.success, m.spl);
+          if (driven == 0) rnn_episodes.add(m.success, m.spl);
         }
       }
       rollout.last_value = rnn->act(rnn->make_input(envs->observations(), device), rnn_state).value;
@@ -342,29 +340,29 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
       // steps SegDT's would be mostly negative.
       auto adv = gae.advantages.cpu();
       if (segdt_acting) {
-        const auto own = adv.index_select(1, torch::tensor(segdt_envs(by_segdt), torch::kLong));
+        const auto own = adv.index_select(1, envs_driven_by(by_segdt, true));
         adv = ((adv - own.mean()) / (own.std() + 1e-8)).contiguous();
       }
-      auto ret = gae.returns.cpu().contiguous();
+      const auto ret = gae.returns.cpu().contiguous();
+      const auto adv_at = adv.accessor<float, 2>();
+      const auto ret_at = ret.accessor<float, 2>();
       for (std::size_t i = 0; i < where.size(); ++i) {
         const int s = static_cast<int>(i) / N;
         const auto [e, j, step] = where[i];
         auto& ep = touched[static_cast<std::size_t>(e)][static_cast<std::size_t>(j)];
         ep.advantage.resize(static_cast<std::size_t>(ep.frames.steps()));
-        ep.advantage[static_cast<std::size_t>(step)] = adv[s][e].item<float>();
-        ep.frames.value[static_cast<std::size_t>(step)] = ret[s][e].item<float>();
+        ep.advantage[static_cast<std::size_t>(step)] = adv_at[s][e];
+        ep.frames.value[static_cast<std::size_t>(step)] = ret_at[s][e];
       }
     }
 
     // The RNN: PPO on the environments it drove.
     net->train();
-    std::vector<long> rnn_envs;
-    for (int e = 0; e < N; ++e)
-      if (!by_segdt[static_cast<std::size_t>(e)]) rnn_envs.push_back(e);
-    if (o.rnn_lr > 0 && !rnn_envs.empty()) {
+    const auto rnn_envs = envs_driven_by(by_segdt, false);
+    if (o.rnn_lr > 0 && rnn_envs.numel() > 0) {
       rnn->train();
-      const auto stats = rl::ppo_update(*rnn, rnn_optimizer, rollout.select_envs(torch::tensor(rnn_envs, torch::kLong).to(device)),
-                                        rnn_ppo, rnn_generator, average);
+      const auto stats = rl::ppo_update(*rnn, rnn_optimizer, rollout.select_envs(rnn_envs.to(device)),
+                                        ppo, rnn_generator, average);
       progress.rnn_policy_loss = stats.policy_loss;
       rnn->eval();
     }
@@ -402,15 +400,20 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         auto taken = torch::zeros({batch.B, batch.T}, torch::kLong);
         auto on_policy = torch::zeros({batch.B, batch.T}, torch::kBool);
         auto old_log_prob = torch::zeros({batch.B, batch.T}), advantage = torch::zeros({batch.B, batch.T});
-        for (int i = 0; i < batch.B; ++i) {
-          const auto& w = chunk[static_cast<std::size_t>(i)];
-          const auto* ep = of[static_cast<std::size_t>(i)];
-          for (int k = 0; k < batch.T; ++k) {
-            const auto s = static_cast<std::size_t>(w.start + std::min(k, w.length - 1));
-            taken[i][k] = static_cast<long>(ep->frames.action[s]);
-            old_log_prob[i][k] = ep->log_prob[s];
-            advantage[i][k] = s < ep->advantage.size() ? ep->advantage[s] : 0.f;
-            on_policy[i][k] = ep->by_segdt[s] != 0;
+        {
+          auto taken_at = taken.accessor<long, 2>();
+          auto on_policy_at = on_policy.accessor<bool, 2>();
+          auto old_at = old_log_prob.accessor<float, 2>(), advantage_at = advantage.accessor<float, 2>();
+          for (int i = 0; i < batch.B; ++i) {
+            const auto& w = chunk[static_cast<std::size_t>(i)];
+            const auto* ep = of[static_cast<std::size_t>(i)];
+            for (int k = 0; k < batch.T; ++k) {
+              const auto s = static_cast<std::size_t>(w.start + std::min(k, w.length - 1));
+              taken_at[i][k] = static_cast<long>(ep->frames.action[s]);
+              old_at[i][k] = ep->log_prob[s];
+              advantage_at[i][k] = s < ep->advantage.size() ? ep->advantage[s] : 0.f;
+              on_policy_at[i][k] = ep->by_segdt[s] != 0;
+            }
           }
         }
         taken = taken.to(device);
@@ -426,9 +429,9 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           const auto rows = on_policy.flatten().nonzero().squeeze(1);
           if (rows.numel() == 0) return torch::zeros({}, out.logits.options());
           const auto flat = [&](const torch::Tensor& x) { return x.flatten(0, 1).index_select(0, rows); };
-          const auto ppo = rl::ppo_loss(flat(out.logits), flat(out.value), flat(taken), flat(old_log_prob), flat(advantage),
-                                        flat(batch.value), segdt_ppo);
-          const auto term = ppo.policy - o.entropy_coef * ppo.entropy;
+          const auto loss = rl::ppo_loss(flat(out.logits), flat(out.value), flat(taken), flat(old_log_prob), flat(advantage),
+                                         flat(batch.value), ppo);
+          const auto term = loss.policy - o.entropy_coef * loss.entropy;
           ppo_value = term.item<double>();
           return o.ppo_weight * term;
         };

@@ -126,9 +126,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   }
   net->to(device);
   auto [optimizer, factors] = make_optimizer(*net, t);
-  std::vector<torch::Tensor> trainable, decoder_params;
-  for (const auto& p : net->named_parameters())
-    if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? decoder_params : trainable).push_back(p.value());
+  const auto [trainable, decoder_params] = learned_parameters(*net);
   long long step = 0;
   if (resuming) step = rl::load_checkpoint(options.resume, kSegDTModel, *net, optimizer.get()).step;
 

@@ -164,4 +164,11 @@ std::pair<std::unique_ptr<torch::optim::AdamW>, std::vector<double>> make_optimi
   }
   return {std::make_unique<torch::optim::AdamW>(param_groups, torch::optim::AdamWOptions(t.lr)), factors};
 }
+LearnedParameters learned_parameters(SegDTNetImpl& net) {
+  LearnedParameters out;
+  for (const auto& p : net.named_parameters())
+    if (p.value().requires_grad()) (p.key().rfind("decoder.", 0) == 0 ? out.decoder : out.rest).push_back(p.value());
+  return out;
+}
+
 }  // namespace segnav::models::segdt

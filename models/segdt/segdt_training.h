@@ -65,4 +65,11 @@ SegDTPreview preview_of(const Batch& b, const LossTerms& terms, const Window& wi
 std::pair<std::unique_ptr<torch::optim::AdamW>, std::vector<double>> make_optimizer(SegDTNetImpl& net,
                                                                                    const SegDTTrainConfig& t);
 
+// The parameters the optimiser updates, split as they are clipped: the decoder's (from the
+// segmentation loss, an order of magnitude larger than the action loss) and the rest.
+struct LearnedParameters {
+  std::vector<torch::Tensor> rest, decoder;
+};
+LearnedParameters learned_parameters(SegDTNetImpl& net);
+
 }  // namespace segnav::models::segdt

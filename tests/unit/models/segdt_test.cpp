@@ -442,7 +442,7 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
           SegDTTrainOptions d = o;
           d.resume.clear();
           d.config.online.updates = 2;
-          d.out_dir = r == 0 ? (root_ / "online_ddp").string() : "";
+          d.out_dir = (root_ / "online_ddp").string();  // one --out for every rank, as the CLI is run
           d.distributed = {2, r, "127.0.0.1", port, 60};
           ranks[static_cast<std::size_t>(r)] = train_segdt_online(d);
         } catch (const std::exception& e) {
@@ -456,7 +456,8 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
     EXPECT_EQ(ranks[1].step, 2);
     EXPECT_EQ(ranks[0].last.env_steps, 2 * 2 * 12 * 2);
     EXPECT_TRUE(fs::exists(root_ / "online_ddp" / "latest.pt"));
-    EXPECT_TRUE(ranks[1].checkpoint.empty()) << "only rank 0 writes";
+    EXPECT_TRUE(ranks[1].checkpoint.empty()) << "only rank 0 writes, though every rank was given the folder";
+    EXPECT_EQ(ranks[0].checkpoint, (root_ / "online_ddp" / "latest.pt").string());
   }
 
   // A teacher of another resolution is refused, naming both sizes.

@@ -89,6 +89,14 @@ TEST(Renderer, NormalsOfAnAxisAlignedWallFaceTheCamera) {
   EXPECT_NEAR(frame.depth[16 * 32 + 16], 4.f, 1e-4f);
 }
 
+// RGB, depth, categories and instances, pixel for pixel.
+void expect_same_images(const Frame& a, const Frame& b) {
+  EXPECT_EQ(a.rgb, b.rgb);
+  EXPECT_EQ(a.depth, b.depth);
+  EXPECT_EQ(a.category, b.category);
+  EXPECT_EQ(a.instance, b.instance);
+}
+
 TEST(Renderer, ThreadCountAndBatchingDoNotChangeTheImage) {
   TestScene t;
   CameraSpec spec{.width = 70, .height = 50};
@@ -97,9 +105,7 @@ TEST(Renderer, ThreadCountAndBatchingDoNotChangeTheImage) {
   Frame a, b;
   one.render(spec, pose, kOutputAll, a);
   two.render(spec, pose, kOutputAll, b);
-  EXPECT_EQ(a.rgb, b.rgb);
-  EXPECT_EQ(a.depth, b.depth);
-  EXPECT_EQ(a.instance, b.instance);
+  expect_same_images(a, b);
   std::vector<CameraPose> poses{pose, CameraPose{}, pose};
   std::vector<Frame> frames(3);
   two.render_batch(spec, poses, kOutputAll, frames);
@@ -120,10 +126,7 @@ TEST(Renderer, EveryOutputMatchesWhetherWrittenPacketByPacketOrRowByRow) {
     Frame vector_rows, scalar_rows;
     renderer.render(spec, pose, kOutputRgbDepthSemantic, vector_rows);
     renderer.render(spec, pose, kOutputAll, scalar_rows);
-    EXPECT_EQ(vector_rows.rgb, scalar_rows.rgb);
-    EXPECT_EQ(vector_rows.depth, scalar_rows.depth);
-    EXPECT_EQ(vector_rows.category, scalar_rows.category);
-    EXPECT_EQ(vector_rows.instance, scalar_rows.instance);
+    expect_same_images(vector_rows, scalar_rows);
     EXPECT_GT(std::count(vector_rows.category.begin(), vector_rows.category.end(), category::kChair), 0);
   }
 }

@@ -89,8 +89,10 @@ void add_echo(CLI::App& telemetry) {
     g_interrupted = false;
     std::signal(SIGINT, on_interrupt);
     std::signal(SIGTERM, on_interrupt);
+    // The line on stderr lets a script start the publisher only once this subscriber can see it.
     tel::echo(*options, [](const tel::EchoSample& s) { std::cout << echo_line(s).dump() << std::endl; },
-             &g_interrupted);
+              &g_interrupted,
+              [&] { std::cerr << "telemetry echo: listening on domain " << options->domain << std::endl; });
   });
 }
 

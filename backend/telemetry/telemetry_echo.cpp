@@ -177,7 +177,7 @@ bool wanted(const EchoOptions& options, const std::string& topic) {
 }  // namespace
 
 int echo(const EchoOptions& options, const std::function<void(const EchoSample&)>& on_sample,
-         const std::atomic<bool>* stop) {
+         const std::atomic<bool>* stop, const std::function<void()>& on_listening) {
   using Clock = std::chrono::steady_clock;
   DiscoveryListener discovery;
   std::mutex sink_mutex;
@@ -199,6 +199,7 @@ int echo(const EchoOptions& options, const std::function<void(const EchoSample&)
   dds::Subscriber* subscriber = participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   SEGNAV_CHECK(subscriber, "could not create a DDS subscriber");
   std::set<std::string> subscribed;
+  if (on_listening) on_listening();
 
   const auto start = Clock::now();
   while (!done && !(stop && *stop)) {

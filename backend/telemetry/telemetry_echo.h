@@ -32,8 +32,10 @@ struct EchoSample {
 // Subscribes (status/episode/train reliable + transient local, so history arrives too; pose and
 // images best effort) and calls on_sample from one thread at a time until a stop condition or
 // *stop. Returns the number of samples delivered. Throws segnav::Error if DDS cannot start.
+// on_listening runs once, when the participant is on the domain (from then on, a writer that
+// appears is found; one that came and went before is not).
 int echo(const EchoOptions& options, const std::function<void(const EchoSample&)>& on_sample,
-         const std::atomic<bool>* stop = nullptr);
+         const std::atomic<bool>* stop = nullptr, const std::function<void()>& on_listening = {});
 
 struct TopicInfo {
   std::string topic;  // rt/segnav/<job>/<stream>

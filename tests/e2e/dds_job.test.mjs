@@ -28,10 +28,21 @@ function startServer(data) {
   });
 }
 
-// `segnav telemetry echo` as a subscriber: collects its JSON lines.
+// `segnav telemetry echo` as a subscriber: collects its JSON lines; `ready` resolves once it is on
+// the domain (its stderr says so), so a job started after it cannot come and go unseen.
 function subscribe(job, count, timeout) {
   const child = spawn(binary, ['telemetry', 'echo', '--domain', String(domain), '--job', String(job), '--topic', 'episode',
-                               '--count', String(count), '--timeout', String(timeout)], { stdio: ['ignore', 'pipe', 'inherit'] });
+                               '--count', String(count), '--timeout', String(timeout)], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let errors = '';
+  const ready = new Promise((resolve, reject) => {
+    child.stderr.on('data', (d) => {
+      process.stderr.write(d);
+      errors += d;
+      if (errors.includes('telemetry echo: listening')) resolve();
+    });
+    child.on('exit', (code) => reject(new Error(`telemetry echo exited (${code}) before listening: ${errors}`)));
+  });
+  ready.catch(() => {});  // awaited where it matters; a subscriber nobody waits for fails by its samples
   const samples = [];
   let buffer = '';
   child.stdout.on('data', (d) => {
@@ -44,7 +55,7 @@ function subscribe(job, count, timeout) {
     }
   });
   const done = new Promise((resolve) => child.on('exit', () => resolve(samples)));
-  return { child, samples, done };
+  return { child, samples, done, ready };
 }
 
 async function api(url, path, body) {
@@ -74,7 +85,7 @@ test('episode samples reach an early and a late subscriber, equal to the store',
   try {
     // The job id is known before it starts: the first job of a fresh data folder is 1.
     const early = subscribe(1, episodes, 200);
-    await sleep(1500);  // discovery
+    await early.ready;
     const job = await api(url, '/api/jobs', {
       // Paced (vector steps of 4 environments) so the job outlives the late joiner's discovery by ~10 s.
       kind: 'eval', config: { episodes, steps_per_s: 25, stream_fps: 0, width: 64, height: 64, dds: true, dds_domain: domain },
@@ -116,7 +127,7 @@ test('a job with DDS disabled publishes nothing', { timeout: 120000 }, async () 
   const { child: server, url } = await startServer(data);
   try {
     const watcher = subscribe(1, 1, 15);
-    await sleep(1500);
+    await watcher.ready;
     await api(url, '/api/jobs', { kind: 'eval', config: { episodes: 10, steps_per_s: 0, stream_fps: 0, width: 64, height: 64, dds: false, dds_domain: domain } });
     await waitFor(async () => (await api(url, '/api/jobs/1')).state === 'succeeded', 60000, 'the job to succeed');
     const got = await watcher.done;

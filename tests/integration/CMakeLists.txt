@@ -22,6 +22,7 @@ target_link_libraries(server_test PRIVATE GTest::gtest GTest::gtest_main Boost::
                       nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 target_compile_definitions(server_test PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+target_include_directories(server_test PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(server_test segnav)
 gtest_discover_tests(server_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

@@ -29,6 +29,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/process.h"
+
 extern char** environ;
 
 namespace {
@@ -43,14 +45,8 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-std::string segnav_binary() {
-  if (const char* env = std::getenv("SEGNAV_BINARY"); env && *env) return env;
-#ifdef SEGNAV_BINARY_DEFAULT
-  return SEGNAV_BINARY_DEFAULT;
-#else
-  return "segnav";
-#endif
-}
+using segnav::test::segnav_binary;
+using segnav::test::start_telemetry_echo;
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -1116,10 +1112,11 @@ std::pair<std::vector<json>, json> watch(int port, std::int64_t id, std::vector<
   WsClient ws;
   std::vector<json> headers;
   if (ws.connect(port, "/ws/jobs/" + std::to_string(id))) return {headers, json()};
-  const auto end = Clock::now() + 120s;
+  // One deadline for the whole job: a job may be quiet for long (building scenes on a loaded machine).
+  const auto end = Clock::now() + 180s;
   while (Clock::now() < end) {
     beast::error_code ec;
-    const auto m = ws.read(30s, &ec);
+    const auto m = ws.read(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()), &ec);
     if (!m) break;
     if (m->binary) {
       const std::size_t h = static_cast<unsigned char>(m->data[0]);
@@ -1223,11 +1220,9 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   const int domain = 100 + static_cast<int>(std::random_device{}() % 100);  // parallel runs do not meet
   // A real DDS subscriber on the train topic, started before the job (job 1 of a fresh data folder).
   const fs::path echo_file = dir_.path / "train.jsonl";
-  const std::string echo = segnav_binary() + " telemetry echo --domain " + std::to_string(domain) +
-                           " --job 1 --topic train --count 2 --timeout 120 > " + echo_file.string();
-  FILE* subscriber = popen(echo.c_str(), "r");
+  FILE* subscriber = start_telemetry_echo(
+      "--domain " + std::to_string(domain) + " --job 1 --topic train --count 2 --timeout 120", echo_file.string());
   ASSERT_NE(subscriber, nullptr);
-  std::this_thread::sleep_for(1500ms);  // discovery
 
   // Both phases, tiny: 3 DAgger updates then 3 PPO updates of 2 environments x 16 steps.
   const auto id = id_of(create_kind(port, "train-goalreacher",
@@ -1295,11 +1290,9 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
   const int port = server.port();
   const int domain = 100 + static_cast<int>(std::random_device{}() % 100);
   const fs::path echo_file = dir_.path / "segdt_train.jsonl";
-  const std::string echo = segnav_binary() + " telemetry echo --domain " + std::to_string(domain) +
-                           " --job 1 --topic train --count 1 --timeout 180 > " + echo_file.string();
-  FILE* subscriber = popen(echo.c_str(), "r");
+  FILE* subscriber = start_telemetry_echo(
+      "--domain " + std::to_string(domain) + " --job 1 --topic train --count 1 --timeout 180", echo_file.string());
   ASSERT_NE(subscriber, nullptr);
-  std::this_thread::sleep_for(1500ms);  // discovery
 
   // A real, tiny run: 4 follower episodes recorded on two training scenes, 4 steps of 2 windows,
   // from the shipped segmenter.

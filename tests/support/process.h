@@ -5,9 +5,13 @@
 
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <string>
+#include <thread>
 
 namespace segnav::test {
 
@@ -29,6 +33,30 @@ inline std::string run(const std::string& command, int& status, bool with_errors
   while (fgets(buf, sizeof buf, pipe)) out += buf;
   status = pclose(pipe);
   return out;
+}
+
+// Starts `command` in the background, stdout into `out_file` and stderr into `err_file`, and
+// returns once `ready_text` shows in its stderr (or after `timeout`, or when it exited: the caller's
+// checks of its output then fail). pclose() waits for it.
+inline FILE* start_until_ready(const std::string& command, const std::string& out_file, const std::string& err_file,
+                               const std::string& ready_text, std::chrono::seconds timeout) {
+  std::remove(err_file.c_str());
+  FILE* pipe = popen((command + " > " + out_file + " 2> " + err_file).c_str(), "r");
+  if (!pipe) return nullptr;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream err(err_file);
+    const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+    if (text.find(ready_text) != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return pipe;
+}
+
+// `segnav telemetry echo <args>` as a subscriber that is on the domain when this returns.
+inline FILE* start_telemetry_echo(const std::string& args, const std::string& out_file) {
+  return start_until_ready(segnav_binary() + " telemetry echo " + args, out_file, out_file + ".err",
+                           "telemetry echo: listening", std::chrono::seconds(60));
 }
 
 }  // namespace segnav::test

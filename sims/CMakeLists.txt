@@ -29,15 +29,20 @@ add_library(segnav_sim
   nav/follower.cpp
   nav/top_down_map.cpp
   task/metrics.cpp
+  task/confusion_matrix.cpp
   task/episode.cpp
   task/task_config.cpp
   env/scene_library.cpp
   env/environment.cpp
+  env/sensors.cpp
+  env/observations.cpp
   env/vector_env.cpp
   env/agents.cpp
   env/evaluation.cpp
   dataset/shard_file.cpp
-  dataset/segmentation_data.cpp
+  dataset/segmentation_shards.cpp
+  dataset/segmentation_generation.cpp
+  dataset/colour_classifier.cpp
   dataset/trajectory_data.cpp
 )
 target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)

@@ -204,9 +204,10 @@ void add_map(CLI::App& app) {
     auto agent = sim::env::make_baseline_agent(*agent_name, 1);
     std::optional<sim::task::EpisodeOutcome> outcome;
     std::vector<Eigen::Vector3f> taken;
+    sim::env::SimulatorAccess sim(envs);
     while (!outcome) {
       taken = env.path_taken();
-      const auto& obs = envs.step(agent->act(envs, envs.observations()));
+      const auto& obs = envs.step(agent->drive(sim));
       outcome = obs.outcome[0];
     }
     const Eigen::Vector3f last = taken.back();

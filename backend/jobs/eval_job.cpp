@@ -29,12 +29,13 @@ using Clock = std::chrono::steady_clock;
 // show those frames, so anything streamed here pairs each frame with the predictions made on it.
 class AfterActAgent : public sim::env::Agent {
  public:
-  using Hook = std::function<void(sim::env::VectorEnv&)>;
+  using Hook = std::function<void(sim::env::SimulatorAccess&)>;
   AfterActAgent(sim::env::Agent& inner, Hook after) : inner_(inner), after_(std::move(after)) {}
   std::string name() const override { return inner_.name(); }
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
-    auto actions = inner_.act(envs, obs);
-    after_(envs);
+  std::vector<std::string> sensors() const override { return inner_.sensors(); }
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
+    auto actions = inner_.drive(sim);
+    after_(sim);
     return actions;
   }
 
@@ -128,7 +129,7 @@ int run_eval(JobContext& job) {
   long long vector_steps = 0, env_steps = 0;
   std::vector<sim::task::EpisodeOutcome> outcomes;
 
-  AfterActAgent streaming(*agent, [&](sim::env::VectorEnv& envs) {
+  AfterActAgent streaming(*agent, [&](sim::env::SimulatorAccess& envs) {
     int shown = -1;
     for (int i = 0; i < envs.size() && shown < 0; ++i)
       if (!envs.env(i).idle()) shown = i;

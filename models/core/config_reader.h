@@ -2,10 +2,13 @@
 // struct does not have is an error naming it, and so is a value of the wrong type.
 #pragma once
 
+#include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "sims/core/check.h"
 
@@ -42,16 +45,49 @@ class Reader {
   std::set<std::string> seen_;
 };
 
-// Config::from_json of a JSON file; every error names the file.
-template <typename Config>
-Config load_config_file(const std::string& path, const std::string& what) {
+// Reads a JSON config file, resolving "extends": "base.json" (a path relative to the file's
+// folder): the base is read first (it may extend another), then this file's keys are laid over it,
+// objects merged key by key and any other value replaced. Errors name the file, and a cycle names
+// the chain.
+inline nlohmann::json read_config_json(const std::string& path, std::vector<std::string> chain = {}) {
+  for (const auto& seen : chain)
+    SEGNAV_CHECK(std::filesystem::weakly_canonical(seen) != std::filesystem::weakly_canonical(path),
+                 path + ": \"extends\" makes a cycle (" + chain.front() + " -> ... -> " + path + ")");
   std::ifstream in(path);
-  SEGNAV_CHECK(in.good(), path + ": cannot read the " + what + " config");
+  SEGNAV_CHECK(in.good(), path + ": cannot read this config" +
+                              (chain.empty() ? std::string() : " (extended by " + chain.back() + ")"));
   nlohmann::json json;
   try {
     json = nlohmann::json::parse(in);
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(path + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!json.is_object() || !json.contains("extends")) return json;
+  SEGNAV_CHECK(json["extends"].is_string() && !json["extends"].get<std::string>().empty(),
+               path + ".extends: a file name (a string) expected, not " + json["extends"].dump());
+  const auto base_path = (std::filesystem::path(path).parent_path() / json["extends"].get<std::string>()).string();
+  json.erase("extends");
+  chain.push_back(path);
+  nlohmann::json merged = read_config_json(base_path, chain);
+  merged.merge_patch(json);  // RFC 7386: objects merge, values replace (null would delete: refused below)
+  std::function<void(const nlohmann::json&, const std::string&)> no_nulls = [&](const nlohmann::json& j,
+                                                                               const std::string& where) {
+    if (j.is_null()) throw Error(path + ": " + where + " is null (remove the key to keep the base's value)");
+    if (j.is_object())
+      for (const auto& [k, v] : j.items()) no_nulls(v, where.empty() ? k : where + "." + k);
+  };
+  no_nulls(json, "");
+  return merged;
+}
+
+// Config::from_json of a JSON file (with "extends" resolved); every error names the file.
+template <typename Config>
+Config load_config_file(const std::string& path, const std::string& what) {
+  nlohmann::json json;
+  try {
+    json = read_config_json(path);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + " [" + what + " config]");
   }
   try {
     return Config::from_json(json);

@@ -1,6 +1,7 @@
 #include "models/policy/goalreacher.h"
 
 #include "models/core/conv_blocks.h"
+#include "models/core/sensor_tensor.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::policy {
@@ -76,24 +77,19 @@ torch::Tensor GoalReacherNetImpl::initial_state(int batch, const torch::Device& 
   return torch::zeros({batch, config_.hidden_size}, torch::TensorOptions().device(device));
 }
 
+std::vector<std::string> GoalReacherNetImpl::sensors() const {
+  std::vector<std::string> names{"depth", "goal_mask", "goal_category", "previous_action"};
+  if (config_.use_rgb) names.push_back("rgb");
+  return names;
+}
+
 PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const {
   const long N = obs.envs, H = obs.height, W = obs.width;
-  SEGNAV_CHECK(static_cast<long>(obs.depth.size()) == N * H * W && static_cast<long>(obs.goal_mask.size()) == N * H * W,
-               "GoalReacher needs depth and the goal mask in the observations");
-  auto depth = torch::from_blob(const_cast<float*>(obs.depth.data()), {N, 1, H, W}, torch::kFloat)
-                   .div(config_.max_depth)
-                   .clamp(0, 1);
-  auto mask = torch::from_blob(const_cast<std::uint8_t*>(obs.goal_mask.data()), {N, 1, H, W}, torch::kUInt8)
-                  .to(torch::kFloat);
+  auto depth = sensor_tensor(obs, "depth").view({N, 1, H, W}).div(config_.max_depth).clamp(0, 1);
+  auto mask = sensor_tensor(obs, "goal_mask").view({N, 1, H, W}).to(torch::kFloat);
   std::vector<torch::Tensor> channels{depth, mask};
-  if (config_.use_rgb) {
-    SEGNAV_CHECK(static_cast<long>(obs.rgb.size()) == N * H * W * 3,
-                 "this GoalReacher config uses RGB but the task renders none: set task.rgb true");
-    channels.push_back(torch::from_blob(const_cast<std::uint8_t*>(obs.rgb.data()), {N, H, W, 3}, torch::kUInt8)
-                           .permute({0, 3, 1, 2})
-                           .to(torch::kFloat)
-                           .div(255.f));
-  }
+  if (config_.use_rgb)
+    channels.push_back(sensor_tensor(obs, "rgb").permute({0, 3, 1, 2}).to(torch::kFloat).div(255.f));
   auto visual = torch::cat(channels, 1);
   // Goal-mask statistics at the full observation resolution, depths in metres (a 10 cm change is
   // what separates stopping in the success radius from stopping short): where the goal is and how
@@ -101,10 +97,8 @@ PolicyInput GoalReacherNetImpl::make_input(const sim::env::ObservationBatch& obs
   auto features = goal_mask_statistics(mask.squeeze(1), depth.squeeze(1) * config_.max_depth, config_.max_depth);
   if (H != config_.resolution || W != config_.resolution)
     visual = torch::adaptive_avg_pool2d(visual, {config_.resolution, config_.resolution});
-  auto category = torch::from_blob(const_cast<std::int32_t*>(obs.goal_category.data()), {N}, torch::kInt)
-                      .to(torch::kLong)
-                      .clamp(0, kCategoryVocabulary - 1);
-  auto prev = torch::from_blob(const_cast<std::int32_t*>(obs.previous_action.data()), {N}, torch::kInt).to(torch::kLong);
+  auto category = sensor_tensor(obs, "goal_category").view({N}).to(torch::kLong).clamp(0, kCategoryVocabulary - 1);
+  auto prev = sensor_tensor(obs, "previous_action").view({N}).to(torch::kLong);
   auto start = prev.lt(0).to(torch::kFloat);
   prev = (prev + 1).clamp(0, sim::nav::kActionCount);
   return PolicyInput{visual.contiguous(), category, prev, start, features}.to(device);
@@ -151,15 +145,15 @@ PolicyAgent::PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device 
       generator_(at::detail::createCPUGenerator(seed)),
       name_(name.empty() ? policy_->model_name() : std::move(name)) {}
 
-std::vector<sim::nav::Action> PolicyAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
+std::vector<sim::nav::Action> PolicyAgent::act(const sim::env::ObservationBatch& obs) {
   torch::NoGradGuard no_grad;
-  if (!state_.defined() || state_.size(0) != envs.size()) state_ = policy_->initial_state(envs.size(), device_);
+  if (!state_.defined() || state_.size(0) != obs.envs) state_ = policy_->initial_state(obs.envs, device_);
   auto out = policy_->act(policy_->make_input(obs, device_), state_);
   state_ = out.state;
   auto picks = sample_ ? torch::multinomial(torch::softmax(out.logits, 1).cpu(), 1, false, generator_).squeeze(1)
                        : out.logits.argmax(1).cpu();
   std::vector<sim::nav::Action> actions;
-  for (int i = 0; i < envs.size(); ++i) actions.push_back(to_action(static_cast<int>(picks[i].item<long>())));
+  for (int i = 0; i < obs.envs; ++i) actions.push_back(to_action(static_cast<int>(picks[i].item<long>())));
   return actions;
 }
 

@@ -26,6 +26,7 @@ class GoalReacherNetImpl : public RecurrentPolicy {
   int num_actions() const override { return config_.num_actions; }
   const GoalReacherModelConfig& config() const { return config_; }
   torch::Tensor initial_state(int batch, const torch::Device& device) const override;
+  std::vector<std::string> sensors() const override;
   PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const override;
   PolicyOutput act(const PolicyInput& input, const torch::Tensor& state) override;
   std::pair<torch::Tensor, torch::Tensor> act_sequence(const PolicyInput& steps, const torch::Tensor& state,
@@ -44,14 +45,15 @@ class GoalReacherNetImpl : public RecurrentPolicy {
 };
 TORCH_MODULE(GoalReacherNet);
 
-// Runs a policy over a VectorEnv: keeps one recurrent state per environment, resets it at episode
-// starts, picks the most likely action (or samples when `sample`).
-class PolicyAgent : public sim::env::Agent {
+// Runs a policy as a learned agent (it sees the policy's sensors only): keeps one recurrent state
+// per environment, resets it at episode starts, picks the most likely action (or samples).
+class PolicyAgent : public sim::env::LearnedAgent {
  public:
   PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device device, bool sample = false,
               std::uint64_t seed = 0, std::string name = "");
   std::string name() const override { return name_; }
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
+  std::vector<std::string> sensors() const override { return policy_->sensors(); }
+  std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
 
  private:
   std::shared_ptr<RecurrentPolicy> policy_;

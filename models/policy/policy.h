@@ -6,7 +6,7 @@
 
 #include <torch/torch.h>
 
-#include "sims/env/vector_env.h"
+#include "sims/env/observations.h"
 
 namespace segnav::models::policy {
 
@@ -33,6 +33,8 @@ class RecurrentPolicy : public torch::nn::Module {
   virtual std::string model_name() const = 0;
   virtual int num_actions() const = 0;
   virtual torch::Tensor initial_state(int batch, const torch::Device& device) const = 0;
+  // The sensors make_input() reads (sensors.h names).
+  virtual std::vector<std::string> sensors() const = 0;
   // Tensors for the current observations of a vectorised environment (on `device`).
   virtual PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const = 0;
   // One step: resets the state where input.episode_start is set, then steps it.

@@ -1,5 +1,7 @@
 #include "models/seg/predicted_mask_agent.h"
 
+#include <algorithm>
+
 #include "sims/core/check.h"
 
 namespace segnav::models::seg {
@@ -35,32 +37,65 @@ double EpisodeIou::iou(const std::string& scene_id, const std::string& episode_i
              : static_cast<double>(it->second.first) / static_cast<double>(it->second.second);
 }
 
+std::vector<std::string> merge_sensors(std::vector<std::string> a, const std::vector<std::string>& b) {
+  for (const auto& name : b)
+    if (std::find(a.begin(), a.end(), name) == a.end()) a.push_back(name);
+  return a;
+}
+
+void GoalMaskScore::add(sim::env::SimulatorAccess& sim, const std::vector<std::uint8_t>& category_maps) {
+  const auto& obs = sim.observations();
+  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
+  SEGNAV_CHECK(category_maps.size() == pixels * static_cast<std::size_t>(obs.envs),
+               "goal-mask scoring: one category map per environment expected");
+  const auto truth = obs.get<std::uint8_t>("goal_mask");
+  const auto goals = obs.get<std::int32_t>("goal_category");
+  last_.assign(static_cast<std::size_t>(obs.envs), -1.0);
+  for (int e = 0; e < obs.envs; ++e) {
+    if (sim.env(e).idle()) continue;
+    const auto offset = static_cast<std::size_t>(e) * pixels;
+    const auto predicted = category_mask(category_maps.data() + offset, pixels, goals[static_cast<std::size_t>(e)]);
+    const double iou = mask_iou(predicted.data(), truth.data() + offset, pixels);
+    last_[static_cast<std::size_t>(e)] = iou;
+    const auto& episode = sim.env(e).episode();
+    episodes_.add(episode.scene_id, episode.episode_id, predicted.data(), truth.data() + offset, pixels);
+    if (iou >= 0) {
+      sum_ += iou;
+      ++frames_;
+    }
+  }
+}
+
 PredictedMaskAgent::PredictedMaskAgent(std::unique_ptr<sim::env::Agent> inner, std::shared_ptr<Segmenter> segmenter,
                                        bool replace_masks)
     : inner_(std::move(inner)), segmenter_(std::move(segmenter)), replace_masks_(replace_masks) {}
 
-std::vector<sim::nav::Action> PredictedMaskAgent::act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) {
-  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
-  SEGNAV_CHECK(obs.rgb.size() == pixels * 3 * static_cast<std::size_t>(obs.envs),
-               "predicted goal masks need RGB observations: the task must render rgb");
-  prediction_ = segmenter_->predict(obs.rgb.data(), obs.envs, obs.height, obs.width);
+std::vector<std::string> PredictedMaskAgent::sensors() const {
+  return merge_sensors(inner_->sensors(), {"rgb", "goal_mask", "goal_category"});
+}
+
+std::vector<sim::nav::Action> PredictedMaskAgent::drive(sim::env::SimulatorAccess& sim) {
+  const auto& obs = sim.observations();
+  prediction_ = segmenter_->predict(obs.get<std::uint8_t>("rgb").data(), obs.envs, obs.height, obs.width);
+  score_.add(sim, prediction_);
+  if (!replace_masks_) return inner_->drive(sim);
+  for (const auto& name : inner_->sensors())
+    SEGNAV_CHECK(!obs.has(name) || !obs.sensor(name).spec().ground_truth,
+                 "agent '" + inner_->name() + "' reads the ground-truth sensor '" + name +
+                     "': an agent on predicted masks is not handed ground truth");
   seen_ = obs;
-  last_iou_.assign(static_cast<std::size_t>(obs.envs), -1.0);
+  for (const auto& name : obs.names())
+    if (obs.sensor(name).spec().ground_truth) seen_.sensors.erase(name);
+  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
+  auto mask = seen_.get<std::uint8_t>("goal_mask");
+  const auto goals = obs.get<std::int32_t>("goal_category");
   for (int e = 0; e < obs.envs; ++e) {
     const auto offset = static_cast<std::size_t>(e) * pixels;
-    const int goal = obs.goal_category[static_cast<std::size_t>(e)];
-    for (std::size_t i = 0; i < pixels; ++i) seen_.goal_mask[offset + i] = goal >= 0 && prediction_[offset + i] == goal;
-    if (envs.env(e).idle()) continue;
-    const double iou = mask_iou(seen_.goal_mask.data() + offset, obs.goal_mask.data() + offset, pixels);
-    last_iou_[static_cast<std::size_t>(e)] = iou;
-    episode_iou_.add(envs.env(e).episode().scene_id, envs.env(e).episode().episode_id, seen_.goal_mask.data() + offset,
-                     obs.goal_mask.data() + offset, pixels);
-    if (iou >= 0) {
-      iou_sum_ += iou;
-      ++iou_frames_;
-    }
+    const int goal = goals[static_cast<std::size_t>(e)];
+    for (std::size_t i = 0; i < pixels; ++i) mask[offset + i] = goal >= 0 && prediction_[offset + i] == goal;
   }
-  return inner_->act(envs, replace_masks_ ? seen_ : obs);
+  auto view = sim.with_observations(seen_);
+  return inner_->drive(view);
 }
 
 }  // namespace segnav::models::seg

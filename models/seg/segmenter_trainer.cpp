@@ -281,7 +281,7 @@ void export_segmenter(const std::string& checkpoint, const std::string& out) {
 nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFrame>& frames, int batch,
                                   const std::function<void(int done, int total)>& progress,
                                   const PredictedFrameHook& on_frame) {
-  sim::dataset::ConfusionMatrix learned, colour;
+  sim::task::ConfusionMatrix learned, colour;
   const bool has_colour = segmenter.colour_classifier().fitted();
   const auto start = Clock::now();
   double inference_s = 0;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "models/seg/segmenter_config.h"
+#include "sims/dataset/colour_classifier.h"
 #include "sims/dataset/segmentation_data.h"
 
 namespace segnav::models::seg {

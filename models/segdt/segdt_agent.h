@@ -16,6 +16,9 @@ namespace segnav::models::segdt {
 
 class SegDTNetImpl;
 
+// The network inside is a learned agent (it sees RGB, depth, the goal category and the previous
+// action; the goal mask only with ground-truth masks); this wrapper scores its predicted masks
+// against the ground truth on the simulator's side.
 class SegDTAgent : public sim::env::Agent {
  public:
   // Throws segnav::Error for a file that is not a SegDT checkpoint or an unknown goal_masks.
@@ -27,9 +30,10 @@ class SegDTAgent : public sim::env::Agent {
              std::uint64_t seed);
   ~SegDTAgent() override;
   std::string name() const override;
-  // Throws segnav::Error when the observations carry no RGB. Frames of another size are resized
-  // to the model's resolution, and its predicted maps back to the frame size.
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override;
+  std::vector<std::string> sensors() const override;
+  // Frames of another size are resized to the model's resolution, and its predicted maps back to
+  // the frame size.
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override;
 
   const std::string& goal_masks() const;
   // IoU of the predicted and true goal masks, averaged over the steps where either is non-empty.

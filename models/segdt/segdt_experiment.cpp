@@ -31,9 +31,10 @@ class RideAlongAgent : public sim::env::Agent {
   RideAlongAgent(std::unique_ptr<sim::env::Agent> actor, std::unique_ptr<sim::env::Agent> observer)
       : actor_(std::move(actor)), observer_(std::move(observer)) {}
   std::string name() const override { return actor_->name(); }
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
-    observer_->act(envs, obs);
-    return actor_->act(envs, obs);
+  std::vector<std::string> sensors() const override { return seg::merge_sensors(actor_->sensors(), observer_->sensors()); }
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
+    observer_->drive(sim);
+    return actor_->drive(sim);
   }
 
  private:

@@ -263,7 +263,8 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         const auto* sampled_action = sampled.data_ptr<long>();
         const auto* log_prob_of = rnn_log_probs.data_ptr<float>();
         std::vector<sim::nav::Action> segdt_actions;
-        if (segdt_acting) segdt_actions = agent->act(*envs, obs);
+        sim::env::SimulatorAccess sim(*envs);
+        if (segdt_acting) segdt_actions = agent->drive(sim);
         const auto rnn_values = out.value.cpu().contiguous();
         const auto* value_of = rnn_values.data_ptr<float>();
         std::vector<sim::nav::Action> act(static_cast<std::size_t>(N));
@@ -281,21 +282,22 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           const float behaviour = segdt ? std::log(std::max(1e-8f, agent->last_probs()[k * A + static_cast<std::size_t>(a)]))
                                         : rnn_taken_log_prob[k];
           auto& episodes = touched[k];
-          if (obs.previous_action[k] < 0 && episodes.back().frames.steps() > 0) episodes.emplace_back();
+          if (obs.episode_start[k] && episodes.back().frames.steps() > 0) episodes.emplace_back();
           auto& ep = episodes.back();
           auto& f = ep.frames;
           if (f.steps() == 0) {
             auto& env = envs->env(e);
             f.scene_id = env.episode().scene_id;
             f.episode_id = env.episode().episode_id;
-            f.goal_category = obs.goal_category[k];
+            f.goal_category = obs.get<std::int32_t>("goal_category")[k];
             f.width = obs.width;
             f.height = obs.height;
             f.num_actions = A;
           }
           where.push_back({e, static_cast<int>(episodes.size()) - 1, f.steps()});
-          f.add_step(obs.rgb.data() + k * px * 3, obs.depth.data() + k * px, obs.semantic.data() + k * px,
-                     static_cast<int>(a), obs.previous_action[k], envs->env(e).steps(), p, value_of[e], 0.f);
+          f.add_step(obs.get<std::uint8_t>("rgb").data() + k * px * 3, obs.get<float>("depth").data() + k * px,
+                     obs.get<std::uint8_t>("semantic").data() + k * px, static_cast<int>(a),
+                     obs.get<std::int32_t>("previous_action")[k], envs->env(e).steps(), p, value_of[e], 0.f);
           ep.log_prob.push_back(behaviour);
           ep.by_segdt.push_back(segdt);
         }

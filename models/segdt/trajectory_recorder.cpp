@@ -28,7 +28,8 @@ class RecordingAgent : public sim::env::Agent {
   std::string name() const override { return request_.teacher; }
   int num_actions() const { return net_ ? net_->num_actions() : request_.num_actions; }
 
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& envs) override {
+    const auto& obs = envs.observations();
     const int N = envs.size(), A = num_actions();
     std::vector<sim::nav::Action> actions(static_cast<std::size_t>(N), sim::nav::Action::kStop);
     std::vector<float> probs(static_cast<std::size_t>(N * A), 0.f), values(static_cast<std::size_t>(N), 0.f);
@@ -59,7 +60,8 @@ class RecordingAgent : public sim::env::Agent {
       auto& env = envs.env(e);
       if (env.idle()) continue;
       auto& t = open_[static_cast<std::size_t>(e)];
-      if (obs.previous_action[static_cast<std::size_t>(e)] < 0 || t.steps() == 0) {
+      const auto k = static_cast<std::size_t>(e);
+      if (obs.episode_start[k] || t.steps() == 0) {
         t = Trajectory{};
         t.scene_id = env.episode().scene_id;
         t.episode_id = env.episode().episode_id;
@@ -68,9 +70,9 @@ class RecordingAgent : public sim::env::Agent {
         t.height = obs.height;
         t.num_actions = A;
       }
-      const auto k = static_cast<std::size_t>(e);
-      t.add_step(obs.rgb.data() + k * px * 3, obs.depth.data() + k * px, obs.semantic.data() + k * px,
-                 static_cast<int>(actions[k]), obs.previous_action[k], env.steps(), probs.data() + k * A, values[k], 0.f);
+      t.add_step(obs.get<std::uint8_t>("rgb").data() + k * px * 3, obs.get<float>("depth").data() + k * px,
+                 obs.get<std::uint8_t>("semantic").data() + k * px, static_cast<int>(actions[k]),
+                 obs.get<std::int32_t>("previous_action")[k], env.steps(), probs.data() + k * A, values[k], 0.f);
     }
     return actions;
   }

@@ -1,8 +1,8 @@
 // Data for training and evaluating semantic segmenters over the mpcat40 categories, torch-free:
 // rendered RGB + semantic frames from the scene sets (written once to shards, read back whole),
-// the SegDT evaluation frames (the observations of shortest-path-follower trajectories), the
-// confusion-matrix metrics (IoU, mIoU over the goal categories and over all), and a per-pixel
-// colour classifier that any learned segmenter must beat.
+// the SegDT evaluation frames (the observations of shortest-path-follower trajectories). The
+// metrics are in sims/task/confusion_matrix.h, the colour-only floor in colour_classifier.h.
+// Shards and the index are segmentation_shards.cpp; generation is segmentation_generation.cpp.
 //
 // It reads scenes and episodes through sims/env and writes only under the folder it is given.
 #pragma once
@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "sims/task/confusion_matrix.h"
 #include "sims/task/episode.h"
 #include "sims/task/task_config.h"
 
@@ -84,57 +85,5 @@ class SegmentationDataset {
 std::vector<SegFrame> spf_trajectory_frames(const task::TaskConfig& task, const std::vector<task::Episode>& episodes,
                                             const std::string& scene_dir, int threads,
                                             int max_frames_per_episode = 0);
-
-// Pixel counts of (truth, predicted) over ids 0..40. Truth void (0) is skipped, and so is truth
-// unlabeled (41), so raw renderer categories may be passed; a prediction of void on a labelled
-// pixel is a miss. IoU = TP / (TP + FP + FN).
-class ConfusionMatrix {
- public:
-  static constexpr int kClasses = 41;
-
-  // Throws segnav::Error on a predicted id above 40 or a truth id above 41.
-  void add(const std::uint8_t* predicted, const std::uint8_t* truth, std::size_t n);
-  void merge(const ConfusionMatrix& other);
-
-  long long count(int truth, int predicted) const { return counts_[index(truth, predicted)]; }
-  long long truth_pixels(int category) const;  // labelled pixels whose truth is `category`
-  // NaN for void and for a category absent from both truth and prediction.
-  double iou(int category) const;
-  // Mean IoU over the listed categories that appear in the truth; NaN if none does.
-  double mean_iou(const std::vector<int>& categories) const;
-  double pixel_accuracy() const;  // over labelled pixels; NaN when there are none
-  // {"miou_goal", "miou_all" (categories 1..40), "per_category": {name: iou or null},
-  //  "pixel_accuracy", "pixels"}; NaN is written as null.
-  nlohmann::json to_json() const;
-
- private:
-  static std::size_t index(int truth, int predicted) {
-    return static_cast<std::size_t>(truth) * kClasses + static_cast<std::size_t>(predicted);
-  }
-  std::array<long long, kClasses * kClasses> counts_{};
-};
-
-// The sanity floor: each pixel's category from its colour alone. RGB quantised to 5 bits per
-// channel (32^3 bins), each bin labelled with the category seen most in it (ties: the lower id).
-// A bin never seen takes the label of the nearest coarser bin that was (4 bits per channel,
-// then 3, ... down to the whole colour space, i.e. the most common category).
-class ColourClassifier {
- public:
-  static constexpr int kBits = 5;
-  static constexpr int kBins = 1 << (3 * kBits);
-
-  // Throws segnav::Error when the dataset has no labelled pixel.
-  void fit(const SegmentationDataset& data);
-  bool fitted() const { return !labels_.empty(); }
-  void predict(const std::uint8_t* rgb, std::size_t pixels, std::uint8_t* out) const;
-
-  // {"format": "segnav-colour-classifier", "version": 1, "bits": 5, "labels": a string of 32768
-  // characters, bin (r>>3)<<10 | (g>>3)<<5 | (b>>3) labelled char - '0'}.
-  nlohmann::json to_json() const;
-  static ColourClassifier from_json(const nlohmann::json& json);  // throws segnav::Error
-
- private:
-  std::vector<std::uint8_t> labels_;  // kBins labels once fitted
-};
 
 }  // namespace segnav::sim::dataset

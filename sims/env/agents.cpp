@@ -4,19 +4,28 @@
 
 namespace segnav::sim::env {
 
-std::vector<nav::Action> RandomAgent::act(VectorEnv& envs, const ObservationBatch&) {
+std::vector<nav::Action> LearnedAgent::drive(SimulatorAccess& sim) {
+  const auto view = sim.observations().select(sensors(), "agent '" + name() + "'");
+  auto actions = act(view);
+  SEGNAV_CHECK(static_cast<int>(actions.size()) == sim.size(), "agent '" + name() + "' gave " +
+                                                                   std::to_string(actions.size()) + " actions for " +
+                                                                   std::to_string(sim.size()) + " environments");
+  return actions;
+}
+
+std::vector<nav::Action> RandomAgent::act(const ObservationBatch& observations) {
   // Stop rarely, as a random agent in Habitat's baselines: uniform over the moves, 2% stop.
-  std::vector<nav::Action> actions(static_cast<std::size_t>(envs.size()));
+  std::vector<nav::Action> actions(static_cast<std::size_t>(observations.envs));
   const int moves = allow_look_ ? 5 : 3;
   for (auto& a : actions)
     a = (rng_() % 50 == 0) ? nav::Action::kStop : static_cast<nav::Action>(1 + rng_() % static_cast<unsigned>(moves));
   return actions;
 }
 
-std::vector<nav::Action> ShortestPathAgent::act(VectorEnv& envs, const ObservationBatch&) {
-  std::vector<nav::Action> actions(static_cast<std::size_t>(envs.size()));
-  for (int i = 0; i < envs.size(); ++i)
-    actions[static_cast<std::size_t>(i)] = envs.env(i).idle() ? nav::Action::kStop : envs.env(i).oracle_action();
+std::vector<nav::Action> ShortestPathAgent::drive(SimulatorAccess& sim) {
+  std::vector<nav::Action> actions(static_cast<std::size_t>(sim.size()));
+  for (int i = 0; i < sim.size(); ++i)
+    actions[static_cast<std::size_t>(i)] = sim.env(i).idle() ? nav::Action::kStop : sim.env(i).oracle_action();
   return actions;
 }
 

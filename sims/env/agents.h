@@ -1,6 +1,11 @@
-// Baseline agents over a vectorised environment: random, and the shortest-path follower (the
-// oracle, which reads the environment's privileged state). Learned policies implement the same
-// interface in models/.
+// Agents and the privilege boundary between them.
+//
+// The evaluator drives an Agent through drive(SimulatorAccess&). SimulatorAccess is the one door
+// to the simulator's privileged state (poses, episodes, the shortest-path oracle, ground truth):
+// only agents that are meant to read it hold one. A LearnedAgent cannot: it names the sensors it
+// reads and gets act(observations) with those sensors and nothing else (drive() is final and hands
+// it only that view). Oracles (the shortest-path follower, teachers, recorders, the wrappers that
+// score predictions against ground truth) implement drive() themselves.
 #pragma once
 
 #include <memory>
@@ -12,29 +17,64 @@
 
 namespace segnav::sim::env {
 
+// The privileged door: the vectorised environment, and the observations the agent stack is
+// handed this step (the environment's, or a wrapper's transform of them).
+class SimulatorAccess {
+ public:
+  explicit SimulatorAccess(VectorEnv& envs) : envs_(&envs), observations_(&envs.observations()) {}
+  SimulatorAccess(VectorEnv& envs, const ObservationBatch& observations) : envs_(&envs), observations_(&observations) {}
+
+  int size() const { return envs_->size(); }
+  Environment& env(int i) { return envs_->env(i); }
+  const ObservationBatch& observations() const { return *observations_; }
+  // The same simulator with other observations (a wrapper's transform) for the agent it wraps.
+  SimulatorAccess with_observations(const ObservationBatch& observations) const {
+    return SimulatorAccess(*envs_, observations);
+  }
+
+ private:
+  VectorEnv* envs_;
+  const ObservationBatch* observations_;
+};
+
 class Agent {
  public:
   virtual ~Agent() = default;
   virtual std::string name() const = 0;
-  // One action per environment for the current observations.
-  virtual std::vector<nav::Action> act(VectorEnv& envs, const ObservationBatch& observations) = 0;
+  // The sensors the environment must fill for this agent (and whatever it wraps); empty: the
+  // task's default suite.
+  virtual std::vector<std::string> sensors() const { return {}; }
+  // One action per environment for the current step.
+  virtual std::vector<nav::Action> drive(SimulatorAccess& sim) = 0;
 };
 
-class RandomAgent : public Agent {
+// An agent that sees only its sensors: act() receives the observations of the sensors it names,
+// episode starts and which environments are active, never the simulator.
+class LearnedAgent : public Agent {
+ public:
+  std::vector<std::string> sensors() const override = 0;
+  virtual std::vector<nav::Action> act(const ObservationBatch& observations) = 0;
+  std::vector<nav::Action> drive(SimulatorAccess& sim) final;
+};
+
+// Uniform random moves; reads no sensor.
+class RandomAgent : public LearnedAgent {
  public:
   explicit RandomAgent(std::uint64_t seed, bool allow_look = false) : rng_(seed), allow_look_(allow_look) {}
   std::string name() const override { return "random"; }
-  std::vector<nav::Action> act(VectorEnv& envs, const ObservationBatch& observations) override;
+  std::vector<std::string> sensors() const override { return {}; }
+  std::vector<nav::Action> act(const ObservationBatch& observations) override;
 
  private:
   std::mt19937_64 rng_;
   bool allow_look_;
 };
 
+// The shortest-path follower: an oracle.
 class ShortestPathAgent : public Agent {
  public:
   std::string name() const override { return "spf"; }
-  std::vector<nav::Action> act(VectorEnv& envs, const ObservationBatch& observations) override;
+  std::vector<nav::Action> drive(SimulatorAccess& sim) override;
 };
 
 // "random" or "spf"; throws segnav::Error naming the choices otherwise.

@@ -221,12 +221,12 @@ const std::vector<CategoryId>& SceneAssets::goal_categories_present(float view_r
 }
 
 Environment::Environment(std::shared_ptr<SceneAssets> assets, const task::TaskConfig& config,
-                         std::uint64_t seed, std::vector<task::Episode> episodes)
+                         std::uint64_t seed, std::vector<task::Episode> episodes, std::uint32_t extra_outputs)
     : assets_(std::move(assets)),
       config_(config),
       rng_(seed),
       episodes_(std::move(episodes)),
-      outputs_(render::kOutputDepth | render::kOutputCategory | (config.rgb ? render::kOutputRgb : 0u)),
+      outputs_(render::kOutputDepth | render::kOutputCategory | (config.rgb ? render::kOutputRgb : 0u) | extra_outputs),
       follower_(*assets_->path_finder, config.actions) {
   config_.validate();
   reset();

@@ -59,9 +59,10 @@ struct StepResult {
 class Environment {
  public:
   // `episodes` empty: sample episodes from the scene forever. Otherwise replay them in order and
-  // become idle after the last one.
+  // become idle after the last one. Every frame renders depth and categories (the task reads
+  // them), RGB where the task says so, and `extra_outputs` (render::Output bits) for sensors.
   Environment(std::shared_ptr<SceneAssets> assets, const task::TaskConfig& config, std::uint64_t seed,
-              std::vector<task::Episode> episodes = {});
+              std::vector<task::Episode> episodes = {}, std::uint32_t extra_outputs = 0);
 
   const task::TaskConfig& config() const { return config_; }
   SceneAssets& assets() { return *assets_; }
@@ -76,8 +77,8 @@ class Environment {
 
   bool idle() const { return idle_; }
 
-  // The current observation.
-  const render::Frame& frame() const { return frame_; }        // rgb, depth, category
+  // The current observation (sensors.h turns it into named sensor readings).
+  const render::Frame& frame() const { return frame_; }        // rgb, depth, category, ...
   // Wall-clock seconds (Unix time) when the current observation's render began: where a live
   // view's latency starts.
   double frame_time() const { return frame_time_; }

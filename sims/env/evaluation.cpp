@@ -38,14 +38,16 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
     vc.scene_dir = config.scene_dir;
     vc.seed = config.seed + first;
     vc.threads = config.threads;
+    vc.sensors = agent.sensors();
     std::vector<std::vector<task::Episode>> lists;
     for (std::size_t g = first; g < std::min(groups.size(), first + wave); ++g) {
       vc.scene_ids.push_back(groups[g].first);
       lists.push_back(groups[g].second);
     }
     VectorEnv envs(vc, lists);
+    SimulatorAccess sim(envs);
     while (!envs.all_idle() && !stopped) {
-      const auto& obs = envs.step(agent.act(envs, envs.observations()));
+      const auto& obs = envs.step(agent.drive(sim));
       for (const auto& o : obs.outcome)
         if (o) {
           result.outcomes.push_back(*o);
@@ -105,12 +107,13 @@ nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int 
   RandomAgent random(1);
   ShortestPathAgent follower;
   std::vector<std::vector<nav::Action>> random_actions;
-  for (int s = 0; s < 64; ++s) random_actions.push_back(random.act(vector_env, vector_env.observations()));
+  for (int s = 0; s < 64; ++s) random_actions.push_back(random.act(vector_env.observations()));
+  SimulatorAccess sim(vector_env);
   double planning_s = 0;
   auto actions = [&](int s) {
     if (agent == "random") return random_actions[static_cast<std::size_t>(s % 64)];
     const auto begin = std::chrono::steady_clock::now();
-    auto a = follower.act(vector_env, vector_env.observations());
+    auto a = follower.drive(sim);
     planning_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
     return a;
   };

@@ -14,6 +14,8 @@ VectorEnv::VectorEnv(const VectorEnvConfig& config, std::vector<std::vector<task
   SEGNAV_CHECK(episodes.empty() || static_cast<int>(episodes.size()) == n,
                "one episode list per environment expected");
   config.task.validate();
+  const auto specs = resolve_sensors(config.task, config.sensors.empty() ? default_sensors(config.task) : config.sensors);
+  const std::uint32_t outputs = render_outputs(specs);
   envs_.resize(static_cast<std::size_t>(n));
   std::vector<std::string> errors(static_cast<std::size_t>(n));
   pool_.parallel_for(n, [&](int i, int) {
@@ -23,7 +25,7 @@ VectorEnv::VectorEnv(const VectorEnvConfig& config, std::vector<std::vector<task
       const std::string id = scene.name.empty() ? config.scene_ids[k] : scene.name;
       auto assets = std::make_shared<SceneAssets>(id, std::move(scene), config.task);
       envs_[k] = std::make_unique<Environment>(assets, config.task, config.seed + static_cast<std::uint64_t>(i),
-                                               episodes.empty() ? std::vector<task::Episode>{} : episodes[k]);
+                                               episodes.empty() ? std::vector<task::Episode>{} : episodes[k], outputs);
     } catch (const std::exception& e) {
       errors[k] = e.what();
     }
@@ -31,18 +33,12 @@ VectorEnv::VectorEnv(const VectorEnvConfig& config, std::vector<std::vector<task
   for (const auto& e : errors) SEGNAV_CHECK(e.empty(), e);
 
   const auto& cam = config.task.camera;
-  const std::size_t pixels = static_cast<std::size_t>(cam.width) * cam.height * n;
   batch_.envs = n;
   batch_.height = cam.height;
   batch_.width = cam.width;
-  batch_.rgb.resize(config.task.rgb ? 3 * pixels : 0);
-  batch_.depth.resize(pixels);
-  batch_.semantic.resize(pixels);
-  batch_.goal_mask.resize(pixels);
-  batch_.goal_category.resize(static_cast<std::size_t>(n));
-  batch_.gps_compass.resize(3 * static_cast<std::size_t>(n));
-  batch_.point_goal.resize(2 * static_cast<std::size_t>(n));
-  batch_.previous_action.resize(static_cast<std::size_t>(n));
+  for (const auto& spec : specs) batch_.sensors.emplace(spec.name, SensorBuffer(spec, n));
+  batch_.episode_start.assign(static_cast<std::size_t>(n), 0);
+  batch_.active.assign(static_cast<std::size_t>(n), 0);
   batch_.reward.assign(static_cast<std::size_t>(n), 0.f);
   batch_.done.assign(static_cast<std::size_t>(n), 0);
   batch_.outcome.assign(static_cast<std::size_t>(n), std::nullopt);
@@ -51,20 +47,10 @@ VectorEnv::VectorEnv(const VectorEnvConfig& config, std::vector<std::vector<task
 
 void VectorEnv::gather(int i) {
   const Environment& e = *envs_[static_cast<std::size_t>(i)];
-  const auto& f = e.frame();
-  const std::size_t pixels = static_cast<std::size_t>(batch_.width) * batch_.height;
-  const std::size_t at = pixels * static_cast<std::size_t>(i);
-  if (!batch_.rgb.empty()) std::copy(f.rgb.begin(), f.rgb.end(), batch_.rgb.begin() + static_cast<std::ptrdiff_t>(3 * at));
-  std::copy(f.depth.begin(), f.depth.end(), batch_.depth.begin() + static_cast<std::ptrdiff_t>(at));
-  std::copy(f.category.begin(), f.category.end(), batch_.semantic.begin() + static_cast<std::ptrdiff_t>(at));
-  std::copy(e.goal_mask().begin(), e.goal_mask().end(), batch_.goal_mask.begin() + static_cast<std::ptrdiff_t>(at));
+  for (auto& [name, buffer] : batch_.sensors) fill_sensor(buffer.spec(), e, buffer.env_bytes(i));
   const auto k = static_cast<std::size_t>(i);
-  batch_.goal_category[k] = e.goal_category();
-  const auto gps = e.gps_compass();
-  std::copy(gps.begin(), gps.end(), batch_.gps_compass.begin() + static_cast<std::ptrdiff_t>(3 * k));
-  const auto pg = e.point_goal();
-  std::copy(pg.begin(), pg.end(), batch_.point_goal.begin() + static_cast<std::ptrdiff_t>(2 * k));
-  batch_.previous_action[k] = e.previous_action();
+  batch_.episode_start[k] = !e.idle() && e.steps() == 0;
+  batch_.active[k] = !e.idle();
 }
 
 const ObservationBatch& VectorEnv::step(const std::vector<nav::Action>& actions) {

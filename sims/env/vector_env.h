@@ -1,7 +1,6 @@
 // N independent environments (different scenes) stepped in parallel on a thread pool, with
-// auto-reset, returning batched observations in contiguous arrays (env-major), ready to become
-// tensors: RGB, depth, semantic categories, the binary goal mask, goal category, GPS+compass,
-// the point goal, the previous action, and per-step rewards, dones and finished-episode outcomes.
+// auto-reset, returning batched observations (observations.h): the sensors asked for, by name,
+// and per-step rewards, dones and finished-episode outcomes.
 #pragma once
 
 #include <memory>
@@ -9,27 +8,14 @@
 
 #include "sims/core/thread_pool.h"
 #include "sims/env/environment.h"
+#include "sims/env/observations.h"
 
 namespace segnav::sim::env {
-
-struct ObservationBatch {
-  int envs = 0, height = 0, width = 0;
-  std::vector<std::uint8_t> rgb;       // envs x H x W x 3 (empty when the task has rgb off)
-  std::vector<float> depth;            // envs x H x W, metres
-  std::vector<std::uint8_t> semantic;  // envs x H x W, mpcat40 ids
-  std::vector<std::uint8_t> goal_mask; // envs x H x W, 1 = goal category
-  std::vector<std::int32_t> goal_category;  // envs; -1 for PointGoal
-  std::vector<float> gps_compass;      // envs x 3
-  std::vector<float> point_goal;       // envs x 2 (distance, angle)
-  std::vector<std::int32_t> previous_action;  // envs; -1 at an episode start
-  std::vector<float> reward;           // envs: reward of the last step
-  std::vector<std::uint8_t> done;      // envs: the last step ended an episode
-  std::vector<std::optional<task::EpisodeOutcome>> outcome;  // envs: the finished episode
-};
 
 struct VectorEnvConfig {
   task::TaskConfig task;
   std::vector<std::string> scene_ids;  // one per environment
+  std::vector<std::string> sensors;    // by name (sensors.h); empty: default_sensors(task)
   std::string scene_dir;
   std::uint64_t seed = 0;              // environment i uses seed + i
   int threads = 2;

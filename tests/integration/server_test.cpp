@@ -1271,7 +1271,9 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   std::ifstream in(echo_file);
   for (std::string line; std::getline(in, line);)
     if (!line.empty()) samples.push_back(json::parse(line, nullptr, false));
-  ASSERT_EQ(samples.size(), 2u);
+  ASSERT_EQ(samples.size(), 2u) << "the subscriber said: " << read_text(echo_file.string() + ".err")
+                               << "\nthe job's DDS status: " << metrics(port, id, "?kind=status").dump()
+                               << "\nthe job's log: " << get(port, "/api/jobs/1/log").body;
   EXPECT_EQ(samples[0]["topic"], "rt/segnav/1/train");
   EXPECT_EQ(samples[0]["step"], 32);
   EXPECT_EQ(samples[1]["step"], 64);

@@ -256,15 +256,21 @@ TEST(MaskIou, EpisodesPoolTheirFramesPixels) {
   EXPECT_DOUBLE_EQ(ious.iou("other", "0"), -1.0);
 }
 
-// Records the goal masks it is shown, and acts like the follower.
+// Records the goal masks it is shown and the environments' true ones, and acts like the follower.
 class MaskProbe : public sim::env::Agent {
  public:
   std::string name() const override { return "probe"; }
-  std::vector<sim::nav::Action> act(sim::env::VectorEnv& envs, const sim::env::ObservationBatch& obs) override {
-    seen.push_back(obs.goal_mask);
-    truth.push_back(envs.observations().goal_mask);
+  std::vector<std::string> sensors() const override { return {"goal_mask"}; }
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
+    const auto shown = sim.observations().get<std::uint8_t>("goal_mask");
+    seen.emplace_back(shown.begin(), shown.end());
+    truth.emplace_back();
     std::vector<sim::nav::Action> actions;
-    for (int e = 0; e < envs.size(); ++e) actions.push_back(envs.env(e).idle() ? sim::nav::Action::kStop : envs.env(e).oracle_action());
+    for (int e = 0; e < sim.size(); ++e) {
+      const auto& mask = sim.env(e).goal_mask();
+      truth.back().insert(truth.back().end(), mask.begin(), mask.end());
+      actions.push_back(sim.env(e).idle() ? sim::nav::Action::kStop : sim.env(e).oracle_action());
+    }
     return actions;
   }
   std::vector<std::vector<std::uint8_t>> seen, truth;
@@ -295,6 +301,51 @@ TEST(PredictedMaskAgent, TheWrappedAgentSeesThePredictionOrWithoutReplacingTheTr
     }
     EXPECT_NE(agent.name().find("probe"), std::string::npos);
   }
+}
+
+// A learned agent that names `names` and records what it was handed.
+class LearnedProbe : public sim::env::LearnedAgent {
+ public:
+  explicit LearnedProbe(std::vector<std::string> names) : names_(std::move(names)) {}
+  std::string name() const override { return "learned-probe"; }
+  std::vector<std::string> sensors() const override { return names_; }
+  std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override {
+    seen = obs.names();
+    return std::vector<sim::nav::Action>(static_cast<std::size_t>(obs.envs), sim::nav::Action::kForward);
+  }
+  std::vector<std::string> seen;
+
+ private:
+  std::vector<std::string> names_;
+};
+
+TEST(PredictedMaskAgent, ALearnedAgentOnPredictedMasksGetsNoGroundTruthSemantics) {
+  const auto segmenter = Segmenter::load(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/segmenter.pt");
+  sim::env::EvaluationConfig config;
+  config.task = sim::task::TaskConfig::objectgoal();
+  config.envs = 1;
+  config.threads = 1;
+  const auto episodes = sim::env::generate_dataset(config.task, {"val:1", 1, 0, 1}).episodes;
+
+  auto honest = std::make_unique<LearnedProbe>(std::vector<std::string>{"depth", "goal_mask"});
+  auto* h = honest.get();
+  PredictedMaskAgent on_predicted(std::move(honest), segmenter, true);
+  sim::env::evaluate(config, episodes, on_predicted);
+  EXPECT_EQ(h->seen, (std::vector<std::string>{"depth", "goal_mask"}));
+
+  // Naming ground-truth semantics is refused, not answered.
+  PredictedMaskAgent peeking(std::make_unique<LearnedProbe>(std::vector<std::string>{"goal_mask", "semantic"}), segmenter,
+                             true);
+  try {
+    sim::env::evaluate(config, episodes, peeking);
+    ADD_FAILURE() << "a learned agent on predicted masks was handed ground-truth semantics";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("reads the ground-truth sensor 'semantic'"), std::string::npos) << e.what();
+  }
+  // Observing only (the baseline beside an agent on the truth), the same agent may read it.
+  PredictedMaskAgent observing(std::make_unique<LearnedProbe>(std::vector<std::string>{"goal_mask", "semantic"}), segmenter,
+                               false);
+  EXPECT_NO_THROW(sim::env::evaluate(config, episodes, observing));
 }
 
 }  // namespace

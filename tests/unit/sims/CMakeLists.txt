@@ -16,3 +16,16 @@ segnav_add_test(segmentation_data_test segmentation_data_test.cpp segnav_sim)
 segnav_add_test(trajectory_data_test trajectory_data_test.cpp segnav_sim)
 segnav_add_test(marked_section_test marked_section_test.cpp segnav_sim)
 segnav_add_test(atomic_file_test atomic_file_test.cpp segnav_sim)
+segnav_add_test(sensors_test sensors_test.cpp segnav_sim)
+
+# The privilege boundary at compile time: the probe builds as it is (part of the build), and the
+# same probe overriding LearnedAgent::drive() to reach the simulator does not.
+add_library(privilege_probe OBJECT privilege_probe.cpp)
+target_link_libraries(privilege_probe PRIVATE segnav_sim)
+add_library(privilege_probe_violation OBJECT EXCLUDE_FROM_ALL privilege_probe.cpp)
+target_link_libraries(privilege_probe_violation PRIVATE segnav_sim)
+target_compile_definitions(privilege_probe_violation PRIVATE PROBE_REACHES_SIMULATOR)
+add_test(NAME PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimulator
+         COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target privilege_probe_violation)
+set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimulator PROPERTIES
+                     LABELS unit PASS_REGULAR_EXPRESSION "overriding final function")

@@ -160,20 +160,21 @@ TEST(VectorEnv, MatchesSingleEnvironmentsWithTheSameSeeds) {
   RandomAgent agent(9);
   const std::size_t pixels = static_cast<std::size_t>(config.camera.width) * config.camera.height;
   for (int step = 0; step < 80; ++step) {
-    const auto actions = agent.act(vector_env, vector_env.observations());
+    const auto actions = agent.act(vector_env.observations());
     const auto& batch = vector_env.step(actions);
     for (std::size_t i = 0; i < singles.size(); ++i) {
       const auto r = singles[i]->step(actions[i]);
       const auto& f = singles[i]->frame();
-      ASSERT_TRUE(std::equal(f.depth.begin(), f.depth.end(), batch.depth.begin() + static_cast<long>(i * pixels)))
+      ASSERT_TRUE(std::equal(f.depth.begin(), f.depth.end(), batch.get<float>("depth").begin() + static_cast<long>(i * pixels)))
           << "env " << i << " step " << step;
-      ASSERT_TRUE(std::equal(f.rgb.begin(), f.rgb.end(), batch.rgb.begin() + static_cast<long>(3 * i * pixels)));
+      ASSERT_TRUE(std::equal(f.rgb.begin(), f.rgb.end(), batch.get<std::uint8_t>("rgb").begin() + static_cast<long>(3 * i * pixels)));
       ASSERT_TRUE(std::equal(singles[i]->goal_mask().begin(), singles[i]->goal_mask().end(),
-                             batch.goal_mask.begin() + static_cast<long>(i * pixels)));
+                             batch.get<std::uint8_t>("goal_mask").begin() + static_cast<long>(i * pixels)));
       EXPECT_EQ(batch.reward[i], r.reward);
       EXPECT_EQ(batch.done[i], r.done);
-      EXPECT_EQ(batch.goal_category[i], singles[i]->goal_category());
-      EXPECT_EQ(batch.gps_compass[3 * i + 2], singles[i]->gps_compass()[2]);
+      EXPECT_EQ(batch.episode_start[i], singles[i]->steps() == 0);
+      EXPECT_EQ(batch.get<std::int32_t>("goal_category")[i], singles[i]->goal_category());
+      EXPECT_EQ(batch.get<float>("gps_compass")[3 * i + 2], singles[i]->gps_compass()[2]);
     }
   }
 }

@@ -14,6 +14,7 @@
 #include <random>
 
 #include "sims/core/check.h"
+#include "tests/support/error_of.h"
 
 namespace segnav::sim {
 namespace {
@@ -38,17 +39,7 @@ class SceneIoTest : public ::testing::Test {
   fs::path dir_;
 };
 
-// The message of the segnav::Error that `f` throws ("" when it throws none).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    if (std::getenv("SEGNAV_PRINT_ERRORS")) std::printf("error: %s\n", e.what());
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 Scene make_two_room_scene() {
   Scene s;

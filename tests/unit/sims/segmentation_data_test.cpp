@@ -11,25 +11,19 @@
 #include <set>
 
 #include "sims/core/check.h"
+#include "sims/dataset/colour_classifier.h"
 #include "sims/env/agents.h"
 #include "sims/env/evaluation.h"
 #include "sims/scene/categories.h"
+#include "tests/support/error_of.h"
 
 namespace segnav::sim::dataset {
 namespace {
 
 namespace fs = std::filesystem;
+using task::ConfusionMatrix;
 
-// The message of the segnav::Error that `f` throws ("" when it throws none).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 std::string read_bytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -11,6 +11,7 @@
 
 #include "sims/core/check.h"
 #include "sims/dataset/trajectory_data.h"
+#include "tests/support/error_of.h"
 
 namespace segnav::sim::dataset {
 namespace {
@@ -48,14 +49,7 @@ std::string read_bytes(const fs::path& p) {
 }
 void write_bytes(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 class TrajectoryDataTest : public ::testing::Test {
  protected:

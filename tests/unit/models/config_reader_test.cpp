@@ -1,0 +1,81 @@
+// Config files that extend a base: keys laid over the base's, objects merged, chains followed,
+// and every way it can go wrong named; the shipped stage configs read as the same configs.
+#include "models/core/config_reader.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "models/policy/goalreacher_config.h"
+
+namespace segnav::models::core {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ConfigExtends : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("segnav_config_" + std::to_string(::getpid()));
+    fs::create_directories(dir_ / "sub");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const auto path = (dir_ / name).string();
+    std::ofstream(path) << text;
+    return path;
+  }
+  std::string error_of(const std::string& path) {
+    try {
+      read_config_json(path);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  fs::path dir_;
+};
+
+TEST_F(ConfigExtends, KeysAreLaidOverTheBaseAndObjectsMergeKeyByKey) {
+  write("base.json", R"({"lr": 0.1, "steps": 10, "model": {"width": 32, "layers": 2}, "tags": [1, 2]})");
+  write("sub/middle.json", R"({"extends": "../base.json", "steps": 20, "model": {"layers": 3}})");
+  const auto leaf = write("sub/leaf.json", R"({"extends": "middle.json", "tags": [3]})");
+  const auto j = read_config_json(leaf);
+  EXPECT_EQ(j, nlohmann::json::parse(R"({"lr": 0.1, "steps": 20, "model": {"width": 32, "layers": 3}, "tags": [3]})"));
+  EXPECT_FALSE(j.contains("extends"));
+}
+
+TEST_F(ConfigExtends, ACycleAMissingBaseABadNameAndANullAreNamed) {
+  write("a.json", R"({"extends": "b.json"})");
+  const auto b = write("b.json", R"({"extends": "a.json", "x": 1})");
+  EXPECT_NE(error_of(b).find("makes a cycle"), std::string::npos) << error_of(b);
+  const auto orphan = write("orphan.json", R"({"extends": "nowhere.json"})");
+  const auto missing = error_of(orphan);
+  EXPECT_NE(missing.find("nowhere.json: cannot read this config (extended by " + orphan + ")"), std::string::npos) << missing;
+  const auto numeric = write("numeric.json", R"({"extends": 3})");
+  EXPECT_NE(error_of(numeric).find("numeric.json.extends: a file name"), std::string::npos) << error_of(numeric);
+  write("base.json", R"({"model": {"width": 32}})");
+  const auto nulled = write("nulled.json", R"({"extends": "base.json", "model": {"width": null}})");
+  EXPECT_NE(error_of(nulled).find("model.width is null"), std::string::npos) << error_of(nulled);
+}
+
+TEST(ShippedConfigs, StageConfigsThatExtendTheBaseReadAsTheirFullForm) {
+  // goalreacher_ppo.json extends goalreacher.json with stage 3's schedule (models/checkpoints/
+  // goalreacher.md): 1,262,592 DAgger steps at bc_lr 3e-4, then 700k PPO steps at lr 1e-4.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto base = policy::GoalReacherConfig::load(dir + "goalreacher.json").to_json();
+  const auto ppo = policy::GoalReacherConfig::load(dir + "goalreacher_ppo.json").to_json();
+  EXPECT_EQ(ppo["model"], base["model"]);
+  EXPECT_EQ(ppo["task"], base["task"]);
+  EXPECT_EQ(ppo["train"]["dagger_steps"], 1262592);
+  EXPECT_EQ(ppo["train"]["ppo_steps"], 700000);
+  EXPECT_FLOAT_EQ(ppo["train"]["bc_lr"].get<float>(), 3e-4f);
+  EXPECT_FLOAT_EQ(ppo["train"]["ppo"]["lr"].get<float>(), 1e-4f);
+  EXPECT_EQ(ppo["train"]["ppo"]["clip"], base["train"]["ppo"]["clip"]) << "the rest of the PPO block is the base's";
+  EXPECT_EQ(ppo["train"]["envs"], base["train"]["envs"]);
+}
+
+}  // namespace
+}  // namespace segnav::models::core

@@ -15,6 +15,10 @@ add_library(segnav_sim
   scene/categories.cpp
   scene/scene.cpp
   scene/procgen.cpp
+  scene/procgen_objects.cpp
+  scene/procgen_layout.cpp
+  scene/procgen_furnishing.cpp
+  scene/layout_statistics.cpp
   scene/scene_io.cpp
   render/camera.cpp
   render/ray_caster.cpp
@@ -50,4 +54,5 @@ target_link_libraries(segnav_sim
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads ${OpenCV_LIBS}
   PRIVATE embree assimp::assimp ZLIB::ZLIB)
 # The generator must give the same scene for a seed on every CPU: no fused multiply-adds there.
-set_source_files_properties(scene/procgen.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(scene/procgen.cpp scene/procgen_objects.cpp scene/procgen_layout.cpp
+                            scene/procgen_furnishing.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

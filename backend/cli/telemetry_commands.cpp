@@ -134,6 +134,7 @@ void add_publish_test(CLI::App& telemetry) {
   cmd->add_flag("--disabled", *disabled, "publish with telemetry disabled (nothing may arrive)");
   cmd->add_option("--wait-topic", *wait_stream, "the stream whose subscribers the waits count");
   cmd->add_flag("--images", *images, "also offer a 480x640 rgb8 frame, a goal mask and a pose per episode");
+  cmd->add_option("--linger", config->linger_s, "at the end, keep the history up to S s until a subscriber has matched");
   cmd->callback([=] {
     config->enabled = !*disabled;
     tel::Telemetry telemetry(*config);

@@ -86,6 +86,7 @@ void JobContext::start_telemetry() {
   if (!config_.value("dds", false)) return;
   telemetry::TelemetryConfig tc;
   tc.domain = config_.value("dds_domain", 0);
+  tc.linger_s = config_.value("dds_linger_s", 0.0);
   tc.job = std::to_string(job_id_);
   auto t = std::make_unique<telemetry::Telemetry>(tc);
   if (!t->ok()) {

@@ -64,6 +64,8 @@ void JobKindRegistry::add(JobKind kind) {
   SEGNAV_ASSERT(find(kind.name) == nullptr);
   kind.fields.push_back({"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}});
   kind.fields.push_back({"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}});
+  kind.fields.push_back({"dds_linger_s", "number", 0.0,
+                         "after the job, keep its DDS history up to this long until a subscriber has matched", 0, 600, {}});
   kinds_.push_back(std::move(kind));
 }
 

@@ -9,6 +9,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <chrono>
+#include <thread>
 #include <cstdio>
 #include <exception>
 #include <map>
@@ -138,6 +139,19 @@ Telemetry::Telemetry(const TelemetryConfig& config) : impl_(std::make_unique<Imp
 
 Telemetry::~Telemetry() {
   try {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(impl_->config.linger_s);
+    auto matched = [&] {  // a subscriber has matched one of the history streams, now or before
+      for (const auto& stream : {kStatusStream, kEpisodeStream, kTrainStream}) {
+        dds::PublicationMatchedStatus status;
+        dds::DataWriter* w = impl_->writer(stream);
+        if (w && w->get_publication_matched_status(status) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+            status.total_count > 0)
+          return true;
+      }
+      return false;
+    };
+    while (!impl_->writers.empty() && !matched() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     for (const auto& [stream, writer] : impl_->writers)
       if (detail::is_history_stream(stream)) writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
     impl_->destroy();

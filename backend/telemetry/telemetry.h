@@ -21,6 +21,9 @@ struct TelemetryConfig {
   std::string job = "0";       // topics are rt/segnav/<job>/...; no '/' in it
   double image_rate_hz = 2.0;  // per image stream; <= 0 turns images off
   bool localhost_only = true;  // UDP on 127.0.0.1 only (+ shared memory), like ROS_LOCALHOST_ONLY=1
+  // On shutdown, keep the history (status, episode, train) for up to this long while no subscriber
+  // has matched yet, so that one started with or just after a short job still gets it; 0: do not wait.
+  double linger_s = 0.0;
 };
 
 // segnav_msgs/msg/Episode

@@ -83,6 +83,30 @@ TEST(Telemetry, EarlyAndLateSubscribersGetAllEpisodes) {
   }
 }
 
+// A publisher that is done before anyone subscribed: with --linger its history waits for the first
+// subscriber (who gets all of it); without, a subscriber that comes after it finds nothing.
+TEST(Telemetry, ALingeringPublisherKeepsItsHistoryForTheFirstLateSubscriber) {
+  const int domain = random_domain();
+  for (const bool linger : {true, false}) {
+    const std::string job = "t" + std::to_string(getpid()) + (linger ? "l" : "n");
+    const std::string common = " --domain " + std::to_string(domain) + " --job " + job;
+    const std::string late_file = temp_path(job + ".jsonl");
+    FILE* publisher = popen((kTool + " telemetry publish-test --count 20 --interval-ms 0" +
+                             (linger ? " --linger 60" : "") + common).c_str(), "r");
+    ASSERT_NE(publisher, nullptr);
+    int printed = 0;
+    char buf[4096];
+    while (printed < 20 && fgets(buf, sizeof buf, publisher)) ++printed;
+    ASSERT_EQ(printed, 20) << "every episode published, with no subscriber";
+    if (!linger) EXPECT_EQ(pclose(publisher), 0) << "without linger it is gone before the subscriber comes";
+    FILE* late = start("telemetry echo --topic episode --count 20 --timeout " + std::string(linger ? "60" : "5") + common,
+                       late_file);
+    if (linger) EXPECT_EQ(pclose(publisher), 0) << "it ends once the subscriber has matched";
+    EXPECT_EQ(pclose(late), 0);
+    EXPECT_EQ(read_json_lines(late_file).size(), linger ? 20u : 0u) << (linger ? "lingering" : "not lingering");
+  }
+}
+
 TEST(Telemetry, DisabledPublishesNothing) {
   const int domain = random_domain();
   const std::string job = "t" + std::to_string(getpid());

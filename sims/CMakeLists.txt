@@ -34,6 +34,7 @@ add_library(segnav_sim
   nav/top_down_map.cpp
   task/metrics.cpp
   task/confusion_matrix.cpp
+  task/intervals.cpp
   task/episode.cpp
   task/task_config.cpp
   env/scene_library.cpp

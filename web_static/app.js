@@ -189,6 +189,7 @@ class JobView {
     this.deleting = false;
 
     this.frames = {};
+    for (const tile of this.root.querySelectorAll('.tile[data-sensor]')) tile.remove();  // the last job's sensor tiles
     for (const s of STREAMS) {
       const canvas = $(`canvas[data-stream="${s}"]`, this.root);
       this.frames[s] = new FrameView(canvas, { smooth: s !== 'map' });
@@ -609,7 +610,7 @@ class JobView {
 
   onFrame(header, jpeg) {
     if (this.disposed) return;
-    const view = this.frames[header.stream];
+    const view = this.frames[header.stream] || this.addSensorTile(header.stream);
     if (!view) return;
     view.push(header, jpeg);
     const box = view.canvas.closest('.frame-box');
@@ -632,6 +633,33 @@ class JobView {
       this.frameTimes.push(performance.now());
       if (typeof header.t === 'number') this.lastLatency = Date.now() / 1000 - header.t;
     }
+  }
+
+  /** A tile for an image sensor the job streams by name (the eval job's `streams`: semantic, normal, ...). */
+  addSensorTile(stream) {
+    if (!/^[a-z_]+$/.test(stream)) return null;
+    const tile = document.createElement('figure');
+    tile.className = 'tile';
+    tile.dataset.tile = stream;
+    tile.dataset.sensor = '';
+    const caption = document.createElement('figcaption');
+    const title = document.createElement('span');
+    title.textContent = stream.replace(/_/g, ' ');
+    const meta = document.createElement('span');
+    meta.className = 'tile-meta';
+    meta.dataset.meta = stream;
+    caption.append(title, meta);
+    const box = document.createElement('div');
+    box.className = 'frame-box';
+    const canvas = document.createElement('canvas');
+    canvas.dataset.stream = stream;
+    canvas.dataset.testid = `stream-${stream}`;
+    box.append(canvas);
+    tile.append(caption, box);
+    const frames = $('.frames', this.root);
+    frames.insertBefore(tile, $('.tile-masks', frames));
+    this.frames[stream] = new FrameView(canvas, { smooth: stream !== 'semantic' && stream !== 'instance' });
+    return this.frames[stream];
   }
 
   // --- goal-mask IoU over the episode ----------------------------------------------

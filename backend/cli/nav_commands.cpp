@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
+#include <utility>
 
 #include "backend/cli/commands.h"
 #include "backend/cli/task_options.h"
@@ -31,6 +32,15 @@ void print_table(const nlohmann::json& summary) {
             << "DTS" << std::setw(9) << "steps" << std::setw(11) << "collisions" << "\n";
   for (const auto& [name, m] : summary["per_category"].items()) row(name, m);
   row("overall", summary["overall"]);
+  if (summary.contains("intervals")) {
+    std::cout << "95 % intervals (scenes resampled):";
+    for (const auto& [name, label] : {std::pair{"success", "SR"}, std::pair{"spl", "SPL"}, std::pair{"soft_spl", "SoftSPL"}}) {
+      const auto& i = summary["intervals"][name];
+      if (!i["low"].is_number()) continue;
+      std::cout << " " << label << " [" << i["low"].get<double>() << ", " << i["high"].get<double>() << "]";
+    }
+    std::cout << "\n";
+  }
 }
 
 void add_episodes_generate(CLI::App& app) {

@@ -30,6 +30,8 @@ void add_serve_commands(CLI::App& app) {
       ->capture_default_str();
   serve->add_option("--max-jobs", config->max_running_jobs, "jobs running at once; the rest queue")
       ->capture_default_str()->check(CLI::Range(1, 64));
+  serve->add_option("--max-queued", config->max_queued_jobs, "jobs that may wait; beyond, POST /api/jobs answers 429")
+      ->capture_default_str()->check(CLI::Range(0, 100000));
   serve->add_option("--stop-timeout", config->stop_timeout_s, "seconds between SIGTERM and SIGKILL on stop")
       ->capture_default_str()->check(CLI::Range(0.1, 600.0));
   serve->callback([config] { http::serve(*config); });

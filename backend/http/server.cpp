@@ -178,6 +178,13 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
         return error_response(req, bhttp::status::bad_request, "bad_request", "unknown key '" + key + "'", key);
     try {
       const auto config = jobs::validate_config(*kind, body.value("config", nlohmann::json::object()));
+      if (sup.queued() >= app.config.max_queued_jobs) {
+        auto busy = error_response(req, bhttp::status::too_many_requests, "too_many_queued",
+                                   std::to_string(sup.queued()) + " jobs are already waiting (--max-queued " +
+                                       std::to_string(app.config.max_queued_jobs) + "); try again when one has started");
+        busy.set(bhttp::field::retry_after, "10");
+        return busy;
+      }
       return json_response(req, bhttp::status::created, sup.submit(kind->name, config).to_json());
     } catch (const jobs::ConfigError& e) {
       return error_response(req, bhttp::status::bad_request, "invalid_config", e.what(), e.field);
@@ -406,6 +413,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       std::make_shared<WebSocketSession>(app_, stream_.release_socket(), *id)->start(std::move(req));
       return;
     }
+    if (std::regex_match(*path, m, ws_route))
+      return send(error_response(req, bhttp::status::upgrade_required, "upgrade_required",
+                                 *path + " is a WebSocket stream: open it with an Upgrade: websocket request"));
     Response res;
     try {
       res = path->rfind("/api/", 0) == 0 ? handle_api(app_, req, *path, query) : handle_static(app_, req, *path);

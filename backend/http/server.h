@@ -17,6 +17,7 @@ struct ServerConfig {
   std::string reference_checkpoints;  // *.pt listed by GET /api/checkpoints with the jobs' ones (empty: none)
   std::string token;            // required when host is not 127.0.0.1
   int max_running_jobs = 2;
+  int max_queued_jobs = 32;     // POST /api/jobs answers 429 (with Retry-After) while this many wait
   double stop_timeout_s = 5;
   std::size_t body_limit = 1 << 20;      // 413 beyond
   std::size_t header_limit = 16 << 10;   // 431 beyond

@@ -4,6 +4,7 @@
 // segmenter checkpoint the single-frame segmenter labels every frame: its goal mask streams as
 // baseline_mask, SegDT's as predicted_mask, each with its IoU to the ground truth per frame and
 // per episode.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -30,9 +31,19 @@ using Clock = std::chrono::steady_clock;
 class AfterActAgent : public sim::env::Agent {
  public:
   using Hook = std::function<void(sim::env::SimulatorAccess&)>;
-  AfterActAgent(sim::env::Agent& inner, Hook after) : inner_(inner), after_(std::move(after)) {}
+  // `extra_sensors`: filled besides the wrapped agent's (the streamed ones); `suite`: what the
+  // wrapped agent reads when it names nothing.
+  AfterActAgent(sim::env::Agent& inner, Hook after, std::vector<std::string> extra_sensors = {},
+                std::vector<std::string> suite = {})
+      : inner_(inner), after_(std::move(after)), extra_(std::move(extra_sensors)), suite_(std::move(suite)) {}
   std::string name() const override { return inner_.name(); }
-  std::vector<std::string> sensors() const override { return inner_.sensors(); }
+  std::vector<std::string> sensors() const override {
+    if (extra_.empty()) return inner_.sensors();
+    auto names = inner_.sensors().empty() ? suite_ : inner_.sensors();
+    for (const auto& n : extra_)
+      if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+    return names;
+  }
   std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
     auto actions = inner_.drive(sim);
     after_(sim);
@@ -42,6 +53,7 @@ class AfterActAgent : public sim::env::Agent {
  private:
   sim::env::Agent& inner_;
   Hook after_;
+  std::vector<std::string> extra_, suite_;
 };
 
 // The goal mask of environment `e` in a batch of category maps (empty: none).
@@ -123,7 +135,8 @@ int run_eval(JobContext& job) {
   }
 
   const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
-  FrameComposer composer;
+  const auto sensor_streams = FrameComposer::sensor_streams_from(c["streams"].get<std::string>());
+  FrameComposer composer(80, sensor_streams);
   const auto start = Clock::now();
   auto next_frame = start;
   long long vector_steps = 0, env_steps = 0;
@@ -153,7 +166,7 @@ int run_eval(JobContext& job) {
     }
     composer.stream(job, env, shown_predicted, shown_baseline);
     job.metric("step", env_steps, step);
-  });
+  }, sensor_streams, sim::env::default_sensors(ec.task));
 
   sim::env::EvaluationHooks hooks;
   hooks.on_episode = [&](const sim::task::EpisodeOutcome& o) {
@@ -216,6 +229,10 @@ void register_eval_job(JobKindRegistry& registry) {
       {"stream_fps", "number", 10.0, "live frames per second (0: no frames)", 0, 60, {}},
       {"steps_per_s", "number", 30.0, "pace of the environment steps for watching (0: as fast as possible)", 0, 100000, {}},
       {"seed", "integer", 0, "seed of episode generation and the agent", 0, 1000000000, {}},
+      {"streams", "string", "",
+       "more image sensors to stream live, by name, comma-separated: semantic, instance, normal (rgb, depth, the goal "
+       "mask and the map always stream)", {}, {}, {},
+       [](const nlohmann::json& v) { FrameComposer::sensor_streams_from(v.get<std::string>()); }},
   };
   add_episode_source_fields(kind.fields);
   kind.run = run_eval;

@@ -1,11 +1,17 @@
 #include "backend/jobs/frame_composer.h"
 
+#include <algorithm>
+#include <array>
+#include <cstring>
 #include <map>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <tuple>
 #include <opencv2/imgproc.hpp>
 
 #include "backend/jobs/job_context.h"
+#include "sims/core/check.h"
+#include "sims/scene/categories.h"
 #include "sims/render/image_io.h"
 
 namespace segnav::backend::jobs {
@@ -20,6 +26,67 @@ cv::Mat FrameComposer::mask_overlay(const std::uint8_t* rgb, const std::uint8_t*
       const int v = q[2 - c];  // RGB in, BGR out
       p[c] = static_cast<unsigned char>(mask && mask[i] ? v / 3 + static_cast<int>(tint_bgr[c]) * 2 / 3 : v);
     }
+  }
+  return bgr;
+}
+
+std::vector<std::string> FrameComposer::sensor_streams_from(const std::string& list) {
+  const auto task = sim::task::TaskConfig::objectgoal();  // every task offers the same image sensors
+  std::string images;
+  for (const auto& s : sim::env::offered_sensors(task))
+    if (s.image()) images += (images.empty() ? "" : ", ") + s.name;
+  std::vector<std::string> names;
+  std::stringstream in(list);
+  for (std::string name; std::getline(in, name, ',');) {
+    const auto a = name.find_first_not_of(' ');
+    if (a == std::string::npos) continue;
+    name = name.substr(a, name.find_last_not_of(' ') - a + 1);
+    const auto offered = sim::env::offered_sensors(task);
+    const auto it = std::find_if(offered.begin(), offered.end(), [&](const auto& s) { return s.name == name; });
+    SEGNAV_CHECK(it != offered.end() && it->image(), "'" + name + "' is not an image sensor (image sensors: " + images + ")");
+    names.push_back(name);
+  }
+  return names;
+}
+
+cv::Mat FrameComposer::visualise(const sim::env::SensorSpec& spec, const std::uint8_t* data, float far_m) {
+  const int h = spec.shape[0], w = spec.shape[1];
+  cv::Mat bgr(h, w, CV_8UC3);
+  const auto n = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+  using K = sim::env::SensorKind;
+  for (std::size_t i = 0; i < n; ++i) {
+    auto* p = bgr.data + 3 * i;
+    std::array<std::uint8_t, 3> rgb{};
+    switch (spec.kind) {
+      case K::kRgb: rgb = {data[3 * i], data[3 * i + 1], data[3 * i + 2]}; break;
+      case K::kSemantic: rgb = sim::category_info(static_cast<sim::CategoryId>(data[i])).color; break;
+      case K::kGoalMask: rgb = data[i] ? std::array<std::uint8_t, 3>{255, 255, 255} : rgb; break;
+      case K::kInstance: {
+        std::int32_t id;
+        std::memcpy(&id, data + 4 * i, 4);
+        // A fixed scramble of the id: neighbouring instances get unrelated colours; nothing hit is black.
+        const auto x = static_cast<std::uint32_t>(id) * 2654435761u;
+        if (id >= 0) rgb = {static_cast<std::uint8_t>(x >> 24), static_cast<std::uint8_t>(x >> 16), static_cast<std::uint8_t>(x >> 8)};
+        break;
+      }
+      case K::kNormal: {
+        float v[3];
+        std::memcpy(v, data + 12 * i, 12);
+        for (int c = 0; c < 3; ++c) rgb[static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(std::clamp(v[c] * 0.5f + 0.5f, 0.f, 1.f) * 255.f);
+        break;
+      }
+      case K::kDepth: {
+        float d;
+        std::memcpy(&d, data + 4 * i, 4);
+        const auto g = static_cast<std::uint8_t>(std::clamp(d / far_m, 0.f, 1.f) * 255.f);
+        rgb = {g, g, g};
+        break;
+      }
+      default: break;
+    }
+    p[0] = rgb[2];
+    p[1] = rgb[1];
+    p[2] = rgb[0];
   }
   return bgr;
 }
@@ -60,6 +127,12 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   o.agent_yaw = env.pose().yaw;
   map->draw_into(o, scratch_);
   out.push_back(encode("map", scratch_));
+
+  for (const auto& spec : sim::env::resolve_sensors(env.config(), sensor_streams_)) {
+    reading_.resize(spec.bytes());
+    sim::env::fill_sensor(spec, env, reading_.data());
+    out.push_back(encode(spec.name, visualise(spec, reading_.data(), far)));
+  }
   return out;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "sims/env/environment.h"
+#include "sims/env/sensors.h"
 #include "sims/nav/top_down_map.h"
 
 namespace segnav::backend::jobs {
@@ -32,7 +33,15 @@ struct StreamedMask {
 
 class FrameComposer {
  public:
-  explicit FrameComposer(int jpeg_quality = 80) : quality_(jpeg_quality) {}
+  // `sensor_streams`: image sensors (sensors.h names) streamed besides rgb, depth, goal_mask and
+  // the map, each as a stream of its own name: semantic and instance colour-coded, normal as RGB.
+  explicit FrameComposer(int jpeg_quality = 80, std::vector<std::string> sensor_streams = {})
+      : quality_(jpeg_quality), sensor_streams_(std::move(sensor_streams)) {}
+  // A comma-separated list of image sensor names ("semantic, normal"); throws segnav::Error
+  // naming an unknown or non-image sensor and the choices.
+  static std::vector<std::string> sensor_streams_from(const std::string& list);
+  // A sensor reading (H x W x C of the sensor's type) as a BGR image for the live view.
+  static cv::Mat visualise(const sim::env::SensorSpec& spec, const std::uint8_t* data, float far_m);
   std::vector<ComposedFrame> compose(sim::env::Environment& env);
   // Composes `env` and sends every stream to the job's viewers, with the episode in the header.
   // `predicted` (SegDT's) and `baseline` (the single-frame segmenter's) masks, when given, go as
@@ -47,6 +56,8 @@ class FrameComposer {
 
  private:
   int quality_;
+  std::vector<std::string> sensor_streams_;
+  std::vector<std::uint8_t> reading_;
   std::map<const sim::env::SceneAssets*, std::unique_ptr<sim::nav::TopDownMap>> maps_;
   cv::Mat scratch_;
 };

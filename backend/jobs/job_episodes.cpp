@@ -6,6 +6,7 @@
 #include "backend/jobs/job_context.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
+#include "sims/env/scene_library.h"
 
 namespace segnav::backend::jobs {
 
@@ -47,7 +48,8 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
 void add_episode_source_fields(std::vector<FieldSpec>& fields) {
   auto task = std::find_if(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.name == "task"; });
   fields.insert(task == fields.end() ? task : task + 1, {
-      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {}},
+      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {},
+       [](const nlohmann::json& v) { sim::env::scene_set(v.get<std::string>()); }},
       {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
       {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
   });

@@ -55,6 +55,13 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
         throw ConfigError(where, where + " must be one of " + list + ", got " + v.dump());
       }
     }
+    if (f.check) {
+      try {
+        f.check(v);
+      } catch (const Error& e) {
+        throw ConfigError(where, where + ": " + e.what());
+      }
+    }
     out[f.name] = v;
   }
   return out;

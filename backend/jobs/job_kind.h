@@ -22,6 +22,9 @@ struct FieldSpec {
   std::string description;
   std::optional<double> min, max;
   std::vector<std::string> choices;  // enum only
+  // More checks of a value of the right type (throws segnav::Error saying what is wrong); a job
+  // whose config fails one is refused with 400 naming the field, before it is queued.
+  std::function<void(const nlohmann::json&)> check = {};
   nlohmann::json to_json() const;
 };
 

@@ -1,49 +1,17 @@
-// Reading a config section from JSON into plain structs: fields are visited by name, a key the
-// struct does not have is an error naming it, and so is a value of the wrong type.
+// Reading config files: JSON with "extends" resolved, then Config::from_json (whose field tables,
+// sims/core/fields.h, name any unknown key, wrong type or value out of range).
 #pragma once
 
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <string>
 #include <vector>
 
 #include "sims/core/check.h"
 
 namespace segnav::models::core {
-
-// Reads the keys of one JSON object into fields; any key not read is an error naming it.
-class Reader {
- public:
-  Reader(const nlohmann::json& j, std::string where) : j_(j), where_(std::move(where)) {
-    SEGNAV_CHECK(j.is_object(), where_ + ": expected an object");
-  }
-  template <typename T>
-  void operator()(const char* key, T& field) {
-    seen_.insert(key);
-    if (!j_.contains(key)) return;
-    try {
-      field = j_.at(key).get<T>();
-    } catch (const nlohmann::json::exception&) {
-      throw Error(where_ + "." + key + ": wrong type (" + j_.at(key).dump() + ")");
-    }
-  }
-  const nlohmann::json* child(const char* key) {
-    seen_.insert(key);
-    return j_.contains(key) ? &j_.at(key) : nullptr;
-  }
-  void finish() const {
-    for (const auto& [key, value] : j_.items())
-      SEGNAV_CHECK(seen_.count(key), where_ + "." + key + ": unknown key");
-  }
-
- private:
-  const nlohmann::json& j_;
-  std::string where_;
-  std::set<std::string> seen_;
-};
 
 // Reads a JSON config file, resolving "extends": "base.json" (a path relative to the file's
 // folder): the base is read first (it may extend another), then this file's keys are laid over it,

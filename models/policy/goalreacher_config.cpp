@@ -3,62 +3,75 @@
 #include <algorithm>
 
 #include "models/core/config_reader.h"
+#include "sims/core/fields.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::policy {
 namespace {
 
-using core::Reader;
 
-template <typename F>
-void visit_model(GoalReacherModelConfig& m, F&& f) {
-  f("resolution", m.resolution);
-  f("use_rgb", m.use_rgb);
-  f("base_channels", m.base_channels);
-  f("compress_channels", m.compress_channels);
-  f("visual_dim", m.visual_dim);
-  f("hidden_size", m.hidden_size);
-  f("category_embedding", m.category_embedding);
-  f("action_embedding", m.action_embedding);
-  f("num_actions", m.num_actions);
-  f("mask_features", m.mask_features);
-  f("max_depth", m.max_depth);
+const FieldTable<GoalReacherModelConfig>& model_fields() {
+  static const FieldTable<GoalReacherModelConfig> table = [] {
+    FieldTable<GoalReacherModelConfig> t;
+    t.add("resolution", &GoalReacherModelConfig::resolution)
+        .add("use_rgb", &GoalReacherModelConfig::use_rgb)
+        .add("base_channels", &GoalReacherModelConfig::base_channels)
+        .add("compress_channels", &GoalReacherModelConfig::compress_channels)
+        .add("visual_dim", &GoalReacherModelConfig::visual_dim)
+        .add("hidden_size", &GoalReacherModelConfig::hidden_size)
+        .add("category_embedding", &GoalReacherModelConfig::category_embedding)
+        .add("action_embedding", &GoalReacherModelConfig::action_embedding)
+        .add("num_actions", &GoalReacherModelConfig::num_actions)
+        .add("mask_features", &GoalReacherModelConfig::mask_features)
+        .add("max_depth", &GoalReacherModelConfig::max_depth);
+    return t;
+  }();
+  return table;
 }
 
-template <typename F>
-void visit_ppo(PpoConfig& p, F&& f) {
-  f("gamma", p.gamma);
-  f("tau", p.tau);
-  f("clip", p.clip);
-  f("value_coef", p.value_coef);
-  f("entropy_coef", p.entropy_coef);
-  f("lr", p.lr);
-  f("max_grad_norm", p.max_grad_norm);
-  f("epochs", p.epochs);
-  f("minibatches", p.minibatches);
+const FieldTable<PpoConfig>& ppo_fields() {
+  static const FieldTable<PpoConfig> table = [] {
+    FieldTable<PpoConfig> t;
+    t.add("gamma", &PpoConfig::gamma)
+        .add("tau", &PpoConfig::tau)
+        .add("clip", &PpoConfig::clip)
+        .add("value_coef", &PpoConfig::value_coef)
+        .add("entropy_coef", &PpoConfig::entropy_coef)
+        .add("lr", &PpoConfig::lr)
+        .add("max_grad_norm", &PpoConfig::max_grad_norm)
+        .add("epochs", &PpoConfig::epochs)
+        .add("minibatches", &PpoConfig::minibatches);
+    return t;
+  }();
+  return table;
 }
 
-template <typename F>
-void visit_train(TrainScheduleConfig& t, F&& f) {
-  f("envs", t.envs);
-  f("rollout_steps", t.rollout_steps);
-  f("scenes", t.scenes);
-  f("scene_rotation", t.scene_rotation);
-  f("seed", t.seed);
-  f("threads", t.threads);
-  f("overlap", t.overlap);
-  f("dagger_steps", t.dagger_steps);
-  f("dagger_beta_start", t.dagger_beta_start);
-  f("dagger_beta_steps", t.dagger_beta_steps);
-  f("bc_lr", t.bc_lr);
-  f("bc_lr_end", t.bc_lr_end);
-  f("bc_lr_decay_start", t.bc_lr_decay_start);
-  f("bc_epochs", t.bc_epochs);
-  f("bc_minibatches", t.bc_minibatches);
-  f("bc_value_coef", t.bc_value_coef);
-  f("ppo_steps", t.ppo_steps);
-  f("checkpoint_every", t.checkpoint_every);
-  f("metrics_window", t.metrics_window);
+const FieldTable<TrainScheduleConfig>& train_fields() {
+  static const FieldTable<TrainScheduleConfig> table = [] {
+    FieldTable<TrainScheduleConfig> t;
+    t.add("envs", &TrainScheduleConfig::envs)
+        .add("rollout_steps", &TrainScheduleConfig::rollout_steps)
+        .add("scenes", &TrainScheduleConfig::scenes)
+        .add("scene_rotation", &TrainScheduleConfig::scene_rotation)
+        .add("seed", &TrainScheduleConfig::seed)
+        .add("threads", &TrainScheduleConfig::threads)
+        .add("overlap", &TrainScheduleConfig::overlap)
+        .add("dagger_steps", &TrainScheduleConfig::dagger_steps)
+        .add("dagger_beta_start", &TrainScheduleConfig::dagger_beta_start)
+        .add("dagger_beta_steps", &TrainScheduleConfig::dagger_beta_steps)
+        .add("bc_lr", &TrainScheduleConfig::bc_lr)
+        .add("bc_lr_end", &TrainScheduleConfig::bc_lr_end)
+        .add("bc_lr_decay_start", &TrainScheduleConfig::bc_lr_decay_start)
+        .add("bc_epochs", &TrainScheduleConfig::bc_epochs)
+        .add("bc_minibatches", &TrainScheduleConfig::bc_minibatches)
+        .add("bc_value_coef", &TrainScheduleConfig::bc_value_coef)
+        .add("ppo_steps", &TrainScheduleConfig::ppo_steps)
+        .add("checkpoint_every", &TrainScheduleConfig::checkpoint_every)
+        .add("metrics_window", &TrainScheduleConfig::metrics_window)
+        .section("ppo", &TrainScheduleConfig::ppo, ppo_fields());
+    return t;
+  }();
+  return table;
 }
 
 }  // namespace
@@ -98,44 +111,37 @@ double GoalReacherConfig::bc_learning_rate(long long step) const {
   return t.bc_lr + f * (t.bc_lr_end - t.bc_lr);
 }
 
-nlohmann::json GoalReacherConfig::to_json() const {
-  nlohmann::json m, t, p;
-  auto copy = *this;
-  visit_model(copy.model, [&](const char* k, auto& v) { m[k] = v; });
-  visit_train(copy.train, [&](const char* k, auto& v) { t[k] = v; });
-  visit_ppo(copy.train.ppo, [&](const char* k, auto& v) { p[k] = v; });
-  t["ppo"] = p;
-  return {{"model", m}, {"train", t}, {"task", task.to_json()}};
+namespace {
+
+const FieldTable<GoalReacherConfig>& config_fields() {
+  static const FieldTable<GoalReacherConfig> table = [] {
+    FieldTable<GoalReacherConfig> t;
+    t.section("model", &GoalReacherConfig::model, model_fields())
+        .section("train", &GoalReacherConfig::train, train_fields())
+        .custom(
+            "task",
+            [](GoalReacherConfig& c, const nlohmann::json& j, const std::string& where) {
+              auto task = j;
+              if (task.is_object() && !task.contains("task")) task["task"] = "objectgoal";
+              try {
+                c.task = sim::task::TaskConfig::from_json(task);
+              } catch (const Error& e) {
+                throw Error(where + ": " + e.what());
+              }
+            },
+            [](const GoalReacherConfig& c) { return c.task.to_json(); });
+    return t;
+  }();
+  return table;
 }
+
+}  // namespace
+
+nlohmann::json GoalReacherConfig::to_json() const { return config_fields().write(*this); }
 
 GoalReacherConfig GoalReacherConfig::from_json(const nlohmann::json& json) {
   GoalReacherConfig c;
-  Reader top(json, "config");
-  if (const auto* m = top.child("model")) {
-    Reader r(*m, "model");
-    visit_model(c.model, r);
-    r.finish();
-  }
-  if (const auto* t = top.child("train")) {
-    Reader r(*t, "train");
-    visit_train(c.train, r);
-    if (const auto* p = r.child("ppo")) {
-      Reader rp(*p, "train.ppo");
-      visit_ppo(c.train.ppo, rp);
-      rp.finish();
-    }
-    r.finish();
-  }
-  if (const auto* task = top.child("task")) {
-    auto tj = *task;
-    if (!tj.contains("task")) tj["task"] = "objectgoal";
-    try {
-      c.task = sim::task::TaskConfig::from_json(tj);
-    } catch (const Error& e) {
-      throw Error(std::string("task: ") + e.what());
-    }
-  }
-  top.finish();
+  config_fields().read(json, c, "");
   c.validate();
   return c;
 }

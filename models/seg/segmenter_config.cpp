@@ -1,55 +1,69 @@
 #include "models/seg/segmenter_config.h"
 
 #include "models/core/config_reader.h"
+#include "sims/core/fields.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::seg {
+
+const FieldTable<SegmenterModelConfig>& segmenter_model_fields() {
+  static const FieldTable<SegmenterModelConfig> table = [] {
+    FieldTable<SegmenterModelConfig> t;
+    t.add("resolution", &SegmenterModelConfig::resolution)
+        .add("backbone_depth", &SegmenterModelConfig::backbone_depth)
+        .add("backbone_width", &SegmenterModelConfig::backbone_width)
+        .add("stem_stride", &SegmenterModelConfig::stem_stride)
+        .add("pixel_dim", &SegmenterModelConfig::pixel_dim)
+        .add("mask_dim", &SegmenterModelConfig::mask_dim)
+        .add("hidden_dim", &SegmenterModelConfig::hidden_dim)
+        .add("heads", &SegmenterModelConfig::heads)
+        .add("ffn_dim", &SegmenterModelConfig::ffn_dim)
+        .add("decoder_layers", &SegmenterModelConfig::decoder_layers)
+        .add("queries", &SegmenterModelConfig::queries);
+    return t;
+  }();
+  return table;
+}
+
+const FieldTable<SegmenterLossConfig>& segmenter_loss_fields() {
+  static const FieldTable<SegmenterLossConfig> table = [] {
+    FieldTable<SegmenterLossConfig> t;
+    t.add("class_weight", &SegmenterLossConfig::class_weight)
+        .add("mask_weight", &SegmenterLossConfig::mask_weight)
+        .add("dice_weight", &SegmenterLossConfig::dice_weight)
+        .add("no_object_weight", &SegmenterLossConfig::no_object_weight)
+        .add("points", &SegmenterLossConfig::points)
+        .add("oversample_ratio", &SegmenterLossConfig::oversample_ratio)
+        .add("importance_sample_ratio", &SegmenterLossConfig::importance_sample_ratio)
+        .add("deep_supervision", &SegmenterLossConfig::deep_supervision);
+    return t;
+  }();
+  return table;
+}
+
 namespace {
 
-template <typename F>
-void visit_model(SegmenterModelConfig& m, F&& f) {
-  f("resolution", m.resolution);
-  f("backbone_depth", m.backbone_depth);
-  f("backbone_width", m.backbone_width);
-  f("stem_stride", m.stem_stride);
-  f("pixel_dim", m.pixel_dim);
-  f("mask_dim", m.mask_dim);
-  f("hidden_dim", m.hidden_dim);
-  f("heads", m.heads);
-  f("ffn_dim", m.ffn_dim);
-  f("decoder_layers", m.decoder_layers);
-  f("queries", m.queries);
-}
-
-template <typename F>
-void visit_loss(SegmenterLossConfig& l, F&& f) {
-  f("class_weight", l.class_weight);
-  f("mask_weight", l.mask_weight);
-  f("dice_weight", l.dice_weight);
-  f("no_object_weight", l.no_object_weight);
-  f("points", l.points);
-  f("oversample_ratio", l.oversample_ratio);
-  f("importance_sample_ratio", l.importance_sample_ratio);
-  f("deep_supervision", l.deep_supervision);
-}
-
-template <typename F>
-void visit_train(SegmenterTrainConfig& t, F&& f) {
-  f("dataset", t.dataset);
-  f("val_dataset", t.val_dataset);
-  f("batch", t.batch);
-  f("steps", t.steps);
-  f("lr", t.lr);
-  f("weight_decay", t.weight_decay);
-  f("lr_end_fraction", t.lr_end_fraction);
-  f("warmup_steps", t.warmup_steps);
-  f("max_grad_norm", t.max_grad_norm);
-  f("flip", t.flip);
-  f("seed", t.seed);
-  f("checkpoint_every", t.checkpoint_every);
-  f("eval_every", t.eval_every);
-  f("eval_frames", t.eval_frames);
-  f("log_every", t.log_every);
+const FieldTable<SegmenterTrainConfig>& train_fields() {
+  static const FieldTable<SegmenterTrainConfig> table = [] {
+    FieldTable<SegmenterTrainConfig> t;
+    t.add("dataset", &SegmenterTrainConfig::dataset)
+        .add("val_dataset", &SegmenterTrainConfig::val_dataset)
+        .add("batch", &SegmenterTrainConfig::batch)
+        .add("steps", &SegmenterTrainConfig::steps)
+        .add("lr", &SegmenterTrainConfig::lr)
+        .add("weight_decay", &SegmenterTrainConfig::weight_decay)
+        .add("lr_end_fraction", &SegmenterTrainConfig::lr_end_fraction)
+        .add("warmup_steps", &SegmenterTrainConfig::warmup_steps)
+        .add("max_grad_norm", &SegmenterTrainConfig::max_grad_norm)
+        .add("flip", &SegmenterTrainConfig::flip)
+        .add("seed", &SegmenterTrainConfig::seed)
+        .add("checkpoint_every", &SegmenterTrainConfig::checkpoint_every)
+        .add("eval_every", &SegmenterTrainConfig::eval_every)
+        .add("eval_frames", &SegmenterTrainConfig::eval_frames)
+        .add("log_every", &SegmenterTrainConfig::log_every);
+    return t;
+  }();
+  return table;
 }
 
 }  // namespace
@@ -82,29 +96,26 @@ void SegmenterConfig::validate() const {
                "train.warmup_steps >= 0; checkpoint_every, eval_every, eval_frames, log_every >= 1");
 }
 
-nlohmann::json SegmenterConfig::to_json() const {
-  nlohmann::json m, l, t;
-  auto copy = *this;
-  visit_model(copy.model, [&](const char* k, auto& v) { m[k] = v; });
-  visit_loss(copy.loss, [&](const char* k, auto& v) { l[k] = v; });
-  visit_train(copy.train, [&](const char* k, auto& v) { t[k] = v; });
-  return {{"model", m}, {"loss", l}, {"train", t}};
+namespace {
+
+const FieldTable<SegmenterConfig>& config_fields() {
+  static const FieldTable<SegmenterConfig> table = [] {
+    FieldTable<SegmenterConfig> t;
+    t.section("model", &SegmenterConfig::model, segmenter_model_fields())
+        .section("loss", &SegmenterConfig::loss, segmenter_loss_fields())
+        .section("train", &SegmenterConfig::train, train_fields());
+    return t;
+  }();
+  return table;
 }
+
+}  // namespace
+
+nlohmann::json SegmenterConfig::to_json() const { return config_fields().write(*this); }
 
 SegmenterConfig SegmenterConfig::from_json(const nlohmann::json& json) {
   SegmenterConfig c;
-  core::Reader top(json, "config");
-  auto section = [&](const char* name, auto&& visit) {
-    if (const auto* j = top.child(name)) {
-      core::Reader r(*j, name);
-      visit(r);
-      r.finish();
-    }
-  };
-  section("model", [&](core::Reader& r) { visit_model(c.model, r); });
-  section("loss", [&](core::Reader& r) { visit_loss(c.loss, r); });
-  section("train", [&](core::Reader& r) { visit_train(c.train, r); });
-  top.finish();
+  config_fields().read(json, c, "");
   c.validate();
   return c;
 }

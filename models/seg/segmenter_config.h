@@ -8,6 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+namespace segnav {
+template <class S>
+class FieldTable;
+}
+
 namespace segnav::models::seg {
 
 // Semantic classes: mpcat40 ids 1..40 are classes 0..39; class 40 is Mask2Former's "no object".
@@ -73,5 +78,10 @@ struct SegmenterConfig {
   static SegmenterConfig from_json(const nlohmann::json& json);  // throws segnav::Error
   static SegmenterConfig load(const std::string& path);          // names the file in errors
 };
+
+// The field tables (sims/core/fields.h) of the network and loss sections, which SegDT's config
+// embeds as model.segmenter and loss.seg.
+const FieldTable<SegmenterModelConfig>& segmenter_model_fields();
+const FieldTable<SegmenterLossConfig>& segmenter_loss_fields();
 
 }  // namespace segnav::models::seg

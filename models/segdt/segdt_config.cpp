@@ -1,81 +1,100 @@
 #include "models/segdt/segdt_config.h"
 
 #include "models/core/config_reader.h"
+#include "sims/core/fields.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::segdt {
 namespace {
 
-template <typename F>
-void visit_model(SegDTModelConfig& m, F&& f) {
-  f("d_model", m.d_model);
-  f("layers", m.layers);
-  f("heads", m.heads);
-  f("ffn_dim", m.ffn_dim);
-  f("context_steps", m.context_steps);
-  f("max_timestep", m.max_timestep);
-  f("image_grid", m.image_grid);
-  f("queries", m.queries);
-  f("depth_channels", m.depth_channels);
-  f("mask_channels", m.mask_channels);
-  f("head_hidden", m.head_hidden);
-  f("num_actions", m.num_actions);
-  f("max_depth", m.max_depth);
+const FieldTable<SegDTModelConfig>& model_fields() {
+  static const FieldTable<SegDTModelConfig> table = [] {
+    FieldTable<SegDTModelConfig> t;
+    t.add("d_model", &SegDTModelConfig::d_model)
+        .add("layers", &SegDTModelConfig::layers)
+        .add("heads", &SegDTModelConfig::heads)
+        .add("ffn_dim", &SegDTModelConfig::ffn_dim)
+        .add("context_steps", &SegDTModelConfig::context_steps)
+        .add("max_timestep", &SegDTModelConfig::max_timestep)
+        .add("image_grid", &SegDTModelConfig::image_grid)
+        .add("queries", &SegDTModelConfig::queries)
+        .add("depth_channels", &SegDTModelConfig::depth_channels)
+        .add("mask_channels", &SegDTModelConfig::mask_channels)
+        .add("head_hidden", &SegDTModelConfig::head_hidden)
+        .add("num_actions", &SegDTModelConfig::num_actions)
+        .add("max_depth", &SegDTModelConfig::max_depth)
+        .section("segmenter", &SegDTModelConfig::segmenter, seg::segmenter_model_fields());
+    return t;
+  }();
+  return table;
 }
 
-template <typename F>
-void visit_loss(SegDTLossConfig& l, F&& f) {
-  f("segmentation_weight", l.segmentation_weight);
-  f("action_weight", l.action_weight);
-  f("value_weight", l.value_weight);
-  f("seg_frames", l.seg_frames);
+const FieldTable<SegDTLossConfig>& loss_fields() {
+  static const FieldTable<SegDTLossConfig> table = [] {
+    FieldTable<SegDTLossConfig> t;
+    t.add("segmentation_weight", &SegDTLossConfig::segmentation_weight)
+        .add("action_weight", &SegDTLossConfig::action_weight)
+        .add("value_weight", &SegDTLossConfig::value_weight)
+        .add("seg_frames", &SegDTLossConfig::seg_frames)
+        .section("seg", &SegDTLossConfig::seg, seg::segmenter_loss_fields());
+    return t;
+  }();
+  return table;
 }
 
-template <typename F>
-void visit_train(SegDTTrainConfig& t, F&& f) {
-  f("dataset", t.dataset);
-  f("val_dataset", t.val_dataset);
-  f("segmenter", t.segmenter);
-  f("batch", t.batch);
-  f("steps", t.steps);
-  f("lr", t.lr);
-  f("beta1", t.beta1);
-  f("beta2", t.beta2);
-  f("weight_decay", t.weight_decay);
-  f("lr_end_fraction", t.lr_end_fraction);
-  f("warmup_steps", t.warmup_steps);
-  f("decoder_lr_scale", t.decoder_lr_scale);
-  f("max_grad_norm", t.max_grad_norm);
-  f("ground_truth_mask_fraction", t.ground_truth_mask_fraction);
-  f("seed", t.seed);
-  f("checkpoint_every", t.checkpoint_every);
-  f("eval_every", t.eval_every);
-  f("eval_episodes", t.eval_episodes);
-  f("log_every", t.log_every);
+const FieldTable<SegDTTrainConfig>& train_fields() {
+  static const FieldTable<SegDTTrainConfig> table = [] {
+    FieldTable<SegDTTrainConfig> t;
+    t.add("dataset", &SegDTTrainConfig::dataset)
+        .add("val_dataset", &SegDTTrainConfig::val_dataset)
+        .add("segmenter", &SegDTTrainConfig::segmenter)
+        .add("batch", &SegDTTrainConfig::batch)
+        .add("steps", &SegDTTrainConfig::steps)
+        .add("lr", &SegDTTrainConfig::lr)
+        .add("beta1", &SegDTTrainConfig::beta1)
+        .add("beta2", &SegDTTrainConfig::beta2)
+        .add("weight_decay", &SegDTTrainConfig::weight_decay)
+        .add("lr_end_fraction", &SegDTTrainConfig::lr_end_fraction)
+        .add("warmup_steps", &SegDTTrainConfig::warmup_steps)
+        .add("decoder_lr_scale", &SegDTTrainConfig::decoder_lr_scale)
+        .add("max_grad_norm", &SegDTTrainConfig::max_grad_norm)
+        .add("ground_truth_mask_fraction", &SegDTTrainConfig::ground_truth_mask_fraction)
+        .add("seed", &SegDTTrainConfig::seed)
+        .add("checkpoint_every", &SegDTTrainConfig::checkpoint_every)
+        .add("eval_every", &SegDTTrainConfig::eval_every)
+        .add("eval_episodes", &SegDTTrainConfig::eval_episodes)
+        .add("log_every", &SegDTTrainConfig::log_every);
+    return t;
+  }();
+  return table;
 }
 
-template <typename F>
-void visit_online(SegDTOnlineConfig& o, F&& f) {
-  f("init", o.init);
-  f("teacher", o.teacher);
-  f("scenes", o.scenes);
-  f("envs", o.envs);
-  f("rollout_steps", o.rollout_steps);
-  f("scene_rotation", o.scene_rotation);
-  f("updates", o.updates);
-  f("epochs", o.epochs);
-  f("batch", o.batch);
-  f("lr", o.lr);
-  f("rnn_lr", o.rnn_lr);
-  f("ppo_weight", o.ppo_weight);
-  f("gamma", o.gamma);
-  f("tau", o.tau);
-  f("clip", o.clip);
-  f("entropy_coef", o.entropy_coef);
-  f("segdt_acts", o.segdt_acts);
-  f("seed", o.seed);
-  f("checkpoint_every", o.checkpoint_every);
-  f("log_every", o.log_every);
+const FieldTable<SegDTOnlineConfig>& online_fields() {
+  static const FieldTable<SegDTOnlineConfig> table = [] {
+    FieldTable<SegDTOnlineConfig> t;
+    t.add("init", &SegDTOnlineConfig::init)
+        .add("teacher", &SegDTOnlineConfig::teacher)
+        .add("scenes", &SegDTOnlineConfig::scenes)
+        .add("envs", &SegDTOnlineConfig::envs)
+        .add("rollout_steps", &SegDTOnlineConfig::rollout_steps)
+        .add("scene_rotation", &SegDTOnlineConfig::scene_rotation)
+        .add("updates", &SegDTOnlineConfig::updates)
+        .add("epochs", &SegDTOnlineConfig::epochs)
+        .add("batch", &SegDTOnlineConfig::batch)
+        .add("lr", &SegDTOnlineConfig::lr)
+        .add("rnn_lr", &SegDTOnlineConfig::rnn_lr)
+        .add("ppo_weight", &SegDTOnlineConfig::ppo_weight)
+        .add("gamma", &SegDTOnlineConfig::gamma)
+        .add("tau", &SegDTOnlineConfig::tau)
+        .add("clip", &SegDTOnlineConfig::clip)
+        .add("entropy_coef", &SegDTOnlineConfig::entropy_coef)
+        .add("segdt_acts", &SegDTOnlineConfig::segdt_acts)
+        .add("seed", &SegDTOnlineConfig::seed)
+        .add("checkpoint_every", &SegDTOnlineConfig::checkpoint_every)
+        .add("log_every", &SegDTOnlineConfig::log_every);
+    return t;
+  }();
+  return table;
 }
 
 }  // namespace
@@ -118,39 +137,27 @@ void SegDTConfig::validate() const {
   SEGNAV_CHECK(o.checkpoint_every >= 1 && o.log_every >= 1, "online.checkpoint_every and online.log_every must be >= 1");
 }
 
-nlohmann::json SegDTConfig::to_json() const {
-  nlohmann::json m, l, t, o;
-  auto copy = *this;
-  visit_model(copy.model, [&](const char* k, auto& v) { m[k] = v; });
-  m["segmenter"] = seg::SegmenterConfig{model.segmenter, {}, {}}.to_json()["model"];
-  visit_loss(copy.loss, [&](const char* k, auto& v) { l[k] = v; });
-  l["seg"] = seg::SegmenterConfig{{}, loss.seg, {}}.to_json()["loss"];
-  visit_train(copy.train, [&](const char* k, auto& v) { t[k] = v; });
-  visit_online(copy.online, [&](const char* k, auto& v) { o[k] = v; });
-  return {{"model", m}, {"loss", l}, {"train", t}, {"online", o}};
+namespace {
+
+const FieldTable<SegDTConfig>& config_fields() {
+  static const FieldTable<SegDTConfig> table = [] {
+    FieldTable<SegDTConfig> t;
+    t.section("model", &SegDTConfig::model, model_fields())
+        .section("loss", &SegDTConfig::loss, loss_fields())
+        .section("train", &SegDTConfig::train, train_fields())
+        .section("online", &SegDTConfig::online, online_fields());
+    return t;
+  }();
+  return table;
 }
+
+}  // namespace
+
+nlohmann::json SegDTConfig::to_json() const { return config_fields().write(*this); }
 
 SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
   SegDTConfig c;
-  core::Reader top(json, "config");
-  auto section = [&](const char* name, auto&& visit) {
-    if (const auto* j = top.child(name)) {
-      core::Reader r(*j, name);
-      visit(r);
-      r.finish();
-    }
-  };
-  section("model", [&](core::Reader& r) {
-    visit_model(c.model, r);
-    if (const auto* s = r.child("segmenter")) c.model.segmenter = seg::SegmenterConfig::from_json({{"model", *s}}).model;
-  });
-  section("loss", [&](core::Reader& r) {
-    visit_loss(c.loss, r);
-    if (const auto* s = r.child("seg")) c.loss.seg = seg::SegmenterConfig::from_json({{"loss", *s}}).loss;
-  });
-  section("train", [&](core::Reader& r) { visit_train(c.train, r); });
-  section("online", [&](core::Reader& r) { visit_online(c.online, r); });
-  top.finish();
+  config_fields().read(json, c, "");
   c.validate();
   return c;
 }

@@ -15,14 +15,13 @@
 #include "sims/core/check.h"
 #include "sims/core/marked_section.h"
 #include "sims/env/evaluation.h"
+#include "sims/task/intervals.h"
 #include "sims/task/metrics.h"
 
 namespace segnav::models::segdt {
 namespace {
 
 using sim::task::EpisodeOutcome;
-
-constexpr int kBootstrapSamples = 2000;
 
 // Acts with `actor` while the observers see the same observations and act too (their actions are
 // dropped): SegDT segmenting along the follower's trajectories.
@@ -40,51 +39,6 @@ class RideAlongAgent : public sim::env::Agent {
  private:
   std::unique_ptr<sim::env::Agent> actor_, observer_;
 };
-
-// Mean of the measured per-episode values and its 95 % interval from resampling scenes with
-// replacement (the episodes of a scene are not independent).
-nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vector<char>& measured,
-                              const std::vector<std::string>& scenes) {
-  std::map<std::string, std::pair<double, int>> by_scene;
-  double sum = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (!measured[i]) continue;
-    auto& [s, c] = by_scene[scenes[i]];
-    s += values[i];
-    ++c;
-    sum += values[i];
-    ++n;
-  }
-  if (n == 0) return {{"mean", nullptr}, {"low", nullptr}, {"high", nullptr}, {"episodes", 0}};
-  std::vector<std::pair<double, int>> clusters;
-  for (const auto& [scene, sc] : by_scene) clusters.push_back(sc);
-  std::mt19937_64 rng(12345);
-  std::uniform_int_distribution<std::size_t> pick(0, clusters.size() - 1);
-  std::vector<double> means;
-  for (int b = 0; b < kBootstrapSamples; ++b) {
-    double s = 0;
-    int c = 0;
-    for (std::size_t k = 0; k < clusters.size(); ++k) {
-      const auto& cl = clusters[pick(rng)];
-      s += cl.first;
-      c += cl.second;
-    }
-    means.push_back(c > 0 ? s / c : 0);
-  }
-  std::sort(means.begin(), means.end());
-  return {{"mean", sum / n},
-          {"low", means[static_cast<std::size_t>(0.025 * (kBootstrapSamples - 1))]},
-          {"high", means[static_cast<std::size_t>(0.975 * (kBootstrapSamples - 1))]},
-          {"episodes", n}};
-}
-
-// Values < 0 are no measurement (an IoU where neither mask had a pixel).
-nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes) {
-  std::vector<char> measured(values.size());
-  for (std::size_t i = 0; i < values.size(); ++i) measured[i] = values[i] >= 0;
-  return bootstrap_mean(values, measured, scenes);
-}
 
 struct Run {
   std::string name;
@@ -111,9 +65,9 @@ Run evaluate_run(const std::string& name, sim::env::Agent& agent, const sim::env
     run.scenes.push_back(o.scene_id);
     for (const auto& [predictor, ious] : predictors) run.ious[predictor].push_back(ious->iou(o.scene_id, o.episode_id));
   }
-  run.metrics = {{"sr", mean_with_interval(run.success, run.scenes)},
-                 {"spl", mean_with_interval(run.spl, run.scenes)},
-                 {"soft_spl", mean_with_interval(soft, run.scenes)},
+  run.metrics = {{"sr", sim::task::mean_with_interval(run.success, run.scenes)},
+                 {"spl", sim::task::mean_with_interval(run.spl, run.scenes)},
+                 {"soft_spl", sim::task::mean_with_interval(soft, run.scenes)},
                  {"episodes", result.outcomes.size()},
                  {"seconds", result.seconds}};
   return run;
@@ -130,7 +84,7 @@ std::vector<double> successful_ious(const Run& run, const std::string& predictor
 // Per-episode IoU of `predictor` over all episodes, or over the successful ones.
 nlohmann::json miou(const Run& run, const std::string& predictor, bool successful_only) {
   if (!run.ious.count(predictor)) return nullptr;
-  return mean_with_interval(successful_only ? successful_ious(run, predictor) : run.ious.at(predictor), run.scenes);
+  return sim::task::mean_with_interval(successful_only ? successful_ious(run, predictor) : run.ious.at(predictor), run.scenes);
 }
 
 // The paired difference of per-episode values a (of run ra) - b (of run rb) over the episodes
@@ -146,7 +100,7 @@ nlohmann::json paired_difference(const Run& ra, const std::vector<double>& a, co
     measured[i] = 1;
     d[i] = a[i] - it->second;
   }
-  return bootstrap_mean(d, measured, ra.scenes);
+  return sim::task::bootstrap_mean(d, measured, ra.scenes);
 }
 
 std::string signed_cell(const nlohmann::json& m) {

@@ -9,6 +9,7 @@
 #include "sims/core/thread_pool.h"
 
 #include "sims/env/scene_library.h"
+#include "sims/task/intervals.h"
 
 namespace segnav::sim::env {
 
@@ -17,6 +18,19 @@ nlohmann::json EvaluationResult::to_json(float success_distance) const {
   nlohmann::json episodes = nlohmann::json::array();
   for (const auto& o : outcomes) episodes.push_back(task::to_json(o, task::compute_metrics(o, success_distance)));
   j["episodes"] = episodes;
+  // 95 % intervals of the means (scenes resampled: their episodes are not independent).
+  std::vector<double> success, spl, soft_spl;
+  std::vector<std::string> scenes;
+  for (const auto& o : outcomes) {
+    const auto m = task::compute_metrics(o, success_distance);
+    success.push_back(m.success);
+    spl.push_back(m.spl);
+    soft_spl.push_back(m.soft_spl);
+    scenes.push_back(o.scene_id);
+  }
+  j["intervals"] = {{"success", task::mean_with_interval(success, scenes)},
+                    {"spl", task::mean_with_interval(spl, scenes)},
+                    {"soft_spl", task::mean_with_interval(soft_spl, scenes)}};
   j["seconds"] = seconds;
   j["steps"] = steps;
   return j;

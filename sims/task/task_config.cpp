@@ -1,9 +1,7 @@
 #include "sims/task/task_config.h"
 
-#include <functional>
-#include <map>
-
 #include "sims/core/check.h"
+#include "sims/core/fields.h"
 
 namespace segnav::sim::task {
 
@@ -57,89 +55,64 @@ TaskConfig TaskConfig::for_kind(TaskKind kind) {
   return {};
 }
 
-void TaskConfig::validate() const {
-  auto range = [](const char* field, double v, double lo, double hi) {
-    SEGNAV_CHECK(v >= lo && v <= hi, std::string("task config: ") + field + " must be in [" +
-                                         std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                                         std::to_string(v));
-  };
-  range("max_steps", max_steps, 1, 100000);
-  range("success_distance", success_distance, 0.01, 10);
-  range("max_start_distance", max_start_distance, 0.1, 1000);
-  range("min_start_distance", min_start_distance, 0, max_start_distance);
-  range("min_goal_pixels", min_goal_pixels, 0, 1);
-  range("forward_m", actions.forward_m, 0.01, 5);
-  range("turn_deg", actions.turn_deg, 0.1, 180);
-  range("look_deg", actions.look_deg, 0, 90);
-  range("time_step_s", time_step_s, 0.01, 10);
-  range("camera_height", camera_height, 0.05, 3);
-  range("agent_radius", agent.radius, 0.01, 2);
-  range("agent_height", agent.height, 0.1, 3);
-  range("cell_size", agent.cell_size, 0.01, 0.5);
-  SEGNAV_CHECK(!continuous || kind == TaskKind::kPointGoal,
-               "task config: continuous actions exist for pointgoal only");
-  camera.validate();
-}
-
 namespace {
 
-// One table of (name, reader, writer) keeps from_json and to_json in step.
-struct Field {
-  std::function<void(TaskConfig&, const nlohmann::json&)> read;
-  std::function<nlohmann::json(const TaskConfig&)> write;
-};
+using Range = FieldTable<TaskConfig>::Range;
 
-template <class T>
-Field field(T TaskConfig::*member) {
-  return {[member](TaskConfig& c, const nlohmann::json& j) { c.*member = j.get<T>(); },
-          [member](const TaskConfig& c) { return nlohmann::json(c.*member); }};
-}
-template <class Outer, class T>
-Field nested(Outer TaskConfig::*outer, T Outer::*member) {
-  return {[=](TaskConfig& c, const nlohmann::json& j) { (c.*outer).*member = j.get<T>(); },
-          [=](const TaskConfig& c) { return nlohmann::json((c.*outer).*member); }};
-}
-
-const std::map<std::string, Field>& fields() {
-  static const std::map<std::string, Field> table = {
-      {"max_steps", field(&TaskConfig::max_steps)},
-      {"success_distance", field(&TaskConfig::success_distance)},
-      {"max_start_distance", field(&TaskConfig::max_start_distance)},
-      {"min_start_distance", field(&TaskConfig::min_start_distance)},
-      {"min_goal_pixels", field(&TaskConfig::min_goal_pixels)},
-      {"goal_visible_at_start", field(&TaskConfig::goal_visible_at_start)},
-      {"goal_visible_at_stop", field(&TaskConfig::goal_visible_at_stop)},
-      {"slack_reward", field(&TaskConfig::slack_reward)},
-      {"spl_reward", field(&TaskConfig::spl_reward)},
-      {"success_reward", field(&TaskConfig::success_reward)},
-      {"collision_penalty", field(&TaskConfig::collision_penalty)},
-      {"forward_m", nested(&TaskConfig::actions, &nav::ActionSpec::forward_m)},
-      {"turn_deg", nested(&TaskConfig::actions, &nav::ActionSpec::turn_deg)},
-      {"look_deg", nested(&TaskConfig::actions, &nav::ActionSpec::look_deg)},
-      {"continuous", field(&TaskConfig::continuous)},
-      {"time_step_s", field(&TaskConfig::time_step_s)},
-      {"max_linear_mps", field(&TaskConfig::max_linear_mps)},
-      {"max_angular_dps", field(&TaskConfig::max_angular_dps)},
-      {"width", nested(&TaskConfig::camera, &render::CameraSpec::width)},
-      {"height", nested(&TaskConfig::camera, &render::CameraSpec::height)},
-      {"hfov_deg", nested(&TaskConfig::camera, &render::CameraSpec::hfov_deg)},
-      {"near_m", nested(&TaskConfig::camera, &render::CameraSpec::near_m)},
-      {"far_m", nested(&TaskConfig::camera, &render::CameraSpec::far_m)},
-      {"camera_height", field(&TaskConfig::camera_height)},
-      {"rgb", field(&TaskConfig::rgb)},
-      {"agent_radius", nested(&TaskConfig::agent, &nav::AgentSpec::radius)},
-      {"agent_height", nested(&TaskConfig::agent, &nav::AgentSpec::height)},
-      {"max_climb", nested(&TaskConfig::agent, &nav::AgentSpec::max_climb)},
-      {"cell_size", nested(&TaskConfig::agent, &nav::AgentSpec::cell_size)},
-  };
+// Every field with its range; to_json, from_json, validate and the form schema read this table.
+const FieldTable<TaskConfig>& fields() {
+  static const FieldTable<TaskConfig> table = [] {
+    FieldTable<TaskConfig> t;
+    t.add("max_steps", &TaskConfig::max_steps, "steps before the episode ends", Range{1, 100000})
+        .add("success_distance", &TaskConfig::success_distance, "metres from the goal that count as success", Range{0.01, 10})
+        .add("max_start_distance", &TaskConfig::max_start_distance, "longest geodesic start distance, metres", Range{0.1, 1000})
+        .add("min_start_distance", &TaskConfig::min_start_distance, "shortest geodesic start distance, metres", Range{0, 1000})
+        .add("min_goal_pixels", &TaskConfig::min_goal_pixels, "frame fraction the goal covers to be visible", Range{0, 1})
+        .add("goal_visible_at_start", &TaskConfig::goal_visible_at_start, "the goal is in the first frame")
+        .add("goal_visible_at_stop", &TaskConfig::goal_visible_at_stop, "success needs the goal in view")
+        .add("slack_reward", &TaskConfig::slack_reward, "reward per step")
+        .add("spl_reward", &TaskConfig::spl_reward, "terminal reward x SPL")
+        .add("success_reward", &TaskConfig::success_reward, "terminal reward on success (PointGoal)")
+        .add("collision_penalty", &TaskConfig::collision_penalty, "penalty per collision (PointGoal)")
+        .add("forward_m", &TaskConfig::actions, &nav::ActionSpec::forward_m, "forward step, metres", Range{0.01, 5})
+        .add("turn_deg", &TaskConfig::actions, &nav::ActionSpec::turn_deg, "turn step, degrees", Range{0.1, 180})
+        .add("look_deg", &TaskConfig::actions, &nav::ActionSpec::look_deg, "look up/down step, degrees", Range{0, 90})
+        .add("continuous", &TaskConfig::continuous, "velocity control (PointGoal)")
+        .add("time_step_s", &TaskConfig::time_step_s, "seconds per continuous step", Range{0.01, 10})
+        .add("max_linear_mps", &TaskConfig::max_linear_mps, "continuous control: top speed, m/s")
+        .add("max_angular_dps", &TaskConfig::max_angular_dps, "continuous control: top turn rate, degrees/s")
+        .add("width", &TaskConfig::camera, &render::CameraSpec::width, "camera width, pixels")
+        .add("height", &TaskConfig::camera, &render::CameraSpec::height, "camera height, pixels")
+        .add("hfov_deg", &TaskConfig::camera, &render::CameraSpec::hfov_deg, "horizontal field of view, degrees")
+        .add("near_m", &TaskConfig::camera, &render::CameraSpec::near_m, "near clipping distance, metres")
+        .add("far_m", &TaskConfig::camera, &render::CameraSpec::far_m, "far clipping distance, metres")
+        .add("camera_height", &TaskConfig::camera_height, "camera height above the floor, metres", Range{0.05, 3})
+        .add("rgb", &TaskConfig::rgb, "render RGB in the default sensor suite")
+        .add("agent_radius", &TaskConfig::agent, &nav::AgentSpec::radius, "agent radius, metres", Range{0.01, 2})
+        .add("agent_height", &TaskConfig::agent, &nav::AgentSpec::height, "agent height, metres", Range{0.1, 3})
+        .add("max_climb", &TaskConfig::agent, &nav::AgentSpec::max_climb, "highest step the agent climbs, metres")
+        .add("cell_size", &TaskConfig::agent, &nav::AgentSpec::cell_size, "navigation grid cell, metres", Range{0.01, 0.5});
+    return t;
+  }();
   return table;
 }
 
 }  // namespace
 
+void TaskConfig::validate() const {
+  fields().check(*this, "task");
+  SEGNAV_CHECK(min_start_distance <= max_start_distance,
+               "task: min_start_distance (" + std::to_string(min_start_distance) + ") must not exceed max_start_distance (" +
+                   std::to_string(max_start_distance) + ")");
+  SEGNAV_CHECK(!continuous || kind == TaskKind::kPointGoal, "task: continuous actions exist for pointgoal only");
+  camera.validate();
+}
+
+nlohmann::json TaskConfig::schema() { return fields().schema(TaskConfig{}); }
+
 nlohmann::json TaskConfig::to_json() const {
   nlohmann::json j = {{"task", task_kind_name(kind)}};
-  for (const auto& [name, f] : fields()) j[name] = f.write(*this);
+  j.update(fields().write(*this));
   return j;
 }
 
@@ -147,23 +120,12 @@ TaskConfig TaskConfig::from_json(const nlohmann::json& json) {
   SEGNAV_CHECK(json.is_object(), "task config must be a JSON object");
   TaskConfig c;
   if (json.contains("task")) {
-    SEGNAV_CHECK(json["task"].is_string(), "task config: task must be a string");
+    SEGNAV_CHECK(json["task"].is_string(), "task: task must be a string");
     c = for_kind(task_kind_from_name(json["task"].get<std::string>()));
   }
-  for (const auto& [key, value] : json.items()) {
-    if (key == "task") continue;
-    const auto it = fields().find(key);
-    SEGNAV_CHECK(it != fields().end(), "task config: unknown key '" + key + "'");
-    const nlohmann::json expected = it->second.write(c);
-    const bool type_ok = expected.is_boolean() ? value.is_boolean()
-                         : expected.is_number_integer() ? value.is_number_integer()
-                         : value.is_number();
-    SEGNAV_CHECK(type_ok, "task config: " + key + " must be " +
-                              (expected.is_boolean() ? "true or false"
-                               : expected.is_number_integer() ? "an integer" : "a number") +
-                              ", got " + value.dump());
-    it->second.read(c, value);
-  }
+  auto rest = json;
+  rest.erase("task");
+  fields().read(rest, c, "task");
   c.validate();
   return c;
 }

@@ -53,6 +53,8 @@ struct TaskConfig {
   nlohmann::json to_json() const;
   // Starts from the defaults of json["task"] (or `kind`), then applies the given keys.
   static TaskConfig from_json(const nlohmann::json& json);
+  // The fields with their ObjectGoal defaults, ranges and help (sims/core/fields.h's form schema).
+  static nlohmann::json schema();
 };
 
 }  // namespace segnav::sim::task

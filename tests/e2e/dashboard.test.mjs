@@ -109,6 +109,10 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
     const max = await episodes.getAttribute('max');
     await episodes.fill(String(max != null ? Math.min(EPISODES, Number(max)) : EPISODES));
   }
+  // Two more image sensors, streamed by name: each gets a tile of its own.
+  const streams = form.locator('[name="streams"]');
+  assert.equal(await streams.count(), 1, 'the eval form has a streams field');
+  await streams.fill('semantic, normal');
   await form.locator('button[type=submit]').click();
   await form.waitFor({ state: 'hidden', timeout: 15_000 });
 
@@ -125,6 +129,14 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
     return s && s.nonBlank > s.pixels * 0.1 ? s : null;
   }, FRAME_TIMEOUT);
   console.log(`rgb: ${rgb.nonBlank}/${rgb.pixels} pixels drawn`);
+  for (const sensor of ['semantic', 'normal']) {
+    const s = await waitFor(`a non-blank ${sensor} frame`, async () => {
+      const v = await canvasStats(`canvas[data-stream=${sensor}]`);
+      return v && v.nonBlank > v.pixels * 0.1 ? v : null;
+    }, FRAME_TIMEOUT);
+    assert.notEqual(s.hash, rgb.hash, `the ${sensor} tile is not the RGB frame`);
+    assert.equal(await page.locator(`.tile[data-tile="${sensor}"] figcaption span:first-child`).textContent(), sensor);
+  }
 
   // The trajectory map: drawn, and changing as the agent moves (or showing path-coloured pixels).
   const map1 = await waitFor('a non-blank map frame', async () => {

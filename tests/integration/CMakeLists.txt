@@ -12,6 +12,7 @@ endfunction()
 add_executable(segnav_telemetry_tool telemetry_tool_main.cpp ${PROJECT_SOURCE_DIR}/backend/cli/telemetry_commands.cpp)
 target_link_libraries(segnav_telemetry_tool PRIVATE segnav_telemetry CLI11::CLI11)
 segnav_add_integration_test(telemetry_test telemetry_test.cpp nlohmann_json::nlohmann_json)
+target_include_directories(telemetry_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(telemetry_test PRIVATE SEGNAV_TELEMETRY_TOOL="$<TARGET_FILE:segnav_telemetry_tool>")
 add_dependencies(telemetry_test segnav_telemetry_tool)
 

@@ -125,6 +125,15 @@ TEST_F(ServerTest, ValidationErrors) {
   EXPECT_EQ(narrow.body_json()["error"].value("code", ""), "invalid_config") << narrow.body;
   expect_error(post(port, "/api/jobs", job({{"width", 513}})), 400, "config.width");
   expect_error(post(port, "/api/jobs", job({{"stream_fps", -1}})), 400, "config.stream_fps");
+  // Values of the right type that still cannot work are refused before a job exists.
+  const auto no_scenes = post(port, "/api/jobs", job({{"scenes", ""}}));
+  expect_error(no_scenes, 400, "config.scenes");
+  EXPECT_NE(no_scenes.body.find("unknown scene set"), std::string::npos) << no_scenes.body;
+  expect_error(post(port, "/api/jobs", job({{"scenes", "hotel"}})), 400, "config.scenes");
+  const auto thermal = post(port, "/api/jobs", job({{"streams", "semantic, thermal"}}));
+  expect_error(thermal, 400, "config.streams");
+  EXPECT_NE(thermal.body.find("'thermal' is not an image sensor"), std::string::npos) << thermal.body;
+  expect_error(post(port, "/api/jobs", job({{"streams", "gps_compass"}})), 400, "config.streams");
   expect_error(post(port, "/api/jobs", job(json::array())), 400, "config");
   expect_error(post(port, "/api/jobs", {{"kind", "teleport"}, {"config", json::object()}}), 400, "kind");
   expect_error(post(port, "/api/jobs", {{"config", json::object()}}), 400, "kind");
@@ -157,6 +166,11 @@ TEST_F(ServerTest, NotFoundAndMethodNotAllowed) {
   expect_error(get(port, "/api/nope"), 404);
   expect_error(get(port, "/api/jobs/1/bogus"), 404);
   expect_error(get(port, "/api/"), 404);
+  // A stream asked for without the WebSocket upgrade: 426, saying how to open it.
+  const auto plain = get(port, "/ws/jobs/" + std::to_string(id));
+  expect_error(plain, 426);
+  EXPECT_NE(plain.body.find("Upgrade: websocket"), std::string::npos) << plain.body;
+  expect_error(get(port, "/ws/nowhere"), 404);
 
   expect_error(http_request(port, bhttp::verb::put, "/api/jobs", "{}"), 405);
   expect_error(http_request(port, bhttp::verb::delete_, "/api/jobs"), 405);
@@ -171,6 +185,29 @@ TEST_F(ServerTest, NotFoundAndMethodNotAllowed) {
 
   // The job is untouched by all that.
   EXPECT_EQ(id_of(get_job(port, id)), id);
+  expect_healthy(port);
+}
+
+TEST_F(ServerTest, QueuedJobsAreBoundedWithRetryAfter) {
+  Server server(data_, {"--max-jobs", "1", "--max-queued", "2"});
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  // One running (paced, long), two waiting: the queue is full.
+  const json slow = eval_config({{"episodes", 200}, {"steps_per_s", 5}});
+  std::vector<std::int64_t> ids;
+  for (int i = 0; i < 3; ++i) ids.push_back(id_of(create_job(port, slow)));
+  for (const auto id : ids) ASSERT_GT(id, 0);
+  wait_for_state(port, ids[0], "running");
+  const auto refused = post(port, "/api/jobs", {{"kind", "eval"}, {"config", slow}});
+  expect_error(refused, 429);
+  EXPECT_EQ(refused.body_json()["error"].value("code", ""), "too_many_queued") << refused.body;
+  EXPECT_EQ(refused.retry_after, "10");
+  EXPECT_EQ(get(port, "/api/jobs").body_json()["jobs"].size(), 3u) << "the refused job was not made";
+  // A waiting job stopped frees its place.
+  ASSERT_EQ(post(port, "/api/jobs/" + std::to_string(ids[2]) + "/stop", json::object()).status, 200);
+  wait_for_state(port, ids[2], "stopped");
+  EXPECT_GT(id_of(create_job(port, slow)), 0);
+  for (const auto id : ids) post(port, "/api/jobs/" + std::to_string(id) + "/stop", json::object());
   expect_healthy(port);
 }
 

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/process.h"
+
 namespace {
 
 using nlohmann::json;
@@ -112,12 +114,23 @@ TEST(Telemetry, DisabledPublishesNothing) {
   const std::string job = "t" + std::to_string(getpid());
   const std::string common = " --domain " + std::to_string(domain) + " --job " + job;
   const std::string echo_file = temp_path("disabled.jsonl"), publish_file = temp_path("disabled_pub.jsonl");
-  FILE* echo = start("telemetry echo --timeout 5" + common, echo_file);  // every stream of the job
-  FILE* publisher = start("telemetry publish-test --disabled --count 100 --interval-ms 20" + common, publish_file);
+  // The subscriber is on the domain before anything is published...
+  FILE* echo = segnav::test::start_until_ready(kTool + " telemetry echo --topic episode --count 5 --timeout 60" + common,
+                                               echo_file, echo_file + ".err", "telemetry echo: listening",
+                                               std::chrono::seconds(60));
+  ASSERT_NE(echo, nullptr);
+  FILE* publisher = start("telemetry publish-test --disabled --count 100 --interval-ms 2" + common, publish_file);
   EXPECT_EQ(pclose(publisher), 0);
-  EXPECT_EQ(pclose(echo), 0);
   EXPECT_EQ(read_json_lines(publish_file).size(), 100u);  // it did run
-  EXPECT_TRUE(read_json_lines(echo_file).empty());
+  // ...and the positive control on the same subscriber: an enabled run of 5 episodes reaches it.
+  FILE* enabled = start("telemetry publish-test --count 5 --interval-ms 2 --wait-subscribers 1" + common,
+                        temp_path("enabled_pub.jsonl"));
+  EXPECT_EQ(pclose(enabled), 0);
+  EXPECT_EQ(pclose(echo), 0);
+  const auto got = read_json_lines(echo_file);
+  ASSERT_EQ(got.size(), 5u) << "the subscriber gets the enabled run's episodes";
+  for (std::size_t i = 0; i < got.size(); ++i)  // spl = i / count: 5 episodes, not 100
+    EXPECT_DOUBLE_EQ(got[i]["spl"].get<double>(), static_cast<double>(i) / 5) << "only the enabled run arrived";
 }
 
 TEST(Telemetry, EchoAndListShowStatusAndTypes) {

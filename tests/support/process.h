@@ -17,7 +17,11 @@ namespace segnav::test {
 
 inline std::string segnav_binary() {
   if (const char* env = std::getenv("SEGNAV_BINARY"); env && *env) return env;
+#ifdef SEGNAV_BINARY_DEFAULT
   return SEGNAV_BINARY_DEFAULT;
+#else
+  return "segnav";
+#endif
 }
 
 // Runs `command` in a shell; returns its stdout (with stderr too when `with_errors`) and puts its

@@ -1,2 +1,3 @@
 add_subdirectory(sims)
 add_subdirectory(models)
+add_subdirectory(backend)

@@ -29,3 +29,4 @@ add_test(NAME PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimula
          COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target privilege_probe_violation)
 set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimulator PROPERTIES
                      LABELS unit PASS_REGULAR_EXPRESSION "overriding final function")
+segnav_add_test(fields_test fields_test.cpp segnav_sim)

@@ -57,10 +57,18 @@ TEST(Episodes, CheckRejectsEpisodesThatBreakTheConstraints) {
   auto far = e;
   far.geodesic_distance += 1.f;  // stored distance no longer matches
   EXPECT_FALSE(check_episode(*a, config, far, &why));
-  auto facing_away = e;
-  facing_away.start_rotation = task::rotation_from_yaw(task::yaw_from_rotation(e.start_rotation) + static_cast<float>(M_PI));
-  // Facing away the goal is (almost always) out of view; the check must say so when it is.
-  if (!check_episode(*a, config, facing_away, &why)) EXPECT_EQ(why, "goal not visible at the start");
+  // Some heading leaves the goal out of view, and there the check says so.
+  bool hidden = false;
+  for (int k = 1; k < 8 && !hidden; ++k) {
+    auto turned = e;
+    turned.start_rotation =
+        task::rotation_from_yaw(task::yaw_from_rotation(e.start_rotation) + static_cast<float>(k * M_PI / 4));
+    if (!check_episode(*a, config, turned, &why)) {
+      EXPECT_EQ(why, "goal not visible at the start");
+      hidden = true;
+    }
+  }
+  EXPECT_TRUE(hidden) << "no heading hid the goal: the visibility constraint is not checked";
   auto outside = e;
   outside.start_position = {1000.f, 0.f, 1000.f};
   EXPECT_FALSE(check_episode(*a, config, outside, &why));
@@ -118,6 +126,33 @@ TEST(Environment, WalkingOnInsideTheSuccessRegionEarnsNothing) {
   EXPECT_TRUE(stop.outcome->success);
   const auto m = task::compute_metrics(*stop.outcome, config.success_distance);
   EXPECT_LT(m.spl, 0.95f);  // the extra steps cost SPL, and nothing paid for them
+}
+
+// ObjectNav (L-sTDE): stopping in the success region succeeds only with the goal in view.
+TEST(Environment, ObjectNavStopNeedsTheGoalInView) {
+  const auto config = task::TaskConfig::objectnav();
+  auto a = assets("apt_100001", config);
+  int checked = 0;
+  for (std::uint64_t seed = 1; seed <= 6 && checked < 2; ++seed) {
+    Environment looking(a, config, seed), turned(a, config, seed);  // the same episode twice
+    ASSERT_EQ(looking.episode().episode_id, turned.episode().episode_id);
+    for (int i = 0; i < config.max_steps && looking.oracle_action() != nav::Action::kStop; ++i) {
+      const auto action = looking.oracle_action();
+      looking.step(action);
+      turned.step(action);
+    }
+    if (looking.oracle_action() != nav::Action::kStop || looking.goal_fraction() < config.min_goal_pixels) continue;
+    // Turn the second one until the goal is out of view (if any heading hides it here).
+    for (int k = 0; k < 24 && turned.goal_fraction() >= config.min_goal_pixels; ++k) turned.step(nav::Action::kTurnRight);
+    if (turned.goal_fraction() >= config.min_goal_pixels) continue;
+    const auto in_view = looking.step(nav::Action::kStop), out_of_view = turned.step(nav::Action::kStop);
+    ASSERT_TRUE(in_view.done && out_of_view.done);
+    EXPECT_TRUE(in_view.outcome->success) << "seed " << seed << ": in the region, goal in view";
+    EXPECT_FALSE(out_of_view.outcome->success) << "seed " << seed << ": in the region, goal behind the agent";
+    EXPECT_LE(out_of_view.outcome->final_distance, in_view.outcome->final_distance + 0.01f) << "turning does not move it";
+    ++checked;
+  }
+  EXPECT_EQ(checked, 2) << "two episodes where the follower stops in view and a turn hides the goal";
 }
 
 TEST(Environment, StoppingFarFromTheGoalFails) {
@@ -195,6 +230,12 @@ TEST(Evaluation, ShortestPathFollowerSucceedsOnGeneratedEpisodes) {
   ASSERT_EQ(result.outcomes.size(), episodes.size());
   EXPECT_GE(result.summary.mean.success, 0.95f);
   EXPECT_GE(result.summary.mean.spl, 0.75f);
+  const auto j = result.to_json(config.success_distance);
+  const auto& sr = j["intervals"]["success"];
+  EXPECT_NEAR(sr["mean"].get<double>(), result.summary.mean.success, 1e-6);
+  EXPECT_LE(sr["low"].get<double>(), sr["mean"].get<double>());
+  EXPECT_GE(sr["high"].get<double>(), sr["mean"].get<double>());
+  EXPECT_EQ(sr["episodes"], static_cast<int>(episodes.size()));
   RandomAgent random(3);
   EXPECT_LT(evaluate(ec, episodes, random).summary.mean.success, result.summary.mean.success);
 }

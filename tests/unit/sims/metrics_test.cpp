@@ -4,6 +4,8 @@
 
 #include <limits>
 
+#include "sims/task/intervals.h"
+
 namespace segnav::sim::task {
 namespace {
 
@@ -64,6 +66,29 @@ TEST(Metrics, SummaryAveragesOverallAndPerCategory) {
   const auto j = to_json(s);
   EXPECT_EQ(j["overall"]["episodes"], 3);
   EXPECT_EQ(j["per_category"]["chair"]["episodes"], 2);
+}
+
+TEST(Intervals, TheSceneBootstrapBracketsTheMeanAndIgnoresTheUnmeasured) {
+  // Scene a: 1, 1, 1; scene b: 0, 0, 0; scene c: 1, 0 and one unmeasured value.
+  const std::vector<double> values = {1, 1, 1, 0, 0, 0, 1, 0, -1};
+  const std::vector<std::string> scenes = {"a", "a", "a", "b", "b", "b", "c", "c", "c"};
+  const auto j = mean_with_interval(values, scenes);
+  EXPECT_EQ(j["episodes"], 8);
+  EXPECT_DOUBLE_EQ(j["mean"].get<double>(), 4.0 / 8.0);
+  EXPECT_LT(j["low"].get<double>(), 0.5);
+  EXPECT_GT(j["high"].get<double>(), 0.5);
+  EXPECT_GE(j["low"].get<double>(), 0.0);
+  EXPECT_LE(j["high"].get<double>(), 1.0);
+  EXPECT_EQ(mean_with_interval(values, scenes), j) << "the same interval every time";
+
+  // One scene alone has nothing to resample: the interval is the point.
+  const auto one = mean_with_interval({1, 0, 1, 1}, {"a", "a", "a", "a"});
+  EXPECT_DOUBLE_EQ(one["low"].get<double>(), 0.75);
+  EXPECT_DOUBLE_EQ(one["high"].get<double>(), 0.75);
+  // Scenes that agree give a narrower interval than scenes that disagree.
+  const auto agree = mean_with_interval({1, 0, 1, 0, 1, 0}, {"a", "a", "b", "b", "c", "c"});
+  EXPECT_LT(agree["high"].get<double>() - agree["low"].get<double>(), j["high"].get<double>() - j["low"].get<double>());
+  EXPECT_TRUE(mean_with_interval({-1, -1}, {"a", "b"})["mean"].is_null());
 }
 
 }  // namespace

@@ -38,7 +38,7 @@ TEST(TaskConfig, JsonRoundTripAndOverrides) {
 }
 
 TEST(TaskConfig, BadConfigsNameTheField) {
-  EXPECT_NE(error_of({{"widht", 64}}).find("unknown key 'widht'"), std::string::npos);
+  EXPECT_NE(error_of({{"widht", 64}}).find("task.widht: unknown key"), std::string::npos);
   EXPECT_NE(error_of({{"width", "big"}}).find("width must be an integer"), std::string::npos);
   EXPECT_NE(error_of({{"max_steps", 0}}).find("max_steps"), std::string::npos);
   EXPECT_NE(error_of({{"task", "flying"}}).find("unknown task 'flying'"), std::string::npos);

@@ -1,0 +1,188 @@
+// Configs as data: one declarative table per config struct names each field, the member it lives
+// in, its range and a help line. From the table come JSON parsing (an unknown key, a wrong type or
+// a value out of range is a segnav::Error naming the field), JSON output, and the form schema the
+// dashboard draws (the job kinds' field format: name, type, default, description, min, max).
+// Nested objects are sections with tables of their own.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "sims/core/check.h"
+
+namespace segnav {
+
+template <class S>
+class FieldTable {
+ public:
+  struct Range {
+    std::optional<double> min, max;
+  };
+
+  // A value field `name` of S (bool, an integer, a floating-point number or a string).
+  template <class T>
+  FieldTable& add(const char* name, T S::*member, const char* help = "", Range range = {}) {
+    return add_value<T>(name, help, range, [member](S& s) -> T& { return s.*member; });
+  }
+  // A value field of a struct inside S (for configs that keep a few fields in a sub-struct).
+  template <class O, class T>
+  FieldTable& add(const char* name, O S::*outer, T O::*member, const char* help = "", Range range = {}) {
+    return add_value<T>(name, help, range, [outer, member](S& s) -> T& { return (s.*outer).*member; });
+  }
+  // A section: the JSON object `name` read with `table` into the member.
+  template <class O>
+  FieldTable& section(const char* name, O S::*member, const FieldTable<O>& table) {
+    Entry e;
+    e.name = name;
+    e.type = "object";
+    e.read = [member, table](S& s, const nlohmann::json& j, const std::string& where) { table.read(j, s.*member, where); };
+    e.write = [member, table](const S& s) { return table.write(s.*member); };
+    e.schema = [member, table](const S& s) { return table.schema(s.*member); };
+    e.check = [member, table](const S& s, const std::string& where) { table.check(s.*member, where); };
+    entries_.push_back(std::move(e));
+    return *this;
+  }
+
+  // A field read and written by hand (a sub-config with rules of its own, e.g. a task by kind).
+  FieldTable& custom(const char* name, std::function<void(S&, const nlohmann::json&, const std::string&)> read,
+                     std::function<nlohmann::json(const S&)> write) {
+    Entry e;
+    e.name = name;
+    e.type = "object";
+    e.read = std::move(read);
+    e.write = std::move(write);
+    e.schema = [](const S&) { return nlohmann::json::array(); };
+    e.check = [](const S&, const std::string&) {};
+    entries_.push_back(std::move(e));
+    return *this;
+  }
+
+  // Reads the keys of `json` into `s`; `where` prefixes the field names in errors.
+  void read(const nlohmann::json& json, S& s, const std::string& where) const {
+    SEGNAV_CHECK(json.is_object(), where + ": expected an object, got " + json.dump());
+    for (const auto& [key, value] : json.items()) {
+      const Entry* e = find(key);
+      const std::string path = where.empty() ? key : where + "." + key;
+      if (!e) {
+        std::string known;
+        for (const auto& k : entries_) known += (known.empty() ? "" : ", ") + k.name;
+        throw Error(path + ": unknown key (known here: " + known + ")");
+      }
+      e->read(s, value, path);
+    }
+  }
+  // Checks the values already in `s` against the ranges (for configs built in code).
+  void check(const S& s, const std::string& where) const {
+    for (const auto& e : entries_) e.check(s, where.empty() ? e.name : where + "." + e.name);
+  }
+  nlohmann::json write(const S& s) const {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& e : entries_) j[e.name] = e.write(s);
+    return j;
+  }
+  // The form schema with the values of `defaults` as the defaults; sections hold their fields.
+  nlohmann::json schema(const S& defaults) const {
+    nlohmann::json fields = nlohmann::json::array();
+    for (const auto& e : entries_) {
+      nlohmann::json f = {{"name", e.name}, {"type", e.type}};
+      if (e.type == "object") {
+        f["fields"] = e.schema(defaults);
+      } else {
+        f["default"] = e.write(defaults);
+        f["description"] = e.help;
+        if (e.range.min) f["min"] = *e.range.min;
+        if (e.range.max) f["max"] = *e.range.max;
+      }
+      fields.push_back(std::move(f));
+    }
+    return fields;
+  }
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& e : entries_) out.push_back(e.name);
+    return out;
+  }
+
+ private:
+  struct Entry {
+    std::string name, type, help;
+    Range range;
+    std::function<void(S&, const nlohmann::json&, const std::string&)> read;
+    std::function<nlohmann::json(const S&)> write;
+    std::function<nlohmann::json(const S&)> schema;
+    std::function<void(const S&, const std::string&)> check;
+  };
+
+  const Entry* find(const std::string& key) const {
+    for (const auto& e : entries_)
+      if (e.name == key) return &e;
+    return nullptr;
+  }
+
+  template <class T>
+  static const char* type_name() {
+    if constexpr (std::is_same_v<T, bool>) return "boolean";
+    else if constexpr (std::is_integral_v<T>) return "integer";
+    else if constexpr (std::is_floating_point_v<T>) return "number";
+    else return "string";
+  }
+
+  template <class T, class Get>
+  FieldTable& add_value(const char* name, const char* help, Range range, Get get) {
+    static_assert(std::is_same_v<T, bool> || std::is_arithmetic_v<T> || std::is_same_v<T, std::string>,
+                  "a field is a bool, a number or a string");
+    Entry e;
+    e.name = name;
+    e.type = type_name<T>();
+    e.help = help;
+    e.range = range;
+    e.read = [get, range](S& s, const nlohmann::json& j, const std::string& where) {
+      T& field = get(s);
+      if constexpr (std::is_same_v<T, bool>) {
+        SEGNAV_CHECK(j.is_boolean(), where + " must be true or false, got " + j.dump());
+        field = j.get<bool>();
+      } else if constexpr (std::is_same_v<T, std::string>) {
+        SEGNAV_CHECK(j.is_string(), where + " must be a string, got " + j.dump());
+        field = j.get<std::string>();
+      } else {
+        if constexpr (std::is_integral_v<T>) {
+          SEGNAV_CHECK(j.is_number_integer(), where + " must be an integer, got " + j.dump());
+          if constexpr (std::is_unsigned_v<T>) SEGNAV_CHECK(j.get<long long>() >= 0, where + " must not be negative");
+        } else {
+          SEGNAV_CHECK(j.is_number(), where + " must be a number, got " + j.dump());
+        }
+        check_range(j.get<double>(), range, where, j.dump());
+        field = j.get<T>();
+      }
+    };
+    e.write = [get](const S& s) { return nlohmann::json(get(const_cast<S&>(s))); };
+    e.check = [get, range](const S& s, const std::string& where) {
+      if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+        const T v = get(const_cast<S&>(s));
+        check_range(static_cast<double>(v), range, where, nlohmann::json(v).dump());
+      }
+    };
+    entries_.push_back(std::move(e));
+    return *this;
+  }
+
+  static void check_range(double v, const Range& range, const std::string& where, const std::string& shown) {
+    SEGNAV_CHECK((!range.min || v >= *range.min) && (!range.max || v <= *range.max),
+                 where + " must be in [" + bound(range.min, "-inf") + ", " + bound(range.max, "inf") + "], got " + shown);
+  }
+
+  static std::string bound(const std::optional<double>& b, const char* none) {
+    if (!b) return none;
+    nlohmann::json j = *b;
+    return j.dump();
+  }
+
+  std::vector<Entry> entries_;
+};
+
+}  // namespace segnav

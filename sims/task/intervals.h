@@ -1,0 +1,20 @@
+// 95 % intervals for per-episode metrics by the cluster bootstrap: scenes are resampled with
+// replacement, since the episodes of one scene are not independent. Deterministic (fixed seed), so
+// a report prints the same interval twice.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace segnav::sim::task {
+
+// {"mean", "low", "high", "episodes"} of the values where `measured` is set, clustered by
+// `scenes` (one per value); nulls when nothing is measured.
+nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vector<char>& measured,
+                              const std::vector<std::string>& scenes);
+
+// The same with negative values taken as no measurement (an IoU where neither mask had a pixel).
+nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes);
+
+}  // namespace segnav::sim::task

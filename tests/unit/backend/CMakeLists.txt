@@ -1,0 +1,2 @@
+segnav_add_test(store_test store_test.cpp segnav_backend)
+segnav_add_test(job_kind_test job_kind_test.cpp segnav_backend)

@@ -1,0 +1,73 @@
+// The shipped reference checkpoints load and still do their job: each is evaluated on the same 20
+// generated val episodes and must stay above a floor set well below its card's val result (a
+// broken load path, a silent format change or a changed observation would fall through it).
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "models/core/torch_runtime.h"
+#include "models/rl/trainer.h"
+#include "models/seg/segmenter_trainer.h"
+#include "models/segdt/segdt_agent.h"
+#include "sims/dataset/segmentation_data.h"
+#include "sims/env/evaluation.h"
+
+namespace segnav::models {
+namespace {
+
+const std::string kCheckpoints = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+
+class ShippedCheckpoints : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    configure_torch(2);
+    config_ = new sim::env::EvaluationConfig;
+    config_->task = sim::task::TaskConfig::objectgoal();
+    config_->envs = 4;
+    config_->threads = 2;
+    episodes_ = new std::vector<sim::task::Episode>(
+        sim::env::generate_dataset(config_->task, {"val", 20, 7, 2}).episodes);
+  }
+  static void TearDownTestSuite() {
+    delete config_;
+    delete episodes_;
+  }
+  static sim::env::EvaluationConfig* config_;
+  static std::vector<sim::task::Episode>* episodes_;
+};
+sim::env::EvaluationConfig* ShippedCheckpoints::config_ = nullptr;
+std::vector<sim::task::Episode>* ShippedCheckpoints::episodes_ = nullptr;
+
+TEST_F(ShippedCheckpoints, GoalReacherStaysAboveItsFloor) {
+  // Card (goalreacher.md): val SR 0.920, SPL 0.816 on 200 episodes.
+  ASSERT_EQ(episodes_->size(), 20u);
+  auto agent = rl::load_goalreacher_agent(kCheckpoints + "goalreacher.pt", "cpu");
+  const auto r = sim::env::evaluate(*config_, *episodes_, *agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, 0.6f);
+  EXPECT_GE(r.summary.mean.spl, 0.45f);
+}
+
+TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
+  // Card (segdt.md): val SR 0.620, SPL 0.537, per-frame goal IoU about 0.6, on 200 episodes.
+  segdt::SegDTAgent agent(kCheckpoints + "segdt.pt", "cpu", "predicted");
+  auto config = *config_;
+  const auto r = sim::env::evaluate(config, *episodes_, agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, 0.3f);
+  EXPECT_GT(agent.iou_frames(), 100);
+  EXPECT_GE(agent.mean_goal_iou(), 0.35);
+}
+
+TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
+  // Card (segmenter.md): goal mIoU 0.625 on follower frames of 200 val episodes.
+  auto segmenter = seg::Segmenter::load(kCheckpoints + "segmenter.pt");
+  const auto frames = sim::dataset::spf_trajectory_frames(config_->task, *episodes_, "", 2);
+  ASSERT_GT(frames.size(), 100u);
+  const auto j = seg::evaluate_segmenter(*segmenter, frames);
+  EXPECT_GE(j["segmenter"]["miou_goal"].get<double>(), 0.4) << j["segmenter"].dump();
+  EXPECT_GT(j["segmenter"]["miou_goal"].get<double>(), j["colour_baseline"]["miou_goal"].get<double>() + 0.2);
+}
+
+}  // namespace
+}  // namespace segnav::models

@@ -204,7 +204,7 @@ TEST_F(ServerTest, QueuedJobsAreBoundedWithRetryAfter) {
   EXPECT_EQ(refused.retry_after, "10");
   EXPECT_EQ(get(port, "/api/jobs").body_json()["jobs"].size(), 3u) << "the refused job was not made";
   // A waiting job stopped frees its place.
-  ASSERT_EQ(post(port, "/api/jobs/" + std::to_string(ids[2]) + "/stop", json::object()).status, 200);
+  ASSERT_EQ(post(port, "/api/jobs/" + std::to_string(ids[2]) + "/stop", json::object()).status, 202);
   wait_for_state(port, ids[2], "stopped");
   EXPECT_GT(id_of(create_job(port, slow)), 0);
   for (const auto id : ids) post(port, "/api/jobs/" + std::to_string(id) + "/stop", json::object());

@@ -100,10 +100,14 @@ TEST(Telemetry, ALingeringPublisherKeepsItsHistoryForTheFirstLateSubscriber) {
     char buf[4096];
     while (printed < 20 && fgets(buf, sizeof buf, publisher)) ++printed;
     ASSERT_EQ(printed, 20) << "every episode published, with no subscriber";
-    if (!linger) EXPECT_EQ(pclose(publisher), 0) << "without linger it is gone before the subscriber comes";
+    if (!linger) {
+      EXPECT_EQ(pclose(publisher), 0) << "without linger it is gone before the subscriber comes";
+    }
     FILE* late = start("telemetry echo --topic episode --count 20 --timeout " + std::string(linger ? "60" : "5") + common,
                        late_file);
-    if (linger) EXPECT_EQ(pclose(publisher), 0) << "it ends once the subscriber has matched";
+    if (linger) {
+      EXPECT_EQ(pclose(publisher), 0) << "it ends once the subscriber has matched";
+    }
     EXPECT_EQ(pclose(late), 0);
     EXPECT_EQ(read_json_lines(late_file).size(), linger ? 20u : 0u) << (linger ? "lingering" : "not lingering");
   }

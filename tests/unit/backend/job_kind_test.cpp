@@ -66,7 +66,9 @@ TEST(JobKindSchema, EveryBuiltInKindValidatesItsOwnDefaults) {
     const auto defaults = validate_config(*kind, nlohmann::json::object());
     for (const auto& f : kind->fields) {
       EXPECT_TRUE(defaults.contains(f.name)) << name << "." << f.name;
-      if (f.type == "enum") EXPECT_FALSE(f.choices.empty()) << name << "." << f.name;
+      if (f.type == "enum") {
+        EXPECT_FALSE(f.choices.empty()) << name << "." << f.name;
+      }
     }
     EXPECT_EQ(validate_config(*kind, defaults), defaults) << name << ": its defaults are a valid config";
     EXPECT_TRUE(defaults.contains("dds_linger_s")) << "the common DDS fields are on every kind";

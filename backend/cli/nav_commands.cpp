@@ -53,8 +53,10 @@ void add_episodes_generate(CLI::App& app) {
   auto out = std::make_shared<std::string>();
   auto seed = std::make_shared<std::uint64_t>(0);
   auto threads = std::make_shared<int>(2);
+  auto balanced = std::make_shared<bool>(false);
   task->add_options(*cmd);
   cmd->add_option("--scenes", *scenes, "scene set: train | val | test, optionally :N for the first N")->capture_default_str();
+  cmd->add_flag("--balanced", *balanced, "equal episodes per goal category (object tasks)");
   cmd->add_option("--count", *count, "episodes in all (spread evenly over the scenes)")->check(CLI::Range(1, 10000000));
   cmd->add_option("--seed", *seed, "sampling seed")->capture_default_str();
   cmd->add_option("--threads", *threads, "scenes generated in parallel")->capture_default_str();
@@ -63,7 +65,7 @@ void add_episodes_generate(CLI::App& app) {
     const auto config = task->load();
     std::vector<std::string> skipped;
     const auto dataset = sim::env::generate_dataset(
-        config, {*scenes, *count, *seed, *threads},
+        config, {*scenes, *count, *seed, *threads, *balanced},
         [](int done, int total) { std::cerr << "\rscenes " << done << "/" << total << std::flush; }, &skipped);
     std::cerr << "\n";
     for (const auto& s : skipped) std::cerr << "skipped " << s << "\n";

@@ -11,6 +11,8 @@
 #include <functional>
 #include <thread>
 
+#include <opencv2/imgproc.hpp>
+
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
@@ -63,8 +65,10 @@ std::vector<std::uint8_t> goal_mask_of(const std::vector<std::uint8_t>& maps, in
   return models::seg::category_mask(maps.data() + static_cast<std::size_t>(e) * px, px, env.goal_category());
 }
 
-// Pose and the throttled images of one environment on DDS.
-void publish_live(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>& predicted) {
+// Pose and the throttled images of one environment on DDS: RGB, the goal masks, and the image
+// sensors streamed by name (as the live view shows them, rgb8 on image/<sensor>).
+void publish_live(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>& predicted,
+                  const std::vector<std::string>& sensor_streams) {
   auto* t = job.telemetry();
   if (!t) return;
   const auto& p = env.pose();
@@ -82,6 +86,14 @@ void publish_live(JobContext& job, sim::env::Environment& env, const std::vector
   if (!predicted.empty()) {
     const auto mask = mono(predicted);
     t->image("predicted_mask", f.height, f.width, "mono8", mask.data(), mask.size());
+  }
+  std::vector<std::uint8_t> reading;
+  for (const auto& spec : sim::env::resolve_sensors(env.config(), sensor_streams)) {
+    reading.resize(spec.bytes());
+    sim::env::fill_sensor(spec, env, reading.data());
+    cv::Mat rgb;
+    cv::cvtColor(FrameComposer::visualise(spec, reading.data(), env.config().camera.far_m), rgb, cv::COLOR_BGR2RGB);
+    t->image(spec.name, rgb.rows, rgb.cols, "rgb8", rgb.data, rgb.total() * 3);
   }
 }
 
@@ -137,6 +149,8 @@ int run_eval(JobContext& job) {
   const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
   const auto sensor_streams = FrameComposer::sensor_streams_from(c["streams"].get<std::string>());
   FrameComposer composer(80, sensor_streams);
+  if (auto* t = job.telemetry())
+    for (const auto& s : sensor_streams) t->offer_image(s);
   const auto start = Clock::now();
   auto next_frame = start;
   long long vector_steps = 0, env_steps = 0;
@@ -149,7 +163,7 @@ int run_eval(JobContext& job) {
     if (shown < 0) return;
     auto& env = envs.env(shown);
     const auto predicted = segdt_predicts ? goal_mask_of(segdt->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
-    publish_live(job, env, predicted);
+    publish_live(job, env, predicted, sensor_streams);
     const auto now = Clock::now();
     if (stream_fps <= 0 || now < next_frame) return;
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));

@@ -8,6 +8,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 #include <cstdio>
@@ -53,6 +54,9 @@ struct Telemetry::Impl {
   std::string error;
   dds::DomainParticipant* participant = nullptr;
   std::map<std::string, dds::DataWriter*> writers;  // by stream; complete only when ok
+  dds::Publisher* publisher = nullptr;
+  std::mutex extra_mutex;
+  std::map<std::string, dds::DataWriter*> extra_images;  // image/<sensor>, see image_writer()
   std::mutex image_mutex;
   std::map<std::string, std::chrono::steady_clock::time_point> last_image;  // by stream
   std::mutex failure_mutex;
@@ -94,7 +98,7 @@ struct Telemetry::Impl {
               " (see the Fast DDS log above)";
       return;
     }
-    dds::Publisher* publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+    publisher = participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
     for (const std::string& stream : detail::all_streams()) {
       if (stream.rfind("image/", 0) == 0 && config.image_rate_hz <= 0) continue;
       dds::TypeSupport type = type_for_stream(stream);
@@ -112,9 +116,30 @@ struct Telemetry::Impl {
     }
   }
 
+  // The writer of image/<sensor> for an image sensor outside all_streams(), made on first use
+  // (null, remembered, when it cannot be: images off, a name that is not plain, DDS refusing).
+  dds::DataWriter* image_writer(const std::string& stream) {
+    if (dds::DataWriter* w = writer(stream)) return w;
+    std::lock_guard lock(extra_mutex);
+    if (const auto it = extra_images.find(stream); it != extra_images.end()) return it->second;
+    const std::string name = stream.substr(std::string("image/").size());
+    const bool plain = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) { return (c >= 'a' && c <= 'z') || c == '_'; });
+    dds::DataWriter* w = nullptr;
+    if (participant && publisher && plain && config.image_rate_hz > 0) {
+      dds::TypeSupport type(new sensor_msgs::msg::dds_::Image_PubSubType());
+      type.register_type(participant);
+      if (dds::Topic* topic = participant->create_topic(detail::topic_name(config.job, stream), type.get_type_name(),
+                                                        dds::TOPIC_QOS_DEFAULT))
+        w = publisher->create_datawriter(topic, detail::writer_qos(stream));
+    }
+    extra_images[stream] = w;
+    return w;
+  }
+
   void destroy() {
     if (!participant) return;
     writers.clear();
+    extra_images.clear();
     participant->delete_contained_entities();
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
     participant = nullptr;
@@ -243,7 +268,7 @@ void Telemetry::pose(double x, double y, double z, double qx, double qy, double 
 
 bool Telemetry::image(const std::string& stream, int height, int width, const std::string& encoding,
                       const uint8_t* data, size_t bytes) {
-  dds::DataWriter* w = impl_->writer("image/" + stream);
+  dds::DataWriter* w = impl_->image_writer("image/" + stream);
   if (!w || height <= 0 || width <= 0 || (!data && bytes > 0)) return false;
   const size_t channels = encoding == "rgb8" ? 3 : encoding == "mono8" ? 1 : 0;
   if (channels == 0 || bytes != static_cast<size_t>(height) * static_cast<size_t>(width) * channels) return false;
@@ -273,6 +298,8 @@ bool Telemetry::image(const std::string& stream, int height, int width, const st
     return false;
   }
 }
+
+void Telemetry::offer_image(const std::string& stream) { impl_->image_writer("image/" + stream); }
 
 int Telemetry::subscribers(const std::string& stream) const {
   dds::DataWriter* w = impl_->writer(stream);

@@ -79,11 +79,15 @@ class Telemetry {
   void train(const TrainSample& sample);
   // Agent pose in the scene frame ("map"): position in metres, orientation as a unit quaternion.
   void pose(double x, double y, double z, double qx, double qy, double qz, double qw);
-  // stream: "rgb" or "goal_mask"; encoding: "rgb8" or "mono8"; data: height rows of width pixels,
+  // stream: "rgb", "goal_mask", "predicted_mask", or another image sensor's name (its topic
+  // image/<name> is made on first use); encoding: "rgb8" or "mono8"; data: height rows of width pixels,
   // densely packed (bytes == height * width * channels). Throttled to image_rate_hz per stream:
   // calls in between are dropped cheaply (before any copy). Returns whether it was published.
   bool image(const std::string& stream, int height, int width, const std::string& encoding,
              const uint8_t* data, size_t bytes);
+  // Makes the topic of an image stream now rather than at its first image, so that subscribers
+  // discover it before images flow (they are best effort: one sent before the match is lost).
+  void offer_image(const std::string& stream);
 
   // Subscribers currently matched on a stream ("pose", "episode", ...); 0 when unknown/disabled.
   int subscribers(const std::string& stream) const;

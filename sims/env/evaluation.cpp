@@ -1,6 +1,8 @@
 #include "sims/env/evaluation.h"
 
+#include <algorithm>
 #include <atomic>
+#include <iterator>
 #include <chrono>
 #include <map>
 #include <mutex>
@@ -81,7 +83,10 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   SEGNAV_CHECK(request.count >= 1, "episode count must be at least 1");
   const auto ids = scene_ids(scene_set(request.scenes));
   const int scenes_used = std::min<int>(static_cast<int>(ids.size()), request.count);
-  const int per_scene = (request.count + scenes_used - 1) / scenes_used;
+  const bool balanced = request.balanced && task.kind != task::TaskKind::kPointGoal;
+  // Balancing picks from a sample this many times larger (rare categories need the room).
+  constexpr int kBalanceOversample = 4;
+  const int per_scene = (request.count + scenes_used - 1) / scenes_used * (balanced ? kBalanceOversample : 1);
   std::vector<std::vector<task::Episode>> per(static_cast<std::size_t>(scenes_used));
   std::vector<std::string> errors(static_cast<std::size_t>(scenes_used));
   std::atomic<int> done{0};
@@ -100,14 +105,44 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
     if (progress) progress(++done, scenes_used);
   });
   task::EpisodeDataset dataset;
-  for (std::size_t k = 0; k < per.size(); ++k) {
+  for (std::size_t k = 0; k < per.size(); ++k)
     if (!errors[k].empty() && skipped) skipped->push_back(ids[k] + ": " + errors[k]);
-    for (auto& e : per[k])
-      if (static_cast<int>(dataset.episodes.size()) < request.count) dataset.episodes.push_back(std::move(e));
+  nlohmann::json per_category = nlohmann::json::object();
+  if (!balanced) {
+    for (auto& scene : per)
+      for (auto& e : scene)
+        if (static_cast<int>(dataset.episodes.size()) < request.count) dataset.episodes.push_back(std::move(e));
+  } else {
+    // Each category's episodes in scene round-robin order, so a category's share is spread over
+    // the scenes; then the first `target` of each (the first categories take the remainder).
+    std::map<std::string, std::vector<task::Episode>> by_category;
+    for (std::size_t i = 0, more = 1; more; ++i) {
+      more = 0;
+      for (auto& scene : per)
+        if (i < scene.size()) {
+          by_category[scene[i].object_category].push_back(scene[i]);
+          more = 1;
+        }
+    }
+    const int categories = static_cast<int>(by_category.size());
+    SEGNAV_CHECK(categories > 0, "no scene of '" + request.scenes + "' could host a " + task_kind_name(task.kind) + " episode");
+    int c = 0;
+    for (auto& [category, list] : by_category) {
+      const int target = request.count / categories + (c++ < request.count % categories ? 1 : 0);
+      const int taken = std::min<int>(target, static_cast<int>(list.size()));
+      if (taken < target && skipped)
+        skipped->push_back("category " + category + ": " + std::to_string(taken) + " of " + std::to_string(target) +
+                           " episodes (the scenes hold no more)");
+      std::move(list.begin(), list.begin() + taken, std::back_inserter(dataset.episodes));
+      per_category[category] = taken;
+    }
+    std::stable_sort(dataset.episodes.begin(), dataset.episodes.end(),
+                     [](const task::Episode& a, const task::Episode& b) { return a.scene_id < b.scene_id; });
   }
   SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + request.scenes + "' could host a " +
                                               task_kind_name(task.kind) + " episode");
   dataset.extra["segnav"] = {{"task", task.to_json()}, {"scenes", request.scenes}, {"seed", request.seed}};
+  if (balanced) dataset.extra["segnav"]["balanced"] = per_category;
   return dataset;
 }
 

@@ -41,6 +41,10 @@ struct DatasetRequest {
   int count = 100;
   std::uint64_t seed = 0;
   int threads = 2;
+  // Object tasks: equal episodes per goal category (as SegDT's and Habitat's balanced splits),
+  // drawn from a larger sample and spread over the scenes; a category the scenes cannot fill is
+  // named in `skipped`.
+  bool balanced = false;
 };
 task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
                                       const std::function<void(int done, int total)>& progress = {},

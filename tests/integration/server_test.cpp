@@ -962,6 +962,45 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
   EXPECT_NE(log.body.find("segdt"), std::string::npos) << log.body;
 }
 
+// --- image sensors by name: a tile's stream for viewers and an image topic on DDS --------------
+
+TEST_F(ServerTest, ImageSensorsNamedInStreamsGoToViewersAndToDds) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const int domain = 100 + static_cast<int>(std::random_device{}() % 100);
+  const fs::path echo_file = dir_.path / "semantic.jsonl";
+  FILE* subscriber = start_telemetry_echo(
+      "--domain " + std::to_string(domain) + " --job 1 --topic image/semantic --count 1 --timeout 120", echo_file.string());
+  ASSERT_NE(subscriber, nullptr);
+  // Paced random walks (episodes of 64 steps, ~6 s in all): images are best effort, so the job
+  // must outlast the subscriber's discovery of its image topic by a few images.
+  const auto id = id_of(create_job(port, eval_config({{"agent", "random"}, {"episodes", 4}, {"steps_per_s", 20}, {"stream_fps", 30},
+                                                      {"streams", "semantic, instance"}, {"dds", true},
+                                                      {"dds_domain", domain}})));
+  ASSERT_EQ(id, 1);
+  const auto [headers, final_job] = watch(port, id);
+  ASSERT_TRUE(final_job.is_object());
+  EXPECT_EQ(final_job["state"], "succeeded") << final_job.dump();
+  std::map<std::string, int> frames;
+  for (const auto& h : headers) ++frames[h.value("stream", "")];
+  for (const char* stream : {"rgb", "depth", "goal_mask", "map", "semantic", "instance"})
+    EXPECT_GT(frames[stream], 0) << stream;
+  EXPECT_EQ(frames["semantic"], frames["rgb"]) << "every composed frame carries the named sensors";
+  EXPECT_EQ(frames["normal"], 0) << "only the sensors named";
+  EXPECT_EQ(pclose(subscriber), 0);
+  std::ifstream in(echo_file);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << "no image/semantic sample; the subscriber said: "
+                                      << read_text(echo_file.string() + ".err") << "\nthe job's log: "
+                                      << get(port, "/api/jobs/1/log").body;
+  const auto sample = json::parse(line);
+  EXPECT_EQ(sample["topic"], "rt/segnav/1/image/semantic");
+  EXPECT_EQ(sample["encoding"], "rgb8");
+  EXPECT_EQ(sample["width"], 64);
+  EXPECT_EQ(sample["data_length"], 64 * 64 * 3);
+}
+
 // --- 9. reference checkpoints: the shipped *.pt files are listed next to the jobs' ones ---------
 
 TEST_F(ServerTest, ReferenceCheckpointsAreListedAndBrokenFilesSkipped) {

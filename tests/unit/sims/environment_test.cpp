@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <set>
 
 #include "sims/core/check.h"
@@ -238,6 +239,30 @@ TEST(Evaluation, ShortestPathFollowerSucceedsOnGeneratedEpisodes) {
   EXPECT_EQ(sr["episodes"], static_cast<int>(episodes.size()));
   RandomAgent random(3);
   EXPECT_LT(evaluate(ec, episodes, random).summary.mean.success, result.summary.mean.success);
+}
+
+TEST(Evaluation, BalancedEpisodeSetsHoldEqualEpisodesPerGoalCategory) {
+  const auto config = task::TaskConfig::objectgoal();
+  auto spread = [](const task::EpisodeDataset& d) {
+    std::map<std::string, int> n;
+    for (const auto& e : d.episodes) ++n[e.object_category];
+    int lo = 1 << 30, hi = 0;
+    for (const auto& [c, k] : n) lo = std::min(lo, k), hi = std::max(hi, k);
+    return std::pair{static_cast<int>(n.size()), hi - lo};
+  };
+  std::vector<std::string> skipped;
+  const auto balanced = generate_dataset(config, {"val", 60, 0, 2, true}, {}, &skipped);
+  const auto plain = generate_dataset(config, {"val", 60, 0, 2});
+  EXPECT_TRUE(skipped.empty()) << skipped.front();
+  EXPECT_EQ(balanced.episodes.size(), 60u);
+  const auto [categories, imbalance] = spread(balanced);
+  EXPECT_EQ(categories, 6) << "the six goal categories";
+  EXPECT_LE(imbalance, 1) << "equal counts (the remainder spread one each)";
+  EXPECT_GT(spread(plain).second, imbalance) << "without balancing the scenes' own mix shows";
+  EXPECT_EQ(balanced.extra["segnav"]["balanced"].size(), 6u);
+  std::set<std::string> scenes;
+  for (const auto& e : balanced.episodes) scenes.insert(e.scene_id);
+  EXPECT_GE(scenes.size(), 10u) << "spread over the scenes";
 }
 
 }  // namespace

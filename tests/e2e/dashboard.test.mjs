@@ -94,7 +94,8 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
 
   // An out-of-range value is reported next to its field, and nothing is launched.
   const bounded = form.locator('#launch-fields .field-integer input[max]').first();
-  if (await bounded.count()) {
+  assert.equal(await bounded.count(), 1, 'the eval form has a bounded integer field');
+  {
     const name = await bounded.getAttribute('name');
     const before = await bounded.inputValue();
     await bounded.fill(String(Number(await bounded.getAttribute('max')) + 1));
@@ -105,7 +106,8 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
   }
   // Enough episodes that the job is still running when the test stops it.
   const episodes = form.locator('[name="episodes"]');
-  if (await episodes.count()) {
+  assert.equal(await episodes.count(), 1, 'the eval form has an episodes field');
+  {
     const max = await episodes.getAttribute('max');
     await episodes.fill(String(max != null ? Math.min(EPISODES, Number(max)) : EPISODES));
   }
@@ -146,22 +148,16 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
   const map2 = await waitFor('the map to change (the path growing)', async () => {
     const s = await canvasStats('canvas[data-stream=map]');
     return s && s.hash !== map1.hash ? s : null;
-  }, FRAME_TIMEOUT).catch((e) => {
-    if (map1.bluish > 0) return map1; // no change seen, but a path is drawn
-    throw e;
-  });
+  }, FRAME_TIMEOUT);
   console.log(`map: ${map2.nonBlank}/${map2.pixels} drawn, ${map2.bluish} path-coloured`);
 
   await page.screenshot({ path: path.join(OUT, 'dashboard-running.png') });
 
-  // Stop it (it may have finished on its own on a fast machine).
+  // Stop it: its 200 paced episodes take minutes, so it is still running.
   const stop = page.locator('#stop-job');
-  if (await stop.isVisible()) {
-    await stop.click();
-  } else {
-    console.log('job finished before Stop could be clicked');
-  }
-  await page.locator('#job-state', { hasText: /^(stopped|succeeded)$/ }).waitFor({ timeout: 60_000 });
+  assert.ok(await stop.isVisible(), 'Stop is offered while the job runs');
+  await stop.click();
+  await page.locator('#job-state', { hasText: /^stopped$/ }).waitFor({ timeout: 60_000 });
   const state = await page.locator('#job-state').textContent();
   console.log(`job #${jobId} ended ${state}`);
   await page.locator('#delete-job').waitFor({ state: 'visible' });

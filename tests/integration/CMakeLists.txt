@@ -47,3 +47,13 @@ target_compile_definitions(cli_errors_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARG
 add_dependencies(cli_errors_test segnav)
 gtest_discover_tests(cli_errors_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# A bounded soak of the service (about a minute): viewers come and go while jobs run, stop and die.
+add_executable(soak_test soak_test.cpp)
+target_link_libraries(soak_test PRIVATE GTest::gtest GTest::gtest_main Boost::boost Threads::Threads
+                      nlohmann_json::nlohmann_json)
+target_include_directories(soak_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(soak_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+add_dependencies(soak_test segnav)
+gtest_discover_tests(soak_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

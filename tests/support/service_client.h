@@ -361,12 +361,13 @@ class WsClient {
     close_socket();
   }
   ~WsClient() { close_socket(); }
-
- private:
+  // Drops the connection without a close handshake (a viewer that vanishes).
   void close_socket() {
     beast::error_code ignored;
     beast::get_lowest_layer(ws_).close(ignored);
   }
+
+ private:
   asio::io_context io_;
   websocket::stream<tcp::socket> ws_{io_};
   websocket::response_type response_;

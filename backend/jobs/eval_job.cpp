@@ -41,10 +41,7 @@ class AfterActAgent : public sim::env::Agent {
   std::string name() const override { return inner_.name(); }
   std::vector<std::string> sensors() const override {
     if (extra_.empty()) return inner_.sensors();
-    auto names = inner_.sensors().empty() ? suite_ : inner_.sensors();
-    for (const auto& n : extra_)
-      if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
-    return names;
+    return models::seg::merge_sensors(inner_.sensors().empty() ? suite_ : inner_.sensors(), extra_);
   }
   std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
     auto actions = inner_.drive(sim);
@@ -68,7 +65,7 @@ std::vector<std::uint8_t> goal_mask_of(const std::vector<std::uint8_t>& maps, in
 // Pose and the throttled images of one environment on DDS: RGB, the goal masks, and the image
 // sensors streamed by name (as the live view shows them, rgb8 on image/<sensor>).
 void publish_live(JobContext& job, sim::env::Environment& env, const std::vector<std::uint8_t>& predicted,
-                  const std::vector<std::string>& sensor_streams) {
+                  const std::vector<sim::env::SensorSpec>& sensor_streams) {
   auto* t = job.telemetry();
   if (!t) return;
   const auto& p = env.pose();
@@ -88,11 +85,9 @@ void publish_live(JobContext& job, sim::env::Environment& env, const std::vector
     t->image("predicted_mask", f.height, f.width, "mono8", mask.data(), mask.size());
   }
   std::vector<std::uint8_t> reading;
-  for (const auto& spec : sim::env::resolve_sensors(env.config(), sensor_streams)) {
-    reading.resize(spec.bytes());
-    sim::env::fill_sensor(spec, env, reading.data());
+  for (const auto& spec : sensor_streams) {
     cv::Mat rgb;
-    cv::cvtColor(FrameComposer::visualise(spec, reading.data(), env.config().camera.far_m), rgb, cv::COLOR_BGR2RGB);
+    cv::cvtColor(FrameComposer::sensor_image(spec, env, reading), rgb, cv::COLOR_BGR2RGB);
     t->image(spec.name, rgb.rows, rgb.cols, "rgb8", rgb.data, rgb.total() * 3);
   }
 }
@@ -148,7 +143,8 @@ int run_eval(JobContext& job) {
 
   const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
   const auto sensor_streams = FrameComposer::sensor_streams_from(c["streams"].get<std::string>());
-  FrameComposer composer(80, sensor_streams);
+  const auto stream_specs = sim::env::resolve_sensors(ec.task, sensor_streams);
+  FrameComposer composer(80, stream_specs);
   if (auto* t = job.telemetry())
     for (const auto& s : sensor_streams) t->offer_image(s);
   const auto start = Clock::now();
@@ -163,7 +159,7 @@ int run_eval(JobContext& job) {
     if (shown < 0) return;
     auto& env = envs.env(shown);
     const auto predicted = segdt_predicts ? goal_mask_of(segdt->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
-    publish_live(job, env, predicted, sensor_streams);
+    publish_live(job, env, predicted, stream_specs);
     const auto now = Clock::now();
     if (stream_fps <= 0 || now < next_frame) return;
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));

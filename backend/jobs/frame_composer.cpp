@@ -31,9 +31,9 @@ cv::Mat FrameComposer::mask_overlay(const std::uint8_t* rgb, const std::uint8_t*
 }
 
 std::vector<std::string> FrameComposer::sensor_streams_from(const std::string& list) {
-  const auto task = sim::task::TaskConfig::objectgoal();  // every task offers the same image sensors
+  const auto offered = sim::env::offered_sensors(sim::task::TaskConfig::objectgoal());  // the same in every task
   std::string images;
-  for (const auto& s : sim::env::offered_sensors(task))
+  for (const auto& s : offered)
     if (s.image()) images += (images.empty() ? "" : ", ") + s.name;
   std::vector<std::string> names;
   std::stringstream in(list);
@@ -41,7 +41,6 @@ std::vector<std::string> FrameComposer::sensor_streams_from(const std::string& l
     const auto a = name.find_first_not_of(' ');
     if (a == std::string::npos) continue;
     name = name.substr(a, name.find_last_not_of(' ') - a + 1);
-    const auto offered = sim::env::offered_sensors(task);
     const auto it = std::find_if(offered.begin(), offered.end(), [&](const auto& s) { return s.name == name; });
     SEGNAV_CHECK(it != offered.end() && it->image(), "'" + name + "' is not an image sensor (image sensors: " + images + ")");
     names.push_back(name);
@@ -91,6 +90,13 @@ cv::Mat FrameComposer::visualise(const sim::env::SensorSpec& spec, const std::ui
   return bgr;
 }
 
+cv::Mat FrameComposer::sensor_image(const sim::env::SensorSpec& spec, const sim::env::Environment& env,
+                                    std::vector<std::uint8_t>& scratch) {
+  scratch.resize(spec.bytes());
+  sim::env::fill_sensor(spec, env, scratch.data());
+  return visualise(spec, scratch.data(), env.config().camera.far_m);
+}
+
 ComposedFrame FrameComposer::encode(const std::string& stream, const cv::Mat& bgr) const {
   ComposedFrame f{stream, bgr.cols, bgr.rows, {}};
   cv::imencode(".jpg", bgr, f.jpeg, {cv::IMWRITE_JPEG_QUALITY, quality_});
@@ -128,11 +134,7 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   map->draw_into(o, scratch_);
   out.push_back(encode("map", scratch_));
 
-  for (const auto& spec : sim::env::resolve_sensors(env.config(), sensor_streams_)) {
-    reading_.resize(spec.bytes());
-    sim::env::fill_sensor(spec, env, reading_.data());
-    out.push_back(encode(spec.name, visualise(spec, reading_.data(), far)));
-  }
+  for (const auto& spec : sensor_streams_) out.push_back(encode(spec.name, sensor_image(spec, env, reading_)));
   return out;
 }
 

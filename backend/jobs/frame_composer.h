@@ -33,15 +33,17 @@ struct StreamedMask {
 
 class FrameComposer {
  public:
-  // `sensor_streams`: image sensors (sensors.h names) streamed besides rgb, depth, goal_mask and
+  // `sensor_streams`: image sensors (sensors.h specs) streamed besides rgb, depth, goal_mask and
   // the map, each as a stream of its own name: semantic and instance colour-coded, normal as RGB.
-  explicit FrameComposer(int jpeg_quality = 80, std::vector<std::string> sensor_streams = {})
+  explicit FrameComposer(int jpeg_quality = 80, std::vector<sim::env::SensorSpec> sensor_streams = {})
       : quality_(jpeg_quality), sensor_streams_(std::move(sensor_streams)) {}
   // A comma-separated list of image sensor names ("semantic, normal"); throws segnav::Error
   // naming an unknown or non-image sensor and the choices.
   static std::vector<std::string> sensor_streams_from(const std::string& list);
-  // A sensor reading (H x W x C of the sensor's type) as a BGR image for the live view.
-  static cv::Mat visualise(const sim::env::SensorSpec& spec, const std::uint8_t* data, float far_m);
+  // The environment's current reading of an image sensor as a BGR image for the live view
+  // (`scratch` holds the raw reading).
+  static cv::Mat sensor_image(const sim::env::SensorSpec& spec, const sim::env::Environment& env,
+                              std::vector<std::uint8_t>& scratch);
   std::vector<ComposedFrame> compose(sim::env::Environment& env);
   // Composes `env` and sends every stream to the job's viewers, with the episode in the header.
   // `predicted` (SegDT's) and `baseline` (the single-frame segmenter's) masks, when given, go as
@@ -56,7 +58,10 @@ class FrameComposer {
 
  private:
   int quality_;
-  std::vector<std::string> sensor_streams_;
+  // A sensor reading (H x W x C of the sensor's type) as a BGR image.
+  static cv::Mat visualise(const sim::env::SensorSpec& spec, const std::uint8_t* data, float far_m);
+
+  std::vector<sim::env::SensorSpec> sensor_streams_;
   std::vector<std::uint8_t> reading_;
   std::map<const sim::env::SceneAssets*, std::unique_ptr<sim::nav::TopDownMap>> maps_;
   cv::Mat scratch_;

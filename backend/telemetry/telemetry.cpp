@@ -145,6 +145,15 @@ struct Telemetry::Impl {
     participant = nullptr;
   }
 
+  // The stream's matched subscribers (counts 0 for a stream without a writer).
+  dds::PublicationMatchedStatus matched(const std::string& stream) const {
+    dds::PublicationMatchedStatus status;
+    const dds::DataWriter* w = writer(stream);
+    if (!w || w->get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      return {};
+    return status;
+  }
+
   dds::DataWriter* writer(const std::string& stream) const {
     auto it = writers.find(stream);
     return it == writers.end() ? nullptr : it->second;
@@ -166,13 +175,8 @@ Telemetry::~Telemetry() {
   try {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(impl_->config.linger_s);
     auto matched = [&] {  // a subscriber has matched one of the history streams, now or before
-      for (const auto& stream : {kStatusStream, kEpisodeStream, kTrainStream}) {
-        dds::PublicationMatchedStatus status;
-        dds::DataWriter* w = impl_->writer(stream);
-        if (w && w->get_publication_matched_status(status) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
-            status.total_count > 0)
-          return true;
-      }
+      for (const auto& [stream, writer] : impl_->writers)
+        if (detail::is_history_stream(stream) && impl_->matched(stream).total_count > 0) return true;
       return false;
     };
     while (!impl_->writers.empty() && !matched() && std::chrono::steady_clock::now() < deadline)
@@ -302,11 +306,7 @@ bool Telemetry::image(const std::string& stream, int height, int width, const st
 void Telemetry::offer_image(const std::string& stream) { impl_->image_writer("image/" + stream); }
 
 int Telemetry::subscribers(const std::string& stream) const {
-  dds::DataWriter* w = impl_->writer(stream);
-  if (!w) return 0;
-  dds::PublicationMatchedStatus status;
-  if (w->get_publication_matched_status(status) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) return 0;
-  return status.current_count;
+  return impl_->matched(stream).current_count;
 }
 
 }  // namespace segnav::backend::telemetry

@@ -4,7 +4,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -12,6 +11,13 @@
 #include "sims/core/check.h"
 
 namespace segnav::models::core {
+
+// A null anywhere in an overlay is an error naming its key.
+inline void reject_nulls(const nlohmann::json& j, const std::string& file, const std::string& where) {
+  if (j.is_null()) throw Error(file + ": " + where + " is null (remove the key to keep the base's value)");
+  if (j.is_object())
+    for (const auto& [k, v] : j.items()) reject_nulls(v, file, where.empty() ? k : where + "." + k);
+}
 
 // Reads a JSON config file, resolving "extends": "base.json" (a path relative to the file's
 // folder): the base is read first (it may extend another), then this file's keys are laid over it,
@@ -35,16 +41,10 @@ inline nlohmann::json read_config_json(const std::string& path, std::vector<std:
                path + ".extends: a file name (a string) expected, not " + json["extends"].dump());
   const auto base_path = (std::filesystem::path(path).parent_path() / json["extends"].get<std::string>()).string();
   json.erase("extends");
+  reject_nulls(json, path, "");  // merge_patch would read a null as "delete the base's key"
   chain.push_back(path);
   nlohmann::json merged = read_config_json(base_path, chain);
-  merged.merge_patch(json);  // RFC 7386: objects merge, values replace (null would delete: refused below)
-  std::function<void(const nlohmann::json&, const std::string&)> no_nulls = [&](const nlohmann::json& j,
-                                                                               const std::string& where) {
-    if (j.is_null()) throw Error(path + ": " + where + " is null (remove the key to keep the base's value)");
-    if (j.is_object())
-      for (const auto& [k, v] : j.items()) no_nulls(v, where.empty() ? k : where + "." + k);
-  };
-  no_nulls(json, "");
+  merged.merge_patch(json);  // RFC 7386: objects merge, values replace
   return merged;
 }
 

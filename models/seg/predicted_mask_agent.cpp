@@ -83,9 +83,10 @@ std::vector<sim::nav::Action> PredictedMaskAgent::drive(sim::env::SimulatorAcces
     SEGNAV_CHECK(!obs.has(name) || !obs.sensor(name).spec().ground_truth,
                  "agent '" + inner_->name() + "' reads the ground-truth sensor '" + name +
                      "': an agent on predicted masks is not handed ground truth");
-  seen_ = obs;
+  std::vector<std::string> shown;  // everything but the ground truth
   for (const auto& name : obs.names())
-    if (obs.sensor(name).spec().ground_truth) seen_.sensors.erase(name);
+    if (!obs.sensor(name).spec().ground_truth) shown.push_back(name);
+  seen_ = obs.select(shown, name());
   const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
   auto mask = seen_.get<std::uint8_t>("goal_mask");
   const auto goals = obs.get<std::int32_t>("goal_category");

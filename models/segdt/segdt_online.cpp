@@ -20,6 +20,7 @@
 #include "models/rl/trainer.h"
 #include "models/segdt/segdt_agent.h"
 #include "models/segdt/segdt_training.h"
+#include "models/segdt/trajectory_recorder.h"
 #include "sims/core/check.h"
 #include "sims/env/scene_library.h"
 #include "sims/task/metrics.h"
@@ -270,7 +271,6 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
         std::vector<sim::nav::Action> act(static_cast<std::size_t>(N));
         std::vector<long> taken(static_cast<std::size_t>(N));
         std::vector<float> rnn_taken_log_prob(static_cast<std::size_t>(N));
-        const std::size_t px = static_cast<std::size_t>(obs.width) * obs.height;
         for (int e = 0; e < N; ++e) {
           const auto k = static_cast<std::size_t>(e);
           const bool segdt = by_segdt[k] != 0;
@@ -285,19 +285,8 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
           if (obs.episode_start[k] && episodes.back().frames.steps() > 0) episodes.emplace_back();
           auto& ep = episodes.back();
           auto& f = ep.frames;
-          if (f.steps() == 0) {
-            auto& env = envs->env(e);
-            f.scene_id = env.episode().scene_id;
-            f.episode_id = env.episode().episode_id;
-            f.goal_category = obs.get<std::int32_t>("goal_category")[k];
-            f.width = obs.width;
-            f.height = obs.height;
-            f.num_actions = A;
-          }
           where.push_back({e, static_cast<int>(episodes.size()) - 1, f.steps()});
-          f.add_step(obs.get<std::uint8_t>("rgb").data() + k * px * 3, obs.get<float>("depth").data() + k * px,
-                     obs.get<std::uint8_t>("semantic").data() + k * px, static_cast<int>(a),
-                     obs.get<std::int32_t>("previous_action")[k], envs->env(e).steps(), p, value_of[e], 0.f);
+          record_step(f, envs->env(e), obs, static_cast<int>(e), static_cast<int>(a), p, value_of[e], A);
           ep.log_prob.push_back(behaviour);
           ep.by_segdt.push_back(segdt);
         }

@@ -55,24 +55,13 @@ class RecordingAgent : public sim::env::Agent {
       }
     }
     open_.resize(static_cast<std::size_t>(N));
-    const std::size_t px = static_cast<std::size_t>(obs.width) * obs.height;
     for (int e = 0; e < N; ++e) {
       auto& env = envs.env(e);
       if (env.idle()) continue;
       auto& t = open_[static_cast<std::size_t>(e)];
       const auto k = static_cast<std::size_t>(e);
-      if (obs.episode_start[k] || t.steps() == 0) {
-        t = Trajectory{};
-        t.scene_id = env.episode().scene_id;
-        t.episode_id = env.episode().episode_id;
-        t.goal_category = env.goal_category();
-        t.width = obs.width;
-        t.height = obs.height;
-        t.num_actions = A;
-      }
-      t.add_step(obs.get<std::uint8_t>("rgb").data() + k * px * 3, obs.get<float>("depth").data() + k * px,
-                 obs.get<std::uint8_t>("semantic").data() + k * px, static_cast<int>(actions[k]),
-                 obs.get<std::int32_t>("previous_action")[k], env.steps(), probs.data() + k * A, values[k], 0.f);
+      if (obs.episode_start[k]) t = Trajectory{};
+      record_step(t, env, obs, e, static_cast<int>(actions[k]), probs.data() + k * A, values[k], A);
     }
     return actions;
   }
@@ -149,6 +138,23 @@ std::vector<Trajectory> record_trajectories(const RecordRequest& request, const 
     return std::tie(a.scene_id, a.episode_id) < std::tie(b.scene_id, b.episode_id);
   });
   return out;
+}
+
+void record_step(Trajectory& t, const sim::env::Environment& env, const sim::env::ObservationBatch& obs, int e,
+                 int action, const float* probs, float value, int num_actions) {
+  if (t.steps() == 0) {
+    t.scene_id = env.episode().scene_id;
+    t.episode_id = env.episode().episode_id;
+    t.goal_category = env.goal_category();
+    t.width = obs.width;
+    t.height = obs.height;
+    t.num_actions = num_actions;
+  }
+  const auto k = static_cast<std::size_t>(e);
+  const std::size_t px = static_cast<std::size_t>(obs.width) * obs.height;
+  t.add_step(obs.get<std::uint8_t>("rgb").data() + k * px * 3, obs.get<float>("depth").data() + k * px,
+             obs.get<std::uint8_t>("semantic").data() + k * px, action, obs.get<std::int32_t>("previous_action")[k],
+             env.steps(), probs, value, 0.f);
 }
 
 }  // namespace segnav::models::segdt

@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "sims/dataset/trajectory_data.h"
+#include "sims/env/environment.h"
+#include "sims/env/observations.h"
 
 namespace segnav::models::segdt {
 
@@ -34,5 +36,11 @@ struct RecordRequest {
 // any thread count. progress(episodes done, total).
 std::vector<sim::dataset::Trajectory> record_trajectories(const RecordRequest& request,
                                                           const std::function<void(int, int)>& progress = {});
+
+// Appends environment e's step of `obs` (its RGB, depth, semantics and previous action) to `t`,
+// with the action taken and the teacher's distribution and value; an empty `t` first takes the
+// episode's ids, goal and frame size from `env`. Reward 0 (booked when the step's result is known).
+void record_step(sim::dataset::Trajectory& t, const sim::env::Environment& env, const sim::env::ObservationBatch& obs,
+                 int e, int action, const float* probs, float value, int num_actions);
 
 }  // namespace segnav::models::segdt

@@ -18,18 +18,18 @@ namespace segnav::sim::env {
 nlohmann::json EvaluationResult::to_json(float success_distance) const {
   nlohmann::json j = task::to_json(summary);
   nlohmann::json episodes = nlohmann::json::array();
-  for (const auto& o : outcomes) episodes.push_back(task::to_json(o, task::compute_metrics(o, success_distance)));
-  j["episodes"] = episodes;
   // 95 % intervals of the means (scenes resampled: their episodes are not independent).
   std::vector<double> success, spl, soft_spl;
   std::vector<std::string> scenes;
   for (const auto& o : outcomes) {
     const auto m = task::compute_metrics(o, success_distance);
+    episodes.push_back(task::to_json(o, m));
     success.push_back(m.success);
     spl.push_back(m.spl);
     soft_spl.push_back(m.soft_spl);
     scenes.push_back(o.scene_id);
   }
+  j["episodes"] = episodes;
   j["intervals"] = {{"success", task::mean_with_interval(success, scenes)},
                     {"spl", task::mean_with_interval(spl, scenes)},
                     {"soft_spl", task::mean_with_interval(soft_spl, scenes)}};

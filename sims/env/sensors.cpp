@@ -26,10 +26,11 @@ void copy_values(const std::array<T, N>& from, std::uint8_t* out) {
 
 void copy_scalar(std::int32_t value, std::uint8_t* out) { std::memcpy(out, &value, sizeof value); }
 
-// What each kind is: its element type, channels (images) or length (vectors), whether it is
+// What each kind is: its name, its element type, channels (images) or length (vectors), whether it is
 // ground truth, and the renderer output it reads (0: none).
 struct KindInfo {
   SensorKind kind;
+  const char* name;
   SensorType type;
   bool image;
   int size;  // channels for an image, length for a vector
@@ -38,16 +39,16 @@ struct KindInfo {
 };
 
 constexpr KindInfo kKinds[] = {
-    {SensorKind::kRgb, SensorType::kUInt8, true, 3, false, render::kOutputRgb},
-    {SensorKind::kDepth, SensorType::kFloat32, true, 1, false, render::kOutputDepth},
-    {SensorKind::kSemantic, SensorType::kUInt8, true, 1, true, render::kOutputCategory},
-    {SensorKind::kInstance, SensorType::kInt32, true, 1, true, render::kOutputInstance},
-    {SensorKind::kNormal, SensorType::kFloat32, true, 3, false, render::kOutputNormal},
-    {SensorKind::kGoalMask, SensorType::kUInt8, true, 1, false, render::kOutputCategory},
-    {SensorKind::kGoalCategory, SensorType::kInt32, false, 1, false, 0},
-    {SensorKind::kGpsCompass, SensorType::kFloat32, false, 3, false, 0},
-    {SensorKind::kPointGoal, SensorType::kFloat32, false, 2, false, 0},
-    {SensorKind::kPreviousAction, SensorType::kInt32, false, 1, false, 0},
+    {SensorKind::kRgb, "rgb", SensorType::kUInt8, true, 3, false, render::kOutputRgb},
+    {SensorKind::kDepth, "depth", SensorType::kFloat32, true, 1, false, render::kOutputDepth},
+    {SensorKind::kSemantic, "semantic", SensorType::kUInt8, true, 1, true, render::kOutputCategory},
+    {SensorKind::kInstance, "instance", SensorType::kInt32, true, 1, true, render::kOutputInstance},
+    {SensorKind::kNormal, "normal", SensorType::kFloat32, true, 3, false, render::kOutputNormal},
+    {SensorKind::kGoalMask, "goal_mask", SensorType::kUInt8, true, 1, false, render::kOutputCategory},
+    {SensorKind::kGoalCategory, "goal_category", SensorType::kInt32, false, 1, false, 0},
+    {SensorKind::kGpsCompass, "gps_compass", SensorType::kFloat32, false, 3, false, 0},
+    {SensorKind::kPointGoal, "point_goal", SensorType::kFloat32, false, 2, false, 0},
+    {SensorKind::kPreviousAction, "previous_action", SensorType::kInt32, false, 1, false, 0},
 };
 
 const KindInfo& info(SensorKind kind) {
@@ -58,21 +59,7 @@ const KindInfo& info(SensorKind kind) {
 
 }  // namespace
 
-const char* sensor_kind_name(SensorKind kind) {
-  switch (kind) {
-    case SensorKind::kRgb: return "rgb";
-    case SensorKind::kDepth: return "depth";
-    case SensorKind::kSemantic: return "semantic";
-    case SensorKind::kInstance: return "instance";
-    case SensorKind::kNormal: return "normal";
-    case SensorKind::kGoalMask: return "goal_mask";
-    case SensorKind::kGoalCategory: return "goal_category";
-    case SensorKind::kGpsCompass: return "gps_compass";
-    case SensorKind::kPointGoal: return "point_goal";
-    case SensorKind::kPreviousAction: return "previous_action";
-  }
-  return "?";
-}
+const char* sensor_kind_name(SensorKind kind) { return info(kind).name; }
 
 std::size_t sensor_type_size(SensorType type) {
   switch (type) {
@@ -105,7 +92,7 @@ std::vector<SensorSpec> offered_sensors(const task::TaskConfig& task) {
   const int h = task.camera.height, w = task.camera.width;
   for (const auto& k : kKinds) {
     SensorSpec s;
-    s.name = sensor_kind_name(k.kind);
+    s.name = k.name;
     s.kind = k.kind;
     s.type = k.type;
     s.shape = k.image ? std::vector<int>{h, w, k.size} : std::vector<int>{k.size};

@@ -119,9 +119,7 @@ TEST(Telemetry, DisabledPublishesNothing) {
   const std::string common = " --domain " + std::to_string(domain) + " --job " + job;
   const std::string echo_file = temp_path("disabled.jsonl"), publish_file = temp_path("disabled_pub.jsonl");
   // The subscriber is on the domain before anything is published...
-  FILE* echo = segnav::test::start_until_ready(kTool + " telemetry echo --topic episode --count 5 --timeout 60" + common,
-                                               echo_file, echo_file + ".err", "telemetry echo: listening",
-                                               std::chrono::seconds(60));
+  FILE* echo = segnav::test::start_telemetry_echo("--topic episode --count 5 --timeout 60" + common, echo_file, kTool);
   ASSERT_NE(echo, nullptr);
   FILE* publisher = start("telemetry publish-test --disabled --count 100 --interval-ms 2" + common, publish_file);
   EXPECT_EQ(pclose(publisher), 0);

@@ -57,10 +57,12 @@ inline FILE* start_until_ready(const std::string& command, const std::string& ou
   return pipe;
 }
 
-// `segnav telemetry echo <args>` as a subscriber that is on the domain when this returns.
-inline FILE* start_telemetry_echo(const std::string& args, const std::string& out_file) {
-  return start_until_ready(segnav_binary() + " telemetry echo " + args, out_file, out_file + ".err",
-                           "telemetry echo: listening", std::chrono::seconds(60));
+// `BINARY telemetry echo <args>` (segnav by default) as a subscriber that is on the domain when
+// this returns; its stdout goes to `out_file`, its stderr beside it (`out_file`.err).
+inline FILE* start_telemetry_echo(const std::string& args, const std::string& out_file,
+                                  const std::string& binary = segnav_binary()) {
+  return start_until_ready(binary + " telemetry echo " + args, out_file, out_file + ".err", "telemetry echo: listening",
+                           std::chrono::seconds(60));
 }
 
 }  // namespace segnav::test

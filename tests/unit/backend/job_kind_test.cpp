@@ -59,10 +59,11 @@ TEST(JobKindSchema, EveryBadValueNamesItsField) {
 
 TEST(JobKindSchema, EveryBuiltInKindValidatesItsOwnDefaults) {
   const auto& registry = builtin_job_kinds();
-  ASSERT_NE(registry.find("eval"), nullptr);
-  for (const char* name : {"eval", "train-goalreacher", "train-segmenter", "eval-segmenter", "train-segdt"}) {
-    const auto* kind = registry.find(name);
-    ASSERT_NE(kind, nullptr) << name;
+  for (const char* name : {"eval", "train-goalreacher", "train-segmenter", "eval-segmenter", "train-segdt"})
+    EXPECT_NE(registry.find(name), nullptr) << name;
+  for (const auto& k : registry.all()) {
+    const auto* kind = &k;
+    const std::string& name = k.name;
     const auto defaults = validate_config(*kind, nlohmann::json::object());
     for (const auto& f : kind->fields) {
       EXPECT_TRUE(defaults.contains(f.name)) << name << "." << f.name;

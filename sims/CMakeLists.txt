@@ -20,6 +20,7 @@ add_library(segnav_sim
   scene/procgen_furnishing.cpp
   scene/layout_statistics.cpp
   scene/scene_io.cpp
+  scene/scene_orientation.cpp
   render/camera.cpp
   render/ray_caster.cpp
   render/packet_shading.cpp

@@ -68,6 +68,8 @@ export class LaunchForm {
     const list = el('datalist', { id: CHECKPOINT_LIST },
       ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? 'reference' : `job ${c.job_id}`} · step ${c.step}` })));
     this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list);
+    const checkpoint = this.fieldsBox.querySelector('input[data-field="checkpoint"]');
+    if (checkpoint) this.fillCamera(checkpoint.value);
   }
 
   fieldRow(f) {
@@ -94,6 +96,7 @@ export class LaunchForm {
     input.dataset.field = f.name;
     input.dataset.type = f.type;
     input.addEventListener('input', () => this.setFieldError(f.name, ''));
+    if (f.name === 'checkpoint') input.addEventListener('change', () => this.fillCamera(input.value));
     const range = (f.min != null || f.max != null) ? ` [${f.min ?? '−∞'}, ${f.max ?? '∞'}]` : '';
     const label = el('label', { for: id, class: 'field-name' }, f.name,
       range ? el('span', { class: 'field-range', text: range }) : '');
@@ -102,6 +105,16 @@ export class LaunchForm {
       el('div', { class: 'field-hint', text: f.description || '' }),
       el('div', { class: 'field-error', id: `err-${f.name}`, role: 'alert', 'data-testid': `error-${f.name}` }));
     return row;
+  }
+
+  /** A checkpoint trained with a camera of its own sets the form's width and height to it. */
+  fillCamera(path) {
+    const camera = this.checkpoints.find((c) => c.path === path)?.camera;
+    if (!camera) return;
+    for (const name of ['width', 'height']) {
+      const input = this.fieldsBox.querySelector(`input[data-field="${name}"]`);
+      if (input && camera[name] != null) input.value = String(camera[name]);
+    }
   }
 
   setFieldError(name, message) {

@@ -1,13 +1,18 @@
 // segnav episodes generate | eval | map
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <iomanip>
+#include <map>
+#include <sstream>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <utility>
 
 #include "backend/cli/commands.h"
+#include "backend/cli/scene_source.h"
 #include "backend/cli/task_options.h"
 #include "models/core/torch_runtime.h"
+#include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
@@ -18,6 +23,23 @@
 
 namespace segnav::backend::cli {
 namespace {
+
+// The episode file's scene load options (recorded by episodes generate) under the command's own.
+sim::LoadOptions scene_load_of(const sim::task::EpisodeDataset& dataset, const sim::LoadOptions& given) {
+  sim::LoadOptions options = given;
+  if (!dataset.extra.contains("segnav") || !dataset.extra["segnav"].contains("scene_load")) return options;
+  const auto& recorded = dataset.extra["segnav"]["scene_load"];
+  const auto take = [&](std::string& field, const char* key) {
+    if (field.empty() && recorded.contains(key)) field = recorded[key].get<std::string>();
+  };
+  if (given.up.empty() && given.front.empty()) {
+    take(options.up, "up");
+    take(options.front, "front");
+  }
+  take(options.stage_config, "stage_config");
+  take(options.categories_file, "categories");
+  return options;
+}
 
 void print_table(const nlohmann::json& summary) {
   auto row = [](const std::string& name, const nlohmann::json& m) {
@@ -32,6 +54,9 @@ void print_table(const nlohmann::json& summary) {
             << "DTS" << std::setw(9) << "steps" << std::setw(11) << "collisions" << "\n";
   for (const auto& [name, m] : summary["per_category"].items()) row(name, m);
   row("overall", summary["overall"]);
+  if (summary["overall"].value("unreachable", 0) > 0)
+    std::cout << summary["overall"]["unreachable"].get<int>()
+              << " episode(s) unreachable: counted as failures, left out of DTS\n";
   if (summary.contains("intervals")) {
     std::cout << "95 % intervals (scenes resampled):";
     for (const auto& [name, label] : {std::pair{"success", "SR"}, std::pair{"spl", "SPL"}, std::pair{"soft_spl", "SoftSPL"}}) {
@@ -54,8 +79,14 @@ void add_episodes_generate(CLI::App& app) {
   auto seed = std::make_shared<std::uint64_t>(0);
   auto threads = std::make_shared<int>(2);
   auto balanced = std::make_shared<bool>(false);
+  auto search = std::make_shared<sim::env::SceneSearch>();
   task->add_options(*cmd);
-  cmd->add_option("--scenes", *scenes, "scene set: train | val | test, optionally :N for the first N")->capture_default_str();
+  cmd->add_option("--scenes", *scenes,
+                  "scene set (train | val | test, optionally :N for the first N), a scene file, a folder of "
+                  "scene files, or a text file listing them")
+      ->capture_default_str();
+  cmd->add_option("--scene-dir", search->scene_dir, "folder scene ids are written relative to (and looked up in)");
+  add_scene_load_options(*cmd, search->load);
   cmd->add_flag("--balanced", *balanced, "equal episodes per goal category (object tasks)");
   cmd->add_option("--count", *count, "episodes in all (spread evenly over the scenes)")->check(CLI::Range(1, 10000000));
   cmd->add_option("--seed", *seed, "sampling seed")->capture_default_str();
@@ -65,12 +96,85 @@ void add_episodes_generate(CLI::App& app) {
     const auto config = task->load();
     std::vector<std::string> skipped;
     const auto dataset = sim::env::generate_dataset(
-        config, {*scenes, *count, *seed, *threads, *balanced},
+        config, {*scenes, *count, *seed, *threads, *balanced, *search},
         [](int done, int total) { std::cerr << "\rscenes " << done << "/" << total << std::flush; }, &skipped);
     std::cerr << "\n";
     for (const auto& s : skipped) std::cerr << "skipped " << s << "\n";
     sim::task::write_episodes(dataset, *out);
     std::cout << "wrote " << dataset.episodes.size() << " episodes to " << *out << "\n";
+  });
+}
+
+// segnav episodes check FILE: one line per problem, exit 2 when there is any.
+void add_episodes_check(CLI::App& app) {
+  auto* cmd = app.get_subcommand("episodes")->add_subcommand(
+      "check", "validate an episode file: schema, scenes resolvable, starts navigable, goals reachable");
+  auto task = std::make_shared<TaskOptions>();
+  auto file = std::make_shared<std::string>();
+  auto scene_dir = std::make_shared<std::string>();
+  auto load = std::make_shared<sim::LoadOptions>();
+  auto strict = std::make_shared<bool>(false);
+  cmd->add_option("file", *file, "episode file (.json or .json.gz)")->required();
+  task->add_options(*cmd);
+  cmd->add_option("--scene-dir", *scene_dir, "folder the scene ids are relative to (may be a Habitat dataset root)");
+  add_scene_load_options(*cmd, *load);
+  cmd->add_flag("--strict", *strict,
+                "also apply the task's sampling rules (start distance range, stored geodesic distance, goal in view)");
+  cmd->callback([=] {
+    const auto dataset = sim::task::read_episodes(*file);  // the schema: throws naming the episode and field
+    const auto config = task->load_for(dataset, *file);
+    const sim::env::SceneSearch search{*scene_dir, scene_load_of(dataset, *load)};
+    std::map<std::string, std::vector<const sim::task::Episode*>> by_scene;
+    for (const auto& e : dataset.episodes) by_scene[e.scene_id].push_back(&e);
+    int problems = 0;
+    auto problem = [&](const std::string& what) {
+      ++problems;
+      std::cout << *file << ": " << what << "\n";
+    };
+    for (const auto& [scene_id, episodes] : by_scene) {
+      std::unique_ptr<sim::env::SceneAssets> assets;
+      try {
+        assets = std::make_unique<sim::env::SceneAssets>(scene_id, sim::env::load_scene_by_id(scene_id, search), config);
+      } catch (const std::exception& e) {
+        problem("scene " + scene_id + " (" + std::to_string(episodes.size()) + " episodes): " + e.what());
+        continue;
+      }
+      const auto& finder = *assets->path_finder;
+      for (const auto* e : episodes) {
+        const std::string where = "episode " + e->episode_id + " (scene " + scene_id + "): ";
+        std::ostringstream start;
+        start << "(" << e->start_position.x() << ", " << e->start_position.y() << ", " << e->start_position.z() << ")";
+        if (!finder.is_navigable(e->start_position)) {
+          problem(where + "start " + start.str() + " is not navigable");
+          continue;
+        }
+        float d = 0;
+        if (config.kind == sim::task::TaskKind::kPointGoal) {
+          d = finder.geodesic_distance(e->start_position, e->goals.front().position);
+        } else {
+          const auto category = sim::category_from_name(e->object_category);
+          if (!category) {
+            problem(where + "goal category '" + e->object_category + "' is not an mpcat40 category");
+            continue;
+          }
+          if (assets->instances_of(*category).empty()) {
+            problem(where + "the scene holds no " + e->object_category);
+            continue;
+          }
+          d = finder.distance(*assets->category_field(*category, config.success_distance), e->start_position);
+        }
+        if (!std::isfinite(d)) {
+          problem(where + "the goal cannot be reached from the start " + start.str());
+          continue;
+        }
+        std::string why;
+        if (*strict && !sim::env::check_episode(*assets, config, *e, &why)) problem(where + why);
+      }
+    }
+    SEGNAV_CHECK(problems == 0, *file + ": " + std::to_string(problems) + " problem(s) in " +
+                                    std::to_string(dataset.episodes.size()) + " episodes");
+    std::cout << *file << ": " << dataset.episodes.size() << " episodes over " << by_scene.size()
+              << " scenes, no problem found\n";
   });
 }
 
@@ -88,6 +192,7 @@ void add_eval(CLI::App& app) {
   auto sample = std::make_shared<bool>(false);
   auto segmenter_ckpt = std::make_shared<std::string>();
   auto goal_masks = std::make_shared<std::string>("predicted");
+  auto load = std::make_shared<sim::LoadOptions>();
   task->add_options(*cmd);
   cmd->add_option("--agent", *agent_name, "spf | random | goalreacher | segdt")->capture_default_str();
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt)");
@@ -99,23 +204,26 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--segmenter", *segmenter_ckpt,
                   "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
-  cmd->add_option("--scene-dir", *scene_dir, "folder the episodes' scene ids are relative to");
+  cmd->add_option("--scene-dir", *scene_dir,
+                  "folder the episodes' scene ids are relative to (may be a Habitat scene-dataset root)");
+  add_scene_load_options(*cmd, *load);
   cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
   cmd->add_option("--threads", *threads, "threads")->capture_default_str();
   cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode)");
   cmd->callback([=] {
     if (!cmd->get_subcommands().empty()) return;  // eval segmenter
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
+    const auto dataset = sim::task::read_episodes(*episodes_file);
     sim::env::EvaluationConfig config;
-    config.task = task->load();
-    config.scene_dir = *scene_dir;
+    config.task = task->load_for(dataset, *episodes_file);
+    config.scenes = {*scene_dir, scene_load_of(dataset, *load)};
     config.envs = *envs;
     config.threads = *threads;
-    const auto dataset = sim::task::read_episodes(*episodes_file);
     std::unique_ptr<sim::env::Agent> agent;
     models::segdt::SegDTAgent* segdt = nullptr;
     if (*agent_name == "goalreacher") {
       SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
+      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
       models::configure_torch(*threads);
       agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample);
     } else if (*agent_name == "segdt") {
@@ -145,6 +253,10 @@ void add_eval(CLI::App& app) {
     };
     const auto result = sim::env::evaluate(config, dataset.episodes, *agent, hooks);
     std::cerr << "\n";
+    for (const auto& o : result.outcomes)
+      if (o.unreachable)
+        std::cerr << "warning: " << *episodes_file << ": episode " << o.episode_id << " (scene " << o.scene_id
+                  << "): the goal cannot be reached from the start; counted as a failure (unreachable)\n";
     auto out = result.to_json(config.task.success_distance);
     out["agent"] = *agent_name;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
@@ -238,6 +350,7 @@ void add_map(CLI::App& app) {
 
 void add_nav_commands(CLI::App& app) {
   add_episodes_generate(app);
+  add_episodes_check(app);
   add_eval(app);
   add_map(app);
 }

@@ -9,6 +9,7 @@
 #include "sims/core/check.h"
 #include "sims/scene/procgen.h"
 #include "sims/scene/scene_io.h"
+#include "sims/scene/scene_orientation.h"
 
 namespace segnav::backend::cli {
 namespace {
@@ -42,6 +43,11 @@ void print_summary(const nlohmann::json& s) {
     std::cout << "  " << name << ": " << count << "\n";
   const auto& b = s["bounds"];
   std::cout << "  bounds " << b["min"].dump() << " .. " << b["max"].dump() << "\n";
+  if (s.contains("orientation")) std::cout << "  orientation: " << s["orientation"].get<std::string>() << "\n";
+  if (s.value("textures", 0) > 0)
+    std::cout << "  textures: " << s["textures"] << " (" << s["textured_triangles"] << " textured triangles)\n";
+  if (!s.value("categories_file", std::string()).empty())
+    std::cout << "  categories from " << s["categories_file"].get<std::string>() << "\n";
 }
 
 }  // namespace
@@ -68,15 +74,30 @@ void add_scene_commands(CLI::App& app) {
     });
   }
   {
-    auto* cmd = scene->add_subcommand("info", "rooms, objects per category, triangles, bounds");
+    auto* cmd = scene->add_subcommand(
+        "info", "rooms, objects per category, triangles, bounds, the up axis used and a floor check");
     auto file = std::make_shared<std::string>();
-    auto categories = std::make_shared<std::string>();
+    auto options = std::make_shared<sim::LoadOptions>();
     auto json = std::make_shared<bool>(false);
     cmd->add_option("file", *file, "scene file")->required();
-    cmd->add_option("--categories", *categories, "JSON mapping of names to mpcat40 categories");
+    add_scene_load_options(*cmd, *options);
     cmd->add_flag("--json", *json, "print JSON");
     cmd->callback([=] {
-      const auto summary = scene_summary(sim::load_scene(*file, {*categories}));
+      sim::LoadReport report;
+      const sim::Scene scene = sim::load_scene(*file, *options, &report);
+      auto summary = scene_summary(scene);
+      const auto floor = sim::check_floor(scene);
+      summary["orientation"] = report.orientation;
+      summary["categories_file"] = report.categories_file;
+      summary["textures"] = scene.textures.size();
+      summary["textured_triangles"] = report.textured_triangles;
+      summary["floor"] = {{"up_facing_m2", floor.up_area_m2},
+                          {"axis_m2", {floor.axis_area_m2.x(), floor.axis_area_m2.y(), floor.axis_area_m2.z()}}};
+      summary["warnings"] = report.warnings;
+      if (floor.warning) {
+        summary["warnings"].push_back(*file + ": " + *floor.warning);
+        std::cerr << "warning: " << *file << ": " << *floor.warning << "\n";
+      }
       if (*json) std::cout << summary.dump(2) << "\n";
       else print_summary(summary);
     });

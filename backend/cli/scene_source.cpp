@@ -8,10 +8,22 @@
 
 namespace segnav::backend::cli {
 
+void add_scene_load_options(CLI::App& command, sim::LoadOptions& options, bool categories) {
+  if (categories)
+    command.add_option("--categories", options.categories_file,
+                       "JSON mapping node/mesh/material names to mpcat40 categories (default: "
+                       "<scene stem>.categories.json beside the scene, when there is one)");
+  command.add_option("--up", options.up,
+                     "the scene files' up axis: y | z | -z | x ... (default: from a Habitat stage or "
+                     "scene-dataset config, else y)");
+  command.add_option("--front", options.front, "the scene files' front axis (default: +y for z up, else -z)");
+  command.add_option("--stage-config", options.stage_config,
+                     "Habitat *.stage_config.json giving up/front (default: <stem>.stage_config.json beside the scene)");
+}
+
 void SceneSource::add_options(CLI::App& command, bool seed_default_zero) {
   command.add_option("--scene", file, "scene file (GLB, glTF, OBJ, PLY, HM3D .semantic.glb, ...)");
-  command.add_option("--categories", categories_file,
-                     "JSON mapping node/mesh/material names to mpcat40 categories");
+  add_scene_load_options(command, load_options);
   auto* seed_option = command.add_option("--seed", seed, "generate an apartment from this seed");
   command.add_option("--rooms", rooms, "rooms of the generated apartment (1-6; 0 = from the seed)")
       ->check(CLI::Range(0, 6));
@@ -19,8 +31,8 @@ void SceneSource::add_options(CLI::App& command, bool seed_default_zero) {
   if (seed_default_zero) seed_option->description("generate an apartment from this seed (default 0)");
 }
 
-sim::Scene SceneSource::load() const {
-  if (!file.empty()) return sim::load_scene(file, {categories_file});
+sim::Scene SceneSource::load(sim::LoadReport* report) const {
+  if (!file.empty()) return sim::load_scene(file, load_options, report);
   sim::ApartmentConfig config;
   config.rooms = rooms;
   return sim::generate_apartment(seed.value_or(0), config);

@@ -1,4 +1,6 @@
-// "--scene FILE | --seed N [--rooms K]": the scene options every command that needs a scene takes.
+// "--scene FILE | --seed N [--rooms K]": the scene options every command that needs a scene takes,
+// and the load options (--categories, --up, --front, --stage-config) of every command that loads
+// scene files.
 #pragma once
 
 #include <cstdint>
@@ -6,6 +8,7 @@
 #include <string>
 
 #include "sims/scene/scene.h"
+#include "sims/scene/scene_io.h"
 
 namespace CLI {
 class App;
@@ -13,16 +16,19 @@ class App;
 
 namespace segnav::backend::cli {
 
+// Adds --categories (when `categories`), --up, --front and --stage-config, filling `options`.
+void add_scene_load_options(CLI::App& command, sim::LoadOptions& options, bool categories = true);
+
 struct SceneSource {
   std::string file;
-  std::string categories_file;
+  sim::LoadOptions load_options;
   std::optional<std::uint64_t> seed;
   int rooms = 0;
 
-  // Adds --scene, --categories, --seed and --rooms to `command`.
+  // Adds --scene, the load options, --seed and --rooms to `command`.
   void add_options(CLI::App& command, bool seed_default_zero);
   // Loads the file or generates the apartment; throws segnav::Error when neither is given.
-  sim::Scene load() const;
+  sim::Scene load(sim::LoadReport* report = nullptr) const;
 };
 
 }  // namespace segnav::backend::cli

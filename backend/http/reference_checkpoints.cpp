@@ -11,6 +11,24 @@
 
 namespace segnav::backend::http {
 
+namespace {
+nlohmann::json camera_of(const nlohmann::json& task) {
+  if (!task.is_object()) return nullptr;
+  nlohmann::json camera = nlohmann::json::object();
+  for (const char* key : {"width", "height", "hfov_deg", "camera_height"})
+    if (task.contains(key)) camera[key] = task[key];
+  return camera.empty() ? nlohmann::json() : camera;
+}
+}  // namespace
+
+nlohmann::json checkpoint_camera(const std::string& path) {
+  try {
+    return camera_of(models::rl::checkpoint_task(path));
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+
 nlohmann::json read_reference_checkpoints(const std::string& folder) {
   namespace fs = std::filesystem;
   auto rows = nlohmann::json::array();
@@ -30,7 +48,8 @@ nlohmann::json read_reference_checkpoints(const std::string& folder) {
       const auto seconds =
           std::chrono::duration<double>(std::chrono::file_clock::to_sys(written).time_since_epoch()).count();
       rows.push_back({{"id", nullptr}, {"job_id", nullptr}, {"kind", meta.model}, {"path", path},
-                      {"step", meta.step}, {"metrics", metrics}, {"created_at", seconds}});
+                      {"step", meta.step}, {"metrics", metrics}, {"created_at", seconds},
+                      {"camera", camera_of(meta.config.is_object() ? meta.config.value("task", nlohmann::json()) : nlohmann::json())}});
     } catch (const Error& e) {
       std::cerr << "reference checkpoints: skipping " << path << ": " << e.what() << std::endl;
     }

@@ -153,7 +153,11 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
   if (path == "/api/episodes") return json_response(req, bhttp::status::ok, episode_files(app.config.data_dir));
   if (path == "/api/checkpoints") {
     nlohmann::json list = nlohmann::json::array();
-    for (const auto& c : app.store.checkpoints()) list.push_back(c.to_json());
+    for (const auto& c : app.store.checkpoints()) {
+      auto row = c.to_json();
+      row["camera"] = checkpoint_camera(c.path);
+      list.push_back(row);
+    }
     for (const auto& c : app.reference_checkpoints) list.push_back(c);
     return json_response(req, bhttp::status::ok, {{"checkpoints", list}});
   }

@@ -18,6 +18,7 @@
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
 #include "models/core/torch_runtime.h"
+#include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
@@ -99,6 +100,7 @@ int run_eval(JobContext& job) {
 
   sim::env::EvaluationConfig ec;
   ec.task = task;
+  ec.scenes = job_scene_search(job);
   ec.envs = c["envs"].get<int>();
   ec.threads = c["threads"].get<int>();
   ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
@@ -118,6 +120,12 @@ int run_eval(JobContext& job) {
   models::segdt::SegDTAgent* segdt = nullptr;
   if (agent_name == "goalreacher") {
     const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+    const auto trained = models::rl::checkpoint_task(checkpoint);
+    for (const char* key : {"width", "height"})
+      SEGNAV_CHECK(!trained.contains(key) || trained[key].get<int>() == c[key].get<int>(),
+                   std::string(key) + " " + std::to_string(c[key].get<int>()) + " differs from the camera " + checkpoint +
+                       " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
+                       "); set the job's width and height to the checkpoint's");
     agent = models::rl::load_goalreacher_agent(checkpoint, "cpu");
     job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
   } else if (agent_name == "segdt") {

@@ -7,6 +7,7 @@
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
+#include "sims/scene/scene_orientation.h"
 
 namespace segnav::backend::jobs {
 
@@ -16,6 +17,14 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& c) {
   task.camera.height = c["height"].get<int>();
   task.validate();
   return task;
+}
+
+sim::env::SceneSearch job_scene_search(const JobContext& job) {
+  sim::env::SceneSearch search;
+  search.scene_dir = (std::filesystem::path(job.data_dir()) / "scenes").string();
+  search.load.up = job.config().value("up", std::string());
+  search.load.front = job.config().value("front", std::string());
+  return search;
 }
 
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task) {
@@ -33,7 +42,7 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
     std::vector<std::string> skipped;
     dataset = sim::env::generate_dataset(
         task, {c["scenes"].get<std::string>(), c["episodes"].get<int>(), static_cast<std::uint64_t>(c["seed"].get<int>()),
-               c["threads"].get<int>()},
+               c["threads"].get<int>(), false, job_scene_search(job)},
         [&](int done, int total) {
           job.log("generated episodes for " + std::to_string(done) + "/" + std::to_string(total) + " scenes");
           if (job.stop_requested()) throw Error("stopped while generating episodes");
@@ -48,10 +57,24 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
 void add_episode_source_fields(std::vector<FieldSpec>& fields) {
   auto task = std::find_if(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.name == "task"; });
   fields.insert(task == fields.end() ? task : task + 1, {
-      {"scenes", "string", "val", "scene set for generated episodes: train | val | test, optionally :N", {}, {}, {},
-       [](const nlohmann::json& v) { sim::env::scene_set(v.get<std::string>()); }},
+      {"scenes", "string", "val",
+       "scenes of generated episodes: a set (train | val | test, optionally :N), or a scene file, folder or list "
+       "under DATA/scenes", {}, {}, {},
+       [](const nlohmann::json& v) {
+         const auto spec = v.get<std::string>();
+         if (sim::env::is_scene_set(spec)) sim::env::scene_set(spec);
+         else SEGNAV_CHECK(spec.find("..") == std::string::npos, "a scene path under DATA/scenes must not contain '..'");
+       }},
       {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
       {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
+      {"up", "string", "", "up axis of scene files (y | z | -z ...; empty: from their Habitat configs, else y)", {}, {}, {},
+       [](const nlohmann::json& v) {
+         if (!v.get<std::string>().empty()) sim::parse_axis(v.get<std::string>(), "up");
+       }},
+      {"front", "string", "", "front axis of scene files (empty: +y for z up, else -z)", {}, {}, {},
+       [](const nlohmann::json& v) {
+         if (!v.get<std::string>().empty()) sim::parse_axis(v.get<std::string>(), "front");
+       }},
   });
 }
 

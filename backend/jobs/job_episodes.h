@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "backend/jobs/job_kind.h"
+#include "sims/env/scene_library.h"
 #include "sims/task/episode.h"
 #include "sims/task/task_config.h"
 
@@ -16,6 +17,8 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& config);
 // episodes_file (a file name under DATA/episodes) or, when empty, `episodes` generated over
 // `scenes` with `seed` and `threads`; logs what it does and stops when the job is stopped.
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
+// Scene files of a job: ids relative to DATA/scenes (or absolute), loaded with the job's up/front.
+sim::env::SceneSearch job_scene_search(const JobContext& job);
 // Inserts the fields job_episodes reads besides seed and threads (scenes, episodes,
 // episodes_file) after the "task" field, or at the end.
 void add_episode_source_fields(std::vector<FieldSpec>& fields);

@@ -70,6 +70,11 @@ void save_checkpoint(const std::string& path, const CheckpointMeta& meta, torch:
   write_file_atomically(path, out.str());
 }
 
+nlohmann::json checkpoint_task(const std::string& path) {
+  const auto meta = read_checkpoint_meta(path, "");
+  return meta.config.is_object() && meta.config.contains("task") ? meta.config["task"] : nlohmann::json();
+}
+
 CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& expected_model) {
   auto archive = open_archive(path);
   return check_meta(archive, path, expected_model);

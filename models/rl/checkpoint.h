@@ -35,6 +35,10 @@ CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& 
 CheckpointMeta load_checkpoint(const std::string& path, const std::string& expected_model, torch::nn::Module& model,
                                torch::optim::Optimizer* optimizer);
 
+// The task a checkpoint was trained on (its config's "task": camera, agent, ...), or null when
+// its config records none.
+nlohmann::json checkpoint_task(const std::string& path);
+
 // Checkpoints are written with segnav::write_file_atomically (sims/core/atomic_file.h).
 using segnav::write_file_atomically;
 

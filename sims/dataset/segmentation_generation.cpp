@@ -219,7 +219,7 @@ std::vector<SegFrame> spf_trajectory_frames(const task::TaskConfig& task, const 
   env::EvaluationConfig config;
   config.task = task;
   config.task.rgb = true;
-  config.scene_dir = scene_dir;
+  config.scenes.scene_dir = scene_dir;
   config.threads = threads;
   std::vector<std::vector<SegFrame>> per_episode(episodes.size());
   RecordingFollower agent(episodes, per_episode);

@@ -392,6 +392,7 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   o.goal_category = episode_.object_category;
   o.success = success;
   o.start_distance = start_distance_;
+  o.unreachable = !std::isfinite(start_distance_);
   if (config_.kind != task::TaskKind::kPointGoal) o.shortest_path_length = distance_to_success_region(start_distance_);
   o.final_distance = d;
   o.path_length = path_length_;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include "sims/core/check.h"
 #include "sims/core/thread_pool.h"
@@ -51,7 +52,7 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
   for (std::size_t first = 0; first < groups.size() && !stopped; first += wave) {
     VectorEnvConfig vc;
     vc.task = config.task;
-    vc.scene_dir = config.scene_dir;
+    vc.scenes = config.scenes;
     vc.seed = config.seed + first;
     vc.threads = config.threads;
     vc.sensors = agent.sensors();
@@ -81,7 +82,8 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
 task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
                                       const std::function<void(int, int)>& progress, std::vector<std::string>* skipped) {
   SEGNAV_CHECK(request.count >= 1, "episode count must be at least 1");
-  const auto ids = scene_ids(scene_set(request.scenes));
+  const auto ids = scene_list(request.scenes, request.search.scene_dir);
+  const bool files = !is_scene_set(request.scenes);
   const int scenes_used = std::min<int>(static_cast<int>(ids.size()), request.count);
   const bool balanced = request.balanced && task.kind != task::TaskKind::kPointGoal;
   // Balancing picks from a sample this many times larger (rare categories need the room).
@@ -94,19 +96,31 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   ThreadPool pool(request.threads);
   pool.parallel_for(scenes_used, [&](int i, int) {
     const auto k = static_cast<std::size_t>(i);
+    std::optional<Scene> scene;
     try {
-      SceneAssets assets(ids[k], load_scene_by_id(ids[k]), task);
+      scene = load_scene_by_id(ids[k], request.search);
+      SceneAssets assets(ids[k], std::move(*scene), task);
       per[k] = generate_episodes(assets, task, per_scene, request.seed * 1000003 + k);
-      if (per[k].empty()) errors[k] = "no " + std::string(task_kind_name(task.kind)) + " episode fits this scene";
+      if (per[k].empty())
+        errors[k] = task.kind != task::TaskKind::kPointGoal && assets.goal_categories_present(task.success_distance).empty()
+                        ? "no reachable goal category: no instance of the task's goal categories can be reached "
+                          "from the largest navigable area"
+                        : "no " + std::string(task_kind_name(task.kind)) + " episode fits this scene (no start within " +
+                              std::to_string(task.min_start_distance) + ".." + std::to_string(task.max_start_distance) +
+                              " m of a goal)";
     } catch (const std::exception& e) {
-      errors[k] = e.what();
+      // A scene that loaded but failed in navigation has no navigable area for this agent.
+      errors[k] = (scene ? "no navigable area at the agent's height: " : "") + std::string(e.what());
     }
     std::lock_guard<std::mutex> lock(progress_mutex);
     if (progress) progress(++done, scenes_used);
   });
   task::EpisodeDataset dataset;
-  for (std::size_t k = 0; k < per.size(); ++k)
-    if (!errors[k].empty() && skipped) skipped->push_back(ids[k] + ": " + errors[k]);
+  for (std::size_t k = 0; k < per.size(); ++k) {
+    if (errors[k].empty()) continue;
+    SEGNAV_CHECK(!files, "scene " + ids[k] + " refused: " + errors[k]);
+    if (skipped) skipped->push_back(ids[k] + ": " + errors[k]);
+  }
   nlohmann::json per_category = nlohmann::json::object();
   if (!balanced) {
     for (auto& scene : per)
@@ -142,6 +156,13 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + request.scenes + "' could host a " +
                                               task_kind_name(task.kind) + " episode");
   dataset.extra["segnav"] = {{"task", task.to_json()}, {"scenes", request.scenes}, {"seed", request.seed}};
+  const LoadOptions& load = request.search.load;
+  nlohmann::json scene_load = nlohmann::json::object();
+  for (const auto& [key, value] : {std::pair{"up", load.up}, std::pair{"front", load.front},
+                                   std::pair{"stage_config", load.stage_config},
+                                   std::pair{"categories", load.categories_file}})
+    if (!value.empty()) scene_load[key] = value;
+  if (!scene_load.empty()) dataset.extra["segnav"]["scene_load"] = scene_load;
   if (balanced) dataset.extra["segnav"]["balanced"] = per_category;
   return dataset;
 }

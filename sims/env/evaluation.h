@@ -12,7 +12,7 @@ namespace segnav::sim::env {
 
 struct EvaluationConfig {
   task::TaskConfig task;
-  std::string scene_dir;
+  SceneSearch scenes;
   int envs = 8;
   int threads = 2;
   std::uint64_t seed = 0;
@@ -34,8 +34,11 @@ struct EvaluationHooks {
 EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
                           Agent& agent, const EvaluationHooks& hooks = {});
 
-// Episodes spread evenly over the scenes of a scene set (train | val | test[:N]), generated in
-// parallel; scenes that cannot host the task are skipped (and named in `skipped`).
+// Episodes spread evenly over the scenes of a scene list (scene_library.h: a set train | val |
+// test[:N], a scene file, a folder or a list file), generated in parallel. Scenes of a generated
+// set that cannot host the task are skipped (and named in `skipped`); a scene file that cannot
+// (no navigable area at the agent's height, no reachable goal category, no start in range) is
+// refused with an error naming it and why.
 struct DatasetRequest {
   std::string scenes = "val";
   int count = 100;
@@ -45,6 +48,7 @@ struct DatasetRequest {
   // drawn from a larger sample and spread over the scenes; a category the scenes cannot fill is
   // named in `skipped`.
   bool balanced = false;
+  SceneSearch search;  // scene folder and load options for scene files (recorded in the file)
 };
 task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
                                       const std::function<void(int done, int total)>& progress = {},

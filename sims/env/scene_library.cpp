@@ -1,6 +1,8 @@
 #include "sims/env/scene_library.h"
 
 #include <filesystem>
+#include <algorithm>
+#include <fstream>
 #include <regex>
 
 #include "sims/core/check.h"
@@ -36,21 +38,136 @@ std::vector<std::string> scene_ids(const SceneSet& set) {
   return ids;
 }
 
-Scene load_scene_by_id(const std::string& scene_id, const std::string& scene_dir) {
-  namespace fs = std::filesystem;
-  for (const fs::path candidate : {fs::path(scene_id), fs::path(scene_dir) / scene_id})
-    if (!candidate.empty() && fs::is_regular_file(candidate)) {
-      Scene scene = load_scene(candidate.string());
-      if (scene.name.empty()) scene.name = candidate.stem().string();
-      return scene;
+namespace {
+
+namespace fs = std::filesystem;
+
+bool has_suffix(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool is_scene_file_name(const std::string& name) {
+  const std::string l = lower(name);
+  for (const char* ext : {".glb", ".gltf", ".obj", ".ply", ".fbx", ".dae", ".3ds", ".stl"})
+    if (has_suffix(l, ext)) return true;
+  return false;
+}
+
+// HM3D: X.basis.glb holds the render mesh (KTX2 textures), X.semantic.glb with X.semantic.txt the
+// objects; segnav loads the latter.
+fs::path semantic_sibling(const fs::path& file) {
+  const std::string name = file.filename().string();
+  if (!has_suffix(lower(name), ".basis.glb")) return {};
+  const std::string stem = name.substr(0, name.size() - 10);
+  const fs::path glb = file.parent_path() / (stem + ".semantic.glb");
+  const fs::path txt = file.parent_path() / (stem + ".semantic.txt");
+  std::error_code ec;
+  return fs::is_regular_file(glb, ec) && fs::is_regular_file(txt, ec) ? glb : fs::path();
+}
+
+std::string relative_to(const fs::path& file, const std::string& scene_dir) {
+  if (scene_dir.empty()) return file.string();
+  std::error_code ec;
+  const fs::path rel = fs::relative(fs::absolute(file), fs::absolute(scene_dir), ec);
+  if (ec || rel.empty() || *rel.begin() == "..") return file.string();
+  return rel.string();
+}
+
+}  // namespace
+
+bool is_scene_set(const std::string& spec) {
+  const std::string name = spec.substr(0, spec.find(':'));
+  return name == "train" || name == "val" || name == "test";
+}
+
+std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& search) {
+  std::vector<fs::path> candidates = {fs::path(scene_id)};
+  if (!search.scene_dir.empty()) {
+    const fs::path id(scene_id);
+    candidates.push_back(fs::path(search.scene_dir) / id);
+    // A Habitat id holds the dataset's own folders ("hm3d/val/..."); the root may sit below them.
+    std::vector<fs::path> parts(id.begin(), id.end());
+    for (std::size_t k = 1; k + 1 < parts.size(); ++k) {
+      fs::path rest;
+      for (std::size_t j = k; j < parts.size(); ++j) rest /= parts[j];
+      candidates.push_back(fs::path(search.scene_dir) / rest);
+    }
+  }
+  std::error_code ec;
+  for (const auto& candidate : candidates)
+    if (!candidate.empty() && fs::is_regular_file(candidate, ec)) {
+      const fs::path semantic = semantic_sibling(candidate);
+      return (semantic.empty() ? candidate : semantic).string();
     }
   static const std::regex generated(R"((?:.*/)?apt_(\d+)(?:\.glb)?)");
-  std::smatch m;
-  SEGNAV_CHECK(std::regex_match(scene_id, m, generated),
+  SEGNAV_CHECK(std::regex_match(scene_id, generated),
                "scene '" + scene_id + "': no such file" +
-                   (scene_dir.empty() ? "" : " (also looked in " + scene_dir + ")") +
+                   (search.scene_dir.empty() ? " (give --scene-dir for ids relative to a scene folder)"
+                                             : " (also looked in " + search.scene_dir + ")") +
                    ", and not a generated apartment id (apt_<seed>)");
+  return {};
+}
+
+Scene load_scene_by_id(const std::string& scene_id, const SceneSearch& search, LoadReport* report) {
+  const std::string file = resolve_scene_file(scene_id, search);
+  if (!file.empty()) {
+    Scene scene = load_scene(file, search.load, report);
+    if (scene.name.empty()) scene.name = fs::path(file).stem().string();
+    return scene;
+  }
+  static const std::regex generated(R"((?:.*/)?apt_(\d+)(?:\.glb)?)");
+  std::smatch m;
+  std::regex_match(scene_id, m, generated);
   return generate_apartment(std::stoull(m[1].str()));
+}
+
+std::vector<std::string> scene_list(const std::string& spec, const std::string& scene_dir) {
+  if (is_scene_set(spec)) return scene_ids(scene_set(spec));
+  std::error_code ec;
+  fs::path path(spec);
+  if (!fs::exists(path, ec) && !scene_dir.empty() && fs::exists(fs::path(scene_dir) / spec, ec))
+    path = fs::path(scene_dir) / spec;
+  std::vector<std::string> ids;
+  if (fs::is_directory(path, ec)) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::recursive_directory_iterator(path, ec))
+      if (entry.is_regular_file() && is_scene_file_name(entry.path().filename().string())) files.push_back(entry.path());
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      const std::string name = lower(f.filename().string());
+      // HM3D pairs count once, under the .basis.glb name Habitat's episode files use.
+      if (has_suffix(name, ".semantic.glb") &&
+          fs::is_regular_file(f.parent_path() / (f.filename().string().substr(0, name.size() - 13) + ".basis.glb"), ec))
+        continue;
+      ids.push_back(relative_to(f, scene_dir));
+    }
+    SEGNAV_CHECK(!ids.empty(), spec + ": the folder holds no scene file (.glb, .gltf, .obj, .ply, .fbx, ...)");
+    return ids;
+  }
+  SEGNAV_CHECK(fs::is_regular_file(path, ec),
+               "--scenes " + spec + ": not a scene set (train, val, test, optionally :N), and no such file or folder");
+  if (is_scene_file_name(path.filename().string())) return {relative_to(path, scene_dir)};
+  std::ifstream in(path);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    line = line.substr(0, line.find('#'));
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos) continue;
+    line = line.substr(first, line.find_last_not_of(" \t\r") - first + 1);
+    fs::path file(line);
+    if (file.is_relative()) file = path.parent_path() / file;
+    SEGNAV_CHECK(fs::is_regular_file(file, ec), spec + ":" + std::to_string(number) + ": no such scene file " + file.string());
+    ids.push_back(relative_to(file, scene_dir));
+  }
+  SEGNAV_CHECK(!ids.empty(), spec + ": the scene list names no scene (one path per line)");
+  return ids;
 }
 
 }  // namespace segnav::sim::env

@@ -1,6 +1,9 @@
 // Scene sets and scene ids. Generated apartments are named "apt_<seed>"; the train and val sets
 // are disjoint seed ranges, so a val scene never appears in training. A scene id may also be a
-// scene file (absolute, or relative to a scene folder).
+// scene file: absolute, relative to the working directory, or relative to a scene folder. The
+// folder may be a Habitat scene-dataset root: an id like "hm3d/val/00800-X/X.basis.glb" is also
+// tried with its leading folders dropped, and a ".basis.glb" with a ".semantic.glb" and
+// ".semantic.txt" beside it loads the semantic file (it holds the objects).
 #pragma once
 
 #include <cstdint>
@@ -8,6 +11,7 @@
 #include <vector>
 
 #include "sims/scene/scene.h"
+#include "sims/scene/scene_io.h"
 
 namespace segnav::sim::env {
 
@@ -22,8 +26,25 @@ struct SceneSet {
 SceneSet scene_set(const std::string& name);
 std::vector<std::string> scene_ids(const SceneSet& set);
 
-// Loads a scene file (path or relative to scene_dir) or generates "apt_<seed>" (also accepted
-// with folders and a .glb suffix when no such file exists).
-Scene load_scene_by_id(const std::string& scene_id, const std::string& scene_dir = "");
+// Where scene ids are looked up, and how their files are loaded.
+struct SceneSearch {
+  std::string scene_dir;  // a folder of scenes or a Habitat scene-dataset root; empty: none
+  LoadOptions load;       // categories, up axis, stage config (scene_io.h)
+};
+
+// The file a scene id names, or "" for a generated apartment id (apt_<seed>, also with folders
+// and a .glb suffix when no such file exists). Throws segnav::Error naming the places looked in.
+std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& search = {});
+
+// Loads the file resolve_scene_file finds or generates the apartment.
+Scene load_scene_by_id(const std::string& scene_id, const SceneSearch& search = {}, LoadReport* report = nullptr);
+
+// The scene ids of a scene list: a set (train | val | test[:N]), a scene file, a folder (its scene
+// files, recursively, sorted; a .basis.glb with a .semantic.glb beside it counts once), or a text
+// file with one scene path per line (relative to the list's folder; '#' starts a comment). File
+// ids are written relative to `scene_dir` when they lie under it. Throws segnav::Error naming the
+// path when it is none of these or holds no scene file.
+std::vector<std::string> scene_list(const std::string& spec, const std::string& scene_dir = "");
+bool is_scene_set(const std::string& spec);
 
 }  // namespace segnav::sim::env

@@ -21,7 +21,7 @@ VectorEnv::VectorEnv(const VectorEnvConfig& config, std::vector<std::vector<task
   pool_.parallel_for(n, [&](int i, int) {
     const auto k = static_cast<std::size_t>(i);
     try {
-      Scene scene = load_scene_by_id(config.scene_ids[k], config.scene_dir);
+      Scene scene = load_scene_by_id(config.scene_ids[k], config.scenes);
       const std::string id = scene.name.empty() ? config.scene_ids[k] : scene.name;
       auto assets = std::make_shared<SceneAssets>(id, std::move(scene), config.task);
       envs_[k] = std::make_unique<Environment>(assets, config.task, config.seed + static_cast<std::uint64_t>(i),

@@ -9,6 +9,7 @@
 #include "sims/core/thread_pool.h"
 #include "sims/env/environment.h"
 #include "sims/env/observations.h"
+#include "sims/env/scene_library.h"
 
 namespace segnav::sim::env {
 
@@ -16,7 +17,7 @@ struct VectorEnvConfig {
   task::TaskConfig task;
   std::vector<std::string> scene_ids;  // one per environment
   std::vector<std::string> sensors;    // by name (sensors.h); empty: default_sensors(task)
-  std::string scene_dir;
+  SceneSearch scenes;                  // where scene ids are found and how files load
   std::uint64_t seed = 0;              // environment i uses seed + i
   int threads = 2;
 };

@@ -42,6 +42,38 @@ inline std::uint32_t mix_colors(std::uint32_t a, std::uint32_t b, float mix) {
   return out;
 }
 
+// Bilinear texel of `tex` at (u, v) (v up from the bottom row, repeating), packed r | g << 8 | b << 16.
+inline std::uint32_t sample_bilinear(const ShadeTexture& tex, float u, float v) {
+  const float x = (u - std::floor(u)) * static_cast<float>(tex.width) - 0.5f;
+  const float y = (1.f - (v - std::floor(v))) * static_cast<float>(tex.height) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float ax = x - fx, ay = y - fy;
+  auto wrap = [](int i, int n) { return ((i % n) + n) % n; };
+  const int x0 = wrap(static_cast<int>(fx), tex.width), x1 = wrap(static_cast<int>(fx) + 1, tex.width);
+  const int y0 = wrap(static_cast<int>(fy), tex.height), y1 = wrap(static_cast<int>(fy) + 1, tex.height);
+  const auto at = [&](int xx, int yy) { return tex.texels[static_cast<std::size_t>(yy) * static_cast<std::size_t>(tex.width) + static_cast<std::size_t>(xx)]; };
+  const std::uint32_t c00 = at(x0, y0), c10 = at(x1, y0), c01 = at(x0, y1), c11 = at(x1, y1);
+  std::uint32_t out = 0;
+  for (int c = 0; c < 3; ++c) {
+    const auto ch = [&](std::uint32_t p) { return static_cast<float>((p >> (8 * c)) & 255u); };
+    const float top = ch(c00) + ax * (ch(c10) - ch(c00)), bottom = ch(c01) + ax * (ch(c11) - ch(c01));
+    out |= static_cast<std::uint32_t>(top + ay * (bottom - top) + 0.5f) << (8 * c);
+  }
+  return out;
+}
+
+// `rgbx` (the shaded colour) times the texel at the lane's hit (Embree's barycentric u, v).
+inline std::uint32_t textured(const ShadeTable& table, std::uint32_t prim, float bu, float bv, std::uint32_t rgbx) {
+  const ShadeTexture& tex = table.textures[static_cast<std::size_t>(table.texture[prim])];
+  const float* uv = &table.uv[6 * static_cast<std::size_t>(prim)];
+  const float w = 1.f - bu - bv;
+  const std::uint32_t texel = sample_bilinear(tex, w * uv[0] + bu * uv[2] + bv * uv[4], w * uv[1] + bu * uv[3] + bv * uv[5]);
+  std::uint32_t out = 0;
+  for (int c = 0; c < 3; ++c)
+    out |= (((rgbx >> (8 * c)) & 255u) * ((texel >> (8 * c)) & 255u) + 127u) / 255u << (8 * c);
+  return out;
+}
+
 }  // namespace
 
 void shade_packet_reference(const ShadeTable& table, const RTCRayHit16& packet, const ShadeArgs& args, PacketShading& out) {
@@ -58,9 +90,10 @@ void shade_packet_reference(const ShadeTable& table, const RTCRayHit16& packet, 
     if (!want_rgb) continue;
     const std::uint32_t color2 = table.color2[prim];
     const float inv = table.inv_scale[prim], t = out.t[l];
-    const float mix = pattern_mix(color2 >> 24, (ox + t * packet.ray.dir_x[l]) * inv,
+    const float mix = pattern_mix((color2 >> 24) & 0x7Fu, (ox + t * packet.ray.dir_x[l]) * inv,
                                   (oy + t * packet.ray.dir_y[l]) * inv, (oz + t * packet.ray.dir_z[l]) * inv);
     out.rgbx[l] = mix_colors(out.color[l], color2, mix);
+    if (color2 & kTexturedBit) out.rgbx[l] = textured(table, prim, packet.hit.u[l], packet.hit.v[l], out.rgbx[l]);
   }
 }
 
@@ -81,9 +114,16 @@ void shade_packet(const ShadeTable& table, const RTCRayHit16& packet, const Shad
   if (want_instance) _mm512_store_si512(out.instance, _mm512_i32gather_epi32(prim, table.instance.data(), 4));
   if (!want_rgb) return;
   const __m512i color2 = _mm512_i32gather_epi32(prim, table.color2.data(), 4);
-  const __m512i pattern = _mm512_srli_epi32(color2, 24);
+  const __m512i pattern = _mm512_and_si512(_mm512_srli_epi32(color2, 24), _mm512_set1_epi32(0x7F));
+  // Textured lanes take the texel after the pattern, one lane at a time through the scalar sampler.
+  const __mmask16 textured_lanes = _mm512_test_epi32_mask(color2, _mm512_set1_epi32(static_cast<int>(kTexturedBit)));
+  const auto apply_textures = [&] {
+    for (int l = 0; l < 16; ++l)
+      if (textured_lanes & (1u << l)) out.rgbx[l] = textured(table, out.prim[l], packet.hit.u[l], packet.hit.v[l], out.rgbx[l]);
+  };
   if (_mm512_test_epi32_mask(pattern, pattern) == 0) {  // all lanes plain: the colour as it is
     _mm512_store_si512(out.rgbx, _mm512_and_si512(color, _mm512_set1_epi32(0xFFFFFF)));
+    if (textured_lanes) apply_textures();
     return;
   }
   const __m512 inv = _mm512_i32gather_ps(prim, table.inv_scale.data(), 4);
@@ -119,6 +159,7 @@ void shade_packet(const ShadeTable& table, const RTCRayHit16& packet, const Shad
     rgbx = _mm512_or_si512(rgbx, _mm512_slli_epi32(v, 8 * c));
   }
   _mm512_store_si512(out.rgbx, rgbx);
+  if (textured_lanes) apply_textures();
 #else
   shade_packet_reference(table, packet, args, out);
 #endif

@@ -14,12 +14,24 @@ namespace segnav::sim::render::detail {
 // Everything the shader needs per triangle, as parallel arrays so that the 16 lanes of a packet
 // gather each field with one vector load. The light is fixed and every triangle flat, so Lambert
 // shading is folded into the colours here, once. The last entry stands for "nothing hit".
+// A textured triangle (kTexturedBit in its color2) multiplies its colour by the texel at the hit,
+// bilinear in its texture; both shading paths sample through one scalar function, per lane.
+struct ShadeTexture {
+  int width = 0, height = 0;
+  std::vector<std::uint32_t> texels;  // r | g << 8 | b << 16, top row first
+};
+
+inline constexpr std::uint32_t kTexturedBit = 0x80u << 24;
+
 struct ShadeTable {
   std::vector<std::uint32_t> color;   // r | g << 8 | b << 16 | category << 24
-  std::vector<std::uint32_t> color2;  // second pattern colour, pattern << 24
+  std::vector<std::uint32_t> color2;  // second pattern colour, (pattern | textured 0x80) << 24
   std::vector<std::int32_t> instance;
   std::vector<float> inv_scale;       // 1 / pattern period
   std::vector<float> normal;          // 3 per triangle, unit, winding direction
+  std::vector<std::int32_t> texture;  // per triangle, index into textures (-1: none); empty if none
+  std::vector<float> uv;              // 6 per triangle (u, v of its corners); empty if no textures
+  std::vector<ShadeTexture> textures;
 };
 
 // What the 16 lanes of one packet resolve to, before it is written into the frame.

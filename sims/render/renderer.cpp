@@ -93,6 +93,7 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
     t.color[i] = pack(shade * vertex_color.cwiseProduct(inst.material.color), inst.category);
     t.color2[i] = pack(shade * vertex_color.cwiseProduct(inst.material.color2),
                        static_cast<std::uint32_t>(inst.material.pattern));
+    if (scene.texture_of(i) >= 0) t.color2[i] |= detail::kTexturedBit;
     t.instance[i] = scene.triangle_instance[i];
     t.inv_scale[i] = inst.material.pattern_scale > 0 ? 1.f / inst.material.pattern_scale : 0.f;
     for (int k = 0; k < 3; ++k) t.normal[3 * i + k] = normal[k];
@@ -109,6 +110,29 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
   }
   for (std::size_t k = 0; k < bounds.size(); ++k)
     if (has_triangles[k]) instance_bounds_.push_back({scene.instances[k].category, bounds[k]});
+  if (!scene.textures.empty()) {
+    t.texture.assign(n + 1, -1);
+    t.uv.assign(6 * (n + 1), 0.f);
+    for (std::size_t i = 0; i < n; ++i) {
+      t.texture[i] = scene.texture_of(i);
+      if (t.texture[i] < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector2f& uv = scene.uvs[scene.triangles[i][static_cast<std::size_t>(k)]];
+        t.uv[6 * i + 2 * k] = uv.x();
+        t.uv[6 * i + 2 * k + 1] = uv.y();
+      }
+    }
+    for (const Texture& tex : scene.textures) {
+      detail::ShadeTexture st;
+      st.width = tex.width;
+      st.height = tex.height;
+      st.texels.resize(static_cast<std::size_t>(tex.width) * static_cast<std::size_t>(tex.height));
+      for (std::size_t p = 0; p < st.texels.size(); ++p)
+        st.texels[p] = tex.rgb[3 * p] | static_cast<std::uint32_t>(tex.rgb[3 * p + 1]) << 8 |
+                       static_cast<std::uint32_t>(tex.rgb[3 * p + 2]) << 16;
+      t.textures.push_back(std::move(st));
+    }
+  }
   t.color[n] = static_cast<std::uint32_t>(category::kVoid) << 24;
   t.color2[n] = 0;
   t.instance[n] = -1;

@@ -7,6 +7,14 @@
 
 namespace segnav::sim {
 
+namespace {
+// Keeps the optional per-vertex and per-triangle texture arrays in step with what was appended.
+void pad_texture_arrays(Scene& s) {
+  if (!s.uvs.empty()) s.uvs.resize(s.positions.size(), Eigen::Vector2f::Zero());
+  if (!s.triangle_texture.empty()) s.triangle_texture.resize(s.triangles.size(), -1);
+}
+}  // namespace
+
 const char* room_kind_name(RoomKind kind) {
   switch (kind) {
     case RoomKind::kKitchen: return "kitchen";
@@ -43,6 +51,7 @@ void Scene::add_triangle(int instance, const Eigen::Vector3f& a, const Eigen::Ve
   colors.insert(colors.end(), {color, color, color});
   triangles.push_back({base, base + 1, base + 2});
   triangle_instance.push_back(instance);
+  pad_texture_arrays(*this);
 }
 
 void Scene::add_quad(int instance, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
@@ -56,6 +65,7 @@ void Scene::add_quad(int instance, const Eigen::Vector3f& a, const Eigen::Vector
   triangles.push_back({base, base + 2, base + 3});
   triangle_instance.push_back(instance);
   triangle_instance.push_back(instance);
+  pad_texture_arrays(*this);
 }
 
 void Scene::add_box(int instance, const Eigen::Vector3f& center, const Eigen::Vector3f& half,
@@ -80,6 +90,10 @@ void Scene::append(const Scene& other) {
   const auto vertex_base = static_cast<std::uint32_t>(positions.size());
   const auto instance_base = static_cast<std::int32_t>(instances.size());
   const auto room_base = static_cast<int>(rooms.size());
+  const auto texture_base = static_cast<std::int32_t>(textures.size());
+  const std::size_t triangle_base = triangles.size();
+  if (!other.uvs.empty() && uvs.empty()) uvs.resize(positions.size(), Eigen::Vector2f::Zero());
+  if (!other.triangle_texture.empty() && triangle_texture.empty()) triangle_texture.resize(triangles.size(), -1);
   positions.insert(positions.end(), other.positions.begin(), other.positions.end());
   colors.insert(colors.end(), other.colors.begin(), other.colors.end());
   for (const auto& t : other.triangles)
@@ -90,6 +104,13 @@ void Scene::append(const Scene& other) {
     instances.push_back(std::move(inst));
   }
   rooms.insert(rooms.end(), other.rooms.begin(), other.rooms.end());
+  textures.insert(textures.end(), other.textures.begin(), other.textures.end());
+  if (!other.uvs.empty()) uvs.insert(uvs.end(), other.uvs.begin(), other.uvs.end());
+  if (!other.triangle_texture.empty()) {
+    triangle_texture.resize(triangle_base);
+    for (auto t : other.triangle_texture) triangle_texture.push_back(t < 0 ? -1 : t + texture_base);
+  }
+  pad_texture_arrays(*this);
 }
 
 std::map<CategoryId, int> Scene::instances_per_category() const {
@@ -124,6 +145,21 @@ void Scene::validate(const std::string& source) const {
     SEGNAV_CHECK(i >= 0 && static_cast<std::size_t>(i) < instances.size(),
                  source + ": a triangle refers to instance " + std::to_string(i) + " of " +
                      std::to_string(instances.size()));
+  SEGNAV_CHECK(uvs.empty() || uvs.size() == positions.size(),
+               source + ": " + std::to_string(uvs.size()) + " texture coordinates for " +
+                   std::to_string(positions.size()) + " vertices");
+  SEGNAV_CHECK(triangle_texture.empty() || triangle_texture.size() == triangles.size(),
+               source + ": " + std::to_string(triangle_texture.size()) + " triangle texture ids for " +
+                   std::to_string(triangles.size()) + " triangles");
+  for (auto t : triangle_texture)
+    SEGNAV_CHECK(t < static_cast<std::int32_t>(textures.size()) && (t < 0 || !uvs.empty()),
+                 source + ": a triangle refers to texture " + std::to_string(t) + " of " +
+                     std::to_string(textures.size()) + (uvs.empty() ? " and the scene has no texture coordinates" : ""));
+  for (const auto& tex : textures)
+    SEGNAV_CHECK(tex.width > 0 && tex.height > 0 &&
+                     tex.rgb.size() == 3 * static_cast<std::size_t>(tex.width) * static_cast<std::size_t>(tex.height),
+                 source + ": texture " + tex.source + " holds " + std::to_string(tex.rgb.size()) + " bytes for " +
+                     std::to_string(tex.width) + "x" + std::to_string(tex.height) + " texels");
   bool any_category = false;
   for (const auto& inst : instances)
     any_category |= inst.category != category::kVoid && inst.category != category::kUnlabeled;

@@ -45,6 +45,15 @@ struct Room {
   Eigen::Vector2f max_xz{0, 0};
 };
 
+// A base-colour image sampled with texture coordinates (textured scene files). Row-major, top row
+// first, 3 bytes (r, g, b) per texel; coordinates follow glTF/assimp: u right, v up from the
+// bottom-left corner, repeating outside [0, 1].
+struct Texture {
+  std::string source;  // file name or "embedded:<index>", for messages
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;
+};
+
 struct Bounds {
   Eigen::Vector3f min{0, 0, 0};
   Eigen::Vector3f max{0, 0, 0};
@@ -58,6 +67,12 @@ struct Scene {
   std::vector<std::int32_t> triangle_instance;  // one per triangle, index into instances
   std::vector<Instance> instances;
   std::vector<Room> rooms;  // empty for loaded scenes without room information
+  // Textures: uvs is empty or one per position; triangle_texture is empty or one per triangle
+  // (index into textures, -1 for none). A textured triangle's colour is its vertex colour times
+  // the texel (bilinear). Generated scenes have none.
+  std::vector<Eigen::Vector2f> uvs;
+  std::vector<Texture> textures;
+  std::vector<std::int32_t> triangle_texture;
 
   std::size_t triangle_count() const { return triangles.size(); }
   Bounds bounds() const;
@@ -81,9 +96,13 @@ struct Scene {
   std::map<CategoryId, int> instances_per_category() const;
   // Triangles per instance.
   std::vector<int> triangles_per_instance() const;
+  // The texture of triangle t, or -1.
+  std::int32_t texture_of(std::size_t t) const {
+    return triangle_texture.empty() ? -1 : triangle_texture[t];
+  }
 
   // Throws segnav::Error naming `source` when the scene is unusable: no triangles, arrays of
-  // inconsistent sizes, out-of-range indices, or no instance with a category other than
+  // inconsistent sizes (textures included), out-of-range indices, or no instance with a category other than
   // void/unlabeled.
   void validate(const std::string& source) const;
 };

@@ -16,6 +16,7 @@
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,7 @@
 #include <unordered_map>
 
 #include "sims/core/check.h"
+#include "sims/scene/scene_orientation.h"
 
 namespace segnav::sim {
 namespace {
@@ -305,27 +307,39 @@ Eigen::Vector3f from_rgb8(std::uint32_t rgb) {
           static_cast<float>((rgb >> 8) & 0xFF) / 255.0f, static_cast<float>(rgb & 0xFF) / 255.0f};
 }
 
-// A texture decoded to 8-bit BGR, for sampling semantic colours.
+// Base-colour textures decoded to 8-bit BGR, once per texture path.
 class TextureCache {
  public:
   TextureCache(const aiScene& ai, fs::path dir) : ai_(ai), dir_(std::move(dir)) {}
 
-  // The base colour (or diffuse) texture of the mesh's material; nullptr when it has none.
-  const cv::Mat* texture_of(const aiMesh& mesh, const std::string& source) {
-    if (mesh.mMaterialIndex >= ai_.mNumMaterials) return nullptr;
+  // The base colour (or diffuse) texture path of the mesh's material; empty when it has none.
+  std::string texture_path(const aiMesh& mesh) const {
+    if (mesh.mMaterialIndex >= ai_.mNumMaterials) return {};
     const aiMaterial* m = ai_.mMaterials[mesh.mMaterialIndex];
     aiString path;
     if (m->GetTexture(aiTextureType_BASE_COLOR, 0, &path) != AI_SUCCESS &&
         m->GetTexture(aiTextureType_DIFFUSE, 0, &path) != AI_SUCCESS)
-      return nullptr;
-    const std::string key = path.C_Str();
-    auto it = cache_.find(key);
-    if (it == cache_.end()) it = cache_.emplace(key, decode(key, source)).first;
-    return it->second.empty() ? nullptr : &it->second;
+      return {};
+    return path.C_Str();
+  }
+
+  // The decoded texture of `path`; an empty image when it cannot be decoded.
+  const cv::Mat& decoded(const std::string& path) {
+    auto it = cache_.find(path);
+    if (it == cache_.end()) it = cache_.emplace(path, decode(path)).first;
+    return it->second;
+  }
+
+  // "embedded:<path>" or the file it reads, for messages.
+  std::string describe(const std::string& path) const {
+    if (const aiTexture* tex = ai_.GetEmbeddedTexture(path.c_str()))
+      return "embedded texture '" + path + "'" +
+             (tex->mHeight == 0 && tex->achFormatHint[0] ? std::string(" (") + tex->achFormatHint + ")" : "");
+    return "texture file " + (dir_ / path).string();
   }
 
  private:
-  cv::Mat decode(const std::string& path, const std::string& source) {
+  cv::Mat decode(const std::string& path) const {
     cv::Mat image;
     if (const aiTexture* tex = ai_.GetEmbeddedTexture(path.c_str())) {
       if (tex->mHeight == 0) {
@@ -341,11 +355,9 @@ class TextureCache {
         cv::mixChannels(&bgra, 1, &image, 1, from_to, 3);
       }
     } else {
-      image = cv::imread((dir_ / path).string(), cv::IMREAD_COLOR);
+      std::error_code ec;
+      if (fs::is_regular_file(dir_ / path, ec)) image = cv::imread((dir_ / path).string(), cv::IMREAD_COLOR);
     }
-    SEGNAV_CHECK(!image.empty(), source + ": cannot decode the semantic texture '" + path +
-                                     "'; HM3D semantic meshes need their colour texture (PNG or "
-                                     "JPEG, embedded or next to the file)");
     return image;
   }
 
@@ -353,6 +365,24 @@ class TextureCache {
   fs::path dir_;
   std::map<std::string, cv::Mat> cache_;
 };
+
+// A decoded BGR image as a scene texture (RGB, top row first).
+Texture to_texture(const cv::Mat& bgr, const std::string& source) {
+  Texture t;
+  t.source = source;
+  t.width = bgr.cols;
+  t.height = bgr.rows;
+  t.rgb.resize(3 * static_cast<std::size_t>(bgr.cols) * static_cast<std::size_t>(bgr.rows));
+  std::size_t k = 0;
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x) {
+      const auto& p = bgr.at<cv::Vec3b>(y, x);
+      t.rgb[k++] = p[2];
+      t.rgb[k++] = p[1];
+      t.rgb[k++] = p[0];
+    }
+  return t;
+}
 
 // Nearest texel at a texture coordinate in assimp's convention (origin bottom-left, repeat).
 std::uint32_t sample_rgb8(const cv::Mat& image, float u, float v) {
@@ -417,8 +447,9 @@ void collect_meshes(const aiScene& ai, const aiNode& node, const aiMatrix4x4& pa
 class GenericReader {
  public:
   GenericReader(const aiScene& ai, const std::string& path,
-                const std::unordered_map<std::string, CategoryId>& sidecar)
-      : ai_(ai), path_(path), sidecar_(sidecar), stem_(lower(fs::path(path).stem().string())) {}
+                const std::unordered_map<std::string, CategoryId>& sidecar, std::vector<std::string>& warnings)
+      : ai_(ai), path_(path), sidecar_(sidecar), stem_(lower(fs::path(path).stem().string())),
+        textures_(ai, fs::path(path).parent_path()), warnings_(warnings) {}
 
   Scene read() {
     Scene scene;
@@ -441,14 +472,24 @@ class GenericReader {
       const int index = scene.add_instance(std::move(p.instance));
       for (const auto& ref : p.meshes) {
         const std::uint32_t base = append_vertices(scene, ai_, ref);
+        const int texture = texture_of(*ref.mesh, scene);
+        for (unsigned v = 0; v < ref.mesh->mNumVertices; ++v)
+          scene.uvs.push_back(texture >= 0 ? Eigen::Vector2f(ref.mesh->mTextureCoords[0][v].x,
+                                                             ref.mesh->mTextureCoords[0][v].y)
+                                           : Eigen::Vector2f::Zero());
         for (unsigned f = 0; f < ref.mesh->mNumFaces; ++f) {
           const aiFace& face = ref.mesh->mFaces[f];
           if (!is_triangle(face)) continue;  // points and lines have no surface to render
           scene.triangles.push_back(
               {base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]});
           scene.triangle_instance.push_back(index);
+          scene.triangle_texture.push_back(texture);
         }
       }
+    }
+    if (scene.textures.empty()) {
+      scene.uvs.clear();
+      scene.triangle_texture.clear();
     }
     return scene;
   }
@@ -539,6 +580,27 @@ class GenericReader {
     pending_.push_back(std::move(p));
   }
 
+  // The scene texture index of the mesh's base-colour texture, -1 when it has none (or no texture
+  // coordinates), or it cannot be decoded (warned once per texture).
+  int texture_of(const aiMesh& mesh, Scene& scene) {
+    if (!mesh.HasTextureCoords(0)) return -1;
+    const std::string path = textures_.texture_path(mesh);
+    if (path.empty()) return -1;
+    const auto known = texture_index_.find(path);
+    if (known != texture_index_.end()) return known->second;
+    const cv::Mat& image = textures_.decoded(path);
+    int index = -1;
+    if (image.empty()) {
+      warnings_.push_back(path_ + ": cannot decode the " + textures_.describe(path) +
+                          " (PNG and JPEG are supported, KTX2/Basis are not); its surfaces use the material colour");
+    } else {
+      index = static_cast<int>(scene.textures.size());
+      scene.textures.push_back(to_texture(image, textures_.describe(path)));
+    }
+    texture_index_[path] = index;
+    return index;
+  }
+
   void make_names_unique() {
     std::map<std::string, int> seen;
     for (auto& p : pending_) {
@@ -552,6 +614,9 @@ class GenericReader {
   const std::unordered_map<std::string, CategoryId>& sidecar_;
   std::string stem_;
   std::vector<PendingInstance> pending_;
+  TextureCache textures_;
+  std::map<std::string, int> texture_index_;
+  std::vector<std::string>& warnings_;
 };
 
 // HM3D-Semantics: every object is a colour of the semantic texture (or of the vertices).
@@ -568,8 +633,15 @@ Scene read_hm3d(const aiScene& ai, const std::string& path, const std::string& t
   for (const auto& ref : meshes) {
     const aiMesh& mesh = *ref.mesh;
     const cv::Mat* texture = nullptr;
-    if (!mesh.HasVertexColors(0) && mesh.HasTextureCoords(0))
-      texture = textures.texture_of(mesh, path);
+    if (!mesh.HasVertexColors(0) && mesh.HasTextureCoords(0)) {
+      const std::string texture_path = textures.texture_path(mesh);
+      if (!texture_path.empty()) {
+        texture = &textures.decoded(texture_path);
+        SEGNAV_CHECK(!texture->empty(), path + ": cannot decode the semantic " + textures.describe(texture_path) +
+                                            "; HM3D semantic meshes need their colour texture (PNG or JPEG, "
+                                            "embedded or next to the file)");
+      }
+    }
     std::vector<Eigen::Vector3f> vertex_colours;
     if (texture) {
       vertex_colours.reserve(mesh.mNumVertices);
@@ -633,15 +705,24 @@ Scene read_hm3d(const aiScene& ai, const std::string& path, const std::string& t
 
 }  // namespace
 
-Scene load_scene(const std::string& path, const LoadOptions& options) {
+Scene load_scene(const std::string& path, const LoadOptions& options, LoadReport* report) {
   std::error_code ec;
   SEGNAV_CHECK(fs::is_regular_file(path, ec),
                path +
                    ": no such file; check the path (relative paths start at the working "
                    "directory " +
                    fs::current_path(ec).string() + ")");
-  // Read the sidecar first: a bad mapping is cheaper to report than a large mesh is to import.
-  const auto sidecar = read_sidecar(options.categories_file);
+  // Read the sidecar and the orientation first: a bad config is cheaper to report than a large
+  // mesh is to import.
+  std::string categories_file = options.categories_file;
+  if (categories_file.empty()) {
+    const fs::path beside = fs::path(path).parent_path() /
+                            (fs::path(path).filename().string().substr(0, fs::path(path).filename().string().find('.')) +
+                             ".categories.json");
+    if (fs::is_regular_file(beside, ec)) categories_file = beside.string();
+  }
+  const auto sidecar = read_sidecar(categories_file);
+  const Orientation orientation = scene_orientation(path, options.up, options.front, options.stage_config);
 
   Assimp::Importer importer;
   // JoinIdenticalVertices works within a mesh, so instances (one per node and mesh) stay apart.
@@ -656,12 +737,22 @@ Scene load_scene(const std::string& path, const LoadOptions& options) {
   const std::string lower_path = lower(path);
   const std::string table_file =
       ends_with(lower_path, ".semantic.glb") ? path.substr(0, path.size() - 4) + ".txt" : "";
+  std::vector<std::string> warnings;
   if (!table_file.empty() && fs::is_regular_file(table_file, ec)) {
     scene = read_hm3d(*ai, path, table_file);
   } else {
-    scene = GenericReader(*ai, path, sidecar).read();
+    scene = GenericReader(*ai, path, sidecar, warnings).read();
   }
   scene.validate(path);
+  apply_orientation(scene, orientation);
+  for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  if (report) {
+    report->orientation = orientation.describe();
+    report->categories_file = categories_file;
+    report->textured_triangles = static_cast<int>(
+        std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(), [](auto t) { return t >= 0; }));
+    report->warnings = std::move(warnings);
+  }
   return scene;
 }
 

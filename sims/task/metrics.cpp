@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace segnav::sim::task {
 namespace {
@@ -10,22 +11,31 @@ void accumulate(EpisodeMetrics& sum, const EpisodeMetrics& m) {
   sum.success += m.success;
   sum.spl += m.spl;
   sum.soft_spl += m.soft_spl;
-  sum.dts += m.dts;
+  if (std::isfinite(m.dts)) sum.dts += m.dts;
   sum.path_length += m.path_length;
   sum.steps += m.steps;
   sum.collisions += m.collisions;
 }
 
-EpisodeMetrics divided(EpisodeMetrics m, int n) {
+// Means of a sum over n episodes, dts_n of them with a finite DTS.
+EpisodeMetrics divided(EpisodeMetrics m, int n, int dts_n) {
   if (n == 0) return m;
   const float k = 1.f / static_cast<float>(n);
-  return {m.success * k, m.spl * k, m.soft_spl * k, m.dts * k, m.path_length * k, m.steps * k, m.collisions * k};
+  const float dts = dts_n > 0 ? m.dts / static_cast<float>(dts_n) : 0.f;
+  return {m.success * k, m.spl * k, m.soft_spl * k, dts, m.path_length * k, m.steps * k, m.collisions * k};
 }
 
 }  // namespace
 
 EpisodeMetrics compute_metrics(const EpisodeOutcome& o, float success_distance) {
   EpisodeMetrics m;
+  if (o.unreachable || !std::isfinite(o.start_distance)) {
+    m.dts = std::numeric_limits<float>::infinity();  // left out of the means
+    m.path_length = o.path_length;
+    m.steps = static_cast<float>(o.steps);
+    m.collisions = static_cast<float>(o.collisions);
+    return m;
+  }
   const float d0 = o.start_distance;
   const float shortest = o.shortest_path_length >= 0 ? o.shortest_path_length : d0;
   const float efficiency =
@@ -46,15 +56,22 @@ EpisodeMetrics compute_metrics(const EpisodeOutcome& o, float success_distance) 
 MetricsSummary summarise(const std::vector<EpisodeOutcome>& outcomes, float success_distance) {
   MetricsSummary s;
   s.episodes = static_cast<int>(outcomes.size());
+  int finite_dts = 0;
+  std::map<std::string, int> category_finite_dts;
   for (const auto& o : outcomes) {
     const auto m = compute_metrics(o, success_distance);
+    const bool finite = std::isfinite(m.dts);
+    s.unreachable += !finite;
+    finite_dts += finite;
+    category_finite_dts[o.goal_category] += finite;
     accumulate(s.mean, m);
     auto& [count, sum] = s.per_category[o.goal_category];
     ++count;
     accumulate(sum, m);
   }
-  s.mean = divided(s.mean, s.episodes);
-  for (auto& [name, entry] : s.per_category) entry.second = divided(entry.second, entry.first);
+  s.mean = divided(s.mean, s.episodes, finite_dts);
+  for (auto& [name, entry] : s.per_category)
+    entry.second = divided(entry.second, entry.first, category_finite_dts[name]);
   return s;
 }
 
@@ -66,10 +83,12 @@ nlohmann::json to_json(const EpisodeMetrics& m) {
 
 nlohmann::json to_json(const EpisodeOutcome& o, const EpisodeMetrics& m) {
   auto j = to_json(m);
+  if (!std::isfinite(m.dts)) j["dts"] = nullptr;
+  if (o.unreachable || !std::isfinite(o.start_distance)) j["unreachable"] = true;
   j["episode_id"] = o.episode_id;
   j["scene_id"] = o.scene_id;
   j["goal_category"] = o.goal_category;
-  j["start_distance"] = o.start_distance;
+  j["start_distance"] = std::isfinite(o.start_distance) ? nlohmann::json(o.start_distance) : nlohmann::json(nullptr);
   j["final_distance"] = std::isfinite(o.final_distance) ? nlohmann::json(o.final_distance) : nlohmann::json(nullptr);
   return j;
 }
@@ -83,6 +102,7 @@ nlohmann::json to_json(const MetricsSummary& s) {
   }
   auto overall = to_json(s.mean);
   overall["episodes"] = s.episodes;
+  overall["unreachable"] = s.unreachable;
   return {{"overall", overall}, {"per_category", per}};
 }
 

@@ -27,6 +27,9 @@ struct EpisodeOutcome {
   // distance, so this is d0 - success distance (Habitat measures ObjectNav SPL to the goal's view
   // points). Negative: use start_distance (PointGoal).
   float shortest_path_length = -1;
+  // The goal cannot be reached from the start (start_distance infinite; a hand-written episode
+  // may hold one): a failure with SPL and SoftSPL 0, left out of the DTS mean.
+  bool unreachable = false;
 };
 
 struct EpisodeMetrics {
@@ -42,9 +45,11 @@ inline float distance_to_success_region(float distance, float success_distance) 
 
 EpisodeMetrics compute_metrics(const EpisodeOutcome& outcome, float success_distance);
 
-// Means over episodes, overall and per goal category.
+// Means over episodes, overall and per goal category; never NaN (an unreachable episode's DTS is
+// not counted, and a set of only unreachable episodes has DTS 0).
 struct MetricsSummary {
   int episodes = 0;
+  int unreachable = 0;  // episodes whose goal cannot be reached (DTS is the mean over the others)
   EpisodeMetrics mean;
   std::map<std::string, std::pair<int, EpisodeMetrics>> per_category;
 };

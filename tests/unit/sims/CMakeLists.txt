@@ -30,3 +30,4 @@ add_test(NAME PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimula
 set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimulator PROPERTIES
                      LABELS unit PASS_REGULAR_EXPRESSION "overriding final function")
 segnav_add_test(fields_test fields_test.cpp segnav_sim)
+segnav_add_test(user_scenes_test user_scenes_test.cpp segnav_sim)

@@ -85,6 +85,11 @@ std::vector<BenchRow> rows() {
                "Render, 64×64, 2 threads", "≥ 10,000 frames/s", [](const json& j) {
                  return "**" + number(at(j, "/fps")) + " frames/s**; full/raw " + number(at(j, "/ratio_full_to_raw"), 2);
                }});
+  r.push_back({"render_128_textured", "", "render --seed 0 --rooms 5 --width 128 --height 128 --frames 3000 --threads 2 --textured",
+               "Render, 128×128, 2 threads, every triangle textured (256×256 image, bilinear)",
+               "—", [](const json& j) {
+                 return "**" + number(at(j, "/fps")) + " frames/s**; full/raw " + number(at(j, "/ratio_full_to_raw"), 2);
+               }});
   r.push_back({"env", "", "env --width 64 --height 64",
                "Vectorised env steps/s, 64×64 ObjectGoal, 2 threads (render RGB-D-semantic + step + batch + auto-reset), "
                "N = 1 / 8 / 16; random agent (long episodes) and shortest-path follower (episodes of the task's length)",

@@ -1,5 +1,6 @@
 // segnav bench ...: benchmarks that print one JSON object.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <iostream>
 
 #include "backend/cli/commands.h"
@@ -26,7 +27,10 @@ void add_bench_commands(CLI::App& app) {
   auto source = std::make_shared<SceneSource>();
   auto config = std::make_shared<sim::render::RenderBenchConfig>();
   auto json = std::make_shared<bool>(false);
+  auto textured = std::make_shared<bool>(false);
   source->add_options(*cmd, true);
+  cmd->add_flag("--textured", *textured,
+                "texture every triangle of the scene (a 256x256 image, bilinear) to measure the texture cost");
   cmd->add_option("--width", config->camera.width)->capture_default_str();
   cmd->add_option("--height", config->camera.height)->capture_default_str();
   cmd->add_option("--frames", config->frames)->capture_default_str()->check(CLI::Range(1, 10000000));
@@ -34,9 +38,12 @@ void add_bench_commands(CLI::App& app) {
   cmd->add_option("--repeats", config->repeats)->capture_default_str()->check(CLI::Range(1, 100));
   cmd->add_flag("--json", *json, "print JSON only (the default output is JSON too, indented)");
   cmd->callback([=] {
-    const sim::Scene scene = source->load();
+    const sim::Scene loaded = source->load();
+    const sim::Scene scene = *textured ? sim::render::with_bench_texture(loaded) : loaded;
     auto result = sim::render::run_render_bench(scene, *config);
     result["scene"] = scene.name;
+    result["textured_triangles"] = std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(),
+                                                 [](auto t) { return t >= 0; });
     print_bench(result, *json);
   });
 

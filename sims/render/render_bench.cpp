@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -46,6 +47,41 @@ std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_
     poses.push_back(pose);
   }
   return poses;
+}
+
+Scene with_bench_texture(Scene scene) {
+  Texture tex;
+  tex.source = "bench checker";
+  tex.width = tex.height = 256;
+  tex.rgb.resize(3 * 256 * 256);
+  std::uint32_t h = 12345;
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x) {
+      h = h * 1664525u + 1013904223u;
+      const int tile = ((x / 32) + (y / 32)) & 1;
+      for (int c = 0; c < 3; ++c)
+        tex.rgb[3 * (static_cast<std::size_t>(y) * 256 + static_cast<std::size_t>(x)) + static_cast<std::size_t>(c)] =
+            static_cast<std::uint8_t>((tile ? 200 : 120) + static_cast<int>((h >> (8 * c)) & 31u) - 16);
+    }
+  scene.textures.assign(1, tex);
+  // Vertices are not shared across faces of different orientation in generated scenes, so one
+  // planar projection per vertex (from the first triangle that uses it) is exact for them.
+  scene.uvs.assign(scene.positions.size(), Eigen::Vector2f::Zero());
+  std::vector<char> done(scene.positions.size(), 0);
+  for (const auto& t : scene.triangles) {
+    const Eigen::Vector3f n = (scene.positions[t[1]] - scene.positions[t[0]]).cross(scene.positions[t[2]] - scene.positions[t[0]]);
+    int axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (std::fabs(n[k]) > std::fabs(n[axis])) axis = k;
+    for (auto v : t) {
+      if (done[v]) continue;
+      done[v] = 1;
+      const Eigen::Vector3f& p = scene.positions[v];
+      scene.uvs[v] = axis == 0 ? Eigen::Vector2f(p.z(), p.y()) : axis == 1 ? Eigen::Vector2f(p.x(), p.z()) : Eigen::Vector2f(p.x(), p.y());
+    }
+  }
+  scene.triangle_texture.assign(scene.triangles.size(), 0);
+  return scene;
 }
 
 nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config) {

@@ -24,6 +24,11 @@ std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_
 
 nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config);
 
+// The scene with every triangle textured: one 256x256 procedural image (a checker of noisy
+// tiles), planar texture coordinates along each triangle's dominant axis, 1 m per period. What
+// `bench render --textured` measures the texture sampling cost on, against the same scene flat.
+Scene with_bench_texture(Scene scene);
+
 // What a benchmark ran on, so that a number that slips can be explained: the CPU model, its
 // logical CPUs, its vector extensions, and whether Embree traces 16-ray packets natively (its
 // AVX-512 path) or splits them (AVX2 and below).

@@ -57,3 +57,13 @@ target_compile_definitions(soak_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FIL
 add_dependencies(soak_test segnav)
 gtest_discover_tests(soak_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# A researcher's own scene files through the real executable: episodes, checks, eval, warnings.
+add_executable(user_scenes_cli_test user_scenes_cli_test.cpp)
+target_link_libraries(user_scenes_cli_test PRIVATE segnav_sim GTest::gtest GTest::gtest_main)
+target_include_directories(user_scenes_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(user_scenes_cli_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
+                           SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(user_scenes_cli_test segnav)
+gtest_discover_tests(user_scenes_cli_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

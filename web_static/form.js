@@ -109,7 +109,8 @@ export class LaunchForm {
 
   /** A checkpoint trained with a camera of its own sets the form's width and height to it. */
   fillCamera(path) {
-    const camera = this.checkpoints.find((c) => c.path === path)?.camera;
+    // Reference checkpoints are listed with absolute paths; the field may name one relative to the server.
+    const camera = this.checkpoints.find((c) => c.path === path || c.path.endsWith(`/${path}`))?.camera;
     if (!camera) return;
     for (const name of ['width', 'height']) {
       const input = this.fieldsBox.querySelector(`input[data-field="${name}"]`);

@@ -290,7 +290,10 @@ void add_map(CLI::App& app) {
   auto episode_id = std::make_shared<std::string>();
   auto agent_name = std::make_shared<std::string>("spf");
   auto out = std::make_shared<std::string>("map.png");
+  auto search = std::make_shared<sim::env::SceneSearch>();
   task->add_options(*cmd);
+  cmd->add_option("--scene-dir", search->scene_dir, "folder the scene ids are relative to");
+  add_scene_load_options(*cmd, search->load);
   cmd->add_option("--scene", *scene_id, "scene file or generated id (apt_<seed>); default: the episode's");
   cmd->add_option("--episodes", *episodes_file, "episode file; default: sample one episode");
   cmd->add_option("--episode", *episode_id, "episode id in the file (default: the first of the scene)");
@@ -312,6 +315,7 @@ void add_map(CLI::App& app) {
     sim::env::VectorEnvConfig vc;
     vc.task = config;
     vc.scene_ids = {id};
+    vc.scenes = *search;
     vc.threads = 1;
     sim::env::VectorEnv envs(vc, chosen.empty() ? std::vector<std::vector<sim::task::Episode>>{}
                                                 : std::vector<std::vector<sim::task::Episode>>{chosen});

@@ -212,6 +212,9 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   await form.locator('[name="segmenter"]').waitFor({ state: 'attached' });
   await form.locator('[name="agent"]').selectOption('goalreacher');
   await form.locator('[name="goal_masks"]').selectOption('predicted');
+  // The default checkpoint (the shipped GoalReacher, trained at 64×64) sets the camera fields.
+  assert.equal(await form.locator('[name="width"]').inputValue(), '64');
+  assert.equal(await form.locator('[name="height"]').inputValue(), '64');
   // The checkpoint fields offer the registered checkpoints.
   assert.equal(await form.locator('[name="segmenter"]').getAttribute('list'), 'launch-checkpoints');
   const offered = await form.locator('datalist#launch-checkpoints option')

@@ -1023,3 +1023,34 @@ TEST_F(ServerTest, ReferenceCheckpointsAreListedAndBrokenFilesSkipped) {
   EXPECT_NE(server.output().find("skipping " + fs::absolute(folder / "broken.pt").string()), std::string::npos)
       << server.output();
 }
+
+// --- Scene files of the user's own --------------------------------------------------------
+
+TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
+  fs::create_directories(data_ / "scenes" / "mine");
+  for (const char* seed : {"7", "8"}) {
+    int status = 0;
+    const auto out = segnav::test::run(segnav_binary() + " scene generate --seed " + seed + " --rooms 2 --out " +
+                                           (data_ / "scenes" / "mine" / (std::string("flat_") + seed + ".glb")).string(),
+                                       status, true);
+    ASSERT_EQ(WEXITSTATUS(status), 0) << out;
+  }
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto id = id_of(create_job(port, eval_config({{"scenes", "mine"}, {"episodes", 4}})));
+  ASSERT_GT(id, 0);
+  const auto job = wait_for_state(port, id, "succeeded", 120s);
+  ASSERT_EQ(job["state"], "succeeded") << job.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
+  const auto episodes = metrics(port, id, "?kind=episode");
+  ASSERT_EQ(episodes.size(), 4u);
+  for (const auto& e : episodes) {
+    const auto scene = e["values"]["scene_id"].get<std::string>();
+    EXPECT_TRUE(scene.rfind("mine/flat_", 0) == 0) << scene;
+  }
+  // A folder that is not there fails the job with the name, and a path leaving DATA is refused.
+  const auto missing = id_of(create_job(port, eval_config({{"scenes", "theirs"}})));
+  EXPECT_EQ(wait_for_state(port, missing, "failed", 60s)["state"], "failed");
+  EXPECT_NE(get(port, "/api/jobs/" + std::to_string(missing) + "/log").body.find("theirs"), std::string::npos);
+  expect_error(post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"scenes", "../x"}})}}), 400);
+}

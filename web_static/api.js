@@ -54,11 +54,13 @@ export const api = {
   createJob: (kind, config) => request('POST', '/api/jobs', { kind, config }),
   stopJob: (id) => request('POST', `/api/jobs/${id}/stop`),
   deleteJob: (id) => request('DELETE', `/api/jobs/${id}`),
-  metrics: (id, { since = 0, kind } = {}) => {
+  metrics: (id, { since = 0, kind, maxPoints } = {}) => {
     const q = new URLSearchParams({ since: String(since) });
     if (kind) q.set('kind', kind);
+    if (maxPoints) q.set('max_points', String(maxPoints));
     return request('GET', `/api/jobs/${id}/metrics?${q}`);
   },
+  compare: (ids) => request('GET', `/api/compare?jobs=${ids.join(',')}`),
   log: (id) => request('GET', `/api/jobs/${id}/log`),
   checkpoints: () => request('GET', '/api/checkpoints'),
 };

@@ -4,6 +4,7 @@ import { api, ApiError, NetworkError, isFinished } from './api.js';
 import { JobStream, FrameView } from './stream.js';
 import { LineChart, fmtNum } from './charts.js';
 import { LaunchForm } from './form.js';
+import { SmallMultiples, presentGroups, countersText, smoothingSetting, SERIES_COLORS } from './train_charts.js';
 
 const POLL_MS = 2000;
 const POLL_MAX_MS = 15000;
@@ -13,10 +14,21 @@ const STREAMS = ['rgb', 'depth', 'goal_mask', 'map', 'predicted_mask', 'baseline
 
 const $ = (sel, root = document) => root.querySelector(sel);
 const COLORS = { sr: '#3fb950', spl: '#58a6ff', softspl: '#d2a8ff', sps: '#f0883e' };
-// Counters and clocks in a training report, not curves to plot beside its losses and rates.
-const TRAIN_CHART_SKIPS = ['steps_per_s', 'sps', 'fps', 'step', 'update', 'lr', 'learning_rate', 'total_steps', 'env_steps',
-  'elapsed_s', 'eta_s', 'episodes', 'rnn_episodes'];
-const TRAIN_COLORS = ['#f0883e', '#58a6ff', '#d2a8ff', '#3fb950', '#ff7b72', '#e3b341', '#79c0ff', '#a5d6ff'];
+// Charts of a kind that declares none: counters and clocks are text, every other number a chart.
+const FALLBACK_CHARTS = { x_label: 'step', groups: [], counters: ['step', 'update', 'updates', 'total_steps', 'env_steps',
+  'elapsed_s', 'eta_s', 'episodes', 'rnn_episodes', 'phase'] };
+// Train metrics fetched for charts: the server keeps every row and sends this many, evenly spaced.
+const CHART_POINTS = 2000;
+
+// The job kinds' schemas (charts, fields), fetched once.
+const kinds = {
+  promise: null,
+  get() {
+    this.promise ??= api.jobKinds().then((r) => r.kinds || []).catch(() => { this.promise = null; return []; });
+    return this.promise;
+  },
+  async charts(name) { return (await this.get()).find((k) => k.name === name)?.charts || null; },
+};
 const STATE_ICON = { queued: '◌', running: '●', succeeded: '✓', failed: '✗', stopped: '■' };
 
 const fmt3 = (v) => (v == null || Number.isNaN(v) ? '—' : Number(v).toFixed(3));
@@ -86,13 +98,15 @@ const list = {
         li = document.createElement('li');
         li.className = 'job-item';
         li.dataset.jobId = job.id;
-        li.innerHTML = `<a class="job-link" href="#/jobs/${job.id}">
+        li.innerHTML = `<input type="checkbox" class="job-pick" aria-label="compare job ${job.id}" data-testid="pick-${job.id}">
+          <a class="job-link" href="#/jobs/${job.id}">
             <span class="job-icon"></span>
             <span class="job-name"></span>
             <span class="job-when"></span>
             <span class="job-gist"></span>
             <span class="job-metrics"></span>
           </a>`;
+        $('.job-pick', li).addEventListener('change', () => this.renderPicks());
         this.items.set(job.id, li);
       }
       this.fill(li, job);
@@ -102,6 +116,16 @@ const list = {
     }
     for (const [id, li] of this.items) if (!keep.has(id)) { li.remove(); this.items.delete(id); }
     this.markActive();
+    this.renderPicks();
+  },
+  picked() {
+    return [...this.items].filter(([, li]) => $('.job-pick', li).checked).map(([id]) => id).sort((a, b) => a - b);
+  },
+  renderPicks() {
+    const n = this.picked().length;
+    const button = $('#compare-jobs');
+    button.disabled = n < 2;
+    button.textContent = n >= 2 ? `Compare ${n}` : 'Compare';
   },
   fill(li, job) {
     li.dataset.state = job.state;
@@ -232,8 +256,16 @@ class JobView {
       series: [{ label: 'steps/s', color: COLORS.sps, fmt: (v) => v.toFixed(0) }],
       scales: { y: { range: (u, min, max) => [0, Math.max(1, max * 1.1)] } },
     });
-    this.trainChart = null;
-    this.trainKeys = [];
+    this.charts = null;  // the kind's chart groups (GET /api/job-kinds), loaded below
+    this.trainCharts = new SmallMultiples($('#train-charts'), { smoothing: () => smoothingSetting.get() });
+    $('#train-counters').textContent = '';
+    kinds.charts(job.kind).then((c) => {
+      if (this.disposed) return;
+      this.charts = c || FALLBACK_CHARTS;
+      this.trainCharts.xLabel = this.charts.x_label || 'step';
+      $('#train-x').textContent = `over ${this.trainCharts.xLabel}`;
+      if (this.train.length) this.refreshTrain();
+    });
 
     this.bindButtons();
     this.renderHeader();
@@ -382,7 +414,7 @@ class JobView {
       const [episode, summary, train, log] = await Promise.all([
         this.fetchAll(id, 'episode', since),
         this.fetchAll(id, 'summary', since),
-        this.fetchAll(id, 'train', since),
+        api.metrics(id, { since, kind: 'train', maxPoints: CHART_POINTS }).then((r) => r.metrics || []),
         api.log(id).catch(() => null),
       ]);
       if (this.disposed) return;
@@ -523,6 +555,7 @@ class JobView {
     const s = this.summaries.length ? this.summaries[this.summaries.length - 1].values
       : (this.cumulativeLast() || this.job.summary || {});
     $('#kpi-sr').textContent = fmtPct(s.success);
+    $('#kpi-sr-label').textContent = this.srSource();
     $('#kpi-spl').textContent = fmt3(s.spl);
     $('#kpi-softspl').textContent = fmt3(s.soft_spl);
     $('#kpi-dts').textContent = s.dts == null ? '—' : `${Number(s.dts).toFixed(2)} m`;
@@ -531,6 +564,18 @@ class JobView {
     $('#kpi-episodes').textContent = n == null ? '—' : `${n}${total ? `\u2009/\u2009${total}` : ''}`;
     const sps = s.steps_per_s ?? this.latestTrainSps();
     $('#kpi-sps').textContent = sps == null ? '—' : Number(sps).toFixed(0);
+  }
+
+  /** What the SR tile's number is: training rollouts say whose actions they are. */
+  srSource() {
+    const last = this.train.length ? this.train[this.train.length - 1].values || {} : null;
+    if (!last || this.summaries.length) return 'SR';
+    if (last.phase === 'dagger' && typeof last.beta === 'number')
+      return last.beta > 0 ? `SR (mixed with teacher, β = ${last.beta.toFixed(2)})` : 'SR (policy, DAgger)';
+    if (last.phase === 'ppo') return 'SR (policy)';
+    if (last.phase === 'offline') return 'SR';
+    if (last.phase === 'online') return 'SR (SegDT\'s own envs)';
+    return 'SR (training rollouts)';
   }
 
   latestTrainSps() {
@@ -579,31 +624,23 @@ class JobView {
   }
 
   refreshTrain() {
-    const keys = new Set();
-    for (const m of this.train) for (const [k, v] of Object.entries(m.values || {})) {
-      if (typeof v === 'number' && !TRAIN_CHART_SKIPS.includes(k)) keys.add(k);
-    }
-    const ordered = [...keys].sort((a, b) => rank(a) - rank(b) || a.localeCompare(b));
-    if (!this.trainChart || ordered.join() !== this.trainKeys.join()) {
-      this.trainChart?.dispose();
-      this.trainKeys = ordered;
-      const hasReward = ordered.some((k) => !/loss/i.test(k));
-      const hasLoss = ordered.some((k) => /loss/i.test(k));
-      this.trainChart = new LineChart($('#chart-train'), {
-        xLabel: 'step',
-        xFmt: (v) => (v >= 1e6 ? `${(v / 1e6).toFixed(1)}M` : v >= 1e3 ? `${(v / 1e3).toFixed(0)}k` : String(v)),
-        series: ordered.map((k, i) => ({ label: k, color: TRAIN_COLORS[i % TRAIN_COLORS.length], scale: /loss/i.test(k) ? 'loss' : 'y' })),
-        scales: { y: { auto: true }, loss: { auto: true } },
-        yAxes: [hasReward ? { scale: 'y', fmt: fmtNum } : null, hasLoss ? { scale: 'loss', side: 1, fmt: fmtNum } : null].filter(Boolean),
-      });
-    }
+    if (!this.charts) return;  // the kind's groups are still loading
+    const values = this.train.map((m) => m.values || {});
     const xs = this.train.map((m) => m.step ?? m.seq);
-    this.trainChart.setData(xs, ...ordered.map((k) => this.train.map((m) => {
-      const v = m.values?.[k];
-      return typeof v === 'number' ? v : null;
-    })));
-
-    function rank(k) { return k === 'reward' ? 0 : /reward|return/.test(k) ? 1 : k === 'loss' ? 2 : /loss/.test(k) ? 3 : 4; }
+    const panels = presentGroups(this.charts, values).map((g) => ({
+      title: g.title,
+      note: g.note,
+      log: g.log,
+      lines: g.keys.map((k, i) => ({
+        label: k,
+        color: SERIES_COLORS[i % SERIES_COLORS.length],
+        xs,
+        ys: values.map((v) => (typeof v[k] === 'number' ? v[k] : null)),
+      })),
+    }));
+    this.trainCharts.render(panels);
+    $('#train-counters').textContent = countersText(this.charts, values[values.length - 1]);
+    $('#kpi-sr-label').textContent = this.srSource();
   }
 
   // --- frames ------------------------------------------------------------------
@@ -746,20 +783,151 @@ class JobView {
     for (const f of Object.values(this.frames)) f.dispose();
     this.qualityChart.dispose();
     this.spsChart.dispose();
-    this.trainChart?.dispose();
+    this.trainCharts.dispose();
     conn.ws = 'none';
     conn.render();
   }
 }
 
-// ---------------------------------------------------------------- routing: #/jobs/{id}
+// ---------------------------------------------------------------- compare: #/compare/{id},{id},...
+
+const fmtCell = (v) => (v == null ? '—' : typeof v === 'number' ? fmtNum(v) : typeof v === 'object' ? JSON.stringify(v) : String(v));
+
+class CompareView {
+  constructor(ids) {
+    this.ids = ids;
+    this.disposed = false;
+    this.root = $('#compare');
+    this.root.hidden = false;
+    $('#job').hidden = true;
+    $('#no-job').hidden = true;
+    $('#compare-error').hidden = true;
+    $('#compare-title').textContent = `Compare ${ids.map((i) => `#${i}`).join(' · ')}`;
+    $('#compare-summary').replaceChildren();
+    $('#compare-config').replaceChildren();
+    this.charts = new SmallMultiples($('#compare-charts'), { xLabel: 'step · episode', smoothing: () => smoothingSetting.get() });
+    this.load();
+  }
+
+  async load() {
+    try {
+      const compare = await api.compare(this.ids);
+      const data = await Promise.all(compare.jobs.map(async (job, index) => {
+        const [train, episodes] = await Promise.all([
+          api.metrics(job.id, { kind: 'train', maxPoints: CHART_POINTS }).then((r) => r.metrics || []),
+          api.metrics(job.id, { kind: 'episode' }).then((r) => r.metrics || []),
+        ]);
+        return { job, train, episodes, color: SERIES_COLORS[index % SERIES_COLORS.length] };
+      }));
+      if (this.disposed) return;
+      this.compare = compare;
+      this.data = data;
+      this.renderTables();
+      this.render();
+    } catch (e) {
+      if (this.disposed) return;
+      $('#compare-error').hidden = false;
+      $('#compare-error').textContent = `could not compare: ${e.message}`;
+    }
+  }
+
+  label(d) { return `#${d.job.id} ${d.job.kind}`; }
+
+  /** One chart per metric, one line per job: train metrics over steps, then per-episode metrics. */
+  render() {
+    if (!this.data) return;
+    const keys = [];
+    for (const d of this.data) {
+      const charts = this.compare.charts[d.job.kind] || FALLBACK_CHARTS;
+      for (const g of presentGroups(charts, d.train.map((m) => m.values))) {
+        for (const k of g.keys) if (!keys.some((x) => x.key === k)) keys.push({ key: k, group: g.title, log: g.log });
+      }
+    }
+    const panels = keys.map(({ key, group, log }) => ({
+      title: key,
+      note: `${group} · over steps`,
+      log,
+      lines: this.data.filter((d) => d.train.some((m) => typeof m.values?.[key] === 'number')).map((d) => ({
+        label: this.label(d),
+        color: d.color,
+        xs: d.train.map((m) => m.step ?? m.seq),
+        ys: d.train.map((m) => (typeof m.values?.[key] === 'number' ? m.values[key] : null)),
+      })),
+    }));
+    for (const key of ['spl', 'success', 'soft_spl']) {
+      const lines = this.data.filter((d) => d.episodes.length).map((d) => ({
+        label: this.label(d),
+        color: d.color,
+        xs: d.episodes.map((_, i) => i + 1),
+        ys: d.episodes.map((m) => (typeof m.values?.[key] === 'number' ? m.values[key] : null)),
+      }));
+      if (lines.length) panels.push({ title: `per episode: ${key}`, note: 'over episodes, in finishing order', log: false, lines });
+    }
+    this.charts.render(panels);
+  }
+
+  renderTables() {
+    const head = (cells) => { const tr = document.createElement('tr'); for (const c of cells) { const th = document.createElement('th'); th.textContent = c; tr.append(th); } return tr; };
+    const swatch = (d) => {
+      const td = document.createElement('td');
+      const s = document.createElement('span');
+      s.className = 'compare-swatch';
+      s.style.background = d.color;
+      const a = document.createElement('a');
+      a.href = `#/jobs/${d.job.id}`;
+      a.textContent = this.label(d);
+      td.append(s, a);
+      return td;
+    };
+    const cell = (v) => { const td = document.createElement('td'); td.textContent = fmtCell(v); return td; };
+    const summary = $('#compare-summary');
+    summary.replaceChildren(head(['job', 'state', 'SR', 'SPL', 'SoftSPL', 'episodes', 'steps/s', 'last step']));
+    for (const d of this.data) {
+      const last = d.train.length ? d.train[d.train.length - 1] : null;
+      const s = { ...(last?.values || {}), ...(d.job.summary || {}) };
+      const tr = document.createElement('tr');
+      tr.dataset.job = d.job.id;
+      tr.append(swatch(d), cell(d.job.state), cell(s.success), cell(s.spl), cell(s.soft_spl), cell(s.episodes),
+        cell(s.steps_per_s ?? s.images_per_s), cell(last?.step));
+      summary.append(tr);
+    }
+    const config = $('#compare-config');
+    const diff = this.compare.config_diff || {};
+    config.replaceChildren(head(['field', ...this.data.map((d) => this.label(d))]));
+    const fields = Object.keys(diff).sort();
+    for (const f of fields) {
+      const tr = document.createElement('tr');
+      tr.dataset.field = f;
+      tr.append(cell(f), ...this.data.map((d) => cell(diff[f][String(d.job.id)])));
+      config.append(tr);
+    }
+    if (!fields.length) {
+      const tr = document.createElement('tr');
+      const td = cell('the configs are the same');
+      td.colSpan = this.data.length + 1;
+      tr.append(td);
+      config.append(tr);
+    }
+  }
+
+  dispose() {
+    this.disposed = true;
+    this.charts.dispose();
+    this.root.hidden = true;
+  }
+}
+
+// ---------------------------------------------------------------- routing: #/jobs/{id}, #/compare/{ids}
 
 let view = null;
+let compareView = null;
 
 const router = {
   id: null,
   autoOpened: false,
   parse() {
+    const c = window.location.hash.match(/^#\/compare\/(\d+(?:,\d+)+)$/);
+    if (c) return { compare: c[1].split(',').map(Number) };
     const m = window.location.hash.match(/^#\/jobs\/(\d+)$/);
     return m ? Number(m[1]) : null;
   },
@@ -773,6 +941,14 @@ const router = {
     if (id === this.id && view) return;
     view?.dispose();
     view = null;
+    compareView?.dispose();
+    compareView = null;
+    if (id && typeof id === 'object') {
+      this.id = null;
+      list.markActive();
+      compareView = new CompareView(id.compare);
+      return;
+    }
     this.id = id;
     list.markActive();
     $('#job-error').hidden = true;
@@ -809,6 +985,18 @@ const launch = new LaunchForm($('#launch-dialog'), (job) => {
   poll();
 });
 $('#new-job').addEventListener('click', () => launch.open());
+$('#compare-jobs').addEventListener('click', () => {
+  const ids = list.picked();
+  if (ids.length >= 2) window.location.hash = `#/compare/${ids.join(',')}`;
+});
+for (const box of document.querySelectorAll('.smoothing')) {
+  smoothingSetting.bind($('.smoothing-input', box), $('.smoothing-value', box), () => {
+    for (const other of document.querySelectorAll('.smoothing-input')) other.value = String(smoothingSetting.get());
+    for (const other of document.querySelectorAll('.smoothing-value')) other.textContent = smoothingSetting.get().toFixed(2);
+    view?.refreshTrain();
+    compareView?.render();
+  });
+}
 
 conn.render();
 router.autoOpened = router.parse() != null;

@@ -4,8 +4,8 @@
 const css = (name) => getComputedStyle(document.documentElement).getPropertyValue(name).trim();
 
 /**
- * A line chart that fills its container and follows its size. series: [{label, color, scale?,
- * fmt?}], scales: uPlot scale options (e.g. {frac: {range: [0, 1]}}), axes: [{scale, side?, fmt?}]
+ * A line chart that fills its container and follows its size. series: [{label, color, width?,
+ * scale?, fmt?}], scales: uPlot scale options (e.g. {frac: {range: [0, 1]}}), axes: [{scale, side?, fmt?}]
  * for the y axes. setData(xs, ...ys) redraws at most once per animation frame.
  */
 export class LineChart {
@@ -40,7 +40,7 @@ export class LineChart {
         ...series.map((s) => ({
           label: s.label,
           stroke: s.color,
-          width: 2,
+          width: s.width ?? 2,
           scale: s.scale || 'y',
           points: { show: false },
           spanGaps: true,

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "backend/http/reference_checkpoints.h"
@@ -130,12 +131,54 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
 
   // The read-only endpoints answer GET alone (405 otherwise, as the API contract says).
   if ((path == "/api/health" || path == "/api/job-kinds" || path == "/api/scenes" || path == "/api/episodes" ||
-       path == "/api/checkpoints") &&
+       path == "/api/checkpoints" || path == "/api/compare") &&
       method != bhttp::verb::get)
     return method_not_allowed();
   if (path == "/api/health") {
     return json_response(req, bhttp::status::ok,
                          {{"status", "ok"}, {"version", kVersion}, {"jobs_running", sup.running()}, {"jobs_queued", sup.queued()}});
+  }
+  if (path == "/api/compare") {
+    // Several jobs side by side: the jobs, their kinds' chart groups, and the config fields whose
+    // values differ between them (a field a job's config lacks counts as null).
+    const std::string ids = query.count("jobs") ? query.at("jobs") : "";
+    nlohmann::json jobs_json = nlohmann::json::array();
+    std::vector<store::Job> chosen;
+    std::size_t start = 0;
+    while (start <= ids.size() && !ids.empty()) {
+      const auto comma = ids.find(',', start);
+      const std::string token = ids.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const auto id = parse_id(token);
+      const auto job = id ? sup.job(*id) : std::nullopt;
+      if (!job) return error_response(req, bhttp::status::not_found, "not_found", "no job " + token, "jobs");
+      chosen.push_back(*job);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+    if (chosen.size() < 2 || chosen.size() > 12)
+      return error_response(req, bhttp::status::bad_request, "bad_request",
+                            "jobs must list 2 to 12 job ids, comma-separated (e.g. ?jobs=3,7)", "jobs");
+    std::set<std::string> keys;
+    for (const auto& j : chosen)
+      for (const auto& [key, value] : j.config.items()) keys.insert(key);
+    nlohmann::json diff = nlohmann::json::object();
+    for (const auto& key : keys) {
+      nlohmann::json values = nlohmann::json::object();
+      std::set<std::string> distinct;
+      for (const auto& j : chosen) {
+        const auto v = j.config.contains(key) ? j.config[key] : nlohmann::json();
+        values[std::to_string(j.id)] = v;
+        distinct.insert(v.dump());
+      }
+      if (distinct.size() > 1) diff[key] = values;
+    }
+    nlohmann::json charts = nlohmann::json::object();
+    for (const auto& j : chosen) {
+      jobs_json.push_back(j.to_json());
+      if (const auto* kind = jobs::builtin_job_kinds().find(j.kind); kind && !kind->charts.groups.empty())
+        charts[j.kind] = kind->charts.to_json();
+    }
+    return json_response(req, bhttp::status::ok, {{"jobs", jobs_json}, {"config_diff", diff}, {"charts", charts}});
   }
   if (path == "/api/job-kinds") {
     nlohmann::json kinds = nlohmann::json::array();
@@ -181,7 +224,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       if (key != "kind" && key != "config")
         return error_response(req, bhttp::status::bad_request, "bad_request", "unknown key '" + key + "'", key);
     try {
-      const auto config = jobs::validate_config(*kind, body.value("config", nlohmann::json::object()));
+      const auto config = jobs::validate_config(*kind, body.value("config", nlohmann::json::object()), app.config.data_dir);
       if (sup.queued() >= app.config.max_queued_jobs) {
         auto busy = error_response(req, bhttp::status::too_many_requests, "too_many_queued",
                                    std::to_string(sup.queued()) + " jobs are already waiting (--max-queued " +
@@ -226,7 +269,22 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
           return error_response(req, bhttp::status::bad_request, "bad_request", "since must be a sequence number", "since");
         since = s.value_or(0);
       }
-      const auto metrics = app.store.metrics(*id, since, query.count("kind") ? query.at("kind") : "");
+      const std::string kind = query.count("kind") ? query.at("kind") : "";
+      if (query.count("max_points")) {
+        // For charts: evenly spaced rows of one kind, however many the job stored.
+        const auto points = parse_id(query.at("max_points"));
+        if (!points || *points < 2 || *points > 100000 || kind.empty())
+          return error_response(req, bhttp::status::bad_request, "bad_request",
+                                "max_points must be an integer in [2, 100000], with a kind", "max_points");
+        std::int64_t rows = 0;
+        const auto metrics = app.store.metrics_downsampled(*id, kind, static_cast<int>(*points), since, &rows);
+        nlohmann::json list = nlohmann::json::array();
+        for (const auto& mt : metrics) list.push_back(mt.to_json());
+        return json_response(req, bhttp::status::ok,
+                             {{"metrics", list}, {"next", metrics.empty() ? since : metrics.back().seq}, {"rows", rows},
+                              {"downsampled", static_cast<std::int64_t>(metrics.size()) < rows}});
+      }
+      const auto metrics = app.store.metrics(*id, since, kind);
       nlohmann::json list = nlohmann::json::array();
       for (const auto& mt : metrics) list.push_back(mt.to_json());
       return json_response(req, bhttp::status::ok, {{"metrics", list}, {"next", metrics.empty() ? since : metrics.back().seq}});

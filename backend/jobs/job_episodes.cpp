@@ -63,7 +63,17 @@ void add_episode_source_fields(std::vector<FieldSpec>& fields) {
        [](const nlohmann::json& v) {
          const auto spec = v.get<std::string>();
          if (sim::env::is_scene_set(spec)) sim::env::scene_set(spec);
-         else SEGNAV_CHECK(spec.find("..") == std::string::npos, "a scene path under DATA/scenes must not contain '..'");
+         SEGNAV_CHECK(!spec.empty(), "unknown scene set '': use train, val or test (optionally :N), or a scene file, "
+                                     "folder or list under DATA/scenes");
+         SEGNAV_CHECK(spec.find("..") == std::string::npos, "a scene path under DATA/scenes must not contain '..'");
+       },
+       [](const nlohmann::json& v, const std::string& data_dir) {
+         const auto spec = v.get<std::string>();
+         if (sim::env::is_scene_set(spec)) return;
+         std::error_code ec;
+         SEGNAV_CHECK(std::filesystem::exists(std::filesystem::path(data_dir) / "scenes" / spec, ec),
+                      "unknown scene set '" + spec + "': not train, val or test (optionally :N), and DATA/scenes/" + spec +
+                          " does not exist");
        }},
       {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
       {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},

@@ -13,13 +13,22 @@ nlohmann::json FieldSpec::to_json() const {
   return j;
 }
 
+nlohmann::json TrainCharts::to_json() const {
+  nlohmann::json g = nlohmann::json::array();
+  for (const auto& group : groups)
+    g.push_back({{"title", group.title}, {"keys", group.keys}, {"log", group.log}, {"note", group.note}});
+  return {{"x_label", x_label}, {"groups", g}, {"counters", counters}};
+}
+
 nlohmann::json JobKind::to_json() const {
   nlohmann::json f = nlohmann::json::array();
   for (const auto& field : fields) f.push_back(field.to_json());
-  return {{"name", name}, {"description", description}, {"fields", f}};
+  nlohmann::json j = {{"name", name}, {"description", description}, {"fields", f}};
+  if (!charts.groups.empty()) j["charts"] = charts.to_json();
+  return j;
 }
 
-nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config) {
+nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config, const std::string& data_dir) {
   if (!config.is_object()) throw ConfigError("config", "config must be a JSON object");
   for (const auto& [key, value] : config.items()) {
     const bool known = std::any_of(kind.fields.begin(), kind.fields.end(), [&](const auto& f) { return f.name == key; });
@@ -55,12 +64,11 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
         throw ConfigError(where, where + " must be one of " + list + ", got " + v.dump());
       }
     }
-    if (f.check) {
-      try {
-        f.check(v);
-      } catch (const Error& e) {
-        throw ConfigError(where, where + ": " + e.what());
-      }
+    try {
+      if (f.check) f.check(v);
+      if (f.check_in_data && !data_dir.empty()) f.check_in_data(v, data_dir);
+    } catch (const Error& e) {
+      throw ConfigError(where, where + ": " + e.what());
     }
     out[f.name] = v;
   }

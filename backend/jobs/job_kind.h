@@ -25,6 +25,26 @@ struct FieldSpec {
   // More checks of a value of the right type (throws segnav::Error saying what is wrong); a job
   // whose config fails one is refused with 400 naming the field, before it is queued.
   std::function<void(const nlohmann::json&)> check = {};
+  // Checks that need the server's data folder (a file under DATA must exist); run when
+  // validate_config is given the folder.
+  std::function<void(const nlohmann::json&, const std::string& data_dir)> check_in_data = {};
+  nlohmann::json to_json() const;
+};
+
+// How the dashboard charts a kind's "train" metrics: small multiples, one chart per group of keys
+// that mean the same kind of thing (losses, quality, optimisation, throughput), counters as text.
+// Numeric keys in no group land in an "other" chart, so a new key still shows.
+struct ChartGroup {
+  std::string title;              // "Losses"
+  std::vector<std::string> keys;  // metric keys in the train values, drawn in this order
+  bool log = false;               // the chart starts on a log scale (the page can toggle it)
+  std::string note;               // what the numbers are, e.g. "training rollouts"
+};
+
+struct TrainCharts {
+  std::string x_label = "environment steps";  // what a train metric's step counts
+  std::vector<ChartGroup> groups;
+  std::vector<std::string> counters;  // shown as text: step, total_steps, episodes, elapsed_s, phase ...
   nlohmann::json to_json() const;
 };
 
@@ -32,6 +52,7 @@ struct JobKind {
   std::string name;
   std::string description;
   std::vector<FieldSpec> fields;
+  TrainCharts charts;  // empty groups: the kind reports no train metrics
   // Runs in the worker process; returns the process exit status (0 = succeeded). Throwing
   // segnav::Error fails the job with that message.
   std::function<int(JobContext&)> run;
@@ -45,8 +66,9 @@ class ConfigError : public Error {
   std::string field;
 };
 
-// Fills defaults and checks types and ranges; unknown keys are errors.
-nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config);
+// Fills defaults and checks types and ranges; unknown keys are errors. With `data_dir`, also the
+// fields' check_in_data.
+nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config, const std::string& data_dir = "");
 
 class JobKindRegistry {
  public:

@@ -111,6 +111,13 @@ void register_segdt_jobs(JobKindRegistry& registry) {
   train.description =
       "Train SegDT offline (behaviour cloning on teacher trajectories, recorded when missing, from the segmenter's "
       "frozen backbone) or online (PPO + distillation on the GoalReacher RNN's rollouts, from an offline checkpoint).";
+  train.charts = {"optimiser steps",
+                  {{"Losses", {"loss", "action_loss", "value_loss", "segmentation_loss", "ppo_loss", "rnn_policy_loss"}, true, ""},
+                   {"Quality", {"success", "spl", "goal_iou", "action_accuracy", "rnn_success", "rnn_spl"}, false,
+                    "online: SegDT's own environments; rnn_*: the teacher's"},
+                   {"Optimisation", {"learning_rate"}, false, ""},
+                   {"Throughput", {"steps_per_s"}, false, ""}},
+                  {"step", "total_steps", "env_steps", "episodes", "rnn_episodes", "elapsed_s", "eta_s", "phase"}};
   train.fields = {
       {"phase", "enum", "offline", "training phase", {}, {}, {"offline", "online"}},
       {"config_file", "string", "models/configs/segdt.json", "SegDT config JSON on the server (empty: defaults)", {}, {}, {}},

@@ -32,7 +32,8 @@ int run_train_segmenter(JobContext& job) {
   t.dataset = (std::filesystem::path(job.data_dir()) / server_path(c["dataset"], "dataset")).string();
   t.val_dataset.clear();
   t.eval_every = std::max(1, c["eval_every"].get<int>());
-  t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps)));
+  // At least about 20 points on the curves, however short the run.
+  t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps) / 20));
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = server_path(c["resume"], "resume");
@@ -136,6 +137,11 @@ void register_segmenter_jobs(JobKindRegistry& registry) {
   JobKind train;
   train.name = "train-segmenter";
   train.description = "Train the single-frame Mask2Former-style segmenter on rendered frames (generated when missing).";
+  train.charts = {"optimiser steps",
+                  {{"Losses", {"loss", "loss_average", "class_loss", "mask_loss", "dice_loss"}, true, ""},
+                   {"Optimisation", {"learning_rate"}, false, ""},
+                   {"Throughput", {"images_per_s"}, false, ""}},
+                  {"step", "total_steps", "elapsed_s", "eta_s"}};
   train.fields = {
       {"config_file", "string", "models/configs/segmenter.json", "segmenter config JSON on the server (empty: defaults)", {}, {}, {}},
       {"dataset", "string", "segmentation/train", "dataset folder under DATA (`segnav dataset segmentation`)", {}, {}, {}},

@@ -85,6 +85,14 @@ void register_train_goalreacher_job(JobKindRegistry& registry) {
   kind.name = "train-goalreacher";
   kind.description =
       "Train GoalReacher (RNN policy on ground-truth goal masks): DAgger from the shortest-path follower, then PPO.";
+  kind.charts = {"environment steps",
+                 {{"Losses", {"total_loss", "policy_loss", "value_loss", "entropy"}, false, ""},
+                  {"Quality", {"success", "spl", "accuracy"}, false,
+                   "training rollouts: mixed with the teacher during DAgger (beta), the policy alone under PPO"},
+                  {"Reward", {"reward"}, false, "mean per step"},
+                  {"Optimisation", {"learning_rate", "clip_fraction", "beta"}, false, ""},
+                  {"Throughput", {"steps_per_s"}, false, "environment steps/s"}},
+                 {"step", "total_steps", "updates", "episodes", "elapsed_s", "phase"}};
   kind.fields = {
       {"config_file", "string", "", "GoalReacher config JSON on the server (empty: built-in defaults)", {}, {}, {}},
       {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -247,6 +248,24 @@ std::vector<Metric> Store::metrics(std::int64_t job_id, std::int64_t since, cons
   s.bind(1, job_id).bind(2, since);
   if (kind.empty()) s.bind(3, static_cast<std::int64_t>(limit));
   else s.bind(3, kind).bind(4, static_cast<std::int64_t>(limit));
+  std::vector<Metric> out;
+  while (s.step())
+    out.push_back({s.integer(0), s.integer(1), s.text(2), s.integer(3), s.real(4), parse_or_empty(s.text(5))});
+  return out;
+}
+
+std::vector<Metric> Store::metrics_downsampled(std::int64_t job_id, const std::string& kind, int max_points,
+                                               std::int64_t since, std::int64_t* rows) const {
+  Statement count(db_, "SELECT COUNT(*) FROM metrics WHERE job_id = ? AND seq > ? AND kind = ?");
+  count.bind(1, job_id).bind(2, since).bind(3, kind);
+  const std::int64_t n = count.step() ? count.integer(0) : 0;
+  if (rows) *rows = n;
+  const std::int64_t points = std::max(1, max_points);
+  const std::int64_t stride = std::max<std::int64_t>(1, (n + points - 1) / points);
+  Statement s(db_,
+              "SELECT seq, job_id, kind, step, time, \"values\" FROM (SELECT *, ROW_NUMBER() OVER (ORDER BY seq) AS rn "
+              "FROM metrics WHERE job_id = ? AND seq > ? AND kind = ?) WHERE (rn - 1) % ? = 0 OR rn = ? ORDER BY seq");
+  s.bind(1, job_id).bind(2, since).bind(3, kind).bind(4, stride).bind(5, n);
   std::vector<Metric> out;
   while (s.step())
     out.push_back({s.integer(0), s.integer(1), s.text(2), s.integer(3), s.real(4), parse_or_empty(s.text(5))});

@@ -72,6 +72,11 @@ class Store {
   void add_metrics(std::vector<Metric>& metrics);  // fills seq
   std::vector<Metric> metrics(std::int64_t job_id, std::int64_t since = 0, const std::string& kind = "",
                               int limit = 10000) const;
+  // At most about `max_points` of a job's metrics of one kind (after `since`), evenly spaced: every
+  // k-th row, k = ceil(rows / max_points), and always the last one, so a chart of 100,000 rows
+  // costs the page what one of max_points does. `rows` gets the number of rows there were.
+  std::vector<Metric> metrics_downsampled(std::int64_t job_id, const std::string& kind, int max_points,
+                                          std::int64_t since = 0, std::int64_t* rows = nullptr) const;
 
   // One row per checkpoint file of a job: a file written again (latest.pt every few updates)
   // updates its row's step, metrics and time, keeping its id. Returns the row's id.

@@ -285,3 +285,87 @@ test('SegDT\'s predicted mask streams beside the single-frame baseline, each wit
   assert.ok(episodes.some((e) => (e.values || e).predicted_iou != null), 'some episode has a SegDT IoU');
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+/** Waits until job `id` has finished; fails naming its log when it did not succeed. */
+async function finished(id, timeout = 120_000) {
+  for (const end = Date.now() + timeout; Date.now() < end;) {
+    const job = await api(`/api/jobs/${id}`);
+    if (['succeeded', 'failed', 'stopped'].includes(job.state)) {
+      assert.equal(job.state, 'succeeded', `job ${id} ended ${job.state}\n${(await api(`/api/jobs/${id}/log`)).slice(-2000)}`);
+      return job;
+    }
+    await new Promise((r) => setTimeout(r, 300));
+  }
+  assert.fail(`job ${id} did not finish in ${timeout} ms`);
+}
+
+/** The labels of a chart card's legend (uPlot's), without the x axis and the faint raw series. */
+function legendLabels(card) {
+  return card.locator('.u-legend .u-series .u-label').evaluateAll((ls) =>
+    ls.map((l) => l.textContent.trim()).filter((t, i) => i > 0 && !t.endsWith('(raw)')));
+}
+
+test('training curves are small multiples with counters as text, smoothed by the slider', { timeout: 180_000 }, async () => {
+  const trained = await api('/api/jobs', { kind: 'train-segmenter', config: {
+    config_file: '', dataset: 'segmentation/e2e', dataset_frames: 32, dataset_scenes: 'train:1', steps: 12, batch: 4,
+    threads: 1, dds: false } });
+  await finished(trained.id);
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${trained.id}`);
+  const losses = page.locator('#train-charts .small-multiple[data-chart=losses]');
+  await losses.waitFor({ timeout: 30_000 });
+  for (const chart of ['optimisation', 'throughput'])
+    assert.equal(await page.locator(`#train-charts .small-multiple[data-chart=${chart}]`).count(), 1, `a ${chart} chart`);
+  assert.ok((await legendLabels(losses)).includes('loss'), 'the loss is on the Losses chart');
+  // Counters are text, not curves.
+  assert.match(await page.locator('#train-counters').textContent(), /step 12/);
+  for (const counter of ['step', 'total_steps', 'elapsed_s'])
+    assert.ok(!(await legendLabels(losses)).includes(counter), `${counter} is not drawn`);
+  // The smoothing slider redraws the smoothed lines.
+  const canvas = '#train-charts .small-multiple[data-chart=losses] canvas';
+  await page.locator('[data-testid=train-smoothing]').fill('0');
+  await page.waitForTimeout(300);
+  const raw = await canvasStats(canvas);
+  await page.locator('[data-testid=train-smoothing]').fill('0.95');
+  const smoothed = await waitFor('the smoothed loss drawn anew', async () => {
+    const s = await canvasStats(canvas);
+    return s && s.hash !== raw.hash ? s : null;
+  }, 5_000, { failOnJobFailure: false });
+  assert.ok(smoothed.nonBlank > 0);
+  // The log-scale toggle rebuilds the chart on a log axis.
+  await losses.locator('input[type=checkbox]').setChecked(false);
+  await page.waitForTimeout(300);
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});
+
+test('two finished jobs compared: overlaid curves, a summary table and the config fields that differ', { timeout: 180_000 }, async () => {
+  const config = { task: 'objectgoal', scenes: 'val:2', episodes: 4, width: 64, height: 64, envs: 2, threads: 1,
+    stream_fps: 0, steps_per_s: 0, dds: false };
+  const a = await api('/api/jobs', { kind: 'eval', config: { ...config, agent: 'spf' } });
+  const b = await api('/api/jobs', { kind: 'eval', config: { ...config, agent: 'random' } });
+  await finished(a.id);
+  await finished(b.id);
+  // Picked in the list, then the Compare button: the URL holds the selection.
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${a.id}`);
+  await page.locator(`[data-testid=pick-${a.id}]`).check();
+  await page.locator(`[data-testid=pick-${b.id}]`).check();
+  await page.locator('[data-testid=compare-jobs]').click();
+  await page.waitForFunction((ids) => location.hash === `#/compare/${ids}`, `${a.id},${b.id}`, { timeout: 5_000 });
+  const chart = page.locator('#compare-charts .small-multiple[data-chart=per-episode-spl]');
+  await chart.waitFor({ timeout: 30_000 });
+  assert.deepEqual(await legendLabels(chart), [`#${a.id} eval`, `#${b.id} eval`], 'one series per job');
+  const canvas = '#compare-charts .small-multiple[data-chart=per-episode-spl] canvas';
+  await page.locator('[data-testid=compare-smoothing]').fill('0');
+  await page.waitForTimeout(300);
+  const before = await canvasStats(canvas);
+  assert.ok(before.nonBlank > 0, 'the overlay is drawn');
+  await page.locator('[data-testid=compare-smoothing]').fill('0.9');
+  await waitFor('the overlay smoothed', async () => (await canvasStats(canvas))?.hash !== before.hash, 5_000,
+    { failOnJobFailure: false });
+  // The summary has a row per job; the config diff names the agent and no field that is the same.
+  assert.equal(await page.locator('#compare-summary tr[data-job]').count(), 2);
+  const agent = page.locator('#compare-config tr[data-field=agent] td');
+  assert.deepEqual(await agent.allTextContents(), ['agent', 'spf', 'random']);
+  assert.equal(await page.locator('#compare-config tr[data-field=width]').count(), 0, 'equal fields are left out');
+  await page.screenshot({ path: path.join(OUT, 'dashboard-compare.png') });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

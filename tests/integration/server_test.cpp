@@ -1048,9 +1048,42 @@ TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
     const auto scene = e["values"]["scene_id"].get<std::string>();
     EXPECT_TRUE(scene.rfind("mine/flat_", 0) == 0) << scene;
   }
-  // A folder that is not there fails the job with the name, and a path leaving DATA is refused.
-  const auto missing = id_of(create_job(port, eval_config({{"scenes", "theirs"}})));
-  EXPECT_EQ(wait_for_state(port, missing, "failed", 60s)["state"], "failed");
-  EXPECT_NE(get(port, "/api/jobs/" + std::to_string(missing) + "/log").body.find("theirs"), std::string::npos);
-  expect_error(post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"scenes", "../x"}})}}), 400);
+  // A folder that is not there, or a path leaving DATA, is refused before a job exists.
+  const auto missing = post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"scenes", "theirs"}})}});
+  expect_error(missing, 400, "config.scenes");
+  EXPECT_NE(missing.body.find("DATA/scenes/theirs does not exist"), std::string::npos) << missing.body;
+  expect_error(post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"scenes", "../x"}})}}), 400,
+               "config.scenes");
+}
+
+TEST_F(ServerTest, CompareListsTheJobsAndOnlyTheConfigFieldsThatDiffer) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto a = id_of(create_job(port, eval_config({{"agent", "spf"}})));
+  const auto b = id_of(create_job(port, eval_config({{"agent", "random"}, {"seed", 3}})));
+  ASSERT_EQ(wait_for_state(port, a, "succeeded", 60s)["state"], "succeeded");
+  ASSERT_EQ(wait_for_state(port, b, "succeeded", 60s)["state"], "succeeded");
+  const auto r = get(port, "/api/compare?jobs=" + std::to_string(a) + "," + std::to_string(b));
+  ASSERT_EQ(r.status, 200) << describe(r);
+  const auto j = r.body_json();
+  ASSERT_EQ(j["jobs"].size(), 2u);
+  EXPECT_EQ(j["jobs"][0]["id"], a);
+  const auto& diff = j["config_diff"];
+  EXPECT_EQ(diff.size(), 2u) << diff.dump();
+  EXPECT_EQ(diff["agent"][std::to_string(a)], "spf");
+  EXPECT_EQ(diff["agent"][std::to_string(b)], "random");
+  EXPECT_EQ(diff["seed"][std::to_string(b)], 3);
+  EXPECT_FALSE(diff.contains("width"));
+  expect_error(get(port, "/api/compare?jobs=" + std::to_string(a)), 400, "jobs");
+  expect_error(get(port, "/api/compare?jobs=" + std::to_string(a) + ",999"), 404, "jobs");
+  // Downsampled metrics: the rows stored, a bounded page, the last row kept.
+  const auto all = metrics(port, a, "?kind=episode");
+  const auto few = get(port, "/api/jobs/" + std::to_string(a) + "/metrics?kind=episode&max_points=2");
+  ASSERT_EQ(few.status, 200) << describe(few);
+  const auto fj = few.body_json();
+  EXPECT_EQ(fj["rows"], all.size());
+  EXPECT_LE(fj["metrics"].size(), 2u);
+  EXPECT_EQ(fj["metrics"].back()["seq"], all.back()["seq"]);
+  expect_error(get(port, "/api/jobs/" + std::to_string(a) + "/metrics?max_points=2"), 400, "max_points");
 }

@@ -89,6 +89,31 @@ TEST_F(StoreTest, ARunningJobOfADeadServerIsFailedAndAQueuedOneWaits) {
   EXPECT_EQ(store.jobs().front().id, queued.id) << "newest first";
 }
 
+TEST_F(StoreTest, ChartsGetEvenlySpacedRowsEndingWithTheLast) {
+  Store store(path_);
+  const auto job = store.create_job("train-goalreacher", nlohmann::json::object());
+  std::vector<Metric> rows;
+  for (int k = 0; k < 100000; ++k) {
+    rows.push_back({0, job.id, "train", k, 0.0, {{"loss", 1.0 / (k + 1)}}});
+    if (k % 10 == 0) rows.push_back({0, job.id, "episode", k, 0.0, {{"success", 1}}});
+  }
+  store.add_metrics(rows);
+  std::int64_t stored = 0;
+  const auto points = store.metrics_downsampled(job.id, "train", 2000, 0, &stored);
+  EXPECT_EQ(stored, 100000);
+  ASSERT_GE(points.size(), 2000u);
+  ASSERT_LE(points.size(), 2001u);
+  EXPECT_EQ(points.front().step, 0);
+  EXPECT_EQ(points.back().step, 99999) << "the newest row is always there";
+  for (std::size_t k = 1; k + 1 < points.size(); ++k) {
+    ASSERT_EQ(points[k].kind, "train");
+    ASSERT_EQ(points[k].step - points[k - 1].step, 50) << "every 50th row";
+  }
+  // Fewer rows than points: all of them.
+  const auto episodes = store.metrics_downsampled(job.id, "episode", 20000);
+  EXPECT_EQ(episodes.size(), 10000u);
+}
+
 TEST_F(StoreTest, AFileThatIsNotADatabaseIsRefusedByName) {
   std::ofstream(path_) << "this is not sqlite, just some text that is long enough to have a header page";
   const auto why = error_of([&] {

@@ -31,6 +31,7 @@ add_library(segnav_backend
   jobs/train_job.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp
+  http/replay.cpp
   http/server.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})

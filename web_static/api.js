@@ -60,6 +60,9 @@ export const api = {
     if (maxPoints) q.set('max_points', String(maxPoints));
     return request('GET', `/api/jobs/${id}/metrics?${q}`);
   },
+  trajectories: (id) => request('GET', `/api/jobs/${id}/trajectories`),
+  trajectory: (id, scene, episode) =>
+    request('GET', `/api/jobs/${id}/trajectory?${new URLSearchParams({ scene, episode })}`),
   compare: (ids) => request('GET', `/api/compare?jobs=${ids.join(',')}`),
   log: (id) => request('GET', `/api/jobs/${id}/log`),
   checkpoints: () => request('GET', '/api/checkpoints'),

@@ -4,6 +4,7 @@ import { api, ApiError, NetworkError, isFinished } from './api.js';
 import { JobStream, FrameView } from './stream.js';
 import { LineChart, fmtNum } from './charts.js';
 import { LaunchForm } from './form.js';
+import { ReplayPanel } from './replay.js';
 import { SmallMultiples, presentGroups, countersText, smoothingSetting, SERIES_COLORS } from './train_charts.js';
 
 const POLL_MS = 2000;
@@ -230,6 +231,12 @@ class JobView {
     this.lastLatency = null;
 
     $('#episodes-body').replaceChildren();
+    this.replay = new ReplayPanel($('#replay'), job.id);
+    this.replay.close();
+    $('#episodes-body').onclick = (e) => {
+      const row = e.target.closest('tr[data-episode]');
+      if (row) this.replay.open(row.dataset.scene, row.dataset.episode);
+    };
     $('#episodes-empty').hidden = false;
     $('#episodes-count').textContent = '';
     $('#log').textContent = '';
@@ -529,6 +536,10 @@ class JobView {
 
   episodeRow(v) {
     const tr = document.createElement('tr');
+    if (v.episode_id != null) {
+      tr.dataset.episode = String(v.episode_id);
+      tr.dataset.scene = String(v.scene_id ?? '');
+    }
     const ok = Number(v.success) > 0;
     tr.className = ok ? 'ok' : 'fail';
     const cells = [
@@ -784,6 +795,7 @@ class JobView {
     this.qualityChart.dispose();
     this.spsChart.dispose();
     this.trainCharts.dispose();
+    this.replay?.close();
     conn.ws = 'none';
     conn.render();
   }
@@ -791,7 +803,7 @@ class JobView {
 
 // ---------------------------------------------------------------- compare: #/compare/{id},{id},...
 
-const fmtCell = (v) => (v == null ? '—' : typeof v === 'number' ? fmtNum(v) : typeof v === 'object' ? JSON.stringify(v) : String(v));
+const fmtCell = (v) => (v == null ? '—' : typeof v === 'number' ? (Number.isInteger(v) ? String(v) : fmtNum(v)) : typeof v === 'object' ? JSON.stringify(v) : String(v));
 
 class CompareView {
   constructor(ids) {

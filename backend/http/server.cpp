@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "backend/http/reference_checkpoints.h"
+#include "backend/http/replay.h"
 #include "backend/http/static_files.h"
 #include "backend/jobs/job_kind.h"
 #include "backend/jobs/supervisor.h"
@@ -45,6 +46,7 @@ struct App {
   store::Store store;
   std::unique_ptr<jobs::Supervisor> supervisor;
   nlohmann::json reference_checkpoints = nlohmann::json::array();  // read at start-up
+  std::unique_ptr<ReplayRenderer> replay;                           // episodes rendered again
   std::map<std::int64_t, std::vector<std::weak_ptr<WebSocketSession>>> viewers;
   App(const ServerConfig& c, asio::io_context& io_context)
       : config(c), io(io_context), store((std::filesystem::path(c.data_dir) / "segnav.db").string()) {}
@@ -237,7 +239,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       return error_response(req, bhttp::status::bad_request, "invalid_config", e.what(), e.field);
     }
   }
-  static const std::regex job_route(R"(/api/jobs/([^/]+)(/(stop|metrics|log))?)");
+  static const std::regex job_route(R"(/api/jobs/([^/]+)(/(stop|metrics|log|trajectories|trajectory|replay))?)");
   std::smatch m;
   if (std::regex_match(path, m, job_route)) {
     const auto id = parse_id(m[1].str());
@@ -261,6 +263,45 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       return json_response(req, bhttp::status::accepted, sup.stop(*id)->to_json());
     }
     if (method != bhttp::verb::get) return method_not_allowed();
+    if (action == "trajectories") {
+      return json_response(req, bhttp::status::ok,
+                           {{"trajectories", app.store.trajectories(*id)},
+                            {"cap", job->config.value("trajectory_cap", 0)},
+                            {"dropped", app.store.trajectories_dropped(*id)}});
+    }
+    if (action == "trajectory" || action == "replay") {
+      const std::string episode = query.count("episode") ? query.at("episode") : "";
+      const std::string scene = query.count("scene") ? query.at("scene") : "";
+      if (episode.empty())
+        return error_response(req, bhttp::status::bad_request, "bad_request", "give the episode id: ?episode=ID", "episode");
+      const auto trajectory = app.store.trajectory(*id, scene, episode);
+      if (!trajectory)
+        return error_response(req, bhttp::status::not_found, "not_found",
+                              "job " + std::to_string(*id) + " keeps no trajectory of episode " + episode +
+                                  (scene.empty() ? "" : " in " + scene) + " (see GET /api/jobs/" + std::to_string(*id) +
+                                  "/trajectories)");
+      if (action == "trajectory") return json_response(req, bhttp::status::ok, *trajectory);
+      int step = 0;
+      try {
+        step = query.count("step") ? std::stoi(query.at("step")) : 0;
+      } catch (const std::exception&) {
+        return error_response(req, bhttp::status::bad_request, "bad_request", "step must be an integer", "step");
+      }
+      std::vector<unsigned char> jpeg;
+      try {
+        if (!app.replay) app.replay = std::make_unique<ReplayRenderer>(app.config.data_dir);
+        jpeg = app.replay->render(*job, *trajectory, step, query.count("sensor") ? query.at("sensor") : "rgb");
+      } catch (const std::exception& e) {
+        return error_response(req, bhttp::status::bad_request, "bad_request", e.what(), "step");
+      }
+      Response res{bhttp::status::ok, req.version()};
+      res.set(bhttp::field::content_type, "image/jpeg");
+      res.set(bhttp::field::cache_control, "max-age=3600");
+      res.keep_alive(req.keep_alive());
+      res.body().assign(jpeg.begin(), jpeg.end());
+      res.prepare_payload();
+      return res;
+    }
     if (action == "metrics") {
       std::int64_t since = 0;
       if (query.count("since")) {

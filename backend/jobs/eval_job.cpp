@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -33,7 +34,7 @@ using Clock = std::chrono::steady_clock;
 // show those frames, so anything streamed here pairs each frame with the predictions made on it.
 class AfterActAgent : public sim::env::Agent {
  public:
-  using Hook = std::function<void(sim::env::SimulatorAccess&)>;
+  using Hook = std::function<void(sim::env::SimulatorAccess&, const std::vector<sim::nav::Action>&)>;
   // `extra_sensors`: filled besides the wrapped agent's (the streamed ones); `suite`: what the
   // wrapped agent reads when it names nothing.
   AfterActAgent(sim::env::Agent& inner, Hook after, std::vector<std::string> extra_sensors = {},
@@ -46,7 +47,7 @@ class AfterActAgent : public sim::env::Agent {
   }
   std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
     auto actions = inner_.drive(sim);
-    after_(sim);
+    after_(sim, actions);
     return actions;
   }
 
@@ -160,7 +161,29 @@ int run_eval(JobContext& job) {
   long long vector_steps = 0, env_steps = 0;
   std::vector<sim::task::EpisodeOutcome> outcomes;
 
-  AfterActAgent streaming(*agent, [&](sim::env::SimulatorAccess& envs) {
+  // Every episode's camera poses and actions, step by step, for replay (store::Store::add_trajectory).
+  const int trajectory_cap = c["trajectory_cap"].get<int>();
+  std::map<std::pair<std::string, std::string>, nlohmann::json> recording;
+  auto record = [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
+    if (trajectory_cap <= 0) return;
+    for (int i = 0; i < envs.size(); ++i) {
+      auto& env = envs.env(i);
+      if (env.idle()) continue;
+      const auto& e = env.episode();
+      auto& t = recording[{e.scene_id, e.episode_id}];
+      if (t.is_null())
+        t = {{"scene_id", e.scene_id}, {"episode_id", e.episode_id}, {"goal_category", e.object_category},
+             {"poses", nlohmann::json::array()}, {"actions", nlohmann::json::array()}};
+      const auto pose = env.camera_pose();
+      t["poses"].push_back({pose.position.x(), pose.position.y(), pose.position.z(), pose.yaw, pose.pitch});
+      t["actions"].push_back(static_cast<std::size_t>(i) < actions.size() ? static_cast<int>(actions[static_cast<std::size_t>(i)]) : -1);
+      if (segdt_predicts) t["predicted_iou"].push_back(segdt->last_goal_iou()[static_cast<std::size_t>(i)]);
+      if (baseline) t["baseline_iou"].push_back(baseline->last_goal_iou()[static_cast<std::size_t>(i)]);
+    }
+  };
+
+  AfterActAgent streaming(*agent, [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
+    record(envs, actions);
     int shown = -1;
     for (int i = 0; i < envs.size() && shown < 0; ++i)
       if (!envs.env(i).idle()) shown = i;
@@ -196,6 +219,11 @@ int run_eval(JobContext& job) {
     if (predicted_iou >= 0) episode["predicted_iou"] = predicted_iou;
     if (baseline_iou >= 0) episode["baseline_iou"] = baseline_iou;
     job.metric("episode", env_steps, episode);
+    if (const auto it = recording.find({o.scene_id, o.episode_id}); it != recording.end()) {
+      it->second["success"] = o.success;
+      job.trajectory(o.scene_id, o.episode_id, it->second, trajectory_cap);
+      recording.erase(it);
+    }
     const auto summary = sim::task::summarise(outcomes, task.success_distance);
     auto values = sim::task::to_json(summary)["overall"];
     values["steps_per_s"] = env_steps / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start).count());
@@ -247,6 +275,9 @@ void register_eval_job(JobKindRegistry& registry) {
       {"stream_fps", "number", 10.0, "live frames per second (0: no frames)", 0, 60, {}},
       {"steps_per_s", "number", 30.0, "pace of the environment steps for watching (0: as fast as possible)", 0, 100000, {}},
       {"seed", "integer", 0, "seed of episode generation and the agent", 0, 1000000000, {}},
+      {"trajectory_cap", "integer", 200,
+       "finished episodes whose trajectories are kept for replay (the newest; older ones are dropped; 0: none)", 0,
+       100000, {}},
       {"streams", "string", "",
        "more image sensors to stream live, by name, comma-separated: semantic, instance, normal (rgb, depth, the goal "
        "mask and the map always stream)", {}, {}, {},

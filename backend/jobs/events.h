@@ -2,7 +2,8 @@
 //   u32 little-endian payload length | u8 type | payload
 // kMetric: JSON {"kind", "step", "time", "values"}; kFrame: a WebSocket binary message as sent to
 // viewers (u8 header length H, H bytes of JSON header, JPEG); kLog: one UTF-8 log line;
-// kCheckpoint: JSON {"kind", "path", "step", "metrics"}, a checkpoint file the job wrote.
+// kCheckpoint: JSON {"kind", "path", "step", "metrics"}, a checkpoint file the job wrote;
+// kTrajectory: JSON {"episode_id", "scene_id", "cap", "trajectory"}, a finished episode's poses.
 #pragma once
 
 #include <cstdint>
@@ -12,7 +13,7 @@
 
 namespace segnav::backend::jobs {
 
-enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3, kCheckpoint = 4 };
+enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3, kCheckpoint = 4, kTrajectory = 5 };
 
 struct Event {
   EventType type;

@@ -53,6 +53,12 @@ void JobContext::send(EventType type, const std::string& payload) {
   }
 }
 
+void JobContext::trajectory(const std::string& scene_id, const std::string& episode_id, const nlohmann::json& trajectory,
+                            int cap) {
+  send(EventType::kTrajectory,
+       nlohmann::json{{"scene_id", scene_id}, {"episode_id", episode_id}, {"cap", cap}, {"trajectory", trajectory}}.dump());
+}
+
 void JobContext::metric(const std::string& kind, std::int64_t step, const nlohmann::json& values) {
   send(EventType::kMetric, nlohmann::json{{"kind", kind}, {"step", step}, {"time", store::now_seconds()}, {"values", values}}.dump());
 }

@@ -35,6 +35,9 @@ class JobContext {
   // A checkpoint file this job wrote (kind: goalreacher | segmenter), for the server's registry
   // (GET /api/checkpoints). The path is made absolute, ready for an eval job's checkpoint field.
   void checkpoint(const std::string& kind, const std::string& path, std::int64_t step, const nlohmann::json& metrics);
+  // A finished episode's trajectory for replay (store::Trajectory); the server keeps the newest
+  // `cap` of the job's and drops the oldest.
+  void trajectory(const std::string& scene_id, const std::string& episode_id, const nlohmann::json& trajectory, int cap);
 
   // The job's DDS telemetry, published by the worker itself (null when the job's config has
   // "dds": false, or when no participant could be created: the job runs on and says so).

@@ -19,13 +19,15 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& c) {
   return task;
 }
 
-sim::env::SceneSearch job_scene_search(const JobContext& job) {
+sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::string& data_dir) {
   sim::env::SceneSearch search;
-  search.scene_dir = (std::filesystem::path(job.data_dir()) / "scenes").string();
-  search.load.up = job.config().value("up", std::string());
-  search.load.front = job.config().value("front", std::string());
+  search.scene_dir = (std::filesystem::path(data_dir) / "scenes").string();
+  search.load.up = config.value("up", std::string());
+  search.load.front = config.value("front", std::string());
   return search;
 }
+
+sim::env::SceneSearch job_scene_search(const JobContext& job) { return job_scene_search(job.config(), job.data_dir()); }
 
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task) {
   const auto& c = job.config();

@@ -19,6 +19,7 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& config);
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
 // Scene files of a job: ids relative to DATA/scenes (or absolute), loaded with the job's up/front.
 sim::env::SceneSearch job_scene_search(const JobContext& job);
+sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::string& data_dir);
 // Inserts the fields job_episodes reads besides seed and threads (scenes, episodes,
 // episodes_file) after the "task" field, or at the end.
 void add_episode_source_fields(std::vector<FieldSpec>& fields);

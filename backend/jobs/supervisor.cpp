@@ -215,6 +215,11 @@ void Supervisor::handle_event(std::int64_t id, Worker& worker, const Event& even
   } else if (event.type == EventType::kLog) {
     if (event.payload.rfind("error: ", 0) == 0) worker.last_error = event.payload.substr(7);
     if (listener_.text) listener_.text(id, nlohmann::json{{"type", "log"}, {"line", event.payload}}.dump());
+  } else if (event.type == EventType::kTrajectory) {
+    const auto j = nlohmann::json::parse(event.payload, nullptr, false);
+    if (!j.is_object() || !j.contains("episode_id") || !j.contains("trajectory")) return;
+    store_.add_trajectory(id, j.value("scene_id", std::string()), j["episode_id"].get<std::string>(), j["trajectory"],
+                          j.value("cap", 200));
   } else if (event.type == EventType::kCheckpoint) {
     const auto j = nlohmann::json::parse(event.payload, nullptr, false);
     if (!j.is_object() || !j.contains("kind") || !j.contains("path")) return;

@@ -152,6 +152,11 @@ Store::Store(const std::string& path, bool read_only) : path_(path) {
       seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
       kind TEXT NOT NULL, step INTEGER NOT NULL, time REAL NOT NULL, "values" TEXT NOT NULL);
     CREATE INDEX IF NOT EXISTS metrics_by_job ON metrics(job_id, seq);
+    CREATE TABLE IF NOT EXISTS trajectories (
+      id INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL, scene_id TEXT NOT NULL, episode_id TEXT NOT NULL,
+      steps INTEGER NOT NULL, data TEXT NOT NULL);
+    CREATE INDEX IF NOT EXISTS trajectories_by_job ON trajectories(job_id, id);
+    CREATE TABLE IF NOT EXISTS trajectory_drops (job_id INTEGER PRIMARY KEY, dropped INTEGER NOT NULL);
     CREATE TABLE IF NOT EXISTS checkpoints (
       id INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER, kind TEXT NOT NULL, path TEXT NOT NULL,
       step INTEGER NOT NULL, metrics TEXT NOT NULL, created_at REAL NOT NULL);
@@ -204,6 +209,8 @@ void Store::update_job(const Job& j) {
 void Store::delete_job(std::int64_t id) {
   Statement(db_, "DELETE FROM metrics WHERE job_id = ?").bind(1, id).step();
   Statement(db_, "DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).step();  // its files go with the job folder
+  Statement(db_, "DELETE FROM trajectories WHERE job_id = ?").bind(1, id).step();
+  Statement(db_, "DELETE FROM trajectory_drops WHERE job_id = ?").bind(1, id).step();
   Statement(db_, "DELETE FROM jobs WHERE id = ?").bind(1, id).step();
 }
 
@@ -270,6 +277,46 @@ std::vector<Metric> Store::metrics_downsampled(std::int64_t job_id, const std::s
   while (s.step())
     out.push_back({s.integer(0), s.integer(1), s.text(2), s.integer(3), s.real(4), parse_or_empty(s.text(5))});
   return out;
+}
+
+void Store::add_trajectory(std::int64_t job_id, const std::string& scene_id, const std::string& episode_id,
+                           const nlohmann::json& trajectory, int cap) {
+  if (cap <= 0) return;
+  const auto steps = trajectory.contains("poses") ? static_cast<std::int64_t>(trajectory["poses"].size()) : 0;
+  Statement(db_, "INSERT INTO trajectories (job_id, scene_id, episode_id, steps, data) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, job_id).bind(2, scene_id).bind(3, episode_id).bind(4, steps).bind(5, trajectory.dump()).step();
+  Statement count(db_, "SELECT COUNT(*) FROM trajectories WHERE job_id = ?");
+  count.bind(1, job_id);
+  const std::int64_t n = count.step() ? count.integer(0) : 0;
+  if (n <= cap) return;
+  Statement(db_, "DELETE FROM trajectories WHERE id IN (SELECT id FROM trajectories WHERE job_id = ? ORDER BY id LIMIT ?)")
+      .bind(1, job_id).bind(2, n - cap).step();
+  Statement(db_, "INSERT INTO trajectory_drops (job_id, dropped) VALUES (?, ?) "
+                 "ON CONFLICT(job_id) DO UPDATE SET dropped = dropped + excluded.dropped")
+      .bind(1, job_id).bind(2, n - cap).step();
+}
+
+nlohmann::json Store::trajectories(std::int64_t job_id) const {
+  Statement s(db_, "SELECT scene_id, episode_id, steps FROM trajectories WHERE job_id = ? ORDER BY id");
+  s.bind(1, job_id);
+  nlohmann::json out = nlohmann::json::array();
+  while (s.step()) out.push_back({{"scene_id", s.text(0)}, {"episode_id", s.text(1)}, {"steps", s.integer(2)}});
+  return out;
+}
+
+std::optional<nlohmann::json> Store::trajectory(std::int64_t job_id, const std::string& scene_id,
+                                                const std::string& episode_id) const {
+  Statement s(db_, "SELECT data FROM trajectories WHERE job_id = ? AND episode_id = ? AND (? = '' OR scene_id = ?) "
+                   "ORDER BY id DESC LIMIT 1");
+  s.bind(1, job_id).bind(2, episode_id).bind(3, scene_id).bind(4, scene_id);
+  if (!s.step()) return std::nullopt;
+  return parse_or_empty(s.text(0));
+}
+
+std::int64_t Store::trajectories_dropped(std::int64_t job_id) const {
+  Statement s(db_, "SELECT dropped FROM trajectory_drops WHERE job_id = ?");
+  s.bind(1, job_id);
+  return s.step() ? s.integer(0) : 0;
 }
 
 std::int64_t Store::register_checkpoint(const Checkpoint& c) {

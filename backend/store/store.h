@@ -78,6 +78,16 @@ class Store {
   std::vector<Metric> metrics_downsampled(std::int64_t job_id, const std::string& kind, int max_points,
                                           std::int64_t since = 0, std::int64_t* rows = nullptr) const;
 
+  // Finished episodes' trajectories for replay, newest `cap` per job kept (the oldest dropped
+  // first). list: {"scene_id", "episode_id", "steps"} per stored one, oldest first; dropped() how
+  // many went.
+  void add_trajectory(std::int64_t job_id, const std::string& scene_id, const std::string& episode_id,
+                      const nlohmann::json& trajectory, int cap);
+  nlohmann::json trajectories(std::int64_t job_id) const;
+  std::optional<nlohmann::json> trajectory(std::int64_t job_id, const std::string& scene_id,
+                                           const std::string& episode_id) const;
+  std::int64_t trajectories_dropped(std::int64_t job_id) const;
+
   // One row per checkpoint file of a job: a file written again (latest.pt every few updates)
   // updates its row's step, metrics and time, keeping its id. Returns the row's id.
   std::int64_t register_checkpoint(const Checkpoint& checkpoint);

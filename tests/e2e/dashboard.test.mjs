@@ -369,3 +369,41 @@ test('two finished jobs compared: overlaid curves, a summary table and the confi
   await page.screenshot({ path: path.join(OUT, 'dashboard-compare.png') });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+test('a finished episode replays from its stored trajectory: frames rendered again, the map marker moving', { timeout: 120_000 }, async () => {
+  const job = await api('/api/jobs', { kind: 'eval', config: { agent: 'spf', task: 'objectgoal', scenes: 'val:1', episodes: 2,
+    width: 64, height: 64, envs: 1, threads: 1, stream_fps: 0, steps_per_s: 0, dds: false } });
+  await finished(job.id);
+  const kept = await api(`/api/jobs/${job.id}/trajectories`);
+  assert.equal(kept.trajectories.length, 2, JSON.stringify(kept));
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${job.id}`);
+  const row = page.locator('#episodes-body tr[data-episode]').first();
+  await row.waitFor({ timeout: 30_000 });
+  const episode = await row.getAttribute('data-episode');
+  const scene = await row.getAttribute('data-scene');
+  await row.click();
+  const replay = page.locator('[data-testid=replay]');
+  await replay.waitFor({ state: 'visible', timeout: 10_000 });
+  const stored = await api(`/api/jobs/${job.id}/trajectory?${new URLSearchParams({ episode, scene })}`);
+  const n = stored.poses.length;
+  assert.ok(n >= 2, `a trajectory of ${n} steps`);
+  const loaded = () => page.locator('[data-testid=replay-rgb]').evaluate((img) => img.complete && img.naturalWidth > 0);
+  const pose = async () => JSON.parse(await replay.getAttribute('data-pose'));
+  const near = (a, b) => a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) < 1e-6);
+  await waitFor('the first frame', loaded, 10_000, { failOnJobFailure: false });
+  assert.ok(near(await pose(), stored.poses[0]), 'step 0 shows the first stored pose');
+  const firstMap = await canvasStats('[data-testid=replay-map]');
+  const firstSrc = await page.locator('[data-testid=replay-rgb]').getAttribute('src');
+  await page.locator('[data-testid=replay-step]').fill(String(n - 1));
+  await waitFor('the last pose', async () => near(await pose(), stored.poses[n - 1]), 5_000, { failOnJobFailure: false });
+  await waitFor('the last frame', loaded, 10_000, { failOnJobFailure: false });
+  assert.notEqual(await page.locator('[data-testid=replay-rgb]').getAttribute('src'), firstSrc, 'another frame was rendered');
+  assert.notEqual((await canvasStats('[data-testid=replay-map]')).hash, firstMap.hash, 'the map marker moved');
+  assert.match(await page.locator('[data-testid=replay-info]').textContent(), new RegExp(`^step ${n} / ${n}`));
+  assert.match(await page.locator('[data-testid=replay-store]').textContent(), /2 episodes kept for replay \(the newest 200/);
+  // Play runs from the start.
+  await page.locator('[data-testid=replay-play]').click();
+  await waitFor('playback advancing', async () => Number(await replay.getAttribute('data-step')) > 0, 5_000, { failOnJobFailure: false });
+  await page.screenshot({ path: path.join(OUT, 'dashboard-replay.png') });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

@@ -1,0 +1,75 @@
+#include "backend/http/replay.h"
+
+#include <algorithm>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "backend/jobs/job_episodes.h"
+#include "sims/core/check.h"
+#include "sims/env/scene_library.h"
+
+namespace segnav::backend::http {
+namespace {
+constexpr std::size_t kScenesKept = 2;
+}
+
+sim::render::Renderer& ReplayRenderer::renderer_for(const store::Job& job, const std::string& scene_id) {
+  const auto search = jobs::job_scene_search(job.config, data_dir_);
+  const std::string key = scene_id + "|" + search.load.up + "|" + search.load.front;
+  for (auto it = cache_.begin(); it != cache_.end(); ++it)
+    if (it->key == key) {
+      cache_.splice(cache_.begin(), cache_, it);
+      return *cache_.front().renderer;
+    }
+  Loaded loaded;
+  loaded.key = key;
+  loaded.scene = std::make_unique<sim::Scene>(sim::env::load_scene_by_id(scene_id, search));
+  sim::render::RendererConfig config;
+  config.threads = 1;
+  loaded.renderer = std::make_unique<sim::render::Renderer>(*loaded.scene, config);
+  cache_.push_front(std::move(loaded));
+  if (cache_.size() > kScenesKept) cache_.pop_back();
+  return *cache_.front().renderer;
+}
+
+std::vector<unsigned char> ReplayRenderer::render(const store::Job& job, const nlohmann::json& trajectory, int step,
+                                                  const std::string& sensor) {
+  SEGNAV_CHECK(sensor == "rgb" || sensor == "goal_mask" || sensor == "depth",
+               "sensor must be rgb, goal_mask or depth, not '" + sensor + "'");
+  const auto& poses = trajectory.at("poses");
+  SEGNAV_CHECK(step >= 0 && static_cast<std::size_t>(step) < poses.size(),
+               "step " + std::to_string(step) + " is outside the episode's 0.." + std::to_string(poses.size()) +
+                   " (exclusive)");
+  const auto task = jobs::job_task_config(job.config);
+  const auto& p = poses[static_cast<std::size_t>(step)];
+  sim::render::CameraPose pose;
+  pose.position = {p[0].get<float>(), p[1].get<float>(), p[2].get<float>()};
+  pose.yaw = p[3].get<float>();
+  pose.pitch = p.size() > 4 ? p[4].get<float>() : 0.f;
+  auto& renderer = renderer_for(job, trajectory.at("scene_id").get<std::string>());
+  sim::render::Frame frame;
+  const std::uint32_t outputs = sensor == "rgb" ? sim::render::kOutputRgb
+                                : sensor == "depth" ? sim::render::kOutputDepth
+                                                    : sim::render::kOutputCategory;
+  renderer.render(task.camera, pose, outputs, frame);
+  cv::Mat image;
+  if (sensor == "rgb") {
+    cv::Mat rgb(frame.height, frame.width, CV_8UC3, frame.rgb.data());
+    cv::cvtColor(rgb, image, cv::COLOR_RGB2BGR);
+  } else if (sensor == "depth") {
+    image.create(frame.height, frame.width, CV_8UC1);
+    for (std::size_t k = 0; k < frame.depth.size(); ++k)
+      image.data[k] = static_cast<unsigned char>(std::clamp(frame.depth[k] / task.camera.far_m, 0.f, 1.f) * 255.f);
+  } else {
+    const auto goal = sim::category_from_name(trajectory.value("goal_category", std::string()));
+    image = cv::Mat(frame.height, frame.width, CV_8UC1, cv::Scalar(24));
+    if (goal)
+      for (std::size_t k = 0; k < frame.category.size(); ++k)
+        if (frame.category[k] == *goal) image.data[k] = 255;
+  }
+  std::vector<unsigned char> jpeg;
+  cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
+  return jpeg;
+}
+
+}  // namespace segnav::backend::http

@@ -1,0 +1,121 @@
+// Replaying a finished episode: its stored camera poses (GET /api/jobs/{id}/trajectory) drive a
+// scrubber; each step's RGB and goal mask are rendered again by the server from the stored pose
+// (GET /api/jobs/{id}/replay), and the map draws the path with a marker at the step shown.
+import { api } from './api.js';
+
+const $ = (sel, root = document) => root.querySelector(sel);
+const ACTIONS = ['stop', 'forward', 'left', 'right', 'look up', 'look down'];
+
+export class ReplayPanel {
+  constructor(root, jobId) {
+    this.root = root;
+    this.jobId = jobId;
+    this.trajectory = null;
+    this.timer = null;
+    this.step = 0;
+    this.slider = $('#replay-step', root);
+    this.slider.oninput = () => { this.stop(); this.show(Number(this.slider.value)); };
+    $('#replay-play', root).onclick = () => (this.timer ? this.stop() : this.play());
+    $('#replay-close', root).onclick = () => this.close();
+  }
+
+  async open(sceneId, episodeId) {
+    this.stop();
+    this.root.hidden = false;
+    $('#replay-title', this.root).textContent = `episode ${episodeId} · ${sceneId}`;
+    $('#replay-info', this.root).textContent = 'loading…';
+    const store = await api.trajectories(this.jobId).catch(() => null);
+    if (store) {
+      $('#replay-store', this.root).textContent = `${store.trajectories.length} episodes kept for replay (the newest ${store.cap} of this job${store.dropped ? `; ${store.dropped} older dropped` : ''})`;
+    }
+    try {
+      this.trajectory = await api.trajectory(this.jobId, sceneId, episodeId);
+    } catch (e) {
+      this.trajectory = null;
+      $('#replay-info', this.root).textContent = `no replay: ${e.message}`;
+      return;
+    }
+    this.slider.max = String(this.trajectory.poses.length - 1);
+    this.slider.value = '0';
+    this.show(0);
+    this.root.scrollIntoView({ block: 'nearest' });
+  }
+
+  url(sensor, step) {
+    const t = this.trajectory;
+    const q = new URLSearchParams({ episode: t.episode_id, scene: t.scene_id, step: String(step), sensor });
+    return `/api/jobs/${this.jobId}/replay?${q}`;
+  }
+
+  show(step) {
+    const t = this.trajectory;
+    if (!t) return;
+    this.step = step;
+    this.slider.value = String(step);
+    $('#replay-rgb', this.root).src = this.url('rgb', step);
+    $('#replay-mask', this.root).src = this.url('goal_mask', step);
+    const p = t.poses[step];
+    this.root.dataset.step = String(step);
+    this.root.dataset.pose = JSON.stringify(p);
+    const action = ACTIONS[t.actions?.[step]] ?? String(t.actions?.[step] ?? '');
+    const iou = t.predicted_iou?.[step] ?? t.baseline_iou?.[step];
+    $('#replay-info', this.root).textContent = `step ${step + 1} / ${t.poses.length} · x ${p[0].toFixed(2)} z ${p[2].toFixed(2)} · yaw ${(p[3] * 180 / Math.PI).toFixed(0)}° · then ${action}` +
+      (iou != null && iou >= 0 ? ` · IoU ${iou.toFixed(2)}` : '') + (step === t.poses.length - 1 ? (t.success ? ' · succeeded' : ' · failed') : '');
+    this.drawMap();
+  }
+
+  drawMap() {
+    const canvas = $('#replay-map', this.root);
+    const g = canvas.getContext('2d');
+    const t = this.trajectory;
+    const xs = t.poses.map((p) => p[0]), zs = t.poses.map((p) => p[2]);
+    const pad = 1;
+    const x0 = Math.min(...xs) - pad, x1 = Math.max(...xs) + pad, z0 = Math.min(...zs) - pad, z1 = Math.max(...zs) + pad;
+    const scale = Math.min(canvas.width / (x1 - x0), canvas.height / (z1 - z0));
+    const px = (x) => (x - x0) * scale, pz = (z) => (z - z0) * scale;
+    g.fillStyle = '#0d1117';
+    g.fillRect(0, 0, canvas.width, canvas.height);
+    g.strokeStyle = '#58a6ff';
+    g.lineWidth = 2;
+    g.beginPath();
+    t.poses.forEach((p, i) => (i ? g.lineTo(px(p[0]), pz(p[2])) : g.moveTo(px(p[0]), pz(p[2]))));
+    g.stroke();
+    g.fillStyle = '#3fb950';
+    g.beginPath();
+    g.arc(px(xs[0]), pz(zs[0]), 4, 0, 2 * Math.PI);
+    g.fill();
+    const p = t.poses[this.step];
+    g.fillStyle = '#f0883e';
+    g.beginPath();
+    g.arc(px(p[0]), pz(p[2]), 6, 0, 2 * Math.PI);
+    g.fill();
+    // Heading: yaw 0 looks along -Z.
+    g.strokeStyle = '#f0883e';
+    g.beginPath();
+    g.moveTo(px(p[0]), pz(p[2]));
+    g.lineTo(px(p[0] - 0.6 * Math.sin(p[3])), pz(p[2] - 0.6 * Math.cos(p[3])));
+    g.stroke();
+  }
+
+  play() {
+    if (!this.trajectory) return;
+    if (this.step >= this.trajectory.poses.length - 1) this.show(0);
+    $('#replay-play', this.root).textContent = 'Pause';
+    this.timer = setInterval(() => {
+      if (this.step >= this.trajectory.poses.length - 1) { this.stop(); return; }
+      this.show(this.step + 1);
+    }, 150);
+  }
+
+  stop() {
+    clearInterval(this.timer);
+    this.timer = null;
+    $('#replay-play', this.root).textContent = 'Play';
+  }
+
+  close() {
+    this.stop();
+    this.trajectory = null;
+    this.root.hidden = true;
+  }
+}

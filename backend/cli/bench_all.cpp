@@ -147,6 +147,16 @@ std::vector<BenchRow> rows() {
                  return "cached **" + cached + " ms**; uncached " + uncached + " ms; speed-up at the longest **" + speedup +
                         "×**; training " + number(at(j, "/train_steps_per_s"), 2) + " steps/s";
                }});
+  r.push_back({"charts", "", "charts",
+               "Dashboard data, 50 finished jobs listed and a training curve of 100,000 stored rows: `GET /api/jobs`; the "
+               "chart's metrics downsampled to 2,000 points; one unsampled 10,000-row page for contrast",
+               "—", [](const json& j) {
+                 return "list **" + number(at(j, "/list/ms_median"), 1) + " ms**; chart **" +
+                        number(at(j, "/chart/ms_median"), 1) + " ms** (" + number(at(j, "/chart/rows")) + " rows, " +
+                        number(at(j, "/chart/bytes") / 1024) + " KiB); unsampled page " +
+                        number(at(j, "/unsampled_page/ms_median"), 1) + " ms (" +
+                        number(at(j, "/unsampled_page/bytes") / 1024) + " KiB)";
+               }});
   r.push_back({"stream", "", "stream --seconds 5",
                "Live stream, 128×128 eval job, rgb+depth+mask+map at 30 fps: start of the frame's render → viewer receipt; "
                "job steps/s with 10 viewers against none; REST `GET /api/jobs`, 2 keep-alive connections",

@@ -4,6 +4,8 @@
 //    WebSocket viewers, reporting the job's own steps/s each time and, with 1 viewer, the
 //    render-to-receipt latency of frames (header "t" is the wall clock when the worker rendered);
 //  - hammers GET /api/jobs from keep-alive connections and reports requests/s.
+// segnav bench charts: a store holding 50 finished jobs and one with 100,000 train rows, served;
+// the time and size of the list, of a chart's downsampled metrics and of an unsampled page.
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -13,6 +15,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <mutex>
 #include <sys/socket.h>
@@ -42,10 +45,16 @@ using tcp = asio::ip::tcp;
 // A `segnav serve` child on a free port with its own data folder; killed and cleaned up on exit.
 class ServerProcess {
  public:
-  explicit ServerProcess(const sim::task::EpisodeDataset& episodes) {
+  // `prefill` writes into the data folder's store before the server opens it.
+  explicit ServerProcess(const sim::task::EpisodeDataset& episodes,
+                         const std::function<void(store::Store&)>& prefill = {}) {
     data_ = std::filesystem::temp_directory_path() / ("segnav-bench-" + std::to_string(::getpid()));
     std::filesystem::create_directories(data_ / "episodes");
     sim::task::write_episodes(episodes, (data_ / "episodes" / "bench.json.gz").string());
+    if (prefill) {
+      store::Store store((data_ / "segnav.db").string());
+      prefill(store);
+    }
     int out[2];
     SEGNAV_CHECK(::pipe(out) == 0, "pipe failed");
     posix_spawn_file_actions_t actions;
@@ -239,7 +248,60 @@ nlohmann::json run_rest(unsigned short port, int connections, double seconds) {
           {"requests_per_s", static_cast<double>(requests) / seconds}};
 }
 
+// Median milliseconds of `repeats` GETs of `target`, with the size of its JSON and its row count.
+nlohmann::json time_get(Client& client, const std::string& target, int repeats) {
+  std::vector<double> ms;
+  nlohmann::json body;
+  for (int r = 0; r < repeats; ++r) {
+    const auto begin = std::chrono::steady_clock::now();
+    body = client.request(bhttp::verb::get, target);
+    ms.push_back(1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count());
+  }
+  const auto& rows = body.contains("metrics") ? body["metrics"] : body.contains("jobs") ? body["jobs"] : body;
+  return {{"target", target}, {"ms_median", percentile(ms, 0.5)}, {"bytes", body.dump().size()}, {"rows", rows.size()}};
+}
+
 }  // namespace
+
+void add_bench_charts_command(CLI::App& bench) {
+  auto* cmd = bench.add_subcommand("charts", "the dashboard's data with 50 jobs and a 100,000-row training curve");
+  auto rows = std::make_shared<int>(100000);
+  auto jobs_count = std::make_shared<int>(50);
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--rows", *rows, "train metric rows of the long job")->capture_default_str();
+  cmd->add_option("--jobs", *jobs_count, "finished jobs in the list besides it")->capture_default_str();
+  cmd->add_flag("--json", *json, "print JSON on one line");
+  cmd->callback([=] {
+    std::int64_t long_job = 0;
+    ServerProcess server({}, [&](store::Store& store) {
+      for (int j = 0; j < *jobs_count; ++j) {
+        auto job = store.create_job("eval", {{"agent", "spf"}, {"episodes", 20}, {"seed", j}});
+        job.state = store::JobState::kSucceeded;
+        job.summary = {{"episodes", 20}, {"success", 1.0}, {"spl", 0.9}};
+        store.update_job(job);
+      }
+      auto job = store.create_job("train-goalreacher", nlohmann::json::object());
+      job.state = store::JobState::kSucceeded;
+      store.update_job(job);
+      long_job = job.id;
+      std::vector<store::Metric> metrics;
+      for (int k = 0; k < *rows; ++k)
+        metrics.push_back({0, job.id, "train", 64LL * k, 0.0,
+                           {{"step", 64LL * k}, {"total_loss", 1.0 / (1 + k)}, {"policy_loss", 0.1}, {"value_loss", 0.2},
+                            {"entropy", 1.5}, {"success", 0.5}, {"spl", 0.4}, {"learning_rate", 3e-4},
+                            {"steps_per_s", 1500.0}, {"phase", "ppo"}}});
+      store.add_metrics(metrics);
+    });
+    Client client(server.port());
+    const std::string base = "/api/jobs/" + std::to_string(long_job) + "/metrics?kind=train";
+    print_bench({{"jobs", *jobs_count + 1},
+                 {"train_rows", *rows},
+                 {"list", time_get(client, "/api/jobs", 20)},
+                 {"chart", time_get(client, base + "&max_points=2000", 20)},
+                 {"unsampled_page", time_get(client, base, 5)}},
+                *json);
+  });
+}
 
 void add_bench_stream_command(CLI::App& bench) {
   auto* cmd = bench.add_subcommand("stream", "live streaming latency, job steps/s under viewers, REST requests/s");

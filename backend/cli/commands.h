@@ -22,6 +22,7 @@ void add_serve_commands(CLI::App& app);   // serve | worker
 void add_train_commands(CLI::App& app);   // train goalreacher, bench train (after add_bench_commands)
 void add_segmenter_commands(CLI::App& app);  // train | eval | bench | export segmenter (after train, nav, bench)
 void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_bench_commands)
+void add_bench_charts_command(CLI::App& bench);  // bench charts (called by add_bench_commands)
 void add_bench_all_command(CLI::App& bench);     // bench all (called by add_bench_commands)
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)

@@ -152,6 +152,7 @@ Store::Store(const std::string& path, bool read_only) : path_(path) {
       seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
       kind TEXT NOT NULL, step INTEGER NOT NULL, time REAL NOT NULL, "values" TEXT NOT NULL);
     CREATE INDEX IF NOT EXISTS metrics_by_job ON metrics(job_id, seq);
+    CREATE INDEX IF NOT EXISTS metrics_by_kind ON metrics(job_id, kind, seq);
     CREATE TABLE IF NOT EXISTS trajectories (
       id INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL, scene_id TEXT NOT NULL, episode_id TEXT NOT NULL,
       steps INTEGER NOT NULL, data TEXT NOT NULL);
@@ -263,19 +264,25 @@ std::vector<Metric> Store::metrics(std::int64_t job_id, std::int64_t since, cons
 
 std::vector<Metric> Store::metrics_downsampled(std::int64_t job_id, const std::string& kind, int max_points,
                                                std::int64_t since, std::int64_t* rows) const {
-  Statement count(db_, "SELECT COUNT(*) FROM metrics WHERE job_id = ? AND seq > ? AND kind = ?");
-  count.bind(1, job_id).bind(2, since).bind(3, kind);
-  const std::int64_t n = count.step() ? count.integer(0) : 0;
+  // The sequence numbers come from the (job, kind, seq) index alone; only the chosen rows are
+  // read whole, each by its key.
+  std::vector<std::int64_t> seqs;
+  Statement all(db_, "SELECT seq FROM metrics WHERE job_id = ? AND kind = ? AND seq > ? ORDER BY seq");
+  all.bind(1, job_id).bind(2, kind).bind(3, since);
+  while (all.step()) seqs.push_back(all.integer(0));
+  const auto n = static_cast<std::int64_t>(seqs.size());
   if (rows) *rows = n;
   const std::int64_t points = std::max(1, max_points);
   const std::int64_t stride = std::max<std::int64_t>(1, (n + points - 1) / points);
-  Statement s(db_,
-              "SELECT seq, job_id, kind, step, time, \"values\" FROM (SELECT *, ROW_NUMBER() OVER (ORDER BY seq) AS rn "
-              "FROM metrics WHERE job_id = ? AND seq > ? AND kind = ?) WHERE (rn - 1) % ? = 0 OR rn = ? ORDER BY seq");
-  s.bind(1, job_id).bind(2, since).bind(3, kind).bind(4, stride).bind(5, n);
   std::vector<Metric> out;
-  while (s.step())
-    out.push_back({s.integer(0), s.integer(1), s.text(2), s.integer(3), s.real(4), parse_or_empty(s.text(5))});
+  Statement one(db_, "SELECT seq, job_id, kind, step, time, \"values\" FROM metrics WHERE seq = ?");
+  for (std::int64_t k = 0; k < n; ++k) {
+    if (k % stride != 0 && k != n - 1) continue;
+    one.reset();
+    one.bind(1, seqs[static_cast<std::size_t>(k)]);
+    if (one.step())
+      out.push_back({one.integer(0), one.integer(1), one.text(2), one.integer(3), one.real(4), parse_or_empty(one.text(5))});
+  }
   return out;
 }
 

@@ -28,6 +28,7 @@ add_library(segnav_backend
   jobs/eval_job.cpp
   jobs/segmenter_jobs.cpp
   jobs/segdt_jobs.cpp
+  jobs/experiment_job.cpp
   jobs/train_job.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp

@@ -231,6 +231,8 @@ class JobView {
     this.lastLatency = null;
 
     $('#episodes-body').replaceChildren();
+    $('#experiment').hidden = true;
+    $('#experiment-tables').replaceChildren();
     this.replay = new ReplayPanel($('#replay'), job.id);
     this.replay.close();
     $('#episodes-body').onclick = (e) => {
@@ -418,14 +420,15 @@ class JobView {
     try {
       let since = 0;
       for (const q of this.seen) if (q > since) since = q;
-      const [episode, summary, train, log] = await Promise.all([
+      const [episode, summary, train, experiment, log] = await Promise.all([
         this.fetchAll(id, 'episode', since),
         this.fetchAll(id, 'summary', since),
         api.metrics(id, { since, kind: 'train', maxPoints: CHART_POINTS }).then((r) => r.metrics || []),
+        this.fetchAll(id, 'experiment', since),
         api.log(id).catch(() => null),
       ]);
       if (this.disposed) return;
-      for (const m of [...episode, ...summary, ...train].sort((a, b) => a.seq - b.seq)) this.applyMetric(m, true);
+      for (const m of [...episode, ...summary, ...train, ...experiment].sort((a, b) => a.seq - b.seq)) this.applyMetric(m, true);
       if (this.pendingRows.length) { this.addEpisodeRows(this.pendingRows); this.pendingRows = []; }
       this.renderKpis();
       if (typeof log === 'string') this.setLog(log);
@@ -497,6 +500,8 @@ class JobView {
         const j = list.jobs.find((x) => x.id === this.job.id);
         if (li && j) { j.summary = v; list.fill(li, j); }
       }
+    } else if (m.kind === 'experiment') {
+      this.renderExperiment(v);
     } else if (m.kind === 'train') {
       this.train.push(m);
       $('#card-train').hidden = false;
@@ -575,6 +580,56 @@ class JobView {
     $('#kpi-episodes').textContent = n == null ? '—' : `${n}${total ? `\u2009/\u2009${total}` : ''}`;
     const sps = s.steps_per_s ?? this.latestTrainSps();
     $('#kpi-sps').textContent = sps == null ? '—' : Number(sps).toFixed(0);
+  }
+
+  /** An experiment job's tables: ours (mean [95 % interval], percent) beside the paper's, per cell. */
+  renderExperiment(result) {
+    const pct = (v) => (v == null ? '—' : (100 * v).toFixed(1));
+    const box = $('#experiment-tables');
+    box.replaceChildren();
+    $('#experiment').hidden = false;
+    $('#experiment-note').textContent = `${result.experiment} · ${result.episodes} episodes${result.episodes_file ? ` from ${result.episodes_file}` : ''} · percent; ours with 95 % intervals (scenes resampled)`;
+    const el = (tag, text, cls) => { const e = document.createElement(tag); if (text != null) e.textContent = text; if (cls) e.className = cls; return e; };
+    for (const table of result.tables || []) {
+      box.append(el('h3', table.title, 'experiment-title'));
+      const t = el('table', null, 'episodes experiment-table');
+      t.dataset.testid = 'experiment-table';
+      const h1 = el('tr');
+      const h2 = el('tr');
+      h1.append(el('th', ''));
+      h2.append(el('th', ''));
+      for (const c of table.columns) {
+        const th = el('th', c);
+        th.colSpan = 2;
+        h1.append(th);
+        h2.append(el('th', 'ours', 'r'), el('th', 'paper', 'r'));
+      }
+      const head = el('thead');
+      head.append(h1, h2);
+      const body = el('tbody');
+      for (const row of table.rows) {
+        const tr = el('tr');
+        const name = el('td', row.name);
+        if (row.checkpoints) name.append(el('div', row.checkpoints, 'experiment-ckpt'));
+        tr.append(name);
+        for (const cell of row.cells) {
+          const ours = el('td', null, 'r mono ours');
+          const m = cell.ours;
+          if (m && m.mean != null) {
+            const a = el('a', `${pct(m.mean)} [${pct(m.low)}, ${pct(m.high)}]`);
+            a.href = `#/jobs/${this.job.id}`;
+            a.title = `job #${this.job.id}${row.checkpoints ? ` · ${row.checkpoints}` : ''}`;
+            ours.append(a);
+          } else {
+            ours.textContent = '—';
+          }
+          tr.append(ours, el('td', pct(cell.paper), 'r mono paper'));
+        }
+        body.append(tr);
+      }
+      t.append(head, body);
+      box.append(t);
+    }
   }
 
   /** What the SR tile's number is: training rollouts say whose actions they are. */

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -212,10 +214,44 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
     throw Error("experiment segdt: no run named " + name);
   };
 
-  // Paper values (SegDT, Tables 1-3), in percent as printed there.
-  const std::map<std::string, std::string> paper1 = {
-      {"RNN with GT segmentation", "49.1 / 36.4 / 58.5"},  {"SegDT with GT segmentation", "47.3 / 44.7 / 56.3"},
-      {"RNN with predicted segmentation", "31.2 / 28.2 / 46.2"}, {"SegDT with predicted segmentation", "40.2 / 38.3 / 51.5"}};
+  // Paper values (SegDT, Tables 1-3), in percent as printed there (NaN: the paper has no number).
+  using Paper = std::vector<double>;
+  const double none = std::numeric_limits<double>::quiet_NaN();
+  const std::map<std::string, Paper> paper1 = {
+      {"RNN with GT segmentation", {49.1, 36.4, 58.5}},  {"SegDT with GT segmentation", {47.3, 44.7, 56.3}},
+      {"RNN with predicted segmentation", {31.2, 28.2, 46.2}}, {"SegDT with predicted segmentation", {40.2, 38.3, 51.5}}};
+  const Paper paper2_gt = {none, none, 47.3, 44.7, 56.3}, paper2_single = {51.8, 59.2, 38.0, 36.2, 49.9},
+              paper2_own = {53.7, 70.4, 40.2, 38.3, 51.5};
+  const Paper paper3_spf = {8.0, 6.7, 27.3}, paper3_rnn = {18.0, 16.3, 33.9};
+  auto paper_text = [](const Paper& p, std::size_t first = 0) {
+    std::string s;
+    for (std::size_t k = first; k < p.size(); ++k) {
+      std::ostringstream v;
+      v << std::fixed << std::setprecision(1) << p[k];
+      s += (k > first ? " / " : "") + (std::isnan(p[k]) ? std::string("—") : v.str());
+    }
+    return s;
+  };
+  // The same tables as data, for the dashboard's experiment page: per cell ours (a mean with its
+  // interval) and the paper's (a fraction, null when it has none), per row the checkpoints behind it.
+  nlohmann::json tables = nlohmann::json::array();
+  auto add_table = [&](const std::string& title, const std::vector<std::string>& columns) {
+    tables.push_back({{"title", title}, {"columns", columns}, {"rows", nlohmann::json::array()}});
+  };
+  auto add_row = [&](const std::string& name, const std::string& checkpoints, const std::vector<nlohmann::json>& ours,
+                     const Paper& paper) {
+    nlohmann::json cells = nlohmann::json::array();
+    for (std::size_t k = 0; k < ours.size(); ++k)
+      cells.push_back({{"ours", ours[k]},
+                       {"paper", k < paper.size() && !std::isnan(paper[k]) ? nlohmann::json(paper[k] / 100) : nlohmann::json()}});
+    tables.back()["rows"].push_back({{"name", name}, {"checkpoints", checkpoints}, {"cells", cells}});
+  };
+  const std::map<std::string, std::string> table1_checkpoints = {
+      {"RNN with GT segmentation", r.goalreacher}, {"SegDT with GT segmentation", r.segdt},
+      {"RNN with predicted segmentation", r.goalreacher + " + " + r.segmenter},
+      {"SegDT with predicted segmentation", r.segdt},
+      {"SegDT offline phase only, predicted segmentation", r.segdt_offline}};
+  add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   std::ostringstream md;
   md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
      << (r.episodes_file.empty() ? " generated on the val scenes (seed 0)" : " from " + r.episodes_file)
@@ -230,7 +266,10 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
     const auto& m = find(name).metrics;
     const auto p = paper1.find(name);
     md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
-       << (p == paper1.end() ? "—" : p->second) << " |\n";
+       << (p == paper1.end() ? "—" : paper_text(p->second)) << " |\n";
+    const auto c = table1_checkpoints.find(name);
+    add_row(name, c == table1_checkpoints.end() ? "" : c->second, {m["sr"], m["spl"], m["soft_spl"]},
+            p == paper1.end() ? Paper{} : p->second);
   }
   {
     const auto& own = find("SegDT with predicted segmentation");
@@ -253,16 +292,29 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
         "| SegDT policy's masks | segmentation | mIoU, follower trajectories | mIoU, successful trajectories | SR | SPL | "
         "SoftSPL | paper mIoU SPF / success, SR / SPL / SoftSPL |\n|---|---|---|---|---|---|---|---|\n";
   const auto& gt = find("SegDT with GT segmentation").metrics;
+  auto paper2_text = [&](const Paper& p) { return paper_text({p[0], p[1]}) + ", " + paper_text(p, 2); };
   md << "| ground truth | — | — | — | " << cell(gt["sr"]) << " | " << cell(gt["spl"]) << " | " << cell(gt["soft_spl"])
-     << " | — / —, 47.3 / 44.7 / 56.3 |\n";
+     << " | " << paper2_text(paper2_gt) << " |\n";
   const auto& single = find("SegDT policy on single-frame masks");
   md << "| single-frame segmenter | single frame | " << cell(miou(spf, "single_frame", false)) << " | "
      << cell(miou(single, "single_frame", true)) << " | " << cell(single.metrics["sr"]) << " | "
-     << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | 51.8 / 59.2, 38.0 / 36.2 / 49.9 |\n";
+     << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | " << paper2_text(paper2_single)
+     << " |\n";
   const auto& own = find("SegDT with predicted segmentation");
   md << "| SegDT's own | navigation history | " << cell(miou(spf, "segdt", false)) << " | " << cell(miou(own, "segdt", true))
      << " | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | " << cell(own.metrics["soft_spl"])
-     << " | 53.7 / 70.4, 40.2 / 38.3 / 51.5 |\n";
+     << " | " << paper2_text(paper2_own) << " |\n";
+  add_table("Table 2. Goal mIoU and the SegDT policy on each kind of mask",
+            {"mIoU, follower trajectories", "mIoU, successful trajectories", "SR", "SPL", "SoftSPL"});
+  add_row("ground-truth masks", r.segdt, {nullptr, nullptr, gt["sr"], gt["spl"], gt["soft_spl"]}, paper2_gt);
+  add_row("single-frame segmenter's masks", r.segdt + " + " + r.segmenter,
+          {miou(spf, "single_frame", false), miou(single, "single_frame", true), single.metrics["sr"],
+           single.metrics["spl"], single.metrics["soft_spl"]},
+          paper2_single);
+  add_row("SegDT's own masks", r.segdt,
+          {miou(spf, "segdt", false), miou(own, "segdt", true), own.metrics["sr"], own.metrics["spl"],
+           own.metrics["soft_spl"]},
+          paper2_own);
   md << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
      << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
      << cell(miou(find("RNN with predicted segmentation"), "single_frame", true))
@@ -274,20 +326,22 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
         "clones trained with one config for the same number of steps).\n\n"
         "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
         "|---|---|---|---|---|---|\n";
+  add_table("Table 3. Offline behaviour cloning: where the trajectories come from", {"SR", "SPL", "SoftSPL"});
   auto table3_row = [&](const char* label, bool present, const std::string& path, long long steps, const char* run,
-                        const char* paper) {
+                        const Paper& paper) {
     if (!present) {
-      md << "| " << label << " | not run: " << path << " is missing | | | | " << paper << " |\n";
+      md << "| " << label << " | not run: " << path << " is missing | | | | " << paper_text(paper) << " |\n";
+      add_row(label, "", {nullptr, nullptr, nullptr}, paper);
       return;
     }
     const auto& m = find(run).metrics;
     md << "| " << label << " | `" << path << "` (" << steps << ") | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | "
-       << cell(m["soft_spl"]) << " | " << paper << " |\n";
+       << cell(m["soft_spl"]) << " | " << paper_text(paper) << " |\n";
+    add_row(label, path, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   };
-  table3_row("shortest-path follower", have_spf_clone, r.segdt_spf, spf_steps, "SegDT cloned from the follower",
-             "8.0 / 6.7 / 27.3");
+  table3_row("shortest-path follower", have_spf_clone, r.segdt_spf, spf_steps, "SegDT cloned from the follower", paper3_spf);
   table3_row("RNN (GoalReacher)", have_rnn_clone, r.segdt_rnn_table3, rnn_steps, "SegDT cloned from the RNN (Table 3)",
-             "18.0 / 16.3 / 33.9");
+             paper3_rnn);
 
   SegDTExperimentResult out;
   out.markdown = md.str();
@@ -305,7 +359,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
                                {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
                                {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},
                                {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},
-              {"runs", rows}};
+              {"runs", rows},
+              {"tables", tables}};
   return out;
 }
 

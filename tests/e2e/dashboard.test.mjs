@@ -407,3 +407,24 @@ test('a finished episode replays from its stored trajectory: frames rendered aga
   await page.screenshot({ path: path.join(OUT, 'dashboard-replay.png') });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+test('an experiment job\'s page shows the paper\'s tables, ours with intervals beside the paper\'s numbers', { timeout: 180_000 }, async () => {
+  const job = await api('/api/jobs', { kind: 'experiment', config: { name: 'segdt', episodes: 3, envs: 3, threads: 1 } });
+  await finished(job.id, 150_000);
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${job.id}`);
+  const tables = page.locator('[data-testid=experiment] table[data-testid=experiment-table]');
+  await tables.first().waitFor({ timeout: 30_000 });
+  assert.equal(await tables.count(), 3, 'Tables 1-3');
+  const first = tables.first();
+  assert.deepEqual(await first.locator('thead tr').nth(1).locator('th').allTextContents(),
+    ['', 'ours', 'paper', 'ours', 'paper', 'ours', 'paper']);
+  // The RNN with ground-truth masks: ours as "mean [low, high]" linking to the job, the paper's 49.1.
+  const row = first.locator('tbody tr', { hasText: 'RNN with GT segmentation' });
+  const ours = row.locator('td.ours a').first();
+  assert.match(await ours.textContent(), /^\d+\.\d \[\d+\.\d, \d+\.\d\]$/);
+  assert.equal(await ours.getAttribute('href'), `#/jobs/${job.id}`);
+  assert.match(await ours.getAttribute('title'), /goalreacher\.pt/);
+  assert.equal((await row.locator('td.paper').first().textContent()).trim(), '49.1');
+  await page.screenshot({ path: path.join(OUT, 'dashboard-experiment.png'), fullPage: true });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

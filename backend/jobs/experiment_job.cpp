@@ -1,0 +1,65 @@
+// The "experiment" job kind: `segnav experiment <name>` as a job. It re-runs a method's paper
+// tables in this world (today: SegDT's Tables 1-3 from the shipped checkpoints) and reports them
+// as one "experiment" metric, the tables as data (ours with 95 % intervals beside the paper's
+// numbers, the checkpoints behind each row), which the dashboard's experiment page renders.
+#include <filesystem>
+
+#include "backend/jobs/builtin_kinds.h"
+#include "backend/jobs/job_context.h"
+#include "backend/jobs/job_episodes.h"
+#include "models/core/torch_runtime.h"
+#include "models/segdt/segdt_experiment.h"
+
+namespace segnav::backend::jobs {
+namespace {
+
+int run_experiment(JobContext& job) {
+  const auto& c = job.config();
+  models::segdt::SegDTExperimentRequest r;
+  r.episodes = c["episodes"].get<int>();
+  r.envs = c["envs"].get<int>();
+  r.threads = c["threads"].get<int>();
+  const std::string file = c["episodes_file"].get<std::string>();
+  if (!file.empty()) {
+    SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
+                 "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
+    r.episodes_file = (std::filesystem::path(job.data_dir()) / "episodes" / file).string();
+  }
+  r.segdt = server_path(c["segdt"], "segdt");
+  r.goalreacher = server_path(c["goalreacher"], "goalreacher");
+  r.segmenter = server_path(c["segmenter"], "segmenter");
+  models::configure_torch(r.threads);
+  job.log("experiment " + c["name"].get<std::string>() + " on " +
+          (r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file));
+  const auto result = models::segdt::run_segdt_experiment(r, [&](const std::string& line) {
+    job.log(line);
+    if (job.stop_requested()) throw Error("stopped");
+  });
+  job.metric("experiment", 0, result.json);
+  job.log(result.markdown);
+  return 0;
+}
+
+}  // namespace
+
+void register_experiment_job(JobKindRegistry& registry) {
+  JobKind kind;
+  kind.name = "experiment";
+  kind.description =
+      "Re-run a method's paper tables in this world (segnav experiment NAME): SegDT's Tables 1-3 from the shipped "
+      "checkpoints, ours with 95 % intervals beside the paper's numbers.";
+  kind.fields = {
+      {"name", "enum", "segdt", "which paper's tables", {}, {}, {"segdt"}},
+      {"episodes", "integer", 200, "ObjectGoal episodes generated on the val scenes (when no episodes_file)", 1, 100000, {}},
+      {"episodes_file", "string", "", "episode file under DATA/episodes (empty: generate)", {}, {}, {}},
+      {"segdt", "string", "models/checkpoints/segdt.pt", "SegDT checkpoint after both phases", {}, {}, {}},
+      {"goalreacher", "string", "models/checkpoints/goalreacher.pt", "GoalReacher (RNN) checkpoint", {}, {}, {}},
+      {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter checkpoint", {}, {}, {}},
+      {"envs", "integer", 8, "environments run side by side", 1, 64, {}},
+      {"threads", "integer", 2, "worker and torch threads", 1, 64, {}},
+  };
+  kind.run = run_experiment;
+  registry.add(std::move(kind));
+}
+
+}  // namespace segnav::backend::jobs

@@ -1,6 +1,6 @@
 // Replaying a finished episode: its stored camera poses (GET /api/jobs/{id}/trajectory) drive a
 // scrubber; each step's RGB and goal mask are rendered again by the server from the stored pose
-// (GET /api/jobs/{id}/replay), and the map draws the path with a marker at the step shown.
+// (GET /api/jobs/{id}/replay), with the scene's top-down map, the path so far and the agent's pose.
 import { api } from './api.js';
 
 const $ = (sel, root = document) => root.querySelector(sel);
@@ -61,40 +61,7 @@ export class ReplayPanel {
     const iou = t.predicted_iou?.[step] ?? t.baseline_iou?.[step];
     $('#replay-info', this.root).textContent = `step ${step + 1} / ${t.poses.length} · x ${p[0].toFixed(2)} z ${p[2].toFixed(2)} · yaw ${(p[3] * 180 / Math.PI).toFixed(0)}° · then ${action}` +
       (iou != null && iou >= 0 ? ` · IoU ${iou.toFixed(2)}` : '') + (step === t.poses.length - 1 ? (t.success ? ' · succeeded' : ' · failed') : '');
-    this.drawMap();
-  }
-
-  drawMap() {
-    const canvas = $('#replay-map', this.root);
-    const g = canvas.getContext('2d');
-    const t = this.trajectory;
-    const xs = t.poses.map((p) => p[0]), zs = t.poses.map((p) => p[2]);
-    const pad = 1;
-    const x0 = Math.min(...xs) - pad, x1 = Math.max(...xs) + pad, z0 = Math.min(...zs) - pad, z1 = Math.max(...zs) + pad;
-    const scale = Math.min(canvas.width / (x1 - x0), canvas.height / (z1 - z0));
-    const px = (x) => (x - x0) * scale, pz = (z) => (z - z0) * scale;
-    g.fillStyle = '#0d1117';
-    g.fillRect(0, 0, canvas.width, canvas.height);
-    g.strokeStyle = '#58a6ff';
-    g.lineWidth = 2;
-    g.beginPath();
-    t.poses.forEach((p, i) => (i ? g.lineTo(px(p[0]), pz(p[2])) : g.moveTo(px(p[0]), pz(p[2]))));
-    g.stroke();
-    g.fillStyle = '#3fb950';
-    g.beginPath();
-    g.arc(px(xs[0]), pz(zs[0]), 4, 0, 2 * Math.PI);
-    g.fill();
-    const p = t.poses[this.step];
-    g.fillStyle = '#f0883e';
-    g.beginPath();
-    g.arc(px(p[0]), pz(p[2]), 6, 0, 2 * Math.PI);
-    g.fill();
-    // Heading: yaw 0 looks along -Z.
-    g.strokeStyle = '#f0883e';
-    g.beginPath();
-    g.moveTo(px(p[0]), pz(p[2]));
-    g.lineTo(px(p[0] - 0.6 * Math.sin(p[3])), pz(p[2] - 0.6 * Math.cos(p[3])));
-    g.stroke();
+    $('#replay-map', this.root).src = this.url('map', step);
   }
 
   play() {

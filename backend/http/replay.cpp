@@ -13,13 +13,13 @@ namespace {
 constexpr std::size_t kScenesKept = 2;
 }
 
-sim::render::Renderer& ReplayRenderer::renderer_for(const store::Job& job, const std::string& scene_id) {
+ReplayRenderer::Loaded& ReplayRenderer::scene_for(const store::Job& job, const std::string& scene_id) {
   const auto search = jobs::job_scene_search(job.config, data_dir_);
   const std::string key = scene_id + "|" + search.load.up + "|" + search.load.front;
   for (auto it = cache_.begin(); it != cache_.end(); ++it)
     if (it->key == key) {
       cache_.splice(cache_.begin(), cache_, it);
-      return *cache_.front().renderer;
+      return cache_.front();
     }
   Loaded loaded;
   loaded.key = key;
@@ -29,13 +29,13 @@ sim::render::Renderer& ReplayRenderer::renderer_for(const store::Job& job, const
   loaded.renderer = std::make_unique<sim::render::Renderer>(*loaded.scene, config);
   cache_.push_front(std::move(loaded));
   if (cache_.size() > kScenesKept) cache_.pop_back();
-  return *cache_.front().renderer;
+  return cache_.front();
 }
 
 std::vector<unsigned char> ReplayRenderer::render(const store::Job& job, const nlohmann::json& trajectory, int step,
                                                   const std::string& sensor) {
-  SEGNAV_CHECK(sensor == "rgb" || sensor == "goal_mask" || sensor == "depth",
-               "sensor must be rgb, goal_mask or depth, not '" + sensor + "'");
+  SEGNAV_CHECK(sensor == "rgb" || sensor == "goal_mask" || sensor == "depth" || sensor == "map",
+               "sensor must be rgb, goal_mask, depth or map, not '" + sensor + "'");
   const auto& poses = trajectory.at("poses");
   SEGNAV_CHECK(step >= 0 && static_cast<std::size_t>(step) < poses.size(),
                "step " + std::to_string(step) + " is outside the episode's 0.." + std::to_string(poses.size()) +
@@ -46,7 +46,25 @@ std::vector<unsigned char> ReplayRenderer::render(const store::Job& job, const n
   pose.position = {p[0].get<float>(), p[1].get<float>(), p[2].get<float>()};
   pose.yaw = p[3].get<float>();
   pose.pitch = p.size() > 4 ? p[4].get<float>() : 0.f;
-  auto& renderer = renderer_for(job, trajectory.at("scene_id").get<std::string>());
+  auto& loaded = scene_for(job, trajectory.at("scene_id").get<std::string>());
+  std::vector<unsigned char> encoded;
+  if (sensor == "map") {
+    if (!loaded.map) {
+      loaded.grid = std::make_unique<sim::nav::NavGrid>(*loaded.scene, task.agent);
+      loaded.map = std::make_unique<sim::nav::TopDownMap>(*loaded.scene, *loaded.grid);
+    }
+    sim::nav::MapOverlay overlay;
+    const auto floor = [&](const nlohmann::json& q) {
+      return Eigen::Vector3f(q[0].get<float>(), q[1].get<float>() - task.camera_height, q[2].get<float>());
+    };
+    overlay.start = floor(poses[0]);
+    for (int k = 0; k <= step; ++k) overlay.path_taken.push_back(floor(poses[static_cast<std::size_t>(k)]));
+    overlay.agent_position = floor(p);
+    overlay.agent_yaw = pose.yaw;
+    cv::imencode(".png", loaded.map->draw(overlay), encoded);
+    return encoded;
+  }
+  auto& renderer = *loaded.renderer;
   sim::render::Frame frame;
   const std::uint32_t outputs = sensor == "rgb" ? sim::render::kOutputRgb
                                 : sensor == "depth" ? sim::render::kOutputDepth
@@ -67,9 +85,8 @@ std::vector<unsigned char> ReplayRenderer::render(const store::Job& job, const n
       for (std::size_t k = 0; k < frame.category.size(); ++k)
         if (frame.category[k] == *goal) image.data[k] = 255;
   }
-  std::vector<unsigned char> jpeg;
-  cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
-  return jpeg;
+  cv::imencode(".jpg", image, encoded, {cv::IMWRITE_JPEG_QUALITY, 90});
+  return encoded;
 }
 
 }  // namespace segnav::backend::http

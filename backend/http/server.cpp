@@ -295,7 +295,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
         return error_response(req, bhttp::status::bad_request, "bad_request", e.what(), "step");
       }
       Response res{bhttp::status::ok, req.version()};
-      res.set(bhttp::field::content_type, "image/jpeg");
+      res.set(bhttp::field::content_type, query.count("sensor") && query.at("sensor") == "map" ? "image/png" : "image/jpeg");
       res.set(bhttp::field::cache_control, "max-age=3600");
       res.keep_alive(req.keep_alive());
       res.body().assign(jpeg.begin(), jpeg.end());

@@ -392,13 +392,22 @@ test('a finished episode replays from its stored trajectory: frames rendered aga
   const near = (a, b) => a.length === b.length && a.every((v, i) => Math.abs(v - b[i]) < 1e-6);
   await waitFor('the first frame', loaded, 10_000, { failOnJobFailure: false });
   assert.ok(near(await pose(), stored.poses[0]), 'step 0 shows the first stored pose');
-  const firstMap = await canvasStats('[data-testid=replay-map]');
+  const mapBytes = async (step) => {
+    const q = new URLSearchParams({ episode, scene, step: String(step), sensor: 'map' });
+    const r = await fetch(new URL(`/api/jobs/${job.id}/replay?${q}`, BASE));
+    assert.equal(r.status, 200);
+    return Buffer.from(await r.arrayBuffer());
+  };
+  const mapLoaded = () => page.locator('[data-testid=replay-map]').evaluate((img) => img.complete && img.naturalWidth > 0);
+  await waitFor('the map', mapLoaded, 10_000, { failOnJobFailure: false });
   const firstSrc = await page.locator('[data-testid=replay-rgb]').getAttribute('src');
   await page.locator('[data-testid=replay-step]').fill(String(n - 1));
   await waitFor('the last pose', async () => near(await pose(), stored.poses[n - 1]), 5_000, { failOnJobFailure: false });
   await waitFor('the last frame', loaded, 10_000, { failOnJobFailure: false });
   assert.notEqual(await page.locator('[data-testid=replay-rgb]').getAttribute('src'), firstSrc, 'another frame was rendered');
-  assert.notEqual((await canvasStats('[data-testid=replay-map]')).hash, firstMap.hash, 'the map marker moved');
+  await waitFor('the last map', mapLoaded, 10_000, { failOnJobFailure: false });
+  assert.match(await page.locator('[data-testid=replay-map]').getAttribute('src'), new RegExp(`step=${n - 1}&sensor=map`));
+  assert.ok(!(await mapBytes(0)).equals(await mapBytes(n - 1)), 'the map marker moved');
   assert.match(await page.locator('[data-testid=replay-info]').textContent(), new RegExp(`^step ${n} / ${n}`));
   assert.match(await page.locator('[data-testid=replay-store]').textContent(), /2 episodes kept for replay \(the newest 200/);
   // Play runs from the start.

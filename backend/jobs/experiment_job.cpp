@@ -20,11 +20,7 @@ int run_experiment(JobContext& job) {
   r.envs = c["envs"].get<int>();
   r.threads = c["threads"].get<int>();
   const std::string file = c["episodes_file"].get<std::string>();
-  if (!file.empty()) {
-    SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
-                 "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
-    r.episodes_file = (std::filesystem::path(job.data_dir()) / "episodes" / file).string();
-  }
+  if (!file.empty()) r.episodes_file = data_episodes_file(job, file);
   r.segdt = server_path(c["segdt"], "segdt");
   r.goalreacher = server_path(c["goalreacher"], "goalreacher");
   r.segmenter = server_path(c["segmenter"], "segmenter");

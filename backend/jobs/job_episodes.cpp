@@ -19,6 +19,12 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& c) {
   return task;
 }
 
+std::string data_episodes_file(const JobContext& job, const std::string& file) {
+  SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
+               "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
+  return (std::filesystem::path(job.data_dir()) / "episodes" / file).string();
+}
+
 sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::string& data_dir) {
   sim::env::SceneSearch search;
   search.scene_dir = (std::filesystem::path(data_dir) / "scenes").string();
@@ -34,10 +40,7 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
   sim::task::EpisodeDataset dataset;
   const std::string file = c["episodes_file"].get<std::string>();
   if (!file.empty()) {
-    const auto path = std::filesystem::path(job.data_dir()) / "episodes" / file;
-    SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
-                 "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
-    dataset = sim::task::read_episodes(path.string());
+    dataset = sim::task::read_episodes(data_episodes_file(job, file));
   } else {
     job.log("generating " + std::to_string(c["episodes"].get<int>()) + " " + sim::task::task_kind_name(task.kind) +
             " episodes over scene set " + c["scenes"].get<std::string>());

@@ -1048,6 +1048,18 @@ TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
     const auto scene = e["values"]["scene_id"].get<std::string>();
     EXPECT_TRUE(scene.rfind("mine/flat_", 0) == 0) << scene;
   }
+  // Episodes generated on those files beforehand, named by file.
+  fs::create_directories(data_ / "episodes");
+  int status = 0;
+  const auto generated = segnav::test::run(segnav_binary() + " episodes generate --scenes " + (data_ / "scenes" / "mine").string() +
+                                               " --scene-dir " + (data_ / "scenes").string() + " --count 3 --out " +
+                                               (data_ / "episodes" / "mine.json.gz").string(),
+                                           status, true);
+  ASSERT_EQ(WEXITSTATUS(status), 0) << generated;
+  const auto from_file = id_of(create_job(port, eval_config({{"episodes_file", "mine.json.gz"}})));
+  const auto done = wait_for_state(port, from_file, "succeeded", 120s);
+  ASSERT_EQ(done["state"], "succeeded") << get(port, "/api/jobs/" + std::to_string(from_file) + "/log").body;
+  EXPECT_EQ(metrics(port, from_file, "?kind=episode").size(), 3u);
   // A folder that is not there, or a path leaving DATA, is refused before a job exists.
   const auto missing = post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"scenes", "theirs"}})}});
   expect_error(missing, 400, "config.scenes");

@@ -84,6 +84,12 @@ void print_miou(const nlohmann::json& r) {
   }
   std::printf("%-16s %10.3f %10.3f\n", "mIoU goal (6)", number(seg["miou_goal"]), col.is_object() ? number(col["miou_goal"]) : std::nan(""));
   std::printf("%-16s %10.3f %10.3f\n", "mIoU all", number(seg["miou_all"]), col.is_object() ? number(col["miou_all"]) : std::nan(""));
+  if (seg.contains("intervals")) {
+    const auto& i = seg["intervals"];
+    std::printf("95 %% intervals (scenes resampled, %d scenes): mIoU goal [%.3f, %.3f], mIoU all [%.3f, %.3f]\n",
+                i["clusters"].get<int>(), number(i["miou_goal"]["low"]), number(i["miou_goal"]["high"]),
+                number(i["miou_all"]["low"]), number(i["miou_all"]["high"]));
+  }
   std::printf("%d frames, %.2f ms per frame\n", r["frames"].get<int>(), r["ms_per_frame"].get<double>());
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <numeric>
 #include <random>
 
@@ -282,6 +283,7 @@ nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFra
                                   const std::function<void(int done, int total)>& progress,
                                   const PredictedFrameHook& on_frame) {
   sim::task::ConfusionMatrix learned, colour;
+  std::map<std::string, sim::task::ConfusionMatrix> learned_by_scene;  // for the intervals
   const bool has_colour = segmenter.colour_classifier().fitted();
   const auto start = Clock::now();
   double inference_s = 0;
@@ -300,6 +302,7 @@ nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFra
     const std::size_t pixels = static_cast<std::size_t>(w) * h;
     for (std::size_t k = 0; k < group.size(); ++k) {
       learned.add(predicted.data() + k * pixels, group[k]->semantic.data(), pixels);
+      learned_by_scene[group[k]->scene_id].add(predicted.data() + k * pixels, group[k]->semantic.data(), pixels);
       if (on_frame) on_frame(*group[k], predicted.data() + k * pixels);
       if (has_colour) {
         guess.resize(pixels);
@@ -315,6 +318,9 @@ nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFra
                         {"seconds", since(start)},
                         {"ms_per_frame", frames.empty() ? 0.0 : 1000 * inference_s / static_cast<double>(frames.size())}};
   out["colour_baseline"] = has_colour ? colour.to_json() : nlohmann::json(nullptr);
+  std::vector<sim::task::ConfusionMatrix> clusters;
+  for (const auto& [scene, m] : learned_by_scene) clusters.push_back(m);
+  out["segmenter"]["intervals"] = sim::task::bootstrap_miou(clusters);  // scenes resampled
   return out;
 }
 

@@ -1,5 +1,8 @@
 #include "sims/task/confusion_matrix.h"
 
+#include <algorithm>
+#include <random>
+
 #include <cmath>
 #include <limits>
 #include <string>
@@ -64,6 +67,33 @@ double ConfusionMatrix::pixel_accuracy() const {
     total += truth_pixels(t);
   }
   return total == 0 ? std::numeric_limits<double>::quiet_NaN() : static_cast<double>(correct) / static_cast<double>(total);
+}
+
+nlohmann::json bootstrap_miou(const std::vector<ConfusionMatrix>& clusters) {
+  constexpr int kSamples = 1000;
+  std::vector<int> goal(kGoalCategories.begin(), kGoalCategories.end()), all;
+  for (int c = 1; c < ConfusionMatrix::kClasses; ++c) all.push_back(c);
+  ConfusionMatrix pooled;
+  for (const auto& m : clusters) pooled.merge(m);
+  auto interval = [&](const std::vector<int>& categories, std::vector<double> samples) -> nlohmann::json {
+    const double mean = pooled.mean_iou(categories);
+    samples.erase(std::remove_if(samples.begin(), samples.end(), [](double v) { return std::isnan(v); }), samples.end());
+    if (std::isnan(mean) || samples.empty()) return {{"mean", nullptr}, {"low", nullptr}, {"high", nullptr}};
+    std::sort(samples.begin(), samples.end());
+    const auto at = [&](double q) { return samples[static_cast<std::size_t>(q * static_cast<double>(samples.size() - 1))]; };
+    return {{"mean", mean}, {"low", at(0.025)}, {"high", at(0.975)}};
+  };
+  std::vector<double> goal_samples, all_samples;
+  std::mt19937_64 rng(12345);
+  std::uniform_int_distribution<std::size_t> pick(0, clusters.empty() ? 0 : clusters.size() - 1);
+  for (int b = 0; b < kSamples && !clusters.empty(); ++b) {
+    ConfusionMatrix sample;
+    for (std::size_t k = 0; k < clusters.size(); ++k) sample.merge(clusters[pick(rng)]);
+    goal_samples.push_back(sample.mean_iou(goal));
+    all_samples.push_back(sample.mean_iou(all));
+  }
+  return {{"miou_goal", interval(goal, goal_samples)}, {"miou_all", interval(all, all_samples)},
+          {"clusters", clusters.size()}};
 }
 
 nlohmann::json ConfusionMatrix::to_json() const {

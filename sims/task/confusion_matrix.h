@@ -39,4 +39,9 @@ class ConfusionMatrix {
   std::array<long long, kClasses * kClasses> counts_{};
 };
 
+// 95 % intervals of mIoU (goal categories and all) from resampling clusters (the frames of one
+// scene each) with replacement: {"miou_goal": {"mean", "low", "high"}, "miou_all": {...},
+// "clusters": n}. The mean is the pooled matrix's mIoU.
+nlohmann::json bootstrap_miou(const std::vector<ConfusionMatrix>& clusters);
+
 }  // namespace segnav::sim::task

@@ -239,6 +239,27 @@ SegmentationDataset colour_coded_dataset() {
   return SegmentationDataset::from_frames(std::move(frames));
 }
 
+TEST(ConfusionMatrix, BootstrapIntervalOfMiouSpreadsWithTheScenes) {
+  // Scenes where the chair is found perfectly and scenes where it is missed half the time.
+  const auto chair = static_cast<std::uint8_t>(category::kChair);
+  std::vector<ConfusionMatrix> scenes(8);
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    std::vector<std::uint8_t> truth(100, chair), predicted(100, chair);
+    if (k % 2) std::fill(predicted.begin(), predicted.begin() + 50, static_cast<std::uint8_t>(category::kWall));
+    scenes[k].add(predicted.data(), truth.data(), truth.size());
+  }
+  const auto j = task::bootstrap_miou(scenes);
+  ConfusionMatrix pooled;
+  for (const auto& m : scenes) pooled.merge(m);
+  EXPECT_NEAR(j["miou_goal"]["mean"].get<double>(), pooled.mean_iou({chair}), 1e-12);
+  EXPECT_LT(j["miou_goal"]["low"].get<double>(), j["miou_goal"]["mean"].get<double>());
+  EXPECT_GT(j["miou_goal"]["high"].get<double>(), j["miou_goal"]["mean"].get<double>());
+  EXPECT_EQ(j["clusters"], 8);
+  // Identical scenes: no spread.
+  const auto same = task::bootstrap_miou(std::vector<ConfusionMatrix>(4, scenes[0]));
+  EXPECT_DOUBLE_EQ(same["miou_goal"]["low"].get<double>(), same["miou_goal"]["high"].get<double>());
+}
+
 TEST(ColourClassifier, ColourCodedClassesArePredictedPerfectly) {
   const auto data = colour_coded_dataset();
   ColourClassifier classifier;

@@ -20,6 +20,9 @@ void add_segdt(CLI::App& experiment) {
   auto readme = std::make_shared<std::string>("README.md");
   cmd->add_option("--episodes", r->episodes_file, "episode file (default: generate --count episodes on the val scenes)");
   cmd->add_option("--count", r->episodes, "episodes to generate when no file is given")->capture_default_str();
+  auto unbalanced = std::make_shared<bool>(false);
+  cmd->add_flag("--unbalanced", *unbalanced, "generated episodes follow the scenes' goal categories (default: "
+                                                  "equal episodes per goal category, as the paper's splits)");
   cmd->add_option("--segdt", r->segdt, "SegDT checkpoint after both phases (Tables 1 and 2)")->capture_default_str();
   cmd->add_option("--segdt-offline", r->segdt_offline, "SegDT after the offline phase only (a Table 1 row; absent: none)")
       ->capture_default_str();
@@ -34,7 +37,8 @@ void add_segdt(CLI::App& experiment) {
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
   cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
   cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->callback([r, out, readme] {
+  cmd->callback([r, out, readme, unbalanced] {
+    r->balanced = !*unbalanced;
     models::configure_torch(r->threads);
     const auto result = models::segdt::run_segdt_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
     std::filesystem::create_directories(*out);

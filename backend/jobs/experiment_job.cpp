@@ -17,6 +17,7 @@ int run_experiment(JobContext& job) {
   const auto& c = job.config();
   models::segdt::SegDTExperimentRequest r;
   r.episodes = c["episodes"].get<int>();
+  r.balanced = c["balanced"].get<bool>();
   r.envs = c["envs"].get<int>();
   r.threads = c["threads"].get<int>();
   const std::string file = c["episodes_file"].get<std::string>();
@@ -48,6 +49,7 @@ void register_experiment_job(JobKindRegistry& registry) {
       {"name", "enum", "segdt", "which paper's tables", {}, {}, {"segdt"}},
       {"episodes", "integer", 200, "ObjectGoal episodes generated on the val scenes (when no episodes_file)", 1, 100000, {}},
       {"episodes_file", "string", "", "episode file under DATA/episodes (empty: generate)", {}, {}, {}},
+      {"balanced", "boolean", true, "generated episodes: equal numbers per goal category (the paper's splits)", {}, {}, {}},
       {"segdt", "string", "models/checkpoints/segdt.pt", "SegDT checkpoint after both phases", {}, {}, {}},
       {"goalreacher", "string", "models/checkpoints/goalreacher.pt", "GoalReacher (RNN) checkpoint", {}, {}, {}},
       {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter checkpoint", {}, {}, {}},

@@ -132,7 +132,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   config.threads = r.threads;
   sim::task::EpisodeDataset dataset;
   if (r.episodes_file.empty()) {
-    dataset = sim::env::generate_dataset(config.task, {"val", r.episodes, 0, r.threads});
+    dataset = sim::env::generate_dataset(config.task, {"val", r.episodes, 0, r.threads, r.balanced});
   } else {
     dataset = sim::task::read_episodes(r.episodes_file);
   }
@@ -254,7 +254,9 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   std::ostringstream md;
   md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
-     << (r.episodes_file.empty() ? " generated on the val scenes (seed 0)" : " from " + r.episodes_file)
+     << (r.episodes_file.empty()
+             ? std::string(" generated on the val scenes (seed 0") + (r.balanced ? ", equal episodes per goal category)" : ")")
+             : " from " + r.episodes_file)
      << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
      << ". Brackets: 95 % intervals (bootstrap over scenes). "
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
@@ -355,6 +357,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   out.json = {{"experiment", "segdt"},
               {"episodes", episodes.size()},
               {"episodes_file", r.episodes_file},
+              {"balanced", r.episodes_file.empty() && r.balanced},
               {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_offline ? r.segdt_offline : ""},
                                {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
                                {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},

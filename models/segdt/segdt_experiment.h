@@ -19,6 +19,7 @@ namespace segnav::models::segdt {
 struct SegDTExperimentRequest {
   std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
   int episodes = 200;
+  bool balanced = true;  // generated episodes: equal numbers per goal category, as the paper's splits
   std::string segdt = "models/checkpoints/segdt.pt";  // after both phases (Tables 1 and 2)
   // After the offline phase only, its Table 1 row and what the online phase adds (absent: no row).
   std::string segdt_offline = "models/checkpoints/segdt_offline.pt";

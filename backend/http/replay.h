@@ -1,6 +1,8 @@
 // Replaying a stored episode: the frames of one step of a job's trajectory (store::Store::trajectory),
 // rendered again on the server from the stored camera pose with the job's own task camera and
-// scenes. The last scenes used stay loaded, so scrubbing through an episode renders only.
+// scenes. The last scenes used stay loaded, so scrubbing through an episode renders only. It runs
+// on the server's thread: a scene's first frame loads it, and its first map builds its navigation
+// grid (a few hundred milliseconds once).
 #pragma once
 
 #include <list>

@@ -22,6 +22,7 @@ add_library(segnav_models
   segdt/segdt_agent.cpp
   segdt/trajectory_recorder.cpp
   segdt/segdt_experiment.cpp
+  lstde/layout_estimator.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -45,6 +45,7 @@ add_library(segnav_sim
   env/vector_env.cpp
   env/agents.cpp
   env/evaluation.cpp
+  env/co_detection.cpp
   dataset/shard_file.cpp
   dataset/segmentation_shards.cpp
   dataset/segmentation_generation.cpp

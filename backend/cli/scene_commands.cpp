@@ -7,6 +7,7 @@
 #include "backend/cli/commands.h"
 #include "backend/cli/scene_source.h"
 #include "sims/core/check.h"
+#include "sims/env/co_detection.h"
 #include "sims/scene/procgen.h"
 #include "sims/scene/scene_io.h"
 #include "sims/scene/scene_orientation.h"
@@ -108,13 +109,32 @@ void add_scene_commands(CLI::App& app) {
     auto first = std::make_shared<std::uint64_t>(0);
     auto count = std::make_shared<int>(100);
     auto out = std::make_shared<std::string>();
+    auto per_observation = std::make_shared<bool>(false);
+    auto request = std::make_shared<sim::env::CoDetectionRequest>();
+    auto size = std::make_shared<int>(64);
     cmd->add_option("--first-seed", *first, "first seed");
     cmd->add_option("--count", *count, "number of apartments")->check(CLI::Range(1, 100000));
     cmd->add_option("--out", *out, "write to this file instead of standard output");
+    cmd->add_flag("--per-observation", *per_observation,
+                  "co-detections per view instead (L-sTDE's layout prior): which categories are seen together in one "
+                  "frame, over random navigable poses of --scenes");
+    cmd->add_option("--scenes", request->scenes, "with --per-observation: the scene list")->capture_default_str();
+    cmd->add_option("--frames", request->frames_per_scene, "with --per-observation: frames per scene")->capture_default_str();
+    cmd->add_option("--min-pixels", request->min_pixels, "with --per-observation: pixels an instance needs to count")
+        ->capture_default_str();
+    cmd->add_option("--size", *size, "with --per-observation: frame width and height")->capture_default_str();
+    cmd->add_option("--threads", request->threads, "with --per-observation: scenes rendered in parallel")->capture_default_str();
     cmd->callback([=] {
-      sim::LayoutStatistics stats;
-      for (int i = 0; i < *count; ++i) stats.add(sim::generate_apartment(*first + static_cast<std::uint64_t>(i)));
-      const std::string text = stats.to_json().dump(2);
+      std::string text;
+      if (*per_observation) {
+        auto task = sim::task::TaskConfig::objectgoal();
+        task.camera.width = task.camera.height = *size;
+        text = sim::env::co_detections(task, *request).to_json().dump();
+      } else {
+        sim::LayoutStatistics stats;
+        for (int i = 0; i < *count; ++i) stats.add(sim::generate_apartment(*first + static_cast<std::uint64_t>(i)));
+        text = stats.to_json().dump(2);
+      }
       if (out->empty()) {
         std::cout << text << "\n";
       } else {

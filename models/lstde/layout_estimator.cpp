@@ -53,6 +53,16 @@ LayoutPrior LayoutPrior::from_co_detections(const std::vector<std::vector<double
   return p;
 }
 
+LayoutPrior LayoutPrior::from_json(const nlohmann::json& stats, double smoothing) {
+  SEGNAV_CHECK(stats.is_object() && stats.contains("co_detections") && stats["co_detections"].is_array(),
+               "layout prior: expected {\"co_detections\": [[...], ...]} (segnav scene stats --per-observation)");
+  try {
+    return from_co_detections(stats["co_detections"].get<std::vector<std::vector<double>>>(), smoothing);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("layout prior: co_detections must be a square array of numbers (") + e.what() + ")");
+  }
+}
+
 LayoutEstimator::LayoutEstimator(LayoutPrior prior) : prior_(std::move(prior)) {
   const auto k = static_cast<std::size_t>(prior_.categories);
   SEGNAV_CHECK(prior_.categories > 0 && prior_.alpha.size() == k * k,

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <unordered_set>
 #include <vector>
@@ -30,6 +31,9 @@ struct LayoutPrior {
   int categories = 0;
   std::vector<double> alpha;  // categories x categories, row-major
   static LayoutPrior from_co_detections(const std::vector<std::vector<double>>& co, double smoothing = 1.0);
+  // From `segnav scene stats --per-observation`'s JSON ("co_detections"); throws segnav::Error
+  // naming what is missing.
+  static LayoutPrior from_json(const nlohmann::json& stats, double smoothing = 1.0);
 };
 
 struct LayoutUpdate {

@@ -90,6 +90,15 @@ TEST(LayoutEstimator, NewObservationsOfACategoryMoveItsDirichletByTheOthersCount
   EXPECT_THROW(le.observe(7, std::vector<int>{1, 0}), Error);
 }
 
+TEST(LayoutEstimator, ThePriorReadsTheSceneStatsJson) {
+  const auto prior = LayoutPrior::from_json({{"co_detections", {{4, 2}, {2, 3}}}}, 0.5);
+  EXPECT_EQ(prior.categories, 2);
+  EXPECT_DOUBLE_EQ(prior.alpha[1], 2.5);
+  EXPECT_DOUBLE_EQ(prior.alpha[0], 0.5);
+  EXPECT_THROW(LayoutPrior::from_json({{"layout", 1}}), Error);
+  EXPECT_THROW(LayoutPrior::from_json({{"co_detections", {{1, 2}, {3}}}}), Error);
+}
+
 TEST(LayoutEstimator, PoseKeysSeparateCellsAndHeadings) {
   const auto k = LayoutEstimator::pose_key(1.f, 1.f, 0.f);
   EXPECT_EQ(k, LayoutEstimator::pose_key(1.1f, 1.1f, 0.1f));

@@ -31,3 +31,4 @@ set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTh
                      LABELS unit PASS_REGULAR_EXPRESSION "overriding final function")
 segnav_add_test(fields_test fields_test.cpp segnav_sim)
 segnav_add_test(user_scenes_test user_scenes_test.cpp segnav_sim)
+segnav_add_test(co_detection_test co_detection_test.cpp segnav_sim)

@@ -1,0 +1,40 @@
+// Per-observation co-detections, the layout prior alpha* of L-sTDE (the L-sTDE paper, Sec. 3 and
+// supplementary Alg. 1): over training scenes, which categories are seen together in one view (not
+// per room). A category counts as detected in a frame when one of its instances covers at least
+// `min_pixels` pixels; the counts are per category pair over all frames.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sims/env/scene_library.h"
+#include "sims/render/renderer.h"
+#include "sims/task/task_config.h"
+
+namespace segnav::sim::env {
+
+// Instances of each category (index = category id, kCategoryCount entries) with at least
+// `min_pixels` pixels in the frame's instance buffer.
+std::vector<int> detections_in_frame(const render::Frame& frame, const Scene& scene, int min_pixels);
+
+struct CoDetectionRequest {
+  std::string scenes = "train:50";  // a scene list (scene_library.h)
+  int frames_per_scene = 40;        // random navigable poses of the largest island, random yaw
+  int min_pixels = 16;
+  std::uint64_t seed = 0;
+  int threads = 2;
+  SceneSearch search;
+};
+
+struct CoDetections {
+  long long observations = 0;
+  std::vector<std::vector<double>> counts;  // [i][j]: frames with both i and j detected; [i][i]: with i
+  nlohmann::json to_json() const;           // {"categories": [names], "observations", "co_detections", ...}
+};
+
+// Throws segnav::Error naming a scene that cannot be loaded or navigated.
+CoDetections co_detections(const task::TaskConfig& task, const CoDetectionRequest& request);
+
+}  // namespace segnav::sim::env

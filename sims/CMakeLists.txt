@@ -15,6 +15,7 @@ add_library(segnav_sim
   scene/categories.cpp
   scene/scene.cpp
   scene/procgen.cpp
+  scene/procgen_atypical.cpp
   scene/procgen_objects.cpp
   scene/procgen_layout.cpp
   scene/procgen_furnishing.cpp
@@ -58,4 +59,4 @@ target_link_libraries(segnav_sim
   PRIVATE embree assimp::assimp ZLIB::ZLIB)
 # The generator must give the same scene for a seed on every CPU: no fused multiply-adds there.
 set_source_files_properties(scene/procgen.cpp scene/procgen_objects.cpp scene/procgen_layout.cpp
-                            scene/procgen_furnishing.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+                            scene/procgen_furnishing.cpp scene/procgen_atypical.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

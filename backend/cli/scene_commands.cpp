@@ -64,10 +64,15 @@ void add_scene_commands(CLI::App& app) {
     auto out = std::make_shared<std::string>();
     cmd->add_option("--seed", *seed, "generator seed")->required();
     cmd->add_option("--rooms", *rooms, "rooms (1-6; 0 = drawn from the seed)")->check(CLI::Range(0, 6));
+    auto atypical = std::make_shared<float>(0.f);
     cmd->add_option("--out", *out, "output .glb file")->required();
+    cmd->add_option("--atypical", *atypical,
+                    "fraction of beds, toilets and sofas placed in rooms of other kinds (L-sTDE's atypical layouts)")
+        ->check(CLI::Range(0.0, 1.0));
     cmd->callback([=] {
       sim::ApartmentConfig config;
       config.rooms = *rooms;
+      config.atypical_fraction = *atypical;
       const sim::Scene s = sim::generate_apartment(*seed, config);
       sim::export_glb(s, *out);
       std::cout << "wrote " << *out << ": " << s.rooms.size() << " rooms, " << s.instances.size()

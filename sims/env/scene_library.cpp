@@ -18,7 +18,9 @@ SceneSet scene_set(const std::string& spec) {
   if (name == "train") set = {"train", 0, 200};
   else if (name == "val") set = {"val", 100000, 20};
   else if (name == "test") set = {"test", 200000, 20};
-  else throw Error("unknown scene set '" + spec + "': use train, val or test (optionally :N)");
+  else if (name == "val-atypical") set = {"val-atypical", 100000, 20, true};
+  else if (name == "test-atypical") set = {"test-atypical", 200000, 20, true};
+  else throw Error("unknown scene set '" + spec + "': use train, val, test, val-atypical or test-atypical (optionally :N)");
   if (colon != std::string::npos) {
     int n = 0;
     try {
@@ -34,7 +36,8 @@ SceneSet scene_set(const std::string& spec) {
 
 std::vector<std::string> scene_ids(const SceneSet& set) {
   std::vector<std::string> ids;
-  for (int i = 0; i < set.count; ++i) ids.push_back(apartment_name(set.first_seed + static_cast<std::uint64_t>(i)));
+  for (int i = 0; i < set.count; ++i)
+    ids.push_back(apartment_name(set.first_seed + static_cast<std::uint64_t>(i)) + (set.atypical ? "_atypical" : ""));
   return ids;
 }
 
@@ -82,7 +85,7 @@ std::string relative_to(const fs::path& file, const std::string& scene_dir) {
 
 bool is_scene_set(const std::string& spec) {
   const std::string name = spec.substr(0, spec.find(':'));
-  return name == "train" || name == "val" || name == "test";
+  return name == "train" || name == "val" || name == "test" || name == "val-atypical" || name == "test-atypical";
 }
 
 std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& search) {
@@ -104,7 +107,7 @@ std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& s
       const fs::path semantic = semantic_sibling(candidate);
       return (semantic.empty() ? candidate : semantic).string();
     }
-  static const std::regex generated(R"((?:.*/)?apt_(\d+)(?:\.glb)?)");
+  static const std::regex generated(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
   SEGNAV_CHECK(std::regex_match(scene_id, generated),
                "scene '" + scene_id + "': no such file" +
                    (search.scene_dir.empty() ? " (give --scene-dir for ids relative to a scene folder)"
@@ -120,10 +123,14 @@ Scene load_scene_by_id(const std::string& scene_id, const SceneSearch& search, L
     if (scene.name.empty()) scene.name = fs::path(file).stem().string();
     return scene;
   }
-  static const std::regex generated(R"((?:.*/)?apt_(\d+)(?:\.glb)?)");
+  static const std::regex generated(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
   std::smatch m;
   std::regex_match(scene_id, m, generated);
-  return generate_apartment(std::stoull(m[1].str()));
+  ApartmentConfig config;
+  if (m[2].matched) config.atypical_fraction = kAtypicalFraction;
+  Scene scene = generate_apartment(std::stoull(m[1].str()), config);
+  if (m[2].matched) scene.name += "_atypical";
+  return scene;
 }
 
 std::vector<std::string> scene_list(const std::string& spec, const std::string& scene_dir) {

@@ -19,10 +19,13 @@ struct SceneSet {
   std::string name;
   std::uint64_t first_seed = 0;
   int count = 0;
+  bool atypical = false;  // the same seeds with atypical placement: ids "apt_<seed>_atypical"
 };
 
 // "train": seeds 0..199; "val": seeds 100000..100019; "test": seeds 200000..200019;
-// "train:N" / "val:N" / "test:N" take the first N of a set. Throws segnav::Error otherwise.
+// "val-atypical" / "test-atypical": the same val / test seeds, a kAtypicalFraction of their beds,
+// toilets and sofas in rooms of other kinds (L-sTDE's test where experience misleads);
+// "<set>:N" takes the first N of a set. Throws segnav::Error otherwise.
 SceneSet scene_set(const std::string& name);
 std::vector<std::string> scene_ids(const SceneSet& set);
 

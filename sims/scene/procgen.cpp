@@ -152,6 +152,7 @@ Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config) {
                                        std::abs(rect.x0 - layout.outline.x0) < kEps};
     furnish_room(scene, rng, c, r, inner, layout.doors[r], outer, layout.kinds[r]);
   }
+  procgen::place_atypically(scene, layout, c.atypical_fraction, seed);
   return scene;
 }
 

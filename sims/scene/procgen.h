@@ -21,7 +21,13 @@ struct ApartmentConfig {
   float min_room_size = 2.6f;  // shortest side of a room, metres
   float max_room_size = 5.5f;
   bool small_objects = true;   // cushions, books, lamps, towels, ... on and around furniture
+  // L-sTDE's atypical layouts: this fraction of beds, toilets and sofas stands in a room of
+  // another kind (procgen_atypical.cpp); 0 leaves the apartment as its seed gives it.
+  float atypical_fraction = 0.f;
 };
+
+// The fraction the atypical scene sets use (L-sTDE issue: default 0.5).
+inline constexpr float kAtypicalFraction = 0.5f;
 
 // Same seed and config -> the same scene, bit for bit, on every machine.
 Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config = {});

@@ -268,6 +268,10 @@ Layout make_layout(Rng& rng, int n, const ApartmentConfig& c);
 
 // Furnishes room `room` (its inner rectangle, doorways, and which sides are outer walls) by its
 // kind, then adds its windows and lights.
+// Moves a `fraction` of the beds, toilets and sofas (with what lies on them) into rooms of other
+// kinds, drawn from their own random stream (procgen_atypical.cpp).
+void place_atypically(Scene& scene, const Layout& layout, float fraction, std::uint64_t seed);
+
 void furnish_room(Scene& scene, Rng& rng, const ApartmentConfig& c, int room, const Rect& inner,
                   const std::vector<Door>& doors, const std::array<bool, 4>& outer, RoomKind kind);
 

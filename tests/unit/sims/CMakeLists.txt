@@ -32,3 +32,4 @@ set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTh
 segnav_add_test(fields_test fields_test.cpp segnav_sim)
 segnav_add_test(user_scenes_test user_scenes_test.cpp segnav_sim)
 segnav_add_test(co_detection_test co_detection_test.cpp segnav_sim)
+segnav_add_test(atypical_test atypical_test.cpp segnav_sim)

@@ -15,6 +15,9 @@
 
 namespace segnav::sim::env {
 
+// The pixels an instance needs to count as detected (the `detections` sensor's threshold).
+inline constexpr int kDetectionMinPixels = 16;
+
 // Instances of each category (index = category id, kCategoryCount entries) with at least
 // `min_pixels` pixels in the frame's instance buffer.
 std::vector<int> detections_in_frame(const render::Frame& frame, const Scene& scene, int min_pixels);
@@ -22,7 +25,7 @@ std::vector<int> detections_in_frame(const render::Frame& frame, const Scene& sc
 struct CoDetectionRequest {
   std::string scenes = "train:50";  // a scene list (scene_library.h)
   int frames_per_scene = 40;        // random navigable poses of the largest island, random yaw
-  int min_pixels = 16;
+  int min_pixels = kDetectionMinPixels;
   std::uint64_t seed = 0;
   int threads = 2;
   SceneSearch search;

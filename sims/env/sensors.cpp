@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "sims/core/check.h"
+#include "sims/env/co_detection.h"
 #include "sims/env/environment.h"
 #include "sims/render/renderer.h"
 
@@ -49,6 +50,7 @@ constexpr KindInfo kKinds[] = {
     {SensorKind::kGpsCompass, "gps_compass", SensorType::kFloat32, false, 3, false, 0},
     {SensorKind::kPointGoal, "point_goal", SensorType::kFloat32, false, 2, false, 0},
     {SensorKind::kPreviousAction, "previous_action", SensorType::kInt32, false, 1, false, 0},
+    {SensorKind::kDetections, "detections", SensorType::kInt32, false, kCategoryCount, true, render::kOutputInstance},
 };
 
 const KindInfo& info(SensorKind kind) {
@@ -145,6 +147,8 @@ void fill_sensor(const SensorSpec& spec, const Environment& env, std::uint8_t* o
     case SensorKind::kGpsCompass: return copy_values(env.gps_compass(), out);
     case SensorKind::kPointGoal: return copy_values(env.point_goal(), out);
     case SensorKind::kPreviousAction: return copy_scalar(env.previous_action(), out);
+    case SensorKind::kDetections:
+      return copy_values(detections_in_frame(frame, env.assets().scene, kDetectionMinPixels), spec, out);
   }
 }
 

@@ -29,6 +29,7 @@ enum class SensorKind {
   kGpsCompass,      // 3 float: (forward, left) from the episode start in its frame, heading change
   kPointGoal,       // 2 float: goal distance and angle (positive to the left) in the agent frame
   kPreviousAction,  // 1 int32: -1 at an episode start
+  kDetections,      // kCategoryCount int32: instances of each category in view (co_detection.h): ground truth
 };
 
 enum class SensorType { kUInt8, kInt32, kFloat32 };

@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <numeric>
 
 #include "sims/core/check.h"
 #include "sims/env/agents.h"
+#include "sims/env/co_detection.h"
 #include "sims/env/environment.h"
 #include "sims/env/vector_env.h"
 #include "sims/render/renderer.h"
@@ -29,7 +31,9 @@ TEST(Sensors, TheTaskOffersEveryKindWithItsShapeAndType) {
   task.camera.width = 40;
   task.camera.height = 30;
   const auto offered = offered_sensors(task);
-  EXPECT_EQ(offered.size(), 10u);
+  EXPECT_EQ(offered.size(), 11u);
+  EXPECT_EQ(spec_named(offered, "detections").shape, std::vector<int>{kCategoryCount});
+  EXPECT_TRUE(spec_named(offered, "detections").ground_truth) << "counted from the instance ids";
   const auto& rgb = spec_named(offered, "rgb");
   EXPECT_EQ(rgb.shape, (std::vector<int>{30, 40, 3}));
   EXPECT_EQ(rgb.type, SensorType::kUInt8);
@@ -53,6 +57,27 @@ TEST(Sensors, TheTaskOffersEveryKindWithItsShapeAndType) {
   const auto suite = default_sensors(task);
   EXPECT_EQ(std::count(suite.begin(), suite.end(), "rgb"), 0);
   EXPECT_EQ(std::count(suite.begin(), suite.end(), "depth"), 1);
+}
+
+TEST(Sensors, DetectionsCountTheInstancesInViewFromTheRenderedInstanceIds) {
+  VectorEnvConfig vc;
+  vc.task = task::TaskConfig::objectgoal();
+  vc.task.rgb = false;
+  vc.scene_ids = {"apt_3"};
+  vc.sensors = {"detections"};
+  vc.threads = 1;
+  VectorEnv envs(vc);
+  RandomAgent random(3);
+  int nonzero = 0;
+  for (int step = 0; step < 10; ++step) {
+    const auto& obs = envs.step(random.act(envs.observations()));
+    const auto& env = envs.env(0);
+    const auto counts = obs.get<std::int32_t>("detections");
+    const auto expected = detections_in_frame(env.frame(), env.assets().scene, kDetectionMinPixels);
+    ASSERT_TRUE(std::equal(expected.begin(), expected.end(), counts.begin()));
+    nonzero += std::accumulate(expected.begin(), expected.end(), 0) > 0;
+  }
+  EXPECT_EQ(nonzero, 10) << "every view holds something";
 }
 
 TEST(Sensors, TheVectorEnvFillsExactlyTheNamedSensorsWithTheEnvironmentsReadings) {

@@ -139,36 +139,13 @@ void add_episodes_check(CLI::App& app) {
         problem("scene " + scene_id + " (" + std::to_string(episodes.size()) + " episodes): " + e.what());
         continue;
       }
-      const auto& finder = *assets->path_finder;
       for (const auto* e : episodes) {
-        const std::string where = "episode " + e->episode_id + " (scene " + scene_id + "): ";
-        std::ostringstream start;
-        start << "(" << e->start_position.x() << ", " << e->start_position.y() << ", " << e->start_position.z() << ")";
-        if (!finder.is_navigable(e->start_position)) {
-          problem(where + "start " + start.str() + " is not navigable");
-          continue;
-        }
-        float d = 0;
-        if (config.kind == sim::task::TaskKind::kPointGoal) {
-          d = finder.geodesic_distance(e->start_position, e->goals.front().position);
-        } else {
-          const auto category = sim::category_from_name(e->object_category);
-          if (!category) {
-            problem(where + "goal category '" + e->object_category + "' is not an mpcat40 category");
-            continue;
-          }
-          if (assets->instances_of(*category).empty()) {
-            problem(where + "the scene holds no " + e->object_category);
-            continue;
-          }
-          d = finder.distance(*assets->category_field(*category, config.success_distance), e->start_position);
-        }
-        if (!std::isfinite(d)) {
-          problem(where + "the goal cannot be reached from the start " + start.str());
-          continue;
-        }
         std::string why;
-        if (*strict && !sim::env::check_episode(*assets, config, *e, &why)) problem(where + why);
+        if (sim::env::check_episode(*assets, config, *e, &why, *strict)) continue;
+        std::ostringstream start;
+        start << " (start " << e->start_position.x() << ", " << e->start_position.y() << ", " << e->start_position.z()
+              << ")";
+        problem("episode " + e->episode_id + " (scene " + scene_id + "): " + why + start.str());
       }
     }
     SEGNAV_CHECK(problems == 0, *file + ": " + std::to_string(problems) + " problem(s) in " +

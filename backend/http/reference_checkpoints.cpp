@@ -4,6 +4,8 @@
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <map>
+#include <mutex>
 #include <vector>
 
 #include "models/rl/checkpoint.h"
@@ -22,11 +24,23 @@ nlohmann::json camera_of(const nlohmann::json& task) {
 }  // namespace
 
 nlohmann::json checkpoint_camera(const std::string& path) {
+  // GET /api/checkpoints asks for every registered file each time: read a file once per version.
+  static std::mutex mutex;
+  static std::map<std::string, std::pair<std::filesystem::file_time_type, nlohmann::json>> cache;
+  std::error_code ec;
+  const auto written = std::filesystem::last_write_time(path, ec);
+  if (ec) return nullptr;
+  std::lock_guard<std::mutex> lock(mutex);
+  const auto it = cache.find(path);
+  if (it != cache.end() && it->second.first == written) return it->second.second;
+  nlohmann::json camera;
   try {
-    return camera_of(models::rl::checkpoint_task(path));
+    camera = camera_of(models::rl::checkpoint_task(path));
   } catch (const std::exception&) {
-    return nullptr;
+    camera = nullptr;
   }
+  cache[path] = {written, camera};
+  return camera;
 }
 
 nlohmann::json read_reference_checkpoints(const std::string& folder) {

@@ -421,7 +421,7 @@ std::vector<task::Episode> generate_episodes(SceneAssets& assets, const task::Ta
 }
 
 bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode,
-                   std::string* why) {
+                   std::string* why, bool sampling_rules) {
   auto fail = [&](const std::string& reason) {
     if (why) *why = reason;
     return false;
@@ -435,10 +435,12 @@ bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const ta
     d = finder.geodesic_distance(episode.start_position, episode.goals.front().position);
   } else {
     category = category_from_name(episode.object_category);
-    if (!category) return fail("unknown category " + episode.object_category);
+    if (!category) return fail("goal category '" + episode.object_category + "' is not an mpcat40 category");
+    if (assets.instances_of(*category).empty()) return fail("the scene holds no " + episode.object_category);
     d = finder.distance(*assets.category_field(*category, config.success_distance), episode.start_position);
   }
-  if (!std::isfinite(d)) return fail("goal unreachable");
+  if (!std::isfinite(d)) return fail("the goal cannot be reached from the start");
+  if (!sampling_rules) return true;
   if (d > config.max_start_distance + 1e-3f) return fail("start " + std::to_string(d) + " m from the goal");
   if (d < config.min_start_distance - 1e-3f) return fail("start too close: " + std::to_string(d) + " m");
   if (std::fabs(d - episode.geodesic_distance) > 1e-3f) return fail("stored geodesic distance differs");

@@ -141,8 +141,11 @@ class Environment {
 std::vector<task::Episode> generate_episodes(SceneAssets& assets, const task::TaskConfig& config,
                                              int count, std::uint64_t seed);
 
-// True when `episode` satisfies the task's constraints on this scene; otherwise *why says which.
+// True when `episode` can run on this scene (a navigable start, a goal category the scene holds,
+// a reachable goal) and, with `sampling_rules`, satisfies the task's constraints on sampled
+// episodes (start distance range, stored geodesic distance, goal in view at the start); otherwise
+// *why says which.
 bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode,
-                   std::string* why = nullptr);
+                   std::string* why = nullptr, bool sampling_rules = true);
 
 }  // namespace segnav::sim::env

@@ -73,6 +73,12 @@ fs::path semantic_sibling(const fs::path& file) {
   return fs::is_regular_file(glb, ec) && fs::is_regular_file(txt, ec) ? glb : fs::path();
 }
 
+// Generated apartment ids: "apt_<seed>" or "apt_<seed>_atypical", also with folders and ".glb".
+const std::regex& generated_id() {
+  static const std::regex id(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
+  return id;
+}
+
 std::string relative_to(const fs::path& file, const std::string& scene_dir) {
   if (scene_dir.empty()) return file.string();
   std::error_code ec;
@@ -107,8 +113,7 @@ std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& s
       const fs::path semantic = semantic_sibling(candidate);
       return (semantic.empty() ? candidate : semantic).string();
     }
-  static const std::regex generated(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
-  SEGNAV_CHECK(std::regex_match(scene_id, generated),
+  SEGNAV_CHECK(std::regex_match(scene_id, generated_id()),
                "scene '" + scene_id + "': no such file" +
                    (search.scene_dir.empty() ? " (give --scene-dir for ids relative to a scene folder)"
                                              : " (also looked in " + search.scene_dir + ")") +
@@ -123,9 +128,8 @@ Scene load_scene_by_id(const std::string& scene_id, const SceneSearch& search, L
     if (scene.name.empty()) scene.name = fs::path(file).stem().string();
     return scene;
   }
-  static const std::regex generated(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
   std::smatch m;
-  std::regex_match(scene_id, m, generated);
+  std::regex_match(scene_id, m, generated_id());
   ApartmentConfig config;
   if (m[2].matched) config.atypical_fraction = kAtypicalFraction;
   Scene scene = generate_apartment(std::stoull(m[1].str()), config);

@@ -23,6 +23,11 @@ add_library(segnav_models
   segdt/trajectory_recorder.cpp
   segdt/segdt_experiment.cpp
   lstde/layout_estimator.cpp
+  lstde/lstde_config.cpp
+  lstde/lstde_net.cpp
+  lstde/lstde_agent.cpp
+  lstde/lstde_training.cpp
+  lstde/lstde_experiment.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -226,6 +226,9 @@ class JobView {
     $('#iou').textContent = 'IoU —';
     this.iouTrace = null;
     $('#iou-trace').hidden = true;
+    $('#layout-panel').hidden = true;
+    this.layoutTrace = [];
+    this.layoutEpisode = null;
     for (const m of this.root.querySelectorAll('.tile-meta')) m.textContent = '';
     this.frameTimes = [];
     this.lastLatency = null;
@@ -505,9 +508,64 @@ class JobView {
     } else if (m.kind === 'train') {
       this.train.push(m);
       $('#card-train').hidden = false;
+    } else if (m.kind === 'layout') {
+      this.showLayout(v);
     } else if (m.kind === 'step' || m.kind == null) {
       if (v.iou != null) $('#iou').textContent = `IoU ${Number(v.iou).toFixed(2)}`;
     }
+  }
+
+  /** L-sTDE's layout reading of the streamed environment: w's goal row as bars (the goal's own
+   *  category marked), the layout gap D over the current episode, and whether sTDE is acting. */
+  showLayout(v) {
+    const panel = $('#layout-panel');
+    panel.hidden = false;
+    const row = Object.entries(v.goal_row || {}).sort((a, b) => b[1] - a[1]).slice(0, 10);
+    const top = row.length ? row[0][1] : 1;
+    const goal = String(v.goal ?? '');
+    const bars = row.map(([name, w]) => {
+      const div = document.createElement('div');
+      div.className = 'layout-bar' + (name === goal ? ' goal' : '');
+      const label = document.createElement('span');
+      label.textContent = name;
+      const track = document.createElement('div');
+      const fill = document.createElement('div');
+      fill.className = 'fill';
+      fill.style.width = `${Math.max(1, (100 * w) / Math.max(top, 1e-9)).toFixed(1)}%`;
+      track.append(fill);
+      const value = document.createElement('span');
+      value.className = 'v';
+      value.textContent = Number(w).toFixed(3);
+      div.append(label, track, value);
+      return div;
+    });
+    $('#layout-bars').replaceChildren(...bars);
+    if (this.layoutEpisode !== v.episode_id) { this.layoutEpisode = v.episode_id; this.layoutTrace = []; }
+    this.layoutTrace.push([Number(v.step) || 0, Number(v.gap) || 0]);
+    if (this.layoutTrace.length > 600) this.layoutTrace.shift();
+    const gap = Number(v.gap) || 0;
+    $('#layout-gap-value').textContent = `D ${gap.toFixed(3)} at step ${v.step} of episode ${v.episode_id}`;
+    $('#layout-note').textContent = `env ${v.env}`;
+    const badge = $('#stde-badge');
+    badge.textContent = v.stde_active ? 'sTDE active' : 'sTDE off';
+    badge.classList.toggle('on', !!v.stde_active);
+    const canvas = $('#layout-gap-chart');
+    const ctx = canvas.getContext('2d');
+    const W = canvas.width, H = canvas.height;
+    ctx.clearRect(0, 0, W, H);
+    const pts = this.layoutTrace;
+    const maxX = Math.max(1, ...pts.map((p) => p[0])), maxY = Math.max(1e-6, ...pts.map((p) => p[1]));
+    ctx.strokeStyle = '#e0703a';
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    pts.forEach(([x, y], i) => {
+      const px = (x / maxX) * (W - 4) + 2, py = H - 2 - (y / maxY) * (H - 12);
+      if (i) ctx.lineTo(px, py); else ctx.moveTo(px, py);
+    });
+    ctx.stroke();
+    ctx.fillStyle = '#888';
+    ctx.font = '10px sans-serif';
+    ctx.fillText(`D (max ${maxY.toFixed(2)})`, 4, 10);
   }
 
   /** Running means over finished episodes, kept incrementally (histories can be long). */

@@ -1,4 +1,4 @@
-// segnav experiment segdt: a method's paper tables re-run in this world from shipped checkpoints,
+// segnav experiment segdt | lstde: a method's paper tables re-run in this world from shipped checkpoints,
 // written as Markdown + JSON to a folder and into README.
 #include <CLI/CLI.hpp>
 #include <filesystem>
@@ -7,11 +7,16 @@
 
 #include "backend/cli/commands.h"
 #include "models/core/torch_runtime.h"
+#include "models/lstde/lstde_experiment.h"
 #include "models/segdt/segdt_experiment.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::cli {
 namespace {
+
+void write_experiment(const std::string& out, const std::string& name, const std::string& markdown,
+                      const nlohmann::json& json, const std::string& readme,
+                      const std::function<void(const std::string&, const std::string&)>& into_readme);
 
 void add_segdt(CLI::App& experiment) {
   auto* cmd = experiment.add_subcommand("segdt", "SegDT Tables 1-3 from the shipped checkpoints (200 val episodes)");
@@ -41,13 +46,48 @@ void add_segdt(CLI::App& experiment) {
     r->balanced = !*unbalanced;
     models::configure_torch(r->threads);
     const auto result = models::segdt::run_segdt_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
-    std::filesystem::create_directories(*out);
-    const auto md_path = std::filesystem::path(*out) / "segdt.md", json_path = std::filesystem::path(*out) / "segdt.json";
-    std::ofstream(md_path) << result.markdown;
-    std::ofstream(json_path) << result.json.dump(2) << "\n";
-    if (!readme->empty()) models::segdt::write_into_readme(*readme, result.markdown);
-    std::cout << result.markdown << "\nwrote " << md_path.string() << ", " << json_path.string()
-              << (readme->empty() ? "" : " and the tables in " + *readme) << "\n";
+    write_experiment(*out, "segdt", result.markdown, result.json, *readme, models::segdt::write_into_readme);
+  });
+}
+
+// The tables as Markdown and JSON under `out` (NAME.md, NAME.json), and into README's section.
+void write_experiment(const std::string& out, const std::string& name, const std::string& markdown,
+                      const nlohmann::json& json, const std::string& readme,
+                      const std::function<void(const std::string&, const std::string&)>& into_readme) {
+  std::filesystem::create_directories(out);
+  const auto md_path = std::filesystem::path(out) / (name + ".md"), json_path = std::filesystem::path(out) / (name + ".json");
+  std::ofstream(md_path) << markdown;
+  std::ofstream(json_path) << json.dump(2) << "\n";
+  if (!readme.empty()) into_readme(readme, markdown);
+  std::cout << markdown << "\nwrote " << md_path.string() << ", " << json_path.string()
+            << (readme.empty() ? "" : " and the tables in " + readme) << "\n";
+}
+
+void add_lstde(CLI::App& experiment) {
+  auto* cmd = experiment.add_subcommand(
+      "lstde", "L-sTDE Table 1 (settings I/II/III x do zero/random; a, abar, sTDE) on val and val-atypical, and an "
+               "epsilon sweep");
+  auto r = std::make_shared<models::lstde::LstdeExperimentRequest>();
+  auto out = std::make_shared<std::string>("out/experiments");
+  auto readme = std::make_shared<std::string>("README.md");
+  cmd->add_option("--setting-i", r->setting_i, "setting I fact models, one per training seed");
+  cmd->add_option("--setting-ii", r->setting_ii,
+                  "setting II counterfactual models (trained with --setting II), paired with --setting-i's");
+  cmd->add_option("--setting-iii", r->setting_iii, "setting III models (S and G randomly masked), one per seed");
+  cmd->add_option("--episodes", r->episodes_typical, "typical-layout episodes (default: generate on val)");
+  cmd->add_option("--atypical-episodes", r->episodes_atypical, "atypical-layout episodes (default: generate on val-atypical)");
+  cmd->add_option("--count", r->episodes, "episodes to generate per split when no file is given")->capture_default_str();
+  cmd->add_option("--epsilon", r->epsilon, "sTDE's threshold in Table 1")->capture_default_str();
+  cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();
+  cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();
+  cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
+  cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
+  cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
+  cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
+  cmd->callback([r, out, readme] {
+    models::configure_torch(r->threads);
+    const auto result = models::lstde::run_lstde_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
+    write_experiment(*out, "lstde", result.markdown, result.json, *readme, models::lstde::write_lstde_into_readme);
   });
 }
 
@@ -57,6 +97,7 @@ void add_experiment_commands(CLI::App& app) {
   auto* experiment = app.add_subcommand("experiment", "re-run a method's paper tables in this world");
   experiment->require_subcommand(1);
   add_segdt(*experiment);
+  add_lstde(*experiment);
 }
 
 }  // namespace segnav::backend::cli

@@ -15,6 +15,7 @@
 #include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
+#include "models/lstde/lstde_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
@@ -170,9 +171,27 @@ void add_eval(CLI::App& app) {
   auto segmenter_ckpt = std::make_shared<std::string>();
   auto goal_masks = std::make_shared<std::string>("predicted");
   auto load = std::make_shared<sim::LoadOptions>();
+  struct LstdeArgs {
+    std::string navigate = "a", intervention = "zero", counterfactual, detections = "ground_truth";
+    bool stde = false;
+    double epsilon = models::lstde::kDefaultEpsilon;
+  };
+  auto lstde = std::make_shared<LstdeArgs>();
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher | segdt")->capture_default_str();
-  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt)");
+  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde)");
+  cmd->add_option("--navigate", lstde->navigate,
+                  "lstde: act with a (the fact logits), abar (the counterfactual) or stde (a - ReLU(D - eps) abar)")
+      ->capture_default_str();
+  cmd->add_flag("--stde", lstde->stde, "lstde: the same as --navigate stde");
+  cmd->add_option("--epsilon", lstde->epsilon, "lstde: sTDE's layout-gap threshold")->capture_default_str();
+  cmd->add_option("--do", lstde->intervention, "lstde: abar's intervention on S and G: zero | random")
+      ->capture_default_str();
+  cmd->add_option("--detections", lstde->detections,
+                  "lstde: ground_truth (instance ids) | predicted (the --segmenter's masks on RGB, no ground truth)")
+      ->capture_default_str();
+  cmd->add_option("--counterfactual", lstde->counterfactual,
+                  "lstde, setting II: a separately trained counterfactual model (default: abar from --ckpt)");
   cmd->add_option("--goal-masks", *goal_masks,
                   "segdt: predicted (its own) | ground_truth (with --segmenter: the single-frame segmenter's)")
       ->capture_default_str();
@@ -198,6 +217,7 @@ void add_eval(CLI::App& app) {
     config.threads = *threads;
     std::unique_ptr<sim::env::Agent> agent;
     models::segdt::SegDTAgent* segdt = nullptr;
+    models::lstde::LstdeAgent* lstde_agent = nullptr;
     if (*agent_name == "goalreacher") {
       SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
       task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
@@ -210,11 +230,31 @@ void add_eval(CLI::App& app) {
       auto made = std::make_unique<models::segdt::SegDTAgent>(*ckpt, *device, *goal_masks, *sample);
       segdt = made.get();
       agent = std::move(made);
+    } else if (*agent_name == "lstde") {
+      SEGNAV_CHECK(!ckpt->empty(), "--agent lstde needs --ckpt CHECKPOINT");
+      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
+      models::configure_torch(*threads);
+      models::lstde::LstdeAgentOptions o;
+      o.navigate = models::lstde::navigate_from_name(lstde->stde ? "stde" : lstde->navigate);
+      o.intervention = models::lstde::intervention_from_name(lstde->intervention);
+      o.epsilon = lstde->epsilon;
+      o.counterfactual_checkpoint = lstde->counterfactual;
+      o.device = *device;
+      SEGNAV_CHECK(lstde->detections == "ground_truth" || lstde->detections == "predicted",
+                   "--detections: ground_truth or predicted, not '" + lstde->detections + "'");
+      if (lstde->detections == "predicted") {
+        SEGNAV_CHECK(!segmenter_ckpt->empty(), "--detections predicted needs --segmenter CHECKPOINT");
+        o.segmenter = *segmenter_ckpt;
+        config.task.rgb = true;  // the segmenter reads RGB
+      }
+      auto made = models::lstde::load_lstde_agent(*ckpt, o);
+      lstde_agent = made.get();
+      agent = std::move(made);
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }
     models::seg::PredictedMaskAgent* predicted = nullptr;
-    if (!segmenter_ckpt->empty()) {
+    if (!segmenter_ckpt->empty() && !lstde_agent) {
       models::configure_torch(*threads);
       config.task.rgb = true;  // the segmenter reads RGB
       auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(
@@ -246,6 +286,17 @@ void add_eval(CLI::App& app) {
       out["segmenter"] = *segmenter_ckpt;
       out["goal_mask_iou"] = predicted->mean_goal_iou();
     }
+    if (lstde_agent) {
+      const auto& o = lstde_agent->options();
+      out["lstde"] = {{"navigate", models::lstde::navigate_name(o.navigate)},
+                      {"do", models::lstde::intervention_name(o.intervention)},
+                      {"epsilon", o.epsilon},
+                      {"counterfactual", o.counterfactual_checkpoint},
+                      {"detections", o.segmenter.empty() ? "ground_truth" : "predicted"},
+                      {"mean_layout_gap", lstde_agent->mean_gap()},
+                      {"stde_active_fraction", static_cast<double>(lstde_agent->stde_active_steps()) /
+                                                   std::max(1LL, lstde_agent->steps())}};
+    }
     out["task"] = sim::task::task_kind_name(config.task.kind);
     out["episodes_file"] = *episodes_file;
     if (*json) std::cout << out.dump() << "\n";
@@ -255,6 +306,10 @@ void add_eval(CLI::App& app) {
                                 << predicted->mean_goal_iou() << "\n";
       if (segdt && segdt->goal_masks() == "predicted")
         std::cout << "goal masks predicted by SegDT: mean goal-mask IoU " << segdt->mean_goal_iou() << "\n";
+      if (lstde_agent)
+        std::cout << "L-sTDE navigating with " << out["lstde"]["navigate"].get<std::string>() << ": mean layout gap "
+                  << lstde_agent->mean_gap() << ", sTDE active on " << out["lstde"]["stde_active_fraction"].get<double>()
+                  << " of the steps\n";
     }
   });
 }

@@ -8,6 +8,7 @@
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
 #include "models/core/torch_runtime.h"
+#include "models/lstde/lstde_training.h"
 #include "models/rl/trainer.h"
 #include "sims/core/check.h"
 
@@ -73,6 +74,48 @@ void add_train_commands(CLI::App& app) {
     models::rl::TrainHooks hooks;
     hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
     const auto result = models::rl::train_goalreacher(o, hooks);
+    if (tty) std::cerr << "\n";
+    nlohmann::json out = result.last.to_json();
+    out["checkpoint"] = result.checkpoint;
+    out["seconds"] = result.seconds;
+    std::cout << out.dump() << "\n";
+  });
+
+  auto* lcmd = train->add_subcommand("lstde", "L-sTDE navigation model: DAgger from the follower, then PPO, S and G "
+                                               "masked as the counterfactual setting asks");
+  struct LstdeArgs : Args {
+    std::string setting;
+  };
+  auto largs = std::make_shared<LstdeArgs>();
+  largs->out = "runs/lstde";
+  lcmd->add_option("--config", largs->config, "L-sTDE config JSON (models/configs/lstde.json)");
+  lcmd->add_option("--setting", largs->setting,
+                   "I (fact model), II (the counterfactual model pi-bar: S and G always masked) or III (randomly "
+                   "masked); default: the config's");
+  lcmd->add_option("--resume", largs->resume, "checkpoint to continue from");
+  lcmd->add_option("--out", largs->out, "folder for latest.pt / best.pt")->capture_default_str();
+  lcmd->add_option("--threads", largs->threads, "torch intra-op threads")->capture_default_str();
+  lcmd->add_option("--device", largs->device, "cpu | cuda[:N]")->capture_default_str();
+  lcmd->add_option("--max-updates", largs->max_updates, "stop after this many updates (default: the config's steps)");
+  add_distributed_options(*lcmd, largs->distributed);
+  lcmd->callback([largs] {
+    SEGNAV_CHECK(!largs->config.empty() || !largs->resume.empty(), "give --config FILE (or --resume CKPT)");
+    const auto info = models::configure_torch(largs->threads);
+    models::lstde::LstdeTrainOptions o;
+    o.config_given = !largs->config.empty();
+    if (o.config_given) o.config = models::lstde::LstdeConfig::load(largs->config);
+    if (!largs->setting.empty()) o.setting = models::lstde::setting_from_name(largs->setting);
+    o.resume = largs->resume;
+    o.out_dir = largs->out;
+    o.device = largs->device;
+    o.distributed = largs->distributed;
+    o.max_updates = largs->max_updates;
+    const bool tty = ::isatty(2);
+    std::cerr << "segnav train lstde: rank " << o.distributed.rank << "/" << o.distributed.world_size << ", "
+              << info.intra_op_threads << " torch threads, out " << o.out_dir << "\n";
+    models::rl::TrainHooks hooks;
+    hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
+    const auto result = models::lstde::train_lstde(o, hooks);
     if (tty) std::cerr << "\n";
     nlohmann::json out = result.last.to_json();
     out["checkpoint"] = result.checkpoint;

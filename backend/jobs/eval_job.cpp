@@ -22,6 +22,7 @@
 #include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
+#include "models/lstde/lstde_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/env/evaluation.h"
 
@@ -94,6 +95,24 @@ void publish_live(JobContext& job, sim::env::Environment& env, const std::vector
   }
 }
 
+// L-sTDE's layout as the agent read it this step, for environment `shown`: the goal row of the
+// layout expectation w, the layout gap D and whether sTDE acted on it, on DDS (topic layout) every
+// step and, when `to_store`, to the store (metric "layout", the row per category name).
+void publish_layout(JobContext& job, long long env_step, int shown, sim::env::Environment& env,
+                    const models::lstde::LayoutReading& reading, bool to_store) {
+  if (auto* t = job.telemetry())
+    t->layout({env.episode().episode_id, env.steps(), reading.gap, reading.stde_active, reading.goal_row});
+  if (!to_store) return;
+  nlohmann::json row = nlohmann::json::object();
+  for (std::size_t k = 0; k < reading.goal_row.size(); ++k)
+    if (sim::is_goal_category(static_cast<sim::CategoryId>(k)) || reading.goal_row[k] >= 0.01)
+      row[std::string(sim::category_info(static_cast<sim::CategoryId>(k)).name)] = reading.goal_row[k];
+  job.metric("layout", env_step,
+             {{"env", shown}, {"episode_id", env.episode().episode_id}, {"goal", env.episode().object_category},
+              {"step", env.steps()}, {"gap", reading.gap},
+              {"stde_active", reading.stde_active}, {"goal_row", row}});
+}
+
 int run_eval(JobContext& job) {
   const auto& c = job.config();
   const auto task = job_task_config(c);
@@ -109,7 +128,7 @@ int run_eval(JobContext& job) {
   std::shared_ptr<models::seg::Segmenter> segmenter;
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
-  const bool learned = agent_name == "goalreacher" || agent_name == "segdt";
+  const bool learned = agent_name == "goalreacher" || agent_name == "segdt" || agent_name == "lstde";
   SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty() || agent_name == "segdt",
                "goal_masks 'predicted' needs a segmenter checkpoint (or agent segdt, which segments for itself)");
   if (learned || !segmenter_file.empty()) models::configure_torch(ec.threads);
@@ -119,14 +138,18 @@ int run_eval(JobContext& job) {
   }
   std::unique_ptr<sim::env::Agent> agent;
   models::segdt::SegDTAgent* segdt = nullptr;
-  if (agent_name == "goalreacher") {
-    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+  models::lstde::LstdeAgent* lstde = nullptr;
+  auto check_camera = [&](const std::string& checkpoint) {
     const auto trained = models::rl::checkpoint_task(checkpoint);
     for (const char* key : {"width", "height"})
       SEGNAV_CHECK(!trained.contains(key) || trained[key].get<int>() == c[key].get<int>(),
                    std::string(key) + " " + std::to_string(c[key].get<int>()) + " differs from the camera " + checkpoint +
                        " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
                        "); set the job's width and height to the checkpoint's");
+  };
+  if (agent_name == "goalreacher") {
+    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+    check_camera(checkpoint);
     agent = models::rl::load_goalreacher_agent(checkpoint, "cpu");
     job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
   } else if (agent_name == "segdt") {
@@ -136,6 +159,20 @@ int run_eval(JobContext& job) {
     segdt = made.get();
     agent = std::move(made);
     job.log("SegDT " + checkpoint + " on " + (predicted_masks ? "its own predicted" : "ground-truth") + " goal masks");
+  } else if (agent_name == "lstde") {
+    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
+    check_camera(checkpoint);
+    models::lstde::LstdeAgentOptions o;
+    o.navigate = models::lstde::navigate_from_name(c["navigate"].get<std::string>());
+    o.intervention = models::lstde::intervention_from_name(c["do"].get<std::string>());
+    o.epsilon = c["epsilon"].get<double>();
+    o.counterfactual_checkpoint = server_path(c["counterfactual"], "counterfactual");
+    o.seed = ec.seed + 1;
+    auto made = models::lstde::load_lstde_agent(checkpoint, o);
+    lstde = made.get();
+    agent = std::move(made);
+    job.log("L-sTDE " + checkpoint + " navigating with " + models::lstde::navigate_name(o.navigate) + " (do " +
+            models::lstde::intervention_name(o.intervention) + ", epsilon " + std::to_string(o.epsilon) + ")");
   } else {
     agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
   }
@@ -179,6 +216,7 @@ int run_eval(JobContext& job) {
       t["actions"].push_back(static_cast<std::size_t>(i) < actions.size() ? static_cast<int>(actions[static_cast<std::size_t>(i)]) : -1);
       if (segdt_predicts) t["predicted_iou"].push_back(segdt->last_goal_iou()[static_cast<std::size_t>(i)]);
       if (baseline) t["baseline_iou"].push_back(baseline->last_goal_iou()[static_cast<std::size_t>(i)]);
+      if (lstde) t["layout_gap"].push_back(lstde->layout()[static_cast<std::size_t>(i)].gap);
     }
   };
 
@@ -192,7 +230,9 @@ int run_eval(JobContext& job) {
     const auto predicted = segdt_predicts ? goal_mask_of(segdt->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
     publish_live(job, env, predicted, stream_specs);
     const auto now = Clock::now();
-    if (stream_fps <= 0 || now < next_frame) return;
+    const bool frame_due = stream_fps > 0 && now >= next_frame;
+    if (lstde) publish_layout(job, env_steps, shown, env, lstde->layout()[static_cast<std::size_t>(shown)], frame_due);
+    if (!frame_due) return;
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
     nlohmann::json step = {{"env", shown}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
     StreamedMask shown_predicted, shown_baseline;
@@ -230,6 +270,7 @@ int run_eval(JobContext& job) {
     values["episodes_total"] = dataset.episodes.size();
     if (baseline) values["goal_mask_iou"] = baseline->mean_goal_iou();
     if (segdt_predicts) values["predicted_mask_iou"] = segdt->mean_goal_iou();
+    if (lstde) values["mean_layout_gap"] = lstde->mean_gap();
     job.metric("summary", env_steps, values);
     if (auto* t = job.telemetry())
       t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
@@ -258,11 +299,17 @@ void register_eval_job(JobKindRegistry& registry) {
       "one environment live; SegDT's predicted goal mask and, with a segmenter, the single-frame baseline's stream next to "
       "the ground truth with their IoU.";
   kind.fields = {
-      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher or SegDT checkpoint", {}, {},
-       {"spf", "random", "goalreacher", "segdt"}},
+      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher, SegDT or L-sTDE checkpoint",
+       {}, {}, {"spf", "random", "goalreacher", "segdt", "lstde"}},
       {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
-       "GoalReacher or SegDT checkpoint on the server (agents goalreacher, segdt; SegDT: models/checkpoints/segdt.pt)", {},
-       {}, {}},
+       "GoalReacher, SegDT or L-sTDE checkpoint on the server (agents goalreacher, segdt, lstde; SegDT: "
+       "models/checkpoints/segdt.pt)", {}, {}, {}},
+      {"navigate", "enum", "a", "lstde: act with a (fact), abar (counterfactual) or stde (a - ReLU(D - epsilon) abar)", {},
+       {}, {"a", "abar", "stde"}},
+      {"do", "enum", "zero", "lstde: abar's intervention on S and G", {}, {}, {"zero", "random"}},
+      {"epsilon", "number", models::lstde::kDefaultEpsilon, "lstde: sTDE's layout-gap threshold", 0, 1000, {}},
+      {"counterfactual", "string", "", "lstde, setting II: a separately trained counterfactual model (empty: abar from the "
+       "checkpoint)", {}, {}, {}},
       {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},
       {"goal_masks", "enum", "ground_truth",
        "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)", {}, {},

@@ -1,7 +1,7 @@
 # segnav_telemetry: DDS telemetry (Fast DDS 2.9) with ROS 2 naming. The message types are IDL in
 # idl/, compiled by fastddsgen at build time into the build tree; generated code is never committed
 # and stays private to this library (callers see only telemetry.h / echo.h and plain structs).
-set(SEGNAV_TELEMETRY_IDLS Header Status Episode Train PoseStamped Image)
+set(SEGNAV_TELEMETRY_IDLS Header Status Episode Train PoseStamped Image Layout)
 set(SEGNAV_TELEMETRY_GEN_DIR ${CMAKE_BINARY_DIR}/generated/telemetry)
 
 set(SEGNAV_TELEMETRY_IDL_FILES "")

@@ -20,6 +20,7 @@
 #include "ImagePubSubTypes.h"
 #include "PoseStampedPubSubTypes.h"
 #include "StatusPubSubTypes.h"
+#include "LayoutPubSubTypes.h"
 #include "TrainPubSubTypes.h"
 #include "backend/telemetry/telemetry_topics.h"
 
@@ -44,6 +45,7 @@ dds::TypeSupport type_for_stream(const std::string& stream) {
   if (stream == kEpisodeStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Episode_PubSubType());
   if (stream == kTrainStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Train_PubSubType());
   if (stream == kPoseStream) return dds::TypeSupport(new geometry_msgs::msg::dds_::PoseStamped_PubSubType());
+  if (stream == kLayoutStream) return dds::TypeSupport(new segnav_msgs::msg::dds_::Layout_PubSubType());
   return dds::TypeSupport(new sensor_msgs::msg::dds_::Image_PubSubType());
 }
 
@@ -248,6 +250,23 @@ void Telemetry::train(const TrainSample& s) {
     w->write(&msg);
   } catch (...) {
     impl_->write_failed(kTrainStream, std::current_exception());
+  }
+}
+
+void Telemetry::layout(const LayoutSample& s) {
+  dds::DataWriter* w = impl_->writer(kLayoutStream);
+  if (!w) return;
+  try {
+    segnav_msgs::msg::dds_::Layout_ msg;
+    stamp(msg.header(), "");
+    msg.episode_id(s.episode_id);
+    msg.step(s.step);
+    msg.layout_gap(s.layout_gap);
+    msg.stde_active(s.stde_active);
+    msg.goal_row(s.goal_row);
+    w->write(&msg);
+  } catch (...) {
+    impl_->write_failed(kLayoutStream, std::current_exception());
   }
 }
 

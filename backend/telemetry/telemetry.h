@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace segnav::backend::telemetry {
 
@@ -53,11 +54,21 @@ struct TrainSample {
   double steps_per_second = 0.0;
 };
 
+// segnav_msgs/msg/Layout (L-sTDE evaluation)
+struct LayoutSample {
+  std::string episode_id;
+  int32_t step = 0;
+  double layout_gap = 0.0;
+  bool stde_active = false;
+  std::vector<double> goal_row;  // per mpcat40 category
+};
+
 // The stream names, i.e. the last part of rt/segnav/<job>/<stream>.
 inline constexpr const char* kStatusStream = "status";
 inline constexpr const char* kEpisodeStream = "episode";
 inline constexpr const char* kTrainStream = "train";
 inline constexpr const char* kPoseStream = "pose";
+inline constexpr const char* kLayoutStream = "layout";
 inline constexpr const char* kRgbStream = "image/rgb";
 inline constexpr const char* kGoalMaskStream = "image/goal_mask";
 
@@ -77,6 +88,7 @@ class Telemetry {
   void status(const std::string& state, const std::string& message);
   void episode(const EpisodeSample& sample);
   void train(const TrainSample& sample);
+  void layout(const LayoutSample& sample);
   // Agent pose in the scene frame ("map"): position in metres, orientation as a unit quaternion.
   void pose(double x, double y, double z, double qx, double qy, double qz, double qw);
   // stream: "rgb", "goal_mask", "predicted_mask", or another image sensor's name (its topic

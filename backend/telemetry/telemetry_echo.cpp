@@ -24,6 +24,7 @@
 #include "ImagePubSubTypes.h"
 #include "PoseStampedPubSubTypes.h"
 #include "StatusPubSubTypes.h"
+#include "LayoutPubSubTypes.h"
 #include "TrainPubSubTypes.h"
 #include "backend/telemetry/telemetry_topics.h"
 #include "sims/core/check.h"
@@ -52,6 +53,10 @@ json to_json(const segnav_msgs::msg::dds_::Train_& m) {
   return {{"header", to_json(m.header())}, {"step", m.step()}, {"policy_loss", m.policy_loss()},
           {"value_loss", m.value_loss()}, {"entropy", m.entropy()}, {"total_loss", m.total_loss()},
           {"learning_rate", m.learning_rate()}, {"steps_per_second", m.steps_per_second()}};
+}
+json to_json(const segnav_msgs::msg::dds_::Layout_& m) {
+  return {{"header", to_json(m.header())}, {"episode_id", m.episode_id()}, {"step", m.step()},
+          {"layout_gap", m.layout_gap()}, {"stde_active", m.stde_active()}, {"goal_row", m.goal_row()}};
 }
 json to_json(const geometry_msgs::msg::dds_::PoseStamped_& m) {
   const auto& p = m.pose().position();
@@ -113,6 +118,7 @@ const std::map<std::string, KnownType>& known_types() {
       {"segnav_msgs::msg::dds_::Status_", known<segnav_msgs::msg::dds_::Status_PubSubType, segnav_msgs::msg::dds_::Status_>()},
       {"segnav_msgs::msg::dds_::Episode_", known<segnav_msgs::msg::dds_::Episode_PubSubType, segnav_msgs::msg::dds_::Episode_>()},
       {"segnav_msgs::msg::dds_::Train_", known<segnav_msgs::msg::dds_::Train_PubSubType, segnav_msgs::msg::dds_::Train_>()},
+      {"segnav_msgs::msg::dds_::Layout_", known<segnav_msgs::msg::dds_::Layout_PubSubType, segnav_msgs::msg::dds_::Layout_>()},
       {"geometry_msgs::msg::dds_::PoseStamped_",
        known<geometry_msgs::msg::dds_::PoseStamped_PubSubType, geometry_msgs::msg::dds_::PoseStamped_>()},
       {"sensor_msgs::msg::dds_::Image_", known<sensor_msgs::msg::dds_::Image_PubSubType, sensor_msgs::msg::dds_::Image_>()},

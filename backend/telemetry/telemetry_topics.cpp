@@ -11,7 +11,7 @@ namespace dds = eprosima::fastdds::dds;
 
 const std::vector<std::string>& all_streams() {
   static const std::vector<std::string> streams = {"status", "episode", "train",
-                                                   "pose", "image/rgb", "image/goal_mask",
+                                                   "pose", "layout", "image/rgb", "image/goal_mask",
                                                    "image/predicted_mask"};
   return streams;
 }

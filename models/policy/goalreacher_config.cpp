@@ -46,7 +46,9 @@ const FieldTable<PpoConfig>& ppo_fields() {
   return table;
 }
 
-const FieldTable<TrainScheduleConfig>& train_fields() {
+}  // namespace
+
+const FieldTable<TrainScheduleConfig>& train_schedule_fields() {
   static const FieldTable<TrainScheduleConfig> table = [] {
     FieldTable<TrainScheduleConfig> t;
     t.add("envs", &TrainScheduleConfig::envs)
@@ -74,8 +76,6 @@ const FieldTable<TrainScheduleConfig>& train_fields() {
   return table;
 }
 
-}  // namespace
-
 void GoalReacherModelConfig::validate() const {
   SEGNAV_CHECK(resolution >= 16 && resolution % 8 == 0, "model.resolution: a multiple of 8, at least 16");
   SEGNAV_CHECK(base_channels >= 4 && base_channels % 4 == 0, "model.base_channels: a multiple of 4");
@@ -85,9 +85,8 @@ void GoalReacherModelConfig::validate() const {
   SEGNAV_CHECK(max_depth > 0, "model.max_depth must be positive");
 }
 
-void GoalReacherConfig::validate() const {
-  model.validate();
-  const auto& t = train;
+void TrainScheduleConfig::validate() const {
+  const auto& t = *this;
   SEGNAV_CHECK(t.envs >= 1 && t.rollout_steps >= 1, "train.envs and train.rollout_steps must be positive");
   SEGNAV_CHECK(t.dagger_steps >= 0 && t.ppo_steps >= 0, "train.dagger_steps / ppo_steps must be >= 0");
   SEGNAV_CHECK(t.bc_minibatches >= 1 && t.bc_minibatches <= t.envs, "train.bc_minibatches: 1..envs");
@@ -99,12 +98,17 @@ void GoalReacherConfig::validate() const {
                "train.ppo: clip > 0, gamma in (0, 1], tau in [0, 1]");
   SEGNAV_CHECK(t.checkpoint_every >= 1 && t.metrics_window >= 1 && t.scene_rotation >= 0 && t.threads >= 1,
                "train.checkpoint_every, metrics_window, threads >= 1; scene_rotation >= 0");
+}
+
+void GoalReacherConfig::validate() const {
+  model.validate();
+  train.validate();
   SEGNAV_CHECK(!task.continuous, "GoalReacher needs a discrete-action task (objectgoal or objectnav)");
   task.validate();
 }
 
-double GoalReacherConfig::bc_learning_rate(long long step) const {
-  const auto& t = train;
+double TrainScheduleConfig::bc_learning_rate(long long step) const {
+  const auto& t = *this;
   if (t.bc_lr_end < 0 || step <= t.bc_lr_decay_start) return t.bc_lr;
   const double span = static_cast<double>(std::max(1LL, t.dagger_steps - t.bc_lr_decay_start));
   const double f = std::min(1.0, static_cast<double>(step - t.bc_lr_decay_start) / span);
@@ -117,7 +121,7 @@ const FieldTable<GoalReacherConfig>& config_fields() {
   static const FieldTable<GoalReacherConfig> table = [] {
     FieldTable<GoalReacherConfig> t;
     t.section("model", &GoalReacherConfig::model, model_fields())
-        .section("train", &GoalReacherConfig::train, train_fields())
+        .section("train", &GoalReacherConfig::train, train_schedule_fields())
         .custom(
             "task",
             [](GoalReacherConfig& c, const nlohmann::json& j, const std::string& where) {

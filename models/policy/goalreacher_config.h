@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "sims/core/fields.h"
 #include "sims/task/task_config.h"
 
 namespace segnav::models::policy {
@@ -74,15 +75,22 @@ struct TrainScheduleConfig {
   PpoConfig ppo;
   int checkpoint_every = 10;         // updates
   int metrics_window = 200;          // episodes in the rolling SR/SPL
+
+  long long total_steps() const { return dagger_steps + ppo_steps; }
+  double bc_learning_rate(long long step) const;  // the cloning schedule at a global step
+  void validate() const;                          // throws segnav::Error naming the field
 };
+
+// The schedule's fields, for other model families' configs (FieldTable section).
+const FieldTable<TrainScheduleConfig>& train_schedule_fields();
 
 struct GoalReacherConfig {
   GoalReacherModelConfig model;
   TrainScheduleConfig train;
   sim::task::TaskConfig task = sim::task::TaskConfig::objectgoal();
 
-  long long total_steps() const { return train.dagger_steps + train.ppo_steps; }
-  double bc_learning_rate(long long step) const;  // the cloning schedule at a global step
+  long long total_steps() const { return train.total_steps(); }
+  double bc_learning_rate(long long step) const { return train.bc_learning_rate(step); }
   void validate() const;
   nlohmann::json to_json() const;
   static GoalReacherConfig from_json(const nlohmann::json& json);  // throws segnav::Error

@@ -15,6 +15,7 @@
 #include "models/policy/goalreacher.h"
 #include "models/rl/checkpoint.h"
 #include "models/rl/data_parallel.h"
+#include "models/rl/policy_training.h"
 #include "models/rl/ppo.h"
 #include "sims/core/check.h"
 #include "sims/env/scene_library.h"
@@ -51,27 +52,28 @@ struct Collected {
 
 class Trainer {
  public:
-  Trainer(const TrainOptions& options, const TrainHooks& hooks);
+  Trainer(const PolicyFamily& family, const TrainRun& options, const TrainHooks& hooks);
   TrainResult run();
 
  private:
   long long steps_per_update() const {
-    return static_cast<long long>(config_.train.rollout_steps) * config_.train.envs * world_;
+    return static_cast<long long>(train_.rollout_steps) * train_.envs * world_;
   }
   long long updates_in_run() const;  // this run's updates, by the schedule and max_updates
   void make_envs(long long update);
-  Collected collect(policy::GoalReacherNetImpl& net, long long update);
+  Collected collect(policy::RecurrentPolicy& net, long long update);
   void run_actor(long long count);
   void learn(Collected& c);
   void set_lr(double lr);
   void save(const std::string& name);
   TrainProgress progress(const std::string& phase, double beta, const UpdateStats& s, double lr) const;
 
-  TrainOptions options_;
+  PolicyFamily family_;
+  TrainRun options_;
   TrainHooks hooks_;
-  policy::GoalReacherConfig config_;
+  const policy::TrainScheduleConfig& train_ = family_.train;
   torch::Device device_{torch::kCPU};
-  policy::GoalReacherNet net_{nullptr};
+  std::shared_ptr<policy::RecurrentPolicy> net_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
   std::unique_ptr<DataParallel> dp_;
   int rank_ = 0, world_ = 1;
@@ -95,7 +97,7 @@ class Trainer {
   torch::Tensor state_;
   std::vector<double> episode_return_;
   std::vector<char> teacher_acted_;
-  policy::GoalReacherNet actor_net_{nullptr};
+  std::shared_ptr<policy::RecurrentPolicy> actor_net_;
 
   // Overlap hand-over: one rollout slot, and the parameters after each update with their version
   // (= updates done in this run).
@@ -108,29 +110,20 @@ class Trainer {
   std::exception_ptr actor_error_;
 };
 
-Trainer::Trainer(const TrainOptions& options, const TrainHooks& hooks)
-    : options_(options), hooks_(hooks), config_(options.config) {
+Trainer::Trainer(const PolicyFamily& family, const TrainRun& options, const TrainHooks& hooks)
+    : family_(family), options_(options), hooks_(hooks) {
   device_ = parse_device(options.device);
   rank_ = options.distributed.rank;
   world_ = options.distributed.world_size;
-  CheckpointMeta meta;
-  if (!options.resume.empty()) {
-    meta = read_checkpoint_meta(options.resume, kModel);
-    const auto saved = policy::GoalReacherConfig::from_json(meta.config);
-    if (!options.config_given) config_ = saved;
-    SEGNAV_CHECK(saved.to_json()["model"] == config_.to_json()["model"],
-                 options.resume + ": its model config differs from the given config's; resume without --config "
-                                  "or with the config it was trained with");
-  }
-  act_generator_ = at::detail::createCPUGenerator(config_.train.seed * 7919 + static_cast<std::uint64_t>(rank_));
-  learn_generator_ = at::detail::createCPUGenerator(config_.train.seed * 6007 + static_cast<std::uint64_t>(rank_));
-  rng_.seed(config_.train.seed * 104729 + static_cast<std::uint64_t>(rank_));
-  torch::manual_seed(config_.train.seed);
-  net_ = policy::GoalReacherNet(config_.model);
+  act_generator_ = at::detail::createCPUGenerator(train_.seed * 7919 + static_cast<std::uint64_t>(rank_));
+  learn_generator_ = at::detail::createCPUGenerator(train_.seed * 6007 + static_cast<std::uint64_t>(rank_));
+  rng_.seed(train_.seed * 104729 + static_cast<std::uint64_t>(rank_));
+  torch::manual_seed(train_.seed);
+  net_ = family_.make_network(!train_.overlap);
   net_->to(device_);
-  optimizer_ = std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(config_.train.bc_lr).eps(1e-5));
+  optimizer_ = std::make_unique<torch::optim::Adam>(net_->parameters(), torch::optim::AdamOptions(train_.bc_lr).eps(1e-5));
   if (!options.resume.empty()) {
-    meta = load_checkpoint(options.resume, kModel, *net_, optimizer_.get());
+    const auto meta = load_checkpoint(options.resume, family_.model, *net_, optimizer_.get());
     step_ = meta.step;
     updates_ = meta.updates;
     best_score_ = meta.metrics.value("best_score", -1.0);
@@ -139,32 +132,33 @@ Trainer::Trainer(const TrainOptions& options, const TrainHooks& hooks)
     dp_ = std::make_unique<DataParallel>(options.distributed);
     dp_->broadcast_parameters(net_->parameters());
   }
-  if (config_.train.overlap) {
-    actor_net_ = policy::GoalReacherNet(config_.model);
+  if (train_.overlap) {
+    actor_net_ = family_.make_network(true);
     actor_net_->to(device_);
     torch::NoGradGuard no_grad;
     for (const auto& p : net_->parameters()) published_.push_back(p.detach().clone());
   }
-  scenes_ = sim::env::scene_ids(sim::env::scene_set(config_.train.scenes));
+  scenes_ = sim::env::scene_ids(sim::env::scene_set(train_.scenes));
   start_step_ = step_;
   start_updates_ = updates_;
 }
 
 long long Trainer::updates_in_run() const {
-  const long long left = std::max(0LL, config_.total_steps() - start_step_);
+  const long long left = std::max(0LL, train_.total_steps() - start_step_);
   long long n = (left + steps_per_update() - 1) / steps_per_update();
   if (options_.max_updates >= 0) n = std::min(n, options_.max_updates);
   return n;
 }
 
 void Trainer::make_envs(long long update) {
-  const auto& t = config_.train;
+  const auto& t = train_;
   const long long rotation = t.scene_rotation > 0 ? update / t.scene_rotation : 0;
   if (env_ && rotation == rotation_) return;
   rotation_ = rotation;
   env_.reset();
   sim::env::VectorEnvConfig vc;
-  vc.task = config_.task;
+  vc.task = family_.task;
+  vc.sensors = family_.sensors;
   vc.seed = t.seed * 1000003ULL + static_cast<std::uint64_t>(rotation * 7919 + rank_ * 101);
   // Overlapped, the learner runs beside the actor: the environments get half of the threads
   // (on 2 cores, one: 830 env steps/s, steady; with two, runs swung between 540 and 870).
@@ -175,15 +169,15 @@ void Trainer::make_envs(long long update) {
   teacher_acted_.assign(static_cast<std::size_t>(t.envs), 0);
 }
 
-Collected Trainer::collect(policy::GoalReacherNetImpl& net, long long update) {
-  const auto& t = config_.train;
+Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
+  const auto& t = train_;
   Collected c;
   const long long at_step = start_step_ + (update - start_updates_) * steps_per_update();
   c.dagger = at_step < t.dagger_steps;
   c.beta = c.dagger ? std::max(0.0, t.dagger_beta_start * (1.0 - static_cast<double>(at_step) /
                                                                     std::max(1LL, t.dagger_beta_steps)))
                     : 0.0;
-  c.lr = c.dagger ? config_.bc_learning_rate(at_step) : t.ppo.lr;
+  c.lr = c.dagger ? t.bc_learning_rate(at_step) : t.ppo.lr;
   auto begin = Clock::now();
   make_envs(update);
   c.phases.env += since(begin);
@@ -251,7 +245,7 @@ Collected Trainer::collect(policy::GoalReacherNetImpl& net, long long update) {
       episode_return_[k] += next.reward[k];
       if (!next.done[k]) continue;
       if (next.outcome[k]) {
-        const auto m = sim::task::compute_metrics(*next.outcome[k], config_.task.success_distance);
+        const auto m = sim::task::compute_metrics(*next.outcome[k], family_.task.success_distance);
         if (!teacher_acted_[k]) c.episodes.push_back({episode_return_[k], m.success, m.spl});
         if (rank_ == 0 && hooks_.on_episode) hooks_.on_episode(*next.outcome[k], episode_return_[k]);
       }
@@ -307,7 +301,7 @@ void Trainer::run_actor(long long count) {
 }
 
 void Trainer::learn(Collected& c) {
-  const auto& t = config_.train;
+  const auto& t = train_;
   phases_ += c.phases;
   for (const auto& e : c.episodes) {
     window_.push_back(e);
@@ -343,7 +337,7 @@ void Trainer::set_lr(double lr) {
 TrainProgress Trainer::progress(const std::string& phase, double beta, const UpdateStats& s, double lr) const {
   TrainProgress p;
   p.step = step_;
-  p.total_steps = config_.total_steps();
+  p.total_steps = train_.total_steps();
   p.updates = updates_;
   p.phase = phase;
   p.beta = beta;
@@ -376,10 +370,10 @@ TrainProgress Trainer::progress(const std::string& phase, double beta, const Upd
 void Trainer::save(const std::string& name) {
   if (options_.out_dir.empty() || rank_ != 0) return;
   CheckpointMeta meta;
-  meta.model = kModel;
+  meta.model = family_.model;
   meta.step = step_;
   meta.updates = updates_;
-  meta.config = config_.to_json();
+  meta.config = family_.config;
   meta.metrics = last_.to_json();
   meta.metrics["best_score"] = best_score_;
   const auto path = (std::filesystem::path(options_.out_dir) / name).string();
@@ -391,7 +385,7 @@ void Trainer::save(const std::string& name) {
 TrainResult Trainer::run() {
   start_ = Clock::now();
   const long long count = updates_in_run();
-  if (!config_.train.overlap) {
+  if (!train_.overlap) {
     for (long long k = 0; k < count; ++k) {
       Collected c = collect(*net_, start_updates_ + k);
       if (c.stop) break;
@@ -515,9 +509,33 @@ std::unique_ptr<sim::env::VectorEnv> make_training_envs(sim::env::VectorEnvConfi
   }
 }
 
-TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hooks) {
-  Trainer trainer(options, hooks);
+nlohmann::json checkpoint_config(const std::string& resume, const std::string& model, const nlohmann::json& given,
+                                 bool config_given) {
+  if (resume.empty()) return given;
+  const auto saved = read_checkpoint_meta(resume, model).config;
+  if (!config_given) return saved;
+  SEGNAV_CHECK(saved.value("model", nlohmann::json()) == given.value("model", nlohmann::json()),
+               resume + ": its model config differs from the given config's; resume without --config "
+                        "or with the config it was trained with");
+  return given;
+}
+
+TrainResult train_policy(const PolicyFamily& family, const TrainRun& run, const TrainHooks& hooks) {
+  Trainer trainer(family, run, hooks);
   return trainer.run();
+}
+
+TrainResult train_goalreacher(const TrainOptions& options, const TrainHooks& hooks) {
+  // Parsed again: a checkpoint's config is validated like a given one.
+  const auto config = policy::GoalReacherConfig::from_json(
+      checkpoint_config(options.resume, kModel, options.config.to_json(), options.config_given));
+  PolicyFamily family;
+  family.model = kModel;
+  family.train = config.train;
+  family.task = config.task;
+  family.config = config.to_json();
+  family.make_network = [model = config.model](bool) { return std::make_shared<policy::GoalReacherNetImpl>(model); };
+  return train_policy(family, options, hooks);
 }
 
 nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vector<int>& world_sizes, int updates,

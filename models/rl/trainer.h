@@ -18,15 +18,25 @@
 
 namespace segnav::models::rl {
 
-struct TrainOptions {
-  policy::GoalReacherConfig config;
-  bool config_given = true;    // false with resume: continue with the checkpoint's config
+// Where and how one run trains, whatever the model.
+struct TrainRun {
   std::string out_dir;         // checkpoints (latest.pt, best.pt, final.pt); empty: none written
   std::string resume;          // checkpoint to continue from
   std::string device = "cpu";
   DistributedConfig distributed;
   long long max_updates = -1;  // stop after this many updates of this run (bench, tests)
 };
+
+struct TrainOptions : TrainRun {
+  policy::GoalReacherConfig config;
+  bool config_given = true;    // false with resume: continue with the checkpoint's config
+};
+
+// The config a run continues with: the checkpoint's (`resume`, model name `model`) when none was
+// given, else the given one, which must have the checkpoint's "model" section. Throws
+// segnav::Error naming the checkpoint otherwise.
+nlohmann::json checkpoint_config(const std::string& resume, const std::string& model, const nlohmann::json& given,
+                                 bool config_given);
 
 // Seconds spent per phase of the loop, summed over this run (this rank). With train.overlap the
 // actor's phases (env, policy, teacher, wait_params) and the learner's (learn, allreduce,

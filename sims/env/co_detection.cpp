@@ -22,6 +22,36 @@ std::vector<int> detections_in_frame(const render::Frame& frame, const Scene& sc
   return out;
 }
 
+std::vector<int> detections_in_category_map(const std::uint8_t* ids, int height, int width, int min_pixels) {
+  std::vector<int> out(kCategoryCount, 0);
+  const std::size_t n = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
+  std::vector<char> seen(n, 0);
+  std::vector<int> stack;
+  for (std::size_t start = 0; start < n; ++start) {
+    if (seen[start]) continue;
+    const std::uint8_t category = ids[start];
+    int pixels = 0;
+    seen[start] = 1;
+    stack.assign(1, static_cast<int>(start));
+    while (!stack.empty()) {
+      const int p = stack.back();
+      stack.pop_back();
+      ++pixels;
+      const int x = p % width, y = p / width;
+      const int next[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+      for (const auto& q : next) {
+        if (q[0] < 0 || q[0] >= width || q[1] < 0 || q[1] >= height) continue;
+        const auto k = static_cast<std::size_t>(q[1] * width + q[0]);
+        if (seen[k] || ids[k] != category) continue;
+        seen[k] = 1;
+        stack.push_back(static_cast<int>(k));
+      }
+    }
+    if (pixels >= min_pixels && category < kCategoryCount) ++out[category];
+  }
+  return out;
+}
+
 nlohmann::json CoDetections::to_json() const {
   nlohmann::json names = nlohmann::json::array();
   for (int c = 0; c < kCategoryCount; ++c) names.push_back(category_info(static_cast<CategoryId>(c)).name);

@@ -22,6 +22,11 @@ inline constexpr int kDetectionMinPixels = 16;
 // `min_pixels` pixels in the frame's instance buffer.
 std::vector<int> detections_in_frame(const render::Frame& frame, const Scene& scene, int min_pixels);
 
+// The same from a category map (H x W mpcat40 ids, a segmenter's prediction, which has no instance
+// ids): each 4-connected region of one category with at least `min_pixels` pixels counts as one
+// instance.
+std::vector<int> detections_in_category_map(const std::uint8_t* ids, int height, int width, int min_pixels);
+
 struct CoDetectionRequest {
   std::string scenes = "train:50";  // a scene list (scene_library.h)
   int frames_per_scene = 40;        // random navigable poses of the largest island, random yaw

@@ -1,0 +1,130 @@
+#include "models/lstde/lstde_agent.h"
+
+#include "models/core/torch_runtime.h"
+#include "models/rl/checkpoint.h"
+#include "sims/core/check.h"
+#include "sims/env/co_detection.h"
+
+namespace segnav::models::lstde {
+
+const char* navigate_name(Navigate n) {
+  switch (n) {
+    case Navigate::kFact: return "a";
+    case Navigate::kCounterfactual: return "abar";
+    case Navigate::kStde: return "stde";
+  }
+  return "?";
+}
+
+Navigate navigate_from_name(const std::string& name) {
+  for (auto n : {Navigate::kFact, Navigate::kCounterfactual, Navigate::kStde})
+    if (name == navigate_name(n)) return n;
+  throw Error("unknown navigation '" + name + "': use a (fact), abar (counterfactual) or stde");
+}
+
+torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
+                          double epsilon) {
+  return fact - torch::relu(gap - epsilon).unsqueeze(1) * counterfactual;
+}
+
+LstdeAgent::LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions options)
+    : fact_(std::move(fact)),
+      counterfactual_(counterfactual ? std::move(counterfactual) : fact_),
+      options_(std::move(options)),
+      device_(parse_device(options_.device)),
+      encoder_(fact_->config(), fact_->prior()),
+      generator_(at::detail::createCPUGenerator(options_.seed)) {
+  SEGNAV_CHECK(counterfactual_->num_actions() == fact_->num_actions(),
+               "L-sTDE: the counterfactual model has another action space than the fact model");
+  if (!options_.segmenter.empty()) segmenter_ = seg::Segmenter::load(options_.segmenter, options_.device);
+}
+
+std::vector<std::string> LstdeAgent::sensors() const {
+  if (!segmenter_) return LstdeObservationEncoder::sensors();
+  std::vector<std::string> names{"rgb"};
+  for (const auto& n : LstdeObservationEncoder::sensors())
+    if (n != "semantic" && n != "detections") names.push_back(n);
+  return names;
+}
+
+const sim::env::ObservationBatch& LstdeAgent::with_predicted_semantics(const sim::env::ObservationBatch& obs) {
+  predicted_ = obs;
+  const int N = obs.envs, H = obs.height, W = obs.width;
+  const auto map = segmenter_->predict(obs.get<std::uint8_t>("rgb").data(), N, H, W);
+  sim::env::SensorSpec semantic{"semantic", sim::env::SensorKind::kSemantic, sim::env::SensorType::kUInt8, {H, W, 1}, false};
+  sim::env::SensorSpec detections{"detections", sim::env::SensorKind::kDetections, sim::env::SensorType::kInt32,
+                                  {sim::kCategoryCount}, false};
+  predicted_.sensors["semantic"] = sim::env::SensorBuffer(semantic, N);
+  predicted_.sensors["detections"] = sim::env::SensorBuffer(detections, N);
+  auto ids = predicted_.get<std::uint8_t>("semantic");
+  std::copy(map.begin(), map.end(), ids.begin());
+  auto counts = predicted_.get<std::int32_t>("detections");
+  const std::size_t pixels = static_cast<std::size_t>(H) * static_cast<std::size_t>(W);
+  for (int e = 0; e < N; ++e) {
+    const auto n = sim::env::detections_in_category_map(map.data() + static_cast<std::size_t>(e) * pixels, H, W,
+                                                        sim::env::kDetectionMinPixels);
+    std::copy(n.begin(), n.end(), counts.begin() + static_cast<std::ptrdiff_t>(e) * sim::kCategoryCount);
+  }
+  return predicted_;
+}
+
+std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& obs) {
+  torch::NoGradGuard no_grad;
+  const int N = obs.envs;
+  if (!fact_state_.defined() || fact_state_.size(0) != N) {
+    fact_state_ = fact_->initial_state(N, device_);
+    counterfactual_state_ = counterfactual_->initial_state(N, device_);
+  }
+  auto step = encoder_.encode(segmenter_ ? with_predicted_semantics(obs) : obs, device_);
+  auto fact = fact_->act(step.input, fact_state_);
+  fact_state_ = fact.state;
+  torch::Tensor logits = fact.logits;
+  // a-bar runs every step, whatever navigates, so that its recurrent state follows the episode.
+  auto cf = counterfactual_->act(encoder_.counterfactual(step.input, options_.intervention, generator_),
+                                 counterfactual_state_);
+  counterfactual_state_ = cf.state;
+  auto gap = torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_);
+  if (options_.navigate == Navigate::kCounterfactual) logits = cf.logits;
+  if (options_.navigate == Navigate::kStde) logits = stde_logits(fact.logits, cf.logits, gap, options_.epsilon);
+  auto picks = logits.argmax(1).cpu();
+  layout_.resize(static_cast<std::size_t>(N));
+  std::vector<sim::nav::Action> actions;
+  for (int i = 0; i < N; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    auto& r = layout_[k];
+    r.gap = step.gap[k];
+    r.goal_row = std::move(step.goal_row[k]);
+    r.stde_active = options_.navigate == Navigate::kStde && r.gap > options_.epsilon;
+    if (obs.active.empty() || obs.active[k]) {
+      gap_sum_ += r.gap;
+      ++steps_;
+      active_steps_ += r.stde_active;
+    }
+    actions.push_back(policy::to_action(static_cast<int>(picks[i].item<long>())));
+  }
+  return actions;
+}
+
+LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device) {
+  const auto meta = rl::read_checkpoint_meta(checkpoint, "lstde");
+  const auto config = LstdeConfig::from_json(meta.config);
+  SEGNAV_CHECK(config.prior_counts.is_object(), checkpoint + ": the checkpoint carries no layout prior");
+  LstdeNet net(config.model, LayoutPrior::from_json(config.prior_counts, config.prior_smoothing));
+  rl::load_checkpoint(checkpoint, "lstde", *net, nullptr);
+  net->to(parse_device(device));
+  net->eval();
+  return net;
+}
+
+std::unique_ptr<LstdeAgent> load_lstde_agent(const std::string& checkpoint, const LstdeAgentOptions& options) {
+  auto fact = load_lstde_net(checkpoint, options.device);
+  LstdeNet counterfactual{nullptr};
+  if (!options.counterfactual_checkpoint.empty()) {
+    counterfactual = load_lstde_net(options.counterfactual_checkpoint, options.device);
+    SEGNAV_CHECK(counterfactual->prior().alpha == fact->prior().alpha,
+                 options.counterfactual_checkpoint + ": its layout prior differs from " + checkpoint + "'s");
+  }
+  return std::make_unique<LstdeAgent>(std::move(fact), std::move(counterfactual), options);
+}
+
+}  // namespace segnav::models::lstde

@@ -1,0 +1,85 @@
+// The L-sTDE agent (the L-sTDE paper, supplementary Alg. 3): per step the layout estimator's gap
+// D, the fact logits a = pi(A | S, G, Z) and the counterfactual logits a-bar = pi(A | do(S = s-bar,
+// G = g-bar), Z), from the same network (settings I, III) or a separately trained one (II), each
+// with a recurrent state of its own; it navigates with a, with a-bar, or with
+// sTDE(a) = a - ReLU(D - epsilon) * a-bar. A learned agent: it reads its sensors only.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "models/lstde/lstde_net.h"
+#include "models/seg/segmenter_trainer.h"
+#include "sims/env/agents.h"
+
+namespace segnav::models::lstde {
+
+enum class Navigate { kFact, kCounterfactual, kStde };
+const char* navigate_name(Navigate n);
+Navigate navigate_from_name(const std::string& name);  // "a" | "abar" | "stde"; throws segnav::Error
+
+// sTDE(a) = a - ReLU(D - epsilon) * a-bar (Alg. 3, line 9), rows of logits [B, A], gaps [B].
+torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
+                          double epsilon);
+
+// The paper's threshold (the L-sTDE paper, Sec. 5: epsilon = 2 in the main experiments).
+inline constexpr double kDefaultEpsilon = 2.0;
+
+struct LstdeAgentOptions {
+  Navigate navigate = Navigate::kFact;
+  Intervention intervention = Intervention::kZero;
+  double epsilon = kDefaultEpsilon;
+  std::string counterfactual_checkpoint;  // setting II: pi-bar; empty: a-bar from the fact model
+  std::string device = "cpu";
+  std::uint64_t seed = 1;                 // the random intervention's stream
+  // Detections n^t and S from this segmenter's masks on RGB (--detections predicted): each
+  // 4-connected region of a category with at least kDetectionMinPixels pixels is an instance.
+  // Empty: the ground-truth semantic and detections sensors.
+  std::string segmenter;
+};
+
+// What the agent read of the layout this step, per environment (the live layout panel).
+struct LayoutReading {
+  double gap = 0;                // D_Delta
+  std::vector<double> goal_row;  // w's goal row (K, sums to 1)
+  bool stde_active = false;      // navigating with sTDE and D > epsilon
+};
+
+class LstdeAgent : public sim::env::LearnedAgent {
+ public:
+  LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions options);
+  std::string name() const override { return "lstde"; }
+  // The encoder's sensors, or with a segmenter RGB instead of the ground-truth semantics and detections.
+  std::vector<std::string> sensors() const override;
+  std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
+
+  const std::vector<LayoutReading>& layout() const { return layout_; }
+  // Mean D over every active environment step so far, and how many steps had sTDE active.
+  double mean_gap() const { return steps_ ? gap_sum_ / static_cast<double>(steps_) : 0.0; }
+  long long steps() const { return steps_; }
+  long long stde_active_steps() const { return active_steps_; }
+  const LstdeAgentOptions& options() const { return options_; }
+
+ private:
+  // obs with semantic and detections made from the segmenter's prediction on its RGB.
+  const sim::env::ObservationBatch& with_predicted_semantics(const sim::env::ObservationBatch& obs);
+
+  LstdeNet fact_, counterfactual_;  // counterfactual_ may be fact_ itself
+  std::shared_ptr<seg::Segmenter> segmenter_;
+  sim::env::ObservationBatch predicted_;
+  LstdeAgentOptions options_;
+  torch::Device device_;
+  LstdeObservationEncoder encoder_;
+  torch::Generator generator_;
+  torch::Tensor fact_state_, counterfactual_state_;
+  std::vector<LayoutReading> layout_;
+  double gap_sum_ = 0;
+  long long steps_ = 0, active_steps_ = 0;
+};
+
+// An L-sTDE network from its checkpoint (eval mode, on `device`).
+LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device);
+std::unique_ptr<LstdeAgent> load_lstde_agent(const std::string& checkpoint, const LstdeAgentOptions& options);
+
+}  // namespace segnav::models::lstde

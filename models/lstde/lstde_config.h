@@ -1,0 +1,65 @@
+// The L-sTDE configuration: the navigation model's sizes, the counterfactual setting it is trained
+// for, the layout prior alpha* and the training schedule (DAgger from the shortest-path follower,
+// then PPO, as GoalReacher's), as plain data with every default here. JSON in and out; an unknown
+// key or a wrong type is an error naming the field. Torch-free.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "models/policy/goalreacher_config.h"
+#include "sims/task/task_config.h"
+
+namespace segnav::models::lstde {
+
+// The counterfactual settings of the L-sTDE paper's Table 1: I, the fact model alone (a-bar by
+// assigning s-bar, g-bar to it); II, a separately trained counterfactual model pi-bar (trained
+// with S and G always masked); III, one model with S and G randomly masked in training.
+enum class Setting { kI, kII, kIII };
+const char* setting_name(Setting s);
+Setting setting_from_name(const std::string& name);  // "I" | "II" | "III"; throws segnav::Error
+
+struct LstdeModelConfig {
+  int resolution = 32;         // depth encoder input side (observations are area-downsampled)
+  int base_channels = 16;      // ResNet stages c, 2c, 4c
+  int compress_channels = 16;
+  int visual_dim = 128;
+  int object_dim = 128;        // the object-relation features' embedding
+  int hidden_size = 256;       // GRU
+  int category_embedding = 32;
+  int action_embedding = 16;
+  int num_actions = 4;         // stop, forward, turn left, turn right (the follower never looks up/down)
+  float max_depth = 10.f;      // the task camera's far plane
+  bool layout_gating = true;   // z <- z * (w x g): the goal row of the layout expectation gates S
+  int max_instances = 3;       // detection counts are clipped here before scaling to [0, 1]
+
+  void validate() const;
+};
+
+struct LstdeConfig {
+  LstdeModelConfig model;
+  Setting setting = Setting::kIII;
+  // Setting III: the fraction of training episodes run with S and G masked (do(S = 0, G = 0)),
+  // "motivated by the dropout operation"; the paper gives no rate. Settings I and II ignore it
+  // (0 and 1).
+  float mask_probability = 0.5f;
+  // alpha*: per-observation co-detections (`segnav scene stats --per-observation` JSON). Empty:
+  // counted over prior_scenes at the start of training. The counts travel in the checkpoint.
+  std::string prior;
+  std::string prior_scenes = "train:50";
+  int prior_frames = 40;       // per scene
+  double prior_smoothing = 1.0;  // added to every count (a Dirichlet needs positive parameters)
+  nlohmann::json prior_counts;   // filled at training start: the co-detection JSON used
+  policy::TrainScheduleConfig train;
+  sim::task::TaskConfig task = default_task();
+
+  static sim::task::TaskConfig default_task();  // ObjectNav, no RGB (depth and semantics only)
+  // The masking rate the setting trains with.
+  float training_mask_probability() const;
+  void validate() const;
+  nlohmann::json to_json() const;
+  static LstdeConfig from_json(const nlohmann::json& json);  // throws segnav::Error
+  static LstdeConfig load(const std::string& path);          // names the file in errors
+};
+
+}  // namespace segnav::models::lstde

@@ -1,0 +1,43 @@
+// `segnav experiment lstde`: the L-sTDE paper's Table 1 in this world. For each counterfactual
+// setting (I: the fact model; II: the fact model with a separately trained pi-bar; III: one model
+// trained with S and G randomly masked) and each intervention do in {zero, random}, navigating
+// with a, with a-bar and with sTDE(a), SR / SPL / DTS as mean +- std over the training seeds
+// given, on typical (`val`) and atypical (`val-atypical`) layouts; the random agent and the
+// shortest-path follower as floor and ceiling; sTDE - a per episode with a 95 % interval; and a
+// sweep of epsilon. Torch-free interface.
+#pragma once
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace segnav::models::lstde {
+
+struct LstdeExperimentRequest {
+  // Checkpoints, one per training seed: setting I fact models; setting II counterfactual models
+  // pi-bar, paired in order with setting I's; setting III models. An empty list skips its rows.
+  std::vector<std::string> setting_i, setting_ii, setting_iii;
+  // Episode files; empty: generate `episodes` ObjectNav episodes on val / val-atypical (seed 0,
+  // equal numbers per goal category).
+  std::string episodes_typical, episodes_atypical;
+  int episodes = 200;
+  double epsilon = 2.0;                          // Table 1's threshold
+  std::vector<double> epsilons{0.5, 1, 2, 4, 8};  // the sweep (setting III, do = zero; first seed)
+  int envs = 8;
+  int threads = 2;
+  std::string device = "cpu";
+};
+
+struct LstdeExperimentResult {
+  nlohmann::json json;   // every run with its numbers and inputs
+  std::string markdown;  // Table 1 per split and the epsilon sweep
+};
+
+LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& request,
+                                           const std::function<void(const std::string&)>& progress = {});
+
+// Replaces README's "experiment lstde" section (sims/core/marked_section.h) with `markdown`.
+void write_lstde_into_readme(const std::string& path, const std::string& markdown);
+
+}  // namespace segnav::models::lstde

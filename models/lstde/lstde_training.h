@@ -1,0 +1,27 @@
+// Training L-sTDE's navigation model through the shared loop (models/rl/policy_training.h):
+// DAgger from the shortest-path follower, then PPO, with S and G masked in a share of the
+// episodes as the setting asks (I: none, II: all, for pi-bar; III: mask_probability). The layout
+// prior alpha* is read or counted first and travels in every checkpoint. Torch-free interface.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "models/lstde/lstde_config.h"
+#include "models/rl/trainer.h"
+
+namespace segnav::models::lstde {
+
+struct LstdeTrainOptions : rl::TrainRun {
+  LstdeConfig config;
+  bool config_given = true;        // false with resume: continue with the checkpoint's config
+  std::optional<Setting> setting;  // overrides the config's
+};
+
+rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHooks& hooks = {});
+
+// The co-detection counts `config` trains with: its prior_counts, else the JSON file `prior`,
+// else counted over prior_scenes (prior_frames views each). Throws segnav::Error naming the file.
+nlohmann::json layout_prior_counts(const LstdeConfig& config, int threads);
+
+}  // namespace segnav::models::lstde

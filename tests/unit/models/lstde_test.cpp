@@ -1,0 +1,254 @@
+// L-sTDE's model side: the object-relation features from semantics, depth and instance counts;
+// the encoder's masking of S and G (setting III's training, a-bar's zero intervention) and its
+// random intervention; the layout gate; sTDE's formula and ReLU gate; the config's settings.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "models/lstde/lstde_agent.h"
+#include "models/lstde/lstde_config.h"
+#include "models/lstde/lstde_net.h"
+#include "sims/core/check.h"
+#include "sims/env/co_detection.h"
+#include "sims/env/observations.h"
+#include "sims/scene/categories.h"
+
+namespace segnav::models::lstde {
+namespace {
+
+constexpr int K = sim::kCategoryCount;
+constexpr int kSide = 8;
+
+LstdeModelConfig tiny_model() {
+  LstdeModelConfig m;
+  m.resolution = 16;
+  m.base_channels = 4;
+  m.compress_channels = 4;
+  m.visual_dim = 8;
+  m.object_dim = 8;
+  m.hidden_size = 16;
+  m.category_embedding = 4;
+  m.action_embedding = 4;
+  return m;
+}
+
+LayoutPrior uniform_prior() {
+  std::vector<std::vector<double>> co(K, std::vector<double>(K, 1.0));
+  return LayoutPrior::from_co_detections(co);
+}
+
+// Two environments on an 8 x 8 camera: env 0 sees a chair (id 3) in its left half at 2 m and two
+// chair instances; env 1 sees nothing but walls (id 1) at 4 m. Both look for a chair.
+sim::env::ObservationBatch batch(int previous_action = -1) {
+  sim::task::TaskConfig task = sim::task::TaskConfig::objectnav();
+  task.camera.width = task.camera.height = kSide;
+  sim::env::ObservationBatch obs;
+  obs.envs = 2;
+  obs.height = obs.width = kSide;
+  for (const auto& spec : sim::env::resolve_sensors(task, LstdeObservationEncoder::sensors()))
+    obs.sensors[spec.name] = sim::env::SensorBuffer(spec, 2);
+  auto semantic = obs.get<std::uint8_t>("semantic");
+  auto depth = obs.get<float>("depth");
+  for (int y = 0; y < kSide; ++y)
+    for (int x = 0; x < kSide; ++x) {
+      const int p = y * kSide + x;
+      semantic[p] = x < kSide / 2 ? sim::category::kChair : sim::category::kWall;
+      depth[p] = 2.f;
+      semantic[kSide * kSide + p] = sim::category::kWall;
+      depth[kSide * kSide + p] = 4.f;
+    }
+  auto detections = obs.get<std::int32_t>("detections");
+  std::fill(detections.begin(), detections.end(), 0);
+  detections[sim::category::kChair] = 2;
+  detections[sim::category::kWall] = 1;
+  detections[K + sim::category::kWall] = 1;
+  for (auto& g : obs.get<std::int32_t>("goal_category")) g = sim::category::kChair;
+  for (auto& a : obs.get<std::int32_t>("previous_action")) a = previous_action;
+  auto gps = obs.get<float>("gps_compass");
+  std::fill(gps.begin(), gps.end(), 0.f);
+  obs.active = {1, 1};
+  obs.episode_start = {1, 1};
+  return obs;
+}
+
+TEST(Lstde, ObjectRelationFeaturesReadCountAreaBearingAndDistance) {
+  LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
+  const auto step = encoder.encode(batch(), torch::kCPU);
+  auto s = step.input.features.slice(1, 0, K * kObjectFeatures).view({2, K, kObjectFeatures});
+  const int chair = sim::category::kChair, wall = sim::category::kWall;
+  EXPECT_NEAR(s[0][chair][0].item<float>(), 2.f / 3.f, 1e-6);  // two instances of max 3
+  EXPECT_NEAR(s[0][chair][1].item<float>(), 0.5f, 1e-6);       // half the image
+  EXPECT_LT(s[0][chair][2].item<float>(), -0.4f);               // on the left
+  EXPECT_NEAR(s[0][chair][3].item<float>(), 0.2f, 1e-6);       // 2 m of 10
+  EXPECT_GT(s[0][wall][2].item<float>(), 0.4f);                 // the wall on the right
+  EXPECT_EQ(s[1][chair][1].item<float>(), 0.f);                 // env 1 sees no chair
+  EXPECT_EQ(s[1][chair][3].item<float>(), 1.f);                 // at the far plane
+  EXPECT_NEAR(s[1][wall][3].item<float>(), 0.4f, 1e-6);
+  // The goal's own row repeats its S row.
+  const FeatureLayout at{K};
+  EXPECT_TRUE(torch::equal(step.input.features[0].slice(0, at.goal_objects(), at.pose()), s[0][chair]));
+  EXPECT_EQ(step.input.category[0].item<long>(), chair);
+}
+
+TEST(Lstde, TheLayoutGateIsTheGoalRowOfTheExpectation) {
+  LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
+  const auto step = encoder.encode(batch(), torch::kCPU);
+  // Env 0 saw the chair with a wall: the chair's row moved towards the wall; env 1 saw no chair.
+  const FeatureLayout at{K};
+  const auto& row0 = step.goal_row[0];
+  EXPECT_GT(row0[sim::category::kWall], row0[sim::category::kBed]);
+  EXPECT_GT(step.gap[0], 0.0);
+  EXPECT_NEAR(step.gap[1], 0.0, 1e-12);
+  double sum = 0;
+  for (double w : row0) sum += w;
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+  EXPECT_NEAR(step.input.features[0][at.goal_row() + sim::category::kWall].item<float>(),
+              row0[sim::category::kWall] * K, 1e-5);
+  // The same view again (same pose cell) changes nothing: the memory Phi.
+  const auto again = encoder.encode(batch(0), torch::kCPU);
+  EXPECT_EQ(again.gap[0], 0.0);
+  EXPECT_EQ(again.goal_row[0], row0);
+}
+
+TEST(Lstde, MaskedTrainingEpisodesZeroSAndG) {
+  LstdeObservationEncoder masked(tiny_model(), uniform_prior());
+  masked.set_episode_masking(1.f, 7);
+  const auto step = masked.encode(batch(), torch::kCPU);
+  const FeatureLayout at{K};
+  EXPECT_EQ(step.input.features.slice(1, 0, at.goal_row()).abs().sum().item<float>(), 0.f);      // S
+  EXPECT_EQ(step.input.features.slice(1, at.goal_objects(), at.pose()).abs().sum().item<float>(), 0.f);
+  EXPECT_TRUE(torch::allclose(step.input.features.slice(1, at.goal_row(), at.goal_objects()),
+                              torch::ones({2, K})));                                                // w: uniform
+  EXPECT_EQ(step.input.category.abs().sum().item<long>(), 0);                                      // G
+  // Depth and pose are not S: they stay.
+  LstdeObservationEncoder plain(tiny_model(), uniform_prior());
+  const auto fact = plain.encode(batch(), torch::kCPU);
+  EXPECT_TRUE(torch::equal(step.input.visual, fact.input.visual));
+  EXPECT_TRUE(torch::equal(step.input.features.slice(1, at.pose(), at.size()), fact.input.features.slice(1, at.pose(), at.size())));
+  EXPECT_GT(fact.input.features.slice(1, 0, at.goal_row()).abs().sum().item<float>(), 0.f);
+  // The zero intervention on the fact inputs is exactly what masked training saw.
+  auto gen = at::detail::createCPUGenerator(1);
+  const auto zero = plain.counterfactual(fact.input, Intervention::kZero, gen);
+  EXPECT_TRUE(torch::equal(zero.features, step.input.features));
+  EXPECT_TRUE(torch::equal(zero.category, step.input.category));
+}
+
+TEST(Lstde, MaskingRateIsPerEpisode) {
+  LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
+  encoder.set_episode_masking(0.5f, 3);
+  const FeatureLayout at{K};
+  int masked = 0, episodes = 400;
+  for (int e = 0; e < episodes; ++e) {
+    const auto first = encoder.encode(batch(-1), torch::kCPU);
+    const bool m0 = first.input.category[0].item<long>() == 0;
+    masked += m0;
+    // Within the episode the choice holds.
+    const auto next = encoder.encode(batch(1), torch::kCPU);
+    EXPECT_EQ(next.input.category[0].item<long>() == 0, m0);
+    (void)at;
+  }
+  EXPECT_NEAR(static_cast<double>(masked) / episodes, 0.5, 0.1);
+}
+
+TEST(Lstde, RandomInterventionDrawsGoalsAndObjectsInRange) {
+  LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
+  const auto fact = encoder.encode(batch(), torch::kCPU);
+  auto gen = at::detail::createCPUGenerator(5);
+  const FeatureLayout at{K};
+  std::set<long> goals;
+  for (int k = 0; k < 50; ++k) {
+    const auto r = encoder.counterfactual(fact.input, Intervention::kRandom, gen);
+    for (int i = 0; i < 2; ++i) {
+      const long g = r.category[i].item<long>();
+      EXPECT_TRUE(sim::is_goal_category(static_cast<sim::CategoryId>(g)));
+      goals.insert(g);
+      auto s = r.features[i].slice(0, 0, at.goal_row()).view({K, kObjectFeatures});
+      EXPECT_TRUE(torch::equal(r.features[i].slice(0, at.goal_objects(), at.pose()), s[g]));
+    }
+    auto s = r.features.slice(1, 0, at.goal_row()).view({2, K, kObjectFeatures});
+    EXPECT_GE(s.select(2, 0).min().item<float>(), 0.f);
+    EXPECT_LE(s.select(2, 0).max().item<float>(), 1.f);
+    EXPECT_GE(s.select(2, 2).min().item<float>(), -1.f);
+    EXPECT_LE(s.select(2, 3).max().item<float>(), 1.f);
+  }
+  EXPECT_GE(goals.size(), 4u);
+}
+
+TEST(Lstde, MaskedInputsMakeTheNetworkBlindToObjects) {
+  torch::manual_seed(0);
+  LstdeNet net(tiny_model(), uniform_prior());
+  LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
+  auto fact = encoder.encode(batch(), torch::kCPU).input;
+  auto gen = at::detail::createCPUGenerator(1);
+  auto zero = encoder.counterfactual(fact, Intervention::kZero, gen);
+  // Change S and G of the fact inputs: the masked version of either is the same, so are its logits.
+  auto other = fact;
+  other.features = fact.features.clone();
+  other.features.slice(1, 0, K * kObjectFeatures).uniform_(0, 1);
+  other.category = torch::full_like(fact.category, sim::category::kBed);
+  auto zero_other = encoder.counterfactual(other, Intervention::kZero, gen);
+  torch::NoGradGuard no_grad;
+  auto h = net->initial_state(2, torch::kCPU);
+  EXPECT_TRUE(torch::allclose(net->act(zero, h).logits, net->act(zero_other, h).logits));
+  net->act(fact, h);  // and the fact inputs run
+}
+
+TEST(Lstde, StdeSubtractsTheCounterfactualAboveEpsilonOnly) {
+  auto a = torch::tensor({{1.f, 2.f, 0.f, -1.f}, {0.5f, 0.f, 3.f, 1.f}});
+  auto abar = torch::tensor({{2.f, 0.f, 1.f, 1.f}, {1.f, 1.f, 1.f, 1.f}});
+  auto gap = torch::tensor({1.5f, 3.0f});
+  auto out = stde_logits(a, abar, gap, 2.0);
+  EXPECT_TRUE(torch::allclose(out[0], a[0]));                         // D <= epsilon: a unchanged
+  EXPECT_TRUE(torch::allclose(out[1], a[1] - 1.0f * abar[1]));       // ReLU(3 - 2) = 1
+  auto exact = stde_logits(a, abar, torch::tensor({2.0f, 2.0f}), 2.0);
+  EXPECT_TRUE(torch::allclose(exact, a));                             // the gate opens above epsilon
+  auto big = stde_logits(a, abar, torch::tensor({4.5f, 4.5f}), 2.0);
+  EXPECT_TRUE(torch::allclose(big, a - 2.5f * abar));
+}
+
+TEST(Lstde, PredictedDetectionsCountConnectedRegions) {
+  // 16 x 16 walls with two chair blocks of 5 x 4 pixels and a 2 x 2 speck (too small), and a
+  // bed touching the first chair (a region of its own).
+  const int side = 16;
+  std::vector<std::uint8_t> map(side * side, sim::category::kWall);
+  auto fill = [&](int x0, int y0, int w, int h, std::uint8_t c) {
+    for (int y = y0; y < y0 + h; ++y)
+      for (int x = x0; x < x0 + w; ++x) map[static_cast<std::size_t>(y * side + x)] = c;
+  };
+  fill(0, 0, 5, 4, sim::category::kChair);
+  fill(8, 8, 5, 4, sim::category::kChair);
+  fill(14, 0, 2, 2, sim::category::kChair);
+  fill(5, 0, 4, 4, sim::category::kBed);
+  const auto n = sim::env::detections_in_category_map(map.data(), side, side, 16);
+  EXPECT_EQ(n[sim::category::kChair], 2);
+  EXPECT_EQ(n[sim::category::kBed], 1);
+  EXPECT_EQ(n[sim::category::kWall], 1);  // one connected wall region
+  EXPECT_EQ(n[sim::category::kSofa], 0);
+}
+
+TEST(Lstde, ConfigSettingsAndErrors) {
+  LstdeConfig c;
+  EXPECT_EQ(c.training_mask_probability(), 0.5f);
+  c.setting = Setting::kI;
+  EXPECT_EQ(c.training_mask_probability(), 0.f);
+  c.setting = Setting::kII;
+  EXPECT_EQ(c.training_mask_probability(), 1.f);
+  auto json = c.to_json();
+  EXPECT_EQ(json["setting"], "II");
+  EXPECT_EQ(LstdeConfig::from_json(json).setting, Setting::kII);
+  json["setting"] = "IV";
+  EXPECT_THROW(LstdeConfig::from_json(json), Error);
+  auto bad = c.to_json();
+  bad["mask_probability"] = 1.5;
+  EXPECT_THROW(LstdeConfig::from_json(bad), Error);
+  auto unknown = c.to_json();
+  unknown["model"]["layers"] = 3;
+  EXPECT_THROW(LstdeConfig::from_json(unknown), Error);
+  EXPECT_EQ(LstdeConfig{}.task.kind, sim::task::TaskKind::kObjectNav);
+  EXPECT_FALSE(LstdeConfig{}.task.rgb);
+  EXPECT_THROW(navigate_from_name("fact"), Error);
+  EXPECT_THROW(intervention_from_name("ones"), Error);
+}
+
+}  // namespace
+}  // namespace segnav::models::lstde

@@ -520,9 +520,12 @@ class JobView {
   showLayout(v) {
     const panel = $('#layout-panel');
     panel.hidden = false;
-    const row = Object.entries(v.goal_row || {}).sort((a, b) => b[1] - a[1]).slice(0, 10);
-    const top = row.length ? row[0][1] : 1;
     const goal = String(v.goal ?? '');
+    const sorted = Object.entries(v.goal_row || {}).sort((a, b) => b[1] - a[1]);
+    const row = sorted.slice(0, 10);
+    const own = sorted.find(([name]) => name === goal);
+    if (own && !row.includes(own)) row.splice(9, 1, own);  // the goal's own category always shows
+    const top = row.length ? row[0][1] : 1;
     const bars = row.map(([name, w]) => {
       const div = document.createElement('div');
       div.className = 'layout-bar' + (name === goal ? ' goal' : '');

@@ -106,6 +106,7 @@ int run_train_lstde(JobContext& job) {
   apply_schedule_fields(c, o.config.train);
   o.config.setting = models::lstde::setting_from_name(c["setting"].get<std::string>());
   o.config.mask_probability = c["mask_probability"].get<float>();
+  o.config.prior_scenes = c["prior_scenes"].get<std::string>();
   o.config.task.rgb = true;  // the live view shows RGB
   o.config.validate();
   o.out_dir = job.job_dir();
@@ -172,6 +173,8 @@ void register_train_lstde_job(JobKindRegistry& registry) {
        "counterfactual setting: I (fact model), II (the counterfactual model: S and G always masked), III (randomly "
        "masked)", {}, {}, {"I", "II", "III"}},
       {"mask_probability", "number", 0.5, "setting III: the share of training episodes with S and G masked", 0, 1, {}},
+      {"prior_scenes", "string", "train:50", "training scenes whose views are counted for the layout prior alpha*", {}, {},
+       {}},
   };
   for (auto& f : schedule_fields()) kind.fields.push_back(std::move(f));
   kind.run = run_train_lstde;

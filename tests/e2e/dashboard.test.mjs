@@ -437,3 +437,33 @@ test('an experiment job\'s page shows the paper\'s tables, ours with intervals b
   await page.screenshot({ path: path.join(OUT, 'dashboard-experiment.png'), fullPage: true });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+test('an L-sTDE eval shows the layout panel live: the goal row of w as bars, D over the episode, sTDE on or off', { timeout: 240_000 }, async () => {
+  // A tiny L-sTDE trained as a job, then evaluated with sTDE at epsilon 0 (active wherever D > 0).
+  const trained = await api('/api/jobs', { kind: 'train-lstde', config: {
+    config_file: '', setting: 'III', prior_scenes: 'train:2', envs: 2, rollout_steps: 16, dagger_steps: 32, ppo_steps: 0, threads: 1,
+    stream_fps: 0, dds: false } });
+  await finished(trained.id, 180_000);
+  const { checkpoints } = await api('/api/checkpoints');
+  const ckpt = checkpoints.find((c) => c.job_id === trained.id).path;
+  const job = await api('/api/jobs', { kind: 'eval', config: {
+    agent: 'lstde', checkpoint: ckpt, navigate: 'stde', epsilon: 0, task: 'objectnav', width: 64, height: 64,
+    episodes: 4, envs: 1, threads: 1, stream_fps: 15, steps_per_s: 15, dds: false } });
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${job.id}`);
+  await page.locator('#job-title', { hasText: `#${job.id}` }).waitFor();
+  await page.locator('[data-testid=layout-panel]').waitFor({ state: 'visible', timeout: FRAME_TIMEOUT });
+  const bars = await waitFor('bars of the goal row', async () => {
+    const n = await page.locator('#layout-bars .layout-bar').count();
+    return n >= 6 ? n : null;
+  }, FRAME_TIMEOUT);
+  assert.ok(await page.locator('#layout-bars .layout-bar.goal').count() === 1, 'the goal\'s own category is marked');
+  await waitFor('the layout gap over the episode', async () =>
+    /^D \d+\.\d{3} at step \d+ of episode /.test(await page.locator('[data-testid=layout-gap]').textContent()), FRAME_TIMEOUT);
+  await waitFor('sTDE shown active on a step with D > 0', async () =>
+    (await page.locator('[data-testid=stde-badge]').textContent()) === 'sTDE active', FRAME_TIMEOUT);
+  const trace = await canvasStats('#layout-gap-chart');
+  assert.ok(trace && trace.nonBlank > 0, 'the D trace is drawn');
+  console.log(`layout panel: ${bars} bars, D trace ${trace.nonBlank} px`);
+  await page.screenshot({ path: path.join(OUT, 'dashboard-lstde-layout.png') });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

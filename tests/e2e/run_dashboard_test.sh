@@ -3,7 +3,8 @@
 # usage: tests/e2e/run_dashboard_test.sh PATH/TO/segnav
 # Starts the server on a free loopback port with a temporary data folder, waits for /api/health,
 # runs `node --test tests/e2e/dashboard.test.mjs`, stops the server and removes the folder on exit.
-# Screenshots go to $SEGNAV_TEST_OUT (default: out/e2e under the repository).
+# Screenshots go to $SEGNAV_TEST_OUT (default: out/e2e under the repository); SEGNAV_TEST_PATTERN
+# picks tests by name.
 set -euo pipefail
 
 segnav=${1:?usage: $0 PATH/TO/segnav}
@@ -55,7 +56,8 @@ fi
 export SEGNAV_URL="$url"
 export SEGNAV_TEST_OUT="${SEGNAV_TEST_OUT:-$repo/out/e2e}"
 status=0
-node --test tests/e2e/dashboard.test.mjs || status=$?
+# SEGNAV_TEST_PATTERN: run only the tests whose names match (node --test-name-pattern).
+node --test ${SEGNAV_TEST_PATTERN:+--test-name-pattern="$SEGNAV_TEST_PATTERN"} tests/e2e/dashboard.test.mjs || status=$?
 if [[ $status -ne 0 ]]; then
   echo "--- server log (tail) ---" >&2; tail -n 60 "$data/server.log" >&2
 fi

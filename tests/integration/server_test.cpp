@@ -858,6 +858,70 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   EXPECT_TRUE(job_checkpoints(port, 1).empty());
 }
 
+// --- 8b. L-sTDE: training as a job, then evaluated live with its layout panel and DDS topic -----
+
+TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const int domain = 100 + static_cast<int>(std::random_device{}() % 100);
+  // Setting III, tiny: 2 DAgger updates of 2 environments x 16 steps, half the episodes masked, the
+  // layout prior counted over 2 training scenes.
+  const auto id = id_of(create_kind(port, "train-lstde",
+                                    {{"config_file", ""}, {"setting", "III"}, {"prior_scenes", "train:2"}, {"envs", 2}, {"rollout_steps", 16},
+                                     {"dagger_steps", 64}, {"ppo_steps", 0}, {"threads", 1}, {"stream_fps", 30}}));
+  const json trained = wait_for_state(port, id, "finished", 300s);
+  ASSERT_EQ(trained["state"], "succeeded") << trained.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
+  const auto registry = job_checkpoints(port, id);
+  ASSERT_EQ(registry.size(), 1u) << registry.dump();
+  EXPECT_EQ(registry[0]["kind"], "lstde");
+  EXPECT_EQ(metrics(port, id, "?kind=train").size(), 2u);
+
+  // The checkpoint navigating with sTDE at epsilon 0 (active wherever the layout gap is positive),
+  // a real DDS subscriber on the layout topic.
+  const fs::path echo_file = dir_.path / "layout.jsonl";
+  const auto eval_id = id + 1;
+  FILE* subscriber = start_telemetry_echo("--domain " + std::to_string(domain) + " --job " + std::to_string(eval_id) +
+                                              " --topic layout --count 3 --timeout 120",
+                                          echo_file.string());
+  ASSERT_NE(subscriber, nullptr);
+  const auto created = id_of(create_job(
+      port, eval_config({{"agent", "lstde"}, {"checkpoint", registry[0]["path"]}, {"task", "objectnav"}, {"episodes", 3},
+                         {"navigate", "stde"}, {"epsilon", 0.0}, {"stream_fps", 30}, {"steps_per_s", 200},
+                         {"dds", true}, {"dds_domain", domain}, {"dds_linger_s", 60}})));
+  ASSERT_EQ(created, eval_id);
+  const json done = wait_for_state(port, eval_id, "finished", 300s);
+  ASSERT_EQ(done["state"], "succeeded") << get(port, "/api/jobs/" + std::to_string(eval_id) + "/log").body;
+  const auto layout = metrics(port, eval_id, "?kind=layout");
+  ASSERT_FALSE(layout.empty()) << "the layout panel's readings are streamed and stored";
+  bool positive_gap = false, active = false;
+  for (const auto& m : layout) {
+    const auto& v = m["values"];
+    ASSERT_TRUE(v["goal_row"].is_object()) << v.dump();
+    double sum = 0;
+    for (const auto& [name, w] : v["goal_row"].items()) sum += w.get<double>();
+    EXPECT_GT(sum, 0.5) << "the goal row holds the goal categories and every category above 1 %: " << v.dump();
+    EXPECT_LE(sum, 1.0 + 1e-9);
+    EXPECT_TRUE(v["goal_row"].contains(v["goal"].get<std::string>())) << v.dump();
+    positive_gap |= v["gap"].get<double>() > 0;
+    active |= v["stde_active"].get<bool>();
+    EXPECT_EQ(v["stde_active"].get<bool>(), v["gap"].get<double>() > 0) << v.dump();
+  }
+  EXPECT_TRUE(positive_gap) << "new views with the goal's co-detected categories move the layout";
+  EXPECT_TRUE(active);
+  EXPECT_TRUE(metrics(port, eval_id, "?kind=summary").back()["values"].contains("mean_layout_gap"));
+
+  EXPECT_EQ(pclose(subscriber), 0) << read_text(echo_file.string() + ".err");
+  std::vector<json> samples;
+  std::ifstream in(echo_file);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) samples.push_back(json::parse(line, nullptr, false));
+  ASSERT_EQ(samples.size(), 3u) << read_text(echo_file.string() + ".err");
+  EXPECT_EQ(samples[0]["topic"], "rt/segnav/" + std::to_string(eval_id) + "/layout");
+  EXPECT_EQ(samples[0]["goal_row"].size(), 42u);
+  EXPECT_TRUE(samples[0]["layout_gap"].is_number());
+}
+
 // --- 9. SegDT: offline training as a job, then SegDT evaluated live beside the baseline --------
 
 TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaseline) {

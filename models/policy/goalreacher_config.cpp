@@ -58,6 +58,7 @@ const FieldTable<TrainScheduleConfig>& train_schedule_fields() {
         .add("seed", &TrainScheduleConfig::seed)
         .add("threads", &TrainScheduleConfig::threads)
         .add("overlap", &TrainScheduleConfig::overlap)
+        .add("teacher", &TrainScheduleConfig::teacher)
         .add("dagger_steps", &TrainScheduleConfig::dagger_steps)
         .add("dagger_beta_start", &TrainScheduleConfig::dagger_beta_start)
         .add("dagger_beta_steps", &TrainScheduleConfig::dagger_beta_steps)
@@ -87,6 +88,8 @@ void GoalReacherModelConfig::validate() const {
 
 void TrainScheduleConfig::validate() const {
   const auto& t = *this;
+  SEGNAV_CHECK(t.teacher == "follower" || t.teacher == "explorer",
+               "train.teacher: \"follower\" or \"explorer\", not \"" + t.teacher + "\"");
   SEGNAV_CHECK(t.envs >= 1 && t.rollout_steps >= 1, "train.envs and train.rollout_steps must be positive");
   SEGNAV_CHECK(t.dagger_steps >= 0 && t.ppo_steps >= 0, "train.dagger_steps / ppo_steps must be >= 0");
   SEGNAV_CHECK(t.bc_minibatches >= 1 && t.bc_minibatches <= t.envs, "train.bc_minibatches: 1..envs");

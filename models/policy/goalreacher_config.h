@@ -56,6 +56,10 @@ struct TrainScheduleConfig {
   // policy that acted). The actor's forward passes run on one torch thread: at 16 frames a batch
   // they are faster so on this 2-core machine. false: collect, then learn, in turn.
   bool overlap = true;
+  // The teacher that labels every step (and acts with probability beta): "follower", the
+  // shortest-path follower, or "explorer", the exploring oracle (rooms in turn until the goal is
+  // in view, then the follower: ObjectNav, where the goal is not in sight at the start).
+  std::string teacher = "follower";
   // Phase 1: DAgger from the shortest-path follower (the learner acts with probability 1 - β,
   // the follower labels every step); β decays linearly to 0 over dagger_beta_steps.
   long long dagger_steps = 600000;

@@ -190,6 +190,7 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
   r.state0 = state_.clone();
   std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
   std::uniform_real_distribution<double> coin(0, 1);
+  const bool exploring = t.teacher == "explorer";
   const auto long_cpu = torch::TensorOptions().dtype(torch::kLong);
   for (int step = 0; step < T && !c.stop; ++step) {
     begin = Clock::now();
@@ -204,7 +205,8 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
     begin = Clock::now();
     std::vector<long> label(static_cast<std::size_t>(N));
     for (int i = 0; i < N; ++i) {
-      auto a = static_cast<int>(env_->env(i).oracle_action());
+      auto& env = env_->env(i);
+      auto a = static_cast<int>(exploring ? env.exploring_oracle_action() : env.oracle_action());
       label[static_cast<std::size_t>(i)] = a < net.num_actions() ? a : 0;
     }
     c.phases.teacher += since(begin);

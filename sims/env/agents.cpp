@@ -25,14 +25,17 @@ std::vector<nav::Action> RandomAgent::act(const ObservationBatch& observations) 
 std::vector<nav::Action> ShortestPathAgent::drive(SimulatorAccess& sim) {
   std::vector<nav::Action> actions(static_cast<std::size_t>(sim.size()));
   for (int i = 0; i < sim.size(); ++i)
-    actions[static_cast<std::size_t>(i)] = sim.env(i).idle() ? nav::Action::kStop : sim.env(i).oracle_action();
+    actions[static_cast<std::size_t>(i)] = sim.env(i).idle()  ? nav::Action::kStop
+                                           : exploring_       ? sim.env(i).exploring_oracle_action()
+                                                              : sim.env(i).oracle_action();
   return actions;
 }
 
 std::unique_ptr<Agent> make_baseline_agent(const std::string& name, std::uint64_t seed) {
   if (name == "random") return std::make_unique<RandomAgent>(seed);
   if (name == "spf") return std::make_unique<ShortestPathAgent>();
-  throw Error("unknown agent '" + name + "': use spf or random");
+  if (name == "explorer") return std::make_unique<ShortestPathAgent>(true);
+  throw Error("unknown agent '" + name + "': use spf, explorer or random");
 }
 
 }  // namespace segnav::sim::env

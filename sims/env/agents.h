@@ -70,14 +70,19 @@ class RandomAgent : public LearnedAgent {
   bool allow_look_;
 };
 
-// The shortest-path follower: an oracle.
+// The shortest-path follower: an oracle. `exploring`: the exploring oracle instead (rooms in turn
+// until the goal is seen, Environment::exploring_oracle_action).
 class ShortestPathAgent : public Agent {
  public:
-  std::string name() const override { return "spf"; }
+  explicit ShortestPathAgent(bool exploring = false) : exploring_(exploring) {}
+  std::string name() const override { return exploring_ ? "explorer" : "spf"; }
   std::vector<nav::Action> drive(SimulatorAccess& sim) override;
+
+ private:
+  bool exploring_;
 };
 
-// "random" or "spf"; throws segnav::Error naming the choices otherwise.
+// "random", "spf" or "explorer"; throws segnav::Error naming the choices otherwise.
 std::unique_ptr<Agent> make_baseline_agent(const std::string& name, std::uint64_t seed);
 
 }  // namespace segnav::sim::env

@@ -1,6 +1,7 @@
 #include "sims/env/environment.h"
 
 #include <algorithm>
+#include <limits>
 #include <chrono>
 #include <cmath>
 
@@ -202,6 +203,20 @@ std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId
   return field;
 }
 
+const std::vector<std::shared_ptr<const nav::DistanceField>>& SceneAssets::room_fields() {
+  if (room_fields_) return *room_fields_;
+  room_fields_.emplace();
+  const int island = path_finder->grid().largest_island();
+  for (const auto& room : scene.rooms) {
+    const Eigen::Vector2f c = 0.5f * (room.min_xz + room.max_xz);
+    const Eigen::Vector3f centre = path_finder->snap_point({c.x(), 0.f, c.y()}, island);
+    const bool inside = centre.x() >= room.min_xz.x() && centre.x() <= room.max_xz.x() &&
+                        centre.z() >= room.min_xz.y() && centre.z() <= room.max_xz.y();
+    room_fields_->push_back(inside && std::isfinite(centre.x()) ? path_finder->goal_field(centre) : nullptr);
+  }
+  return *room_fields_;
+}
+
 const std::vector<CategoryId>& SceneAssets::goal_categories_present(float view_radius) {
   const auto cached = goal_categories_.find(view_radius);
   if (cached != goal_categories_.end()) return cached->second;
@@ -227,7 +242,8 @@ Environment::Environment(std::shared_ptr<SceneAssets> assets, const task::TaskCo
       rng_(seed),
       episodes_(std::move(episodes)),
       outputs_(render::kOutputDepth | render::kOutputCategory | (config.rgb ? render::kOutputRgb : 0u) | extra_outputs),
-      follower_(*assets_->path_finder, config.actions) {
+      follower_(*assets_->path_finder, config.actions),
+      explore_follower_(*assets_->path_finder, config.actions) {
   config_.validate();
   reset();
 }
@@ -284,6 +300,10 @@ void Environment::begin(const task::Episode& episode) {
   path_.assign(1, pose_.position);
   start_distance_ = last_distance_ = distance_to_goal();
   follower_.reset();
+  explore_follower_.reset();
+  goal_seen_ = false;
+  rooms_visited_.assign(assets_->scene.rooms.size(), 0);
+  exploring_room_ = -1;
   observe();
 }
 
@@ -306,6 +326,41 @@ void Environment::observe() {
   goal_mask_.resize(frame_.category.size());
   const CategoryId goal = config_.kind == task::TaskKind::kPointGoal ? 255 : goal_category_;
   for (std::size_t i = 0; i < goal_mask_.size(); ++i) goal_mask_[i] = frame_.category[i] == goal;
+  track_exploration();
+}
+
+void Environment::track_exploration() {
+  goal_seen_ = goal_seen_ || goal_fraction() >= config_.min_goal_pixels;
+  const auto& rooms = assets_->scene.rooms;
+  for (std::size_t r = 0; r < rooms_visited_.size() && r < rooms.size(); ++r) {
+    const auto& room = rooms[r];
+    if (pose_.position.x() >= room.min_xz.x() && pose_.position.x() <= room.max_xz.x() &&
+        pose_.position.z() >= room.min_xz.y() && pose_.position.z() <= room.max_xz.y())
+      rooms_visited_[r] = 1;
+  }
+}
+
+nav::Action Environment::exploring_oracle_action() {
+  if (goal_seen_ || rooms_visited_.empty()) return oracle_action();
+  const auto& fields = assets_->room_fields();
+  for (std::size_t attempt = 0; attempt <= fields.size(); ++attempt) {
+    if (exploring_room_ < 0 || rooms_visited_[static_cast<std::size_t>(exploring_room_)]) {
+      exploring_room_ = -1;
+      float best = std::numeric_limits<float>::infinity();
+      for (std::size_t r = 0; r < fields.size(); ++r) {
+        if (rooms_visited_[r] || !fields[r]) continue;
+        const float d = fields[r]->distance(pose_.position);
+        if (d < best) best = d, exploring_room_ = static_cast<int>(r);
+      }
+      if (exploring_room_ < 0) return oracle_action();  // every reachable room seen: the follower
+      explore_follower_.reset();
+    }
+    const auto action = explore_follower_.next_action(pose_.position, pose_.yaw,
+                                                      *fields[static_cast<std::size_t>(exploring_room_)], 0.5f);
+    if (action != nav::Action::kStop) return action;
+    rooms_visited_[static_cast<std::size_t>(exploring_room_)] = 1;  // at its centre
+  }
+  return oracle_action();
 }
 
 float Environment::goal_fraction() const {

@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 
 #include "backend/cli/commands.h"
@@ -39,88 +40,81 @@ void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
       ->capture_default_str();
 }
 
+namespace {
+
+// The options every policy-training command takes.
+struct TrainArgs {
+  std::string config, resume, out, device = "cpu";
+  int threads = 2;
+  long long max_updates = -1;
+  models::rl::DistributedConfig distributed;
+};
+
+void add_train_options(CLI::App& cmd, TrainArgs& a, const std::string& config_help) {
+  cmd.add_option("--config", a.config, config_help);
+  cmd.add_option("--resume", a.resume, "checkpoint to continue from");
+  cmd.add_option("--out", a.out, "folder for latest.pt / best.pt")->capture_default_str();
+  cmd.add_option("--threads", a.threads, "torch intra-op threads")->capture_default_str();
+  cmd.add_option("--device", a.device, "cpu | cuda[:N]")->capture_default_str();
+  cmd.add_option("--max-updates", a.max_updates, "stop after this many updates (default: the config's steps)");
+  add_distributed_options(cmd, a.distributed);
+}
+
+// Sets up torch and the run from `a`, trains with progress lines on stderr, prints the result as
+// JSON on stdout.
+void run_training(const std::string& name, const TrainArgs& a, models::rl::TrainRun& run,
+                  const std::function<models::rl::TrainResult(const models::rl::TrainHooks&)>& train) {
+  SEGNAV_CHECK(!a.config.empty() || !a.resume.empty(), "give --config FILE (or --resume CKPT)");
+  const auto info = models::configure_torch(a.threads);
+  run.resume = a.resume;
+  run.out_dir = a.out;
+  run.device = a.device;
+  run.distributed = a.distributed;
+  run.max_updates = a.max_updates;
+  const bool tty = ::isatty(2);
+  std::cerr << "segnav train " << name << ": rank " << run.distributed.rank << "/" << run.distributed.world_size << ", "
+            << info.intra_op_threads << " torch threads, libtorch " << info.version << ", out " << run.out_dir << "\n";
+  models::rl::TrainHooks hooks;
+  hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
+  const auto result = train(hooks);
+  if (tty) std::cerr << "\n";
+  nlohmann::json out = result.last.to_json();
+  out["checkpoint"] = result.checkpoint;
+  out["seconds"] = result.seconds;
+  std::cout << out.dump() << "\n";
+}
+
+}  // namespace
+
 void add_train_commands(CLI::App& app) {
   auto* train = app.add_subcommand("train", "train a learned agent");
   train->require_subcommand(1);
   auto* cmd = train->add_subcommand("goalreacher", "GoalReacher: DAgger from the follower, then PPO (DD-PPO ranks)");
-  struct Args {
-    std::string config, resume, out = "runs/goalreacher", device = "cpu";
-    int threads = 2;
-    long long max_updates = -1;
-    models::rl::DistributedConfig distributed;
-  };
-  auto args = std::make_shared<Args>();
-  cmd->add_option("--config", args->config, "GoalReacher config JSON (models/configs/goalreacher.json)");
-  cmd->add_option("--resume", args->resume, "checkpoint to continue from");
-  cmd->add_option("--out", args->out, "folder for latest.pt / best.pt")->capture_default_str();
-  cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
-  cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--max-updates", args->max_updates, "stop after this many updates (default: the config's steps)");
-  add_distributed_options(*cmd, args->distributed);
+  auto args = std::make_shared<TrainArgs>();
+  args->out = "runs/goalreacher";
+  add_train_options(*cmd, *args, "GoalReacher config JSON (models/configs/goalreacher.json)");
   cmd->callback([args] {
-    SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
-    const auto info = models::configure_torch(args->threads);
-    models::rl::TrainOptions o;
-    o.config_given = !args->config.empty();
-    if (o.config_given) o.config = models::policy::GoalReacherConfig::load(args->config);
-    o.resume = args->resume;
-    o.out_dir = args->out;
-    o.device = args->device;
-    o.distributed = args->distributed;
-    o.max_updates = args->max_updates;
-    const bool tty = ::isatty(2);
-    std::cerr << "segnav train goalreacher: rank " << o.distributed.rank << "/" << o.distributed.world_size << ", "
-              << info.intra_op_threads << " torch threads, libtorch " << info.version << ", out " << o.out_dir << "\n";
-    models::rl::TrainHooks hooks;
-    hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
-    const auto result = models::rl::train_goalreacher(o, hooks);
-    if (tty) std::cerr << "\n";
-    nlohmann::json out = result.last.to_json();
-    out["checkpoint"] = result.checkpoint;
-    out["seconds"] = result.seconds;
-    std::cout << out.dump() << "\n";
+    auto o = std::make_shared<models::rl::TrainOptions>();
+    o->config_given = !args->config.empty();
+    if (o->config_given) o->config = models::policy::GoalReacherConfig::load(args->config);
+    run_training("goalreacher", *args, *o, [o](const auto& hooks) { return models::rl::train_goalreacher(*o, hooks); });
   });
 
-  auto* lcmd = train->add_subcommand("lstde", "L-sTDE navigation model: DAgger from the follower, then PPO, S and G "
-                                               "masked as the counterfactual setting asks");
-  struct LstdeArgs : Args {
-    std::string setting;
-  };
-  auto largs = std::make_shared<LstdeArgs>();
+  auto* lcmd = train->add_subcommand("lstde", "L-sTDE navigation model: DAgger from the exploring oracle, then PPO, "
+                                               "S and G masked as the counterfactual setting asks");
+  auto largs = std::make_shared<TrainArgs>();
   largs->out = "runs/lstde";
-  lcmd->add_option("--config", largs->config, "L-sTDE config JSON (models/configs/lstde.json)");
-  lcmd->add_option("--setting", largs->setting,
+  auto setting = std::make_shared<std::string>();
+  add_train_options(*lcmd, *largs, "L-sTDE config JSON (models/configs/lstde.json)");
+  lcmd->add_option("--setting", *setting,
                    "I (fact model), II (the counterfactual model pi-bar: S and G always masked) or III (randomly "
                    "masked); default: the config's");
-  lcmd->add_option("--resume", largs->resume, "checkpoint to continue from");
-  lcmd->add_option("--out", largs->out, "folder for latest.pt / best.pt")->capture_default_str();
-  lcmd->add_option("--threads", largs->threads, "torch intra-op threads")->capture_default_str();
-  lcmd->add_option("--device", largs->device, "cpu | cuda[:N]")->capture_default_str();
-  lcmd->add_option("--max-updates", largs->max_updates, "stop after this many updates (default: the config's steps)");
-  add_distributed_options(*lcmd, largs->distributed);
-  lcmd->callback([largs] {
-    SEGNAV_CHECK(!largs->config.empty() || !largs->resume.empty(), "give --config FILE (or --resume CKPT)");
-    const auto info = models::configure_torch(largs->threads);
-    models::lstde::LstdeTrainOptions o;
-    o.config_given = !largs->config.empty();
-    if (o.config_given) o.config = models::lstde::LstdeConfig::load(largs->config);
-    if (!largs->setting.empty()) o.setting = models::lstde::setting_from_name(largs->setting);
-    o.resume = largs->resume;
-    o.out_dir = largs->out;
-    o.device = largs->device;
-    o.distributed = largs->distributed;
-    o.max_updates = largs->max_updates;
-    const bool tty = ::isatty(2);
-    std::cerr << "segnav train lstde: rank " << o.distributed.rank << "/" << o.distributed.world_size << ", "
-              << info.intra_op_threads << " torch threads, out " << o.out_dir << "\n";
-    models::rl::TrainHooks hooks;
-    hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
-    const auto result = models::lstde::train_lstde(o, hooks);
-    if (tty) std::cerr << "\n";
-    nlohmann::json out = result.last.to_json();
-    out["checkpoint"] = result.checkpoint;
-    out["seconds"] = result.seconds;
-    std::cout << out.dump() << "\n";
+  lcmd->callback([largs, setting] {
+    auto o = std::make_shared<models::lstde::LstdeTrainOptions>();
+    o->config_given = !largs->config.empty();
+    if (o->config_given) o->config = models::lstde::LstdeConfig::load(largs->config);
+    if (!setting->empty()) o->setting = models::lstde::setting_from_name(*setting);
+    run_training("lstde", *largs, *o, [o](const auto& hooks) { return models::lstde::train_lstde(*o, hooks); });
   });
 
   auto* bench = app.get_subcommand("bench");

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <set>
 #include <thread>
 
 #include <opencv2/imgproc.hpp>
@@ -111,6 +112,25 @@ void publish_layout(JobContext& job, long long env_step, int shown, sim::env::En
              {{"env", shown}, {"episode_id", env.episode().episode_id}, {"goal", env.episode().object_category},
               {"step", env.steps()}, {"gap", reading.gap},
               {"stde_active", reading.stde_active}, {"goal_row", row}});
+}
+
+// Where the layout prior expects the goal, for the map: the instances in the scene of the three
+// object categories (not structure, not the goal itself) that the goal row of w rates highest.
+std::vector<Eigen::Vector3f> expected_goal_places(sim::env::Environment& env, const std::vector<double>& goal_row) {
+  using namespace sim::category;
+  static const std::set<sim::CategoryId> structure = {kVoid,   kWall,    kFloor,  kDoor,     kWindow,   kCeiling,
+                                                      kColumn, kBeam,    kRailing, kStairs,  kLighting, kPicture,
+                                                      kCurtain, kBlinds, kMisc,   kObjects,  kUnlabeled};
+  std::vector<std::pair<double, sim::CategoryId>> ranked;
+  for (std::size_t c = 0; c < goal_row.size(); ++c) {
+    const auto id = static_cast<sim::CategoryId>(c);
+    if (!structure.count(id) && id != env.goal_category()) ranked.push_back({goal_row[c], id});
+  }
+  std::sort(ranked.rbegin(), ranked.rend());
+  std::vector<Eigen::Vector3f> places;
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, ranked.size()); ++k)
+    for (int instance : env.assets().instances_of(ranked[k].second)) places.push_back(env.assets().instance_center(instance));
+  return places;
 }
 
 int run_eval(JobContext& job) {
@@ -233,6 +253,7 @@ int run_eval(JobContext& job) {
     const bool frame_due = stream_fps > 0 && now >= next_frame;
     if (lstde) publish_layout(job, env_steps, shown, env, lstde->layout()[static_cast<std::size_t>(shown)], frame_due);
     if (!frame_due) return;
+    if (lstde) composer.set_map_marks(expected_goal_places(env, lstde->layout()[static_cast<std::size_t>(shown)].goal_row));
     next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
     nlohmann::json step = {{"env", shown}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
     StreamedMask shown_predicted, shown_baseline;

@@ -132,6 +132,8 @@ std::vector<ComposedFrame> FrameComposer::compose(sim::env::Environment& env) {
   o.agent_position = env.pose().position;
   o.agent_yaw = env.pose().yaw;
   map->draw_into(o, scratch_);
+  const int ring = std::max(4, static_cast<int>(0.35f * map->pixels_per_metre()));
+  for (const auto& p : map_marks_) cv::circle(scratch_, map->to_pixel(p), ring, cv::Scalar(0, 220, 255), 2);  // yellow
   out.push_back(encode("map", scratch_));
 
   for (const auto& spec : sensor_streams_) out.push_back(encode(spec.name, sensor_image(spec, env, reading_)));

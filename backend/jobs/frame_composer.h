@@ -45,6 +45,8 @@ class FrameComposer {
   static cv::Mat sensor_image(const sim::env::SensorSpec& spec, const sim::env::Environment& env,
                               std::vector<std::uint8_t>& scratch);
   std::vector<ComposedFrame> compose(sim::env::Environment& env);
+  // Places ringed on the map from now on (L-sTDE: where the layout prior expects the goal).
+  void set_map_marks(std::vector<Eigen::Vector3f> places) { map_marks_ = std::move(places); }
   // Composes `env` and sends every stream to the job's viewers, with the episode in the header.
   // `predicted` (SegDT's) and `baseline` (the single-frame segmenter's) masks, when given, go as
   // the predicted_mask and baseline_mask streams with their IoU in the header.
@@ -65,6 +67,7 @@ class FrameComposer {
   std::vector<std::uint8_t> reading_;
   std::map<const sim::env::SceneAssets*, std::unique_ptr<sim::nav::TopDownMap>> maps_;
   cv::Mat scratch_;
+  std::vector<Eigen::Vector3f> map_marks_;
 };
 
 }  // namespace segnav::backend::jobs

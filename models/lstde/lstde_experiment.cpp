@@ -150,13 +150,13 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
      << "sTDE − a: per episode, first seed, 95 % interval (bootstrap over scenes).\n\n";
   for (const auto& split : splits) {
     nlohmann::json sj{{"split", split.name}, {"source", split.source}, {"rows", nlohmann::json::array()}};
-    say(split.name + ": random and the shortest-path follower");
-    Run random, spf;
-    {
-      auto agent = sim::env::make_baseline_agent("random", 1);
-      random = evaluate_run(*agent, config, split);
-      auto oracle = sim::env::make_baseline_agent("spf", 1);
-      spf = evaluate_run(*oracle, config, split);
+    say(split.name + ": random, the shortest-path follower and the exploring oracle");
+    std::vector<std::pair<std::string, Run>> baselines;
+    for (const auto& [name, label] : {std::pair<std::string, std::string>{"random", "random"},
+                                      {"spf", "shortest-path follower"},
+                                      {"explorer", "exploring oracle (the teacher)"}}) {
+      auto agent = sim::env::make_baseline_agent(name, 1);
+      baselines.push_back({label, evaluate_run(*agent, config, split)});
     }
     md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"
        << "| setting | do | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
@@ -166,8 +166,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
          << mean_std({&run}, &Run::dts) << " | | | | | | | | | |\n";
       sj["rows"].push_back({{"name", name}, {"a", run.to_json()}});
     };
-    row_of("random", random);
-    row_of("shortest-path follower", spf);
+    for (const auto& [label, run] : baselines) row_of(label, run);
     // The fact runs of a checkpoint do not depend on do: evaluated once, shared by both rows and
     // by settings I and II.
     std::map<std::string, Run> fact_runs;

@@ -221,18 +221,8 @@ policy::PolicyOutput LstdeNetImpl::act(const policy::PolicyInput& input, const t
 
 std::pair<torch::Tensor, torch::Tensor> LstdeNetImpl::act_sequence(const policy::PolicyInput& steps,
                                                                    const torch::Tensor& state, int T) {
-  const auto B = state.size(0);
-  SEGNAV_ASSERT(steps.visual.size(0) == T * B);
-  auto x = embed(steps).view({T, B, -1});
-  auto starts = steps.episode_start.view({T, B, 1});
-  std::vector<torch::Tensor> hs;
-  auto h = state;
-  for (int t = 0; t < T; ++t) {
-    h = gru_(x[t], h * (1 - starts[t]));
-    hs.push_back(h);
-  }
-  auto all = torch::cat(hs);
-  return {actor_(all), critic_(all).squeeze(1)};
+  auto h = policy::unroll_gru(gru_, embed(steps), steps.episode_start, state, T);
+  return {actor_(h), critic_(h).squeeze(1)};
 }
 
 }  // namespace segnav::models::lstde

@@ -122,19 +122,24 @@ PolicyOutput GoalReacherNetImpl::act(const PolicyInput& input, const torch::Tens
   return {logits, value, h};
 }
 
-std::pair<torch::Tensor, torch::Tensor> GoalReacherNetImpl::act_sequence(const PolicyInput& steps,
-                                                                         const torch::Tensor& state, int T) {
+torch::Tensor unroll_gru(torch::nn::GRUCell& gru, const torch::Tensor& x, const torch::Tensor& starts,
+                         const torch::Tensor& state, int T) {
   const auto B = state.size(0);
-  SEGNAV_ASSERT(steps.visual.size(0) == T * B);
-  auto x = embed(steps).view({T, B, -1});
-  auto starts = steps.episode_start.view({T, B, 1});
+  SEGNAV_ASSERT(x.size(0) == T * B);
+  auto steps = x.view({T, B, -1});
+  auto resets = starts.view({T, B, 1});
   std::vector<torch::Tensor> hs;
   auto h = state;
   for (int t = 0; t < T; ++t) {
-    h = gru_(x[t], h * (1 - starts[t]));
+    h = gru->forward(steps[t], h * (1 - resets[t]));
     hs.push_back(h);
   }
-  return heads(torch::cat(hs));
+  return torch::cat(hs);
+}
+
+std::pair<torch::Tensor, torch::Tensor> GoalReacherNetImpl::act_sequence(const PolicyInput& steps,
+                                                                         const torch::Tensor& state, int T) {
+  return heads(unroll_gru(gru_, embed(steps), steps.episode_start, state, T));
 }
 
 PolicyAgent::PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device device, bool sample,

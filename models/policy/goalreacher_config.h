@@ -57,8 +57,9 @@ struct TrainScheduleConfig {
   // they are faster so on this 2-core machine. false: collect, then learn, in turn.
   bool overlap = true;
   // The teacher that labels every step (and acts with probability beta): "follower", the
-  // shortest-path follower, or "explorer", the exploring oracle (rooms in turn until the goal is
-  // in view, then the follower: ObjectNav, where the goal is not in sight at the start).
+  // shortest-path follower, or "explorer", the exploring oracle (it heads for the most open part
+  // of its view until the goal has been in sight, then follows the shortest path: ObjectNav, where
+  // the goal is not in sight at the start).
   std::string teacher = "follower";
   // Phase 1: DAgger from the shortest-path follower (the learner acts with probability 1 - β,
   // the follower labels every step); β decays linearly to 0 over dagger_beta_steps.

@@ -45,6 +45,11 @@ class RecurrentPolicy : public torch::nn::Module {
                                                                int T);
 };
 
+// A GRU cell unrolled over T steps of B sequences: x [T*B, F] time-major, starts [T*B] (1 resets
+// the state before that step), from `state` [B, H]; the states after each step, [T*B, H].
+torch::Tensor unroll_gru(torch::nn::GRUCell& gru, const torch::Tensor& x, const torch::Tensor& starts,
+                         const torch::Tensor& state, int T);
+
 // The numeric action of a policy index (policies with 4 actions have no look up/down).
 inline sim::nav::Action to_action(int index) { return static_cast<sim::nav::Action>(index); }
 

@@ -70,8 +70,8 @@ class RandomAgent : public LearnedAgent {
   bool allow_look_;
 };
 
-// The shortest-path follower: an oracle. `exploring`: the exploring oracle instead (rooms in turn
-// until the goal is seen, Environment::exploring_oracle_action).
+// The shortest-path follower: an oracle. `exploring`: the exploring oracle instead (it explores by
+// its view until the goal has been in sight, Environment::exploring_oracle_action).
 class ShortestPathAgent : public Agent {
  public:
   explicit ShortestPathAgent(bool exploring = false) : exploring_(exploring) {}

@@ -10,6 +10,11 @@
 namespace segnav::sim::env {
 namespace {
 
+// The exploring oracle walks on while the nearest surface ahead is further than this, and the view
+// ahead is at least this share as open as the more open side.
+constexpr float kExploreClearance = 1.0f;
+constexpr double kExploreAheadShare = 0.8;
+
 constexpr float kMaxPitch = static_cast<float>(M_PI) / 3;  // two 30° look steps either way
 constexpr int kMaxSampleTries = 2000;
 constexpr std::size_t kMaxViewPointsPerGoal = 32;  // keeps episode files small
@@ -203,20 +208,6 @@ std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId
   return field;
 }
 
-const std::vector<std::shared_ptr<const nav::DistanceField>>& SceneAssets::room_fields() {
-  if (room_fields_) return *room_fields_;
-  room_fields_.emplace();
-  const int island = path_finder->grid().largest_island();
-  for (const auto& room : scene.rooms) {
-    const Eigen::Vector2f c = 0.5f * (room.min_xz + room.max_xz);
-    const Eigen::Vector3f centre = path_finder->snap_point({c.x(), 0.f, c.y()}, island);
-    const bool inside = centre.x() >= room.min_xz.x() && centre.x() <= room.max_xz.x() &&
-                        centre.z() >= room.min_xz.y() && centre.z() <= room.max_xz.y();
-    room_fields_->push_back(inside && std::isfinite(centre.x()) ? path_finder->goal_field(centre) : nullptr);
-  }
-  return *room_fields_;
-}
-
 const std::vector<CategoryId>& SceneAssets::goal_categories_present(float view_radius) {
   const auto cached = goal_categories_.find(view_radius);
   if (cached != goal_categories_.end()) return cached->second;
@@ -242,8 +233,7 @@ Environment::Environment(std::shared_ptr<SceneAssets> assets, const task::TaskCo
       rng_(seed),
       episodes_(std::move(episodes)),
       outputs_(render::kOutputDepth | render::kOutputCategory | (config.rgb ? render::kOutputRgb : 0u) | extra_outputs),
-      follower_(*assets_->path_finder, config.actions),
-      explore_follower_(*assets_->path_finder, config.actions) {
+      follower_(*assets_->path_finder, config.actions) {
   config_.validate();
   reset();
 }
@@ -300,10 +290,8 @@ void Environment::begin(const task::Episode& episode) {
   path_.assign(1, pose_.position);
   start_distance_ = last_distance_ = distance_to_goal();
   follower_.reset();
-  explore_follower_.reset();
   goal_seen_ = false;
-  rooms_visited_.assign(assets_->scene.rooms.size(), 0);
-  exploring_room_ = -1;
+  explore_turn_ = nav::Action::kStop;
   observe();
 }
 
@@ -326,41 +314,41 @@ void Environment::observe() {
   goal_mask_.resize(frame_.category.size());
   const CategoryId goal = config_.kind == task::TaskKind::kPointGoal ? 255 : goal_category_;
   for (std::size_t i = 0; i < goal_mask_.size(); ++i) goal_mask_[i] = frame_.category[i] == goal;
-  track_exploration();
-}
-
-void Environment::track_exploration() {
   goal_seen_ = goal_seen_ || goal_fraction() >= config_.min_goal_pixels;
-  const auto& rooms = assets_->scene.rooms;
-  for (std::size_t r = 0; r < rooms_visited_.size() && r < rooms.size(); ++r) {
-    const auto& room = rooms[r];
-    if (pose_.position.x() >= room.min_xz.x() && pose_.position.x() <= room.max_xz.x() &&
-        pose_.position.z() >= room.min_xz.y() && pose_.position.z() <= room.max_xz.y())
-      rooms_visited_[r] = 1;
-  }
 }
 
 nav::Action Environment::exploring_oracle_action() {
-  if (goal_seen_ || rooms_visited_.empty()) return oracle_action();
-  const auto& fields = assets_->room_fields();
-  for (std::size_t attempt = 0; attempt <= fields.size(); ++attempt) {
-    if (exploring_room_ < 0 || rooms_visited_[static_cast<std::size_t>(exploring_room_)]) {
-      exploring_room_ = -1;
-      float best = std::numeric_limits<float>::infinity();
-      for (std::size_t r = 0; r < fields.size(); ++r) {
-        if (rooms_visited_[r] || !fields[r]) continue;
-        const float d = fields[r]->distance(pose_.position);
-        if (d < best) best = d, exploring_room_ = static_cast<int>(r);
-      }
-      if (exploring_room_ < 0) return oracle_action();  // every reachable room seen: the follower
-      explore_follower_.reset();
-    }
-    const auto action = explore_follower_.next_action(pose_.position, pose_.yaw,
-                                                      *fields[static_cast<std::size_t>(exploring_room_)], 0.5f);
-    if (action != nav::Action::kStop) return action;
-    rooms_visited_[static_cast<std::size_t>(exploring_room_)] = 1;  // at its centre
+  if (goal_seen_ || frame_.depth.empty()) return oracle_action();
+  // Over the rows from a quarter to four fifths of the image (the floor there is further than the
+  // clearance): the nearest surface in a band of columns, and a band's mean free depth (0 = nothing
+  // in range counts as the far plane).
+  const int W = frame_.width, H = frame_.height, y0 = H / 4, y1 = 4 * H / 5;
+  const float far = config_.camera.far_m;
+  auto depth_at = [&](int x, int y) {
+    const float d = frame_.depth[static_cast<std::size_t>(y * W + x)];
+    return d > 0 ? d : far;
+  };
+  auto nearest = [&](int x0, int x1) {
+    float m = far;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) m = std::min(m, depth_at(x, y));
+    return m;
+  };
+  auto open = [&](int x0, int x1) {
+    double sum = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) sum += depth_at(x, y);
+    return sum / std::max(1, (y1 - y0) * (x1 - x0));
+  };
+  // Head for the most open third of the view: walk while it is ahead and the way is clear,
+  // otherwise keep turning towards the more open side until it is.
+  const double left = open(0, W / 3), centre = open(W / 3, 2 * W / 3), right = open(2 * W / 3, W);
+  if (nearest(3 * W / 8, 5 * W / 8) > kExploreClearance && centre >= kExploreAheadShare * std::max(left, right)) {
+    explore_turn_ = nav::Action::kStop;
+    return nav::Action::kForward;
   }
-  return oracle_action();
+  if (explore_turn_ == nav::Action::kStop) explore_turn_ = left >= right ? nav::Action::kTurnLeft : nav::Action::kTurnRight;
+  return explore_turn_;
 }
 
 float Environment::goal_fraction() const {

@@ -41,9 +41,6 @@ struct SceneAssets {
   std::shared_ptr<const nav::DistanceField> category_field(CategoryId category, float view_radius);
   // Goal categories with at least one instance reachable in the largest island (cached).
   const std::vector<CategoryId>& goal_categories_present(float view_radius);
-  // Fields to each room's centre (snapped to the floor; null where it is not reachable), for the
-  // exploring oracle (cached; empty for scenes without rooms).
-  const std::vector<std::shared_ptr<const nav::DistanceField>>& room_fields();
 
  private:
   std::vector<int> instance_triangles_;
@@ -51,7 +48,6 @@ struct SceneAssets {
   std::map<std::pair<int, float>, std::vector<nav::ViewCell>> view_cells_;
   std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
   std::map<float, std::vector<CategoryId>> goal_categories_;
-  std::optional<std::vector<std::shared_ptr<const nav::DistanceField>>> room_fields_;
 };
 
 struct StepResult {
@@ -111,9 +107,10 @@ class Environment {
   float goal_fraction() const;  // fraction of the current frame showing the goal category
   nav::Action oracle_action();  // the shortest-path follower's action from here
   // The exploring oracle (L-sTDE's teacher on ObjectNav): until the goal has been in view this
-  // episode it walks to the nearest room it has not stood in yet, then follows the shortest path
-  // to the goal; its labels can be learned from what the agent sees, the follower's (which heads
-  // for a goal nobody has seen) cannot. Scenes without rooms: the follower.
+  // episode it explores by what the camera shows, forward while the way ahead is clear, else
+  // turning to the more open side until it is; then it follows the shortest path to the goal.
+  // Its labels can be learned from the agent's own view; the follower's, which head for a goal
+  // nobody has seen yet, cannot.
   nav::Action exploring_oracle_action();
   const nav::DistanceField& goal_field() const { return *goal_field_; }
 
@@ -140,12 +137,9 @@ class Environment {
   float start_distance_ = 0, last_distance_ = 0, path_length_ = 0;
   int steps_ = 0, collisions_ = 0, previous_action_ = -1;
   std::vector<Eigen::Vector3f> path_;
-  // The exploring oracle's episode state: the goal seen, rooms stood in, the room it heads for.
+  // The exploring oracle's episode state: the goal seen, the way it is turning (kStop: none).
   bool goal_seen_ = false;
-  std::vector<char> rooms_visited_;
-  int exploring_room_ = -1;
-  nav::GreedyFollower explore_follower_;
-  void track_exploration();
+  nav::Action explore_turn_ = nav::Action::kStop;
   render::Frame frame_;
   double frame_time_ = 0;
   std::vector<std::uint8_t> goal_mask_;

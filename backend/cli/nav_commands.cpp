@@ -232,8 +232,6 @@ void add_eval(CLI::App& app) {
       agent = std::move(made);
     } else if (*agent_name == "lstde") {
       SEGNAV_CHECK(!ckpt->empty(), "--agent lstde needs --ckpt CHECKPOINT");
-      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
-      models::configure_torch(*threads);
       models::lstde::LstdeAgentOptions o;
       o.navigate = models::lstde::navigate_from_name(lstde->stde ? "stde" : lstde->navigate);
       o.intervention = models::lstde::intervention_from_name(lstde->intervention);
@@ -242,11 +240,15 @@ void add_eval(CLI::App& app) {
       o.device = *device;
       SEGNAV_CHECK(lstde->detections == "ground_truth" || lstde->detections == "predicted",
                    "--detections: ground_truth or predicted, not '" + lstde->detections + "'");
+      SEGNAV_CHECK(segmenter_ckpt->empty() || lstde->detections == "predicted",
+                   "--agent lstde reads the segmenter's masks only with --detections predicted");
       if (lstde->detections == "predicted") {
         SEGNAV_CHECK(!segmenter_ckpt->empty(), "--detections predicted needs --segmenter CHECKPOINT");
         o.segmenter = *segmenter_ckpt;
         config.task.rgb = true;  // the segmenter reads RGB
       }
+      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
+      models::configure_torch(*threads);
       auto made = models::lstde::load_lstde_agent(*ckpt, o);
       lstde_agent = made.get();
       agent = std::move(made);

@@ -36,8 +36,10 @@ double dirichlet_kl(std::span<const double> a, std::span<const double> b) {
   return kl;
 }
 
-LayoutPrior LayoutPrior::from_co_detections(const std::vector<std::vector<double>>& co, double smoothing) {
+LayoutPrior LayoutPrior::from_co_detections(const std::vector<std::vector<double>>& co, double smoothing,
+                                            double strength) {
   SEGNAV_CHECK(smoothing > 0, "layout prior: smoothing must be positive");
+  SEGNAV_CHECK(strength >= 0, "layout prior: strength must not be negative");
   LayoutPrior p;
   p.categories = static_cast<int>(co.size());
   p.alpha.assign(co.size() * co.size(), smoothing);
@@ -45,19 +47,23 @@ LayoutPrior LayoutPrior::from_co_detections(const std::vector<std::vector<double
     SEGNAV_CHECK(co[i].size() == co.size(), "layout prior: row " + std::to_string(i) + " has " +
                                                 std::to_string(co[i].size()) + " counts for " +
                                                 std::to_string(co.size()) + " categories");
+    double total = 0;
     for (std::size_t j = 0; j < co.size(); ++j) {
       SEGNAV_CHECK(co[i][j] >= 0, "layout prior: counts must not be negative");
-      if (i != j) p.alpha[i * co.size() + j] += co[i][j];
+      if (i != j) total += co[i][j];
     }
+    const double scale = strength > 0 && total > 0 ? strength / total : 1.0;
+    for (std::size_t j = 0; j < co.size(); ++j)
+      if (i != j) p.alpha[i * co.size() + j] += scale * co[i][j];
   }
   return p;
 }
 
-LayoutPrior LayoutPrior::from_json(const nlohmann::json& stats, double smoothing) {
+LayoutPrior LayoutPrior::from_json(const nlohmann::json& stats, double smoothing, double strength) {
   SEGNAV_CHECK(stats.is_object() && stats.contains("co_detections") && stats["co_detections"].is_array(),
                "layout prior: expected {\"co_detections\": [[...], ...]} (segnav scene stats --per-observation)");
   try {
-    return from_co_detections(stats["co_detections"].get<std::vector<std::vector<double>>>(), smoothing);
+    return from_co_detections(stats["co_detections"].get<std::vector<std::vector<double>>>(), smoothing, strength);
   } catch (const nlohmann::json::exception& e) {
     throw Error(std::string("layout prior: co_detections must be a square array of numbers (") + e.what() + ")");
   }

@@ -26,14 +26,17 @@ double dirichlet_kl(std::span<const double> a, std::span<const double> b);
 
 // alpha* of the paper: row i is alpha_i over the K categories, from per-observation co-detection
 // counts over training scenes (co[i][j]: observations in which i and j were both detected) plus
-// `smoothing` (a Dirichlet needs every parameter positive; the paper's Eq. 1).
+// `smoothing` (a Dirichlet needs every parameter positive; the paper's Eq. 1). `strength` > 0
+// scales each row's counts to that total first: the prior's concentration, which sets how far one
+// observation moves it and so the scale of the layout gap (0: the raw counts).
 struct LayoutPrior {
   int categories = 0;
   std::vector<double> alpha;  // categories x categories, row-major
-  static LayoutPrior from_co_detections(const std::vector<std::vector<double>>& co, double smoothing = 1.0);
+  static LayoutPrior from_co_detections(const std::vector<std::vector<double>>& co, double smoothing = 1.0,
+                                        double strength = 0.0);
   // From `segnav scene stats --per-observation`'s JSON ("co_detections"); throws segnav::Error
   // naming what is missing.
-  static LayoutPrior from_json(const nlohmann::json& stats, double smoothing = 1.0);
+  static LayoutPrior from_json(const nlohmann::json& stats, double smoothing = 1.0, double strength = 0.0);
 };
 
 struct LayoutUpdate {

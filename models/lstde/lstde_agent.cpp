@@ -109,7 +109,7 @@ LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device
   const auto meta = rl::read_checkpoint_meta(checkpoint, "lstde");
   const auto config = LstdeConfig::from_json(meta.config);
   SEGNAV_CHECK(config.prior_counts.is_object(), checkpoint + ": the checkpoint carries no layout prior");
-  LstdeNet net(config.model, LayoutPrior::from_json(config.prior_counts, config.prior_smoothing));
+  LstdeNet net(config.model, config.layout_prior());
   rl::load_checkpoint(checkpoint, "lstde", *net, nullptr);
   net->to(parse_device(device));
   net->eval();

@@ -51,7 +51,8 @@ void LstdeConfig::validate() const {
   model.validate();
   train.validate();
   SEGNAV_CHECK(mask_probability >= 0 && mask_probability <= 1, "mask_probability: 0..1");
-  SEGNAV_CHECK(prior_frames >= 1 && prior_smoothing > 0, "prior_frames >= 1 and prior_smoothing > 0");
+  SEGNAV_CHECK(prior_frames >= 1 && prior_smoothing > 0 && prior_strength >= 0,
+               "prior_frames >= 1, prior_smoothing > 0 and prior_strength >= 0");
   SEGNAV_CHECK(task.kind == sim::task::TaskKind::kObjectNav || task.kind == sim::task::TaskKind::kObjectGoal,
                "L-sTDE navigates to objects: task objectnav (or objectgoal)");
   task.validate();
@@ -95,6 +96,7 @@ const FieldTable<LstdeConfig>& config_fields() {
         .add("prior_scenes", &LstdeConfig::prior_scenes)
         .add("prior_frames", &LstdeConfig::prior_frames)
         .add("prior_smoothing", &LstdeConfig::prior_smoothing)
+        .add("prior_strength", &LstdeConfig::prior_strength)
         .custom(
             "prior_counts", [](LstdeConfig& c, const nlohmann::json& j, const std::string&) { c.prior_counts = j; },
             [](const LstdeConfig& c) { return c.prior_counts; })
@@ -125,6 +127,11 @@ LstdeConfig LstdeConfig::from_json(const nlohmann::json& json) {
   config_fields().read(json, c, "");
   c.validate();
   return c;
+}
+
+LayoutPrior LstdeConfig::layout_prior() const {
+  SEGNAV_CHECK(prior_counts.is_object(), "L-sTDE config: no layout prior counts (prior_counts)");
+  return LayoutPrior::from_json(prior_counts, prior_smoothing, prior_strength);
 }
 
 LstdeConfig LstdeConfig::load(const std::string& path) { return core::load_config_file<LstdeConfig>(path, "L-sTDE"); }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/lstde/layout_estimator.h"
 #include "models/policy/goalreacher_config.h"
 #include "sims/task/task_config.h"
 
@@ -49,6 +50,13 @@ struct LstdeConfig {
   std::string prior_scenes = "train:50";
   int prior_frames = 40;       // per scene
   double prior_smoothing = 1.0;  // added to every count (a Dirichlet needs positive parameters)
+  // Each row of counts scaled to this total before smoothing (0: raw counts). Raw counts over
+  // 2,000 views make a row sum ~3,000, so that one view barely moves it (a bed seen with a counter,
+  // appliances and a sink: KL 0.2); at 200 the same view gives 0.8 and a typical bedroom view 0.1,
+  // so that the gap summed over the categories in view meets the paper's epsilon = 2 on atypical
+  // views and stays below it on typical ones (computed from the training prior, not tuned on val).
+  double prior_strength = 200.0;
+  LayoutPrior layout_prior() const;  // from prior_counts; throws segnav::Error when it is missing
   nlohmann::json prior_counts;   // filled at training start: the co-detection JSON used
   policy::TrainScheduleConfig train;
   sim::task::TaskConfig task = default_task();

@@ -37,7 +37,7 @@ rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHoo
   auto config = LstdeConfig::from_json(json);
   if (options.setting) config.setting = *options.setting;
   config.prior_counts = layout_prior_counts(config, config.train.threads);
-  const auto prior = LayoutPrior::from_json(config.prior_counts, config.prior_smoothing);
+  const auto prior = config.layout_prior();
   const float mask = config.training_mask_probability();
   const std::uint64_t mask_seed = config.train.seed * 31337 + static_cast<std::uint64_t>(options.distributed.rank);
   rl::PolicyFamily family;

@@ -42,6 +42,12 @@ TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
       {"eval --agent goalreacher --ckpt " + source + "/README.md --episodes " + episodes_, "README.md"},
       {"episodes generate --task objectgoal --scenes train:1 --count 1 --out /proc/segnav_no_dir/e.json.gz",
        "/proc/segnav_no_dir"},
+      {"eval --agent lstde --ckpt " + source + "/models/checkpoints/goalreacher.pt --episodes " + episodes_, "lstde"},
+      {"eval --agent lstde --ckpt " + source + "/models/checkpoints/goalreacher.pt --navigate fact --episodes " +
+           episodes_, "fact"},
+      {"eval --agent lstde --ckpt X --detections predicted --episodes " + episodes_, "--segmenter"},
+      {"train lstde --config " + source + "/README.md", "README.md"},
+      {"experiment lstde --setting-i a.pt --setting-ii b.pt --setting-ii c.pt --readme ''", "setting II"},
   };
   for (const auto& c : cases) {
     int status = 0;

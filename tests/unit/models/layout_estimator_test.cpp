@@ -90,6 +90,23 @@ TEST(LayoutEstimator, NewObservationsOfACategoryMoveItsDirichletByTheOthersCount
   EXPECT_THROW(le.observe(7, std::vector<int>{1, 0}), Error);
 }
 
+TEST(LayoutEstimator, StrengthScalesEachRowOfCountsBeforeSmoothing) {
+  const std::vector<std::vector<double>> co{{9, 30, 10}, {30, 5, 0}, {10, 0, 2}};
+  const auto raw = LayoutPrior::from_co_detections(co, 1.0);
+  const auto scaled = LayoutPrior::from_co_detections(co, 1.0, 20.0);
+  // Off-diagonal counts of row 0 (30, 10) become (15, 5); row 2's (10, 0) become (20, 0).
+  EXPECT_DOUBLE_EQ(scaled.alpha[1], 16.0);
+  EXPECT_DOUBLE_EQ(scaled.alpha[2], 6.0);
+  EXPECT_DOUBLE_EQ(scaled.alpha[6], 21.0);
+  EXPECT_DOUBLE_EQ(scaled.alpha[0], 1.0);  // the diagonal stays smoothing only
+  EXPECT_DOUBLE_EQ(raw.alpha[1], 31.0);
+  // The same observation moves the weaker prior further: a larger layout gap.
+  LayoutEstimator strong(raw), weak(scaled);
+  const std::vector<int> seen{1, 0, 3};
+  EXPECT_GT(weak.observe(1, seen).gap, strong.observe(1, seen).gap);
+  EXPECT_THROW(LayoutPrior::from_co_detections(co, 1.0, -1.0), Error);
+}
+
 TEST(LayoutEstimator, ThePriorReadsTheSceneStatsJson) {
   const auto prior = LayoutPrior::from_json({{"co_detections", {{4, 2}, {2, 3}}}}, 0.5);
   EXPECT_EQ(prior.categories, 2);

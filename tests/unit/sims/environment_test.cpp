@@ -265,5 +265,47 @@ TEST(Evaluation, BalancedEpisodeSetsHoldEqualEpisodesPerGoalCategory) {
   EXPECT_GE(scenes.size(), 10u) << "spread over the scenes";
 }
 
+
+// The exploring oracle (L-sTDE's teacher) explores by its view: until the goal has been in sight,
+// two environments that differ only in their goal act alike; once it is seen, the shortest path
+// takes over and most such episodes end in success.
+TEST(Environment, TheExploringOracleIgnoresAGoalItHasNotSeen) {
+  const auto config = task::TaskConfig::objectnav();
+  auto a = assets("apt_100003", config);
+  const auto& present = a->goal_categories_present(config.success_distance);
+  ASSERT_GE(present.size(), 2u);
+  const auto episodes = generate_episodes(*a, config, 12, 5);
+  int compared = 0, successes = 0, explored_steps = 0;
+  for (const auto& e : episodes) {
+    auto other = e;
+    for (auto c : present)
+      if (category_info(c).name != e.object_category) other.object_category = std::string(category_info(c).name);
+    Environment x(a, config, 1), y(a, config, 1);
+    x.reset(e);
+    y.reset(other);
+    const auto seen = [&](const Environment& env) { return env.goal_fraction() >= config.min_goal_pixels; };
+    if (seen(x) || seen(y)) continue;
+    ++compared;
+    bool x_saw = false, y_saw = false;
+    StepResult rx;
+    for (int i = 0; i < config.max_steps && !rx.done; ++i) {
+      x_saw = x_saw || seen(x);
+      y_saw = y_saw || seen(y);
+      const auto ax = x.exploring_oracle_action(), ay = y.exploring_oracle_action();
+      if (!x_saw && !y_saw) {
+        ASSERT_EQ(ax, ay) << e.episode_id << " step " << i << ": the goal steered the oracle before it was seen";
+        ASSERT_NE(ax, nav::Action::kStop);
+        ++explored_steps;
+      }
+      rx = x.step(ax);
+      if (!y_saw || !x_saw) y.step(ay);
+    }
+    successes += rx.done && rx.outcome && rx.outcome->success;
+  }
+  ASSERT_GE(compared, 3) << "too few episodes start with the goal out of view";
+  EXPECT_GT(explored_steps, 3 * compared);
+  EXPECT_GE(successes * 2, compared) << successes << " of " << compared;
+}
+
 }  // namespace
 }  // namespace segnav::sim::env

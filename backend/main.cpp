@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_serve_commands(app);
   segnav::backend::cli::add_train_commands(app);
   segnav::backend::cli::add_segmenter_commands(app);
+  segnav::backend::cli::add_export_lstde(app);
   segnav::backend::cli::add_segdt_commands(app);
   segnav::backend::cli::add_experiment_commands(app);
   return segnav::backend::cli::run_cli(app, argc, argv);

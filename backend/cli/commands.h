@@ -19,7 +19,8 @@ void add_nav_commands(CLI::App& app);     // episodes generate | eval | map
 void add_bench_commands(CLI::App& app);   // bench render | env
 void add_telemetry_commands(CLI::App& app);  // telemetry echo | list, bench dds
 void add_serve_commands(CLI::App& app);   // serve | worker
-void add_train_commands(CLI::App& app);   // train goalreacher, bench train (after add_bench_commands)
+void add_train_commands(CLI::App& app);   // train goalreacher | lstde, bench train (after add_bench_commands)
+void add_export_lstde(CLI::App& app);  // after add_segmenter_commands, which makes "export"
 void add_segmenter_commands(CLI::App& app);  // train | eval | bench | export segmenter (after train, nav, bench)
 void add_bench_stream_command(CLI::App& bench);  // bench stream (called by add_bench_commands)
 void add_bench_charts_command(CLI::App& bench);  // bench charts (called by add_bench_commands)

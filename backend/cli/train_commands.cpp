@@ -3,12 +3,14 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
 #include "models/core/torch_runtime.h"
+#include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_training.h"
 #include "models/rl/trainer.h"
 #include "sims/core/check.h"
@@ -148,6 +150,17 @@ void add_train_commands(CLI::App& app) {
     config.validate();
     auto result = models::rl::bench_train(config, bargs->ranks, bargs->updates, bargs->threads, bargs->algo, bargs->init);
     print_bench(result, bargs->json);
+  });
+}
+
+void add_export_lstde(CLI::App& app) {
+  auto* exported = app.get_subcommand("export")->add_subcommand("lstde", "an L-sTDE checkpoint's weights, config and metrics");
+  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
+  exported->add_option("--ckpt", *in, "training checkpoint")->required();
+  exported->add_option("--out", *out, "output file")->required();
+  exported->callback([in, out] {
+    models::lstde::export_lstde(*in, *out);
+    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
   });
 }
 

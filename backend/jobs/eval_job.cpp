@@ -320,8 +320,9 @@ void register_eval_job(JobKindRegistry& registry) {
       "one environment live; SegDT's predicted goal mask and, with a segmenter, the single-frame baseline's stream next to "
       "the ground truth with their IoU.";
   kind.fields = {
-      {"agent", "enum", "spf", "agent: shortest-path follower (oracle), random, or a GoalReacher, SegDT or L-sTDE checkpoint",
-       {}, {}, {"spf", "random", "goalreacher", "segdt", "lstde"}},
+      {"agent", "enum", "spf",
+       "agent: shortest-path follower or exploring oracle (oracles), random, or a GoalReacher, SegDT or L-sTDE checkpoint",
+       {}, {}, {"spf", "explorer", "random", "goalreacher", "segdt", "lstde"}},
       {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
        "GoalReacher, SegDT or L-sTDE checkpoint on the server (agents goalreacher, segdt, lstde; SegDT: "
        "models/checkpoints/segdt.pt)", {}, {}, {}},

@@ -116,6 +116,13 @@ LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device
   return net;
 }
 
+void export_lstde(const std::string& checkpoint, const std::string& out) {
+  auto meta = rl::read_checkpoint_meta(checkpoint, "lstde");
+  auto net = load_lstde_net(checkpoint, "cpu");
+  meta.metrics["exported_from"] = checkpoint;
+  rl::save_checkpoint(out, meta, *net, nullptr);
+}
+
 std::unique_ptr<LstdeAgent> load_lstde_agent(const std::string& checkpoint, const LstdeAgentOptions& options) {
   auto fact = load_lstde_net(checkpoint, options.device);
   LstdeNet counterfactual{nullptr};

@@ -78,6 +78,9 @@ class LstdeAgent : public sim::env::LearnedAgent {
   long long steps_ = 0, active_steps_ = 0;
 };
 
+// A training checkpoint's weights, config and metrics without the optimiser state (the shipped form).
+void export_lstde(const std::string& checkpoint, const std::string& out);
+
 // An L-sTDE network from its checkpoint (eval mode, on `device`).
 LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device);
 std::unique_ptr<LstdeAgent> load_lstde_agent(const std::string& checkpoint, const LstdeAgentOptions& options);

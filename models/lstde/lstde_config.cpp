@@ -104,13 +104,7 @@ const FieldTable<LstdeConfig>& config_fields() {
         .custom(
             "task",
             [](LstdeConfig& c, const nlohmann::json& j, const std::string& where) {
-              auto task = j;
-              if (task.is_object() && !task.contains("task")) task["task"] = "objectnav";
-              try {
-                c.task = sim::task::TaskConfig::from_json(task);
-              } catch (const Error& e) {
-                throw Error(where + ": " + e.what());
-              }
+              c.task = policy::read_task_section(j, where, "objectnav");
             },
             [](const LstdeConfig& c) { return c.task.to_json(); });
     return t;

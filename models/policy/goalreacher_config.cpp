@@ -110,6 +110,16 @@ void GoalReacherConfig::validate() const {
   task.validate();
 }
 
+sim::task::TaskConfig read_task_section(const nlohmann::json& j, const std::string& where, const char* default_kind) {
+  auto task = j;
+  if (task.is_object() && !task.contains("task")) task["task"] = default_kind;
+  try {
+    return sim::task::TaskConfig::from_json(task);
+  } catch (const Error& e) {
+    throw Error(where + ": " + e.what());
+  }
+}
+
 double TrainScheduleConfig::bc_learning_rate(long long step) const {
   const auto& t = *this;
   if (t.bc_lr_end < 0 || step <= t.bc_lr_decay_start) return t.bc_lr;
@@ -128,13 +138,7 @@ const FieldTable<GoalReacherConfig>& config_fields() {
         .custom(
             "task",
             [](GoalReacherConfig& c, const nlohmann::json& j, const std::string& where) {
-              auto task = j;
-              if (task.is_object() && !task.contains("task")) task["task"] = "objectgoal";
-              try {
-                c.task = sim::task::TaskConfig::from_json(task);
-              } catch (const Error& e) {
-                throw Error(where + ": " + e.what());
-              }
+              c.task = read_task_section(j, where, "objectgoal");
             },
             [](const GoalReacherConfig& c) { return c.task.to_json(); });
     return t;

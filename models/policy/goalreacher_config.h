@@ -88,6 +88,9 @@ struct TrainScheduleConfig {
 
 // The schedule's fields, for other model families' configs (FieldTable section).
 const FieldTable<TrainScheduleConfig>& train_schedule_fields();
+// A config's "task" section: TaskConfig::from_json with `default_kind` when it names no task;
+// errors are prefixed with `where`.
+sim::task::TaskConfig read_task_section(const nlohmann::json& j, const std::string& where, const char* default_kind);
 
 struct GoalReacherConfig {
   GoalReacherModelConfig model;

@@ -8,6 +8,8 @@
 #include "models/core/torch_runtime.h"
 #include "models/rl/trainer.h"
 #include "models/seg/segmenter_trainer.h"
+#include "models/lstde/lstde_agent.h"
+#include "models/lstde/lstde_config.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/dataset/segmentation_data.h"
 #include "sims/env/evaluation.h"
@@ -67,6 +69,23 @@ TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
   const auto j = seg::evaluate_segmenter(*segmenter, frames);
   EXPECT_GE(j["segmenter"]["miou_goal"].get<double>(), 0.4) << j["segmenter"].dump();
   EXPECT_GT(j["segmenter"]["miou_goal"].get<double>(), j["colour_baseline"]["miou_goal"].get<double>() + 0.2);
+}
+
+TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
+  // Card (lstde.md): val SR 0.340, SPL 0.176 on 100 ObjectNav episodes; the random agent 0.030.
+  configure_torch(2);
+  sim::env::EvaluationConfig config;
+  config.task = lstde::LstdeConfig::default_task();
+  config.envs = 4;
+  config.threads = 2;
+  const auto episodes = sim::env::generate_dataset(config.task, {"val", 20, 7, 2, true}).episodes;
+  ASSERT_EQ(episodes.size(), 20u);
+  auto agent = lstde::load_lstde_agent(kCheckpoints + "lstde.pt", {});
+  const auto r = sim::env::evaluate(config, episodes, *agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, 0.1f);
+  EXPECT_GE(r.summary.mean.soft_spl, 0.1f);
+  EXPECT_GT(agent->steps(), 0);
 }
 
 }  // namespace

@@ -942,7 +942,8 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
                                     {{"config_file", config.string()}, {"dataset", "trajectories/tiny"},
                                      {"dataset_teacher", "spf"}, {"dataset_episodes", 4}, {"dataset_scenes", "train:2"},
                                      {"segmenter", segmenter.string()}, {"steps", 4}, {"batch", 2}, {"threads", 1},
-                                     {"dds", true}, {"dds_domain", domain}}));
+                                     {"dds", true}, {"dds_domain", domain},
+                                     {"dds_linger_s", 60}}));  // the job is shorter than discovery may be
   ASSERT_EQ(id, 1);
   const auto [headers, final_job] = watch(port, id);
   ASSERT_TRUE(final_job.is_object()) << "no final state";

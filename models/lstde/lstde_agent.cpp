@@ -79,13 +79,16 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
   auto fact = fact_->act(step.input, fact_state_);
   fact_state_ = fact.state;
   torch::Tensor logits = fact.logits;
-  // a-bar runs every step, whatever navigates, so that its recurrent state follows the episode.
-  auto cf = counterfactual_->act(encoder_.counterfactual(step.input, options_.intervention, generator_),
-                                 counterfactual_state_);
-  counterfactual_state_ = cf.state;
-  auto gap = torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_);
-  if (options_.navigate == Navigate::kCounterfactual) logits = cf.logits;
-  if (options_.navigate == Navigate::kStde) logits = stde_logits(fact.logits, cf.logits, gap, options_.epsilon);
+  // a-bar, when it is used, runs every step of the episode, so that its recurrent state follows it.
+  if (options_.navigate != Navigate::kFact) {
+    auto cf = counterfactual_->act(encoder_.counterfactual(step.input, options_.intervention, generator_),
+                                   counterfactual_state_);
+    counterfactual_state_ = cf.state;
+    logits = options_.navigate == Navigate::kCounterfactual
+                 ? cf.logits
+                 : stde_logits(fact.logits, cf.logits,
+                               torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon);
+  }
   auto picks = logits.argmax(1).cpu();
   layout_.resize(static_cast<std::size_t>(N));
   std::vector<sim::nav::Action> actions;

@@ -179,6 +179,20 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       auto agent = load_lstde_agent(ckpt, o);
       return fact_runs[ckpt] = evaluate_run(*agent, config, split);
     };
+    // sTDE with do zero and no separate pi-bar, by checkpoint and epsilon: Table 1's row and the
+    // sweep's entry at the same epsilon are one evaluation.
+    std::map<std::pair<std::string, double>, Run> stde_runs;
+    auto stde_run = [&](const std::string& ckpt, double eps) -> const Run& {
+      auto it = stde_runs.find({ckpt, eps});
+      if (it != stde_runs.end()) return it->second;
+      say(split.name + ": " + ckpt + " navigating with stde, do zero, epsilon " + std::to_string(eps));
+      LstdeAgentOptions o;
+      o.navigate = Navigate::kStde;
+      o.epsilon = eps;
+      o.device = r.device;
+      auto agent = load_lstde_agent(ckpt, o);
+      return stde_runs[{ckpt, eps}] = evaluate_run(*agent, config, split);
+    };
     for (const auto& s : settings) {
       for (auto how : {Intervention::kZero, Intervention::kRandom}) {
         std::vector<Run> abar, stde;
@@ -186,6 +200,10 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
         for (std::size_t k = 0; k < s.fact.size(); ++k) {
           fact.push_back(&fact_run(s.fact[k]));
           for (auto nav : {Navigate::kCounterfactual, Navigate::kStde}) {
+            if (nav == Navigate::kStde && how == Intervention::kZero && s.counterfactual.empty()) {
+              stde.push_back(stde_run(s.fact[k], r.epsilon));
+              continue;
+            }
             say(split.name + ": setting " + s.name + ", do " + intervention_name(how) + ", " + s.fact[k] +
                 " navigating with " + navigate_name(nav));
             LstdeAgentOptions o;
@@ -227,13 +245,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
        << ", do zero, `" << sweep_ckpt << "`; a: " << mean_std({&fact_run(sweep_ckpt)}, &Run::success) << " SR).\n\n"
        << "| epsilon | SR | SPL | DTS | sTDE − a SR | steps with sTDE active |\n|---|---|---|---|---|---|\n";
     for (double eps : r.epsilons) {
-      say(split.name + ": epsilon " + std::to_string(eps));
-      LstdeAgentOptions o;
-      o.navigate = Navigate::kStde;
-      o.epsilon = eps;
-      o.device = r.device;
-      auto agent = load_lstde_agent(sweep_ckpt, o);
-      const auto run = evaluate_run(*agent, config, split);
+      const auto& run = stde_run(sweep_ckpt, eps);
       const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
       char active[32];
       std::snprintf(active, sizeof active, "%.3f", run.stde_active);

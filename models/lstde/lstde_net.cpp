@@ -75,6 +75,8 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
   features.slice(1, 0, at.goal_row()).copy_(objects.view({N, K * kObjectFeatures}));
   auto category = sensor_tensor(obs, "goal_category").view({N}).to(torch::kLong);
   auto prev = sensor_tensor(obs, "previous_action").view({N}).to(torch::kLong);
+  const auto goals = obs.get<std::int32_t>("goal_category");
+  const auto previous = obs.get<std::int32_t>("previous_action");
   const auto gps = obs.get<float>("gps_compass");
   const auto counts = obs.get<std::int32_t>("detections");
   std::uniform_real_distribution<float> coin(0, 1);
@@ -86,7 +88,7 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
   for (long i = 0; i < N; ++i) {
     const auto k = static_cast<std::size_t>(i);
     auto& estimator = estimators_[k];
-    if (prev[i].item<long>() < 0) {
+    if (previous[k] < 0) {
       estimator.reset();
       masked_[k] = mask_probability_ > 0 && coin(mask_rng_) < mask_probability_;
     }
@@ -94,7 +96,7 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
     const auto update = estimator.observe(LayoutEstimator::pose_key(pose[0], pose[1], pose[2]),
                                           counts.subspan(static_cast<std::size_t>(i * K), static_cast<std::size_t>(K)));
     step.gap[k] = update.gap;
-    const long g = category[i].item<long>();
+    const long g = goals[k];
     auto& row = step.goal_row[k];
     if (g >= 0 && g < K)
       row.assign(update.expectation.begin() + g * K, update.expectation.begin() + (g + 1) * K);

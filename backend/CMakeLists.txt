@@ -17,6 +17,7 @@ add_library(segnav_backend
   cli/segmenter_commands.cpp
   cli/segdt_commands.cpp
   cli/experiment_commands.cpp
+  cli/sac_commands.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp
@@ -30,6 +31,8 @@ add_library(segnav_backend
   jobs/segdt_jobs.cpp
   jobs/experiment_job.cpp
   jobs/train_job.cpp
+  jobs/sac_job.cpp
+  jobs/sac_clients.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp
   http/replay.cpp

@@ -31,5 +31,6 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_export_lstde(app);
   segnav::backend::cli::add_segdt_commands(app);
   segnav::backend::cli::add_experiment_commands(app);
+  segnav::backend::cli::add_sac_commands(app);
   return segnav::backend::cli::run_cli(app, argc, argv);
 }

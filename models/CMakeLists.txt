@@ -28,6 +28,16 @@ add_library(segnav_models
   lstde/lstde_agent.cpp
   lstde/lstde_training.cpp
   lstde/lstde_experiment.cpp
+  sac/sac_config.cpp
+  sac/sac_networks.cpp
+  sac/sac_update.cpp
+  sac/sac_replay.cpp
+  sac/sac_observation.cpp
+  sac/sac_link.cpp
+  sac/sac_messages.cpp
+  sac/sac_evaluation.cpp
+  sac/sac_distributed.cpp
+  sac/sac_experiment.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

@@ -8,6 +8,7 @@
 #include "backend/cli/commands.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_experiment.h"
+#include "models/sac/sac_experiment.h"
 #include "models/segdt/segdt_experiment.h"
 #include "sims/core/check.h"
 
@@ -93,11 +94,44 @@ void add_lstde(CLI::App& experiment) {
 
 }  // namespace
 
+namespace {
+
+void add_embodiment(CLI::App& experiment) {
+  auto* cmd = experiment.add_subcommand(
+      "embodiment", "the embodiment paper: --part navigation, Table 2 (PointGoal SPL per scene, SAC policy)");
+  auto r = std::make_shared<models::sac::EmbodimentNavigationRequest>();
+  auto part = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>("out/experiments");
+  auto readme = std::make_shared<std::string>("README.md");
+  cmd->add_option("--part", *part, "navigation (Table 2); the downstream tasks' part is not built yet")->required();
+  cmd->add_option("--ckpt", r->checkpoint, "SAC policy (segnav export sac) or learner checkpoint")
+      ->capture_default_str();
+  cmd->add_option("--scenes", r->scenes, "evaluation scenes")->capture_default_str();
+  cmd->add_option("--episodes-per-scene", r->episodes_per_scene, "PointGoal episodes per scene")->capture_default_str();
+  cmd->add_option("--seed", r->seed, "episode seed")->capture_default_str();
+  cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
+  cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
+  cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
+  cmd->add_option("--out", *out, "folder for embodiment_navigation.md and .json")->capture_default_str();
+  cmd->add_option("--readme", *readme, "README to write the table into (empty: none)")->capture_default_str();
+  r->checkpoint = "models/checkpoints/sac_pointgoal.pt";
+  cmd->callback([r, part, out, readme] {
+    SEGNAV_CHECK(*part == "navigation", "experiment embodiment --part: 'navigation' (Table 2), not '" + *part + "'");
+    models::configure_torch(r->threads);
+    const auto result = models::sac::run_embodiment_navigation(*r);
+    write_experiment(*out, "embodiment_navigation", result.markdown, result.json, *readme,
+                     models::sac::write_embodiment_into_readme);
+  });
+}
+
+}  // namespace
+
 void add_experiment_commands(CLI::App& app) {
   auto* experiment = app.add_subcommand("experiment", "re-run a method's paper tables in this world");
   experiment->require_subcommand(1);
   add_segdt(*experiment);
   add_lstde(*experiment);
+  add_embodiment(*experiment);
 }
 
 }  // namespace segnav::backend::cli

@@ -286,6 +286,7 @@ void Environment::begin(const task::Episode& episode) {
   pitch_ = 0;
   steps_ = collisions_ = 0;
   previous_action_ = -1;
+  velocity_ = {0, 0};
   path_length_ = 0;
   path_.assign(1, pose_.position);
   start_distance_ = last_distance_ = distance_to_goal();
@@ -400,7 +401,38 @@ StepResult Environment::step_continuous(float linear_mps, float angular_dps) {
   const Eigen::Vector3f target = before + v * config_.time_step_s * nav::forward_direction(pose_.yaw);
   pose_.position = assets_->path_finder->try_step(before, target, true, &collided);
   const Eigen::Vector3f delta = pose_.position - before;
-  return finish_step(false, collided, std::hypot(delta.x(), delta.z()));
+  const float moved = std::hypot(delta.x(), delta.z());
+  velocity_ = {std::copysign(moved, v) / config_.time_step_s, w * static_cast<float>(M_PI) / 180.f};
+  return finish_step(false, collided, moved);
+}
+
+std::vector<float> Environment::waypoints() const {
+  const int n = config_.waypoints;
+  std::vector<float> out(2 * static_cast<std::size_t>(n), 0.f);
+  const auto path = assets_->path_finder->path_along(*goal_field_, pose_.position);
+  if (!path.found()) return out;
+  const Eigen::Vector3f forward = nav::forward_direction(pose_.yaw), left = left_direction(pose_.yaw);
+  // Walk the polyline (start, corners, goal) in steps of the spacing.
+  std::size_t segment = 0;
+  Eigen::Vector3f at = path.points.front();
+  for (int k = 0; k < n; ++k) {
+    float left_to_walk = config_.waypoint_spacing_m;
+    while (segment + 1 < path.points.size()) {
+      const Eigen::Vector3f to = path.points[segment + 1];
+      const float d = std::hypot(to.x() - at.x(), to.z() - at.z());
+      if (d >= left_to_walk) {
+        at += (to - at) * (left_to_walk / d);
+        break;
+      }
+      left_to_walk -= d;
+      at = to;
+      ++segment;
+    }
+    const Eigen::Vector3f v = at - pose_.position;
+    out[2 * static_cast<std::size_t>(k)] = v.dot(forward);
+    out[2 * static_cast<std::size_t>(k) + 1] = v.dot(left);
+  }
+  return out;
 }
 
 StepResult Environment::finish_step(bool stopped, bool collided, float moved) {

@@ -90,6 +90,14 @@ class Environment {
   // The goal in the agent frame: (distance, angle) polar coordinates, angle positive to the left.
   std::array<float, 2> point_goal() const;
   int previous_action() const { return previous_action_; }
+  // The last step's velocity: linear m/s along the heading (signed; what the agent moved, so 0
+  // against a wall) and angular rad/s (positive to the left). Zero at an episode start and under
+  // discrete actions.
+  std::array<float, 2> velocity() const { return velocity_; }
+  // The shortest path ahead: task.waypoints points task.waypoint_spacing_m apart along it from the
+  // agent, as (forward, left) metres in the agent frame, flattened; past the goal the goal repeats
+  // (all zeros when the goal is unreachable). Privileged: it reads the map.
+  std::vector<float> waypoints() const;
 
   // Privileged state, for oracles, maps and metrics.
   const task::Episode& episode() const { return episode_; }
@@ -136,6 +144,7 @@ class Environment {
   float pitch_ = 0;
   float start_distance_ = 0, last_distance_ = 0, path_length_ = 0;
   int steps_ = 0, collisions_ = 0, previous_action_ = -1;
+  std::array<float, 2> velocity_{0, 0};
   std::vector<Eigen::Vector3f> path_;
   // The exploring oracle's episode state: the goal seen, the way it is turning (kStop: none).
   bool goal_seen_ = false;

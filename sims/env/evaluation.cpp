@@ -39,8 +39,13 @@ nlohmann::json EvaluationResult::to_json(float success_distance) const {
   return j;
 }
 
-EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes, Agent& agent,
-                          const EvaluationHooks& hooks) {
+namespace {
+
+// Episodes grouped by scene, waves of config.envs scenes side by side; `step` advances the
+// vectorised environment one step and returns its observations.
+EvaluationResult run_waves(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
+                           const std::vector<std::string>& sensors,
+                           const std::function<const ObservationBatch&(VectorEnv&)>& step, const EvaluationHooks& hooks) {
   const auto start = std::chrono::steady_clock::now();
   std::map<std::string, std::vector<task::Episode>> by_scene;
   for (const auto& e : episodes) by_scene[e.scene_id].push_back(e);
@@ -55,16 +60,16 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
     vc.scenes = config.scenes;
     vc.seed = config.seed + first;
     vc.threads = config.threads;
-    vc.sensors = agent.sensors();
+    vc.sensors = sensors;
     std::vector<std::vector<task::Episode>> lists;
     for (std::size_t g = first; g < std::min(groups.size(), first + wave); ++g) {
       vc.scene_ids.push_back(groups[g].first);
       lists.push_back(groups[g].second);
     }
     VectorEnv envs(vc, lists);
-    SimulatorAccess sim(envs);
+    if (hooks.on_wave_start) hooks.on_wave_start(envs);
     while (!envs.all_idle() && !stopped) {
-      const auto& obs = envs.step(agent.drive(sim));
+      const auto& obs = step(envs);
       for (const auto& o : obs.outcome)
         if (o) {
           result.outcomes.push_back(*o);
@@ -77,6 +82,28 @@ EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task
   result.summary = task::summarise(result.outcomes, config.task.success_distance);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+}  // namespace
+
+EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes, Agent& agent,
+                          const EvaluationHooks& hooks) {
+  return run_waves(
+      config, episodes, agent.sensors(),
+      [&](VectorEnv& envs) -> const ObservationBatch& {
+        SimulatorAccess sim(envs);
+        return envs.step(agent.drive(sim));
+      },
+      hooks);
+}
+
+EvaluationResult evaluate_continuous(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
+                                     const std::vector<std::string>& sensors, const ContinuousPolicy& act,
+                                     const EvaluationHooks& hooks) {
+  SEGNAV_CHECK(config.task.continuous, "evaluate_continuous: the task has discrete actions");
+  return run_waves(
+      config, episodes, sensors,
+      [&](VectorEnv& envs) -> const ObservationBatch& { return envs.step_continuous(act(envs.observations())); }, hooks);
 }
 
 task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,

@@ -29,10 +29,18 @@ struct EvaluationResult {
 struct EvaluationHooks {
   std::function<void(const task::EpisodeOutcome&)> on_episode;  // after every finished episode
   std::function<bool(VectorEnv&)> on_step;  // after every vector step; false stops the evaluation
+  std::function<void(VectorEnv&)> on_wave_start;  // a new wave of scenes has its first observations
 };
 
 EvaluationResult evaluate(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
                           Agent& agent, const EvaluationHooks& hooks = {});
+
+// The same for continuous control (PointGoal with velocity actions): `act` maps the observations
+// of `sensors` to one (linear m/s, angular deg/s) pair per environment.
+using ContinuousPolicy = std::function<std::vector<std::array<float, 2>>(const ObservationBatch&)>;
+EvaluationResult evaluate_continuous(const EvaluationConfig& config, const std::vector<task::Episode>& episodes,
+                                     const std::vector<std::string>& sensors, const ContinuousPolicy& act,
+                                     const EvaluationHooks& hooks = {});
 
 // Episodes spread evenly over the scenes of a scene list (scene_library.h: a set train | val |
 // test[:N], a scene file, a folder or a list file), generated in parallel. Scenes of a generated

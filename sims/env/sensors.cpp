@@ -51,6 +51,8 @@ constexpr KindInfo kKinds[] = {
     {SensorKind::kPointGoal, "point_goal", SensorType::kFloat32, false, 2, false, 0},
     {SensorKind::kPreviousAction, "previous_action", SensorType::kInt32, false, 1, false, 0},
     {SensorKind::kDetections, "detections", SensorType::kInt32, false, kCategoryCount, true, render::kOutputInstance},
+    {SensorKind::kVelocity, "velocity", SensorType::kFloat32, false, 2, false, 0},
+    {SensorKind::kWaypoints, "waypoints", SensorType::kFloat32, false, 0, true, 0},  // size: 2 x task.waypoints
 };
 
 const KindInfo& info(SensorKind kind) {
@@ -97,7 +99,8 @@ std::vector<SensorSpec> offered_sensors(const task::TaskConfig& task) {
     s.name = k.name;
     s.kind = k.kind;
     s.type = k.type;
-    s.shape = k.image ? std::vector<int>{h, w, k.size} : std::vector<int>{k.size};
+    const int size = k.kind == SensorKind::kWaypoints ? 2 * task.waypoints : k.size;
+    s.shape = k.image ? std::vector<int>{h, w, size} : std::vector<int>{size};
     s.ground_truth = k.ground_truth;
     specs.push_back(std::move(s));
   }
@@ -149,6 +152,8 @@ void fill_sensor(const SensorSpec& spec, const Environment& env, std::uint8_t* o
     case SensorKind::kPreviousAction: return copy_scalar(env.previous_action(), out);
     case SensorKind::kDetections:
       return copy_values(detections_in_frame(frame, env.assets().scene, kDetectionMinPixels), spec, out);
+    case SensorKind::kVelocity: return copy_values(env.velocity(), out);
+    case SensorKind::kWaypoints: return copy_values(env.waypoints(), spec, out);
   }
 }
 

@@ -30,6 +30,9 @@ enum class SensorKind {
   kPointGoal,       // 2 float: goal distance and angle (positive to the left) in the agent frame
   kPreviousAction,  // 1 int32: -1 at an episode start
   kDetections,      // kCategoryCount int32: instances of each category in view (co_detection.h): ground truth
+  kVelocity,        // 2 float: the last step's linear (m/s, signed) and angular (rad/s, positive left) velocity
+  kWaypoints,       // 2 x task.waypoints float: the shortest path ahead, (forward, left) metres in the agent
+                    // frame, task.waypoint_spacing_m apart; the goal repeats past its end: ground truth (the map)
 };
 
 enum class SensorType { kUInt8, kInt32, kFloat32 };

@@ -42,7 +42,11 @@ TaskConfig TaskConfig::pointgoal() {
   c.min_start_distance = 1.f;
   c.goal_visible_at_start = false;
   c.spl_reward = 0.f;
-  c.success_reward = 2.5f;
+  // iGibson's point-nav reward (the embodiment paper, Sec. 3.4): geodesic progress (weight 1),
+  // -0.1 per collision, +10 once on success, no time penalty.
+  c.slack_reward = 0.f;
+  c.success_reward = 10.f;
+  c.collision_penalty = 0.1f;
   return c;
 }
 
@@ -81,6 +85,8 @@ const FieldTable<TaskConfig>& fields() {
         .add("time_step_s", &TaskConfig::time_step_s, "seconds per continuous step", Range{0.01, 10})
         .add("max_linear_mps", &TaskConfig::max_linear_mps, "continuous control: top speed, m/s")
         .add("max_angular_dps", &TaskConfig::max_angular_dps, "continuous control: top turn rate, degrees/s")
+        .add("waypoints", &TaskConfig::waypoints, "shortest-path waypoints in the waypoints sensor", Range{1, 100})
+        .add("waypoint_spacing_m", &TaskConfig::waypoint_spacing_m, "metres between waypoints", Range{0.01, 5})
         .add("width", &TaskConfig::camera, &render::CameraSpec::width, "camera width, pixels")
         .add("height", &TaskConfig::camera, &render::CameraSpec::height, "camera height, pixels")
         .add("hfov_deg", &TaskConfig::camera, &render::CameraSpec::hfov_deg, "horizontal field of view, degrees")

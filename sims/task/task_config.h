@@ -38,6 +38,10 @@ struct TaskConfig {
   float time_step_s = 0.25f;          // continuous control: seconds per step
   float max_linear_mps = 1.0f;
   float max_angular_dps = 90.f;
+  // The PointGoal sensor suite of the embodiment paper (Sec. 3.3): the next `waypoints` points of
+  // the shortest path, `waypoint_spacing_m` apart along it (iGibson's waypoint resolution, 0.2 m).
+  int waypoints = 10;
+  float waypoint_spacing_m = 0.2f;
   // Sensors: SegDT / Habitat ObjectNav HM3D camera (79° hfov, 0.88 m up), resolution scaled down.
   render::CameraSpec camera{.width = 64, .height = 64, .hfov_deg = 79.f, .near_m = 0.01f, .far_m = 10.f};
   float camera_height = 0.88f;

@@ -67,3 +67,12 @@ target_compile_definitions(user_scenes_cli_test PRIVATE SEGNAV_BINARY_DEFAULT="$
 add_dependencies(user_scenes_cli_test segnav)
 gtest_discover_tests(user_scenes_cli_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# Distributed SAC as processes: a learner with worker and evaluator children, one worker killed.
+add_executable(sac_processes_test sac_processes_test.cpp)
+target_link_libraries(sac_processes_test PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_include_directories(sac_processes_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(sac_processes_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+add_dependencies(sac_processes_test segnav)
+gtest_discover_tests(sac_processes_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

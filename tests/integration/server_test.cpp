@@ -922,6 +922,59 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
   EXPECT_TRUE(samples[0]["layout_gap"].is_number());
 }
 
+// --- 8b. SAC PointGoal: a learner with worker and evaluator processes as a job ------------------
+
+TEST_F(ServerTest, SacTrainsWithWorkerProcessesStreamingCurvesFramesEpisodesAndDds) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const int domain = 100 + static_cast<int>(std::random_device{}() % 100);
+  const fs::path echo_file = dir_.path / "sac_train.jsonl";
+  FILE* subscriber = start_telemetry_echo(
+      "--domain " + std::to_string(domain) + " --job 1 --topic train --count 1 --timeout 180", echo_file.string());
+  ASSERT_NE(subscriber, nullptr);
+  // A tiny network on 16 x 16 frames, 2 training scenes, 2 evaluation scenes x 2 short episodes.
+  const fs::path config = dir_.path / "sac_tiny.json";
+  std::ofstream(config) << json{
+      {"model", {{"base_channels", 4}, {"groups", 2}, {"temporal_channels", 8}, {"sensor_hidden", 16},
+                 {"fusion_dim", 16}, {"head_hidden", 16}}},
+      {"sac", {{"batch_size", 8}, {"learning_starts", 64}, {"replay_capacity", 5000}}},
+      {"train", {{"envs_per_worker", 2}, {"chunk_steps", 4}, {"scenes", "train:2"}, {"eval_scenes", "val:2"},
+                 {"eval_episodes_per_scene", 2}, {"push_every", 5}, {"log_every", 10}, {"timeout_s", 20}}},
+      {"task", {{"width", 16}, {"height", 16}, {"max_steps", 30}}}}.dump();
+  const auto id = id_of(create_kind(port, "train-sac",
+                                    {{"config_file", config.string()}, {"workers", 1}, {"evaluators", 1},
+                                     {"updates", 300}, {"client_steps_per_s", 0}, {"threads", 1}, {"stream_fps", 30},
+                                     {"dds", true}, {"dds_domain", domain}, {"dds_linger_s", 60}}));
+  ASSERT_EQ(id, 1);
+  const auto [headers, final_job] = watch(port, id);
+  ASSERT_TRUE(final_job.is_object()) << "no final state";
+  ASSERT_EQ(final_job["state"], "succeeded") << final_job.dump() << get(port, "/api/jobs/1/log").body;
+  const auto curves = metrics(port, id, "?kind=train");
+  ASSERT_FALSE(curves.empty());
+  EXPECT_EQ(curves.back()["values"]["updates"], 300);
+  for (const char* k : {"critic_loss", "actor_loss", "alpha", "return", "success", "spl", "eval_spl", "updates_per_s",
+                        "env_steps_per_s", "worker_steps_per_s", "transport_fraction"})
+    EXPECT_TRUE(curves.back()["values"].contains(k)) << k;
+  EXPECT_FALSE(metrics(port, id, "?kind=episode").empty()) << "the workers' training episodes";
+  EXPECT_FALSE(metrics(port, id, "?kind=evaluation").empty()) << "the evaluation agent's episodes";
+  int rgb = 0;
+  for (const auto& h : headers) rgb += h["stream"] == "rgb";
+  EXPECT_GT(rgb, 0) << "frames of the worker's environment 0";
+  const auto registry = job_checkpoints(port, id);
+  ASSERT_FALSE(registry.empty());
+  EXPECT_EQ(registry.back()["kind"], "sac");
+  const auto log = get(port, "/api/jobs/1/log").body;
+  EXPECT_NE(log.find("worker"), std::string::npos) << log;
+  EXPECT_NE(log.find("evaluator"), std::string::npos) << log;
+  EXPECT_NE(log.find("joined (pid"), std::string::npos) << log;
+  EXPECT_EQ(pclose(subscriber), 0);
+  std::ifstream in(echo_file);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << "no train sample on DDS";
+  EXPECT_EQ(json::parse(line)["topic"], "rt/segnav/1/train");
+}
+
 // --- 9. SegDT: offline training as a job, then SegDT evaluated live beside the baseline --------
 
 TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaseline) {

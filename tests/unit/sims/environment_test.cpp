@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -180,6 +181,48 @@ TEST(Environment, PointGoalContinuousControlReachesTheGoalWhenSteeredAtIt) {
   ASSERT_TRUE(r.done);
   EXPECT_TRUE(r.outcome->success);
   EXPECT_LE(r.outcome->final_distance, config.success_distance);
+}
+
+TEST(Environment, PointGoalWaypointsWalkTheShortestPathAndVelocityIsWhatTheAgentMoved) {
+  auto config = task::TaskConfig::pointgoal();
+  config.continuous = true;
+  Environment env(assets("apt_100006", config), config, 3);
+  EXPECT_EQ(env.velocity()[0], 0.f);
+  const auto w = env.waypoints();
+  ASSERT_EQ(w.size(), 2u * config.waypoints);
+  // Consecutive waypoints lie at most the spacing apart (the path bends between them), the first
+  // one the spacing from the agent, and all within the path's length of it.
+  float previous_x = 0, previous_y = 0;
+  for (int k = 0; k < config.waypoints; ++k) {
+    const float x = w[2 * k], y = w[2 * k + 1];
+    EXPECT_LE(std::hypot(x - previous_x, y - previous_y), config.waypoint_spacing_m + 1e-3f) << k;
+    EXPECT_LE(std::hypot(x, y), (k + 1) * config.waypoint_spacing_m + 1e-3f) << k;
+    previous_x = x;
+    previous_y = y;
+  }
+  EXPECT_NEAR(std::hypot(w[0], w[1]), config.waypoint_spacing_m, 0.05f);
+  // Past the goal the goal repeats: near it, the last waypoints are the goal itself.
+  StepResult r;
+  for (int i = 0; i < config.max_steps && !r.done && env.distance_to_goal() > 0.8f; ++i) {
+    const auto a = env.oracle_action();
+    r = env.step_continuous(a == nav::Action::kForward ? 1.f : 0.f,
+                            a == nav::Action::kTurnLeft ? 60.f : a == nav::Action::kTurnRight ? -60.f : 0.f);
+    if (a == nav::Action::kForward) {
+      const auto v = env.velocity();
+      EXPECT_GE(v[0], 0.f);
+      EXPECT_LE(v[0], config.max_linear_mps + 1e-4f);
+      EXPECT_FLOAT_EQ(v[1], 0.f);
+    }
+  }
+  ASSERT_FALSE(r.done);
+  const auto near = env.waypoints();
+  const auto g = env.point_goal();
+  EXPECT_NEAR(near[2 * config.waypoints - 2], g[0] * std::cos(g[1]), 0.05f);
+  EXPECT_NEAR(near[2 * config.waypoints - 1], g[0] * std::sin(g[1]), 0.05f);
+  // A turn in place: angular velocity in rad/s, no linear motion.
+  env.step_continuous(0.f, 45.f);
+  EXPECT_FLOAT_EQ(env.velocity()[0], 0.f);
+  EXPECT_NEAR(env.velocity()[1], 45.f * M_PI / 180.f, 1e-5);
 }
 
 TEST(VectorEnv, MatchesSingleEnvironmentsWithTheSameSeeds) {

@@ -1,0 +1,119 @@
+// The "train-sac" job kind: SAC PointGoal with rollout worker and evaluation agent processes
+// (models/sac), streaming the learner's curves (return, SR, SPL, losses, alpha, updates/s, worker
+// steps/s), every training and evaluation episode, live frames of one worker's environment 0,
+// and the train/episode DDS topics. Checkpoints go to the job's folder.
+#include <chrono>
+
+#include "backend/jobs/builtin_kinds.h"
+#include "backend/jobs/frame_composer.h"
+#include "backend/jobs/job_context.h"
+#include "backend/jobs/sac_clients.h"
+#include "models/core/torch_runtime.h"
+
+namespace segnav::backend::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+int run_train_sac(JobContext& job) {
+  const auto& c = job.config();
+  models::sac::LearnerOptions o;
+  const std::string file = c["config_file"].get<std::string>();
+  SEGNAV_CHECK(file.find("..") == std::string::npos, "config_file must not contain '..'");
+  if (!file.empty()) o.config = models::sac::SacConfig::load(file);
+  auto& t = o.config.train;
+  t.workers = c["workers"].get<int>();
+  t.evaluators = c["evaluators"].get<int>();
+  t.updates = c["updates"].get<long long>();
+  t.client_steps_per_s = c["client_steps_per_s"].get<double>();
+  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
+  o.config.validate();
+  o.out_dir = job.job_dir();
+  o.resume = c["resume"].get<std::string>();
+  models::configure_torch(c["threads"].get<int>());
+  job.log("training SAC PointGoal: " + std::to_string(t.updates) + " updates, " + std::to_string(t.workers) +
+          " workers x " + std::to_string(t.envs_per_worker) + " environments, " + std::to_string(t.evaluators) +
+          " evaluators, checkpoints in " + o.out_dir);
+
+  const double stream_fps = c["stream_fps"].get<double>();
+  FrameComposer composer(80);
+  auto next_frame = Clock::now();
+  long long updates = 0;
+  models::sac::LearnerHooks hooks;
+  hooks.on_progress = [&](const models::sac::SacProgress& p) {
+    updates = p.updates;
+    job.metric("train", p.updates, p.to_json());
+    if (auto* tel = job.telemetry())
+      tel->train({p.env_steps, p.last.actor_loss, p.last.critic_loss, p.last.entropy,
+                  p.last.actor_loss + p.last.critic_loss, o.config.sac.critic_lr, p.env_steps_per_s});
+  };
+  hooks.on_log = [&](const std::string& line) { job.log(line); };
+  hooks.on_episode = [&](const models::sac::TransitionRecord& r, std::int64_t client) {
+    job.metric("episode", updates, {{"success", r.success}, {"spl", r.spl}, {"return", r.episode_return},
+                                    {"worker", client}, {"kind", "training"}});
+    if (auto* tel = job.telemetry())
+      tel->episode({"worker-" + std::to_string(client), "", "", r.success > 0, r.spl, 0, 0, 0, 0, 0});
+  };
+  hooks.on_evaluation = [&](const models::sac::EvaluationReport& r) {
+    job.metric("evaluation", updates, {{"success", r.success}, {"spl", r.spl}, {"soft_spl", r.soft_spl},
+                                       {"steps", r.steps}, {"collisions", r.collisions}, {"version", r.version},
+                                       {"scene", r.scene}, {"episode", r.episode}});
+    if (auto* tel = job.telemetry())
+      tel->episode({"eval-" + std::to_string(r.episode), std::to_string(r.scene), "", r.success > 0, r.spl, r.soft_spl, 0,
+                    static_cast<int>(r.steps), 0, static_cast<int>(r.collisions)});
+  };
+  hooks.on_frame = [&](const std::vector<std::uint8_t>& rgb, int height, int width) {
+    const auto now = Clock::now();
+    if (stream_fps <= 0 || now < next_frame) return;
+    next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
+    const auto frame = composer.encode("rgb", FrameComposer::mask_overlay(rgb.data(), nullptr, width, height, {}));
+    job.frame("rgb", {{"step", updates}, {"width", frame.width}, {"height", frame.height}, {"source", "worker 1, env 0"}},
+              frame.jpeg);
+  };
+  hooks.on_checkpoint = [&](const std::string& path, const models::sac::SacProgress& p) {
+    job.checkpoint("sac", path, p.updates, p.to_json());
+  };
+  hooks.should_stop = [&] { return job.stop_requested(); };
+  const auto result = run_local_learner(o, t.workers, t.evaluators, t.worker_threads, hooks);
+  job.log("trained " + std::to_string(result.last.updates) + " updates, " + std::to_string(result.last.env_steps) +
+          " environment steps in " + std::to_string(static_cast<int>(result.seconds)) + " s; checkpoint " +
+          result.checkpoint);
+  return 0;
+}
+
+}  // namespace
+
+void register_train_sac_job(JobKindRegistry& registry) {
+  JobKind kind;
+  kind.name = "train-sac";
+  kind.description =
+      "Train SAC on PointGoal with continuous control (RGB frame stack + velocities, goal and shortest-path waypoints): "
+      "a learner with rollout worker and evaluation agent processes over a TCPStore and Gloo links.";
+  kind.charts = {"learner updates",
+                 {{"Quality", {"success", "spl", "eval_success", "eval_spl"}, false,
+                   "success/spl: the workers' last 100 training episodes (sampled actions); eval_*: the evaluation "
+                   "agents' last 100 (deterministic)"},
+                  {"Return", {"return"}, false, "training episodes"},
+                  {"Losses", {"critic_loss", "actor_loss", "alpha_loss"}, false, ""},
+                  {"Temperature", {"alpha", "entropy", "q"}, false, ""},
+                  {"Throughput", {"updates_per_s", "env_steps_per_s", "transport_fraction"}, false,
+                   "learner updates/s, transitions delivered/s, the learner's share of time on transport"}},
+                 {"updates", "total_updates", "env_steps", "version", "workers_alive", "evaluators_alive", "elapsed_s",
+                  "phase"}};
+  kind.fields = {
+      {"config_file", "string", "models/configs/sac.json", "SAC config JSON on the server (empty: built-in defaults)", {},
+       {}, {}},
+      {"resume", "string", "", "learner checkpoint to continue from (empty: start fresh)", {}, {}, {}},
+      {"workers", "integer", 1, "rollout worker processes", 0, 64, {}},
+      {"evaluators", "integer", 1, "evaluation agent processes", 0, 16, {}},
+      {"updates", "integer", 2000, "learner updates", 1, 1e12, {}},
+      {"client_steps_per_s", "number", 20.0, "steps/s cap per worker and evaluator (0: none)", 0, 1e6, {}},
+      {"threads", "integer", 2, "learner torch threads", 1, 64, {}},
+      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
+      {"stream_fps", "number", 5.0, "live frames per second of one worker's environment 0 (0: no frames)", 0, 60, {}},
+  };
+  kind.run = run_train_sac;
+  registry.add(std::move(kind));
+}
+
+}  // namespace segnav::backend::jobs

@@ -1,0 +1,89 @@
+#include "models/sac/sac_experiment.h"
+
+#include <cstdio>
+#include <sstream>
+
+#include "models/core/torch_runtime.h"
+#include "models/sac/sac_evaluation.h"
+#include "sims/core/marked_section.h"
+#include "sims/task/intervals.h"
+
+namespace segnav::models::sac {
+
+namespace {
+
+// The embodiment paper's Table 2: SPL per scene (iGibson scenes 01-16), mean 0.597.
+constexpr double kPaperSpl[16] = {0.558, 0.458, 0.510, 0.662, 0.755, 0.647, 0.750, 0.837,
+                                  0.428, 0.442, 0.740, 0.812, 0.671, 0.055, 0.481, 0.746};
+constexpr double kPaperMeanSpl = 0.597;
+
+std::string fixed(double v, int digits = 3) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+std::string with_interval(const nlohmann::json& m) {
+  if (m["mean"].is_null()) return "-";
+  return fixed(m["mean"].get<double>()) + " [" + fixed(m["low"].get<double>()) + ", " + fixed(m["high"].get<double>()) + "]";
+}
+
+}  // namespace
+
+EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationRequest& r) {
+  auto loaded = load_sac_policy(r.checkpoint);
+  const auto episodes = sac_episodes(loaded.config, r.scenes, r.episodes_per_scene, r.seed, r.threads);
+  const auto result = evaluate_sac(loaded.policy, loaded.config, episodes, r.envs, r.threads, parse_device(r.device));
+  const float success_distance = loaded.config.task.success_distance;
+  std::vector<double> success, spl;
+  std::vector<std::string> scenes;
+  for (const auto& o : result.outcomes) {
+    const auto m = sim::task::compute_metrics(o, success_distance);
+    success.push_back(m.success);
+    spl.push_back(m.spl);
+    scenes.push_back(o.scene_id);
+  }
+  const auto sr_ci = sim::task::mean_with_interval(success, scenes);
+  const auto spl_ci = sim::task::mean_with_interval(spl, scenes);
+  const auto table = per_scene_table(result.outcomes, success_distance);
+
+  EmbodimentNavigationResult out;
+  out.json = {{"experiment", "embodiment"},
+              {"part", "navigation"},
+              {"checkpoint", r.checkpoint},
+              {"scenes", r.scenes},
+              {"episodes_per_scene", r.episodes_per_scene},
+              {"episodes", result.outcomes.size()},
+              {"success", sr_ci},
+              {"spl", spl_ci},
+              {"summary", sim::task::to_json(result.summary)},
+              {"per_scene", table},
+              {"paper", {{"mean_spl", kPaperMeanSpl}}},
+              {"seconds", result.seconds},
+              {"steps", result.steps}};
+
+  std::ostringstream md;
+  md << "**Table 2, PointGoal navigation** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
+     << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
+     << with_interval(sr_ci) << ", SPL " << with_interval(spl_ci) << "; the paper: mean SPL " << fixed(kPaperMeanSpl)
+     << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "
+        "reference).\n\n";
+  md << "| # | scene | episodes | SR | SPL | SoftSPL | the paper's SPL (scene k) |\n|---|---|---|---|---|---|---|\n";
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    const auto& row = table[k];
+    md << "| " << k + 1 << " | " << row["scene"].get<std::string>() << " | " << row["episodes"].get<int>() << " | "
+       << fixed(row["success"].get<double>()) << " | " << fixed(row["spl"].get<double>()) << " | "
+       << fixed(row["soft_spl"].get<double>()) << " | " << (k < 16 ? fixed(kPaperSpl[k]) : "-") << " |\n";
+  }
+  md << "| | **mean** | " << result.outcomes.size() << " | " << fixed(result.summary.mean.success) << " | "
+     << fixed(result.summary.mean.spl) << " | " << fixed(result.summary.mean.soft_spl) << " | " << fixed(kPaperMeanSpl)
+     << " |\n";
+  out.markdown = md.str();
+  return out;
+}
+
+void write_embodiment_into_readme(const std::string& path, const std::string& markdown) {
+  replace_marked_section(path, "experiment embodiment navigation", markdown);
+}
+
+}  // namespace segnav::models::sac

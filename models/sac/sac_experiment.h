@@ -1,0 +1,31 @@
+// `segnav experiment embodiment --part navigation`: the embodiment paper's Table 2 in our world.
+// A SAC policy runs deterministically on `episodes_per_scene` PointGoal episodes on each of
+// `scenes` (val:16 x 20 by default, as the paper's 16 scenes x 20 episodes); the result is the
+// per-scene SPL table beside the paper's numbers, SR and SPL with 95 % intervals (the cluster
+// bootstrap over scenes), as JSON and as README markdown.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace segnav::models::sac {
+
+struct EmbodimentNavigationRequest {
+  std::string checkpoint;
+  std::string scenes = "val:16";
+  int episodes_per_scene = 20;
+  std::uint64_t seed = 0;
+  int envs = 8;
+  int threads = 2;
+  std::string device = "cpu";
+};
+
+struct EmbodimentNavigationResult {
+  nlohmann::json json;
+  std::string markdown;
+};
+
+EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationRequest& request);
+void write_embodiment_into_readme(const std::string& path, const std::string& markdown);
+
+}  // namespace segnav::models::sac

@@ -10,6 +10,7 @@
 #include "models/seg/segmenter_trainer.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
+#include "models/sac/sac_evaluation.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/dataset/segmentation_data.h"
 #include "sims/env/evaluation.h"
@@ -86,6 +87,18 @@ TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
   EXPECT_GE(r.summary.mean.success, 0.1f);
   EXPECT_GE(r.summary.mean.soft_spl, 0.1f);
   EXPECT_GT(agent->steps(), 0);
+}
+
+TEST(ShippedSac, PointGoalPolicyStaysAboveItsFloor) {
+  // Card (sac_pointgoal.md): val:16 x 20, SR 0.600, SPL 0.448; a policy that does not move: SR 0.
+  configure_torch(2);
+  auto loaded = sac::load_sac_policy(kCheckpoints + "sac_pointgoal.pt");
+  const auto episodes = sac::sac_episodes(loaded.config, "val:4", 5, 11, 2);
+  ASSERT_EQ(episodes.size(), 20u);
+  const auto r = sac::evaluate_sac(loaded.policy, loaded.config, episodes, 4, 2, torch::kCPU);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, 0.2f);
+  EXPECT_GE(r.summary.mean.soft_spl, 0.25f);
 }
 
 }  // namespace

@@ -31,7 +31,10 @@ TEST(Sensors, TheTaskOffersEveryKindWithItsShapeAndType) {
   task.camera.width = 40;
   task.camera.height = 30;
   const auto offered = offered_sensors(task);
-  EXPECT_EQ(offered.size(), 11u);
+  EXPECT_EQ(offered.size(), 13u);
+  EXPECT_EQ(spec_named(offered, "velocity").shape, std::vector<int>{2});
+  EXPECT_EQ(spec_named(offered, "waypoints").shape, std::vector<int>{2 * task.waypoints});
+  EXPECT_TRUE(spec_named(offered, "waypoints").ground_truth) << "the map's shortest path";
   EXPECT_EQ(spec_named(offered, "detections").shape, std::vector<int>{kCategoryCount});
   EXPECT_TRUE(spec_named(offered, "detections").ground_truth) << "counted from the instance ids";
   const auto& rgb = spec_named(offered, "rgb");

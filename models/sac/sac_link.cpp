@@ -35,18 +35,17 @@ ControlStore::ControlStore(ControlStore&&) noexcept = default;
 
 namespace {
 
-ControlStore::Impl* open_store(const std::string& addr, int port, double timeout_s, bool server) {
+std::unique_ptr<ControlStore::Impl> open_store(const std::string& addr, int port, double timeout_s, bool server) {
   SEGNAV_CHECK(port > 0 && port < 65536, "--master-port must be in 1..65535");
   c10d::TCPStoreOptions opts;
   opts.port = static_cast<std::uint16_t>(port);
   opts.isServer = server;
   opts.waitWorkers = false;
   opts.timeout = millis(timeout_s);
-  auto* impl = new ControlStore::Impl;
+  auto impl = std::make_unique<ControlStore::Impl>();
   try {
     impl->store = c10::make_intrusive<c10d::TCPStore>(addr, opts);
   } catch (const std::exception& e) {
-    delete impl;
     throw Error(std::string(server ? "SAC learner: cannot serve the rendezvous store on " : "SAC client: no learner at ") +
                 addr + ":" + std::to_string(port) + " within " + std::to_string(timeout_s) + " s (" + first_line(e) + ")");
   }
@@ -56,11 +55,11 @@ ControlStore::Impl* open_store(const std::string& addr, int port, double timeout
 }  // namespace
 
 ControlStore ControlStore::serve(const std::string& addr, int port, double timeout_s) {
-  return ControlStore(addr, port, timeout_s, std::unique_ptr<Impl>(open_store(addr, port, timeout_s, true)));
+  return ControlStore(addr, port, timeout_s, open_store(addr, port, timeout_s, true));
 }
 
 ControlStore ControlStore::join(const std::string& addr, int port, double timeout_s) {
-  return ControlStore(addr, port, timeout_s, std::unique_ptr<Impl>(open_store(addr, port, timeout_s, false)));
+  return ControlStore(addr, port, timeout_s, open_store(addr, port, timeout_s, false));
 }
 
 void ControlStore::set(const std::string& key, const std::string& value) {

@@ -202,11 +202,18 @@ SacModelImpl::SacModelImpl(const SacModelConfig& m, int sensor_size, float initi
   copy(*target_critic, *critic);
 }
 
-std::vector<torch::Tensor> SacModelImpl::acting_parameters() {
+namespace {
+
+// The encoder's parameters, then the actor's: the parameter message's order on both sides.
+std::vector<torch::Tensor> encoder_then_actor(SacEncoder& encoder, SacActor& actor) {
   auto p = encoder->parameters();
   for (const auto& a : actor->parameters()) p.push_back(a);
   return p;
 }
+
+}  // namespace
+
+std::vector<torch::Tensor> SacModelImpl::acting_parameters() { return encoder_then_actor(encoder, actor); }
 
 SacPolicyImpl::SacPolicyImpl(const SacModelConfig& m, int sensor_size) {
   encoder = register_module("encoder", SacEncoder(m, sensor_size));
@@ -218,11 +225,7 @@ torch::Tensor SacPolicyImpl::act(const torch::Tensor& frames, const torch::Tenso
   return actor->sample(encoder->forward(frames, sensors), deterministic).first;
 }
 
-std::vector<torch::Tensor> SacPolicyImpl::acting_parameters() {
-  auto p = encoder->parameters();
-  for (const auto& a : actor->parameters()) p.push_back(a);
-  return p;
-}
+std::vector<torch::Tensor> SacPolicyImpl::acting_parameters() { return encoder_then_actor(encoder, actor); }
 
 torch::Tensor flatten_parameters(const std::vector<torch::Tensor>& parameters) {
   std::vector<torch::Tensor> flat;

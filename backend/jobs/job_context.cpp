@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -102,6 +104,15 @@ void JobContext::start_telemetry() {
   }
   telemetry_ = std::move(t);
   log("DDS telemetry on domain " + std::to_string(tc.domain) + ": rt/segnav/" + tc.job + "/...");
+  if (const double wait_s = config_.value("dds_wait_s", 0.0); wait_s > 0) {
+    const auto start = std::chrono::steady_clock::now();
+    const bool matched = telemetry_->wait_for_subscriber(wait_s);
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    char line[160];
+    std::snprintf(line, sizeof line, matched ? "DDS: a subscriber matched after %.1f s" : "DDS: no subscriber matched in %.0f s; the job runs without one",
+                  matched ? waited : wait_s);
+    log(line);
+  }
 }
 
 int run_worker(std::int64_t job_id, const std::string& data_dir) {

@@ -81,6 +81,9 @@ void JobKindRegistry::add(JobKind kind) {
   kind.fields.push_back({"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}});
   kind.fields.push_back({"dds_linger_s", "number", 0.0,
                          "after the job, keep its DDS history up to this long until a subscriber has matched", 0, 600, {}});
+  kind.fields.push_back({"dds_wait_s", "number", 0.0,
+                         "before the job runs, wait up to this long for a DDS subscriber on any of its topics "
+                         "(per-step topics are best effort: what is sent before a match is lost)", 0, 600, {}});
   kinds_.push_back(std::move(kind));
 }
 

@@ -328,4 +328,14 @@ int Telemetry::subscribers(const std::string& stream) const {
   return impl_->matched(stream).current_count;
 }
 
+bool Telemetry::wait_for_subscriber(double seconds) const {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  for (;;) {
+    for (const auto& [stream, writer] : impl_->writers)
+      if (impl_->matched(stream).current_count > 0) return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 }  // namespace segnav::backend::telemetry

@@ -103,6 +103,10 @@ class Telemetry {
 
   // Subscribers currently matched on a stream ("pose", "episode", ...); 0 when unknown/disabled.
   int subscribers(const std::string& stream) const;
+  // Blocks until a subscriber has matched any of this job's topics or `seconds` have passed;
+  // returns whether one has. Per-step streams are best effort: what is published before a
+  // subscriber has matched never reaches it, so a short job that must be seen whole waits first.
+  bool wait_for_subscriber(double seconds) const;
 
   struct Impl;
 

@@ -886,20 +886,23 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
   EXPECT_EQ(metrics(port, id, "?kind=train").size(), 2u);
 
   // The checkpoint navigating with sTDE at epsilon 0 (active wherever the layout gap is positive),
-  // a real DDS subscriber on the layout topic.
+  // a real DDS subscriber on the layout topic. The layout topic is best effort, so the job waits for
+  // the subscriber to match before its first step (dds_wait_s).
   const fs::path echo_file = dir_.path / "layout.jsonl";
   const auto eval_id = id + 1;
   FILE* subscriber = start_telemetry_echo("--domain " + std::to_string(domain) + " --job " + std::to_string(eval_id) +
-                                              " --topic layout --count 3 --timeout 120",
+                                              " --topic layout --count 3 --timeout 240",
                                           echo_file.string());
   ASSERT_NE(subscriber, nullptr);
   const auto created = id_of(create_job(
       port, eval_config({{"agent", "lstde"}, {"checkpoint", registry[0]["path"]}, {"task", "objectnav"}, {"episodes", 3},
                          {"navigate", "stde"}, {"epsilon", 0.0}, {"stream_fps", 30}, {"steps_per_s", 200},
-                         {"dds", true}, {"dds_domain", domain}, {"dds_linger_s", 60}})));
+                         {"dds", true}, {"dds_domain", domain}, {"dds_wait_s", 60}})));
   ASSERT_EQ(created, eval_id);
   const json done = wait_for_state(port, eval_id, "finished", 300s);
-  ASSERT_EQ(done["state"], "succeeded") << get(port, "/api/jobs/" + std::to_string(eval_id) + "/log").body;
+  const std::string eval_log = get(port, "/api/jobs/" + std::to_string(eval_id) + "/log").body;
+  ASSERT_EQ(done["state"], "succeeded") << eval_log;
+  EXPECT_NE(eval_log.find("DDS: a subscriber matched after"), std::string::npos) << eval_log;
   const auto layout = metrics(port, eval_id, "?kind=layout");
   ASSERT_FALSE(layout.empty()) << "the layout panel's readings are streamed and stored";
   bool positive_gap = false, active = false;

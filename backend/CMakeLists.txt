@@ -18,6 +18,7 @@ add_library(segnav_backend
   cli/segdt_commands.cpp
   cli/experiment_commands.cpp
   cli/sac_commands.cpp
+  cli/downstream_commands.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp
@@ -32,6 +33,7 @@ add_library(segnav_backend
   jobs/experiment_job.cpp
   jobs/train_job.cpp
   jobs/sac_job.cpp
+  jobs/downstream_job.cpp
   jobs/sac_clients.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp

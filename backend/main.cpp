@@ -32,5 +32,6 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_segdt_commands(app);
   segnav::backend::cli::add_experiment_commands(app);
   segnav::backend::cli::add_sac_commands(app);
+  segnav::backend::cli::add_downstream_commands(app);
   return segnav::backend::cli::run_cli(app, argc, argv);
 }

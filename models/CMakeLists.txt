@@ -38,6 +38,10 @@ add_library(segnav_models
   sac/sac_evaluation.cpp
   sac/sac_distributed.cpp
   sac/sac_experiment.cpp
+  downstream/downstream_config.cpp
+  downstream/downstream_networks.cpp
+  downstream/downstream_training.cpp
+  downstream/downstream_experiment.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

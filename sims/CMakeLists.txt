@@ -52,6 +52,8 @@ add_library(segnav_sim
   dataset/segmentation_generation.cpp
   dataset/colour_classifier.cpp
   dataset/trajectory_data.cpp
+  dataset/downstream_data.cpp
+  dataset/downstream_shards.cpp
 )
 target_include_directories(segnav_sim PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(segnav_sim

@@ -28,6 +28,7 @@ void add_bench_all_command(CLI::App& bench);     // bench all (called by add_ben
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
 void add_experiment_commands(CLI::App& app);  // experiment segdt
+void add_downstream_commands(CLI::App& app);  // train downstream (after train)
 void add_sac_commands(CLI::App& app);  // train | export | bench sac, experiment embodiment (after train, export, bench, experiment)
 
 // --world-size, --rank, --master-addr, --master-port, --dist-timeout (DD-PPO over Gloo).

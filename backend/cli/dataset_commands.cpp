@@ -1,4 +1,5 @@
 // segnav dataset segmentation: rendered RGB + semantic frames for training segmenters.
+// segnav dataset downstream: pose pairs, depth + normal frames or motion clips with their flow.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -11,6 +12,7 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
+#include "sims/dataset/downstream_data.h"
 #include "sims/dataset/segmentation_data.h"
 #include "sims/scene/categories.h"
 
@@ -92,12 +94,53 @@ void add_segmentation(CLI::App& dataset) {
   });
 }
 
+void add_downstream(CLI::App& dataset) {
+  auto* cmd = dataset.add_subcommand("downstream", "data for the downstream 3D tasks: pose pairs, depth + normals, "
+                                                   "optical + scene flow clips (shards + index.json)");
+  auto request = std::make_shared<sim::dataset::DownstreamRequest>();
+  auto kind = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  // Checked by the generator, so a bad kind is one "error:" line like any other bad input.
+  cmd->add_option("--kind", *kind, "pose | geometry | motion")->required();
+  cmd->add_option("--scenes", request->scenes, "scene set: train | val | test, optionally :N for the first N")
+      ->capture_default_str();
+  cmd->add_option("--count", request->count, "samples in all (spread evenly over the scenes)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000000));
+  cmd->add_option("--width", request->width, "image width")->capture_default_str()->check(CLI::Range(1, 4096));
+  cmd->add_option("--height", request->height, "image height")->capture_default_str()->check(CLI::Range(1, 4096));
+  cmd->add_option("--depth-max", request->depth_max_m, "geometry: depth clipped to this many metres and divided by it")
+      ->capture_default_str();
+  cmd->add_option("--seed", request->seed, "sampling seed (same seed, same bytes at any thread count)")
+      ->capture_default_str();
+  cmd->add_option("--threads", request->threads, "scenes rendered in parallel")->capture_default_str();
+  cmd->add_option("--samples-per-shard", request->samples_per_shard, "samples per shard file")->capture_default_str();
+  cmd->add_option("--out", *out, "output folder (index.json + shard_NNNNN.bin)")->required();
+  cmd->callback([=] {
+    request->kind = sim::dataset::downstream_kind_from_string(*kind);
+    const auto start = Clock::now();
+    ProgressLine line(start);
+    sim::dataset::write_downstream_dataset(*request, *out, [&](int done, int total) { line.update(done, total); });
+    line.end();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    const auto index = nlohmann::json::parse(std::ifstream(std::filesystem::path(*out) / "index.json"));
+    std::uintmax_t bytes = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(*out))
+      if (entry.is_regular_file()) bytes += entry.file_size();
+    const int count = index["count"].get<int>();
+    std::printf("wrote %d %s samples (%dx%d, %.1f MB, %zu shard files) to %s in %.1f s (%.1f samples/s)\n", count,
+                kind->c_str(), index["width"].get<int>(), index["height"].get<int>(), static_cast<double>(bytes) / 1e6,
+                index["shards"].size(), out->c_str(), seconds, count / seconds);
+  });
+}
+
 }  // namespace
 
 void add_dataset_commands(CLI::App& app) {
   auto* dataset = app.add_subcommand("dataset", "datasets rendered from the scene sets");
   dataset->require_subcommand(1);
   add_segmentation(*dataset);
+  add_downstream(*dataset);
 }
 
 }  // namespace segnav::backend::cli

@@ -7,6 +7,7 @@
 
 #include "backend/cli/commands.h"
 #include "models/core/torch_runtime.h"
+#include "models/downstream/downstream_experiment.h"
 #include "models/lstde/lstde_experiment.h"
 #include "models/sac/sac_experiment.h"
 #include "models/segdt/segdt_experiment.h"
@@ -98,29 +99,70 @@ namespace {
 
 void add_embodiment(CLI::App& experiment) {
   auto* cmd = experiment.add_subcommand(
-      "embodiment", "the embodiment paper: --part navigation, Table 2 (PointGoal SPL per scene, SAC policy)");
-  auto r = std::make_shared<models::sac::EmbodimentNavigationRequest>();
+      "embodiment", "the embodiment paper: --part navigation, Table 2 (PointGoal SPL per scene, SAC policy); "
+                    "--part downstream, Table 3 (five 3D tasks, SAC-pretrained encoder vs from scratch)");
+  auto nav = std::make_shared<models::sac::EmbodimentNavigationRequest>();
+  auto down = std::make_shared<models::downstream::DownstreamExperimentRequest>();
   auto part = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>("out/experiments");
   auto readme = std::make_shared<std::string>("README.md");
-  cmd->add_option("--part", *part, "navigation (Table 2); the downstream tasks' part is not built yet")->required();
-  cmd->add_option("--ckpt", r->checkpoint, "SAC policy (segnav export sac) or learner checkpoint")
+  auto schedule_file = std::make_shared<std::string>();
+  auto steps = std::make_shared<long long>(0);
+  auto threads = std::make_shared<int>(2);
+  auto device = std::make_shared<std::string>("cpu");
+  nav->checkpoint = "models/checkpoints/sac_pointgoal.pt";
+  cmd->add_option("--part", *part, "navigation (Table 2) | downstream (Table 3)")->required();
+  cmd->add_option("--ckpt", nav->checkpoint, "SAC policy (segnav export sac) or learner checkpoint: navigation's "
+                                             "policy, downstream's pretrained encoder")
       ->capture_default_str();
-  cmd->add_option("--scenes", r->scenes, "evaluation scenes")->capture_default_str();
-  cmd->add_option("--episodes-per-scene", r->episodes_per_scene, "PointGoal episodes per scene")->capture_default_str();
-  cmd->add_option("--seed", r->seed, "episode seed")->capture_default_str();
-  cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
-  cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
-  cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--out", *out, "folder for embodiment_navigation.md and .json")->capture_default_str();
+  cmd->add_option("--scenes", nav->scenes, "navigation: evaluation scenes")->capture_default_str();
+  cmd->add_option("--episodes-per-scene", nav->episodes_per_scene, "navigation: PointGoal episodes per scene")->capture_default_str();
+  cmd->add_option("--seed", nav->seed, "navigation: episode seed")->capture_default_str();
+  cmd->add_option("--envs", nav->envs, "navigation: environments run side by side")->capture_default_str();
+  cmd->add_option("--tasks", down->tasks, "downstream: tasks")->capture_default_str();
+  cmd->add_option("--inits", down->inits, "downstream: encoder initialisations (scratch, pretrained)")->capture_default_str();
+  cmd->add_option("--seeds", down->seeds, "downstream: seeds per task and initialisation")->capture_default_str();
+  cmd->add_option("--config", *schedule_file, "downstream: the training schedule, a downstream config JSON (default: the built-in "
+                                              "DownstreamConfig)");
+  cmd->add_option("--steps", *steps, "downstream: optimiser steps per run (0: the config's)");
+  cmd->add_option("--data", down->data_dir, "downstream: dataset folder (generated when missing)")->capture_default_str();
+  cmd->add_option("--runs", down->runs_dir, "downstream: finished runs, kept so an interrupted experiment continues")
+      ->capture_default_str();
+  cmd->add_option("--pose-pairs", down->data.pose_train, "downstream: training pose pairs")->capture_default_str();
+  cmd->add_option("--geometry-frames", down->data.geometry_train, "downstream: training depth/normal frames")->capture_default_str();
+  cmd->add_option("--motion-clips", down->data.motion_train, "downstream: training flow clips")->capture_default_str();
+  cmd->add_option("--val-pose-pairs", down->data.pose_val, "downstream: val pose pairs")->capture_default_str();
+  cmd->add_option("--val-geometry-frames", down->data.geometry_val, "downstream: val depth/normal frames")->capture_default_str();
+  cmd->add_option("--val-motion-clips", down->data.motion_val, "downstream: val flow clips")->capture_default_str();
+  auto resolution = std::make_shared<int>(64);
+  cmd->add_option("--resolution", *resolution, "downstream: image width and height of the datasets")
+      ->capture_default_str()
+      ->check(CLI::Range(32, 512));
+  cmd->add_option("--threads", *threads, "threads")->capture_default_str();
+  cmd->add_option("--device", *device, "cpu | cuda[:N]")->capture_default_str();
+  cmd->add_option("--out", *out, "folder for embodiment_<part>.md and .json")->capture_default_str();
   cmd->add_option("--readme", *readme, "README to write the table into (empty: none)")->capture_default_str();
-  r->checkpoint = "models/checkpoints/sac_pointgoal.pt";
-  cmd->callback([r, part, out, readme] {
-    SEGNAV_CHECK(*part == "navigation", "experiment embodiment --part: 'navigation' (Table 2), not '" + *part + "'");
-    models::configure_torch(r->threads);
-    const auto result = models::sac::run_embodiment_navigation(*r);
-    write_experiment(*out, "embodiment_navigation", result.markdown, result.json, *readme,
-                     models::sac::write_embodiment_into_readme);
+  cmd->callback([=] {
+    SEGNAV_CHECK(*part == "navigation" || *part == "downstream",
+                 "experiment embodiment --part: 'navigation' (Table 2) or 'downstream' (Table 3), not '" + *part + "'");
+    models::configure_torch(*threads);
+    if (*part == "navigation") {
+      nav->threads = *threads;
+      nav->device = *device;
+      const auto result = models::sac::run_embodiment_navigation(*nav);
+      write_experiment(*out, "embodiment_navigation", result.markdown, result.json, *readme,
+                       models::sac::write_embodiment_into_readme);
+      return;
+    }
+    if (!schedule_file->empty()) down->schedule = models::downstream::DownstreamConfig::load(*schedule_file);
+    if (*steps > 0) down->schedule.steps = *steps;
+    down->schedule.encoder = nav->checkpoint;
+    down->data.width = down->data.height = *resolution;
+    down->threads = *threads;
+    down->device = *device;
+    const auto result = models::downstream::run_downstream_experiment(*down, [](const std::string& s) { std::cerr << "run: " << s << std::endl; });
+    write_experiment(*out, "embodiment_downstream", result.markdown, result.json, *readme,
+                     models::downstream::write_downstream_into_readme);
   });
 }
 

@@ -9,6 +9,7 @@ const JobKindRegistry& builtin_job_kinds() {
     register_train_goalreacher_job(r);
     register_train_lstde_job(r);
     register_train_sac_job(r);
+    register_train_downstream_job(r);
     register_segmenter_jobs(r);
     register_segdt_jobs(r);
     register_experiment_job(r);

@@ -9,6 +9,7 @@ void register_eval_job(JobKindRegistry& registry);
 void register_train_goalreacher_job(JobKindRegistry& registry);
 void register_train_lstde_job(JobKindRegistry& registry);
 void register_train_sac_job(JobKindRegistry& registry);
+void register_train_downstream_job(JobKindRegistry& registry);
 void register_segmenter_jobs(JobKindRegistry& registry);  // train-segmenter, eval-segmenter
 void register_segdt_jobs(JobKindRegistry& registry);      // train-segdt
 void register_experiment_job(JobKindRegistry& registry);  // experiment

@@ -21,6 +21,13 @@ CameraBasis::CameraBasis(const CameraPose& pose) : origin(pose.position) {
   forward = Eigen::Vector3f(-sy * cp, sp, -cy * cp);
   right = Eigen::Vector3f(cy, 0, -sy);
   up = Eigen::Vector3f(sy * sp, cp, cy * sp);
+  if (pose.roll != 0.f) {  // skipped at 0 so unrolled poses keep their exact basis
+    // Right-handed about forward: forward x up = right, forward x right = -up.
+    const float sr = std::sin(pose.roll), cr = std::cos(pose.roll);
+    const Eigen::Vector3f r = right, u = up;
+    right = cr * r - sr * u;
+    up = cr * u + sr * r;
+  }
 }
 
 ImagePlane::ImagePlane(const CameraSpec& spec) {

@@ -2,7 +2,10 @@
 // shared by the renderer, optical/scene flow and anything that reasons about what is in view.
 //
 // Conventions (Habitat's): Y up; yaw rotates about +Y, yaw 0 looks along -Z, positive yaw turns
-// left; positive pitch looks up. Depth is the distance along the optical axis, so primary rays
+// left; positive pitch looks up; positive roll turns the camera clockwise as seen from behind it
+// (the image's top tilts to the right, so the scene turns anticlockwise in the image). All three
+// are right-handed rotations: yaw about world up, pitch about the camera's right, roll about its
+// forward axis, applied in that order. Depth is the distance along the optical axis, so primary rays
 // are built with a unit forward component and the Embree hit distance t *is* the depth.
 #pragma once
 
@@ -23,6 +26,7 @@ struct CameraPose {
   Eigen::Vector3f position{0, 0, 0};
   float yaw = 0;    // radians
   float pitch = 0;  // radians
+  float roll = 0;   // radians, about the optical axis; positive: clockwise seen from behind
 };
 
 // The camera's world-frame axes for one pose.

@@ -76,3 +76,13 @@ target_compile_definitions(sac_processes_test PRIVATE SEGNAV_BINARY_DEFAULT="$<T
 add_dependencies(sac_processes_test segnav)
 gtest_discover_tests(sac_processes_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# The downstream 3D tasks as real processes: datasets, a training run, the Table 3 experiment.
+add_executable(downstream_cli_test downstream_cli_test.cpp)
+target_link_libraries(downstream_cli_test PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_include_directories(downstream_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(downstream_cli_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
+                           SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(downstream_cli_test segnav)
+gtest_discover_tests(downstream_cli_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

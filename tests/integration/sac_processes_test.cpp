@@ -136,9 +136,9 @@ TEST_F(SacProcessesTest, BadInputIsAClearError) {
   out = run(segnav_binary() + " train sac --config " + path("discrete.json"), s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << out;
   EXPECT_NE(out.find("continuous"), std::string::npos) << out;
-  out = run(segnav_binary() + " experiment embodiment --part downstream --ckpt x.pt --readme ''", s, true);
+  out = run(segnav_binary() + " experiment embodiment --part tables --ckpt x.pt --readme ''", s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << out;
-  EXPECT_NE(out.find("navigation"), std::string::npos) << out;
+  EXPECT_NE(out.find("'navigation' (Table 2) or 'downstream' (Table 3)"), std::string::npos) << out;
 }
 
 }  // namespace

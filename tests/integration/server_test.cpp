@@ -933,6 +933,40 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
   EXPECT_TRUE(samples[0]["layout_gap"].is_number());
 }
 
+// --- 8b. A downstream 3D task as a job: datasets generated under DATA, curves, a checkpoint ------
+
+TEST_F(ServerTest, DownstreamTrainsOnTheShippedEncoderWithValCurvesAndRegistersItsCheckpoint) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto encoder = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "sac_pointgoal.pt";
+  // A wrong task is refused at the door, naming the field.
+  const auto refused = post(port, "/api/jobs", {{"kind", "train-downstream"}, {"config", {{"task", "segmentation"}}}});
+  expect_error(refused, 400, "task");
+  const auto id = id_of(create_kind(port, "train-downstream",
+                                    {{"task", "depth"}, {"init", "pretrained"}, {"encoder", encoder.string()},
+                                     {"steps", 20}, {"batch", 4}, {"eval_every", 10}, {"resolution", 32},
+                                     {"train_samples", 16}, {"val_samples", 8}, {"threads", 1}, {"dds", false}}));
+  const json done = wait_for_state(port, id, "finished", 300s);
+  ASSERT_EQ(done["state"], "succeeded") << done.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
+  EXPECT_TRUE(fs::exists(data_ / "downstream" / "geometry_train" / "index.json"));
+  EXPECT_TRUE(fs::exists(data_ / "downstream" / "geometry_val" / "index.json"));
+  const auto train = metrics(port, id, "?kind=train");
+  ASSERT_FALSE(train.empty());
+  EXPECT_EQ(train.back()["values"]["step"], 20);
+  int val_points = 0;
+  for (const auto& m : train) val_points += m["values"].contains("val_abs_rel") ? 1 : 0;
+  EXPECT_EQ(val_points, 2) << "one periodic pass at step 10 and the final one";
+  const auto summary = metrics(port, id, "?kind=summary");
+  ASSERT_EQ(summary.size(), 1u);
+  EXPECT_GT(summary[0]["values"]["abs_rel"].get<double>(), 0);
+  EXPECT_EQ(summary[0]["values"]["val_samples"], 8);
+  const auto registry = job_checkpoints(port, id);
+  ASSERT_EQ(registry.size(), 1u) << registry.dump();
+  EXPECT_EQ(registry[0]["kind"], "downstream");
+  EXPECT_TRUE(fs::is_regular_file(registry[0]["path"].get<std::string>()));
+}
+
 // --- 8b. SAC PointGoal: a learner with worker and evaluator processes as a job ------------------
 
 TEST_F(ServerTest, SacTrainsWithWorkerProcessesStreamingCurvesFramesEpisodesAndDds) {

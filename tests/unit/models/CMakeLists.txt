@@ -8,3 +8,4 @@ segnav_add_test(shipped_checkpoints_test shipped_checkpoints_test.cpp segnav_mod
 segnav_add_test(layout_estimator_test layout_estimator_test.cpp segnav_models)
 segnav_add_test(lstde_test lstde_test.cpp segnav_models)
 segnav_add_test(sac_test sac_test.cpp segnav_models)
+segnav_add_test(downstream_test downstream_test.cpp segnav_models)

@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "sims/render/flow.h"
 #include "sims/render/render_bench.h"
@@ -172,6 +176,68 @@ TEST(Flow, PureForwardMotionGivesAnalyticFlow) {
   EXPECT_NEAR(flow.optical[2 * i + 1], (py + 0.5f) - 16.f, 1e-3f);
   EXPECT_NEAR(flow.scene[3 * i + 2], -2.f, 1e-4f);  // the point came 2 m closer
   EXPECT_NEAR(flow.scene[3 * i], 0.f, 1e-4f);
+}
+
+TEST(Camera, RollZeroKeepsTheBasisAndRollStaysOrthonormal) {
+  const CameraPose plain{{1, 2, 3}, 0.7f, -0.3f};
+  CameraPose rolled0 = plain;
+  rolled0.roll = 0.f;
+  const CameraBasis a(plain), b(rolled0);
+  EXPECT_EQ(a.forward, b.forward);
+  EXPECT_EQ(a.right, b.right);
+  EXPECT_EQ(a.up, b.up);
+  // The unrolled basis as it has always been built.
+  EXPECT_EQ(a.right, Eigen::Vector3f(std::cos(0.7f), 0, -std::sin(0.7f)));
+
+  for (float roll : {0.4f, -1.1f, 2.5f}) {
+    CameraPose p = plain;
+    p.roll = roll;
+    const CameraBasis c(p);
+    EXPECT_EQ(c.forward, a.forward);  // roll turns about the optical axis
+    EXPECT_NEAR(c.right.norm(), 1.f, 1e-6f);
+    EXPECT_NEAR(c.up.norm(), 1.f, 1e-6f);
+    EXPECT_NEAR(c.right.dot(c.up), 0.f, 1e-6f);
+    EXPECT_NEAR(c.right.dot(c.forward), 0.f, 1e-6f);
+    EXPECT_NEAR(c.up.dot(c.forward), 0.f, 1e-6f);
+    EXPECT_NEAR(c.right.cross(c.up).dot(a.right.cross(a.up)), 1.f, 1e-5f);  // same handedness
+  }
+}
+
+TEST(Camera, PositiveRollTurnsTheCameraClockwiseSeenFromBehind) {
+  CameraPose p{{0, 0, 0}, 0.3f, 0.2f};
+  const CameraBasis a(p);
+  p.roll = static_cast<float>(M_PI / 2);
+  const CameraBasis b(p);
+  EXPECT_NEAR((b.up - a.right).norm(), 0.f, 1e-6f);   // the top of the image tilts to the right
+  EXPECT_NEAR((b.right + a.up).norm(), 0.f, 1e-6f);
+}
+
+TEST(Flow, RollingInPlaceTurnsTheSceneAnticlockwiseAboutTheImageCentre) {
+  Scene scene;
+  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
+  scene.add_quad(wall, {-50, -50, -4}, {50, -50, -4}, {50, 50, -4}, {-50, 50, -4}, {1, 1, 1});
+  Renderer renderer(scene, {.threads = 1});
+  CameraSpec spec{.width = 32, .height = 32, .hfov_deg = 90.f};
+  Frame frame;
+  renderer.render(spec, CameraPose{}, kOutputDepth, frame);
+  const float roll = 0.2f;
+  CameraPose rolled;
+  rolled.roll = roll;
+  const FlowField flow = compute_flow(spec, CameraPose{}, frame.depth, rolled);
+  for (const auto& [px, py] : std::vector<std::pair<int, int>>{{28, 15}, {3, 15}, {15, 5}, {24, 26}}) {
+    const int i = py * 32 + px;
+    ASSERT_TRUE(flow.valid[i]);
+    // Image coordinates about the centre, y up: the point turns by +roll (anticlockwise) with a
+    // pinhole camera of square pixels, so its new position is the old one rotated by roll.
+    const float x = px + 0.5f - 16.f, y = 16.f - (py + 0.5f);
+    const float x2 = std::cos(roll) * x - std::sin(roll) * y, y2 = std::sin(roll) * x + std::cos(roll) * y;
+    EXPECT_NEAR(flow.optical[2 * i], x2 - x, 1e-3f) << px << "," << py;
+    EXPECT_NEAR(flow.optical[2 * i + 1], -(y2 - y), 1e-3f) << px << "," << py;
+    for (int k = 0; k < 3; ++k) EXPECT_TRUE(std::isfinite(flow.scene[3 * i + k]));
+    EXPECT_NEAR(flow.scene[3 * i + 2], 0.f, 1e-4f);  // depth is unchanged by a roll
+  }
+  // A pixel right of the centre moves up.
+  EXPECT_LT(flow.optical[2 * (15 * 32 + 28) + 1], -1.f);
 }
 
 }  // namespace

@@ -1,0 +1,93 @@
+#include "models/downstream/downstream_config.h"
+
+#include "models/core/config_reader.h"
+#include "sims/core/check.h"
+#include "sims/core/fields.h"
+
+namespace segnav::models::downstream {
+
+namespace {
+
+struct TaskRow {
+  Task task;
+  const char* name;
+  sim::dataset::DownstreamKind kind;
+  TaskMetric metric;
+};
+
+// The embodiment paper, Table 3: its five tasks and their metrics.
+constexpr TaskRow kTasks[] = {
+    {Task::kPose, "pose", sim::dataset::DownstreamKind::kPose, {"top1_accuracy", "top-1 accuracy", true}},
+    {Task::kDepth, "depth", sim::dataset::DownstreamKind::kGeometry, {"abs_rel", "absolute relative difference", false}},
+    {Task::kNormal, "normal", sim::dataset::DownstreamKind::kGeometry, {"mean_angle_deg", "mean angle distance (degrees)", false}},
+    {Task::kOpticalFlow, "optical_flow", sim::dataset::DownstreamKind::kMotion, {"epe", "end-point error (NDC)", false}},
+    {Task::kSceneFlow, "scene_flow", sim::dataset::DownstreamKind::kMotion, {"epe_3d", "3D end-point error (m)", false}},
+};
+
+const TaskRow& row(Task task) {
+  for (const auto& r : kTasks)
+    if (r.task == task) return r;
+  throw Error("unknown downstream task");
+}
+
+const FieldTable<DownstreamConfig>& fields() {
+  using R = FieldTable<DownstreamConfig>::Range;
+  static const FieldTable<DownstreamConfig> table = [] {
+    FieldTable<DownstreamConfig> t;
+    t.add("task", &DownstreamConfig::task, "pose | depth | normal | optical_flow | scene_flow")
+        .add("init", &DownstreamConfig::init, "pretrained (the SAC encoder) | scratch")
+        .add("encoder", &DownstreamConfig::encoder, "SAC checkpoint: the encoder's weights and sizes")
+        .add("freeze_encoder", &DownstreamConfig::freeze_encoder, "train the decoder only")
+        .add("fpn_channels", &DownstreamConfig::fpn_channels, "FPN width", R{1, 1024})
+        .add("pose_hidden", &DownstreamConfig::pose_hidden, "pose classifier MLP width", R{1, 8192})
+        .add("steps", &DownstreamConfig::steps, "optimiser steps", R{1, 1e9})
+        .add("batch", &DownstreamConfig::batch, "samples per step", R{1, 4096})
+        .add("learning_rate", &DownstreamConfig::learning_rate, "Adam learning rate (warm-up, then linear decay)", R{0, 1})
+        .add("weight_decay", &DownstreamConfig::weight_decay, "Adam weight decay", R{0, 1})
+        .add("log_every", &DownstreamConfig::log_every, "steps between curve rows", R{1, 1e9})
+        .add("eval_every", &DownstreamConfig::eval_every, "steps between validation passes (0: at the end only)", R{0, 1e9})
+        .add("eval_samples", &DownstreamConfig::eval_samples, "validation samples of the periodic passes", R{1, 1e9})
+        .add("seed", &DownstreamConfig::seed, "seed of initialisation and sampling")
+        .add("train_data", &DownstreamConfig::train_data, "training dataset folder")
+        .add("val_data", &DownstreamConfig::val_data, "validation dataset folder");
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
+Task task_from_string(const std::string& name) {
+  for (const auto& r : kTasks)
+    if (name == r.name) return r.task;
+  throw Error("unknown downstream task '" + name + "' (pose, depth, normal, optical_flow or scene_flow)");
+}
+
+const char* task_name(Task task) { return row(task).name; }
+sim::dataset::DownstreamKind dataset_kind(Task task) { return row(task).kind; }
+TaskMetric task_metric(Task task) { return row(task).metric; }
+
+void DownstreamConfig::validate() const {
+  task_from_string(task);
+  SEGNAV_CHECK(init == "pretrained" || init == "scratch", "init: 'pretrained' or 'scratch', not '" + init + "'");
+  SEGNAV_CHECK(!encoder.empty(), "encoder: a SAC checkpoint is needed (its sizes, and its weights when pretrained)");
+  SEGNAV_CHECK(!(freeze_encoder && init == "scratch"),
+               "freeze_encoder with init scratch trains a decoder over random features; use init pretrained");
+}
+
+nlohmann::json DownstreamConfig::to_json() const { return fields().write(*this); }
+
+DownstreamConfig DownstreamConfig::from_json(const nlohmann::json& json) {
+  DownstreamConfig c;
+  fields().read(json, c, "");
+  c.validate();
+  return c;
+}
+
+DownstreamConfig DownstreamConfig::load(const std::string& path) {
+  return core::load_config_file<DownstreamConfig>(path, "downstream");
+}
+
+nlohmann::json DownstreamConfig::schema() { return fields().schema(DownstreamConfig{}); }
+
+}  // namespace segnav::models::downstream

@@ -1,0 +1,60 @@
+// The downstream 3D tasks of the embodiment paper (Sec. 4.1, Table 3): which task, how its encoder
+// starts (the SAC PointGoal encoder or from scratch), and the training schedule both share.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "sims/dataset/downstream_data.h"
+
+namespace segnav::models::downstream {
+
+enum class Task { kPose, kDepth, kNormal, kOpticalFlow, kSceneFlow };
+inline constexpr Task kAllTasks[] = {Task::kPose, Task::kDepth, Task::kNormal, Task::kOpticalFlow, Task::kSceneFlow};
+
+Task task_from_string(const std::string& name);  // pose | depth | normal | optical_flow | scene_flow
+const char* task_name(Task task);
+// The dataset kind a task reads (depth and normals share frames, the flows share clips).
+sim::dataset::DownstreamKind dataset_kind(Task task);
+
+// The paper's metric of each task (Table 3) and which way is better.
+struct TaskMetric {
+  const char* name;         // "top1_accuracy", "abs_rel", "mean_angle_deg", "epe", "epe_3d"
+  const char* description;  // "top-1 accuracy"
+  bool higher_is_better;
+};
+TaskMetric task_metric(Task task);
+
+struct DownstreamConfig {
+  std::string task = "depth";
+  // "pretrained": the ResNet starts from the SAC checkpoint's encoder; "scratch": the same
+  // architecture, randomly initialised. Both train with the same schedule.
+  std::string init = "pretrained";
+  // The SAC checkpoint (training, exported policy or exported encoder): the encoder's weights for
+  // "pretrained" and its sizes (base channels, groups) for both.
+  std::string encoder = "models/checkpoints/sac_pointgoal.pt";
+  bool freeze_encoder = false;  // true: only the decoder trains (the encoder as a fixed feature extractor)
+  int fpn_channels = 32;        // FPN width (Lin et al. 2017 use 256; scaled to 64 x 64 frames)
+  int pose_hidden = 256;        // the pose classifier's MLP width
+  long long steps = 1500;
+  int batch = 32;
+  double learning_rate = 1e-3;  // Adam; linear warm-up over the first 5 % of the steps, then linear decay to zero
+  double weight_decay = 0.0;
+  int log_every = 50;
+  int eval_every = 500;         // steps between validation passes on the curve (0: at the end only)
+  int eval_samples = 256;       // validation samples of the periodic passes (the final pass uses all)
+  std::uint64_t seed = 0;
+  std::string train_data;       // dataset folders (`segnav dataset downstream`)
+  std::string val_data;
+
+  Task task_kind() const { return task_from_string(task); }
+  bool pretrained() const { return init == "pretrained"; }
+  void validate() const;  // throws segnav::Error naming the bad field
+  nlohmann::json to_json() const;
+  static DownstreamConfig from_json(const nlohmann::json& json);
+  static DownstreamConfig load(const std::string& path);
+  static nlohmann::json schema();
+};
+
+}  // namespace segnav::models::downstream

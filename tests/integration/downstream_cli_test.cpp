@@ -1,0 +1,96 @@
+// The downstream 3D tasks from the command line, as real processes on the shipped SAC checkpoint:
+// `segnav dataset downstream` then `segnav train downstream`; `segnav experiment embodiment --part
+// downstream` writing all five rows into a README and keeping its finished runs, so that a second
+// call trains nothing again; bad input as one clear error.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+
+#include "tests/support/process.h"
+
+namespace {
+
+using segnav::test::run;
+using segnav::test::segnav_binary;
+namespace fs = std::filesystem;
+
+const std::string kEncoder = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/sac_pointgoal.pt";
+
+class DownstreamCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::random_device rd;
+    dir_ = fs::temp_directory_path() / ("segnav_downstream_cli_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string text(const std::string& name) const {
+    std::ifstream in(path(name));
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  }
+  fs::path dir_;
+};
+
+TEST_F(DownstreamCliTest, ADatasetThenATrainingRunOnTheShippedEncoder) {
+  int s = 0;
+  for (const std::string split : {"train", "val"}) {
+    const auto out = run(segnav_binary() + " dataset downstream --kind motion --scenes " + split + ":2 --count 8 --width 32 --height 32 --out " +
+                             path("motion_" + split),
+                         s, true);
+    ASSERT_EQ(s, 0) << out;
+  }
+  const auto out = run(segnav_binary() + " train downstream --task scene_flow --init pretrained --encoder " + kEncoder +
+                           " --train-data " + path("motion_train") + " --val-data " + path("motion_val") +
+                           " --steps 6 --threads 1 --out " + path("flow.pt"),
+                       s, true);
+  ASSERT_EQ(s, 0) << out;
+  EXPECT_NE(out.find("val epe_3d"), std::string::npos) << out;
+  EXPECT_TRUE(fs::exists(path("flow.pt")));
+  // The flow clips are not pose pairs: the error names the kind and how to make the right one.
+  const auto wrong = run(segnav_binary() + " train downstream --task pose --encoder " + kEncoder + " --train-data " +
+                             path("motion_train") + " --val-data " + path("motion_val") + " --steps 2",
+                         s, true);
+  EXPECT_EQ(WEXITSTATUS(s), 2) << wrong;
+  EXPECT_NE(wrong.find("--kind pose"), std::string::npos) << wrong;
+}
+
+TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
+  std::ofstream(path("README.md")) << "# results\n<!-- segnav experiment embodiment downstream: begin -->\nold\n"
+                                      "<!-- segnav experiment embodiment downstream: end -->\ntail\n";
+  const std::string command = segnav_binary() + " experiment embodiment --part downstream --ckpt " + kEncoder +
+                              " --seeds 1 --steps 3 --resolution 32 --pose-pairs 8 --val-pose-pairs 4 "
+                              "--geometry-frames 8 --val-geometry-frames 4 --motion-clips 4 --val-motion-clips 4 "
+                              "--threads 1 --data " + path("data") + " --runs " + path("runs") + " --out " + path("out") +
+                              " --readme " + path("README.md");
+  int s = 0;
+  const auto first = run(command, s, true);
+  ASSERT_EQ(s, 0) << first;
+  const auto readme = text("README.md");
+  for (const std::string task : {"| pose |", "| depth |", "| normal |", "| optical_flow |", "| scene_flow |"})
+    EXPECT_NE(readme.find(task), std::string::npos) << task << "\n" << readme;
+  EXPECT_EQ(readme.find("old"), std::string::npos);
+  EXPECT_NE(readme.find("tail"), std::string::npos);
+  EXPECT_NE(readme.find("Wall time"), std::string::npos);
+  const auto json = nlohmann::json::parse(text("out/embodiment_downstream.json"));
+  EXPECT_EQ(json["runs"].size(), 10u);  // 5 tasks x 2 initialisations x 1 seed
+  EXPECT_EQ(json["rows"].size(), 5u);
+  // Again: every run is kept, nothing is trained, the same numbers come out.
+  const auto second = run(command, s, true);
+  ASSERT_EQ(s, 0) << second;
+  EXPECT_EQ(second.find("training "), std::string::npos) << second;
+  EXPECT_NE(second.find("kept pose_scratch_seed0"), std::string::npos) << second;
+  const auto again = nlohmann::json::parse(text("out/embodiment_downstream.json"));
+  EXPECT_EQ(again["rows"], json["rows"]);
+  // A task that does not exist.
+  const auto bad = run(segnav_binary() + " experiment embodiment --part downstream --tasks segmentation --readme ''", s, true);
+  EXPECT_EQ(WEXITSTATUS(s), 2) << bad;
+  EXPECT_NE(bad.find("unknown downstream task 'segmentation'"), std::string::npos) << bad;
+}
+
+}  // namespace

@@ -5,12 +5,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <mutex>
 #include <random>
 
 #include "sims/core/check.h"
-#include "sims/core/thread_pool.h"
 #include "sims/dataset/downstream_shards.h"
+#include "sims/dataset/scene_waves.h"
 #include "sims/env/environment.h"
 #include "sims/env/scene_library.h"
 #include "sims/render/flow.h"
@@ -22,7 +21,6 @@ namespace {
 
 constexpr float kPi = static_cast<float>(M_PI);
 constexpr float kDegToRad = kPi / 180.f;
-constexpr int kScenesPerThreadPerWave = 4;  // as the segmentation generator
 // Tries for one sample before a scene is declared unable to host the kind.
 constexpr int kMaxAttempts = 1000;
 // A pose pair's second camera must be this far clear of the geometry the first one sees it through.
@@ -285,23 +283,9 @@ void write_downstream_dataset(const DownstreamRequest& request, const std::strin
   request.validate();
   const auto plans = plan_scenes(request);
   detail::DownstreamShardWriter writer(request, out_dir);
-  ThreadPool pool(request.threads);
-  const std::size_t wave = static_cast<std::size_t>(kScenesPerThreadPerWave * pool.size());
-  int done = 0;
-  std::mutex progress_mutex;
-  for (std::size_t first = 0; first < plans.size(); first += wave) {
-    const std::size_t n = std::min(wave, plans.size() - first);
-    std::vector<std::vector<DownstreamSample>> samples(n);
-    pool.parallel_for(static_cast<int>(n), [&](int i, int) {
-      const auto k = static_cast<std::size_t>(i);
-      samples[k] = scene_samples(plans[first + k], request);
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      done += static_cast<int>(samples[k].size());
-      if (progress) progress(done, request.count);
-    });
-    for (auto& scene : samples)
-      for (auto& s : scene) writer.add(std::move(s));
-  }
+  detail::generate_in_waves(
+      plans, request.threads, request.count, [&](const ScenePlan& plan) { return scene_samples(plan, request); },
+      [&](DownstreamSample&& sample) { writer.add(std::move(sample)); }, progress);
   writer.finish();
 }
 

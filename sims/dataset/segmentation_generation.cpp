@@ -6,17 +6,16 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <optional>
 #include <random>
 #include "sims/core/check.h"
-#include "sims/core/thread_pool.h"
 #include "sims/dataset/shard_file.h"
 #include "sims/env/agents.h"
 #include "sims/env/environment.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
 #include "sims/scene/categories.h"
+#include "sims/dataset/scene_waves.h"
 #include "sims/dataset/segmentation_shards.h"
 
 namespace segnav::sim::dataset {
@@ -24,10 +23,6 @@ namespace segnav::sim::dataset {
 using detail::kLabelCount;
 
 namespace {
-
-// Scenes rendered per wave, per thread: enough to even out slow scenes, few enough that a wave's
-// frames stay small next to a whole dataset.
-constexpr int kScenesPerThreadPerWave = 4;
 
 CategoryId stored_label(CategoryId c) { return c < kLabelCount ? c : category::kVoid; }
 
@@ -194,23 +189,9 @@ void write_segmentation_dataset(const SegDatasetRequest& request, const std::str
   const auto task = dataset_task(request);
   const auto plans = plan_scenes(request);
   detail::ShardWriter writer(out_dir, request.width, request.height, request.frames_per_shard);
-  ThreadPool pool(request.threads);
-  const std::size_t wave = static_cast<std::size_t>(kScenesPerThreadPerWave * pool.size());
-  int done = 0;
-  std::mutex progress_mutex;
-  for (std::size_t first = 0; first < plans.size(); first += wave) {
-    const std::size_t n = std::min(wave, plans.size() - first);
-    std::vector<std::vector<SegFrame>> frames(n);
-    pool.parallel_for(static_cast<int>(n), [&](int i, int) {
-      const auto k = static_cast<std::size_t>(i);
-      frames[k] = scene_frames(plans[first + k], task);
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      done += static_cast<int>(frames[k].size());
-      if (progress) progress(done, request.count);
-    });
-    for (auto& scene : frames)
-      for (auto& f : scene) writer.add(std::move(f));
-  }
+  detail::generate_in_waves(
+      plans, request.threads, request.count, [&](const ScenePlan& plan) { return scene_frames(plan, task); },
+      [&](SegFrame&& frame) { writer.add(std::move(frame)); }, progress);
   writer.finish(request.scenes, task.camera.hfov_deg);
 }
 

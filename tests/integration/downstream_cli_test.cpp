@@ -3,12 +3,10 @@
 // downstream` writing all five rows into a README and keeping its finished runs, so that a second
 // call trains nothing again; bad input as one clear error.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <string>
 
 #include "tests/support/process.h"
@@ -23,18 +21,9 @@ const std::string kEncoder = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoin
 
 class DownstreamCliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() / ("segnav_downstream_cli_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string text(const std::string& name) const {
-    std::ifstream in(path(name));
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
-  fs::path dir_;
+  std::string path(const std::string& name) const { return scratch_.path(name); }
+  std::string text(const std::string& name) const { return scratch_.text(name); }
+  segnav::test::ScratchFolder scratch_{"segnav_downstream_cli"};
 };
 
 TEST_F(DownstreamCliTest, ADatasetThenATrainingRunOnTheShippedEncoder) {

@@ -23,17 +23,8 @@ namespace fs = std::filesystem;
 
 class SacProcessesTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() / ("segnav_sac_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string text(const std::string& name) const {
-    std::ifstream in(path(name));
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
+  std::string path(const std::string& name) const { return scratch_.path(name); }
+  std::string text(const std::string& name) const { return scratch_.text(name); }
   // A config that trains a few hundred updates of a tiny network in seconds.
   std::string tiny_config(long long updates) const {
     const nlohmann::json c = {
@@ -47,7 +38,7 @@ class SacProcessesTest : public ::testing::Test {
     std::ofstream(path("sac.json")) << c.dump();
     return path("sac.json");
   }
-  fs::path dir_;
+  segnav::test::ScratchFolder scratch_{"segnav_sac"};
 };
 
 TEST_F(SacProcessesTest, AKilledWorkerIsLoggedAndTheLearnerFinishesWithTheOther) {

@@ -942,7 +942,7 @@ TEST_F(ServerTest, DownstreamTrainsOnTheShippedEncoderWithValCurvesAndRegistersI
   const auto encoder = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "sac_pointgoal.pt";
   // A wrong task is refused at the door, naming the field.
   const auto refused = post(port, "/api/jobs", {{"kind", "train-downstream"}, {"config", {{"task", "segmentation"}}}});
-  expect_error(refused, 400, "task");
+  expect_error(refused, 400, "config.task");
   const auto id = id_of(create_kind(port, "train-downstream",
                                     {{"task", "depth"}, {"init", "pretrained"}, {"encoder", encoder.string()},
                                      {"steps", 20}, {"batch", 4}, {"eval_every", 10}, {"resolution", 32},

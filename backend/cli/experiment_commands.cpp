@@ -125,6 +125,9 @@ void add_embodiment(CLI::App& experiment) {
   cmd->add_option("--config", *schedule_file, "downstream: the training schedule, a downstream config JSON (default: the built-in "
                                               "DownstreamConfig)");
   cmd->add_option("--steps", *steps, "downstream: optimiser steps per run (0: the config's)");
+  auto frozen = std::make_shared<bool>(false);
+  cmd->add_flag("--freeze-encoder", *frozen, "downstream: train the heads only, over fixed encoders (README section "
+                                             "'experiment embodiment downstream frozen')");
   cmd->add_option("--data", down->data_dir, "downstream: dataset folder (generated when missing)")->capture_default_str();
   cmd->add_option("--runs", down->runs_dir, "downstream: finished runs, kept so an interrupted experiment continues")
       ->capture_default_str();
@@ -156,13 +159,17 @@ void add_embodiment(CLI::App& experiment) {
     }
     if (!schedule_file->empty()) down->schedule = models::downstream::DownstreamConfig::load(*schedule_file);
     if (*steps > 0) down->schedule.steps = *steps;
+    if (*frozen) down->schedule.freeze_encoder = true;
     down->schedule.encoder = nav->checkpoint;
     down->data.width = down->data.height = *resolution;
     down->threads = *threads;
     down->device = *device;
     const auto result = models::downstream::run_downstream_experiment(*down, [](const std::string& s) { std::cerr << "run: " << s << std::endl; });
-    write_experiment(*out, "embodiment_downstream", result.markdown, result.json, *readme,
-                     models::downstream::write_downstream_into_readme);
+    const bool fixed = down->schedule.freeze_encoder;
+    write_experiment(*out, fixed ? "embodiment_downstream_frozen" : "embodiment_downstream", result.markdown, result.json,
+                     *readme, [fixed](const std::string& path, const std::string& markdown) {
+                       models::downstream::write_downstream_into_readme(path, markdown, fixed);
+                     });
   });
 }
 

@@ -71,8 +71,6 @@ void DownstreamConfig::validate() const {
   task_from_string(task);
   SEGNAV_CHECK(init == "pretrained" || init == "scratch", "init: 'pretrained' or 'scratch', not '" + init + "'");
   SEGNAV_CHECK(!encoder.empty(), "encoder: a SAC checkpoint is needed (its sizes, and its weights when pretrained)");
-  SEGNAV_CHECK(!(freeze_encoder && init == "scratch"),
-               "freeze_encoder with init scratch trains a decoder over random features; use init pretrained");
 }
 
 nlohmann::json DownstreamConfig::to_json() const { return fields().write(*this); }

@@ -34,7 +34,9 @@ struct DownstreamConfig {
   // The SAC checkpoint (training, exported policy or exported encoder): the encoder's weights for
   // "pretrained" and its sizes (base channels, groups) for both.
   std::string encoder = "models/checkpoints/sac_pointgoal.pt";
-  bool freeze_encoder = false;  // true: only the decoder trains (the encoder as a fixed feature extractor)
+  // true: only the head trains, over the encoder as a fixed feature extractor (with init scratch:
+  // over fixed random features, the usual floor of such a probe).
+  bool freeze_encoder = false;
   int fpn_channels = 32;        // FPN width (Lin et al. 2017 use 256; scaled to 64 x 64 frames)
   int pose_hidden = 256;        // the pose classifier's MLP width
   long long steps = 1500;

@@ -142,7 +142,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
         c.train_data = train_dir;
         c.val_data = val_dir;
         c.validate();
-        const std::string run = name + "_" + init + "_seed" + std::to_string(seed);
+        const std::string run = name + "_" + init + (c.freeze_encoder ? "_frozen" : "") + "_seed" + std::to_string(seed);
         const fs::path run_file = fs::path(r.runs_dir) / (run + ".json");
         nlohmann::json record;
         if (std::ifstream in(run_file); in) {
@@ -208,8 +208,8 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   return out;
 }
 
-void write_downstream_into_readme(const std::string& path, const std::string& markdown) {
-  replace_marked_section(path, "experiment embodiment downstream", markdown);
+void write_downstream_into_readme(const std::string& path, const std::string& markdown, bool frozen) {
+  replace_marked_section(path, frozen ? "experiment embodiment downstream frozen" : "experiment embodiment downstream", markdown);
 }
 
 }  // namespace segnav::models::downstream

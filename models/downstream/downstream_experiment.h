@@ -5,7 +5,7 @@
 // standard deviation over the seeds beside the paper's numbers, and the total wall time.
 //
 // Datasets are generated under data_dir when missing (or when their index disagrees with the
-// request); every finished run is kept as runs_dir/<task>_<init>_seed<k>.json, and a run whose
+// request); every finished run is kept as runs_dir/<task>_<init>[_frozen]_seed<k>.json, and a run whose
 // file holds the same config is not trained again (an interrupted experiment continues).
 #pragma once
 
@@ -52,6 +52,8 @@ std::string ensure_downstream_dataset(const DownstreamExperimentRequest& request
 
 DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentRequest& request,
                                                      const std::function<void(const std::string&)>& log);
-void write_downstream_into_readme(const std::string& path, const std::string& markdown);
+// README's section "experiment embodiment downstream", or "... downstream frozen" for a run whose
+// encoder stays fixed.
+void write_downstream_into_readme(const std::string& path, const std::string& markdown, bool frozen);
 
 }  // namespace segnav::models::downstream

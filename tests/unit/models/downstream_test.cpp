@@ -177,6 +177,21 @@ TEST(Downstream, ShortRunsLowerTheirLossAndTheCheckpointReloads) {
     const auto val = task_tensors(open_task_dataset(c.val_data, task_from_string(task)), task_from_string(task), c.val_data);
     EXPECT_NEAR(evaluate_task(loaded.net, val, task_from_string(task), 0, 8, torch::kCPU), result.metric, 1e-5);
   }
+  {  // A frozen encoder keeps the SAC weights exactly; the head still learns.
+    auto c = tiny_config("depth");
+    c.encoder = encoder_file;
+    c.freeze_encoder = true;
+    c.train_data = (dir.path / "geometry_train").string();
+    c.val_data = (dir.path / "geometry_val").string();
+    c.steps = 5;
+    c.batch = 4;
+    const auto ckpt = (dir.path / "frozen.pt").string();
+    train_downstream(c, ckpt, torch::kCPU);
+    auto loaded = load_downstream(ckpt);
+    const auto from = encoder->resnet->named_parameters();
+    for (const auto& p : loaded.net->resnet->named_parameters())
+      EXPECT_TRUE(torch::equal(p.value(), *from.find(p.key()))) << p.key();
+  }
   // A dataset of the wrong kind is refused, naming the folder and the command that makes the right one.
   auto c = tiny_config("pose");
   c.encoder = encoder_file;
@@ -193,7 +208,7 @@ TEST(Downstream, ConfigErrorsNameTheField) {
   EXPECT_THROW(DownstreamConfig::from_json({{"task", "segmentation"}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"init", "imagenet"}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"steps", 0}}), Error);
-  EXPECT_THROW(DownstreamConfig::from_json({{"init", "scratch"}, {"freeze_encoder", true}}), Error);
+  EXPECT_THROW(DownstreamConfig::from_json({{"encoder", ""}}), Error);
   try {
     DownstreamConfig::from_json({{"batchsize", 3}});
     ADD_FAILURE();

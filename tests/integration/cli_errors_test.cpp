@@ -47,6 +47,7 @@ TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
            episodes_, "fact"},
       {"eval --agent lstde --ckpt X --detections predicted --episodes " + episodes_, "--segmenter"},
       {"train lstde --config " + source + "/README.md", "README.md"},
+      {"render --flow-to 1,2,3", "--flow-to '1,2,3'"},
       {"dataset downstream --kind nope --scenes train:1 --count 1 --out /tmp/segnav_no_dataset", "'nope'"},
       {"experiment lstde --setting-i a.pt --setting-ii b.pt --setting-ii c.pt --readme ''", "setting II"},
   };

@@ -49,6 +49,18 @@ TEST_F(DownstreamCliTest, ADatasetThenATrainingRunOnTheShippedEncoder) {
   EXPECT_NE(wrong.find("--kind pose"), std::string::npos) << wrong;
 }
 
+TEST_F(DownstreamCliTest, RenderWritesTheFlowToASecondPose) {
+  int s = 0;
+  // A step forward and a roll of 10 degrees in the centre of the first room.
+  const auto out = run(segnav_binary() + " render --width 32 --height 24 --flow-to 0,0,-0.2,0,0,10 --pose 0,0,0,0,0 --out " + path("render"),
+                       s, true);
+  ASSERT_EQ(s, 0) << out;
+  for (const std::string file : {"rgb.png", "depth.png", "flow.flo", "flow.png", "scene_flow.pfm", "scene_flow.png"})
+    EXPECT_TRUE(fs::exists(path("render/" + file))) << file << "\n" << out;
+  EXPECT_EQ(fs::file_size(path("render/flow.flo")), 12u + 8u * 32u * 24u);
+  EXPECT_EQ(text("render/scene_flow.pfm").rfind("PF\n32 24\n-1.0\n", 0), 0u);
+}
+
 TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
   std::ofstream(path("README.md")) << "# results\n<!-- segnav experiment embodiment downstream: begin -->\nold\n"
                                       "<!-- segnav experiment embodiment downstream: end -->\ntail\n";

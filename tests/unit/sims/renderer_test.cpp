@@ -1,15 +1,22 @@
 #include "sims/render/renderer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "sims/render/flow.h"
+#include "sims/render/image_io.h"
 #include "sims/render/render_bench.h"
 #include "sims/scene/procgen.h"
 
@@ -241,4 +248,43 @@ TEST(Flow, RollingInPlaceTurnsTheSceneAnticlockwiseAboutTheImageCentre) {
 }
 
 }  // namespace
+TEST(Flow, FlowFilesHoldTheValuesAndTheImagesShowOnlyValidPixels) {
+  FlowField flow;
+  flow.width = 2;
+  flow.height = 1;
+  flow.optical = {3.f, -4.f, 9.f, 9.f};
+  flow.scene = {0.5f, -1.f, 0.f, 2.f, 2.f, 2.f};
+  flow.valid = {1, 0};
+  const auto colour = optical_flow_image(flow);
+  EXPECT_EQ(colour.at<cv::Vec3b>(0, 1), cv::Vec3b(0, 0, 0)) << "an undefined pixel is black";
+  const auto c = colour.at<cv::Vec3b>(0, 0);
+  EXPECT_EQ(std::min({c[0], c[1], c[2]}), 0) << "the largest flow is fully saturated";
+  EXPECT_EQ(std::max({c[0], c[1], c[2]}), 255);
+  const auto scene = scene_flow_image(flow, 1.f);
+  EXPECT_EQ(scene.at<cv::Vec3b>(0, 0), cv::Vec3b(128, 0, 191)) << "BGR of z 0, y -1, x 0.5";
+  EXPECT_EQ(scene.at<cv::Vec3b>(0, 1), cv::Vec3b(0, 0, 0));
+
+  const auto dir = std::filesystem::temp_directory_path() / ("segnav_flow_" + std::to_string(::getpid()));
+  const auto written = write_flow_images(flow, dir.string());
+  EXPECT_EQ(written.size(), 4u);
+  std::ifstream in(dir / "flow.flo", std::ios::binary);
+  const std::string flo((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(flo.size(), 12u + 8u * 2u);
+  float magic, u1;
+  std::int32_t w, h;
+  std::memcpy(&magic, flo.data(), 4);
+  std::memcpy(&w, flo.data() + 4, 4);
+  std::memcpy(&h, flo.data() + 8, 4);
+  std::memcpy(&u1, flo.data() + 12 + 8, 4);
+  EXPECT_EQ(magic, 202021.25f);  // Middlebury's "PIEH"
+  EXPECT_EQ(w, 2);
+  EXPECT_EQ(h, 1);
+  EXPECT_EQ(u1, 9.f);  // stored as computed: the reader decides what is valid
+  std::ifstream pfm(dir / "scene_flow.pfm", std::ios::binary);
+  std::string line;
+  std::getline(pfm, line);
+  EXPECT_EQ(line, "PF");
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace segnav::sim::render

@@ -63,8 +63,9 @@ void add_train_downstream(CLI::App& train) {
                    p.val_metric ? (std::string(" | val ") + metric.name + " " + std::to_string(*p.val_metric)).c_str() : "");
     };
     const auto result = dn::train_downstream(config, *out, models::parse_device(*device), hooks);
-    std::printf("%s (%s encoder): val %s %.4f over %lld samples after %lld steps (%.0f s)%s\n", config.task.c_str(),
-                config.init.c_str(), metric.name, result.metric, static_cast<long long>(result.val_samples), result.steps,
+    std::printf("%s (%s encoder): val %s %.4f (floor %.4f) over %lld samples after %lld steps (%.0f s)%s\n",
+                config.task.c_str(), config.init.c_str(), metric.name, result.metric, result.floor,
+                static_cast<long long>(result.val_samples), result.steps,
                 result.train_seconds, out->empty() ? "" : ("; wrote " + *out).c_str());
   });
 }

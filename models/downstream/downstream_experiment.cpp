@@ -125,13 +125,15 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   double train_seconds = 0;
   int pretrained_better = 0, compared = 0;
   std::ostringstream md;
-  md << "| task | metric | from scratch | SAC-pretrained | better | paper: scratch | paper: embodiment |\n"
-     << "|---|---|---|---|---|---|---|\n";
+  md << "| task | metric | floor: one prediction | from scratch | SAC-pretrained | better | paper: scratch | paper: embodiment |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
   for (const auto& name : r.tasks) {
     const Task task = task_from_string(name);
     const auto kind = dataset_kind(task);
     const auto train_dir = ensure_downstream_dataset(r, kind, "train", log);
     const auto val_dir = ensure_downstream_dataset(r, kind, "val", log);
+    const double floor = mean_target_floor(task_tensors(open_task_dataset(train_dir, task), task, train_dir),
+                                           task_tensors(open_task_dataset(val_dir, task), task, val_dir), task);
     std::map<std::string, std::vector<double>> by_init;
     for (const auto& init : r.inits) {
       for (int seed = 0; seed < r.seeds; ++seed) {
@@ -177,10 +179,11 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
       ++compared;
     }
     const auto& paper = paper_row(task);
-    md << "| " << name << " | " << metric.description << " | " << format_stats(task, scratch, by_init["scratch"].size())
+    md << "| " << name << " | " << metric.description << " | " << format_value(task, floor) << " | "
+       << format_stats(task, scratch, by_init["scratch"].size())
        << " | " << format_stats(task, pretrained, by_init["pretrained"].size()) << " | " << better << " | "
        << format_value(task, paper.scratch) << " | " << format_value(task, paper.pretrained) << " |\n";
-    rows.push_back({{"task", name}, {"metric", metric.name}, {"higher_is_better", metric.higher_is_better},
+    rows.push_back({{"task", name}, {"metric", metric.name}, {"higher_is_better", metric.higher_is_better}, {"floor", floor},
                     {"scratch", by_init["scratch"]}, {"pretrained", by_init["pretrained"]},
                     {"scratch_mean", scratch.mean}, {"scratch_std", scratch.std},
                     {"pretrained_mean", pretrained.mean}, {"pretrained_std", pretrained.std}, {"better", better},
@@ -192,7 +195,8 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   std::snprintf(tail, sizeof tail,
                 "\nMean ± standard deviation over %d seed(s) per cell, each the final network after %lld steps of %d "
                 "samples (Adam %g, %s encoder), measured once on the val scenes' dataset. The SAC-pretrained encoder "
-                "is better on %d of %d tasks (the paper: 4 of 5). Data %dx%d: pose %d / %d pairs, depth and normals "
+                "is better on %d of %d tasks (the paper: 4 of 5). The floor is one prediction for every val sample: "
+                "the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose %d / %d pairs, depth and normals "
                 "%d / %d frames, flows %d / %d clips (train / val). Encoder: `%s`. Wall time %.0f min (%.0f min "
                 "training).\n",
                 r.seeds, static_cast<long long>(s.steps), s.batch, s.learning_rate, s.freeze_encoder ? "frozen" : "fine-tuned",

@@ -126,6 +126,25 @@ double evaluate_task(DownstreamNet& net, const TaskTensors& data, Task task, std
   return metric.value();
 }
 
+double mean_target_floor(const TaskTensors& train, const TaskTensors& val, Task task) {
+  torch::NoGradGuard no_grad;
+  MetricSum metric;
+  if (task == Task::kPose) {
+    const auto counts = torch::bincount(train.target, {}, sim::dataset::kPoseClasses);
+    const auto guess = torch::full({val.size()}, counts.argmax().item<std::int64_t>(), torch::kLong);
+    add_to_metric(task, torch::one_hot(guess, sim::dataset::kPoseClasses).to(torch::kFloat), val.target, {}, metric);
+    return metric.value();
+  }
+  const auto w = train.valid.to(torch::kFloat).unsqueeze(1);  // [N, 1, H, W]
+  auto mean = (train.target * w).sum(0) / w.sum(0).clamp_min(1.0);  // [C, H, W]
+  if (task == Task::kNormal) mean = torch::nn::functional::normalize(mean, torch::nn::functional::NormalizeFuncOptions().dim(0).eps(1e-6));
+  for (std::int64_t i = 0; i < val.size(); i += 256) {
+    const std::int64_t j = std::min(val.size(), i + 256);
+    add_to_metric(task, mean.unsqueeze(0).expand({j - i, -1, -1, -1}), val.target.slice(0, i, j), val.valid.slice(0, i, j), metric);
+  }
+  return metric.value();
+}
+
 nlohmann::json DownstreamProgress::to_json() const {
   nlohmann::json j = {{"step", step}, {"total_steps", total_steps}, {"loss", loss}, {"loss_average", loss_average},
                       {"learning_rate", learning_rate}, {"elapsed_s", elapsed_s}, {"samples_per_s", samples_per_s}};
@@ -199,6 +218,7 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   result.steps = step;
   result.train_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   result.metric = evaluate_task(net, val, task, 0, config.batch, device);
+  result.floor = mean_target_floor(train, val, task);
   result.train_samples = train.size();
   result.val_samples = val.size();
   if (hooks.on_progress) {

@@ -41,6 +41,11 @@ void add_to_metric(Task task, const torch::Tensor& prediction, const torch::Tens
 double evaluate_task(DownstreamNet& net, const TaskTensors& data, Task task, std::int64_t limit, int batch,
                      torch::Device device);
 
+// The metric of one prediction for every val sample: the training targets' per-pixel mean over
+// their valid pixels (normals renormalised), or for pose the most frequent training class. The
+// floor a network has to beat to have learnt anything from the images.
+double mean_target_floor(const TaskTensors& train, const TaskTensors& val, Task task);
+
 struct DownstreamProgress {
   long long step = 0, total_steps = 0;
   double loss = 0, loss_average = 0, learning_rate = 0, elapsed_s = 0, samples_per_s = 0;
@@ -55,6 +60,7 @@ struct DownstreamHooks {
 
 struct DownstreamResult {
   double metric = 0;      // on the whole val dataset after the last step (no selection)
+  double floor = 0;       // mean_target_floor on the same data
   long long steps = 0;
   double train_seconds = 0;
   std::int64_t train_samples = 0, val_samples = 0;

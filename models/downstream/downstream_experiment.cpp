@@ -123,6 +123,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   nlohmann::json runs = nlohmann::json::array();
   nlohmann::json rows = nlohmann::json::array();
   double train_seconds = 0;
+  int trained_here = 0;
   int pretrained_better = 0, compared = 0;
   std::ostringstream md;
   md << "| task | metric | floor: one prediction | from scratch | SAC-pretrained | better | paper: scratch | paper: embodiment |\n"
@@ -152,6 +153,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
           if (old.is_object() && old.value("config", nlohmann::json()) == c.to_json()) record = old;
         }
         if (record.is_null()) {
+          ++trained_here;
           log("training " + run + " (" + std::to_string(c.steps) + " steps)");
           const auto result = train_downstream(c, "", device);
           record = {{"run", run}, {"config", c.to_json()}, {"metric", result.metric}, {"train_seconds", result.train_seconds},
@@ -197,17 +199,19 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
                 "samples (Adam %g, %s encoder), measured once on the val scenes' dataset. The SAC-pretrained encoder "
                 "is better on %d of %d tasks (the paper: 4 of 5). The floor is one prediction for every val sample: "
                 "the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose %d / %d pairs, depth and normals "
-                "%d / %d frames, flows %d / %d clips (train / val). Encoder: `%s`. Wall time %.0f min (%.0f min "
-                "training).\n",
+                "%d / %d frames, flows %d / %d clips (train / val). Encoder: `%s`. Training time of the %d runs %.0f "
+                "min; this invocation trained %d of them in %.0f min of wall time (the others were kept from an "
+                "earlier one).\n",
                 r.seeds, static_cast<long long>(s.steps), s.batch, s.learning_rate, s.freeze_encoder ? "frozen" : "fine-tuned",
                 pretrained_better, compared, r.data.width, r.data.height, r.data.pose_train, r.data.pose_val,
                 r.data.geometry_train, r.data.geometry_val, r.data.motion_train, r.data.motion_val, s.encoder.c_str(),
-                wall / 60, train_seconds / 60);
+                static_cast<int>(runs.size()), train_seconds / 60, trained_here, wall / 60);
   md << tail;
   DownstreamExperimentResult out;
   out.markdown = md.str();
   out.json = {{"rows", rows}, {"runs", runs}, {"seeds", r.seeds}, {"pretrained_better", pretrained_better},
               {"tasks_compared", compared}, {"wall_seconds", wall}, {"train_seconds", train_seconds},
+              {"runs_trained_here", trained_here},
               {"schedule", s.to_json()}};
   return out;
 }

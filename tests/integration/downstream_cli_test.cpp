@@ -77,7 +77,7 @@ TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
     EXPECT_NE(readme.find(task), std::string::npos) << task << "\n" << readme;
   EXPECT_EQ(readme.find("old"), std::string::npos);
   EXPECT_NE(readme.find("tail"), std::string::npos);
-  EXPECT_NE(readme.find("Wall time"), std::string::npos);
+  EXPECT_NE(readme.find("this invocation trained 10 of them"), std::string::npos) << readme;
   const auto json = nlohmann::json::parse(text("out/embodiment_downstream.json"));
   EXPECT_EQ(json["runs"].size(), 10u);  // 5 tasks x 2 initialisations x 1 seed
   EXPECT_EQ(json["rows"].size(), 5u);
@@ -86,6 +86,7 @@ TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
   ASSERT_EQ(s, 0) << second;
   EXPECT_EQ(second.find("training "), std::string::npos) << second;
   EXPECT_NE(second.find("kept pose_scratch_seed0"), std::string::npos) << second;
+  EXPECT_NE(text("README.md").find("this invocation trained 0 of them"), std::string::npos);
   const auto again = nlohmann::json::parse(text("out/embodiment_downstream.json"));
   EXPECT_EQ(again["rows"], json["rows"]);
   // A task that does not exist.

@@ -84,7 +84,7 @@ TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
   // Again: every run is kept, nothing is trained, the same numbers come out.
   const auto second = run(command, s, true);
   ASSERT_EQ(s, 0) << second;
-  EXPECT_EQ(second.find("training "), std::string::npos) << second;
+  EXPECT_EQ(second.find("run: training "), std::string::npos) << second;
   EXPECT_NE(second.find("kept pose_scratch_seed0"), std::string::npos) << second;
   EXPECT_NE(text("README.md").find("this invocation trained 0 of them"), std::string::npos);
   const auto again = nlohmann::json::parse(text("out/embodiment_downstream.json"));

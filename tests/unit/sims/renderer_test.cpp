@@ -23,6 +23,15 @@
 namespace segnav::sim::render {
 namespace {
 
+// One wall, the plane z = -distance facing the camera at the origin, 100 m across.
+Scene wall_ahead(float distance) {
+  Scene scene;
+  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
+  const float z = -distance;
+  scene.add_quad(wall, {-50, -50, z}, {50, -50, z}, {50, 50, z}, {-50, 50, z}, {1, 1, 1});
+  return scene;
+}
+
 // A room-sized box of walls around the origin with a chair-like box straight ahead.
 struct TestScene {
   Scene scene;
@@ -38,9 +47,7 @@ struct TestScene {
 };
 
 TEST(Renderer, DepthOfAPlaneIsExactAlongTheOpticalAxis) {
-  Scene scene;
-  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
-  scene.add_quad(wall, {-50, -50, -3}, {50, -50, -3}, {50, 50, -3}, {-50, 50, -3}, {1, 1, 1});
+  const Scene scene = wall_ahead(3.f);
   Renderer renderer(scene, {.threads = 2});
   CameraSpec spec{.width = 64, .height = 48, .hfov_deg = 90.f};
   Frame frame;
@@ -168,9 +175,7 @@ TEST(Renderer, CountingACategoryGivesTheCountOfItsRenderedPixels) {
 }
 
 TEST(Flow, PureForwardMotionGivesAnalyticFlow) {
-  Scene scene;
-  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
-  scene.add_quad(wall, {-50, -50, -4}, {50, -50, -4}, {50, 50, -4}, {-50, 50, -4}, {1, 1, 1});
+  const Scene scene = wall_ahead(4.f);
   Renderer renderer(scene, {.threads = 1});
   CameraSpec spec{.width = 32, .height = 32, .hfov_deg = 90.f};
   Frame frame;
@@ -220,9 +225,7 @@ TEST(Camera, PositiveRollTurnsTheCameraClockwiseSeenFromBehind) {
 }
 
 TEST(Flow, RollingInPlaceTurnsTheSceneAnticlockwiseAboutTheImageCentre) {
-  Scene scene;
-  const int wall = scene.add_instance({"wall", category::kWall, -1, {}});
-  scene.add_quad(wall, {-50, -50, -4}, {50, -50, -4}, {50, 50, -4}, {-50, 50, -4}, {1, 1, 1});
+  const Scene scene = wall_ahead(4.f);
   Renderer renderer(scene, {.threads = 1});
   CameraSpec spec{.width = 32, .height = 32, .hfov_deg = 90.f};
   Frame frame;

@@ -112,6 +112,23 @@ TEST(Downstream, MetricsOnCraftedPairs) {
   EXPECT_FALSE(task_metric(Task::kSceneFlow).higher_is_better);
 }
 
+TEST(Downstream, TheFloorIsTheTrainingMeanOrTheMostFrequentClass) {
+  TaskTensors train, val;
+  // Depth: two training maps of 0.2 and 0.4 (one pixel of the second invalid) -> the mean map is
+  // (0.3, 0.2); a val sample equal to it scores 0.
+  train.target = torch::tensor({0.2f, 0.2f, 0.4f, 0.9f}).view({2, 1, 1, 2});
+  train.valid = torch::tensor({true, true, true, false}).view({2, 1, 2});
+  train.frames = torch::zeros({2, 1, 1, 2, 3}, torch::kUInt8);
+  val.target = torch::tensor({0.3f, 0.2f}).view({1, 1, 1, 2});
+  val.valid = torch::ones({1, 1, 2}, torch::kBool);
+  val.frames = torch::zeros({1, 1, 1, 2, 3}, torch::kUInt8);
+  EXPECT_NEAR(mean_target_floor(train, val, Task::kDepth), 0.0, 1e-6);
+  // Pose: class 5 is the most frequent in training; it is right on one of two val pairs.
+  train = {torch::zeros({3, 2, 1, 1, 3}, torch::kUInt8), torch::tensor({5, 5, 7}, torch::kLong), {}};
+  val = {torch::zeros({2, 2, 1, 1, 3}, torch::kUInt8), torch::tensor({5, 9}, torch::kLong), {}};
+  EXPECT_NEAR(mean_target_floor(train, val, Task::kPose), 0.5, 1e-9);
+}
+
 TEST(Downstream, ThePretrainedEncoderIsCopiedIntoTheNetwork) {
   TempDir dir;
   torch::manual_seed(1);

@@ -40,6 +40,8 @@ const FieldTable<DownstreamConfig>& fields() {
         .add("freeze_encoder", &DownstreamConfig::freeze_encoder, "train the decoder only")
         .add("fpn_channels", &DownstreamConfig::fpn_channels, "FPN width", R{1, 1024})
         .add("pose_hidden", &DownstreamConfig::pose_hidden, "pose classifier MLP width", R{1, 8192})
+        .add("temporal_spatial_kernel", &DownstreamConfig::temporal_spatial_kernel,
+             "flows: the Conv3D kernel is 3 x k x k (1: the paper's 3 x 1 x 1)", R{1, 7})
         .add("steps", &DownstreamConfig::steps, "optimiser steps", R{1, 1e9})
         .add("batch", &DownstreamConfig::batch, "samples per step", R{1, 4096})
         .add("learning_rate", &DownstreamConfig::learning_rate, "Adam learning rate (warm-up, then linear decay)", R{0, 1})
@@ -70,6 +72,8 @@ TaskMetric task_metric(Task task) { return row(task).metric; }
 void DownstreamConfig::validate() const {
   task_from_string(task);
   SEGNAV_CHECK(init == "pretrained" || init == "scratch", "init: 'pretrained' or 'scratch', not '" + init + "'");
+  SEGNAV_CHECK(temporal_spatial_kernel % 2 == 1, "temporal_spatial_kernel: an odd size (1, 3, 5 or 7), not " +
+                                                     std::to_string(temporal_spatial_kernel));
   SEGNAV_CHECK(!encoder.empty(), "encoder: a SAC checkpoint is needed (its sizes, and its weights when pretrained)");
 }
 

@@ -39,6 +39,9 @@ struct DownstreamConfig {
   bool freeze_encoder = false;
   int fpn_channels = 32;        // FPN width (Lin et al. 2017 use 256; scaled to 64 x 64 frames)
   int pose_hidden = 256;        // the pose classifier's MLP width
+  // The flows' Conv3D kernel is 3 x k x k: k = 1 is the paper's 3 x 1 x 1 (time only); an odd k > 1
+  // lets it compare neighbouring positions across frames.
+  int temporal_spatial_kernel = 1;
   long long steps = 1500;
   int batch = 32;
   double learning_rate = 1e-3;  // Adam; linear warm-up over the first 5 % of the steps, then linear decay to zero

@@ -85,10 +85,12 @@ DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, c
     return;
   }
   fpn = register_module("fpn", FpnDecoder(c, d, sizes.groups, out_channels_of(task)));
-  if (task == Task::kOpticalFlow || task == Task::kSceneFlow)
-    temporal = register_module(
-        "temporal", nn::Sequential(nn::Conv3d(nn::Conv3dOptions(d, d, {3, 1, 1}).padding({1, 0, 0})), nn::Functional(torch::relu),
-                                   nn::Conv3d(nn::Conv3dOptions(d, d, {3, 1, 1}).padding({1, 0, 0})), nn::Functional(torch::relu)));
+  if (task == Task::kOpticalFlow || task == Task::kSceneFlow) {
+    const std::int64_t k = config.temporal_spatial_kernel, pad = k / 2;
+    auto conv3d = [&] { return nn::Conv3d(nn::Conv3dOptions(d, d, {3, k, k}).padding({1, pad, pad})); };
+    temporal = register_module("temporal", nn::Sequential(conv3d(), nn::Functional(torch::relu), conv3d(),
+                                                          nn::Functional(torch::relu)));
+  }
 }
 
 std::vector<torch::Tensor> DownstreamNetImpl::head_parameters() {

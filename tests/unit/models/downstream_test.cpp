@@ -74,6 +74,13 @@ TEST(Downstream, EachHeadHasItsShapeAndRange) {
   }
 }
 
+TEST(Downstream, AFlowConv3dWithSpatialExtentKeepsTheShape) {
+  auto c = tiny_config("optical_flow");
+  c.temporal_spatial_kernel = 3;
+  DownstreamNet net(Task::kOpticalFlow, tiny_sizes(), c);
+  EXPECT_EQ(net->forward(torch::zeros({2, 4, 32, 32, 3}, torch::kUInt8)).sizes().vec(), (std::vector<std::int64_t>{2, 2, 32, 32}));
+}
+
 TEST(Downstream, MetricsOnCraftedPairs) {
   const auto valid = torch::ones({1, 1, 2}, torch::kBool);
   {  // Normals: one pixel exact, one at 90 degrees -> mean 45.
@@ -226,6 +233,7 @@ TEST(Downstream, ConfigErrorsNameTheField) {
   EXPECT_THROW(DownstreamConfig::from_json({{"init", "imagenet"}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"steps", 0}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"encoder", ""}}), Error);
+  EXPECT_THROW(DownstreamConfig::from_json({{"temporal_spatial_kernel", 2}}), Error);
   try {
     DownstreamConfig::from_json({{"batchsize", 3}});
     ADD_FAILURE();

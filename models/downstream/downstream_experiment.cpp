@@ -86,6 +86,17 @@ std::string format_stats(Task task, const Stats& s, std::size_t n) {
   return format_value(task, s.mean) + (n > 1 ? " ± " + format_value(task, s.std) : "");
 }
 
+// A finished run's record when it was trained with config `c` (read through from_json, so a record
+// written before a field existed matches when the field has its default); null otherwise.
+nlohmann::json kept_run(const nlohmann::json& record, const DownstreamConfig& c) {
+  if (!record.is_object() || !record.contains("config") || !record.contains("metric")) return nullptr;
+  try {
+    if (DownstreamConfig::from_json(record["config"]).to_json() == c.to_json()) return record;
+  } catch (const Error&) {
+  }
+  return nullptr;
+}
+
 }  // namespace
 
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& r, ds::DownstreamKind kind,
@@ -148,10 +159,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
         const std::string run = name + "_" + init + (c.freeze_encoder ? "_frozen" : "") + "_seed" + std::to_string(seed);
         const fs::path run_file = fs::path(r.runs_dir) / (run + ".json");
         nlohmann::json record;
-        if (std::ifstream in(run_file); in) {
-          const auto old = nlohmann::json::parse(in, nullptr, false);
-          if (old.is_object() && old.value("config", nlohmann::json()) == c.to_json()) record = old;
-        }
+        if (std::ifstream in(run_file); in) record = kept_run(nlohmann::json::parse(in, nullptr, false), c);
         if (record.is_null()) {
           ++trained_here;
           log("training " + run + " (" + std::to_string(c.steps) + " steps)");

@@ -45,6 +45,8 @@ const FieldTable<DownstreamConfig>& fields() {
         .add("steps", &DownstreamConfig::steps, "optimiser steps", R{1, 1e9})
         .add("batch", &DownstreamConfig::batch, "samples per step", R{1, 4096})
         .add("learning_rate", &DownstreamConfig::learning_rate, "Adam learning rate (warm-up, then linear decay)", R{0, 1})
+        .add("encoder_learning_rate", &DownstreamConfig::encoder_learning_rate,
+             "the fine-tuned encoder's learning rate (0: learning_rate)", R{0, 1})
         .add("weight_decay", &DownstreamConfig::weight_decay, "Adam weight decay", R{0, 1})
         .add("log_every", &DownstreamConfig::log_every, "steps between curve rows", R{1, 1e9})
         .add("eval_every", &DownstreamConfig::eval_every, "steps between validation passes (0: at the end only)", R{0, 1e9})

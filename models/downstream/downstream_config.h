@@ -45,6 +45,8 @@ struct DownstreamConfig {
   long long steps = 1500;
   int batch = 32;
   double learning_rate = 1e-3;  // Adam; linear warm-up over the first 5 % of the steps, then linear decay to zero
+  // The encoder's own learning rate when fine-tuned (0: learning_rate), on the same schedule.
+  double encoder_learning_rate = 0.0;
   double weight_decay = 0.0;
   int log_every = 50;
   int eval_every = 500;         // steps between validation passes on the curve (0: at the end only)

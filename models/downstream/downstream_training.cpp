@@ -167,13 +167,18 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   DownstreamNet net(task, sizes, config);
   if (config.pretrained()) load_pretrained_resnet(config.encoder, net->resnet);
   net->to(device);
-  auto trained = net->head_parameters();
+  // Group 0: the heads; group 1: the encoder, unless frozen.
+  const double encoder_lr = config.encoder_learning_rate > 0 ? config.encoder_learning_rate : config.learning_rate;
+  std::vector<torch::optim::OptimizerParamGroup> groups;
+  groups.emplace_back(net->head_parameters(),
+                      std::make_unique<torch::optim::AdamOptions>(torch::optim::AdamOptions(config.learning_rate).weight_decay(config.weight_decay)));
   if (config.freeze_encoder) {
     for (auto& p : net->encoder_parameters()) p.set_requires_grad(false);
   } else {
-    for (auto& p : net->encoder_parameters()) trained.push_back(p);
+    groups.emplace_back(net->encoder_parameters(),
+                        std::make_unique<torch::optim::AdamOptions>(torch::optim::AdamOptions(encoder_lr).weight_decay(config.weight_decay)));
   }
-  torch::optim::Adam optimiser(trained, torch::optim::AdamOptions(config.learning_rate).weight_decay(config.weight_decay));
+  torch::optim::Adam optimiser(std::move(groups), torch::optim::AdamOptions(config.learning_rate).weight_decay(config.weight_decay));
 
   std::mt19937_64 rng(config.seed * 2654435761ull + 17);
   std::uniform_int_distribution<std::int64_t> pick(0, train.size() - 1);
@@ -183,7 +188,11 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   net->train();
   while (step < config.steps) {
     const double lr = core::warmup_linear_decay(config.learning_rate, config.steps / 20, config.steps, 0.0, step);
-    for (auto& group : optimiser.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+    auto& param_groups = optimiser.param_groups();
+    static_cast<torch::optim::AdamOptions&>(param_groups[0].options()).lr(lr);
+    if (param_groups.size() > 1)
+      static_cast<torch::optim::AdamOptions&>(param_groups[1].options())
+          .lr(core::warmup_linear_decay(encoder_lr, config.steps / 20, config.steps, 0.0, step));
     std::vector<std::int64_t> idx(static_cast<std::size_t>(config.batch));
     for (auto& i : idx) i = pick(rng);
     const auto index = torch::tensor(idx, torch::kLong);

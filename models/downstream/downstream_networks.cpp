@@ -127,9 +127,19 @@ torch::Tensor DownstreamNetImpl::forward(const torch::Tensor& frames) {
 }
 
 sac::SacModelConfig encoder_sizes(const std::string& path) {
+  // From the metadata alone: every SAC checkpoint (training, policy, encoder) records its model's
+  // sizes under config.model.
   const auto meta = rl::read_checkpoint_meta(path, "");
-  if (meta.model == "sac-encoder") return sac::load_encoder(path)->model;
-  return sac::load_sac_policy(path).config.model;
+  SEGNAV_CHECK(meta.model == "sac" || meta.model == "sac-policy" || meta.model == "sac-encoder",
+               path + ": a '" + meta.model + "' checkpoint, but a SAC one ('sac', 'sac-policy' or 'sac-encoder') is needed");
+  sac::SacModelConfig sizes;
+  try {
+    sizes.base_channels = meta.config.at("model").at("base_channels").get<int>();
+    sizes.groups = meta.config.at("model").at("groups").get<int>();
+  } catch (const std::exception& e) {
+    throw Error(path + ": the checkpoint's config has no model sizes (" + e.what() + ")");
+  }
+  return sizes;
 }
 
 void load_pretrained_resnet(const std::string& path, sac::ResNet9& resnet) {

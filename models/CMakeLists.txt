@@ -38,6 +38,7 @@ add_library(segnav_models
   sac/sac_evaluation.cpp
   sac/sac_distributed.cpp
   sac/sac_experiment.cpp
+  sac/sac_selection.cpp
   downstream/downstream_config.cpp
   downstream/downstream_networks.cpp
   downstream/downstream_training.cpp

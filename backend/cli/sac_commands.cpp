@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
@@ -15,6 +16,7 @@
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_distributed.h"
 #include "models/sac/sac_evaluation.h"
+#include "models/sac/sac_selection.h"
 #include "models/sac/sac_update.h"
 #include "sims/core/check.h"
 
@@ -119,18 +121,57 @@ void add_train_sac(CLI::App& train) {
 }
 
 void add_export_sac(CLI::App& app) {
-  auto* cmd = app.get_subcommand("export")->add_subcommand("sac", "a SAC learner checkpoint's acting part (encoder + actor)");
-  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>(), encoder = std::make_shared<std::string>();
-  cmd->add_option("--ckpt", *in, "learner checkpoint (runs/sac/latest.pt)")->required();
-  cmd->add_option("--out", *out, "policy file")->required();
-  cmd->add_option("--encoder", *encoder, "also write the encoder alone here (the downstream tasks start from it)");
-  cmd->callback([in, out, encoder] {
-    models::sac::export_sac_policy(*in, *out);
-    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
-    if (!encoder->empty()) {
-      auto loaded = models::sac::load_sac_policy(*out);
-      models::sac::save_encoder(loaded.policy->encoder, *encoder);
-      std::cout << "wrote " << *encoder << " (" << std::filesystem::file_size(*encoder) << " bytes)\n";
+  auto* cmd = app.get_subcommand("export")->add_subcommand(
+      "sac", "a SAC learner checkpoint's acting part (encoder + actor), or the best of a run's snapshots on val");
+  struct Args {
+    std::string ckpt, out, encoder, select, selection_json;
+    models::sac::SnapshotSelectionRequest request;
+  };
+  auto a = std::make_shared<Args>();
+  auto* ckpt = cmd->add_option("--ckpt", a->ckpt, "learner checkpoint (runs/sac/latest.pt)");
+  auto* select = cmd->add_option("--select", a->select,
+                                 "instead of --ckpt: a folder of snapshots (runs/sac/snapshots); each runs the same "
+                                 "PointGoal episodes and the highest SPL is exported");
+  ckpt->excludes(select);
+  cmd->add_option("--out", a->out, "policy file")->required();
+  cmd->add_option("--encoder", a->encoder, "also write the encoder alone here (the downstream tasks start from it)");
+  cmd->add_option("--scenes", a->request.scenes, "--select: scenes scored on (val only: test is for the final number)")
+      ->capture_default_str();
+  cmd->add_option("--episodes-per-scene", a->request.episodes_per_scene, "--select: episodes per scene")
+      ->capture_default_str();
+  cmd->add_option("--seed", a->request.seed, "--select: episode seed")->capture_default_str();
+  cmd->add_option("--envs", a->request.envs, "--select: environments run side by side")->capture_default_str();
+  cmd->add_option("--threads", a->request.threads, "--select: torch and episode-generation threads")->capture_default_str();
+  cmd->add_option("--selection-json", a->selection_json, "--select: write every snapshot's scores here");
+  cmd->callback([a] {
+    SEGNAV_CHECK(!a->ckpt.empty() || !a->select.empty(), "export sac: give --ckpt CKPT or --select FOLDER");
+    std::string source = a->ckpt;
+    if (!a->select.empty()) {
+      SEGNAV_CHECK(a->request.scenes.rfind("test", 0) != 0,
+                   "export sac --select: choose on val, not on '" + a->request.scenes + "' (test is evaluated once, after)");
+      models::configure_torch(a->request.threads);
+      a->request.checkpoints = models::sac::list_snapshots(a->select);
+      std::cerr << "export sac: scoring " << a->request.checkpoints.size() << " snapshots on " << a->request.scenes
+                << " x " << a->request.episodes_per_scene << " episodes\n";
+      const auto selection = models::sac::select_snapshot(a->request, [](const models::sac::SnapshotScore& s) {
+        std::cerr << "  " << s.checkpoint << ": " << s.updates << " updates, SR " << s.success["mean"].dump() << " SPL "
+                  << s.spl["mean"].dump() << " (" << static_cast<int>(s.seconds) << " s)\n";
+      });
+      std::cout << selection.markdown();
+      if (!a->selection_json.empty()) {
+        std::ofstream file(a->selection_json);
+        SEGNAV_CHECK(file, "export sac --selection-json: cannot write " + a->selection_json);
+        file << selection.to_json().dump(2) << "\n";
+      }
+      source = selection.scores[selection.best].checkpoint;
+      std::cout << "best by val SPL: " << source << "\n";
+    }
+    models::sac::export_sac_policy(source, a->out);
+    std::cout << "wrote " << a->out << " (" << std::filesystem::file_size(a->out) << " bytes)\n";
+    if (!a->encoder.empty()) {
+      auto loaded = models::sac::load_sac_policy(a->out);
+      models::sac::save_encoder(loaded.policy->encoder, a->encoder);
+      std::cout << "wrote " << a->encoder << " (" << std::filesystem::file_size(a->encoder) << " bytes)\n";
     }
   });
 }

@@ -81,7 +81,8 @@ const FieldTable<SacAlgoConfig>& algo_fields() {
         .add("replay_memory_mb", &SacAlgoConfig::replay_memory_mb, "replay memory cap, MB", R{1, 1e7})
         .add("learning_starts", &SacAlgoConfig::learning_starts, "transitions before the first update", R{1, 1e9})
         .add("actor_every", &SacAlgoConfig::actor_every, "critic updates per actor update", R{1, 1000})
-        .add("target_every", &SacAlgoConfig::target_every, "critic updates per target update", R{1, 1000});
+        .add("target_every", &SacAlgoConfig::target_every, "critic updates per target update", R{1, 1000})
+        .add("augment_shift", &SacAlgoConfig::augment_shift, "random shift of the learner's frames, pixels (DrQ; 0: none)", R{0, 64});
     return t;
   }();
   return table;
@@ -104,6 +105,7 @@ const FieldTable<SacTrainConfig>& train_fields() {
         .add("push_every", &SacTrainConfig::push_every, "updates between parameter pushes", R{1, 1e6})
         .add("log_every", &SacTrainConfig::log_every, "updates between progress rows", R{1, 1e6})
         .add("checkpoint_every", &SacTrainConfig::checkpoint_every, "updates between checkpoints", R{1, 1e9})
+        .add("snapshot_every", &SacTrainConfig::snapshot_every, "updates between kept snapshots (0: none)", R{0, 1e9})
         .add("worker_threads", &SacTrainConfig::worker_threads, "torch threads per worker", R{1, 256})
         .add("client_steps_per_s", &SacTrainConfig::client_steps_per_s, "steps/s cap per worker and evaluator (0: none)", R{0, 1e6})
         .add("seed", &SacTrainConfig::seed, "seed")

@@ -40,6 +40,9 @@ struct SacAlgoConfig {
   int learning_starts = 2000;     // transitions in the buffer before the first update
   int actor_every = 1;            // actor and temperature update every this many critic updates
   int target_every = 1;           // Polyak update every this many critic updates
+  // DrQ (Kostrikov et al. 2020): the learner's frames are shifted by up to this many pixels each
+  // way (edge pixels repeated, one shift per sampled window); 0: no augmentation. DrQ: 4 at 84 px.
+  int augment_shift = 0;
 
   float resolved_target_entropy() const { return target_entropy != 0.f ? target_entropy : -2.f; }
   void validate() const;
@@ -59,6 +62,9 @@ struct SacTrainConfig {
   int push_every = 20;           // parameters go to workers and evaluators every this many updates
   int log_every = 50;            // a progress line / metrics row every this many updates
   int checkpoint_every = 1000;   // updates
+  // Updates between kept snapshots, snapshots/update_<N>.pt beside latest.pt (0: none): the
+  // candidates `segnav export sac --select` scores on val.
+  int snapshot_every = 0;
   int worker_threads = 1;        // torch threads of each worker and evaluator
   // Steps per second each worker and evaluator runs at most (0: as fast as it can). On a machine
   // where clients and learner share a few cores the learner's updates are the scarce resource:

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <mutex>
@@ -111,6 +112,12 @@ struct Windows {
 };
 
 }  // namespace
+
+std::string snapshot_file(long long updates) {
+  char name[64];
+  std::snprintf(name, sizeof name, "snapshots/update_%07lld.pt", updates);
+  return name;
+}
 
 LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hooks) {
   const auto start = Clock::now();
@@ -387,17 +394,18 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
     progress = p;
     return p;
   };
-  auto save = [&](const std::string& file) {
+  auto save = [&](const std::string& file, bool snapshot = false) {
     rl::CheckpointMeta meta;
     meta.model = "sac";
     meta.step = env_steps_before + transitions;
     meta.updates = learner.updates();
     meta.config = config.to_json();
     meta.metrics = progress.to_json();
-    const auto path = (std::filesystem::path(options.out_dir) / file).string();
-    rl::save_checkpoint(path, meta, *learner.model(), nullptr);
-    if (hooks.on_checkpoint) hooks.on_checkpoint(path, progress);
-    return path;
+    const auto path = std::filesystem::path(options.out_dir) / file;
+    if (snapshot) std::filesystem::create_directories(path.parent_path());
+    rl::save_checkpoint(path.string(), meta, *learner.model(), nullptr);
+    if (hooks.on_checkpoint && !snapshot) hooks.on_checkpoint(path.string(), progress);
+    return path.string();
   };
   auto should_stop = [&] { return hooks.should_stop && hooks.should_stop(); };
 
@@ -429,6 +437,9 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
       dispatch();
       if (learner.updates() % tc.log_every == 0 && hooks.on_progress) hooks.on_progress(make_progress("learning"));
       if (learner.updates() % tc.checkpoint_every == 0) save("latest.pt");
+      if (tc.snapshot_every > 0 && learner.updates() % tc.snapshot_every == 0) {
+        save(snapshot_file(learner.updates()), true);
+      }
     }
   } catch (...) {
     failure = std::current_exception();

@@ -86,6 +86,9 @@ struct LearnerResult {
 };
 
 LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hooks = {});
+// A kept snapshot's path under the learner's out folder (train.snapshot_every):
+// "snapshots/update_0008000.pt".
+std::string snapshot_file(long long updates);
 
 struct ClientOptions {
   ClientRole role = ClientRole::kWorker;

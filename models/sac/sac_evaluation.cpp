@@ -5,6 +5,7 @@
 #include "models/rl/checkpoint.h"
 #include "models/sac/sac_observation.h"
 #include "sims/core/check.h"
+#include "sims/task/intervals.h"
 
 namespace segnav::models::sac {
 
@@ -65,6 +66,18 @@ nlohmann::json per_scene_table(const std::vector<sim::task::EpisodeOutcome>& out
                     {"soft_spl", s.mean.soft_spl}});
   }
   return rows;
+}
+
+NavigationScores navigation_scores(const std::vector<sim::task::EpisodeOutcome>& outcomes, float success_distance) {
+  std::vector<double> success, spl;
+  std::vector<std::string> scenes;
+  for (const auto& o : outcomes) {
+    const auto m = sim::task::compute_metrics(o, success_distance);
+    success.push_back(m.success);
+    spl.push_back(m.spl);
+    scenes.push_back(o.scene_id);
+  }
+  return {sim::task::mean_with_interval(success, scenes), sim::task::mean_with_interval(spl, scenes)};
 }
 
 namespace {

@@ -25,6 +25,13 @@ sim::env::EvaluationResult evaluate_sac(SacPolicy& policy, const SacConfig& conf
 // Per scene (in the order first seen): episodes, SR, SPL, SoftSPL.
 nlohmann::json per_scene_table(const std::vector<sim::task::EpisodeOutcome>& outcomes, float success_distance);
 
+// SR and SPL over the outcomes, each as a mean with its 95 % interval (the cluster bootstrap over
+// scenes, sims/task/intervals.h).
+struct NavigationScores {
+  nlohmann::json success, spl;
+};
+NavigationScores navigation_scores(const std::vector<sim::task::EpisodeOutcome>& outcomes, float success_distance);
+
 // The policy a "sac-policy" checkpoint (segnav export sac) or a training checkpoint ("sac") holds,
 // with its config.
 struct LoadedSacPolicy {

@@ -6,7 +6,6 @@
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/marked_section.h"
-#include "sims/task/intervals.h"
 
 namespace segnav::models::sac {
 
@@ -35,16 +34,9 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   const auto episodes = sac_episodes(loaded.config, r.scenes, r.episodes_per_scene, r.seed, r.threads);
   const auto result = evaluate_sac(loaded.policy, loaded.config, episodes, r.envs, r.threads, parse_device(r.device));
   const float success_distance = loaded.config.task.success_distance;
-  std::vector<double> success, spl;
-  std::vector<std::string> scenes;
-  for (const auto& o : result.outcomes) {
-    const auto m = sim::task::compute_metrics(o, success_distance);
-    success.push_back(m.success);
-    spl.push_back(m.spl);
-    scenes.push_back(o.scene_id);
-  }
-  const auto sr_ci = sim::task::mean_with_interval(success, scenes);
-  const auto spl_ci = sim::task::mean_with_interval(spl, scenes);
+  const auto scores = navigation_scores(result.outcomes, success_distance);
+  const auto& sr_ci = scores.success;
+  const auto& spl_ci = scores.spl;
   const auto table = per_scene_table(result.outcomes, success_distance);
 
   EmbodimentNavigationResult out;

@@ -25,6 +25,22 @@ void polyak_update(torch::nn::Module& target, torch::nn::Module& source, double 
   for (std::size_t i = 0; i < tb.size() && i < sb.size(); ++i) tb[i].copy_(sb[i]);
 }
 
+torch::Tensor random_shift(const torch::Tensor& frames, int shift) {
+  TORCH_CHECK(frames.dim() == 5, "random_shift: frames must be [B, T, H, W, C]");
+  if (shift <= 0) return frames;
+  const auto h = frames.size(2), w = frames.size(3);
+  const auto offsets = torch::randint(-shift, shift + 1, {frames.size(0), 2}, torch::kLong);
+  const auto rows = torch::arange(h, torch::kLong), cols = torch::arange(w, torch::kLong);
+  std::vector<torch::Tensor> shifted;
+  shifted.reserve(frames.size(0));
+  for (std::int64_t b = 0; b < frames.size(0); ++b) {
+    const auto dy = offsets[b][0].item<std::int64_t>(), dx = offsets[b][1].item<std::int64_t>();
+    const auto r = (rows + dy).clamp(0, h - 1).to(frames.device()), c = (cols + dx).clamp(0, w - 1).to(frames.device());
+    shifted.push_back(frames[b].index_select(1, r).index_select(2, c));
+  }
+  return torch::stack(shifted);
+}
+
 SacLearner::SacLearner(const SacConfig& config, torch::Device device)
     : config_(config), device_(device), model_(config.model, config.sensor_size(), config.sac.initial_alpha) {
   model_->to(device_);
@@ -39,7 +55,7 @@ SacLearner::SacLearner(const SacConfig& config, torch::Device device)
 
 SacUpdateStats SacLearner::update(const SacBatch& raw) {
   const int f = config_.model.frame_stack;
-  const auto frames = raw.frames.to(device_), sensors = raw.sensors.to(device_);
+  const auto frames = random_shift(raw.frames, config_.sac.augment_shift).to(device_), sensors = raw.sensors.to(device_);
   const auto actions = raw.actions.to(device_), reward = raw.reward.to(device_), done = raw.done.to(device_);
   const auto obs_sensors = sensors.slice(1, 0, f).flatten(1), next_sensors = sensors.slice(1, 1, f + 1).flatten(1);
   const double alpha = model_->log_alpha.exp().item<double>();

@@ -19,6 +19,11 @@ torch::Tensor actor_loss(const torch::Tensor& q1, const torch::Tensor& q2, const
 // target <- tau source + (1 - tau) target, parameter by parameter (and buffers copied).
 void polyak_update(torch::nn::Module& target, torch::nn::Module& source, double tau);
 
+// DrQ's random shift (Kostrikov et al. 2020): each window of `frames` ([B, T, H, W, C], any
+// dtype) moves by one (dy, dx) drawn uniformly from [-shift, shift]^2, the edge pixels repeated
+// (the same as padding by `shift` with replication and cropping at random). shift 0: unchanged.
+torch::Tensor random_shift(const torch::Tensor& frames, int shift);
+
 // A replay batch: B transitions as windows of F + 1 frames, the observation being the first F and
 // the next observation the last F (one frame is shared by all but one of each).
 struct SacBatch {

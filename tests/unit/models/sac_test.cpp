@@ -7,12 +7,14 @@
 
 #include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <thread>
 
 #include "models/sac/sac_distributed.h"
 #include "models/sac/sac_replay.h"
+#include "models/sac/sac_selection.h"
 #include "models/sac/sac_update.h"
 #include "sims/core/check.h"
 
@@ -52,6 +54,30 @@ TEST(Sac, PolyakUpdateMovesTargetsByTau) {
   EXPECT_NEAR(target->weight[0][0].item<float>(), 0.005f, 1e-7);
   polyak_update(*target, *source, 0.005);
   EXPECT_NEAR(target->bias[1].item<float>(), 0.005f + 0.995f * 0.005f, 1e-7);
+}
+
+TEST(Sac, RandomShiftMovesEachWindowByOneClampedOffset) {
+  torch::manual_seed(5);
+  const int b = 64, t = 3, h = 16, w = 12, shift = 2;
+  // Each pixel holds its own position, so the output says where it was read from.
+  const auto position = (torch::arange(h).view({h, 1}) * w + torch::arange(w).view({1, w})).to(torch::kFloat);
+  const auto frames = position.view({1, 1, h, w, 1}).expand({b, t, h, w, 2}).contiguous();
+  EXPECT_TRUE(torch::equal(random_shift(frames, 0), frames));
+  const auto out = random_shift(frames, shift);
+  ASSERT_EQ(out.sizes(), frames.sizes());
+  std::set<std::pair<int, int>> offsets;
+  for (int k = 0; k < b; ++k) {
+    const int centre = static_cast<int>(out[k][0][h / 2][w / 2][0].item<float>());
+    const int dy = centre / w - h / 2, dx = centre % w - w / 2;
+    ASSERT_LE(std::abs(dy), shift);
+    ASSERT_LE(std::abs(dx), shift);
+    offsets.insert({dy, dx});
+    const auto rows = (torch::arange(h) + dy).clamp(0, h - 1), cols = (torch::arange(w) + dx).clamp(0, w - 1);
+    const auto expected = (rows.view({h, 1}) * w + cols.view({1, w})).to(torch::kFloat);
+    for (int f = 0; f < t; ++f)
+      for (int c = 0; c < 2; ++c) ASSERT_TRUE(torch::equal(out[k][f].select(2, c), expected)) << k << " " << f;
+  }
+  EXPECT_GT(offsets.size(), 5u);  // 25 offsets are possible; one per window is drawn
 }
 
 TEST(Sac, WeightStandardisedConvNormalisesEachFilter) {
@@ -207,7 +233,10 @@ SacConfig tiny_config() {
 TEST(SacDistributed, TwoWorkersDeliverEveryTransitionOnceAndGetVersionsInOrder) {
   LearnerOptions o;
   o.config = tiny_config();
+  o.config.train.snapshot_every = 20;
+  o.config.sac.augment_shift = 2;
   o.out_dir = ::testing::TempDir() + "/sac_two_workers";
+  std::filesystem::remove_all(o.out_dir);
   std::atomic<int> port{0};
   std::atomic<long long> version_seen{0};
   LearnerHooks hooks;
@@ -268,6 +297,38 @@ TEST(SacDistributed, TwoWorkersDeliverEveryTransitionOnceAndGetVersionsInOrder) 
   const auto& late = results[0].versions.front() == 1 ? results[1] : results[0];
   EXPECT_GE(late.versions.front(), 3);  // the late joiner starts from the current version
   EXPECT_EQ(std::min(results[0].versions.front(), results[1].versions.front()), 1);
+
+  // Snapshots every 20 updates, listed in update order; selection picks the highest val SPL.
+  const auto snapshots = list_snapshots(o.out_dir + "/snapshots");
+  ASSERT_EQ(snapshots.size(), 3u);
+  SnapshotSelectionRequest request;
+  request.checkpoints = snapshots;
+  request.scenes = "val:2";
+  request.episodes_per_scene = 1;
+  request.envs = 2;
+  request.threads = 1;
+  const auto selection = select_snapshot(request);
+  ASSERT_EQ(selection.scores.size(), 3u);
+  double best_spl = -1;
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(selection.scores[k].updates, 20 * static_cast<long long>(k + 1));
+    EXPECT_EQ(selection.scores[k].checkpoint, snapshots[k]);
+    best_spl = std::max(best_spl, selection.scores[k].spl["mean"].get<double>());
+  }
+  EXPECT_EQ(selection.scores[selection.best].spl["mean"].get<double>(), best_spl);
+  EXPECT_EQ(selection.to_json()["best"], snapshots[selection.best]);
+}
+
+TEST(SacSelection, AFolderWithoutSnapshotsIsAClearError) {
+  const auto empty = ::testing::TempDir() + "/sac_no_snapshots";
+  std::filesystem::create_directories(empty);
+  try {
+    list_snapshots(empty);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("snapshot_every"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(list_snapshots(empty + "/missing"), Error);
 }
 
 }  // namespace

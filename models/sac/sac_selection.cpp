@@ -1,0 +1,112 @@
+#include "models/sac/sac_selection.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "models/core/torch_runtime.h"
+#include "models/rl/checkpoint.h"
+#include "models/sac/sac_evaluation.h"
+#include "sims/core/check.h"
+
+namespace segnav::models::sac {
+
+namespace {
+
+std::string fixed(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+
+std::string with_interval(const nlohmann::json& m) {
+  if (m["mean"].is_null()) return "-";
+  return fixed(m["mean"].get<double>()) + " [" + fixed(m["low"].get<double>()) + ", " + fixed(m["high"].get<double>()) +
+         "]";
+}
+
+double mean_of(const nlohmann::json& m) { return m["mean"].is_null() ? -1.0 : m["mean"].get<double>(); }
+
+}  // namespace
+
+std::vector<std::string> list_snapshots(const std::string& folder) {
+  namespace fs = std::filesystem;
+  SEGNAV_CHECK(fs::is_directory(folder), "snapshot folder " + folder + ": not a folder");
+  std::vector<std::pair<long long, std::string>> found;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (!entry.is_regular_file() || entry.path().extension() != ".pt") continue;
+    const auto path = entry.path().string();
+    found.emplace_back(rl::read_checkpoint_meta(path, "").updates, path);
+  }
+  SEGNAV_CHECK(!found.empty(), "snapshot folder " + folder +
+                                   ": no .pt files (train with train.snapshot_every > 0 to keep snapshots)");
+  std::sort(found.begin(), found.end());
+  std::vector<std::string> out;
+  for (auto& [updates, path] : found) out.push_back(std::move(path));
+  return out;
+}
+
+SnapshotSelection select_snapshot(const SnapshotSelectionRequest& r,
+                                  const std::function<void(const SnapshotScore&)>& on_score) {
+  SEGNAV_CHECK(!r.checkpoints.empty(), "snapshot selection: no checkpoints given");
+  SEGNAV_CHECK(r.episodes_per_scene >= 1, "snapshot selection: episodes per scene must be at least 1");
+  const auto device = parse_device(r.device);
+  SnapshotSelection selection;
+  std::vector<sim::task::Episode> episodes;
+  std::string episodes_task;
+  for (const auto& path : r.checkpoints) {
+    const auto started = std::chrono::steady_clock::now();
+    const auto meta = rl::read_checkpoint_meta(path, "");
+    auto loaded = load_sac_policy(path);
+    // One episode set for all: the first checkpoint's task defines it, and every other must agree.
+    const auto task = loaded.config.task.to_json().dump();
+    if (episodes.empty()) {
+      episodes = sac_episodes(loaded.config, r.scenes, r.episodes_per_scene, r.seed, r.threads);
+      episodes_task = task;
+    }
+    SEGNAV_CHECK(task == episodes_task, path + ": its task differs from " + r.checkpoints.front() +
+                                            "'s, so the two cannot be scored on the same episodes");
+    const auto result = evaluate_sac(loaded.policy, loaded.config, episodes, r.envs, r.threads, device);
+    const auto scores = navigation_scores(result.outcomes, loaded.config.task.success_distance);
+    SnapshotScore score;
+    score.checkpoint = path;
+    score.updates = meta.updates;
+    score.env_steps = meta.step;
+    score.success = scores.success;
+    score.spl = scores.spl;
+    score.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    if (on_score) on_score(score);
+    selection.scores.push_back(std::move(score));
+  }
+  for (std::size_t k = 1; k < selection.scores.size(); ++k) {
+    const auto& s = selection.scores[k];
+    const auto& b = selection.scores[selection.best];
+    const double ds = mean_of(s.spl) - mean_of(b.spl), dr = mean_of(s.success) - mean_of(b.success);
+    if (ds > 0 || (ds == 0 && dr >= 0)) selection.best = k;
+  }
+  return selection;
+}
+
+nlohmann::json SnapshotSelection::to_json() const {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& s : scores)
+    rows.push_back({{"checkpoint", s.checkpoint}, {"updates", s.updates}, {"env_steps", s.env_steps},
+                    {"success", s.success}, {"spl", s.spl}, {"seconds", s.seconds}});
+  return {{"scores", rows}, {"best", scores.empty() ? nlohmann::json() : nlohmann::json(scores[best].checkpoint)}};
+}
+
+std::string SnapshotSelection::markdown() const {
+  std::ostringstream md;
+  md << "| updates | env steps | SR | SPL |\n|---|---|---|---|\n";
+  for (std::size_t k = 0; k < scores.size(); ++k) {
+    const auto& s = scores[k];
+    const char* bold = k == best ? "**" : "";
+    md << "| " << bold << s.updates << bold << " | " << s.env_steps << " | " << bold << with_interval(s.success) << bold
+       << " | " << bold << with_interval(s.spl) << bold << " |\n";
+  }
+  return md.str();
+}
+
+}  // namespace segnav::models::sac

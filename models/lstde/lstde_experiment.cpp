@@ -93,13 +93,7 @@ nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metr
   return sim::task::bootstrap_mean(d, measured, b.scenes);
 }
 
-std::string signed_cell(const nlohmann::json& m) {
-  if (!m.is_object() || !m["mean"].is_number()) return "—";
-  char s[64];
-  std::snprintf(s, sizeof s, "%+.3f [%+.3f, %+.3f]", m["mean"].get<double>(), m["low"].get<double>(),
-                m["high"].get<double>());
-  return s;
-}
+std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
 
 }  // namespace
 

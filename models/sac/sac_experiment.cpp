@@ -6,6 +6,7 @@
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/marked_section.h"
+#include "sims/task/intervals.h"
 
 namespace segnav::models::sac {
 
@@ -20,11 +21,6 @@ std::string fixed(double v, int digits = 3) {
   char b[32];
   std::snprintf(b, sizeof b, "%.*f", digits, v);
   return b;
-}
-
-std::string with_interval(const nlohmann::json& m) {
-  if (m["mean"].is_null()) return "-";
-  return fixed(m["mean"].get<double>()) + " [" + fixed(m["low"].get<double>()) + ", " + fixed(m["high"].get<double>()) + "]";
 }
 
 }  // namespace
@@ -57,7 +53,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   std::ostringstream md;
   md << "**Table 2, PointGoal navigation** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
      << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
-     << with_interval(sr_ci) << ", SPL " << with_interval(spl_ci) << "; the paper: mean SPL " << fixed(kPaperMeanSpl)
+     << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL " << fixed(kPaperMeanSpl)
      << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "
         "reference).\n\n";
   md << "| # | scene | episodes | SR | SPL | SoftSPL | the paper's SPL (scene k) |\n|---|---|---|---|---|---|---|\n";

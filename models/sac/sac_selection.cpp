@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
@@ -10,22 +9,11 @@
 #include "models/rl/checkpoint.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/check.h"
+#include "sims/task/intervals.h"
 
 namespace segnav::models::sac {
 
 namespace {
-
-std::string fixed(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3f", v);
-  return b;
-}
-
-std::string with_interval(const nlohmann::json& m) {
-  if (m["mean"].is_null()) return "-";
-  return fixed(m["mean"].get<double>()) + " [" + fixed(m["low"].get<double>()) + ", " + fixed(m["high"].get<double>()) +
-         "]";
-}
 
 double mean_of(const nlohmann::json& m) { return m["mean"].is_null() ? -1.0 : m["mean"].get<double>(); }
 
@@ -103,8 +91,8 @@ std::string SnapshotSelection::markdown() const {
   for (std::size_t k = 0; k < scores.size(); ++k) {
     const auto& s = scores[k];
     const char* bold = k == best ? "**" : "";
-    md << "| " << bold << s.updates << bold << " | " << s.env_steps << " | " << bold << with_interval(s.success) << bold
-       << " | " << bold << with_interval(s.spl) << bold << " |\n";
+    md << "| " << bold << s.updates << bold << " | " << s.env_steps << " | " << bold << sim::task::interval_cell(s.success) << bold
+       << " | " << bold << sim::task::interval_cell(s.spl) << bold << " |\n";
   }
   return md.str();
 }

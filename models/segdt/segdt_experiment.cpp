@@ -105,19 +105,9 @@ nlohmann::json paired_difference(const Run& ra, const std::vector<double>& a, co
   return sim::task::bootstrap_mean(d, measured, ra.scenes);
 }
 
-std::string signed_cell(const nlohmann::json& m) {
-  if (!m.is_object() || !m["mean"].is_number()) return "—";
-  char s[64];
-  std::snprintf(s, sizeof s, "%+.3f [%+.3f, %+.3f]", m["mean"].get<double>(), m["low"].get<double>(), m["high"].get<double>());
-  return s;
-}
+std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
 
-std::string cell(const nlohmann::json& m) {
-  if (!m.is_object() || !m["mean"].is_number()) return "—";
-  char s[64];
-  std::snprintf(s, sizeof s, "%.3f [%.3f, %.3f]", m["mean"].get<double>(), m["low"].get<double>(), m["high"].get<double>());
-  return s;
-}
+std::string cell(const nlohmann::json& m) { return sim::task::interval_cell(m); }
 
 }  // namespace
 

@@ -1,6 +1,7 @@
 #include "sims/task/intervals.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <utility>
@@ -50,6 +51,14 @@ nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vect
 }
 
 // Values < 0 are no measurement (an IoU where neither mask had a pixel).
+std::string interval_cell(const nlohmann::json& m, bool with_sign) {
+  if (!m.is_object() || !m["mean"].is_number()) return "—";
+  char s[96];
+  std::snprintf(s, sizeof s, with_sign ? "%+.3f [%+.3f, %+.3f]" : "%.3f [%.3f, %.3f]", m["mean"].get<double>(),
+                m["low"].get<double>(), m["high"].get<double>());
+  return s;
+}
+
 nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes) {
   std::vector<char> measured(values.size());
   for (std::size_t i = 0; i < values.size(); ++i) measured[i] = values[i] >= 0;

@@ -17,4 +17,8 @@ nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vect
 // The same with negative values taken as no measurement (an IoU where neither mask had a pixel).
 nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes);
 
+// One of those as a table cell, "0.600 [0.522, 0.684]" (with_sign: "+0.020 [-0.018, +0.058]");
+// "—" when nothing was measured.
+std::string interval_cell(const nlohmann::json& interval, bool with_sign = false);
+
 }  // namespace segnav::sim::task

@@ -89,16 +89,27 @@ TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
   EXPECT_GT(agent->steps(), 0);
 }
 
-TEST(ShippedSac, PointGoalPolicyStaysAboveItsFloor) {
-  // Card (sac_pointgoal.md): val:16 x 20, SR 0.600, SPL 0.448; a policy that does not move: SR 0.
+// Each SAC policy on 20 val PointGoal episodes (4 scenes x 5, another seed than the cards');
+// a policy that does not move scores SR 0.
+void expect_sac_floor(const std::string& file, float min_success, float min_spl) {
   configure_torch(2);
-  auto loaded = sac::load_sac_policy(kCheckpoints + "sac_pointgoal.pt");
+  auto loaded = sac::load_sac_policy(kCheckpoints + file);
   const auto episodes = sac::sac_episodes(loaded.config, "val:4", 5, 11, 2);
   ASSERT_EQ(episodes.size(), 20u);
   const auto r = sac::evaluate_sac(loaded.policy, loaded.config, episodes, 4, 2, torch::kCPU);
   EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, 0.2f);
-  EXPECT_GE(r.summary.mean.soft_spl, 0.25f);
+  EXPECT_GE(r.summary.mean.success, min_success) << file;
+  EXPECT_GE(r.summary.mean.spl, min_spl) << file;
+}
+
+TEST(ShippedSac, PointGoalPolicyStaysAboveItsFloor) {
+  // Card (sac_pointgoal.md): val:16 x 20, SR 0.600, SPL 0.448.
+  expect_sac_floor("sac_pointgoal.pt", 0.2f, 0.15f);
+}
+
+TEST(ShippedSac, DrqPointGoalPolicyStaysAboveItsFloor) {
+  // Card (sac_pointgoal_drq.md): val:16 x 20, SR 0.869, SPL 0.810.
+  expect_sac_floor("sac_pointgoal_drq.pt", 0.6f, 0.5f);
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 // evaluation of the pick.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>

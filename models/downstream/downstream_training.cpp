@@ -167,18 +167,18 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   DownstreamNet net(task, sizes, config);
   if (config.pretrained()) load_pretrained_resnet(config.encoder, net->resnet);
   net->to(device);
-  // Group 0: the heads; group 1: the encoder, unless frozen.
-  const double encoder_lr = config.encoder_learning_rate > 0 ? config.encoder_learning_rate : config.learning_rate;
+  // One parameter group per peak learning rate: the heads', then the encoder's unless frozen.
+  const auto adam = [&](double lr) { return torch::optim::AdamOptions(lr).weight_decay(config.weight_decay); };
+  std::vector<double> peak_lr{config.learning_rate};
   std::vector<torch::optim::OptimizerParamGroup> groups;
-  groups.emplace_back(net->head_parameters(),
-                      std::make_unique<torch::optim::AdamOptions>(torch::optim::AdamOptions(config.learning_rate).weight_decay(config.weight_decay)));
+  groups.emplace_back(net->head_parameters(), std::make_unique<torch::optim::AdamOptions>(adam(config.learning_rate)));
   if (config.freeze_encoder) {
     for (auto& p : net->encoder_parameters()) p.set_requires_grad(false);
   } else {
-    groups.emplace_back(net->encoder_parameters(),
-                        std::make_unique<torch::optim::AdamOptions>(torch::optim::AdamOptions(encoder_lr).weight_decay(config.weight_decay)));
+    peak_lr.push_back(config.encoder_learning_rate > 0 ? config.encoder_learning_rate : config.learning_rate);
+    groups.emplace_back(net->encoder_parameters(), std::make_unique<torch::optim::AdamOptions>(adam(peak_lr.back())));
   }
-  torch::optim::Adam optimiser(std::move(groups), torch::optim::AdamOptions(config.learning_rate).weight_decay(config.weight_decay));
+  torch::optim::Adam optimiser(std::move(groups), adam(config.learning_rate));
 
   std::mt19937_64 rng(config.seed * 2654435761ull + 17);
   std::uniform_int_distribution<std::int64_t> pick(0, train.size() - 1);
@@ -188,11 +188,9 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   net->train();
   while (step < config.steps) {
     const double lr = core::warmup_linear_decay(config.learning_rate, config.steps / 20, config.steps, 0.0, step);
-    auto& param_groups = optimiser.param_groups();
-    static_cast<torch::optim::AdamOptions&>(param_groups[0].options()).lr(lr);
-    if (param_groups.size() > 1)
-      static_cast<torch::optim::AdamOptions&>(param_groups[1].options())
-          .lr(core::warmup_linear_decay(encoder_lr, config.steps / 20, config.steps, 0.0, step));
+    for (std::size_t g = 0; g < peak_lr.size(); ++g)
+      static_cast<torch::optim::AdamOptions&>(optimiser.param_groups()[g].options())
+          .lr(core::warmup_linear_decay(peak_lr[g], config.steps / 20, config.steps, 0.0, step));
     std::vector<std::int64_t> idx(static_cast<std::size_t>(config.batch));
     for (auto& i : idx) i = pick(rng);
     const auto index = torch::tensor(idx, torch::kLong);

@@ -13,6 +13,17 @@ namespace segnav::models::sac {
 // A policy action in [-1, 1]^2 as the task's velocity command (m/s, deg/s).
 std::array<float, 2> velocity_command(const float* action, const sim::task::TaskConfig& task);
 
+// Where and how a policy is scored (Table 2, snapshot selection): `episodes_per_scene` PointGoal
+// episodes on each of `scenes` from `seed`, deterministic actions, `envs` environments side by side.
+struct SacEvaluationPlan {
+  std::string scenes = "val:16";
+  int episodes_per_scene = 20;
+  std::uint64_t seed = 0;
+  int envs = 8;
+  int threads = 2;
+  std::string device = "cpu";
+};
+
 // The evaluation episodes: `per_scene` PointGoal episodes on each scene of `scenes`.
 std::vector<sim::task::Episode> sac_episodes(const SacConfig& config, const std::string& scenes, int per_scene,
                                              std::uint64_t seed, int threads);

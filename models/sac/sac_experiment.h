@@ -8,16 +8,12 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/sac/sac_evaluation.h"
+
 namespace segnav::models::sac {
 
-struct EmbodimentNavigationRequest {
+struct EmbodimentNavigationRequest : SacEvaluationPlan {
   std::string checkpoint;
-  std::string scenes = "val:16";
-  int episodes_per_scene = 20;
-  std::uint64_t seed = 0;
-  int envs = 8;
-  int threads = 2;
-  std::string device = "cpu";
 };
 
 struct EmbodimentNavigationResult {

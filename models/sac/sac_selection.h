@@ -6,22 +6,18 @@
 // evaluation of the pick.
 #pragma once
 
-#include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "models/sac/sac_evaluation.h"
+
 namespace segnav::models::sac {
 
-struct SnapshotSelectionRequest {
+struct SnapshotSelectionRequest : SacEvaluationPlan {
+  SnapshotSelectionRequest() { episodes_per_scene = 5; }
   std::vector<std::string> checkpoints;  // learner checkpoints or exported policies
-  std::string scenes = "val:16";
-  int episodes_per_scene = 5;
-  std::uint64_t seed = 0;
-  int envs = 8;
-  int threads = 2;
-  std::string device = "cpu";
 };
 
 struct SnapshotScore {

@@ -177,8 +177,12 @@ void add_eval(CLI::App& app) {
     double epsilon = models::lstde::kDefaultEpsilon;
   };
   auto lstde = std::make_shared<LstdeArgs>();
+  auto stop_distance = std::make_shared<float>(-1.f);
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | explorer | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--stop-distance", *stop_distance,
+                  "explorer: walk on inside the success region and stop this close to the goal (metres; "
+                  "default: as soon as stopping succeeds)");
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde)");
   cmd->add_option("--navigate", lstde->navigate,
                   "lstde: act with a (the fact logits), abar (the counterfactual) or stde (a - ReLU(D - eps) abar)")
@@ -252,9 +256,12 @@ void add_eval(CLI::App& app) {
       auto made = models::lstde::load_lstde_agent(*ckpt, o);
       lstde_agent = made.get();
       agent = std::move(made);
+    } else if (*agent_name == "explorer") {
+      agent = std::make_unique<sim::env::ShortestPathAgent>(true, *stop_distance);
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }
+    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer", "--stop-distance is an option of --agent explorer");
     models::seg::PredictedMaskAgent* predicted = nullptr;
     if (!segmenter_ckpt->empty() && !lstde_agent) {
       models::configure_torch(*threads);

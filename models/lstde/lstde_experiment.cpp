@@ -7,6 +7,7 @@
 
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
+#include "models/rl/trainer.h"
 #include "sims/core/check.h"
 #include "sims/core/marked_section.h"
 #include "sims/env/evaluation.h"
@@ -95,6 +96,12 @@ nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metr
 
 std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
 
+// The exploring oracle as `checkpoint` was taught by it (its train.teacher_stop_distance).
+std::unique_ptr<sim::env::Agent> teacher_of(const std::string& checkpoint) {
+  const auto config = LstdeConfig::from_json(rl::checkpoint_config(checkpoint, "lstde", {}, false));
+  return std::make_unique<sim::env::ShortestPathAgent>(true, config.train.teacher_stop_distance);
+}
+
 }  // namespace
 
 LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
@@ -149,7 +156,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     for (const auto& [name, label] : {std::pair<std::string, std::string>{"random", "random"},
                                       {"spf", "shortest-path follower"},
                                       {"explorer", "exploring oracle (the teacher)"}}) {
-      auto agent = sim::env::make_baseline_agent(name, 1);
+      auto agent = name == "explorer" ? teacher_of(settings.front().fact.front()) : sim::env::make_baseline_agent(name, 1);
       baselines.push_back({label, evaluate_run(*agent, config, split)});
     }
     md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"

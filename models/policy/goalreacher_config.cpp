@@ -59,6 +59,7 @@ const FieldTable<TrainScheduleConfig>& train_schedule_fields() {
         .add("threads", &TrainScheduleConfig::threads)
         .add("overlap", &TrainScheduleConfig::overlap)
         .add("teacher", &TrainScheduleConfig::teacher)
+        .add("teacher_stop_distance", &TrainScheduleConfig::teacher_stop_distance)
         .add("dagger_steps", &TrainScheduleConfig::dagger_steps)
         .add("dagger_beta_start", &TrainScheduleConfig::dagger_beta_start)
         .add("dagger_beta_steps", &TrainScheduleConfig::dagger_beta_steps)

@@ -61,6 +61,10 @@ struct TrainScheduleConfig {
   // of its view until the goal has been in sight, then follows the shortest path: ObjectNav, where
   // the goal is not in sight at the start).
   std::string teacher = "follower";
+  // The exploring oracle's stopping distance in metres (Environment::exploring_oracle_action):
+  // above 0 and below the task's success distance, it walks on into the success region and stops
+  // that close to the goal; otherwise it stops as soon as stopping succeeds.
+  float teacher_stop_distance = -1.f;
   // Phase 1: DAgger from the shortest-path follower (the learner acts with probability 1 - β,
   // the follower labels every step); β decays linearly to 0 over dagger_beta_steps.
   long long dagger_steps = 600000;

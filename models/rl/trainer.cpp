@@ -206,7 +206,7 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
     std::vector<long> label(static_cast<std::size_t>(N));
     for (int i = 0; i < N; ++i) {
       auto& env = env_->env(i);
-      auto a = static_cast<int>(exploring ? env.exploring_oracle_action() : env.oracle_action());
+      auto a = static_cast<int>(exploring ? env.exploring_oracle_action(t.teacher_stop_distance) : env.oracle_action());
       label[static_cast<std::size_t>(i)] = a < net.num_actions() ? a : 0;
     }
     c.phases.teacher += since(begin);

@@ -26,7 +26,7 @@ std::vector<nav::Action> ShortestPathAgent::drive(SimulatorAccess& sim) {
   std::vector<nav::Action> actions(static_cast<std::size_t>(sim.size()));
   for (int i = 0; i < sim.size(); ++i)
     actions[static_cast<std::size_t>(i)] = sim.env(i).idle()  ? nav::Action::kStop
-                                           : exploring_       ? sim.env(i).exploring_oracle_action()
+                                           : exploring_       ? sim.env(i).exploring_oracle_action(stop_distance_)
                                                               : sim.env(i).oracle_action();
   return actions;
 }

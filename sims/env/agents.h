@@ -71,15 +71,18 @@ class RandomAgent : public LearnedAgent {
 };
 
 // The shortest-path follower: an oracle. `exploring`: the exploring oracle instead (it explores by
-// its view until the goal has been in sight, Environment::exploring_oracle_action).
+// its view until the goal has been in sight, Environment::exploring_oracle_action, which says
+// what `stop_distance` does).
 class ShortestPathAgent : public Agent {
  public:
-  explicit ShortestPathAgent(bool exploring = false) : exploring_(exploring) {}
+  explicit ShortestPathAgent(bool exploring = false, float stop_distance = -1.f)
+      : exploring_(exploring), stop_distance_(stop_distance) {}
   std::string name() const override { return exploring_ ? "explorer" : "spf"; }
   std::vector<nav::Action> drive(SimulatorAccess& sim) override;
 
  private:
   bool exploring_;
+  float stop_distance_;
 };
 
 // "random", "spf" or "explorer"; throws segnav::Error naming the choices otherwise.

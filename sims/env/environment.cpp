@@ -318,8 +318,11 @@ void Environment::observe() {
   goal_seen_ = goal_seen_ || goal_fraction() >= config_.min_goal_pixels;
 }
 
-nav::Action Environment::exploring_oracle_action() {
-  if (goal_seen_ || frame_.depth.empty()) return oracle_action();
+nav::Action Environment::exploring_oracle_action(float stop_distance) {
+  if (goal_seen_ || frame_.depth.empty()) {
+    if (stop_distance <= 0 || stop_distance >= config_.success_distance) return oracle_action();
+    return follower_.next_action(pose_.position, pose_.yaw, *goal_field_, stop_distance);
+  }
   // Over the rows from a quarter to four fifths of the image (the floor there is further than the
   // clearance): the nearest surface in a band of columns, and a band's mean free depth (0 = nothing
   // in range counts as the far plane).

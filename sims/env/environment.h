@@ -118,8 +118,11 @@ class Environment {
   // episode it explores by what the camera shows, forward while the way ahead is clear, else
   // turning to the more open side until it is; then it follows the shortest path to the goal.
   // Its labels can be learned from the agent's own view; the follower's, which head for a goal
-  // nobody has seen yet, cannot.
-  nav::Action exploring_oracle_action();
+  // nobody has seen yet, cannot. `stop_distance` in (0, success distance): it walks on inside the
+  // success region and stops once that close to the goal (or where no step gets closer), so that a
+  // learner which stops a little before its teacher still stops inside; otherwise it stops as soon
+  // as stopping succeeds.
+  nav::Action exploring_oracle_action(float stop_distance = -1.f);
   const nav::DistanceField& goal_field() const { return *goal_field_; }
 
  private:

@@ -350,5 +350,44 @@ TEST(Environment, TheExploringOracleIgnoresAGoalItHasNotSeen) {
   EXPECT_GE(successes * 2, compared) << successes << " of " << compared;
 }
 
+// With a stopping distance inside the success region the exploring oracle walks on past the
+// region's edge: it stops closer to the goal than the plain oracle, never outside the region, and
+// succeeds as often.
+TEST(Environment, TheExploringOracleStopsWhereItIsTold) {
+  const auto config = task::TaskConfig::objectnav();
+  auto a = assets("apt_100003", config);
+  const auto episodes = generate_episodes(*a, config, 12, 7);
+  const float stop_distance = 0.6f;
+  struct Ending {
+    int successes = 0, stops = 0;
+    double distance = 0;  // summed over the episodes that stopped
+  };
+  auto run = [&](float stop) {
+    Ending end;
+    for (const auto& e : episodes) {
+      Environment env(a, config, 1);
+      env.reset(e);
+      StepResult r;
+      for (int i = 0; i < config.max_steps && !r.done; ++i) {
+        const auto action = env.exploring_oracle_action(stop);
+        if (action == nav::Action::kStop) {
+          ++end.stops;
+          end.distance += env.distance_to_goal();
+          EXPECT_LE(env.distance_to_goal(), config.success_distance) << e.episode_id << ": stopped outside the region";
+        }
+        r = env.step(action);
+      }
+      end.successes += r.done && r.outcome && r.outcome->success;
+    }
+    return end;
+  };
+  const auto plain = run(-1.f), closer = run(stop_distance);
+  ASSERT_GE(plain.stops, 6);
+  ASSERT_GE(closer.stops, 6);
+  EXPECT_LT(closer.distance / closer.stops, plain.distance / plain.stops - 0.2);
+  EXPECT_LE(closer.distance / closer.stops, stop_distance + 0.1);
+  EXPECT_GE(closer.successes, plain.successes - 1) << closer.successes << " vs " << plain.successes;
+}
+
 }  // namespace
 }  // namespace segnav::sim::env

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "models/lstde/lstde_config.h"
 #include "models/policy/goalreacher_config.h"
 
 namespace segnav::models::core {
@@ -75,6 +76,25 @@ TEST(ShippedConfigs, StageConfigsThatExtendTheBaseReadAsTheirFullForm) {
   EXPECT_FLOAT_EQ(ppo["train"]["ppo"]["lr"].get<float>(), 1e-4f);
   EXPECT_EQ(ppo["train"]["ppo"]["clip"], base["train"]["ppo"]["clip"]) << "the rest of the PPO block is the base's";
   EXPECT_EQ(ppo["train"]["envs"], base["train"]["envs"]);
+}
+
+TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
+  // lstde_ppo_seedN.json -> lstde_ppo.json -> lstde.json (models/checkpoints/lstde.md): the same
+  // network and DAgger schedule, then 1.2M PPO steps at lr 1e-4; only the seed differs.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto base = lstde::LstdeConfig::load(dir + "lstde.json").to_json();
+  const auto ppo = lstde::LstdeConfig::load(dir + "lstde_ppo.json").to_json();
+  EXPECT_EQ(ppo["model"], base["model"]);
+  EXPECT_EQ(ppo["train"]["dagger_steps"], base["train"]["dagger_steps"]);
+  EXPECT_EQ(ppo["train"]["ppo_steps"], 1200000);
+  EXPECT_FLOAT_EQ(ppo["train"]["ppo"]["lr"].get<float>(), 1e-4f);
+  EXPECT_EQ(ppo["train"]["seed"], 0);
+  for (int seed : {1, 2}) {
+    auto other = lstde::LstdeConfig::load(dir + "lstde_ppo_seed" + std::to_string(seed) + ".json").to_json();
+    EXPECT_EQ(other["train"]["seed"], seed);
+    other["train"]["seed"] = 0;
+    EXPECT_EQ(other, ppo) << "seed " << seed;
+  }
 }
 
 }  // namespace

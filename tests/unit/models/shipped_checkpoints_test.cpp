@@ -73,7 +73,8 @@ TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
 }
 
 TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
-  // Card (lstde.md): val SR 0.340, SPL 0.176 on 100 ObjectNav episodes; the random agent 0.030.
+  // Card (lstde.md): val SR 0.600, SPL 0.360 on 100 ObjectNav episodes (DAgger then PPO; the
+  // DAgger clone alone: 0.340); the random agent 0.030.
   configure_torch(2);
   sim::env::EvaluationConfig config;
   config.task = lstde::LstdeConfig::default_task();
@@ -84,8 +85,8 @@ TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
   auto agent = lstde::load_lstde_agent(kCheckpoints + "lstde.pt", {});
   const auto r = sim::env::evaluate(config, episodes, *agent);
   EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, 0.1f);
-  EXPECT_GE(r.summary.mean.soft_spl, 0.1f);
+  EXPECT_GE(r.summary.mean.success, 0.2f);
+  EXPECT_GE(r.summary.mean.soft_spl, 0.15f);
   EXPECT_GT(agent->steps(), 0);
 }
 

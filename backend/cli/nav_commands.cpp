@@ -213,6 +213,7 @@ void add_eval(CLI::App& app) {
   cmd->callback([=] {
     if (!cmd->get_subcommands().empty()) return;  // eval segmenter
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
+    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer", "--stop-distance is an option of --agent explorer");
     const auto dataset = sim::task::read_episodes(*episodes_file);
     sim::env::EvaluationConfig config;
     config.task = task->load_for(dataset, *episodes_file);
@@ -261,7 +262,6 @@ void add_eval(CLI::App& app) {
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }
-    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer", "--stop-distance is an option of --agent explorer");
     models::seg::PredictedMaskAgent* predicted = nullptr;
     if (!segmenter_ckpt->empty() && !lstde_agent) {
       models::configure_torch(*threads);

@@ -81,6 +81,10 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_option("--count", r->episodes, "episodes to generate per split when no file is given")->capture_default_str();
   cmd->add_option("--epsilon", r->epsilon, "sTDE's threshold in Table 1")->capture_default_str();
   cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();
+  cmd->add_option("--stde-forms", r->stde_forms,
+                  "sTDE forms Table 1 and the sweep run: paper (a - s abar) | released (a + s (a - abar), s capped "
+                  "at 0.8)")
+      ->capture_default_str();
   cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();
   cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();

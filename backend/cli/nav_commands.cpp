@@ -172,9 +172,10 @@ void add_eval(CLI::App& app) {
   auto goal_masks = std::make_shared<std::string>("predicted");
   auto load = std::make_shared<sim::LoadOptions>();
   struct LstdeArgs {
-    std::string navigate = "a", intervention = "zero", counterfactual, detections = "ground_truth";
+    std::string navigate = "a", intervention = "zero", counterfactual, detections = "ground_truth", stde_form = "paper";
     bool stde = false;
     double epsilon = models::lstde::kDefaultEpsilon;
+    double max_weight = -1;  // < 0: the form's own cap
   };
   auto lstde = std::make_shared<LstdeArgs>();
   auto stop_distance = std::make_shared<float>(-1.f);
@@ -189,6 +190,13 @@ void add_eval(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--stde", lstde->stde, "lstde: the same as --navigate stde");
   cmd->add_option("--epsilon", lstde->epsilon, "lstde: sTDE's layout-gap threshold")->capture_default_str();
+  cmd->add_option("--stde-form", lstde->stde_form,
+                  "lstde: paper (a - s abar, Alg. 3) | released (a + s (a - abar), the authors' released code); "
+                  "s = min(ReLU(D - eps), max weight)")
+      ->capture_default_str();
+  cmd->add_option("--stde-max-weight", lstde->max_weight,
+                  "lstde: cap on sTDE's weight s (default: none for paper, 0.8 for released)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--do", lstde->intervention, "lstde: abar's intervention on S and G: zero | random")
       ->capture_default_str();
   cmd->add_option("--detections", lstde->detections,
@@ -241,6 +249,8 @@ void add_eval(CLI::App& app) {
       o.navigate = models::lstde::navigate_from_name(lstde->stde ? "stde" : lstde->navigate);
       o.intervention = models::lstde::intervention_from_name(lstde->intervention);
       o.epsilon = lstde->epsilon;
+      o.stde_form = models::lstde::stde_form_from_name(lstde->stde_form);
+      if (lstde->max_weight >= 0) o.max_weight = lstde->max_weight;
       o.counterfactual_checkpoint = lstde->counterfactual;
       o.device = *device;
       SEGNAV_CHECK(lstde->detections == "ground_truth" || lstde->detections == "predicted",
@@ -300,6 +310,8 @@ void add_eval(CLI::App& app) {
       out["lstde"] = {{"navigate", models::lstde::navigate_name(o.navigate)},
                       {"do", models::lstde::intervention_name(o.intervention)},
                       {"epsilon", o.epsilon},
+                      {"stde_form", models::lstde::stde_form_name(o.stde_form)},
+                      {"max_weight", o.max_weight.value_or(models::lstde::default_max_weight(o.stde_form))},
                       {"counterfactual", o.counterfactual_checkpoint},
                       {"detections", o.segmenter.empty() ? "ground_truth" : "predicted"},
                       {"mean_layout_gap", lstde_agent->mean_gap()},

@@ -186,13 +186,16 @@ int run_eval(JobContext& job) {
     o.navigate = models::lstde::navigate_from_name(c["navigate"].get<std::string>());
     o.intervention = models::lstde::intervention_from_name(c["do"].get<std::string>());
     o.epsilon = c["epsilon"].get<double>();
+    o.stde_form = models::lstde::stde_form_from_name(c["stde_form"].get<std::string>());
+    if (c["stde_max_weight"].get<double>() >= 0) o.max_weight = c["stde_max_weight"].get<double>();
     o.counterfactual_checkpoint = server_path(c["counterfactual"], "counterfactual");
     o.seed = ec.seed + 1;
     auto made = models::lstde::load_lstde_agent(checkpoint, o);
     lstde = made.get();
     agent = std::move(made);
     job.log("L-sTDE " + checkpoint + " navigating with " + models::lstde::navigate_name(o.navigate) + " (do " +
-            models::lstde::intervention_name(o.intervention) + ", epsilon " + std::to_string(o.epsilon) + ")");
+            models::lstde::intervention_name(o.intervention) + ", epsilon " + std::to_string(o.epsilon) + ", sTDE form " +
+            models::lstde::stde_form_name(o.stde_form) + ")");
   } else {
     agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
   }
@@ -330,6 +333,11 @@ void register_eval_job(JobKindRegistry& registry) {
        {}, {"a", "abar", "stde"}},
       {"do", "enum", "zero", "lstde: abar's intervention on S and G", {}, {}, {"zero", "random"}},
       {"epsilon", "number", models::lstde::kDefaultEpsilon, "lstde: sTDE's layout-gap threshold", 0, 1000, {}},
+      {"stde_form", "enum", "paper",
+       "lstde: paper (a - s abar, Alg. 3) or released (a + s (a - abar), the authors' released code), "
+       "s = min(ReLU(D - epsilon), max weight)", {}, {}, {"paper", "released"}},
+      {"stde_max_weight", "number", -1, "lstde: cap on sTDE's weight s (negative: none for paper, 0.8 for released)",
+       -1, 1000, {}},
       {"counterfactual", "string", "", "lstde, setting II: a separately trained counterfactual model (empty: abar from the "
        "checkpoint)", {}, {}, {}},
       {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},

@@ -1,5 +1,7 @@
 #include "models/lstde/lstde_agent.h"
 
+#include <cmath>
+
 #include "models/core/torch_runtime.h"
 #include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
@@ -22,9 +24,24 @@ Navigate navigate_from_name(const std::string& name) {
   throw Error("unknown navigation '" + name + "': use a (fact), abar (counterfactual) or stde");
 }
 
+const char* stde_form_name(StdeForm f) { return f == StdeForm::kPaper ? "paper" : "released"; }
+
+StdeForm stde_form_from_name(const std::string& name) {
+  for (auto f : {StdeForm::kPaper, StdeForm::kReleased})
+    if (name == stde_form_name(f)) return f;
+  throw Error("unknown sTDE form '" + name + "': use paper (a - s abar) or released (a + s (a - abar))");
+}
+
+double default_max_weight(StdeForm f) {
+  return f == StdeForm::kPaper ? std::numeric_limits<double>::infinity() : kReleasedMaxWeight;
+}
+
 torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
-                          double epsilon) {
-  return fact - torch::relu(gap - epsilon).unsqueeze(1) * counterfactual;
+                          double epsilon, StdeForm form, double max_weight) {
+  auto s = torch::relu(gap - epsilon);
+  if (std::isfinite(max_weight)) s = s.clamp_max(max_weight);
+  s = s.unsqueeze(1);
+  return form == StdeForm::kPaper ? fact - s * counterfactual : fact + s * (fact - counterfactual);
 }
 
 LstdeAgent::LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions options)
@@ -34,6 +51,8 @@ LstdeAgent::LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions
       device_(parse_device(options_.device)),
       encoder_(fact_->config(), fact_->prior()),
       generator_(at::detail::createCPUGenerator(options_.seed)) {
+  SEGNAV_CHECK(!options_.max_weight || *options_.max_weight >= 0,
+               "L-sTDE: sTDE's maximum weight must be >= 0, not " + std::to_string(options_.max_weight.value_or(0)));
   SEGNAV_CHECK(counterfactual_->num_actions() == fact_->num_actions(),
                "L-sTDE: the counterfactual model has another action space than the fact model");
   if (!options_.segmenter.empty()) segmenter_ = seg::Segmenter::load(options_.segmenter, options_.device);
@@ -87,7 +106,8 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
     logits = options_.navigate == Navigate::kCounterfactual
                  ? cf.logits
                  : stde_logits(fact.logits, cf.logits,
-                               torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon);
+                               torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon,
+                               options_.stde_form, options_.max_weight.value_or(default_max_weight(options_.stde_form)));
   }
   auto picks = logits.argmax(1).cpu();
   layout_.resize(static_cast<std::size_t>(N));

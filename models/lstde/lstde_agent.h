@@ -2,10 +2,13 @@
 // D, the fact logits a = pi(A | S, G, Z) and the counterfactual logits a-bar = pi(A | do(S = s-bar,
 // G = g-bar), Z), from the same network (settings I, III) or a separately trained one (II), each
 // with a recurrent state of its own; it navigates with a, with a-bar, or with
-// sTDE(a) = a - ReLU(D - epsilon) * a-bar. A learned agent: it reads its sensors only.
+// sTDE(a) = a - ReLU(D - epsilon) * a-bar (or the released code's form, below). A learned agent:
+// it reads its sensors only.
 #pragma once
 
+#include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,9 +22,24 @@ enum class Navigate { kFact, kCounterfactual, kStde };
 const char* navigate_name(Navigate n);
 Navigate navigate_from_name(const std::string& name);  // "a" | "abar" | "stde"; throws segnav::Error
 
-// sTDE(a) = a - ReLU(D - epsilon) * a-bar (Alg. 3, line 9), rows of logits [B, A], gaps [B].
+// How sTDE combines a and a-bar, with the weight s = min(ReLU(D - epsilon), max weight):
+// - kPaper: a - s * a-bar, the paper's Alg. 3, line 9 (no cap unless one is given).
+// - kReleased: (1 + s) * a - s * a-bar = a + s * (a - a-bar), the form the authors' released
+//   evaluation code runs, with s capped at 0.8 there. It pushes a away from a-bar; where a and
+//   a-bar agree it leaves a's choice alone, where the paper's form with s > 1 reverses it.
+enum class StdeForm { kPaper, kReleased };
+const char* stde_form_name(StdeForm f);
+StdeForm stde_form_from_name(const std::string& name);  // "paper" | "released"; throws segnav::Error
+
+// The released code's cap on s (its scale_max; the L-sTDE paper's public implementation).
+inline constexpr double kReleasedMaxWeight = 0.8;
+// The cap a form uses when none is given: none for kPaper, kReleasedMaxWeight for kReleased.
+double default_max_weight(StdeForm f);
+
+// sTDE on rows of logits [B, A] with gaps [B]; max_weight caps s (infinity: no cap).
 torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
-                          double epsilon);
+                          double epsilon, StdeForm form = StdeForm::kPaper,
+                          double max_weight = std::numeric_limits<double>::infinity());
 
 // The paper's threshold (the L-sTDE paper, Sec. 5: epsilon = 2 in the main experiments).
 inline constexpr double kDefaultEpsilon = 2.0;
@@ -30,6 +48,8 @@ struct LstdeAgentOptions {
   Navigate navigate = Navigate::kFact;
   Intervention intervention = Intervention::kZero;
   double epsilon = kDefaultEpsilon;
+  StdeForm stde_form = StdeForm::kPaper;
+  std::optional<double> max_weight;       // cap on sTDE's weight; empty: the form's own
   std::string counterfactual_checkpoint;  // setting II: pi-bar; empty: a-bar from the fact model
   std::string device = "cpu";
   std::uint64_t seed = 1;                 // the random intervention's stream

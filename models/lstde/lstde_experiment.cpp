@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
@@ -96,10 +97,22 @@ nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metr
 
 std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
 
+std::string fmt_weight(double w) {
+  char s[16];
+  std::snprintf(s, sizeof s, "%g", w);
+  return s;
+}
+
 // The exploring oracle as `checkpoint` was taught by it (its train.teacher_stop_distance).
 std::unique_ptr<sim::env::Agent> teacher_of(const std::string& checkpoint) {
   const auto config = LstdeConfig::from_json(rl::checkpoint_config(checkpoint, "lstde", {}, false));
   return std::make_unique<sim::env::ShortestPathAgent>(true, config.train.teacher_stop_distance);
+}
+
+// The formula a form runs, for the table's caption.
+std::string form_formula(StdeForm form) {
+  return form == StdeForm::kPaper ? "a − ReLU(D − ε)·ā"
+                                  : "a + s·(a − ā), s = min(ReLU(D − ε), " + fmt_weight(kReleasedMaxWeight) + ")";
 }
 
 }  // namespace
@@ -114,6 +127,9 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   SEGNAV_CHECK(r.setting_ii.empty() || r.setting_ii.size() == r.setting_i.size(),
                "experiment lstde: setting II needs one counterfactual model per setting I fact model (" +
                    std::to_string(r.setting_i.size()) + "), not " + std::to_string(r.setting_ii.size()));
+  SEGNAV_CHECK(!r.stde_forms.empty(), "experiment lstde: give at least one sTDE form");
+  std::vector<StdeForm> table_forms;
+  for (const auto& f : r.stde_forms) table_forms.push_back(stde_form_from_name(f));
   sim::env::EvaluationConfig config;
   config.task = LstdeConfig::default_task();
   config.envs = r.envs;
@@ -143,11 +159,15 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   if (!r.setting_ii.empty()) settings.push_back({"II", r.setting_i, r.setting_ii});
   if (!r.setting_iii.empty()) settings.push_back({"III", r.setting_iii, {}});
 
-  nlohmann::json json{{"epsilon", r.epsilon}, {"splits", nlohmann::json::array()}};
+  nlohmann::json json{{"epsilon", r.epsilon}, {"stde_forms", r.stde_forms}, {"splits", nlohmann::json::array()}};
   std::ostringstream md;
   md << "Produced by `segnav experiment lstde`: ObjectNav (500 steps, success within 1 m with the goal in view), "
         "ground-truth detections, epsilon "
-     << r.epsilon << ". Cells: mean ± std over the training seeds given (one value: one seed). "
+     << r.epsilon << ". sTDE forms: ";
+  for (std::size_t i = 0; i < table_forms.size(); ++i)
+    md << (i ? "; " : "") << stde_form_name(table_forms[i]) << ", " << form_formula(table_forms[i]);
+  md << ". "
+     << "Cells: mean ± std over the training seeds given (one value: one seed). "
      << "sTDE − a: per episode, first seed, 95 % interval (bootstrap over scenes).\n\n";
   for (const auto& split : splits) {
     nlohmann::json sj{{"split", split.name}, {"source", split.source}, {"rows", nlohmann::json::array()}};
@@ -160,99 +180,96 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       baselines.push_back({label, evaluate_run(*agent, config, split)});
     }
     md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"
-       << "| setting | do | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
-          "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       << "| setting | do | sTDE form | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
+          "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     auto row_of = [&](const std::string& name, const Run& run) {
-      md << "| " << name << " | — | " << mean_std({&run}, &Run::success) << " | " << mean_std({&run}, &Run::spl) << " | "
+      md << "| " << name << " | — | — | " << mean_std({&run}, &Run::success) << " | " << mean_std({&run}, &Run::spl) << " | "
          << mean_std({&run}, &Run::dts) << " | | | | | | | | | |\n";
       sj["rows"].push_back({{"name", name}, {"a", run.to_json()}});
     };
     for (const auto& [label, run] : baselines) row_of(label, run);
-    // The fact runs of a checkpoint do not depend on do: evaluated once, shared by both rows and
-    // by settings I and II.
-    std::map<std::string, Run> fact_runs;
-    auto fact_run = [&](const std::string& ckpt) -> const Run& {
-      auto it = fact_runs.find(ckpt);
-      if (it != fact_runs.end()) return it->second;
-      say(split.name + ": " + ckpt + " navigating with a");
+    // Every L-sTDE evaluation of the split, cached by what it runs (a ignores do, epsilon and form;
+    // a-bar ignores epsilon and form), so that runs shared by settings, rows, forms and the sweep
+    // are evaluated once.
+    using RunKey = std::tuple<std::string, std::string, Navigate, Intervention, double, StdeForm>;
+    std::map<RunKey, Run> runs;
+    auto run_of = [&](const std::string& ckpt, const std::string& counterfactual, Navigate nav, Intervention how,
+                      double eps, StdeForm form) -> const Run& {
+      if (nav == Navigate::kFact) how = Intervention::kZero;
+      if (nav != Navigate::kStde) eps = 0, form = StdeForm::kPaper;
+      const std::string cf = nav == Navigate::kFact ? "" : counterfactual;
+      const RunKey key{ckpt, cf, nav, how, eps, form};
+      if (auto it = runs.find(key); it != runs.end()) return it->second;
+      std::string what = ckpt + (cf.empty() ? "" : " with pi-bar " + cf) + " navigating with " + navigate_name(nav);
+      if (nav != Navigate::kFact) what += ", do " + std::string(intervention_name(how));
+      if (nav == Navigate::kStde) what += ", " + std::string(stde_form_name(form)) + " form, epsilon " + fmt_weight(eps);
+      say(split.name + ": " + what);
       LstdeAgentOptions o;
-      o.device = r.device;
-      auto agent = load_lstde_agent(ckpt, o);
-      return fact_runs[ckpt] = evaluate_run(*agent, config, split);
-    };
-    // sTDE with do zero and no separate pi-bar, by checkpoint and epsilon: Table 1's row and the
-    // sweep's entry at the same epsilon are one evaluation.
-    std::map<std::pair<std::string, double>, Run> stde_runs;
-    auto stde_run = [&](const std::string& ckpt, double eps) -> const Run& {
-      auto it = stde_runs.find({ckpt, eps});
-      if (it != stde_runs.end()) return it->second;
-      say(split.name + ": " + ckpt + " navigating with stde, do zero, epsilon " + std::to_string(eps));
-      LstdeAgentOptions o;
-      o.navigate = Navigate::kStde;
+      o.navigate = nav;
+      o.intervention = how;
       o.epsilon = eps;
+      o.stde_form = form;
+      o.counterfactual_checkpoint = cf;
       o.device = r.device;
       auto agent = load_lstde_agent(ckpt, o);
-      return stde_runs[{ckpt, eps}] = evaluate_run(*agent, config, split);
+      return runs[key] = evaluate_run(*agent, config, split);
     };
-    for (const auto& s : settings) {
-      for (auto how : {Intervention::kZero, Intervention::kRandom}) {
-        std::vector<Run> abar, stde;
-        std::vector<const Run*> fact;
-        for (std::size_t k = 0; k < s.fact.size(); ++k) {
-          fact.push_back(&fact_run(s.fact[k]));
-          for (auto nav : {Navigate::kCounterfactual, Navigate::kStde}) {
-            if (nav == Navigate::kStde && how == Intervention::kZero && s.counterfactual.empty()) {
-              stde.push_back(stde_run(s.fact[k], r.epsilon));
-              continue;
-            }
-            say(split.name + ": setting " + s.name + ", do " + intervention_name(how) + ", " + s.fact[k] +
-                " navigating with " + navigate_name(nav));
-            LstdeAgentOptions o;
-            o.navigate = nav;
-            o.intervention = how;
-            o.epsilon = r.epsilon;
-            o.device = r.device;
-            if (!s.counterfactual.empty()) o.counterfactual_checkpoint = s.counterfactual[k];
-            auto agent = load_lstde_agent(s.fact[k], o);
-            (nav == Navigate::kStde ? stde : abar).push_back(evaluate_run(*agent, config, split));
+    auto fact_run = [&](const std::string& ckpt) -> const Run& {
+      return run_of(ckpt, "", Navigate::kFact, Intervention::kZero, 0, StdeForm::kPaper);
+    };
+    for (auto form : table_forms) {
+      for (const auto& s : settings) {
+        for (auto how : {Intervention::kZero, Intervention::kRandom}) {
+          std::vector<const Run*> fact, abar, stde;
+          for (std::size_t k = 0; k < s.fact.size(); ++k) {
+            const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
+            fact.push_back(&fact_run(s.fact[k]));
+            abar.push_back(&run_of(s.fact[k], cf, Navigate::kCounterfactual, how, 0, form));
+            stde.push_back(&run_of(s.fact[k], cf, Navigate::kStde, how, r.epsilon, form));
           }
+          const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
+          char gap[32];
+          std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
+          md << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
+             << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | "
+             << mean_std(fact, &Run::dts) << " | " << mean_std(abar, &Run::success) << " | "
+             << mean_std(abar, &Run::spl) << " | " << mean_std(abar, &Run::dts) << " | "
+             << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl) << " | "
+             << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | " << gap
+             << " |\n";
+          nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
+                             {"stde_form", stde_form_name(form)}, {"fact", s.fact},
+                             {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
+          for (std::size_t k = 0; k < s.fact.size(); ++k) {
+            row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
+          }
+          sj["rows"].push_back(row);
         }
-        auto ptrs = [](const std::vector<Run>& v) {
-          std::vector<const Run*> p;
-          for (const auto& x : v) p.push_back(&x);
-          return p;
-        };
-        const auto dsr = paired(*fact[0], stde[0], &Run::success), dspl = paired(*fact[0], stde[0], &Run::spl);
-        char gap[32];
-        std::snprintf(gap, sizeof gap, "%.2f", stde[0].mean_gap);
-        md << "| " << s.name << " | " << intervention_name(how) << " | " << mean_std(fact, &Run::success) << " | "
-           << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts) << " | "
-           << mean_std(ptrs(abar), &Run::success) << " | " << mean_std(ptrs(abar), &Run::spl) << " | "
-           << mean_std(ptrs(abar), &Run::dts) << " | " << mean_std(ptrs(stde), &Run::success) << " | "
-           << mean_std(ptrs(stde), &Run::spl) << " | " << mean_std(ptrs(stde), &Run::dts) << " | " << signed_cell(dsr)
-           << " | " << signed_cell(dspl) << " | " << gap << " |\n";
-        nlohmann::json row{{"setting", s.name}, {"do", intervention_name(how)}, {"fact", s.fact},
-                           {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
-        for (std::size_t k = 0; k < s.fact.size(); ++k) {
-          row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k].to_json()}, {"stde", stde[k].to_json()}});
-        }
-        sj["rows"].push_back(row);
       }
     }
     md << "\n";
-    // The epsilon sweep: setting III (else I), do zero, first seed.
+    // The epsilon sweep per form: setting III (else I), do zero, first seed.
     const auto& sweep_ckpt = !r.setting_iii.empty() ? r.setting_iii.front() : r.setting_i.front();
     md << "**epsilon sweep, " << split.name << "** (setting " << (!r.setting_iii.empty() ? "III" : "I")
        << ", do zero, `" << sweep_ckpt << "`; a: " << mean_std({&fact_run(sweep_ckpt)}, &Run::success) << " SR).\n\n"
-       << "| epsilon | SR | SPL | DTS | sTDE − a SR | steps with sTDE active |\n|---|---|---|---|---|---|\n";
-    for (double eps : r.epsilons) {
-      const auto& run = stde_run(sweep_ckpt, eps);
-      const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
-      char active[32];
-      std::snprintf(active, sizeof active, "%.3f", run.stde_active);
-      md << "| " << eps << " | " << mean_std({&run}, &Run::success) << " | " << mean_std({&run}, &Run::spl) << " | "
-         << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | " << active << " |\n";
-      sj["epsilon_sweep"].push_back({{"epsilon", eps}, {"stde", run.to_json()}, {"stde_minus_a_sr", d}});
+       << "| form | epsilon | SR | SPL | DTS | sTDE − a SR | sTDE − a SPL | steps with sTDE active |\n"
+          "|---|---|---|---|---|---|---|---|\n";
+    for (auto form : table_forms) {
+      for (double eps : r.epsilons) {
+        const auto& run = run_of(sweep_ckpt, "", Navigate::kStde, Intervention::kZero, eps, form);
+        const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
+        const auto dspl = paired(fact_run(sweep_ckpt), run, &Run::spl);
+        char active[32];
+        std::snprintf(active, sizeof active, "%.3f", run.stde_active);
+        md << "| " << stde_form_name(form) << " | " << eps << " | " << mean_std({&run}, &Run::success) << " | "
+           << mean_std({&run}, &Run::spl) << " | " << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | "
+           << signed_cell(dspl) << " | " << active << " |\n";
+        sj["epsilon_sweep"].push_back({{"form", stde_form_name(form)},
+                                       {"epsilon", eps},
+                                       {"stde", run.to_json()},
+                                       {"stde_minus_a_sr", d},
+                                       {"stde_minus_a_spl", dspl}});
+      }
     }
     md << "\n";
     json["splits"].push_back(sj);

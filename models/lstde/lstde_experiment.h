@@ -4,7 +4,7 @@
 // with a, with a-bar and with sTDE(a), SR / SPL / DTS as mean +- std over the training seeds
 // given, on typical (`val`) and atypical (`val-atypical`) layouts; the random agent and the
 // shortest-path follower as floor and ceiling; sTDE - a per episode with a 95 % interval; and a
-// sweep of epsilon. Torch-free interface.
+// sweep of epsilon for each sTDE form. Torch-free interface.
 #pragma once
 
 #include <functional>
@@ -24,6 +24,8 @@ struct LstdeExperimentRequest {
   int episodes = 200;
   double epsilon = 2.0;                          // Table 1's threshold
   std::vector<double> epsilons{0.5, 1, 2, 4, 8};  // the sweep (setting III, do = zero; first seed)
+  // sTDE forms (lstde_agent.h: paper | released): Table 1's rows and the sweep run each.
+  std::vector<std::string> stde_forms{"paper", "released"};
   int envs = 8;
   int threads = 2;
   std::string device = "cpu";

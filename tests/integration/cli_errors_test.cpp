@@ -46,6 +46,8 @@ TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
       {"eval --agent lstde --ckpt " + source + "/models/checkpoints/goalreacher.pt --navigate fact --episodes " +
            episodes_, "fact"},
       {"eval --agent lstde --ckpt X --detections predicted --episodes " + episodes_, "--segmenter"},
+      {"eval --agent lstde --ckpt X --stde --stde-form tde --episodes " + episodes_, "'tde'"},
+      {"experiment lstde --setting-iii a.pt --stde-forms paper tde --readme ''", "'tde'"},
       {"train lstde --config " + source + "/README.md", "README.md"},
       {"render --flow-to 1,2,3", "--flow-to '1,2,3'"},
       {"dataset downstream --kind nope --scenes train:1 --count 1 --out /tmp/segnav_no_dataset", "'nope'"},

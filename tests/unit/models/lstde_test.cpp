@@ -206,6 +206,27 @@ TEST(Lstde, StdeSubtractsTheCounterfactualAboveEpsilonOnly) {
   EXPECT_TRUE(torch::allclose(big, a - 2.5f * abar));
 }
 
+TEST(Lstde, TheReleasedStdeFormPushesAAwayFromABarWithACappedWeight) {
+  auto a = torch::tensor({{1.f, 2.f, 0.f, -1.f}, {0.5f, 0.f, 3.f, 1.f}});
+  auto abar = torch::tensor({{2.f, 0.f, 1.f, 1.f}, {1.f, 1.f, 1.f, 1.f}});
+  // Below epsilon: a unchanged. Above: a + s (a - abar), s = min(D - epsilon, 0.8).
+  auto out = stde_logits(a, abar, torch::tensor({1.5f, 2.5f}), 2.0, StdeForm::kReleased, kReleasedMaxWeight);
+  EXPECT_TRUE(torch::allclose(out[0], a[0]));
+  EXPECT_TRUE(torch::allclose(out[1], a[1] + 0.5f * (a[1] - abar[1])));
+  auto capped = stde_logits(a, abar, torch::tensor({9.f, 9.f}), 2.0, StdeForm::kReleased, kReleasedMaxWeight);
+  EXPECT_TRUE(torch::allclose(capped, 1.8f * a - 0.8f * abar));
+  // Where a-bar equals a the released form keeps a's choice at any weight; the paper's form with
+  // s > 1 reverses it.
+  EXPECT_TRUE(torch::equal(stde_logits(a, a, torch::tensor({9.f, 9.f}), 2.0, StdeForm::kReleased, 1e6).argmax(1),
+                           a.argmax(1)));
+  EXPECT_TRUE(torch::equal(stde_logits(a, a, torch::tensor({9.f, 9.f}), 2.0).argmax(1), a.argmin(1)));
+  // A cap applies to the paper's form too.
+  EXPECT_TRUE(torch::allclose(stde_logits(a, abar, torch::tensor({9.f, 9.f}), 2.0, StdeForm::kPaper, 0.5),
+                              a - 0.5f * abar));
+  EXPECT_EQ(stde_form_from_name("released"), StdeForm::kReleased);
+  EXPECT_THROW(stde_form_from_name("tde"), Error);
+}
+
 TEST(Lstde, PredictedDetectionsCountConnectedRegions) {
   // 16 x 16 walls with two chair blocks of 5 x 4 pixels and a 2 x 2 speck (too small), and a
   // bed touching the first chair (a region of its own).

@@ -10,6 +10,7 @@
 
 #include "models/lstde/lstde_config.h"
 #include "models/policy/goalreacher_config.h"
+#include "models/segdt/segdt_config.h"
 
 namespace segnav::models::core {
 namespace {
@@ -95,6 +96,20 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
     other["train"]["seed"] = 0;
     EXPECT_EQ(other, ppo) << "seed " << seed;
   }
+}
+
+TEST(ShippedConfigs, TheSegdtDaggerConfigIsTheOnlinePhaseWithSegdtDrivingAndNoSurrogate) {
+  // segdt_online_dagger.json (models/checkpoints/segdt.md): the online phase continued from the
+  // shipped SegDT with SegDT driving every environment, learning by distillation alone.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto online = segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
+  auto dagger = segdt::SegDTConfig::load(dir + "segdt_online_dagger.json").to_json();
+  EXPECT_EQ(dagger["online"]["init"], "models/checkpoints/segdt.pt");
+  EXPECT_FLOAT_EQ(dagger["online"]["segdt_acts"].get<float>(), 1.f);
+  EXPECT_FLOAT_EQ(dagger["online"]["ppo_weight"].get<float>(), 0.f);
+  EXPECT_EQ(dagger["online"]["updates"], 80);
+  for (const char* key : {"init", "segdt_acts", "ppo_weight", "updates"}) dagger["online"][key] = online["online"][key];
+  EXPECT_EQ(dagger, online) << "the rest is the online phase's";
 }
 
 }  // namespace

@@ -311,7 +311,7 @@ void add_eval(CLI::App& app) {
                       {"do", models::lstde::intervention_name(o.intervention)},
                       {"epsilon", o.epsilon},
                       {"stde_form", models::lstde::stde_form_name(o.stde_form)},
-                      {"max_weight", o.max_weight.value_or(models::lstde::default_max_weight(o.stde_form))},
+                      {"max_weight", o.effective_max_weight()},
                       {"counterfactual", o.counterfactual_checkpoint},
                       {"detections", o.segmenter.empty() ? "ground_truth" : "predicted"},
                       {"mean_layout_gap", lstde_agent->mean_gap()},

@@ -107,7 +107,7 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
                  ? cf.logits
                  : stde_logits(fact.logits, cf.logits,
                                torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon,
-                               options_.stde_form, options_.max_weight.value_or(default_max_weight(options_.stde_form)));
+                               options_.stde_form, options_.effective_max_weight());
   }
   auto picks = logits.argmax(1).cpu();
   layout_.resize(static_cast<std::size_t>(N));

@@ -50,6 +50,7 @@ struct LstdeAgentOptions {
   double epsilon = kDefaultEpsilon;
   StdeForm stde_form = StdeForm::kPaper;
   std::optional<double> max_weight;       // cap on sTDE's weight; empty: the form's own
+  double effective_max_weight() const { return max_weight.value_or(default_max_weight(stde_form)); }
   std::string counterfactual_checkpoint;  // setting II: pi-bar; empty: a-bar from the fact model
   std::string device = "cpu";
   std::uint64_t seed = 1;                 // the random intervention's stream

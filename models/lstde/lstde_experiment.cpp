@@ -97,9 +97,10 @@ nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metr
 
 std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
 
-std::string fmt_weight(double w) {
+// A threshold or weight as a table or log writes it: 2, 0.8.
+std::string short_number(double x) {
   char s[16];
-  std::snprintf(s, sizeof s, "%g", w);
+  std::snprintf(s, sizeof s, "%g", x);
   return s;
 }
 
@@ -112,7 +113,7 @@ std::unique_ptr<sim::env::Agent> teacher_of(const std::string& checkpoint) {
 // The formula a form runs, for the table's caption.
 std::string form_formula(StdeForm form) {
   return form == StdeForm::kPaper ? "a − ReLU(D − ε)·ā"
-                                  : "a + s·(a − ā), s = min(ReLU(D − ε), " + fmt_weight(kReleasedMaxWeight) + ")";
+                                  : "a + s·(a − ā), s = min(ReLU(D − ε), " + short_number(kReleasedMaxWeight) + ")";
 }
 
 }  // namespace
@@ -202,7 +203,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       if (auto it = runs.find(key); it != runs.end()) return it->second;
       std::string what = ckpt + (cf.empty() ? "" : " with pi-bar " + cf) + " navigating with " + navigate_name(nav);
       if (nav != Navigate::kFact) what += ", do " + std::string(intervention_name(how));
-      if (nav == Navigate::kStde) what += ", " + std::string(stde_form_name(form)) + " form, epsilon " + fmt_weight(eps);
+      if (nav == Navigate::kStde) what += ", " + std::string(stde_form_name(form)) + " form, epsilon " + short_number(eps);
       say(split.name + ": " + what);
       LstdeAgentOptions o;
       o.navigate = nav;
@@ -217,36 +218,35 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     auto fact_run = [&](const std::string& ckpt) -> const Run& {
       return run_of(ckpt, "", Navigate::kFact, Intervention::kZero, 0, StdeForm::kPaper);
     };
-    for (auto form : table_forms) {
-      for (const auto& s : settings) {
-        for (auto how : {Intervention::kZero, Intervention::kRandom}) {
-          std::vector<const Run*> fact, abar, stde;
-          for (std::size_t k = 0; k < s.fact.size(); ++k) {
-            const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
-            fact.push_back(&fact_run(s.fact[k]));
-            abar.push_back(&run_of(s.fact[k], cf, Navigate::kCounterfactual, how, 0, form));
-            stde.push_back(&run_of(s.fact[k], cf, Navigate::kStde, how, r.epsilon, form));
-          }
-          const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
-          char gap[32];
-          std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
-          md << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
-             << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | "
-             << mean_std(fact, &Run::dts) << " | " << mean_std(abar, &Run::success) << " | "
-             << mean_std(abar, &Run::spl) << " | " << mean_std(abar, &Run::dts) << " | "
-             << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl) << " | "
-             << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | " << gap
-             << " |\n";
-          nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
-                             {"stde_form", stde_form_name(form)}, {"fact", s.fact},
-                             {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
-          for (std::size_t k = 0; k < s.fact.size(); ++k) {
-            row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
-          }
-          sj["rows"].push_back(row);
-        }
+    // One row of Table 1: a, a-bar and sTDE of a setting under one intervention and form.
+    auto write_row = [&](const Setting& s, Intervention how, StdeForm form) {
+      std::vector<const Run*> fact, abar, stde;
+      for (std::size_t k = 0; k < s.fact.size(); ++k) {
+        const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
+        fact.push_back(&fact_run(s.fact[k]));
+        abar.push_back(&run_of(s.fact[k], cf, Navigate::kCounterfactual, how, 0, StdeForm::kPaper));
+        stde.push_back(&run_of(s.fact[k], cf, Navigate::kStde, how, r.epsilon, form));
       }
-    }
+      const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
+      char gap[32];
+      std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
+      md << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
+         << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts)
+         << " | " << mean_std(abar, &Run::success) << " | " << mean_std(abar, &Run::spl) << " | "
+         << mean_std(abar, &Run::dts) << " | " << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl)
+         << " | " << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | "
+         << gap << " |\n";
+      nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
+                         {"stde_form", stde_form_name(form)}, {"fact", s.fact},
+                         {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
+      for (std::size_t k = 0; k < s.fact.size(); ++k) {
+        row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
+      }
+      sj["rows"].push_back(row);
+    };
+    for (auto form : table_forms)
+      for (const auto& s : settings)
+        for (auto how : {Intervention::kZero, Intervention::kRandom}) write_row(s, how, form);
     md << "\n";
     // The epsilon sweep per form: setting III (else I), do zero, first seed.
     const auto& sweep_ckpt = !r.setting_iii.empty() ? r.setting_iii.front() : r.setting_i.front();

@@ -45,6 +45,7 @@ add_library(segnav_sim
   env/observations.cpp
   env/vector_env.cpp
   env/agents.cpp
+  env/cue_explorer.cpp
   env/evaluation.cpp
   env/co_detection.cpp
   dataset/shard_file.cpp

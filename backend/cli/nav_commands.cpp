@@ -16,6 +16,7 @@
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/lstde/lstde_agent.h"
+#include "models/lstde/lstde_training.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
@@ -179,12 +180,18 @@ void add_eval(CLI::App& app) {
   };
   auto lstde = std::make_shared<LstdeArgs>();
   auto stop_distance = std::make_shared<float>(-1.f);
+  auto cue_min_lift = std::make_shared<double>(-1.0);
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | explorer | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | explorer | layout-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
-                  "explorer: walk on inside the success region and stop this close to the goal (metres; "
-                  "default: as soon as stopping succeeds)");
-  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde)");
+                  "explorer, layout-explorer: walk on inside the success region and stop this close to the goal "
+                  "(metres; default: as soon as stopping succeeds)");
+  cmd->add_option("--cue-min-lift", *cue_min_lift,
+                  "layout-explorer: a category is a cue for the goal when views of the goal show it this many times "
+                  "as often as views overall (default: the checkpoint's, else 2)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde); layout-explorer: the L-sTDE checkpoint "
+                  "whose layout prior gives the cues (default: counted over the training scenes)");
   cmd->add_option("--navigate", lstde->navigate,
                   "lstde: act with a (the fact logits), abar (the counterfactual) or stde (a - ReLU(D - eps) abar)")
       ->capture_default_str();
@@ -221,7 +228,11 @@ void add_eval(CLI::App& app) {
   cmd->callback([=] {
     if (!cmd->get_subcommands().empty()) return;  // eval segmenter
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
-    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer", "--stop-distance is an option of --agent explorer");
+    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
+                 "--stop-distance is an option of --agent explorer and layout-explorer");
+    SEGNAV_CHECK(*cue_min_lift < 0 || *agent_name == "layout-explorer", "--cue-min-lift is an option of --agent layout-explorer");
+    SEGNAV_CHECK(*cue_min_lift < 0 || *cue_min_lift > 1,
+                 "--cue-min-lift must be above 1 (a lift of 1 is no tie at all), not " + std::to_string(*cue_min_lift));
     const auto dataset = sim::task::read_episodes(*episodes_file);
     sim::env::EvaluationConfig config;
     config.task = task->load_for(dataset, *episodes_file);
@@ -269,6 +280,18 @@ void add_eval(CLI::App& app) {
       agent = std::move(made);
     } else if (*agent_name == "explorer") {
       agent = std::make_unique<sim::env::ShortestPathAgent>(true, *stop_distance);
+    } else if (*agent_name == "layout-explorer") {
+      // The layout-guided teacher with an L-sTDE checkpoint's prior and cue threshold, or with the
+      // default config's (its prior counted over the training scenes first).
+      models::lstde::LstdeConfig taught;
+      if (!ckpt->empty())
+        taught = models::lstde::LstdeConfig::from_json(models::rl::checkpoint_config(*ckpt, "lstde", {}, false));
+      taught.train.teacher = "layout_explorer";
+      if (!ckpt->empty()) task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
+      if (*stop_distance >= 0) taught.train.teacher_stop_distance = *stop_distance;
+      if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
+      taught.validate();
+      agent = models::lstde::make_teacher_agent(taught, *threads);
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }

@@ -69,6 +69,27 @@ LayoutPrior LayoutPrior::from_json(const nlohmann::json& stats, double smoothing
   }
 }
 
+std::vector<std::vector<float>> layout_cues(const nlohmann::json& stats, double min_lift) {
+  SEGNAV_CHECK(min_lift > 1, "layout cues: the minimum lift must be above 1, got " + std::to_string(min_lift));
+  SEGNAV_CHECK(stats.is_object() && stats.contains("observations") && stats["observations"].is_number(),
+               "layout cues: the co-detection JSON has no \"observations\" (segnav scene stats --per-observation)");
+  const auto prior = LayoutPrior::from_json(stats);  // checks the counts' shape
+  const auto co = stats["co_detections"].get<std::vector<std::vector<double>>>();
+  const double views = stats["observations"].get<double>();
+  SEGNAV_CHECK(views > 0, "layout cues: \"observations\" must be positive");
+  const auto k = static_cast<std::size_t>(prior.categories);
+  std::vector<std::vector<float>> cues(k, std::vector<float>(k, 0.f));
+  for (std::size_t g = 0; g < k; ++g) {
+    if (!(co[g][g] > 0)) continue;
+    for (std::size_t c = 0; c < k; ++c) {
+      if (c == g || !(co[c][c] > 0)) continue;
+      const double lift = (co[g][c] / co[g][g]) / (co[c][c] / views);
+      if (lift >= min_lift) cues[g][c] = static_cast<float>(lift);
+    }
+  }
+  return cues;
+}
+
 LayoutEstimator::LayoutEstimator(LayoutPrior prior) : prior_(std::move(prior)) {
   const auto k = static_cast<std::size_t>(prior_.categories);
   SEGNAV_CHECK(prior_.categories > 0 && prior_.alpha.size() == k * k,

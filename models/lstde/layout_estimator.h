@@ -39,6 +39,13 @@ struct LayoutPrior {
   static LayoutPrior from_json(const nlohmann::json& stats, double smoothing = 1.0, double strength = 0.0);
 };
 
+// The layout-guided teacher's cues (sim::env::CueExplorer) from the same per-observation counts
+// ("co_detections" with views per category on the diagonal, and "observations"): for goal g,
+// category c is a cue when the views that show g show c at least `min_lift` times as often as
+// views do overall, P(c | g) / P(c) >= min_lift; its weight is that lift. Rows of categories seen
+// in no view are empty of cues. Throws segnav::Error naming what is missing.
+std::vector<std::vector<float>> layout_cues(const nlohmann::json& stats, double min_lift);
+
 struct LayoutUpdate {
   bool new_observation = false;     // the observation was not in the episode memory
   double gap = 0;                   // D_Delta = sum_i D_Delta,i

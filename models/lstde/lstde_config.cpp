@@ -53,6 +53,7 @@ void LstdeConfig::validate() const {
   SEGNAV_CHECK(mask_probability >= 0 && mask_probability <= 1, "mask_probability: 0..1");
   SEGNAV_CHECK(prior_frames >= 1 && prior_smoothing > 0 && prior_strength >= 0,
                "prior_frames >= 1, prior_smoothing > 0 and prior_strength >= 0");
+  SEGNAV_CHECK(teacher_cue_min_lift > 1, "teacher_cue_min_lift must be above 1 (a lift of 1 is no tie at all)");
   SEGNAV_CHECK(task.kind == sim::task::TaskKind::kObjectNav || task.kind == sim::task::TaskKind::kObjectGoal,
                "L-sTDE navigates to objects: task objectnav (or objectgoal)");
   task.validate();
@@ -97,6 +98,7 @@ const FieldTable<LstdeConfig>& config_fields() {
         .add("prior_frames", &LstdeConfig::prior_frames)
         .add("prior_smoothing", &LstdeConfig::prior_smoothing)
         .add("prior_strength", &LstdeConfig::prior_strength)
+        .add("teacher_cue_min_lift", &LstdeConfig::teacher_cue_min_lift)
         .custom(
             "prior_counts", [](LstdeConfig& c, const nlohmann::json& j, const std::string&) { c.prior_counts = j; },
             [](const LstdeConfig& c) { return c.prior_counts; })
@@ -126,6 +128,11 @@ LstdeConfig LstdeConfig::from_json(const nlohmann::json& json) {
 LayoutPrior LstdeConfig::layout_prior() const {
   SEGNAV_CHECK(prior_counts.is_object(), "L-sTDE config: no layout prior counts (prior_counts)");
   return LayoutPrior::from_json(prior_counts, prior_smoothing, prior_strength);
+}
+
+std::vector<std::vector<float>> LstdeConfig::teacher_cues() const {
+  SEGNAV_CHECK(prior_counts.is_object(), "L-sTDE config: no layout prior counts (prior_counts)");
+  return layout_cues(prior_counts, teacher_cue_min_lift);
 }
 
 LstdeConfig LstdeConfig::load(const std::string& path) { return core::load_config_file<LstdeConfig>(path, "L-sTDE"); }

@@ -56,6 +56,13 @@ struct LstdeConfig {
   // so that the gap summed over the categories in view meets the paper's epsilon = 2 on atypical
   // views and stays below it on typical ones (computed from the training prior, not tuned on val).
   double prior_strength = 200.0;
+  // train.teacher "layout_explorer": a category is a cue for a goal when views of the goal show
+  // it this many times as often as views overall (layout_cues). 2 keeps the furniture of the
+  // goal's room (a chest of drawers for a bed; towel, shower, bathtub, mirror, sink for a toilet)
+  // and drops what every room has (walls, doors, windows); chosen from the training prior.
+  double teacher_cue_min_lift = 2.0;
+  // The cue table of the layout-guided teacher (from prior_counts).
+  std::vector<std::vector<float>> teacher_cues() const;
   LayoutPrior layout_prior() const;  // from prior_counts; throws segnav::Error when it is missing
   nlohmann::json prior_counts;   // filled at training start: the co-detection JSON used
   policy::TrainScheduleConfig train;

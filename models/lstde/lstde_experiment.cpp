@@ -8,6 +8,7 @@
 
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
+#include "models/lstde/lstde_training.h"
 #include "models/rl/trainer.h"
 #include "sims/core/check.h"
 #include "sims/core/marked_section.h"
@@ -104,10 +105,9 @@ std::string short_number(double x) {
   return s;
 }
 
-// The exploring oracle as `checkpoint` was taught by it (its train.teacher_stop_distance).
-std::unique_ptr<sim::env::Agent> teacher_of(const std::string& checkpoint) {
-  const auto config = LstdeConfig::from_json(rl::checkpoint_config(checkpoint, "lstde", {}, false));
-  return std::make_unique<sim::env::ShortestPathAgent>(true, config.train.teacher_stop_distance);
+// The teacher `checkpoint` was taught by, as it was configured there.
+LstdeConfig checkpoint_lstde_config(const std::string& checkpoint) {
+  return LstdeConfig::from_json(rl::checkpoint_config(checkpoint, "lstde", {}, false));
 }
 
 // The formula a form runs, for the table's caption.
@@ -170,14 +170,25 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   md << ". "
      << "Cells: mean ± std over the training seeds given (one value: one seed). "
      << "sTDE − a: per episode, first seed, 95 % interval (bootstrap over scenes).\n\n";
+  // The teacher of the first file, as it was configured; the exploring oracle also where the
+  // teacher is the layout-guided one (the layout-blind floor of the same exploration).
+  const auto taught = checkpoint_lstde_config(settings.front().fact.front());
+  const bool layout_teacher = taught.train.teacher == "layout_explorer";
   for (const auto& split : splits) {
     nlohmann::json sj{{"split", split.name}, {"source", split.source}, {"rows", nlohmann::json::array()}};
-    say(split.name + ": random, the shortest-path follower and the exploring oracle");
+    say(split.name + ": random, the shortest-path follower and the exploring oracle" +
+        (layout_teacher ? std::string(" (layout-blind and layout-guided)") : std::string()));
     std::vector<std::pair<std::string, Run>> baselines;
-    for (const auto& [name, label] : {std::pair<std::string, std::string>{"random", "random"},
-                                      {"spf", "shortest-path follower"},
-                                      {"explorer", "exploring oracle (the teacher)"}}) {
-      auto agent = name == "explorer" ? teacher_of(settings.front().fact.front()) : sim::env::make_baseline_agent(name, 1);
+    for (const auto& [name, label] :
+         {std::pair<std::string, std::string>{"random", "random"},
+          {"spf", "shortest-path follower"},
+          {"explorer", layout_teacher ? "exploring oracle" : "exploring oracle (the teacher)"},
+          {"teacher", "layout-guided exploring oracle (the teacher)"}}) {
+      if (name == "teacher" && !layout_teacher) continue;
+      std::unique_ptr<sim::env::Agent> agent;
+      if (name == "teacher") agent = make_teacher_agent(taught, r.threads);
+      else if (name == "explorer") agent = std::make_unique<sim::env::ShortestPathAgent>(true, taught.train.teacher_stop_distance);
+      else agent = sim::env::make_baseline_agent(name, 1);
       baselines.push_back({label, evaluate_run(*agent, config, split)});
     }
     md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"

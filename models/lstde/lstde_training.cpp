@@ -6,6 +6,7 @@
 #include "models/rl/policy_training.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
+#include "sims/env/cue_explorer.h"
 
 namespace segnav::models::lstde {
 
@@ -32,6 +33,16 @@ nlohmann::json layout_prior_counts(const LstdeConfig& config, int threads) {
   return sim::env::co_detections(config.task, request).to_json();
 }
 
+std::unique_ptr<sim::env::Agent> make_teacher_agent(LstdeConfig config, int threads) {
+  const auto& t = config.train;
+  if (t.teacher == "layout_explorer") {
+    config.prior_counts = layout_prior_counts(config, threads);
+    return std::make_unique<sim::env::CueExplorerAgent>(config.teacher_cues(), t.teacher_stop_distance);
+  }
+  if (t.teacher == "explorer") return std::make_unique<sim::env::ShortestPathAgent>(true, t.teacher_stop_distance);
+  return std::make_unique<sim::env::ShortestPathAgent>();
+}
+
 rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHooks& hooks) {
   auto json = rl::checkpoint_config(options.resume, "lstde", options.config.to_json(), options.config_given);
   auto config = LstdeConfig::from_json(json);
@@ -45,6 +56,7 @@ rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHoo
   family.train = config.train;
   family.task = config.task;
   family.config = config.to_json();
+  if (config.train.teacher == "layout_explorer") family.teacher_cues = config.teacher_cues();
   family.sensors = LstdeObservationEncoder::sensors();
   if (config.task.rgb) family.sensors.push_back("rgb");  // for whoever watches (the job's live view)
   family.make_network = [model = config.model, prior, mask, mask_seed](bool collects) {

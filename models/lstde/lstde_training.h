@@ -9,6 +9,7 @@
 
 #include "models/lstde/lstde_config.h"
 #include "models/rl/trainer.h"
+#include "sims/env/agents.h"
 
 namespace segnav::models::lstde {
 
@@ -23,5 +24,10 @@ rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHoo
 // The co-detection counts `config` trains with: its prior_counts, else the JSON file `prior`,
 // else counted over prior_scenes (prior_frames views each). Throws segnav::Error naming the file.
 nlohmann::json layout_prior_counts(const LstdeConfig& config, int threads);
+
+// The teacher `config` names as an agent: the layout-guided exploring oracle with the config's
+// cue table ("layout_explorer"; its prior counted first if the config has none), the exploring
+// oracle ("explorer") or the shortest-path follower, with train.teacher_stop_distance.
+std::unique_ptr<sim::env::Agent> make_teacher_agent(LstdeConfig config, int threads);
 
 }  // namespace segnav::models::lstde

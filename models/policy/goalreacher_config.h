@@ -59,7 +59,9 @@ struct TrainScheduleConfig {
   // The teacher that labels every step (and acts with probability beta): "follower", the
   // shortest-path follower, or "explorer", the exploring oracle (it heads for the most open part
   // of its view until the goal has been in sight, then follows the shortest path: ObjectNav, where
-  // the goal is not in sight at the start).
+  // the goal is not in sight at the start), or "layout_explorer", the layout-guided exploring
+  // oracle (sim::env::CueExplorer: it heads for the objects the layout prior ties to the goal
+  // first; only a model family that has a layout prior can use it, L-sTDE's).
   std::string teacher = "follower";
   // The exploring oracle's stopping distance in metres (Environment::exploring_oracle_action):
   // above 0 and below the task's success distance, it walks on into the success region and stops

@@ -25,6 +25,8 @@ struct PolicyFamily {
   // A fresh network on the CPU. `collects`: the instance that will act in the environments (its
   // make_input may keep per-environment state or randomise inputs for training).
   std::function<std::shared_ptr<policy::RecurrentPolicy>(bool collects)> make_network;
+  // train.teacher "layout_explorer": the cue table per goal category (sim::env::CueExplorer).
+  std::vector<std::vector<float>> teacher_cues;
 };
 
 // Trains `family` from scratch or from run.resume (weights, optimiser and step; the caller has

@@ -18,6 +18,7 @@
 #include "models/rl/policy_training.h"
 #include "models/rl/ppo.h"
 #include "sims/core/check.h"
+#include "sims/env/cue_explorer.h"
 #include "sims/env/scene_library.h"
 
 namespace segnav::models::rl {
@@ -97,6 +98,7 @@ class Trainer {
   torch::Tensor state_;
   std::vector<double> episode_return_;
   std::vector<char> teacher_acted_;
+  std::vector<sim::env::CueExplorer> cue_explorers_;  // train.teacher "layout_explorer"
   std::shared_ptr<policy::RecurrentPolicy> actor_net_;
 
   // Overlap hand-over: one rollout slot, and the parameters after each update with their version
@@ -112,6 +114,9 @@ class Trainer {
 
 Trainer::Trainer(const PolicyFamily& family, const TrainRun& options, const TrainHooks& hooks)
     : family_(family), options_(options), hooks_(hooks) {
+  SEGNAV_CHECK(train_.teacher != "layout_explorer" || !family_.teacher_cues.empty(),
+               "train.teacher \"layout_explorer\" needs a layout prior, which model " + family_.model +
+                   " does not have (L-sTDE's does)");
   device_ = parse_device(options.device);
   rank_ = options.distributed.rank;
   world_ = options.distributed.world_size;
@@ -167,6 +172,7 @@ void Trainer::make_envs(long long update) {
   state_ = net_->initial_state(t.envs, device_);
   episode_return_.assign(static_cast<std::size_t>(t.envs), 0.0);
   teacher_acted_.assign(static_cast<std::size_t>(t.envs), 0);
+  cue_explorers_.assign(static_cast<std::size_t>(t.envs), {});
 }
 
 Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
@@ -190,7 +196,7 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
   r.state0 = state_.clone();
   std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
   std::uniform_real_distribution<double> coin(0, 1);
-  const bool exploring = t.teacher == "explorer";
+  const bool exploring = t.teacher == "explorer", cue_guided = t.teacher == "layout_explorer";
   const auto long_cpu = torch::TensorOptions().dtype(torch::kLong);
   for (int step = 0; step < T && !c.stop; ++step) {
     begin = Clock::now();
@@ -206,7 +212,11 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
     std::vector<long> label(static_cast<std::size_t>(N));
     for (int i = 0; i < N; ++i) {
       auto& env = env_->env(i);
-      auto a = static_cast<int>(exploring ? env.exploring_oracle_action(t.teacher_stop_distance) : env.oracle_action());
+      const auto a = static_cast<int>(
+          cue_guided ? cue_explorers_[static_cast<std::size_t>(i)].next_action(
+                           env, family_.teacher_cues[static_cast<std::size_t>(env.goal_category())], t.teacher_stop_distance)
+          : exploring ? env.exploring_oracle_action(t.teacher_stop_distance)
+                      : env.oracle_action());
       label[static_cast<std::size_t>(i)] = a < net.num_actions() ? a : 0;
     }
     c.phases.teacher += since(begin);

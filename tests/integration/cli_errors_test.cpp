@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -27,11 +28,17 @@ class CliErrorsTest : public ::testing::Test {
     int status = 0;
     run(segnav_binary() + " episodes generate --task objectgoal --scenes train:1 --count 2 --out " + episodes_, status);
     ASSERT_EQ(WEXITSTATUS(status), 0) << "could not make the episode file";
+    // A GoalReacher config that asks for the layout-guided teacher (GoalReacher has no layout prior).
+    layout_teacher_config_ = (fs::temp_directory_path() / ("segnav_cli_layout_teacher_" + std::to_string(::getpid()) + ".json")).string();
+    std::ofstream(layout_teacher_config_) << R"({"train": {"teacher": "layout_explorer"}})";
   }
-  static void TearDownTestSuite() { fs::remove(episodes_); }
-  static std::string episodes_;
+  static void TearDownTestSuite() {
+    fs::remove(episodes_);
+    fs::remove(layout_teacher_config_);
+  }
+  static std::string episodes_, layout_teacher_config_;
 };
-std::string CliErrorsTest::episodes_;
+std::string CliErrorsTest::episodes_, CliErrorsTest::layout_teacher_config_;
 
 TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
   const std::string source = SEGNAV_SOURCE_DIR;
@@ -52,6 +59,12 @@ TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
       {"render --flow-to 1,2,3", "--flow-to '1,2,3'"},
       {"dataset downstream --kind nope --scenes train:1 --count 1 --out /tmp/segnav_no_dataset", "'nope'"},
       {"experiment lstde --setting-i a.pt --setting-ii b.pt --setting-ii c.pt --readme ''", "setting II"},
+      {"eval --agent spf --cue-min-lift 3 --episodes " + episodes_, "--cue-min-lift"},
+      {"train goalreacher --config " + layout_teacher_config_ + " --out " + (fs::temp_directory_path() / "segnav_cli_no_run").string(),
+       "needs a layout prior"},
+      {"eval --agent layout-explorer --cue-min-lift 1 --episodes " + episodes_, "--cue-min-lift"},
+      {"eval --agent layout-explorer --ckpt " + source + "/models/checkpoints/goalreacher.pt --episodes " + episodes_,
+       "lstde"},
   };
   for (const auto& c : cases) {
     int status = 0;

@@ -116,6 +116,25 @@ TEST(LayoutEstimator, ThePriorReadsTheSceneStatsJson) {
   EXPECT_THROW(LayoutPrior::from_json({{"co_detections", {{1, 2}, {3}}}}), Error);
 }
 
+// Category c is a cue for goal g by its lift P(c | g) / P(c): 100 views, g in 10 of them, c1 in 20
+// (8 with g: lift 4), c2 in 50 (6 with g: lift 1.2); a category seen nowhere has no cues.
+TEST(LayoutEstimator, LayoutCuesAreTheCategoriesLiftedByTheGoal) {
+  const nlohmann::json stats{{"observations", 100},
+                             {"co_detections", {{10, 8, 6, 0}, {8, 20, 10, 0}, {6, 10, 50, 0}, {0, 0, 0, 0}}}};
+  const auto cues = layout_cues(stats, 2.0);
+  ASSERT_EQ(cues.size(), 4u);
+  EXPECT_FLOAT_EQ(cues[0][1], 4.f);
+  EXPECT_EQ(cues[0][2], 0.f) << "a lift of 1.2 is below the threshold";
+  EXPECT_EQ(cues[0][0], 0.f) << "the goal is no cue for itself";
+  EXPECT_FLOAT_EQ(cues[1][0], 4.f) << "lift is symmetric: (8 / 20) / (10 / 100)";
+  EXPECT_EQ(cues[1][2], 0.f);  // (10 / 20) / (50 / 100) = 1
+  EXPECT_EQ(cues[3], std::vector<float>(4, 0.f));
+  EXPECT_FLOAT_EQ(layout_cues(stats, 1.1)[0][2], 1.2f);
+  EXPECT_THROW(layout_cues(stats, 1.0), Error);
+  EXPECT_THROW(layout_cues({{"co_detections", {{1}}}}, 2.0), Error);  // no "observations"
+  EXPECT_THROW(layout_cues({{"observations", 0}, {"co_detections", {{1}}}}, 2.0), Error);
+}
+
 TEST(LayoutEstimator, PoseKeysSeparateCellsAndHeadings) {
   const auto k = LayoutEstimator::pose_key(1.f, 1.f, 0.f);
   EXPECT_EQ(k, LayoutEstimator::pose_key(1.1f, 1.1f, 0.1f));

@@ -269,6 +269,10 @@ TEST(Lstde, ConfigSettingsAndErrors) {
   EXPECT_FALSE(LstdeConfig{}.task.rgb);
   EXPECT_THROW(navigate_from_name("fact"), Error);
   EXPECT_THROW(intervention_from_name("ones"), Error);
+  auto lift = c.to_json();
+  lift["teacher_cue_min_lift"] = 1.0;
+  EXPECT_THROW(LstdeConfig::from_json(lift), Error);
+  EXPECT_THROW(LstdeConfig{}.teacher_cues(), Error) << "no prior counts yet";
 }
 
 }  // namespace

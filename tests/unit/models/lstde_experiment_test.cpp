@@ -1,0 +1,91 @@
+// `segnav experiment lstde` end to end on the shipped checkpoints and one episode per split: the
+// tables it writes have the rows the request asks for, and the numbers shared between rows are
+// the same runs (setting II's a is setting I's; the sweep's a is setting III's).
+#include "models/lstde/lstde_experiment.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "models/core/torch_runtime.h"
+#include "sims/core/check.h"
+
+namespace segnav::models::lstde {
+namespace {
+
+std::string checkpoint(const std::string& name) { return std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + name; }
+
+int count_of(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + what.size())) ++n;
+  return n;
+}
+
+TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRuns) {
+  configure_torch(2);
+  LstdeExperimentRequest r;
+  r.setting_i = {checkpoint("lstde_setting_i.pt")};
+  r.setting_ii = {checkpoint("lstde_setting_ii.pt")};
+  r.setting_iii = {checkpoint("lstde.pt")};
+  r.episodes = 1;
+  r.epsilons = {1, 2};
+  r.stde_forms = {"released"};
+  r.envs = 2;
+  const auto result = run_lstde_experiment(r);
+
+  const auto& md = result.markdown;
+  EXPECT_EQ(count_of(md, "**Table 1, val**"), 1);
+  EXPECT_EQ(count_of(md, "**Table 1, val-atypical**"), 1);
+  EXPECT_EQ(count_of(md, "**epsilon sweep, "), 2);
+  for (const std::string setting : {"I", "II", "III"})
+    for (const std::string how : {"zero", "random"})
+      EXPECT_EQ(count_of(md, "| " + setting + " | " + how + " | released |"), 2) << setting << " " << how;
+  EXPECT_EQ(count_of(md, " | paper | "), 0) << "a form that was not asked for";
+  EXPECT_EQ(count_of(md, "| exploring oracle (the teacher) |"), 2);
+
+  const auto& splits = result.json["splits"];
+  ASSERT_EQ(splits.size(), 2u);
+  for (const auto& split : splits) {
+    const auto& rows = split["rows"];
+    // random, the follower, the exploring oracle; 3 settings x 2 interventions.
+    ASSERT_EQ(rows.size(), 3u + 6u) << split["split"];
+    auto fact_sr = [&](const std::string& setting) {
+      for (const auto& row : rows)
+        if (row.value("setting", "") == setting) return row["seeds"][0]["a"]["sr"].get<double>();
+      ADD_FAILURE() << "no row of setting " << setting;
+      return -1.0;
+    };
+    EXPECT_EQ(fact_sr("II"), fact_sr("I")) << "setting II pairs I's fact model with pi-bar";
+    for (const auto& row : rows)
+      if (row.contains("seeds")) {
+        ASSERT_EQ(row["seeds"].size(), 1u);
+        const double sr = row["seeds"][0]["stde"]["sr"].get<double>();
+        EXPECT_GE(sr, 0.0);
+        EXPECT_LE(sr, 1.0);
+      }
+    ASSERT_EQ(split["epsilon_sweep"].size(), 2u) << "2 epsilons";
+    for (const auto& point : split["epsilon_sweep"])
+      EXPECT_NEAR(point["stde"]["sr"].get<double>() - point["stde_minus_a_sr"]["mean"].get<double>(),
+                  fact_sr("III"), 1e-9)
+          << "the sweep's a is setting III's";
+  }
+}
+
+TEST(LstdeExperiment, TheReadmeSectionIsReplacedAndTheRestKept) {
+  const auto path = std::filesystem::temp_directory_path() / ("segnav_lstde_readme_" + std::to_string(::getpid()) + ".md");
+  std::ofstream(path) << "before\n<!-- segnav experiment lstde: begin -->\nold\n<!-- segnav experiment lstde: end -->\nafter\n";
+  write_lstde_into_readme(path.string(), "new table\n");
+  std::stringstream text;
+  text << std::ifstream(path).rdbuf();
+  EXPECT_NE(text.str().find("before"), std::string::npos);
+  EXPECT_NE(text.str().find("new table"), std::string::npos);
+  EXPECT_EQ(text.str().find("old"), std::string::npos);
+  EXPECT_NE(text.str().find("after"), std::string::npos);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace segnav::models::lstde

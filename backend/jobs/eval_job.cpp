@@ -24,6 +24,7 @@
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/lstde/lstde_agent.h"
+#include "models/lstde/lstde_training.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/env/evaluation.h"
 
@@ -196,6 +197,11 @@ int run_eval(JobContext& job) {
     job.log("L-sTDE " + checkpoint + " navigating with " + models::lstde::navigate_name(o.navigate) + " (do " +
             models::lstde::intervention_name(o.intervention) + ", epsilon " + std::to_string(o.epsilon) + ", sTDE form " +
             models::lstde::stde_form_name(o.stde_form) + ")");
+  } else if (agent_name == "layout-explorer") {
+    models::lstde::LstdeConfig taught;  // the default config's cues, its prior counted over the training scenes
+    taught.train.teacher = "layout_explorer";
+    agent = models::lstde::make_teacher_agent(taught, ec.threads);
+    job.log("layout-guided exploring oracle (cues: lift >= " + std::to_string(taught.teacher_cue_min_lift) + ")");
   } else {
     agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
   }
@@ -324,8 +330,9 @@ void register_eval_job(JobKindRegistry& registry) {
       "the ground truth with their IoU.";
   kind.fields = {
       {"agent", "enum", "spf",
-       "agent: shortest-path follower or exploring oracle (oracles), random, or a GoalReacher, SegDT or L-sTDE checkpoint",
-       {}, {}, {"spf", "explorer", "random", "goalreacher", "segdt", "lstde"}},
+       "agent: shortest-path follower, exploring oracle or layout-guided exploring oracle (oracles), random, or a "
+       "GoalReacher, SegDT or L-sTDE checkpoint",
+       {}, {}, {"spf", "explorer", "layout-explorer", "random", "goalreacher", "segdt", "lstde"}},
       {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
        "GoalReacher, SegDT or L-sTDE checkpoint on the server (agents goalreacher, segdt, lstde; SegDT: "
        "models/checkpoints/segdt.pt)", {}, {}, {}},

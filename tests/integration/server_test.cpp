@@ -1231,6 +1231,17 @@ TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
                "config.scenes");
 }
 
+// The layout-guided exploring oracle runs as an eval job (its prior counted on the server) and
+// stores its episodes.
+TEST_F(ServerTest, TheLayoutGuidedOracleRunsAsAnEvalJob) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto id = id_of(create_job(port, eval_config({{"agent", "layout-explorer"}, {"task", "objectnav"}, {"episodes", 2}})));
+  ASSERT_EQ(wait_for_state(port, id, "succeeded", 120s)["state"], "succeeded") << server.output();
+  EXPECT_EQ(metrics(port, id, "?kind=episode").size(), 2u);
+}
+
 TEST_F(ServerTest, CompareListsTheJobsAndOnlyTheConfigFieldsThatDiffer) {
   Server server(data_);
   ASSERT_TRUE(server.start()) << server.output();

@@ -8,6 +8,8 @@
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_net.h"
+#include "models/lstde/lstde_training.h"
+#include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
 #include "sims/env/observations.h"
@@ -273,6 +275,23 @@ TEST(Lstde, ConfigSettingsAndErrors) {
   lift["teacher_cue_min_lift"] = 1.0;
   EXPECT_THROW(LstdeConfig::from_json(lift), Error);
   EXPECT_THROW(LstdeConfig{}.teacher_cues(), Error) << "no prior counts yet";
+}
+
+// Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
+// layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
+// a toilet are bathroom furniture; the exploring oracle for lstde.pt.
+TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+  auto config_of = [&](const std::string& file) {
+    return LstdeConfig::from_json(rl::checkpoint_config(dir + file, "lstde", {}, false));
+  };
+  const auto layout = config_of("lstde_layout_teacher.pt");
+  EXPECT_EQ(make_teacher_agent(layout, 1)->name(), "layout-explorer");
+  EXPECT_EQ(make_teacher_agent(config_of("lstde.pt"), 1)->name(), "explorer");
+  const auto cues = layout.teacher_cues();
+  const auto& toilet = cues.at(sim::category::kToilet);
+  for (auto c : {sim::category::kTowel, sim::category::kShower}) EXPECT_GT(toilet.at(c), 2.f) << int(c);
+  for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
 }  // namespace

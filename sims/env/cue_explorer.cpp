@@ -1,6 +1,8 @@
 #include "sims/env/cue_explorer.h"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 
 #include "sims/core/check.h"
 
@@ -20,7 +22,7 @@ constexpr float kCueClearanceM = 1.0f;
 
 struct CueInView {
   int category = -1;
-  double share = 0, centre_x = 0;  // centre_x: centroid column / width - 0.5 (negative: left)
+  double centre_x = 0;  // centroid column / width - 0.5 (negative: left)
   float mean_depth = 0;
 };
 
@@ -66,7 +68,7 @@ nav::Action CueExplorer::next_action(Environment& env, std::span<const float> cu
       if (best.category >= 0 && (cues[c] < cues[static_cast<std::size_t>(best.category)] ||
                                  (cues[c] == cues[static_cast<std::size_t>(best.category)] && depth >= best.mean_depth)))
         continue;
-      best = {static_cast<int>(c), pixels[c] / frame_pixels, columns[c] / pixels[c] / W - 0.5, depth};
+      best = {static_cast<int>(c), columns[c] / pixels[c] / W - 0.5, depth};
     }
     if (best.category < 0) return env.exploring_oracle_action(stop_distance);
     if (best.category != pursued_) {

@@ -1,14 +1,13 @@
 // The layout-guided exploring oracle: a teacher that has learnt where things stand. Until the
 // goal has been in view it heads for the objects the layout prior ties to the goal (a chest of
-// drawers when it looks for a bed, a towel or a shower for a toilet), one category at a time,
-// nearest cue first in its view; with no untried cue in view it explores as the exploring oracle
+// drawers when it looks for a bed, a towel or a shower for a toilet), one category at a time, the
+// strongest tie in its view first; with no untried cue in view it explores as the exploring oracle
 // does (Environment::exploring_oracle_action), and once the goal has been in view it follows the
 // shortest path. Its labels are a function of what the agent sees and of the goal, so a learner
 // can clone them; in an apartment whose layout breaks the prior (the atypical scene sets) the
-// cues lead it to the wrong room: the world in which L-sTDE's experience misleads.
+// cues lead it to the wrong room: a teacher whose experience atypical layouts can mislead.
 #pragma once
 
-#include <memory>
 #include <span>
 #include <vector>
 

@@ -75,6 +75,7 @@ const FieldTable<LstdeModelConfig>& model_fields() {
         .add("num_actions", &LstdeModelConfig::num_actions)
         .add("max_depth", &LstdeModelConfig::max_depth)
         .add("layout_gating", &LstdeModelConfig::layout_gating)
+        .add("layout_input", &LstdeModelConfig::layout_input)
         .add("max_instances", &LstdeModelConfig::max_instances);
     return t;
   }();

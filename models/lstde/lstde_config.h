@@ -32,6 +32,11 @@ struct LstdeModelConfig {
   int num_actions = 4;         // stop, forward, turn left, turn right (the follower never looks up/down)
   float max_depth = 10.f;      // the task camera's far plane
   bool layout_gating = true;   // z <- z * (w x g): the goal row of the layout expectation gates S
+  // w's goal row also enters the GRU on its own (embedded as wide as the goal category). It is the
+  // experience Z that a-bar = pi(A | do(S = s-bar, G = g-bar), Z = Z_{s,g}) keeps factual (the
+  // L-sTDE paper, Alg. 3 line 9): where w only gates S, do(S = 0) leaves a-bar no layout at all.
+  // Off in the files trained before it.
+  bool layout_input = false;
   int max_instances = 3;       // detection counts are clipped here before scaling to [0, 1]
 
   void validate() const;

@@ -143,7 +143,7 @@ policy::PolicyInput LstdeObservationEncoder::counterfactual(const policy::Policy
   auto objects = in.features.slice(1, 0, at.goal_row());
   auto gate = in.features.slice(1, at.goal_row(), at.goal_objects());
   auto goal_objects = in.features.slice(1, at.goal_objects(), at.pose());
-  gate.fill_(kUniformGate);
+  if (!model_.layout_input) gate.fill_(kUniformGate);
   if (how == Intervention::kZero) {
     objects.zero_();
     goal_objects.zero_();
@@ -184,8 +184,9 @@ LstdeNetImpl::LstdeNetImpl(const LstdeModelConfig& config, LayoutPrior prior)
   object_fc_ = register_module("object_fc", torch::nn::Linear(K * kObjectFeatures, config_.object_dim));
   category_ = register_module("category", torch::nn::Embedding(kCategoryVocabulary, config_.category_embedding));
   action_ = register_module("previous_action", torch::nn::Embedding(sim::nav::kActionCount + 1, config_.action_embedding));
+  if (config_.layout_input) layout_fc_ = register_module("layout_fc", torch::nn::Linear(K, config_.category_embedding));
   const int gru_in = config_.visual_dim + config_.object_dim + config_.category_embedding + config_.action_embedding +
-                     kObjectFeatures + kPoseFeatures;
+                     kObjectFeatures + kPoseFeatures + (config_.layout_input ? config_.category_embedding : 0);
   gru_ = register_module("gru", torch::nn::GRUCell(gru_in, config_.hidden_size));
   actor_ = register_module("actor", torch::nn::Linear(config_.hidden_size, config_.num_actions));
   critic_ = register_module("critic", torch::nn::Linear(config_.hidden_size, 1));
@@ -207,13 +208,16 @@ torch::Tensor LstdeNetImpl::embed(const policy::PolicyInput& input) {
   const FeatureLayout at{K};
   const auto N = input.features.size(0);
   auto objects = input.features.slice(1, 0, at.goal_row()).view({N, K, kObjectFeatures});
+  auto layout = input.features.slice(1, at.goal_row(), at.goal_objects());
   // Layout encoding (the L-sTDE paper, Sec. 4.2): z <- z * (w x g), the goal's row of the layout
   // expectation weighting each category's object features.
-  if (config_.layout_gating) objects = objects * input.features.slice(1, at.goal_row(), at.goal_objects()).unsqueeze(2);
-  return torch::cat({torch::relu(depth_fc_(depth_encoder_->forward(input.visual))),
-                     torch::relu(object_fc_(objects.reshape({N, K * kObjectFeatures}))), category_(input.category),
-                     action_(input.previous_action), input.features.slice(1, at.goal_objects(), at.size())},
-                    1);
+  if (config_.layout_gating) objects = objects * layout.unsqueeze(2);
+  std::vector<torch::Tensor> parts{torch::relu(depth_fc_(depth_encoder_->forward(input.visual))),
+                                   torch::relu(object_fc_(objects.reshape({N, K * kObjectFeatures}))),
+                                   category_(input.category), action_(input.previous_action),
+                                   input.features.slice(1, at.goal_objects(), at.size())};
+  if (config_.layout_input) parts.push_back(torch::relu(layout_fc_(layout)));
+  return torch::cat(parts, 1);
 }
 
 policy::PolicyOutput LstdeNetImpl::act(const policy::PolicyInput& input, const torch::Tensor& state) {

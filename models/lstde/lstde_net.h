@@ -5,7 +5,8 @@
 //   w: the layout expectation of the layout estimator (Alg. 1), whose goal row gates S,
 // with the depth image and GPS+compass; the network embeds them, runs a GRU and the actor and
 // critic heads. The counterfactual a-bar = pi(A | do(S = s-bar, G = g-bar), Z) is the same
-// network on inputs whose S and G are replaced (zero: what masked training sees; random).
+// network on inputs whose S and G are replaced (zero: what masked training sees; random); with
+// model.layout_input, w's goal row is also an input of its own and stays factual as Z.
 #pragma once
 
 #include <memory>
@@ -41,7 +42,8 @@ struct FeatureLayout {
 };
 
 // How a-bar's inputs replace S and G: zeros (S = 0, G = the null category, w uniform: what masked
-// training sees) or random values in S's ranges and a random goal category.
+// training sees) or random values in S's ranges and a random goal category. With
+// model.layout_input, w keeps its factual value under either (it is Z, not S).
 enum class Intervention { kZero, kRandom };
 const char* intervention_name(Intervention i);
 Intervention intervention_from_name(const std::string& name);  // "zero" | "random"; throws
@@ -103,7 +105,7 @@ class LstdeNetImpl : public policy::RecurrentPolicy {
   LayoutPrior prior_;
   std::unique_ptr<LstdeObservationEncoder> encoder_;
   torch::nn::Sequential depth_encoder_{nullptr};
-  torch::nn::Linear depth_fc_{nullptr}, object_fc_{nullptr};
+  torch::nn::Linear depth_fc_{nullptr}, object_fc_{nullptr}, layout_fc_{nullptr};
   torch::nn::Embedding category_{nullptr}, action_{nullptr};
   torch::nn::GRUCell gru_{nullptr};
   torch::nn::Linear actor_{nullptr}, critic_{nullptr};

@@ -98,6 +98,19 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   }
 }
 
+TEST(ShippedConfigs, TheLstdeLayoutInputConfigIsTheLayoutTaughtScheduleWithWAsAnInput) {
+  // lstde_layout_input.json -> lstde_layout_teacher.json -> lstde_ppo.json: the layout-guided
+  // teacher's schedule; only the network's layout input is new (models/checkpoints/lstde.md).
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto teacher = lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
+  auto input = lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
+  EXPECT_EQ(teacher["model"]["layout_input"], false);
+  EXPECT_EQ(input["model"]["layout_input"], true);
+  EXPECT_EQ(input["train"]["teacher"], "layout_explorer");
+  input["model"]["layout_input"] = false;
+  EXPECT_EQ(input, teacher);
+}
+
 TEST(ShippedConfigs, TheSegdtDaggerConfigIsTheOnlinePhaseWithSegdtDrivingAndNoSurrogate) {
   // segdt_online_dagger.json (models/checkpoints/segdt.md): the online phase continued from the
   // shipped SegDT with SegDT driving every environment, learning by distillation alone.

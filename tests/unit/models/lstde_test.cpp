@@ -195,6 +195,44 @@ TEST(Lstde, MaskedInputsMakeTheNetworkBlindToObjects) {
   net->act(fact, h);  // and the fact inputs run
 }
 
+// With model.layout_input, a-bar = pi(A | do(S, G), Z): the intervention (and masked training)
+// replaces S and G but keeps w's goal row, and the network reads it on its own, so a-bar depends
+// on the layout. Without it, the gate multiplies S = 0 and a-bar cannot see the layout.
+TEST(Lstde, WithTheLayoutInputABarKeepsTheLayoutExpectation) {
+  auto model = tiny_model();
+  model.layout_input = true;
+  LstdeObservationEncoder encoder(model, uniform_prior());
+  const FeatureLayout at{K};
+  auto fact = encoder.encode(batch(), torch::kCPU).input;
+  auto w = [&](const policy::PolicyInput& in) { return in.features.slice(1, at.goal_row(), at.goal_objects()); };
+  auto gen = at::detail::createCPUGenerator(1);
+  for (auto how : {Intervention::kZero, Intervention::kRandom}) {
+    const auto cf = encoder.counterfactual(fact, how, gen);
+    EXPECT_TRUE(torch::equal(w(cf), w(fact))) << intervention_name(how);
+  }
+  const auto zero = encoder.counterfactual(fact, Intervention::kZero, gen);
+  EXPECT_EQ(zero.features.slice(1, 0, at.goal_row()).abs().sum().item<float>(), 0.f);
+  EXPECT_EQ(zero.category.abs().sum().item<long>(), 0);
+  LstdeObservationEncoder masked(model, uniform_prior());
+  masked.set_episode_masking(1.f, 7);
+  EXPECT_TRUE(torch::equal(masked.encode(batch(), torch::kCPU).input.features, zero.features));
+
+  // Two steps that differ only in w: a-bar differs with the layout input, not without it.
+  auto other = fact;
+  other.features = fact.features.clone();
+  w(other).uniform_(0, 3);
+  torch::manual_seed(0);
+  LstdeNet with(model, uniform_prior());
+  LstdeNet without(tiny_model(), uniform_prior());
+  LstdeObservationEncoder plain(tiny_model(), uniform_prior());
+  torch::NoGradGuard no_grad;
+  auto h = with->initial_state(2, torch::kCPU);
+  EXPECT_FALSE(torch::allclose(with->act(encoder.counterfactual(fact, Intervention::kZero, gen), h).logits,
+                               with->act(encoder.counterfactual(other, Intervention::kZero, gen), h).logits));
+  EXPECT_TRUE(torch::allclose(without->act(plain.counterfactual(fact, Intervention::kZero, gen), h).logits,
+                              without->act(plain.counterfactual(other, Intervention::kZero, gen), h).logits));
+}
+
 TEST(Lstde, StdeSubtractsTheCounterfactualAboveEpsilonOnly) {
   auto a = torch::tensor({{1.f, 2.f, 0.f, -1.f}, {0.5f, 0.f, 3.f, 1.f}});
   auto abar = torch::tensor({{2.f, 0.f, 1.f, 1.f}, {1.f, 1.f, 1.f, 1.f}});

@@ -332,5 +332,26 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
+// lstde_layout_input.pt reads w on its own, so its a-bar moves with the layout; the files trained
+// before it load without the input.
+TEST(Lstde, TheLayoutInputFileGivesABarTheLayout) {
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+  auto net = load_lstde_net(dir + "lstde_layout_input.pt", "cpu");
+  ASSERT_TRUE(net->config().layout_input);
+  EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
+  LstdeObservationEncoder encoder(net->config(), net->prior());
+  const FeatureLayout at{K};
+  auto fact = encoder.encode(batch(), torch::kCPU).input;
+  auto other = fact;
+  other.features = fact.features.clone();
+  other.features.slice(1, at.goal_row(), at.goal_objects()).uniform_(0, 3);
+  auto gen = at::detail::createCPUGenerator(1);
+  torch::NoGradGuard no_grad;
+  auto h = net->initial_state(2, torch::kCPU);
+  const auto abar = net->act(encoder.counterfactual(fact, Intervention::kZero, gen), h).logits;
+  const auto abar_other = net->act(encoder.counterfactual(other, Intervention::kZero, gen), h).logits;
+  EXPECT_GT((abar - abar_other).abs().max().item<float>(), 1e-3f);
+}
+
 }  // namespace
 }  // namespace segnav::models::lstde

@@ -98,15 +98,20 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   }
 }
 
-TEST(ShippedConfigs, TheLstdeLayoutInputConfigIsTheLayoutTaughtScheduleWithWAsAnInput) {
+TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAsAnInput) {
   // lstde_layout_input.json -> lstde_layout_teacher.json -> lstde_ppo.json: the layout-guided
-  // teacher's schedule; only the network's layout input is new (models/checkpoints/lstde.md).
+  // teacher's schedule; only the network's layout input is new (models/checkpoints/
+  // lstde_layout_input.md). lstde_layout_input_seed1.json: the same with seed 1.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto teacher = lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
   auto input = lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
   EXPECT_EQ(teacher["model"]["layout_input"], false);
   EXPECT_EQ(input["model"]["layout_input"], true);
   EXPECT_EQ(input["train"]["teacher"], "layout_explorer");
+  auto seed1 = lstde::LstdeConfig::load(dir + "lstde_layout_input_seed1.json").to_json();
+  EXPECT_EQ(seed1["train"]["seed"], 1);
+  seed1["train"]["seed"] = 0;
+  EXPECT_EQ(seed1, input) << "the seed-1 config differs only in its seed";
   input["model"]["layout_input"] = false;
   EXPECT_EQ(input, teacher);
 }

@@ -1,6 +1,7 @@
 // L-sTDE's model side: the object-relation features from semantics, depth and instance counts;
 // the encoder's masking of S and G (setting III's training, a-bar's zero intervention) and its
-// random intervention; the layout gate; sTDE's formula and ReLU gate; the config's settings.
+// random intervention; the layout gate and the layout input that a-bar keeps; sTDE's formula and
+// ReLU gate; the config's settings.
 #include <gtest/gtest.h>
 
 #include <cmath>

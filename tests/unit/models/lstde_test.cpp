@@ -74,6 +74,23 @@ sim::env::ObservationBatch batch(int previous_action = -1) {
   return obs;
 }
 
+// `fact` with other values in w's goal row; S, G and the rest unchanged.
+policy::PolicyInput with_other_layout(const policy::PolicyInput& fact) {
+  const FeatureLayout at{K};
+  auto other = fact;
+  other.features = fact.features.clone();
+  other.features.slice(1, at.goal_row(), at.goal_objects()).uniform_(0, 3);
+  return other;
+}
+
+// a-bar's logits under the zero intervention at the first step of an episode.
+torch::Tensor zero_abar_logits(LstdeNet& net, const LstdeObservationEncoder& encoder, const policy::PolicyInput& fact) {
+  auto gen = at::detail::createCPUGenerator(1);
+  torch::NoGradGuard no_grad;
+  const auto abar = encoder.counterfactual(fact, Intervention::kZero, gen);
+  return net->act(abar, net->initial_state(static_cast<int>(fact.features.size(0)), torch::kCPU)).logits;
+}
+
 TEST(Lstde, ObjectRelationFeaturesReadCountAreaBearingAndDistance) {
   LstdeObservationEncoder encoder(tiny_model(), uniform_prior());
   const auto step = encoder.encode(batch(), torch::kCPU);
@@ -219,19 +236,13 @@ TEST(Lstde, WithTheLayoutInputABarKeepsTheLayoutExpectation) {
   EXPECT_TRUE(torch::equal(masked.encode(batch(), torch::kCPU).input.features, zero.features));
 
   // Two steps that differ only in w: a-bar differs with the layout input, not without it.
-  auto other = fact;
-  other.features = fact.features.clone();
-  w(other).uniform_(0, 3);
+  const auto other = with_other_layout(fact);
   torch::manual_seed(0);
   LstdeNet with(model, uniform_prior());
   LstdeNet without(tiny_model(), uniform_prior());
   LstdeObservationEncoder plain(tiny_model(), uniform_prior());
-  torch::NoGradGuard no_grad;
-  auto h = with->initial_state(2, torch::kCPU);
-  EXPECT_FALSE(torch::allclose(with->act(encoder.counterfactual(fact, Intervention::kZero, gen), h).logits,
-                               with->act(encoder.counterfactual(other, Intervention::kZero, gen), h).logits));
-  EXPECT_TRUE(torch::allclose(without->act(plain.counterfactual(fact, Intervention::kZero, gen), h).logits,
-                              without->act(plain.counterfactual(other, Intervention::kZero, gen), h).logits));
+  EXPECT_FALSE(torch::allclose(zero_abar_logits(with, encoder, fact), zero_abar_logits(with, encoder, other)));
+  EXPECT_TRUE(torch::allclose(zero_abar_logits(without, plain, fact), zero_abar_logits(without, plain, other)));
 }
 
 TEST(Lstde, StdeSubtractsTheCounterfactualAboveEpsilonOnly) {
@@ -333,25 +344,19 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
-// lstde_layout_input.pt reads w on its own, so its a-bar moves with the layout; the files trained
-// before it load without the input.
-TEST(Lstde, TheLayoutInputFileGivesABarTheLayout) {
+// Both layout-input files read w on their own, so their a-bar moves with the layout; the files
+// trained before them load without the input.
+TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
-  auto net = load_lstde_net(dir + "lstde_layout_input.pt", "cpu");
-  ASSERT_TRUE(net->config().layout_input);
   EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
-  LstdeObservationEncoder encoder(net->config(), net->prior());
-  const FeatureLayout at{K};
-  auto fact = encoder.encode(batch(), torch::kCPU).input;
-  auto other = fact;
-  other.features = fact.features.clone();
-  other.features.slice(1, at.goal_row(), at.goal_objects()).uniform_(0, 3);
-  auto gen = at::detail::createCPUGenerator(1);
-  torch::NoGradGuard no_grad;
-  auto h = net->initial_state(2, torch::kCPU);
-  const auto abar = net->act(encoder.counterfactual(fact, Intervention::kZero, gen), h).logits;
-  const auto abar_other = net->act(encoder.counterfactual(other, Intervention::kZero, gen), h).logits;
-  EXPECT_GT((abar - abar_other).abs().max().item<float>(), 1e-3f);
+  for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt"}) {
+    auto net = load_lstde_net(dir + file, "cpu");
+    ASSERT_TRUE(net->config().layout_input) << file;
+    LstdeObservationEncoder encoder(net->config(), net->prior());
+    const auto fact = encoder.encode(batch(), torch::kCPU).input;
+    const auto moved = zero_abar_logits(net, encoder, fact) - zero_abar_logits(net, encoder, with_other_layout(fact));
+    EXPECT_GT(moved.abs().max().item<float>(), 1e-3f) << file;
+  }
 }
 
 }  // namespace

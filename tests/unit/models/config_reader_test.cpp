@@ -112,6 +112,19 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   EXPECT_EQ(seed1["train"]["seed"], 1);
   seed1["train"]["seed"] = 0;
   EXPECT_EQ(seed1, input) << "the seed-1 config differs only in its seed";
+
+  // lstde_layout_input_long.json: the same run with 2.4M more PPO steps (the shipped long files
+  // continue the two runs above with --resume; lstde_layout_input_long.md).
+  auto long_run = lstde::LstdeConfig::load(dir + "lstde_layout_input_long.json").to_json();
+  EXPECT_EQ(long_run["train"]["ppo_steps"], 3600000);
+  EXPECT_EQ(input["train"]["ppo_steps"], 1200000);
+  auto long_seed1 = lstde::LstdeConfig::load(dir + "lstde_layout_input_long_seed1.json").to_json();
+  EXPECT_EQ(long_seed1["train"]["seed"], 1);
+  long_seed1["train"]["seed"] = 0;
+  EXPECT_EQ(long_seed1, long_run) << "the long seed-1 config differs only in its seed";
+  long_run["train"]["ppo_steps"] = input["train"]["ppo_steps"];
+  EXPECT_EQ(long_run, input) << "the long config differs only in its PPO steps";
+
   input["model"]["layout_input"] = false;
   EXPECT_EQ(input, teacher);
 }

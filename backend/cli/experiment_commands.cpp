@@ -85,6 +85,7 @@ void add_lstde(CLI::App& experiment) {
                   "sTDE forms Table 1 and the sweep run: paper (a - s abar) | released (a + s (a - abar), s capped "
                   "at 0.8)")
       ->capture_default_str();
+  cmd->add_flag("--sample", r->sample, "the learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();
   cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();

@@ -264,6 +264,7 @@ void add_eval(CLI::App& app) {
       if (lstde->max_weight >= 0) o.max_weight = lstde->max_weight;
       o.counterfactual_checkpoint = lstde->counterfactual;
       o.device = *device;
+      o.sample = *sample;
       SEGNAV_CHECK(lstde->detections == "ground_truth" || lstde->detections == "predicted",
                    "--detections: ground_truth or predicted, not '" + lstde->detections + "'");
       SEGNAV_CHECK(segmenter_ckpt->empty() || lstde->detections == "predicted",

@@ -50,7 +50,8 @@ LstdeAgent::LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions
       options_(std::move(options)),
       device_(parse_device(options_.device)),
       encoder_(fact_->config(), fact_->prior()),
-      generator_(at::detail::createCPUGenerator(options_.seed)) {
+      generator_(at::detail::createCPUGenerator(options_.seed)),
+      action_generator_(at::detail::createCPUGenerator(options_.seed * 7919 + 1)) {
   SEGNAV_CHECK(!options_.max_weight || *options_.max_weight >= 0,
                "L-sTDE: sTDE's maximum weight must be >= 0, not " + std::to_string(options_.max_weight.value_or(0)));
   SEGNAV_CHECK(counterfactual_->num_actions() == fact_->num_actions(),
@@ -109,9 +110,8 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
                                torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon,
                                options_.stde_form, options_.effective_max_weight());
   }
-  auto picks = logits.argmax(1).cpu();
+  auto actions = policy::pick_actions(logits, options_.sample, action_generator_);
   layout_.resize(static_cast<std::size_t>(N));
-  std::vector<sim::nav::Action> actions;
   for (int i = 0; i < N; ++i) {
     const auto k = static_cast<std::size_t>(i);
     auto& r = layout_[k];
@@ -123,7 +123,6 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
       ++steps_;
       active_steps_ += r.stde_active;
     }
-    actions.push_back(policy::to_action(static_cast<int>(picks[i].item<long>())));
   }
   return actions;
 }

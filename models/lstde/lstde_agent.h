@@ -54,6 +54,10 @@ struct LstdeAgentOptions {
   std::string counterfactual_checkpoint;  // setting II: pi-bar; empty: a-bar from the fact model
   std::string device = "cpu";
   std::uint64_t seed = 1;                 // the random intervention's stream
+  // Sample each action from the softmax of the logits it navigates with (after sTDE), as the
+  // training rollouts act; false: the most likely action. The draws have a stream of their own,
+  // apart from do random's.
+  bool sample = false;
   // Detections n^t and S from this segmenter's masks on RGB (--detections predicted): each
   // 4-connected region of a category with at least kDetectionMinPixels pixels is an instance.
   // Empty: the ground-truth semantic and detections sensors.
@@ -92,7 +96,7 @@ class LstdeAgent : public sim::env::LearnedAgent {
   LstdeAgentOptions options_;
   torch::Device device_;
   LstdeObservationEncoder encoder_;
-  torch::Generator generator_;
+  torch::Generator generator_, action_generator_;
   torch::Tensor fact_state_, counterfactual_state_;
   std::vector<LayoutReading> layout_;
   double gap_sum_ = 0;

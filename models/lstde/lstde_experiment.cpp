@@ -160,10 +160,14 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   if (!r.setting_ii.empty()) settings.push_back({"II", r.setting_i, r.setting_ii});
   if (!r.setting_iii.empty()) settings.push_back({"III", r.setting_iii, {}});
 
-  nlohmann::json json{{"epsilon", r.epsilon}, {"stde_forms", r.stde_forms}, {"splits", nlohmann::json::array()}};
+  nlohmann::json json{{"epsilon", r.epsilon},
+                      {"stde_forms", r.stde_forms},
+                      {"sample", r.sample},
+                      {"splits", nlohmann::json::array()}};
   std::ostringstream md;
   md << "Produced by `segnav experiment lstde`: ObjectNav (500 steps, success within 1 m with the goal in view), "
-        "ground-truth detections, epsilon "
+        "ground-truth detections, "
+     << (r.sample ? "actions sampled from the softmax of the logits" : "the most likely action") << ", epsilon "
      << r.epsilon << ". sTDE forms: ";
   for (std::size_t i = 0; i < table_forms.size(); ++i)
     md << (i ? "; " : "") << stde_form_name(table_forms[i]) << ", " << form_formula(table_forms[i]);
@@ -223,6 +227,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       o.stde_form = form;
       o.counterfactual_checkpoint = cf;
       o.device = r.device;
+      o.sample = r.sample;
       auto agent = load_lstde_agent(ckpt, o);
       return runs[key] = evaluate_run(*agent, config, split);
     };

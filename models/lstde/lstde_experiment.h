@@ -26,6 +26,7 @@ struct LstdeExperimentRequest {
   std::vector<double> epsilons{0.5, 1, 2, 4, 8};  // the sweep (setting III, do = zero; first seed)
   // sTDE forms (lstde_agent.h: paper | released): Table 1's rows and the sweep run each.
   std::vector<std::string> stde_forms{"paper", "released"};
+  bool sample = false;  // the learned agents sample their actions (LstdeAgentOptions::sample); false: the most likely
   int envs = 8;
   int threads = 2;
   std::string device = "cpu";

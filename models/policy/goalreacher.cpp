@@ -122,6 +122,16 @@ PolicyOutput GoalReacherNetImpl::act(const PolicyInput& input, const torch::Tens
   return {logits, value, h};
 }
 
+std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator) {
+  const auto picks = (sample ? torch::multinomial(torch::softmax(logits, 1).cpu(), 1, false, generator).squeeze(1)
+                             : logits.argmax(1).cpu())
+                         .contiguous();
+  const auto* index = picks.data_ptr<std::int64_t>();
+  std::vector<sim::nav::Action> actions;
+  for (std::int64_t i = 0; i < picks.size(0); ++i) actions.push_back(to_action(static_cast<int>(index[i])));
+  return actions;
+}
+
 torch::Tensor unroll_gru(torch::nn::GRUCell& gru, const torch::Tensor& x, const torch::Tensor& starts,
                          const torch::Tensor& state, int T) {
   const auto B = state.size(0);
@@ -155,11 +165,7 @@ std::vector<sim::nav::Action> PolicyAgent::act(const sim::env::ObservationBatch&
   if (!state_.defined() || state_.size(0) != obs.envs) state_ = policy_->initial_state(obs.envs, device_);
   auto out = policy_->act(policy_->make_input(obs, device_), state_);
   state_ = out.state;
-  auto picks = sample_ ? torch::multinomial(torch::softmax(out.logits, 1).cpu(), 1, false, generator_).squeeze(1)
-                       : out.logits.argmax(1).cpu();
-  std::vector<sim::nav::Action> actions;
-  for (int i = 0; i < obs.envs; ++i) actions.push_back(to_action(static_cast<int>(picks[i].item<long>())));
-  return actions;
+  return pick_actions(out.logits, sample_, generator_);
 }
 
 }  // namespace segnav::models::policy

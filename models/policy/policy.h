@@ -53,4 +53,8 @@ torch::Tensor unroll_gru(torch::nn::GRUCell& gru, const torch::Tensor& x, const 
 // The numeric action of a policy index (policies with 4 actions have no look up/down).
 inline sim::nav::Action to_action(int index) { return static_cast<sim::nav::Action>(index); }
 
+// The actions of rows of logits [N, A]: each row's most likely, or (sample) one drawn from its
+// softmax with `generator` (a CPU generator; the logits may be on any device).
+std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator);
+
 }  // namespace segnav::models::policy

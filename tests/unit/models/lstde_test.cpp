@@ -1,10 +1,11 @@
 // L-sTDE's model side: the object-relation features from semantics, depth and instance counts;
 // the encoder's masking of S and G (setting III's training, a-bar's zero intervention) and its
 // random intervention; the layout gate and the layout input that a-bar keeps; sTDE's formula and
-// ReLU gate; the config's settings.
+// ReLU gate; the agent's greedy or sampled actions; the config's settings.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
@@ -330,6 +331,38 @@ TEST(Lstde, ConfigSettingsAndErrors) {
 // Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
 // layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
 // a toilet are bathroom furniture; the exploring oracle for lstde.pt.
+// Learned agents take the most likely action, or with sampling one drawn from the softmax: the
+// draws follow its probabilities and repeat with the seed.
+TEST(Lstde, TheAgentTakesTheMostLikelyActionOrSamplesFromTheSoftmax) {
+  constexpr int kRows = 4000;
+  const auto logits = torch::tensor({0.f, 0.f, 3.f, 0.f}).repeat({kRows, 1});
+  auto gen = at::detail::createCPUGenerator(5);
+  for (auto a : policy::pick_actions(logits, false, gen)) EXPECT_EQ(static_cast<int>(a), 2);
+  const auto drawn = policy::pick_actions(logits, true, gen);
+  std::vector<int> counts(4, 0);
+  for (auto a : drawn) ++counts[static_cast<std::size_t>(a)];
+  const double p_best = std::exp(3.0) / (std::exp(3.0) + 3.0);  // 0.870
+  EXPECT_NEAR(counts[2] / double(kRows), p_best, 0.02);
+  for (int a : {0, 1, 3}) EXPECT_NEAR(counts[static_cast<std::size_t>(a)] / double(kRows), (1 - p_best) / 3, 0.015) << a;
+  auto same = at::detail::createCPUGenerator(5);
+  policy::pick_actions(logits, false, same);  // the most likely action draws nothing
+  EXPECT_EQ(policy::pick_actions(logits, true, same), drawn);
+
+  // Through the agent: every call starts an episode on the same frames, so the logits repeat; the
+  // greedy agent repeats its action, the sampling one does not.
+  torch::manual_seed(3);
+  LstdeNet net(tiny_model(), uniform_prior());
+  std::set<int> greedy, sampled;
+  for (bool sample : {false, true}) {
+    LstdeAgentOptions o;
+    o.sample = sample;
+    LstdeAgent agent(net, nullptr, o);
+    for (int k = 0; k < 40; ++k) (sample ? sampled : greedy).insert(static_cast<int>(agent.act(batch())[0]));
+  }
+  EXPECT_EQ(greedy.size(), 1u);
+  EXPECT_GT(sampled.size(), 1u);
+}
+
 TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
   auto config_of = [&](const std::string& file) {

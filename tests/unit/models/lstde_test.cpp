@@ -377,12 +377,13 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
-// Both layout-input files read w on their own, so their a-bar moves with the layout; the files
-// trained before them load without the input.
+// The layout-input files (both seeds of both schedules) read w on their own, so their a-bar moves
+// with the layout; the files trained before them load without the input.
 TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
   EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
-  for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt"}) {
+  for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt", "lstde_layout_input_long.pt",
+                           "lstde_layout_input_long_seed1.pt"}) {
     auto net = load_lstde_net(dir + file, "cpu");
     ASSERT_TRUE(net->config().layout_input) << file;
     LstdeObservationEncoder encoder(net->config(), net->prior());

@@ -4,6 +4,7 @@
 
 #include "models/core/sensor_tensor.h"
 #include "models/core/torch_runtime.h"
+#include "models/policy/policy.h"
 #include "models/rl/checkpoint.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt.h"
@@ -151,9 +152,7 @@ std::vector<sim::nav::Action> SegDTPolicy::act(const sim::env::ObservationBatch&
     }
     const auto probs = torch::softmax(out.logits, 0).to(torch::kCPU).contiguous();
     std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + A, s.probs.begin() + static_cast<std::ptrdiff_t>(k * A));
-    const auto pick = s.sample ? torch::multinomial(probs, 1, false, s.generator)[0].item<int64_t>()
-                               : probs.argmax().item<int64_t>();
-    actions[k] = static_cast<sim::nav::Action>(pick);
+    actions[k] = policy::pick_actions(out.logits.unsqueeze(0), s.sample, s.generator).front();
   }
   return actions;
 }

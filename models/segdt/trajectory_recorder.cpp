@@ -39,11 +39,10 @@ class RecordingAgent : public sim::env::Agent {
       auto out = net_->act(net_->make_input(obs, device_), state_);
       state_ = out.state;
       auto p = torch::softmax(out.logits, 1).cpu().contiguous();
-      auto picks = request_.sample ? torch::multinomial(p, 1, false, generator_).squeeze(1) : p.argmax(1);
       std::copy(p.data_ptr<float>(), p.data_ptr<float>() + N * A, probs.begin());
       auto v = out.value.cpu().contiguous();
       std::copy(v.data_ptr<float>(), v.data_ptr<float>() + N, values.begin());
-      for (int e = 0; e < N; ++e) actions[static_cast<std::size_t>(e)] = policy::to_action(static_cast<int>(picks[e].item<long>()));
+      actions = policy::pick_actions(out.logits, request_.sample, generator_);
     } else {
       for (int e = 0; e < N; ++e) {
         if (envs.env(e).idle()) continue;

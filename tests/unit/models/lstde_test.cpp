@@ -328,9 +328,6 @@ TEST(Lstde, ConfigSettingsAndErrors) {
   EXPECT_THROW(LstdeConfig{}.teacher_cues(), Error) << "no prior counts yet";
 }
 
-// Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
-// layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
-// a toilet are bathroom furniture; the exploring oracle for lstde.pt.
 // Learned agents take the most likely action, or with sampling one drawn from the softmax: the
 // draws follow its probabilities and repeat with the seed.
 TEST(Lstde, TheAgentTakesTheMostLikelyActionOrSamplesFromTheSoftmax) {
@@ -363,6 +360,9 @@ TEST(Lstde, TheAgentTakesTheMostLikelyActionOrSamplesFromTheSoftmax) {
   EXPECT_GT(sampled.size(), 1u);
 }
 
+// Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
+// layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
+// a toilet are bathroom furniture; the exploring oracle for lstde.pt.
 TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
   auto config_of = [&](const std::string& file) {

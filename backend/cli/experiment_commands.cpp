@@ -78,6 +78,8 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_option("--setting-iii", r->setting_iii, "setting III models (S and G randomly masked), one per seed");
   cmd->add_option("--episodes", r->episodes_typical, "typical-layout episodes (default: generate on val)");
   cmd->add_option("--atypical-episodes", r->episodes_atypical, "atypical-layout episodes (default: generate on val-atypical)");
+  cmd->add_option("--misplaced-episodes", r->episodes_misplaced,
+                  "misplaced-goal episodes (default: generate on val-atypical with --goal-placement atypical)");
   cmd->add_option("--count", r->episodes, "episodes to generate per split when no file is given")->capture_default_str();
   cmd->add_option("--epsilon", r->epsilon, "sTDE's threshold in Table 1")->capture_default_str();
   cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();

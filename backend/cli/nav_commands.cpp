@@ -55,6 +55,8 @@ void print_table(const nlohmann::json& summary) {
             << std::setw(9) << "SR" << std::setw(9) << "SPL" << std::setw(9) << "SoftSPL" << std::setw(9)
             << "DTS" << std::setw(9) << "steps" << std::setw(11) << "collisions" << "\n";
   for (const auto& [name, m] : summary["per_category"].items()) row(name, m);
+  if (summary.contains("per_goal_placement"))
+    for (const auto& [name, m] : summary["per_goal_placement"].items()) row("goal " + name, m);
   row("overall", summary["overall"]);
   if (summary["overall"].value("unreachable", 0) > 0)
     std::cout << summary["overall"]["unreachable"].get<int>()
@@ -81,6 +83,7 @@ void add_episodes_generate(CLI::App& app) {
   auto seed = std::make_shared<std::uint64_t>(0);
   auto threads = std::make_shared<int>(2);
   auto balanced = std::make_shared<bool>(false);
+  auto placement = std::make_shared<std::string>();
   auto search = std::make_shared<sim::env::SceneSearch>();
   task->add_options(*cmd);
   cmd->add_option("--scenes", *scenes,
@@ -90,6 +93,10 @@ void add_episodes_generate(CLI::App& app) {
   cmd->add_option("--scene-dir", search->scene_dir, "folder scene ids are written relative to (and looked up in)");
   add_scene_load_options(*cmd, search->load);
   cmd->add_flag("--balanced", *balanced, "equal episodes per goal category (object tasks)");
+  cmd->add_option("--goal-placement", *placement,
+                  "object tasks: only episodes whose goal category stands typically (one instance in its usual "
+                  "room kind) or atypically (none there: the *-atypical scene sets' misplaced beds, toilets, sofas)")
+      ->check(CLI::IsMember({"typical", "atypical"}));
   cmd->add_option("--count", *count, "episodes in all (spread evenly over the scenes)")->check(CLI::Range(1, 10000000));
   cmd->add_option("--seed", *seed, "sampling seed")->capture_default_str();
   cmd->add_option("--threads", *threads, "scenes generated in parallel")->capture_default_str();
@@ -98,7 +105,7 @@ void add_episodes_generate(CLI::App& app) {
     const auto config = task->load();
     std::vector<std::string> skipped;
     const auto dataset = sim::env::generate_dataset(
-        config, {*scenes, *count, *seed, *threads, *balanced, *search},
+        config, {*scenes, *count, *seed, *threads, *balanced, *search, *placement},
         [](int done, int total) { std::cerr << "\rscenes " << done << "/" << total << std::flush; }, &skipped);
     std::cerr << "\n";
     for (const auto& s : skipped) std::cerr << "skipped " << s << "\n";

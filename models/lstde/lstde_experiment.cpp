@@ -19,8 +19,11 @@
 namespace segnav::models::lstde {
 namespace {
 
+// The third split: val-atypical's episodes whose goal the layout misplaces.
+constexpr const char* kMisplacedSplit = "val-atypical, misplaced goals";
+
 struct Split {
-  std::string name;  // "val" | "val-atypical"
+  std::string name;  // "val" | "val-atypical" | kMisplacedSplit
   std::string source;
   std::vector<sim::task::Episode> episodes;
 };
@@ -28,7 +31,7 @@ struct Split {
 // One evaluation: per-episode success, SPL and DTS, with the layout gap the agent saw.
 struct Run {
   std::vector<double> success, spl, dts;
-  std::vector<std::string> scenes, ids;
+  std::vector<std::string> scenes, ids, placements;  // placements: goal_placement per episode
   double mean_gap = 0, stde_active = 0, seconds = 0;
 
   double mean(const std::vector<double>& v) const {
@@ -53,6 +56,7 @@ Run evaluate_run(sim::env::Agent& agent, const sim::env::EvaluationConfig& confi
     run.dts.push_back(m.dts);
     run.scenes.push_back(o.scene_id);
     run.ids.push_back(o.scene_id + "/" + o.episode_id);
+    run.placements.push_back(o.goal_placement);
   }
   run.seconds = result.seconds;
   if (auto* l = dynamic_cast<LstdeAgent*>(&agent)) {
@@ -81,15 +85,16 @@ std::string mean_std(const std::vector<const Run*>& runs, std::vector<double> Ru
   return s;
 }
 
-// Per-episode b - a (matched by episode) with a 95 % interval, clustered by scene.
-nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metric) {
+// Per-episode b - a (matched by episode) with a 95 % interval, clustered by scene; `placement`
+// given: over the episodes whose goal stands so only.
+nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metric, const std::string& placement = "") {
   std::map<std::string, double> of_a;
   for (std::size_t i = 0; i < a.ids.size(); ++i) of_a[a.ids[i]] = (a.*metric)[i];
   std::vector<double> d(b.ids.size(), 0.0);
   std::vector<char> measured(b.ids.size(), 0);
   for (std::size_t i = 0; i < b.ids.size(); ++i) {
     const auto it = of_a.find(b.ids[i]);
-    if (it == of_a.end()) continue;
+    if (it == of_a.end() || (!placement.empty() && b.placements[i] != placement)) continue;
     d[i] = (b.*metric)[i] - it->second;
     measured[i] = 1;
   }
@@ -97,6 +102,21 @@ nlohmann::json paired(const Run& a, const Run& b, std::vector<double> Run::*metr
 }
 
 std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_cell(m, true); }
+
+// The mean of a metric over the episodes whose goal stands `placement`, and how many there are.
+std::pair<double, int> mean_where(const Run& run, std::vector<double> Run::*metric, const std::string& placement) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < run.placements.size(); ++i)
+    if (run.placements[i] == placement) sum += (run.*metric)[i], ++n;
+  return {n ? sum / n : 0.0, n};
+}
+
+std::string fixed3(double x) {
+  char s[16];
+  std::snprintf(s, sizeof s, "%.3f", x);
+  return s;
+}
 
 // A threshold or weight as a table or log writes it: 2, 0.8.
 std::string short_number(double x) {
@@ -136,13 +156,20 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   config.envs = r.envs;
   config.threads = r.threads;
   std::vector<Split> splits;
-  for (const auto& [name, file] : {std::pair<std::string, std::string>{"val", r.episodes_typical},
-                                   {"val-atypical", r.episodes_atypical}}) {
+  struct SplitSpec {
+    std::string name, scenes, placement, file;
+  };
+  for (const auto& [name, scenes, placement, file] :
+       {SplitSpec{"val", "val", "", r.episodes_typical}, SplitSpec{"val-atypical", "val-atypical", "", r.episodes_atypical},
+        SplitSpec{kMisplacedSplit, "val-atypical", "atypical", r.episodes_misplaced}}) {
     Split split{name, file, {}};
     if (file.empty()) {
       say("generating " + std::to_string(r.episodes) + " ObjectNav episodes on " + name);
-      split.episodes = sim::env::generate_dataset(config.task, {name, r.episodes, 0, r.threads, true}).episodes;
-      split.source = std::to_string(split.episodes.size()) + " episodes generated on " + name + " (seed 0, balanced)";
+      sim::env::DatasetRequest request{scenes, r.episodes, 0, r.threads, true};
+      request.goal_placement = placement;
+      split.episodes = sim::env::generate_dataset(config.task, request).episodes;
+      split.source = std::to_string(split.episodes.size()) + " episodes generated on " + scenes + " (seed 0, balanced" +
+                     (placement.empty() ? "" : ", misplaced goals only") + ")";
     } else {
       split.episodes = sim::task::read_episodes(file).episodes;
       split.source = file;
@@ -204,6 +231,9 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       sj["rows"].push_back({{"name", name}, {"a", run.to_json()}});
     };
     for (const auto& [label, run] : baselines) row_of(label, run);
+    // Table 1 again on the episodes whose goal the layout misplaces, first seed (a split that
+    // holds some and others).
+    std::ostringstream misplaced;
     // Every L-sTDE evaluation of the split, cached by what it runs (a ignores do, epsilon and form;
     // a-bar ignores epsilon and form), so that runs shared by settings, rows, forms and the sweep
     // are evaluated once.
@@ -258,12 +288,33 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       for (std::size_t k = 0; k < s.fact.size(); ++k) {
         row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
       }
+      const auto [a_sr, count] = mean_where(*fact[0], &Run::success, "atypical");
+      if (count > 0 && count < static_cast<int>(fact[0]->success.size())) {
+        const double abar_sr = mean_where(*abar[0], &Run::success, "atypical").first;
+        const double stde_sr = mean_where(*stde[0], &Run::success, "atypical").first;
+        const auto msr = paired(*fact[0], *stde[0], &Run::success, "atypical");
+        const auto mspl = paired(*fact[0], *stde[0], &Run::spl, "atypical");
+        misplaced << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
+                  << count << " | " << fixed3(a_sr) << " | " << fixed3(abar_sr) << " | " << fixed3(stde_sr) << " | "
+                  << signed_cell(msr) << " | " << signed_cell(mspl) << " |\n";
+        row["misplaced_goals"] = {{"episodes", count},
+                                  {"a_sr", a_sr},
+                                  {"abar_sr", abar_sr},
+                                  {"stde_sr", stde_sr},
+                                  {"stde_minus_a", {{"sr", msr}, {"spl", mspl}}}};
+      }
       sj["rows"].push_back(row);
     };
     for (auto form : table_forms)
       for (const auto& s : settings)
         for (auto how : {Intervention::kZero, Intervention::kRandom}) write_row(s, how, form);
     md << "\n";
+    if (!misplaced.str().empty())
+      md << "**Misplaced goals, " << split.name << "**: the episodes whose goal category stands in no room of the kind "
+         << "the generator puts it in (a bed outside every bedroom), first seed.\n\n"
+         << "| setting | do | sTDE form | episodes | a SR | ā SR | sTDE SR | sTDE − a SR | sTDE − a SPL |\n"
+            "|---|---|---|---|---|---|---|---|---|\n"
+         << misplaced.str() << "\n";
     // The epsilon sweep per form: setting III (else I), do zero, first seed.
     const auto& sweep_ckpt = !r.setting_iii.empty() ? r.setting_iii.front() : r.setting_i.front();
     md << "**epsilon sweep, " << split.name << "** (setting " << (!r.setting_iii.empty() ? "III" : "I")

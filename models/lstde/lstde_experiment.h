@@ -2,7 +2,8 @@
 // setting (I: the fact model; II: the fact model with a separately trained pi-bar; III: one model
 // trained with S and G randomly masked) and each intervention do in {zero, random}, navigating
 // with a, with a-bar and with sTDE(a), SR / SPL / DTS as mean +- std over the training seeds
-// given, on typical (`val`) and atypical (`val-atypical`) layouts; the random agent and the
+// given, on typical (`val`) and atypical (`val-atypical`) layouts and on val-atypical's misplaced
+// goals alone; the random agent and the
 // shortest-path follower as floor and ceiling; sTDE - a per episode with a 95 % interval; and a
 // sweep of epsilon for each sTDE form. Torch-free interface.
 #pragma once
@@ -18,9 +19,10 @@ struct LstdeExperimentRequest {
   // Checkpoints, one per training seed: setting I fact models; setting II counterfactual models
   // pi-bar, paired in order with setting I's; setting III models. An empty list skips its rows.
   std::vector<std::string> setting_i, setting_ii, setting_iii;
-  // Episode files; empty: generate `episodes` ObjectNav episodes on val / val-atypical (seed 0,
-  // equal numbers per goal category).
-  std::string episodes_typical, episodes_atypical;
+  // Episode files; empty: generate `episodes` ObjectNav episodes on val / val-atypical / val-atypical
+  // keeping misplaced goals only (procgen.h goal_placement: the episodes where the layout
+  // misleads), seed 0, equal numbers per goal category.
+  std::string episodes_typical, episodes_atypical, episodes_misplaced;
   int episodes = 200;
   double epsilon = 2.0;                          // Table 1's threshold
   std::vector<double> epsilons{0.5, 1, 2, 4, 8};  // the sweep (setting III, do = zero; first seed)

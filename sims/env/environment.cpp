@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "sims/core/check.h"
+#include "sims/scene/procgen.h"
 
 namespace segnav::sim::env {
 namespace {
@@ -468,6 +469,8 @@ StepResult Environment::finish_step(bool stopped, bool collided, float moved) {
   o.episode_id = episode_.episode_id;
   o.scene_id = episode_.scene_id;
   o.goal_category = episode_.object_category;
+  if (config_.kind != task::TaskKind::kPointGoal)
+    o.goal_placement = goal_placement_name(goal_placement(assets_->scene, goal_category_));
   o.success = success;
   o.start_distance = start_distance_;
   o.unreachable = !std::isfinite(start_distance_);

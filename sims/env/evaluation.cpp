@@ -12,6 +12,7 @@
 #include "sims/core/thread_pool.h"
 
 #include "sims/env/scene_library.h"
+#include "sims/scene/procgen.h"
 #include "sims/task/intervals.h"
 
 namespace segnav::sim::env {
@@ -111,11 +112,20 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   SEGNAV_CHECK(request.count >= 1, "episode count must be at least 1");
   const auto ids = scene_list(request.scenes, request.search.scene_dir);
   const bool files = !is_scene_set(request.scenes);
-  const int scenes_used = std::min<int>(static_cast<int>(ids.size()), request.count);
   const bool balanced = request.balanced && task.kind != task::TaskKind::kPointGoal;
-  // Balancing picks from a sample this many times larger (rare categories need the room).
-  constexpr int kBalanceOversample = 4;
-  const int per_scene = (request.count + scenes_used - 1) / scenes_used * (balanced ? kBalanceOversample : 1);
+  const std::string& placement = request.goal_placement;
+  // A placement filter looks at every scene: many hold no goal placed so.
+  const int scenes_used =
+      placement.empty() ? std::min<int>(static_cast<int>(ids.size()), request.count) : static_cast<int>(ids.size());
+  SEGNAV_CHECK(placement.empty() || placement == "typical" || placement == "atypical",
+               "goal placement must be typical or atypical, not '" + placement + "'");
+  SEGNAV_CHECK(placement.empty() || task.kind != task::TaskKind::kPointGoal,
+               "a goal placement filter needs an object task (PointGoal goals are points)");
+  // Balancing picks from a sample this many times larger (rare categories need the room); so does
+  // a placement filter, which keeps a share of what is sampled.
+  constexpr int kBalanceOversample = 4, kPlacementOversample = 8;
+  const int per_scene = (request.count + scenes_used - 1) / scenes_used * (balanced ? kBalanceOversample : 1) *
+                        (placement.empty() ? 1 : kPlacementOversample);
   std::vector<std::vector<task::Episode>> per(static_cast<std::size_t>(scenes_used));
   std::vector<std::string> errors(static_cast<std::size_t>(scenes_used));
   std::atomic<int> done{0};
@@ -135,6 +145,11 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
                         : "no " + std::string(task_kind_name(task.kind)) + " episode fits this scene (no start within " +
                               std::to_string(task.min_start_distance) + ".." + std::to_string(task.max_start_distance) +
                               " m of a goal)";
+      if (!placement.empty() && errors[k].empty())
+        std::erase_if(per[k], [&](const task::Episode& e) {
+          const auto category = category_from_table_name(e.object_category);
+          return !category || placement != goal_placement_name(goal_placement(assets.scene, *category));
+        });
     } catch (const std::exception& e) {
       // A scene that loaded but failed in navigation has no navigable area for this agent.
       errors[k] = (scene ? "no navigable area at the agent's height: " : "") + std::string(e.what());
@@ -148,6 +163,13 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
     SEGNAV_CHECK(!files, "scene " + ids[k] + " refused: " + errors[k]);
     if (skipped) skipped->push_back(ids[k] + ": " + errors[k]);
   }
+  const std::string nothing_fits =
+      "no scene of '" + request.scenes + "' could host a " + task_kind_name(task.kind) + " episode" +
+      (placement.empty() ? std::string()
+                         : " whose goal stands " + placement + "ly (" +
+                               (placement == "atypical" ? "atypical goals are in the *-atypical scene sets"
+                                                        : "no goal category with a typical room kind") +
+                               ")");
   nlohmann::json per_category = nlohmann::json::object();
   if (!balanced) {
     for (auto& scene : per)
@@ -166,7 +188,7 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
         }
     }
     const int categories = static_cast<int>(by_category.size());
-    SEGNAV_CHECK(categories > 0, "no scene of '" + request.scenes + "' could host a " + task_kind_name(task.kind) + " episode");
+    SEGNAV_CHECK(categories > 0, nothing_fits);
     int c = 0;
     for (auto& [category, list] : by_category) {
       const int target = request.count / categories + (c++ < request.count % categories ? 1 : 0);
@@ -180,9 +202,9 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
     std::stable_sort(dataset.episodes.begin(), dataset.episodes.end(),
                      [](const task::Episode& a, const task::Episode& b) { return a.scene_id < b.scene_id; });
   }
-  SEGNAV_CHECK(!dataset.episodes.empty(), "no scene of '" + request.scenes + "' could host a " +
-                                              task_kind_name(task.kind) + " episode");
+  SEGNAV_CHECK(!dataset.episodes.empty(), nothing_fits);
   dataset.extra["segnav"] = {{"task", task.to_json()}, {"scenes", request.scenes}, {"seed", request.seed}};
+  if (!placement.empty()) dataset.extra["segnav"]["goal_placement"] = placement;
   const LoadOptions& load = request.search.load;
   nlohmann::json scene_load = nlohmann::json::object();
   for (const auto& [key, value] : {std::pair{"up", load.up}, std::pair{"front", load.front},

@@ -57,6 +57,10 @@ struct DatasetRequest {
   // named in `skipped`.
   bool balanced = false;
   SceneSearch search;  // scene folder and load options for scene files (recorded in the file)
+  // Object tasks: only episodes whose goal category stands so in its scene, "typical" or
+  // "atypical" (procgen.h goal_placement: atypical-goal episodes, where the layout misleads);
+  // empty: any.
+  std::string goal_placement;
 };
 task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const DatasetRequest& request,
                                       const std::function<void(int done, int total)>& progress = {},

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <vector>
 
 #include "sims/scene/scene.h"
@@ -28,6 +29,17 @@ struct ApartmentConfig {
 
 // The fraction the atypical scene sets use (L-sTDE issue: default 0.5).
 inline constexpr float kAtypicalFraction = 0.5f;
+
+// The room kind the generator furnishes a category in (beds in bedrooms, toilets in bathrooms,
+// sofas in living rooms): what the atypical mode moves them out of. nullopt for other categories.
+std::optional<RoomKind> typical_room_kind(CategoryId category);
+
+// How a scene places a goal category, judged by room kinds: atypical when no instance of it stands
+// in a room of its typical kind (experience points to the wrong room), typical when one does,
+// unknown when the category has no typical kind or the scene has no rooms.
+enum class GoalPlacement { kUnknown, kTypical, kAtypical };
+GoalPlacement goal_placement(const Scene& scene, CategoryId category);
+const char* goal_placement_name(GoalPlacement placement);  // "", "typical", "atypical"
 
 // Same seed and config -> the same scene, bit for bit, on every machine.
 Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config = {});

@@ -25,10 +25,8 @@ bool is_structure(CategoryId c) {
 
 // The room kind a category belongs to, or -1.
 int typical_room(CategoryId c) {
-  if (c == category::kBed) return static_cast<int>(RoomKind::kBedroom);
-  if (c == category::kToilet) return static_cast<int>(RoomKind::kBathroom);
-  if (c == category::kSofa) return static_cast<int>(RoomKind::kLivingRoom);
-  return -1;
+  const auto kind = typical_room_kind(c);
+  return kind ? static_cast<int>(*kind) : -1;
 }
 
 // Clearance in front of a door: 1 m into the room across the opening.
@@ -43,6 +41,43 @@ Box2 door_zone(const Rect& r, const Door& d) {
 }
 
 }  // namespace
+
+}  // namespace segnav::sim::procgen
+
+namespace segnav::sim {
+
+std::optional<RoomKind> typical_room_kind(CategoryId c) {
+  if (c == category::kBed) return RoomKind::kBedroom;
+  if (c == category::kToilet) return RoomKind::kBathroom;
+  if (c == category::kSofa) return RoomKind::kLivingRoom;
+  return std::nullopt;
+}
+
+GoalPlacement goal_placement(const Scene& scene, CategoryId category) {
+  const auto kind = typical_room_kind(category);
+  if (!kind || scene.rooms.empty()) return GoalPlacement::kUnknown;
+  bool any = false;
+  for (const auto& inst : scene.instances) {
+    if (inst.category != category) continue;
+    any = true;
+    if (inst.room >= 0 && static_cast<std::size_t>(inst.room) < scene.rooms.size() &&
+        scene.rooms[static_cast<std::size_t>(inst.room)].kind == *kind)
+      return GoalPlacement::kTypical;
+  }
+  return any ? GoalPlacement::kAtypical : GoalPlacement::kUnknown;
+}
+
+const char* goal_placement_name(GoalPlacement placement) {
+  switch (placement) {
+    case GoalPlacement::kTypical: return "typical";
+    case GoalPlacement::kAtypical: return "atypical";
+    default: return "";
+  }
+}
+
+}  // namespace segnav::sim
+
+namespace segnav::sim::procgen {
 
 void place_atypically(Scene& scene, const Layout& layout, float fraction, std::uint64_t seed) {
   if (!(fraction > 0)) return;

@@ -57,21 +57,28 @@ MetricsSummary summarise(const std::vector<EpisodeOutcome>& outcomes, float succ
   MetricsSummary s;
   s.episodes = static_cast<int>(outcomes.size());
   int finite_dts = 0;
-  std::map<std::string, int> category_finite_dts;
+  std::map<std::string, int> category_finite_dts, placement_finite_dts;
+  auto add_to = [](std::map<std::string, std::pair<int, EpisodeMetrics>>& groups, std::map<std::string, int>& finite_of,
+                   const std::string& key, const EpisodeMetrics& m) {
+    finite_of[key] += std::isfinite(m.dts);
+    auto& [count, sum] = groups[key];
+    ++count;
+    accumulate(sum, m);
+  };
   for (const auto& o : outcomes) {
     const auto m = compute_metrics(o, success_distance);
     const bool finite = std::isfinite(m.dts);
     s.unreachable += !finite;
     finite_dts += finite;
-    category_finite_dts[o.goal_category] += finite;
     accumulate(s.mean, m);
-    auto& [count, sum] = s.per_category[o.goal_category];
-    ++count;
-    accumulate(sum, m);
+    add_to(s.per_category, category_finite_dts, o.goal_category, m);
+    if (!o.goal_placement.empty()) add_to(s.per_placement, placement_finite_dts, o.goal_placement, m);
   }
   s.mean = divided(s.mean, s.episodes, finite_dts);
   for (auto& [name, entry] : s.per_category)
     entry.second = divided(entry.second, entry.first, category_finite_dts[name]);
+  for (auto& [name, entry] : s.per_placement)
+    entry.second = divided(entry.second, entry.first, placement_finite_dts[name]);
   return s;
 }
 
@@ -88,22 +95,28 @@ nlohmann::json to_json(const EpisodeOutcome& o, const EpisodeMetrics& m) {
   j["episode_id"] = o.episode_id;
   j["scene_id"] = o.scene_id;
   j["goal_category"] = o.goal_category;
+  if (!o.goal_placement.empty()) j["goal_placement"] = o.goal_placement;
   j["start_distance"] = std::isfinite(o.start_distance) ? nlohmann::json(o.start_distance) : nlohmann::json(nullptr);
   j["final_distance"] = std::isfinite(o.final_distance) ? nlohmann::json(o.final_distance) : nlohmann::json(nullptr);
   return j;
 }
 
 nlohmann::json to_json(const MetricsSummary& s) {
-  nlohmann::json per = nlohmann::json::object();
-  for (const auto& [name, entry] : s.per_category) {
-    auto j = to_json(entry.second);
-    j["episodes"] = entry.first;
-    per[name.empty() ? "none" : name] = j;
-  }
+  auto groups = [](const std::map<std::string, std::pair<int, EpisodeMetrics>>& of) {
+    nlohmann::json per = nlohmann::json::object();
+    for (const auto& [name, entry] : of) {
+      auto j = to_json(entry.second);
+      j["episodes"] = entry.first;
+      per[name.empty() ? "none" : name] = j;
+    }
+    return per;
+  };
   auto overall = to_json(s.mean);
   overall["episodes"] = s.episodes;
   overall["unreachable"] = s.unreachable;
-  return {{"overall", overall}, {"per_category", per}};
+  nlohmann::json j{{"overall", overall}, {"per_category", groups(s.per_category)}};
+  if (!s.per_placement.empty()) j["per_goal_placement"] = groups(s.per_placement);
+  return j;
 }
 
 }  // namespace segnav::sim::task

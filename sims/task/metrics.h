@@ -30,6 +30,9 @@ struct EpisodeOutcome {
   // The goal cannot be reached from the start (start_distance infinite; a hand-written episode
   // may hold one): a failure with SPL and SoftSPL 0, left out of the DTS mean.
   bool unreachable = false;
+  // "atypical" when no instance of the goal category stands in the room kind the generator puts
+  // it in, "typical" when one does, empty when that cannot be said (procgen.h goal_placement).
+  std::string goal_placement;
 };
 
 struct EpisodeMetrics {
@@ -52,6 +55,7 @@ struct MetricsSummary {
   int unreachable = 0;  // episodes whose goal cannot be reached (DTS is the mean over the others)
   EpisodeMetrics mean;
   std::map<std::string, std::pair<int, EpisodeMetrics>> per_category;
+  std::map<std::string, std::pair<int, EpisodeMetrics>> per_placement;  // episodes with a goal placement
 };
 
 MetricsSummary summarise(const std::vector<EpisodeOutcome>& outcomes, float success_distance);

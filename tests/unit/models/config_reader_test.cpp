@@ -101,27 +101,30 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
 TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAsAnInput) {
   // lstde_layout_input.json -> lstde_layout_teacher.json -> lstde_ppo.json: the layout-guided
   // teacher's schedule; only the network's layout input is new (models/checkpoints/
-  // lstde_layout_input.md). lstde_layout_input_seed1.json: the same with seed 1.
+  // lstde_layout_input.md). lstde_layout_input_seed1.json, _seed2.json: the same with seeds 1, 2.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto teacher = lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
   auto input = lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
   EXPECT_EQ(teacher["model"]["layout_input"], false);
   EXPECT_EQ(input["model"]["layout_input"], true);
   EXPECT_EQ(input["train"]["teacher"], "layout_explorer");
-  auto seed1 = lstde::LstdeConfig::load(dir + "lstde_layout_input_seed1.json").to_json();
-  EXPECT_EQ(seed1["train"]["seed"], 1);
-  seed1["train"]["seed"] = 0;
-  EXPECT_EQ(seed1, input) << "the seed-1 config differs only in its seed";
+  // Each seed's config differs from seed 0's only in its seed.
+  auto only_the_seed = [&](const std::string& file, int seed, const nlohmann::json& of_seed0) {
+    auto c = lstde::LstdeConfig::load(dir + file).to_json();
+    EXPECT_EQ(c["train"]["seed"], seed) << file;
+    c["train"]["seed"] = 0;
+    EXPECT_EQ(c, of_seed0) << file << " differs only in its seed";
+  };
+  only_the_seed("lstde_layout_input_seed1.json", 1, input);
+  only_the_seed("lstde_layout_input_seed2.json", 2, input);
 
   // lstde_layout_input_long.json: the same run with 2.4M more PPO steps (the shipped long files
   // continue the two runs above with --resume; lstde_layout_input_long.md).
   auto long_run = lstde::LstdeConfig::load(dir + "lstde_layout_input_long.json").to_json();
   EXPECT_EQ(long_run["train"]["ppo_steps"], 3600000);
   EXPECT_EQ(input["train"]["ppo_steps"], 1200000);
-  auto long_seed1 = lstde::LstdeConfig::load(dir + "lstde_layout_input_long_seed1.json").to_json();
-  EXPECT_EQ(long_seed1["train"]["seed"], 1);
-  long_seed1["train"]["seed"] = 0;
-  EXPECT_EQ(long_seed1, long_run) << "the long seed-1 config differs only in its seed";
+  only_the_seed("lstde_layout_input_long_seed1.json", 1, long_run);
+  only_the_seed("lstde_layout_input_long_seed2.json", 2, long_run);
   long_run["train"]["ppo_steps"] = input["train"]["ppo_steps"];
   EXPECT_EQ(long_run, input) << "the long config differs only in its PPO steps";
 

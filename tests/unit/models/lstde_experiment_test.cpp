@@ -1,6 +1,7 @@
-// `segnav experiment lstde` end to end on the shipped checkpoints and one episode per split: the
-// tables it writes have the rows the request asks for, and the numbers shared between rows are
-// the same runs (setting II's a is setting I's; the sweep's a is setting III's).
+// `segnav experiment lstde` end to end on the shipped checkpoints and one episode per split (two on
+// val-atypical, one of them misplaced): the tables it writes have the rows the request asks for,
+// the numbers shared between rows are the same runs (setting II's a is setting I's; the sweep's a
+// is setting III's), and the misplaced-goal table covers the misplaced episode alone.
 #include "models/lstde/lstde_experiment.h"
 
 #include <gtest/gtest.h>
@@ -11,7 +12,10 @@
 #include <unistd.h>
 
 #include "models/core/torch_runtime.h"
+#include "models/lstde/lstde_config.h"
 #include "sims/core/check.h"
+#include "sims/env/evaluation.h"
+#include "sims/task/episode.h"
 
 namespace segnav::models::lstde {
 namespace {
@@ -31,23 +35,39 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   r.setting_ii = {checkpoint("lstde_setting_ii.pt")};
   r.setting_iii = {checkpoint("lstde.pt")};
   r.episodes = 1;
+  // val-atypical: one episode whose goal stands where the layouts put it, one misplaced.
+  const auto task = LstdeConfig::default_task();
+  sim::env::DatasetRequest pick{"val-atypical", 1, 0, 2};
+  pick.goal_placement = "typical";
+  auto atypical = sim::env::generate_dataset(task, pick);
+  pick.goal_placement = "atypical";
+  atypical.episodes.push_back(sim::env::generate_dataset(task, pick).episodes.at(0));
+  const auto atypical_file =
+      std::filesystem::temp_directory_path() / ("segnav_lstde_atypical_" + std::to_string(::getpid()) + ".json.gz");
+  sim::task::write_episodes(atypical, atypical_file.string());
+  r.episodes_atypical = atypical_file.string();
   r.epsilons = {1, 2};
   r.stde_forms = {"released"};
   r.envs = 2;
   const auto result = run_lstde_experiment(r);
+  std::filesystem::remove(atypical_file);
 
   const auto& md = result.markdown;
   EXPECT_EQ(count_of(md, "**Table 1, val**"), 1);
   EXPECT_EQ(count_of(md, "**Table 1, val-atypical**"), 1);
-  EXPECT_EQ(count_of(md, "**epsilon sweep, "), 2);
+  EXPECT_EQ(count_of(md, "**Table 1, val-atypical, misplaced goals**"), 1);
+  EXPECT_EQ(count_of(md, "**Misplaced goals, val-atypical**"), 1) << "only the split that mixes both";
+  EXPECT_EQ(count_of(md, "**epsilon sweep, "), 3);
   for (const std::string setting : {"I", "II", "III"})
     for (const std::string how : {"zero", "random"})
-      EXPECT_EQ(count_of(md, "| " + setting + " | " + how + " | released |"), 2) << setting << " " << how;
+      EXPECT_EQ(count_of(md, "| " + setting + " | " + how + " | released |"), 3 + 1)
+          << setting << " " << how << ": Table 1 of each split, and the misplaced goals of val-atypical";
   EXPECT_EQ(count_of(md, " | paper | "), 0) << "a form that was not asked for";
-  EXPECT_EQ(count_of(md, "| exploring oracle (the teacher) |"), 2);
+  EXPECT_EQ(count_of(md, "| exploring oracle (the teacher) |"), 3);
 
   const auto& splits = result.json["splits"];
-  ASSERT_EQ(splits.size(), 2u);
+  ASSERT_EQ(splits.size(), 3u);
+  EXPECT_NE(splits[2]["source"].get<std::string>().find("misplaced goals only"), std::string::npos);
   for (const auto& split : splits) {
     const auto& rows = split["rows"];
     // random, the follower, the exploring oracle; 3 settings x 2 interventions.
@@ -61,6 +81,11 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
     EXPECT_EQ(fact_sr("II"), fact_sr("I")) << "setting II pairs I's fact model with pi-bar";
     for (const auto& row : rows)
       if (row.contains("seeds")) {
+        EXPECT_EQ(row.contains("misplaced_goals"), split["split"] == "val-atypical") << split["split"];
+        if (row.contains("misplaced_goals")) {
+          EXPECT_EQ(row["misplaced_goals"]["episodes"], 1);
+          EXPECT_EQ(row["misplaced_goals"]["stde_minus_a"]["sr"]["episodes"], 1) << "paired over that episode only";
+        }
         ASSERT_EQ(row["seeds"].size(), 1u);
         const double sr = row["seeds"][0]["stde"]["sr"].get<double>();
         EXPECT_GE(sr, 0.0);

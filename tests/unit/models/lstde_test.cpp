@@ -383,7 +383,7 @@ TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
   EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
   for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt", "lstde_layout_input_long.pt",
-                           "lstde_layout_input_long_seed1.pt"}) {
+                           "lstde_layout_input_long_seed1.pt", "lstde_layout_input_long_seed2.pt"}) {
     auto net = load_lstde_net(dir + file, "cpu");
     ASSERT_TRUE(net->config().layout_input) << file;
     LstdeObservationEncoder encoder(net->config(), net->prior());

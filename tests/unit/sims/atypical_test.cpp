@@ -1,8 +1,13 @@
 // The atypical placement mode: with fraction 0 an apartment is the one its seed gives, bit for bit;
 // with fraction 1 every bed, toilet and sofa that fits elsewhere stands in a room of another kind,
-// on no other furniture, with what lay on it; the atypical scene sets name their own scenes.
+// on no other furniture, with what lay on it; the atypical scene sets name their own scenes. A goal
+// category's placement says whether any instance is left in its usual room kind, episode sets can
+// keep only misplaced goals, and episode outcomes carry the placement.
 #include <gtest/gtest.h>
 
+#include "sims/core/check.h"
+#include "sims/env/agents.h"
+#include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
 #include "sims/scene/procgen.h"
 
@@ -25,9 +30,8 @@ std::vector<Box> boxes(const Scene& s) {
 }
 
 int home_kind(CategoryId c) {
-  return c == category::kBed ? static_cast<int>(RoomKind::kBedroom)
-         : c == category::kToilet ? static_cast<int>(RoomKind::kBathroom)
-         : c == category::kSofa ? static_cast<int>(RoomKind::kLivingRoom) : -1;
+  const auto kind = typical_room_kind(c);
+  return kind ? static_cast<int>(*kind) : -1;
 }
 
 TEST(Atypical, FractionZeroLeavesTheApartmentAsItsSeedGivesIt) {
@@ -92,6 +96,78 @@ TEST(Atypical, TheAtypicalSetsShareTheSeedsAndNameTheirScenes) {
   const Scene direct = generate_apartment(100000, half);
   ASSERT_EQ(s.positions.size(), direct.positions.size());
   for (std::size_t k = 0; k < s.positions.size(); ++k) ASSERT_EQ(s.positions[k], direct.positions[k]);
+}
+
+TEST(Atypical, AGoalIsPlacedAtypicallyWhenNoInstanceStandsInItsUsualRoomKind) {
+  ApartmentConfig all;
+  all.atypical_fraction = 1.f;
+  int typical = 0, atypical = 0;
+  for (std::uint64_t seed = 0; seed < 30; ++seed) {
+    const Scene usual = generate_apartment(seed), moved = generate_apartment(seed, all);
+    for (CategoryId c : {category::kBed, category::kToilet, category::kSofa}) {
+      bool present = false, any_home = false;
+      for (const auto& inst : moved.instances)
+        if (inst.category == c) {
+          present = true;
+          any_home = any_home || (inst.room >= 0 && moved.rooms[static_cast<std::size_t>(inst.room)].kind ==
+                                                        *typical_room_kind(c));
+        }
+      if (!present) {
+        EXPECT_EQ(goal_placement(moved, c), GoalPlacement::kUnknown) << "nothing to find";
+        continue;
+      }
+      EXPECT_EQ(goal_placement(usual, c), GoalPlacement::kTypical) << "seed " << seed << ": the generator's own layout";
+      const auto placement = goal_placement(moved, c);
+      EXPECT_EQ(placement, any_home ? GoalPlacement::kTypical : GoalPlacement::kAtypical) << "seed " << seed;
+      (placement == GoalPlacement::kAtypical ? atypical : typical)++;
+    }
+  }
+  EXPECT_GT(atypical, 20);
+  EXPECT_GT(atypical, 3 * typical) << "most categories find rooms of other kinds";
+  Scene roomless = generate_apartment(1, all);
+  EXPECT_EQ(goal_placement(roomless, category::kChair), GoalPlacement::kUnknown) << "chairs have no usual room";
+  roomless.rooms.clear();
+  EXPECT_EQ(goal_placement(roomless, category::kBed), GoalPlacement::kUnknown) << "no rooms, nothing to judge";
+  EXPECT_STREQ(goal_placement_name(GoalPlacement::kAtypical), "atypical");
+}
+
+TEST(Atypical, EpisodeSetsKeepMisplacedGoalsAndOutcomesSayWhere) {
+  const auto config = task::TaskConfig::objectnav();
+  env::DatasetRequest request{"val-atypical", 8, 0, 2};
+  request.goal_placement = "atypical";
+  const auto misplaced = env::generate_dataset(config, request);
+  ASSERT_EQ(misplaced.episodes.size(), 8u);
+  EXPECT_EQ(misplaced.extra["segnav"]["goal_placement"], "atypical");
+  for (const auto& e : misplaced.episodes) {
+    const Scene scene = env::load_scene_by_id(e.scene_id);
+    EXPECT_EQ(goal_placement(scene, *category_from_table_name(e.object_category)), GoalPlacement::kAtypical)
+        << e.scene_id << " " << e.object_category;
+  }
+  // The follower walks them; each outcome names the placement.
+  env::EvaluationConfig ec;
+  ec.task = config;
+  env::ShortestPathAgent follower;
+  const std::vector<task::Episode> two(misplaced.episodes.begin(), misplaced.episodes.begin() + 2);
+  const auto result = env::evaluate(ec, two, follower);
+  ASSERT_EQ(result.outcomes.size(), 2u);
+  for (const auto& o : result.outcomes) EXPECT_EQ(o.goal_placement, "atypical");
+  EXPECT_EQ(result.summary.per_placement.at("atypical").first, 2);
+  EXPECT_EQ(result.to_json(config.success_distance)["per_goal_placement"]["atypical"]["episodes"], 2);
+
+  request.scenes = "val:3";  // the typical set misplaces nothing
+  try {
+    env::generate_dataset(config, request);
+    ADD_FAILURE() << "no misplaced goal in typical scenes";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("whose goal stands atypically"), std::string::npos) << e.what();
+  }
+  request.goal_placement = "sideways";
+  try {
+    env::generate_dataset(config, request);
+    ADD_FAILURE() << "an unknown placement";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("typical or atypical, not 'sideways'"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

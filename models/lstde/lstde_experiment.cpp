@@ -66,6 +66,12 @@ Run evaluate_run(sim::env::Agent& agent, const sim::env::EvaluationConfig& confi
   return run;
 }
 
+std::string fixed3(double x) {
+  char s[16];
+  std::snprintf(s, sizeof s, "%.3f", x);
+  return s;
+}
+
 // Mean and sample standard deviation over seeds of one metric.
 std::string mean_std(const std::vector<const Run*>& runs, std::vector<double> Run::*metric) {
   if (runs.empty()) return "—";
@@ -74,11 +80,8 @@ std::string mean_std(const std::vector<const Run*>& runs, std::vector<double> Ru
   double m = 0;
   for (double x : v) m += x;
   m /= static_cast<double>(v.size());
+  if (v.size() < 2) return fixed3(m);
   char s[48];
-  if (v.size() < 2) {
-    std::snprintf(s, sizeof s, "%.3f", m);
-    return s;
-  }
   double var = 0;
   for (double x : v) var += (x - m) * (x - m);
   std::snprintf(s, sizeof s, "%.3f ± %.3f", m, std::sqrt(var / static_cast<double>(v.size() - 1)));
@@ -112,11 +115,6 @@ std::pair<double, int> mean_where(const Run& run, std::vector<double> Run::*metr
   return {n ? sum / n : 0.0, n};
 }
 
-std::string fixed3(double x) {
-  char s[16];
-  std::snprintf(s, sizeof s, "%.3f", x);
-  return s;
-}
 
 // A threshold or weight as a table or log writes it: 2, 0.8.
 std::string short_number(double x) {
@@ -326,11 +324,9 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
         const auto& run = run_of(sweep_ckpt, "", Navigate::kStde, Intervention::kZero, eps, form);
         const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
         const auto dspl = paired(fact_run(sweep_ckpt), run, &Run::spl);
-        char active[32];
-        std::snprintf(active, sizeof active, "%.3f", run.stde_active);
         md << "| " << stde_form_name(form) << " | " << eps << " | " << mean_std({&run}, &Run::success) << " | "
            << mean_std({&run}, &Run::spl) << " | " << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | "
-           << signed_cell(dspl) << " | " << active << " |\n";
+           << signed_cell(dspl) << " | " << fixed3(run.stde_active) << " |\n";
         sj["epsilon_sweep"].push_back({{"form", stde_form_name(form)},
                                        {"epsilon", eps},
                                        {"stde", run.to_json()},

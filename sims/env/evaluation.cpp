@@ -163,13 +163,9 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
     SEGNAV_CHECK(!files, "scene " + ids[k] + " refused: " + errors[k]);
     if (skipped) skipped->push_back(ids[k] + ": " + errors[k]);
   }
-  const std::string nothing_fits =
-      "no scene of '" + request.scenes + "' could host a " + task_kind_name(task.kind) + " episode" +
-      (placement.empty() ? std::string()
-                         : " whose goal stands " + placement + "ly (" +
-                               (placement == "atypical" ? "atypical goals are in the *-atypical scene sets"
-                                                        : "no goal category with a typical room kind") +
-                               ")");
+  std::string nothing_fits = "no scene of '" + request.scenes + "' could host a " + task_kind_name(task.kind) + " episode";
+  if (placement == "atypical") nothing_fits += " whose goal stands atypically (atypical goals are in the *-atypical scene sets)";
+  if (placement == "typical") nothing_fits += " whose goal stands typically (no goal category with a typical room kind)";
   nlohmann::json per_category = nlohmann::json::object();
   if (!balanced) {
     for (auto& scene : per)

@@ -8,42 +8,6 @@
 
 #include "sims/scene/procgen_parts.h"
 
-namespace segnav::sim::procgen {
-namespace {
-
-struct Box2 {
-  float x0, z0, x1, z1;
-  bool overlaps(const Box2& o, float margin) const {
-    return x0 < o.x1 + margin && o.x0 < x1 + margin && z0 < o.z1 + margin && o.z0 < z1 + margin;
-  }
-};
-
-bool is_structure(CategoryId c) {
-  return c == category::kFloor || c == category::kCeiling || c == category::kWall || c == category::kDoor ||
-         c == category::kWindow || c == category::kLighting;
-}
-
-// The room kind a category belongs to, or -1.
-int typical_room(CategoryId c) {
-  const auto kind = typical_room_kind(c);
-  return kind ? static_cast<int>(*kind) : -1;
-}
-
-// Clearance in front of a door: 1 m into the room across the opening.
-Box2 door_zone(const Rect& r, const Door& d) {
-  constexpr float kDepth = 1.0f;
-  switch (d.side) {
-    case 0: return {d.lo, r.z0, d.hi, r.z0 + kDepth};
-    case 1: return {r.x1 - kDepth, d.lo, r.x1, d.hi};
-    case 2: return {d.lo, r.z1 - kDepth, d.hi, r.z1};
-    default: return {r.x0, d.lo, r.x0 + kDepth, d.hi};
-  }
-}
-
-}  // namespace
-
-}  // namespace segnav::sim::procgen
-
 namespace segnav::sim {
 
 std::optional<RoomKind> typical_room_kind(CategoryId c) {
@@ -78,6 +42,32 @@ const char* goal_placement_name(GoalPlacement placement) {
 }  // namespace segnav::sim
 
 namespace segnav::sim::procgen {
+namespace {
+
+struct Box2 {
+  float x0, z0, x1, z1;
+  bool overlaps(const Box2& o, float margin) const {
+    return x0 < o.x1 + margin && o.x0 < x1 + margin && z0 < o.z1 + margin && o.z0 < z1 + margin;
+  }
+};
+
+bool is_structure(CategoryId c) {
+  return c == category::kFloor || c == category::kCeiling || c == category::kWall || c == category::kDoor ||
+         c == category::kWindow || c == category::kLighting;
+}
+
+// Clearance in front of a door: 1 m into the room across the opening.
+Box2 door_zone(const Rect& r, const Door& d) {
+  constexpr float kDepth = 1.0f;
+  switch (d.side) {
+    case 0: return {d.lo, r.z0, d.hi, r.z0 + kDepth};
+    case 1: return {r.x1 - kDepth, d.lo, r.x1, d.hi};
+    case 2: return {d.lo, r.z1 - kDepth, d.hi, r.z1};
+    default: return {r.x0, d.lo, r.x0 + kDepth, d.hi};
+  }
+}
+
+}  // namespace
 
 void place_atypically(Scene& scene, const Layout& layout, float fraction, std::uint64_t seed) {
   if (!(fraction > 0)) return;
@@ -97,9 +87,8 @@ void place_atypically(Scene& scene, const Layout& layout, float fraction, std::u
   for (std::size_t i = 0; i < n; ++i) {
     Instance& inst = scene.instances[i];
     const int home = inst.room;
-    if (home < 0 || typical_room(inst.category) != static_cast<int>(layout.kinds[static_cast<std::size_t>(home)]) ||
-        vertices[i].empty())
-      continue;
+    const auto kind = typical_room_kind(inst.category);
+    if (home < 0 || !kind || *kind != layout.kinds[static_cast<std::size_t>(home)] || vertices[i].empty()) continue;
     if (plan.uniform() >= fraction) continue;
     // What lies on the object travels with it.
     const Box2 own = footprint(i);
@@ -113,7 +102,7 @@ void place_atypically(Scene& scene, const Layout& layout, float fraction, std::u
     }
     std::vector<int> targets;
     for (std::size_t r = 0; r < layout.kinds.size(); ++r)
-      if (static_cast<int>(layout.kinds[r]) != typical_room(inst.category)) targets.push_back(static_cast<int>(r));
+      if (layout.kinds[r] != *kind) targets.push_back(static_cast<int>(r));
     for (std::size_t k = targets.size(); k > 1; --k) std::swap(targets[k - 1], targets[static_cast<std::size_t>(plan.range(0, static_cast<int>(k) - 1))]);
     bool moved = false;
     for (int target : targets) {

@@ -5,11 +5,11 @@
 // keep only misplaced goals, and episode outcomes carry the placement.
 #include <gtest/gtest.h>
 
-#include "sims/core/check.h"
 #include "sims/env/agents.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
 #include "sims/scene/procgen.h"
+#include "tests/support/error_of.h"
 
 namespace segnav::sim {
 namespace {
@@ -27,11 +27,6 @@ std::vector<Box> boxes(const Scene& s) {
       x.max = x.max.cwiseMax(s.positions[v]);
     }
   return b;
-}
-
-int home_kind(CategoryId c) {
-  const auto kind = typical_room_kind(c);
-  return kind ? static_cast<int>(*kind) : -1;
 }
 
 TEST(Atypical, FractionZeroLeavesTheApartmentAsItsSeedGivesIt) {
@@ -52,9 +47,9 @@ TEST(Atypical, GoalObjectsMoveToRoomsOfOtherKindsWithWhatLiesOnThem) {
     const auto tb = boxes(typical), ab = boxes(atypical);
     for (std::size_t i = 0; i < atypical.instances.size(); ++i) {
       const auto& inst = atypical.instances[i];
-      const int home = home_kind(inst.category);
-      if (home < 0 || typical.instances[i].room < 0 ||
-          static_cast<int>(typical.rooms[static_cast<std::size_t>(typical.instances[i].room)].kind) != home)
+      const auto home = typical_room_kind(inst.category);
+      if (!home || typical.instances[i].room < 0 ||
+          typical.rooms[static_cast<std::size_t>(typical.instances[i].room)].kind != *home)
         continue;
       if (inst.room == typical.instances[i].room) {
         ++kept;  // no room of another kind had space
@@ -62,7 +57,7 @@ TEST(Atypical, GoalObjectsMoveToRoomsOfOtherKindsWithWhatLiesOnThem) {
       }
       ++moved;
       const Room& room = atypical.rooms[static_cast<std::size_t>(inst.room)];
-      EXPECT_NE(static_cast<int>(room.kind), home) << "seed " << seed << " " << inst.name;
+      EXPECT_NE(room.kind, *home) << "seed " << seed << " " << inst.name;
       EXPECT_GE(ab[i].min.x(), room.min_xz.x());
       EXPECT_LE(ab[i].max.z(), room.max_xz.y());
       EXPECT_NEAR(ab[i].min.y(), tb[i].min.y(), 1e-5f) << "it stays on the floor";
@@ -155,19 +150,11 @@ TEST(Atypical, EpisodeSetsKeepMisplacedGoalsAndOutcomesSayWhere) {
   EXPECT_EQ(result.to_json(config.success_distance)["per_goal_placement"]["atypical"]["episodes"], 2);
 
   request.scenes = "val:3";  // the typical set misplaces nothing
-  try {
-    env::generate_dataset(config, request);
-    ADD_FAILURE() << "no misplaced goal in typical scenes";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("whose goal stands atypically"), std::string::npos) << e.what();
-  }
+  const auto none = test::error_of([&] { env::generate_dataset(config, request); });
+  EXPECT_NE(none.find("whose goal stands atypically"), std::string::npos) << "no misplaced goal in typical scenes: " << none;
   request.goal_placement = "sideways";
-  try {
-    env::generate_dataset(config, request);
-    ADD_FAILURE() << "an unknown placement";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("typical or atypical, not 'sideways'"), std::string::npos) << e.what();
-  }
+  const auto unknown = test::error_of([&] { env::generate_dataset(config, request); });
+  EXPECT_NE(unknown.find("typical or atypical, not 'sideways'"), std::string::npos) << "an unknown placement: " << unknown;
 }
 
 }  // namespace

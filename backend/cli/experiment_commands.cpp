@@ -85,7 +85,7 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();
   cmd->add_option("--stde-forms", r->stde_forms,
                   "sTDE forms Table 1 and the sweep run: paper (a - s abar) | released (a + s (a - abar), s capped "
-                  "at 0.8)")
+                  "at 0.8) | layout (a - s (a - a_nolayout), s capped at 1; adds a row of a_nolayout)")
       ->capture_default_str();
   cmd->add_flag("--sample", r->sample, "the learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();

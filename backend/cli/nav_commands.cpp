@@ -200,16 +200,17 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde); layout-explorer: the L-sTDE checkpoint "
                   "whose layout prior gives the cues (default: counted over the training scenes)");
   cmd->add_option("--navigate", lstde->navigate,
-                  "lstde: act with a (the fact logits), abar (the counterfactual) or stde (a - ReLU(D - eps) abar)")
+                  "lstde: act with a (the fact logits), abar (the counterfactual), stde (a - ReLU(D - eps) abar) or "
+                  "a-nolayout (the fact model with w's goal row uniform: the layout removed)")
       ->capture_default_str();
   cmd->add_flag("--stde", lstde->stde, "lstde: the same as --navigate stde");
   cmd->add_option("--epsilon", lstde->epsilon, "lstde: sTDE's layout-gap threshold")->capture_default_str();
   cmd->add_option("--stde-form", lstde->stde_form,
-                  "lstde: paper (a - s abar, Alg. 3) | released (a + s (a - abar), the authors' released code); "
-                  "s = min(ReLU(D - eps), max weight)")
+                  "lstde: paper (a - s abar, Alg. 3) | released (a + s (a - abar), the authors' released code) | "
+                  "layout (a - s (a - a_nolayout)); s = min(ReLU(D - eps), max weight)")
       ->capture_default_str();
   cmd->add_option("--stde-max-weight", lstde->max_weight,
-                  "lstde: cap on sTDE's weight s (default: none for paper, 0.8 for released)")
+                  "lstde: cap on sTDE's weight s (default: none for paper, 0.8 for released, 1 for layout)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--do", lstde->intervention, "lstde: abar's intervention on S and G: zero | random")
       ->capture_default_str();

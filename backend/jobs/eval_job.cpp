@@ -336,14 +336,18 @@ void register_eval_job(JobKindRegistry& registry) {
       {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
        "GoalReacher, SegDT or L-sTDE checkpoint on the server (agents goalreacher, segdt, lstde; SegDT: "
        "models/checkpoints/segdt.pt)", {}, {}, {}},
-      {"navigate", "enum", "a", "lstde: act with a (fact), abar (counterfactual) or stde (a - ReLU(D - epsilon) abar)", {},
-       {}, {"a", "abar", "stde"}},
+      {"navigate", "enum", "a",
+       "lstde: act with a (fact), abar (counterfactual), stde (a - ReLU(D - epsilon) abar) or a-nolayout (the fact "
+       "model with the layout removed)",
+       {}, {}, {"a", "abar", "stde", "a-nolayout"}},
       {"do", "enum", "zero", "lstde: abar's intervention on S and G", {}, {}, {"zero", "random"}},
       {"epsilon", "number", models::lstde::kDefaultEpsilon, "lstde: sTDE's layout-gap threshold", 0, 1000, {}},
       {"stde_form", "enum", "paper",
-       "lstde: paper (a - s abar, Alg. 3) or released (a + s (a - abar), the authors' released code), "
-       "s = min(ReLU(D - epsilon), max weight)", {}, {}, {"paper", "released"}},
-      {"stde_max_weight", "number", -1, "lstde: cap on sTDE's weight s (negative: none for paper, 0.8 for released)",
+       "lstde: paper (a - s abar, Alg. 3), released (a + s (a - abar), the authors' released code) or layout "
+       "(a - s (a - a_nolayout)), s = min(ReLU(D - epsilon), max weight)",
+       {}, {}, {"paper", "released", "layout"}},
+      {"stde_max_weight", "number", -1,
+       "lstde: cap on sTDE's weight s (negative: none for paper, 0.8 for released, 1 for layout)",
        -1, 1000, {}},
       {"counterfactual", "string", "", "lstde, setting II: a separately trained counterfactual model (empty: abar from the "
        "checkpoint)", {}, {}, {}},

@@ -14,26 +14,41 @@ const char* navigate_name(Navigate n) {
     case Navigate::kFact: return "a";
     case Navigate::kCounterfactual: return "abar";
     case Navigate::kStde: return "stde";
+    case Navigate::kLayoutFree: return "a-nolayout";
   }
   return "?";
 }
 
 Navigate navigate_from_name(const std::string& name) {
-  for (auto n : {Navigate::kFact, Navigate::kCounterfactual, Navigate::kStde})
+  for (auto n : {Navigate::kFact, Navigate::kCounterfactual, Navigate::kStde, Navigate::kLayoutFree})
     if (name == navigate_name(n)) return n;
-  throw Error("unknown navigation '" + name + "': use a (fact), abar (counterfactual) or stde");
+  throw Error("unknown navigation '" + name +
+              "': use a (fact), abar (counterfactual), stde or a-nolayout (the fact model without the layout)");
 }
 
-const char* stde_form_name(StdeForm f) { return f == StdeForm::kPaper ? "paper" : "released"; }
+const char* stde_form_name(StdeForm f) {
+  switch (f) {
+    case StdeForm::kPaper: return "paper";
+    case StdeForm::kReleased: return "released";
+    case StdeForm::kLayout: return "layout";
+  }
+  return "?";
+}
 
 StdeForm stde_form_from_name(const std::string& name) {
-  for (auto f : {StdeForm::kPaper, StdeForm::kReleased})
+  for (auto f : {StdeForm::kPaper, StdeForm::kReleased, StdeForm::kLayout})
     if (name == stde_form_name(f)) return f;
-  throw Error("unknown sTDE form '" + name + "': use paper (a - s abar) or released (a + s (a - abar))");
+  throw Error("unknown sTDE form '" + name +
+              "': use paper (a - s abar), released (a + s (a - abar)) or layout (a - s (a - a_nolayout))");
 }
 
 double default_max_weight(StdeForm f) {
-  return f == StdeForm::kPaper ? std::numeric_limits<double>::infinity() : kReleasedMaxWeight;
+  switch (f) {
+    case StdeForm::kPaper: return std::numeric_limits<double>::infinity();
+    case StdeForm::kReleased: return kReleasedMaxWeight;
+    case StdeForm::kLayout: return 1.0;
+  }
+  return 0.0;
 }
 
 torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
@@ -41,7 +56,12 @@ torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counte
   auto s = torch::relu(gap - epsilon);
   if (std::isfinite(max_weight)) s = s.clamp_max(max_weight);
   s = s.unsqueeze(1);
-  return form == StdeForm::kPaper ? fact - s * counterfactual : fact + s * (fact - counterfactual);
+  switch (form) {
+    case StdeForm::kPaper: return fact - s * counterfactual;
+    case StdeForm::kReleased: return fact + s * (fact - counterfactual);
+    case StdeForm::kLayout: return fact - s * (fact - counterfactual);
+  }
+  return fact;
 }
 
 LstdeAgent::LstdeAgent(LstdeNet fact, LstdeNet counterfactual, LstdeAgentOptions options)
@@ -94,22 +114,31 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
   if (!fact_state_.defined() || fact_state_.size(0) != N) {
     fact_state_ = fact_->initial_state(N, device_);
     counterfactual_state_ = counterfactual_->initial_state(N, device_);
+    layout_free_state_ = fact_->initial_state(N, device_);
   }
   auto step = encoder_.encode(segmenter_ ? with_predicted_semantics(obs) : obs, device_);
   auto fact = fact_->act(step.input, fact_state_);
   fact_state_ = fact.state;
   torch::Tensor logits = fact.logits;
-  // a-bar, when it is used, runs every step of the episode, so that its recurrent state follows it.
-  if (options_.navigate != Navigate::kFact) {
+  // a-bar or a_z-bar, when it is used, runs every step of the episode, so that its recurrent state
+  // follows it.
+  const bool layout_free = options_.navigate == Navigate::kLayoutFree ||
+                           (options_.navigate == Navigate::kStde && options_.stde_form == StdeForm::kLayout);
+  torch::Tensor other;
+  if (layout_free) {
+    auto free = fact_->act(encoder_.without_layout(step.input), layout_free_state_);
+    layout_free_state_ = free.state;
+    other = free.logits;
+  } else if (options_.navigate != Navigate::kFact) {
     auto cf = counterfactual_->act(encoder_.counterfactual(step.input, options_.intervention, generator_),
                                    counterfactual_state_);
     counterfactual_state_ = cf.state;
-    logits = options_.navigate == Navigate::kCounterfactual
-                 ? cf.logits
-                 : stde_logits(fact.logits, cf.logits,
-                               torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_), options_.epsilon,
-                               options_.stde_form, options_.effective_max_weight());
+    other = cf.logits;
   }
+  if (options_.navigate == Navigate::kCounterfactual || options_.navigate == Navigate::kLayoutFree) logits = other;
+  if (options_.navigate == Navigate::kStde)
+    logits = stde_logits(fact.logits, other, torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_),
+                         options_.epsilon, options_.stde_form, options_.effective_max_weight());
   auto actions = policy::pick_actions(logits, options_.sample, action_generator_);
   layout_.resize(static_cast<std::size_t>(N));
   for (int i = 0; i < N; ++i) {

@@ -18,25 +18,33 @@
 
 namespace segnav::models::lstde {
 
-enum class Navigate { kFact, kCounterfactual, kStde };
+// kLayoutFree navigates with a_z-bar = pi(A | S, G, do(Z = z-bar)), the fact model with w's goal
+// row uniform: what the policy does without the layout.
+enum class Navigate { kFact, kCounterfactual, kStde, kLayoutFree };
 const char* navigate_name(Navigate n);
-Navigate navigate_from_name(const std::string& name);  // "a" | "abar" | "stde"; throws segnav::Error
+Navigate navigate_from_name(const std::string& name);  // "a" | "abar" | "stde" | "a-nolayout"; throws segnav::Error
 
 // How sTDE combines a and a-bar, with the weight s = min(ReLU(D - epsilon), max weight):
 // - kPaper: a - s * a-bar, the paper's Alg. 3, line 9 (no cap unless one is given).
 // - kReleased: (1 + s) * a - s * a-bar = a + s * (a - a-bar), the form the authors' released
 //   evaluation code runs, with s capped at 0.8 there. It pushes a away from a-bar; where a and
 //   a-bar agree it leaves a's choice alone, where the paper's form with s > 1 reverses it.
-enum class StdeForm { kPaper, kReleased };
+// - kLayout: a - s * (a - a_z-bar), with a_z-bar the layout-free logits (Navigate::kLayoutFree) in
+//   place of a-bar and s capped at 1: it removes the share s of the layout's total effect a - a_z-bar,
+//   down to the layout-free policy where the gap is large. Not in the paper: the paper subtracts
+//   a-bar, the layout acting alone; this subtracts what the layout adds to the factual policy.
+enum class StdeForm { kPaper, kReleased, kLayout };
 const char* stde_form_name(StdeForm f);
-StdeForm stde_form_from_name(const std::string& name);  // "paper" | "released"; throws segnav::Error
+StdeForm stde_form_from_name(const std::string& name);  // "paper" | "released" | "layout"; throws segnav::Error
 
 // The released code's cap on s (its scale_max; the L-sTDE paper's public implementation).
 inline constexpr double kReleasedMaxWeight = 0.8;
-// The cap a form uses when none is given: none for kPaper, kReleasedMaxWeight for kReleased.
+// The cap a form uses when none is given: none for kPaper, kReleasedMaxWeight for kReleased, 1
+// for kLayout (all of the layout's effect).
 double default_max_weight(StdeForm f);
 
-// sTDE on rows of logits [B, A] with gaps [B]; max_weight caps s (infinity: no cap).
+// sTDE on rows of logits [B, A] with gaps [B]; max_weight caps s (infinity: no cap). For kLayout,
+// `counterfactual` is a_z-bar.
 torch::Tensor stde_logits(const torch::Tensor& fact, const torch::Tensor& counterfactual, const torch::Tensor& gap,
                           double epsilon, StdeForm form = StdeForm::kPaper,
                           double max_weight = std::numeric_limits<double>::infinity());
@@ -97,7 +105,7 @@ class LstdeAgent : public sim::env::LearnedAgent {
   torch::Device device_;
   LstdeObservationEncoder encoder_;
   torch::Generator generator_, action_generator_;
-  torch::Tensor fact_state_, counterfactual_state_;
+  torch::Tensor fact_state_, counterfactual_state_, layout_free_state_;
   std::vector<LayoutReading> layout_;
   double gap_sum_ = 0;
   long long steps_ = 0, active_steps_ = 0;

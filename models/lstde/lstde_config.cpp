@@ -51,6 +51,7 @@ void LstdeConfig::validate() const {
   model.validate();
   train.validate();
   SEGNAV_CHECK(mask_probability >= 0 && mask_probability <= 1, "mask_probability: 0..1");
+  SEGNAV_CHECK(layout_mask_probability >= 0 && layout_mask_probability <= 1, "layout_mask_probability: 0..1");
   SEGNAV_CHECK(prior_frames >= 1 && prior_smoothing > 0 && prior_strength >= 0,
                "prior_frames >= 1, prior_smoothing > 0 and prior_strength >= 0");
   SEGNAV_CHECK(teacher_cue_min_lift > 1, "teacher_cue_min_lift must be above 1 (a lift of 1 is no tie at all)");
@@ -94,6 +95,7 @@ const FieldTable<LstdeConfig>& config_fields() {
             },
             [](const LstdeConfig& c) { return nlohmann::json(setting_name(c.setting)); })
         .add("mask_probability", &LstdeConfig::mask_probability)
+        .add("layout_mask_probability", &LstdeConfig::layout_mask_probability)
         .add("prior", &LstdeConfig::prior)
         .add("prior_scenes", &LstdeConfig::prior_scenes)
         .add("prior_frames", &LstdeConfig::prior_frames)

@@ -49,6 +49,11 @@ struct LstdeConfig {
   // "motivated by the dropout operation"; the paper gives no rate. Settings I and II ignore it
   // (0 and 1).
   float mask_probability = 0.5f;
+  // The fraction of training episodes run with w's goal row uniform (do(Z = z-bar): the layout
+  // removed, S and G factual), drawn apart from the S and G masking. It lets the network learn the
+  // layout-free policy a_z-bar that sTDE's layout form moves towards where the layout gap is large;
+  // not in the paper. 0 in the files trained before it.
+  float layout_mask_probability = 0.f;
   // alpha*: per-observation co-detections (`segnav scene stats --per-observation` JSON). Empty:
   // counted over prior_scenes at the start of training. The counts travel in the checkpoint.
   std::string prior;

@@ -1,5 +1,6 @@
 #include "models/lstde/lstde_experiment.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -130,8 +131,14 @@ LstdeConfig checkpoint_lstde_config(const std::string& checkpoint) {
 
 // The formula a form runs, for the table's caption.
 std::string form_formula(StdeForm form) {
-  return form == StdeForm::kPaper ? "a − ReLU(D − ε)·ā"
-                                  : "a + s·(a − ā), s = min(ReLU(D − ε), " + short_number(kReleasedMaxWeight) + ")";
+  switch (form) {
+    case StdeForm::kPaper: return "a − ReLU(D − ε)·ā";
+    case StdeForm::kReleased: return "a + s·(a − ā), s = min(ReLU(D − ε), " + short_number(kReleasedMaxWeight) + ")";
+    case StdeForm::kLayout:
+      return "a − s·(a − a_z̄), a_z̄ the fact model with w uniform, s = min(ReLU(D − ε), " +
+             short_number(default_max_weight(form)) + ")";
+  }
+  return "?";
 }
 
 }  // namespace
@@ -149,6 +156,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   SEGNAV_CHECK(!r.stde_forms.empty(), "experiment lstde: give at least one sTDE form");
   std::vector<StdeForm> table_forms;
   for (const auto& f : r.stde_forms) table_forms.push_back(stde_form_from_name(f));
+  const bool layout_form = std::find(table_forms.begin(), table_forms.end(), StdeForm::kLayout) != table_forms.end();
   sim::env::EvaluationConfig config;
   config.task = LstdeConfig::default_task();
   config.envs = r.envs;
@@ -197,6 +205,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   for (std::size_t i = 0; i < table_forms.size(); ++i)
     md << (i ? "; " : "") << stde_form_name(table_forms[i]) << ", " << form_formula(table_forms[i]);
   md << ". "
+     << (layout_form ? "The layout form does not use ā: its rows show ā under do zero. " : "")
      << "Cells: mean ± std over the training seeds given (one value: one seed). "
      << "sTDE − a: per episode, first seed, 95 % interval (bootstrap over scenes).\n\n";
   // The teacher of the first file, as it was configured; the exploring oracle also where the
@@ -223,12 +232,14 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"
        << "| setting | do | sTDE form | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
           "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    auto row_of = [&](const std::string& name, const Run& run) {
-      md << "| " << name << " | — | — | " << mean_std({&run}, &Run::success) << " | " << mean_std({&run}, &Run::spl) << " | "
-         << mean_std({&run}, &Run::dts) << " | | | | | | | | | |\n";
-      sj["rows"].push_back({{"name", name}, {"a", run.to_json()}});
+    auto row_of = [&](const std::string& name, const std::vector<const Run*>& seeds) {
+      md << "| " << name << " | — | — | " << mean_std(seeds, &Run::success) << " | " << mean_std(seeds, &Run::spl) << " | "
+         << mean_std(seeds, &Run::dts) << " | | | | | | | | | |\n";
+      nlohmann::json row{{"name", name}, {"a", seeds.front()->to_json()}};
+      for (const auto* run : seeds) row["a_seeds"].push_back(run->to_json());
+      sj["rows"].push_back(row);
     };
-    for (const auto& [label, run] : baselines) row_of(label, run);
+    for (const auto& [label, run] : baselines) row_of(label, {&run});
     // Table 1 again on the episodes whose goal the layout misplaces, first seed (a split that
     // holds some and others).
     std::ostringstream misplaced;
@@ -239,13 +250,14 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     std::map<RunKey, Run> runs;
     auto run_of = [&](const std::string& ckpt, const std::string& counterfactual, Navigate nav, Intervention how,
                       double eps, StdeForm form) -> const Run& {
-      if (nav == Navigate::kFact) how = Intervention::kZero;
+      const bool layout_free = nav == Navigate::kLayoutFree || (nav == Navigate::kStde && form == StdeForm::kLayout);
+      if (nav == Navigate::kFact || layout_free) how = Intervention::kZero;
       if (nav != Navigate::kStde) eps = 0, form = StdeForm::kPaper;
-      const std::string cf = nav == Navigate::kFact ? "" : counterfactual;
+      const std::string cf = nav == Navigate::kFact || layout_free ? "" : counterfactual;
       const RunKey key{ckpt, cf, nav, how, eps, form};
       if (auto it = runs.find(key); it != runs.end()) return it->second;
       std::string what = ckpt + (cf.empty() ? "" : " with pi-bar " + cf) + " navigating with " + navigate_name(nav);
-      if (nav != Navigate::kFact) what += ", do " + std::string(intervention_name(how));
+      if (nav != Navigate::kFact && !layout_free) what += ", do " + std::string(intervention_name(how));
       if (nav == Navigate::kStde) what += ", " + std::string(stde_form_name(form)) + " form, epsilon " + short_number(eps);
       say(split.name + ": " + what);
       LstdeAgentOptions o;
@@ -264,6 +276,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     };
     // One row of Table 1: a, a-bar and sTDE of a setting under one intervention and form.
     auto write_row = [&](const Setting& s, Intervention how, StdeForm form) {
+      const std::string how_cell = form == StdeForm::kLayout ? "—" : intervention_name(how);
       std::vector<const Run*> fact, abar, stde;
       for (std::size_t k = 0; k < s.fact.size(); ++k) {
         const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
@@ -274,7 +287,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
       char gap[32];
       std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
-      md << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
+      md << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
          << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts)
          << " | " << mean_std(abar, &Run::success) << " | " << mean_std(abar, &Run::spl) << " | "
          << mean_std(abar, &Run::dts) << " | " << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl)
@@ -292,7 +305,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
         const double stde_sr = mean_where(*stde[0], &Run::success, "atypical").first;
         const auto msr = paired(*fact[0], *stde[0], &Run::success, "atypical");
         const auto mspl = paired(*fact[0], *stde[0], &Run::spl, "atypical");
-        misplaced << "| " << s.name << " | " << intervention_name(how) << " | " << stde_form_name(form) << " | "
+        misplaced << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
                   << count << " | " << fixed3(a_sr) << " | " << fixed3(abar_sr) << " | " << fixed3(stde_sr) << " | "
                   << signed_cell(msr) << " | " << signed_cell(mspl) << " |\n";
         row["misplaced_goals"] = {{"episodes", count},
@@ -303,9 +316,21 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       }
       sj["rows"].push_back(row);
     };
+    // The layout form's sTDE mixes in a_z-bar, not a-bar: one row per fact model (do and pi-bar do
+    // not change it), after a row of a_z-bar itself.
+    for (const auto& s : settings) {
+      if (!layout_form || s.name == "II") continue;
+      std::vector<const Run*> free;
+      for (const auto& ckpt : s.fact)
+        free.push_back(&run_of(ckpt, "", Navigate::kLayoutFree, Intervention::kZero, 0, StdeForm::kPaper));
+      row_of("setting " + s.name + ": a_z̄ (the fact model, w uniform)", free);
+    }
     for (auto form : table_forms)
-      for (const auto& s : settings)
-        for (auto how : {Intervention::kZero, Intervention::kRandom}) write_row(s, how, form);
+      for (const auto& s : settings) {
+        if (form == StdeForm::kLayout && s.name == "II") continue;
+        for (auto how : {Intervention::kZero, Intervention::kRandom})
+          if (form != StdeForm::kLayout || how == Intervention::kZero) write_row(s, how, form);
+      }
     md << "\n";
     if (!misplaced.str().empty())
       md << "**Misplaced goals, " << split.name << "**: the episodes whose goal category stands in no room of the kind "

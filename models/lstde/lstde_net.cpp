@@ -58,6 +58,11 @@ void LstdeObservationEncoder::set_episode_masking(float p, std::uint64_t seed) {
   mask_rng_.seed(seed);
 }
 
+void LstdeObservationEncoder::set_layout_masking(float p, std::uint64_t seed) {
+  layout_mask_probability_ = p;
+  layout_mask_rng_.seed(seed);
+}
+
 LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::ObservationBatch& obs,
                                                               const torch::Device& device) {
   const long N = obs.envs, H = obs.height, W = obs.width;
@@ -66,6 +71,7 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
   if (static_cast<long>(estimators_.size()) != N) {
     estimators_.assign(static_cast<std::size_t>(N), LayoutEstimator(prior_));
     masked_.assign(static_cast<std::size_t>(N), 0);
+    layout_masked_.assign(static_cast<std::size_t>(N), 0);
   }
   auto depth_m = sensor_tensor(obs, "depth").view({N, H, W});
   auto semantic = sensor_tensor(obs, "semantic").view({N, H, W});
@@ -91,6 +97,7 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
     if (previous[k] < 0) {
       estimator.reset();
       masked_[k] = mask_probability_ > 0 && coin(mask_rng_) < mask_probability_;
+      layout_masked_[k] = layout_mask_probability_ > 0 && coin(layout_mask_rng_) < layout_mask_probability_;
     }
     const float* pose = gps.data() + 3 * i;
     const auto update = estimator.observe(LayoutEstimator::pose_key(pose[0], pose[1], pose[2]),
@@ -116,17 +123,23 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
   auto start = prev.lt(0).to(torch::kFloat);
   prev = (prev + 1).clamp(0, sim::nav::kActionCount);
   policy::PolicyInput input{visual.contiguous(), category.clamp(0, kCategoryVocabulary - 1), prev, start, features};
-  // Masked training episodes see what the zero intervention shows a-bar.
-  std::vector<long> masked_rows;
-  for (long i = 0; i < N; ++i)
-    if (masked_[static_cast<std::size_t>(i)]) masked_rows.push_back(i);
-  if (!masked_rows.empty()) {
-    auto rows = torch::tensor(masked_rows, torch::kLong);
+  // Masked training episodes see what the zero intervention shows a-bar; layout-masked ones what
+  // without_layout shows a_z-bar.
+  auto rows_of = [N](const std::vector<char>& flags) {
+    std::vector<long> rows;
+    for (long i = 0; i < N; ++i)
+      if (flags[static_cast<std::size_t>(i)]) rows.push_back(i);
+    return torch::tensor(rows, torch::kLong);
+  };
+  auto rows = rows_of(masked_);
+  if (rows.numel() > 0) {
     auto gen = at::detail::createCPUGenerator(0);
     auto replaced = counterfactual(input.index(rows), Intervention::kZero, gen);
     input.features.index_copy_(0, rows, replaced.features);
     input.category.index_copy_(0, rows, replaced.category);
   }
+  rows = rows_of(layout_masked_);
+  if (rows.numel() > 0) input.features.index_copy_(0, rows, without_layout(input.index(rows)).features);
   step.input = input.to(device);
   return step;
 }
@@ -163,6 +176,14 @@ policy::PolicyInput LstdeObservationEncoder::counterfactual(const policy::Policy
   auto ids = torch::tensor(std::vector<long>(goals.begin(), goals.end()), torch::kLong).to(opts.device()).index_select(0, pick);
   in.category = ids;
   goal_objects.copy_(s.index({torch::arange(N, torch::TensorOptions().dtype(torch::kLong).device(opts.device())), ids}));
+  return in;
+}
+
+policy::PolicyInput LstdeObservationEncoder::without_layout(const policy::PolicyInput& fact) const {
+  const FeatureLayout at{prior_.categories};
+  auto in = fact;
+  in.features = fact.features.clone();
+  in.features.slice(1, at.goal_row(), at.goal_objects()).fill_(kUniformGate);
   return in;
 }
 

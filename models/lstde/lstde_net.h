@@ -63,10 +63,16 @@ class LstdeObservationEncoder {
 
   // The inputs of a-bar: S and G of `fact` replaced.
   policy::PolicyInput counterfactual(const policy::PolicyInput& fact, Intervention how, torch::Generator& generator) const;
+  // The inputs of a_z-bar = pi(A | S, G, do(Z = z-bar)): w's goal row of `fact` uniform, S and G
+  // factual (the layout removed).
+  policy::PolicyInput without_layout(const policy::PolicyInput& fact) const;
 
   // Training (setting III / II): each new episode of an environment is masked (zero intervention)
   // with probability p, drawn from a stream seeded by `seed`.
   void set_episode_masking(float p, std::uint64_t seed);
+  // Training: each new episode of an environment runs without the layout (without_layout) with
+  // probability p, drawn apart from the S and G masking.
+  void set_layout_masking(float p, std::uint64_t seed);
 
   int categories() const { return prior_.categories; }
   FeatureLayout layout() const { return {prior_.categories}; }
@@ -76,9 +82,9 @@ class LstdeObservationEncoder {
   LstdeModelConfig model_;
   LayoutPrior prior_;
   std::vector<LayoutEstimator> estimators_;
-  float mask_probability_ = 0;
-  std::mt19937_64 mask_rng_;
-  std::vector<char> masked_;
+  float mask_probability_ = 0, layout_mask_probability_ = 0;
+  std::mt19937_64 mask_rng_, layout_mask_rng_;
+  std::vector<char> masked_, layout_masked_;
 };
 
 class LstdeNetImpl : public policy::RecurrentPolicy {

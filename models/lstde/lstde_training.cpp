@@ -59,9 +59,11 @@ rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHoo
   if (config.train.teacher == "layout_explorer") family.teacher_cues = config.teacher_cues();
   family.sensors = LstdeObservationEncoder::sensors();
   if (config.task.rgb) family.sensors.push_back("rgb");  // for whoever watches (the job's live view)
-  family.make_network = [model = config.model, prior, mask, mask_seed](bool collects) {
+  const float layout_mask = config.layout_mask_probability;
+  family.make_network = [model = config.model, prior, mask, layout_mask, mask_seed](bool collects) {
     auto net = std::make_shared<LstdeNetImpl>(model, prior);
     if (collects && mask > 0) net->encoder().set_episode_masking(mask, mask_seed);
+    if (collects && layout_mask > 0) net->encoder().set_layout_masking(layout_mask, mask_seed * 7 + 1);
     return net;
   };
   return rl::train_policy(family, options, hooks);

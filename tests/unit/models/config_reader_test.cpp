@@ -125,6 +125,16 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   EXPECT_EQ(input["train"]["ppo_steps"], 1200000);
   only_the_seed("lstde_layout_input_long_seed1.json", 1, long_run);
   only_the_seed("lstde_layout_input_long_seed2.json", 2, long_run);
+  // lstde_layout_free.json: the long run continued for 1.2M more PPO steps with a quarter of the
+  // episodes run without the layout (models/checkpoints/lstde_layout_free.md).
+  auto layout_free = lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
+  EXPECT_EQ(layout_free["layout_mask_probability"], 0.25);
+  EXPECT_EQ(layout_free["train"]["ppo_steps"], 4800000);
+  only_the_seed("lstde_layout_free_seed1.json", 1, layout_free);
+  EXPECT_EQ(long_run["layout_mask_probability"], 0.0);
+  layout_free["layout_mask_probability"] = 0.0;
+  layout_free["train"]["ppo_steps"] = long_run["train"]["ppo_steps"];
+  EXPECT_EQ(layout_free, long_run) << "the layout-free config differs only in its layout masking and PPO steps";
   long_run["train"]["ppo_steps"] = input["train"]["ppo_steps"];
   EXPECT_EQ(long_run, input) << "the long config differs only in its PPO steps";
 

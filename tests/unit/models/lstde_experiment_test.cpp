@@ -1,7 +1,8 @@
 // `segnav experiment lstde` end to end on the shipped checkpoints and one episode per split (two on
 // val-atypical, one of them misplaced): the tables it writes have the rows the request asks for,
 // the numbers shared between rows are the same runs (setting II's a is setting I's; the sweep's a
-// is setting III's), and the misplaced-goal table covers the misplaced episode alone.
+// is setting III's), the layout form has a row per fact model after a row of a_z-bar, and the
+// misplaced-goal table covers the misplaced episode alone.
 #include "models/lstde/lstde_experiment.h"
 
 #include <gtest/gtest.h>
@@ -47,7 +48,7 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   sim::task::write_episodes(atypical, atypical_file.string());
   r.episodes_atypical = atypical_file.string();
   r.epsilons = {1, 2};
-  r.stde_forms = {"released"};
+  r.stde_forms = {"released", "layout"};
   r.envs = 2;
   const auto result = run_lstde_experiment(r);
   std::filesystem::remove(atypical_file);
@@ -62,6 +63,13 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
     for (const std::string how : {"zero", "random"})
       EXPECT_EQ(count_of(md, "| " + setting + " | " + how + " | released |"), 3 + 1)
           << setting << " " << how << ": Table 1 of each split, and the misplaced goals of val-atypical";
+  // The layout form: one row per fact model (settings I and III; do and pi-bar do not change it),
+  // after a row of a_z-bar.
+  for (const std::string setting : {"I", "III"}) {
+    EXPECT_EQ(count_of(md, "| " + setting + " | — | layout |"), 3 + 1) << setting;
+    EXPECT_EQ(count_of(md, "| setting " + setting + ": a_z̄ (the fact model, w uniform) |"), 3) << setting;
+  }
+  EXPECT_EQ(count_of(md, "| II | — | layout |"), 0);
   EXPECT_EQ(count_of(md, " | paper | "), 0) << "a form that was not asked for";
   EXPECT_EQ(count_of(md, "| exploring oracle (the teacher) |"), 3);
 
@@ -70,8 +78,9 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   EXPECT_NE(splits[2]["source"].get<std::string>().find("misplaced goals only"), std::string::npos);
   for (const auto& split : splits) {
     const auto& rows = split["rows"];
-    // random, the follower, the exploring oracle; 3 settings x 2 interventions.
-    ASSERT_EQ(rows.size(), 3u + 6u) << split["split"];
+    // random, the follower, the exploring oracle; a_z-bar of settings I and III; released: 3
+    // settings x 2 interventions; layout: settings I and III.
+    ASSERT_EQ(rows.size(), 3u + 2u + 6u + 2u) << split["split"];
     auto fact_sr = [&](const std::string& setting) {
       for (const auto& row : rows)
         if (row.value("setting", "") == setting) return row["seeds"][0]["a"]["sr"].get<double>();
@@ -91,7 +100,7 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
         EXPECT_GE(sr, 0.0);
         EXPECT_LE(sr, 1.0);
       }
-    ASSERT_EQ(split["epsilon_sweep"].size(), 2u) << "2 epsilons";
+    ASSERT_EQ(split["epsilon_sweep"].size(), 4u) << "2 forms x 2 epsilons";
     for (const auto& point : split["epsilon_sweep"])
       EXPECT_NEAR(point["stde"]["sr"].get<double>() - point["stde_minus_a_sr"]["mean"].get<double>(),
                   fact_sr("III"), 1e-9)

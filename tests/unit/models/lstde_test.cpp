@@ -1,7 +1,8 @@
 // L-sTDE's model side: the object-relation features from semantics, depth and instance counts;
 // the encoder's masking of S and G (setting III's training, a-bar's zero intervention) and its
-// random intervention; the layout gate and the layout input that a-bar keeps; sTDE's formula and
-// ReLU gate; the agent's greedy or sampled actions; the config's settings.
+// random intervention; the layout gate and the layout input that a-bar keeps; the layout-free
+// inputs and their training mask; sTDE's formulae and ReLU gate; the agent's greedy or sampled
+// actions; the config's settings.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -280,6 +281,54 @@ TEST(Lstde, TheReleasedStdeFormPushesAAwayFromABarWithACappedWeight) {
   EXPECT_THROW(stde_form_from_name("tde"), Error);
 }
 
+TEST(Lstde, TheLayoutStdeFormMovesAToTheLayoutFreeLogitsByTheGap) {
+  auto a = torch::tensor({{1.f, 2.f, 0.f, -1.f}, {0.5f, 0.f, 3.f, 1.f}});
+  auto free = torch::tensor({{2.f, 0.f, 1.f, 1.f}, {1.f, 1.f, 1.f, 1.f}});
+  // Below epsilon: a. Above: a - s (a - a_z-bar), s = min(D - epsilon, 1): at the cap, a_z-bar itself.
+  const double cap = default_max_weight(StdeForm::kLayout);
+  EXPECT_EQ(cap, 1.0);
+  auto out = stde_logits(a, free, torch::tensor({1.5f, 2.25f}), 2.0, StdeForm::kLayout, cap);
+  EXPECT_TRUE(torch::allclose(out[0], a[0]));
+  EXPECT_TRUE(torch::allclose(out[1], 0.75f * a[1] + 0.25f * free[1]));
+  EXPECT_TRUE(torch::allclose(stde_logits(a, free, torch::tensor({9.f, 9.f}), 2.0, StdeForm::kLayout, cap), free));
+  EXPECT_EQ(stde_form_from_name("layout"), StdeForm::kLayout);
+  EXPECT_EQ(navigate_from_name("a-nolayout"), Navigate::kLayoutFree);
+}
+
+// a_z-bar's inputs: w's goal row uniform, S, G, depth and pose factual; layout-masked training
+// episodes see exactly them, per episode, apart from the S and G masking.
+TEST(Lstde, WithoutTheLayoutWIsUniformAndSAndGStay) {
+  auto model = tiny_model();
+  model.layout_input = true;
+  LstdeObservationEncoder encoder(model, uniform_prior());
+  const FeatureLayout at{K};
+  const auto fact = encoder.encode(batch(), torch::kCPU).input;
+  const auto free = encoder.without_layout(fact);
+  EXPECT_TRUE(torch::equal(free.features.slice(1, at.goal_row(), at.goal_objects()), torch::ones({2, K})));
+  EXPECT_FALSE(torch::equal(fact.features.slice(1, at.goal_row(), at.goal_objects()), torch::ones({2, K})));
+  EXPECT_TRUE(torch::equal(free.features.slice(1, 0, at.goal_row()), fact.features.slice(1, 0, at.goal_row())));
+  EXPECT_TRUE(torch::equal(free.features.slice(1, at.goal_objects(), at.size()),
+                           fact.features.slice(1, at.goal_objects(), at.size())));
+  EXPECT_TRUE(torch::equal(free.category, fact.category));
+  EXPECT_TRUE(torch::equal(free.visual, fact.visual));
+
+  LstdeObservationEncoder masked(model, uniform_prior());
+  masked.set_layout_masking(1.f, 3);
+  EXPECT_TRUE(torch::equal(masked.encode(batch(), torch::kCPU).input.features, free.features));
+  LstdeObservationEncoder half(model, uniform_prior());
+  half.set_layout_masking(0.5f, 3);
+  int without = 0, episodes = 400;
+  for (int e = 0; e < episodes; ++e) {
+    const auto first = half.encode(batch(-1), torch::kCPU).input;
+    const bool uniform = torch::equal(first.features[0], free.features[0]);
+    without += uniform;
+    EXPECT_TRUE(torch::equal(first.category, fact.category));  // S and G untouched
+    const auto next = half.encode(batch(1), torch::kCPU).input;
+    EXPECT_EQ(next.features[0].slice(0, at.goal_row(), at.goal_objects()).eq(1.f).all().item<bool>(), uniform);
+  }
+  EXPECT_NEAR(static_cast<double>(without) / episodes, 0.5, 0.1);
+}
+
 TEST(Lstde, PredictedDetectionsCountConnectedRegions) {
   // 16 x 16 walls with two chair blocks of 5 x 4 pixels and a 2 x 2 speck (too small), and a
   // bed touching the first chair (a region of its own).
@@ -358,6 +407,40 @@ TEST(Lstde, TheAgentTakesTheMostLikelyActionOrSamplesFromTheSoftmax) {
   }
   EXPECT_EQ(greedy.size(), 1u);
   EXPECT_GT(sampled.size(), 1u);
+}
+
+// Navigating without the layout acts on a_z-bar: the fact model's logits on without_layout's
+// inputs; the layout form of sTDE acts on a below epsilon and on a_z-bar once s reaches its cap.
+TEST(Lstde, TheAgentWithoutTheLayoutActsOnTheLayoutFreeLogits) {
+  auto model = tiny_model();
+  model.layout_input = true;
+  LstdeObservationEncoder encoder(model, uniform_prior());
+  const auto fact = encoder.encode(batch(), torch::kCPU).input;
+  const auto free = encoder.without_layout(fact);
+  // A network whose a and a_z-bar pick different actions in env 0.
+  LstdeNet net{nullptr};
+  long with_layout = 0, without = 0;
+  for (int seed = 0; seed < 200 && with_layout == without; ++seed) {
+    torch::manual_seed(static_cast<std::uint64_t>(seed));
+    net = LstdeNet(model, uniform_prior());
+    torch::NoGradGuard no_grad;
+    const auto h = net->initial_state(2, torch::kCPU);
+    with_layout = net->act(fact, h).logits.argmax(1)[0].item<long>();
+    without = net->act(free, h).logits.argmax(1)[0].item<long>();
+  }
+  ASSERT_NE(with_layout, without);
+  auto first_action = [&](Navigate navigate, StdeForm form, double epsilon) {
+    LstdeAgentOptions o;
+    o.navigate = navigate;
+    o.stde_form = form;
+    o.epsilon = epsilon;
+    LstdeAgent agent(net, nullptr, o);
+    return static_cast<long>(agent.act(batch())[0]);
+  };
+  EXPECT_EQ(first_action(Navigate::kFact, StdeForm::kPaper, 2.0), with_layout);
+  EXPECT_EQ(first_action(Navigate::kLayoutFree, StdeForm::kPaper, 2.0), without);
+  EXPECT_EQ(first_action(Navigate::kStde, StdeForm::kLayout, 1e9), with_layout);   // gap below epsilon
+  EXPECT_EQ(first_action(Navigate::kStde, StdeForm::kLayout, -1e9), without);      // s at its cap of 1
 }
 
 // Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the

@@ -126,11 +126,19 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   only_the_seed("lstde_layout_input_long_seed1.json", 1, long_run);
   only_the_seed("lstde_layout_input_long_seed2.json", 2, long_run);
   // lstde_layout_free.json: the long run continued for 1.2M more PPO steps with a quarter of the
-  // episodes run without the layout (models/checkpoints/lstde_layout_free.md).
+  // episodes run without the layout; lstde_layout_free_dagger.json: the same 1.2M steps, the first
+  // half DAgger at PPO's rate (models/checkpoints/lstde_layout_free_dagger.md).
   auto layout_free = lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
+  auto dagger = lstde::LstdeConfig::load(dir + "lstde_layout_free_dagger.json").to_json();
+  EXPECT_EQ(dagger["train"]["dagger_steps"], 5400000);
+  EXPECT_EQ(dagger["train"]["ppo_steps"], 600000);
+  EXPECT_FLOAT_EQ(dagger["train"]["bc_lr"].get<float>(), dagger["train"]["ppo"]["lr"].get<float>());
+  dagger["train"]["dagger_steps"] = layout_free["train"]["dagger_steps"];
+  dagger["train"]["ppo_steps"] = layout_free["train"]["ppo_steps"];
+  dagger["train"]["bc_lr"] = layout_free["train"]["bc_lr"];
+  EXPECT_EQ(dagger, layout_free) << "the DAgger config differs only in its phases and cloning rate";
   EXPECT_EQ(layout_free["layout_mask_probability"], 0.25);
   EXPECT_EQ(layout_free["train"]["ppo_steps"], 4800000);
-  only_the_seed("lstde_layout_free_seed1.json", 1, layout_free);
   EXPECT_EQ(long_run["layout_mask_probability"], 0.0);
   layout_free["layout_mask_probability"] = 0.0;
   layout_free["train"]["ppo_steps"] = long_run["train"]["ppo_steps"];

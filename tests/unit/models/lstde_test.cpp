@@ -460,13 +460,15 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
-// The layout-input files (both seeds of both schedules) read w on their own, so their a-bar moves
-// with the layout; the files trained before them load without the input.
+// The layout-input files (both schedules, and the continuation trained with layout-free
+// episodes) read w on their own, so their a-bar moves with the layout; the files trained before
+// them load without the input.
 TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
   EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
   for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt", "lstde_layout_input_long.pt",
-                           "lstde_layout_input_long_seed1.pt", "lstde_layout_input_long_seed2.pt"}) {
+                           "lstde_layout_input_long_seed1.pt", "lstde_layout_input_long_seed2.pt",
+                           "lstde_layout_free_dagger.pt"}) {
     auto net = load_lstde_net(dir + file, "cpu");
     ASSERT_TRUE(net->config().layout_input) << file;
     LstdeObservationEncoder encoder(net->config(), net->prior());
@@ -474,6 +476,8 @@ TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
     const auto moved = zero_abar_logits(net, encoder, fact) - zero_abar_logits(net, encoder, with_other_layout(fact));
     EXPECT_GT(moved.abs().max().item<float>(), 1e-3f) << file;
   }
+  const auto free = LstdeConfig::from_json(rl::checkpoint_config(dir + "lstde_layout_free_dagger.pt", "lstde", {}, false));
+  EXPECT_EQ(free.layout_mask_probability, 0.25f);
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
 // The L-sTDE agent (the L-sTDE paper, supplementary Alg. 3): per step the layout estimator's gap
 // D, the fact logits a = pi(A | S, G, Z) and the counterfactual logits a-bar = pi(A | do(S = s-bar,
 // G = g-bar), Z), from the same network (settings I, III) or a separately trained one (II), each
-// with a recurrent state of its own; it navigates with a, with a-bar, or with
-// sTDE(a) = a - ReLU(D - epsilon) * a-bar (or the released code's form, below). A learned agent:
-// it reads its sensors only.
+// with a recurrent state of its own; it navigates with a, with a-bar, with
+// sTDE(a) = a - ReLU(D - epsilon) * a-bar (or the other forms below), or with the layout-free
+// logits a_z-bar. A learned agent: it reads its sensors only.
 #pragma once
 
 #include <limits>

@@ -6,7 +6,8 @@
 // with the depth image and GPS+compass; the network embeds them, runs a GRU and the actor and
 // critic heads. The counterfactual a-bar = pi(A | do(S = s-bar, G = g-bar), Z) is the same
 // network on inputs whose S and G are replaced (zero: what masked training sees; random); with
-// model.layout_input, w's goal row is also an input of its own and stays factual as Z.
+// model.layout_input, w's goal row is also an input of its own and stays factual as Z. The
+// layout-free logits a_z-bar are the same network with w's goal row uniform and S, G factual.
 #pragma once
 
 #include <memory>

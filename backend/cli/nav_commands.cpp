@@ -1,6 +1,8 @@
 // segnav episodes generate | eval | map
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <iomanip>
 #include <map>
 #include <sstream>
@@ -22,6 +24,7 @@
 #include "sims/env/evaluation.h"
 #include "sims/env/scene_library.h"
 #include "sims/nav/top_down_map.h"
+#include "sims/task/intervals.h"
 
 namespace segnav::backend::cli {
 namespace {
@@ -234,7 +237,7 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--threads", *threads, "threads")->capture_default_str();
   cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode)");
   cmd->callback([=] {
-    if (!cmd->get_subcommands().empty()) return;  // eval segmenter
+    if (!cmd->get_subcommands().empty()) return;  // eval segmenter | compare
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
     SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
                  "--stop-distance is an option of --agent explorer and layout-explorer");
@@ -437,10 +440,53 @@ void add_map(CLI::App& app) {
 
 }  // namespace
 
+// segnav eval compare A.json B.json: two evaluations of the same episodes, episode by episode.
+void add_eval_compare(CLI::App& eval) {
+  auto* cmd = eval.add_subcommand("compare",
+                                  "B - A per episode for two `segnav eval --json` outputs of the same episodes (success, "
+                                  "SPL, SoftSPL), with 95 % intervals resampling scenes");
+  struct Args {
+    std::string a, b, placement;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  cmd->add_option("a", args->a, "evaluation A (segnav eval --json output)")->required();
+  cmd->add_option("b", args->b, "evaluation B, of the same episodes")->required();
+  cmd->add_option("--goal-placement", args->placement, "only episodes whose goal stands typically | atypically")
+      ->check(CLI::IsMember({"typical", "atypical"}));
+  cmd->add_flag("--json", args->json, "print the comparison as JSON");
+  cmd->callback([args] {
+    auto read = [](const std::string& path) {
+      std::ifstream in(path);
+      SEGNAV_CHECK(in.good(), path + ": cannot read the evaluation");
+      try {
+        return nlohmann::json::parse(in);
+      } catch (const nlohmann::json::parse_error& e) {
+        throw Error(path + ": not valid JSON (" + e.what() + ")");
+      }
+    };
+    const auto a = read(args->a);
+    const auto b = read(args->b);
+    const auto r = sim::task::paired_differences(a, b, args->placement);
+    if (args->json) {
+      std::printf("%s\n", r.dump(2).c_str());
+      return;
+    }
+    std::printf("%d episodes in common%s\n", r["episodes"].get<int>(),
+                args->placement.empty() ? "" : (", goals placed " + args->placement).c_str());
+    for (const char* name : {"success", "spl", "soft_spl"}) {
+      const auto& m = r["metrics"][name];
+      std::printf("%-9s A %.3f  B %.3f  B - A %s\n", name, m["a"].get<double>(), m["b"].get<double>(),
+                  sim::task::interval_cell(m["b_minus_a"], true).c_str());
+    }
+  });
+}
+
 void add_nav_commands(CLI::App& app) {
   add_episodes_generate(app);
   add_episodes_check(app);
   add_eval(app);
+  add_eval_compare(*app.get_subcommand("eval"));
   add_map(app);
 }
 

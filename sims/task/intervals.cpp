@@ -6,6 +6,8 @@
 #include <random>
 #include <utility>
 
+#include "sims/core/check.h"
+
 namespace segnav::sim::task {
 
 namespace {
@@ -63,6 +65,50 @@ nlohmann::json mean_with_interval(const std::vector<double>& values, const std::
   std::vector<char> measured(values.size());
   for (std::size_t i = 0; i < values.size(); ++i) measured[i] = values[i] >= 0;
   return bootstrap_mean(values, measured, scenes);
+}
+
+nlohmann::json paired_differences(const nlohmann::json& a, const nlohmann::json& b, const std::string& placement) {
+  auto episodes_of = [](const nlohmann::json& eval, const char* which) -> const nlohmann::json& {
+    SEGNAV_CHECK(eval.is_object() && eval.contains("episodes") && eval["episodes"].is_array(),
+                 std::string("evaluation ") + which + " has no \"episodes\" list (write it with segnav eval --json)");
+    return eval["episodes"];
+  };
+  auto key = [](const nlohmann::json& e) {
+    SEGNAV_CHECK(e.contains("scene_id") && e.contains("episode_id"), "an episode without scene_id or episode_id");
+    return e["scene_id"].get<std::string>() + "/" + e["episode_id"].get<std::string>();
+  };
+  auto metric_of = [&](const nlohmann::json& e, const char* m) {
+    SEGNAV_CHECK(e.contains(m) && (e[m].is_number() || e[m].is_boolean()), "episode " + key(e) + " has no number " + m);
+    return e[m].is_boolean() ? (e[m].get<bool>() ? 1.0 : 0.0) : e[m].get<double>();
+  };
+  std::map<std::string, const nlohmann::json*> of_a;
+  for (const auto& e : episodes_of(a, "A")) of_a[key(e)] = &e;
+  std::vector<std::pair<const nlohmann::json*, const nlohmann::json*>> pairs;
+  std::vector<std::string> scenes;
+  for (const auto& e : episodes_of(b, "B")) {
+    const auto it = of_a.find(key(e));
+    if (it == of_a.end() || (!placement.empty() && e.value("goal_placement", std::string()) != placement)) continue;
+    pairs.emplace_back(it->second, &e);
+    scenes.push_back(e["scene_id"].get<std::string>());
+  }
+  SEGNAV_CHECK(!pairs.empty(), "the two evaluations have no episode in common" +
+                                   (placement.empty() ? std::string() : " whose goal stands " + placement));
+  nlohmann::json metrics = nlohmann::json::object();
+  for (const char* m : {"success", "spl", "soft_spl"}) {
+    std::vector<double> d;
+    std::vector<char> measured;
+    double sum_a = 0, sum_b = 0;
+    for (const auto& [ea, eb] : pairs) {
+      const double va = metric_of(*ea, m), vb = metric_of(*eb, m);
+      sum_a += va;
+      sum_b += vb;
+      d.push_back(vb - va);
+      measured.push_back(1);
+    }
+    const double n = static_cast<double>(pairs.size());
+    metrics[m] = {{"a", sum_a / n}, {"b", sum_b / n}, {"b_minus_a", bootstrap_mean(d, measured, scenes)}};
+  }
+  return {{"episodes", pairs.size()}, {"goal_placement", placement}, {"metrics", metrics}};
 }
 
 }  // namespace segnav::sim::task

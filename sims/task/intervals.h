@@ -17,6 +17,14 @@ nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vect
 // The same with negative values taken as no measurement (an IoU where neither mask had a pixel).
 nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes);
 
+// Two evaluations of the same episodes compared episode by episode. `a` and `b` are `segnav eval
+// --json` outputs ("episodes": scene_id, episode_id, success, spl, soft_spl, goal_placement),
+// matched by scene and episode id; with `placement` only the episodes whose goal stands so. Returns
+// {"episodes", "goal_placement", "metrics": {success|spl|soft_spl: {"a", "b", "b_minus_a"}}}:
+// the means over the matched episodes and b − a with its interval, clustered by scene. Throws
+// segnav::Error naming what is missing: an "episodes" list, or any episode in common.
+nlohmann::json paired_differences(const nlohmann::json& a, const nlohmann::json& b, const std::string& placement = "");
+
 // One of those as a table cell, "0.600 [0.522, 0.684]" (with_sign: "+0.020 [-0.018, +0.058]");
 // "—" when nothing was measured.
 std::string interval_cell(const nlohmann::json& interval, bool with_sign = false);

@@ -65,6 +65,9 @@ TEST_F(CliErrorsTest, EveryBadInputEndsWithOneErrorLineAndStatusTwo) {
       {"eval --agent layout-explorer --cue-min-lift 1 --episodes " + episodes_, "--cue-min-lift"},
       {"eval --agent layout-explorer --ckpt " + source + "/models/checkpoints/goalreacher.pt --episodes " + episodes_,
        "lstde"},
+      {"eval compare /no/such/a.json " + source + "/README.md", "/no/such/a.json"},
+      {"eval compare " + source + "/README.md " + source + "/README.md", "not valid JSON"},
+      {"eval compare " + layout_teacher_config_ + " " + layout_teacher_config_, "\"episodes\" list"},
   };
   for (const auto& c : cases) {
     int status = 0;

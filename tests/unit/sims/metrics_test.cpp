@@ -4,6 +4,7 @@
 
 #include <limits>
 
+#include "sims/core/check.h"
 #include "sims/task/intervals.h"
 
 namespace segnav::sim::task {
@@ -89,6 +90,38 @@ TEST(Intervals, TheSceneBootstrapBracketsTheMeanAndIgnoresTheUnmeasured) {
   const auto agree = mean_with_interval({1, 0, 1, 0, 1, 0}, {"a", "a", "b", "b", "c", "c"});
   EXPECT_LT(agree["high"].get<double>() - agree["low"].get<double>(), j["high"].get<double>() - j["low"].get<double>());
   EXPECT_TRUE(mean_with_interval({-1, -1}, {"a", "b"})["mean"].is_null());
+}
+
+// Two evaluations compared episode by episode: matched by scene and episode id (B's extra episode
+// and A's missing one are left out), optionally over one goal placement; clear errors otherwise.
+TEST(Intervals, PairedDifferencesMatchEpisodesAndFilterByPlacement) {
+  auto episode = [](const std::string& scene, const std::string& id, double success, double spl,
+                    const std::string& placement) {
+    return nlohmann::json{{"scene_id", scene}, {"episode_id", id}, {"success", success}, {"spl", spl},
+                          {"soft_spl", spl}, {"goal_placement", placement}};
+  };
+  nlohmann::json a{{"episodes",
+                    {episode("s1", "1", 1, 0.5, "typical"), episode("s1", "2", 0, 0, "atypical"),
+                     episode("s2", "3", 1, 0.8, "atypical"), episode("s2", "4", 0, 0, "typical")}}};
+  nlohmann::json b{{"episodes",
+                    {episode("s1", "1", 1, 0.7, "typical"), episode("s1", "2", 1, 0.4, "atypical"),
+                     episode("s2", "3", 0, 0, "atypical"), episode("s3", "9", 1, 1, "typical")}}};
+  const auto all = paired_differences(a, b);
+  EXPECT_EQ(all["episodes"], 3) << "episode 4 is not in B, episode 9 not in A";
+  const auto& success = all["metrics"]["success"];
+  EXPECT_DOUBLE_EQ(success["a"].get<double>(), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(success["b"].get<double>(), 2.0 / 3.0);
+  EXPECT_NEAR(success["b_minus_a"]["mean"].get<double>(), 0.0, 1e-12);  // +1 on episode 2, -1 on episode 3
+  EXPECT_NEAR(all["metrics"]["spl"]["b_minus_a"]["mean"].get<double>(), (0.2 + 0.4 - 0.8) / 3.0, 1e-12);
+  EXPECT_LT(success["b_minus_a"]["low"].get<double>(), 0.0);
+  const auto misplaced = paired_differences(a, b, "atypical");
+  EXPECT_EQ(misplaced["episodes"], 2);
+  EXPECT_EQ(misplaced["goal_placement"], "atypical");
+  EXPECT_THROW(paired_differences(a, nlohmann::json{{"agent", "spf"}}), Error);
+  EXPECT_THROW(paired_differences(a, nlohmann::json{{"episodes", {episode("s9", "1", 1, 1, "typical")}}}), Error);
+  auto no_metric = b;
+  no_metric["episodes"][0].erase("spl");
+  EXPECT_THROW(paired_differences(a, no_metric), Error);
 }
 
 }  // namespace

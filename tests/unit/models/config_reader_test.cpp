@@ -127,12 +127,13 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   only_the_seed("lstde_layout_input_long_seed2.json", 2, long_run);
   // lstde_layout_free.json: the long run continued for 1.2M more PPO steps with a quarter of the
   // episodes run without the layout; lstde_layout_free_dagger.json: the same 1.2M steps, the first
-  // half DAgger at PPO's rate (models/checkpoints/lstde_layout_free_dagger.md).
+  // half DAgger at PPO's rate, and _seed1.json its seed 1 (models/checkpoints/lstde_layout_free_dagger.md).
   auto layout_free = lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
   auto dagger = lstde::LstdeConfig::load(dir + "lstde_layout_free_dagger.json").to_json();
   EXPECT_EQ(dagger["train"]["dagger_steps"], 5400000);
   EXPECT_EQ(dagger["train"]["ppo_steps"], 600000);
   EXPECT_FLOAT_EQ(dagger["train"]["bc_lr"].get<float>(), dagger["train"]["ppo"]["lr"].get<float>());
+  only_the_seed("lstde_layout_free_dagger_seed1.json", 1, dagger);
   dagger["train"]["dagger_steps"] = layout_free["train"]["dagger_steps"];
   dagger["train"]["ppo_steps"] = layout_free["train"]["ppo_steps"];
   dagger["train"]["bc_lr"] = layout_free["train"]["bc_lr"];

@@ -122,10 +122,8 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
   torch::Tensor logits = fact.logits;
   // a-bar or a_z-bar, when it is used, runs every step of the episode, so that its recurrent state
   // follows it.
-  const bool layout_free = options_.navigate == Navigate::kLayoutFree ||
-                           (options_.navigate == Navigate::kStde && options_.stde_form == StdeForm::kLayout);
   torch::Tensor other;
-  if (layout_free) {
+  if (runs_layout_free(options_.navigate, options_.stde_form)) {
     auto free = fact_->act(encoder_.without_layout(step.input), layout_free_state_);
     layout_free_state_ = free.state;
     other = free.logits;

@@ -37,6 +37,11 @@ enum class StdeForm { kPaper, kReleased, kLayout };
 const char* stde_form_name(StdeForm f);
 StdeForm stde_form_from_name(const std::string& name);  // "paper" | "released" | "layout"; throws segnav::Error
 
+// Whether navigating so runs a_z-bar (the layout-free logits) rather than a-bar.
+inline bool runs_layout_free(Navigate navigate, StdeForm form) {
+  return navigate == Navigate::kLayoutFree || (navigate == Navigate::kStde && form == StdeForm::kLayout);
+}
+
 // The released code's cap on s (its scale_max; the L-sTDE paper's public implementation).
 inline constexpr double kReleasedMaxWeight = 0.8;
 // The cap a form uses when none is given: none for kPaper, kReleasedMaxWeight for kReleased, 1

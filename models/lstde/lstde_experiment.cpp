@@ -250,7 +250,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     std::map<RunKey, Run> runs;
     auto run_of = [&](const std::string& ckpt, const std::string& counterfactual, Navigate nav, Intervention how,
                       double eps, StdeForm form) -> const Run& {
-      const bool layout_free = nav == Navigate::kLayoutFree || (nav == Navigate::kStde && form == StdeForm::kLayout);
+      const bool layout_free = runs_layout_free(nav, form);
       if (nav == Navigate::kFact || layout_free) how = Intervention::kZero;
       if (nav != Navigate::kStde) eps = 0, form = StdeForm::kPaper;
       const std::string cf = nav == Navigate::kFact || layout_free ? "" : counterfactual;

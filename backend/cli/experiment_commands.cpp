@@ -81,6 +81,8 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_option("--misplaced-episodes", r->episodes_misplaced,
                   "misplaced-goal episodes (default: generate on val-atypical with --goal-placement atypical)");
   cmd->add_option("--count", r->episodes, "episodes to generate per split when no file is given")->capture_default_str();
+  cmd->add_option("--splits", r->splits, "the splits to run: val | val-atypical | misplaced (the misplaced-goal episodes)")
+      ->capture_default_str();
   cmd->add_option("--epsilon", r->epsilon, "sTDE's threshold in Table 1")->capture_default_str();
   cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();
   cmd->add_option("--stde-forms", r->stde_forms,

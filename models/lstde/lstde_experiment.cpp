@@ -163,11 +163,17 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   config.threads = r.threads;
   std::vector<Split> splits;
   struct SplitSpec {
-    std::string name, scenes, placement, file;
+    std::string key, name, scenes, placement, file;
   };
-  for (const auto& [name, scenes, placement, file] :
-       {SplitSpec{"val", "val", "", r.episodes_typical}, SplitSpec{"val-atypical", "val-atypical", "", r.episodes_atypical},
-        SplitSpec{kMisplacedSplit, "val-atypical", "atypical", r.episodes_misplaced}}) {
+  const std::vector<SplitSpec> known = {{"val", "val", "val", "", r.episodes_typical},
+                                        {"val-atypical", "val-atypical", "val-atypical", "", r.episodes_atypical},
+                                        {"misplaced", kMisplacedSplit, "val-atypical", "atypical", r.episodes_misplaced}};
+  SEGNAV_CHECK(!r.splits.empty(), "experiment lstde: give at least one split");
+  for (const auto& want : r.splits)
+    SEGNAV_CHECK(std::any_of(known.begin(), known.end(), [&](const SplitSpec& k) { return k.key == want; }),
+                 "experiment lstde: unknown split '" + want + "' (val | val-atypical | misplaced)");
+  for (const auto& [key, name, scenes, placement, file] : known) {
+    if (std::find(r.splits.begin(), r.splits.end(), key) == r.splits.end()) continue;
     Split split{name, file, {}};
     if (file.empty()) {
       say("generating " + std::to_string(r.episodes) + " ObjectNav episodes on " + name);

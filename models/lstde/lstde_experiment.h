@@ -23,6 +23,8 @@ struct LstdeExperimentRequest {
   // keeping misplaced goals only (procgen.h goal_placement: the episodes where the layout
   // misleads), seed 0, equal numbers per goal category.
   std::string episodes_typical, episodes_atypical, episodes_misplaced;
+  // The splits to run, in this order of the tables: "val", "val-atypical", "misplaced".
+  std::vector<std::string> splits{"val", "val-atypical", "misplaced"};
   int episodes = 200;
   double epsilon = 2.0;                          // Table 1's threshold
   std::vector<double> epsilons{0.5, 1, 2, 4, 8};  // the sweep (setting III, do = zero; first seed)

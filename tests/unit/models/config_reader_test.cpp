@@ -95,6 +95,12 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
     EXPECT_EQ(other["train"]["seed"], seed);
     other["train"]["seed"] = 0;
     EXPECT_EQ(other, ppo) << "seed " << seed;
+    // lstde_dagger_seedN.json: the DAgger phase alone (setting II's pi-bar for seeds 1, 2;
+    // models/checkpoints/lstde_setting_ii_seedN.md).
+    auto dagger = lstde::LstdeConfig::load(dir + "lstde_dagger_seed" + std::to_string(seed) + ".json").to_json();
+    EXPECT_EQ(dagger["train"]["seed"], seed);
+    dagger["train"]["seed"] = 0;
+    EXPECT_EQ(dagger, base) << "dagger seed " << seed;
   }
 }
 

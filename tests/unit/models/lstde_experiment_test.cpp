@@ -108,6 +108,32 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   }
 }
 
+// --splits: only the splits asked for run, and a name that is none of them is an error before any
+// episode runs.
+TEST(LstdeExperiment, OnlyTheSplitsAskedForRun) {
+  configure_torch(2);
+  LstdeExperimentRequest r;
+  r.setting_i = {checkpoint("lstde_setting_i.pt")};
+  r.episodes = 1;
+  r.epsilons = {2};
+  r.stde_forms = {"released"};
+  r.envs = 1;
+  r.splits = {"val-atypical"};
+  const auto result = run_lstde_experiment(r);
+  ASSERT_EQ(result.json["splits"].size(), 1u);
+  EXPECT_EQ(result.json["splits"][0]["split"], "val-atypical");
+  EXPECT_EQ(count_of(result.markdown, "**Table 1, "), 1);
+  EXPECT_EQ(count_of(result.markdown, "**Table 1, val-atypical**"), 1);
+
+  r.splits = {"val", "atypical"};
+  try {
+    run_lstde_experiment(r);
+    ADD_FAILURE() << "an unknown split ran";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown split 'atypical'"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LstdeExperiment, TheReadmeSectionIsReplacedAndTheRestKept) {
   const auto path = std::filesystem::temp_directory_path() / ("segnav_lstde_readme_" + std::to_string(::getpid()) + ".md");
   std::ofstream(path) << "before\n<!-- segnav experiment lstde: begin -->\nold\n<!-- segnav experiment lstde: end -->\nafter\n";

@@ -460,6 +460,26 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
   for (auto c : {sim::category::kWall, sim::category::kFloor, sim::category::kDoor}) EXPECT_EQ(toilet.at(c), 0.f) << int(c);
 }
 
+// Table 1's settings I and II have three training seeds each: the fact models were trained
+// unmasked, the counterfactual models pi-bar with S and G always masked, each with its own seed.
+TEST(Lstde, TheSettingIAndIIFilesAreThreeSeedsOfTheirSetting) {
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+  auto config_of = [&](const std::string& file) {
+    return LstdeConfig::from_json(rl::checkpoint_config(dir + file, "lstde", {}, false));
+  };
+  const std::vector<std::pair<std::string, Setting>> files = {
+      {"lstde_setting_i", Setting::kI}, {"lstde_setting_ii", Setting::kII}};
+  for (const auto& [stem, setting] : files) {
+    for (int seed : {0, 1, 2}) {
+      const std::string file = stem + (seed == 0 ? "" : "_seed" + std::to_string(seed)) + ".pt";
+      const auto c = config_of(file);
+      EXPECT_EQ(c.setting, setting) << file;
+      EXPECT_EQ(c.train.seed, static_cast<std::uint64_t>(seed)) << file;
+      EXPECT_EQ(c.training_mask_probability(), setting == Setting::kI ? 0.f : 1.f) << file;
+    }
+  }
+}
+
 // The layout-input files (both schedules, and the continuation trained with layout-free
 // episodes) read w on their own, so their a-bar moves with the layout; the files trained before
 // them load without the input.

@@ -23,7 +23,7 @@ struct LstdeExperimentRequest {
   // keeping misplaced goals only (procgen.h goal_placement: the episodes where the layout
   // misleads), seed 0, equal numbers per goal category.
   std::string episodes_typical, episodes_atypical, episodes_misplaced;
-  // The splits to run, in this order of the tables: "val", "val-atypical", "misplaced".
+  // The splits to run, of "val", "val-atypical", "misplaced"; the tables keep that order.
   std::vector<std::string> splits{"val", "val-atypical", "misplaced"};
   int episodes = 200;
   double epsilon = 2.0;                          // Table 1's threshold

@@ -169,9 +169,12 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
                                         {"val-atypical", "val-atypical", "val-atypical", "", r.episodes_atypical},
                                         {"misplaced", kMisplacedSplit, "val-atypical", "atypical", r.episodes_misplaced}};
   SEGNAV_CHECK(!r.splits.empty(), "experiment lstde: give at least one split");
-  for (const auto& want : r.splits)
+  std::string names;
+  for (const auto& k : known) names += (names.empty() ? "" : " | ") + k.key;
+  for (const auto& want : r.splits) {
     SEGNAV_CHECK(std::any_of(known.begin(), known.end(), [&](const SplitSpec& k) { return k.key == want; }),
-                 "experiment lstde: unknown split '" + want + "' (val | val-atypical | misplaced)");
+                 "experiment lstde: unknown split '" + want + "' (" + names + ")");
+  }
   for (const auto& [key, name, scenes, placement, file] : known) {
     if (std::find(r.splits.begin(), r.splits.end(), key) == r.splits.end()) continue;
     Split split{name, file, {}};

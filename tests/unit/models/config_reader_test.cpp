@@ -79,6 +79,14 @@ TEST(ShippedConfigs, StageConfigsThatExtendTheBaseReadAsTheirFullForm) {
   EXPECT_EQ(ppo["train"]["envs"], base["train"]["envs"]);
 }
 
+// A seed's config (models/configs/FILE) differs from seed 0's only in its seed.
+void only_the_seed(const std::string& file, int seed, const nlohmann::json& of_seed0) {
+  auto c = lstde::LstdeConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/" + file).to_json();
+  EXPECT_EQ(c["train"]["seed"], seed) << file;
+  c["train"]["seed"] = 0;
+  EXPECT_EQ(c, of_seed0) << file << " differs only in its seed";
+}
+
 TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   // lstde_ppo_seedN.json -> lstde_ppo.json -> lstde.json (models/checkpoints/lstde.md): the same
   // network and DAgger schedule, then 1.2M PPO steps at lr 1e-4; only the seed differs.
@@ -91,16 +99,10 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   EXPECT_FLOAT_EQ(ppo["train"]["ppo"]["lr"].get<float>(), 1e-4f);
   EXPECT_EQ(ppo["train"]["seed"], 0);
   for (int seed : {1, 2}) {
-    auto other = lstde::LstdeConfig::load(dir + "lstde_ppo_seed" + std::to_string(seed) + ".json").to_json();
-    EXPECT_EQ(other["train"]["seed"], seed);
-    other["train"]["seed"] = 0;
-    EXPECT_EQ(other, ppo) << "seed " << seed;
+    only_the_seed("lstde_ppo_seed" + std::to_string(seed) + ".json", seed, ppo);
     // lstde_dagger_seedN.json: the DAgger phase alone (setting II's pi-bar for seeds 1, 2;
     // models/checkpoints/lstde_setting_ii_seedN.md).
-    auto dagger = lstde::LstdeConfig::load(dir + "lstde_dagger_seed" + std::to_string(seed) + ".json").to_json();
-    EXPECT_EQ(dagger["train"]["seed"], seed);
-    dagger["train"]["seed"] = 0;
-    EXPECT_EQ(dagger, base) << "dagger seed " << seed;
+    only_the_seed("lstde_dagger_seed" + std::to_string(seed) + ".json", seed, base);
   }
 }
 
@@ -114,13 +116,6 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   EXPECT_EQ(teacher["model"]["layout_input"], false);
   EXPECT_EQ(input["model"]["layout_input"], true);
   EXPECT_EQ(input["train"]["teacher"], "layout_explorer");
-  // Each seed's config differs from seed 0's only in its seed.
-  auto only_the_seed = [&](const std::string& file, int seed, const nlohmann::json& of_seed0) {
-    auto c = lstde::LstdeConfig::load(dir + file).to_json();
-    EXPECT_EQ(c["train"]["seed"], seed) << file;
-    c["train"]["seed"] = 0;
-    EXPECT_EQ(c, of_seed0) << file << " differs only in its seed";
-  };
   only_the_seed("lstde_layout_input_seed1.json", 1, input);
   only_the_seed("lstde_layout_input_seed2.json", 2, input);
 

@@ -443,17 +443,19 @@ TEST(Lstde, TheAgentWithoutTheLayoutActsOnTheLayoutFreeLogits) {
   EXPECT_EQ(first_action(Navigate::kStde, StdeForm::kLayout, -1e9), without);      // s at its cap of 1
 }
 
+// The config a shipped checkpoint (models/checkpoints/FILE) was trained with.
+LstdeConfig shipped_config(const std::string& file) {
+  const std::string path = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + file;
+  return LstdeConfig::from_json(rl::checkpoint_config(path, "lstde", {}, false));
+}
+
 // Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
 // layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
 // a toilet are bathroom furniture; the exploring oracle for lstde.pt.
 TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
-  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
-  auto config_of = [&](const std::string& file) {
-    return LstdeConfig::from_json(rl::checkpoint_config(dir + file, "lstde", {}, false));
-  };
-  const auto layout = config_of("lstde_layout_teacher.pt");
+  const auto layout = shipped_config("lstde_layout_teacher.pt");
   EXPECT_EQ(make_teacher_agent(layout, 1)->name(), "layout-explorer");
-  EXPECT_EQ(make_teacher_agent(config_of("lstde.pt"), 1)->name(), "explorer");
+  EXPECT_EQ(make_teacher_agent(shipped_config("lstde.pt"), 1)->name(), "explorer");
   const auto cues = layout.teacher_cues();
   const auto& toilet = cues.at(sim::category::kToilet);
   for (auto c : {sim::category::kTowel, sim::category::kShower}) EXPECT_GT(toilet.at(c), 2.f) << int(c);
@@ -463,16 +465,12 @@ TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
 // Table 1's settings I and II have three training seeds each: the fact models were trained
 // unmasked, the counterfactual models pi-bar with S and G always masked, each with its own seed.
 TEST(Lstde, TheSettingIAndIIFilesAreThreeSeedsOfTheirSetting) {
-  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
-  auto config_of = [&](const std::string& file) {
-    return LstdeConfig::from_json(rl::checkpoint_config(dir + file, "lstde", {}, false));
-  };
   const std::vector<std::pair<std::string, Setting>> files = {
       {"lstde_setting_i", Setting::kI}, {"lstde_setting_ii", Setting::kII}};
   for (const auto& [stem, setting] : files) {
     for (int seed : {0, 1, 2}) {
       const std::string file = stem + (seed == 0 ? "" : "_seed" + std::to_string(seed)) + ".pt";
-      const auto c = config_of(file);
+      const auto c = shipped_config(file);
       EXPECT_EQ(c.setting, setting) << file;
       EXPECT_EQ(c.train.seed, static_cast<std::uint64_t>(seed)) << file;
       EXPECT_EQ(c.training_mask_probability(), setting == Setting::kI ? 0.f : 1.f) << file;
@@ -496,7 +494,7 @@ TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
     const auto moved = zero_abar_logits(net, encoder, fact) - zero_abar_logits(net, encoder, with_other_layout(fact));
     EXPECT_GT(moved.abs().max().item<float>(), 1e-3f) << file;
   }
-  const auto free = LstdeConfig::from_json(rl::checkpoint_config(dir + "lstde_layout_free_dagger.pt", "lstde", {}, false));
+  const auto free = shipped_config("lstde_layout_free_dagger.pt");
   EXPECT_EQ(free.layout_mask_probability, 0.25f);
 }
 

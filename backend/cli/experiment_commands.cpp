@@ -30,8 +30,12 @@ void add_segdt(CLI::App& experiment) {
   auto unbalanced = std::make_shared<bool>(false);
   cmd->add_flag("--unbalanced", *unbalanced, "generated episodes follow the scenes' goal categories (default: "
                                                   "equal episodes per goal category, as the paper's splits)");
-  cmd->add_option("--segdt", r->segdt, "SegDT checkpoint after both phases (Tables 1 and 2)")->capture_default_str();
-  cmd->add_option("--segdt-offline", r->segdt_offline, "SegDT after the offline phase only (a Table 1 row; absent: none)")
+  cmd->add_option("--segdt", r->segdt, "the SegDT checkpoint of Tables 1 and 2")->capture_default_str();
+  cmd->add_option("--segdt-offline", r->segdt_offline,
+                  "SegDT at the online phase's start, the offline phase only (a Table 1 row; absent: no online rows)")
+      ->capture_default_str();
+  cmd->add_option("--segdt-online", r->segdt_online,
+                  "SegDT at the online phase's end (a Table 1 row; absent: no online rows)")
       ->capture_default_str();
   cmd->add_option("--segdt-spf", r->segdt_spf, "SegDT checkpoint cloned from the follower (Table 3)")->capture_default_str();
   cmd->add_option("--segdt-rnn-table3", r->segdt_rnn_table3,

@@ -50,7 +50,7 @@ void register_experiment_job(JobKindRegistry& registry) {
       {"episodes", "integer", 200, "ObjectGoal episodes generated on the val scenes (when no episodes_file)", 1, 100000, {}},
       {"episodes_file", "string", "", "episode file under DATA/episodes (empty: generate)", {}, {}, {}},
       {"balanced", "boolean", true, "generated episodes: equal numbers per goal category (the paper's splits)", {}, {}, {}},
-      {"segdt", "string", "models/checkpoints/segdt.pt", "SegDT checkpoint after both phases", {}, {}, {}},
+      {"segdt", "string", "models/checkpoints/segdt.pt", "the SegDT checkpoint of Tables 1 and 2", {}, {}, {}},
       {"goalreacher", "string", "models/checkpoints/goalreacher.pt", "GoalReacher (RNN) checkpoint", {}, {}, {}},
       {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter checkpoint", {}, {}, {}},
       {"envs", "integer", 8, "environments run side by side", 1, 64, {}},

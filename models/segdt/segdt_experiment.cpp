@@ -25,6 +25,10 @@ namespace {
 
 using sim::task::EpisodeOutcome;
 
+// Table 1's rows of the online phase's start and end.
+constexpr const char* kOfflineRow = "SegDT offline phase only (the online phase's start), predicted segmentation";
+constexpr const char* kOnlineRow = "SegDT after the online phase, predicted segmentation";
+
 // Acts with `actor` while the observers see the same observations and act too (their actions are
 // dropped): SegDT segmenting along the follower's trajectories.
 class RideAlongAgent : public sim::env::Agent {
@@ -175,12 +179,14 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
     runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
-  const bool have_offline = !r.segdt_offline.empty() && std::filesystem::exists(r.segdt_offline);
-  if (have_offline) {
-    say("SegDT after the offline phase only, on its own masks");
-    SegDTAgent agent(r.segdt_offline, r.device, "predicted");
-    runs.push_back(evaluate_run("SegDT offline phase only, predicted segmentation", agent, config, episodes,
-                                {{"segdt", &agent.episode_iou()}}));
+  auto present = [](const std::string& path) { return !path.empty() && std::filesystem::exists(path); };
+  const bool have_phases = present(r.segdt_offline) && present(r.segdt_online);
+  if (have_phases) {
+    for (const auto& [path, name] : {std::pair{r.segdt_offline, kOfflineRow}, std::pair{r.segdt_online, kOnlineRow}}) {
+      say(std::string(name));
+      SegDTAgent agent(path, r.device, "predicted");
+      runs.push_back(evaluate_run(name, agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+    }
   }
   const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
   const bool have_rnn_clone = std::filesystem::exists(r.segdt_rnn_table3);
@@ -240,7 +246,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
       {"RNN with GT segmentation", r.goalreacher}, {"SegDT with GT segmentation", r.segdt},
       {"RNN with predicted segmentation", r.goalreacher + " + " + r.segmenter},
       {"SegDT with predicted segmentation", r.segdt},
-      {"SegDT offline phase only, predicted segmentation", r.segdt_offline}};
+      {kOfflineRow, r.segdt_offline},
+      {kOnlineRow, r.segdt_online}};
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   std::ostringstream md;
   md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
@@ -252,9 +259,9 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
   for (const auto* name : {"Random", "Shortest-path follower", "RNN with GT segmentation", "SegDT with GT segmentation",
-                           "RNN with predicted segmentation", "SegDT with predicted segmentation",
-                           "SegDT offline phase only, predicted segmentation"}) {
-    if (!have_offline && std::string(name) == "SegDT offline phase only, predicted segmentation") continue;
+                           "RNN with predicted segmentation", "SegDT with predicted segmentation", kOfflineRow,
+                           kOnlineRow}) {
+    if (!have_phases && (std::string(name) == kOfflineRow || std::string(name) == kOnlineRow)) continue;
     const auto& m = find(name).metrics;
     const auto p = paper1.find(name);
     md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
@@ -270,11 +277,16 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
           "RNN on the single-frame segmenter's, SR "
        << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
        << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
-    if (have_offline) {
-      const auto& offline = find("SegDT offline phase only, predicted segmentation");
-      md << " What the online phase adds to the offline one (`" << r.segdt_offline << "`), SegDT on its own masks: SR "
-         << signed_cell(paired_difference(own, own.success, offline, offline.success)) << ", SPL "
-         << signed_cell(paired_difference(own, own.spl, offline, offline.spl)) << ".";
+    if (have_phases) {
+      const auto& offline = find(kOfflineRow);
+      const auto& online = find(kOnlineRow);
+      md << " What the online phase adds to its start (`" << r.segdt_online << "` minus `" << r.segdt_offline
+         << "`), on their own masks: SR " << signed_cell(paired_difference(online, online.success, offline, offline.success))
+         << ", SPL " << signed_cell(paired_difference(online, online.spl, offline, offline.spl)) << ".";
+      if (r.segdt != r.segdt_online)
+        md << " `" << r.segdt << "` minus `" << r.segdt_online << "`, on their own masks: SR "
+           << signed_cell(paired_difference(own, own.success, online, online.success)) << ", SPL "
+           << signed_cell(paired_difference(own, own.spl, online, online.spl)) << ".";
     }
     md << "\n";
   }
@@ -348,7 +360,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
               {"episodes", episodes.size()},
               {"episodes_file", r.episodes_file},
               {"balanced", r.episodes_file.empty() && r.balanced},
-              {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_offline ? r.segdt_offline : ""},
+              {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_phases ? r.segdt_offline : ""},
+                               {"segdt_online", have_phases ? r.segdt_online : ""},
                                {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
                                {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},
                                {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},

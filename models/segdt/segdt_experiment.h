@@ -1,12 +1,13 @@
 // `segnav experiment segdt`: SegDT's Tables 1-3 re-run in this world from shipped checkpoints on
 // one ObjectGoal episode set (200 val episodes by default). Table 1: random, the follower, the RNN
-// (GoalReacher) and SegDT on ground-truth and on predicted goal masks. Table 2: goal mIoU of the
-// single-frame segmenter and of SegDT along the follower's trajectories and along each run's
-// successful ones (per-episode IoU, averaged over episodes, as the paper), with the SegDT policy
-// on ground-truth, single-frame and its own masks. Table 3: offline-only SegDT cloned from the
-// follower vs from the RNN. Every rate carries a 95 % interval (bootstrap over scenes), and the
-// differences the tables are read for (SegDT vs the RNN on predicted masks, online vs offline
-// SegDT, SegDT vs single-frame mIoU) are paired per episode with their own intervals.
+// (GoalReacher) and SegDT on ground-truth and on predicted goal masks, and the online phase's
+// start and end on predicted masks. Table 2: goal mIoU of the single-frame segmenter and of SegDT
+// along the follower's trajectories and along each run's successful ones (per-episode IoU,
+// averaged over episodes, as the paper), with the SegDT policy on ground-truth, single-frame and
+// its own masks. Table 3: offline-only SegDT cloned from the follower vs from the RNN. Every rate
+// carries a 95 % interval (bootstrap over scenes), and the differences the tables are read for
+// (SegDT vs the RNN on predicted masks, online vs offline SegDT, SegDT vs single-frame mIoU) are
+// paired per episode with their own intervals.
 // Torch-free interface.
 #pragma once
 
@@ -20,9 +21,11 @@ struct SegDTExperimentRequest {
   std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
   int episodes = 200;
   bool balanced = true;  // generated episodes: equal numbers per goal category, as the paper's splits
-  std::string segdt = "models/checkpoints/segdt.pt";  // after both phases (Tables 1 and 2)
-  // After the offline phase only, its Table 1 row and what the online phase adds (absent: no row).
+  std::string segdt = "models/checkpoints/segdt.pt";  // the shipped SegDT (Tables 1 and 2)
+  // The online phase's start and end, each a Table 1 row, and what the online phase adds
+  // (either absent: neither row).
   std::string segdt_offline = "models/checkpoints/segdt_offline.pt";
+  std::string segdt_online = "models/checkpoints/segdt_online.pt";
   // Table 3 compares two offline clones trained alike (same config, same number of steps): from
   // the follower and from the RNN. Either may be absent (its row says so).
   std::string segdt_spf = "models/checkpoints/segdt_spf.pt";

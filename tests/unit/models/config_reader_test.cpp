@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 
 #include "models/lstde/lstde_config.h"
 #include "models/policy/goalreacher_config.h"
@@ -152,13 +153,29 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   EXPECT_EQ(input, teacher);
 }
 
+TEST(ShippedConfigs, TheSegdtSampledConfigsContinueTheOfflineScheduleOnSampledTrajectories) {
+  // segdt_sampled.json and segdt_sampled_2.json (models/checkpoints/segdt.md): the offline phase
+  // resumed from segdt_offline.pt at step 1,800 on trajectories the GoalReacher sampled, to step
+  // 4,200, then on a second such set to step 6,600.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto offline = segdt::SegDTConfig::load(dir + "segdt.json").to_json();
+  for (const auto& [file, dataset, steps] : {std::tuple{"segdt_sampled.json", "goalreacher_sampled", 4200},
+                                             std::tuple{"segdt_sampled_2.json", "goalreacher_sampled_2", 6600}}) {
+    auto sampled = segdt::SegDTConfig::load(dir + file).to_json();
+    EXPECT_EQ(sampled["train"]["dataset"], std::string("data/trajectories/") + dataset) << file;
+    EXPECT_EQ(sampled["train"]["steps"], steps) << file;
+    for (const char* key : {"dataset", "steps"}) sampled["train"][key] = offline["train"][key];
+    EXPECT_EQ(sampled, offline) << file << ": the rest is the offline phase's";
+  }
+}
+
 TEST(ShippedConfigs, TheSegdtDaggerConfigIsTheOnlinePhaseWithSegdtDrivingAndNoSurrogate) {
-  // segdt_online_dagger.json (models/checkpoints/segdt.md): the online phase continued from the
-  // shipped SegDT with SegDT driving every environment, learning by distillation alone.
+  // segdt_online_dagger.json (models/checkpoints/segdt.md): the online phase continued from its
+  // end (segdt_online.pt) with SegDT driving every environment, learning by distillation alone.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto online = segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
   auto dagger = segdt::SegDTConfig::load(dir + "segdt_online_dagger.json").to_json();
-  EXPECT_EQ(dagger["online"]["init"], "models/checkpoints/segdt.pt");
+  EXPECT_EQ(dagger["online"]["init"], "models/checkpoints/segdt_online.pt");
   EXPECT_FLOAT_EQ(dagger["online"]["segdt_acts"].get<float>(), 1.f);
   EXPECT_FLOAT_EQ(dagger["online"]["ppo_weight"].get<float>(), 0.f);
   EXPECT_EQ(dagger["online"]["updates"], 80);

@@ -258,10 +258,11 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
      << ". Brackets: 95 % intervals (bootstrap over scenes). "
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
-  for (const auto* name : {"Random", "Shortest-path follower", "RNN with GT segmentation", "SegDT with GT segmentation",
-                           "RNN with predicted segmentation", "SegDT with predicted segmentation", kOfflineRow,
-                           kOnlineRow}) {
-    if (!have_phases && (std::string(name) == kOfflineRow || std::string(name) == kOnlineRow)) continue;
+  std::vector<std::string> table1_rows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
+                                          "SegDT with GT segmentation", "RNN with predicted segmentation",
+                                          "SegDT with predicted segmentation"};
+  if (have_phases) table1_rows.insert(table1_rows.end(), {kOfflineRow, kOnlineRow});
+  for (const auto& name : table1_rows) {
     const auto& m = find(name).metrics;
     const auto p = paper1.find(name);
     md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "

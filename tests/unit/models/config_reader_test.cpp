@@ -154,13 +154,14 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
 }
 
 TEST(ShippedConfigs, TheSegdtSampledConfigsContinueTheOfflineScheduleOnSampledTrajectories) {
-  // segdt_sampled.json and segdt_sampled_2.json (models/checkpoints/segdt.md): the offline phase
-  // resumed from segdt_offline.pt at step 1,800 on trajectories the GoalReacher sampled, to step
-  // 4,200, then on a second such set to step 6,600.
+  // segdt_sampled.json, _2 and _3 (models/checkpoints/segdt.md): the offline phase resumed from
+  // segdt_offline.pt at step 1,800 on trajectories the GoalReacher sampled, to step 4,200, then on
+  // a second such set to step 6,600 and on a third to step 10,200.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto offline = segdt::SegDTConfig::load(dir + "segdt.json").to_json();
   for (const auto& [file, dataset, steps] : {std::tuple{"segdt_sampled.json", "goalreacher_sampled", 4200},
-                                             std::tuple{"segdt_sampled_2.json", "goalreacher_sampled_2", 6600}}) {
+                                             std::tuple{"segdt_sampled_2.json", "goalreacher_sampled_2", 6600},
+                                             std::tuple{"segdt_sampled_3.json", "goalreacher_sampled_3", 10200}}) {
     auto sampled = segdt::SegDTConfig::load(dir + file).to_json();
     EXPECT_EQ(sampled["train"]["dataset"], std::string("data/trajectories/") + dataset) << file;
     EXPECT_EQ(sampled["train"]["steps"], steps) << file;

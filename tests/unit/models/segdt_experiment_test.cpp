@@ -1,0 +1,88 @@
+// `segnav experiment segdt` end to end on the shipped checkpoints and two val episodes: Table 1
+// has the online phase's start and end as rows of their own after SegDT's, each naming its file
+// and carrying its own run's numbers, with the paired difference the table is read for; without
+// the online phase's end neither row is there.
+#include "models/segdt/segdt_experiment.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "models/core/torch_runtime.h"
+
+namespace segnav::models::segdt {
+namespace {
+
+std::string checkpoint(const std::string& name) { return std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + name; }
+
+SegDTExperimentRequest two_episodes() {
+  SegDTExperimentRequest r;
+  r.episodes = 2;
+  r.envs = 2;
+  r.segdt = checkpoint("segdt.pt");
+  r.segdt_offline = checkpoint("segdt_offline.pt");
+  r.segdt_online = checkpoint("segdt_online.pt");
+  r.segdt_spf = "";  // Table 3 is not what this test reads
+  r.segdt_rnn_table3 = "";
+  r.goalreacher = checkpoint("goalreacher.pt");
+  r.segmenter = checkpoint("segmenter.pt");
+  return r;
+}
+
+std::vector<std::string> table1_names(const nlohmann::json& result) {
+  std::vector<std::string> names;
+  for (const auto& row : result["tables"].at(0)["rows"]) names.push_back(row["name"]);
+  return names;
+}
+
+const nlohmann::json& run_named(const nlohmann::json& result, const std::string& name) {
+  for (const auto& run : result["runs"])
+    if (run["name"] == name) return run;
+  throw std::runtime_error("no run named " + name);
+}
+
+const std::vector<std::string> kSegDTRows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
+                                             "SegDT with GT segmentation", "RNN with predicted segmentation",
+                                             "SegDT with predicted segmentation"};
+const std::string kOfflineRow = "SegDT offline phase only (the online phase's start), predicted segmentation";
+const std::string kOnlineRow = "SegDT after the online phase, predicted segmentation";
+
+TEST(SegDTExperiment, TableOneHasTheOnlinePhasesStartAndEndAsRowsOfTheirOwn) {
+  configure_torch(2);
+  const auto r = two_episodes();
+  const auto result = run_segdt_experiment(r);
+  auto expected = kSegDTRows;
+  expected.insert(expected.end(), {kOfflineRow, kOnlineRow});
+  EXPECT_EQ(table1_names(result.json), expected);
+  const auto& rows = result.json["tables"][0]["rows"];
+  EXPECT_EQ(rows[6]["checkpoints"], r.segdt_offline);
+  EXPECT_EQ(rows[7]["checkpoints"], r.segdt_online);
+  EXPECT_EQ(rows[5]["checkpoints"], r.segdt);
+  for (int k : {5, 6, 7})
+    EXPECT_EQ(rows[k]["cells"][0]["ours"], run_named(result.json, rows[k]["name"])["metrics"]["sr"]) << rows[k]["name"];
+  EXPECT_EQ(result.json["checkpoints"]["segdt_online"], r.segdt_online);
+  EXPECT_EQ(result.json["checkpoints"]["segdt_offline"], r.segdt_offline);
+  const auto& md = result.markdown;
+  EXPECT_NE(md.find("| " + kOfflineRow + " | "), std::string::npos);
+  EXPECT_NE(md.find("| " + kOnlineRow + " | "), std::string::npos);
+  EXPECT_NE(md.find("What the online phase adds to its start (`" + r.segdt_online + "` minus `" + r.segdt_offline + "`)"),
+            std::string::npos);
+  EXPECT_NE(md.find("`" + r.segdt + "` minus `" + r.segdt_online + "`, on their own masks"), std::string::npos)
+      << "the shipped SegDT is not the online phase's end, so the table says what it adds to it";
+}
+
+TEST(SegDTExperiment, WithoutTheOnlinePhasesEndTableOneHasNeitherPhaseRow) {
+  configure_torch(2);
+  auto r = two_episodes();
+  r.episodes = 1;
+  r.segdt_online = "";
+  const auto result = run_segdt_experiment(r);
+  EXPECT_EQ(table1_names(result.json), kSegDTRows);
+  EXPECT_EQ(result.json["checkpoints"]["segdt_offline"], "");
+  EXPECT_EQ(result.markdown.find("What the online phase adds"), std::string::npos);
+  EXPECT_EQ(result.markdown.find(kOfflineRow), std::string::npos);
+}
+
+}  // namespace
+}  // namespace segnav::models::segdt

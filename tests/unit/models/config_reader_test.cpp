@@ -184,5 +184,16 @@ TEST(ShippedConfigs, TheSegdtDaggerConfigIsTheOnlinePhaseWithSegdtDrivingAndNoSu
   EXPECT_EQ(dagger, online) << "the rest is the online phase's";
 }
 
+TEST(ShippedConfigs, TheSegdtOnlineSampledConfigIsTheOnlinePhaseFromTheShippedSegdt) {
+  // segdt_online_sampled.json (models/checkpoints/segdt.md): the online phase as run before, but
+  // starting from the longer offline phase (segdt.pt) instead of the 1,800-step clone.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto online = segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
+  auto sampled = segdt::SegDTConfig::load(dir + "segdt_online_sampled.json").to_json();
+  EXPECT_EQ(sampled["online"]["init"], "models/checkpoints/segdt.pt");
+  sampled["online"]["init"] = online["online"]["init"];
+  EXPECT_EQ(sampled, online) << "the rest is the online phase's";
+}
+
 }  // namespace
 }  // namespace segnav::models::core

@@ -485,7 +485,7 @@ TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {
 }
 
 // The experiment's default files are the phases their card names (segdt.md): the shipped SegDT
-// is the offline phase run on to step 6,600 on the second sampled set; the online phase's start
+// is the offline phase run on to step 10,200 on the third sampled set; the online phase's start
 // is the 1,800-step offline clone and its end an online-phase file.
 TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   const SegDTExperimentRequest r;
@@ -494,8 +494,8 @@ TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   };
   const auto shipped = meta(r.segdt), offline = meta(r.segdt_offline), online = meta(r.segdt_online);
   EXPECT_EQ(shipped.metrics.value("phase", ""), "offline");
-  EXPECT_EQ(shipped.step, 6600);
-  EXPECT_EQ(shipped.config["train"]["dataset"], "data/trajectories/goalreacher_sampled_2");
+  EXPECT_EQ(shipped.step, 10200);
+  EXPECT_EQ(shipped.config["train"]["dataset"], "data/trajectories/goalreacher_sampled_3");
   EXPECT_EQ(offline.metrics.value("phase", ""), "offline");
   EXPECT_EQ(offline.step, 1800);
   EXPECT_EQ(online.metrics.value("phase", ""), "online");

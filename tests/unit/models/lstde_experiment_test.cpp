@@ -17,11 +17,12 @@
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/task/episode.h"
+#include "tests/support/shipped_files.h"
 
 namespace segnav::models::lstde {
 namespace {
 
-std::string checkpoint(const std::string& name) { return std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + name; }
+using test::shipped_checkpoint;
 
 int count_of(const std::string& text, const std::string& what) {
   int n = 0;
@@ -32,9 +33,9 @@ int count_of(const std::string& text, const std::string& what) {
 TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRuns) {
   configure_torch(2);
   LstdeExperimentRequest r;
-  r.setting_i = {checkpoint("lstde_setting_i.pt")};
-  r.setting_ii = {checkpoint("lstde_setting_ii.pt")};
-  r.setting_iii = {checkpoint("lstde.pt")};
+  r.setting_i = {shipped_checkpoint("lstde_setting_i.pt")};
+  r.setting_ii = {shipped_checkpoint("lstde_setting_ii.pt")};
+  r.setting_iii = {shipped_checkpoint("lstde.pt")};
   r.episodes = 1;
   // val-atypical: one episode whose goal stands where the layouts put it, one misplaced.
   const auto task = LstdeConfig::default_task();
@@ -113,7 +114,7 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
 TEST(LstdeExperiment, OnlyTheSplitsAskedForRun) {
   configure_torch(2);
   LstdeExperimentRequest r;
-  r.setting_i = {checkpoint("lstde_setting_i.pt")};
+  r.setting_i = {shipped_checkpoint("lstde_setting_i.pt")};
   r.episodes = 1;
   r.epsilons = {2};
   r.stde_forms = {"released"};

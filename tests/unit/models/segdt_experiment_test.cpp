@@ -10,23 +10,24 @@
 #include <vector>
 
 #include "models/core/torch_runtime.h"
+#include "tests/support/shipped_files.h"
 
 namespace segnav::models::segdt {
 namespace {
 
-std::string checkpoint(const std::string& name) { return std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + name; }
+using test::shipped_checkpoint;
 
 SegDTExperimentRequest two_episodes() {
   SegDTExperimentRequest r;
   r.episodes = 2;
   r.envs = 2;
-  r.segdt = checkpoint("segdt.pt");
-  r.segdt_offline = checkpoint("segdt_offline.pt");
-  r.segdt_online = checkpoint("segdt_online.pt");
+  r.segdt = shipped_checkpoint("segdt.pt");
+  r.segdt_offline = shipped_checkpoint("segdt_offline.pt");
+  r.segdt_online = shipped_checkpoint("segdt_online.pt");
   r.segdt_spf = "";  // Table 3 is not what this test reads
   r.segdt_rnn_table3 = "";
-  r.goalreacher = checkpoint("goalreacher.pt");
-  r.segmenter = checkpoint("segmenter.pt");
+  r.goalreacher = shipped_checkpoint("goalreacher.pt");
+  r.segmenter = shipped_checkpoint("segmenter.pt");
   return r;
 }
 

@@ -496,6 +496,9 @@ TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   EXPECT_EQ(shipped.metrics.value("phase", ""), "offline");
   EXPECT_EQ(shipped.step, 10200);
   EXPECT_EQ(shipped.config["train"]["dataset"], "data/trajectories/goalreacher_sampled_3");
+  const auto trained_with = SegDTConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/segdt_sampled_3.json").to_json();
+  EXPECT_EQ(shipped.config["train"], trained_with["train"]) << "the card's config is the one the file was trained with";
+  EXPECT_EQ(shipped.config["loss"], trained_with["loss"]);
   EXPECT_EQ(offline.metrics.value("phase", ""), "offline");
   EXPECT_EQ(offline.step, 1800);
   EXPECT_EQ(online.metrics.value("phase", ""), "online");

@@ -52,7 +52,7 @@ TEST_F(ShippedCheckpoints, GoalReacherStaysAboveItsFloor) {
 }
 
 TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
-  // Card (segdt.md): val SR 0.755, SPL 0.664, per-frame goal IoU 0.63, on 200 episodes.
+  // Card (segdt.md): val SR 0.775, SPL 0.690, per-frame goal IoU 0.665, on 200 episodes.
   segdt::SegDTAgent agent(kCheckpoints + "segdt.pt", "cpu", "predicted");
   auto config = *config_;
   const auto r = sim::env::evaluate(config, *episodes_, agent);

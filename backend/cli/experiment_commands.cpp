@@ -43,6 +43,9 @@ void add_segdt(CLI::App& experiment) {
       ->capture_default_str();
   cmd->add_option("--goalreacher", r->goalreacher, "GoalReacher (RNN) checkpoint")->capture_default_str();
   cmd->add_option("--segmenter", r->segmenter, "single-frame segmenter checkpoint")->capture_default_str();
+  cmd->add_option("--stop-confidence", r->stop_confidence,
+                  "the RNN and SegDT stop only when stop's probability is at least this (default 0: the most likely "
+                  "action); the tables go to segdt_stop_confidence.md/.json and README's own section");
   cmd->add_option("--out", *out, "folder for segdt.md and segdt.json")->capture_default_str();
   cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
@@ -52,7 +55,11 @@ void add_segdt(CLI::App& experiment) {
     r->balanced = !*unbalanced;
     models::configure_torch(r->threads);
     const auto result = models::segdt::run_segdt_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
-    write_experiment(*out, "segdt", result.markdown, result.json, *readme, models::segdt::write_into_readme);
+    const bool stop_rule = r->stop_confidence > 0.f;
+    write_experiment(*out, stop_rule ? "segdt_stop_confidence" : "segdt", result.markdown, result.json, *readme,
+                     [stop_rule](const std::string& path, const std::string& markdown) {
+                       models::segdt::write_into_readme(path, markdown, stop_rule);
+                     });
   });
 }
 

@@ -179,6 +179,7 @@ void add_eval(CLI::App& app) {
   auto ckpt = std::make_shared<std::string>();
   auto device = std::make_shared<std::string>("cpu");
   auto sample = std::make_shared<bool>(false);
+  auto stop_confidence = std::make_shared<float>(0.f);
   auto segmenter_ckpt = std::make_shared<std::string>();
   auto goal_masks = std::make_shared<std::string>("predicted");
   auto load = std::make_shared<sim::LoadOptions>();
@@ -227,6 +228,9 @@ void add_eval(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
+  cmd->add_option("--stop-confidence", *stop_confidence,
+                  "goalreacher, segdt: stop only when stop's probability is at least this; a stop below it becomes "
+                  "the most likely other action (default 0: the most likely action, stop included)");
   cmd->add_option("--segmenter", *segmenter_ckpt,
                   "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
@@ -242,6 +246,9 @@ void add_eval(CLI::App& app) {
     SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
                  "--stop-distance is an option of --agent explorer and layout-explorer");
     SEGNAV_CHECK(*cue_min_lift < 0 || *agent_name == "layout-explorer", "--cue-min-lift is an option of --agent layout-explorer");
+    models::policy::check_stop_confidence(*stop_confidence, "--stop-confidence");
+    SEGNAV_CHECK(*stop_confidence == 0.f || *agent_name == "goalreacher" || *agent_name == "segdt",
+                 "--stop-confidence is an option of --agent goalreacher and segdt");
     SEGNAV_CHECK(*cue_min_lift < 0 || *cue_min_lift > 1,
                  "--cue-min-lift must be above 1 (a lift of 1 is no tie at all), not " + std::to_string(*cue_min_lift));
     const auto dataset = sim::task::read_episodes(*episodes_file);
@@ -257,12 +264,12 @@ void add_eval(CLI::App& app) {
       SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
       task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
       models::configure_torch(*threads);
-      agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample);
+      agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample, *stop_confidence);
     } else if (*agent_name == "segdt") {
       SEGNAV_CHECK(!ckpt->empty(), "--agent segdt needs --ckpt CHECKPOINT");
       models::configure_torch(*threads);
       config.task.rgb = true;  // SegDT reads RGB
-      auto made = std::make_unique<models::segdt::SegDTAgent>(*ckpt, *device, *goal_masks, *sample);
+      auto made = std::make_unique<models::segdt::SegDTAgent>(*ckpt, *device, *goal_masks, *sample, 1, *stop_confidence);
       segdt = made.get();
       agent = std::move(made);
     } else if (*agent_name == "lstde") {
@@ -331,6 +338,7 @@ void add_eval(CLI::App& app) {
     auto out = result.to_json(config.task.success_distance);
     out["agent"] = *agent_name;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
+    if (*stop_confidence > 0.f) out["stop_confidence"] = *stop_confidence;
     out["goal_masks"] = predicted ? "predicted" : "ground_truth";
     if (segdt && segdt->goal_masks() == "predicted") {
       out["goal_masks"] = "segdt";

@@ -150,6 +150,7 @@ int run_eval(JobContext& job) {
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
   const bool learned = agent_name == "goalreacher" || agent_name == "segdt" || agent_name == "lstde";
+  const auto stop_confidence = c["stop_confidence"].get<float>();
   SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty() || agent_name == "segdt",
                "goal_masks 'predicted' needs a segmenter checkpoint (or agent segdt, which segments for itself)");
   if (learned || !segmenter_file.empty()) models::configure_torch(ec.threads);
@@ -171,12 +172,13 @@ int run_eval(JobContext& job) {
   if (agent_name == "goalreacher") {
     const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
     check_camera(checkpoint);
-    agent = models::rl::load_goalreacher_agent(checkpoint, "cpu");
+    agent = models::rl::load_goalreacher_agent(checkpoint, "cpu", false, stop_confidence);
     job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
   } else if (agent_name == "segdt") {
     const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
     ec.task.rgb = true;
-    auto made = std::make_unique<models::segdt::SegDTAgent>(checkpoint, "cpu", predicted_masks ? "predicted" : "ground_truth");
+    auto made = std::make_unique<models::segdt::SegDTAgent>(checkpoint, "cpu", predicted_masks ? "predicted" : "ground_truth",
+                                                             false, 1, stop_confidence);
     segdt = made.get();
     agent = std::move(made);
     job.log("SegDT " + checkpoint + " on " + (predicted_masks ? "its own predicted" : "ground-truth") + " goal masks");
@@ -355,6 +357,10 @@ void register_eval_job(JobKindRegistry& registry) {
       {"goal_masks", "enum", "ground_truth",
        "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)", {}, {},
        {"ground_truth", "predicted"}},
+      {"stop_confidence", "number", 0.0,
+       "goalreacher, segdt: stop only when stop's probability is at least this; a stop below it becomes the most "
+       "likely other action (0: the most likely action)",
+       0, 1, {}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
       {"width", "integer", 128, "observation width, pixels", 16, 512, {}},
       {"height", "integer", 128, "observation height, pixels", 16, 512, {}},

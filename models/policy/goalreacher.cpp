@@ -122,10 +122,24 @@ PolicyOutput GoalReacherNetImpl::act(const PolicyInput& input, const torch::Tens
   return {logits, value, h};
 }
 
-std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator) {
-  const auto picks = (sample ? torch::multinomial(torch::softmax(logits, 1).cpu(), 1, false, generator).squeeze(1)
-                             : logits.argmax(1).cpu())
-                         .contiguous();
+void check_stop_confidence(float stop_confidence, const std::string& what) {
+  SEGNAV_CHECK(stop_confidence >= 0.f && stop_confidence <= 1.f,
+               what + ": a probability in [0, 1], not " + std::to_string(stop_confidence));
+}
+
+std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator,
+                                           float stop_confidence) {
+  check_stop_confidence(stop_confidence);
+  const auto probs = sample || stop_confidence > 0.f ? torch::softmax(logits, 1).cpu() : torch::Tensor();
+  auto picks = sample ? torch::multinomial(probs, 1, false, generator).squeeze(1) : logits.argmax(1).cpu();
+  if (stop_confidence > 0.f) {
+    constexpr int kStopIndex = static_cast<int>(sim::nav::Action::kStop);
+    static_assert(kStopIndex == 0, "the other actions are the columns after stop's");
+    const auto others = probs.slice(1, 1);
+    const auto other = (sample ? torch::multinomial(others, 1, false, generator).squeeze(1) : others.argmax(1)) + 1;
+    picks = torch::where(picks.eq(kStopIndex) & probs.select(1, kStopIndex).lt(stop_confidence), other, picks);
+  }
+  picks = picks.contiguous();
   const auto* index = picks.data_ptr<std::int64_t>();
   std::vector<sim::nav::Action> actions;
   for (std::int64_t i = 0; i < picks.size(0); ++i) actions.push_back(to_action(static_cast<int>(index[i])));
@@ -153,10 +167,11 @@ std::pair<torch::Tensor, torch::Tensor> GoalReacherNetImpl::act_sequence(const P
 }
 
 PolicyAgent::PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device device, bool sample,
-                         std::uint64_t seed, std::string name)
+                         std::uint64_t seed, std::string name, float stop_confidence)
     : policy_(std::move(policy)),
       device_(device),
       sample_(sample),
+      stop_confidence_(stop_confidence),
       generator_(at::detail::createCPUGenerator(seed)),
       name_(name.empty() ? policy_->model_name() : std::move(name)) {}
 
@@ -165,7 +180,7 @@ std::vector<sim::nav::Action> PolicyAgent::act(const sim::env::ObservationBatch&
   if (!state_.defined() || state_.size(0) != obs.envs) state_ = policy_->initial_state(obs.envs, device_);
   auto out = policy_->act(policy_->make_input(obs, device_), state_);
   state_ = out.state;
-  return pick_actions(out.logits, sample_, generator_);
+  return pick_actions(out.logits, sample_, generator_, stop_confidence_);
 }
 
 }  // namespace segnav::models::policy

@@ -49,8 +49,9 @@ TORCH_MODULE(GoalReacherNet);
 // per environment, resets it at episode starts, picks the most likely action (or samples).
 class PolicyAgent : public sim::env::LearnedAgent {
  public:
+  // stop_confidence: see pick_actions.
   PolicyAgent(std::shared_ptr<RecurrentPolicy> policy, torch::Device device, bool sample = false,
-              std::uint64_t seed = 0, std::string name = "");
+              std::uint64_t seed = 0, std::string name = "", float stop_confidence = 0.f);
   std::string name() const override { return name_; }
   std::vector<std::string> sensors() const override { return policy_->sensors(); }
   std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
@@ -59,6 +60,7 @@ class PolicyAgent : public sim::env::LearnedAgent {
   std::shared_ptr<RecurrentPolicy> policy_;
   torch::Device device_;
   bool sample_;
+  float stop_confidence_;
   torch::Generator generator_;
   std::string name_;
   torch::Tensor state_;

@@ -54,7 +54,12 @@ torch::Tensor unroll_gru(torch::nn::GRUCell& gru, const torch::Tensor& x, const 
 inline sim::nav::Action to_action(int index) { return static_cast<sim::nav::Action>(index); }
 
 // The actions of rows of logits [N, A]: each row's most likely, or (sample) one drawn from its
-// softmax with `generator` (a CPU generator; the logits may be on any device).
-std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator);
+// softmax with `generator` (a CPU generator; the logits may be on any device). With a
+// stop_confidence above 0, a row stops only when stop's probability is at least that; a stop
+// picked below it becomes the row's most likely (sample: a drawn) other action.
+std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator,
+                                           float stop_confidence = 0.f);
+// Throws segnav::Error, naming `what`, unless stop_confidence is a probability in [0, 1].
+void check_stop_confidence(float stop_confidence, const std::string& what = "stop confidence");
 
 }  // namespace segnav::models::policy

@@ -639,7 +639,7 @@ nlohmann::json bench_train(const policy::GoalReacherConfig& base, const std::vec
 }
 
 std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,
-                                                        bool sample) {
+                                                        bool sample, float stop_confidence) {
   const auto meta = read_checkpoint_meta(checkpoint, kModel);
   const auto config = policy::GoalReacherConfig::from_json(meta.config);
   auto dev = parse_device(device);
@@ -647,7 +647,7 @@ std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& check
   load_checkpoint(checkpoint, kModel, *net, nullptr);
   net->to(dev);
   net->eval();
-  return std::make_unique<policy::PolicyAgent>(net.ptr(), dev, sample, 1, kModel);
+  return std::make_unique<policy::PolicyAgent>(net.ptr(), dev, sample, 1, kModel, stop_confidence);
 }
 
 }  // namespace segnav::models::rl

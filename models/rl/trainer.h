@@ -100,8 +100,8 @@ std::unique_ptr<sim::env::VectorEnv> make_training_envs(sim::env::VectorEnvConfi
                                                        int count, std::set<std::string>& unusable,
                                                        const std::string& scene_set);
 
-// An evaluator agent from a GoalReacher checkpoint.
+// An evaluator agent from a GoalReacher checkpoint; stop_confidence: see policy::pick_actions.
 std::unique_ptr<sim::env::Agent> load_goalreacher_agent(const std::string& checkpoint, const std::string& device,
-                                                        bool sample = false);
+                                                        bool sample = false, float stop_confidence = 0.f);
 
 }  // namespace segnav::models::rl

@@ -21,6 +21,7 @@ class SegDTPolicy : public sim::env::LearnedAgent {
   torch::Device device = torch::kCPU;
   std::string goal_masks;
   bool sample = false;
+  float stop_confidence = 0.f;
   torch::Generator generator;
   std::vector<KVCache> caches;
   std::vector<int> steps;                 // per environment: steps into its episode
@@ -56,13 +57,13 @@ std::shared_ptr<SegDTNetImpl> load_net(const std::string& checkpoint, const std:
 }  // namespace
 
 SegDTAgent::SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
-                       bool sample, std::uint64_t seed)
-    : SegDTAgent(load_net(checkpoint, device), device, goal_masks, sample, seed) {
+                       bool sample, std::uint64_t seed, float stop_confidence)
+    : SegDTAgent(load_net(checkpoint, device), device, goal_masks, sample, seed, stop_confidence) {
   state_->metrics = rl::read_checkpoint_meta(checkpoint, kSegDTModel).metrics;
 }
 
 SegDTAgent::SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& device, const std::string& goal_masks,
-                       bool sample, std::uint64_t seed)
+                       bool sample, std::uint64_t seed, float stop_confidence)
     : state_(std::make_unique<State>()) {
   SEGNAV_CHECK(goal_masks == "predicted" || goal_masks == "ground_truth",
                "--goal-masks: predicted or ground_truth, not '" + goal_masks + "'");
@@ -71,6 +72,8 @@ SegDTAgent::SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& dev
   s.device = parse_device(device);
   s.goal_masks = goal_masks;
   s.sample = sample;
+  policy::check_stop_confidence(stop_confidence);
+  s.stop_confidence = stop_confidence;
   s.generator = at::detail::createCPUGenerator(seed);
 }
 
@@ -152,7 +155,7 @@ std::vector<sim::nav::Action> SegDTPolicy::act(const sim::env::ObservationBatch&
     }
     const auto probs = torch::softmax(out.logits, 0).to(torch::kCPU).contiguous();
     std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + A, s.probs.begin() + static_cast<std::ptrdiff_t>(k * A));
-    actions[k] = policy::pick_actions(out.logits.unsqueeze(0), s.sample, s.generator).front();
+    actions[k] = policy::pick_actions(out.logits.unsqueeze(0), s.sample, s.generator, s.stop_confidence).front();
   }
   return actions;
 }

@@ -21,13 +21,14 @@ class SegDTNetImpl;
 // against the ground truth on the simulator's side.
 class SegDTAgent : public sim::env::Agent {
  public:
-  // Throws segnav::Error for a file that is not a SegDT checkpoint or an unknown goal_masks.
+  // Throws segnav::Error for a file that is not a SegDT checkpoint, an unknown goal_masks or a
+  // stop_confidence outside [0, 1] (see policy::pick_actions).
   SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
-             bool sample = false, std::uint64_t seed = 1);
+             bool sample = false, std::uint64_t seed = 1, float stop_confidence = 0.f);
   // Acts with a network in training (the online phase): the caller keeps it in eval mode while
   // the agent acts.
   SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& device, const std::string& goal_masks, bool sample,
-             std::uint64_t seed);
+             std::uint64_t seed, float stop_confidence = 0.f);
   ~SegDTAgent() override;
   std::string name() const override;
   std::vector<std::string> sensors() const override;

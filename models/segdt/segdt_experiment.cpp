@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "models/policy/policy.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
@@ -62,7 +63,9 @@ Run evaluate_run(const std::string& name, sim::env::Agent& agent, const sim::env
   run.name = name;
   const auto result = sim::env::evaluate(config, episodes, agent);
   std::vector<double> soft;
+  double steps = 0;
   for (const auto& o : result.outcomes) {
+    steps += o.steps;
     const auto m = sim::task::compute_metrics(o, config.task.success_distance);
     run.outcomes.push_back(o);
     run.success.push_back(m.success);
@@ -75,6 +78,7 @@ Run evaluate_run(const std::string& name, sim::env::Agent& agent, const sim::env
                  {"spl", sim::task::mean_with_interval(run.spl, run.scenes)},
                  {"soft_spl", sim::task::mean_with_interval(soft, run.scenes)},
                  {"episodes", result.outcomes.size()},
+                 {"mean_steps", result.outcomes.empty() ? 0.0 : steps / static_cast<double>(result.outcomes.size())},
                  {"seconds", result.seconds}};
   return run;
 }
@@ -119,6 +123,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   auto say = [&](const std::string& s) {
     if (progress) progress(s);
   };
+  policy::check_stop_confidence(r.stop_confidence, "experiment segdt: --stop-confidence");
   sim::env::EvaluationConfig config;
   config.task = sim::task::TaskConfig::objectgoal();
   config.task.rgb = true;
@@ -151,23 +156,23 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   }
   say("RNN (GoalReacher) on ground-truth masks");
   {
-    auto agent = rl::load_goalreacher_agent(r.goalreacher, r.device);
+    auto agent = rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence);
     runs.push_back(evaluate_run("RNN with GT segmentation", *agent, config, episodes, {}));
   }
   say("SegDT on ground-truth masks");
   {
-    SegDTAgent agent(r.segdt, r.device, "ground_truth");
+    SegDTAgent agent(r.segdt, r.device, "ground_truth", false, 1, r.stop_confidence);
     runs.push_back(evaluate_run("SegDT with GT segmentation", agent, config, episodes, {}));
   }
   say("RNN on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(rl::load_goalreacher_agent(r.goalreacher, r.device), segmenter, true);
+    seg::PredictedMaskAgent agent(rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence), segmenter, true);
     runs.push_back(evaluate_run("RNN with predicted segmentation", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
   say("SegDT on its own masks, the single-frame segmenter alongside");
   {
-    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");
+    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted", false, 1, r.stop_confidence);
     const auto* segdt_ious = &segdt->episode_iou();
     seg::PredictedMaskAgent agent(std::move(segdt), segmenter, false);
     runs.push_back(evaluate_run("SegDT with predicted segmentation", agent, config, episodes,
@@ -175,7 +180,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   }
   say("SegDT on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(std::make_unique<SegDTAgent>(r.segdt, r.device, "ground_truth"), segmenter, true);
+    seg::PredictedMaskAgent agent(std::make_unique<SegDTAgent>(r.segdt, r.device, "ground_truth", false, 1, r.stop_confidence), segmenter, true);
     runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
@@ -184,7 +189,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   if (have_phases) {
     for (const auto& [path, name] : {std::pair{r.segdt_offline, kOfflineRow}, std::pair{r.segdt_online, kOnlineRow}}) {
       say(std::string(name));
-      SegDTAgent agent(path, r.device, "predicted");
+      SegDTAgent agent(path, r.device, "predicted", false, 1, r.stop_confidence);
       runs.push_back(evaluate_run(name, agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
     }
   }
@@ -194,13 +199,13 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   long long spf_steps = 0, rnn_steps = 0;
   if (have_spf_clone) {
     say("SegDT cloned from the follower, on its own masks");
-    SegDTAgent agent(r.segdt_spf, r.device, "predicted");
+    SegDTAgent agent(r.segdt_spf, r.device, "predicted", false, 1, r.stop_confidence);
     spf_steps = clone_steps(agent);
     runs.push_back(evaluate_run("SegDT cloned from the follower", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
   }
   if (have_rnn_clone) {
     say("SegDT cloned from the RNN for Table 3, on its own masks");
-    SegDTAgent agent(r.segdt_rnn_table3, r.device, "predicted");
+    SegDTAgent agent(r.segdt_rnn_table3, r.device, "predicted", false, 1, r.stop_confidence);
     rnn_steps = clone_steps(agent);
     runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
   }
@@ -250,11 +255,17 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
       {kOnlineRow, r.segdt_online}};
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   std::ostringstream md;
-  md << "Produced by `segnav experiment segdt` on " << episodes.size() << " ObjectGoal episodes"
+  std::ostringstream stop_rule;
+  if (r.stop_confidence > 0.f) stop_rule << r.stop_confidence;
+  md << "Produced by `segnav experiment segdt"
+     << (r.stop_confidence > 0.f ? " --stop-confidence " + stop_rule.str() : std::string()) << "` on " << episodes.size()
+     << " ObjectGoal episodes"
      << (r.episodes_file.empty()
              ? std::string(" generated on the val scenes (seed 0") + (r.balanced ? ", equal episodes per goal category)" : ")")
              : " from " + r.episodes_file)
      << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
+     << (r.stop_confidence > 0.f ? "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule.str()
+                                 : std::string())
      << ". Brackets: 95 % intervals (bootstrap over scenes). "
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
@@ -361,6 +372,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
               {"episodes", episodes.size()},
               {"episodes_file", r.episodes_file},
               {"balanced", r.episodes_file.empty() && r.balanced},
+              {"stop_confidence", r.stop_confidence},
               {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_phases ? r.segdt_offline : ""},
                                {"segdt_online", have_phases ? r.segdt_online : ""},
                                {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
@@ -371,8 +383,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   return out;
 }
 
-void write_into_readme(const std::string& path, const std::string& markdown) {
-  replace_marked_section(path, "experiment segdt", markdown);
+void write_into_readme(const std::string& path, const std::string& markdown, bool stop_confidence) {
+  replace_marked_section(path, stop_confidence ? "experiment segdt --stop-confidence" : "experiment segdt", markdown);
 }
 
 }  // namespace segnav::models::segdt

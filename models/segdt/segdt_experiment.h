@@ -32,6 +32,9 @@ struct SegDTExperimentRequest {
   std::string segdt_rnn_table3 = "models/checkpoints/segdt_600.pt";
   std::string goalreacher = "models/checkpoints/goalreacher.pt";
   std::string segmenter = "models/checkpoints/segmenter.pt";
+  // The learned agents' (RNN and SegDT) stop rule: 0 takes the most likely action; above 0 they
+  // stop only when stop's probability is at least this (policy::pick_actions).
+  float stop_confidence = 0.f;
   int envs = 8;
   int threads = 2;
   std::string device = "cpu";
@@ -46,7 +49,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& request
                                            const std::function<void(const std::string&)>& progress = {});
 
 // Replaces the text between "<!-- segnav experiment segdt: begin -->" and its "end" marker in the
-// file at `path` with `markdown`; throws segnav::Error naming the file when a marker is missing.
-void write_into_readme(const std::string& path, const std::string& markdown);
+// file at `path` with `markdown` (the section "experiment segdt --stop-confidence" for a run with
+// a stop confidence); throws segnav::Error naming the file when a marker is missing.
+void write_into_readme(const std::string& path, const std::string& markdown, bool stop_confidence = false);
 
 }  // namespace segnav::models::segdt

@@ -778,6 +778,14 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   const auto log = get(port, "/api/jobs/" + std::to_string(bad) + "/log");
   EXPECT_NE(log.body.find("needs a segmenter checkpoint"), std::string::npos) << log.body;
 
+  // A stop confidence of 1 reaches the agent: no stop passes, so every episode runs to the limit.
+  const auto unsure = id_of(create_job(port, eval_config({{"agent", "goalreacher"}, {"checkpoint", goalreacher.string()},
+                                                          {"stop_confidence", 1.0}})));
+  const auto unsure_job = wait_for_state(port, unsure, "succeeded", 120s);
+  ASSERT_EQ(unsure_job["state"], "succeeded") << unsure_job.dump();
+  EXPECT_EQ(unsure_job["summary"]["success"], 0.0) << unsure_job.dump();
+  EXPECT_EQ(unsure_job["summary"]["steps"], 64) << "the ObjectGoal task's step limit: " << unsure_job.dump();
+
   // mIoU on follower trajectories, with the colour-only floor next to it.
   const auto miou_id = id_of(create_kind(port, "eval-segmenter",
                                          {{"checkpoint", checkpoint.string()}, {"scenes", "val:1"}, {"episodes", 2},

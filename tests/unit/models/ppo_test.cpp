@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "sims/core/check.h"
 #include "test_policy.h"
 
 namespace segnav::models::rl {
@@ -116,6 +117,32 @@ TEST(Training, PpoUpdatesLowerTheSurrogateLossOnAFixedBatch) {
   for (int i = 0; i < 10; ++i) ppo_update(*net, adam, rollout, config, g);
   EXPECT_LT(loss_now(), before);
   EXPECT_FALSE(torch::equal(params[0], net->parameters()[0]));
+}
+
+// With a stop confidence, a stop below it becomes the most likely other action; a stop at or
+// above it, and every other action, stays as the logits pick it. Sampling never stops below it.
+TEST(Policy, AStopBelowTheStopConfidenceBecomesTheMostLikelyOtherAction) {
+  using sim::nav::Action;
+  // Rows' stop probabilities: 0.5 (turn right next), 0.9, and a forward row.
+  const auto probs = torch::tensor({{0.5f, 0.1f, 0.15f, 0.25f}, {0.9f, 0.05f, 0.03f, 0.02f}, {0.2f, 0.7f, 0.05f, 0.05f}});
+  const auto logits = probs.log();
+  auto gen = at::detail::createCPUGenerator(3);
+  const std::vector<Action> greedy{Action::kStop, Action::kStop, Action::kForward};
+  EXPECT_EQ(policy::pick_actions(logits, false, gen), greedy);
+  EXPECT_EQ(policy::pick_actions(logits, false, gen, 0.5f), greedy) << "0.5 is at the confidence";
+  const std::vector<Action> confident{Action::kTurnRight, Action::kStop, Action::kForward};
+  EXPECT_EQ(policy::pick_actions(logits, false, gen, 0.85f), confident);
+  EXPECT_EQ(policy::pick_actions(logits, false, gen, 0.95f),
+            (std::vector<Action>{Action::kTurnRight, Action::kForward, Action::kForward}));
+  const auto rows = logits[0].repeat({2000, 1});
+  int stops = 0, turns = 0;
+  for (auto a : policy::pick_actions(rows, true, gen, 0.85f)) {
+    stops += a == Action::kStop;
+    turns += a == Action::kTurnRight;
+  }
+  EXPECT_EQ(stops, 0);
+  EXPECT_GT(turns, 0);
+  EXPECT_THROW(policy::pick_actions(logits, false, gen, 1.5f), Error);
 }
 
 TEST(Policy, SequenceMatchesStepByStepWithResets) {

@@ -6,10 +6,16 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "models/core/torch_runtime.h"
+#include "sims/task/task_config.h"
 #include "tests/support/shipped_files.h"
 
 namespace segnav::models::segdt {
@@ -83,6 +89,44 @@ TEST(SegDTExperiment, WithoutTheOnlinePhasesEndTableOneHasNeitherPhaseRow) {
   EXPECT_EQ(result.json["checkpoints"]["segdt_offline"], "");
   EXPECT_EQ(result.markdown.find("What the online phase adds"), std::string::npos);
   EXPECT_EQ(result.markdown.find(kOfflineRow), std::string::npos);
+}
+
+// With a stop confidence of 1 no learned agent's stop passes (its probability stays below 1 in
+// float unless a policy saturates), so every RNN and SegDT row runs its episode to the step
+// limit and fails, the follower and the random agent are as before, and the tables say so and
+// go to README's own section.
+TEST(SegDTExperiment, TheStopConfidenceReachesEveryLearnedRowAndHasItsOwnReadmeSection) {
+  configure_torch(2);
+  auto r = two_episodes();
+  r.episodes = 1;
+  r.segdt_online = "";
+  r.stop_confidence = 1.f;
+  const auto result = run_segdt_experiment(r);
+  EXPECT_EQ(result.json["stop_confidence"], 1.0);
+  const int limit = sim::task::TaskConfig::objectgoal().max_steps;
+  for (const auto& run : result.json["runs"]) {
+    const std::string name = run["name"];
+    if (name == "Random" || name == "Shortest-path follower") continue;
+    EXPECT_EQ(run["metrics"]["mean_steps"], limit) << name;
+    EXPECT_EQ(run["metrics"]["sr"]["mean"], 0.0) << name;
+  }
+  EXPECT_EQ(run_named(result.json, "Shortest-path follower")["metrics"]["sr"]["mean"], 1.0);
+  EXPECT_NE(result.markdown.find("Produced by `segnav experiment segdt --stop-confidence 1` on 1 ObjectGoal episodes"),
+            std::string::npos)
+      << result.markdown.substr(0, 300);
+  EXPECT_NE(result.markdown.find("the RNN and SegDT stop only when stop's probability is at least 1."), std::string::npos);
+
+  const auto readme = std::filesystem::temp_directory_path() / ("segnav_segdt_readme_" + std::to_string(::getpid()) + ".md");
+  std::ofstream(readme) << "<!-- segnav experiment segdt: begin -->\nargmax\n<!-- segnav experiment segdt: end -->\n"
+                        << "<!-- segnav experiment segdt --stop-confidence: begin -->\nold\n"
+                        << "<!-- segnav experiment segdt --stop-confidence: end -->\n";
+  write_into_readme(readme.string(), "new\n", true);
+  std::stringstream text;
+  text << std::ifstream(readme).rdbuf();
+  std::filesystem::remove(readme);
+  EXPECT_NE(text.str().find("argmax"), std::string::npos) << "the argmax section stays";
+  EXPECT_NE(text.str().find("stop-confidence: begin -->\nnew\n"), std::string::npos) << text.str();
+  EXPECT_EQ(text.str().find("old"), std::string::npos);
 }
 
 }  // namespace

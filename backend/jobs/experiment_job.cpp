@@ -25,6 +25,7 @@ int run_experiment(JobContext& job) {
   r.segdt = server_path(c["segdt"], "segdt");
   r.goalreacher = server_path(c["goalreacher"], "goalreacher");
   r.segmenter = server_path(c["segmenter"], "segmenter");
+  r.stop_confidence = c["stop_confidence"].get<float>();
   models::configure_torch(r.threads);
   job.log("experiment " + c["name"].get<std::string>() + " on " +
           (r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file));
@@ -53,6 +54,8 @@ void register_experiment_job(JobKindRegistry& registry) {
       {"segdt", "string", "models/checkpoints/segdt.pt", "the SegDT checkpoint of Tables 1 and 2", {}, {}, {}},
       {"goalreacher", "string", "models/checkpoints/goalreacher.pt", "GoalReacher (RNN) checkpoint", {}, {}, {}},
       {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter checkpoint", {}, {}, {}},
+      {"stop_confidence", "number", 0.0,
+       "the RNN and SegDT stop only when stop's probability is at least this (0: the most likely action)", 0, 1, {}},
       {"envs", "integer", 8, "environments run side by side", 1, 64, {}},
       {"threads", "integer", 2, "worker and torch threads", 1, 64, {}},
   };

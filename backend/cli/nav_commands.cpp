@@ -239,7 +239,7 @@ void add_eval(CLI::App& app) {
   add_scene_load_options(*cmd, *load);
   cmd->add_option("--envs", *envs, "environments run side by side")->capture_default_str()->check(CLI::Range(1, 1024));
   cmd->add_option("--threads", *threads, "threads")->capture_default_str();
-  cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode)");
+  cmd->add_flag("--json", *json, "print the metrics as JSON (with every episode; segdt: what it saw when it stopped)");
   cmd->callback([=] {
     if (!cmd->get_subcommands().empty()) return;  // eval segmenter | compare
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
@@ -344,6 +344,11 @@ void add_eval(CLI::App& app) {
       out["goal_masks"] = "segdt";
       out["goal_mask_iou"] = segdt->mean_goal_iou();
     }
+    if (segdt)
+      for (auto& e : out["episodes"]) {
+        auto stop = segdt->stop_record(e["scene_id"].get<std::string>(), e["episode_id"].get<std::string>());
+        if (!stop.is_null()) e["stop"] = std::move(stop);
+      }
     if (predicted) {
       out["segmenter"] = *segmenter_ckpt;
       out["goal_mask_iou"] = predicted->mean_goal_iou();

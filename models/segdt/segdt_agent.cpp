@@ -41,6 +41,7 @@ struct SegDTAgent::State {
   SegDTPolicy policy;
   nlohmann::json metrics;
   seg::GoalMaskScore score;
+  std::map<std::string, nlohmann::json> stops;  // by scene id + "\n" + episode id
 };
 
 namespace {
@@ -93,10 +94,59 @@ const std::vector<float>& SegDTAgent::last_probs() const { return state_->policy
 const nlohmann::json& SegDTAgent::training_metrics() const { return state_->metrics; }
 const seg::EpisodeIou& SegDTAgent::episode_iou() const { return state_->score.episode_iou(); }
 
+namespace {
+
+std::string episode_key(const std::string& scene_id, const std::string& episode_id) { return scene_id + "\n" + episode_id; }
+
+// The mask token's statistics of a binary mask: area fraction, mean and minimum depth.
+nlohmann::json mask_statistics(const std::uint8_t* mask, const float* depth, std::size_t pixels) {
+  std::size_t area = 0;
+  double sum = 0;
+  float nearest = std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < pixels; ++i) {
+    if (!mask[i]) continue;
+    ++area;
+    sum += depth[i];
+    nearest = std::min(nearest, depth[i]);
+  }
+  const bool empty = area == 0;
+  return {{"area", static_cast<double>(area) / static_cast<double>(pixels)},
+          {"mean_depth", empty ? nlohmann::json() : nlohmann::json(sum / static_cast<double>(area))},
+          {"min_depth", empty ? nlohmann::json() : nlohmann::json(nearest)}};
+}
+
+}  // namespace
+
 std::vector<sim::nav::Action> SegDTAgent::drive(sim::env::SimulatorAccess& sim) {
-  auto actions = state_->policy.drive(sim);
-  if (state_->policy.goal_masks == "predicted") state_->score.add(sim, state_->policy.prediction);
+  auto& s = *state_;
+  auto actions = s.policy.drive(sim);
+  const bool predicted = s.policy.goal_masks == "predicted";
+  if (predicted) s.score.add(sim, s.policy.prediction);
+  const auto& obs = sim.observations();
+  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
+  const auto A = static_cast<std::size_t>(s.policy.net->config().num_actions);
+  for (int e = 0; e < obs.envs; ++e) {
+    const auto k = static_cast<std::size_t>(e);
+    if (sim.env(e).idle() || actions[k] != sim::nav::Action::kStop) continue;
+    nlohmann::json record = {{"step", s.policy.steps[k]}, {"stop_probability", s.policy.probs[k * A]}};
+    if (predicted) {
+      const auto depth = obs.get<float>("depth").data() + k * pixels;
+      const auto truth = obs.get<std::uint8_t>("goal_mask").data() + k * pixels;
+      const auto mask = seg::category_mask(s.policy.prediction.data() + k * pixels, pixels,
+                                           obs.get<std::int32_t>("goal_category")[k]);
+      record["iou"] = s.score.last_goal_iou()[k];
+      record["predicted"] = mask_statistics(mask.data(), depth, pixels);
+      record["ground_truth"] = mask_statistics(truth, depth, pixels);
+    }
+    const auto& episode = sim.env(e).episode();
+    s.stops[episode_key(episode.scene_id, episode.episode_id)] = std::move(record);
+  }
   return actions;
+}
+
+nlohmann::json SegDTAgent::stop_record(const std::string& scene_id, const std::string& episode_id) const {
+  const auto it = state_->stops.find(episode_key(scene_id, episode_id));
+  return it == state_->stops.end() ? nlohmann::json() : it->second;
 }
 
 std::vector<sim::nav::Action> SegDTPolicy::act(const sim::env::ObservationBatch& obs) {

@@ -49,6 +49,12 @@ class SegDTAgent : public sim::env::Agent {
   const nlohmann::json& training_metrics() const;
   // Per-episode IoU of the predicted goal masks (pixels of the episode's frames pooled).
   const seg::EpisodeIou& episode_iou() const;
+  // What the agent saw when it stopped, for episodes that ended by its stop (null otherwise):
+  // "step" (actions taken, the stop included), "stop_probability", and with its own masks the
+  // goal mask's "iou" with the truth (-1: both empty) and, for "predicted" and "ground_truth",
+  // the mask's "area" (fraction of the frame) and "mean_depth" / "min_depth" (metres; null when
+  // empty), the statistics its mask token reads. Read on the simulator's side.
+  nlohmann::json stop_record(const std::string& scene_id, const std::string& episode_id) const;
 
  private:
   struct State;

@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "models/core/torch_runtime.h"
+#include "models/segdt/segdt_agent.h"
+#include "sims/env/evaluation.h"
 #include "sims/task/task_config.h"
 #include "tests/support/shipped_files.h"
 
@@ -127,6 +129,58 @@ TEST(SegDTExperiment, TheStopConfidenceReachesEveryLearnedRowAndHasItsOwnReadmeS
   EXPECT_NE(text.str().find("argmax"), std::string::npos) << "the argmax section stays";
   EXPECT_NE(text.str().find("stop-confidence: begin -->\nnew\n"), std::string::npos) << text.str();
   EXPECT_EQ(text.str().find("old"), std::string::npos);
+}
+
+// The shipped SegDT on its own masks keeps, for each episode it ended by stopping, what it saw
+// at that step; an episode that ran out of steps has no record, and on ground-truth masks the
+// record holds the step and the stop's probability only.
+TEST(SegDTAgent, EveryEpisodeItEndsByStoppingRecordsWhatItSawWhenItStopped) {
+  configure_torch(2);
+  sim::env::EvaluationConfig ec;
+  ec.task = sim::task::TaskConfig::objectgoal();
+  ec.task.rgb = true;
+  ec.envs = 2;
+  ec.threads = 2;
+  sim::env::DatasetRequest request;
+  request.scenes = "val:2";
+  request.count = 6;
+  const auto episodes = sim::env::generate_dataset(ec.task, request).episodes;
+  SegDTAgent own(shipped_checkpoint("segdt.pt"), "cpu", "predicted");
+  const auto run = sim::env::evaluate(ec, episodes, own);
+  int stopped = 0;
+  for (const auto& o : run.outcomes) {
+    const auto record = own.stop_record(o.scene_id, o.episode_id);
+    if (o.steps >= ec.task.max_steps) {
+      EXPECT_TRUE(record.is_null()) << o.episode_id << ": ran out of steps";
+      continue;
+    }
+    ++stopped;
+    ASSERT_FALSE(record.is_null()) << o.episode_id << " ended after " << o.steps << " steps";
+    EXPECT_EQ(record["step"], o.steps);
+    EXPECT_GT(record["stop_probability"].get<double>(), 0.0);
+    EXPECT_LE(record["stop_probability"].get<double>(), 1.0);
+    for (const char* mask : {"predicted", "ground_truth"}) {
+      const auto& m = record[mask];
+      EXPECT_GE(m["area"].get<double>(), 0.0);
+      EXPECT_LE(m["area"].get<double>(), 1.0);
+      EXPECT_EQ(m["mean_depth"].is_null(), m["area"] == 0.0) << mask;
+      if (!m["mean_depth"].is_null()) EXPECT_LE(m["min_depth"].get<double>(), m["mean_depth"].get<double>() + 1e-6);
+    }
+    const bool both_empty = record["predicted"]["area"] == 0.0 && record["ground_truth"]["area"] == 0.0;
+    EXPECT_EQ(record["iou"] == -1.0, both_empty) << record.dump();
+  }
+  EXPECT_GT(stopped, 0) << "the shipped SegDT stops in some of six val episodes";
+  EXPECT_TRUE(own.stop_record("no such scene", "0").is_null());
+
+  SegDTAgent truth(shipped_checkpoint("segdt.pt"), "cpu", "ground_truth");
+  const auto truth_run = sim::env::evaluate(ec, episodes, truth);
+  for (const auto& o : truth_run.outcomes) {
+    const auto record = truth.stop_record(o.scene_id, o.episode_id);
+    if (record.is_null()) continue;
+    EXPECT_EQ(record["step"], o.steps);
+    EXPECT_FALSE(record.contains("predicted"));
+    EXPECT_FALSE(record.contains("iou"));
+  }
 }
 
 }  // namespace

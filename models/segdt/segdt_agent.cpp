@@ -2,6 +2,10 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <limits>
+#include <map>
+
 #include "models/core/sensor_tensor.h"
 #include "models/core/torch_runtime.h"
 #include "models/policy/policy.h"

@@ -2,12 +2,12 @@
 
 #include <torch/torch.h>
 
-#include <algorithm>
-#include <limits>
 #include <map>
+#include <utility>
 
 #include "models/core/sensor_tensor.h"
 #include "models/core/torch_runtime.h"
+#include "models/policy/goalreacher.h"
 #include "models/policy/policy.h"
 #include "models/rl/checkpoint.h"
 #include "models/seg/predicted_mask_agent.h"
@@ -45,7 +45,7 @@ struct SegDTAgent::State {
   SegDTPolicy policy;
   nlohmann::json metrics;
   seg::GoalMaskScore score;
-  std::map<std::string, nlohmann::json> stops;  // by scene id + "\n" + episode id
+  std::map<std::pair<std::string, std::string>, nlohmann::json> stops;  // by scene id, episode id
 };
 
 namespace {
@@ -100,23 +100,16 @@ const seg::EpisodeIou& SegDTAgent::episode_iou() const { return state_->score.ep
 
 namespace {
 
-std::string episode_key(const std::string& scene_id, const std::string& episode_id) { return scene_id + "\n" + episode_id; }
-
-// The mask token's statistics of a binary mask: area fraction, mean and minimum depth.
-nlohmann::json mask_statistics(const std::uint8_t* mask, const float* depth, std::size_t pixels) {
-  std::size_t area = 0;
-  double sum = 0;
-  float nearest = std::numeric_limits<float>::infinity();
-  for (std::size_t i = 0; i < pixels; ++i) {
-    if (!mask[i]) continue;
-    ++area;
-    sum += depth[i];
-    nearest = std::min(nearest, depth[i]);
-  }
-  const bool empty = area == 0;
-  return {{"area", static_cast<double>(area) / static_cast<double>(pixels)},
-          {"mean_depth", empty ? nlohmann::json() : nlohmann::json(sum / static_cast<double>(area))},
-          {"min_depth", empty ? nlohmann::json() : nlohmann::json(nearest)}};
+// The mask token's statistics (policy::goal_mask_statistics) of one H x W binary mask over its
+// depth: area fraction, mean and minimum depth, the depths null for an empty mask.
+nlohmann::json mask_statistics(const std::uint8_t* mask, const float* depth, int H, int W, float max_depth) {
+  const auto m = torch::from_blob(const_cast<std::uint8_t*>(mask), {1, H, W}, torch::kUInt8).to(torch::kFloat);
+  const auto d = torch::from_blob(const_cast<float*>(depth), {1, H, W}, torch::kFloat);
+  const auto s = policy::goal_mask_statistics(m, d, max_depth)[0];  // area, cx, cy, mean depth, min depth
+  const double area = s[0].item<double>();
+  return {{"area", area},
+          {"mean_depth", area > 0 ? nlohmann::json(s[3].item<double>()) : nlohmann::json()},
+          {"min_depth", area > 0 ? nlohmann::json(s[4].item<double>()) : nlohmann::json()}};
 }
 
 }  // namespace
@@ -127,29 +120,31 @@ std::vector<sim::nav::Action> SegDTAgent::drive(sim::env::SimulatorAccess& sim) 
   const bool predicted = s.policy.goal_masks == "predicted";
   if (predicted) s.score.add(sim, s.policy.prediction);
   const auto& obs = sim.observations();
-  const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
-  const auto A = static_cast<std::size_t>(s.policy.net->config().num_actions);
+  const int H = obs.height, W = obs.width;
+  const std::size_t pixels = static_cast<std::size_t>(H) * W;
+  const auto& config = s.policy.net->config();
+  const auto A = static_cast<std::size_t>(config.num_actions);
   for (int e = 0; e < obs.envs; ++e) {
     const auto k = static_cast<std::size_t>(e);
     if (sim.env(e).idle() || actions[k] != sim::nav::Action::kStop) continue;
     nlohmann::json record = {{"step", s.policy.steps[k]}, {"stop_probability", s.policy.probs[k * A]}};
     if (predicted) {
       const auto depth = obs.get<float>("depth").data() + k * pixels;
-      const auto truth = obs.get<std::uint8_t>("goal_mask").data() + k * pixels;
       const auto mask = seg::category_mask(s.policy.prediction.data() + k * pixels, pixels,
                                            obs.get<std::int32_t>("goal_category")[k]);
       record["iou"] = s.score.last_goal_iou()[k];
-      record["predicted"] = mask_statistics(mask.data(), depth, pixels);
-      record["ground_truth"] = mask_statistics(truth, depth, pixels);
+      record["predicted"] = mask_statistics(mask.data(), depth, H, W, config.max_depth);
+      record["ground_truth"] =
+          mask_statistics(obs.get<std::uint8_t>("goal_mask").data() + k * pixels, depth, H, W, config.max_depth);
     }
     const auto& episode = sim.env(e).episode();
-    s.stops[episode_key(episode.scene_id, episode.episode_id)] = std::move(record);
+    s.stops[{episode.scene_id, episode.episode_id}] = std::move(record);
   }
   return actions;
 }
 
 nlohmann::json SegDTAgent::stop_record(const std::string& scene_id, const std::string& episode_id) const {
-  const auto it = state_->stops.find(episode_key(scene_id, episode_id));
+  const auto it = state_->stops.find({scene_id, episode_id});
   return it == state_->stops.end() ? nlohmann::json() : it->second;
 }
 

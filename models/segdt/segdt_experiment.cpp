@@ -139,6 +139,11 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   SEGNAV_CHECK(!episodes.empty(), "experiment segdt: no episodes");
   const auto segmenter = seg::Segmenter::load(r.segmenter, r.device);
   std::vector<Run> runs;
+  // The learned agents that act, each with the request's stop rule.
+  auto segdt_agent = [&](const std::string& path, const std::string& goal_masks) {
+    return std::make_unique<SegDTAgent>(path, r.device, goal_masks, false, 1, r.stop_confidence);
+  };
+  auto rnn_agent = [&] { return rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence); };
 
   say("random");
   {
@@ -147,7 +152,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   }
   say("shortest-path follower, with the single-frame segmenter and SegDT segmenting along");
   {
-    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");
+    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");  // segments along; its actions are not taken
     const auto* segdt_ious = &segdt->episode_iou();
     seg::PredictedMaskAgent agent(std::make_unique<RideAlongAgent>(sim::env::make_baseline_agent("spf", 1), std::move(segdt)),
                                   segmenter, false);
@@ -156,23 +161,22 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   }
   say("RNN (GoalReacher) on ground-truth masks");
   {
-    auto agent = rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence);
+    auto agent = rnn_agent();
     runs.push_back(evaluate_run("RNN with GT segmentation", *agent, config, episodes, {}));
   }
   say("SegDT on ground-truth masks");
   {
-    SegDTAgent agent(r.segdt, r.device, "ground_truth", false, 1, r.stop_confidence);
-    runs.push_back(evaluate_run("SegDT with GT segmentation", agent, config, episodes, {}));
+    runs.push_back(evaluate_run("SegDT with GT segmentation", *segdt_agent(r.segdt, "ground_truth"), config, episodes, {}));
   }
   say("RNN on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence), segmenter, true);
+    seg::PredictedMaskAgent agent(rnn_agent(), segmenter, true);
     runs.push_back(evaluate_run("RNN with predicted segmentation", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
   say("SegDT on its own masks, the single-frame segmenter alongside");
   {
-    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted", false, 1, r.stop_confidence);
+    auto segdt = segdt_agent(r.segdt, "predicted");
     const auto* segdt_ious = &segdt->episode_iou();
     seg::PredictedMaskAgent agent(std::move(segdt), segmenter, false);
     runs.push_back(evaluate_run("SegDT with predicted segmentation", agent, config, episodes,
@@ -180,7 +184,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   }
   say("SegDT on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(std::make_unique<SegDTAgent>(r.segdt, r.device, "ground_truth", false, 1, r.stop_confidence), segmenter, true);
+    seg::PredictedMaskAgent agent(segdt_agent(r.segdt, "ground_truth"), segmenter, true);
     runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}}));
   }
@@ -189,8 +193,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   if (have_phases) {
     for (const auto& [path, name] : {std::pair{r.segdt_offline, kOfflineRow}, std::pair{r.segdt_online, kOnlineRow}}) {
       say(std::string(name));
-      SegDTAgent agent(path, r.device, "predicted", false, 1, r.stop_confidence);
-      runs.push_back(evaluate_run(name, agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+      const auto agent = segdt_agent(path, "predicted");
+      runs.push_back(evaluate_run(name, *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
     }
   }
   const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
@@ -199,15 +203,15 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   long long spf_steps = 0, rnn_steps = 0;
   if (have_spf_clone) {
     say("SegDT cloned from the follower, on its own masks");
-    SegDTAgent agent(r.segdt_spf, r.device, "predicted", false, 1, r.stop_confidence);
-    spf_steps = clone_steps(agent);
-    runs.push_back(evaluate_run("SegDT cloned from the follower", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+    const auto agent = segdt_agent(r.segdt_spf, "predicted");
+    spf_steps = clone_steps(*agent);
+    runs.push_back(evaluate_run("SegDT cloned from the follower", *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
   }
   if (have_rnn_clone) {
     say("SegDT cloned from the RNN for Table 3, on its own masks");
-    SegDTAgent agent(r.segdt_rnn_table3, r.device, "predicted", false, 1, r.stop_confidence);
-    rnn_steps = clone_steps(agent);
-    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", agent, config, episodes, {{"segdt", &agent.episode_iou()}}));
+    const auto agent = segdt_agent(r.segdt_rnn_table3, "predicted");
+    rnn_steps = clone_steps(*agent);
+    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
   }
   auto find = [&](const std::string& name) -> const Run& {
     for (const auto& run : runs)
@@ -255,17 +259,17 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
       {kOnlineRow, r.segdt_online}};
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   std::ostringstream md;
-  std::ostringstream stop_rule;
-  if (r.stop_confidence > 0.f) stop_rule << r.stop_confidence;
-  md << "Produced by `segnav experiment segdt"
-     << (r.stop_confidence > 0.f ? " --stop-confidence " + stop_rule.str() : std::string()) << "` on " << episodes.size()
+  std::ostringstream stop_confidence;  // empty without a stop rule
+  if (r.stop_confidence > 0.f) stop_confidence << r.stop_confidence;
+  const auto stop_rule = stop_confidence.str();
+  md << "Produced by `segnav experiment segdt" << (stop_rule.empty() ? "" : " --stop-confidence " + stop_rule) << "` on "
+     << episodes.size()
      << " ObjectGoal episodes"
      << (r.episodes_file.empty()
              ? std::string(" generated on the val scenes (seed 0") + (r.balanced ? ", equal episodes per goal category)" : ")")
              : " from " + r.episodes_file)
      << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
-     << (r.stop_confidence > 0.f ? "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule.str()
-                                 : std::string())
+     << (stop_rule.empty() ? "" : "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule)
      << ". Brackets: 95 % intervals (bootstrap over scenes). "
      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
   md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
@@ -383,8 +387,8 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   return out;
 }
 
-void write_into_readme(const std::string& path, const std::string& markdown, bool stop_confidence) {
-  replace_marked_section(path, stop_confidence ? "experiment segdt --stop-confidence" : "experiment segdt", markdown);
+void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule) {
+  replace_marked_section(path, with_stop_rule ? "experiment segdt --stop-confidence" : "experiment segdt", markdown);
 }
 
 }  // namespace segnav::models::segdt

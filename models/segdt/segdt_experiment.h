@@ -50,7 +50,7 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& request
 
 // Replaces the text between "<!-- segnav experiment segdt: begin -->" and its "end" marker in the
 // file at `path` with `markdown` (the section "experiment segdt --stop-confidence" for a run with
-// a stop confidence); throws segnav::Error naming the file when a marker is missing.
-void write_into_readme(const std::string& path, const std::string& markdown, bool stop_confidence = false);
+// a stop rule); throws segnav::Error naming the file when a marker is missing.
+void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule = false);
 
 }  // namespace segnav::models::segdt

@@ -19,12 +19,17 @@ add_library(segnav_sim
   scene/procgen_objects.cpp
   scene/procgen_layout.cpp
   scene/procgen_furnishing.cpp
+  scene/procgen_designs.cpp
+  scene/procgen_house.cpp
+  scene/procgen_lights.cpp
+  scene/procgen_textures.cpp
   scene/layout_statistics.cpp
   scene/scene_io.cpp
   scene/scene_orientation.cpp
   render/camera.cpp
   render/ray_caster.cpp
   render/packet_shading.cpp
+  render/lighting.cpp
   render/renderer.cpp
   render/flow.cpp
   render/image_io.cpp
@@ -48,6 +53,7 @@ add_library(segnav_sim
   env/cue_explorer.cpp
   env/evaluation.cpp
   env/co_detection.cpp
+  env/sensor_noise.cpp
   dataset/shard_file.cpp
   dataset/segmentation_shards.cpp
   dataset/segmentation_generation.cpp
@@ -62,4 +68,5 @@ target_link_libraries(segnav_sim
   PRIVATE embree assimp::assimp ZLIB::ZLIB)
 # The generator must give the same scene for a seed on every CPU: no fused multiply-adds there.
 set_source_files_properties(scene/procgen.cpp scene/procgen_objects.cpp scene/procgen_layout.cpp
-                            scene/procgen_furnishing.cpp scene/procgen_atypical.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+                            scene/procgen_furnishing.cpp scene/procgen_atypical.cpp scene/procgen_designs.cpp
+                            scene/procgen_house.cpp scene/procgen_lights.cpp scene/procgen_textures.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

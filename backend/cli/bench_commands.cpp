@@ -44,6 +44,8 @@ void add_bench_commands(CLI::App& app) {
     result["scene"] = scene.name;
     result["textured_triangles"] = std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(),
                                                  [](auto t) { return t >= 0; });
+    result["lights"] = scene.lights.size();
+    result["textures"] = scene.textures.size();
     print_bench(result, *json);
   });
 
@@ -58,7 +60,10 @@ void add_bench_commands(CLI::App& app) {
   auto threads = std::make_shared<int>(2);
   auto env_json = std::make_shared<bool>(false);
   auto agents = std::make_shared<std::vector<std::string>>(std::vector<std::string>{"random", "follower"});
+  auto scenes = std::make_shared<std::string>("train");
   task->add_options(*env);
+  env->add_option("--scenes", *scenes, "the scene set the environments run on: train (apartments) or train-house")
+      ->capture_default_str();
   env->add_option("--envs", *env_counts, "environment counts to measure")->capture_default_str();
   env->add_option("--agents", *agents,
                   "random (long episodes, rare resets) and/or follower (episodes of the task's real length)")
@@ -71,11 +76,12 @@ void add_bench_commands(CLI::App& app) {
     const auto config = task->load();
     nlohmann::json runs = nlohmann::json::array();
     for (const auto& agent : *agents)
-      for (int n : *env_counts) runs.push_back(sim::env::bench_env(config, n, *steps, *threads, agent));
+      for (int n : *env_counts) runs.push_back(sim::env::bench_env(config, n, *steps, *threads, agent, *scenes));
     const sim::nav::PathFinder finder(sim::env::load_scene_by_id("apt_0"), config.agent);
     const auto& grid = finder.grid();
     const nlohmann::json result = {
         {"task", sim::task::task_kind_name(config.kind)},
+        {"scenes", *scenes},
         {"runs", runs},
         {"geodesic_queries_per_s", sim::nav::bench_geodesic_queries(grid)},  // one cached goal
         {"geodesic_queries_per_s_16_goals", sim::nav::bench_geodesic_queries(grid, 10'000'000, 1, 16)},

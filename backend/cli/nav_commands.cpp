@@ -167,6 +167,61 @@ void add_episodes_check(CLI::App& app) {
   });
 }
 
+// segnav episodes stats FILE: how far the goals are and how often they are in view at the start.
+void add_episodes_stats(CLI::App& app) {
+  auto* cmd = app.get_subcommand("episodes")->add_subcommand(
+      "stats", "geodesic start-goal distances (median, quartiles) and how often the goal is in view at the start");
+  auto task = std::make_shared<TaskOptions>();
+  auto file = std::make_shared<std::string>();
+  auto scene_dir = std::make_shared<std::string>();
+  auto load = std::make_shared<sim::LoadOptions>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("file", *file, "episode file (.json or .json.gz)")->required();
+  task->add_options(*cmd);
+  cmd->add_option("--scene-dir", *scene_dir, "folder the scene ids are relative to");
+  add_scene_load_options(*cmd, *load);
+  cmd->add_flag("--json", *json, "print JSON");
+  cmd->callback([=] {
+    const auto dataset = sim::task::read_episodes(*file);
+    const auto config = task->load_for(dataset, *file);
+    const sim::env::SceneSearch search{*scene_dir, scene_load_of(dataset, *load)};
+    std::map<std::string, std::vector<const sim::task::Episode*>> by_scene;
+    for (const auto& e : dataset.episodes) by_scene[e.scene_id].push_back(&e);
+    std::vector<float> distances;
+    int in_view = 0;
+    std::map<std::string, int> per_category;
+    for (const auto& [scene_id, episodes] : by_scene) {
+      sim::env::SceneAssets assets(scene_id, sim::env::load_scene_by_id(scene_id, search), config);
+      for (const auto* e : episodes) {
+        distances.push_back(e->geodesic_distance);
+        in_view += sim::env::goal_fraction_at_start(assets, config, *e) >= config.min_goal_pixels;
+        if (!e->object_category.empty()) ++per_category[e->object_category];
+      }
+    }
+    SEGNAV_CHECK(!distances.empty(), *file + ": no episodes");
+    std::sort(distances.begin(), distances.end());
+    auto quantile = [&](double q) { return distances[static_cast<std::size_t>(q * static_cast<double>(distances.size() - 1) + 0.5)]; };
+    const double n = static_cast<double>(distances.size());
+    const nlohmann::json out = {{"file", *file},
+                                {"episodes", distances.size()},
+                                {"scenes", by_scene.size()},
+                                {"geodesic_distance_m", {{"median", quantile(0.5)}, {"p25", quantile(0.25)}, {"p75", quantile(0.75)},
+                                                         {"min", distances.front()}, {"max", distances.back()}}},
+                                {"goal_in_view_at_start", in_view / n},
+                                {"goal_out_of_view_at_start", 1.0 - in_view / n},
+                                {"min_goal_pixels", config.min_goal_pixels},
+                                {"episodes_per_category", per_category}};
+    if (*json) {
+      std::cout << out.dump(2) << "\n";
+      return;
+    }
+    std::cout << *file << ": " << distances.size() << " episodes over " << by_scene.size() << " scenes\n"
+              << "  geodesic start-goal distance: median " << quantile(0.5) << " m (quartiles " << quantile(0.25) << ", "
+              << quantile(0.75) << ")\n"
+              << "  goal out of view at the start: " << 100.0 * (1.0 - in_view / n) << " %\n";
+  });
+}
+
 void add_eval(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "evaluate an agent on an episode file");
   auto task = std::make_shared<TaskOptions>();
@@ -192,6 +247,7 @@ void add_eval(CLI::App& app) {
   auto lstde = std::make_shared<LstdeArgs>();
   auto stop_distance = std::make_shared<float>(-1.f);
   auto cue_min_lift = std::make_shared<double>(-1.0);
+  auto prior_scenes = std::make_shared<std::string>();
   task->add_options(*cmd);
   cmd->add_option("--agent", *agent_name, "spf | explorer | layout-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
@@ -201,6 +257,9 @@ void add_eval(CLI::App& app) {
                   "layout-explorer: a category is a cue for the goal when views of the goal show it this many times "
                   "as often as views overall (default: the checkpoint's, else 2)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--prior-scenes", *prior_scenes,
+                  "layout-explorer without --ckpt: the scene set its layout prior is counted over (default: the L-sTDE "
+                  "config's, train:50; train-house:N for houses)");
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde); layout-explorer: the L-sTDE checkpoint "
                   "whose layout prior gives the cues (default: counted over the training scenes)");
   cmd->add_option("--navigate", lstde->navigate,
@@ -246,6 +305,9 @@ void add_eval(CLI::App& app) {
     SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
                  "--stop-distance is an option of --agent explorer and layout-explorer");
     SEGNAV_CHECK(*cue_min_lift < 0 || *agent_name == "layout-explorer", "--cue-min-lift is an option of --agent layout-explorer");
+    SEGNAV_CHECK(prior_scenes->empty() || (*agent_name == "layout-explorer" && ckpt->empty()),
+                 "--prior-scenes is an option of --agent layout-explorer without --ckpt (a checkpoint carries its own prior)");
+    if (!prior_scenes->empty()) sim::env::scene_set(*prior_scenes);  // throws naming the set
     models::policy::check_stop_confidence(*stop_confidence, "--stop-confidence");
     SEGNAV_CHECK(*stop_confidence == 0.f || *agent_name == "goalreacher" || *agent_name == "segdt",
                  "--stop-confidence is an option of --agent goalreacher and segdt");
@@ -309,6 +371,7 @@ void add_eval(CLI::App& app) {
       if (!ckpt->empty()) task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
       if (*stop_distance >= 0) taught.train.teacher_stop_distance = *stop_distance;
       if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
+      if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
       taught.validate();
       agent = models::lstde::make_teacher_agent(taught, *threads);
     } else {
@@ -498,6 +561,7 @@ void add_eval_compare(CLI::App& eval) {
 void add_nav_commands(CLI::App& app) {
   add_episodes_generate(app);
   add_episodes_check(app);
+  add_episodes_stats(app);
   add_eval(app);
   add_eval_compare(*app.get_subcommand("eval"));
   add_map(app);

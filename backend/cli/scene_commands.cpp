@@ -1,5 +1,6 @@
 // segnav scene generate | info | stats
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -8,6 +9,7 @@
 #include "backend/cli/scene_source.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
+#include "sims/env/scene_library.h"
 #include "sims/scene/procgen.h"
 #include "sims/scene/scene_io.h"
 #include "sims/scene/scene_orientation.h"
@@ -26,7 +28,13 @@ nlohmann::json scene_summary(const sim::Scene& scene) {
                      {"min_xz", {room.min_xz.x(), room.min_xz.y()}},
                      {"max_xz", {room.max_xz.x(), room.max_xz.y()}}});
   const sim::Bounds b = scene.bounds();
+  std::size_t texture_bytes = 0;
+  for (const auto& t : scene.textures) texture_bytes += t.rgb.size();
+  int window_lights = 0;
+  for (const auto& l : scene.lights) window_lights += l.kind == sim::Light::Kind::kWindow;
   return {{"name", scene.name},
+          {"lights", {{"count", scene.lights.size()}, {"windows", window_lights}, {"ambient", scene.ambient}}},
+          {"texture_bytes", texture_bytes},
           {"triangles", scene.triangle_count()},
           {"vertices", scene.positions.size()},
           {"instances", scene.instances.size()},
@@ -44,9 +52,13 @@ void print_summary(const nlohmann::json& s) {
     std::cout << "  " << name << ": " << count << "\n";
   const auto& b = s["bounds"];
   std::cout << "  bounds " << b["min"].dump() << " .. " << b["max"].dump() << "\n";
+  if (s["lights"]["count"].get<int>() > 0)
+    std::cout << "  lights: " << s["lights"]["count"] << " (" << s["lights"]["windows"] << " windows), ambient "
+              << s["lights"]["ambient"] << "\n";
   if (s.contains("orientation")) std::cout << "  orientation: " << s["orientation"].get<std::string>() << "\n";
   if (s.value("textures", 0) > 0)
-    std::cout << "  textures: " << s["textures"] << " (" << s["textured_triangles"] << " textured triangles)\n";
+    std::cout << "  textures: " << s["textures"] << " (" << s["textured_triangles"] << " textured triangles, "
+              << s["texture_bytes"] << " bytes)\n";
   if (!s.value("categories_file", std::string()).empty())
     std::cout << "  categories from " << s["categories_file"].get<std::string>() << "\n";
 }
@@ -58,25 +70,26 @@ void add_scene_commands(CLI::App& app) {
   scene->require_subcommand(1);
 
   {
-    auto* cmd = scene->add_subcommand("generate", "generate a procedural apartment as GLB");
+    auto* cmd = scene->add_subcommand("generate", "generate a procedural apartment or house as GLB");
     auto seed = std::make_shared<std::uint64_t>(0);
     auto rooms = std::make_shared<int>(0);
     auto out = std::make_shared<std::string>();
+    auto preset = std::make_shared<std::string>("apartment");
     cmd->add_option("--seed", *seed, "generator seed")->required();
-    cmd->add_option("--rooms", *rooms, "rooms (1-6; 0 = drawn from the seed)")->check(CLI::Range(0, 6));
+    cmd->add_option("--preset", *preset, "apartment (1-6 rooms, flat colours) or house (6-14 rooms, textured, lit, cluttered)")
+        ->capture_default_str();
+    cmd->add_option("--rooms", *rooms, "rooms (apartment 1-6, house 6-14; 0 = drawn from the seed)")->check(CLI::Range(0, 14));
     auto atypical = std::make_shared<float>(0.f);
     cmd->add_option("--out", *out, "output .glb file")->required();
     cmd->add_option("--atypical", *atypical,
                     "fraction of beds, toilets and sofas placed in rooms of other kinds (L-sTDE's atypical layouts)")
         ->check(CLI::Range(0.0, 1.0));
     cmd->callback([=] {
-      sim::ApartmentConfig config;
-      config.rooms = *rooms;
-      config.atypical_fraction = *atypical;
-      const sim::Scene s = sim::generate_apartment(*seed, config);
+      const sim::Scene s = sim::generate_preset(*preset, *seed, *rooms, *atypical);
       sim::export_glb(s, *out);
       std::cout << "wrote " << *out << ": " << s.rooms.size() << " rooms, " << s.instances.size()
-                << " instances, " << s.triangle_count() << " triangles\n";
+                << " instances, " << s.triangle_count() << " triangles, " << s.lights.size() << " lights, "
+                << s.textures.size() << " textures\n";
     });
   }
   {
@@ -85,18 +98,19 @@ void add_scene_commands(CLI::App& app) {
     auto file = std::make_shared<std::string>();
     auto options = std::make_shared<sim::LoadOptions>();
     auto json = std::make_shared<bool>(false);
-    cmd->add_option("file", *file, "scene file")->required();
+    cmd->add_option("file", *file, "scene file, or a generated id (apt_<seed>, house_<seed>[_atypical])")->required();
     add_scene_load_options(*cmd, *options);
     cmd->add_flag("--json", *json, "print JSON");
     cmd->callback([=] {
       sim::LoadReport report;
-      const sim::Scene scene = sim::load_scene(*file, *options, &report);
+      const sim::Scene scene = sim::env::load_scene_by_id(*file, {"", *options}, &report);
       auto summary = scene_summary(scene);
       const auto floor = sim::check_floor(scene);
       summary["orientation"] = report.orientation;
       summary["categories_file"] = report.categories_file;
       summary["textures"] = scene.textures.size();
-      summary["textured_triangles"] = report.textured_triangles;
+      summary["textured_triangles"] = std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(),
+                                                    [](std::int32_t t) { return t >= 0; });
       summary["floor"] = {{"up_facing_m2", floor.up_area_m2},
                           {"axis_m2", {floor.axis_area_m2.x(), floor.axis_area_m2.y(), floor.axis_area_m2.z()}}};
       summary["warnings"] = report.warnings;

@@ -24,18 +24,18 @@ void add_scene_load_options(CLI::App& command, sim::LoadOptions& options, bool c
 void SceneSource::add_options(CLI::App& command, bool seed_default_zero) {
   command.add_option("--scene", file, "scene file (GLB, glTF, OBJ, PLY, HM3D .semantic.glb, ...)");
   add_scene_load_options(command, load_options);
-  auto* seed_option = command.add_option("--seed", seed, "generate an apartment from this seed");
-  command.add_option("--rooms", rooms, "rooms of the generated apartment (1-6; 0 = from the seed)")
-      ->check(CLI::Range(0, 6));
+  auto* seed_option = command.add_option("--seed", seed, "generate an apartment or house from this seed");
+  command.add_option("--preset", preset, "what --seed generates: apartment (1-6 rooms) or house (6-14 rooms, textured, lit)")
+      ->capture_default_str();
+  command.add_option("--rooms", rooms, "rooms of the generated scene (apartment 1-6, house 6-14; 0 = from the seed)")
+      ->check(CLI::Range(0, 14));
   seed_option->excludes(command.get_option("--scene"));
-  if (seed_default_zero) seed_option->description("generate an apartment from this seed (default 0)");
+  if (seed_default_zero) seed_option->description("generate an apartment or house from this seed (default 0)");
 }
 
 sim::Scene SceneSource::load(sim::LoadReport* report) const {
   if (!file.empty()) return sim::load_scene(file, load_options, report);
-  sim::ApartmentConfig config;
-  config.rooms = rooms;
-  return sim::generate_apartment(seed.value_or(0), config);
+  return sim::generate_preset(preset, seed.value_or(0), rooms);
 }
 
 }  // namespace segnav::backend::cli

@@ -1,4 +1,4 @@
-// "--scene FILE | --seed N [--rooms K]": the scene options every command that needs a scene takes,
+// "--scene FILE | --seed N [--preset apartment|house] [--rooms K]": the scene options every command that needs a scene takes,
 // and the load options (--categories, --up, --front, --stage-config) of every command that loads
 // scene files.
 #pragma once
@@ -24,10 +24,11 @@ struct SceneSource {
   sim::LoadOptions load_options;
   std::optional<std::uint64_t> seed;
   int rooms = 0;
+  std::string preset = "apartment";  // what --seed generates (procgen.h's presets)
 
-  // Adds --scene, the load options, --seed and --rooms to `command`.
+  // Adds --scene, the load options, --seed, --preset and --rooms to `command`.
   void add_options(CLI::App& command, bool seed_default_zero);
-  // Loads the file or generates the apartment; throws segnav::Error when neither is given.
+  // Loads the file or generates the apartment or house; throws segnav::Error when neither is given.
   sim::Scene load(sim::LoadReport* report = nullptr) const;
 };
 

@@ -1,11 +1,13 @@
 #include "sims/env/environment.h"
 
 #include <algorithm>
+#include <bit>
 #include <limits>
 #include <chrono>
 #include <cmath>
 
 #include "sims/core/check.h"
+#include "sims/env/sensor_noise.h"
 #include "sims/scene/procgen.h"
 
 namespace segnav::sim::env {
@@ -23,6 +25,28 @@ constexpr std::size_t kMaxViewPointsPerGoal = 32;  // keeps episode files small
 float uniform(std::mt19937_64& rng, float lo, float hi) {
   // From the raw bits: identical on every standard library.
   return lo + (hi - lo) * static_cast<float>(rng() >> 40) / static_cast<float>(1ull << 24);
+}
+
+SensorNoiseConfig sensor_noise(const task::TaskConfig& c) {
+  return {.rgb_gaussian_sigma = c.rgb_noise_sigma,
+          .rgb_poisson_photons = c.rgb_noise_photons,
+          .depth_noise_multiplier = c.depth_noise_multiplier,
+          .depth_quantization_m = c.depth_quantization_m};
+}
+
+// The noise of a frame follows from the episode (scene, id and start: sampled episodes of two
+// environments may share an id) and the step, so a replayed episode sees the noise it saw before,
+// whatever the environment's seed. FNV-1a, since std::hash differs between standard libraries.
+std::uint64_t episode_noise_seed(const task::Episode& e) {
+  std::uint64_t h = 0xCBF29CE484222325ull;
+  auto add = [&h](std::uint8_t byte) { h = (h ^ byte) * 0x100000001B3ull; };
+  for (const std::string* s : {&e.scene_id, &e.episode_id}) {
+    for (char ch : *s) add(static_cast<std::uint8_t>(ch));
+    add(0);
+  }
+  for (int k = 0; k < 3; ++k) h = mix_seed(h, std::bit_cast<std::uint32_t>(e.start_position[k]));
+  for (int k = 0; k < 4; ++k) h = mix_seed(h, std::bit_cast<std::uint32_t>(e.start_rotation[k]));
+  return h;
 }
 
 float wrap_angle(float a) { return std::remainder(a, 2.f * static_cast<float>(M_PI)); }
@@ -313,6 +337,12 @@ int Environment::goal_category() const {
 void Environment::observe() {
   frame_time_ = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   assets_->renderer->render(config_.camera, camera_pose(), outputs_, frame_);
+  // Only what the camera measures gets noise; categories, and so the goal mask, stay ground truth.
+  if (const auto noise = sensor_noise(config_); noise.enabled()) {
+    const std::uint64_t seed = mix_seed(episode_noise_seed(episode_), static_cast<std::uint64_t>(steps_));
+    apply_rgb_noise(frame_.rgb, noise, seed);
+    apply_depth_noise(frame_.depth, noise, seed);
+  }
   goal_mask_.resize(frame_.category.size());
   const CategoryId goal = config_.kind == task::TaskKind::kPointGoal ? 255 : goal_category_;
   for (std::size_t i = 0; i < goal_mask_.size(); ++i) goal_mask_[i] = frame_.category[i] == goal;
@@ -531,6 +561,13 @@ bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const ta
       return fail("goal not visible at the start");
   }
   return true;
+}
+
+float goal_fraction_at_start(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode) {
+  const auto category = category_from_name(episode.object_category);
+  if (config.kind == task::TaskKind::kPointGoal || !category) return 0.f;
+  const nav::AgentPose pose{episode.start_position, task::yaw_from_rotation(episode.start_rotation)};
+  return visible_fraction(assets, config.camera, camera_pose_at(config, pose, 0.f), *category);
 }
 
 }  // namespace segnav::sim::env

@@ -169,4 +169,7 @@ std::vector<task::Episode> generate_episodes(SceneAssets& assets, const task::Ta
 bool check_episode(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode,
                    std::string* why = nullptr, bool sampling_rules = true);
 
+// The share of the first frame of an object episode that its goal category covers (0 for PointGoal).
+float goal_fraction_at_start(SceneAssets& assets, const task::TaskConfig& config, const task::Episode& episode);
+
 }  // namespace segnav::sim::env

@@ -212,11 +212,12 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
   return dataset;
 }
 
-nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads, const std::string& agent) {
+nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads, const std::string& agent,
+                         const std::string& scenes) {
   SEGNAV_CHECK(agent == "random" || agent == "follower", "bench env: agent random or follower, not '" + agent + "'");
   VectorEnvConfig vc;
   vc.task = task;
-  vc.scene_ids = scene_ids(scene_set("train:" + std::to_string(envs)));
+  vc.scene_ids = scene_ids(scene_set(scenes + ":" + std::to_string(envs)));
   vc.threads = threads;
   VectorEnv vector_env(vc);
   RandomAgent random(1);

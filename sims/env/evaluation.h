@@ -70,7 +70,8 @@ task::EpisodeDataset generate_dataset(const task::TaskConfig& task, const Datase
 // agent "random": uniform actions, so episodes mostly run to the step limit and resets are rare;
 // "follower": the shortest-path follower (its planning timed apart), so episodes end at the goal
 // after the task's real length and every reset's episode sampling is in the loop.
+// The environments run on the first `envs` scenes of `scenes` (a scene set: train, train-house).
 nlohmann::json bench_env(const task::TaskConfig& task, int envs, int steps, int threads,
-                         const std::string& agent = "random");
+                         const std::string& agent = "random", const std::string& scenes = "train");
 
 }  // namespace segnav::sim::env

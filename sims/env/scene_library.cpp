@@ -11,16 +11,45 @@
 
 namespace segnav::sim::env {
 
+namespace {
+
+// Every scene set by name; apartments and houses use the same disjoint seed ranges.
+const std::vector<SceneSet>& known_sets() {
+  static const std::vector<SceneSet> sets = {
+      {"train", 0, 200},
+      {"val", 100000, 20},
+      {"test", 200000, 20},
+      {"val-atypical", 100000, 20, true},
+      {"test-atypical", 200000, 20, true},
+      {"train-house", 0, 200, false, true},
+      {"val-house", 100000, 20, false, true},
+      {"test-house", 200000, 20, false, true},
+      {"val-house-atypical", 100000, 20, true, true},
+      {"test-house-atypical", 200000, 20, true, true},
+  };
+  return sets;
+}
+
+std::string known_set_names() {
+  std::string names;
+  for (const auto& s : known_sets()) names += (names.empty() ? "" : ", ") + s.name;
+  return names;
+}
+
+const SceneSet* find_set(const std::string& name) {
+  for (const auto& s : known_sets())
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+}  // namespace
+
 SceneSet scene_set(const std::string& spec) {
   const auto colon = spec.find(':');
   const std::string name = spec.substr(0, colon);
-  SceneSet set;
-  if (name == "train") set = {"train", 0, 200};
-  else if (name == "val") set = {"val", 100000, 20};
-  else if (name == "test") set = {"test", 200000, 20};
-  else if (name == "val-atypical") set = {"val-atypical", 100000, 20, true};
-  else if (name == "test-atypical") set = {"test-atypical", 200000, 20, true};
-  else throw Error("unknown scene set '" + spec + "': use train, val, test, val-atypical or test-atypical (optionally :N)");
+  const SceneSet* known = find_set(name);
+  if (!known) throw Error("unknown scene set '" + spec + "': use " + known_set_names() + " (optionally :N)");
+  SceneSet set = *known;
   if (colon != std::string::npos) {
     int n = 0;
     try {
@@ -37,7 +66,8 @@ SceneSet scene_set(const std::string& spec) {
 std::vector<std::string> scene_ids(const SceneSet& set) {
   std::vector<std::string> ids;
   for (int i = 0; i < set.count; ++i)
-    ids.push_back(apartment_name(set.first_seed + static_cast<std::uint64_t>(i)) + (set.atypical ? "_atypical" : ""));
+    ids.push_back((set.house ? house_name : apartment_name)(set.first_seed + static_cast<std::uint64_t>(i)) +
+                  (set.atypical ? "_atypical" : ""));
   return ids;
 }
 
@@ -73,9 +103,9 @@ fs::path semantic_sibling(const fs::path& file) {
   return fs::is_regular_file(glb, ec) && fs::is_regular_file(txt, ec) ? glb : fs::path();
 }
 
-// Generated apartment ids: "apt_<seed>" or "apt_<seed>_atypical", also with folders and ".glb".
+// Generated ids: "apt_<seed>" or "house_<seed>", optionally "_atypical", also with folders and ".glb".
 const std::regex& generated_id() {
-  static const std::regex id(R"((?:.*/)?apt_(\d+)(_atypical)?(?:\.glb)?)");
+  static const std::regex id(R"((?:.*/)?(apt|house)_(\d+)(_atypical)?(?:\.glb)?)");
   return id;
 }
 
@@ -89,10 +119,7 @@ std::string relative_to(const fs::path& file, const std::string& scene_dir) {
 
 }  // namespace
 
-bool is_scene_set(const std::string& spec) {
-  const std::string name = spec.substr(0, spec.find(':'));
-  return name == "train" || name == "val" || name == "test" || name == "val-atypical" || name == "test-atypical";
-}
+bool is_scene_set(const std::string& spec) { return find_set(spec.substr(0, spec.find(':'))) != nullptr; }
 
 std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& search) {
   std::vector<fs::path> candidates = {fs::path(scene_id)};
@@ -117,7 +144,7 @@ std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& s
                "scene '" + scene_id + "': no such file" +
                    (search.scene_dir.empty() ? " (give --scene-dir for ids relative to a scene folder)"
                                              : " (also looked in " + search.scene_dir + ")") +
-                   ", and not a generated apartment id (apt_<seed>)");
+                   ", and not a generated scene id (apt_<seed> or house_<seed>)");
   return {};
 }
 
@@ -130,10 +157,19 @@ Scene load_scene_by_id(const std::string& scene_id, const SceneSearch& search, L
   }
   std::smatch m;
   std::regex_match(scene_id, m, generated_id());
-  ApartmentConfig config;
-  if (m[2].matched) config.atypical_fraction = kAtypicalFraction;
-  Scene scene = generate_apartment(std::stoull(m[1].str()), config);
-  if (m[2].matched) scene.name += "_atypical";
+  const std::uint64_t seed = std::stoull(m[2].str());
+  const bool atypical = m[3].matched;
+  Scene scene;
+  if (m[1].str() == "house") {
+    HouseConfig config;
+    if (atypical) config.atypical_fraction = kAtypicalFraction;
+    scene = generate_house(seed, config);
+  } else {
+    ApartmentConfig config;
+    if (atypical) config.atypical_fraction = kAtypicalFraction;
+    scene = generate_apartment(seed, config);
+  }
+  if (atypical) scene.name += "_atypical";
   return scene;
 }
 
@@ -161,7 +197,7 @@ std::vector<std::string> scene_list(const std::string& spec, const std::string& 
     return ids;
   }
   SEGNAV_CHECK(fs::is_regular_file(path, ec),
-               "--scenes " + spec + ": not a scene set (train, val, test, optionally :N), and no such file or folder");
+               "--scenes " + spec + ": not a scene set (" + known_set_names() + ", optionally :N), and no such file or folder");
   if (is_scene_file_name(path.filename().string())) return {relative_to(path, scene_dir)};
   std::ifstream in(path);
   std::string line;

@@ -20,11 +20,14 @@ struct SceneSet {
   std::uint64_t first_seed = 0;
   int count = 0;
   bool atypical = false;  // the same seeds with atypical placement: ids "apt_<seed>_atypical"
+  bool house = false;     // houses (procgen.h): ids "house_<seed>[_atypical]"
 };
 
 // "train": seeds 0..199; "val": seeds 100000..100019; "test": seeds 200000..200019;
 // "val-atypical" / "test-atypical": the same val / test seeds, a kAtypicalFraction of their beds,
 // toilets and sofas in rooms of other kinds (L-sTDE's test where experience misleads);
+// "train-house", "val-house", "test-house", "val-house-atypical", "test-house-atypical": the
+// same seed ranges as houses (HouseConfig), which a seed gives apart from its apartment;
 // "<set>:N" takes the first N of a set. Throws segnav::Error otherwise.
 SceneSet scene_set(const std::string& name);
 std::vector<std::string> scene_ids(const SceneSet& set);
@@ -35,8 +38,8 @@ struct SceneSearch {
   LoadOptions load;       // categories, up axis, stage config (scene_io.h)
 };
 
-// The file a scene id names, or "" for a generated apartment id (apt_<seed>, also with folders
-// and a .glb suffix when no such file exists). Throws segnav::Error naming the places looked in.
+// The file a scene id names, or "" for a generated scene id (apt_<seed> or house_<seed>, with
+// _atypical, also with folders and a .glb suffix when no such file exists). Throws segnav::Error naming the places looked in.
 std::string resolve_scene_file(const std::string& scene_id, const SceneSearch& search = {});
 
 // Loads the file resolve_scene_file finds or generates the apartment.

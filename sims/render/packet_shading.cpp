@@ -48,9 +48,11 @@ inline std::uint32_t sample_bilinear(const ShadeTexture& tex, float u, float v) 
   const float y = (1.f - (v - std::floor(v))) * static_cast<float>(tex.height) - 0.5f;
   const float fx = std::floor(x), fy = std::floor(y);
   const float ax = x - fx, ay = y - fy;
-  auto wrap = [](int i, int n) { return ((i % n) + n) % n; };
-  const int x0 = wrap(static_cast<int>(fx), tex.width), x1 = wrap(static_cast<int>(fx) + 1, tex.width);
-  const int y0 = wrap(static_cast<int>(fy), tex.height), y1 = wrap(static_cast<int>(fy) + 1, tex.height);
+  // x lies in [-0.5, width - 0.5), so floor(x) in [-1, width - 1]: one step either way wraps it
+  // (the same texels as ((i % n) + n) % n, without the divisions).
+  const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
+  const int x0 = ix < 0 ? tex.width - 1 : ix, x1 = ix + 1 >= tex.width ? 0 : ix + 1;
+  const int y0 = iy < 0 ? tex.height - 1 : iy, y1 = iy + 1 >= tex.height ? 0 : iy + 1;
   const auto at = [&](int xx, int yy) { return tex.texels[static_cast<std::size_t>(yy) * static_cast<std::size_t>(tex.width) + static_cast<std::size_t>(xx)]; };
   const std::uint32_t c00 = at(x0, y0), c10 = at(x1, y0), c01 = at(x0, y1), c11 = at(x1, y1);
   std::uint32_t out = 0;

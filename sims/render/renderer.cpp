@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "sims/core/check.h"
+#include "sims/render/lighting.h"
 #include "sims/render/packet_shading.h"
 
 namespace segnav::sim::render {
@@ -66,6 +67,8 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
     : scene_(scene), config_(config), caster_(scene), shades_(std::make_unique<detail::ShadeTable>()),
       pool_(config.threads) {
   config_.light_direction.normalize();
+  if (config_.scene_lights && !scene.lights.empty())
+    lights_ = std::make_unique<detail::LightTable>(detail::LightTable::build(scene));
   auto to_byte = [](float v) {
     return static_cast<std::uint32_t>(std::clamp(v, 0.f, 1.f) * 255.f + 0.5f);
   };
@@ -86,8 +89,9 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
     Eigen::Vector3f normal = (scene.positions[tri[1]] - p0).cross(scene.positions[tri[2]] - p0);
     if (normal.squaredNorm() > 0) normal.normalize();
     // Two-sided: |n . l|, so a surface seen from behind is lit like its front.
-    const float shade =
-        config_.ambient + (1.f - config_.ambient) * std::fabs(normal.dot(config_.light_direction));
+    // Lit by the scene's lights, the table holds albedo and light_packet shades each hit.
+    const float shade = lights_ ? 1.f
+        : config_.ambient + (1.f - config_.ambient) * std::fabs(normal.dot(config_.light_direction));
     const Eigen::Vector3f vertex_color =
         (scene.colors[tri[0]] + scene.colors[tri[1]] + scene.colors[tri[2]]) / 3.f;
     t.color[i] = pack(shade * vertex_color.cwiseProduct(inst.material.color), inst.category);
@@ -234,6 +238,7 @@ void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std:
     const int rows = std::min(kPacketSide, spec.height - by);
     const int columns = std::min(kPacketSide, spec.width - bx);
     detail::shade_packet(table, packet, args, lanes);
+    if (lights_ && want_rgb) detail::light_packet(*lights_, table, static_cast<RTCScene>(caster_.embree_scene()), packet, lanes);
 #if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
     // A whole packet without normals: each output's four rows straight from vector registers
     // (the scalar rows below cost a fifth of a frame at 128×128).

@@ -1,5 +1,6 @@
 // The Embree renderer: one primary ray per pixel, traced in 16-ray packets (4x4 pixels). Each
-// ray yields, as requested: RGB (Lambert shading with a fixed light plus ambient, over per-vertex colour x material pattern), depth in metres along the
+// ray yields, as requested: RGB (Lambert shading with a fixed light plus ambient, or the scene's
+// own lights with shadows when it has some, over per-vertex colour x material pattern x texture), depth in metres along the
 // optical axis, category id, instance id and the world-frame unit surface normal.
 // Work is split into strips of full rows spread over a thread pool.
 //
@@ -45,10 +46,14 @@ struct RendererConfig {
   int threads = 2;                       // total threads rendering one frame (caller included)
   Eigen::Vector3f light_direction{0.35f, 1.f, 0.25f};  // towards the light; normalised on use
   float ambient = 0.4f;
+  // A scene with lights (houses) is shaded by them, with shadows (lighting.h), unless this is
+  // off; a scene without lights always gets the fixed directional light above.
+  bool scene_lights = true;
 };
 
 namespace detail {
 struct ShadeTable;  // per-triangle shading data, packet_shading.h
+struct LightTable;  // the scene's lights by room, lighting.h
 }
 
 class Renderer {
@@ -58,6 +63,7 @@ class Renderer {
 
   const Scene& scene() const { return scene_; }
   const RayCaster& ray_caster() const { return caster_; }
+  bool lit_by_scene() const { return lights_ != nullptr; }
   int threads() const { return pool_.size(); }
 
   void render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs, Frame& frame);
@@ -85,6 +91,7 @@ class Renderer {
   RendererConfig config_;
   RayCaster caster_;
   std::unique_ptr<detail::ShadeTable> shades_;
+  std::unique_ptr<detail::LightTable> lights_;  // null: the fixed directional light
   ThreadPool pool_;
   std::vector<std::pair<CategoryId, Bounds>> instance_bounds_;  // of every instance with triangles
 };

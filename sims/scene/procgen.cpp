@@ -16,7 +16,7 @@
 
 #include <string>
 
-#include "sims/scene/procgen_parts.h"
+#include "sims/scene/procgen_furnisher.h"
 
 namespace segnav::sim {
 namespace procgen {
@@ -153,7 +153,28 @@ Scene generate_apartment(std::uint64_t seed, const ApartmentConfig& config) {
     furnish_room(scene, rng, c, r, inner, layout.doors[r], outer, layout.kinds[r]);
   }
   procgen::place_atypically(scene, layout, c.atypical_fraction, seed);
+  procgen::clutter_rooms(scene, rng, c, layout);
+  if (c.lights) procgen::light_rooms(scene, c, seed);
+  if (c.textures) procgen::texture_scene(scene, seed);
   return scene;
+}
+
+Scene generate_preset(const std::string& preset, std::uint64_t seed, int rooms, float atypical_fraction) {
+  SEGNAV_CHECK(atypical_fraction >= 0 && atypical_fraction <= 1,
+               "atypical fraction " + std::to_string(atypical_fraction) + " is outside [0, 1]");
+  if (preset == "apartment") {
+    ApartmentConfig c;
+    c.rooms = rooms;
+    c.atypical_fraction = atypical_fraction;
+    return generate_apartment(seed, c);
+  }
+  if (preset == "house") {
+    HouseConfig c;
+    c.rooms = rooms;
+    c.atypical_fraction = atypical_fraction;
+    return generate_house(seed, c);
+  }
+  throw Error("unknown scene preset '" + preset + "': use " + kScenePresets);
 }
 
 }  // namespace segnav::sim

@@ -34,6 +34,9 @@ inline constexpr float kDoorClearSide = 0.1f;
 // Distance kept between a doorway and the perpendicular walls at the ends of a shared wall.
 inline constexpr float kDoorCornerMargin = 0.15f;
 inline constexpr float kFloorTile = 0.2f;
+// With ApartmentConfig::reachable_goals, free floor this close to every goal object stays joined
+// to the doorways: under the 1 m success distance, with room for the grid's coarseness.
+inline constexpr float kGoalReach = 0.8f;
 inline constexpr float kEps = 1e-4f;
 
 // splitmix64: tiny, fast, and the same sequence everywhere.
@@ -248,6 +251,28 @@ Model make_window(Rng& rng, float w, float h);
 Model make_curtain(Rng& rng, float h);
 Model make_ceiling_lamp(Rng& rng);
 
+// ---- More designs of the goal categories (procgen_designs.cpp) ------------------------
+// With c.varied_designs off each is the apartment's one design, drawing the same numbers from
+// `rng` as before; on, it first draws one of three or more designs.
+Bed bed_design(Rng& rng, bool allow_double, const ApartmentConfig& c);
+Sofa sofa_design(Rng& rng, float max_w, const ApartmentConfig& c);
+Model plant_design(Rng& rng, bool small, const ApartmentConfig& c);
+Model toilet_design(Rng& rng, const ApartmentConfig& c);
+Model tv_design(Rng& rng, float max_w, const ApartmentConfig& c);
+// House clutter: small objects for floors and surfaces (procgen_designs.cpp).
+Model make_shoes(Rng& rng);
+Model make_toy(Rng& rng);
+Model make_box(Rng& rng, float max_w, float max_h);
+Model make_book_stack(Rng& rng, float max_w);
+Model make_bottle(Rng& rng, float max_h);
+Model make_rug(Rng& rng, float max_w, float max_d);
+Model make_stool(Rng& rng);
+Model make_washer(Rng& rng);
+Model make_basket(Rng& rng);
+
+// Procedural textures on every surface (procgen_textures.cpp).
+void texture_scene(Scene& scene, std::uint64_t seed);
+
 // ---- Layout (procgen_layout.cpp) --------------------------------------------------------
 
 struct Door {
@@ -263,16 +288,21 @@ struct Layout {
 
 // Splits the apartment outline into n rooms, gives them kinds and joins them by doorways.
 Layout make_layout(Rng& rng, int n, const ApartmentConfig& c);
+// A house's corridor and wings (procgen_house.cpp), and the sides of room r that face outside.
+Layout make_house_layout(Rng& rng, int n, const HouseConfig& c);
+std::array<bool, 4> outer_sides(const Layout& layout, int r);
 
 // ---- Furnishing (procgen_furnishing.cpp) ------------------------------------------------
 
-// Furnishes room `room` (its inner rectangle, doorways, and which sides are outer walls) by its
-// kind, then adds its windows and lights.
 // Moves a `fraction` of the beds, toilets and sofas (with what lies on them) into rooms of other
 // kinds, drawn from their own random stream (procgen_atypical.cpp).
 void place_atypically(Scene& scene, const Layout& layout, float fraction, std::uint64_t seed);
 
+// Furnishes room `room` (its inner rectangle, doorways, and which sides are outer walls) by its
+// kind, then adds its windows and lights.
 void furnish_room(Scene& scene, Rng& rng, const ApartmentConfig& c, int room, const Rect& inner,
                   const std::vector<Door>& doors, const std::array<bool, 4>& outer, RoomKind kind);
+// Adds c.clutter_per_room small objects (on average) to every room, around what stands there.
+void clutter_rooms(Scene& scene, Rng& rng, const ApartmentConfig& c, const Layout& layout);
 
 }  // namespace segnav::sim::procgen

@@ -23,6 +23,8 @@ const char* room_kind_name(RoomKind kind) {
     case RoomKind::kBathroom: return "bathroom";
     case RoomKind::kHallway: return "hallway";
     case RoomKind::kOffice: return "office";
+    case RoomKind::kDining: return "dining_room";
+    case RoomKind::kLaundry: return "laundry";
   }
   return "unknown";
 }
@@ -104,6 +106,10 @@ void Scene::append(const Scene& other) {
     instances.push_back(std::move(inst));
   }
   rooms.insert(rooms.end(), other.rooms.begin(), other.rooms.end());
+  for (auto light : other.lights) {
+    if (light.room >= 0) light.room += room_base;
+    lights.push_back(light);
+  }
   textures.insert(textures.end(), other.textures.begin(), other.textures.end());
   if (!other.uvs.empty()) uvs.insert(uvs.end(), other.uvs.begin(), other.uvs.end());
   if (!other.triangle_texture.empty()) {
@@ -160,6 +166,11 @@ void Scene::validate(const std::string& source) const {
                      tex.rgb.size() == 3 * static_cast<std::size_t>(tex.width) * static_cast<std::size_t>(tex.height),
                  source + ": texture " + tex.source + " holds " + std::to_string(tex.rgb.size()) + " bytes for " +
                      std::to_string(tex.width) + "x" + std::to_string(tex.height) + " texels");
+  for (const auto& light : lights)
+    SEGNAV_CHECK(light.room >= -1 && light.room < static_cast<int>(rooms.size()) &&
+                     light.intensity.minCoeff() >= 0,
+                 source + ": a light refers to room " + std::to_string(light.room) + " of " +
+                     std::to_string(rooms.size()) + " or has a negative intensity");
   bool any_category = false;
   for (const auto& inst : instances)
     any_category |= inst.category != category::kVoid && inst.category != category::kUnlabeled;

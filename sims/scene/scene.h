@@ -34,8 +34,11 @@ struct Instance {
   Material material;
 };
 
-enum class RoomKind : std::uint8_t { kKitchen, kLivingRoom, kBedroom, kBathroom, kHallway, kOffice };
-inline constexpr int kRoomKindCount = 6;
+// Apartments use the first six kinds; houses (procgen.h) all eight.
+enum class RoomKind : std::uint8_t {
+  kKitchen, kLivingRoom, kBedroom, kBathroom, kHallway, kOffice, kDining, kLaundry
+};
+inline constexpr int kRoomKindCount = 8;
 const char* room_kind_name(RoomKind kind);
 
 struct Room {
@@ -52,6 +55,20 @@ struct Texture {
   std::string source;  // file name or "embedded:<index>", for messages
   int width = 0, height = 0;
   std::vector<std::uint8_t> rgb;
+};
+
+// A light of the scene (houses; loaded scenes and apartments have none unless asked for). Its
+// irradiance at distance d is intensity / d² (inverse-square) times the cosine at the surface,
+// and, for a window's daylight, times the cosine about `direction` (light leaves the window into
+// the room only). Shadows are hard: one occlusion ray towards `position`. A light shines on the
+// surfaces of its own room (`room`, -1: on every surface), the renderer's per-room culling.
+struct Light {
+  enum class Kind : std::uint8_t { kPoint = 0, kWindow = 1 };
+  Kind kind = Kind::kPoint;
+  Eigen::Vector3f position{0, 0, 0};
+  Eigen::Vector3f intensity{1, 1, 1};   // linear RGB, irradiance at 1 m
+  Eigen::Vector3f direction{0, -1, 0};  // kWindow: unit, into the room
+  int room = -1;
 };
 
 struct Bounds {
@@ -73,6 +90,10 @@ struct Scene {
   std::vector<Eigen::Vector2f> uvs;
   std::vector<Texture> textures;
   std::vector<std::int32_t> triangle_texture;
+  // Lights and the ambient term the renderer shades with when there are lights; without lights
+  // the renderer keeps its fixed directional light (renderer.h).
+  std::vector<Light> lights;
+  float ambient = 0.2f;
 
   std::size_t triangle_count() const { return triangles.size(); }
   Bounds bounds() const;

@@ -17,6 +17,7 @@
 #include <assimp/Importer.hpp>
 #include <charconv>
 #include <cstdio>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -24,9 +25,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
+#include <tuple>
 #include <unordered_map>
 
 #include "sims/core/check.h"
@@ -123,6 +126,31 @@ std::optional<Material> parse_material_name(std::string_view name) {
   m.color = *c1;
   m.color2 = *c2;
   return m;
+}
+
+// "light:<kind>:<room>:<x,y,z>:<r,g,b>:<dx,dy,dz>" and "ambient:<value>": a scene's lights as
+// nodes without meshes under the root.
+std::string light_node_name(const Light& l) {
+  return "light:" + std::to_string(static_cast<int>(l.kind)) + ":" + std::to_string(l.room) + ":" +
+         format_rgb(l.position) + ":" + format_rgb(l.intensity) + ":" + format_rgb(l.direction);
+}
+
+std::optional<Light> parse_light_node_name(std::string_view name) {
+  const auto parts = split(name, ':');
+  if (parts.size() != 6 || parts[0] != "light") return std::nullopt;
+  const auto kind = parse_int(parts[1]);
+  const auto room = parse_int(parts[2]);
+  const auto position = parse_rgb(parts[3]), intensity = parse_rgb(parts[4]), direction = parse_rgb(parts[5]);
+  if (!kind || *kind < 0 || *kind > static_cast<int>(Light::Kind::kWindow) || !room || !position || !intensity ||
+      !direction)
+    return std::nullopt;
+  Light l;
+  l.kind = static_cast<Light::Kind>(*kind);
+  l.room = *room;
+  l.position = *position;
+  l.intensity = *intensity;
+  l.direction = *direction;
+  return l;
 }
 
 std::string room_node_name(const Room& r) {
@@ -508,6 +536,14 @@ class GenericReader {
             std::vector<std::string>& ancestors, Scene& scene) {
     const aiMatrix4x4 world = parent * node.mTransformation;
     const std::string name = node.mName.C_Str();
+    if (auto l = parse_light_node_name(name)) {
+      scene.lights.push_back(*l);
+      return;
+    }
+    if (name.starts_with("ambient:")) {
+      if (auto a = parse_float(std::string_view(name).substr(8))) scene.ambient = *a;
+      return;
+    }
     if (auto r = parse_room_node_name(name)) {
       scene.rooms.push_back(*r);
       room = static_cast<int>(scene.rooms.size()) - 1;
@@ -777,11 +813,51 @@ void export_glb(const Scene& scene, const std::string& path) {
   aiScene ai;  // owns and frees everything attached below
   ai.mRootNode = new aiNode(scene.name.empty() ? std::string("segnav_scene") : scene.name);
 
-  // One material per instance (mesh i of the file uses the material of its instance).
-  ai.mNumMaterials = static_cast<unsigned>(std::max<std::size_t>(n, 1));
+  // Textures, embedded as PNG ("*<index>" in a material's texture path).
+  if (!scene.textures.empty()) {
+    ai.mNumTextures = static_cast<unsigned>(scene.textures.size());
+    ai.mTextures = new aiTexture*[ai.mNumTextures];
+    for (std::size_t k = 0; k < scene.textures.size(); ++k) {
+      const Texture& t = scene.textures[k];
+      cv::Mat rgb(t.height, t.width, CV_8UC3, const_cast<std::uint8_t*>(t.rgb.data())), bgr;
+      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+      std::vector<std::uint8_t> png;
+      SEGNAV_CHECK(cv::imencode(".png", bgr, png), path + ": cannot encode texture " + t.source + " as PNG");
+      auto* tex = new aiTexture();
+      tex->mWidth = static_cast<unsigned>(png.size());
+      tex->mHeight = 0;
+      std::snprintf(tex->achFormatHint, sizeof tex->achFormatHint, "png");
+      tex->pcData = new aiTexel[(png.size() + sizeof(aiTexel) - 1) / sizeof(aiTexel)];
+      std::memcpy(tex->pcData, png.data(), png.size());
+      tex->mFilename.Set(t.source);
+      ai.mTextures[k] = tex;
+    }
+  }
+
+  // One mesh, with its own material, per instance, texture and vertex colour; a node per
+  // instance holds its meshes. The colour splits meshes because assimp's glTF exporter joins
+  // vertices that share position and texture coordinates whatever their colours (the corners of
+  // two floor tiles of different greys would come back one grey).
+  struct Group {
+    std::size_t instance;
+    std::int32_t texture;
+    std::vector<std::size_t> triangles;
+  };
+  std::vector<Group> groups;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::map<std::tuple<std::int32_t, float, float, float>, std::size_t> by_key;
+    for (std::size_t t : tris[i]) {
+      const std::int32_t tex = scene.texture_of(t);
+      const Eigen::Vector3f& c = scene.colors[scene.triangles[t][0]];
+      auto [it, fresh] = by_key.emplace(std::make_tuple(tex, c.x(), c.y(), c.z()), groups.size());
+      if (fresh) groups.push_back({i, tex, {}});
+      groups[it->second].triangles.push_back(t);
+    }
+  }
+  ai.mNumMaterials = static_cast<unsigned>(std::max<std::size_t>(groups.size(), 1));
   ai.mMaterials = new aiMaterial*[ai.mNumMaterials];
   for (unsigned m = 0; m < ai.mNumMaterials; ++m) {
-    const Material mat = m < n ? scene.instances[m].material : Material{};
+    const Material mat = m < groups.size() ? scene.instances[groups[m].instance].material : Material{};
     auto* am = new aiMaterial();
     const aiString name(material_name(mat));
     am->AddProperty(&name, AI_MATKEY_NAME);
@@ -792,46 +868,61 @@ void export_glb(const Scene& scene, const std::string& path) {
     const float metallic = 0.0f, roughness = 1.0f;
     am->AddProperty(&metallic, 1, AI_MATKEY_METALLIC_FACTOR);
     am->AddProperty(&roughness, 1, AI_MATKEY_ROUGHNESS_FACTOR);
+    if (m < groups.size() && groups[m].texture >= 0) {
+      const aiString texture("*" + std::to_string(groups[m].texture));
+      am->AddProperty(&texture, AI_MATKEY_TEXTURE(aiTextureType_BASE_COLOR, 0));
+      am->AddProperty(&texture, AI_MATKEY_TEXTURE(aiTextureType_DIFFUSE, 0));
+    }
     ai.mMaterials[m] = am;
   }
 
   std::vector<aiMesh*> meshes;
   std::vector<aiNode*> instance_nodes(n, nullptr);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::string name = instance_node_name(scene, i);
-    auto* node = new aiNode(name);
-    instance_nodes[i] = node;
-    if (tris[i].empty()) continue;  // a node without a mesh keeps the instance in the file
+  std::vector<std::vector<unsigned>> node_meshes(n);
+  for (std::size_t i = 0; i < n; ++i) instance_nodes[i] = new aiNode(instance_node_name(scene, i));
+  // A node without a mesh keeps an instance without triangles in the file.
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const Group& group = groups[g];
     auto* mesh = new aiMesh();
-    mesh->mName.Set(name);
-    mesh->mMaterialIndex = static_cast<unsigned>(i);
+    mesh->mName.Set(instance_node_name(scene, group.instance));
+    mesh->mMaterialIndex = static_cast<unsigned>(g);
     mesh->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
     std::unordered_map<std::uint32_t, unsigned> local;  // shared vertices stay shared
     std::vector<std::uint32_t> globals;
-    for (std::size_t t : tris[i])
+    for (std::size_t t : group.triangles)
       for (auto v : scene.triangles[t])
         if (local.emplace(v, static_cast<unsigned>(globals.size())).second) globals.push_back(v);
     mesh->mNumVertices = static_cast<unsigned>(globals.size());
     mesh->mVertices = new aiVector3D[globals.size()];
     mesh->mColors[0] = new aiColor4D[globals.size()];
+    if (group.texture >= 0) {
+      mesh->mTextureCoords[0] = new aiVector3D[globals.size()];
+      mesh->mNumUVComponents[0] = 2;
+    }
     for (std::size_t k = 0; k < globals.size(); ++k) {
       const auto& p = scene.positions[globals[k]];
       const auto& c = scene.colors[globals[k]];
       mesh->mVertices[k] = aiVector3D(p.x(), p.y(), p.z());
       mesh->mColors[0][k] = aiColor4D(c.x(), c.y(), c.z(), 1.0f);
+      if (group.texture >= 0) mesh->mTextureCoords[0][k] = aiVector3D(scene.uvs[globals[k]].x(), scene.uvs[globals[k]].y(), 0);
     }
-    mesh->mNumFaces = static_cast<unsigned>(tris[i].size());
-    mesh->mFaces = new aiFace[tris[i].size()];
-    for (std::size_t f = 0; f < tris[i].size(); ++f) {
+    mesh->mNumFaces = static_cast<unsigned>(group.triangles.size());
+    mesh->mFaces = new aiFace[group.triangles.size()];
+    for (std::size_t f = 0; f < group.triangles.size(); ++f) {
       aiFace& face = mesh->mFaces[f];
       face.mNumIndices = 3;
       face.mIndices = new unsigned[3];
       for (int k = 0; k < 3; ++k)
-        face.mIndices[k] = local.at(scene.triangles[tris[i][f]][static_cast<std::size_t>(k)]);
+        face.mIndices[k] = local.at(scene.triangles[group.triangles[f]][static_cast<std::size_t>(k)]);
     }
-    node->mNumMeshes = 1;
-    node->mMeshes = new unsigned[1]{static_cast<unsigned>(meshes.size())};
+    node_meshes[group.instance].push_back(static_cast<unsigned>(meshes.size()));
     meshes.push_back(mesh);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (node_meshes[i].empty()) continue;
+    instance_nodes[i]->mNumMeshes = static_cast<unsigned>(node_meshes[i].size());
+    instance_nodes[i]->mMeshes = new unsigned[node_meshes[i].size()];
+    std::copy(node_meshes[i].begin(), node_meshes[i].end(), instance_nodes[i]->mMeshes);
   }
   ai.mNumMeshes = static_cast<unsigned>(meshes.size());
   if (!meshes.empty()) {
@@ -864,6 +955,8 @@ void export_glb(const Scene& scene, const std::string& path) {
   for (std::size_t r = 0; r < room_nodes.size(); ++r) attach(room_nodes[r], room_children[r]);
   std::vector<aiNode*> top = room_nodes;
   top.insert(top.end(), root_children.begin(), root_children.end());
+  for (const auto& light : scene.lights) top.push_back(new aiNode(light_node_name(light)));
+  if (!scene.lights.empty()) top.push_back(new aiNode("ambient:" + format_float(scene.ambient)));
   attach(ai.mRootNode, top);
 
   Assimp::Exporter exporter;

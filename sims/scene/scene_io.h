@@ -24,10 +24,10 @@
 // nodes ("room:<kind>:<name>:<minx>,<minz>,<maxx>,<maxz>"), so that it opens in other tools and
 // loads back identically: instance order, names, categories, rooms, materials (encoded in the
 // material name "segnav:<pattern>:<scale>:<r,g,b>:<r2,g2,b2>"), triangle count per instance,
-// bit-exact positions and vertex colours. Not restored: vertex sharing across triangles beyond what
+// bit-exact positions and vertex colours, textures (embedded PNG) with their coordinates, and
+// lights (nodes "light:..." and "ambient:..." under the root). Not restored: vertex sharing across triangles beyond what
 // assimp rejoins, the interleaving of triangles of different instances (each comes back grouped),
-// and the material of an instance without triangles (glTF keeps no material on a meshless node);
-// textures are not written.
+// and the material of an instance without triangles (glTF keeps no material on a meshless node).
 #pragma once
 
 #include <string>

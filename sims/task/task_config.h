@@ -46,6 +46,13 @@ struct TaskConfig {
   render::CameraSpec camera{.width = 64, .height = 64, .hfov_deg = 79.f, .near_m = 0.01f, .far_m = 10.f};
   float camera_height = 0.88f;
   bool rgb = true;
+  // Sensor noise as Habitat's noise models add it (sims/env/sensor_noise.h), all off at 0: RGB
+  // Gaussian sigma in [0, 1] intensity units, RGB shot noise's photons at full intensity, the
+  // Redwood depth noise's multiplier, and depth rounding in metres.
+  float rgb_noise_sigma = 0;
+  float rgb_noise_photons = 0;
+  float depth_noise_multiplier = 0;
+  float depth_quantization_m = 0;
   nav::AgentSpec agent;
 
   static TaskConfig objectgoal();  // SegDT goal reaching

@@ -19,6 +19,7 @@ segnav_add_test(downstream_data_test downstream_data_test.cpp segnav_sim)
 segnav_add_test(marked_section_test marked_section_test.cpp segnav_sim)
 segnav_add_test(atomic_file_test atomic_file_test.cpp segnav_sim)
 segnav_add_test(sensors_test sensors_test.cpp segnav_sim)
+segnav_add_test(sensor_noise_test sensor_noise_test.cpp segnav_sim)
 
 # The privilege boundary at compile time: the probe builds as it is (part of the build), and the
 # same probe overriding LearnedAgent::drive() to reach the simulator does not.
@@ -35,3 +36,5 @@ segnav_add_test(fields_test fields_test.cpp segnav_sim)
 segnav_add_test(user_scenes_test user_scenes_test.cpp segnav_sim)
 segnav_add_test(co_detection_test co_detection_test.cpp segnav_sim)
 segnav_add_test(atypical_test atypical_test.cpp segnav_sim)
+segnav_add_test(house_test house_test.cpp segnav_sim)
+segnav_add_test(lighting_test lighting_test.cpp segnav_sim)

@@ -12,8 +12,11 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
+#include <set>
 
 #include "sims/core/check.h"
+#include "sims/render/renderer.h"
+#include "sims/scene/procgen.h"
 #include "tests/support/error_of.h"
 
 namespace segnav::sim {
@@ -128,6 +131,52 @@ TEST_F(SceneIoTest, GlbRoundTripRestoresInstancesRoomsMaterialsAndGeometry) {
       }
   }
   EXPECT_NO_THROW(loaded.validate(path));
+}
+
+TEST_F(SceneIoTest, AHouseRoundTripsThroughGlbToTheSameRender) {
+  HouseConfig config;
+  config.rooms = 6;
+  const Scene original = generate_house(3, config);
+  const std::string path = file("house_3.glb");
+  export_glb(original, path);
+  const Scene loaded = load_scene(path);
+  // The textures that surfaces use come back texel for texel (in the order the loader meets them).
+  const std::set<std::int32_t> used(original.triangle_texture.begin(), original.triangle_texture.end());
+  EXPECT_EQ(loaded.textures.size(), used.size() - used.count(-1));
+  for (const Texture& t : loaded.textures)
+    EXPECT_TRUE(std::any_of(original.textures.begin(), original.textures.end(), [&](const Texture& o) { return o.rgb == t.rgb; }))
+        << t.source;
+  ASSERT_EQ(loaded.lights.size(), original.lights.size());
+  for (std::size_t k = 0; k < original.lights.size(); ++k) {
+    EXPECT_EQ(loaded.lights[k].position, original.lights[k].position);
+    EXPECT_EQ(loaded.lights[k].intensity, original.lights[k].intensity);
+    EXPECT_EQ(loaded.lights[k].room, original.lights[k].room);
+  }
+  EXPECT_EQ(loaded.ambient, original.ambient);
+  // The same frames, pixel for pixel, from a few places in the house.
+  render::Renderer a(original, {.threads = 1}), b(loaded, {.threads = 1});
+  const render::CameraSpec spec{.width = 64, .height = 64, .hfov_deg = 79.f, .near_m = 0.01f, .far_m = 10.f};
+  std::size_t pixels = 0, same_rgb = 0, same_category = 0;
+  for (std::size_t r = 0; r < original.rooms.size(); ++r) {
+    const Room& room = original.rooms[r];
+    render::CameraPose pose;
+    pose.position = {(room.min_xz.x() + room.max_xz.x()) / 2, 1.2f, (room.min_xz.y() + room.max_xz.y()) / 2};
+    pose.yaw = 0.7f * static_cast<float>(r);
+    pose.pitch = -0.2f;
+    render::Frame fa, fb;
+    a.render(spec, pose, render::kOutputRgbDepthSemantic, fa);
+    b.render(spec, pose, render::kOutputRgbDepthSemantic, fb);
+    for (std::size_t i = 0; i < fa.category.size(); ++i) {
+      ++pixels;
+      same_category += fa.category[i] == fb.category[i];
+      same_rgb += std::equal(&fa.rgb[3 * i], &fa.rgb[3 * i] + 3, &fb.rgb[3 * i]);
+      EXPECT_NEAR(fa.depth[i], fb.depth[i], 1e-4f);
+    }
+  }
+  // Triangles come back grouped by instance, so a ray through a shared edge may pick the other
+  // triangle: a handful of pixels at most.
+  EXPECT_GE(static_cast<double>(same_rgb) / static_cast<double>(pixels), 0.999);
+  EXPECT_GE(static_cast<double>(same_category) / static_cast<double>(pixels), 0.999);
 }
 
 TEST_F(SceneIoTest, ObjCategoriesComeFromObjectAndMaterialNames) {

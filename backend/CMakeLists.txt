@@ -38,6 +38,10 @@ add_library(segnav_backend
   http/static_files.cpp
   http/reference_checkpoints.cpp
   http/replay.cpp
+  http/scene_summary.cpp
+  http/scene_views.cpp
+  http/scene_browser.cpp
+  http/scene_routes.cpp
   http/server.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})

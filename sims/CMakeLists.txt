@@ -69,4 +69,4 @@ target_link_libraries(segnav_sim
 # The generator must give the same scene for a seed on every CPU: no fused multiply-adds there.
 set_source_files_properties(scene/procgen.cpp scene/procgen_objects.cpp scene/procgen_layout.cpp
                             scene/procgen_furnishing.cpp scene/procgen_atypical.cpp scene/procgen_designs.cpp
-                            scene/procgen_house.cpp scene/procgen_lights.cpp scene/procgen_textures.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+                            scene/procgen_house.cpp scene/procgen_lights.cpp scene/procgen_textures.cpp env/sensor_noise.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

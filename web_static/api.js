@@ -66,7 +66,14 @@ export const api = {
   compare: (ids) => request('GET', `/api/compare?jobs=${ids.join(',')}`),
   log: (id) => request('GET', `/api/jobs/${id}/log`),
   checkpoints: () => request('GET', '/api/checkpoints'),
+  scenes: () => request('GET', '/api/scenes'),
+  sceneInfo: (id) => request('GET', `/api/scenes/info?${new URLSearchParams({ id })}`),
 };
+
+/** Image URLs of the Scenes page (PNG; GET needs no token). */
+export const sceneViewUrl = (id, index, width, height) =>
+  `/api/scenes/view?${new URLSearchParams({ id, index: String(index), width: String(width), height: String(height) })}`;
+export const sceneMapUrl = (id) => `/api/scenes/map?${new URLSearchParams({ id })}`;
 
 /** ws:// or wss:// URL of a job's live stream, with the token as a query parameter (browsers cannot
  *  set headers on a WebSocket). */

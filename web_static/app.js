@@ -5,6 +5,7 @@ import { JobStream, FrameView } from './stream.js';
 import { LineChart, fmtNum } from './charts.js';
 import { LaunchForm } from './form.js';
 import { ReplayPanel } from './replay.js';
+import { ScenesPage } from './scenes.js';
 import { SmallMultiples, presentGroups, countersText, smoothingSetting, SERIES_COLORS } from './train_charts.js';
 
 const POLL_MS = 2000;
@@ -1045,15 +1046,27 @@ class CompareView {
   }
 }
 
-// ---------------------------------------------------------------- routing: #/jobs/{id}, #/compare/{ids}
+// ---------------------------------------------------------------- routing: #/jobs/{id}, #/compare/{ids}, #/scenes/{id}
 
 let view = null;
 let compareView = null;
+const scenesPage = new ScenesPage($('#scenes'), (id) => {
+  const hash = `#/scenes/${encodeURIComponent(id)}`;
+  if (window.location.hash === hash) scenesPage.show(id);  // the same scene again: no hashchange
+  else window.location.hash = hash;
+});
+
+/** The top bar's links: Scenes on the Scenes page, Jobs elsewhere. */
+function markNav(page) {
+  for (const a of document.querySelectorAll('.topnav a')) a.classList.toggle('active', a.dataset.nav === page);
+}
 
 const router = {
   id: null,
   autoOpened: false,
   parse() {
+    const s = window.location.hash.match(/^#\/scenes(?:\/(.+))?$/);
+    if (s) return { scenes: s[1] ? decodeURIComponent(s[1]) : null };
     const c = window.location.hash.match(/^#\/compare\/(\d+(?:,\d+)+)$/);
     if (c) return { compare: c[1].split(',').map(Number) };
     const m = window.location.hash.match(/^#\/jobs\/(\d+)$/);
@@ -1071,10 +1084,19 @@ const router = {
     view = null;
     compareView?.dispose();
     compareView = null;
+    const scenes = id && typeof id === 'object' && 'scenes' in id;
+    markNav(scenes ? 'scenes' : 'jobs');
+    if (!scenes) scenesPage.close();
     if (id && typeof id === 'object') {
       this.id = null;
       list.markActive();
-      compareView = new CompareView(id.compare);
+      if (scenes) {
+        $('#job').hidden = true;
+        $('#no-job').hidden = true;
+        scenesPage.open(id.scenes);
+      } else {
+        compareView = new CompareView(id.compare);
+      }
       return;
     }
     this.id = id;

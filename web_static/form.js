@@ -1,7 +1,9 @@
 // The launch form, built from GET /api/job-kinds: one input per FIELD of the chosen kind, defaults
 // filled in. enum -> select, boolean -> checkbox, integer/number -> number input with min/max,
 // string -> text. Errors (ours or the server's 400 with `field`) are shown next to the field.
-// Fields that name a checkpoint offer the ones training jobs registered (GET /api/checkpoints).
+// Fields that name a checkpoint offer the ones training jobs registered (GET /api/checkpoints);
+// fields that name scenes (scenes, dataset_scenes, prior_scenes, ...) offer the scene sets and the
+// scene files under DATA/scenes (GET /api/scenes), while still taking any text (e.g. "val-house:5").
 import { api, ApiError } from './api.js';
 
 const el = (tag, attrs = {}, ...children) => {
@@ -18,6 +20,8 @@ const el = (tag, attrs = {}, ...children) => {
 
 const CHECKPOINT_FIELDS = new Set(['checkpoint', 'resume', 'segmenter']);
 const CHECKPOINT_LIST = 'launch-checkpoints';
+const SCENE_FIELD = /(^|_)scenes$/;
+const SCENE_LIST = 'launch-scenes';
 
 export class LaunchForm {
   /** dialog: the <dialog>; onLaunched(job) is called after a 201. */
@@ -32,6 +36,7 @@ export class LaunchForm {
     this.onLaunched = onLaunched;
     this.kinds = [];
     this.checkpoints = [];
+    this.scenes = { sets: [], files: [] };
     this.kindSelect.addEventListener('change', () => this.renderFields());
     this.form.addEventListener('submit', (ev) => { ev.preventDefault(); this.send(); });
     this.form.querySelector('#launch-cancel').addEventListener('click', () => this.dialog.close());
@@ -52,6 +57,11 @@ export class LaunchForm {
     } catch {
       this.checkpoints = [];  // the fields stay plain text inputs
     }
+    try {
+      this.scenes = await api.scenes();
+    } catch {
+      this.scenes = { sets: [], files: [] };
+    }
     const current = this.kindSelect.value;
     this.kindSelect.replaceChildren(...this.kinds.map((k) => el('option', { value: k.name, text: k.name })));
     if (this.kinds.some((k) => k.name === current)) this.kindSelect.value = current;
@@ -67,7 +77,10 @@ export class LaunchForm {
     this.kindDesc.textContent = kind?.description || '';
     const list = el('datalist', { id: CHECKPOINT_LIST },
       ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? 'reference' : `job ${c.job_id}`} · step ${c.step}` })));
-    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list);
+    const scenes = el('datalist', { id: SCENE_LIST },
+      ...(this.scenes.sets || []).map((s) => el('option', { value: s.name, label: `${s.count} ${s.house ? 'houses' : 'apartments'}${s.atypical ? ', atypical' : ''}` })),
+      ...(this.scenes.files || []).map((f) => el('option', { value: f, label: 'file under DATA/scenes' })));
+    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list, scenes);
     const checkpoint = this.fieldsBox.querySelector('input[data-field="checkpoint"]');
     if (checkpoint) this.fillCamera(checkpoint.value);
   }
@@ -90,7 +103,7 @@ export class LaunchForm {
       if (f.default != null) input.value = String(f.default);
     } else {
       input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off',
-        list: CHECKPOINT_FIELDS.has(f.name) ? CHECKPOINT_LIST : undefined });
+        list: CHECKPOINT_FIELDS.has(f.name) ? CHECKPOINT_LIST : SCENE_FIELD.test(f.name) ? SCENE_LIST : undefined });
       if (f.default != null) input.value = String(f.default);
     }
     input.dataset.field = f.name;

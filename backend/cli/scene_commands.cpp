@@ -7,6 +7,7 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/scene_source.h"
+#include "backend/http/scene_summary.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
 #include "sims/env/scene_library.h"
@@ -16,32 +17,6 @@
 
 namespace segnav::backend::cli {
 namespace {
-
-nlohmann::json scene_summary(const sim::Scene& scene) {
-  nlohmann::json objects = nlohmann::json::object();
-  for (const auto& [category, count] : scene.instances_per_category())
-    objects[std::string(sim::category_info(category).name)] = count;
-  nlohmann::json rooms = nlohmann::json::array();
-  for (const auto& room : scene.rooms)
-    rooms.push_back({{"name", room.name},
-                     {"kind", sim::room_kind_name(room.kind)},
-                     {"min_xz", {room.min_xz.x(), room.min_xz.y()}},
-                     {"max_xz", {room.max_xz.x(), room.max_xz.y()}}});
-  const sim::Bounds b = scene.bounds();
-  std::size_t texture_bytes = 0;
-  for (const auto& t : scene.textures) texture_bytes += t.rgb.size();
-  int window_lights = 0;
-  for (const auto& l : scene.lights) window_lights += l.kind == sim::Light::Kind::kWindow;
-  return {{"name", scene.name},
-          {"lights", {{"count", scene.lights.size()}, {"windows", window_lights}, {"ambient", scene.ambient}}},
-          {"texture_bytes", texture_bytes},
-          {"triangles", scene.triangle_count()},
-          {"vertices", scene.positions.size()},
-          {"instances", scene.instances.size()},
-          {"rooms", rooms},
-          {"objects_per_category", objects},
-          {"bounds", {{"min", {b.min.x(), b.min.y(), b.min.z()}}, {"max", {b.max.x(), b.max.y(), b.max.z()}}}}};
-}
 
 void print_summary(const nlohmann::json& s) {
   std::cout << s["name"].get<std::string>() << ": " << s["triangles"] << " triangles, "
@@ -104,20 +79,10 @@ void add_scene_commands(CLI::App& app) {
     cmd->callback([=] {
       sim::LoadReport report;
       const sim::Scene scene = sim::env::load_scene_by_id(*file, {"", *options}, &report);
-      auto summary = scene_summary(scene);
-      const auto floor = sim::check_floor(scene);
-      summary["orientation"] = report.orientation;
-      summary["categories_file"] = report.categories_file;
-      summary["textures"] = scene.textures.size();
-      summary["textured_triangles"] = std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(),
-                                                    [](std::int32_t t) { return t >= 0; });
-      summary["floor"] = {{"up_facing_m2", floor.up_area_m2},
-                          {"axis_m2", {floor.axis_area_m2.x(), floor.axis_area_m2.y(), floor.axis_area_m2.z()}}};
-      summary["warnings"] = report.warnings;
-      if (floor.warning) {
-        summary["warnings"].push_back(*file + ": " + *floor.warning);
-        std::cerr << "warning: " << *file << ": " << *floor.warning << "\n";
-      }
+      const auto summary = http::scene_info(scene, report, *file);
+      // The loader printed its own warnings; the floor check's comes after them.
+      if (summary["warnings"].size() > report.warnings.size())
+        std::cerr << "warning: " << summary["warnings"].back().get<std::string>() << "\n";
       if (*json) std::cout << summary.dump(2) << "\n";
       else print_summary(summary);
     });

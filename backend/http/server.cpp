@@ -16,12 +16,12 @@
 
 #include "backend/http/reference_checkpoints.h"
 #include "backend/http/replay.h"
+#include "backend/http/scene_routes.h"
 #include "backend/http/static_files.h"
 #include "backend/jobs/job_kind.h"
 #include "backend/jobs/supervisor.h"
 #include "backend/store/store.h"
 #include "sims/core/check.h"
-#include "sims/env/scene_library.h"
 #include "sims/task/episode.h"
 
 namespace segnav::backend::http {
@@ -47,6 +47,7 @@ struct App {
   std::unique_ptr<jobs::Supervisor> supervisor;
   nlohmann::json reference_checkpoints = nlohmann::json::array();  // read at start-up
   std::unique_ptr<ReplayRenderer> replay;                           // episodes rendered again
+  std::unique_ptr<SceneBrowser> scenes;                             // the Scenes page's scenes
   std::map<std::int64_t, std::vector<std::weak_ptr<WebSocketSession>>> viewers;
   App(const ServerConfig& c, asio::io_context& io_context)
       : config(c), io(io_context), store((std::filesystem::path(c.data_dir) / "segnav.db").string()) {}
@@ -187,13 +188,18 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
     for (const auto& k : jobs::builtin_job_kinds().all()) kinds.push_back(k.to_json());
     return json_response(req, bhttp::status::ok, {{"kinds", kinds}});
   }
-  if (path == "/api/scenes") {
-    nlohmann::json sets = nlohmann::json::array();
-    for (const char* name : {"train", "val", "test"}) {
-      const auto s = sim::env::scene_set(name);
-      sets.push_back({{"name", s.name}, {"first_seed", s.first_seed}, {"count", s.count}});
-    }
-    return json_response(req, bhttp::status::ok, {{"sets", sets}});
+  if (is_scenes_route(path)) {
+    if (method != bhttp::verb::get) return method_not_allowed();
+    if (!app.scenes) app.scenes = std::make_unique<SceneBrowser>(app.config.data_dir);
+    const auto answer = answer_scenes(*app.scenes, path, query);
+    Response res{static_cast<bhttp::status>(answer.status), req.version()};
+    res.set(bhttp::field::server, "segnav");
+    res.set(bhttp::field::content_type, answer.content_type);
+    res.set(bhttp::field::cache_control, answer.cache_control);
+    res.keep_alive(req.keep_alive());
+    res.body() = answer.body;
+    res.prepare_payload();
+    return res;
   }
   if (path == "/api/episodes") return json_response(req, bhttp::status::ok, episode_files(app.config.data_dir));
   if (path == "/api/checkpoints") {

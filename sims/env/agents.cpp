@@ -27,6 +27,7 @@ std::vector<nav::Action> ShortestPathAgent::drive(SimulatorAccess& sim) {
   for (int i = 0; i < sim.size(); ++i)
     actions[static_cast<std::size_t>(i)] = sim.env(i).idle()  ? nav::Action::kStop
                                            : exploring_       ? sim.env(i).exploring_oracle_action(stop_distance_)
+                                           : viewing_         ? sim.env(i).viewing_oracle_action()
                                                               : sim.env(i).oracle_action();
   return actions;
 }
@@ -35,7 +36,8 @@ std::unique_ptr<Agent> make_baseline_agent(const std::string& name, std::uint64_
   if (name == "random") return std::make_unique<RandomAgent>(seed);
   if (name == "spf") return std::make_unique<ShortestPathAgent>();
   if (name == "explorer") return std::make_unique<ShortestPathAgent>(true);
-  throw Error("unknown agent '" + name + "': use spf, explorer or random");
+  if (name == "spf-view") return std::make_unique<ShortestPathAgent>(false, -1.f, true);
+  throw Error("unknown agent '" + name + "': use spf, spf-view, explorer or random");
 }
 
 }  // namespace segnav::sim::env

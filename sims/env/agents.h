@@ -75,17 +75,18 @@ class RandomAgent : public LearnedAgent {
 // what `stop_distance` does).
 class ShortestPathAgent : public Agent {
  public:
-  explicit ShortestPathAgent(bool exploring = false, float stop_distance = -1.f)
-      : exploring_(exploring), stop_distance_(stop_distance) {}
-  std::string name() const override { return exploring_ ? "explorer" : "spf"; }
+  explicit ShortestPathAgent(bool exploring = false, float stop_distance = -1.f, bool viewing = false)
+      : exploring_(exploring), stop_distance_(stop_distance), viewing_(viewing) {}
+  std::string name() const override { return exploring_ ? "explorer" : viewing_ ? "spf-view" : "spf"; }
   std::vector<nav::Action> drive(SimulatorAccess& sim) override;
 
  private:
   bool exploring_;
   float stop_distance_;
+  bool viewing_;  // Environment::viewing_oracle_action: turns to the goal before stopping
 };
 
-// "random", "spf" or "explorer"; throws segnav::Error naming the choices otherwise.
+// "random", "spf", "spf-view" or "explorer"; throws segnav::Error naming the choices otherwise.
 std::unique_ptr<Agent> make_baseline_agent(const std::string& name, std::uint64_t seed);
 
 }  // namespace segnav::sim::env

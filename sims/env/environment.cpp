@@ -1,5 +1,7 @@
 #include "sims/env/environment.h"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <bit>
 #include <limits>
@@ -185,8 +187,22 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
 }  // namespace
 
 SceneAssets::SceneAssets(std::string id, Scene s, const task::TaskConfig& config)
-    : scene_id(std::move(id)), scene(std::move(s)) {
+    : scene_id(std::move(id)), scene(std::move(s)), view_points_see_goal_(config.view_points_see_goal) {
   path_finder = std::make_unique<nav::PathFinder>(scene, config.agent);
+  if (view_points_see_goal_)
+    for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+      if (scene.instances[static_cast<std::size_t>(scene.triangle_instance[t])].category != category::kWall) continue;
+      const auto& tri = scene.triangles[t];
+      const Eigen::Vector3f& a = scene.positions[tri[0]];
+      const Eigen::Vector3f n = (scene.positions[tri[1]] - a).cross(scene.positions[tri[2]] - a);
+      if (std::abs(n.y()) < 0.9f * n.norm()) continue;  // a box's top and bottom give its footprint
+      Eigen::Vector2f lo(a.x(), a.z()), hi = lo;
+      for (auto v : tri) {
+        lo = lo.cwiseMin(Eigen::Vector2f(scene.positions[v].x(), scene.positions[v].z()));
+        hi = hi.cwiseMax(Eigen::Vector2f(scene.positions[v].x(), scene.positions[v].z()));
+      }
+      wall_footprints_.emplace_back(lo.x(), lo.y(), hi.x(), hi.y());
+    }
   render::RendererConfig rc;
   rc.threads = 1;
   renderer = std::make_unique<render::Renderer>(scene, rc);
@@ -215,8 +231,34 @@ std::vector<int> SceneAssets::instances_of(CategoryId category) const {
 const std::vector<nav::ViewCell>& SceneAssets::view_cells(int instance, float view_radius) {
   const auto key = std::make_pair(instance, view_radius);
   auto it = view_cells_.find(key);
-  if (it == view_cells_.end()) it = view_cells_.emplace(key, path_finder->object_view_cells(instance, view_radius)).first;
-  return it->second;
+  if (it != view_cells_.end()) return it->second;
+  std::vector<nav::ViewCell> cells = path_finder->object_view_cells(instance, view_radius);
+  if (view_points_see_goal_) {
+    // Slab test of the segment from the cell centre to its nearest footprint point against every
+    // wall box (shrunk by a millimetre, so that touching is not crossing).
+    const auto& grid = path_finder->grid();
+    auto crosses = [&](const Eigen::Vector2f& p, const Eigen::Vector2f& q) {
+      const Eigen::Vector2f d = q - p;
+      for (const auto& w : wall_footprints_) {
+        float t0 = 0.f, t1 = 1.f;
+        for (int k = 0; k < 2 && t0 <= t1; ++k) {
+          const float lo = w[k] + 1e-3f, hi = w[k + 2] - 1e-3f;
+          if (std::abs(d[k]) < 1e-9f) {
+            if (p[k] < lo || p[k] > hi) t1 = -1.f;
+            continue;
+          }
+          float a = (lo - p[k]) / d[k], b = (hi - p[k]) / d[k];
+          if (a > b) std::swap(a, b);
+          t0 = std::max(t0, a);
+          t1 = std::min(t1, b);
+        }
+        if (t0 <= t1) return true;
+      }
+      return false;
+    };
+    std::erase_if(cells, [&](const nav::ViewCell& c) { return crosses(grid.cell_center_xz(c.cell), c.nearest); });
+  }
+  return view_cells_.emplace(key, std::move(cells)).first->second;
 }
 
 std::shared_ptr<const nav::DistanceField> SceneAssets::category_field(CategoryId category, float view_radius) {
@@ -406,6 +448,28 @@ std::array<float, 2> Environment::point_goal() const {
 
 nav::Action Environment::oracle_action() {
   return follower_.next_action(pose_.position, pose_.yaw, *goal_field_, config_.success_distance);
+}
+
+nav::Action Environment::viewing_oracle_action() {
+  const nav::Action action = oracle_action();
+  if (action != nav::Action::kStop || !config_.goal_visible_at_stop || config_.kind == task::TaskKind::kPointGoal ||
+      goal_fraction() >= config_.min_goal_pixels)
+    return action;
+  int nearest = -1;
+  float best = std::numeric_limits<float>::infinity();
+  for (int i : assets_->instances_of(goal_category_)) {
+    const Eigen::Vector3f d = assets_->instance_center(i) - pose_.position;
+    const float d2 = d.x() * d.x() + d.z() * d.z();
+    if (d2 < best) best = d2, nearest = i;
+  }
+  if (nearest < 0) return action;
+  const Eigen::Vector3f d = assets_->instance_center(nearest) - pose_.position;
+  // Yaw 0 looks along -Z and positive yaw turns left (nav::forward_direction).
+  const float off = wrap_angle(std::atan2(-d.x(), -d.z()) - pose_.yaw);
+  const float half_turn = 0.5f * config_.actions.turn_deg * static_cast<float>(M_PI) / 180.f;
+  if (std::abs(off) > half_turn) return off > 0 ? nav::Action::kTurnLeft : nav::Action::kTurnRight;
+  if (pitch_ > -1e-3f && assets_->instance_center(nearest).y() < config_.camera_height) return nav::Action::kLookDown;
+  return action;
 }
 
 StepResult Environment::step(nav::Action action) {

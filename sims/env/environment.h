@@ -33,7 +33,8 @@ struct SceneAssets {
   SceneAssets(std::string id, Scene s, const task::TaskConfig& config);
 
   // Instances of a category (with triangles), the centre of an instance's bounding box, the free
-  // cells within view_radius of an instance (cached: episode sampling asks at every reset), and the
+  // cells within view_radius of an instance (with task.view_points_see_goal, only those with no
+  // wall between them and the object; cached: episode sampling asks at every reset), and the
   // multi-source field to all of a category's surfaces (cached).
   std::vector<int> instances_of(CategoryId category) const;
   const Eigen::Vector3f& instance_center(int instance) const { return instance_centers_[static_cast<std::size_t>(instance)]; }
@@ -45,6 +46,10 @@ struct SceneAssets {
  private:
   std::vector<int> instance_triangles_;
   std::vector<Eigen::Vector3f> instance_centers_;
+  // task.view_points_see_goal: footprints (x0, z0, x1, z1) of the walls' boxes, which a view
+  // cell's line to its object must not cross.
+  bool view_points_see_goal_ = false;
+  std::vector<Eigen::Vector4f> wall_footprints_;
   std::map<std::pair<int, float>, std::vector<nav::ViewCell>> view_cells_;
   std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
   std::map<float, std::vector<CategoryId>> goal_categories_;
@@ -114,6 +119,10 @@ class Environment {
   int collisions() const { return collisions_; }
   float goal_fraction() const;  // fraction of the current frame showing the goal category
   nav::Action oracle_action();  // the shortest-path follower's action from here
+  // The same, except that where it would stop while the task needs the goal in view
+  // (goal_visible_at_stop) and the goal is not, it first turns to face the nearest goal instance
+  // and looks down once if facing it is not enough ("spf-view").
+  nav::Action viewing_oracle_action();
   // The exploring oracle (L-sTDE's teacher on ObjectNav): until the goal has been in view this
   // episode it explores by what the camera shows, forward while the way ahead is clear, else
   // turning to the more open side until it is; then it follows the shortest path to the goal.

@@ -11,10 +11,8 @@
 
 namespace segnav::sim::env {
 
-namespace {
-
 // Every scene set by name; apartments and houses use the same disjoint seed ranges.
-const std::vector<SceneSet>& known_sets() {
+const std::vector<SceneSet>& scene_sets() {
   static const std::vector<SceneSet> sets = {
       {"train", 0, 200},
       {"val", 100000, 20},
@@ -30,14 +28,16 @@ const std::vector<SceneSet>& known_sets() {
   return sets;
 }
 
+namespace {
+
 std::string known_set_names() {
   std::string names;
-  for (const auto& s : known_sets()) names += (names.empty() ? "" : ", ") + s.name;
+  for (const auto& s : scene_sets()) names += (names.empty() ? "" : ", ") + s.name;
   return names;
 }
 
 const SceneSet* find_set(const std::string& name) {
-  for (const auto& s : known_sets())
+  for (const auto& s : scene_sets())
     if (s.name == name) return &s;
   return nullptr;
 }

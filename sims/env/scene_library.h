@@ -30,6 +30,8 @@ struct SceneSet {
 // same seed ranges as houses (HouseConfig), which a seed gives apart from its apartment;
 // "<set>:N" takes the first N of a set. Throws segnav::Error otherwise.
 SceneSet scene_set(const std::string& name);
+// Every named set (the ones above), in that order.
+const std::vector<SceneSet>& scene_sets();
 std::vector<std::string> scene_ids(const SceneSet& set);
 
 // Where scene ids are looked up, and how their files are loaded.

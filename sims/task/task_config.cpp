@@ -73,6 +73,7 @@ const FieldTable<TaskConfig>& fields() {
         .add("min_start_distance", &TaskConfig::min_start_distance, "shortest geodesic start distance, metres", Range{0, 1000})
         .add("min_goal_pixels", &TaskConfig::min_goal_pixels, "frame fraction the goal covers to be visible", Range{0, 1})
         .add("goal_visible_at_start", &TaskConfig::goal_visible_at_start, "the goal is in the first frame")
+        .add("view_points_see_goal", &TaskConfig::view_points_see_goal, "view points behind a wall do not count (houses)")
         .add("goal_visible_at_stop", &TaskConfig::goal_visible_at_stop, "success needs the goal in view")
         .add("slack_reward", &TaskConfig::slack_reward, "reward per step")
         .add("spl_reward", &TaskConfig::spl_reward, "terminal reward x SPL")

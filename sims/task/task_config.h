@@ -23,6 +23,10 @@ struct TaskConfig {
   float max_start_distance = 7.0f;    // SegDT: start at most 7 m (geodesic) from the goal
   float min_start_distance = 1.5f;    // never start inside the success region
   float min_goal_pixels = 0.01f;      // fraction of the frame the goal must cover to be "visible"
+  // An object's view points (the places within success_distance of it where stopping succeeds)
+  // must have no wall between them and the object, as Habitat's sampled view points do; off, a
+  // point behind the wall of the next room counts (the apartments' results were measured so).
+  bool view_points_see_goal = false;
   bool goal_visible_at_start = true;  // SegDT: the goal object is in the first frame
   bool goal_visible_at_stop = false;  // L-sTDE ObjectNav: success needs the goal in view
   // Rewards. ObjectGoal (SegDT): -Δ(geodesic distance to the success region) + slack per step,

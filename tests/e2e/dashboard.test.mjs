@@ -467,3 +467,67 @@ test('an L-sTDE eval shows the layout panel live: the goal row of w as bars, D o
   await page.screenshot({ path: path.join(OUT, 'dashboard-lstde-layout.png') });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
+
+test('the Scenes page shows a val-house scene: rendered views, the labelled map and its figures', { timeout: 120_000 }, async () => {
+  const url = new URL(BASE);
+  if (TOKEN) url.searchParams.set('token', TOKEN);
+  await page.goto(url.href);
+  await page.locator('[data-testid=nav-scenes]').click();
+  await page.waitForFunction(() => location.hash === '#/scenes', null, { timeout: 5_000 });
+  await page.locator('[data-testid=scenes]').waitFor({ state: 'visible' });
+  await page.locator('[data-testid=scene-set] option[value="val-house"]').waitFor({ state: 'attached', timeout: 10_000 });
+  await page.selectOption('[data-testid=scene-set]', 'val-house');
+  await page.locator('[data-testid=scene-seed]').fill('100000');
+  await page.locator('[data-testid=scene-show]').click();
+  await page.waitForFunction(() => location.hash === '#/scenes/house_100000', null, { timeout: 5_000 });
+  assert.equal(await page.locator('.topnav a.active').getAttribute('data-nav'), 'scenes');
+
+  // The figures, as the server counts them.
+  const info = await api('/api/scenes/info?id=house_100000');
+  const roomsShown = page.locator('[data-testid=scene-rooms-count]');
+  await waitFor('the room count', async () => /^\d+$/.test(await roomsShown.textContent()), 60_000, { failOnJobFailure: false });
+  assert.equal(Number(await roomsShown.textContent()), info.rooms.length);
+  assert.ok(info.rooms.length >= 6, `a house has 6 or more rooms, got ${info.rooms.length}`);
+  assert.equal(await page.locator('[data-testid=scene-triangles]').textContent(), info.triangles.toLocaleString('en'));
+  assert.equal(Number(await page.locator('[data-testid=scene-lights]').textContent()), info.lights.count);
+  assert.equal(Number(await page.locator('[data-testid=scene-textures]').textContent()), info.textures);
+  assert.equal(await page.locator('#scene-rooms tr').count(), info.rooms.length + 1, 'a row per room under the header');
+  assert.ok(await page.locator('#scene-objects tr').count() > 1, 'objects per category listed');
+
+  // The first views and the map, rendered by the server.
+  const views = page.locator('#scene-views img');
+  const shown = await views.count();
+  assert.equal(shown, Math.min(6, info.views));
+  const loaded = (sel) => page.locator(sel).evaluate((img) => img.complete && img.naturalWidth > 0);
+  for (let k = 0; k < shown; k++) {
+    await waitFor(`view ${k}`, () => loaded(`[data-testid=scene-view-${k}]`), 60_000, { failOnJobFailure: false });
+    assert.equal(await page.locator(`[data-testid=scene-view-${k}]`).evaluate((img) => img.naturalWidth), 256);
+  }
+  await waitFor('the map', () => loaded('[data-testid=scene-map]'), 60_000, { failOnJobFailure: false });
+  if (info.views > shown) {
+    await page.locator('[data-testid=scene-more]').click();
+    assert.equal(await views.count(), info.views);
+  }
+  await page.screenshot({ path: path.join(OUT, 'dashboard-scenes.png') });
+  await page.locator('[data-testid=scene-map]').scrollIntoViewIfNeeded();
+  await page.screenshot({ path: path.join(OUT, 'dashboard-scenes-map.png') });
+
+  // An id that names no scene is reported on the page.
+  await page.locator('[data-testid=scene-id]').fill('nowhere.glb');
+  await page.locator('[data-testid=scene-show]').click();
+  await page.locator('[data-testid=scenes-error]', { hasText: "no scene 'nowhere.glb'" }).waitFor({ timeout: 10_000 });
+  assert.equal(await page.locator('#scene-views img').count(), 0, 'no views of a scene that is not there');
+
+  // The launch form offers the house sets wherever it asks for scenes.
+  await page.click('#new-job');
+  await page.locator('#launch-kind option[value="eval"]').waitFor({ state: 'attached' });
+  await page.selectOption('#launch-kind', 'eval');
+  const scenesField = page.locator('#launch-fields input[name="scenes"]');
+  assert.equal(await scenesField.getAttribute('list'), 'launch-scenes');
+  const offered = await page.locator('#launch-scenes option').evaluateAll((os) => os.map((o) => o.value));
+  for (const set of ['val-house', 'test-house', 'train-house', 'val-house-atypical']) assert.ok(offered.includes(set), `${set} offered`);
+  await page.click('#launch-cancel');
+  await page.locator('[data-testid=nav-jobs]').click();
+  await page.locator('[data-testid=scenes]').waitFor({ state: 'hidden', timeout: 5_000 });
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});

@@ -86,3 +86,13 @@ target_compile_definitions(downstream_cli_test PRIVATE SEGNAV_BINARY_DEFAULT="$<
 add_dependencies(downstream_cli_test segnav)
 gtest_discover_tests(downstream_cli_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# The Scenes page's endpoints against a real `segnav serve`: sets, files, info, views, maps, errors.
+add_executable(scenes_api_test scenes_api_test.cpp)
+target_link_libraries(scenes_api_test PRIVATE GTest::gtest GTest::gtest_main Boost::boost Threads::Threads
+                      nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_include_directories(scenes_api_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(scenes_api_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+add_dependencies(scenes_api_test segnav)
+gtest_discover_tests(scenes_api_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

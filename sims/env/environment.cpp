@@ -187,7 +187,8 @@ std::optional<task::Episode> sample(SceneAssets& assets, const task::TaskConfig&
 }  // namespace
 
 SceneAssets::SceneAssets(std::string id, Scene s, const task::TaskConfig& config)
-    : scene_id(std::move(id)), scene(std::move(s)), view_points_see_goal_(config.view_points_see_goal) {
+    : scene_id(std::move(id)), scene(std::move(s)), view_points_see_goal_(config.view_points_see_goal),
+      eye_height_(config.camera_height) {
   path_finder = std::make_unique<nav::PathFinder>(scene, config.agent);
   if (view_points_see_goal_)
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
@@ -256,7 +257,19 @@ const std::vector<nav::ViewCell>& SceneAssets::view_cells(int instance, float vi
       }
       return false;
     };
-    std::erase_if(cells, [&](const nav::ViewCell& c) { return crosses(grid.cell_center_xz(c.cell), c.nearest); });
+    // The first thing a ray from the camera at the cell to the object's centre meets must be the
+    // object: furniture in front of it hides it as a wall does.
+    const Eigen::Vector3f centre = instance_center(instance);
+    const float floor_y = path_finder->grid().agent().floor_height;
+    auto hidden = [&](const Eigen::Vector2f& xz) {
+      const Eigen::Vector3f eye(xz.x(), floor_y + eye_height_, xz.y());
+      const render::RayHit hit = renderer->ray_caster().intersect(eye, centre - eye, 0.f, 1.f);
+      return hit.hit() && hit.instance != instance;
+    };
+    std::erase_if(cells, [&](const nav::ViewCell& c) {
+      const Eigen::Vector2f xz = grid.cell_center_xz(c.cell);
+      return crosses(xz, c.nearest) || hidden(xz);
+    });
   }
   return view_cells_.emplace(key, std::move(cells)).first->second;
 }
@@ -455,6 +468,13 @@ nav::Action Environment::viewing_oracle_action() {
   if (action != nav::Action::kStop || !config_.goal_visible_at_stop || config_.kind == task::TaskKind::kPointGoal ||
       goal_fraction() >= config_.min_goal_pixels)
     return action;
+  // The success region reaches a little way back from the view points along the path: walk on
+  // to within kCloser of the object first, then face it.
+  constexpr float kCloser = 0.6f;
+  if (distance_to_goal() > kCloser) {
+    const nav::Action closer = follower_.next_action(pose_.position, pose_.yaw, *goal_field_, kCloser);
+    if (closer != nav::Action::kStop) return closer;
+  }
   int nearest = -1;
   float best = std::numeric_limits<float>::infinity();
   for (int i : assets_->instances_of(goal_category_)) {

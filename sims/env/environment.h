@@ -34,7 +34,8 @@ struct SceneAssets {
 
   // Instances of a category (with triangles), the centre of an instance's bounding box, the free
   // cells within view_radius of an instance (with task.view_points_see_goal, only those with no
-  // wall between them and the object; cached: episode sampling asks at every reset), and the
+  // wall between them and the object, from which the camera sees the object's centre unhidden;
+  // cached: episode sampling asks at every reset), and the
   // multi-source field to all of a category's surfaces (cached).
   std::vector<int> instances_of(CategoryId category) const;
   const Eigen::Vector3f& instance_center(int instance) const { return instance_centers_[static_cast<std::size_t>(instance)]; }
@@ -47,8 +48,10 @@ struct SceneAssets {
   std::vector<int> instance_triangles_;
   std::vector<Eigen::Vector3f> instance_centers_;
   // task.view_points_see_goal: footprints (x0, z0, x1, z1) of the walls' boxes, which a view
-  // cell's line to its object must not cross.
+  // cell's line to its object must not cross, and the camera height a view cell must see the
+  // object's centre from.
   bool view_points_see_goal_ = false;
+  float eye_height_ = 0.f;
   std::vector<Eigen::Vector4f> wall_footprints_;
   std::map<std::pair<int, float>, std::vector<nav::ViewCell>> view_cells_;
   std::map<std::pair<int, float>, std::shared_ptr<const nav::DistanceField>> category_fields_;
@@ -120,8 +123,8 @@ class Environment {
   float goal_fraction() const;  // fraction of the current frame showing the goal category
   nav::Action oracle_action();  // the shortest-path follower's action from here
   // The same, except that where it would stop while the task needs the goal in view
-  // (goal_visible_at_stop) and the goal is not, it first turns to face the nearest goal instance
-  // and looks down once if facing it is not enough ("spf-view").
+  // (goal_visible_at_stop) and the goal is not, it walks on to within 0.6 m of it, turns to face
+  // the nearest goal instance and looks down once if facing it is not enough ("spf-view").
   nav::Action viewing_oracle_action();
   // The exploring oracle (L-sTDE's teacher on ObjectNav): until the goal has been in view this
   // episode it explores by what the camera shows, forward while the way ahead is clear, else

@@ -287,15 +287,13 @@ void add_clutter(Furnisher& f, const ApartmentConfig& c, RoomKind kind) {
   for (int attempt = 0; attempt < 4 * target && placed < target; ++attempt) {
     int i = -1;
     if (!surfaces.empty() && rng.chance(0.6f)) {
-      const Placed& s = f.placed(surfaces[static_cast<std::size_t>(rng.range(0, static_cast<int>(surfaces.size()) - 1))]);
+      const int support = surfaces[static_cast<std::size_t>(rng.range(0, static_cast<int>(surfaces.size()) - 1))];
+      const Placed s = f.placed(support);  // a copy: placing grows the list
       const float w = s.local.max.x() - s.local.min.x(), d = s.local.max.z() - s.local.min.z();
       const Model m = small_object(rng, std::min(0.35f, w * 0.5f), c.wall_height - 0.3f - s.box.max.y());
       const Vector2f at(rng.uniform(s.local.min.x() + 0.12f, s.local.max.x() - 0.12f),
                         rng.uniform(s.local.min.z() + 0.1f, s.local.max.z() - 0.1f));
-      if (w > 0.3f && d > 0.25f) {
-        const int support = static_cast<int>(&s - &f.placed(0));
-        i = f.on(support, m, at, s.local.max.y());
-      }
+      if (w > 0.3f && d > 0.25f) i = f.on(support, m, at, s.local.max.y());
     } else {
       const Model m = floor_object(rng);
       i = rng.chance(0.6f) ? f.any_wall(m, 6) : f.free_spot(m, 6, 0.25f);

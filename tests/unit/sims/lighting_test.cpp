@@ -55,6 +55,15 @@ bool segment_hits_box(const Eigen::Vector3f& p, const Eigen::Vector3f& q, Eigen:
   return t0 <= t1;
 }
 
+// The camera 4 m above the floor's centre looking straight down, square, 90° across.
+CameraSpec square_spec(int size) { return {.width = size, .height = size, .hfov_deg = 90.f, .near_m = 0.01f, .far_m = 20.f}; }
+CameraPose from_above() {
+  CameraPose pose;
+  pose.position = {0.0f, 4.0f, 0.0f};
+  pose.pitch = -std::numbers::pi_v<float> / 2;
+  return pose;
+}
+
 std::uint8_t expected_channel(float albedo, float irradiance) {
   return static_cast<std::uint8_t>(std::min(static_cast<float>(static_cast<int>(albedo * 255.f + 0.5f)) * irradiance, 255.f) + 0.5f);
 }
@@ -63,10 +72,8 @@ TEST(Lighting, ShadowsFallExactlyWhereTheBoxBlocksTheLightAndLitFloorFollowsTheI
   const LitFloor f;
   Renderer renderer(f.scene, {.threads = 1});
   ASSERT_TRUE(renderer.lit_by_scene());
-  const CameraSpec spec{.width = 96, .height = 96, .hfov_deg = 90.f, .near_m = 0.01f, .far_m = 20.f};
-  CameraPose pose;
-  pose.position = {0.0f, 4.0f, 0.0f};
-  pose.pitch = -std::numbers::pi_v<float> / 2;
+  const CameraSpec spec = square_spec(96);
+  const CameraPose pose = from_above();
   Frame frame;
   renderer.render(spec, pose, kOutputAll, frame);
   const CameraBasis basis(pose);
@@ -100,10 +107,8 @@ TEST(Lighting, ShadowsFallExactlyWhereTheBoxBlocksTheLightAndLitFloorFollowsTheI
 TEST(Lighting, ALitPixelIsBrighterThanAShadowedOne) {
   const LitFloor f;
   Renderer renderer(f.scene, {.threads = 1});
-  const CameraSpec spec{.width = 64, .height = 64, .hfov_deg = 90.f, .near_m = 0.01f, .far_m = 20.f};
-  CameraPose pose;
-  pose.position = {0.0f, 4.0f, 0.0f};
-  pose.pitch = -std::numbers::pi_v<float> / 2;
+  const CameraSpec spec = square_spec(64);
+  const CameraPose pose = from_above();
   Frame frame;
   renderer.render(spec, pose, kOutputAll, frame);
   const CameraBasis basis(pose);
@@ -123,10 +128,8 @@ TEST(Lighting, ALitPixelIsBrighterThanAShadowedOne) {
 
 TEST(Lighting, LightsOfAnotherRoomAndLightsSwitchedOffLeaveTheFixedShading) {
   LitFloor f;
-  CameraPose pose;
-  pose.position = {0.0f, 4.0f, 0.0f};
-  pose.pitch = -std::numbers::pi_v<float> / 2;
-  const CameraSpec spec{.width = 32, .height = 32, .hfov_deg = 90.f, .near_m = 0.01f, .far_m = 20.f};
+  const CameraPose pose = from_above();
+  const CameraSpec spec = square_spec(32);
   // A light that belongs to another room does not reach this room's floor: ambient only.
   f.scene.rooms.push_back({RoomKind::kKitchen, "kitchen_1", {5, -5}, {9, 5}});
   f.scene.lights[0].room = 1;

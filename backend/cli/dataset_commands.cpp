@@ -68,7 +68,7 @@ void add_segmentation(CLI::App& dataset) {
   auto* cmd = dataset.add_subcommand("segmentation", "RGB + mpcat40 semantic frames for segmenters (shards + index.json)");
   auto request = std::make_shared<sim::dataset::SegDatasetRequest>();
   auto out = std::make_shared<std::string>();
-  cmd->add_option("--scenes", request->scenes, "scene set: train | val | test, optionally :N for the first N")
+  cmd->add_option("--scenes", request->scenes, "scene set: train | val | test (or train-house | val-house | test-house), optionally :N for the first N")
       ->capture_default_str();
   cmd->add_option("--count", request->count, "frames in all (spread evenly over the scenes)")
       ->capture_default_str()
@@ -102,7 +102,7 @@ void add_downstream(CLI::App& dataset) {
   auto out = std::make_shared<std::string>();
   // Checked by the generator, so a bad kind is one "error:" line like any other bad input.
   cmd->add_option("--kind", *kind, "pose | geometry | motion")->required();
-  cmd->add_option("--scenes", request->scenes, "scene set: train | val | test, optionally :N for the first N")
+  cmd->add_option("--scenes", request->scenes, "scene set: train | val | test (or train-house | val-house | test-house), optionally :N for the first N")
       ->capture_default_str();
   cmd->add_option("--count", request->count, "samples in all (spread evenly over the scenes)")
       ->capture_default_str()

@@ -90,7 +90,7 @@ void add_episodes_generate(CLI::App& app) {
   auto search = std::make_shared<sim::env::SceneSearch>();
   task->add_options(*cmd);
   cmd->add_option("--scenes", *scenes,
-                  "scene set (train | val | test, optionally :N for the first N), a scene file, a folder of "
+                  "scene set (train | val | test, the -atypical and -house sets, optionally :N for the first N), a scene file, a folder of "
                   "scene files, or a text file listing them")
       ->capture_default_str();
   cmd->add_option("--scene-dir", search->scene_dir, "folder scene ids are written relative to (and looked up in)");

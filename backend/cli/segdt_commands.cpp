@@ -27,7 +27,7 @@ void add_trajectories(CLI::App& dataset) {
   cmd->add_option("--teacher", r->teacher, "goalreacher (RNN on ground-truth masks) | spf (shortest-path follower)")
       ->capture_default_str();
   cmd->add_option("--teacher-ckpt", r->teacher_checkpoint, "GoalReacher checkpoint")->capture_default_str();
-  cmd->add_option("--scenes", r->scenes, "scene set: train | val | test[:N]")->capture_default_str();
+  cmd->add_option("--scenes", r->scenes, "scene set: train | val | test (or a -house set)[:N]")->capture_default_str();
   cmd->add_option("--episodes", r->episodes, "episodes in all, spread over the scenes")->capture_default_str();
   cmd->add_option("--seed", r->seed, "episode seed")->capture_default_str();
   cmd->add_option("--width", r->width, "frame width")->capture_default_str();

@@ -63,7 +63,7 @@ void add_episode_source_fields(std::vector<FieldSpec>& fields) {
   auto task = std::find_if(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.name == "task"; });
   fields.insert(task == fields.end() ? task : task + 1, {
       {"scenes", "string", "val",
-       "scenes of generated episodes: a set (train | val | test, optionally :N), or a scene file, folder or list "
+       "scenes of generated episodes: a set (train | val | test, their -atypical and -house variants, optionally :N), or a scene file, folder or list "
        "under DATA/scenes", {}, {}, {},
        [](const nlohmann::json& v) {
          const auto spec = v.get<std::string>();

@@ -1,8 +1,8 @@
 // Tests of the house generator over 30 seeds, from the scenes' triangles: room counts and kinds,
 // the layout conventions (read off the doorways' geometry), reachability, furniture apart,
 // clutter on surfaces or floors, goal categories reachable and in several designs, lights,
-// textures, determinism at any thread count, the house scene sets, bad configs, and the
-// apartments left exactly as they were.
+// textures, determinism at any thread count, the house scene sets, bad configs, the apartments
+// left exactly as they were, and the colour floor on rendered house frames.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +11,14 @@
 #include <map>
 #include <set>
 
+#include <unistd.h>
+
+#include <filesystem>
+
 #include "sims/core/check.h"
+#include "sims/dataset/colour_classifier.h"
+#include "sims/dataset/segmentation_data.h"
+#include "sims/task/confusion_matrix.h"
 #include "sims/env/scene_library.h"
 #include "sims/scene/procgen.h"
 #include "tests/unit/sims/scene_checks.h"
@@ -374,6 +381,44 @@ TEST(House, BadPresetsAndConfigValuesAreRefusedNamingTheField) {
   c.dim_room_fraction = 2;
   EXPECT_NE(message([&] { generate_house(1, c); }).find("dim_room_fraction"), std::string::npos);
   EXPECT_NE(message([] { env::scene_set("val-houses"); }).find("val-house"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace segnav::sim
+
+namespace segnav::sim {
+namespace {
+
+// The colour floor: colour alone (ColourClassifier, fitted on house frames) finds the goal
+// categories in unseen houses poorly, since every category draws its colours and textures from
+// the same palettes.
+TEST(House, ColourAloneFindsTheGoalCategoriesPoorly) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("segnav_house_colour_" + std::to_string(::getpid()));
+  dataset::SegDatasetRequest train;
+  train.scenes = "train-house:20";
+  train.count = 800;
+  dataset::SegDatasetRequest val = train;
+  val.scenes = "val-house:6";
+  val.count = 240;
+  dataset::write_segmentation_dataset(train, (dir / "train").string());
+  dataset::write_segmentation_dataset(val, (dir / "val").string());
+  dataset::ColourClassifier colour;
+  colour.fit(dataset::SegmentationDataset::open((dir / "train").string()));
+  const auto frames = dataset::SegmentationDataset::open((dir / "val").string());
+  task::ConfusionMatrix matrix;
+  std::vector<std::uint8_t> predicted;
+  for (int i = 0; i < frames.size(); ++i) {
+    const auto& f = frames.frame(i);
+    predicted.resize(f.semantic.size());
+    colour.predict(f.rgb.data(), f.semantic.size(), predicted.data());
+    matrix.add(predicted.data(), f.semantic.data(), f.semantic.size());
+  }
+  fs::remove_all(dir);
+  std::vector<int> goals(kGoalCategories.begin(), kGoalCategories.end());
+  const double miou = matrix.mean_iou(goals);
+  EXPECT_LE(miou, 0.15);
+  EXPECT_GT(matrix.pixel_accuracy(), 0.0);  // the frames were read and scored
 }
 
 }  // namespace

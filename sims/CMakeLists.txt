@@ -51,6 +51,7 @@ add_library(segnav_sim
   env/vector_env.cpp
   env/agents.cpp
   env/cue_explorer.cpp
+  env/frontier_explorer.cpp
   env/evaluation.cpp
   env/co_detection.cpp
   env/sensor_noise.cpp

@@ -249,7 +249,7 @@ void add_eval(CLI::App& app) {
   auto cue_min_lift = std::make_shared<double>(-1.0);
   auto prior_scenes = std::make_shared<std::string>();
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | layout-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
                   "explorer, layout-explorer: walk on inside the success region and stop this close to the goal "
                   "(metres; default: as soon as stopping succeeds)");

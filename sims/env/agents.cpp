@@ -1,6 +1,7 @@
 #include "sims/env/agents.h"
 
 #include "sims/core/check.h"
+#include "sims/env/frontier_explorer.h"
 
 namespace segnav::sim::env {
 
@@ -37,7 +38,8 @@ std::unique_ptr<Agent> make_baseline_agent(const std::string& name, std::uint64_
   if (name == "spf") return std::make_unique<ShortestPathAgent>();
   if (name == "explorer") return std::make_unique<ShortestPathAgent>(true);
   if (name == "spf-view") return std::make_unique<ShortestPathAgent>(false, -1.f, true);
-  throw Error("unknown agent '" + name + "': use spf, spf-view, explorer or random");
+  if (name == "frontier-explorer") return std::make_unique<FrontierExplorerAgent>();
+  throw Error("unknown agent '" + name + "': use spf, spf-view, explorer, frontier-explorer or random");
 }
 
 }  // namespace segnav::sim::env

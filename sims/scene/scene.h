@@ -60,8 +60,9 @@ struct Texture {
 // A light of the scene (houses; loaded scenes and apartments have none unless asked for). Its
 // irradiance at distance d is intensity / d² (inverse-square) times the cosine at the surface,
 // and, for a window's daylight, times the cosine about `direction` (light leaves the window into
-// the room only). Shadows are hard: one occlusion ray towards `position`. A light shines on the
-// surfaces of its own room (`room`, -1: on every surface), the renderer's per-room culling.
+// the room only). Shadows are hard, from occlusion rays towards `position` for the strongest
+// lights at each hit (render/lighting.h). A light shines on the surfaces of its own room (`room`,
+// -1: on every surface), the renderer's per-room culling.
 struct Light {
   enum class Kind : std::uint8_t { kPoint = 0, kWindow = 1 };
   Kind kind = Kind::kPoint;
@@ -86,7 +87,7 @@ struct Scene {
   std::vector<Room> rooms;  // empty for loaded scenes without room information
   // Textures: uvs is empty or one per position; triangle_texture is empty or one per triangle
   // (index into textures, -1 for none). A textured triangle's colour is its vertex colour times
-  // the texel (bilinear). Generated scenes have none.
+  // the texel (bilinear). Generated houses have procedural ones; apartments have none.
   std::vector<Eigen::Vector2f> uvs;
   std::vector<Texture> textures;
   std::vector<std::int32_t> triangle_texture;

@@ -22,6 +22,7 @@
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
+#include "sims/env/frontier_explorer.h"
 #include "sims/env/scene_library.h"
 #include "sims/nav/top_down_map.h"
 #include "sims/task/intervals.h"
@@ -249,7 +250,7 @@ void add_eval(CLI::App& app) {
   auto cue_min_lift = std::make_shared<double>(-1.0);
   auto prior_scenes = std::make_shared<std::string>();
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | layout-frontier-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
                   "explorer, layout-explorer: walk on inside the success region and stop this close to the goal "
                   "(metres; default: as soon as stopping succeeds)");
@@ -304,8 +305,9 @@ void add_eval(CLI::App& app) {
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
     SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
                  "--stop-distance is an option of --agent explorer and layout-explorer");
-    SEGNAV_CHECK(*cue_min_lift < 0 || *agent_name == "layout-explorer", "--cue-min-lift is an option of --agent layout-explorer");
-    SEGNAV_CHECK(prior_scenes->empty() || (*agent_name == "layout-explorer" && ckpt->empty()),
+    const bool layout_guided = *agent_name == "layout-explorer" || *agent_name == "layout-frontier-explorer";
+    SEGNAV_CHECK(*cue_min_lift < 0 || layout_guided, "--cue-min-lift is an option of --agent layout-explorer and layout-frontier-explorer");
+    SEGNAV_CHECK(prior_scenes->empty() || (layout_guided && ckpt->empty()),
                  "--prior-scenes is an option of --agent layout-explorer without --ckpt (a checkpoint carries its own prior)");
     if (!prior_scenes->empty()) sim::env::scene_set(*prior_scenes);  // throws naming the set
     models::policy::check_stop_confidence(*stop_confidence, "--stop-confidence");
@@ -374,6 +376,15 @@ void add_eval(CLI::App& app) {
       if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
       taught.validate();
       agent = models::lstde::make_teacher_agent(taught, *threads);
+    } else if (*agent_name == "layout-frontier-explorer") {
+      // The frontier explorer with the layout prior's cues (counted over --prior-scenes, or the
+      // L-sTDE config's training scenes).
+      models::lstde::LstdeConfig taught;
+      if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
+      if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
+      taught.validate();
+      taught.prior_counts = models::lstde::layout_prior_counts(taught, *threads);
+      agent = std::make_unique<sim::env::FrontierExplorerAgent>(taught.teacher_cues());
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }

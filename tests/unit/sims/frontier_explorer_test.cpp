@@ -47,8 +47,36 @@ TEST(FrontierExplorer, FindsUnseenGoalsInHousesWhereTheDepthBandExplorerCollides
   EXPECT_LT(f.collisions, 40 * f.episodes);
 }
 
-TEST(FrontierExplorer, TheAgentIsRegisteredByName) {
+TEST(FrontierExplorer, TheAgentIsRegisteredByNameAndACueTableMakesItLayoutGuided) {
   EXPECT_EQ(make_baseline_agent("frontier-explorer", 1)->name(), "frontier-explorer");
+  EXPECT_EQ(FrontierExplorerAgent(std::vector<std::vector<float>>(kCategoryCount, std::vector<float>(kCategoryCount, 0.f))).name(),
+            "layout-frontier-explorer");
+}
+
+TEST(FrontierExplorer, CuesInViewPullItTowardsThem) {
+  // The same episodes with every category but the floor, walls and ceiling a cue for every goal:
+  // the pull changes where it goes, so the actions differ somewhere.
+  task::TaskConfig config = task::TaskConfig::objectnav();
+  config.view_points_see_goal = true;
+  auto assets = std::make_shared<SceneAssets>("house_100001", load_scene_by_id("house_100001"), config);
+  const auto sampled = generate_episodes(*assets, config, 3, 11);
+  std::vector<float> cues(kCategoryCount, 1.f);
+  for (CategoryId c : {category::kVoid, category::kFloor, category::kWall, category::kCeiling}) cues[c] = 0.f;
+  int differing = 0;
+  for (const auto& e : sampled) {
+    Environment a(assets, config, 1, {e}), b(assets, config, 1, {e});
+    a.reset(e);
+    b.reset(e);
+    FrontierExplorer free, guided;
+    for (int s = 0; s < 80; ++s) {
+      const nav::Action x = free.next_action(a), y = guided.next_action(b, cues);
+      differing += x != y;
+      a.step(x);
+      b.step(y);
+      if (a.idle() || b.idle()) break;
+    }
+  }
+  EXPECT_GT(differing, 0);
 }
 
 }  // namespace

@@ -363,9 +363,9 @@ void add_eval(CLI::App& app) {
       agent = std::move(made);
     } else if (*agent_name == "explorer") {
       agent = std::make_unique<sim::env::ShortestPathAgent>(true, *stop_distance);
-    } else if (*agent_name == "layout-explorer") {
-      // The layout-guided teacher with an L-sTDE checkpoint's prior and cue threshold, or with the
-      // default config's (its prior counted over the training scenes first).
+    } else if (layout_guided) {
+      // The layout-guided oracles with an L-sTDE checkpoint's prior and cue threshold, or with the
+      // default config's (its prior counted over --prior-scenes or the training scenes first).
       models::lstde::LstdeConfig taught;
       if (!ckpt->empty())
         taught = models::lstde::LstdeConfig::from_json(models::rl::checkpoint_config(*ckpt, "lstde", {}, false));
@@ -375,16 +375,12 @@ void add_eval(CLI::App& app) {
       if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
       if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
       taught.validate();
-      agent = models::lstde::make_teacher_agent(taught, *threads);
-    } else if (*agent_name == "layout-frontier-explorer") {
-      // The frontier explorer with the layout prior's cues (counted over --prior-scenes, or the
-      // L-sTDE config's training scenes).
-      models::lstde::LstdeConfig taught;
-      if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
-      if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
-      taught.validate();
-      taught.prior_counts = models::lstde::layout_prior_counts(taught, *threads);
-      agent = std::make_unique<sim::env::FrontierExplorerAgent>(taught.teacher_cues());
+      if (*agent_name == "layout-explorer") {
+        agent = models::lstde::make_teacher_agent(taught, *threads);
+      } else {
+        taught.prior_counts = models::lstde::layout_prior_counts(taught, *threads);
+        agent = std::make_unique<sim::env::FrontierExplorerAgent>(taught.teacher_cues());
+      }
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }

@@ -43,6 +43,7 @@ add_library(segnav_models
   downstream/downstream_networks.cpp
   downstream/downstream_training.cpp
   downstream/downstream_experiment.cpp
+  world/world_experiment.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

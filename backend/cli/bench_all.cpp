@@ -1,8 +1,8 @@
-// segnav bench all: the README's benchmark table in one go. Each benchmark runs as a child process
-// of this executable with exactly the command the table shows (a fresh process each, so no
-// benchmark inherits another's threads), and the results come out as one JSON document; with
-// --readme the table between README's "bench all" markers is written from that document, so the
-// numbers and the commands beside them cannot drift apart.
+// segnav bench all: the benchmark table of docs/results/benchmarks.md in one go. Each benchmark
+// runs as a child process of this executable with exactly the command the table shows (a fresh
+// process each, so no benchmark inherits another's threads), and the results come out as one JSON
+// document; with --readme the table between the page's "bench all" markers is written from that
+// document, so the numbers and the commands beside them cannot drift apart.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -193,7 +193,7 @@ std::string run_child(const std::string& exe, const BenchRow& row, int& status) 
 
 std::string markdown_table(const json& document) {
   std::string md =
-      "Written by `segnav bench all --readme README.md` (each benchmark's own command is in its row; "
+      "Written by `segnav bench all --readme docs/results/benchmarks.md` (each benchmark's own command is in its row; "
       "`segnav bench all --json` prints every result with the machine it ran on: " +
       document["machine"].value("cpu", std::string("?")) + ", " +
       number(document["machine"].value("logical_cpus", 0)) + " logical CPUs, Embree " +
@@ -222,13 +222,13 @@ std::string markdown_table(const json& document) {
 }  // namespace
 
 void add_bench_all_command(CLI::App& bench) {
-  auto* cmd = bench.add_subcommand("all", "every benchmark of README's table, one JSON document (a few minutes)");
+  auto* cmd = bench.add_subcommand("all", "every benchmark of docs/results/benchmarks.md's table, one JSON document (a few minutes)");
   auto json_flag = std::make_shared<bool>(false);
   auto readme = std::make_shared<std::string>();
   auto from = std::make_shared<std::string>();
   auto only = std::make_shared<std::vector<std::string>>();
   cmd->add_flag("--json", *json_flag, "print JSON on one line");
-  cmd->add_option("--readme", *readme, "write the table into this file between its 'bench all' markers");
+  cmd->add_option("--readme", *readme, "write the table into this file between its 'bench all' markers (docs/results/benchmarks.md has them)");
   cmd->add_option("--from", *from, "a document an earlier 'bench all --json' printed, instead of running");
   cmd->add_option("--only", *only, "run these rows only (names as in the document)");
   cmd->callback([=] {

@@ -1,5 +1,6 @@
-// segnav experiment segdt | lstde: a method's paper tables re-run in this world from shipped checkpoints,
-// written as Markdown + JSON to a folder and into README.
+// segnav experiment segdt | lstde | embodiment: a method's paper tables re-run in this world from
+// shipped checkpoints; segnav experiment world: the premises those methods rest on, in houses and
+// apartments. Written as Markdown + JSON to a folder and into a results page (docs/results/).
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include "models/lstde/lstde_experiment.h"
 #include "models/sac/sac_experiment.h"
 #include "models/segdt/segdt_experiment.h"
+#include "models/world/world_experiment.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::cli {
@@ -24,7 +26,7 @@ void add_segdt(CLI::App& experiment) {
   auto* cmd = experiment.add_subcommand("segdt", "SegDT Tables 1-3 from the shipped checkpoints (200 val episodes)");
   auto r = std::make_shared<models::segdt::SegDTExperimentRequest>();
   auto out = std::make_shared<std::string>("out/experiments");
-  auto readme = std::make_shared<std::string>("README.md");
+  auto readme = std::make_shared<std::string>("docs/results/segdt.md");
   cmd->add_option("--episodes", r->episodes_file, "episode file (default: generate --count episodes on the val scenes)");
   cmd->add_option("--count", r->episodes, "episodes to generate when no file is given")->capture_default_str();
   auto unbalanced = std::make_shared<bool>(false);
@@ -45,9 +47,9 @@ void add_segdt(CLI::App& experiment) {
   cmd->add_option("--segmenter", r->segmenter, "single-frame segmenter checkpoint")->capture_default_str();
   cmd->add_option("--stop-confidence", r->stop_confidence,
                   "the RNN and SegDT stop only when stop's probability is at least this (default 0: the most likely "
-                  "action); the tables go to segdt_stop_confidence.md/.json and README's own section");
+                  "action); the tables go to segdt_stop_confidence.md/.json and their own section of the results page");
   cmd->add_option("--out", *out, "folder for segdt.md and segdt.json")->capture_default_str();
-  cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
+  cmd->add_option("--readme", *readme, "results page to write the tables into (empty: none)")->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
   cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
   cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
@@ -63,7 +65,7 @@ void add_segdt(CLI::App& experiment) {
   });
 }
 
-// The tables as Markdown and JSON under `out` (NAME.md, NAME.json), and into README's section.
+// The tables as Markdown and JSON under `out` (NAME.md, NAME.json), and into the results page's section.
 void write_experiment(const std::string& out, const std::string& name, const std::string& markdown,
                       const nlohmann::json& json, const std::string& readme,
                       const std::function<void(const std::string&, const std::string&)>& into_readme) {
@@ -82,7 +84,7 @@ void add_lstde(CLI::App& experiment) {
                "epsilon sweep");
   auto r = std::make_shared<models::lstde::LstdeExperimentRequest>();
   auto out = std::make_shared<std::string>("out/experiments");
-  auto readme = std::make_shared<std::string>("README.md");
+  auto readme = std::make_shared<std::string>("docs/results/lstde.md");
   cmd->add_option("--setting-i", r->setting_i, "setting I fact models, one per training seed");
   cmd->add_option("--setting-ii", r->setting_ii,
                   "setting II counterfactual models (trained with --setting II), paired with --setting-i's");
@@ -102,7 +104,7 @@ void add_lstde(CLI::App& experiment) {
       ->capture_default_str();
   cmd->add_flag("--sample", r->sample, "the learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();
-  cmd->add_option("--readme", *readme, "README to write the tables into (empty: none)")->capture_default_str();
+  cmd->add_option("--readme", *readme, "results page to write the tables into (empty: none)")->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
   cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
   cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
@@ -125,7 +127,7 @@ void add_embodiment(CLI::App& experiment) {
   auto down = std::make_shared<models::downstream::DownstreamExperimentRequest>();
   auto part = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>("out/experiments");
-  auto readme = std::make_shared<std::string>("README.md");
+  auto readme = std::make_shared<std::string>("docs/results/embodiment.md");
   auto schedule_file = std::make_shared<std::string>();
   auto steps = std::make_shared<long long>(0);
   auto threads = std::make_shared<int>(2);
@@ -146,8 +148,8 @@ void add_embodiment(CLI::App& experiment) {
                                               "DownstreamConfig)");
   cmd->add_option("--steps", *steps, "downstream: optimiser steps per run (0: the config's)");
   auto frozen = std::make_shared<bool>(false);
-  cmd->add_flag("--freeze-encoder", *frozen, "downstream: train the heads only, over fixed encoders (README section "
-                                             "'experiment embodiment downstream frozen')");
+  cmd->add_flag("--freeze-encoder", *frozen, "downstream: train the heads only, over fixed encoders (the results page's "
+                                             "section 'experiment embodiment downstream frozen')");
   cmd->add_option("--data", down->data_dir, "downstream: dataset folder (generated when missing)")->capture_default_str();
   cmd->add_option("--runs", down->runs_dir, "downstream: finished runs, kept so an interrupted experiment continues")
       ->capture_default_str();
@@ -164,7 +166,7 @@ void add_embodiment(CLI::App& experiment) {
   cmd->add_option("--threads", *threads, "threads")->capture_default_str();
   cmd->add_option("--device", *device, "cpu | cuda[:N]")->capture_default_str();
   cmd->add_option("--out", *out, "folder for embodiment_<part>.md and .json")->capture_default_str();
-  cmd->add_option("--readme", *readme, "README to write the table into (empty: none)")->capture_default_str();
+  cmd->add_option("--readme", *readme, "results page to write the table into (empty: none)")->capture_default_str();
   cmd->callback([=] {
     SEGNAV_CHECK(*part == "navigation" || *part == "downstream",
                  "experiment embodiment --part: 'navigation' (Table 2) or 'downstream' (Table 3), not '" + *part + "'");
@@ -195,12 +197,48 @@ void add_embodiment(CLI::App& experiment) {
 
 }  // namespace
 
+namespace {
+
+void add_world(CLI::App& experiment) {
+  auto* cmd = experiment.add_subcommand(
+      "world", "the papers' premises in houses (val-house, val-house-atypical) and apartments (val, val-atypical): "
+               "the follower, the segmenter's mIoU, the GoalReacher on GT vs predicted masks, the layout oracles");
+  auto r = std::make_shared<models::world::WorldExperimentRequest>();
+  auto out = std::make_shared<std::string>("out/experiments");
+  auto page = std::make_shared<std::string>("docs/results/houses.md");
+  auto houses_only = std::make_shared<bool>(false);
+  cmd->add_option("--count", r->episodes, "episodes generated per split")->capture_default_str()->check(CLI::Range(1, 100000));
+  cmd->add_option("--house-segmenter", r->houses.segmenter, "segmenter trained on house frames")->capture_default_str();
+  cmd->add_option("--house-goalreacher", r->houses.goalreacher, "GoalReacher trained in houses")->capture_default_str();
+  cmd->add_option("--segmenter", r->apartments.segmenter, "segmenter trained on apartment frames")->capture_default_str();
+  cmd->add_option("--goalreacher", r->apartments.goalreacher, "GoalReacher trained in apartments")->capture_default_str();
+  cmd->add_option("--house-prior-scenes", r->houses.prior_scenes, "houses the layout prior is counted over")->capture_default_str();
+  cmd->add_option("--prior-scenes", r->apartments.prior_scenes, "apartments the layout prior is counted over")->capture_default_str();
+  cmd->add_option("--objectgoal-config", r->objectgoal_config, "ObjectGoal task config, both worlds")->capture_default_str();
+  cmd->add_option("--objectnav-config", r->objectnav_config, "ObjectNav task config, both worlds")->capture_default_str();
+  cmd->add_flag("--houses-only", *houses_only, "leave out the apartments' contrast column");
+  cmd->add_option("--out", *out, "folder for world.md and world.json")->capture_default_str();
+  cmd->add_option("--page", *page, "results page to write the table into (empty: none)")->capture_default_str();
+  cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
+  cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
+  cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
+  cmd->callback([r, out, page, houses_only] {
+    r->with_apartments = !*houses_only;
+    models::configure_torch(r->threads);
+    const auto result = models::world::run_world_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << std::endl; });
+    write_experiment(*out, "world", result.markdown, result.json, *page, models::world::write_world_into_page);
+  });
+}
+
+}  // namespace
+
 void add_experiment_commands(CLI::App& app) {
-  auto* experiment = app.add_subcommand("experiment", "re-run a method's paper tables in this world");
+  auto* experiment = app.add_subcommand("experiment", "re-run a method's paper tables in this world, or measure the premises they rest on");
   experiment->require_subcommand(1);
   add_segdt(*experiment);
   add_lstde(*experiment);
   add_embodiment(*experiment);
+  add_world(*experiment);
 }
 
 }  // namespace segnav::backend::cli

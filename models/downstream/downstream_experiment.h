@@ -52,8 +52,8 @@ std::string ensure_downstream_dataset(const DownstreamExperimentRequest& request
 
 DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentRequest& request,
                                                      const std::function<void(const std::string&)>& log);
-// README's section "experiment embodiment downstream", or "... downstream frozen" for a run whose
-// encoder stays fixed.
+// The section "experiment embodiment downstream" of a results page (docs/results/embodiment.md),
+// or "... downstream frozen" for a run whose encoder stays fixed.
 void write_downstream_into_readme(const std::string& path, const std::string& markdown, bool frozen);
 
 }  // namespace segnav::models::downstream

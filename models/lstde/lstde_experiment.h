@@ -44,7 +44,8 @@ struct LstdeExperimentResult {
 LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& request,
                                            const std::function<void(const std::string&)>& progress = {});
 
-// Replaces README's "experiment lstde" section (sims/core/marked_section.h) with `markdown`.
+// Replaces the "experiment lstde" section of the file at `path` (docs/results/lstde.md by default;
+// sims/core/marked_section.h) with `markdown`.
 void write_lstde_into_readme(const std::string& path, const std::string& markdown);
 
 }  // namespace segnav::models::lstde

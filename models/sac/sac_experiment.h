@@ -2,7 +2,7 @@
 // A SAC policy runs deterministically on `episodes_per_scene` PointGoal episodes on each of
 // `scenes` (val:16 x 20 by default, as the paper's 16 scenes x 20 episodes); the result is the
 // per-scene SPL table beside the paper's numbers, SR and SPL with 95 % intervals (the cluster
-// bootstrap over scenes), as JSON and as README markdown.
+// bootstrap over scenes), as JSON and as Markdown (docs/results/embodiment.md).
 #pragma once
 
 #include <nlohmann/json.hpp>

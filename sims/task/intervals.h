@@ -17,6 +17,12 @@ nlohmann::json bootstrap_mean(const std::vector<double>& values, const std::vect
 // The same with negative values taken as no measurement (an IoU where neither mask had a pixel).
 nlohmann::json mean_with_interval(const std::vector<double>& values, const std::vector<std::string>& scenes);
 
+// The difference of two means over different episodes, b − a, with its 95 % interval from
+// resampling each side's scenes on its own (an agent on typical scenes against the same agent on
+// atypical ones). Values < 0 are no measurement; nulls when either side has none.
+nlohmann::json unpaired_difference(const std::vector<double>& a, const std::vector<std::string>& scenes_a,
+                                   const std::vector<double>& b, const std::vector<std::string>& scenes_b);
+
 // Two evaluations of the same episodes compared episode by episode. `a` and `b` are `segnav eval
 // --json` outputs ("episodes": scene_id, episode_id, success, spl, soft_spl, goal_placement),
 // matched by scene and episode id; with `placement` only the episodes whose goal stands so. Returns

@@ -20,16 +20,20 @@ namespace {
 
 const std::string kCheckpoints = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
 
-class ShippedCheckpoints : public ::testing::Test {
+// 20 generated ObjectGoal episodes (seed 7) on `Scenes`, shared by a suite's tests; with
+// ViewPointsSeeGoal, the house task (view points must see their object).
+template <const char* Scenes, bool ViewPointsSeeGoal>
+class TwentyEpisodes : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     configure_torch(2);
     config_ = new sim::env::EvaluationConfig;
     config_->task = sim::task::TaskConfig::objectgoal();
+    config_->task.view_points_see_goal = ViewPointsSeeGoal;
     config_->envs = 4;
     config_->threads = 2;
     episodes_ = new std::vector<sim::task::Episode>(
-        sim::env::generate_dataset(config_->task, {"val", 20, 7, 2}).episodes);
+        sim::env::generate_dataset(config_->task, {Scenes, 20, 7, 2}).episodes);
   }
   static void TearDownTestSuite() {
     delete config_;
@@ -38,17 +42,39 @@ class ShippedCheckpoints : public ::testing::Test {
   static sim::env::EvaluationConfig* config_;
   static std::vector<sim::task::Episode>* episodes_;
 };
-sim::env::EvaluationConfig* ShippedCheckpoints::config_ = nullptr;
-std::vector<sim::task::Episode>* ShippedCheckpoints::episodes_ = nullptr;
+template <const char* Scenes, bool ViewPointsSeeGoal>
+sim::env::EvaluationConfig* TwentyEpisodes<Scenes, ViewPointsSeeGoal>::config_ = nullptr;
+template <const char* Scenes, bool ViewPointsSeeGoal>
+std::vector<sim::task::Episode>* TwentyEpisodes<Scenes, ViewPointsSeeGoal>::episodes_ = nullptr;
+
+constexpr char kVal[] = "val", kValHouse[] = "val-house";
+using ShippedCheckpoints = TwentyEpisodes<kVal, false>;
+
+// A GoalReacher file on ground-truth masks: SR and SPL at least these.
+void expect_goalreacher_floor(const std::string& file, const sim::env::EvaluationConfig& config,
+                              const std::vector<sim::task::Episode>& episodes, float sr, float spl) {
+  ASSERT_EQ(episodes.size(), 20u);
+  auto agent = rl::load_goalreacher_agent(kCheckpoints + file, "cpu");
+  const auto r = sim::env::evaluate(config, episodes, *agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, sr) << file;
+  EXPECT_GE(r.summary.mean.spl, spl) << file;
+}
+
+// A segmenter file on the follower's frames: goal mIoU at least `miou`, and 0.2 above its colour floor.
+void expect_segmenter_floor(const std::string& file, const sim::task::TaskConfig& task,
+                            const std::vector<sim::task::Episode>& episodes, double miou) {
+  auto segmenter = seg::Segmenter::load(kCheckpoints + file);
+  const auto frames = sim::dataset::spf_trajectory_frames(task, episodes, "", 2);
+  ASSERT_GT(frames.size(), 100u);
+  const auto j = seg::evaluate_segmenter(*segmenter, frames);
+  EXPECT_GE(j["segmenter"]["miou_goal"].get<double>(), miou) << file << ": " << j["segmenter"].dump();
+  EXPECT_GT(j["segmenter"]["miou_goal"].get<double>(), j["colour_baseline"]["miou_goal"].get<double>() + 0.2) << file;
+}
 
 TEST_F(ShippedCheckpoints, GoalReacherStaysAboveItsFloor) {
   // Card (goalreacher.md): val SR 0.920, SPL 0.816 on 200 episodes.
-  ASSERT_EQ(episodes_->size(), 20u);
-  auto agent = rl::load_goalreacher_agent(kCheckpoints + "goalreacher.pt", "cpu");
-  const auto r = sim::env::evaluate(*config_, *episodes_, *agent);
-  EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, 0.6f);
-  EXPECT_GE(r.summary.mean.spl, 0.45f);
+  expect_goalreacher_floor("goalreacher.pt", *config_, *episodes_, 0.6f, 0.45f);
 }
 
 TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
@@ -64,12 +90,20 @@ TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
 
 TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
   // Card (segmenter.md): goal mIoU 0.625 on follower frames of 200 val episodes.
-  auto segmenter = seg::Segmenter::load(kCheckpoints + "segmenter.pt");
-  const auto frames = sim::dataset::spf_trajectory_frames(config_->task, *episodes_, "", 2);
-  ASSERT_GT(frames.size(), 100u);
-  const auto j = seg::evaluate_segmenter(*segmenter, frames);
-  EXPECT_GE(j["segmenter"]["miou_goal"].get<double>(), 0.4) << j["segmenter"].dump();
-  EXPECT_GT(j["segmenter"]["miou_goal"].get<double>(), j["colour_baseline"]["miou_goal"].get<double>() + 0.2);
+  expect_segmenter_floor("segmenter.pt", config_->task, *episodes_, 0.4);
+}
+
+// The house files on val-house episodes of the task they were trained and measured with.
+using ShippedHouseCheckpoints = TwentyEpisodes<kValHouse, true>;
+
+TEST_F(ShippedHouseCheckpoints, TheHouseGoalReacherStaysAboveItsFloor) {
+  // Card (goalreacher_house.md): val-house SR 0.895, SPL 0.754 on 200 episodes.
+  expect_goalreacher_floor("goalreacher_house.pt", *config_, *episodes_, 0.6f, 0.45f);
+}
+
+TEST_F(ShippedHouseCheckpoints, TheHouseSegmenterStaysAboveItsFloor) {
+  // Card (segmenter_house.md): goal mIoU 0.639 on follower frames of 200 val-house episodes.
+  expect_segmenter_floor("segmenter_house.pt", config_->task, *episodes_, 0.4);
 }
 
 TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {

@@ -92,6 +92,27 @@ TEST(Intervals, TheSceneBootstrapBracketsTheMeanAndIgnoresTheUnmeasured) {
   EXPECT_TRUE(mean_with_interval({-1, -1}, {"a", "b"})["mean"].is_null());
 }
 
+// Two sets of different episodes: b − a of their means, each side's scenes resampled on its own.
+TEST(Intervals, AnUnpairedDifferenceBracketsTheDifferenceOfMeans) {
+  const std::vector<double> typical = {1, 1, 1, 0, 1, 1, -1};
+  const std::vector<std::string> typical_scenes = {"a", "a", "b", "b", "c", "c", "c"};
+  const std::vector<double> atypical = {0, 1, 0, 0, 0, 1};
+  const std::vector<std::string> atypical_scenes = {"x", "x", "y", "y", "z", "z"};
+  const auto d = unpaired_difference(typical, typical_scenes, atypical, atypical_scenes);
+  EXPECT_EQ(d["episodes"], 12) << "the unmeasured value is left out";
+  EXPECT_NEAR(d["mean"].get<double>(), 2.0 / 6.0 - 5.0 / 6.0, 1e-12);
+  EXPECT_LE(d["low"].get<double>(), d["mean"].get<double>());
+  EXPECT_GE(d["high"].get<double>(), d["mean"].get<double>());
+  EXPECT_LT(d["low"].get<double>(), d["high"].get<double>()) << "scenes that disagree give an interval, not a point";
+  EXPECT_EQ(unpaired_difference(typical, typical_scenes, atypical, atypical_scenes), d) << "deterministic";
+  // Two sides of one scene each, every value alike: nothing to resample, the interval is the point.
+  const auto point = unpaired_difference({1, 1}, {"a", "a"}, {0, 0}, {"b", "b"});
+  EXPECT_DOUBLE_EQ(point["low"].get<double>(), -1.0);
+  EXPECT_DOUBLE_EQ(point["high"].get<double>(), -1.0);
+  EXPECT_TRUE(unpaired_difference({-1}, {"a"}, {1}, {"b"})["mean"].is_null());
+  EXPECT_THROW(unpaired_difference({1, 0}, {"a"}, {1}, {"b"}), Error);
+}
+
 // Two evaluations compared episode by episode: matched by scene and episode id (B's extra episode
 // and A's missing one are left out), optionally over one goal placement; clear errors otherwise.
 TEST(Intervals, PairedDifferencesMatchEpisodesAndFilterByPlacement) {

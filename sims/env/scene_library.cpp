@@ -24,6 +24,8 @@ const std::vector<SceneSet>& scene_sets() {
       {"test-house", 200000, 20, false, true},
       {"val-house-atypical", 100000, 20, true, true},
       {"test-house-atypical", 200000, 20, true, true},
+      {"val-select", 300000, 20},
+      {"val-house-select", 300000, 20, false, true},
   };
   return sets;
 }

@@ -28,6 +28,8 @@ struct SceneSet {
 // toilets and sofas in rooms of other kinds (L-sTDE's test where experience misleads);
 // "train-house", "val-house", "test-house", "val-house-atypical", "test-house-atypical": the
 // same seed ranges as houses (HouseConfig), which a seed gives apart from its apartment;
+// "val-select" / "val-house-select": seeds 300000..300019, the selection split where choices
+// (thresholds, snapshots, ablations) are made, so that val and test only report;
 // "<set>:N" takes the first N of a set. Throws segnav::Error otherwise.
 SceneSet scene_set(const std::string& name);
 // Every named set (the ones above), in that order.

@@ -52,7 +52,7 @@ TEST_F(ScenesApiTest, ListsEverySceneSetAndTheSceneFilesUnderTheDataFolder) {
   std::map<std::string, json> sets;
   for (const auto& s : body["sets"]) sets[s["name"].get<std::string>()] = s;
   for (const char* name : {"train", "val", "test", "val-atypical", "test-atypical", "train-house", "val-house",
-                           "test-house", "val-house-atypical", "test-house-atypical"})
+                           "test-house", "val-house-atypical", "test-house-atypical", "val-select", "val-house-select"})
     EXPECT_TRUE(sets.count(name)) << name << " missing from " << r.body;
   const auto& house = sets["val-house"];
   EXPECT_EQ(house["first_seed"], 100000);

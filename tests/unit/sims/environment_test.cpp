@@ -34,6 +34,25 @@ TEST(SceneSets, TrainAndValAreDisjoint) {
   EXPECT_THROW(load_scene_by_id("no_such_scene.glb"), Error);
 }
 
+// The selection split of each world shares no scene with its train, val or test set, even at the
+// largest size each can be asked for.
+TEST(SceneSets, TheSelectionSetsShareNoSceneWithTrainValOrTest) {
+  for (const std::string world : {"", "-house"}) {
+    const std::string select = "val" + world + "-select";
+    std::set<std::string> reported;
+    for (const std::string& set : {"train" + world, "val" + world, "test" + world}) {
+      const auto ids = scene_ids(scene_set(set + ":100000"));
+      reported.insert(ids.begin(), ids.end());
+    }
+    ASSERT_EQ(reported.size(), 300000u) << "train, val and test" << world << " overlap";
+    const auto ids = scene_ids(scene_set(select + ":100000"));
+    for (const auto& id : ids) ASSERT_EQ(reported.count(id), 0u) << select << ": " << id;
+    EXPECT_EQ(scene_ids(scene_set(select)).size(), 20u);
+  }
+  EXPECT_EQ(scene_ids(scene_set("val-select")).front(), "apt_300000");
+  EXPECT_EQ(scene_ids(scene_set("val-house-select")).front(), "house_300000");
+}
+
 TEST(Episodes, EveryGeneratedObjectGoalEpisodeSatisfiesItsConstraints) {
   const auto config = task::TaskConfig::objectgoal();
   for (const std::string id : {"apt_100000", "apt_100001", "apt_100002"}) {

@@ -76,7 +76,7 @@ export class LaunchForm {
     this.formError.textContent = '';
     this.kindDesc.textContent = kind?.description || '';
     const list = el('datalist', { id: CHECKPOINT_LIST },
-      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? 'reference' : `job ${c.job_id}`} · step ${c.step}` })));
+      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? (c.role || 'reference') : `job ${c.job_id}`} · step ${c.step}` })));
     const scenes = el('datalist', { id: SCENE_LIST },
       ...(this.scenes.sets || []).map((s) => el('option', { value: s.name, label: `${s.count} ${s.house ? 'houses' : 'apartments'}${s.atypical ? ', atypical' : ''}` })),
       ...(this.scenes.files || []).map((f) => el('option', { value: f, label: 'file under DATA/scenes' })));

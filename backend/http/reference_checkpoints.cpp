@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -43,11 +44,42 @@ nlohmann::json checkpoint_camera(const std::string& path) {
   return camera;
 }
 
+std::map<std::string, nlohmann::json> read_checkpoint_manifest(const std::string& folder) {
+  namespace fs = std::filesystem;
+  const auto path = fs::path(folder) / "manifest.json";
+  std::map<std::string, nlohmann::json> entries;
+  if (!fs::exists(path)) return entries;
+  std::ifstream in(path);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  SEGNAV_CHECK(doc.is_object() && doc.contains("files") && doc["files"].is_array(),
+               path.string() + ": a \"files\" list expected");
+  for (const auto& e : doc["files"]) {
+    SEGNAV_CHECK(e.is_object() && e.value("file", "") != "", path.string() + ": an entry without \"file\": " + e.dump());
+    const auto file = e["file"].get<std::string>();
+    const auto role = e.value("role", "");
+    SEGNAV_CHECK(role == "reference" || role == "table-row" || role == "seed",
+                 path.string() + ": " + file + ": role must be reference, table-row or seed, not '" + role + "'");
+    SEGNAV_CHECK(entries.emplace(file, e).second, path.string() + ": " + file + " is listed twice");
+  }
+  return entries;
+}
+
 nlohmann::json read_reference_checkpoints(const std::string& folder) {
   namespace fs = std::filesystem;
   auto rows = nlohmann::json::array();
   std::error_code ec;
   if (folder.empty() || !fs::is_directory(folder, ec)) return rows;
+  std::map<std::string, nlohmann::json> manifest;
+  try {
+    manifest = read_checkpoint_manifest(folder);
+  } catch (const Error& e) {
+    std::cerr << "reference checkpoints: ignoring the manifest: " << e.what() << std::endl;
+  }
   std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(folder, ec))
     if (entry.is_regular_file() && entry.path().extension() == ".pt") files.push_back(entry.path());
@@ -61,13 +93,28 @@ nlohmann::json read_reference_checkpoints(const std::string& folder) {
       const auto written = fs::last_write_time(file);
       const auto seconds =
           std::chrono::duration<double>(std::chrono::file_clock::to_sys(written).time_since_epoch()).count();
-      rows.push_back({{"id", nullptr}, {"job_id", nullptr}, {"kind", meta.model}, {"path", path},
-                      {"step", meta.step}, {"metrics", metrics}, {"created_at", seconds},
-                      {"camera", camera_of(meta.config.is_object() ? meta.config.value("task", nlohmann::json()) : nlohmann::json())}});
+      nlohmann::json row = {{"id", nullptr}, {"job_id", nullptr}, {"kind", meta.model}, {"path", path},
+                            {"step", meta.step}, {"metrics", metrics}, {"created_at", seconds},
+                            {"camera", camera_of(meta.config.is_object() ? meta.config.value("task", nlohmann::json()) : nlohmann::json())},
+                            {"role", "unlisted"}, {"method", nullptr}, {"card", nullptr}};
+      const auto listed = manifest.find(file.filename().string());
+      if (listed != manifest.end()) {
+        row["role"] = listed->second["role"];
+        row["method"] = listed->second.value("method", nlohmann::json());
+        if (listed->second.value("card", "") != "")
+          row["card"] = (fs::absolute(file).parent_path() / listed->second["card"].get<std::string>()).lexically_normal().string();
+      }
+      rows.push_back(std::move(row));
     } catch (const Error& e) {
       std::cerr << "reference checkpoints: skipping " << path << ": " << e.what() << std::endl;
     }
   }
+  // Reference files first, then table rows, seeds and files the manifest does not name; by name within each.
+  auto rank = [](const nlohmann::json& row) {
+    const auto role = row["role"].get<std::string>();
+    return role == "reference" ? 0 : role == "table-row" ? 1 : role == "seed" ? 2 : 3;
+  };
+  std::stable_sort(rows.begin(), rows.end(), [&](const nlohmann::json& a, const nlohmann::json& b) { return rank(a) < rank(b); });
   return rows;
 }
 

@@ -1193,6 +1193,41 @@ TEST_F(ServerTest, ReferenceCheckpointsAreListedAndBrokenFilesSkipped) {
   EXPECT_GT(list[0]["created_at"].get<double>(), 1.6e9);
   EXPECT_NE(server.output().find("skipping " + fs::absolute(folder / "broken.pt").string()), std::string::npos)
       << server.output();
+  EXPECT_EQ(list[0]["role"], "unlisted") << "no manifest in this folder";
+}
+
+// The folder's manifest gives each file its role, method and card, and reference files come first.
+TEST_F(ServerTest, ReferenceCheckpointsCarryTheirManifestRoleAndComeFirst) {
+  const fs::path folder = dir_.path / "reference";
+  fs::create_directories(folder);
+  const auto shipped = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints";
+  fs::copy_file(shipped / "segmenter.pt", folder / "a_seed.pt");
+  fs::copy_file(shipped / "segmenter.pt", folder / "z_reference.pt");
+  fs::copy_file(shipped / "segmenter.pt", folder / "m_unlisted.pt");
+  std::ofstream(folder / "manifest.json") << R"({"files": [
+      {"file": "a_seed.pt", "role": "seed", "method": "segmenter", "card": "a.md"},
+      {"file": "z_reference.pt", "role": "reference", "method": "segmenter", "card": "z.md"}]})";
+  Server server(data_, {"--checkpoints", folder.string()});
+  ASSERT_TRUE(server.start()) << server.output();
+  const auto list = get(server.port(), "/api/checkpoints").body_json()["checkpoints"];
+  ASSERT_EQ(list.size(), 3u) << list.dump();
+  EXPECT_EQ(fs::path(list[0]["path"].get<std::string>()).filename(), "z_reference.pt");
+  EXPECT_EQ(list[0]["role"], "reference");
+  EXPECT_EQ(list[0]["method"], "segmenter");
+  EXPECT_EQ(fs::path(list[0]["card"].get<std::string>()), fs::absolute(folder / "z.md"));
+  EXPECT_EQ(list[1]["role"], "seed");
+  EXPECT_EQ(list[2]["role"], "unlisted");
+  EXPECT_TRUE(list[2]["card"].is_null());
+
+  // A manifest with a bad role is ignored, and the server says why.
+  std::ofstream(folder / "manifest.json") << R"({"files": [{"file": "a_seed.pt", "role": "favourite"}]})";
+  Server second(data_, {"--checkpoints", folder.string()});
+  ASSERT_TRUE(second.start()) << second.output();
+  const auto again = get(second.port(), "/api/checkpoints").body_json()["checkpoints"];
+  ASSERT_EQ(again.size(), 3u);
+  for (const auto& row : again) EXPECT_EQ(row["role"], "unlisted");
+  EXPECT_NE(second.output().find("a_seed.pt: role must be reference, table-row or seed, not 'favourite'"), std::string::npos)
+      << second.output();
 }
 
 // --- Scene files of the user's own --------------------------------------------------------

@@ -3,6 +3,9 @@
 // broken load path, a silent format change or a changed observation would fall through it).
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <set>
 #include <string>
 
 #include "models/core/torch_runtime.h"
@@ -19,6 +22,35 @@ namespace segnav::models {
 namespace {
 
 const std::string kCheckpoints = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+
+// models/checkpoints/manifest.json names every shipped file once, with a card that exists, and
+// each floor test it names is one of this file's tests.
+TEST(ShippedManifest, NamesEveryShippedFileWithItsCardAndFloorTest) {
+  std::ifstream in(kCheckpoints + "manifest.json");
+  ASSERT_TRUE(in.good());
+  const auto doc = nlohmann::json::parse(in);
+  std::ifstream self(std::string(SEGNAV_SOURCE_DIR) + "/tests/unit/models/shipped_checkpoints_test.cpp");
+  const std::string source((std::istreambuf_iterator<char>(self)), std::istreambuf_iterator<char>());
+  std::set<std::string> listed;
+  for (const auto& e : doc["files"]) {
+    const auto file = e["file"].get<std::string>();
+    EXPECT_TRUE(listed.insert(file).second) << file << " is listed twice";
+    EXPECT_TRUE(std::filesystem::exists(kCheckpoints + file)) << file;
+    EXPECT_TRUE(std::filesystem::exists(kCheckpoints + e["card"].get<std::string>())) << file << "'s card";
+    const auto role = e["role"].get<std::string>();
+    EXPECT_TRUE(role == "reference" || role == "table-row" || role == "seed") << file << ": " << role;
+    if (role == "seed") EXPECT_TRUE(std::filesystem::exists(kCheckpoints + e["seed_of"].get<std::string>())) << file;
+    if (e["floor_test"].is_string()) {
+      const auto test = e["floor_test"].get<std::string>();
+      const auto dot = test.find('.');
+      ASSERT_NE(dot, std::string::npos) << test;
+      EXPECT_NE(source.find(test.substr(0, dot) + ", " + test.substr(dot + 1) + ")"), std::string::npos)
+          << file << ": no test " << test;
+    }
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(kCheckpoints))
+    if (entry.path().extension() == ".pt") EXPECT_TRUE(listed.count(entry.path().filename().string())) << entry.path();
+}
 
 // 20 generated ObjectGoal episodes (seed 7) on `Scenes`, shared by a suite's tests; with
 // ViewPointsSeeGoal, the house task (view points must see their object).

@@ -1,7 +1,7 @@
 // Replacing a file so that a reader (or a crash) never sees half of it: the bytes go to a
 // temporary file beside it, which is synced, renamed over the target, and the folder synced so the
 // rename itself survives a power cut. Every file segnav writes that another process may read while
-// it is written (checkpoints, dataset shards and indexes, episode files, README sections) goes
+// it is written (checkpoints, dataset shards and indexes, episode files, results-page sections) goes
 // through here.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Generated sections of a hand-written file (README's tables): the text between
+// Generated sections of a hand-written file (a results page's tables): the text between
 // "<!-- segnav NAME: begin -->" and "<!-- segnav NAME: end -->" is replaced whole, so a command
 // that produced the numbers also writes them, and the rest of the file is left as it is.
 #pragma once

@@ -3,7 +3,7 @@
 // an agent names the ones it reads; the vectorised environment renders and fills only those, by
 // name, into one observation batch (observations.h).
 //
-// Adding a sensor: a kind here, its spec and fill function in sensors.cpp (README, "How to add a
+// Adding a sensor: a kind here, its spec and fill function in sensors.cpp (docs/sensors.md, "How to add a
 // sensor").
 #pragma once
 

@@ -287,6 +287,39 @@ std::string markdown_of(const WorldExperimentRequest& r, const std::vector<json>
   return md.str();
 }
 
+// The premises as the dashboard's experiment tables: per row a cell per world, ours (a mean with
+// its interval) beside the SegDT paper's value where it has one (a fraction).
+json tables_of(const WorldExperimentRequest& r, const std::vector<json>& worlds) {
+  const json none;
+  json rows = json::array();
+  auto add = [&](const std::string& name, const std::string& checkpoints, const std::function<json(const json&)>& of,
+                 const json& paper) {
+    json cells = json::array();
+    for (const auto& w : worlds) cells.push_back({{"ours", of(w)}, {"paper", paper}});
+    rows.push_back({{"name", name}, {"checkpoints", checkpoints}, {"cells", cells}});
+  };
+  auto sr_of = [](const std::string& key) { return [key](const json& w) { return sr(w, key); }; };
+  add("1. follower SR, ObjectGoal", "", sr_of("objectgoal/spf"), none);
+  add("1. follower (spf-view) SR, ObjectNav", "", sr_of("objectnav/spf-view"), none);
+  add("2. segmenter goal mIoU, follower trajectories", r.houses.segmenter,
+      [](const json& w) { return w["segmenter"]["miou_goal_interval"]; }, none);
+  add("3. RNN SR, ground-truth masks", r.houses.goalreacher, sr_of("objectgoal/rnn_gt"), kPaperRnnGtSr / 100);
+  add("3. RNN SR, predicted masks", r.houses.goalreacher + " + " + r.houses.segmenter, sr_of("objectgoal/rnn_predicted"),
+      kPaperRnnPredictedSr / 100);
+  add("3. RNN GT − predicted, SR (paired)", "", perception_gap, (kPaperRnnGtSr - kPaperRnnPredictedSr) / 100);
+  for (const auto& [free, guided, label] : {std::tuple{"frontier-explorer", "layout-frontier-explorer", "frontier"},
+                                            std::tuple{"explorer", "layout-explorer", "depth-band"}}) {
+    const std::string f = free, g = guided;
+    add(std::string("4. ") + label + " oracles: layout − layout-free, SR (paired)", "",
+        [&](const json& w) { return layout_numbers(w, f, g).gain; }, none);
+    add(std::string("4. ") + label + " oracles: layout − layout-free on misplaced goals, SR (paired)", "",
+        [&](const json& w) { return layout_numbers(w, f, g).misplaced_gain; }, none);
+  }
+  json columns = json::array();
+  for (const auto& w : worlds) columns.push_back(w["world"]);
+  return json::array({{{"title", "The premises"}, {"columns", columns}, {"rows", rows}}});
+}
+
 }  // namespace
 
 WorldExperimentResult run_world_experiment(const WorldExperimentRequest& r, const std::function<void(const std::string&)>& progress) {
@@ -311,6 +344,7 @@ WorldExperimentResult run_world_experiment(const WorldExperimentRequest& r, cons
               {"objectgoal_config", r.objectgoal_config},
               {"objectnav_config", r.objectnav_config},
               {"premises", premises},
+              {"tables", tables_of(r, worlds)},
               {"worlds", worlds}};
   return out;
 }

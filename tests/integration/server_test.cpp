@@ -1285,6 +1285,51 @@ TEST_F(ServerTest, TheLayoutGuidedOracleRunsAsAnEvalJob) {
   EXPECT_EQ(metrics(port, id, "?kind=episode").size(), 2u);
 }
 
+// `segnav experiment world` as a job: one "experiment" metric with the premises as tables, a
+// column per world, the SegDT paper's numbers on the perception rows.
+TEST_F(ServerTest, TheWorldExperimentRunsAsAJobWithItsTables) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  auto shipped = [](const char* file) { return (fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / file).string(); };
+  const json config = {{"name", "world"},
+                       {"episodes", 1},
+                       {"envs", 2},
+                       {"threads", 2},
+                       {"house_prior_scenes", "train-house:2"},
+                       {"prior_scenes", "train:2"},
+                       {"segmenter", shipped("segmenter.pt")},
+                       {"goalreacher", shipped("goalreacher.pt")},
+                       {"house_segmenter", shipped("segmenter_house.pt")},
+                       {"house_goalreacher", shipped("goalreacher_house.pt")}};
+  const auto r = post(port, "/api/jobs", {{"kind", "experiment"}, {"config", config}});
+  ASSERT_EQ(r.status, 201) << describe(r);
+  const auto id = id_of(r.body_json());
+  ASSERT_EQ(wait_for_state(port, id, "succeeded", 300s)["state"], "succeeded") << server.output();
+  const auto rows = metrics(port, id, "?kind=experiment");
+  ASSERT_EQ(rows.size(), 1u);
+  const auto& result = rows[0]["values"];
+  EXPECT_EQ(result["experiment"], "world");
+  ASSERT_EQ(result["tables"].size(), 1u);
+  const auto& table = result["tables"][0];
+  EXPECT_EQ(table["columns"], json::array({"houses", "apartments"}));
+  bool gap_row = false;
+  for (const auto& row : table["rows"]) {
+    ASSERT_EQ(row["cells"].size(), 2u) << row.dump();
+    if (row["name"] != "3. RNN GT − predicted, SR (paired)") continue;
+    gap_row = true;
+    EXPECT_NEAR(row["cells"][0]["paper"].get<double>(), 0.179, 1e-9);
+    EXPECT_EQ(row["cells"][0]["ours"], result["premises"]["houses"]["perception_gap_sr"]);
+  }
+  EXPECT_TRUE(gap_row) << table.dump();
+
+  // A world experiment whose checkpoint is missing fails with its name in the log.
+  json bad = config;
+  bad["house_goalreacher"] = "no/such/goalreacher_house.pt";
+  const auto failed = id_of(post(port, "/api/jobs", {{"kind", "experiment"}, {"config", bad}}).body_json());
+  EXPECT_EQ(wait_for_state(port, failed, "finished", 120s)["state"], "failed");
+}
+
 TEST_F(ServerTest, CompareListsTheJobsAndOnlyTheConfigFieldsThatDiffer) {
   Server server(data_);
   ASSERT_TRUE(server.start()) << server.output();

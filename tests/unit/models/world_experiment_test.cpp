@@ -69,7 +69,8 @@ TEST(WorldExperiment, EveryPremiseHasItsRowAndTheGapsArePairedOverTheSameEpisode
     const auto gap = sim::task::paired_differences(w["runs"]["objectgoal/rnn_predicted"], w["runs"]["objectgoal/rnn_gt"]);
     EXPECT_EQ(result.json["premises"][w["world"].get<std::string>()]["perception_gap_sr"],
               gap["metrics"]["success"]["b_minus_a"]);
-    EXPECT_NE(w["runs"]["objectgoal/rnn_predicted"]["goal_masks"], w["runs"]["objectgoal/rnn_gt"]["goal_masks"]);
+    EXPECT_TRUE(w["runs"]["objectgoal/rnn_predicted"]["goal_mask_iou"].is_number()) << "scored against the ground truth";
+    EXPECT_FALSE(w["runs"]["objectgoal/rnn_gt"].contains("goal_mask_iou")) << "the GT run has no predicted masks";
   }
   for (const char* row : {"1. solvable", "2. perception", "3. perception costs", "RNN GT − RNN predicted", "4. layout",
                           "layout − layout-free", "typical − misplaced", "paper 49.1 → 31.2"})

@@ -375,12 +375,10 @@ void add_eval(CLI::App& app) {
       if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
       if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
       taught.validate();
-      if (*agent_name == "layout-explorer") {
+      if (*agent_name == "layout-explorer")
         agent = models::lstde::make_teacher_agent(taught, *threads);
-      } else {
-        taught.prior_counts = models::lstde::layout_prior_counts(taught, *threads);
-        agent = std::make_unique<sim::env::FrontierExplorerAgent>(taught.teacher_cues());
-      }
+      else
+        agent = std::make_unique<sim::env::FrontierExplorerAgent>(models::lstde::layout_cues(taught, *threads));
     } else {
       agent = sim::env::make_baseline_agent(*agent_name, 1);
     }

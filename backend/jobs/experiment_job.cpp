@@ -1,10 +1,8 @@
-// The "experiment" job kind: `segnav experiment <name>` as a job. It re-runs a method's paper
-// tables in this world (SegDT's Tables 1-3 from the shipped checkpoints), or measures the premises
-// in houses and apartments (world), and reports them
-// as one "experiment" metric, the tables as data (ours with 95 % intervals beside the paper's
-// numbers, the checkpoints behind each row), which the dashboard's experiment page renders.
-#include <filesystem>
-
+// The "experiment" job kind: `segnav experiment <name>` as a job. It re-runs SegDT's Tables 1-3
+// from the shipped checkpoints (segdt) or measures the premises in houses and apartments (world),
+// and reports them as one "experiment" metric, the tables as data (ours with 95 % intervals
+// beside the paper's numbers, the checkpoints behind each row), which the dashboard's experiment
+// page renders.
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
@@ -15,13 +13,19 @@
 namespace segnav::backend::jobs {
 namespace {
 
-// A task config of the world experiment: as given when it exists from the server's folder, else
-// the shipped one of that name (models/configs, beside the reference checkpoints).
-std::string shipped_config(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (fs::exists(path)) return path;
-  const auto shipped = fs::path(SEGNAV_REFERENCE_CHECKPOINTS).parent_path() / "configs" / fs::path(path).filename();
-  return fs::exists(shipped) ? shipped.string() : path;
+// Runs an experiment with the job's log as its progress (a stop request ends it), then reports its
+// result: the JSON (with its tables) as the one "experiment" metric, the Markdown in the log.
+template <typename Experiment>
+int report_experiment(JobContext& job, int threads, const std::string& what, const Experiment& run) {
+  models::configure_torch(threads);
+  job.log("experiment " + job.config()["name"].get<std::string>() + " on " + what);
+  const auto result = run([&](const std::string& line) {
+    job.log(line);
+    if (job.stop_requested()) throw Error("stopped");
+  });
+  job.metric("experiment", 0, result.json);
+  job.log(result.markdown);
+  return 0;
 }
 
 // `segnav experiment world`: the premises in houses and apartments, from the shipped checkpoints.
@@ -37,22 +41,15 @@ int run_world(JobContext& job) {
   r.apartments.goalreacher = server_path(c["goalreacher"], "goalreacher");
   r.houses.prior_scenes = c["house_prior_scenes"].get<std::string>();
   r.apartments.prior_scenes = c["prior_scenes"].get<std::string>();
-  r.objectgoal_config = shipped_config(r.objectgoal_config);
-  r.objectnav_config = shipped_config(r.objectnav_config);
-  models::configure_torch(r.threads);
-  job.log("experiment world on " + std::to_string(r.episodes) + " generated episodes per split");
-  const auto result = models::world::run_world_experiment(r, [&](const std::string& line) {
-    job.log(line);
-    if (job.stop_requested()) throw Error("stopped");
-  });
-  job.metric("experiment", 0, result.json);
-  job.log(result.markdown);
-  return 0;
+  r.objectgoal_config = server_path(r.objectgoal_config, "objectgoal_config");
+  r.objectnav_config = server_path(r.objectnav_config, "objectnav_config");
+  return report_experiment(job, r.threads, std::to_string(r.episodes) + " generated episodes per split",
+                           [&](const auto& progress) { return models::world::run_world_experiment(r, progress); });
 }
 
-int run_experiment(JobContext& job) {
+// `segnav experiment segdt`: SegDT's Tables 1-3.
+int run_segdt(JobContext& job) {
   const auto& c = job.config();
-  if (c["name"].get<std::string>() == "world") return run_world(job);
   models::segdt::SegDTExperimentRequest r;
   r.episodes = c["episodes"].get<int>();
   r.balanced = c["balanced"].get<bool>();
@@ -64,16 +61,13 @@ int run_experiment(JobContext& job) {
   r.goalreacher = server_path(c["goalreacher"], "goalreacher");
   r.segmenter = server_path(c["segmenter"], "segmenter");
   r.stop_confidence = c["stop_confidence"].get<float>();
-  models::configure_torch(r.threads);
-  job.log("experiment " + c["name"].get<std::string>() + " on " +
-          (r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file));
-  const auto result = models::segdt::run_segdt_experiment(r, [&](const std::string& line) {
-    job.log(line);
-    if (job.stop_requested()) throw Error("stopped");
-  });
-  job.metric("experiment", 0, result.json);
-  job.log(result.markdown);
-  return 0;
+  return report_experiment(job, r.threads,
+                           r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file,
+                           [&](const auto& progress) { return models::segdt::run_segdt_experiment(r, progress); });
+}
+
+int run_experiment(JobContext& job) {
+  return job.config()["name"].get<std::string>() == "world" ? run_world(job) : run_segdt(job);
 }
 
 }  // namespace

@@ -94,9 +94,13 @@ void add_episode_source_fields(std::vector<FieldSpec>& fields) {
 }
 
 std::string server_path(const nlohmann::json& value, const char* field) {
+  namespace fs = std::filesystem;
   const auto path = value.get<std::string>();
   SEGNAV_CHECK(path.find("..") == std::string::npos, std::string(field) + " must not contain '..'");
-  return path;
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
+  // A shipped file named from the source tree's root (models/checkpoints/..., models/configs/...).
+  const auto shipped = fs::path(SEGNAV_REFERENCE_CHECKPOINTS).parent_path().parent_path() / path;
+  return fs::exists(shipped) ? shipped.string() : path;
 }
 
 }  // namespace segnav::backend::jobs

@@ -26,7 +26,9 @@ sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::
 // Inserts the fields job_episodes reads besides seed and threads (scenes, episodes,
 // episodes_file) after the "task" field, or at the end.
 void add_episode_source_fields(std::vector<FieldSpec>& fields);
-// A path on the server (checkpoint, config file) from a string field; '..' is refused.
+// A path on the server (checkpoint, config file) from a string field; '..' is refused. A relative
+// path that does not exist from the server's folder but names a shipped file from the source
+// tree's root (models/checkpoints/segdt.pt, models/configs/...) is that file.
 std::string server_path(const nlohmann::json& value, const char* field);
 
 }  // namespace segnav::backend::jobs

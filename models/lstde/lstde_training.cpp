@@ -33,12 +33,14 @@ nlohmann::json layout_prior_counts(const LstdeConfig& config, int threads) {
   return sim::env::co_detections(config.task, request).to_json();
 }
 
+std::vector<std::vector<float>> layout_cues(LstdeConfig config, int threads) {
+  config.prior_counts = layout_prior_counts(config, threads);
+  return config.teacher_cues();
+}
+
 std::unique_ptr<sim::env::Agent> make_teacher_agent(LstdeConfig config, int threads) {
   const auto& t = config.train;
-  if (t.teacher == "layout_explorer") {
-    config.prior_counts = layout_prior_counts(config, threads);
-    return std::make_unique<sim::env::CueExplorerAgent>(config.teacher_cues(), t.teacher_stop_distance);
-  }
+  if (t.teacher == "layout_explorer") return std::make_unique<sim::env::CueExplorerAgent>(layout_cues(config, threads), t.teacher_stop_distance);
   if (t.teacher == "explorer") return std::make_unique<sim::env::ShortestPathAgent>(true, t.teacher_stop_distance);
   return std::make_unique<sim::env::ShortestPathAgent>();
 }

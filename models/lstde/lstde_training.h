@@ -25,6 +25,10 @@ rl::TrainResult train_lstde(const LstdeTrainOptions& options, const rl::TrainHoo
 // else counted over prior_scenes (prior_frames views each). Throws segnav::Error naming the file.
 nlohmann::json layout_prior_counts(const LstdeConfig& config, int threads);
 
+// The layout-guided oracles' cue table per goal category (LstdeConfig::teacher_cues) with the
+// prior read or counted first, as layout_prior_counts does.
+std::vector<std::vector<float>> layout_cues(LstdeConfig config, int threads);
+
 // The teacher `config` names as an agent: the layout-guided exploring oracle with the config's
 // cue table ("layout_explorer"; its prior counted first if the config has none), the exploring
 // oracle ("explorer") or the shortest-path follower, with train.teacher_stop_distance.

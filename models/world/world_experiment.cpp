@@ -75,7 +75,6 @@ class WorldRunner {
       const auto frames = sim::dataset::spf_trajectory_frames(camera_task, goal_episodes, "", r_.threads);
       auto s = seg::evaluate_segmenter(*segmenter, frames, 32);
       out["segmenter"] = {{"frames", s["frames"]},
-                          {"miou_goal", s["segmenter"]["miou_goal"]},
                           {"miou_goal_interval", s["segmenter"]["intervals"]["miou_goal"]},
                           {"colour_miou_goal", s["colour_baseline"].is_object() ? s["colour_baseline"]["miou_goal"] : json()}};
     }
@@ -93,11 +92,9 @@ class WorldRunner {
     const auto misplaced = generate(objectnav_, w.atypical, false, "atypical");
     lstde::LstdeConfig layout;
     layout.prior_scenes = w.prior_scenes;
-    layout.train.teacher = "layout_explorer";
     layout.validate();
     say(w.name + ": the layout prior over " + w.prior_scenes);
-    layout.prior_counts = lstde::layout_prior_counts(layout, r_.threads);
-    const auto cues = layout.teacher_cues();
+    const auto cues = lstde::layout_cues(layout, r_.threads);
     for (const auto& [split, episodes] : {std::pair{std::string("objectnav"), &nav_episodes}, std::pair{std::string("misplaced"), &misplaced}}) {
       auto run = [&, split = split, episodes = episodes](const std::string& name, sim::env::Agent& agent) {
         say(w.name + ": " + split + " " + name);

@@ -88,6 +88,12 @@ nav::Action CueExplorer::next_action(Environment& env, std::span<const float> cu
   }
 }
 
+std::span<const float> goal_cues(const CueTable& cues, int goal, const std::string& agent) {
+  SEGNAV_CHECK(goal >= 0 && goal < static_cast<int>(cues.size()),
+               agent + ": the goal category " + std::to_string(goal) + " has no row in the cue table");
+  return cues[static_cast<std::size_t>(goal)];
+}
+
 CueExplorerAgent::CueExplorerAgent(CueTable cues, float stop_distance)
     : cues_(std::move(cues)), stop_distance_(stop_distance) {}
 
@@ -97,11 +103,8 @@ std::vector<nav::Action> CueExplorerAgent::drive(SimulatorAccess& sim) {
   for (int i = 0; i < sim.size(); ++i) {
     auto& env = sim.env(i);
     if (env.idle()) continue;
-    const int goal = env.goal_category();
-    SEGNAV_CHECK(goal >= 0 && goal < static_cast<int>(cues_.size()),
-                 "layout-explorer: the goal category " + std::to_string(goal) + " has no row in the cue table");
     actions[static_cast<std::size_t>(i)] =
-        explorers_[static_cast<std::size_t>(i)].next_action(env, cues_[static_cast<std::size_t>(goal)], stop_distance_);
+        explorers_[static_cast<std::size_t>(i)].next_action(env, goal_cues(cues_, env.goal_category(), name()), stop_distance_);
   }
   return actions;
 }

@@ -34,6 +34,9 @@ class CueExplorer {
 // The per-goal cue table: cues[g][c] > 0 where category c is a cue for goal category g.
 using CueTable = std::vector<std::vector<float>>;
 
+// The row of `goal`; throws segnav::Error naming `agent` when the table has none.
+std::span<const float> goal_cues(const CueTable& cues, int goal, const std::string& agent);
+
 // The layout-guided exploring oracle as an agent (evaluation, the experiment's teacher row).
 class CueExplorerAgent : public Agent {
  public:

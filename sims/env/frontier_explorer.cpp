@@ -117,13 +117,7 @@ std::vector<nav::Action> FrontierExplorerAgent::drive(SimulatorAccess& sim) {
   for (int i = 0; i < sim.size(); ++i) {
     auto& env = sim.env(i);
     if (env.idle()) continue;
-    std::span<const float> cues;
-    if (!cues_.empty()) {
-      const int goal = env.goal_category();
-      SEGNAV_CHECK(goal >= 0 && goal < static_cast<int>(cues_.size()),
-                   "layout-frontier-explorer: the goal category " + std::to_string(goal) + " has no row in the cue table");
-      cues = cues_[static_cast<std::size_t>(goal)];
-    }
+    const auto cues = cues_.empty() ? std::span<const float>() : goal_cues(cues_, env.goal_category(), name());
     actions[static_cast<std::size_t>(i)] = explorers_[static_cast<std::size_t>(i)].next_action(env, cues);
   }
   return actions;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "sims/env/agents.h"
+#include "sims/env/cue_explorer.h"
 #include "sims/nav/follower.h"
 #include "sims/nav/geodesic.h"
 
@@ -46,15 +47,15 @@ class FrontierExplorer {
 };
 
 // "frontier-explorer" as an agent (evaluation); with a cue table per goal category
-// (CueTable, cue_explorer.h), "layout-frontier-explorer".
+// (CueTable), "layout-frontier-explorer".
 class FrontierExplorerAgent : public Agent {
  public:
-  explicit FrontierExplorerAgent(std::vector<std::vector<float>> cues = {}) : cues_(std::move(cues)) {}
+  explicit FrontierExplorerAgent(CueTable cues = {}) : cues_(std::move(cues)) {}
   std::string name() const override { return cues_.empty() ? "frontier-explorer" : "layout-frontier-explorer"; }
   std::vector<nav::Action> drive(SimulatorAccess& sim) override;
 
  private:
-  std::vector<std::vector<float>> cues_;
+  CueTable cues_;
   std::vector<FrontierExplorer> explorers_;
 };
 

@@ -517,7 +517,8 @@ class JobView {
   }
 
   /** L-sTDE's layout reading of the streamed environment: w's goal row as bars (the goal's own
-   *  category marked), the layout gap D over the current episode, and whether sTDE is acting. */
+   *  category marked), the layout gap D over the current episode, whether sTDE is acting, and the
+   *  action distributions of a and of a-bar (what the experience alone would do) side by side. */
   showLayout(v) {
     const panel = $('#layout-panel');
     panel.hidden = false;
@@ -544,6 +545,7 @@ class JobView {
       return div;
     });
     $('#layout-bars').replaceChildren(...bars);
+    this.showActionDistributions(v.a || {}, v.abar || {});
     if (this.layoutEpisode !== v.episode_id) { this.layoutEpisode = v.episode_id; this.layoutTrace = []; }
     this.layoutTrace.push([Number(v.step) || 0, Number(v.gap) || 0]);
     if (this.layoutTrace.length > 600) this.layoutTrace.shift();
@@ -570,6 +572,34 @@ class JobView {
     ctx.fillStyle = '#888';
     ctx.font = '10px sans-serif';
     ctx.fillText(`D (max ${maxY.toFixed(2)})`, 4, 10);
+  }
+
+  /** One row per action: a's probability beside a-bar's (empty where a-bar was not run). */
+  showActionDistributions(a, abar) {
+    const cells = [];
+    const text = (t, cls) => { const d = document.createElement('div'); d.className = cls; d.textContent = t; return d; };
+    cells.push(text('action', 'head'), text('a', 'head'), text('ā (experience)', 'head'));
+    const bar = (p, cls) => {
+      const cell = document.createElement('div');
+      cell.className = 'cell';
+      const track = document.createElement('div');
+      if (p != null) {
+        const fill = document.createElement('div');
+        fill.className = 'fill ' + cls;
+        fill.style.width = `${Math.max(1, 100 * Number(p)).toFixed(1)}%`;
+        track.append(fill);
+      }
+      cell.append(track, text(p == null ? '—' : Number(p).toFixed(2), 'v'));
+      return cell;
+    };
+    // The action space's order (the JSON object arrives with its keys sorted by name).
+    const order = ['stop', 'forward', 'turn_left', 'turn_right', 'look_up', 'look_down'];
+    const names = Object.keys(a).sort((x, y) => order.indexOf(x) - order.indexOf(y));
+    for (const name of names) {
+      cells.push(text(name.replace('_', ' '), 'name'), bar(a[name], 'a'), bar(abar[name], 'abar'));
+      cells[cells.length - 3].dataset.action = name;
+    }
+    $('#layout-actions').replaceChildren(...cells);
   }
 
   /** Running means over finished episodes, kept incrementally (histories can be long). */

@@ -94,7 +94,11 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_option("--misplaced-episodes", r->episodes_misplaced,
                   "misplaced-goal episodes (default: generate on val-atypical with --goal-placement atypical)");
   cmd->add_option("--count", r->episodes, "episodes to generate per split when no file is given")->capture_default_str();
-  cmd->add_option("--splits", r->splits, "the splits to run: val | val-atypical | misplaced (the misplaced-goal episodes)")
+  cmd->add_option("--world", r->world, "apartments (val, val-atypical, val-select) | houses (val-house, ...)")
+      ->capture_default_str();
+  cmd->add_option("--splits", r->splits,
+                  "the splits to run: select (the world's selection split: the epsilon sweep runs there alone and "
+                  "chooses each form's epsilon) | val | val-atypical | misplaced (the misplaced-goal episodes)")
       ->capture_default_str();
   cmd->add_option("--epsilon", r->epsilon, "sTDE's threshold in Table 1")->capture_default_str();
   cmd->add_option("--epsilons", r->epsilons, "the sweep's thresholds")->capture_default_str();
@@ -111,7 +115,11 @@ void add_lstde(CLI::App& experiment) {
   cmd->callback([r, out, readme] {
     models::configure_torch(r->threads);
     const auto result = models::lstde::run_lstde_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
-    write_experiment(*out, "lstde", result.markdown, result.json, *readme, models::lstde::write_lstde_into_readme);
+    const std::string world = r->world;
+    write_experiment(*out, world == "houses" ? "lstde_houses" : "lstde", result.markdown, result.json, *readme,
+                     [world](const std::string& path, const std::string& markdown) {
+                       models::lstde::write_lstde_into_readme(path, markdown, world);
+                     });
   });
 }
 

@@ -103,16 +103,26 @@ void publish_live(JobContext& job, sim::env::Environment& env, const std::vector
 void publish_layout(JobContext& job, long long env_step, int shown, sim::env::Environment& env,
                     const models::lstde::LayoutReading& reading, bool to_store) {
   if (auto* t = job.telemetry())
-    t->layout({env.episode().episode_id, env.steps(), reading.gap, reading.stde_active, reading.goal_row});
+    t->layout({env.episode().episode_id, env.steps(), reading.gap, reading.stde_active, reading.goal_row,
+               reading.fact_probs, reading.counterfactual_probs});
   if (!to_store) return;
   nlohmann::json row = nlohmann::json::object();
   for (std::size_t k = 0; k < reading.goal_row.size(); ++k)
     if (sim::is_goal_category(static_cast<sim::CategoryId>(k)) || reading.goal_row[k] >= 0.01)
       row[std::string(sim::category_info(static_cast<sim::CategoryId>(k)).name)] = reading.goal_row[k];
+  // a's and a-bar's action distributions, by action name: what the agent would do with all it
+  // sees and with its experience alone
+  auto by_action = [](const std::vector<double>& probs) {
+    nlohmann::json out = nlohmann::json::object();
+    for (std::size_t a = 0; a < probs.size(); ++a)
+      out[sim::nav::action_name(static_cast<sim::nav::Action>(a))] = probs[a];
+    return out;
+  };
   job.metric("layout", env_step,
              {{"env", shown}, {"episode_id", env.episode().episode_id}, {"goal", env.episode().object_category},
               {"step", env.steps()}, {"gap", reading.gap},
-              {"stde_active", reading.stde_active}, {"goal_row", row}});
+              {"stde_active", reading.stde_active}, {"goal_row", row},
+              {"a", by_action(reading.fact_probs)}, {"abar", by_action(reading.counterfactual_probs)}});
 }
 
 // Where the layout prior expects the goal, for the map: the instances in the scene of the three
@@ -193,6 +203,7 @@ int run_eval(JobContext& job) {
     if (c["stde_max_weight"].get<double>() >= 0) o.max_weight = c["stde_max_weight"].get<double>();
     o.counterfactual_checkpoint = server_path(c["counterfactual"], "counterfactual");
     o.seed = ec.seed + 1;
+    o.watch_counterfactual = true;  // the layout panel shows a-bar beside a
     auto made = models::lstde::load_lstde_agent(checkpoint, o);
     lstde = made.get();
     agent = std::move(made);

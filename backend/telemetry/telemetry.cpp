@@ -264,6 +264,8 @@ void Telemetry::layout(const LayoutSample& s) {
     msg.layout_gap(s.layout_gap);
     msg.stde_active(s.stde_active);
     msg.goal_row(s.goal_row);
+    msg.action_probs(s.action_probs);
+    msg.counterfactual_probs(s.counterfactual_probs);
     w->write(&msg);
   } catch (...) {
     impl_->write_failed(kLayoutStream, std::current_exception());

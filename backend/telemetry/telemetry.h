@@ -61,6 +61,7 @@ struct LayoutSample {
   double layout_gap = 0.0;
   bool stde_active = false;
   std::vector<double> goal_row;  // per mpcat40 category
+  std::vector<double> action_probs, counterfactual_probs;  // a and a-bar over the actions (a-bar: may be empty)
 };
 
 // The stream names, i.e. the last part of rt/segnav/<job>/<stream>.

@@ -56,7 +56,8 @@ json to_json(const segnav_msgs::msg::dds_::Train_& m) {
 }
 json to_json(const segnav_msgs::msg::dds_::Layout_& m) {
   return {{"header", to_json(m.header())}, {"episode_id", m.episode_id()}, {"step", m.step()},
-          {"layout_gap", m.layout_gap()}, {"stde_active", m.stde_active()}, {"goal_row", m.goal_row()}};
+          {"layout_gap", m.layout_gap()}, {"stde_active", m.stde_active()}, {"goal_row", m.goal_row()},
+          {"action_probs", m.action_probs()}, {"counterfactual_probs", m.counterfactual_probs()}};
 }
 json to_json(const geometry_msgs::msg::dds_::PoseStamped_& m) {
   const auto& p = m.pose().position();

@@ -122,21 +122,33 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
   torch::Tensor logits = fact.logits;
   // a-bar or a_z-bar, when it is used, runs every step of the episode, so that its recurrent state
   // follows it.
-  torch::Tensor other;
-  if (runs_layout_free(options_.navigate, options_.stde_form)) {
+  const bool layout_free = runs_layout_free(options_.navigate, options_.stde_form);
+  torch::Tensor other, abar;
+  if (layout_free) {
     auto free = fact_->act(encoder_.without_layout(step.input), layout_free_state_);
     layout_free_state_ = free.state;
     other = free.logits;
-  } else if (options_.navigate != Navigate::kFact) {
+  }
+  if ((!layout_free && options_.navigate != Navigate::kFact) || options_.watch_counterfactual) {
     auto cf = counterfactual_->act(encoder_.counterfactual(step.input, options_.intervention, generator_),
                                    counterfactual_state_);
     counterfactual_state_ = cf.state;
-    other = cf.logits;
+    abar = cf.logits;
+    if (!layout_free) other = abar;
   }
   if (options_.navigate == Navigate::kCounterfactual || options_.navigate == Navigate::kLayoutFree) logits = other;
   if (options_.navigate == Navigate::kStde)
     logits = stde_logits(fact.logits, other, torch::tensor(step.gap, torch::kDouble).to(torch::kFloat).to(device_),
                          options_.epsilon, options_.stde_form, options_.effective_max_weight());
+  auto probabilities = [](const torch::Tensor& l) {
+    return l.defined() ? torch::softmax(l.to(torch::kCPU).to(torch::kDouble), 1).contiguous() : torch::Tensor();
+  };
+  const auto fact_p = probabilities(fact.logits), abar_p = probabilities(abar);
+  auto row_of = [](const torch::Tensor& p, int i) {
+    if (!p.defined()) return std::vector<double>();
+    const double* d = p.data_ptr<double>() + static_cast<std::ptrdiff_t>(i) * p.size(1);
+    return std::vector<double>(d, d + p.size(1));
+  };
   auto actions = policy::pick_actions(logits, options_.sample, action_generator_);
   layout_.resize(static_cast<std::size_t>(N));
   for (int i = 0; i < N; ++i) {
@@ -145,6 +157,8 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
     r.gap = step.gap[k];
     r.goal_row = std::move(step.goal_row[k]);
     r.stde_active = options_.navigate == Navigate::kStde && r.gap > options_.epsilon;
+    r.fact_probs = row_of(fact_p, i);
+    r.counterfactual_probs = row_of(abar_p, i);
     if (obs.active.empty() || obs.active[k]) {
       gap_sum_ += r.gap;
       ++steps_;

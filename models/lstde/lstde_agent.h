@@ -75,6 +75,9 @@ struct LstdeAgentOptions {
   // 4-connected region of a category with at least kDetectionMinPixels pixels is an instance.
   // Empty: the ground-truth semantic and detections sensors.
   std::string segmenter;
+  // Run a-bar every step even where it does not steer (navigating with a or a_z-bar), so that its
+  // action distribution can be shown beside a's (the live layout panel).
+  bool watch_counterfactual = false;
 };
 
 // What the agent read of the layout this step, per environment (the live layout panel).
@@ -82,6 +85,9 @@ struct LayoutReading {
   double gap = 0;                // D_Delta
   std::vector<double> goal_row;  // w's goal row (K, sums to 1)
   bool stde_active = false;      // navigating with sTDE and D > epsilon
+  // softmax over the actions (stop, forward, left, right) of a and of a-bar; a-bar's is empty where
+  // it was not run this step (see LstdeAgentOptions::watch_counterfactual)
+  std::vector<double> fact_probs, counterfactual_probs;
 };
 
 class LstdeAgent : public sim::env::LearnedAgent {

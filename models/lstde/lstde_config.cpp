@@ -77,6 +77,8 @@ const FieldTable<LstdeModelConfig>& model_fields() {
         .add("max_depth", &LstdeModelConfig::max_depth)
         .add("layout_gating", &LstdeModelConfig::layout_gating)
         .add("layout_input", &LstdeModelConfig::layout_input)
+        .add("experience_path", &LstdeModelConfig::experience_path)
+        .add("layout_objects_only", &LstdeModelConfig::layout_objects_only)
         .add("max_instances", &LstdeModelConfig::max_instances);
     return t;
   }();

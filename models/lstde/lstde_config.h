@@ -37,6 +37,18 @@ struct LstdeModelConfig {
   // L-sTDE paper, Alg. 3 line 9): where w only gates S, do(S = 0) leaves a-bar no layout at all.
   // Off in the files trained before it.
   bool layout_input = false;
+  // The split of the L-sTDE paper's S, G and Z (Alg. 3, lines 7 and 9) into inputs of their own:
+  // S, the object-relation features as observed, enters on a direct path; G, the goal category
+  // and the goal's own row of S; Z, the experience, is z ⊙ [w × g] (S gated by w's goal row),
+  // computed once from the fact's s, g and w and embedded on its own path. a-bar = pi(A |
+  // do(S = s-bar, G = g-bar), Z = Z_{s,g}) replaces S and G and keeps the fact's Z tensor. Off
+  // (the files trained before it): S reaches the policy only through the gate, so do(S = 0)
+  // zeroes Z too.
+  bool experience_path = false;
+  // w's goal row over object categories only: the structural ones (kStructuralCategories: wall,
+  // floor, ceiling and the rest present in nearly every view) gate nothing and the row is
+  // renormalised over the others. Off in the files trained before it.
+  bool layout_objects_only = false;
   int max_instances = 3;       // detection counts are clipped here before scaling to [0, 1]
 
   void validate() const;

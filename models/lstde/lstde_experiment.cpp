@@ -20,11 +20,9 @@
 namespace segnav::models::lstde {
 namespace {
 
-// The third split: val-atypical's episodes whose goal the layout misplaces.
-constexpr const char* kMisplacedSplit = "val-atypical, misplaced goals";
-
 struct Split {
-  std::string name;  // "val" | "val-atypical" | kMisplacedSplit
+  std::string key;   // "select" | "val" | "val-atypical" | "misplaced"
+  std::string name;  // the scene set, or "<atypical set>, misplaced goals"
   std::string source;
   std::vector<sim::task::Episode> episodes;
 };
@@ -157,17 +155,25 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   std::vector<StdeForm> table_forms;
   for (const auto& f : r.stde_forms) table_forms.push_back(stde_form_from_name(f));
   const bool layout_form = std::find(table_forms.begin(), table_forms.end(), StdeForm::kLayout) != table_forms.end();
+  SEGNAV_CHECK(r.world == "apartments" || r.world == "houses",
+               "experiment lstde: unknown world '" + r.world + "': use apartments or houses");
+  const bool houses = r.world == "houses";
   sim::env::EvaluationConfig config;
   config.task = LstdeConfig::default_task();
+  // A house's goal is reached where the agent can see it from (as in task_objectnav_house.json).
+  config.task.view_points_see_goal = houses;
   config.envs = r.envs;
   config.threads = r.threads;
   std::vector<Split> splits;
   struct SplitSpec {
     std::string key, name, scenes, placement, file;
   };
-  const std::vector<SplitSpec> known = {{"val", "val", "val", "", r.episodes_typical},
-                                        {"val-atypical", "val-atypical", "val-atypical", "", r.episodes_atypical},
-                                        {"misplaced", kMisplacedSplit, "val-atypical", "atypical", r.episodes_misplaced}};
+  const std::string val = houses ? "val-house" : "val", atypical = val + "-atypical", select = val + "-select";
+  const std::vector<SplitSpec> known = {
+      {"select", select, select, "", ""},
+      {"val", val, val, "", r.episodes_typical},
+      {"val-atypical", atypical, atypical, "", r.episodes_atypical},
+      {"misplaced", atypical + ", misplaced goals", atypical, "atypical", r.episodes_misplaced}};
   SEGNAV_CHECK(!r.splits.empty(), "experiment lstde: give at least one split");
   std::string names;
   for (const auto& k : known) names += (names.empty() ? "" : " | ") + k.key;
@@ -177,7 +183,7 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   }
   for (const auto& [key, name, scenes, placement, file] : known) {
     if (std::find(r.splits.begin(), r.splits.end(), key) == r.splits.end()) continue;
-    Split split{name, file, {}};
+    Split split{key, name, file, {}};
     if (file.empty()) {
       say("generating " + std::to_string(r.episodes) + " ObjectNav episodes on " + name);
       sim::env::DatasetRequest request{scenes, r.episodes, 0, r.threads, true};
@@ -202,56 +208,41 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
   if (!r.setting_ii.empty()) settings.push_back({"II", r.setting_i, r.setting_ii});
   if (!r.setting_iii.empty()) settings.push_back({"III", r.setting_iii, {}});
 
-  nlohmann::json json{{"epsilon", r.epsilon},
+  const bool choose = std::find(r.splits.begin(), r.splits.end(), "select") != r.splits.end();
+  // Each form's Table 1 threshold: r.epsilon, or the one chosen on the selection split.
+  std::map<StdeForm, double> epsilon_of;
+  for (auto form : table_forms) epsilon_of[form] = r.epsilon;
+  // The forms Table 1 reports: all asked for, or the one chosen on the selection split.
+  auto reported_forms = table_forms;
+  nlohmann::json json{{"world", r.world},
+                      {"epsilon", r.epsilon},
                       {"stde_forms", r.stde_forms},
                       {"sample", r.sample},
                       {"splits", nlohmann::json::array()}};
   std::ostringstream md;
   md << "Produced by `segnav experiment lstde`: ObjectNav (500 steps, success within 1 m with the goal in view), "
         "ground-truth detections, "
-     << (r.sample ? "actions sampled from the softmax of the logits" : "the most likely action") << ", epsilon "
-     << r.epsilon << ". sTDE forms: ";
+     << (r.sample ? "actions sampled from the softmax of the logits" : "the most likely action") << ", "
+     << (choose ? "each form's epsilon, and the form Table 1 reports, chosen on " + select +
+                     " (its sweep below; no result reports that split)"
+                : "epsilon " + short_number(r.epsilon))
+     << ". sTDE forms: ";
   for (std::size_t i = 0; i < table_forms.size(); ++i)
     md << (i ? "; " : "") << stde_form_name(table_forms[i]) << ", " << form_formula(table_forms[i]);
   md << ". "
      << (layout_form ? "The layout form does not use ā: its rows show ā under do zero. " : "")
      << "Cells: mean ± std over the training seeds given (one value: one seed). "
      << "sTDE − a: per episode, first seed, 95 % interval (bootstrap over scenes).\n\n";
-  // The teacher of the first file, as it was configured; the exploring oracle also where the
-  // teacher is the layout-guided one (the layout-blind floor of the same exploration).
+  // The teacher of the first file, as it was configured; the (depth-band) exploring oracle also
+  // where the teacher is another one (the layout-guided: the layout-blind floor of the same
+  // exploration; the frontier explorer of houses).
   const auto taught = checkpoint_lstde_config(settings.front().fact.front());
-  const bool layout_teacher = taught.train.teacher == "layout_explorer";
+  const bool other_teacher = taught.train.teacher == "layout_explorer" || taught.train.teacher == "frontier_explorer";
+  const std::string teacher_label = taught.train.teacher == "layout_explorer"
+                                        ? "layout-guided exploring oracle (the teacher)"
+                                        : "frontier-exploring oracle (the teacher)";
   for (const auto& split : splits) {
     nlohmann::json sj{{"split", split.name}, {"source", split.source}, {"rows", nlohmann::json::array()}};
-    say(split.name + ": random, the shortest-path follower and the exploring oracle" +
-        (layout_teacher ? std::string(" (layout-blind and layout-guided)") : std::string()));
-    std::vector<std::pair<std::string, Run>> baselines;
-    for (const auto& [name, label] :
-         {std::pair<std::string, std::string>{"random", "random"},
-          {"spf", "shortest-path follower"},
-          {"explorer", layout_teacher ? "exploring oracle" : "exploring oracle (the teacher)"},
-          {"teacher", "layout-guided exploring oracle (the teacher)"}}) {
-      if (name == "teacher" && !layout_teacher) continue;
-      std::unique_ptr<sim::env::Agent> agent;
-      if (name == "teacher") agent = make_teacher_agent(taught, r.threads);
-      else if (name == "explorer") agent = std::make_unique<sim::env::ShortestPathAgent>(true, taught.train.teacher_stop_distance);
-      else agent = sim::env::make_baseline_agent(name, 1);
-      baselines.push_back({label, evaluate_run(*agent, config, split)});
-    }
-    md << "**Table 1, " << split.name << "** (" << split.source << ").\n\n"
-       << "| setting | do | sTDE form | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
-          "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    auto row_of = [&](const std::string& name, const std::vector<const Run*>& seeds) {
-      md << "| " << name << " | — | — | " << mean_std(seeds, &Run::success) << " | " << mean_std(seeds, &Run::spl) << " | "
-         << mean_std(seeds, &Run::dts) << " | | | | | | | | | |\n";
-      nlohmann::json row{{"name", name}, {"a", seeds.front()->to_json()}};
-      for (const auto* run : seeds) row["a_seeds"].push_back(run->to_json());
-      sj["rows"].push_back(row);
-    };
-    for (const auto& [label, run] : baselines) row_of(label, {&run});
-    // Table 1 again on the episodes whose goal the layout misplaces, first seed (a split that
-    // holds some and others).
-    std::ostringstream misplaced;
     // Every L-sTDE evaluation of the split, cached by what it runs (a ignores do, epsilon and form;
     // a-bar ignores epsilon and form), so that runs shared by settings, rows, forms and the sweep
     // are evaluated once.
@@ -283,99 +274,157 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
     auto fact_run = [&](const std::string& ckpt) -> const Run& {
       return run_of(ckpt, "", Navigate::kFact, Intervention::kZero, 0, StdeForm::kPaper);
     };
-    // One row of Table 1: a, a-bar and sTDE of a setting under one intervention and form.
-    auto write_row = [&](const Setting& s, Intervention how, StdeForm form) {
-      const std::string how_cell = form == StdeForm::kLayout ? "—" : intervention_name(how);
-      std::vector<const Run*> fact, abar, stde;
-      for (std::size_t k = 0; k < s.fact.size(); ++k) {
-        const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
-        fact.push_back(&fact_run(s.fact[k]));
-        abar.push_back(&run_of(s.fact[k], cf, Navigate::kCounterfactual, how, 0, StdeForm::kPaper));
-        stde.push_back(&run_of(s.fact[k], cf, Navigate::kStde, how, r.epsilon, form));
+    if (split.key != "select") {
+      say(split.name + ": random, the shortest-path follower and the exploring oracle" +
+          (other_teacher ? std::string(" and the teacher") : std::string()));
+      std::vector<std::pair<std::string, Run>> baselines;
+      for (const auto& [name, label] :
+           {std::pair<std::string, std::string>{"random", "random"},
+            {"spf", "shortest-path follower"},
+            {"explorer", other_teacher ? "exploring oracle" : "exploring oracle (the teacher)"},
+            {"teacher", teacher_label}}) {
+        if (name == "teacher" && !other_teacher) continue;
+        std::unique_ptr<sim::env::Agent> agent;
+        if (name == "teacher") agent = make_teacher_agent(taught, r.threads);
+        else if (name == "explorer") agent = std::make_unique<sim::env::ShortestPathAgent>(true, taught.train.teacher_stop_distance);
+        else agent = sim::env::make_baseline_agent(name, 1);
+        baselines.push_back({label, evaluate_run(*agent, config, split)});
       }
-      const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
-      char gap[32];
-      std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
-      md << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
-         << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts)
-         << " | " << mean_std(abar, &Run::success) << " | " << mean_std(abar, &Run::spl) << " | "
-         << mean_std(abar, &Run::dts) << " | " << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl)
-         << " | " << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | "
-         << gap << " |\n";
-      nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
-                         {"stde_form", stde_form_name(form)}, {"fact", s.fact},
-                         {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
-      for (std::size_t k = 0; k < s.fact.size(); ++k) {
-        row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
-      }
-      const auto [a_sr, count] = mean_where(*fact[0], &Run::success, "atypical");
-      if (count > 0 && count < static_cast<int>(fact[0]->success.size())) {
-        const double abar_sr = mean_where(*abar[0], &Run::success, "atypical").first;
-        const double stde_sr = mean_where(*stde[0], &Run::success, "atypical").first;
-        const auto msr = paired(*fact[0], *stde[0], &Run::success, "atypical");
-        const auto mspl = paired(*fact[0], *stde[0], &Run::spl, "atypical");
-        misplaced << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
-                  << count << " | " << fixed3(a_sr) << " | " << fixed3(abar_sr) << " | " << fixed3(stde_sr) << " | "
-                  << signed_cell(msr) << " | " << signed_cell(mspl) << " |\n";
-        row["misplaced_goals"] = {{"episodes", count},
-                                  {"a_sr", a_sr},
-                                  {"abar_sr", abar_sr},
-                                  {"stde_sr", stde_sr},
-                                  {"stde_minus_a", {{"sr", msr}, {"spl", mspl}}}};
-      }
-      sj["rows"].push_back(row);
-    };
-    // The layout form's sTDE mixes in a_z-bar, not a-bar: one row per fact model (do and pi-bar do
-    // not change it), after a row of a_z-bar itself.
-    for (const auto& s : settings) {
-      if (!layout_form || s.name == "II") continue;
-      std::vector<const Run*> free;
-      for (const auto& ckpt : s.fact)
-        free.push_back(&run_of(ckpt, "", Navigate::kLayoutFree, Intervention::kZero, 0, StdeForm::kPaper));
-      row_of("setting " + s.name + ": a_z̄ (the fact model, w uniform)", free);
-    }
-    for (auto form : table_forms)
+      md << "**Table 1, " << split.name << "** (" << split.source;
+      if (choose)
+        for (auto form : reported_forms) md << "; " << stde_form_name(form) << " form, epsilon " << short_number(epsilon_of[form]);
+      md << ").\n\n"
+         << "| setting | do | sTDE form | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
+            "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      auto row_of = [&](const std::string& name, const std::vector<const Run*>& seeds) {
+        md << "| " << name << " | — | — | " << mean_std(seeds, &Run::success) << " | " << mean_std(seeds, &Run::spl) << " | "
+           << mean_std(seeds, &Run::dts) << " | | | | | | | | | |\n";
+        nlohmann::json row{{"name", name}, {"a", seeds.front()->to_json()}};
+        for (const auto* run : seeds) row["a_seeds"].push_back(run->to_json());
+        sj["rows"].push_back(row);
+      };
+      for (const auto& [label, run] : baselines) row_of(label, {&run});
+      // Table 1 again on the episodes whose goal the layout misplaces, first seed (a split that
+      // holds some and others).
+      std::ostringstream misplaced;
+      // One row of Table 1: a, a-bar and sTDE of a setting under one intervention and form.
+      auto write_row = [&](const Setting& s, Intervention how, StdeForm form) {
+        const std::string how_cell = form == StdeForm::kLayout ? "—" : intervention_name(how);
+        std::vector<const Run*> fact, abar, stde;
+        for (std::size_t k = 0; k < s.fact.size(); ++k) {
+          const auto cf = s.counterfactual.empty() ? std::string() : s.counterfactual[k];
+          fact.push_back(&fact_run(s.fact[k]));
+          abar.push_back(&run_of(s.fact[k], cf, Navigate::kCounterfactual, how, 0, StdeForm::kPaper));
+          stde.push_back(&run_of(s.fact[k], cf, Navigate::kStde, how, epsilon_of[form], form));
+        }
+        const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
+        char gap[32];
+        std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
+        md << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
+           << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts)
+           << " | " << mean_std(abar, &Run::success) << " | " << mean_std(abar, &Run::spl) << " | "
+           << mean_std(abar, &Run::dts) << " | " << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl)
+           << " | " << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | "
+           << gap << " |\n";
+        nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
+                           {"stde_form", stde_form_name(form)}, {"fact", s.fact},
+                           {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
+        for (std::size_t k = 0; k < s.fact.size(); ++k) {
+          row["seeds"].push_back({{"a", fact[k]->to_json()}, {"abar", abar[k]->to_json()}, {"stde", stde[k]->to_json()}});
+        }
+        const auto [a_sr, count] = mean_where(*fact[0], &Run::success, "atypical");
+        if (count > 0 && count < static_cast<int>(fact[0]->success.size())) {
+          const double abar_sr = mean_where(*abar[0], &Run::success, "atypical").first;
+          const double stde_sr = mean_where(*stde[0], &Run::success, "atypical").first;
+          const auto msr = paired(*fact[0], *stde[0], &Run::success, "atypical");
+          const auto mspl = paired(*fact[0], *stde[0], &Run::spl, "atypical");
+          misplaced << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
+                    << count << " | " << fixed3(a_sr) << " | " << fixed3(abar_sr) << " | " << fixed3(stde_sr) << " | "
+                    << signed_cell(msr) << " | " << signed_cell(mspl) << " |\n";
+          row["misplaced_goals"] = {{"episodes", count},
+                                    {"a_sr", a_sr},
+                                    {"abar_sr", abar_sr},
+                                    {"stde_sr", stde_sr},
+                                    {"stde_minus_a", {{"sr", msr}, {"spl", mspl}}}};
+        }
+        sj["rows"].push_back(row);
+      };
+      // The layout form's sTDE mixes in a_z-bar, not a-bar: one row per fact model (do and pi-bar do
+      // not change it), after a row of a_z-bar itself.
+      const bool layout_row = std::find(reported_forms.begin(), reported_forms.end(), StdeForm::kLayout) != reported_forms.end();
       for (const auto& s : settings) {
-        if (form == StdeForm::kLayout && s.name == "II") continue;
-        for (auto how : {Intervention::kZero, Intervention::kRandom})
-          if (form != StdeForm::kLayout || how == Intervention::kZero) write_row(s, how, form);
+        if (!layout_row || s.name == "II") continue;
+        std::vector<const Run*> free;
+        for (const auto& ckpt : s.fact)
+          free.push_back(&run_of(ckpt, "", Navigate::kLayoutFree, Intervention::kZero, 0, StdeForm::kPaper));
+        row_of("setting " + s.name + ": a_z̄ (the fact model, w uniform)", free);
       }
-    md << "\n";
-    if (!misplaced.str().empty())
-      md << "**Misplaced goals, " << split.name << "**: the episodes whose goal category stands in no room of the kind "
-         << "the generator puts it in (a bed outside every bedroom), first seed.\n\n"
-         << "| setting | do | sTDE form | episodes | a SR | ā SR | sTDE SR | sTDE − a SR | sTDE − a SPL |\n"
-            "|---|---|---|---|---|---|---|---|---|\n"
-         << misplaced.str() << "\n";
-    // The epsilon sweep per form: setting III (else I), do zero, first seed.
-    const auto& sweep_ckpt = !r.setting_iii.empty() ? r.setting_iii.front() : r.setting_i.front();
-    md << "**epsilon sweep, " << split.name << "** (setting " << (!r.setting_iii.empty() ? "III" : "I")
-       << ", do zero, `" << sweep_ckpt << "`; a: " << mean_std({&fact_run(sweep_ckpt)}, &Run::success) << " SR).\n\n"
-       << "| form | epsilon | SR | SPL | DTS | sTDE − a SR | sTDE − a SPL | steps with sTDE active |\n"
-          "|---|---|---|---|---|---|---|---|\n";
-    for (auto form : table_forms) {
-      for (double eps : r.epsilons) {
-        const auto& run = run_of(sweep_ckpt, "", Navigate::kStde, Intervention::kZero, eps, form);
-        const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
-        const auto dspl = paired(fact_run(sweep_ckpt), run, &Run::spl);
-        md << "| " << stde_form_name(form) << " | " << eps << " | " << mean_std({&run}, &Run::success) << " | "
-           << mean_std({&run}, &Run::spl) << " | " << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | "
-           << signed_cell(dspl) << " | " << fixed3(run.stde_active) << " |\n";
-        sj["epsilon_sweep"].push_back({{"form", stde_form_name(form)},
-                                       {"epsilon", eps},
-                                       {"stde", run.to_json()},
-                                       {"stde_minus_a_sr", d},
-                                       {"stde_minus_a_spl", dspl}});
+      for (auto form : reported_forms)
+        for (const auto& s : settings) {
+          if (form == StdeForm::kLayout && s.name == "II") continue;
+          for (auto how : {Intervention::kZero, Intervention::kRandom})
+            if (form != StdeForm::kLayout || how == Intervention::kZero) write_row(s, how, form);
+        }
+      md << "\n";
+      if (!misplaced.str().empty())
+        md << "**Misplaced goals, " << split.name << "**: the episodes whose goal category stands in no room of the kind "
+           << "the generator puts it in (a bed outside every bedroom), first seed.\n\n"
+           << "| setting | do | sTDE form | episodes | a SR | ā SR | sTDE SR | sTDE − a SR | sTDE − a SPL |\n"
+              "|---|---|---|---|---|---|---|---|---|\n"
+           << misplaced.str() << "\n";
+    }
+    if (!choose || split.key == "select") {
+      // The epsilon sweep per form: setting III (else I), do zero, first seed.
+      const auto& sweep_ckpt = !r.setting_iii.empty() ? r.setting_iii.front() : r.setting_i.front();
+      md << "**epsilon sweep, " << split.name << (split.key == "select" ? ", the selection split" : "") << "** (setting " << (!r.setting_iii.empty() ? "III" : "I")
+         << ", do zero, `" << sweep_ckpt << "`; a: " << mean_std({&fact_run(sweep_ckpt)}, &Run::success) << " SR).\n\n"
+         << "| form | epsilon | SR | SPL | DTS | sTDE − a SR | sTDE − a SPL | steps with sTDE active |\n"
+            "|---|---|---|---|---|---|---|---|\n";
+      for (auto form : table_forms) {
+        for (double eps : r.epsilons) {
+          const auto& run = run_of(sweep_ckpt, "", Navigate::kStde, Intervention::kZero, eps, form);
+          const auto d = paired(fact_run(sweep_ckpt), run, &Run::success);
+          const auto dspl = paired(fact_run(sweep_ckpt), run, &Run::spl);
+          md << "| " << stde_form_name(form) << " | " << eps << " | " << mean_std({&run}, &Run::success) << " | "
+             << mean_std({&run}, &Run::spl) << " | " << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | "
+             << signed_cell(dspl) << " | " << fixed3(run.stde_active) << " |\n";
+          sj["epsilon_sweep"].push_back({{"form", stde_form_name(form)},
+                                         {"epsilon", eps},
+                                         {"stde", run.to_json()},
+                                         {"stde_minus_a_sr", d},
+                                         {"stde_minus_a_spl", dspl}});
+        }
+      }
+      md << "\n";
+      if (split.key == "select") {
+        // Each form's threshold: the highest sTDE SR over the sweep, the larger epsilon on a tie;
+        // Table 1 then reports the form whose chosen threshold has the highest SR (the first asked
+        // for on a tie).
+        md << "Chosen on " << split.name << ":";
+        double best_of_forms = -1;
+        for (auto form : table_forms) {
+          double best = -1;
+          for (const auto& point : sj["epsilon_sweep"]) {
+            if (point["form"] != stde_form_name(form)) continue;
+            const double sr = point["stde"]["sr"].get<double>(), eps = point["epsilon"].get<double>();
+            if (sr > best || (sr == best && eps > epsilon_of[form])) best = sr, epsilon_of[form] = eps;
+          }
+          md << " " << stde_form_name(form) << " epsilon " << short_number(epsilon_of[form]) << " (SR "
+             << fixed3(best) << ");";
+          json["chosen_epsilon"][stde_form_name(form)] = epsilon_of[form];
+          if (best > best_of_forms) best_of_forms = best, reported_forms = {form};
+        }
+        json["chosen_form"] = stde_form_name(reported_forms.front());
+        md << " Table 1 reports the " << stde_form_name(reported_forms.front()) << " form.\n\n";
       }
     }
-    md << "\n";
     json["splits"].push_back(sj);
   }
   return {json, md.str()};
 }
 
-void write_lstde_into_readme(const std::string& path, const std::string& markdown) {
-  replace_marked_section(path, "experiment lstde", markdown);
+void write_lstde_into_readme(const std::string& path, const std::string& markdown, const std::string& world) {
+  replace_marked_section(path, world == "houses" ? "experiment lstde houses" : "experiment lstde", markdown);
 }
 
 }  // namespace segnav::models::lstde

@@ -23,7 +23,14 @@ struct LstdeExperimentRequest {
   // keeping misplaced goals only (procgen.h goal_placement: the episodes where the layout
   // misleads), seed 0, equal numbers per goal category.
   std::string episodes_typical, episodes_atypical, episodes_misplaced;
-  // The splits to run, of "val", "val-atypical", "misplaced"; the tables keep that order.
+  // "apartments" (val, val-atypical, val-select) or "houses" (val-house, val-house-atypical,
+  // val-house-select): the scene sets the splits generate their episodes on.
+  std::string world = "apartments";
+  // The splits to run, of "select", "val", "val-atypical", "misplaced"; the tables keep that order.
+  // With "select" (the world's selection split, which no result reports) the epsilon sweep runs
+  // there alone: each form's epsilon is the one with the highest sTDE SR on it (the larger on a
+  // tie), and Table 1 reports the form whose chosen epsilon scores highest (the first on a tie);
+  // without it, every split runs the sweep and Table 1 uses `epsilon` with every form.
   std::vector<std::string> splits{"val", "val-atypical", "misplaced"};
   int episodes = 200;
   double epsilon = 2.0;                          // Table 1's threshold
@@ -44,8 +51,9 @@ struct LstdeExperimentResult {
 LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& request,
                                            const std::function<void(const std::string&)>& progress = {});
 
-// Replaces the "experiment lstde" section of the file at `path` (docs/results/lstde.md by default;
-// sims/core/marked_section.h) with `markdown`.
-void write_lstde_into_readme(const std::string& path, const std::string& markdown);
+// Replaces the "experiment lstde" section (apartments) or "experiment lstde houses" of the file at
+// `path` (docs/results/lstde.md by default; sims/core/marked_section.h) with `markdown`.
+void write_lstde_into_readme(const std::string& path, const std::string& markdown,
+                             const std::string& world = "apartments");
 
 }  // namespace segnav::models::lstde

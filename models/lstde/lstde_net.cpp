@@ -12,8 +12,11 @@ namespace {
 
 constexpr int kCategoryVocabulary = 64;  // goal category ids (mpcat40), 0 = none (masked or unknown)
 
-// Where the goal is unknown, w's goal row is uniform: 1 after scaling by K.
-constexpr float kUniformGate = 1.f;
+bool is_structural(int category) {
+  for (auto c : kStructuralCategories)
+    if (c == category) return true;
+  return false;
+}
 
 }  // namespace
 
@@ -109,7 +112,10 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
       row.assign(update.expectation.begin() + g * K, update.expectation.begin() + (g + 1) * K);
     else
       row.assign(static_cast<std::size_t>(K), 1.0 / K);
-    for (int j = 0; j < K; ++j) f[i][at.goal_row() + j] = static_cast<float>(row[static_cast<std::size_t>(j)] * K);
+    const auto weights = gate(row);
+    if (model_.layout_objects_only)  // the row as it gates: over the object categories
+      for (int j = 0; j < K; ++j) row[static_cast<std::size_t>(j)] = weights[static_cast<std::size_t>(j)] / object_count();
+    for (int j = 0; j < K; ++j) f[i][at.goal_row() + j] = weights[static_cast<std::size_t>(j)];
     if (g >= 0 && g < K)
       for (int c = 0; c < kObjectFeatures; ++c) f[i][at.goal_objects() + c] = o[i][g][c];
     f[i][at.pose()] = pose[0] / 10.f;
@@ -117,6 +123,7 @@ LstdeObservationEncoder::Step LstdeObservationEncoder::encode(const sim::env::Ob
     f[i][at.pose() + 2] = std::sin(pose[2]);
     f[i][at.pose() + 3] = std::cos(pose[2]);
   }
+  write_experience(features);
   auto visual = depth_m.view({N, 1, H, W}).div(model_.max_depth).clamp(0, 1);
   if (H != model_.resolution || W != model_.resolution)
     visual = torch::adaptive_avg_pool2d(visual, {model_.resolution, model_.resolution});
@@ -156,7 +163,9 @@ policy::PolicyInput LstdeObservationEncoder::counterfactual(const policy::Policy
   auto objects = in.features.slice(1, 0, at.goal_row());
   auto gate = in.features.slice(1, at.goal_row(), at.goal_objects());
   auto goal_objects = in.features.slice(1, at.goal_objects(), at.pose());
-  if (!model_.layout_input) gate.fill_(kUniformGate);
+  // Z (and the w it was made from) keep the fact's values: only S and G are intervened.
+  if (!model_.experience_path && !model_.layout_input)
+    gate.copy_(torch::tensor(uniform_gate()).to(opts.device()).expand({N, K}));
   if (how == Intervention::kZero) {
     objects.zero_();
     goal_objects.zero_();
@@ -180,11 +189,51 @@ policy::PolicyInput LstdeObservationEncoder::counterfactual(const policy::Policy
 }
 
 policy::PolicyInput LstdeObservationEncoder::without_layout(const policy::PolicyInput& fact) const {
-  const FeatureLayout at{prior_.categories};
+  const int K = prior_.categories;
+  const FeatureLayout at{K};
   auto in = fact;
   in.features = fact.features.clone();
-  in.features.slice(1, at.goal_row(), at.goal_objects()).fill_(kUniformGate);
+  const auto N = in.features.size(0);
+  in.features.slice(1, at.goal_row(), at.goal_objects())
+      .copy_(torch::tensor(uniform_gate()).to(in.features.device()).expand({N, K}));
+  write_experience(in.features);
   return in;
+}
+
+int LstdeObservationEncoder::object_count() const {
+  if (!model_.layout_objects_only) return prior_.categories;
+  int n = 0;
+  for (int c = 0; c < prior_.categories; ++c) n += !is_structural(c);
+  return n;
+}
+
+std::vector<float> LstdeObservationEncoder::gate(const std::vector<double>& goal_row) const {
+  const int K = prior_.categories;
+  SEGNAV_CHECK(static_cast<int>(goal_row.size()) == K, "L-sTDE: w's goal row has " + std::to_string(goal_row.size()) +
+                                                           " entries, the prior " + std::to_string(K));
+  std::vector<float> out(static_cast<std::size_t>(K), 0.f);
+  double total = 0;
+  for (int c = 0; c < K; ++c)
+    if (!model_.layout_objects_only || !is_structural(c)) total += goal_row[static_cast<std::size_t>(c)];
+  // Without layout_objects_only the row sums to 1 already and scales by K as it always has.
+  const double scale = !model_.layout_objects_only ? K : total > 0 ? object_count() / total : 0.0;
+  for (int c = 0; c < K; ++c)
+    if (!model_.layout_objects_only || !is_structural(c))
+      out[static_cast<std::size_t>(c)] = static_cast<float>(goal_row[static_cast<std::size_t>(c)] * scale);
+  return out;
+}
+
+std::vector<float> LstdeObservationEncoder::uniform_gate() const {
+  return gate(std::vector<double>(static_cast<std::size_t>(prior_.categories), 1.0 / prior_.categories));
+}
+
+void LstdeObservationEncoder::write_experience(torch::Tensor& features) const {
+  const int K = prior_.categories;
+  const FeatureLayout at{K};
+  const auto N = features.size(0);
+  auto objects = features.slice(1, 0, at.goal_row()).view({N, K, kObjectFeatures});
+  auto z = model_.layout_gating ? objects * features.slice(1, at.goal_row(), at.goal_objects()).unsqueeze(2) : objects;
+  features.slice(1, at.experience(), at.size()).copy_(z.reshape({N, K * kObjectFeatures}));
 }
 
 LstdeNetImpl::LstdeNetImpl(const LstdeModelConfig& config, LayoutPrior prior)
@@ -203,11 +252,14 @@ LstdeNetImpl::LstdeNetImpl(const LstdeModelConfig& config, LayoutPrior prior)
   const int side = config_.resolution / 8;
   depth_fc_ = register_module("depth_fc", torch::nn::Linear(config_.compress_channels * side * side, config_.visual_dim));
   object_fc_ = register_module("object_fc", torch::nn::Linear(K * kObjectFeatures, config_.object_dim));
+  if (config_.experience_path)
+    experience_fc_ = register_module("experience_fc", torch::nn::Linear(K * kObjectFeatures, config_.object_dim));
   category_ = register_module("category", torch::nn::Embedding(kCategoryVocabulary, config_.category_embedding));
   action_ = register_module("previous_action", torch::nn::Embedding(sim::nav::kActionCount + 1, config_.action_embedding));
   if (config_.layout_input) layout_fc_ = register_module("layout_fc", torch::nn::Linear(K, config_.category_embedding));
   const int gru_in = config_.visual_dim + config_.object_dim + config_.category_embedding + config_.action_embedding +
-                     kObjectFeatures + kPoseFeatures + (config_.layout_input ? config_.category_embedding : 0);
+                     kObjectFeatures + kPoseFeatures + (config_.layout_input ? config_.category_embedding : 0) +
+                     (config_.experience_path ? config_.object_dim : 0);
   gru_ = register_module("gru", torch::nn::GRUCell(gru_in, config_.hidden_size));
   actor_ = register_module("actor", torch::nn::Linear(config_.hidden_size, config_.num_actions));
   critic_ = register_module("critic", torch::nn::Linear(config_.hidden_size, 1));
@@ -228,15 +280,18 @@ torch::Tensor LstdeNetImpl::embed(const policy::PolicyInput& input) {
   const int K = prior_.categories;
   const FeatureLayout at{K};
   const auto N = input.features.size(0);
-  auto objects = input.features.slice(1, 0, at.goal_row()).view({N, K, kObjectFeatures});
+  auto objects = input.features.slice(1, 0, at.goal_row());
   auto layout = input.features.slice(1, at.goal_row(), at.goal_objects());
   // Layout encoding (the L-sTDE paper, Sec. 4.2): z <- z * (w x g), the goal's row of the layout
-  // expectation weighting each category's object features.
-  if (config_.layout_gating) objects = objects * layout.unsqueeze(2);
+  // expectation weighting each category's object features. With the experience path that product
+  // is Z, an input of its own (the encoder's), and S enters as observed; without it S is gated here.
+  if (!config_.experience_path && config_.layout_gating)
+    objects = (objects.view({N, K, kObjectFeatures}) * layout.unsqueeze(2)).reshape({N, K * kObjectFeatures});
   std::vector<torch::Tensor> parts{torch::relu(depth_fc_(depth_encoder_->forward(input.visual))),
-                                   torch::relu(object_fc_(objects.reshape({N, K * kObjectFeatures}))),
-                                   category_(input.category), action_(input.previous_action),
-                                   input.features.slice(1, at.goal_objects(), at.size())};
+                                   torch::relu(object_fc_(objects)), category_(input.category),
+                                   action_(input.previous_action),
+                                   input.features.slice(1, at.goal_objects(), at.experience())};
+  if (config_.experience_path) parts.push_back(torch::relu(experience_fc_(input.features.slice(1, at.experience(), at.size()))));
   if (config_.layout_input) parts.push_back(torch::relu(layout_fc_(layout)));
   return torch::cat(parts, 1);
 }

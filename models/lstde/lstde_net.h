@@ -3,11 +3,13 @@
 //   S: object-relation features per category (detected instances, area, bearing, distance),
 //   G: the goal category (and the goal's own row of S),
 //   w: the layout expectation of the layout estimator (Alg. 1), whose goal row gates S,
+//   Z: the experience z ⊙ [w × g] (Alg. 3, line 7): S gated by w's goal row,
 // with the depth image and GPS+compass; the network embeds them, runs a GRU and the actor and
-// critic heads. The counterfactual a-bar = pi(A | do(S = s-bar, G = g-bar), Z) is the same
-// network on inputs whose S and G are replaced (zero: what masked training sees; random); with
-// model.layout_input, w's goal row is also an input of its own and stays factual as Z. The
-// layout-free logits a_z-bar are the same network with w's goal row uniform and S, G factual.
+// critic heads. The counterfactual a-bar = pi(A | do(S = s-bar, G = g-bar), Z = Z_{s,g}) (Alg. 3,
+// line 9) is the same network on inputs whose S and G are replaced (zero: what masked training
+// sees; random); with model.experience_path, Z is the fact's tensor, untouched. The layout-free
+// logits a_z-bar are the same network with w's goal row uniform (and Z recomputed from it), S and
+// G factual.
 #pragma once
 
 #include <memory>
@@ -18,6 +20,7 @@
 #include "models/lstde/layout_estimator.h"
 #include "models/lstde/lstde_config.h"
 #include "models/policy/policy.h"
+#include "sims/scene/categories.h"
 
 namespace segnav::models::lstde {
 
@@ -32,19 +35,31 @@ torch::Tensor object_relation_features(const torch::Tensor& semantic, const torc
                                        const torch::Tensor& detections, int categories, float max_depth,
                                        int max_instances);
 
-// The features row of PolicyInput for this model: [S (K*4) | w's goal row * K (K) | the goal's S row (4) |
-// pose (4)]. S starts at 0.
+// The categories left out of w's goal row with model.layout_objects_only: void and the twelve that
+// the SegDT paper (Sec. 5.1) drops from its goals as stuff rather than objects. Each is seen in
+// nearly every view, so its share of a goal's co-occurrence says nothing about where the goal is.
+inline constexpr std::array<sim::CategoryId, 13> kStructuralCategories = {
+    sim::category::kVoid,    sim::category::kCurtain, sim::category::kCeiling,   sim::category::kColumn,
+    sim::category::kDoor,    sim::category::kFloor,   sim::category::kMisc,      sim::category::kObjects,
+    sim::category::kStairs,  sim::category::kUnlabeled, sim::category::kWall,    sim::category::kWindow,
+    sim::category::kPicture};
+
+// The features row of PolicyInput for this model: [S (K*4) | w's goal row as a gate (K) | the goal's
+// S row (4) | pose (4) | Z (K*4)]. S starts at 0. The gate is w's goal row scaled so that a uniform
+// row is 1 on every category it covers.
 struct FeatureLayout {
   int categories = 0;
   int goal_row() const { return categories * kObjectFeatures; }
   int goal_objects() const { return goal_row() + categories; }
   int pose() const { return goal_objects() + kObjectFeatures; }
-  int size() const { return pose() + kPoseFeatures; }
+  int experience() const { return pose() + kPoseFeatures; }
+  int size() const { return experience() + categories * kObjectFeatures; }
 };
 
-// How a-bar's inputs replace S and G: zeros (S = 0, G = the null category, w uniform: what masked
-// training sees) or random values in S's ranges and a random goal category. With
-// model.layout_input, w keeps its factual value under either (it is Z, not S).
+// How a-bar's inputs replace S and G: zeros (S = 0, G = the null category: what masked training
+// sees) or random values in S's ranges and a random goal category. With model.experience_path, w
+// and Z keep their factual values under either (they are the experience, not S); without it the
+// gate is made uniform unless model.layout_input keeps it.
 enum class Intervention { kZero, kRandom };
 const char* intervention_name(Intervention i);
 Intervention intervention_from_name(const std::string& name);  // "zero" | "random"; throws
@@ -62,14 +77,18 @@ class LstdeObservationEncoder {
   };
   Step encode(const sim::env::ObservationBatch& obs, const torch::Device& device);
 
-  // The inputs of a-bar: S and G of `fact` replaced.
+  // The inputs of a-bar: S and G of `fact` replaced, its Z the same tensor values.
   policy::PolicyInput counterfactual(const policy::PolicyInput& fact, Intervention how, torch::Generator& generator) const;
   // The inputs of a_z-bar = pi(A | S, G, do(Z = z-bar)): w's goal row of `fact` uniform, S and G
-  // factual (the layout removed).
+  // factual (the layout removed), Z recomputed with that gate.
   policy::PolicyInput without_layout(const policy::PolicyInput& fact) const;
 
   // Training (setting III / II): each new episode of an environment is masked (zero intervention)
-  // with probability p, drawn from a stream seeded by `seed`.
+  // with probability p, drawn from a stream seeded by `seed`. Per episode, not per step: the
+  // supplement masks S and G "as if pi and pi-bar are alternatively trained", and the agent runs
+  // a-bar as pi-bar would, a whole episode on masked inputs with a recurrent state of its own
+  // (LstdeAgent), so a masked episode trains the computation a-bar runs. Masking single steps
+  // would train a state built from fact steps, which a-bar never has.
   void set_episode_masking(float p, std::uint64_t seed);
   // Training: each new episode of an environment runs without the layout (without_layout) with
   // probability p, drawn apart from the S and G masking.
@@ -79,7 +98,18 @@ class LstdeObservationEncoder {
   FeatureLayout layout() const { return {prior_.categories}; }
   static std::vector<std::string> sensors();
 
+  // The gate from w's goal row (K, sums to 1): row * K, or with model.layout_objects_only the
+  // row renormalised over the non-structural categories, times their number (structural: 0).
+  std::vector<float> gate(const std::vector<double>& goal_row) const;
+  // The gate of a uniform goal row (an unknown goal, do(Z = z-bar)).
+  std::vector<float> uniform_gate() const;
+  // The categories the gate covers: K, or the non-structural ones with model.layout_objects_only.
+  int object_count() const;
+
  private:
+  // Z = S ⊙ gate (S alone without model.layout_gating), written into rows' experience block.
+  void write_experience(torch::Tensor& features) const;
+
   LstdeModelConfig model_;
   LayoutPrior prior_;
   std::vector<LayoutEstimator> estimators_;
@@ -112,7 +142,7 @@ class LstdeNetImpl : public policy::RecurrentPolicy {
   LayoutPrior prior_;
   std::unique_ptr<LstdeObservationEncoder> encoder_;
   torch::nn::Sequential depth_encoder_{nullptr};
-  torch::nn::Linear depth_fc_{nullptr}, object_fc_{nullptr}, layout_fc_{nullptr};
+  torch::nn::Linear depth_fc_{nullptr}, object_fc_{nullptr}, experience_fc_{nullptr}, layout_fc_{nullptr};
   torch::nn::Embedding category_{nullptr}, action_{nullptr};
   torch::nn::GRUCell gru_{nullptr};
   torch::nn::Linear actor_{nullptr}, critic_{nullptr};

@@ -7,6 +7,7 @@
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
 #include "sims/env/cue_explorer.h"
+#include "sims/env/frontier_explorer.h"
 
 namespace segnav::models::lstde {
 
@@ -41,6 +42,7 @@ std::vector<std::vector<float>> layout_cues(LstdeConfig config, int threads) {
 std::unique_ptr<sim::env::Agent> make_teacher_agent(LstdeConfig config, int threads) {
   const auto& t = config.train;
   if (t.teacher == "layout_explorer") return std::make_unique<sim::env::CueExplorerAgent>(layout_cues(config, threads), t.teacher_stop_distance);
+  if (t.teacher == "frontier_explorer") return std::make_unique<sim::env::FrontierExplorerAgent>();
   if (t.teacher == "explorer") return std::make_unique<sim::env::ShortestPathAgent>(true, t.teacher_stop_distance);
   return std::make_unique<sim::env::ShortestPathAgent>();
 }

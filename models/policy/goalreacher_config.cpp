@@ -89,8 +89,10 @@ void GoalReacherModelConfig::validate() const {
 
 void TrainScheduleConfig::validate() const {
   const auto& t = *this;
-  SEGNAV_CHECK(t.teacher == "follower" || t.teacher == "explorer" || t.teacher == "layout_explorer",
-               "train.teacher: \"follower\", \"explorer\" or \"layout_explorer\", not \"" + t.teacher + "\"");
+  SEGNAV_CHECK(t.teacher == "follower" || t.teacher == "explorer" || t.teacher == "layout_explorer" ||
+                   t.teacher == "frontier_explorer",
+               "train.teacher: \"follower\", \"explorer\", \"layout_explorer\" or \"frontier_explorer\", not \"" +
+                   t.teacher + "\"");
   SEGNAV_CHECK(t.envs >= 1 && t.rollout_steps >= 1, "train.envs and train.rollout_steps must be positive");
   SEGNAV_CHECK(t.dagger_steps >= 0 && t.ppo_steps >= 0, "train.dagger_steps / ppo_steps must be >= 0");
   SEGNAV_CHECK(t.bc_minibatches >= 1 && t.bc_minibatches <= t.envs, "train.bc_minibatches: 1..envs");

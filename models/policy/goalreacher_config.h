@@ -61,7 +61,11 @@ struct TrainScheduleConfig {
   // of its view until the goal has been in sight, then follows the shortest path: ObjectNav, where
   // the goal is not in sight at the start), or "layout_explorer", the layout-guided exploring
   // oracle (sim::env::CueExplorer: it heads for the objects the layout prior ties to the goal
-  // first; only a model family that has a layout prior can use it, L-sTDE's).
+  // first; only a model family that has a layout prior can use it, L-sTDE's), or
+  // "frontier_explorer", the frontier-based exploring oracle (sim::env::FrontierExplorer: it walks
+  // to the nearest edge of what it has seen until the goal has been in view; made for houses,
+  // where the depth-band explorer succeeds in 0.20 of train-house ObjectNav episodes and this one
+  // in 0.83; it stops as spf-view does and ignores teacher_stop_distance).
   std::string teacher = "follower";
   // The exploring oracle's stopping distance in metres (Environment::exploring_oracle_action):
   // above 0 and below the task's success distance, it walks on into the success region and stops

@@ -19,6 +19,7 @@
 #include "models/rl/ppo.h"
 #include "sims/core/check.h"
 #include "sims/env/cue_explorer.h"
+#include "sims/env/frontier_explorer.h"
 #include "sims/env/scene_library.h"
 
 namespace segnav::models::rl {
@@ -99,6 +100,7 @@ class Trainer {
   std::vector<double> episode_return_;
   std::vector<char> teacher_acted_;
   std::vector<sim::env::CueExplorer> cue_explorers_;  // train.teacher "layout_explorer"
+  std::vector<sim::env::FrontierExplorer> frontier_explorers_;  // train.teacher "frontier_explorer"
   std::shared_ptr<policy::RecurrentPolicy> actor_net_;
 
   // Overlap hand-over: one rollout slot, and the parameters after each update with their version
@@ -173,6 +175,8 @@ void Trainer::make_envs(long long update) {
   episode_return_.assign(static_cast<std::size_t>(t.envs), 0.0);
   teacher_acted_.assign(static_cast<std::size_t>(t.envs), 0);
   cue_explorers_.assign(static_cast<std::size_t>(t.envs), {});
+  frontier_explorers_.clear();
+  frontier_explorers_.resize(static_cast<std::size_t>(t.envs));
 }
 
 Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
@@ -196,7 +200,8 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
   r.state0 = state_.clone();
   std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
   std::uniform_real_distribution<double> coin(0, 1);
-  const bool exploring = t.teacher == "explorer", cue_guided = t.teacher == "layout_explorer";
+  const bool exploring = t.teacher == "explorer", cue_guided = t.teacher == "layout_explorer",
+             frontier = t.teacher == "frontier_explorer";
   const auto long_cpu = torch::TensorOptions().dtype(torch::kLong);
   for (int step = 0; step < T && !c.stop; ++step) {
     begin = Clock::now();
@@ -209,12 +214,14 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
     c.phases.policy += since(begin);
 
     begin = Clock::now();
-    std::vector<long> label(static_cast<std::size_t>(N));
-    for (int i = 0; i < N; ++i) {
+    // Labels train only the DAgger phase (bc_update); PPO's rollouts skip the teacher.
+    std::vector<long> label(static_cast<std::size_t>(N), 0);
+    for (int i = 0; i < N && c.dagger; ++i) {
       auto& env = env_->env(i);
       const auto a = static_cast<int>(
           cue_guided ? cue_explorers_[static_cast<std::size_t>(i)].next_action(
                            env, family_.teacher_cues[static_cast<std::size_t>(env.goal_category())], t.teacher_stop_distance)
+          : frontier  ? frontier_explorers_[static_cast<std::size_t>(i)].next_action(env)
           : exploring ? env.exploring_oracle_action(t.teacher_stop_distance)
                       : env.oracle_action());
       label[static_cast<std::size_t>(i)] = a < net.num_actions() ? a : 0;

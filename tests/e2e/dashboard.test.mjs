@@ -463,6 +463,15 @@ test('an L-sTDE eval shows the layout panel live: the goal row of w as bars, D o
     (await page.locator('[data-testid=stde-badge]').textContent()) === 'sTDE active', FRAME_TIMEOUT);
   const trace = await canvasStats('#layout-gap-chart');
   assert.ok(trace && trace.nonBlank > 0, 'the D trace is drawn');
+  // a's and a-bar's action distributions, one row per action, each with both numbers
+  const actions = await waitFor('a and a-bar per action', async () => {
+    const names = await page.locator('#layout-actions .name').allTextContents();
+    return names.length === 4 ? names : null;
+  }, FRAME_TIMEOUT);
+  assert.deepEqual(actions, ['stop', 'forward', 'turn left', 'turn right']);
+  const values = await page.locator('#layout-actions .cell .v').allTextContents();
+  assert.equal(values.length, 8);
+  for (const v of values) assert.match(v, /^\d\.\d{2}$/, 'a-bar is run every step in the job: no dashes');
   console.log(`layout panel: ${bars} bars, D trace ${trace.nonBlank} px`);
   await page.screenshot({ path: path.join(OUT, 'dashboard-lstde-layout.png') });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');

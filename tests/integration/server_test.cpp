@@ -925,6 +925,14 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
     positive_gap |= v["gap"].get<double>() > 0;
     active |= v["stde_active"].get<bool>();
     EXPECT_EQ(v["stde_active"].get<bool>(), v["gap"].get<double>() > 0) << v.dump();
+    // a's and a-bar's action distributions, each summing to 1 over the same actions
+    for (const char* which : {"a", "abar"}) {
+      ASSERT_EQ(v[which].size(), 4u) << which << ": " << v.dump();
+      double total = 0;
+      for (const auto& [name, p] : v[which].items()) total += p.get<double>();
+      EXPECT_NEAR(total, 1.0, 1e-6) << which;
+      EXPECT_TRUE(v[which].contains("forward")) << v.dump();
+    }
   }
   EXPECT_TRUE(positive_gap) << "new views with the goal's co-detected categories move the layout";
   EXPECT_TRUE(active);
@@ -939,6 +947,8 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
   EXPECT_EQ(samples[0]["topic"], "rt/segnav/" + std::to_string(eval_id) + "/layout");
   EXPECT_EQ(samples[0]["goal_row"].size(), 42u);
   EXPECT_TRUE(samples[0]["layout_gap"].is_number());
+  EXPECT_EQ(samples[0]["action_probs"].size(), 4u);
+  EXPECT_EQ(samples[0]["counterfactual_probs"].size(), 4u);
 }
 
 // --- 8b. A downstream 3D task as a job: datasets generated under DATA, curves, a checkpoint ------

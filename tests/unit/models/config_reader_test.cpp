@@ -107,10 +107,26 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   }
 }
 
+TEST(ShippedConfigs, TheLstdeHouseConfigsTrainInHousesWithTheExperiencePath) {
+  // lstde_house.json -> lstde.json: train-house, the frontier explorer as teacher, the experience
+  // path and w over objects; one budget for every setting and seed (_seed1.json, _seed2.json).
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto house = lstde::LstdeConfig::load(dir + "lstde_house.json");
+  EXPECT_TRUE(house.model.experience_path);
+  EXPECT_TRUE(house.model.layout_objects_only);
+  EXPECT_EQ(house.train.scenes, "train-house");
+  EXPECT_EQ(house.prior_scenes, "train-house:50");
+  EXPECT_EQ(house.train.teacher, "frontier_explorer");
+  EXPECT_TRUE(house.task.view_points_see_goal);
+  EXPECT_EQ(house.train.dagger_steps + house.train.ppo_steps, 800000);
+  only_the_seed("lstde_house_seed1.json", 1, house.to_json());
+  only_the_seed("lstde_house_seed2.json", 2, house.to_json());
+}
+
 TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAsAnInput) {
   // lstde_layout_input.json -> lstde_layout_teacher.json -> lstde_ppo.json: the layout-guided
-  // teacher's schedule; only the network's layout input is new (models/checkpoints/
-  // lstde_layout_input.md). lstde_layout_input_seed1.json, _seed2.json: the same with seeds 1, 2.
+  // teacher's schedule; only the network's layout input is new (the retired variants' history in
+  // docs/results/lstde.md). lstde_layout_input_seed1.json, _seed2.json: the same with seeds 1, 2.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto teacher = lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
   auto input = lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
@@ -121,7 +137,7 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   only_the_seed("lstde_layout_input_seed2.json", 2, input);
 
   // lstde_layout_input_long.json: the same run with 2.4M more PPO steps (the shipped long files
-  // continue the two runs above with --resume; lstde_layout_input_long.md).
+  // continued the two runs above with --resume).
   auto long_run = lstde::LstdeConfig::load(dir + "lstde_layout_input_long.json").to_json();
   EXPECT_EQ(long_run["train"]["ppo_steps"], 3600000);
   EXPECT_EQ(input["train"]["ppo_steps"], 1200000);
@@ -129,7 +145,7 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   only_the_seed("lstde_layout_input_long_seed2.json", 2, long_run);
   // lstde_layout_free.json: the long run continued for 1.2M more PPO steps with a quarter of the
   // episodes run without the layout; lstde_layout_free_dagger.json: the same 1.2M steps, the first
-  // half DAgger at PPO's rate, and _seed1.json its seed 1 (models/checkpoints/lstde_layout_free_dagger.md).
+  // half DAgger at PPO's rate, and _seed1.json its seed 1.
   auto layout_free = lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
   auto dagger = lstde::LstdeConfig::load(dir + "lstde_layout_free_dagger.json").to_json();
   EXPECT_EQ(dagger["train"]["dagger_steps"], 5400000);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <sstream>
 #include <unistd.h>
@@ -132,6 +133,52 @@ TEST(LstdeExperiment, OnlyTheSplitsAskedForRun) {
     ADD_FAILURE() << "an unknown split ran";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("unknown split 'atypical'"), std::string::npos) << e.what();
+  }
+}
+
+// With the selection split, the sweep runs there alone and each form's Table 1 threshold is the
+// one with the highest sTDE SR on it (the larger on a tie); the reported split runs no sweep. The
+// world names the scene sets; an unknown world is an error before any episode runs.
+TEST(LstdeExperiment, TheSelectionSplitChoosesEachFormsEpsilon) {
+  configure_torch(2);
+  LstdeExperimentRequest r;
+  r.setting_iii = {shipped_checkpoint("lstde.pt")};
+  r.episodes = 1;
+  r.epsilons = {1, 4};
+  r.stde_forms = {"paper", "released"};
+  r.envs = 1;
+  r.splits = {"val", "select"};
+  const auto result = run_lstde_experiment(r);
+  const auto& md = result.markdown;
+  EXPECT_EQ(count_of(md, "**epsilon sweep, val-select, the selection split**"), 1);
+  EXPECT_EQ(count_of(md, "**epsilon sweep, "), 1) << "no sweep on the reported split";
+  EXPECT_EQ(count_of(md, "**Table 1, val-select"), 0);
+  const auto& splits = result.json["splits"];
+  ASSERT_EQ(splits.size(), 2u);
+  EXPECT_EQ(splits[0]["split"], "val-select") << "the selection split runs first";
+  std::map<std::string, double> best, chosen;
+  for (const auto& point : splits[0]["epsilon_sweep"]) {
+    const auto form = point["form"].get<std::string>();
+    const double sr = point["stde"]["sr"].get<double>();
+    if (!best.count(form) || sr >= best[form]) best[form] = sr, chosen[form] = point["epsilon"].get<double>();  // later = larger
+  }
+  for (const std::string form : {"paper", "released"})
+    EXPECT_EQ(result.json["chosen_epsilon"][form].get<double>(), chosen[form]) << form;
+  const std::string form = best["released"] > best["paper"] ? "released" : "paper";
+  EXPECT_EQ(result.json["chosen_form"], form);
+  std::ostringstream caption;
+  caption << form << " form, epsilon " << chosen[form] << ").";
+  EXPECT_EQ(count_of(md, caption.str()), 1) << md;
+  const std::string other = form == "paper" ? "released" : "paper";
+  EXPECT_EQ(count_of(md, "| III | zero | " + other + " |"), 0) << "Table 1 reports the chosen form only";
+  EXPECT_EQ(count_of(md, "| III | zero | " + form + " |"), 1);
+
+  r.world = "castles";
+  try {
+    run_lstde_experiment(r);
+    ADD_FAILURE() << "an unknown world ran";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown world 'castles'"), std::string::npos) << e.what();
   }
 }
 

@@ -1,8 +1,9 @@
 // L-sTDE's model side: the object-relation features from semantics, depth and instance counts;
 // the encoder's masking of S and G (setting III's training, a-bar's zero intervention) and its
 // random intervention; the layout gate and the layout input that a-bar keeps; the layout-free
-// inputs and their training mask; sTDE's formulae and ReLU gate; the agent's greedy or sampled
-// actions; the config's settings.
+// inputs and their training mask; the experience Z that a-bar keeps from the fact; the structural
+// categories left out of w; sTDE's formulae and ReLU gate; the agent's greedy or sampled actions and
+// the a-bar it runs for the panel; the config's settings.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -247,6 +248,99 @@ TEST(Lstde, WithTheLayoutInputABarKeepsTheLayoutExpectation) {
   EXPECT_TRUE(torch::allclose(zero_abar_logits(without, plain, fact), zero_abar_logits(without, plain, other)));
 }
 
+LstdeModelConfig experience_model() {
+  auto m = tiny_model();
+  m.experience_path = true;
+  m.layout_objects_only = true;
+  return m;
+}
+
+// A prior in which chairs are mostly seen with beds: w's chair row differs from uniform_prior's.
+LayoutPrior chairs_with_beds_prior() {
+  std::vector<std::vector<double>> co(K, std::vector<double>(K, 1.0));
+  co[sim::category::kChair][sim::category::kBed] = 60.0;
+  return LayoutPrior::from_co_detections(co);
+}
+
+torch::Tensor experience_of(const policy::PolicyInput& in) {
+  const FeatureLayout at{K};
+  return in.features.slice(1, at.experience(), at.size());
+}
+
+// Alg. 3, line 9: a-bar = pi(A | do(S = s-bar, G = g-bar), Z = Z_{s,g}). With the experience
+// path, Z is computed once from the fact and a-bar's inputs carry that same tensor, whatever S
+// and G become; a-bar therefore depends on w (through Z) and the masked training episodes see
+// what a-bar sees.
+TEST(Lstde, TheCounterfactualKeepsTheExperienceOfTheFact) {
+  LstdeObservationEncoder encoder(experience_model(), uniform_prior());
+  const FeatureLayout at{K};
+  const auto fact = encoder.encode(batch(), torch::kCPU).input;
+  ASSERT_GT(experience_of(fact).abs().sum().item<float>(), 0.f);
+  auto gen = at::detail::createCPUGenerator(5);
+  const auto zero = encoder.counterfactual(fact, Intervention::kZero, gen);
+  const auto random = encoder.counterfactual(fact, Intervention::kRandom, gen);
+  const auto random_again = encoder.counterfactual(fact, Intervention::kRandom, gen);
+  for (const auto* cf : {&zero, &random, &random_again}) {
+    EXPECT_TRUE(torch::equal(experience_of(*cf), experience_of(fact)));  // bit-identical
+    EXPECT_TRUE(torch::equal(cf->features.slice(1, at.goal_row(), at.goal_objects()),
+                             fact.features.slice(1, at.goal_row(), at.goal_objects())));
+  }
+  // S and G were replaced (by other values each time), Z was not.
+  EXPECT_EQ(zero.features.slice(1, 0, at.goal_row()).abs().sum().item<float>(), 0.f);
+  EXPECT_EQ(zero.category.abs().sum().item<long>(), 0);
+  EXPECT_FALSE(torch::equal(random.features.slice(1, 0, at.goal_row()), random_again.features.slice(1, 0, at.goal_row())));
+  EXPECT_FALSE(torch::equal(random.features.slice(1, 0, at.goal_row()), fact.features.slice(1, 0, at.goal_row())));
+  // Setting III's masked episodes train on exactly a-bar's zero inputs.
+  LstdeObservationEncoder masked(experience_model(), uniform_prior());
+  masked.set_episode_masking(1.f, 7);
+  const auto trained = masked.encode(batch(), torch::kCPU).input;
+  EXPECT_TRUE(torch::equal(trained.features, zero.features));
+  EXPECT_TRUE(torch::equal(trained.category, zero.category));
+
+  // Another layout prior: same S and G, another w, so another Z and another a-bar.
+  LstdeObservationEncoder other_layout(experience_model(), chairs_with_beds_prior());
+  const auto fact_b = other_layout.encode(batch(), torch::kCPU).input;
+  EXPECT_TRUE(torch::equal(fact_b.features.slice(1, 0, at.goal_row()), fact.features.slice(1, 0, at.goal_row())));
+  EXPECT_TRUE(torch::equal(fact_b.category, fact.category));
+  EXPECT_FALSE(torch::equal(experience_of(fact_b), experience_of(fact)));
+  torch::manual_seed(0);
+  LstdeNet net(experience_model(), uniform_prior());
+  EXPECT_FALSE(torch::allclose(zero_abar_logits(net, encoder, fact), zero_abar_logits(net, other_layout, fact_b)));
+  // Without the path (the files trained before it) do(S = 0) zeroes what the gate multiplies: the
+  // same two layouts give the same a-bar.
+  auto legacy_model = tiny_model();
+  LstdeObservationEncoder legacy(legacy_model, uniform_prior()), legacy_b(legacy_model, chairs_with_beds_prior());
+  torch::manual_seed(0);
+  LstdeNet legacy_net(legacy_model, uniform_prior());
+  EXPECT_TRUE(torch::allclose(zero_abar_logits(legacy_net, legacy, legacy.encode(batch(), torch::kCPU).input),
+                              zero_abar_logits(legacy_net, legacy_b, legacy_b.encode(batch(), torch::kCPU).input)));
+}
+
+// With layout_objects_only the structural categories gate nothing, the row the panel shows sums to
+// 1 over the object categories, and a uniform row is 1 on each of them.
+TEST(Lstde, TheStructuralCategoriesAreLeftOutOfTheLayoutRow) {
+  LstdeObservationEncoder encoder(experience_model(), chairs_with_beds_prior());
+  const FeatureLayout at{K};
+  const auto step = encoder.encode(batch(), torch::kCPU);
+  const auto& row = step.goal_row[0];
+  double total = 0;
+  for (int c = 0; c < K; ++c) total += row[static_cast<std::size_t>(c)];
+  EXPECT_NEAR(total, 1.0, 1e-6);  // the gate is float
+  for (auto c : kStructuralCategories) {
+    EXPECT_EQ(row[c], 0.0) << static_cast<int>(c);
+    EXPECT_EQ(step.input.features[0][at.goal_row() + c].item<float>(), 0.f);
+    EXPECT_EQ(step.input.features[0][at.experience() + c * kObjectFeatures + 1].item<float>(), 0.f);  // the wall's area
+  }
+  EXPECT_GT(row[sim::category::kBed], row[sim::category::kSofa]);
+  const int objects = K - static_cast<int>(kStructuralCategories.size());
+  EXPECT_EQ(encoder.object_count(), objects);
+  const auto uniform = encoder.uniform_gate();
+  EXPECT_FLOAT_EQ(uniform[sim::category::kChair], 1.f);
+  EXPECT_EQ(uniform[sim::category::kWall], 0.f);
+  // The wall's own S row stays on the direct path.
+  EXPECT_GT(step.input.features[1][sim::category::kWall * kObjectFeatures + 1].item<float>(), 0.f);
+}
+
 TEST(Lstde, StdeSubtractsTheCounterfactualAboveEpsilonOnly) {
   auto a = torch::tensor({{1.f, 2.f, 0.f, -1.f}, {0.5f, 0.f, 3.f, 1.f}});
   auto abar = torch::tensor({{2.f, 0.f, 1.f, 1.f}, {1.f, 1.f, 1.f, 1.f}});
@@ -307,8 +401,8 @@ TEST(Lstde, WithoutTheLayoutWIsUniformAndSAndGStay) {
   EXPECT_TRUE(torch::equal(free.features.slice(1, at.goal_row(), at.goal_objects()), torch::ones({2, K})));
   EXPECT_FALSE(torch::equal(fact.features.slice(1, at.goal_row(), at.goal_objects()), torch::ones({2, K})));
   EXPECT_TRUE(torch::equal(free.features.slice(1, 0, at.goal_row()), fact.features.slice(1, 0, at.goal_row())));
-  EXPECT_TRUE(torch::equal(free.features.slice(1, at.goal_objects(), at.size()),
-                           fact.features.slice(1, at.goal_objects(), at.size())));
+  EXPECT_TRUE(torch::equal(free.features.slice(1, at.goal_objects(), at.experience()),
+                           fact.features.slice(1, at.goal_objects(), at.experience())));
   EXPECT_TRUE(torch::equal(free.category, fact.category));
   EXPECT_TRUE(torch::equal(free.visual, fact.visual));
 
@@ -450,12 +544,13 @@ LstdeConfig shipped_config(const std::string& file) {
 }
 
 // Each shipped checkpoint names its teacher, and the experiment's teacher row is built from it: the
-// layout-guided oracle with the checkpoint's own prior for lstde_layout_teacher.pt, whose cues for
-// a toilet are bathroom furniture; the exploring oracle for lstde.pt.
+// exploring oracle for lstde.pt; the layout-guided oracle where the config names it, with the
+// checkpoint's own prior, whose cues for a toilet are bathroom furniture.
 TEST(Lstde, TheTeacherOfACheckpointIsTheOneItWasTrainedWith) {
-  const auto layout = shipped_config("lstde_layout_teacher.pt");
-  EXPECT_EQ(make_teacher_agent(layout, 1)->name(), "layout-explorer");
   EXPECT_EQ(make_teacher_agent(shipped_config("lstde.pt"), 1)->name(), "explorer");
+  auto layout = shipped_config("lstde.pt");
+  layout.train.teacher = "layout_explorer";
+  EXPECT_EQ(make_teacher_agent(layout, 1)->name(), "layout-explorer");
   const auto cues = layout.teacher_cues();
   const auto& toilet = cues.at(sim::category::kToilet);
   for (auto c : {sim::category::kTowel, sim::category::kShower}) EXPECT_GT(toilet.at(c), 2.f) << int(c);
@@ -478,24 +573,57 @@ TEST(Lstde, TheSettingIAndIIFilesAreThreeSeedsOfTheirSetting) {
   }
 }
 
-// The layout-input files (both schedules, and the continuation trained with layout-free
-// episodes) read w on their own, so their a-bar moves with the layout; the files trained before
-// them load without the input.
-TEST(Lstde, TheLayoutInputFilesGiveABarTheLayout) {
-  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
-  EXPECT_FALSE(load_lstde_net(dir + "lstde.pt", "cpu")->config().layout_input);
-  for (const char* file : {"lstde_layout_input.pt", "lstde_layout_input_seed1.pt", "lstde_layout_input_long.pt",
-                           "lstde_layout_input_long_seed1.pt", "lstde_layout_input_long_seed2.pt",
-                           "lstde_layout_free_dagger.pt"}) {
-    auto net = load_lstde_net(dir + file, "cpu");
-    ASSERT_TRUE(net->config().layout_input) << file;
-    LstdeObservationEncoder encoder(net->config(), net->prior());
-    const auto fact = encoder.encode(batch(), torch::kCPU).input;
-    const auto moved = zero_abar_logits(net, encoder, fact) - zero_abar_logits(net, encoder, with_other_layout(fact));
-    EXPECT_GT(moved.abs().max().item<float>(), 1e-3f) << file;
+// The apartment files were trained before the experience path: they load without it (S gated,
+// a-bar's Z zeroed with S) and act as they were trained.
+TEST(Lstde, TheApartmentFilesLoadWithoutTheExperiencePath) {
+  for (const char* file : {"lstde.pt", "lstde_seed1.pt", "lstde_setting_i.pt", "lstde_setting_ii.pt"}) {
+    const auto c = shipped_config(file);
+    EXPECT_FALSE(c.model.experience_path) << file;
+    EXPECT_FALSE(c.model.layout_objects_only) << file;
   }
-  const auto free = shipped_config("lstde_layout_free_dagger.pt");
-  EXPECT_EQ(free.layout_mask_probability, 0.25f);
+  auto net = load_lstde_net(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/lstde.pt", "cpu");
+  LstdeAgent agent(net, nullptr, {});
+  EXPECT_EQ(agent.act(batch()).size(), 2u);
+}
+
+// The files trained with the experience path (lstde_experience*.pt, apartments): S and Z split, w
+// over objects, and a-bar's Z the fact's, so that a-bar moves with w while S and G are intervened.
+TEST(Lstde, TheExperienceFilesKeepTheFactsZInABar) {
+  for (const char* file : {"lstde_experience_iii.pt", "lstde_experience_iii_seed1.pt", "lstde_experience_i.pt",
+                           "lstde_experience_ii.pt"}) {
+    auto net = load_lstde_net(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/" + file, "cpu");
+    ASSERT_TRUE(net->config().experience_path) << file;
+    EXPECT_TRUE(net->config().layout_objects_only) << file;
+    LstdeObservationEncoder encoder(net->config(), net->prior()), other(net->config(), chairs_with_beds_prior());
+    const auto fact = encoder.encode(batch(), torch::kCPU).input, fact_b = other.encode(batch(), torch::kCPU).input;
+    const auto moved = zero_abar_logits(net, encoder, fact) - zero_abar_logits(net, other, fact_b);
+    EXPECT_GT(moved.abs().max().item<float>(), 1e-4f) << file;
+  }
+  EXPECT_EQ(shipped_config("lstde_experience_ii.pt").training_mask_probability(), 1.f);
+  EXPECT_EQ(shipped_config("lstde_experience_i.pt").training_mask_probability(), 0.f);
+  EXPECT_EQ(shipped_config("lstde_experience_iii_seed1.pt").train.seed, 1u);
+}
+
+// Watching a-bar (the live layout panel) runs it beside a without changing a's actions; both
+// distributions sum to 1 over the actions.
+TEST(Lstde, WatchingTheCounterfactualLeavesTheFactsActionsAlone) {
+  torch::manual_seed(4);
+  LstdeNet net(experience_model(), uniform_prior());
+  LstdeAgentOptions plain_options, watched_options;
+  watched_options.watch_counterfactual = true;
+  LstdeAgent plain(net, nullptr, plain_options), watched(net, nullptr, watched_options);
+  for (int step = 0; step < 3; ++step) {
+    const auto obs = batch(step == 0 ? -1 : 1);
+    EXPECT_EQ(plain.act(obs), watched.act(obs));
+    EXPECT_TRUE(plain.layout()[0].counterfactual_probs.empty());
+    for (const auto* probs : {&watched.layout()[0].fact_probs, &watched.layout()[0].counterfactual_probs}) {
+      ASSERT_EQ(probs->size(), 4u);
+      double total = 0;
+      for (double p : *probs) total += p;
+      EXPECT_NEAR(total, 1.0, 1e-9);
+    }
+    EXPECT_EQ(watched.layout()[0].fact_probs, plain.layout()[0].fact_probs);
+  }
 }
 
 }  // namespace

@@ -44,7 +44,7 @@ nlohmann::json checkpoint_config(const std::string& resume, const std::string& m
 struct PhaseSeconds {
   double env = 0;           // VectorEnv.step: simulation + render + observation batch
   double policy = 0;        // tensors from observations and the acting forward pass
-  double teacher = 0;       // shortest-path follower labels
+  double teacher = 0;       // the teacher's labels (DAgger updates only)
   double learn = 0;         // updates, less the all-reduce
   double allreduce = 0;     // Gloo collectives
   double wait_rollout = 0;  // overlap: the learner idle, waiting for the actor's next rollout

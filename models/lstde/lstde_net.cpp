@@ -50,6 +50,7 @@ LstdeObservationEncoder::LstdeObservationEncoder(LstdeModelConfig model, LayoutP
   SEGNAV_CHECK(prior_.categories == sim::kCategoryCount,
                "L-sTDE: the layout prior has " + std::to_string(prior_.categories) + " categories, the simulator " +
                    std::to_string(sim::kCategoryCount));
+  for (int c = 0; c < prior_.categories; ++c) object_count_ += !model_.layout_objects_only || !is_structural(c);
 }
 
 std::vector<std::string> LstdeObservationEncoder::sensors() {
@@ -198,13 +199,6 @@ policy::PolicyInput LstdeObservationEncoder::without_layout(const policy::Policy
       .copy_(torch::tensor(uniform_gate()).to(in.features.device()).expand({N, K}));
   write_experience(in.features);
   return in;
-}
-
-int LstdeObservationEncoder::object_count() const {
-  if (!model_.layout_objects_only) return prior_.categories;
-  int n = 0;
-  for (int c = 0; c < prior_.categories; ++c) n += !is_structural(c);
-  return n;
 }
 
 std::vector<float> LstdeObservationEncoder::gate(const std::vector<double>& goal_row) const {

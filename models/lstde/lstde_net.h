@@ -104,7 +104,7 @@ class LstdeObservationEncoder {
   // The gate of a uniform goal row (an unknown goal, do(Z = z-bar)).
   std::vector<float> uniform_gate() const;
   // The categories the gate covers: K, or the non-structural ones with model.layout_objects_only.
-  int object_count() const;
+  int object_count() const { return object_count_; }
 
  private:
   // Z = S ⊙ gate (S alone without model.layout_gating), written into rows' experience block.
@@ -112,6 +112,7 @@ class LstdeObservationEncoder {
 
   LstdeModelConfig model_;
   LayoutPrior prior_;
+  int object_count_ = 0;  // object_count(), fixed by the config and the prior
   std::vector<LayoutEstimator> estimators_;
   float mask_probability_ = 0, layout_mask_probability_ = 0;
   std::mt19937_64 mask_rng_, layout_mask_rng_;

@@ -19,7 +19,11 @@ endif()
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(WEBPMUX REQUIRED IMPORTED_TARGET libwebpmux)    # animated WebP episode videos
+pkg_check_modules(WEBPDEMUX REQUIRED IMPORTED_TARGET libwebpdemux)  # ... read back by the tests
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)          # chart images (PNG, SVG)
 find_package(embree 3.13 REQUIRED)
 find_package(assimp 5.2 REQUIRED)
 find_package(fastcdr REQUIRED)

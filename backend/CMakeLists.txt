@@ -19,6 +19,8 @@ add_library(segnav_backend
   cli/experiment_commands.cpp
   cli/sac_commands.cpp
   cli/downstream_commands.cpp
+  cli/media_commands.cpp
+  cli/provenance.cpp
   store/store.cpp
   jobs/job_kind.cpp
   jobs/builtin_kinds.cpp
@@ -31,13 +33,20 @@ add_library(segnav_backend
   jobs/segmenter_jobs.cpp
   jobs/segdt_jobs.cpp
   jobs/experiment_job.cpp
+  jobs/video_job.cpp
   jobs/train_job.cpp
   jobs/sac_job.cpp
   jobs/downstream_job.cpp
   jobs/sac_clients.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp
-  http/replay.cpp
+  media/replay_renderer.cpp
+  media/episode_video.cpp
+  media/video_file.cpp
+  media/gif_encoder.cpp
+  media/mask_runs.cpp
+  media/stored_episode.cpp
+  media/plot.cpp
   http/scene_summary.cpp
   http/scene_views.cpp
   http/scene_browser.cpp
@@ -47,10 +56,11 @@ add_library(segnav_backend
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(segnav_backend
   PUBLIC segnav_sim segnav_models segnav_telemetry CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
-         Boost::boost SQLite::SQLite3)
+         Boost::boost SQLite::SQLite3 PkgConfig::WEBPMUX PkgConfig::CAIRO)
 # The dashboard is served from the source tree unless --web says otherwise.
 target_compile_definitions(segnav_backend PRIVATE SEGNAV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web_static"
-                                                  SEGNAV_REFERENCE_CHECKPOINTS="${PROJECT_SOURCE_DIR}/models/checkpoints")
+                                                  SEGNAV_REFERENCE_CHECKPOINTS="${PROJECT_SOURCE_DIR}/models/checkpoints"
+                                                  SEGNAV_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 
 # uPlot comes from npm (package.json); the build copies it into the served folder.
 if(EXISTS ${PROJECT_SOURCE_DIR}/node_modules/uplot/dist)

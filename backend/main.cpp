@@ -33,5 +33,6 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_experiment_commands(app);
   segnav::backend::cli::add_sac_commands(app);
   segnav::backend::cli::add_downstream_commands(app);
+  segnav::backend::cli::add_media_commands(app);
   return segnav::backend::cli::run_cli(app, argc, argv);
 }

@@ -2,6 +2,7 @@
 # (the training loop in rl/trainer.cpp drives sims/env's VectorEnv).
 add_library(segnav_models
   core/torch_runtime.cpp
+  core/result_tables.cpp
   policy/goalreacher_config.cpp
   policy/goalreacher.cpp
   rl/ppo.cpp

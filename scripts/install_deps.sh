@@ -10,6 +10,7 @@ packages=(
   libfastrtps-dev fastddsgen fastdds-tools
   libtorch-dev libopenblas0-pthread libgloo-dev
   libboost-dev zlib1g-dev libsqlite3-dev sqlite3 nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
+  libopencv-videoio-dev libwebp-dev libcairo2-dev fonts-dejavu-core
   libgtest-dev libgmock-dev
   chromium
 )

@@ -65,6 +65,7 @@ export const api = {
     request('GET', `/api/jobs/${id}/trajectory?${new URLSearchParams({ scene, episode })}`),
   compare: (ids) => request('GET', `/api/compare?jobs=${ids.join(',')}`),
   log: (id) => request('GET', `/api/jobs/${id}/log`),
+  videos: (id) => request('GET', `/api/jobs/${id}/videos`),
   checkpoints: () => request('GET', '/api/checkpoints'),
   scenes: () => request('GET', '/api/scenes'),
   sceneInfo: (id) => request('GET', `/api/scenes/info?${new URLSearchParams({ id })}`),

@@ -5,6 +5,8 @@ import { JobStream, FrameView } from './stream.js';
 import { LineChart, fmtNum } from './charts.js';
 import { LaunchForm } from './form.js';
 import { ReplayPanel } from './replay.js';
+import { VideosCard } from './videos.js';
+import { chartPng, saveBlob } from './chart_export.js';
 import { ScenesPage } from './scenes.js';
 import { SmallMultiples, presentGroups, countersText, smoothingSetting, SERIES_COLORS } from './train_charts.js';
 
@@ -239,6 +241,8 @@ class JobView {
     $('#experiment-tables').replaceChildren();
     this.replay = new ReplayPanel($('#replay'), job.id);
     this.replay.close();
+    this.videos = new VideosCard($('#videos'), job.id);
+    this.videos.refresh();
     $('#episodes-body').onclick = (e) => {
       const row = e.target.closest('tr[data-episode]');
       if (row) this.replay.open(row.dataset.scene, row.dataset.episode);
@@ -300,6 +304,14 @@ class JobView {
   }
 
   bindButtons() {
+    const save = (chart, title, note, legend) => async () => {
+      const blob = await chartPng(chart, { title: `${title} · job #${this.job.id}`, note, legend });
+      saveBlob(blob, `job-${this.job.id}-${title.toLowerCase().replace(/[^a-z0-9]+/g, '-')}.png`);
+    };
+    $('#save-quality').onclick = save(this.qualityChart, 'Success, SPL, SoftSPL', 'cumulative means over the finished episodes, unsmoothed',
+      [{ label: 'SR', color: COLORS.sr }, { label: 'SPL', color: COLORS.spl }, { label: 'SoftSPL', color: COLORS.softspl }]);
+    $('#save-sps').onclick = save(this.spsChart, 'Throughput', 'environment steps per second over time, unsmoothed',
+      [{ label: 'steps/s', color: COLORS.sps }]);
     const stop = $('#stop-job');
     const del = $('#delete-job');
     stop.onclick = async () => {
@@ -506,6 +518,8 @@ class JobView {
       }
     } else if (m.kind === 'experiment') {
       this.renderExperiment(v);
+    } else if (m.kind === 'video') {
+      if (!fromHistory) this.videos.refresh();
     } else if (m.kind === 'train') {
       this.train.push(m);
       $('#card-train').hidden = false;
@@ -680,6 +694,10 @@ class JobView {
     const box = $('#experiment-tables');
     box.replaceChildren();
     $('#experiment').hidden = false;
+    for (const [id, format, ext] of [['#experiment-csv', 'csv', 'csv'], ['#experiment-latex', 'latex', 'tex']]) {
+      $(id).href = `/api/jobs/${this.job.id}/tables?format=${format}`;
+      $(id).download = `experiment_${this.job.id}.${ext}`;
+    }
     $('#experiment-note').textContent = `${result.experiment} · ${result.episodes} episodes${result.episodes_file ? ` from ${result.episodes_file}` : ''} · percent; ours with 95 % intervals (scenes resampled)`;
     const el = (tag, text, cls) => { const e = document.createElement(tag); if (text != null) e.textContent = text; if (cls) e.className = cls; return e; };
     for (const table of result.tables || []) {
@@ -789,6 +807,7 @@ class JobView {
       title: g.title,
       note: g.note,
       log: g.log,
+      source: { jobs: [this.job.id], keys: g.keys, kind: 'train' },
       lines: g.keys.map((k, i) => ({
         label: k,
         color: SERIES_COLORS[i % SERIES_COLORS.length],
@@ -1006,6 +1025,8 @@ class CompareView {
       title: key,
       note: `${group} · over steps`,
       log,
+      source: { jobs: this.data.filter((d) => d.train.some((m) => typeof m.values?.[key] === 'number')).map((d) => d.job.id),
+        keys: [key], kind: 'train' },
       lines: this.data.filter((d) => d.train.some((m) => typeof m.values?.[key] === 'number')).map((d) => ({
         label: this.label(d),
         color: d.color,

@@ -2,6 +2,7 @@
 // scrubber; each step's RGB and goal mask are rendered again by the server from the stored pose
 // (GET /api/jobs/{id}/replay), with the scene's top-down map, the path so far and the agent's pose.
 import { api } from './api.js';
+import { renderEpisodeVideo } from './videos.js';
 
 const $ = (sel, root = document) => root.querySelector(sel);
 const ACTIONS = ['stop', 'forward', 'left', 'right', 'look up', 'look down'];
@@ -17,6 +18,31 @@ export class ReplayPanel {
     this.slider.oninput = () => { this.stop(); this.show(Number(this.slider.value)); };
     $('#replay-play', root).onclick = () => (this.timer ? this.stop() : this.play());
     $('#replay-close', root).onclick = () => this.close();
+    $('#replay-video', root).onclick = () => this.downloadVideo();
+  }
+
+  /** Renders the open episode as an MP4 on the server (a render-video job) and offers the file. */
+  async downloadVideo() {
+    const t = this.trajectory;
+    if (!t) return;
+    const status = $('#replay-video-status', this.root);
+    const link = $('#replay-video-link', this.root);
+    const button = $('#replay-video', this.root);
+    link.hidden = true;
+    button.disabled = true;
+    try {
+      const v = await renderEpisodeVideo(this.jobId, t.scene_id, t.episode_id, (text) => { status.textContent = text; });
+      if (this.trajectory !== t) return;
+      status.textContent = `${v.frames} frames, rendered by job #${v.job}:`;
+      link.href = v.url;
+      link.download = v.file;
+      link.textContent = `download ${v.file}`;
+      link.hidden = false;
+    } catch (e) {
+      status.textContent = `no video: ${e.message}`;
+    } finally {
+      button.disabled = false;
+    }
   }
 
   async open(sceneId, episodeId) {
@@ -84,5 +110,7 @@ export class ReplayPanel {
     this.stop();
     this.trajectory = null;
     this.root.hidden = true;
+    $('#replay-video-status', this.root).textContent = '';
+    $('#replay-video-link', this.root).hidden = true;
   }
 }

@@ -4,6 +4,7 @@
 // chart, and the counters (step, episodes, elapsed ...) as text. The same panels overlay several
 // jobs on the compare page.
 import { LineChart, fmtNum } from './charts.js';
+import { chartPng, plotUrl, saveBlob, fileSlug } from './chart_export.js';
 
 export const SERIES_COLORS = ['#58a6ff', '#f0883e', '#3fb950', '#d2a8ff', '#ff7b72', '#e3b341', '#79c0ff', '#a5d6ff',
   '#56d4dd', '#db61a2', '#8b949e', '#bf8700'];
@@ -120,6 +121,14 @@ export class SmallMultiples {
         ys: entry.log ? l.ys.map((v) => (v > 0 ? v : null)) : l.ys,
       })));
       entry.chart.setData(xs, ...columns.flatMap((c) => [c, ema(c, alpha)]));
+      entry.lines = p.lines;
+      // SVG: the server draws the same lines from the store where the panel says which they are.
+      const svg = entry.card.querySelector('[data-save=svg]');
+      svg.hidden = !p.source;
+      if (p.source) {
+        svg.href = plotUrl({ ...p.source, smoothing: alpha, log: entry.log, title: p.title });
+        svg.download = `${fileSlug(p.title)}.svg`;
+      }
       this.container.append(entry.card); // keeps the panels in the order given
     }
     for (const [title, entry] of this.panels) {
@@ -135,16 +144,34 @@ export class SmallMultiples {
     card.className = 'card chart-card small-multiple';
     card.dataset.chart = slug(p.title);
     card.innerHTML = `<div class="card-head"><span class="sm-title"></span> <span class="card-note"></span>
+      <span class="chart-save"><button class="btn btn-small" type="button" data-save="png">PNG</button>
+      <a class="btn btn-small" data-save="svg" hidden>SVG</a></span>
       <label class="log-toggle"><input type="checkbox"> log</label></div><div class="chart"></div>`;
     card.querySelector('.sm-title').textContent = p.title;
     const entry = { card, chartBox: card.querySelector('.chart'), note: card.querySelector('.card-note'), chart: null,
       signature: '', log: !!p.log };
+    const png = card.querySelector('[data-save=png]');
+    png.dataset.testid = `save-png-${slug(p.title)}`;
+    png.addEventListener('click', () => this.savePng(p.title));
+    card.querySelector('[data-save=svg]').dataset.testid = `save-svg-${slug(p.title)}`;
     const toggle = card.querySelector('input');
     toggle.checked = entry.log;
     toggle.dataset.testid = `log-${slug(p.title)}`;
     toggle.addEventListener('change', () => { entry.log = toggle.checked; if (this.last) this.render(this.last); });
     this.panels.set(p.title, entry);
     return entry;
+  }
+
+  /** Saves a panel as PNG: its chart with the title, the legend and the smoothing used. */
+  async savePng(title) {
+    const entry = this.panels.get(title);
+    if (!entry?.chart) return;
+    const alpha = this.smoothing();
+    const note = [entry.note.textContent, alpha > 0 ? `faint: raw; solid: EMA smoothing ${alpha.toFixed(2)}` : 'raw values',
+      entry.log ? 'log scale' : ''].filter(Boolean).join(' · ');
+    const blob = await chartPng(entry.chart, { title, note, legend: (entry.lines || []).map((l) => ({ label: l.label, color: l.color })) });
+    this.lastSaved = { title, bytes: blob.size };
+    saveBlob(blob, `${fileSlug(title)}.png`);
   }
 
   dispose() {

@@ -30,6 +30,7 @@ void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | expo
 void add_experiment_commands(CLI::App& app);  // experiment segdt
 void add_downstream_commands(CLI::App& app);  // train downstream (after train)
 void add_sac_commands(CLI::App& app);  // train | export | bench sac, experiment embodiment (after train, export, bench, experiment)
+void add_media_commands(CLI::App& app);  // replay (episode videos), plot (chart images)
 
 // --world-size, --rank, --master-addr, --master-port, --dist-timeout (DD-PPO over Gloo).
 void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d);

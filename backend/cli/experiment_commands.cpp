@@ -7,6 +7,8 @@
 #include <iostream>
 
 #include "backend/cli/commands.h"
+#include "backend/cli/provenance.h"
+#include "models/core/result_tables.h"
 #include "models/core/torch_runtime.h"
 #include "models/downstream/downstream_experiment.h"
 #include "models/lstde/lstde_experiment.h"
@@ -73,8 +75,17 @@ void write_experiment(const std::string& out, const std::string& name, const std
   const auto md_path = std::filesystem::path(out) / (name + ".md"), json_path = std::filesystem::path(out) / (name + ".json");
   std::ofstream(md_path) << markdown;
   std::ofstream(json_path) << json.dump(2) << "\n";
+  // Paper-ready forms of the same tables: the page's data where the experiment gives it, else the
+  // Markdown's tables.
+  const auto tables = json.contains("tables") ? models::tables_from_json(json["tables"]) : models::tables_from_markdown(markdown);
+  const std::string caption = "Made by `" + command_line() + "` at commit " + source_commit() +
+                              (json.contains("tables") ? "; percent" : "; numbers as in the results page");
+  const auto csv_path = std::filesystem::path(out) / (name + ".csv"), tex_path = std::filesystem::path(out) / (name + ".tex");
+  std::ofstream(csv_path) << models::tables_csv(tables, caption);
+  std::ofstream(tex_path) << models::tables_latex(tables, caption);
   if (!readme.empty()) into_readme(readme, markdown);
-  std::cout << markdown << "\nwrote " << md_path.string() << ", " << json_path.string()
+  std::cout << markdown << "\nwrote " << md_path.string() << ", " << json_path.string() << ", " << csv_path.string()
+            << ", " << tex_path.string()
             << (readme.empty() ? "" : " and the tables in " + readme) << "\n";
 }
 

@@ -3,6 +3,7 @@
 #include <utility>  // before Boost 1.74 asio, whose awaitable.hpp needs std::exchange under C++20
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
+#include <algorithm>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -14,13 +15,17 @@
 #include <set>
 #include <sstream>
 
+#include "backend/cli/provenance.h"
 #include "backend/http/reference_checkpoints.h"
-#include "backend/http/replay.h"
+#include "backend/media/plot.h"
+#include "backend/media/replay_renderer.h"
+#include "backend/media/stored_episode.h"
 #include "backend/http/scene_routes.h"
 #include "backend/http/static_files.h"
 #include "backend/jobs/job_kind.h"
 #include "backend/jobs/supervisor.h"
 #include "backend/store/store.h"
+#include "models/core/result_tables.h"
 #include "sims/core/check.h"
 #include "sims/task/episode.h"
 
@@ -46,7 +51,7 @@ struct App {
   store::Store store;
   std::unique_ptr<jobs::Supervisor> supervisor;
   nlohmann::json reference_checkpoints = nlohmann::json::array();  // read at start-up
-  std::unique_ptr<ReplayRenderer> replay;                           // episodes rendered again
+  std::unique_ptr<media::ReplayRenderer> replay;                           // episodes rendered again
   std::unique_ptr<SceneBrowser> scenes;                             // the Scenes page's scenes
   std::map<std::int64_t, std::vector<std::weak_ptr<WebSocketSession>>> viewers;
   App(const ServerConfig& c, asio::io_context& io_context)
@@ -119,6 +124,114 @@ nlohmann::json episode_files(const std::string& data_dir) {
     files.push_back(f);
   }
   return {{"files", files}};
+}
+
+// GET /api/plot?job=1,2&metric=a,b[&kind=train&smoothing=0.6&log=1&format=png|svg&width=&height=&title=]:
+// the figure `segnav plot` draws, from the same store (media/plot.h).
+Response plot_response(const App& app, const Request& req, const std::map<std::string, std::string>& query) {
+  const auto list = [&](const char* key) {
+    std::vector<std::string> items;
+    std::stringstream in(query.count(key) ? query.at(key) : "");
+    for (std::string item; std::getline(in, item, ',');)
+      if (!item.empty()) items.push_back(item);
+    return items;
+  };
+  const std::string format = query.count("format") ? query.at("format") : "png";
+  std::string field = "job";
+  try {
+    std::vector<std::int64_t> jobs;
+    for (const auto& j : list("job")) {
+      const auto id = parse_id(j);
+      if (!id) throw Error("job must be job ids separated by commas, got '" + j + "'");
+      jobs.push_back(*id);
+    }
+    const auto keys = list("metric");
+    if (jobs.empty()) throw Error("give the jobs: ?job=ID[,ID...]");
+    field = "metric";
+    if (keys.empty()) throw Error("give the metric keys: ?metric=KEY[,KEY...]");
+    const auto number = [&](const char* key, double fallback) {
+      field = key;
+      return query.count(key) ? std::stod(query.at(key)) : fallback;
+    };
+    auto spec = media::plot_of_jobs(app.store, jobs, keys, query.count("kind") ? query.at("kind") : "train");
+    spec.smoothing = number("smoothing", spec.smoothing);
+    spec.width = static_cast<int>(number("width", spec.width));
+    spec.height = static_cast<int>(number("height", spec.height));
+    spec.log_y = query.count("log") && query.at("log") != "0" && query.at("log") != "false";
+    if (query.count("title") && !query.at("title").empty()) spec.title = query.at("title");
+    field = "format";
+    const auto bytes = media::render_plot(spec, format);
+    Response res{bhttp::status::ok, req.version()};
+    res.set(bhttp::field::content_type, format == "svg" ? "image/svg+xml" : "image/png");
+    res.keep_alive(req.keep_alive());
+    res.body() = bytes;
+    res.prepare_payload();
+    return res;
+  } catch (const std::exception& e) {
+    return error_response(req, bhttp::status::bad_request, "bad_request", e.what(), field);
+  }
+}
+
+// GET /api/jobs/{id}/tables?format=csv|latex: an experiment job's tables, paper-ready
+// (models/core/result_tables.h), as a download.
+Response experiment_tables_response(const App& app, const Request& req, const store::Job& job,
+                                    const std::map<std::string, std::string>& query) {
+  const std::string format = query.count("format") ? query.at("format") : "csv";
+  if (format != "csv" && format != "latex")
+    return error_response(req, bhttp::status::bad_request, "bad_request", "format must be csv or latex", "format");
+  const auto reported = app.store.metrics(job.id, 0, "experiment");
+  if (reported.empty() || !reported.back().values.contains("tables"))
+    return error_response(req, bhttp::status::not_found, "not_found",
+                          "job " + std::to_string(job.id) + " has reported no experiment tables" +
+                              (job.kind == "experiment" ? " yet" : " (it is not an experiment job)"));
+  const auto& result = reported.back().values;
+  const auto tables = models::tables_from_json(result["tables"]);
+  const std::string caption = "Made by experiment job " + std::to_string(job.id) + " (`segnav experiment " +
+                              job.config.value("name", std::string("?")) + "`, " +
+                              std::to_string(result.value("episodes", 0)) + " episodes) at commit " + cli::source_commit() +
+                              "; percent";
+  const std::string name = "experiment_" + std::to_string(job.id) + (format == "csv" ? ".csv" : ".tex");
+  Response res{bhttp::status::ok, req.version()};
+  res.set(bhttp::field::content_type, mime_type(name));
+  res.set(bhttp::field::content_disposition, "attachment; filename=\"" + name + "\"");
+  res.keep_alive(req.keep_alive());
+  res.body() = format == "csv" ? models::tables_csv(tables, caption) : models::tables_latex(tables, caption);
+  res.prepare_payload();
+  return res;
+}
+
+// GET /api/jobs/{id}/videos: the job's episode videos (DATA/videos/<id>/), newest last;
+// GET /api/jobs/{id}/videos/{file}: one of them, as a download.
+Response job_video_response(const App& app, const Request& req, std::int64_t id, const std::string& file) {
+  const std::filesystem::path dir = media::job_video_dir(app.config.data_dir, id);
+  if (file.empty()) {
+    nlohmann::json list = nlohmann::json::array();
+    std::error_code ec;
+    std::vector<std::filesystem::directory_entry> entries;
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+      if (e.is_regular_file() && e.path().filename().string().rfind(".", 0) != 0) entries.push_back(e);
+    std::sort(entries.begin(), entries.end(),
+              [](const auto& a, const auto& b) { return a.last_write_time() < b.last_write_time(); });
+    for (const auto& e : entries)
+      list.push_back({{"name", e.path().filename().string()}, {"bytes", e.file_size()},
+                      {"url", "/api/jobs/" + std::to_string(id) + "/videos/" + e.path().filename().string()}});
+    return json_response(req, bhttp::status::ok, {{"videos", list}});
+  }
+  const auto name = percent_decode(file);
+  if (!name || name->find('/') != std::string::npos || name->find("..") != std::string::npos || name->empty() ||
+      (*name)[0] == '.' || !std::filesystem::is_regular_file(dir / *name))
+    return error_response(req, bhttp::status::not_found, "not_found",
+                          "job " + std::to_string(id) + " has no video " + file + " (see GET /api/jobs/" +
+                              std::to_string(id) + "/videos)");
+  std::ifstream in(dir / *name, std::ios::binary);
+  std::string body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Response res{bhttp::status::ok, req.version()};
+  res.set(bhttp::field::content_type, mime_type(*name));
+  res.set(bhttp::field::content_disposition, "attachment; filename=\"" + *name + "\"");
+  res.keep_alive(req.keep_alive());
+  res.body() = std::move(body);
+  res.prepare_payload();
+  return res;
 }
 
 Response handle_api(App& app, const Request& req, const std::string& path, const std::map<std::string, std::string>& query) {
@@ -245,7 +358,19 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       return error_response(req, bhttp::status::bad_request, "invalid_config", e.what(), e.field);
     }
   }
-  static const std::regex job_route(R"(/api/jobs/([^/]+)(/(stop|metrics|log|trajectories|trajectory|replay))?)");
+  if (path == "/api/plot") {
+    if (method != bhttp::verb::get) return method_not_allowed();
+    return plot_response(app, req, query);
+  }
+  static const std::regex video_route(R"(/api/jobs/([^/]+)/videos(/([^/]+))?)");
+  std::smatch v;
+  if (std::regex_match(path, v, video_route)) {
+    const auto id = parse_id(v[1].str());
+    if (!id || !sup.job(*id)) return error_response(req, bhttp::status::not_found, "not_found", "no job " + v[1].str());
+    if (method != bhttp::verb::get) return method_not_allowed();
+    return job_video_response(app, req, *id, v[3].str());
+  }
+  static const std::regex job_route(R"(/api/jobs/([^/]+)(/(stop|metrics|log|trajectories|trajectory|replay|tables))?)");
   std::smatch m;
   if (std::regex_match(path, m, job_route)) {
     const auto id = parse_id(m[1].str());
@@ -269,6 +394,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       return json_response(req, bhttp::status::accepted, sup.stop(*id)->to_json());
     }
     if (method != bhttp::verb::get) return method_not_allowed();
+    if (action == "tables") return experiment_tables_response(app, req, *job, query);
     if (action == "trajectories") {
       return json_response(req, bhttp::status::ok,
                            {{"trajectories", app.store.trajectories(*id)},
@@ -295,8 +421,8 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
       }
       std::vector<unsigned char> jpeg;
       try {
-        if (!app.replay) app.replay = std::make_unique<ReplayRenderer>(app.config.data_dir);
-        jpeg = app.replay->render(*job, *trajectory, step, query.count("sensor") ? query.at("sensor") : "rgb");
+        if (!app.replay) app.replay = std::make_unique<media::ReplayRenderer>(app.config.data_dir);
+        jpeg = app.replay->render(job->config, *trajectory, step, query.count("sensor") ? query.at("sensor") : "rgb");
       } catch (const std::exception& e) {
         return error_response(req, bhttp::status::bad_request, "bad_request", e.what(), "step");
       }

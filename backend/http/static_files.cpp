@@ -57,7 +57,9 @@ std::string mime_type(const std::filesystem::path& file) {
       {".mjs", "text/javascript; charset=utf-8"}, {".css", "text/css; charset=utf-8"},
       {".json", "application/json"}, {".png", "image/png"}, {".jpg", "image/jpeg"},
       {".jpeg", "image/jpeg"}, {".svg", "image/svg+xml"}, {".ico", "image/x-icon"},
-      {".txt", "text/plain; charset=utf-8"}, {".map", "application/json"}, {".woff2", "font/woff2"}};
+      {".txt", "text/plain; charset=utf-8"}, {".map", "application/json"}, {".woff2", "font/woff2"},
+      {".mp4", "video/mp4"}, {".avi", "video/x-msvideo"}, {".gif", "image/gif"}, {".webp", "image/webp"},
+      {".csv", "text/csv; charset=utf-8"}, {".tex", "application/x-tex; charset=utf-8"}};
   std::string ext = file.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   const auto it = types.find(ext);

@@ -13,6 +13,7 @@ const JobKindRegistry& builtin_job_kinds() {
     register_segmenter_jobs(r);
     register_segdt_jobs(r);
     register_experiment_job(r);
+    register_video_job(r);
     return r;
   }();
   return registry;

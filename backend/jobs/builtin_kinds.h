@@ -13,5 +13,6 @@ void register_train_downstream_job(JobKindRegistry& registry);
 void register_segmenter_jobs(JobKindRegistry& registry);  // train-segmenter, eval-segmenter
 void register_segdt_jobs(JobKindRegistry& registry);      // train-segdt
 void register_experiment_job(JobKindRegistry& registry);  // experiment
+void register_video_job(JobKindRegistry& registry);       // render-video
 
 }  // namespace segnav::backend::jobs

@@ -19,6 +19,9 @@
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
+#include "backend/media/episode_video.h"
+#include "backend/media/mask_runs.h"
+#include "backend/media/stored_episode.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
@@ -241,10 +244,10 @@ int run_eval(JobContext& job) {
   std::vector<sim::task::EpisodeOutcome> outcomes;
 
   // Every episode's camera poses and actions, step by step, for replay (store::Store::add_trajectory).
-  const int trajectory_cap = c["trajectory_cap"].get<int>();
+  const int trajectory_cap = c["trajectory_cap"].get<int>(), record_videos = c["record_videos"].get<int>();
   std::map<std::pair<std::string, std::string>, nlohmann::json> recording;
   auto record = [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
-    if (trajectory_cap <= 0) return;
+    if (trajectory_cap <= 0 && record_videos <= 0) return;
     for (int i = 0; i < envs.size(); ++i) {
       auto& env = envs.env(i);
       if (env.idle()) continue;
@@ -256,10 +259,30 @@ int run_eval(JobContext& job) {
       const auto pose = env.camera_pose();
       t["poses"].push_back({pose.position.x(), pose.position.y(), pose.position.z(), pose.yaw, pose.pitch});
       t["actions"].push_back(static_cast<std::size_t>(i) < actions.size() ? static_cast<int>(actions[static_cast<std::size_t>(i)]) : -1);
-      if (segdt_predicts) t["predicted_iou"].push_back(segdt->last_goal_iou()[static_cast<std::size_t>(i)]);
-      if (baseline) t["baseline_iou"].push_back(baseline->last_goal_iou()[static_cast<std::size_t>(i)]);
+      // The predicted masks themselves, as run lengths, so that a video shows them (media/episode_video.h).
+      if (segdt_predicts) {
+        t["predicted_iou"].push_back(segdt->last_goal_iou()[static_cast<std::size_t>(i)]);
+        t["predicted_mask"].push_back(media::mask_to_runs(goal_mask_of(segdt->last_prediction(), i, env)));
+      }
+      if (baseline) {
+        t["baseline_iou"].push_back(baseline->last_goal_iou()[static_cast<std::size_t>(i)]);
+        t["baseline_mask"].push_back(media::mask_to_runs(goal_mask_of(baseline->last_prediction(), i, env)));
+      }
       if (lstde) t["layout_gap"].push_back(lstde->layout()[static_cast<std::size_t>(i)].gap);
     }
+  };
+
+  // The first record_videos episodes' videos, written as they finish into DATA/videos/<job id>/.
+  int videos_written = 0;
+  std::unique_ptr<media::ReplayRenderer> video_renderer;
+  auto write_video = [&](const nlohmann::json& trajectory, int number) {
+    if (!video_renderer) video_renderer = std::make_unique<media::ReplayRenderer>(job.data_dir());
+    const std::string scene = trajectory["scene_id"], episode = trajectory["episode_id"];
+    const std::string name = media::episode_video_name(scene, episode, "mp4");
+    const auto path = std::filesystem::path(media::job_video_dir(job.data_dir(), job.job_id())) / name;
+    const int frames = media::write_episode_video(*video_renderer, job.config(), trajectory, path.string(), {});
+    job.metric("video", number, {{"file", name}, {"frames", frames}, {"scene_id", scene}, {"episode_id", episode},
+                                 {"url", "/api/jobs/" + std::to_string(job.job_id()) + "/videos/" + name}});
   };
 
   AfterActAgent streaming(*agent, [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
@@ -304,7 +327,9 @@ int run_eval(JobContext& job) {
     job.metric("episode", env_steps, episode);
     if (const auto it = recording.find({o.scene_id, o.episode_id}); it != recording.end()) {
       it->second["success"] = o.success;
-      job.trajectory(o.scene_id, o.episode_id, it->second, trajectory_cap);
+      it->second["spl"] = m.spl;
+      if (videos_written < record_videos) write_video(it->second, ++videos_written);
+      if (trajectory_cap > 0) job.trajectory(o.scene_id, o.episode_id, it->second, trajectory_cap);
       recording.erase(it);
     }
     const auto summary = sim::task::summarise(outcomes, task.success_distance);
@@ -383,6 +408,9 @@ void register_eval_job(JobKindRegistry& registry) {
       {"trajectory_cap", "integer", 200,
        "finished episodes whose trajectories are kept for replay (the newest; older ones are dropped; 0: none)", 0,
        100000, {}},
+      {"record_videos", "integer", 0,
+       "write videos of the first N episodes as they finish (rgb, goal mask, stored predicted masks, map), listed on "
+       "the job page", 0, 1000, {}},
       {"streams", "string", "",
        "more image sensors to stream live, by name, comma-separated: semantic, instance, normal (rgb, depth, the goal "
        "mask and the map always stream)", {}, {}, {},

@@ -72,6 +72,7 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
     }
     out[f.name] = v;
   }
+  if (kind.check_in_data && !data_dir.empty()) kind.check_in_data(out, data_dir);
   return out;
 }
 

@@ -53,6 +53,9 @@ struct JobKind {
   std::string description;
   std::vector<FieldSpec> fields;
   TrainCharts charts;  // empty groups: the kind reports no train metrics
+  // Checks across fields that need the server's data folder (a stored episode must exist), run
+  // after the fields' own; throws ConfigError naming the field.
+  std::function<void(const nlohmann::json& config, const std::string& data_dir)> check_in_data = {};
   // Runs in the worker process; returns the process exit status (0 = succeeded). Throwing
   // segnav::Error fails the job with that message.
   std::function<int(JobContext&)> run;

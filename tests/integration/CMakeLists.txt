@@ -96,3 +96,14 @@ target_compile_definitions(scenes_api_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARG
 add_dependencies(scenes_api_test segnav)
 gtest_discover_tests(scenes_api_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# Episode videos, chart images and their errors against a real server, its store and the CLI;
+# frames are compared with fresh renders in-process (segnav_backend).
+add_executable(media_test media_test.cpp)
+target_link_libraries(media_test PRIVATE segnav_backend GTest::gtest GTest::gtest_main PkgConfig::WEBPDEMUX)
+target_compile_definitions(media_test PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>")
+target_include_directories(media_test PRIVATE ${PROJECT_SOURCE_DIR})
+add_dependencies(media_test segnav)
+gtest_discover_tests(media_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

@@ -247,7 +247,7 @@ using Headers = std::vector<std::pair<std::string, std::string>>;
 
 struct HttpResult {
   int status = 0;  // 0: no answer (see error)
-  std::string body, content_type, retry_after, error;
+  std::string body, content_type, content_disposition, retry_after, error;
   json body_json() const { return json::parse(body, nullptr, false); }
 };
 
@@ -293,6 +293,7 @@ inline HttpResult http_request(int port, bhttp::verb method, const std::string& 
   out.body = res.body();
   out.content_type = std::string(res[bhttp::field::content_type]);
   out.retry_after = std::string(res[bhttp::field::retry_after]);
+  out.content_disposition = std::string(res[bhttp::field::content_disposition]);
   beast::error_code ignored;
   socket.close(ignored);
   return out;

@@ -334,6 +334,22 @@ test('training curves are small multiples with counters as text, smoothed by the
   // The log-scale toggle rebuilds the chart on a log axis.
   await losses.locator('input[type=checkbox]').setChecked(false);
   await page.waitForTimeout(300);
+  // Saved as PNG: the chart's canvas with its title, legend and smoothing around it, so larger.
+  const [download] = await Promise.all([page.waitForEvent('download', { timeout: 10_000 }),
+    page.locator('[data-testid=save-png-losses]').click()]);
+  assert.equal(download.suggestedFilename(), 'losses.png');
+  const png = fs.readFileSync(await download.path());
+  assert.equal(png.subarray(1, 4).toString(), 'PNG');
+  const chartSize = await page.locator(canvas).evaluate((c) => [c.width, c.height]);
+  assert.ok(png.readUInt32BE(16) > chartSize[0] && png.readUInt32BE(20) > chartSize[1],
+    `the saved image (${png.readUInt32BE(16)}x${png.readUInt32BE(20)}) frames the ${chartSize} chart`);
+  // ... and as SVG, drawn by the server from the store with the page's smoothing.
+  const svgHref = await page.locator('[data-testid=save-svg-losses]').getAttribute('href');
+  assert.match(svgHref, new RegExp(`^/api/plot\\?job=${trained.id}&metric=[^&]*loss[^&]*&kind=train&smoothing=0\\.95&format=svg`));
+  const svg = await fetch(new URL(svgHref, BASE));
+  assert.equal(svg.status, 200);
+  assert.equal(svg.headers.get('content-type'), 'image/svg+xml');
+  assert.match(await svg.text(), /<svg/);
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
 
@@ -414,6 +430,48 @@ test('a finished episode replays from its stored trajectory: frames rendered aga
   await page.locator('[data-testid=replay-play]').click();
   await waitFor('playback advancing', async () => Number(await replay.getAttribute('data-step')) > 0, 5_000, { failOnJobFailure: false });
   await page.screenshot({ path: path.join(OUT, 'dashboard-replay.png') });
+
+  // Download video: a render-video job renders the episode on the server, its progress shown; the
+  // file arrives, and its first frame's RGB panel is the replay's first frame.
+  await page.locator('[data-testid=replay-video]').click();
+  const link = page.locator('[data-testid=replay-video-link]');
+  await link.waitFor({ state: 'visible', timeout: 60_000 });
+  assert.match(await page.locator('[data-testid=replay-video-status]').textContent(), new RegExp(`^${n} frames, rendered by job #\\d+`));
+  const href = await link.getAttribute('href');
+  const q = new URLSearchParams({ episode, scene, step: '0', sensor: 'rgb' });
+  const psnr = await page.evaluate(async ({ href, first }) => {
+    const video = document.createElement('video');
+    video.muted = true;
+    video.src = URL.createObjectURL(await (await fetch(href)).blob());
+    await new Promise((ok, fail) => { video.onloadeddata = ok; video.onerror = () => fail(new Error(`video: ${video.error?.message}`)); });
+    // Headless Chromium paints a video onto a canvas only once a seek has presented a frame.
+    await new Promise((ok) => { video.onseeked = ok; video.currentTime = 0; });
+    const image = new Image();
+    image.src = first;
+    await image.decode();
+    const pixels = (source, sx, sy, sw, sh) => {
+      const c = document.createElement('canvas');
+      c.width = image.naturalWidth;
+      c.height = image.naturalHeight;
+      c.getContext('2d').drawImage(source, sx, sy, sw, sh, 0, 0, c.width, c.height);
+      return c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    };
+    // The RGB panel is the first of the video's square panels (64 x 64 frames), above a caption
+    // strip an eighth of a panel high; its top rows carry the panel's label.
+    const side = video.videoHeight - Math.max(20, Math.floor(video.videoHeight / 9));
+    const a = pixels(video, 0, 0, side, side), b = pixels(image, 0, 0, image.naturalWidth, image.naturalHeight);
+    let se = 0, count = 0;
+    const skip = 4 * image.naturalWidth * Math.ceil(image.naturalHeight * 0.15);
+    for (let i = skip; i < a.length; i += 4) for (let k = 0; k < 3; k++) { se += (a[i + k] - b[i + k]) ** 2; count++; }
+    return 10 * Math.log10(255 ** 2 / (se / count));
+  }, { href, first: `/api/jobs/${job.id}/replay?${q}` });
+  assert.ok(psnr > 25, `the video's first frame matches the replay's (PSNR ${psnr.toFixed(1)} dB)`);
+  // The render-video job's page links the file.
+  const videoJob = (await page.locator('[data-testid=replay-video-status]').textContent()).match(/job #(\d+)/)[1];
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${videoJob}`);
+  const file = page.locator('[data-testid=videos] [data-testid=video-file]');
+  await file.waitFor({ timeout: 10_000 });
+  assert.equal(await file.getAttribute('href'), href);
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
 
@@ -434,6 +492,13 @@ test('an experiment job\'s page shows the paper\'s tables, ours with intervals b
   assert.equal(await ours.getAttribute('href'), `#/jobs/${job.id}`);
   assert.match(await ours.getAttribute('title'), /goalreacher\.pt/);
   assert.equal((await row.locator('td.paper').first().textContent()).trim(), '49.1');
+  // The tables leave the page as LaTeX (booktabs) and CSV.
+  const latex = await (await fetch(new URL(await page.locator('[data-testid=experiment-latex]').getAttribute('href'), BASE))).text();
+  assert.match(latex, /\\toprule/);
+  assert.match(latex, /\nRNN with GT segmentation & \d+\.\d \[\d+\.\d, \d+\.\d\] & 49\.1 & /);
+  const csv = await (await fetch(new URL(await page.locator('[data-testid=experiment-csv]').getAttribute('href'), BASE))).text();
+  assert.match(csv, new RegExp(`^# Made by experiment job ${job.id} `));
+  assert.match(csv, /\nTable 1[^,]*,RNN with GT segmentation,SR \(paper\),49\.1,49\.1,,\n/);
   await page.screenshot({ path: path.join(OUT, 'dashboard-experiment.png'), fullPage: true });
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });

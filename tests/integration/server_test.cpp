@@ -1109,6 +1109,27 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
   EXPECT_EQ(predicted_frames, rgb_frames) << "every live frame carries SegDT's mask";
   EXPECT_EQ(baseline_frames, rgb_frames) << "and the baseline's";
 
+  // Each kept step stores both predicted masks (run lengths over the 64 x 64 frame), so that a
+  // video shows them beside the RGB with their IoU.
+  const auto kept = get(port, "/api/jobs/" + std::to_string(eval_id) + "/trajectories").body_json()["trajectories"];
+  ASSERT_FALSE(kept.empty());
+  const auto stored = get(port, "/api/jobs/" + std::to_string(eval_id) + "/trajectory?episode=" +
+                                    kept[0]["episode_id"].get<std::string>()).body_json();
+  for (const char* key : {"predicted_mask", "baseline_mask"}) {
+    ASSERT_EQ(stored[key].size(), stored["poses"].size()) << key;
+    for (const auto& runs : stored[key]) {
+      long long pixels = 0;
+      for (const auto& n : runs) pixels += n.get<long long>();
+      ASSERT_EQ(pixels, 64 * 64) << key;
+    }
+  }
+  const auto video = post(port, "/api/jobs", {{"kind", "render-video"},
+                                              {"config", {{"job", eval_id}, {"episode", kept[0]["episode_id"]},
+                                                          {"layout", "rgb,predicted_mask,baseline_mask,map"}, {"dds", false}}}});
+  ASSERT_EQ(video.status, 201) << describe(video);
+  EXPECT_EQ(wait_for_state(port, id_of(video.body_json()), "succeeded", 60s)["state"], "succeeded");
+  EXPECT_EQ(metrics(port, id_of(video.body_json()), "?kind=video")[0]["values"]["frames"], stored["poses"].size());
+
   // The online phase from that checkpoint, on the shipped RNN's rollouts: curves with the PPO loss
   // and the training episodes' success, frames with the predicted mask, both models' checkpoints.
   const auto teacher = fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt";
@@ -1332,6 +1353,22 @@ TEST_F(ServerTest, TheWorldExperimentRunsAsAJobWithItsTables) {
     EXPECT_EQ(row["cells"][0]["ours"], result["premises"]["houses"]["perception_gap_sr"]);
   }
   EXPECT_TRUE(gap_row) << table.dump();
+
+  // The page's tables as paper-ready downloads: LaTeX (booktabs) and a tidy CSV, in percent.
+  const auto latex = get(port, "/api/jobs/" + std::to_string(id) + "/tables?format=latex");
+  ASSERT_EQ(latex.status, 200) << describe(latex);
+  EXPECT_NE(latex.content_disposition.find("experiment_" + std::to_string(id) + ".tex"), std::string::npos);
+  EXPECT_NE(latex.body.find("\\toprule\nrow & houses & houses (paper) & apartments & apartments (paper) \\\\"), std::string::npos)
+      << latex.body;
+  EXPECT_NE(latex.body.find("3. RNN GT $-$ predicted, SR (paired) & "), std::string::npos) << latex.body;
+  const auto csv = get(port, "/api/jobs/" + std::to_string(id) + "/tables?format=csv");
+  ASSERT_EQ(csv.status, 200) << describe(csv);
+  const double gap = 100 * result["premises"]["houses"]["perception_gap_sr"]["mean"].get<double>();
+  char cell[32];
+  std::snprintf(cell, sizeof cell, "%.1f", gap);
+  EXPECT_NE(csv.body.find("The premises,\"3. RNN GT − predicted, SR (paired)\",houses,\"" + std::string(cell) + " ["), std::string::npos)
+      << csv.body;
+  expect_error(get(port, "/api/jobs/" + std::to_string(id) + "/tables?format=docx"), 400, "format");
 
   // A world experiment whose checkpoint is missing fails with its name in the log.
   json bad = config;

@@ -1,2 +1,3 @@
 segnav_add_test(store_test store_test.cpp segnav_backend)
 segnav_add_test(job_kind_test job_kind_test.cpp segnav_backend)
+segnav_add_test(mask_runs_test mask_runs_test.cpp segnav_backend)

@@ -200,7 +200,14 @@ std::string latex_escape(const std::string& text) {
       {"\xCF\x80\xCC\x84", "$\\bar{\\pi}$"}, {"\xCF\x80", "$\\pi$"}, {"\xCE\x94", "$\\Delta$"}, {"\xE2\x80\x94", "---"},
       {"\xE2\x80\x93", "--"}, {"\xC2\xB0", "$^\\circ$"}, {"\xE2\x86\x92", "$\\rightarrow$"}, {"\xE2\x80\x89", "\\,"}};
   std::string out;
+  bool code = false;  // inside `...`: typewriter
   for (std::size_t i = 0; i < text.size();) {
+    if (text[i] == '`') {
+      out += code ? "}" : "\\texttt{";
+      code = !code;
+      ++i;
+      continue;
+    }
     bool replaced = false;
     for (const auto& [from, to] : unicode)
       if (text.compare(i, from.size(), from) == 0) {
@@ -219,6 +226,7 @@ std::string latex_escape(const std::string& text) {
       default: out += c;
     }
   }
+  if (code) out += "}";
   return out;
 }
 

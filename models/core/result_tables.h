@@ -52,8 +52,8 @@ std::string tables_csv(const std::vector<ResultTable>& tables, const std::string
 // One LaTeX table environment per table: a booktabs tabular with the caption, which names
 // `caption` (command and commit). Needs \usepackage{booktabs}.
 std::string tables_latex(const std::vector<ResultTable>& tables, const std::string& caption);
-// Text for LaTeX: its special characters escaped, the Unicode signs the tables use (−, ×, ≥, ≤,
-// ±, ε, ā, π̄, Δ) as math.
+// Text for LaTeX: its special characters escaped, `code` in typewriter, the Unicode signs the
+// tables use (−, ×, ≥, ≤, ±, ε, ā, π̄, Δ) as math.
 std::string latex_escape(const std::string& text);
 
 }  // namespace segnav::models

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "backend/cli/commands.h"
+#include "backend/cli/provenance.h"
 #include "backend/cli/run_cli.h"
 
 // Tensors of a few MB are allocated and freed thousands of times a second in training. glibc's
@@ -34,5 +35,6 @@ int main(int argc, char** argv) {
   segnav::backend::cli::add_sac_commands(app);
   segnav::backend::cli::add_downstream_commands(app);
   segnav::backend::cli::add_media_commands(app);
+  segnav::backend::cli::set_command_line(argc, argv);  // for the captions of exported tables
   return segnav::backend::cli::run_cli(app, argc, argv);
 }

@@ -6,7 +6,7 @@
 
 namespace segnav::backend::cli {
 
-// "segnav experiment lstde --world houses", as run_cli was given it (empty before it ran).
+// "segnav experiment lstde --world houses", as main() was given it (empty before it was set).
 const std::string& command_line();
 void set_command_line(int argc, char** argv);
 // The source tree's commit ("a1b2c3d", with "+changes" when tracked files differ from it), or

@@ -9,7 +9,6 @@
 #include <exception>
 #include <string>
 
-#include "backend/cli/provenance.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::cli {
@@ -20,7 +19,6 @@ inline int run_cli(CLI::App& app, int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", message.substr(0, message.find('\n')).c_str());
     return 2;
   };
-  set_command_line(argc, argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -234,7 +234,7 @@ std::string tables_latex(const std::vector<ResultTable>& tables, const std::stri
   std::string out = "% " + caption + "\n% Needs \\usepackage{booktabs}.\n";
   for (const auto& t : tables) {
     out += "\\begin{table}[t]\n\\centering\n\\caption{" + latex_escape(t.title) +
-           ". Ours: mean [95\\,\\% interval]; paper columns: the paper's values. " + latex_escape(caption) + "}\n";
+           ". A cell with an interval reads mean [95\\,\\% interval]; paper columns hold the paper's values. " + latex_escape(caption) + "}\n";
     out += "\\begin{tabular}{l" + std::string(t.columns.size(), 'r') + "}\n\\toprule\n";
     out += latex_escape(t.row_header);
     for (const auto& c : t.columns) out += " & " + latex_escape(c.name);

@@ -50,8 +50,14 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
               {"seconds", result.seconds},
               {"steps", result.steps}};
 
+  // The agent as a result row names it: the shortest path's waypoints are a privileged input
+  // (the paper's §3.3 feeds them too), so the table says it reads them.
+  const int waypoints = loaded.config.task.waypoints;
+  const std::string agent = waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
+  out.json["agent"] = agent;
+  out.json["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
   std::ostringstream md;
-  md << "**Table 2, PointGoal navigation** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
+  md << "**Table 2, PointGoal navigation, " << agent << "** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
      << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
      << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL " << fixed(kPaperMeanSpl)
      << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "

@@ -81,6 +81,12 @@ TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
   const auto json = nlohmann::json::parse(text("out/embodiment_downstream.json"));
   EXPECT_EQ(json["runs"].size(), 10u);  // 5 tasks x 2 initialisations x 1 seed
   EXPECT_EQ(json["rows"].size(), 5u);
+  // The same table paper-ready: one CSV line per cell, a LaTeX tabular row per task.
+  const auto csv = text("out/embodiment_downstream.csv");
+  EXPECT_NE(csv.find("\ntable,row,column,cell,mean,low,high\n"), std::string::npos) << csv;
+  const auto latex = text("out/embodiment_downstream.tex");
+  for (const std::string task : {"\npose & ", "\ndepth & ", "\nnormal & ", "\noptical\\_flow & ", "\nscene\\_flow & "})
+    EXPECT_NE(latex.find(task), std::string::npos) << task << "\n" << latex;
   // Again: every run is kept, nothing is trained, the same numbers come out.
   const auto second = run(command, s, true);
   ASSERT_EQ(s, 0) << second;

@@ -107,6 +107,14 @@ TEST_F(SacProcessesTest, AKilledWorkerIsLoggedAndTheLearnerFinishesWithTheOther)
   const auto table = nlohmann::json::parse(text("exp/embodiment_navigation.json"));
   EXPECT_EQ(table["episodes"], 4);
   EXPECT_EQ(table["per_scene"].size(), 2u);
+  EXPECT_EQ(table["privileged"], nlohmann::json::array({"waypoints"}));
+  // The paper-ready table names the privileged input and the command that made it.
+  const auto latex = text("exp/embodiment_navigation.tex");
+  EXPECT_NE(latex.find("\\caption{Table 2, PointGoal navigation, SAC [10 waypoints]. A cell"), std::string::npos) << latex;
+  EXPECT_NE(latex.find("Made by \\texttt{segnav experiment embodiment --part navigation --ckpt "), std::string::npos) << latex;
+  EXPECT_NE(latex.find("\\toprule\n\\# & scene & episodes & SR & SPL & SoftSPL & the paper's SPL (scene k) \\\\"),
+            std::string::npos) << latex;
+  EXPECT_EQ(text("exp/embodiment_navigation.csv").rfind("# Made by `segnav experiment embodiment --part navigation", 0), 0u);
 }
 
 TEST_F(SacProcessesTest, BadInputIsAClearError) {

@@ -48,7 +48,7 @@ TEST(ResultTables, TheLatexTableIsBooktabsWithTheCaptionAndEscapedText) {
       "% Needs \\usepackage{booktabs}.\n"
       "\\begin{table}[t]\n"
       "\\centering\n"
-      "\\caption{Table 1. Ours: mean [95\\,\\% interval]; paper columns: the paper's values. Made by "
+      "\\caption{Table 1. A cell with an interval reads mean [95\\,\\% interval]; paper columns hold the paper's values. Made by "
       "\\texttt{segnav experiment segdt} at commit abc1234}\n"
       "\\begin{tabular}{lrrrr}\n"
       "\\toprule\n"

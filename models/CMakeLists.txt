@@ -3,6 +3,7 @@
 add_library(segnav_models
   core/torch_runtime.cpp
   core/result_tables.cpp
+  core/test_ledger.cpp
   policy/goalreacher_config.cpp
   policy/goalreacher.cpp
   rl/ppo.cpp

@@ -9,6 +9,7 @@
 #include "backend/cli/commands.h"
 #include "backend/cli/provenance.h"
 #include "models/core/result_tables.h"
+#include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/downstream/downstream_experiment.h"
 #include "models/lstde/lstde_experiment.h"
@@ -16,6 +17,7 @@
 #include "models/segdt/segdt_experiment.h"
 #include "models/world/world_experiment.h"
 #include "sims/core/check.h"
+#include "sims/task/episode.h"
 
 namespace segnav::backend::cli {
 namespace {
@@ -23,6 +25,26 @@ namespace {
 void write_experiment(const std::string& out, const std::string& name, const std::string& markdown,
                       const nlohmann::json& json, const std::string& readme,
                       const std::function<void(const std::string&, const std::string&)>& into_readme);
+
+// An experiment's checkpoints on test scenes go through their test ledgers
+// (models/core/test_ledger.h): refused before any episode runs when evaluated on test before
+// (unless --again gives a reason), recorded once the results are in.
+class TestLedgerGuard {
+ public:
+  TestLedgerGuard(bool on_test, std::vector<std::string> checkpoints, std::string again)
+      : checkpoints_(on_test ? std::move(checkpoints) : std::vector<std::string>{}), again_(std::move(again)) {
+    models::check_test_evaluation(checkpoints_, again_);
+  }
+  void record(const nlohmann::json& result) const {
+    if (checkpoints_.empty()) return;
+    models::record_test_evaluation(checkpoints_, command_line(), source_commit(), result, again_);
+    std::cerr << "recorded in the test ledger of " << checkpoints_.size() << " checkpoint(s)\n";
+  }
+
+ private:
+  std::vector<std::string> checkpoints_;
+  std::string again_;
+};
 
 void add_segdt(CLI::App& experiment) {
   auto* cmd = experiment.add_subcommand("segdt", "SegDT Tables 1-3 from the shipped checkpoints (200 val episodes)");
@@ -55,10 +77,19 @@ void add_segdt(CLI::App& experiment) {
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
   cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
   cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->callback([r, out, readme, unbalanced] {
+  auto again = std::make_shared<std::string>();
+  cmd->add_option("--again", *again, "an episode file on test scenes: evaluate the checkpoints on test again, for this "
+                                     "reason (recorded in their test ledgers)");
+  cmd->callback([r, out, readme, unbalanced, again] {
     r->balanced = !*unbalanced;
     models::configure_torch(r->threads);
+    const bool on_test = !r->episodes_file.empty() && models::touches_test_split(sim::task::read_episodes(r->episodes_file).episodes);
+    std::vector<std::string> evaluated;
+    for (const auto* file : {&r->segdt, &r->segdt_offline, &r->segdt_online, &r->segdt_spf, &r->segdt_rnn_table3, &r->goalreacher})
+      if (std::filesystem::is_regular_file(*file)) evaluated.push_back(*file);
+    const TestLedgerGuard ledger(on_test, evaluated, *again);
     const auto result = models::segdt::run_segdt_experiment(*r, [](const std::string& s) { std::cerr << "run: " << s << "\n"; });
+    ledger.record({{"episodes", result.json["episodes"]}, {"tables", result.json["tables"]}});
     const bool stop_rule = r->stop_confidence > 0.f;
     write_experiment(*out, stop_rule ? "segdt_stop_confidence" : "segdt", result.markdown, result.json, *readme,
                      [stop_rule](const std::string& path, const std::string& markdown) {
@@ -157,6 +188,9 @@ void add_embodiment(CLI::App& experiment) {
                                              "policy, downstream's pretrained encoder")
       ->capture_default_str();
   cmd->add_option("--scenes", nav->scenes, "navigation: evaluation scenes")->capture_default_str();
+  auto again = std::make_shared<std::string>();
+  cmd->add_option("--again", *again, "navigation on test scenes: evaluate the policy on test again, for this reason "
+                                     "(recorded in its test ledger)");
   cmd->add_option("--episodes-per-scene", nav->episodes_per_scene, "navigation: PointGoal episodes per scene")->capture_default_str();
   cmd->add_option("--seed", nav->seed, "navigation: episode seed")->capture_default_str();
   cmd->add_option("--envs", nav->envs, "navigation: environments run side by side")->capture_default_str();
@@ -193,7 +227,9 @@ void add_embodiment(CLI::App& experiment) {
     if (*part == "navigation") {
       nav->threads = *threads;
       nav->device = *device;
+      const TestLedgerGuard ledger(models::touches_test_split(nav->scenes), {nav->checkpoint}, *again);
       const auto result = models::sac::run_embodiment_navigation(*nav);
+      ledger.record({{"episodes", result.json["episodes"]}, {"success", result.json["success"]}, {"spl", result.json["spl"]}});
       write_experiment(*out, "embodiment_navigation", result.markdown, result.json, *readme,
                        models::sac::write_embodiment_into_readme);
       return;

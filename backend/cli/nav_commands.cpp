@@ -11,9 +11,11 @@
 #include <utility>
 
 #include "backend/cli/commands.h"
+#include "backend/cli/provenance.h"
 #include "backend/cli/scene_source.h"
 #include "backend/cli/task_options.h"
 #include "models/core/torch_runtime.h"
+#include "models/core/test_ledger.h"
 #include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
@@ -249,6 +251,7 @@ void add_eval(CLI::App& app) {
   auto stop_distance = std::make_shared<float>(-1.f);
   auto cue_min_lift = std::make_shared<double>(-1.0);
   auto prior_scenes = std::make_shared<std::string>();
+  auto again = std::make_shared<std::string>();
   task->add_options(*cmd);
   cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | layout-frontier-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
@@ -294,6 +297,9 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--segmenter", *segmenter_ckpt,
                   "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
+  cmd->add_option("--again", *again,
+                  "evaluate a checkpoint on test-split scenes again, for this reason (recorded in its test ledger); "
+                  "without it a second test evaluation is refused");
   cmd->add_option("--scene-dir", *scene_dir,
                   "folder the episodes' scene ids are relative to (may be a Habitat scene-dataset root)");
   add_scene_load_options(*cmd, *load);
@@ -316,6 +322,12 @@ void add_eval(CLI::App& app) {
     SEGNAV_CHECK(*cue_min_lift < 0 || *cue_min_lift > 1,
                  "--cue-min-lift must be above 1 (a lift of 1 is no tie at all), not " + std::to_string(*cue_min_lift));
     const auto dataset = sim::task::read_episodes(*episodes_file);
+    // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
+    std::vector<std::string> tested;
+    const bool on_test = models::touches_test_split(dataset.episodes);
+    if (on_test && (*agent_name == "goalreacher" || *agent_name == "segdt" || *agent_name == "lstde"))
+      tested = {*ckpt, lstde->counterfactual};
+    models::check_test_evaluation(tested, *again);
     sim::env::EvaluationConfig config;
     config.task = task->load_for(dataset, *episodes_file);
     config.scenes = {*scene_dir, scene_load_of(dataset, *load)};
@@ -436,6 +448,13 @@ void add_eval(CLI::App& app) {
     }
     out["task"] = sim::task::task_kind_name(config.task.kind);
     out["episodes_file"] = *episodes_file;
+    if (!tested.empty()) {
+      models::record_test_evaluation(tested, command_line(), source_commit(),
+                                     {{"episodes", result.outcomes.size()}, {"overall", out["overall"]},
+                                      {"intervals", out.value("intervals", nlohmann::json())}},
+                                     *again);
+      std::cerr << "recorded in the test ledger of " << *ckpt << " (" << models::test_ledger_file(*ckpt) << ")\n";
+    }
     if (*json) std::cout << out.dump() << "\n";
     else {
       print_table(out);

@@ -8,7 +8,9 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
+#include "backend/cli/provenance.h"
 #include "backend/cli/task_options.h"
+#include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/seg/segmenter_trainer.h"
 #include "sims/core/check.h"
@@ -98,7 +100,7 @@ void add_eval(CLI::App& eval) {
       "segmenter", "segmenter mIoU (six goal categories, all 40, per category) on shortest-path-follower trajectories");
   auto task = std::make_shared<TaskOptions>();
   struct Args {
-    std::string ckpt, episodes, scene_dir, device = "cpu";
+    std::string ckpt, episodes, scene_dir, device = "cpu", again;
     int threads = 2, max_frames = 0;
     bool json = false;
   };
@@ -112,13 +114,19 @@ void add_eval(CLI::App& eval) {
   cmd->add_option("--threads", args->threads, "threads")->capture_default_str();
   cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--json", args->json, "print JSON on one line");
+  cmd->add_option("--again", args->again, "on test scenes: evaluate the segmenter on test again, for this reason "
+                                          "(recorded in its test ledger)");
   cmd->callback([task, args] {
+    // The test ledger (models/core/test_ledger.h): refused before any frame when evaluated on test before.
+    const auto dataset = sim::task::read_episodes(args->episodes);
+    const std::vector<std::string> tested =
+        models::touches_test_split(dataset.episodes) ? std::vector<std::string>{args->ckpt} : std::vector<std::string>{};
+    models::check_test_evaluation(tested, args->again);
     models::configure_torch(args->threads);
     auto segmenter = models::seg::Segmenter::load(args->ckpt, args->device);
     auto config = task->load();
     if (task->width == 0) config.camera.width = segmenter->config().model.resolution;
     if (task->height == 0) config.camera.height = segmenter->config().model.resolution;
-    const auto dataset = sim::task::read_episodes(args->episodes);
     const auto frames = sim::dataset::spf_trajectory_frames(config, dataset.episodes, args->scene_dir, args->threads,
                                                             args->max_frames);
     auto result = models::seg::evaluate_segmenter(*segmenter, frames, 32, [](int done, int total) {
@@ -129,6 +137,12 @@ void add_eval(CLI::App& eval) {
     result["episodes"] = dataset.episodes.size();
     result["width"] = config.camera.width;
     result["height"] = config.camera.height;
+    if (!tested.empty()) {
+      nlohmann::json recorded = {{"frames", result["frames"]}, {"episodes", result["episodes"]}};
+      for (const auto& [key, value] : result["segmenter"].items())
+        if (value.is_number() || key == "intervals") recorded[key] = value;  // not the per-category table
+      models::record_test_evaluation(tested, command_line(), source_commit(), recorded, args->again);
+    }
     if (args->json) std::cout << result.dump() << "\n";
     else print_miou(result);
   });

@@ -15,6 +15,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "backend/cli/provenance.h"
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
@@ -22,6 +23,7 @@
 #include "backend/media/episode_video.h"
 #include "backend/media/mask_runs.h"
 #include "backend/media/stored_episode.h"
+#include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
@@ -147,6 +149,15 @@ std::vector<Eigen::Vector3f> expected_goal_places(sim::env::Environment& env, co
   return places;
 }
 
+// The checkpoints a test-split evaluation of `config` would evaluate: a learned agent's checkpoint
+// and, for L-sTDE setting II, its counterfactual model; none off the test split.
+std::vector<std::string> tested_checkpoints(const nlohmann::json& config, const std::vector<sim::task::Episode>& episodes) {
+  const std::string agent = config["agent"].get<std::string>();
+  if ((agent != "goalreacher" && agent != "segdt" && agent != "lstde") || !models::touches_test_split(episodes)) return {};
+  return {server_path(config["checkpoint"], "checkpoint"),
+          agent == "lstde" ? server_path(config["counterfactual"], "counterfactual") : std::string()};
+}
+
 int run_eval(JobContext& job) {
   const auto& c = job.config();
   const auto task = job_task_config(c);
@@ -163,6 +174,9 @@ int run_eval(JobContext& job) {
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
   const bool learned = agent_name == "goalreacher" || agent_name == "segdt" || agent_name == "lstde";
+  // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
+  const auto tested = tested_checkpoints(c, dataset.episodes);
+  models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
   const auto stop_confidence = c["stop_confidence"].get<float>();
   SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty() || agent_name == "segdt",
                "goal_masks 'predicted' needs a segmenter checkpoint (or agent segdt, which segments for itself)");
@@ -353,6 +367,18 @@ int run_eval(JobContext& job) {
   const auto result = sim::env::evaluate(ec, dataset.episodes, streaming, hooks);
   auto final_summary = result.to_json(task.success_distance);
   final_summary.erase("episodes");
+  if (!tested.empty()) {  // a stopped run looked at test too: it is recorded, as stopped
+    nlohmann::json described = c;
+    for (const char* key : {"dds", "dds_domain", "dds_linger_s", "dds_wait_s", "stream_fps", "steps_per_s", "trajectory_cap"})
+      described.erase(key);
+    models::record_test_evaluation(tested, "eval job " + std::to_string(job.job_id()) + " " + described.dump(),
+                                   cli::source_commit(),
+                                   {{"episodes", result.outcomes.size()}, {"stopped", job.stop_requested()},
+                                    {"overall", final_summary["overall"]},
+                                    {"intervals", final_summary.value("intervals", nlohmann::json())}},
+                                   c["again"].get<std::string>());
+    job.log("recorded in the test ledger (" + models::test_ledger_file(tested.front()) + ")");
+  }
   job.log("evaluated " + std::to_string(result.outcomes.size()) + " episodes: " + final_summary["overall"].dump());
   return 0;
 }
@@ -408,6 +434,9 @@ void register_eval_job(JobKindRegistry& registry) {
       {"trajectory_cap", "integer", 200,
        "finished episodes whose trajectories are kept for replay (the newest; older ones are dropped; 0: none)", 0,
        100000, {}},
+      {"again", "string", "",
+       "evaluate a checkpoint on test-split scenes again, for this reason (recorded in its test ledger); without "
+       "it a second test evaluation is refused", {}, {}, {}},
       {"record_videos", "integer", 0,
        "write videos of the first N episodes as they finish (rgb, goal mask, stored predicted masks, map), listed on "
        "the job page", 0, 1000, {}},
@@ -417,6 +446,20 @@ void register_eval_job(JobKindRegistry& registry) {
        [](const nlohmann::json& v) { FrameComposer::sensor_streams_from(v.get<std::string>()); }},
   };
   add_episode_source_fields(kind.fields);
+  // A second test evaluation of a checkpoint is refused at submit when the scenes say so (an
+  // episode file is read, and checked, in the job).
+  kind.check_in_data = [](const nlohmann::json& config, const std::string&) {
+    const std::string agent = config["agent"].get<std::string>();
+    if (agent != "goalreacher" && agent != "segdt" && agent != "lstde") return;
+    if (!config["episodes_file"].get<std::string>().empty() || !models::touches_test_split(config["scenes"].get<std::string>()))
+      return;
+    try {
+      models::check_test_evaluation({server_path(config["checkpoint"], "checkpoint")}, config["again"].get<std::string>(),
+                                    "again");
+    } catch (const Error& e) {
+      throw ConfigError("config.again", std::string("config.again: ") + e.what());
+    }
+  };
   kind.run = run_eval;
   registry.add(std::move(kind));
 }

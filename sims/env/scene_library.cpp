@@ -73,6 +73,17 @@ std::vector<std::string> scene_ids(const SceneSet& set) {
   return ids;
 }
 
+bool is_test_scene(const std::string& scene_id) {
+  static const std::regex generated(R"((?:^|.*/)(?:apt|house)_(\d+)(?:_atypical)?(?:\.glb)?$)");
+  std::smatch m;
+  if (!std::regex_match(scene_id, m, generated)) return false;
+  const auto seed = std::stoull(m[1].str());
+  for (const auto& set : scene_sets())
+    if (set.name.rfind("test", 0) == 0 && seed >= set.first_seed && seed < set.first_seed + static_cast<std::uint64_t>(set.count))
+      return true;
+  return false;
+}
+
 namespace {
 
 namespace fs = std::filesystem;

@@ -35,6 +35,9 @@ SceneSet scene_set(const std::string& name);
 // Every named set (the ones above), in that order.
 const std::vector<SceneSet>& scene_sets();
 std::vector<std::string> scene_ids(const SceneSet& set);
+// Whether a scene id is a generated scene of a test set (test, test-atypical, test-house,
+// test-house-atypical), with or without folders and a .glb suffix: results on it report only.
+bool is_test_scene(const std::string& scene_id);
 
 // Where scene ids are looked up, and how their files are loaded.
 struct SceneSearch {

@@ -107,3 +107,13 @@ target_include_directories(media_test PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(media_test segnav)
 gtest_discover_tests(media_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+
+# The test ledger through the real command line (segnav eval on test scenes, refused, --again).
+add_executable(test_ledger_cli_test test_ledger_cli_test.cpp)
+target_link_libraries(test_ledger_cli_test PRIVATE GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_include_directories(test_ledger_cli_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(test_ledger_cli_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
+                           SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_ledger_cli_test segnav)
+gtest_discover_tests(test_ledger_cli_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

@@ -1377,6 +1377,37 @@ TEST_F(ServerTest, TheWorldExperimentRunsAsAJobWithItsTables) {
   EXPECT_EQ(wait_for_state(port, failed, "finished", 120s)["state"], "failed");
 }
 
+TEST_F(ServerTest, AnEvalOnTestScenesGoesIntoItsCheckpointsTestLedger) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto checkpoint = dir_.path / "g.pt";
+  fs::copy_file(fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt", checkpoint);
+  const json config = eval_config({{"agent", "goalreacher"}, {"checkpoint", checkpoint.string()}, {"scenes", "test:1"},
+                                   {"episodes", 1}, {"envs", 1}});
+  const auto first = id_of(create_job(port, config));
+  ASSERT_EQ(wait_for_state(port, first, "succeeded", 120s)["state"], "succeeded");
+  const auto ledger_file = dir_.path / "g.pt.test-ledger.json";
+  ASSERT_TRUE(fs::exists(ledger_file));
+  auto ledger = json::parse(read_text(ledger_file));
+  ASSERT_EQ(ledger["records"].size(), 1u);
+  EXPECT_EQ(ledger["records"][0]["command"].get<std::string>().rfind("eval job " + std::to_string(first) + " {", 0), 0u)
+      << ledger.dump();
+  EXPECT_EQ(ledger["records"][0]["result"]["episodes"], 1);
+
+  // A second test evaluation is refused at submit, naming the field that would allow it.
+  const auto again = post(port, "/api/jobs", {{"kind", "eval"}, {"config", config}});
+  expect_error(again, 400, "config.again");
+  EXPECT_NE(again.body.find("was evaluated on the test split already"), std::string::npos) << again.body;
+  json with_reason = config;
+  with_reason["again"] = "a check of the ledger";
+  const auto second = id_of(create_job(port, with_reason));
+  ASSERT_EQ(wait_for_state(port, second, "succeeded", 120s)["state"], "succeeded");
+  ledger = json::parse(read_text(ledger_file));
+  ASSERT_EQ(ledger["records"].size(), 2u);
+  EXPECT_EQ(ledger["records"][1]["again"], "a check of the ledger");
+}
+
 TEST_F(ServerTest, CompareListsTheJobsAndOnlyTheConfigFieldsThatDiffer) {
   Server server(data_);
   ASSERT_TRUE(server.start()) << server.output();

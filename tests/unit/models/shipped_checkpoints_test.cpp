@@ -40,6 +40,14 @@ TEST(ShippedManifest, NamesEveryShippedFileWithItsCardAndFloorTest) {
     const auto role = e["role"].get<std::string>();
     EXPECT_TRUE(role == "reference" || role == "table-row" || role == "seed") << file << ": " << role;
     if (role == "seed") EXPECT_TRUE(std::filesystem::exists(kCheckpoints + e["seed_of"].get<std::string>())) << file;
+    // Its test ledger (models/core/test_ledger.h): every record dated and sourced, shown on the card.
+    if (e.contains("test_ledger")) {
+      for (const auto& r : e["test_ledger"])
+        EXPECT_TRUE(r.contains("date") && r.contains("command") && r.contains("commit")) << file << ": " << r.dump();
+      std::ifstream card(kCheckpoints + e["card"].get<std::string>());
+      const std::string text((std::istreambuf_iterator<char>(card)), std::istreambuf_iterator<char>());
+      EXPECT_NE(text.find("<!-- segnav test ledger: begin -->\n**Test ledger**"), std::string::npos) << file << "'s card";
+    }
     if (e["floor_test"].is_string()) {
       const auto test = e["floor_test"].get<std::string>();
       const auto dot = test.find('.');

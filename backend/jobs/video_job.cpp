@@ -52,8 +52,7 @@ void register_video_job(JobKindRegistry& registry) {
   for (const auto& p : media::video_panels()) panels += (panels.empty() ? "" : ", ") + p;
   kind.fields = {
       {"job", "integer", 1, "the job whose episode it is", 1, 1e15, {}},
-      {"episode", "string", "", "the episode id", {}, {}, {},
-       [](const nlohmann::json& v) { SEGNAV_CHECK(!v.get<std::string>().empty(), "give the episode id"); }},
+      {"episode", "string", "", "the episode id", {}, {}, {}},
       {"scene", "string", "", "the episode's scene (needed only when the id was kept in several)", {}, {}, {}},
       {"layout", "string", "", "panels side by side, comma-separated, of " + panels +
                                    " (empty: rgb, goal_mask, map and the stored predicted and baseline masks)",
@@ -67,6 +66,8 @@ void register_video_job(JobKindRegistry& registry) {
   };
   // The episode must be kept by its job: refused at submit, naming what the job keeps.
   kind.check_in_data = [](const nlohmann::json& config, const std::string& data_dir) {
+    if (config["episode"].get<std::string>().empty())
+      throw ConfigError("config.episode", "config.episode: give the id of an episode the job keeps");
     try {
       media::load_stored_episode(data_dir, config["job"].get<std::int64_t>(), config["scene"].get<std::string>(),
                                  config["episode"].get<std::string>());

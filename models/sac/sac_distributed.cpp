@@ -408,6 +408,30 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
     return path.string();
   };
   auto should_stop = [&] { return hooks.should_stop && hooks.should_stop(); };
+  // A learner without rollout workers would train on a frozen replay, or wait for its warm-up
+  // forever: once every worker that joined is gone, or when none has joined within the link
+  // timeout, it stops with an error naming them.
+  auto check_workers = [&] {
+    std::lock_guard lock(mutex);
+    int joined = 0, alive = 0;
+    std::string gone;
+    for (const auto& s : slots) {
+      if (!s->ready || s->stats.role != ClientRole::kWorker) continue;
+      ++joined;
+      if (s->stats.alive) {
+        ++alive;
+        continue;
+      }
+      gone += (gone.empty() ? "" : "; ") + role_and_id(ClientRole::kWorker, s->stats.id) + " (pid " +
+              std::to_string(s->stats.pid) + ")" + (s->stats.lost.empty() ? " left" : " lost: " + s->stats.lost);
+    }
+    if (joined > 0 && alive == 0)
+      throw Error("every rollout worker is gone (" + gone + "); the learner stops rather than train on a replay nobody fills");
+    if (joined == 0 && since(start) > tc.timeout_s)
+      throw Error("no rollout worker joined within " + std::to_string(static_cast<int>(tc.timeout_s)) +
+                  " s (train.timeout_s): give --workers N, or start workers with `segnav train sac --role worker "
+                  "--master-addr A --master-port P`");
+  };
 
   std::string checkpoint;
   std::exception_ptr failure;
@@ -418,6 +442,7 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
     while (replay.added() < config.sac.learning_starts && !should_stop()) {
       push();
       dispatch();
+      check_workers();
       if (since(last_report) >= 1.0) {
         last_report = Clock::now();
         if (hooks.on_progress) hooks.on_progress(make_progress("warm-up"));
@@ -435,7 +460,10 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
       push();
       transport_s += since(t0);
       dispatch();
-      if (learner.updates() % tc.log_every == 0 && hooks.on_progress) hooks.on_progress(make_progress("learning"));
+      if (learner.updates() % tc.log_every == 0) {
+        check_workers();
+        if (hooks.on_progress) hooks.on_progress(make_progress("learning"));
+      }
       if (learner.updates() % tc.checkpoint_every == 0) save("latest.pt");
       if (tc.snapshot_every > 0 && learner.updates() % tc.snapshot_every == 0) {
         save(snapshot_file(learner.updates()), true);

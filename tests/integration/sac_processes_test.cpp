@@ -61,8 +61,12 @@ TEST_F(SacProcessesTest, AKilledWorkerIsLoggedAndTheLearnerFinishesWithTheOther)
   }
   ASSERT_EQ(workers.size(), 2u) << text("err.txt");
   const int killed = workers[1].first;
-  // Let it deliver and learn a little, then kill it.
-  std::this_thread::sleep_for(std::chrono::seconds(3));
+  // Let it deliver and learn a little, then kill it: once the learner reports its first learning
+  // progress, the warm-up replay holds both workers' transitions.
+  const auto learning = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (text("err.txt").find("\nlearning ") == std::string::npos && std::chrono::steady_clock::now() < learning)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_NE(text("err.txt").find("\nlearning "), std::string::npos) << text("err.txt");
   ASSERT_EQ(::kill(workers[1].second, SIGKILL), 0);
   const int status = pclose(learner);
   const std::string log = text("err.txt");
@@ -115,6 +119,25 @@ TEST_F(SacProcessesTest, AKilledWorkerIsLoggedAndTheLearnerFinishesWithTheOther)
   EXPECT_NE(latex.find("\\toprule\n\\# & scene & episodes & SR & SPL & SoftSPL & the paper's SPL (scene k) \\\\"),
             std::string::npos) << latex;
   EXPECT_EQ(text("exp/embodiment_navigation.csv").rfind("# Made by `segnav experiment embodiment --part navigation", 0), 0u);
+}
+
+// With its only worker killed, the learner does not go on training on a replay nobody fills: it
+// stops with an error that names the worker.
+TEST_F(SacProcessesTest, ALearnerWhoseWorkersAreAllGoneStopsWithAnErrorNamingThem) {
+  const auto config = tiny_config(1000000);
+  FILE* learner = segnav::test::start_until_ready(
+      segnav_binary() + " train sac --config " + config + " --workers 1 --evaluators 0 --threads 1 --out " + path("run"),
+      path("out.json"), path("err.txt"), "joined (pid", std::chrono::seconds(90));
+  ASSERT_NE(learner, nullptr);
+  std::smatch joined;
+  const std::string err = text("err.txt");
+  ASSERT_TRUE(std::regex_search(err, joined, std::regex("worker ([0-9]+) joined \\(pid ([0-9]+)\\)"))) << err;
+  ASSERT_EQ(::kill(std::stoi(joined[2]), SIGKILL), 0);
+  const int status = pclose(learner);
+  const std::string log = text("err.txt");
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << log;
+  EXPECT_NE(log.find("every rollout worker is gone (worker " + joined[1].str() + " (pid " + joined[2].str() + ") lost: "),
+            std::string::npos) << log;
 }
 
 TEST_F(SacProcessesTest, BadInputIsAClearError) {

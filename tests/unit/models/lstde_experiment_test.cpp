@@ -89,7 +89,15 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
       ADD_FAILURE() << "no row of setting " << setting;
       return -1.0;
     };
-    EXPECT_EQ(fact_sr("II"), fact_sr("I")) << "setting II pairs I's fact model with pi-bar";
+    // Setting II pairs I's fact model with pi-bar: its rows name those files (the pairing, not the
+    // cache that shares the run, is what the table rests on).
+    for (const auto& row : rows) {
+      if (row.value("setting", "") == "II") {
+        EXPECT_EQ(row["fact"], nlohmann::json(r.setting_i)) << row.dump();
+        EXPECT_EQ(row["counterfactual"], nlohmann::json(r.setting_ii)) << row.dump();
+      }
+      if (row.value("setting", "") == "III") EXPECT_EQ(row["fact"], nlohmann::json(r.setting_iii)) << row.dump();
+    }
     for (const auto& row : rows)
       if (row.contains("seeds")) {
         EXPECT_EQ(row.contains("misplaced_goals"), split["split"] == "val-atypical") << split["split"];

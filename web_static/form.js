@@ -83,6 +83,24 @@ export class LaunchForm {
     this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list, scenes);
     const checkpoint = this.fieldsBox.querySelector('input[data-field="checkpoint"]');
     if (checkpoint) this.fillCamera(checkpoint.value);
+    for (const f of kind?.fields || [])
+      if (f.shown_when) {
+        const control = this.input(f.shown_when.field);
+        control?.addEventListener('change', () => this.showRelevant());
+      }
+    this.showRelevant();
+  }
+
+  input(name) { return this.fieldsBox.querySelector(`[data-field="${CSS.escape(name)}"]:is(input, select)`); }
+
+  /** A field that matters only with some value of another (an agent's own options) shows only then. */
+  showRelevant() {
+    for (const f of this.kind()?.fields || []) {
+      if (!f.shown_when) continue;
+      const row = this.fieldsBox.querySelector(`.field[data-field="${CSS.escape(f.name)}"]`);
+      const value = this.input(f.shown_when.field)?.value;
+      if (row) row.hidden = !f.shown_when.values.includes(value);
+    }
   }
 
   fieldRow(f) {
@@ -144,8 +162,8 @@ export class LaunchForm {
     const config = {};
     const errors = {};
     for (const f of this.kind()?.fields || []) {
-      const input = this.fieldsBox.querySelector(`[data-field="${CSS.escape(f.name)}"]:is(input, select)`);
-      if (!input) continue;
+      const input = this.input(f.name);
+      if (!input || input.closest('.field')?.hidden) continue;  // a hidden field takes its default
       if (f.type === 'boolean') { config[f.name] = input.checked; continue; }
       const raw = input.value.trim();
       if (f.type === 'integer' || f.type === 'number') {

@@ -27,6 +27,7 @@
 #include "backend/store/store.h"
 #include "models/core/result_tables.h"
 #include "sims/core/check.h"
+#include "sims/core/text.h"
 #include "sims/task/episode.h"
 
 namespace segnav::backend::http {
@@ -129,13 +130,7 @@ nlohmann::json episode_files(const std::string& data_dir) {
 // GET /api/plot?job=1,2&metric=a,b[&kind=train&smoothing=0.6&log=1&format=png|svg&width=&height=&title=]:
 // the figure `segnav plot` draws, from the same store (media/plot.h).
 Response plot_response(const App& app, const Request& req, const std::map<std::string, std::string>& query) {
-  const auto list = [&](const char* key) {
-    std::vector<std::string> items;
-    std::stringstream in(query.count(key) ? query.at(key) : "");
-    for (std::string item; std::getline(in, item, ',');)
-      if (!item.empty()) items.push_back(item);
-    return items;
-  };
+  const auto list = [&](const char* key) { return split_list(query.count(key) ? query.at(key) : ""); };
   const std::string format = query.count("format") ? query.at("format") : "png";
   std::string field = "job";
   try {

@@ -158,6 +158,60 @@ std::vector<std::string> tested_checkpoints(const nlohmann::json& config, const 
           agent == "lstde" ? server_path(config["counterfactual"], "counterfactual") : std::string()};
 }
 
+// At submit, what cannot work is refused naming its field, instead of becoming a failed job: a
+// learned agent's checkpoint that is missing or another model's, a camera other than the one it
+// was trained with, a missing segmenter or counterfactual file, a second test evaluation without
+// `again` (when the scene set says so; an episode file is checked in the job). A width or height
+// left at 0 takes the checkpoint's camera, else 128.
+void complete_eval_config(nlohmann::json& config, const std::string&) {
+  const auto refuse = [](const std::string& field, const std::string& why) {
+    throw ConfigError("config." + field, "config." + field + ": " + why);
+  };
+  const auto server_file = [&](const char* field) {
+    std::string path;
+    try {
+      path = server_path(config[field], field);
+    } catch (const Error& e) {
+      refuse(field, e.what());
+    }
+    if (!path.empty() && !std::filesystem::is_regular_file(path)) refuse(field, "no file " + path + " on the server");
+    return path;
+  };
+  const std::string agent = config["agent"].get<std::string>();
+  const bool learned = agent == "goalreacher" || agent == "segdt" || agent == "lstde";
+  server_file("segmenter");
+  nlohmann::json trained;
+  if (learned) {
+    const std::string checkpoint = server_file("checkpoint");
+    if (checkpoint.empty()) refuse("checkpoint", "agent " + agent + " needs a checkpoint");
+    try {
+      models::rl::read_checkpoint_meta(checkpoint, agent);
+    } catch (const Error& e) {
+      refuse("checkpoint", e.what());
+    }
+    trained = models::rl::checkpoint_task(checkpoint);
+    if (agent == "lstde") server_file("counterfactual");
+  }
+  for (const char* key : {"width", "height"}) {
+    const int asked = config[key].get<int>();
+    const int camera = trained.is_object() && trained.contains(key) ? trained[key].get<int>() : 0;
+    if (asked == 0) {
+      config[key] = camera > 0 ? camera : 128;
+    } else if (camera > 0 && asked != camera) {
+      refuse(key, std::to_string(asked) + " differs from the camera " + config["checkpoint"].get<std::string>() +
+                      " was trained with (" + key + " " + std::to_string(camera) + "); leave it at 0 to take the checkpoint's");
+    }
+  }
+  if (!learned || !config["episodes_file"].get<std::string>().empty() ||
+      !models::touches_test_split(config["scenes"].get<std::string>()))
+    return;
+  try {
+    models::check_test_evaluation({server_path(config["checkpoint"], "checkpoint")}, config["again"].get<std::string>(), "again");
+  } catch (const Error& e) {
+    refuse("again", e.what());
+  }
+}
+
 int run_eval(JobContext& job) {
   const auto& c = job.config();
   const auto task = job_task_config(c);
@@ -386,6 +440,9 @@ int run_eval(JobContext& job) {
 }  // namespace
 
 void register_eval_job(JobKindRegistry& registry) {
+  const auto camera_side = [](const nlohmann::json& v) {
+    SEGNAV_CHECK(v.get<int>() == 0 || v.get<int>() >= 16, "0 (the checkpoint's) or at least 16 pixels");
+  };
   JobKind kind;
   kind.name = "eval";
   kind.description =
@@ -424,8 +481,10 @@ void register_eval_job(JobKindRegistry& registry) {
        "likely other action (0: the most likely action)",
        0, 1, {}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
-      {"width", "integer", 128, "observation width, pixels", 16, 512, {}},
-      {"height", "integer", 128, "observation height, pixels", 16, 512, {}},
+      {"width", "integer", 0, "observation width, pixels (0: a learned agent's checkpoint camera, else 128)", 0, 512, {},
+       camera_side},
+      {"height", "integer", 0, "observation height, pixels (0: a learned agent's checkpoint camera, else 128)", 0, 512,
+       {}, camera_side},
       {"envs", "integer", 4, "environments (scenes) run side by side", 1, 64, {}},
       {"threads", "integer", 2, "worker threads", 1, 64, {}},
       {"stream_fps", "number", 10.0, "live frames per second (0: no frames)", 0, 60, {}},
@@ -446,20 +505,15 @@ void register_eval_job(JobKindRegistry& registry) {
        [](const nlohmann::json& v) { FrameComposer::sensor_streams_from(v.get<std::string>()); }},
   };
   add_episode_source_fields(kind.fields);
-  // A second test evaluation of a checkpoint is refused at submit when the scenes say so (an
-  // episode file is read, and checked, in the job).
-  kind.check_in_data = [](const nlohmann::json& config, const std::string&) {
-    const std::string agent = config["agent"].get<std::string>();
-    if (agent != "goalreacher" && agent != "segdt" && agent != "lstde") return;
-    if (!config["episodes_file"].get<std::string>().empty() || !models::touches_test_split(config["scenes"].get<std::string>()))
-      return;
-    try {
-      models::check_test_evaluation({server_path(config["checkpoint"], "checkpoint")}, config["again"].get<std::string>(),
-                                    "again");
-    } catch (const Error& e) {
-      throw ConfigError("config.again", std::string("config.again: ") + e.what());
-    }
-  };
+  // The launch form shows an agent's own options only with that agent.
+  const std::vector<std::string> learned = {"goalreacher", "segdt", "lstde"};
+  for (auto& f : kind.fields) {
+    if (f.name == "checkpoint") f.shown_when = {"agent", learned};
+    if (f.name == "stop_confidence") f.shown_when = {"agent", {"goalreacher", "segdt"}};
+    for (const char* lstde : {"navigate", "do", "epsilon", "stde_form", "stde_max_weight", "counterfactual"})
+      if (f.name == lstde) f.shown_when = {"agent", {"lstde"}};
+  }
+  kind.complete = complete_eval_config;
   kind.run = run_eval;
   registry.add(std::move(kind));
 }

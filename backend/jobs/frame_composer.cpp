@@ -11,6 +11,7 @@
 
 #include "backend/jobs/job_context.h"
 #include "sims/core/check.h"
+#include "sims/core/text.h"
 #include "sims/scene/categories.h"
 #include "sims/render/image_io.h"
 
@@ -35,15 +36,10 @@ std::vector<std::string> FrameComposer::sensor_streams_from(const std::string& l
   std::string images;
   for (const auto& s : offered)
     if (s.image()) images += (images.empty() ? "" : ", ") + s.name;
-  std::vector<std::string> names;
-  std::stringstream in(list);
-  for (std::string name; std::getline(in, name, ',');) {
-    const auto a = name.find_first_not_of(' ');
-    if (a == std::string::npos) continue;
-    name = name.substr(a, name.find_last_not_of(' ') - a + 1);
+  const auto names = split_list(list);
+  for (const auto& name : names) {
     const auto it = std::find_if(offered.begin(), offered.end(), [&](const auto& s) { return s.name == name; });
     SEGNAV_CHECK(it != offered.end() && it->image(), "'" + name + "' is not an image sensor (image sensors: " + images + ")");
-    names.push_back(name);
   }
   return names;
 }

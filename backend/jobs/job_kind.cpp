@@ -10,6 +10,7 @@ nlohmann::json FieldSpec::to_json() const {
   if (min) j["min"] = *min;
   if (max) j["max"] = *max;
   if (!choices.empty()) j["choices"] = choices;
+  if (!shown_when.first.empty()) j["shown_when"] = {{"field", shown_when.first}, {"values", shown_when.second}};
   return j;
 }
 
@@ -72,7 +73,7 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
     }
     out[f.name] = v;
   }
-  if (kind.check_in_data && !data_dir.empty()) kind.check_in_data(out, data_dir);
+  if (kind.complete && !data_dir.empty()) kind.complete(out, data_dir);
   return out;
 }
 

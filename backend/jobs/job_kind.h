@@ -28,6 +28,9 @@ struct FieldSpec {
   // Checks that need the server's data folder (a file under DATA must exist); run when
   // validate_config is given the folder.
   std::function<void(const nlohmann::json&, const std::string& data_dir)> check_in_data = {};
+  // The field matters only when another field holds one of these values (the launch form shows
+  // it then, e.g. L-sTDE's epsilon when "agent" is "lstde"): {field, values}; empty: always.
+  std::pair<std::string, std::vector<std::string>> shown_when = {};
   nlohmann::json to_json() const;
 };
 
@@ -53,9 +56,10 @@ struct JobKind {
   std::string description;
   std::vector<FieldSpec> fields;
   TrainCharts charts;  // empty groups: the kind reports no train metrics
-  // Checks across fields that need the server's data folder (a stored episode must exist), run
-  // after the fields' own; throws ConfigError naming the field.
-  std::function<void(const nlohmann::json& config, const std::string& data_dir)> check_in_data = {};
+  // Completes the config from the server's files and checks it across fields, after the fields'
+  // own checks, at submit (validate_config given the data folder): a field left at 0 takes the
+  // checkpoint's camera, a stored episode must exist. Throws ConfigError naming the field.
+  std::function<void(nlohmann::json& config, const std::string& data_dir)> complete = {};
   // Runs in the worker process; returns the process exit status (0 = succeeded). Throwing
   // segnav::Error fails the job with that message.
   std::function<int(JobContext&)> run;

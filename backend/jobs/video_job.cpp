@@ -65,7 +65,7 @@ void register_video_job(JobKindRegistry& registry) {
       {"width", "integer", 0, "width of the whole video, pixels (0: 256 per panel)", 0, 4096, {}},
   };
   // The episode must be kept by its job: refused at submit, naming what the job keeps.
-  kind.check_in_data = [](const nlohmann::json& config, const std::string& data_dir) {
+  kind.complete = [](nlohmann::json& config, const std::string& data_dir) {
     if (config["episode"].get<std::string>().empty())
       throw ConfigError("config.episode", "config.episode: give the id of an episode the job keeps");
     try {

@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
-#include <sstream>
 
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_episodes.h"
 #include "backend/media/mask_runs.h"
 #include "sims/core/check.h"
+#include "sims/core/text.h"
 #include "sims/nav/actions.h"
 
 namespace segnav::backend::media {
@@ -17,12 +17,6 @@ namespace {
 constexpr int kDefaultPanelWidth = 256;
 
 int even(int v) { return v - v % 2; }
-
-std::string joined(const std::vector<std::string>& names) {
-  std::string text;
-  for (const auto& n : names) text += (text.empty() ? "" : ", ") + n;
-  return text;
-}
 
 std::string fixed(double v, int decimals) {
   char buffer[32];
@@ -66,16 +60,10 @@ const std::vector<std::string>& video_panels() {
 }
 
 std::vector<std::string> parse_video_layout(const std::string& list) {
-  std::vector<std::string> layout;
-  std::stringstream in(list);
-  for (std::string name; std::getline(in, name, ',');) {
-    const auto a = name.find_first_not_of(' ');
-    if (a == std::string::npos) continue;
-    name = name.substr(a, name.find_last_not_of(' ') - a + 1);
+  const auto layout = split_list(list);
+  for (const auto& name : layout)
     SEGNAV_CHECK(std::find(video_panels().begin(), video_panels().end(), name) != video_panels().end(),
                  "unknown video panel '" + name + "'; the panels are " + joined(video_panels()));
-    layout.push_back(name);
-  }
   SEGNAV_CHECK(!layout.empty(), "a video layout needs at least one panel of " + joined(video_panels()));
   return layout;
 }

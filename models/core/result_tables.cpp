@@ -5,14 +5,10 @@
 #include <regex>
 #include <sstream>
 
+#include "sims/core/text.h"
+
 namespace segnav::models {
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto a = s.find_first_not_of(" \t");
-  if (a == std::string::npos) return "";
-  return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
-}
 
 std::string percent(double v) {
   char buffer[32];

@@ -210,7 +210,18 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   await form.waitFor({ state: 'visible' });
   await page.selectOption('#launch-kind', 'eval');
   await form.locator('[name="segmenter"]').waitFor({ state: 'attached' });
+  // An agent's own options show with that agent only: the follower has no checkpoint or epsilon.
+  const shown = (field) => form.locator(`.field[data-field="${field}"]`).isVisible();
+  assert.equal(await form.locator('[name="agent"]').inputValue(), 'spf');
+  assert.equal(await shown('checkpoint'), false);
+  assert.equal(await shown('epsilon'), false);
+  await form.locator('[name="agent"]').selectOption('lstde');
+  assert.equal(await shown('epsilon'), true);
+  assert.equal(await shown('stop_confidence'), false);
   await form.locator('[name="agent"]').selectOption('goalreacher');
+  assert.equal(await shown('checkpoint'), true);
+  assert.equal(await shown('stop_confidence'), true);
+  assert.equal(await shown('epsilon'), false);
   await form.locator('[name="goal_masks"]').selectOption('predicted');
   // The default checkpoint (the shipped GoalReacher, trained at 64×64) sets the camera fields.
   assert.equal(await form.locator('[name="width"]').inputValue(), '64');

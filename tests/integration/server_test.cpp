@@ -1157,11 +1157,41 @@ TEST_F(ServerTest, SegDTTrainsOfflineThenStreamsItsPredictedMaskBesideTheBaselin
   EXPECT_TRUE(eval_job["summary"].contains("goal_mask_iou")) << eval_job.dump();
   EXPECT_EQ(metrics(port, eval_id, "?kind=episode").size(), 2u);
 
-  // A segmenter checkpoint given as SegDT's is a clear error of the job.
-  const auto bad = id_of(create_job(port, eval_config({{"agent", "segdt"}, {"checkpoint", segmenter.string()}})));
-  EXPECT_EQ(wait_for_state(port, bad, "failed", 60s)["state"], "failed");
-  const auto log = get(port, "/api/jobs/" + std::to_string(bad) + "/log");
-  EXPECT_NE(log.body.find("segdt"), std::string::npos) << log.body;
+  // A segmenter checkpoint given as SegDT's is refused at submit, naming the field.
+  const auto bad = post(port, "/api/jobs", {{"kind", "eval"}, {"config", eval_config({{"agent", "segdt"}, {"checkpoint", segmenter.string()}})}});
+  expect_error(bad, 400, "config.checkpoint");
+  EXPECT_NE(bad.body.find("segdt"), std::string::npos) << bad.body;
+}
+
+// What cannot work is refused at submit with the field named, not left to fail as a job; a
+// learned agent's camera left out comes from its checkpoint.
+TEST_F(ServerTest, AnEvalThatCannotWorkIsRefusedAtSubmitAndTheCameraComesFromTheCheckpoint) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto goalreacher = (fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "goalreacher.pt").string();
+  json config = eval_config({{"agent", "goalreacher"}, {"checkpoint", goalreacher}, {"episodes", 1}, {"envs", 1}});
+  config.erase("width");
+  config.erase("height");
+  const auto made = create_job(port, config);
+  EXPECT_EQ(made["config"]["width"], 64) << "the shipped GoalReacher's camera";
+  EXPECT_EQ(made["config"]["height"], 64);
+  EXPECT_EQ(wait_for_state(port, id_of(made), "succeeded", 120s)["state"], "succeeded");
+  const json oracle = create_job(port, eval_config({{"agent", "spf"}, {"width", 0}, {"height", 0}, {"episodes", 1}}));
+  EXPECT_EQ(oracle["config"]["width"], 128) << "an oracle has no checkpoint: 128";
+
+  const auto refused = [&](json overrides, const std::string& field, const std::string& says) {
+    json c = config;
+    c.update(overrides);
+    const auto r = post(port, "/api/jobs", {{"kind", "eval"}, {"config", c}});
+    expect_error(r, 400, field);
+    EXPECT_NE(r.body.find(says), std::string::npos) << r.body;
+  };
+  refused({{"width", 96}}, "config.width", "differs from the camera");
+  refused({{"checkpoint", "no/such/goalreacher.pt"}}, "config.checkpoint", "no file no/such/goalreacher.pt");
+  refused({{"agent", "lstde"}}, "config.checkpoint", "lstde");
+  refused({{"segmenter", "no/such/segmenter.pt"}}, "config.segmenter", "no file");
+  refused({{"width", 8}}, "config.width", "at least 16");
 }
 
 // --- image sensors by name: a tile's stream for viewers and an image topic on DDS --------------

@@ -68,13 +68,18 @@ SnapshotSelection select_snapshot(const SnapshotSelectionRequest& r,
     if (on_score) on_score(score);
     selection.scores.push_back(std::move(score));
   }
-  for (std::size_t k = 1; k < selection.scores.size(); ++k) {
-    const auto& s = selection.scores[k];
-    const auto& b = selection.scores[selection.best];
-    const double ds = mean_of(s.spl) - mean_of(b.spl), dr = mean_of(s.success) - mean_of(b.success);
-    if (ds > 0 || (ds == 0 && dr >= 0)) selection.best = k;
-  }
+  selection.best = best_snapshot(selection.scores);
   return selection;
+}
+
+std::size_t best_snapshot(const std::vector<SnapshotScore>& scores) {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < scores.size(); ++k) {
+    const double ds = mean_of(scores[k].spl) - mean_of(scores[best].spl),
+                 dr = mean_of(scores[k].success) - mean_of(scores[best].success);
+    if (ds > 0 || (ds == 0 && dr >= 0)) best = k;
+  }
+  return best;
 }
 
 nlohmann::json SnapshotSelection::to_json() const {

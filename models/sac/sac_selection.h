@@ -40,4 +40,8 @@ std::vector<std::string> list_snapshots(const std::string& folder);
 SnapshotSelection select_snapshot(const SnapshotSelectionRequest& request,
                                   const std::function<void(const SnapshotScore&)>& on_score = {});
 
+// The pick among scores: the highest mean SPL, then the highest SR; on a full tie the later
+// snapshot (more training). A score without a mean counts below any that has one.
+std::size_t best_snapshot(const std::vector<SnapshotScore>& scores);
+
 }  // namespace segnav::models::sac

@@ -14,13 +14,14 @@
 #include "backend/cli/provenance.h"
 #include "backend/cli/scene_source.h"
 #include "backend/cli/task_options.h"
-#include "models/core/torch_runtime.h"
 #include "models/core/test_ledger.h"
-#include "models/rl/checkpoint.h"
-#include "models/rl/trainer.h"
-#include "models/seg/predicted_mask_agent.h"
+#include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_training.h"
+#include "models/rl/checkpoint.h"
+#include "models/rl/trainer.h"
+#include "models/sac/sac_evaluation.h"
+#include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
@@ -47,6 +48,46 @@ sim::LoadOptions scene_load_of(const sim::task::EpisodeDataset& dataset, const s
   take(options.stage_config, "stage_config");
   take(options.categories_file, "categories");
   return options;
+}
+
+void print_table(const nlohmann::json& summary);
+
+// `eval --agent sac`: a SAC PointGoal policy (segnav export sac, or a learner checkpoint) on the
+// file's PointGoal episodes with continuous control, as Table 2 runs it. The shortest path's
+// waypoints it reads are a privileged input, named in the agent ("sac[10 waypoints]").
+void eval_sac(const std::string& ckpt, const sim::task::EpisodeDataset& dataset, const std::string& episodes_file,
+              int envs, int threads, const std::string& device, bool sample, bool as_json,
+              const std::vector<std::string>& tested, const std::string& again) {
+  SEGNAV_CHECK(!ckpt.empty(), "--agent sac needs --ckpt CHECKPOINT (a SAC policy from segnav export sac, or a learner checkpoint)");
+  for (const auto& e : dataset.episodes)
+    SEGNAV_CHECK(e.object_category.empty(), episodes_file + ": episode " + e.episode_id + " is an object episode ('" +
+                                                e.object_category + "'); SAC navigates to points: make the file with "
+                                                "segnav episodes generate --task pointgoal");
+  models::configure_torch(threads);
+  auto loaded = models::sac::load_sac_policy(ckpt);
+  const auto result = models::sac::evaluate_sac(loaded.policy, loaded.config, dataset.episodes, envs, threads,
+                                                models::parse_device(device), !sample);
+  const float success_distance = loaded.config.task.success_distance;
+  auto out = result.to_json(success_distance);
+  const int waypoints = loaded.config.task.waypoints;
+  out["agent"] = waypoints > 0 ? "sac[" + std::to_string(waypoints) + " waypoints]" : "sac";
+  out["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
+  out["checkpoint"] = ckpt;
+  out["task"] = "pointgoal";
+  out["episodes_file"] = episodes_file;
+  out["per_scene"] = models::sac::per_scene_table(result.outcomes, success_distance);
+  if (!tested.empty())
+    models::record_test_evaluation(tested, command_line(), source_commit(),
+                                   {{"episodes", result.outcomes.size()}, {"overall", out["overall"]},
+                                    {"intervals", out.value("intervals", nlohmann::json())}},
+                                   again);
+  if (as_json) {
+    std::cout << out.dump() << "\n";
+    return;
+  }
+  std::cout << "agent " << out["agent"].get<std::string>()
+            << (waypoints > 0 ? " (it reads the shortest path's next waypoints: a privileged input)" : "") << "\n";
+  print_table(out);
 }
 
 void print_table(const nlohmann::json& summary) {
@@ -253,7 +294,7 @@ void add_eval(CLI::App& app) {
   auto prior_scenes = std::make_shared<std::string>();
   auto again = std::make_shared<std::string>();
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | layout-frontier-explorer | random | goalreacher | segdt | lstde")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | layout-frontier-explorer | random | goalreacher | segdt | lstde | sac")->capture_default_str();
   cmd->add_option("--stop-distance", *stop_distance,
                   "explorer, layout-explorer: walk on inside the success region and stop this close to the goal "
                   "(metres; default: as soon as stopping succeeds)");
@@ -264,7 +305,7 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--prior-scenes", *prior_scenes,
                   "layout-explorer without --ckpt: the scene set its layout prior is counted over (default: the L-sTDE "
                   "config's, train:50; train-house:N for houses)");
-  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde); layout-explorer: the L-sTDE checkpoint "
+  cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde, sac); layout-explorer: the L-sTDE checkpoint "
                   "whose layout prior gives the cues (default: counted over the training scenes)");
   cmd->add_option("--navigate", lstde->navigate,
                   "lstde: act with a (the fact logits), abar (the counterfactual), stde (a - ReLU(D - eps) abar) or "
@@ -325,9 +366,13 @@ void add_eval(CLI::App& app) {
     // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
     std::vector<std::string> tested;
     const bool on_test = models::touches_test_split(dataset.episodes);
-    if (on_test && (*agent_name == "goalreacher" || *agent_name == "segdt" || *agent_name == "lstde"))
+    if (on_test && (*agent_name == "goalreacher" || *agent_name == "segdt" || *agent_name == "lstde" || *agent_name == "sac"))
       tested = {*ckpt, lstde->counterfactual};
     models::check_test_evaluation(tested, *again);
+    if (*agent_name == "sac") {
+      eval_sac(*ckpt, dataset, *episodes_file, *envs, *threads, *device, *sample, *json, tested, *again);
+      return;
+    }
     sim::env::EvaluationConfig config;
     config.task = task->load_for(dataset, *episodes_file);
     config.scenes = {*scene_dir, scene_load_of(dataset, *load)};

@@ -108,6 +108,19 @@ TEST_F(SacProcessesTest, AKilledWorkerIsLoggedAndTheLearnerFinishesWithTheOther)
                 " --scenes val:2 --episodes-per-scene 2 --readme '' --out " + path("exp"),
             s, true);
   ASSERT_EQ(WEXITSTATUS(s), 0) << out;
+  // `segnav eval --agent sac` runs it on any PointGoal file, naming the privileged waypoints.
+  out = run(segnav_binary() + " episodes generate --task pointgoal --scenes val:1 --count 2 --out " + path("pg.json.gz"), s, true);
+  ASSERT_EQ(WEXITSTATUS(s), 0) << out;
+  out = run(segnav_binary() + " eval --agent sac --ckpt " + path("policy.pt") + " --episodes " + path("pg.json.gz") +
+                " --envs 2 --threads 1 --json 2>/dev/null", s);
+  ASSERT_EQ(WEXITSTATUS(s), 0) << out;
+  const auto evaluated = nlohmann::json::parse(out);
+  EXPECT_EQ(evaluated["agent"], "sac[10 waypoints]");
+  EXPECT_EQ(evaluated["episodes"].size(), 2u) << evaluated.dump();
+  out = run(segnav_binary() + " episodes generate --task objectgoal --scenes val:1 --count 1 --out " + path("og.json.gz"), s, true);
+  out = run(segnav_binary() + " eval --agent sac --ckpt " + path("policy.pt") + " --episodes " + path("og.json.gz"), s, true);
+  EXPECT_EQ(WEXITSTATUS(s), 2) << out;
+  EXPECT_NE(out.find("SAC navigates to points"), std::string::npos) << out;
   const auto table = nlohmann::json::parse(text("exp/embodiment_navigation.json"));
   EXPECT_EQ(table["episodes"], 4);
   EXPECT_EQ(table["per_scene"].size(), 2u);

@@ -182,11 +182,12 @@ void add_embodiment(CLI::App& experiment) {
   auto steps = std::make_shared<long long>(0);
   auto threads = std::make_shared<int>(2);
   auto device = std::make_shared<std::string>("cpu");
-  nav->checkpoint = "models/checkpoints/sac_pointgoal.pt";
   cmd->add_option("--part", *part, "navigation (Table 2) | downstream (Table 3)")->required();
-  cmd->add_option("--ckpt", nav->checkpoint, "SAC policy (segnav export sac) or learner checkpoint: navigation's "
-                                             "policy, downstream's pretrained encoder")
-      ->capture_default_str();
+  // The reference policy for Table 2; Table 3's encoder stays the file its published runs used.
+  auto* ckpt = cmd->add_option("--ckpt", nav->checkpoint,
+                               "SAC policy (segnav export sac) or learner checkpoint: navigation's policy (default "
+                               "models/checkpoints/sac_pointgoal_drq.pt, the reference), downstream's pretrained "
+                               "encoder (default models/checkpoints/sac_pointgoal.pt)");
   cmd->add_option("--scenes", nav->scenes, "navigation: evaluation scenes")->capture_default_str();
   auto again = std::make_shared<std::string>();
   cmd->add_option("--again", *again, "navigation on test scenes: evaluate the policy on test again, for this reason "
@@ -223,6 +224,8 @@ void add_embodiment(CLI::App& experiment) {
   cmd->callback([=] {
     SEGNAV_CHECK(*part == "navigation" || *part == "downstream",
                  "experiment embodiment --part: 'navigation' (Table 2) or 'downstream' (Table 3), not '" + *part + "'");
+    if (ckpt->count() == 0)
+      nav->checkpoint = *part == "navigation" ? "models/checkpoints/sac_pointgoal_drq.pt" : "models/checkpoints/sac_pointgoal.pt";
     models::configure_torch(*threads);
     if (*part == "navigation") {
       nav->threads = *threads;

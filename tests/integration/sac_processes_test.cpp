@@ -153,6 +153,18 @@ TEST_F(SacProcessesTest, ALearnerWhoseWorkersAreAllGoneStopsWithAnErrorNamingThe
             std::string::npos) << log;
 }
 
+// Table 2 without --ckpt evaluates the reference policy, not the weaker first file.
+TEST_F(SacProcessesTest, TableTwoDefaultsToTheReferencePolicy) {
+  int s = 0;
+  const auto out = run("cd " + std::string(SEGNAV_SOURCE_DIR) + " && " + segnav_binary() +
+                           " experiment embodiment --part navigation --scenes val:1 --episodes-per-scene 1 --threads 1 "
+                           "--readme '' --out " + path("exp"),
+                       s, true);
+  ASSERT_EQ(WEXITSTATUS(s), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(text("exp/embodiment_navigation.json"))["checkpoint"],
+            "models/checkpoints/sac_pointgoal_drq.pt");
+}
+
 TEST_F(SacProcessesTest, BadInputIsAClearError) {
   int s = 0;
   auto out = run(segnav_binary() + " train sac --role worker", s, true);

@@ -6,7 +6,7 @@ import { LineChart, fmtNum } from './charts.js';
 import { LaunchForm } from './form.js';
 import { ReplayPanel } from './replay.js';
 import { VideosCard } from './videos.js';
-import { chartPng, saveBlob } from './chart_export.js';
+import { chartPng, saveBlob, fileSlug } from './chart_export.js';
 import { ScenesPage } from './scenes.js';
 import { SmallMultiples, presentGroups, countersText, smoothingSetting, SERIES_COLORS } from './train_charts.js';
 
@@ -306,7 +306,7 @@ class JobView {
   bindButtons() {
     const save = (chart, title, note, legend) => async () => {
       const blob = await chartPng(chart, { title: `${title} · job #${this.job.id}`, note, legend });
-      saveBlob(blob, `job-${this.job.id}-${title.toLowerCase().replace(/[^a-z0-9]+/g, '-')}.png`);
+      saveBlob(blob, `job-${this.job.id}-${fileSlug(title)}.png`);
     };
     $('#save-quality').onclick = save(this.qualityChart, 'Success, SPL, SoftSPL', 'cumulative means over the finished episodes, unsmoothed',
       [{ label: 'SR', color: COLORS.sr }, { label: 'SPL', color: COLORS.spl }, { label: 'SoftSPL', color: COLORS.softspl }]);

@@ -78,9 +78,7 @@ void eval_sac(const std::string& ckpt, const sim::task::EpisodeDataset& dataset,
   out["per_scene"] = models::sac::per_scene_table(result.outcomes, success_distance);
   if (!tested.empty())
     models::record_test_evaluation(tested, command_line(), source_commit(),
-                                   {{"episodes", result.outcomes.size()}, {"overall", out["overall"]},
-                                    {"intervals", out.value("intervals", nlohmann::json())}},
-                                   again);
+                                   models::evaluation_record(out, result.outcomes.size()), again);
   if (as_json) {
     std::cout << out.dump() << "\n";
     return;
@@ -495,9 +493,7 @@ void add_eval(CLI::App& app) {
     out["episodes_file"] = *episodes_file;
     if (!tested.empty()) {
       models::record_test_evaluation(tested, command_line(), source_commit(),
-                                     {{"episodes", result.outcomes.size()}, {"overall", out["overall"]},
-                                      {"intervals", out.value("intervals", nlohmann::json())}},
-                                     *again);
+                                     models::evaluation_record(out, result.outcomes.size()), *again);
       std::cerr << "recorded in the test ledger of " << *ckpt << " (" << models::test_ledger_file(*ckpt) << ")\n";
     }
     if (*json) std::cout << out.dump() << "\n";

@@ -149,11 +149,17 @@ std::vector<Eigen::Vector3f> expected_goal_places(sim::env::Environment& env, co
   return places;
 }
 
+// The agents that act from a checkpoint (the eval kind's "checkpoint" field is theirs).
+const std::vector<std::string> kLearnedAgents = {"goalreacher", "segdt", "lstde"};
+bool is_learned(const std::string& agent) {
+  return std::find(kLearnedAgents.begin(), kLearnedAgents.end(), agent) != kLearnedAgents.end();
+}
+
 // The checkpoints a test-split evaluation of `config` would evaluate: a learned agent's checkpoint
 // and, for L-sTDE setting II, its counterfactual model; none off the test split.
 std::vector<std::string> tested_checkpoints(const nlohmann::json& config, const std::vector<sim::task::Episode>& episodes) {
   const std::string agent = config["agent"].get<std::string>();
-  if ((agent != "goalreacher" && agent != "segdt" && agent != "lstde") || !models::touches_test_split(episodes)) return {};
+  if (!is_learned(agent) || !models::touches_test_split(episodes)) return {};
   return {server_path(config["checkpoint"], "checkpoint"),
           agent == "lstde" ? server_path(config["counterfactual"], "counterfactual") : std::string()};
 }
@@ -178,7 +184,7 @@ void complete_eval_config(nlohmann::json& config, const std::string&) {
     return path;
   };
   const std::string agent = config["agent"].get<std::string>();
-  const bool learned = agent == "goalreacher" || agent == "segdt" || agent == "lstde";
+  const bool learned = is_learned(agent);
   server_file("segmenter");
   nlohmann::json trained;
   if (learned) {
@@ -227,7 +233,7 @@ int run_eval(JobContext& job) {
   std::shared_ptr<models::seg::Segmenter> segmenter;
   const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
   const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
-  const bool learned = agent_name == "goalreacher" || agent_name == "segdt" || agent_name == "lstde";
+  const bool learned = is_learned(agent_name);
   // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
   const auto tested = tested_checkpoints(c, dataset.episodes);
   models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
@@ -425,12 +431,11 @@ int run_eval(JobContext& job) {
     nlohmann::json described = c;
     for (const char* key : {"dds", "dds_domain", "dds_linger_s", "dds_wait_s", "stream_fps", "steps_per_s", "trajectory_cap"})
       described.erase(key);
+    auto recorded = models::evaluation_record(final_summary, result.outcomes.size());
+    recorded["stopped"] = job.stop_requested();
     models::record_test_evaluation(tested, "eval job " + std::to_string(job.job_id()) + " " + described.dump(),
                                    cli::source_commit(),
-                                   {{"episodes", result.outcomes.size()}, {"stopped", job.stop_requested()},
-                                    {"overall", final_summary["overall"]},
-                                    {"intervals", final_summary.value("intervals", nlohmann::json())}},
-                                   c["again"].get<std::string>());
+                                   recorded, c["again"].get<std::string>());
     job.log("recorded in the test ledger (" + models::test_ledger_file(tested.front()) + ")");
   }
   job.log("evaluated " + std::to_string(result.outcomes.size()) + " episodes: " + final_summary["overall"].dump());
@@ -506,9 +511,8 @@ void register_eval_job(JobKindRegistry& registry) {
   };
   add_episode_source_fields(kind.fields);
   // The launch form shows an agent's own options only with that agent.
-  const std::vector<std::string> learned = {"goalreacher", "segdt", "lstde"};
   for (auto& f : kind.fields) {
-    if (f.name == "checkpoint") f.shown_when = {"agent", learned};
+    if (f.name == "checkpoint") f.shown_when = {"agent", kLearnedAgents};
     if (f.name == "stop_confidence") f.shown_when = {"agent", {"goalreacher", "segdt"}};
     for (const char* lstde : {"navigate", "do", "epsilon", "stde_form", "stde_max_weight", "counterfactual"})
       if (f.name == lstde) f.shown_when = {"agent", {"lstde"}};

@@ -90,6 +90,7 @@ EpisodeVideo::EpisodeVideo(ReplayRenderer& renderer, nlohmann::json job_config, 
                        ", depth");
   const auto task = jobs::job_task_config(job_config_);
   observation_ = {task.camera.width, task.camera.height};
+  far_m_ = task.camera.far_m;
   const int panel_width = even(options.width > 0 ? options.width / static_cast<int>(layout_.size()) : kDefaultPanelWidth);
   SEGNAV_CHECK(panel_width >= 32, "a video " + std::to_string(options.width) + " pixels wide leaves its " +
                                       std::to_string(layout_.size()) + " panels under 32 pixels each");
@@ -148,18 +149,12 @@ cv::Mat EpisodeVideo::frame(int step) {
       panel = upscaled(bgr, panel_);
       name = "RGB";
     } else if (p == "depth") {
-      const float far_m = jobs::job_task_config(job_config_).camera.far_m;
-      cv::Mat gray(f.height, f.width, CV_8UC1), bgr;
-      for (std::size_t k = 0; k < f.depth.size(); ++k)
-        gray.data[k] = static_cast<unsigned char>(std::clamp(f.depth[k] / far_m, 0.f, 1.f) * 255.f);
-      cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
+      cv::Mat bgr;
+      cv::cvtColor(depth_image(f, far_m_), bgr, cv::COLOR_GRAY2BGR);
       panel = upscaled(bgr, panel_);
       name = "depth";
     } else if (p == "goal_mask") {
-      const auto goal = sim::category_from_name(trajectory_.value("goal_category", std::string()));
-      std::vector<std::uint8_t> mask(f.category.size(), 0);
-      if (goal)
-        for (std::size_t k = 0; k < f.category.size(); ++k) mask[k] = f.category[k] == *goal;
+      const auto mask = goal_pixels(f, trajectory_);
       panel = upscaled(jobs::FrameComposer::mask_overlay(f.rgb.data(), mask.data(), f.width, f.height,
                                                          jobs::FrameComposer::kGroundTruthTint), panel_);
       name = "goal (ground truth)";

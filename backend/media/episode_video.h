@@ -58,6 +58,7 @@ class EpisodeVideo {
   nlohmann::json job_config_, trajectory_;
   std::vector<std::string> layout_;
   cv::Size observation_, panel_;
+  float far_m_ = 0;  // the task camera's far plane: depth shown black to white up to it
   int caption_height_ = 0;
 };
 

@@ -266,12 +266,13 @@ PlotSpec plot_of_jobs(const store::Store& store, const std::vector<std::int64_t>
     const auto job = store.job(id);
     SEGNAV_CHECK(job.has_value(), "job " + std::to_string(id) + " is not in the store");
     const auto metrics = store.metrics_downsampled(id, kind, max_points);
+    for (const auto& m : metrics)
+      for (const auto& [k, v] : m.values.items())
+        if (v.is_number()) reported.insert(k);
     for (const auto& key : keys) {
       PlotLine line;
       line.label = jobs.size() > 1 ? "#" + std::to_string(id) + " " + job->kind + " " + key : key;
       for (const auto& m : metrics) {
-        for (const auto& [k, v] : m.values.items())
-          if (v.is_number()) reported.insert(k);
         if (!m.values.contains(key) || !m.values[key].is_number()) continue;
         line.x.push_back(static_cast<double>(m.step));
         line.y.push_back(m.values[key].get<double>());

@@ -21,6 +21,21 @@ const nlohmann::json& pose_at(const nlohmann::json& trajectory, int step) {
 }
 }  // namespace
 
+cv::Mat depth_image(const sim::render::Frame& frame, float far_m) {
+  cv::Mat gray(frame.height, frame.width, CV_8UC1);
+  for (std::size_t k = 0; k < frame.depth.size(); ++k)
+    gray.data[k] = static_cast<unsigned char>(std::clamp(frame.depth[k] / far_m, 0.f, 1.f) * 255.f);
+  return gray;
+}
+
+std::vector<std::uint8_t> goal_pixels(const sim::render::Frame& frame, const nlohmann::json& trajectory) {
+  const auto goal = sim::category_from_name(trajectory.value("goal_category", std::string()));
+  std::vector<std::uint8_t> mask(frame.category.size(), 0);
+  if (goal)
+    for (std::size_t k = 0; k < frame.category.size(); ++k) mask[k] = frame.category[k] == *goal;
+  return mask;
+}
+
 ReplayRenderer::Loaded& ReplayRenderer::scene_for(const nlohmann::json& job_config, const std::string& scene_id) {
   const auto search = jobs::job_scene_search(job_config, data_dir_);
   const std::string key = scene_id + "|" + search.load.up + "|" + search.load.front;
@@ -86,16 +101,11 @@ cv::Mat ReplayRenderer::image(const nlohmann::json& job_config, const nlohmann::
     cv::Mat rgb(f.height, f.width, CV_8UC3, f.rgb.data());
     cv::cvtColor(rgb, image, cv::COLOR_RGB2BGR);
   } else if (sensor == "depth") {
-    const float far_m = jobs::job_task_config(job_config).camera.far_m;
-    image.create(f.height, f.width, CV_8UC1);
-    for (std::size_t k = 0; k < f.depth.size(); ++k)
-      image.data[k] = static_cast<unsigned char>(std::clamp(f.depth[k] / far_m, 0.f, 1.f) * 255.f);
+    image = depth_image(f, jobs::job_task_config(job_config).camera.far_m);
   } else {
-    const auto goal = sim::category_from_name(trajectory.value("goal_category", std::string()));
-    image = cv::Mat(f.height, f.width, CV_8UC1, cv::Scalar(24));
-    if (goal)
-      for (std::size_t k = 0; k < f.category.size(); ++k)
-        if (f.category[k] == *goal) image.data[k] = 255;
+    const auto goal = goal_pixels(f, trajectory);
+    image = cv::Mat(f.height, f.width, CV_8UC1);
+    for (std::size_t k = 0; k < goal.size(); ++k) image.data[k] = goal[k] ? 255 : 24;
   }
   return image;
 }

@@ -18,6 +18,11 @@
 
 namespace segnav::backend::media {
 
+// A depth frame as one 8-bit channel, black at the camera up to white at `far_m`.
+cv::Mat depth_image(const sim::render::Frame& frame, float far_m);
+// The trajectory's goal category's pixels of a frame rendered with kOutputCategory (1 = goal).
+std::vector<std::uint8_t> goal_pixels(const sim::render::Frame& frame, const nlohmann::json& trajectory);
+
 class ReplayRenderer {
  public:
   explicit ReplayRenderer(std::string data_dir) : data_dir_(std::move(data_dir)) {}

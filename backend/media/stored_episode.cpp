@@ -11,18 +11,18 @@ StoredEpisode load_stored_episode(const store::Store& store, std::int64_t job_id
   const auto job = store.job(job_id);
   SEGNAV_CHECK(job.has_value(), "job " + std::to_string(job_id) + " is not in the store");
   const auto kept = store.trajectories(job_id);
+  std::string some, scenes;  // a few kept episodes, for the message; the scenes this id was kept in
   int matches = 0;
-  std::string some;
   for (const auto& t : kept) {
-    if (t["episode_id"] == episode_id && (scene_id.empty() || t["scene_id"] == scene_id)) ++matches;
+    if (t["episode_id"] == episode_id) {
+      scenes += (scenes.empty() ? "" : ", ") + t["scene_id"].get<std::string>();
+      matches += scene_id.empty() || t["scene_id"] == scene_id;
+    }
     if (some.size() < 120) some += (some.empty() ? "" : ", ") + t["episode_id"].get<std::string>() + " (" + t["scene_id"].get<std::string>() + ")";
   }
   SEGNAV_CHECK(matches > 0, "job " + std::to_string(job_id) + " keeps no trajectory of episode " + episode_id +
                                 (scene_id.empty() ? "" : " in scene " + scene_id) + "; it keeps " +
                                 std::to_string(kept.size()) + " episodes" + (some.empty() ? "" : ": " + some + (kept.size() > 3 ? ", ..." : "")));
-  std::string scenes;
-  for (const auto& t : kept)
-    if (t["episode_id"] == episode_id) scenes += (scenes.empty() ? "" : ", ") + t["scene_id"].get<std::string>();
   SEGNAV_CHECK(!scene_id.empty() || matches == 1,
                "episode " + episode_id + " of job " + std::to_string(job_id) + " was kept in several scenes (" + scenes +
                    "); say which with the scene");

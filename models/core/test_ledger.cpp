@@ -39,13 +39,41 @@ ordered* manifest_entry(ordered& manifest, const std::string& checkpoint) {
   return nullptr;
 }
 
-bool shipped(const std::string& checkpoint) {
-  if (!fs::is_regular_file(manifest_of(checkpoint))) return false;
-  auto manifest = read_json(manifest_of(checkpoint));
-  return manifest_entry(manifest, checkpoint) != nullptr;
-}
-
 std::string sidecar_of(const std::string& checkpoint) { return checkpoint + ".test-ledger.json"; }
+
+// A checkpoint's ledger, read once from the file that holds it: a shipped file's manifest (its
+// entry's "test_ledger"), or the sidecar beside any other checkpoint.
+struct Ledger {
+  Ledger(const Ledger&) = delete;  // `entry` points into `doc`
+  Ledger& operator=(const Ledger&) = delete;
+  fs::path file;
+  ordered doc;
+  ordered* entry = nullptr;  // the manifest entry of a shipped file
+
+  explicit Ledger(const std::string& checkpoint) {
+    if (fs::is_regular_file(manifest_of(checkpoint))) {
+      doc = read_json(manifest_of(checkpoint));
+      entry = manifest_entry(doc, checkpoint);
+      if (entry) {
+        file = manifest_of(checkpoint);
+        return;
+      }
+    }
+    file = sidecar_of(checkpoint);
+    doc = fs::is_regular_file(file) ? read_json(file)
+                                    : ordered{{"checkpoint", fs::path(checkpoint).filename().string()},
+                                              {"records", ordered::array()}};
+  }
+  // The records, created empty where the file has none yet.
+  ordered& records() {
+    auto& holder = entry ? *entry : doc;
+    const char* key = entry ? "test_ledger" : "records";
+    if (!holder.contains(key)) holder[key] = ordered::array();
+    return holder[key];
+  }
+  nlohmann::json records_json() { return nlohmann::json::parse(records().dump()); }
+  void save() { write_json(file, doc); }
+};
 
 std::string today_utc() {
   const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -73,35 +101,31 @@ bool touches_test_split(const std::string& scenes) {
   return sim::env::is_test_scene(scenes);
 }
 
-std::string test_ledger_file(const std::string& checkpoint) {
-  return shipped(checkpoint) ? manifest_of(checkpoint).string() : sidecar_of(checkpoint);
-}
+std::string test_ledger_file(const std::string& checkpoint) { return Ledger(checkpoint).file.string(); }
 
-nlohmann::json test_ledger(const std::string& checkpoint) {
-  if (shipped(checkpoint)) {
-    auto manifest = read_json(manifest_of(checkpoint));
-    const auto* entry = manifest_entry(manifest, checkpoint);
-    return entry->contains("test_ledger") ? nlohmann::json::parse((*entry)["test_ledger"].dump()) : nlohmann::json::array();
-  }
-  if (!fs::is_regular_file(sidecar_of(checkpoint))) return nlohmann::json::array();
-  const auto ledger = read_json(sidecar_of(checkpoint));
-  return nlohmann::json::parse(ledger.value("records", ordered::array()).dump());
-}
+nlohmann::json test_ledger(const std::string& checkpoint) { return Ledger(checkpoint).records_json(); }
 
 void check_test_evaluation(const std::vector<std::string>& checkpoints, const std::string& again,
                            const std::string& again_flag) {
   if (!again.empty()) return;
   for (const auto& checkpoint : checkpoints) {
     if (checkpoint.empty()) continue;
-    const auto records = test_ledger(checkpoint);
+    Ledger ledger(checkpoint);
+    const auto records = ledger.records_json();
     if (records.empty()) continue;
     const auto& last = records.back();
     throw Error(checkpoint + " was evaluated on the test split already (" + std::to_string(records.size()) +
-                " record" + (records.size() > 1 ? "s" : "") + " in " + test_ledger_file(checkpoint) + "; the last on " +
+                " record" + (records.size() > 1 ? "s" : "") + " in " + ledger.file.string() + "; the last on " +
                 last.value("date", std::string("?")) + ": " + last.value("command", std::string("?")) +
                 "); test reports a checkpoint once. Choose on val-select, or give " + again_flag +
                 " \"REASON\" to evaluate it again with the reason recorded");
   }
+}
+
+nlohmann::json evaluation_record(const nlohmann::json& evaluation, std::size_t episodes) {
+  return {{"episodes", episodes},
+          {"overall", evaluation.value("overall", nlohmann::json())},
+          {"intervals", evaluation.value("intervals", nlohmann::json())}};
 }
 
 std::string test_ledger_markdown(const nlohmann::json& records) {
@@ -129,29 +153,18 @@ void record_test_evaluation(const std::vector<std::string>& checkpoints, const s
   if (!again.empty()) record["again"] = again;
   for (const auto& checkpoint : checkpoints) {
     if (checkpoint.empty()) continue;
-    if (shipped(checkpoint)) {
-      auto manifest = read_json(manifest_of(checkpoint));
-      auto& entry = *manifest_entry(manifest, checkpoint);
-      if (!entry.contains("test_ledger")) entry["test_ledger"] = ordered::array();
-      entry["test_ledger"].push_back(record);
-      write_json(manifest_of(checkpoint), manifest);
-      // The card shows the ledger in a section of its own.
-      const auto card = fs::path(checkpoint).parent_path() / entry.value("card", std::string());
-      if (entry.contains("card") && fs::is_regular_file(card)) {
-        const auto text = test_ledger_markdown(test_ledger(checkpoint));
-        std::ifstream in(card);
-        const std::string body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        if (body.find("<!-- segnav test ledger: begin -->") == std::string::npos)
-          std::ofstream(card, std::ios::app) << "\n<!-- segnav test ledger: begin -->\n<!-- segnav test ledger: end -->\n";
-        replace_marked_section(card.string(), "test ledger", text);
-      }
-    } else {
-      ordered ledger = fs::is_regular_file(sidecar_of(checkpoint))
-                           ? read_json(sidecar_of(checkpoint))
-                           : ordered{{"checkpoint", fs::path(checkpoint).filename().string()}, {"records", ordered::array()}};
-      ledger["records"].push_back(record);
-      write_json(sidecar_of(checkpoint), ledger);
-    }
+    Ledger ledger(checkpoint);
+    ledger.records().push_back(record);
+    ledger.save();
+    if (!ledger.entry || !ledger.entry->contains("card")) continue;
+    // A shipped file's card shows its ledger in a section of its own.
+    const auto card = fs::path(checkpoint).parent_path() / (*ledger.entry)["card"].get<std::string>();
+    if (!fs::is_regular_file(card)) continue;
+    std::ifstream in(card);
+    const std::string body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (body.find("<!-- segnav test ledger: begin -->") == std::string::npos)
+      std::ofstream(card, std::ios::app) << "\n<!-- segnav test ledger: begin -->\n<!-- segnav test ledger: end -->\n";
+    replace_marked_section(card.string(), "test ledger", test_ledger_markdown(ledger.records_json()));
   }
 }
 

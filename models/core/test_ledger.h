@@ -35,6 +35,10 @@ void check_test_evaluation(const std::vector<std::string>& checkpoints, const st
 void record_test_evaluation(const std::vector<std::string>& checkpoints, const std::string& command,
                             const std::string& commit, const nlohmann::json& result, const std::string& again);
 
+// What a ledger record keeps of an evaluation's JSON (sim::env::EvaluationResult::to_json): the
+// episode count, the overall means and their intervals.
+nlohmann::json evaluation_record(const nlohmann::json& evaluation, std::size_t episodes);
+
 // The "test ledger" section of a card: one line per record.
 std::string test_ledger_markdown(const nlohmann::json& records);
 

@@ -55,6 +55,12 @@ class MediaTest : public ::testing::Test {
     EXPECT_EQ(wait_for_state(port, id, "succeeded", 120s)["state"], "succeeded");
     return id;
   }
+  static json kept(int port, std::int64_t id) {
+    return get(port, "/api/jobs/" + std::to_string(id) + "/trajectories").body_json()["trajectories"];
+  }
+  static json trajectory(int port, std::int64_t id, const std::string& episode, const std::string& scene) {
+    return get(port, "/api/jobs/" + std::to_string(id) + "/trajectory?episode=" + episode + "&scene=" + scene).body_json();
+  }
   std::string segnav(const std::string& args, int& status) {
     return run(segnav_binary() + " " + args, status, true);
   }
@@ -82,14 +88,12 @@ TEST_F(MediaTest, AnEvalsRecordedVideoHasAFramePerStepAndMatchesAFreshRender) {
   EXPECT_EQ(served.content_type, "video/mp4");
 
   // As many frames as the episode has stored steps, and the first is the first step rendered again.
-  const auto trajectory = get(port, "/api/jobs/" + std::to_string(id) + "/trajectory?episode=" +
-                                        v["episode_id"].get<std::string>() + "&scene=" + v["scene_id"].get<std::string>())
-                              .body_json();
+  const auto stored = trajectory(port, id, v["episode_id"], v["scene_id"]);
   const auto frames = decode(file);
-  ASSERT_EQ(frames.size(), trajectory["poses"].size());
+  ASSERT_EQ(frames.size(), stored["poses"].size());
   EXPECT_EQ(v["frames"].get<std::size_t>(), frames.size());
   segnav::backend::media::ReplayRenderer renderer(data_.string());
-  segnav::backend::media::EpisodeVideo fresh(renderer, get_job(port, id)["config"], trajectory, {});
+  segnav::backend::media::EpisodeVideo fresh(renderer, get_job(port, id)["config"], stored, {});
   ASSERT_EQ(frames[0].size(), fresh.frame(0).size());
   // H.264 at OpenCV's default rate keeps the picture to well above 30 dB on these frames.
   EXPECT_GT(psnr(frames[0], fresh.frame(0)), 30.0);
@@ -97,7 +101,7 @@ TEST_F(MediaTest, AnEvalsRecordedVideoHasAFramePerStepAndMatchesAFreshRender) {
   EXPECT_GT(psnr(frames[last], fresh.frame(last)), 30.0);
   // ... and the comparison tells steps apart: the first frame is further from the last step's render.
   if (last > 0) EXPECT_LT(psnr(frames[0], fresh.frame(last)), psnr(frames[0], fresh.frame(0)) - 3);
-  EXPECT_NE(fresh.caption(last).find(trajectory["success"].get<bool>() ? "success" : "failed"), std::string::npos);
+  EXPECT_NE(fresh.caption(last).find(stored["success"].get<bool>() ? "success" : "failed"), std::string::npos);
   EXPECT_NE(fresh.caption(last).find("SPL"), std::string::npos) << fresh.caption(last);
 }
 
@@ -106,10 +110,10 @@ TEST_F(MediaTest, ReplayWritesEachFormatAndRefusesWhatItCannot) {
   ASSERT_TRUE(server.start()) << server.output();
   const int port = server.port();
   const auto id = stored_eval(port, 2);
-  const auto kept = get(port, "/api/jobs/" + std::to_string(id) + "/trajectories").body_json()["trajectories"];
-  ASSERT_EQ(kept.size(), 2u);
-  const std::string episode = kept[0]["episode_id"], scene = kept[0]["scene_id"];
-  const auto steps = kept[0]["steps"].get<std::size_t>();
+  const auto episodes = kept(port, id);
+  ASSERT_EQ(episodes.size(), 2u);
+  const std::string episode = episodes[0]["episode_id"], scene = episodes[0]["scene_id"];
+  const auto steps = episodes[0]["steps"].get<std::size_t>();
   const std::string base = "replay --data " + data_.string() + " --job " + std::to_string(id) + " --episode " + episode;
   int status = 0;
 
@@ -126,10 +130,8 @@ TEST_F(MediaTest, ReplayWritesEachFormatAndRefusesWhatItCannot) {
   ASSERT_EQ(WEXITSTATUS(status), 0) << out;
   const auto gif_frames = decode(gif);
   ASSERT_EQ(gif_frames.size(), steps);
-  const auto trajectory =
-      get(port, "/api/jobs/" + std::to_string(id) + "/trajectory?episode=" + episode + "&scene=" + scene).body_json();
   segnav::backend::media::ReplayRenderer renderer(data_.string());
-  segnav::backend::media::EpisodeVideo fresh(renderer, get_job(port, id)["config"], trajectory, {});
+  segnav::backend::media::EpisodeVideo fresh(renderer, get_job(port, id)["config"], trajectory(port, id, episode, scene), {});
   const cv::Mat first = fresh.frame(0);
   const auto indices = segnav::backend::media::GifEncoder::quantise(first);
   cv::Mat expected(first.size(), CV_8UC3);
@@ -168,16 +170,16 @@ TEST_F(MediaTest, TheRenderVideoJobReportsProgressAndServesItsFile) {
   ASSERT_TRUE(server.start()) << server.output();
   const int port = server.port();
   const auto id = stored_eval(port, 1);
-  const auto kept = get(port, "/api/jobs/" + std::to_string(id) + "/trajectories").body_json()["trajectories"];
-  ASSERT_EQ(kept.size(), 1u);
-  const std::string episode = kept[0]["episode_id"];
+  const auto episodes = kept(port, id);
+  ASSERT_EQ(episodes.size(), 1u);
+  const std::string episode = episodes[0]["episode_id"];
   const auto r = post(port, "/api/jobs",
                       {{"kind", "render-video"}, {"config", {{"job", id}, {"episode", episode}, {"format", "gif"}, {"dds", false}}}});
   ASSERT_EQ(r.status, 201) << describe(r);
   const auto video_job = id_of(r.body_json());
   ASSERT_EQ(wait_for_state(port, video_job, "succeeded", 60s)["state"], "succeeded") << server.output();
   const auto progress = metrics(port, video_job, "?kind=progress");
-  ASSERT_EQ(progress.size(), kept[0]["steps"].get<std::size_t>());
+  ASSERT_EQ(progress.size(), episodes[0]["steps"].get<std::size_t>());
   EXPECT_EQ(progress.back()["values"]["frames"], progress.back()["values"]["total"]);
   const auto made = metrics(port, video_job, "?kind=video");
   ASSERT_EQ(made.size(), 1u);

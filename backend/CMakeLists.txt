@@ -12,6 +12,7 @@ add_library(segnav_backend
   cli/dataset_commands.cpp
   cli/serve_commands.cpp
   cli/bench_stream.cpp
+  cli/bench_events.cpp
   cli/telemetry_commands.cpp
   cli/train_commands.cpp
   cli/segmenter_commands.cpp
@@ -27,6 +28,12 @@ add_library(segnav_backend
   jobs/events.cpp
   jobs/job_context.cpp
   jobs/supervisor.cpp
+  jobs/event_channel.cpp
+  jobs/event_server.cpp
+  jobs/local_executor.cpp
+  jobs/slurm_commands.cpp
+  jobs/slurm_executor.cpp
+  jobs/slurm_launch.cpp
   jobs/frame_composer.cpp
   jobs/job_episodes.cpp
   jobs/eval_job.cpp

@@ -9,6 +9,7 @@ add_library(segnav_models
   rl/ppo.cpp
   rl/checkpoint.cpp
   rl/data_parallel.cpp
+  rl/distributed_config.cpp
   rl/trainer.cpp
   seg/segmenter_config.cpp
   seg/hungarian.cpp

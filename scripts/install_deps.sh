@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package segnav needs, and the npm dev packages of the browser tests.
 # Idempotent: packages already present are skipped; nothing is fetched outside Debian and npm.
+# With --test, also the packages only the tests use (Slurm and munge for the cluster tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,6 +15,10 @@ packages=(
   libgtest-dev libgmock-dev
   chromium
 )
+# --test: what only the tests need besides: a real one-node Slurm cluster (tests/slurm).
+if [ "${1:-}" = "--test" ]; then
+  packages+=(slurm-wlm slurm-client munge)
+fi
 # Node.js and npm: Debian's, unless the machine already has a node with npm.
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 

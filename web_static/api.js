@@ -84,5 +84,5 @@ export function jobSocketUrl(id) {
   return `${proto}//${window.location.host}/ws/jobs/${id}${q}`;
 }
 
-export const FINISHED_STATES = new Set(['succeeded', 'failed', 'stopped']);
+export const FINISHED_STATES = new Set(['succeeded', 'failed', 'stopped', 'cancelled']);
 export const isFinished = (job) => FINISHED_STATES.has(job?.state);

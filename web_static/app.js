@@ -59,6 +59,23 @@ function fmtAgo(t) {
   return new Date(t).toLocaleDateString();
 }
 /** The config keys worth a glance, in this order, for the list and the job header. */
+/** Where the job runs, as its executor reports it: a Slurm job's id, state with reason, nodes,
+ * requeues and restarts after lost ranks; a local job's process id. */
+function executorLine(x) {
+  if (!x || !x.executor) return '';
+  if (x.executor !== 'slurm') return x.pid ? `local process ${x.pid}` : 'local';
+  const state = (x.slurm_state || '').toLowerCase();
+  const reason = x.reason && x.reason !== 'None' ? ` (${x.reason})` : '';
+  return [
+    `Slurm job ${x.slurm_job_id}`,
+    `${state}${reason}`,
+    x.nodes ? `nodes ${x.nodes}` : '',
+    x.world_size ? `${x.world_size} rank${x.world_size === 1 ? '' : 's'}` : '',
+    `requeues ${x.requeues ?? 0}`,
+    x.max_restarts != null ? `restarts ${x.rank_restarts ?? 0}/${x.max_restarts}` : '',
+  ].filter(Boolean).join(' · ');
+}
+
 function configGist(job) {
   const c = job.config || {};
   const parts = [];
@@ -387,6 +404,7 @@ class JobView {
     const total = j.config?.episodes;
     $('#job-sub').textContent = [gist, total ? `${total} episodes` : '', j.exit_status != null ? `exit ${j.exit_status}` : '']
       .filter(Boolean).join(' · ');
+    $('#job-executor').textContent = executorLine(j.executor);
     const stop = $('#stop-job');
     stop.hidden = !(j.state === 'queued' || j.state === 'running');
     stop.disabled = this.stopping;
@@ -490,6 +508,11 @@ class JobView {
         break;
       case 'log':
         this.appendLog(String(msg.line ?? ''));
+        break;
+      case 'rewind':
+        // The job restarted from a state saved at msg.step: its curves continue from there.
+        this.train = this.train.filter((m) => m.step <= msg.step);
+        this.chartsDirty();
         break;
       default:
         break;

@@ -47,7 +47,9 @@ export class LaunchForm {
     this.formError.textContent = '';
     this.dialog.showModal();
     try {
-      this.kinds = (await api.jobKinds()).kinds || [];
+      const answer = await api.jobKinds();
+      this.kinds = answer.kinds || [];
+      this.executor = answer.executor || 'local';
     } catch (e) {
       this.formError.textContent = `Could not load job kinds: ${e.message}`;
       return;
@@ -71,6 +73,9 @@ export class LaunchForm {
 
   kind() { return this.kinds.find((k) => k.name === this.kindSelect.value); }
 
+  /** The kind's fields that mean something here: a Slurm placement field only under the Slurm executor. */
+  fields() { return (this.kind()?.fields || []).filter((f) => !f.executor || f.executor === this.executor); }
+
   renderFields() {
     const kind = this.kind();
     this.formError.textContent = '';
@@ -80,10 +85,10 @@ export class LaunchForm {
     const scenes = el('datalist', { id: SCENE_LIST },
       ...(this.scenes.sets || []).map((s) => el('option', { value: s.name, label: `${s.count} ${s.house ? 'houses' : 'apartments'}${s.atypical ? ', atypical' : ''}` })),
       ...(this.scenes.files || []).map((f) => el('option', { value: f, label: 'file under DATA/scenes' })));
-    this.fieldsBox.replaceChildren(...(kind?.fields || []).map((f) => this.fieldRow(f)), list, scenes);
+    this.fieldsBox.replaceChildren(...this.fields().map((f) => this.fieldRow(f)), list, scenes);
     const checkpoint = this.fieldsBox.querySelector('input[data-field="checkpoint"]');
     if (checkpoint) this.fillCamera(checkpoint.value);
-    for (const f of kind?.fields || [])
+    for (const f of this.fields())
       if (f.shown_when) {
         const control = this.input(f.shown_when.field);
         control?.addEventListener('change', () => this.showRelevant());
@@ -95,7 +100,7 @@ export class LaunchForm {
 
   /** A field that matters only with some value of another (an agent's own options) shows only then. */
   showRelevant() {
-    for (const f of this.kind()?.fields || []) {
+    for (const f of this.fields()) {
       if (!f.shown_when) continue;
       const row = this.fieldsBox.querySelector(`.field[data-field="${CSS.escape(f.name)}"]`);
       const value = this.input(f.shown_when.field)?.value;

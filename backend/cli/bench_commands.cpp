@@ -51,6 +51,7 @@ void add_bench_commands(CLI::App& app) {
 
   add_bench_stream_command(*bench);
   add_bench_charts_command(*bench);
+  add_bench_events_command(*bench);
   add_bench_all_command(*bench);
 
   auto* env = bench->add_subcommand("env", "vectorised environment steps/s and cached geodesic queries/s");

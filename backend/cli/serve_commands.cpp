@@ -5,6 +5,7 @@
 #include "backend/cli/commands.h"
 #include "backend/http/server.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/slurm_launch.h"
 
 #ifndef SEGNAV_REFERENCE_CHECKPOINTS
 #define SEGNAV_REFERENCE_CHECKPOINTS "models/checkpoints"
@@ -34,6 +35,15 @@ void add_serve_commands(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(0, 100000));
   serve->add_option("--stop-timeout", config->stop_timeout_s, "seconds between SIGTERM and SIGKILL on stop")
       ->capture_default_str()->check(CLI::Range(0.1, 600.0));
+  serve->add_option("--executor", config->executor, "where jobs run: local (child processes) or slurm (sbatch)")
+      ->capture_default_str()->check(CLI::IsMember({"local", "slurm"}));
+  serve->add_option("--slurm-partition", config->slurm_partition, "slurm: sbatch --partition (empty: the cluster's default)");
+  serve->add_option("--slurm-account", config->slurm_account, "slurm: sbatch --account");
+  serve->add_option("--callback-host", config->callback_host,
+                    "slurm: the address compute nodes reach this server at, for the workers' event streams")
+      ->capture_default_str();
+  serve->add_option("--slurm-poll", config->slurm_poll_s, "slurm: seconds between state queries (scontrol)")
+      ->capture_default_str()->check(CLI::Range(0.1, 600.0));
   serve->callback([config] { http::serve(*config); });
 
   auto* worker = app.add_subcommand("worker", "run one job (started by the server)");
@@ -42,6 +52,11 @@ void add_serve_commands(CLI::App& app) {
   worker->add_option("--job", *job, "job id")->required();
   worker->add_option("--data", *data, "data folder")->capture_default_str();
   worker->callback([job, data] { std::exit(jobs::run_worker(*job, *data)); });
+
+  auto* launch = app.add_subcommand("launch", "a Slurm job's batch step: its tasks under srun, requeue and restarts");
+  launch->add_option("--job", *job, "job id")->required();
+  launch->add_option("--data", *data, "data folder (on a file system the nodes share)")->capture_default_str();
+  launch->callback([job, data] { std::exit(jobs::run_launcher(*job, *data)); });
 }
 
 }  // namespace segnav::backend::cli

@@ -40,6 +40,12 @@ void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
   cmd.add_option("--master-port", d.master_port, "TCPStore rendezvous port")->capture_default_str();
   cmd.add_option("--dist-timeout", d.timeout_s, "seconds before a missing or dead rank fails the others")
       ->capture_default_str();
+  // Under srun no rank flags are needed: SLURM_PROCID, SLURM_NTASKS and the node list say it all.
+  cmd.parse_complete_callback([&cmd, &d] {
+    if (cmd.count("--world-size") == 0 && cmd.count("--rank") == 0 && models::rl::distributed_from_slurm(d))
+      std::cerr << "under Slurm: rank " << d.rank << " of " << d.world_size << ", rendezvous at " << d.master_addr << ":"
+                << d.master_port << "\n";
+  });
 }
 
 namespace {

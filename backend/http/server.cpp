@@ -23,6 +23,8 @@
 #include "backend/http/scene_routes.h"
 #include "backend/http/static_files.h"
 #include "backend/jobs/job_kind.h"
+#include "backend/jobs/local_executor.h"
+#include "backend/jobs/slurm_executor.h"
 #include "backend/jobs/supervisor.h"
 #include "backend/store/store.h"
 #include "models/core/result_tables.h"
@@ -247,7 +249,8 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
     return method_not_allowed();
   if (path == "/api/health") {
     return json_response(req, bhttp::status::ok,
-                         {{"status", "ok"}, {"version", kVersion}, {"jobs_running", sup.running()}, {"jobs_queued", sup.queued()}});
+                         {{"status", "ok"}, {"version", kVersion}, {"jobs_running", sup.running()}, {"jobs_queued", sup.queued()},
+                          {"executor", sup.executor().name()}});
   }
   if (path == "/api/compare") {
     // Several jobs side by side: the jobs, their kinds' chart groups, and the config fields whose
@@ -294,7 +297,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
   if (path == "/api/job-kinds") {
     nlohmann::json kinds = nlohmann::json::array();
     for (const auto& k : jobs::builtin_job_kinds().all()) kinds.push_back(k.to_json());
-    return json_response(req, bhttp::status::ok, {{"kinds", kinds}});
+    return json_response(req, bhttp::status::ok, {{"kinds", kinds}, {"executor", sup.executor().name()}});
   }
   if (is_scenes_route(path)) {
     if (method != bhttp::verb::get) return method_not_allowed();
@@ -341,6 +344,7 @@ Response handle_api(App& app, const Request& req, const std::string& path, const
         return error_response(req, bhttp::status::bad_request, "bad_request", "unknown key '" + key + "'", key);
     try {
       const auto config = jobs::validate_config(*kind, body.value("config", nlohmann::json::object()), app.config.data_dir);
+      jobs::check_placement(*kind, config, sup.executor().name());
       if (sup.queued() >= app.config.max_queued_jobs) {
         auto busy = error_response(req, bhttp::status::too_many_requests, "too_many_queued",
                                    std::to_string(sup.queued()) + " jobs are already waiting (--max-queued " +
@@ -717,15 +721,35 @@ void serve(const ServerConfig& config) {
   app.reference_checkpoints = read_reference_checkpoints(config.reference_checkpoints);
   jobs::SupervisorConfig sc;
   sc.data_dir = std::filesystem::absolute(config.data_dir).string();
-  sc.worker_executable = std::filesystem::read_symlink("/proc/self/exe").string();
   sc.max_running = config.max_running_jobs;
-  sc.stop_timeout_s = config.stop_timeout_s;
+  const std::string executable = std::filesystem::read_symlink("/proc/self/exe").string();
+  SEGNAV_CHECK(config.executor == "local" || config.executor == "slurm",
+               "--executor must be local or slurm, not '" + config.executor + "'");
+  jobs::ExecutorFactory make_executor = [&](jobs::ExecutorCallbacks callbacks) -> std::unique_ptr<jobs::Executor> {
+    if (config.executor == "slurm") {
+      jobs::SlurmExecutorConfig c;
+      c.data_dir = sc.data_dir;
+      c.worker_executable = executable;
+      c.partition = config.slurm_partition;
+      c.account = config.slurm_account;
+      c.callback_host = config.callback_host;
+      c.poll_s = config.slurm_poll_s;
+      c.stop_timeout_s = config.stop_timeout_s;
+      auto e = std::make_unique<jobs::SlurmExecutor>(io, c, std::move(callbacks));
+      std::cout << "segnav: jobs run on Slurm; workers send events to " << c.callback_host << ":" << e->event_port()
+                << std::endl;
+      return e;
+    }
+    return std::make_unique<jobs::LocalExecutor>(io, jobs::LocalExecutorConfig{sc.data_dir, executable, config.stop_timeout_s},
+                                                 std::move(callbacks));
+  };
   app.supervisor = std::make_unique<jobs::Supervisor>(
-      io, app.store, sc,
+      app.store, sc,
       jobs::SupervisorListener{[&app](std::int64_t job, const std::string& text) { app.broadcast_text(job, text); },
                                [&app](std::int64_t job, std::shared_ptr<const std::string> frame) {
                                  app.broadcast_frame(job, std::move(frame));
-                               }});
+                               }},
+      make_executor);
   auto listener = std::make_shared<Listener>(app, tcp::endpoint(address, config.port));
   listener->start();
   std::cout << "segnav serving http://" << config.host << ":" << listener->port() << "/ (data " << config.data_dir << ")"

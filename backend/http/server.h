@@ -19,6 +19,11 @@ struct ServerConfig {
   int max_running_jobs = 2;
   int max_queued_jobs = 32;     // POST /api/jobs answers 429 (with Retry-After) while this many wait
   double stop_timeout_s = 5;
+  // Where jobs run: "local" (child processes) or "slurm" (sbatch; slurm_executor.h).
+  std::string executor = "local";
+  std::string slurm_partition, slurm_account;
+  std::string callback_host = "127.0.0.1";  // slurm: the address compute nodes reach this server at
+  double slurm_poll_s = 1;
   std::size_t body_limit = 1 << 20;      // 413 beyond
   std::size_t header_limit = 16 << 10;   // 431 beyond
   int max_viewers_per_job = 16;          // 429 beyond

@@ -4,6 +4,7 @@
 // viewers (u8 header length H, H bytes of JSON header, JPEG); kLog: one UTF-8 log line;
 // kCheckpoint: JSON {"kind", "path", "step", "metrics"}, a checkpoint file the job wrote;
 // kTrajectory: JSON {"episode_id", "scene_id", "cap", "trajectory"}, a finished episode's poses.
+// kHello and kAck open and acknowledge a TCP stream (event_channel.h); a pipe never carries them.
 #pragma once
 
 #include <cstdint>
@@ -13,7 +14,8 @@
 
 namespace segnav::backend::jobs {
 
-enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3, kCheckpoint = 4, kTrajectory = 5 };
+enum class EventType : std::uint8_t { kMetric = 1, kFrame = 2, kLog = 3, kCheckpoint = 4, kTrajectory = 5,
+                                    kHello = 6, kAck = 7 };
 
 struct Event {
   EventType type;

@@ -13,19 +13,51 @@
 
 #include "backend/jobs/job_kind.h"
 #include "backend/store/store.h"
+#include "models/rl/distributed_config.h"
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::jobs {
 namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
+volatile std::sig_atomic_t g_preempted = 0;
+
+std::string sim_host_name() {
+  char name[256] = {};
+  ::gethostname(name, sizeof name - 1);
+  return name;
+}
 
 void on_stop_signal(int) { g_stop = 1; }
+void on_preempt_signal(int) {
+  g_preempted = 1;
+  g_stop = 1;
+}
+
+int slurm_rank() {
+  const char* rank = std::getenv("SLURM_PROCID");
+  return rank ? std::atoi(rank) : 0;
+}
+
+// For the launcher: how this rank ended ({"status", "preempted", "error"}); none when killed.
+void record_rank_end(int status, const std::string& error) {
+  const char* dir = std::getenv("SEGNAV_RANK_DIR");
+  if (!dir || !*dir) return;
+  try {
+    std::filesystem::create_directories(dir);
+    const nlohmann::json j = {{"status", status}, {"preempted", g_preempted != 0}, {"error", error},
+                              {"pid", static_cast<long long>(::getpid())}};
+    write_file_atomically((std::filesystem::path(dir) / ("rank-" + std::to_string(slurm_rank()) + ".json")).string(), j.dump());
+  } catch (const std::exception& e) {
+    std::cerr << "warning: cannot record this rank's end in " << dir << ": " << e.what() << std::endl;
+  }
+}
 
 }  // namespace
 
-JobContext::JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, int event_fd)
-    : job_id_(job_id), config_(std::move(config)), data_dir_(std::move(data_dir)), event_fd_(event_fd) {}
+JobContext::JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, std::unique_ptr<EventSink> sink)
+    : job_id_(job_id), config_(std::move(config)), data_dir_(std::move(data_dir)), sink_(std::move(sink)) {}
 
 std::string JobContext::job_dir() const {
   const auto dir = std::filesystem::path(data_dir_) / "jobs" / std::to_string(job_id_);
@@ -37,21 +69,15 @@ bool JobContext::stop_requested() const { return g_stop != 0; }
 
 void JobContext::request_stop() { g_stop = 1; }
 
+bool JobContext::preempted() { return g_preempted != 0; }
+
 void JobContext::send(EventType type, const std::string& payload) {
-  const std::string bytes = encode_event(type, payload);
   std::lock_guard<std::mutex> lock(send_mutex_);
-  if (event_fd_ < 0 || channel_broken_) return;
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(event_fd_, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      // The server is gone, and with it whoever would read this job's results: stop the job.
-      channel_broken_ = true;
-      request_stop();
-      return;
-    }
-    written += static_cast<std::size_t>(n);
+  if (!sink_ || channel_broken_) return;
+  if (!sink_->send(type, payload)) {
+    // The server is gone, and with it whoever would read this job's results: stop the job.
+    channel_broken_ = true;
+    request_stop();
   }
 }
 
@@ -122,9 +148,8 @@ int run_worker(std::int64_t job_id, const std::string& data_dir) {
   if (::getppid() != parent) g_stop = 1;
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGUSR1, on_preempt_signal);
   std::signal(SIGPIPE, SIG_IGN);
-  const char* fd_text = std::getenv("SEGNAV_EVENT_FD");
-  const int event_fd = fd_text ? std::atoi(fd_text) : -1;
 
   std::optional<store::Job> job;
   {
@@ -134,24 +159,47 @@ int run_worker(std::int64_t job_id, const std::string& data_dir) {
   SEGNAV_CHECK(job.has_value(), "job " + std::to_string(job_id) + " is not in " + data_dir + "/segnav.db");
   const JobKind* kind = builtin_job_kinds().find(job->kind);
   SEGNAV_CHECK(kind != nullptr, "job " + std::to_string(job_id) + ": unknown kind '" + job->kind + "'");
-  JobContext context(job_id, validate_config(*kind, job->config), data_dir, event_fd);
-  context.log("job " + std::to_string(job_id) + " (" + job->kind + ") started, pid " + std::to_string(::getpid()));
+  // Under srun only rank 0 speaks for the job; the others' log lines go to the Slurm output file.
+  const int rank = slurm_rank();
+  std::unique_ptr<EventSink> sink;
+  try {
+    if (rank == 0) sink = event_sink_from_environment(job_id);
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << std::endl;
+    record_rank_end(1, e.what());
+    return 1;
+  }
+  JobContext context(job_id, validate_config(*kind, job->config), data_dir, std::move(sink));
+  std::string where = "pid " + std::to_string(::getpid());
+  if (const char* tasks = std::getenv("SLURM_NTASKS"))
+    where += ", rank " + std::to_string(rank) + " of " + tasks + " on " + sim_host_name();
+  context.log("job " + std::to_string(job_id) + " (" + job->kind + ") started, " + where);
   context.start_telemetry();
   auto publish_status = [&](const std::string& state, const std::string& message) {
     if (auto* t = context.telemetry()) t->status(state, message);
   };
   publish_status("running", job->kind);
+  int status = 1;
+  std::string error;
   try {
-    const int status = kind->run(context);
+    status = kind->run(context);
     const bool stopped = context.stop_requested();
-    context.log(stopped ? "stopped on request" : "finished");
+    context.log(JobContext::preempted() ? "preempted: stopped with its resume state saved" : stopped ? "stopped on request" : "finished");
     publish_status(stopped ? "stopped" : (status == 0 ? "succeeded" : "failed"), "exit status " + std::to_string(status));
-    return status;
+  } catch (const models::rl::PeerLostError& e) {
+    // Not this job's failure: the launcher restarts it without the lost rank.
+    error = e.what();
+    context.log(std::string("peer lost: ") + e.what());
+    status = kPeerLostStatus;
   } catch (const std::exception& e) {
+    error = e.what();
     context.log(std::string("error: ") + e.what());
     publish_status("failed", e.what());
-    return 1;
+    status = 1;
   }
+  if (!context.flush(30)) std::cerr << "warning: the server did not acknowledge every event within 30 s" << std::endl;
+  record_rank_end(status, error);
+  return status;
 }
 
 }  // namespace segnav::backend::jobs

@@ -1,5 +1,6 @@
 // What a job sees inside its worker process: its id, validated config and data folder, a stop
-// flag set by SIGTERM, and the event channel to the server (metrics, frames, log lines).
+// flag set by SIGTERM (and SIGUSR1, which also asks for a requeue), and the event channel to the
+// server (metrics, frames, log lines): a pipe, or TCP back from a cluster node (event_channel.h).
 #pragma once
 
 #include <atomic>
@@ -10,15 +11,15 @@
 #include <string>
 #include <vector>
 
-#include "backend/jobs/events.h"
+#include "backend/jobs/event_channel.h"
 #include "backend/telemetry/telemetry.h"
 
 namespace segnav::backend::jobs {
 
 class JobContext {
  public:
-  // event_fd < 0: events are dropped (a job run by hand, outside a server).
-  JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, int event_fd);
+  // No sink: events are dropped (a job run by hand, outside a server, or a rank other than 0).
+  JobContext(std::int64_t job_id, nlohmann::json config, std::string data_dir, std::unique_ptr<EventSink> sink);
 
   std::int64_t job_id() const { return job_id_; }
   const nlohmann::json& config() const { return config_; }
@@ -27,6 +28,10 @@ class JobContext {
 
   bool stop_requested() const;
   static void request_stop();  // async-signal-safe; installed for SIGTERM/SIGINT by the worker
+  // SIGUSR1 (a Slurm preemption notice): stop, save the resume state, and be requeued.
+  static bool preempted();
+  // Waits until the server holds every event sent (TCP); false when it does not in timeout_s.
+  bool flush(double timeout_s) { return sink_ ? sink_->flush(timeout_s) : true; }
 
   void metric(const std::string& kind, std::int64_t step, const nlohmann::json& values);
   // `header` gets "stream" and "t" (now) added; `jpeg` is the encoded image.
@@ -50,7 +55,7 @@ class JobContext {
   std::int64_t job_id_;
   nlohmann::json config_;
   std::string data_dir_;
-  int event_fd_;
+  std::unique_ptr<EventSink> sink_;
   // Events may come from several threads (a training job's actor streams frames while its learner
   // reports metrics): one event is written whole before the next.
   std::mutex send_mutex_;
@@ -59,7 +64,13 @@ class JobContext {
 };
 
 // The worker process: reads job `job_id` from DATA/segnav.db, runs its kind with the event channel
-// on the fd named by SEGNAV_EVENT_FD, and returns the exit status.
+// the environment names (event_sink_from_environment), and returns the exit status. Under srun
+// (SLURM_PROCID set) only rank 0 sends events; every rank records how it ended in
+// SEGNAV_RANK_DIR/rank-R.json for the launcher (slurm_launch.h). A rank that stops because a
+// peer died exits with kPeerLostStatus.
+int run_worker(std::int64_t job_id, const std::string& data_dir);
+
+inline constexpr int kPeerLostStatus = 75;  // EX_TEMPFAIL: nothing wrong here; a peer rank was lost
 int run_worker(std::int64_t job_id, const std::string& data_dir);
 
 }  // namespace segnav::backend::jobs

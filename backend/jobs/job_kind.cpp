@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "backend/jobs/slurm_commands.h"
+
 namespace segnav::backend::jobs {
 
 nlohmann::json FieldSpec::to_json() const {
@@ -11,6 +13,7 @@ nlohmann::json FieldSpec::to_json() const {
   if (max) j["max"] = *max;
   if (!choices.empty()) j["choices"] = choices;
   if (!shown_when.first.empty()) j["shown_when"] = {{"field", shown_when.first}, {"values", shown_when.second}};
+  if (!executor.empty()) j["executor"] = executor;
   return j;
 }
 
@@ -24,7 +27,7 @@ nlohmann::json TrainCharts::to_json() const {
 nlohmann::json JobKind::to_json() const {
   nlohmann::json f = nlohmann::json::array();
   for (const auto& field : fields) f.push_back(field.to_json());
-  nlohmann::json j = {{"name", name}, {"description", description}, {"fields", f}};
+  nlohmann::json j = {{"name", name}, {"description", description}, {"fields", f}, {"distributed", distributed}};
   if (!charts.groups.empty()) j["charts"] = charts.to_json();
   return j;
 }
@@ -86,7 +89,34 @@ void JobKindRegistry::add(JobKind kind) {
   kind.fields.push_back({"dds_wait_s", "number", 0.0,
                          "before the job runs, wait up to this long for a DDS subscriber on any of its topics "
                          "(per-step topics are best effort: what is sent before a match is lost)", 0, 600, {}});
+  const auto slurm = [&](FieldSpec f) {
+    f.executor = "slurm";
+    kind.fields.push_back(std::move(f));
+  };
+  slurm({"nodes", "integer", 1, "Slurm: nodes (sbatch --nodes)", 1, 4096, {}});
+  slurm({"tasks_per_node", "integer", 1, "Slurm: tasks per node; a distributed kind runs one rank per task", 1, 256, {}});
+  slurm({"cpus_per_task", "integer", 1, "Slurm: CPUs per task (sbatch --cpus-per-task)", 1, 1024, {}});
+  slurm({"time_limit", "string", "", "Slurm: time limit, e.g. 2:00:00 or 1-00:00:00 (empty: the server's default)", {}, {}, {},
+         [](const nlohmann::json& v) {
+           const std::string t = v.get<std::string>();
+           SEGNAV_CHECK(t.empty() || slurm_time_seconds(t) > 0,
+                        "'" + t + "' is not a Slurm time (minutes, MM:SS, HH:MM:SS or D-HH[:MM[:SS]])");
+         }});
+  slurm({"min_ranks", "integer", 1, "Slurm: after a lost rank, restart only while at least this many remain", 1, 4096, {}});
+  slurm({"max_restarts", "integer", 3, "Slurm: restarts after lost ranks before the job fails", 0, 100, {}});
   kinds_.push_back(std::move(kind));
+}
+
+void check_placement(const JobKind& kind, const nlohmann::json& config, const std::string& executor) {
+  const long long tasks = config.value("nodes", 1LL) * config.value("tasks_per_node", 1LL);
+  if (tasks > 1 && executor != "slurm")
+    throw ConfigError("config.tasks_per_node", std::to_string(tasks) + " tasks need the Slurm executor (segnav serve "
+                                               "--executor slurm); this server runs one process per job");
+  if (tasks > 1 && !kind.distributed)
+    throw ConfigError("config.tasks_per_node", "job kind " + kind.name + " runs as one task, not " + std::to_string(tasks));
+  if (config.value("min_ranks", 1LL) > tasks)
+    throw ConfigError("config.min_ranks", "min_ranks " + std::to_string(config.value("min_ranks", 1LL)) +
+                                              " is more than the job's " + std::to_string(tasks) + " task(s)");
 }
 
 const JobKind* JobKindRegistry::find(const std::string& name) const {

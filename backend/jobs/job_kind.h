@@ -31,6 +31,9 @@ struct FieldSpec {
   // The field matters only when another field holds one of these values (the launch form shows
   // it then, e.g. L-sTDE's epsilon when "agent" is "lstde"): {field, values}; empty: always.
   std::pair<std::string, std::vector<std::string>> shown_when = {};
+  // Non-empty: the field means something only under that executor ("slurm"); the launch form
+  // shows it only when the server runs it.
+  std::string executor = {};
   nlohmann::json to_json() const;
 };
 
@@ -56,6 +59,9 @@ struct JobKind {
   std::string description;
   std::vector<FieldSpec> fields;
   TrainCharts charts;  // empty groups: the kind reports no train metrics
+  // Its worker runs as data-parallel ranks (DD-PPO): under Slurm, one per task; any other kind
+  // runs as one task.
+  bool distributed = false;
   // Completes the config from the server's files and checks it across fields, after the fields'
   // own checks, at submit (validate_config given the data folder): a field left at 0 takes the
   // checkpoint's camera, a stored episode must exist. Throws ConfigError naming the field.
@@ -77,9 +83,14 @@ class ConfigError : public Error {
 // fields' check_in_data.
 nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config, const std::string& data_dir = "");
 
+// Checks where a validated config asks to run against the server's executor ("local" | "slurm"):
+// several tasks need the Slurm executor and a distributed kind. Throws ConfigError naming the field.
+void check_placement(const JobKind& kind, const nlohmann::json& config, const std::string& executor);
+
 class JobKindRegistry {
  public:
-  // Adds the telemetry fields (dds, dds_domain) to the kind: JobContext reads them for every job.
+  // Adds the telemetry fields (dds, dds_domain) and the Slurm placement fields (nodes,
+  // tasks_per_node, cpus_per_task, time_limit, min_ranks, max_restarts) to the kind.
   void add(JobKind kind);
   const JobKind* find(const std::string& name) const;
   const std::vector<JobKind>& all() const { return kinds_; }

@@ -1,29 +1,24 @@
-// The job supervisor: jobs are child processes (`segnav worker --job ID --data DIR`), at most
-// `max_running` at once, the rest queued. It reads each worker's event pipe, stores metrics as
-// they arrive, relays everything to the viewers, and records how each job ended: exit 0 ->
-// succeeded (or stopped when a stop was asked for), anything else, including SIGKILL -> failed
-// with the exit status. Runs on the server's io_context thread; not thread-safe.
+// The job supervisor: at most `max_running` jobs at once, the rest queued, each run by the
+// executor (executor.h: child processes here, or a Slurm cluster). It stores each job's metrics as
+// its events arrive, relays everything to the viewers, and records how each job ended: exit 0 ->
+// succeeded (or stopped when a stop was asked for); cancelled by the cluster -> cancelled; anything
+// else, a signal included -> failed with the reason. Runs on the server's io_context thread; not
+// thread-safe.
 #pragma once
 
-#include <sys/types.h>
-
-#include <utility>  // before Boost 1.74 asio, whose awaitable.hpp needs std::exchange under C++20
-#include <boost/asio.hpp>
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
 
-#include "backend/jobs/events.h"
+#include "backend/jobs/executor.h"
 #include "backend/store/store.h"
 
 namespace segnav::backend::jobs {
 
 struct SupervisorConfig {
   std::string data_dir;
-  std::string worker_executable;  // this executable (run as `worker --job ID --data DIR`)
   int max_running = 2;
-  double stop_timeout_s = 5;      // SIGTERM, then SIGKILL after this long
 };
 
 // Where the supervisor sends what viewers should see.
@@ -32,9 +27,11 @@ struct SupervisorListener {
   std::function<void(std::int64_t job, std::shared_ptr<const std::string> frame)> frame;  // droppable
 };
 
+using ExecutorFactory = std::function<std::unique_ptr<Executor>(ExecutorCallbacks)>;
+
 class Supervisor {
  public:
-  Supervisor(boost::asio::io_context& io, store::Store& store, SupervisorConfig config, SupervisorListener listener);
+  Supervisor(store::Store& store, SupervisorConfig config, SupervisorListener listener, const ExecutorFactory& executor);
   ~Supervisor();
 
   // Creates the job (config already validated) and starts it when a slot is free.
@@ -48,27 +45,30 @@ class Supervisor {
   const std::map<std::int64_t, store::Job, std::greater<>>& jobs() const { return jobs_; }
   int running() const { return static_cast<int>(running_.size()); }
   int queued() const;
+  const Executor& executor() const { return *executor_; }
 
-  // Stops every running job (SIGTERM, SIGKILL after the timeout); used on shutdown.
+  // Stops every running job (gracefully, forced after the executor's timeout); used on shutdown.
   void stop_all();
 
  private:
-  struct Worker;
+  struct Running {
+    bool stop_requested = false;
+    std::string last_error;  // the worker's last "error: " log line
+  };
   void start_queued();
-  void spawn(store::Job& job);
-  void read_events(std::int64_t id);
-  void handle_event(std::int64_t id, Worker& worker, const Event& event);
-  void on_sigchld();
-  void maybe_finish(std::int64_t id);
+  void start(store::Job& job);
+  void on_events(std::int64_t id, std::vector<Event>& events);
+  void handle_event(std::int64_t id, Running& running, const Event& event);
+  void on_details(std::int64_t id, const nlohmann::json& details);
+  void on_ended(std::int64_t id, const WorkerEnd& end);
   void set_state(store::Job& job);
 
-  boost::asio::io_context& io_;
   store::Store& store_;
   SupervisorConfig config_;
   SupervisorListener listener_;
-  boost::asio::signal_set sigchld_;
   std::map<std::int64_t, store::Job, std::greater<>> jobs_;  // newest first
-  std::map<std::int64_t, std::unique_ptr<Worker>> running_;
+  std::map<std::int64_t, Running> running_;
+  std::unique_ptr<Executor> executor_;  // last: destroyed first, while the maps it reports into live
 };
 
 }  // namespace segnav::backend::jobs

@@ -2,6 +2,7 @@
 // then PPO, in a worker process, streaming live frames of environment 0, the training curves and every episode,
 // and publishing the train/episode DDS topics. Checkpoints go to the job's folder.
 #include <atomic>
+#include <cstdlib>
 #include <chrono>
 #include <filesystem>
 
@@ -10,6 +11,7 @@
 #include "backend/jobs/job_context.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_training.h"
+#include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 
 namespace segnav::backend::jobs {
@@ -54,6 +56,7 @@ struct TrainStreaming {
       }
       return !job.stop_requested();
     };
+    h.stop_requested = [this] { return job.stop_requested(); };
     h.on_checkpoint = [this](const std::string& path, const models::rl::TrainProgress& p) {
       job.checkpoint(model, path, p.step, p.to_json());
     };
@@ -77,6 +80,34 @@ std::string config_file_of(const nlohmann::json& c) {
   return file;
 }
 
+// Where a training run takes its ranks and its start: under srun, the ranks from Slurm
+// (distributed_from_slurm); a job restarted in its own folder (requeued, preempted, or after a
+// lost rank) resumes from its resume state, latest.pt, and says so with a "resume" metric, from
+// which the server trims what the lost run reported past that step.
+void place_run(JobContext& job, models::rl::TrainRun& run, const std::string& model) {
+  if (!run.resume.empty() && std::filesystem::exists(std::filesystem::path(run.out_dir) / "latest.pt"))
+    run.resume.clear();  // the job's own state is newer than the checkpoint it started from
+  if (models::rl::distributed_from_slurm(run.distributed))
+    job.log("rank " + std::to_string(run.distributed.rank) + " of " + std::to_string(run.distributed.world_size) +
+            ", rendezvous at " + run.distributed.master_addr + ":" + std::to_string(run.distributed.master_port));
+  const auto state = std::filesystem::path(run.out_dir) / "latest.pt";
+  const auto env_count = [](const char* name) {
+    const char* v = std::getenv(name);
+    return v ? std::atoi(v) : 0;
+  };
+  const bool restarted = env_count("SEGNAV_ATTEMPT") > 0 || env_count("SLURM_RESTART_COUNT") > 0;
+  if (std::filesystem::exists(state)) {
+    run.resume = state.string();
+    job.log("resuming from this job's resume state " + run.resume);
+  } else if (!restarted) {
+    return;
+  }
+  // A restart with no state of its own starts over from where the job first started.
+  const auto meta = run.resume.empty() ? models::rl::CheckpointMeta{} : models::rl::read_checkpoint_meta(run.resume, model);
+  job.log("continuing at step " + std::to_string(meta.step) + ", update " + std::to_string(meta.updates));
+  job.metric("resume", meta.step, {{"step", meta.step}, {"updates", meta.updates}, {"world_size", run.distributed.world_size}});
+}
+
 void log_result(JobContext& job, const models::rl::TrainResult& result) {
   job.log("trained " + std::to_string(result.step) + " steps in " + std::to_string(static_cast<int>(result.seconds)) +
           " s; checkpoint " + result.checkpoint + "; last " + result.last.to_json().dump());
@@ -91,6 +122,7 @@ int run_train_goalreacher(JobContext& job) {
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = c["resume"].get<std::string>();
+  place_run(job, o, "goalreacher");
   models::configure_torch(c["threads"].get<int>());
   job.log("training GoalReacher: " + std::to_string(o.config.total_steps()) + " steps, " +
           std::to_string(o.config.train.envs) + " environments, checkpoints in " + o.out_dir);
@@ -111,6 +143,7 @@ int run_train_lstde(JobContext& job) {
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = c["resume"].get<std::string>();
+  place_run(job, o, "lstde");
   models::configure_torch(c["threads"].get<int>());
   job.log("training L-sTDE (setting " + std::string(models::lstde::setting_name(o.config.setting)) + ", S and G masked in " +
           std::to_string(o.config.training_mask_probability()) + " of the episodes): " +
@@ -156,6 +189,7 @@ void register_train_goalreacher_job(JobKindRegistry& registry) {
   kind.fields = {{"config_file", "string", "", "GoalReacher config JSON on the server (empty: built-in defaults)", {}, {}, {}}};
   for (auto& f : schedule_fields()) kind.fields.push_back(std::move(f));
   kind.run = run_train_goalreacher;
+  kind.distributed = true;
   registry.add(std::move(kind));
 }
 
@@ -178,6 +212,7 @@ void register_train_lstde_job(JobKindRegistry& registry) {
   };
   for (auto& f : schedule_fields()) kind.fields.push_back(std::move(f));
   kind.run = run_train_lstde;
+  kind.distributed = true;
   registry.add(std::move(kind));
 }
 

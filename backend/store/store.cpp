@@ -66,7 +66,7 @@ nlohmann::json time_or_null(double seconds) {
 }
 
 constexpr const char* kJobColumns =
-    "id, kind, config, state, created_at, started_at, finished_at, exit_status, error, summary";
+    "id, kind, config, state, created_at, started_at, finished_at, exit_status, error, summary, executor";
 
 Job read_job(const Statement& s) {
   Job j;
@@ -74,7 +74,8 @@ Job read_job(const Statement& s) {
   j.kind = s.text(1);
   j.config = parse_or_empty(s.text(2));
   const std::string state = s.text(3);
-  for (auto candidate : {JobState::kQueued, JobState::kRunning, JobState::kSucceeded, JobState::kFailed, JobState::kStopped})
+  for (auto candidate : {JobState::kQueued, JobState::kRunning, JobState::kSucceeded, JobState::kFailed, JobState::kStopped,
+                         JobState::kCancelled})
     if (state == job_state_name(candidate)) j.state = candidate;
   j.created_at = s.real(4);
   j.started_at = s.real(5);
@@ -82,6 +83,7 @@ Job read_job(const Statement& s) {
   if (!s.null(7)) j.exit_status = static_cast<int>(s.integer(7));
   j.error = s.text(8);
   j.summary = parse_or_empty(s.text(9));
+  j.executor = parse_or_empty(s.text(10));
   return j;
 }
 
@@ -98,12 +100,14 @@ const char* job_state_name(JobState state) {
     case JobState::kSucceeded: return "succeeded";
     case JobState::kFailed: return "failed";
     case JobState::kStopped: return "stopped";
+    case JobState::kCancelled: return "cancelled";
   }
   return "unknown";
 }
 
 bool is_finished(JobState state) {
-  return state == JobState::kSucceeded || state == JobState::kFailed || state == JobState::kStopped;
+  return state == JobState::kSucceeded || state == JobState::kFailed || state == JobState::kStopped ||
+         state == JobState::kCancelled;
 }
 
 nlohmann::json Job::to_json() const {
@@ -116,7 +120,8 @@ nlohmann::json Job::to_json() const {
           {"finished_at", time_or_null(finished_at)},
           {"exit_status", exit_status ? nlohmann::json(*exit_status) : nlohmann::json(nullptr)},
           {"error", error.empty() ? nlohmann::json(nullptr) : nlohmann::json(error)},
-          {"summary", summary}};
+          {"summary", summary},
+          {"executor", executor}};
 }
 
 nlohmann::json Metric::to_json() const {
@@ -162,6 +167,10 @@ Store::Store(const std::string& path, bool read_only) : path_(path) {
       id INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER, kind TEXT NOT NULL, path TEXT NOT NULL,
       step INTEGER NOT NULL, metrics TEXT NOT NULL, created_at REAL NOT NULL);
   )sql");
+  // Databases made before jobs recorded their executor gain the column.
+  bool has_executor = false;
+  for (Statement s(db_, "PRAGMA table_info(jobs)"); s.step();) has_executor |= s.text(1) == "executor";
+  if (!has_executor) exec("ALTER TABLE jobs ADD COLUMN executor TEXT NOT NULL DEFAULT '{}'");
 }
 
 Store::~Store() {
@@ -200,11 +209,11 @@ std::vector<Job> Store::jobs() const {
 void Store::update_job(const Job& j) {
   Statement s(db_,
               "UPDATE jobs SET state = ?, started_at = ?, finished_at = ?, exit_status = ?, error = ?, "
-              "summary = ? WHERE id = ?");
+              "summary = ?, executor = ? WHERE id = ?");
   s.bind(1, std::string(job_state_name(j.state))).bind(2, j.started_at).bind(3, j.finished_at);
   if (j.exit_status) s.bind(4, static_cast<std::int64_t>(*j.exit_status));
   else s.bind_null(4);
-  s.bind(5, j.error).bind(6, j.summary.dump()).bind(7, j.id).step();
+  s.bind(5, j.error).bind(6, j.summary.dump()).bind(7, j.executor.dump()).bind(8, j.id).step();
 }
 
 void Store::delete_job(std::int64_t id) {
@@ -221,6 +230,15 @@ int Store::fail_interrupted_jobs() {
               "was running' WHERE state = 'running'");
   s.bind(1, now_seconds()).step();
   return sqlite3_changes(db_);
+}
+
+int Store::delete_metrics_after(std::int64_t job_id, std::int64_t step, const std::vector<std::string>& kinds) {
+  int removed = 0;
+  for (const auto& kind : kinds) {
+    Statement(db_, "DELETE FROM metrics WHERE job_id = ? AND kind = ? AND step > ?").bind(1, job_id).bind(2, kind).bind(3, step).step();
+    removed += sqlite3_changes(db_);
+  }
+  return removed;
 }
 
 std::int64_t Store::add_metric(std::int64_t job_id, const std::string& kind, std::int64_t step, double time,

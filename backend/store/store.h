@@ -14,7 +14,8 @@ struct sqlite3;
 
 namespace segnav::backend::store {
 
-enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kStopped };
+// kCancelled: ended by its executor's cluster without a stop from segnav (scancel from outside).
+enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kStopped, kCancelled };
 const char* job_state_name(JobState state);
 bool is_finished(JobState state);
 
@@ -27,6 +28,9 @@ struct Job {
   std::optional<int> exit_status;
   std::string error;
   nlohmann::json summary = nlohmann::json::object();
+  // Where it ran, as its executor reports it: {"executor": "local", "pid"} or {"executor":
+  // "slurm", "slurm_job_id", "slurm_state", "reason", "nodes", "requeues", "restarts", ...}.
+  nlohmann::json executor = nlohmann::json::object();
   nlohmann::json to_json() const;
 };
 
@@ -70,6 +74,9 @@ class Store {
                           const nlohmann::json& values);
   // Several metrics in one transaction (what a burst of worker events becomes).
   void add_metrics(std::vector<Metric>& metrics);  // fills seq
+  // Removes the job's metrics of these kinds with a step past `step` (a job that resumed from a
+  // state saved at `step`); returns how many.
+  int delete_metrics_after(std::int64_t job_id, std::int64_t step, const std::vector<std::string>& kinds);
   std::vector<Metric> metrics(std::int64_t job_id, std::int64_t since = 0, const std::string& kind = "",
                               int limit = 10000) const;
   // At most about `max_points` of a job's metrics of one kind (after `since`), evenly spaced: every

@@ -58,7 +58,7 @@ void DataParallel::run(const std::string& what, const std::function<void()>& col
   } catch (const std::exception& e) {
     std::string message = e.what();
     if (auto nl = message.find('\n'); nl != std::string::npos) message.resize(nl);
-    throw Error("rank " + std::to_string(config_.rank) + "/" + std::to_string(config_.world_size) + ": " + what +
+    throw PeerLostError("rank " + std::to_string(config_.rank) + "/" + std::to_string(config_.world_size) + ": " + what +
                 " failed: a peer rank died or did not answer within " + std::to_string(config_.timeout_s) + " s (" +
                 message + ")");
   }

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "sims/core/check.h"
+
 namespace segnav::models::rl {
 
 struct DistributedConfig {
@@ -15,5 +17,21 @@ struct DistributedConfig {
   // others fail with an error instead of waiting forever.
   double timeout_s = 120;
 };
+
+// A collective failed because a peer rank died or stopped answering: nothing is wrong with this
+// rank, and a launcher may restart the job without the lost one (backend/jobs/slurm_launch.h).
+class PeerLostError : public Error {
+ public:
+  using Error::Error;
+};
+
+// Under srun (SLURM_PROCID and SLURM_NTASKS set), as habitat-lab's ddp_utils reads them: rank and
+// world size from Slurm, the rendezvous at MASTER_ADDR (else the first node of
+// SLURM_JOB_NODELIST) and MASTER_PORT (else 29500 + SLURM_JOB_ID % 10000). Returns false, leaving
+// `config` as it is, outside Slurm: explicit flags work there.
+bool distributed_from_slurm(DistributedConfig& config);
+
+// The first host of a Slurm host list: "node[03-05,7],gpu1" -> "node03".
+std::string first_slurm_host(const std::string& node_list);
 
 }  // namespace segnav::models::rl

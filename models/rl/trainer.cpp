@@ -68,6 +68,9 @@ class Trainer {
   void learn(Collected& c);
   void set_lr(double lr);
   void save(const std::string& name);
+  // Whether any rank stopped (a stop reaches ranks at different steps): every rank leaves the loop
+  // after the same update, so none waits in a collective for one that left.
+  bool stop_agreed(bool stop) { return dp_ ? dp_->sum({stop ? 1.0 : 0.0})[0] > 0 : stop; }
   TrainProgress progress(const std::string& phase, double beta, const UpdateStats& s, double lr) const;
 
   PolicyFamily family_;
@@ -272,6 +275,7 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
       teacher_acted_[k] = 0;
     }
     if (rank_ == 0 && hooks_.on_step && !hooks_.on_step(*env_)) c.stop = true;
+    if (hooks_.stop_requested && hooks_.stop_requested()) c.stop = true;
   }
   if (c.stop) return c;  // an incomplete rollout is not learned from
   begin = Clock::now();
@@ -407,7 +411,7 @@ TrainResult Trainer::run() {
   if (!train_.overlap) {
     for (long long k = 0; k < count; ++k) {
       Collected c = collect(*net_, start_updates_ + k);
-      if (c.stop) break;
+      if (stop_agreed(c.stop)) break;
       learn(c);
     }
   } else {
@@ -442,7 +446,7 @@ TrainResult Trainer::run() {
       Collected c = std::move(*slot_);
       slot_.reset();
       lock.unlock();
-      if (c.stop) break;
+      if (stop_agreed(c.stop)) break;
       learn(c);
       lock.lock();
       copy_tensors(published_, net_->parameters());

@@ -72,6 +72,9 @@ struct TrainHooks {
   std::function<void(const TrainProgress&)> on_update;  // rank 0, after every update
   std::function<void(const sim::task::EpisodeOutcome&, double episode_return)> on_episode;  // rank 0
   std::function<bool(sim::env::VectorEnv&)> on_step;  // rank 0, after every vector step; false stops
+  // every rank, after every vector step: true stops (SIGTERM under srun reaches every rank); the
+  // ranks agree on the update they stop after, and rank 0 saves latest.pt
+  std::function<bool()> stop_requested;
   // rank 0, after every checkpoint write (latest.pt, best.pt), with the progress it records
   std::function<void(const std::string& path, const TrainProgress&)> on_checkpoint;
 };

@@ -405,7 +405,7 @@ inline json metrics(int port, std::int64_t id, const std::string& query = "") {
 
 // Polls the job until its state is `state` (or any finished state when "finished").
 inline json wait_for_state(int port, std::int64_t id, const std::string& state, std::chrono::milliseconds timeout = 60s) {
-  static const std::set<std::string> finished = {"succeeded", "failed", "stopped"};
+  static const std::set<std::string> finished = {"succeeded", "failed", "stopped", "cancelled"};
   const auto end = Clock::now() + timeout;
   json job;
   while (Clock::now() < end) {

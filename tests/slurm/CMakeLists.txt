@@ -1,0 +1,12 @@
+# Jobs on a real Slurm cluster that each test starts (slurm_cluster.sh, as root, on 127.0.0.1):
+# the Slurm executor, DD-PPO under srun, preemption, lost ranks, secrets, scancel. One cluster at
+# a time (RESOURCE_LOCK): each test's cluster has all of this machine's CPUs.
+add_executable(slurm_test slurm_test.cpp)
+target_link_libraries(slurm_test PRIVATE segnav_backend GTest::gtest GTest::gtest_main)
+target_include_directories(slurm_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(slurm_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
+                           SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(slurm_test segnav)
+gtest_discover_tests(slurm_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS "integration;slurm" TIMEOUT 420 RESOURCE_LOCK slurm
+                                ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

@@ -7,6 +7,7 @@
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/run_placement.h"
 #include "backend/jobs/sac_clients.h"
 #include "models/core/torch_runtime.h"
 
@@ -30,6 +31,27 @@ int run_train_sac(JobContext& job) {
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = c["resume"].get<std::string>();
+  // Under srun the learner is rank 0; the other tasks are its clients, the last `evaluators` of
+  // them evaluation agents and the rest rollout workers, joining it at the rendezvous address.
+  models::rl::DistributedConfig ranks;
+  const bool under_srun = place_ranks(job, ranks) && ranks.world_size > 1;
+  if (under_srun && ranks.rank > 0) {
+    models::sac::ClientOptions client;
+    client.role = ranks.rank >= ranks.world_size - t.evaluators ? models::sac::ClientRole::kEvaluator
+                                                                : models::sac::ClientRole::kWorker;
+    client.master_addr = ranks.master_addr;
+    client.master_port = ranks.master_port;
+    client.join_timeout_s = t.timeout_s;
+    client.threads = t.worker_threads;
+    models::configure_torch(t.worker_threads);
+    job.log(std::string("SAC ") + (client.role == models::sac::ClientRole::kEvaluator ? "evaluator" : "rollout worker") +
+            " for the learner at " + client.master_addr + ":" + std::to_string(client.master_port));
+    const auto r = models::sac::run_client(client);
+    job.log("client " + std::to_string(r.id) + " ended (" + r.ended + ") after " + std::to_string(r.transitions) +
+            " transitions");
+    return 0;
+  }
+  resume_from_job_state(job, o.resume, o.out_dir, "sac", ranks.world_size, true);
   models::configure_torch(c["threads"].get<int>());
   job.log("training SAC PointGoal: " + std::to_string(t.updates) + " updates, " + std::to_string(t.workers) +
           " workers x " + std::to_string(t.envs_per_worker) + " environments, " + std::to_string(t.evaluators) +
@@ -74,7 +96,14 @@ int run_train_sac(JobContext& job) {
     job.checkpoint("sac", path, p.updates, p.to_json());
   };
   hooks.should_stop = [&] { return job.stop_requested(); };
-  const auto result = run_local_learner(o, t.workers, t.evaluators, t.worker_threads, hooks);
+  if (under_srun) {
+    o.master_addr = ranks.master_addr;
+    o.master_port = ranks.master_port;
+    job.log("the learner waits for " + std::to_string(ranks.world_size - 1) + " clients (" + std::to_string(t.evaluators) +
+            " of them evaluators) from the job's other tasks");
+  }
+  const auto result = under_srun ? models::sac::run_learner(o, hooks)
+                                 : run_local_learner(o, t.workers, t.evaluators, t.worker_threads, hooks);
   job.log("trained " + std::to_string(result.last.updates) + " updates, " + std::to_string(result.last.env_steps) +
           " environment steps in " + std::to_string(static_cast<int>(result.seconds)) + " s; checkpoint " +
           result.checkpoint);
@@ -113,6 +142,7 @@ void register_train_sac_job(JobKindRegistry& registry) {
       {"stream_fps", "number", 5.0, "live frames per second of one worker's environment 0 (0: no frames)", 0, 60, {}},
   };
   kind.run = run_train_sac;
+  kind.distributed = true;  // under Slurm: the learner and its clients as the job's tasks
   registry.add(std::move(kind));
 }
 

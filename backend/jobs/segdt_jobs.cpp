@@ -9,6 +9,7 @@
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/run_placement.h"
 #include "backend/jobs/job_episodes.h"
 #include "models/core/torch_runtime.h"
 #include "models/segdt/segdt_online.h"
@@ -45,6 +46,8 @@ int run_train_segdt(JobContext& job) {
   o.config.validate();
   o.out_dir = job.job_dir();
   o.resume = server_path(c["resume"], "resume");
+  if (online) place_run(job, o, models::segdt::kSegDTModel);
+  SEGNAV_CHECK(online || o.distributed.world_size == 1, "the offline phase runs as one task; run the online phase on several");
   const int threads = c["threads"].get<int>();
   models::configure_torch(threads);
 
@@ -139,6 +142,11 @@ void register_segdt_jobs(JobKindRegistry& registry) {
       {"seed", "integer", 0, "seed", 0, 1000000000, {}},
   };
   train.run = run_train_segdt;
+  train.distributed = true;  // the online phase's DD-PPO ranks
+  train.complete = [](nlohmann::json& config, const std::string&) {
+    if (config["phase"] != "online" && config["nodes"].get<long long>() * config["tasks_per_node"].get<long long>() > 1)
+      throw ConfigError("config.tasks_per_node", "the offline phase runs as one task; the online phase runs on several");
+  };
   registry.add(std::move(train));
 }
 

@@ -20,6 +20,9 @@ struct SlurmExecutor::Tracked {
   bool stopping = false;
   bool connected = false;
   std::optional<WorkerEnd> end;  // Slurm says it ended; waiting for the stream to drain
+  // A job being requeued can show a terminal state for a moment (the batch step killed for the
+  // requeue): an end counts once two polls in a row report it, with no requeue in between.
+  std::optional<std::string> ending;  // the Restarts count the first report had
   asio::steady_timer stop_timer, drain_timer;
 };
 
@@ -232,7 +235,16 @@ void SlurmExecutor::on_record(std::int64_t job, const std::string& output, int s
     }
   }
   if (callbacks_.details) callbacks_.details(job, details);
-  if (auto end = end_of(r)) finish(job, *end);
+  auto end = end_of(r);
+  if (!end) {
+    t.ending.reset();
+    return;
+  }
+  if (t.ending && *t.ending == get("Restarts")) {
+    finish(job, *end);
+    return;
+  }
+  t.ending = get("Restarts");
 }
 
 void SlurmExecutor::finish(std::int64_t job, WorkerEnd end) {

@@ -2,7 +2,8 @@
 // starts the job's tasks with srun. Workers send their events back over TCP (event_server.h) with
 // a per-job secret passed in the batch environment. The job's state comes from Slurm
 // (`scontrol show job`, polled): pending with its reason, running with its nodes, requeued, and
-// how it ended (completed, failed, cancelled, timeout, node failure, out of memory). A stop is
+// how it ended (completed, failed, cancelled, timeout, node failure, out of memory; an end counts
+// once two polls in a row report it, since a job being requeued shows one for a moment). A stop is
 // `scancel --full --signal=TERM` so the job can save, then `scancel` after the stop timeout.
 #pragma once
 

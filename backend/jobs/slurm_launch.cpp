@@ -132,7 +132,7 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
                                  "MASTER_PORT=" + std::to_string(models::rl::free_loopback_port()),
                                  "SEGNAV_ATTEMPT=" + std::to_string(attempt)});
     // How each rank ended.
-    int lost = 0, failed = 0;
+    int lost = 0, failed = 0, rank0 = -1;
     bool preempted = g_preempt != 0;
     std::string error;
     for (int r = 0; r < world; ++r) {
@@ -144,6 +144,7 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
       }
       preempted |= end.value("preempted", false);
       const int s = end.value("status", 1);
+      if (r == 0) rank0 = s;
       if (s != 0 && s != kPeerLostStatus) {
         ++failed;
         if (error.empty()) error = "rank " + std::to_string(r) + ": " + end.value("error", "exit status " + std::to_string(s));
@@ -156,10 +157,15 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
       const auto r = run_command({"scontrol", "requeue", slurm_job});
       if (r.status != 0) return fail("preempted, but scontrol requeue " + slurm_job + " failed: " + r.output);
       std::cerr << "segnav launch: job " << job_id << " saved its resume state and was requeued" << std::endl;
+      // Slurm ends this step for the requeue; leaving first would end the job as if it were done.
+      for (int i = 0; i < 1200 && !g_terminate; ++i) ::usleep(100000);
       return 0;
     }
     if (g_terminate) return status == 0 ? 0 : 128 + SIGTERM;
     if (failed > 0) return fail(error);
+    // Rank 0 finished the job (a SAC learner goes on without a lost client; a DD-PPO rank 0
+    // would have stopped with kPeerLostStatus).
+    if (rank0 == 0) return 0;
     if (status == 0 && lost == 0) return 0;
     if (lost == 0) return fail("srun exited with status " + std::to_string(status));
     const int remaining = world - lost;

@@ -1,7 +1,8 @@
 // The batch step of a Slurm job (`segnav launch --job ID --data DIR`, what the Slurm executor's
 // batch script runs): it starts the job's tasks with srun, one `segnav worker` per task, and
 // decides what happens when they end.
-//   - All ranks exit 0: the job succeeded (or stopped and saved on SIGTERM).
+//   - All ranks exit 0, or rank 0 does (a SAC learner finishes without a lost client): the job
+//     succeeded (or stopped and saved on SIGTERM).
 //   - SIGUSR1 (scancel -b --signal=USR1, or Slurm's --signal before a preemption): forwarded to the
 //     tasks, which stop and save their resume state; then `scontrol requeue` the job. A rank that
 //     got SIGUSR1 itself (scancel --signal=USR1 without -b) asks for the same.

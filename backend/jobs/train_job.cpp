@@ -2,16 +2,15 @@
 // then PPO, in a worker process, streaming live frames of environment 0, the training curves and every episode,
 // and publishing the train/episode DDS topics. Checkpoints go to the job's folder.
 #include <atomic>
-#include <cstdlib>
 #include <chrono>
 #include <filesystem>
 
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/run_placement.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_training.h"
-#include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 
 namespace segnav::backend::jobs {
@@ -78,34 +77,6 @@ std::string config_file_of(const nlohmann::json& c) {
   const std::string file = c["config_file"].get<std::string>();
   SEGNAV_CHECK(file.find("..") == std::string::npos, "config_file must not contain '..'");
   return file;
-}
-
-// Where a training run takes its ranks and its start: under srun, the ranks from Slurm
-// (distributed_from_slurm); a job restarted in its own folder (requeued, preempted, or after a
-// lost rank) resumes from its resume state, latest.pt, and says so with a "resume" metric, from
-// which the server trims what the lost run reported past that step.
-void place_run(JobContext& job, models::rl::TrainRun& run, const std::string& model) {
-  if (!run.resume.empty() && std::filesystem::exists(std::filesystem::path(run.out_dir) / "latest.pt"))
-    run.resume.clear();  // the job's own state is newer than the checkpoint it started from
-  if (models::rl::distributed_from_slurm(run.distributed))
-    job.log("rank " + std::to_string(run.distributed.rank) + " of " + std::to_string(run.distributed.world_size) +
-            ", rendezvous at " + run.distributed.master_addr + ":" + std::to_string(run.distributed.master_port));
-  const auto state = std::filesystem::path(run.out_dir) / "latest.pt";
-  const auto env_count = [](const char* name) {
-    const char* v = std::getenv(name);
-    return v ? std::atoi(v) : 0;
-  };
-  const bool restarted = env_count("SEGNAV_ATTEMPT") > 0 || env_count("SLURM_RESTART_COUNT") > 0;
-  if (std::filesystem::exists(state)) {
-    run.resume = state.string();
-    job.log("resuming from this job's resume state " + run.resume);
-  } else if (!restarted) {
-    return;
-  }
-  // A restart with no state of its own starts over from where the job first started.
-  const auto meta = run.resume.empty() ? models::rl::CheckpointMeta{} : models::rl::read_checkpoint_meta(run.resume, model);
-  job.log("continuing at step " + std::to_string(meta.step) + ", update " + std::to_string(meta.updates));
-  job.metric("resume", meta.step, {{"step", meta.step}, {"updates", meta.updates}, {"world_size", run.distributed.world_size}});
 }
 
 void log_result(JobContext& job, const models::rl::TrainResult& result) {

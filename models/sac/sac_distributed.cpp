@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <thread>
 
@@ -144,6 +145,23 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
                       config.sensor_size(), tc.seed);
   const TransitionCodec codec(config);
   std::filesystem::create_directories(options.out_dir);
+  // A run stopped before its end (a preemption, a stop) left its replay and optimisers beside its
+  // latest.pt: continue with them, not with an empty replay and fresh optimisers.
+  if (!options.resume.empty()) {
+    const auto dir = std::filesystem::path(options.resume).parent_path();
+    std::ifstream in(dir / kResumeStateFile);
+    const auto state = in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
+    if (state.is_object() && state.value("updates", -1LL) == learner.updates()) {
+      learner.load_optimizers((dir / state.value("optimizers", std::string())).string());
+      replay.load((dir / state.value("replay", std::string())).string());
+      if (hooks.on_log)
+        hooks.on_log("resumed with the replay (" + std::to_string(replay.size()) + " steps) and optimiser state saved at update " +
+                     std::to_string(learner.updates()));
+    } else if (hooks.on_log) {
+      hooks.on_log("no resume state for update " + std::to_string(learner.updates()) + " beside " + options.resume +
+                   ": the replay starts empty and the optimisers fresh");
+    }
+  }
   // Every parameter message has the one size clients post their receives with.
   const auto farewell = encode_parameters(kFarewell, torch::zeros({parameter_count(learner.model()->acting_parameters())}));
 
@@ -435,6 +453,7 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
 
   std::string checkpoint;
   std::exception_ptr failure;
+  long long last_reported = -1;  // the update of the last "learning" report
   try {
     new_version();
     // Warm-up: the workers fill the replay with the initial policy.
@@ -463,6 +482,7 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
       if (learner.updates() % tc.log_every == 0) {
         check_workers();
         if (hooks.on_progress) hooks.on_progress(make_progress("learning"));
+        last_reported = learner.updates();
       }
       if (learner.updates() % tc.checkpoint_every == 0) save("latest.pt");
       if (tc.snapshot_every > 0 && learner.updates() % tc.snapshot_every == 0) {
@@ -485,7 +505,21 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
   if (failure) std::rethrow_exception(failure);
   make_progress("done");
   checkpoint = save("latest.pt");
-  if (hooks.on_progress) hooks.on_progress(progress);
+  if (should_stop() && learner.updates() < total_updates) {
+    // Stopped before the end: what a resumed run needs besides the parameters.
+    const auto dir = std::filesystem::path(options.out_dir);
+    learner.save_optimizers((dir / "resume_optimizers.pt").string());
+    replay.save((dir / "resume_replay.bin").string());
+    write_file_atomically((dir / kResumeStateFile).string(),
+                          nlohmann::json{{"updates", learner.updates()}, {"optimizers", "resume_optimizers.pt"},
+                                         {"replay", "resume_replay.bin"}, {"replay_steps", replay.size()}}
+                              .dump(2));
+    if (hooks.on_log)
+      hooks.on_log("saved the resume state at update " + std::to_string(learner.updates()) + ": replay of " +
+                   std::to_string(replay.size()) + " steps and the optimisers");
+  }
+  // The last report, unless the loop just made it at this update (a curve has each update once).
+  if (hooks.on_progress && learner.updates() != last_reported) hooks.on_progress(progress);
 
   LearnerResult result;
   result.last = progress;

@@ -85,7 +85,12 @@ struct LearnerResult {
   nlohmann::json to_json() const;
 };
 
+// A learner stopped before its last update (hooks.should_stop) also writes its resume state
+// beside latest.pt: the replay (resume_replay.bin), the optimisers (resume_optimizers.pt) and
+// kResumeStateFile naming them with the update they belong to; resuming from that latest.pt
+// loads them.
 LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hooks = {});
+inline constexpr const char* kResumeStateFile = "resume_state.json";
 // A kept snapshot's path under the learner's out folder (train.snapshot_every):
 // "snapshots/update_0008000.pt".
 std::string snapshot_file(long long updates);

@@ -1,6 +1,9 @@
 #include "models/sac/sac_replay.h"
 
 #include <cstring>
+#include <fstream>
+
+#include "sims/core/atomic_file.h"
 
 #include "sims/core/check.h"
 
@@ -65,6 +68,62 @@ void ReplayBuffer::add(std::int64_t stream, const ReplayStep& step) {
 std::int64_t ReplayBuffer::size() const {
   std::lock_guard lock(mutex_);
   return std::min<std::int64_t>(next_id_, capacity_);
+}
+
+namespace {
+
+constexpr char kReplayMagic[8] = {'S', 'G', 'N', 'V', 'R', 'P', 'L', '1'};
+
+template <class T>
+void put(std::string& out, const T& v) {
+  out.append(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <class T>
+void put_range(std::string& out, const std::vector<T>& v, std::size_t count) {
+  out.append(reinterpret_cast<const char*>(v.data()), count * sizeof(T));
+}
+template <class T>
+void get(std::istream& in, T& v) {
+  in.read(reinterpret_cast<char*>(&v), sizeof v);
+}
+template <class T>
+void get_range(std::istream& in, std::vector<T>& v, std::size_t count) {
+  in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(count * sizeof(T)));
+}
+
+}  // namespace
+
+void ReplayBuffer::save(const std::string& path) const {
+  std::lock_guard lock(mutex_);
+  const auto held = static_cast<std::size_t>(std::min<std::int64_t>(next_id_, capacity_));
+  std::string out(kReplayMagic, sizeof kReplayMagic);
+  for (int v : {capacity_, frame_stack_, height_, width_, sensor_size_}) put(out, v);
+  put(out, next_id_);
+  for_each_array(held, [&](const auto& v, std::size_t count) { put_range(out, v, count); });
+  write_file_atomically(path, out);
+}
+
+void ReplayBuffer::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  SEGNAV_CHECK(in, "replay: cannot open " + path);
+  char magic[sizeof kReplayMagic];
+  in.read(magic, sizeof magic);
+  SEGNAV_CHECK(in && std::memcmp(magic, kReplayMagic, sizeof magic) == 0, "replay: " + path + " is not a saved replay");
+  int geometry[5];
+  for (int& v : geometry) get(in, v);
+  const int expected[5] = {capacity_, frame_stack_, height_, width_, sensor_size_};
+  SEGNAV_CHECK(std::equal(geometry, geometry + 5, expected),
+               "replay: " + path + " holds another geometry (capacity " + std::to_string(geometry[0]) + ", " +
+                   std::to_string(geometry[2]) + "x" + std::to_string(geometry[3]) + ") than this run's (capacity " +
+                   std::to_string(capacity_) + ", " + std::to_string(height_) + "x" + std::to_string(width_) + ")");
+  std::int64_t next_id = 0;
+  get(in, next_id);
+  const auto held = static_cast<std::size_t>(std::min<std::int64_t>(next_id, capacity_));
+  std::lock_guard lock(mutex_);
+  for_each_array(held, [&](auto& v, std::size_t count) { get_range(in, v, count); });
+  SEGNAV_CHECK(in, "replay: " + path + " is truncated");
+  next_id_ = next_id;
+  last_of_stream_.clear();
 }
 
 std::int64_t ReplayBuffer::added() const {

@@ -16,6 +16,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "models/sac/sac_update.h"
@@ -42,6 +43,13 @@ class ReplayBuffer {
   // A batch of transitions drawn uniformly from the complete ones.
   SacBatch sample(int batch_size);
 
+  // The whole buffer as it is, for a job that resumes after a preemption: the held steps, their
+  // links and the sampler's state. load() needs the same geometry (capacity, frames, sensors) and
+  // closes every stream, since the workers that fed them are gone (their clients' ids are reused).
+  // Both throw segnav::Error naming the file.
+  void save(const std::string& path) const;
+  void load(const std::string& path);
+
   int capacity() const { return capacity_; }
   std::int64_t size() const;        // steps held
   std::int64_t samplable() const;   // steps that can be sampled now
@@ -52,6 +60,21 @@ class ReplayBuffer {
   std::int64_t slot(std::int64_t id) const { return id % capacity_; }
   bool holds(std::int64_t id) const { return id >= 0 && id < next_id_ && id >= next_id_ - capacity_; }
   bool complete(std::int64_t id) const;
+  // f(array, elements) for each per-step array over the first `steps` slots, in file order.
+  template <class F>
+  void for_each_array(std::size_t steps, F&& f) {
+    f(frames_, steps * frame_bytes_);
+    f(sensors_, steps * static_cast<std::size_t>(sensor_size_));
+    f(actions_, steps * 2);
+    f(rewards_, steps);
+    f(ends_, steps);
+    f(prev_, steps);
+    f(next_, steps);
+  }
+  template <class F>
+  void for_each_array(std::size_t steps, F&& f) const {
+    const_cast<ReplayBuffer*>(this)->for_each_array(steps, [&](const auto& v, std::size_t n) { f(v, n); });
+  }
 
   int capacity_, frame_stack_, height_, width_, sensor_size_;
   std::size_t frame_bytes_;

@@ -1,5 +1,10 @@
 #include "models/sac/sac_update.h"
 
+#include <sstream>
+
+#include "sims/core/atomic_file.h"
+#include "sims/core/check.h"
+
 namespace segnav::models::sac {
 
 torch::Tensor soft_q_target(const torch::Tensor& reward, const torch::Tensor& done, const torch::Tensor& next_q1,
@@ -51,6 +56,36 @@ SacLearner::SacLearner(const SacConfig& config, torch::Device device)
   // SAC's reference implementation: the temperature's Adam with beta1 0.5 (SAC-AE keeps it).
   alpha_opt_ = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{model_->log_alpha},
                                                     torch::optim::AdamOptions(config.sac.alpha_lr).betas({0.5, 0.999}));
+}
+
+void SacLearner::save_optimizers(const std::string& path) const {
+  torch::serialize::OutputArchive archive;
+  const std::pair<const char*, torch::optim::Adam*> parts[] = {
+      {"critic", critic_opt_.get()}, {"actor", actor_opt_.get()}, {"alpha", alpha_opt_.get()}};
+  for (const auto& [name, opt] : parts) {
+    torch::serialize::OutputArchive part;
+    opt->save(part);
+    archive.write(name, part);
+  }
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_atomically(path, bytes.str());
+}
+
+void SacLearner::load_optimizers(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+    const std::pair<const char*, torch::optim::Adam*> parts[] = {
+        {"critic", critic_opt_.get()}, {"actor", actor_opt_.get()}, {"alpha", alpha_opt_.get()}};
+    for (const auto& [name, opt] : parts) {
+      torch::serialize::InputArchive part;
+      archive.read(name, part);
+      opt->load(part);
+    }
+  } catch (const c10::Error& e) {
+    throw Error(path + ": not SAC's optimiser state (" + std::string(e.what_without_backtrace()).substr(0, 200) + ")");
+  }
 }
 
 SacUpdateStats SacLearner::update(const SacBatch& raw) {

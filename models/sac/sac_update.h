@@ -45,6 +45,9 @@ class SacLearner {
   SacUpdateStats update(const SacBatch& batch);
   long long updates() const { return updates_; }
   void set_updates(long long n) { updates_ = n; }
+  // The three optimisers' state (critic with encoder, actor, temperature), for a resume state.
+  void save_optimizers(const std::string& path) const;
+  void load_optimizers(const std::string& path);
 
  private:
   SacConfig config_;

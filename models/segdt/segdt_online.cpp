@@ -217,7 +217,9 @@ SegDTTrainResult train_segdt_online(const SegDTTrainOptions& options, const SegD
   const long long first = update;
   net->train();
   while (update < o.updates && (options.max_steps < 0 || update - first < options.max_steps)) {
-    if (hooks.should_stop && hooks.should_stop()) break;
+    bool stop = hooks.should_stop && hooks.should_stop();
+    if (dp) stop = dp->sum({stop ? 1.0 : 0.0})[0] > 0;  // a stop reaches ranks apart: all leave after one update
+    if (stop) break;
     const long long r = o.scene_rotation > 0 ? update / o.scene_rotation : 0;
     if (!envs || r != rotation) {
       rotation = r;

@@ -154,6 +154,8 @@ test('launch an eval job from the dashboard, watch it stream, stop it', { timeou
   await page.screenshot({ path: path.join(OUT, 'dashboard-running.png') });
 
   // Stop it: its 200 paced episodes take minutes, so it is still running.
+  // Where it runs: a local worker process.
+  assert.match(await page.locator('[data-testid=job-executor]').textContent(), /^local process \d+$/);
   const stop = page.locator('#stop-job');
   assert.ok(await stop.isVisible(), 'Stop is offered while the job runs');
   await stop.click();
@@ -222,6 +224,9 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   assert.equal(await shown('checkpoint'), true);
   assert.equal(await shown('stop_confidence'), true);
   assert.equal(await shown('epsilon'), false);
+  // The Slurm placement fields mean nothing to this server's local executor: not in the form.
+  assert.equal(await form.locator('.field[data-field="tasks_per_node"]').count(), 0);
+  assert.equal(await form.locator('.field[data-field="time_limit"]').count(), 0);
   await form.locator('[name="goal_masks"]').selectOption('predicted');
   // The default checkpoint (the shipped GoalReacher, trained at 64×64) sets the camera fields.
   assert.equal(await form.locator('[name="width"]').inputValue(), '64');

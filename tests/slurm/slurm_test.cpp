@@ -28,6 +28,10 @@ class SlurmTest : public ::testing::Test {
     fs::create_directories(data_);
   }
   void TearDown() override {
+    // What the cluster saw, for a failure that depends on Slurm's timing.
+    if (HasFailure())
+      for (const char* log : {"slurmctld.log", "slurmd.log"})
+        std::cerr << "--- " << log << " (last lines)\n" << slurm("tail -n 40 " + (cluster_ / "log" / log).string()) << "\n";
     int status = 0;
     run("bash " + script() + " stop " + cluster_.string(), status, true);
     ::unsetenv("SLURM_CONF");
@@ -40,6 +44,13 @@ class SlurmTest : public ::testing::Test {
     return run(command, status, true);
   }
   static std::int64_t slurm_id(const json& job) { return job["executor"].value("slurm_job_id", std::int64_t{-1}); }
+  // A requeued job waits about two minutes (BeginTime): start it now. Not in the second its last
+  // run ended, though: slurmd refuses a credential of that second for the job id it has just
+  // revoked ("Job credential revoked"), which is why Slurm's own delay exists.
+  static void release(const std::string& sid) {
+    std::this_thread::sleep_for(2s);
+    slurm("scontrol update JobId=" + sid + " StartTime=now");
+  }
 
   // Polls the job until `pred` holds for it.
   static json wait_for(int port, std::int64_t id, const std::function<bool(const json&)>& pred, const std::string& what,
@@ -170,9 +181,8 @@ TEST_F(SlurmTest, APreemptedJobIsRequeuedAndResumesWhereItStopped) {
   const json requeued = wait_for(server.port(), id, [](const json& j) { return j["executor"].value("requeues", 0) >= 1; },
                                  "the requeue");
   EXPECT_EQ(requeued.value("state", ""), "running") << "a requeued job is still the same job";
-  // A requeued job waits about two minutes (BeginTime): release it now.
   wait_for(server.port(), id, [](const json& j) { return j["executor"].value("slurm_state", "") == "PENDING"; }, "pending");
-  slurm("scontrol update JobId=" + sid + " StartTime=now");
+  release(sid);
   const json job = wait_for_state(server.port(), id, "succeeded", 240s);
   const std::string log = read_text(data_ / "jobs" / std::to_string(id) / "log.txt");
   ASSERT_EQ(job.value("state", ""), "succeeded") << job.dump() << log;
@@ -205,6 +215,57 @@ TEST_F(SlurmTest, ALostRankRestartsTheJobWithTheRanksThatRemain) {
   ASSERT_GE(steps.size(), 4u);
   for (std::size_t i = 1; i < steps.size(); ++i) EXPECT_GT(steps[i], steps[i - 1]) << i;
   EXPECT_GE(steps.back(), 64 * 20);
+}
+
+// SAC on a tiny network at 16 x 16: the learner is rank 0, a rollout worker rank 1.
+json sac_config(const fs::path& data, long long updates) {
+  const auto file = data / "sac_tiny.json";
+  std::ofstream(file) << json{
+      {"model", {{"base_channels", 4}, {"groups", 2}, {"temporal_channels", 8}, {"sensor_hidden", 16},
+                 {"fusion_dim", 16}, {"head_hidden", 16}}},
+      {"sac", {{"batch_size", 8}, {"learning_starts", 64}, {"replay_capacity", 5000}}},
+      {"train", {{"envs_per_worker", 2}, {"chunk_steps", 4}, {"scenes", "train:2"}, {"eval_scenes", "val:2"},
+                 {"eval_episodes_per_scene", 2}, {"push_every", 5}, {"log_every", 10}, {"checkpoint_every", 10},
+                 {"timeout_s", 30}}},
+      {"task", {{"width", 16}, {"height", 16}, {"max_steps", 30}}}}.dump();
+  return {{"config_file", file.string()}, {"workers", 1}, {"evaluators", 0}, {"updates", updates},
+          {"client_steps_per_s", 0}, {"threads", 1}, {"stream_fps", 0}, {"dds", false}, {"tasks_per_node", 2}};
+}
+
+TEST_F(SlurmTest, SacRunsItsLearnerAndWorkerAsTasksAndResumesWithItsReplayAfterAPreemption) {
+  Server server(data_, {"--executor", "slurm", "--slurm-poll", "0.3"});
+  ASSERT_TRUE(server.start()) << server.output();
+  const auto id = id_of(create_kind(server.port(), "train-sac", sac_config(data_, 100000)));
+  const auto learning = [&](const json&) {
+    for (const auto& m : metrics(server.port(), id, "?kind=train"))
+      if (m["values"].value("phase", "") == "learning" && m["step"].get<long long>() >= 20) return true;
+    return false;
+  };
+  wait_for(server.port(), id, learning, "learning", 180s);
+  const std::string sid = std::to_string(slurm_id(get_job(server.port(), id)));
+  slurm("scancel -b --signal=USR1 " + sid);
+  wait_for(server.port(), id, [](const json& j) { return j["executor"].value("requeues", 0) >= 1 &&
+                                                        j["executor"].value("slurm_state", "") == "PENDING"; },
+           "the requeue");
+  const std::string log_before = read_text(data_ / "jobs" / std::to_string(id) / "log.txt");
+  EXPECT_NE(log_before.find("saved the resume state at update"), std::string::npos) << log_before;
+  release(sid);
+  wait_for(server.port(), id, [&](const json&) {
+    return read_text(data_ / "jobs" / std::to_string(id) / "log.txt").find("resumed with the replay") != std::string::npos;
+  }, "the resume", 120s);
+  // Stop it there: a stop saves and ends as stopped.
+  std::this_thread::sleep_for(2s);
+  post(server.port(), "/api/jobs/" + std::to_string(id) + "/stop", json::object());
+  const json job = wait_for_state(server.port(), id, "stopped", 120s);
+  const std::string log = read_text(data_ / "jobs" / std::to_string(id) / "log.txt");
+  EXPECT_EQ(job.value("state", ""), "stopped") << job.dump() << log;
+  EXPECT_NE(log.find("SAC rollout worker for the learner at"), std::string::npos) << log;
+  // The learner's curve (its warm-up reports repeat update 0): every logged update once, in order.
+  std::vector<long long> steps;
+  for (const auto& m : metrics(server.port(), id, "?kind=train"))
+    if (m["values"].value("phase", "") != "warm-up") steps.push_back(m["step"].get<long long>());
+  ASSERT_GE(steps.size(), 4u);
+  for (std::size_t i = 1; i < steps.size(); ++i) EXPECT_GT(steps[i], steps[i - 1]) << "one curve across the resume";
 }
 
 TEST_F(SlurmTest, WrongAndReusedSecretsAreRefusedAndScancelShowsAsCancelled) {
@@ -253,6 +314,34 @@ TEST_F(SlurmTest, AStopFromTheDashboardSavesAndEndsAsStopped) {
   const json job = wait_for_state(server.port(), id, "stopped", 90s);
   EXPECT_EQ(job.value("state", ""), "stopped") << job.dump();
   EXPECT_TRUE(fs::exists(data_ / "jobs" / std::to_string(id) / "latest.pt"));
+}
+
+TEST_F(SlurmTest, AMissingSbatchAndTasksWhereThereCanBeNoneAreClearErrors) {
+  int status = 0;
+  const std::string out = run("env PATH=/nonexistent " + segnav_binary() + " serve --executor slurm --port 0 --data " +
+                                  data_.string(), status, true);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+  EXPECT_NE(out.find("--executor slurm needs Slurm's sbatch on PATH"), std::string::npos) << out;
+  {
+    Server local(data_ / "local");
+    fs::create_directories(data_ / "local");
+    ASSERT_TRUE(local.start()) << local.output();
+    const auto r = post(local.port(), "/api/jobs", {{"kind", "train-goalreacher"}, {"config", {{"tasks_per_node", 2}}}});
+    expect_error(r, 400, "config.tasks_per_node");
+    EXPECT_NE(r.body.find("need the Slurm executor"), std::string::npos) << r.body;
+  }
+  Server server(data_ / "slurm", {"--executor", "slurm"});
+  fs::create_directories(data_ / "slurm");
+  ASSERT_TRUE(server.start()) << server.output();
+  auto refused = [&](const std::string& kind, const json& config, const std::string& field, const std::string& says) {
+    const auto r = post(server.port(), "/api/jobs", {{"kind", kind}, {"config", config}});
+    expect_error(r, 400, field);
+    EXPECT_NE(r.body.find(says), std::string::npos) << r.body;
+  };
+  refused("eval", {{"tasks_per_node", 2}}, "config.tasks_per_node", "runs as one task");
+  refused("train-segdt", {{"phase", "offline"}, {"tasks_per_node", 2}}, "config.tasks_per_node", "the offline phase runs as one task");
+  refused("train-goalreacher", {{"tasks_per_node", 2}, {"min_ranks", 3}}, "config.min_ranks", "more than the job's 2 task(s)");
+  refused("eval", {{"time_limit", "soon"}}, "config.time_limit", "not a Slurm time");
 }
 
 }  // namespace

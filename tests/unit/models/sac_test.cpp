@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 #include <thread>
@@ -203,6 +204,49 @@ TEST(SacReplay, AMemoryCapBelowOneBatchIsAClearError) {
   EXPECT_LE(static_cast<std::size_t>(capped.capacity()) * ReplayBuffer::step_bytes(64, 64, 24), 8u << 20);
 }
 
+TEST(SacReplay, ASavedReplayLoadsWithEveryWindowAndItsStreamsClosed) {
+  ReplayBuffer replay(100, 64, 1, 3, 2, 2, 1, 0);
+  const int order[][3] = {{7, 10, 1}, {8, 50, 1}, {7, 11, 0}, {8, 51, 0}, {7, 12, 0}};
+  for (const auto& [stream, value, start] : order) replay.add(stream, fake(value).step(start, value == 12));
+  const std::string file = ::testing::TempDir() + "/replay_roundtrip.bin";
+  replay.save(file);
+  ReplayBuffer loaded(100, 64, 1, 3, 2, 2, 1, 1);
+  loaded.load(file);
+  EXPECT_EQ(loaded.size(), replay.size());
+  EXPECT_EQ(loaded.added(), replay.added());
+  EXPECT_EQ(loaded.samplable(), replay.samplable());
+  const std::map<int, std::vector<int>> expected = {{10, {10, 10, 10, 11}}, {11, {10, 10, 11, 12}},
+                                                    {12, {10, 11, 12, 12}}, {50, {50, 50, 50, 51}}};
+  for (int i = 0; i < 100; ++i) {
+    const auto b = loaded.sample(1);
+    const int value = static_cast<int>(b.actions[0][0].item<float>());
+    ASSERT_TRUE(expected.count(value)) << value;
+    EXPECT_EQ(window_of(b), expected.at(value)) << value;
+  }
+  // Stream 8's open step (51) stays open: the worker that fed it is gone, and a new client with
+  // its id starts a stream of its own.
+  loaded.add(8, fake(60).step(false, false));
+  loaded.add(8, fake(61).step(false, false));
+  bool saw60 = false;
+  for (int i = 0; i < 200; ++i) {
+    const auto b = loaded.sample(1);
+    const int value = static_cast<int>(b.actions[0][0].item<float>());
+    EXPECT_NE(value, 51);
+    if (value == 60) {
+      saw60 = true;
+      EXPECT_EQ(window_of(b), (std::vector<int>{60, 60, 60, 61}));
+    }
+  }
+  EXPECT_TRUE(saw60);
+  ReplayBuffer other(100, 64, 1, 3, 4, 4, 1, 0);
+  try {
+    other.load(file);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another geometry"), std::string::npos) << e.what();
+  }
+}
+
 // A config small enough to train a few updates in seconds.
 SacConfig tiny_config() {
   SacConfig c;
@@ -228,6 +272,55 @@ SacConfig tiny_config() {
   c.train.timeout_s = 30;
   c.validate();
   return c;
+}
+
+// A random replay batch for `c`.
+SacBatch random_batch(const SacConfig& c) {
+  const int b = c.sac.batch_size, f = c.model.frame_stack;
+  return {torch::randint(0, 255, {b, f + 1, c.task.camera.height, c.task.camera.width, 3}).to(torch::kUInt8),
+          torch::randn({b, f + 1, c.sensor_size()}), torch::rand({b, 2}) * 2 - 1, torch::randn({b}), torch::zeros({b})};
+}
+
+TEST(SacUpdate, TheOptimisersStateSurvivesASaveAndALoad) {
+  torch::manual_seed(0);
+  const SacConfig c = tiny_config();
+  SacLearner a(c, torch::kCPU);
+  const auto batch = random_batch(c);
+  for (int i = 0; i < 3; ++i) a.update(batch);
+  const std::string file = ::testing::TempDir() + "/sac_optimizers.pt";
+  a.save_optimizers(file);
+  // The same parameters on three learners; b loads a's optimiser state, fresh does not.
+  SacLearner b(c, torch::kCPU), fresh(c, torch::kCPU);
+  for (SacLearner* l : {&b, &fresh}) {
+    torch::NoGradGuard no_grad;
+    const auto pa = a.model()->parameters(), pl = l->model()->parameters();
+    for (std::size_t i = 0; i < pa.size(); ++i) pl[i].copy_(pa[i]);
+    const auto ba = a.model()->buffers(), bl = l->model()->buffers();
+    for (std::size_t i = 0; i < ba.size(); ++i) bl[i].copy_(ba[i]);
+  }
+  b.load_optimizers(file);
+  const auto step = [&](SacLearner& l) {
+    torch::manual_seed(1);
+    return l.update(batch);
+  };
+  const auto sa = step(a), sb = step(b);
+  step(fresh);
+  EXPECT_DOUBLE_EQ(sa.critic_loss, sb.critic_loss);
+  EXPECT_DOUBLE_EQ(sa.alpha, sb.alpha);
+  const auto pa = a.model()->parameters(), pb = b.model()->parameters(), pf = fresh.model()->parameters();
+  bool fresh_differs = false;
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
+    fresh_differs |= !torch::equal(pa[i], pf[i]);
+  }
+  EXPECT_TRUE(fresh_differs) << "fresh optimisers step differently: the loaded state made the difference";
+  std::ofstream(::testing::TempDir() + "/not_optimizers.pt") << "nothing";
+  try {
+    fresh.load_optimizers(::testing::TempDir() + "/not_optimizers.pt");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not SAC's optimiser state"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SacDistributed, TwoWorkersDeliverEveryTransitionOnceAndGetVersionsInOrder) {

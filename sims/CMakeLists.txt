@@ -14,6 +14,7 @@ add_library(segnav_sim
   core/atomic_file.cpp
   scene/categories.cpp
   scene/scene.cpp
+  scene/subdivide.cpp
   scene/procgen.cpp
   scene/procgen_atypical.cpp
   scene/procgen_objects.cpp

@@ -86,8 +86,27 @@ std::vector<BenchRow> rows() {
                  return "**" + number(at(j, "/fps")) + " frames/s**; full/raw " + number(at(j, "/ratio_full_to_raw"), 2);
                }});
   r.push_back({"render_128_textured", "", "render --seed 0 --rooms 5 --width 128 --height 128 --frames 3000 --threads 2 --textured",
-               "Render, 128×128, 2 threads, every triangle textured (256×256 image, bilinear)",
-               "—", [](const json& j) {
+               "Render, 128×128, 2 threads, every triangle textured (256×256 image, bilinear in the mip level the ray's "
+               "footprint picks, 16 lanes at once with AVX-512 gathers)",
+               "≥ 0.80 of the untextured row", [](const json& j) {
+                 return "**" + number(at(j, "/fps")) + " frames/s**; full/raw " + number(at(j, "/ratio_full_to_raw"), 2);
+               }});
+  // A scan-scale scene: the generated house subdivided 3 times (1.6M triangles), against the raw
+  // ray cast of the same rays (the physical limit), with what it costs to build and hold.
+  const auto scan_scale = [](const json& j) {
+    return "**" + number(at(j, "/fps")) + " frames/s**; raw " + number(at(j, "/raw_fps")) + " (full/raw " +
+           number(at(j, "/ratio_full_to_raw"), 2) + "); " + number(at(j, "/triangles")) + " triangles, build " +
+           number(at(j, "/build_s"), 1) + " s, peak RSS " + number(at(j, "/peak_resident_mb")) + " MiB";
+  };
+  const std::string house = "render --seed 0 --preset house --subdivide 3 --width 128 --height 128 --frames 1000 --threads 2";
+  r.push_back({"render_house_1m_flat", "", house + " --no-lights --flat",
+               "Render, 128×128, 2 threads, a 1.6M-triangle house (house 0 subdivided 3 times), untextured, no lights",
+               "≥ 2,500 frames/s", scan_scale});
+  r.push_back({"render_house_1m", "", house + " --no-lights",
+               "… same, textured (its 12 textures, mip-mapped), no lights", "≥ 2,000 frames/s", scan_scale});
+  r.push_back({"render_house_lit", "", "render --seed 0 --preset house --width 128 --height 128 --frames 1000 --threads 2",
+               "Render, 128×128, 2 threads, house 0 as generated (25k triangles, textured, 18 lights, shadows)",
+               "≥ 1,500 frames/s", [](const json& j) {
                  return "**" + number(at(j, "/fps")) + " frames/s**; full/raw " + number(at(j, "/ratio_full_to_raw"), 2);
                }});
   r.push_back({"env", "", "env --width 64 --height 64",

@@ -27,10 +27,15 @@ void add_bench_commands(CLI::App& app) {
   auto source = std::make_shared<SceneSource>();
   auto config = std::make_shared<sim::render::RenderBenchConfig>();
   auto json = std::make_shared<bool>(false);
-  auto textured = std::make_shared<bool>(false);
+  auto textured = std::make_shared<bool>(false), flat = std::make_shared<bool>(false), unlit = std::make_shared<bool>(false);
   source->add_options(*cmd, true);
   cmd->add_flag("--textured", *textured,
                 "texture every triangle of the scene (a 256x256 image, bilinear) to measure the texture cost");
+  cmd->add_flag("--flat", *flat, "drop the scene's textures (its colours stay) to measure them against the same scene");
+  cmd->add_flag("--no-lights", *unlit, "drop the scene's lights: the fixed directional light, no shadows");
+  cmd->add_flag("--stages", config->stages,
+                "also time each output set alone (depth, + semantic, + instance, + RGB, RGB alone): where the full "
+                "frame's time goes beyond the raw ray cast");
   cmd->add_option("--width", config->camera.width)->capture_default_str();
   cmd->add_option("--height", config->camera.height)->capture_default_str();
   cmd->add_option("--frames", config->frames)->capture_default_str()->check(CLI::Range(1, 10000000));
@@ -38,8 +43,14 @@ void add_bench_commands(CLI::App& app) {
   cmd->add_option("--repeats", config->repeats)->capture_default_str()->check(CLI::Range(1, 100));
   cmd->add_flag("--json", *json, "print JSON only (the default output is JSON too, indented)");
   cmd->callback([=] {
-    const sim::Scene loaded = source->load();
-    const sim::Scene scene = *textured ? sim::render::with_bench_texture(loaded) : loaded;
+    sim::Scene loaded = source->load();
+    if (*flat) {
+      loaded.textures.clear();
+      loaded.uvs.clear();
+      loaded.triangle_texture.clear();
+    }
+    if (*unlit) loaded.lights.clear();
+    const sim::Scene scene = *textured ? sim::render::with_bench_texture(std::move(loaded)) : std::move(loaded);
     auto result = sim::render::run_render_bench(scene, *config);
     result["scene"] = scene.name;
     result["textured_triangles"] = std::count_if(scene.triangle_texture.begin(), scene.triangle_texture.end(),

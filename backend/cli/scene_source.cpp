@@ -5,6 +5,7 @@
 #include "sims/core/check.h"
 #include "sims/scene/procgen.h"
 #include "sims/scene/scene_io.h"
+#include "sims/scene/subdivide.h"
 
 namespace segnav::backend::cli {
 
@@ -29,13 +30,17 @@ void SceneSource::add_options(CLI::App& command, bool seed_default_zero) {
       ->capture_default_str();
   command.add_option("--rooms", rooms, "rooms of the generated scene (apartment 1-6, house 6-14; 0 = from the seed)")
       ->check(CLI::Range(0, 14));
+  command.add_option("--subdivide", subdivide,
+                     "split every triangle into 4 at its edge midpoints, N times (a scan-scale scene: --preset house "
+                     "--subdivide 3 has about 1.6M triangles)")
+      ->check(CLI::Range(0, 8));
   seed_option->excludes(command.get_option("--scene"));
   if (seed_default_zero) seed_option->description("generate an apartment or house from this seed (default 0)");
 }
 
 sim::Scene SceneSource::load(sim::LoadReport* report) const {
-  if (!file.empty()) return sim::load_scene(file, load_options, report);
-  return sim::generate_preset(preset, seed.value_or(0), rooms);
+  sim::Scene scene = !file.empty() ? sim::load_scene(file, load_options, report) : sim::generate_preset(preset, seed.value_or(0), rooms);
+  return subdivide > 0 ? sim::subdivided(scene, subdivide) : scene;
 }
 
 }  // namespace segnav::backend::cli

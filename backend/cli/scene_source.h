@@ -25,8 +25,9 @@ struct SceneSource {
   std::optional<std::uint64_t> seed;
   int rooms = 0;
   std::string preset = "apartment";  // what --seed generates (procgen.h's presets)
+  int subdivide = 0;                 // split every triangle into 4, this many times (subdivide.h)
 
-  // Adds --scene, the load options, --seed, --preset and --rooms to `command`.
+  // Adds --scene, the load options, --seed, --preset, --rooms and --subdivide to `command`.
   void add_options(CLI::App& command, bool seed_default_zero);
   // Loads the file or generates the apartment or house; throws segnav::Error when neither is given.
   sim::Scene load(sim::LoadReport* report = nullptr) const;

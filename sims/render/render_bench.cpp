@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -49,6 +51,19 @@ std::vector<CameraPose> bench_path(const Scene& scene, int frames, float camera_
   return poses;
 }
 
+namespace {
+
+// A line of /proc/self/status ("VmRSS:   12345 kB") in MiB; 0 where there is none.
+double status_mb(const char* key) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(key, 0) == 0) return std::atof(line.c_str() + std::strlen(key)) / 1024.0;
+  return 0;
+}
+
+}  // namespace
+
 Scene with_bench_texture(Scene scene) {
   Texture tex;
   tex.source = "bench checker";
@@ -87,7 +102,10 @@ Scene with_bench_texture(Scene scene) {
 nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& config) {
   RendererConfig renderer_config;
   renderer_config.threads = config.threads;
+  const double resident_before = resident_mb();
+  const auto build_start = std::chrono::steady_clock::now();
   Renderer renderer(scene, renderer_config);
+  const double build_s = seconds_since(build_start);
   const auto poses = bench_path(scene, config.frames, config.camera_height);
   const auto outputs = kOutputRgbDepthSemantic;
 
@@ -117,7 +135,28 @@ nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& con
   }
   const double rays = static_cast<double>(config.camera.width) * config.camera.height * poses.size();
   const double fps_full = poses.size() / best_full, fps_raw = poses.size() / best_raw;
+  nlohmann::json stages = nlohmann::json::array();
+  if (config.stages) {
+    const std::pair<const char*, std::uint32_t> sets[] = {
+        {"depth", kOutputDepth},
+        {"depth+semantic", kOutputDepth | kOutputCategory},
+        {"depth+semantic+instance", kOutputDepth | kOutputCategory | kOutputInstance},
+        {"rgb+depth+semantic+instance", kOutputRgbDepthSemantic},
+        {"rgb", kOutputRgb}};
+    for (const auto& [name, set] : sets) {
+      double best = 1e30;
+      for (int r = 0; r < config.repeats; ++r) {
+        const auto start = std::chrono::steady_clock::now();
+        for (const auto& pose : poses) renderer.render(config.camera, pose, set, frame);
+        best = std::min(best, seconds_since(start));
+      }
+      const double fps = poses.size() / best;
+      stages.push_back({{"outputs", name}, {"fps", fps}, {"ratio_to_raw", fps / fps_raw},
+                        {"ms_per_frame_over_raw", 1e3 * (1 / fps - 1 / fps_raw)}});
+    }
+  }
   return {
+      {"stages", stages},
       {"outputs", "rgb+depth+semantic+instance"},
       {"width", config.camera.width},
       {"height", config.camera.height},
@@ -131,8 +170,16 @@ nlohmann::json run_render_bench(const Scene& scene, const RenderBenchConfig& con
       {"raw_rays_per_s", rays / best_raw},
       {"ratio_full_to_raw", fps_full / fps_raw},
       {"hit_fraction", static_cast<double>(hits) / rays},
+      {"build_s", build_s},
+      {"texture_mb", static_cast<double>(renderer.texture_bytes()) / (1 << 20)},
+      {"renderer_mb", resident_mb() - resident_before},
+      {"resident_mb", resident_mb()},
+      {"peak_resident_mb", peak_resident_mb()},
   };
 }
+
+double resident_mb() { return status_mb("VmRSS:"); }
+double peak_resident_mb() { return status_mb("VmHWM:"); }
 
 nlohmann::json machine_info() {
   std::string model = "unknown";

@@ -117,14 +117,20 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
   if (!scene.textures.empty()) {
     t.texture.assign(n + 1, -1);
     t.uv.assign(6 * (n + 1), 0.f);
+    t.texel_density.assign(n + 1, 0.f);
     for (std::size_t i = 0; i < n; ++i) {
       t.texture[i] = scene.texture_of(i);
       if (t.texture[i] < 0) continue;
+      float corners[3][3];
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector2f& uv = scene.uvs[scene.triangles[i][static_cast<std::size_t>(k)]];
+        const auto v = scene.triangles[i][static_cast<std::size_t>(k)];
+        const Eigen::Vector2f& uv = scene.uvs[v];
         t.uv[6 * i + 2 * k] = uv.x();
         t.uv[6 * i + 2 * k + 1] = uv.y();
+        for (int c = 0; c < 3; ++c) corners[k][c] = scene.positions[v][c];
       }
+      const Texture& tex = scene.textures[static_cast<std::size_t>(t.texture[i])];
+      t.texel_density[i] = detail::texel_density(corners[0], corners[1], corners[2], &t.uv[6 * i], tex.width, tex.height);
     }
     for (const Texture& tex : scene.textures) {
       detail::ShadeTexture st;
@@ -136,6 +142,9 @@ Renderer::Renderer(const Scene& scene, const RendererConfig& config)
                        static_cast<std::uint32_t>(tex.rgb[3 * p + 2]) << 16;
       t.textures.push_back(std::move(st));
     }
+    detail::build_mips(t);
+    t.textures.clear();  // level 0 is in the mip pool now
+    t.textures.shrink_to_fit();
   }
   t.color[n] = static_cast<std::uint32_t>(category::kVoid) << 24;
   t.color2[n] = 0;
@@ -228,6 +237,7 @@ void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std:
   args.ox = pose.position.x(), args.oy = pose.position.y(), args.oz = pose.position.z();
   args.want_instance = want_instance;
   args.want_rgb = want_rgb;
+  args.pixel_angle = 2.f * ImagePlane(spec).tan_x / static_cast<float>(spec.width);
   alignas(64) PacketShading lanes;
   const std::uint32_t* prim = lanes.prim;
   const std::uint32_t* color = lanes.color;
@@ -269,6 +279,8 @@ void Renderer::render_strip(const CameraSpec& spec, const CameraPose& pose, std:
     }
   });
 }
+
+std::size_t Renderer::texture_bytes() const { return shades_->mips.pool.size() * sizeof(std::uint32_t); }
 
 void Renderer::render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs,
                       Frame& frame) {

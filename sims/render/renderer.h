@@ -65,6 +65,8 @@ class Renderer {
   const RayCaster& ray_caster() const { return caster_; }
   bool lit_by_scene() const { return lights_ != nullptr; }
   int threads() const { return pool_.size(); }
+  // Bytes of texels the renderer holds: every level of every texture (level 0 and its mips).
+  std::size_t texture_bytes() const;
 
   void render(const CameraSpec& spec, const CameraPose& pose, std::uint32_t outputs, Frame& frame);
 

@@ -36,13 +36,13 @@ std::string random_hex(int bytes) {
   return out;
 }
 
+}  // namespace
+
 std::string host_name() {
   char name[256] = {};
   ::gethostname(name, sizeof name - 1);
   return name;
 }
-
-}  // namespace
 
 bool PipeEventSink::send(EventType type, const std::string& payload) {
   const std::string bytes = encode_event(type, payload);

@@ -91,6 +91,9 @@ class TcpEventSink : public EventSink {
 // the TCP server refuses or cannot be reached.
 std::unique_ptr<EventSink> event_sink_from_environment(std::int64_t job);
 
+// This machine's host name (what a worker names in its hello and its log).
+std::string host_name();
+
 // The payloads of the handshake and acknowledgement frames.
 std::string encode_ack(std::uint64_t received);
 std::optional<std::uint64_t> decode_ack(const std::string& payload);

@@ -23,12 +23,6 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 volatile std::sig_atomic_t g_preempted = 0;
 
-std::string sim_host_name() {
-  char name[256] = {};
-  ::gethostname(name, sizeof name - 1);
-  return name;
-}
-
 void on_stop_signal(int) { g_stop = 1; }
 void on_preempt_signal(int) {
   g_preempted = 1;
@@ -172,7 +166,7 @@ int run_worker(std::int64_t job_id, const std::string& data_dir) {
   JobContext context(job_id, validate_config(*kind, job->config), data_dir, std::move(sink));
   std::string where = "pid " + std::to_string(::getpid());
   if (const char* tasks = std::getenv("SLURM_NTASKS"))
-    where += ", rank " + std::to_string(rank) + " of " + tasks + " on " + sim_host_name();
+    where += ", rank " + std::to_string(rank) + " of " + tasks + " on " + host_name();
   context.log("job " + std::to_string(job_id) + " (" + job->kind + ") started, " + where);
   context.start_telemetry();
   auto publish_status = [&](const std::string& state, const std::string& message) {

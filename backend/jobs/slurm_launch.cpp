@@ -13,6 +13,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "backend/jobs/event_channel.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/slurm_commands.h"
 #include "backend/store/store.h"
@@ -40,12 +41,6 @@ void forward(int sig) {
 std::string env_or(const char* name, const std::string& fallback) {
   const char* v = std::getenv(name);
   return v && *v ? std::string(v) : fallback;
-}
-
-std::string this_host() {
-  char name[256] = {};
-  ::gethostname(name, sizeof name - 1);
-  return name;
 }
 
 int run_srun(const std::vector<std::string>& args, const std::vector<std::string>& extra_env) {
@@ -128,7 +123,7 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
     const int status = run_srun({"srun", "--ntasks=" + std::to_string(world), "--kill-on-bad-exit=0",
                                  fs::read_symlink("/proc/self/exe").string(),
                                  "worker", "--job", std::to_string(job_id), "--data", data_dir},
-                                {"SEGNAV_RANK_DIR=" + rank_dir.string(), "MASTER_ADDR=" + this_host(),
+                                {"SEGNAV_RANK_DIR=" + rank_dir.string(), "MASTER_ADDR=" + host_name(),
                                  "MASTER_PORT=" + std::to_string(models::rl::free_loopback_port()),
                                  "SEGNAV_ATTEMPT=" + std::to_string(attempt)});
     // How each rank ended.

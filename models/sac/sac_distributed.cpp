@@ -120,6 +120,10 @@ std::string snapshot_file(long long updates) {
   return name;
 }
 
+bool is_loopback_address(const std::string& addr) {
+  return addr == "localhost" || addr == "::1" || addr.rfind("127.", 0) == 0;
+}
+
 LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hooks) {
   const auto start = Clock::now();
   SacConfig config = options.config;
@@ -168,6 +172,7 @@ LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hoo
   const int port = options.master_port > 0 ? options.master_port : rl::free_loopback_port();
   auto store = ControlStore::serve(options.master_addr, port, tc.timeout_s);
   store.set("sac/config", config.to_json().dump());
+  store.set(kLearnerAddressKey, options.master_addr);
   store.add(kClientsKey, 0);
   if (hooks.on_listening) hooks.on_listening(port);
 
@@ -783,6 +788,13 @@ void run_evaluator_loop(const SacConfig& config, ClientSession& session, const C
 
 ClientResult run_client(const ClientOptions& o) {
   auto store = ControlStore::join(o.master_addr, o.master_port, o.join_timeout_s);
+  // A learner bound to loopback serves its store on every address but opens its Gloo links on
+  // loopback only: a client that reached it from elsewhere would wait on links it cannot open.
+  const std::string learner_addr = store.get(kLearnerAddressKey);
+  SEGNAV_CHECK(!is_loopback_address(learner_addr) || is_loopback_address(o.master_addr),
+               "the learner at " + o.master_addr + ":" + std::to_string(o.master_port) + " is bound to loopback (" +
+                   learner_addr + "): its links cannot be reached from another machine. Start the learner with "
+                   "--master-addr set to an address this machine routes to (e.g. its host name)");
   const auto config = SacConfig::from_json(nlohmann::json::parse(store.get("sac/config")));
   if (o.threads > 0 || config.train.worker_threads > 0)
     set_calling_thread_torch_threads(o.threads > 0 ? o.threads : config.train.worker_threads);

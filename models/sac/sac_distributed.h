@@ -112,6 +112,13 @@ struct ClientResult {
   nlohmann::json to_json() const;
 };
 
+// Throws segnav::Error when the learner is bound to loopback and this client reached it through
+// another address: a learner for workers on other machines needs a routable --master-addr.
 ClientResult run_client(const ClientOptions& options);
+
+// The address the learner bound (its --master-addr), as it tells its clients.
+inline constexpr const char* kLearnerAddressKey = "sac/learner_addr";
+// 127.0.0.0/8, localhost, ::1.
+bool is_loopback_address(const std::string& addr);
 
 }  // namespace segnav::models::sac

@@ -137,7 +137,9 @@ std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sam
     static_assert(kStopIndex == 0, "the other actions are the columns after stop's");
     const auto others = probs.slice(1, 1);
     const auto other = (sample ? torch::multinomial(others, 1, false, generator).squeeze(1) : others.argmax(1)) + 1;
-    picks = torch::where(picks.eq(kStopIndex) & probs.select(1, kStopIndex).lt(stop_confidence), other, picks);
+    const auto unsure = stop_confidence >= 1.f ? torch::ones_like(picks, torch::kBool)
+                                               : probs.select(1, kStopIndex).lt(stop_confidence);
+    picks = torch::where(picks.eq(kStopIndex) & unsure, other, picks);
   }
   picks = picks.contiguous();
   const auto* index = picks.data_ptr<std::int64_t>();

@@ -56,7 +56,9 @@ inline sim::nav::Action to_action(int index) { return static_cast<sim::nav::Acti
 // The actions of rows of logits [N, A]: each row's most likely, or (sample) one drawn from its
 // softmax with `generator` (a CPU generator; the logits may be on any device). With a
 // stop_confidence above 0, a row stops only when stop's probability is at least that; a stop
-// picked below it becomes the row's most likely (sample: a drawn) other action.
+// picked below it becomes the row's most likely (sample: a drawn) other action. A confidence of
+// 1 turns the learned stop off: a saturated softmax reads exactly 1 in float, so "at least 1"
+// alone would still let a very sure policy stop.
 std::vector<sim::nav::Action> pick_actions(const torch::Tensor& logits, bool sample, torch::Generator& generator,
                                            float stop_confidence = 0.f);
 // Throws segnav::Error, naming `what`, unless stop_confidence is a probability in [0, 1].

@@ -142,6 +142,11 @@ TEST(Policy, AStopBelowTheStopConfidenceBecomesTheMostLikelyOtherAction) {
   }
   EXPECT_EQ(stops, 0);
   EXPECT_GT(turns, 0);
+  // A saturated row: stop's softmax is exactly 1 in float. Confidence 1 still turns it away.
+  const auto saturated = torch::tensor({{40.f, 0.f, 0.f, 3.f}});
+  ASSERT_EQ(torch::softmax(saturated, 1)[0][0].item<float>(), 1.f);
+  EXPECT_EQ(policy::pick_actions(saturated, false, gen, 0.99f), std::vector<Action>{Action::kStop});
+  EXPECT_EQ(policy::pick_actions(saturated, false, gen, 1.f), std::vector<Action>{Action::kTurnRight});
   EXPECT_THROW(policy::pick_actions(logits, false, gen, 1.5f), Error);
 }
 

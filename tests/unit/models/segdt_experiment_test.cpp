@@ -93,10 +93,10 @@ TEST(SegDTExperiment, WithoutTheOnlinePhasesEndTableOneHasNeitherPhaseRow) {
   EXPECT_EQ(result.markdown.find(kOfflineRow), std::string::npos);
 }
 
-// With a stop confidence of 1 no learned agent's stop passes (its probability stays below 1 in
-// float unless a policy saturates), so every RNN and SegDT row runs its episode to the step
-// limit and fails, the follower and the random agent are as before, and the tables say so and
-// go to README's own section.
+// With a stop confidence of 1 the learned stop is off (pick_actions: even a saturated softmax's
+// 1.0 does not pass), so every RNN and SegDT row runs its episode to the step limit and fails,
+// the follower and the random agent are as before, and the tables say so and go to README's own
+// section.
 TEST(SegDTExperiment, TheStopConfidenceReachesEveryLearnedRowAndHasItsOwnReadmeSection) {
   configure_torch(2);
   auto r = two_episodes();

@@ -31,6 +31,7 @@ add_library(segnav_backend
   jobs/event_channel.cpp
   jobs/event_server.cpp
   jobs/local_executor.cpp
+  jobs/process.cpp
   jobs/slurm_commands.cpp
   jobs/slurm_executor.cpp
   jobs/slurm_launch.cpp

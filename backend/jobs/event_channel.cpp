@@ -21,8 +21,11 @@ namespace segnav::backend::jobs {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr std::size_t kAckBatch = 32;
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+}  // namespace
 
 std::string random_hex(int bytes) {
   std::random_device device;
@@ -35,8 +38,6 @@ std::string random_hex(int bytes) {
   }
   return out;
 }
-
-}  // namespace
 
 std::string host_name() {
   char name[256] = {};
@@ -73,21 +74,10 @@ TcpEventSink::TcpEventSink(TcpEventSinkConfig config) : config_(std::move(config
   SEGNAV_CHECK(!config_.host.empty() && config_.port > 0 && config_.port < 65536,
                "the event server address must be host:port (SEGNAV_EVENT_ADDR)");
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto start = Clock::now();
-  std::string last_error;
   // A refusal (wrong secret) is final; an unreachable server is retried until reconnect_s.
-  while (true) {
-    try {
-      connect_once();
-      return;
-    } catch (const Error& e) {
-      last_error = e.what();
-      if (last_error.find("refused the stream") != std::string::npos || seconds_since(start) > config_.reconnect_s)
-        throw Error("job " + std::to_string(config_.job) + ": cannot open the event stream to " + config_.host + ":" +
-                    std::to_string(config_.port) + ": " + last_error);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  }
+  if (const std::string error = connect_and_resend(config_.reconnect_s); !error.empty())
+    throw Error("job " + std::to_string(config_.job) + ": cannot open the event stream to " + config_.host + ":" +
+                std::to_string(config_.port) + ": " + error);
 }
 
 TcpEventSink::~TcpEventSink() {
@@ -197,15 +187,15 @@ void TcpEventSink::drop_acknowledged() {
   }
 }
 
-bool TcpEventSink::connect_and_resend(double give_up_after_s) {
+std::string TcpEventSink::connect_and_resend(double give_up_after_s) {
   const auto start = Clock::now();
   while (true) {
     try {
       connect_once();
-      return true;
+      return "";
     } catch (const Error& e) {
-      if (std::string(e.what()).find("refused the stream") != std::string::npos || seconds_since(start) > give_up_after_s)
-        return false;
+      const std::string error = e.what();
+      if (error.find("refused the stream") != std::string::npos || seconds_since(start) > give_up_after_s) return error;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
@@ -217,14 +207,16 @@ bool TcpEventSink::send(EventType type, const std::string& payload) {
   std::string bytes = encode_event(type, payload);
   unacked_bytes_ += bytes.size();
   unacked_.push_back(std::move(bytes));
-  read_acks(0);
+  // Acknowledgements are read every kAckBatch events (a poll per event halves the stream's rate),
+  // and whenever too much is kept.
+  if (unacked_.size() % kAckBatch == 0 || unacked_bytes_ > config_.max_unacked_bytes) read_acks(0);
   // Too much unacknowledged: wait for the server to catch up (it may be reconnecting).
   const auto start = Clock::now();
   while (unacked_bytes_ > config_.max_unacked_bytes && fd_ >= 0 && seconds_since(start) < config_.reconnect_s)
     read_acks(100);
   if (fd_ >= 0 && write_all(unacked_.back())) return true;
   // Lost: reconnect; the handshake resends everything unacknowledged, this event included.
-  if (connect_and_resend(config_.reconnect_s)) return true;
+  if (connect_and_resend(config_.reconnect_s).empty()) return true;
   broken_ = true;
   return false;
 }
@@ -233,7 +225,7 @@ bool TcpEventSink::flush(double timeout_s) {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto start = Clock::now();
   while (!broken_ && !unacked_.empty() && seconds_since(start) < timeout_s) {
-    if (fd_ < 0 && !connect_and_resend(timeout_s - seconds_since(start))) break;
+    if (fd_ < 0 && !connect_and_resend(timeout_s - seconds_since(start)).empty()) break;
     read_acks(100);
   }
   return unacked_.empty();

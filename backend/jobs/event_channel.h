@@ -67,7 +67,9 @@ class TcpEventSink : public EventSink {
   int connections() const { return connections_; }
 
  private:
-  bool connect_and_resend(double give_up_after_s);
+  // Connects (the handshake resends what the server lacks), retrying until give_up_after_s or a
+  // refusal; "" when connected, else the last error.
+  std::string connect_and_resend(double give_up_after_s);
   void connect_once();            // throws on failure
   bool write_all(const std::string& bytes);
   void read_acks(int timeout_ms);  // consumes acknowledgements that arrived
@@ -93,6 +95,8 @@ std::unique_ptr<EventSink> event_sink_from_environment(std::int64_t job);
 
 // This machine's host name (what a worker names in its hello and its log).
 std::string host_name();
+// `bytes` random bytes as lowercase hex (stream ids, per-job secrets).
+std::string random_hex(int bytes);
 
 // The payloads of the handshake and acknowledgement frames.
 std::string encode_ack(std::uint64_t received);

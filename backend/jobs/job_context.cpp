@@ -16,6 +16,7 @@
 #include "models/rl/distributed_config.h"
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
+#include "sims/core/environment.h"
 
 namespace segnav::backend::jobs {
 namespace {
@@ -29,15 +30,12 @@ void on_preempt_signal(int) {
   g_stop = 1;
 }
 
-int slurm_rank() {
-  const char* rank = std::getenv("SLURM_PROCID");
-  return rank ? std::atoi(rank) : 0;
-}
+int slurm_rank() { return env_int("SLURM_PROCID", 0); }
 
 // For the launcher: how this rank ended ({"status", "preempted", "error"}); none when killed.
 void record_rank_end(int status, const std::string& error) {
-  const char* dir = std::getenv("SEGNAV_RANK_DIR");
-  if (!dir || !*dir) return;
+  const std::string dir = env_text("SEGNAV_RANK_DIR");
+  if (dir.empty()) return;
   try {
     std::filesystem::create_directories(dir);
     const nlohmann::json j = {{"status", status}, {"preempted", g_preempted != 0}, {"error", error},

@@ -1,5 +1,7 @@
 #include "backend/jobs/local_executor.h"
 
+#include "backend/jobs/process.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -11,8 +13,6 @@
 #include <filesystem>
 
 #include "sims/core/check.h"
-
-extern char** environ;
 
 namespace segnav::backend::jobs {
 
@@ -66,23 +66,11 @@ void LocalExecutor::start(const store::Job& job) {
   // Nothing else of the server's crosses over: not its listening socket, not its connections.
   posix_spawn_file_actions_addclosefrom_np(&actions, 4);
 
-  const std::string id = std::to_string(job.id);
-  std::vector<std::string> args = {config_.worker_executable, "worker", "--job", id, "--data", config_.data_dir};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env_strings;
-  for (char** e = environ; *e; ++e) {
-    const std::string entry(*e);
-    if (entry.rfind("SEGNAV_EVENT_", 0) != 0) env_strings.push_back(entry);
-  }
-  env_strings.emplace_back("SEGNAV_EVENT_FD=3");
-  std::vector<char*> envp;
-  for (auto& e : env_strings) envp.push_back(e.data());
-  envp.push_back(nullptr);
-
+  // The event channel is this pipe, whatever the server's own environment says.
   pid_t pid = -1;
-  const int rc = ::posix_spawn(&pid, config_.worker_executable.c_str(), &actions, nullptr, argv.data(), envp.data());
+  const int rc = spawn_process(
+      {config_.worker_executable, "worker", "--job", std::to_string(job.id), "--data", config_.data_dir},
+      environment_with({"SEGNAV_EVENT_FD=3"}, "SEGNAV_EVENT_"), &actions, pid);
   posix_spawn_file_actions_destroy(&actions);
   ::close(fds[1]);
   if (rc != 0) {

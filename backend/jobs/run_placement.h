@@ -8,13 +8,13 @@
 //     no state of its own says so at the step the job first started from.
 #pragma once
 
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 
 #include "backend/jobs/job_context.h"
 #include "models/rl/checkpoint.h"
 #include "models/rl/distributed_config.h"
+#include "sims/core/environment.h"
 
 namespace segnav::backend::jobs {
 
@@ -32,11 +32,7 @@ inline bool place_ranks(JobContext& job, models::rl::DistributedConfig& d) {
 inline void resume_from_job_state(JobContext& job, std::string& resume, const std::string& out_dir, const std::string& model,
                                   int world_size, bool updates_are_steps = false) {
   const auto state = std::filesystem::path(out_dir) / "latest.pt";
-  const auto count = [](const char* name) {
-    const char* v = std::getenv(name);
-    return v ? std::atoi(v) : 0;
-  };
-  const bool restarted = count("SEGNAV_ATTEMPT") > 0 || count("SLURM_RESTART_COUNT") > 0;
+  const bool restarted = env_int("SEGNAV_ATTEMPT", 0) > 0 || env_int("SLURM_RESTART_COUNT", 0) > 0;
   if (std::filesystem::exists(state)) {
     resume = state.string();  // newer than any checkpoint the job started from
     job.log("resuming from this job's resume state " + resume);

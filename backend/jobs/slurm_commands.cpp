@@ -1,5 +1,7 @@
 #include "backend/jobs/slurm_commands.h"
 
+#include "backend/jobs/process.h"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -11,8 +13,6 @@
 #include <cstring>
 #include <filesystem>
 #include <sstream>
-
-extern char** environ;
 
 namespace segnav::backend::jobs {
 
@@ -28,17 +28,8 @@ CommandResult run_command(const std::vector<std::string>& argv, const std::vecto
   posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
   posix_spawn_file_actions_adddup2(&actions, fds[1], 2);
-  std::vector<std::string> env;
-  for (char** e = environ; *e; ++e) env.emplace_back(*e);
-  for (const auto& e : extra_env) env.push_back(e);
-  std::vector<char*> envp, args;
-  for (auto& e : env) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  std::vector<std::string> copy = argv;
-  for (auto& a : copy) args.push_back(a.data());
-  args.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = ::posix_spawnp(&pid, args[0], &actions, nullptr, args.data(), envp.data());
+  const int rc = spawn_process(argv, environment_with(extra_env), &actions, pid);
   posix_spawn_file_actions_destroy(&actions);
   ::close(fds[1]);
   if (rc != 0) {
@@ -51,9 +42,7 @@ CommandResult run_command(const std::vector<std::string>& argv, const std::vecto
   while ((n = ::read(fds[0], buffer, sizeof buffer)) > 0 || (n < 0 && errno == EINTR))
     if (n > 0) result.output.append(buffer, static_cast<std::size_t>(n));
   ::close(fds[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
-  result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.status = wait_for_exit(pid);
   return result;
 }
 

@@ -12,7 +12,7 @@ struct CommandResult {
   std::string output;  // stdout and stderr together
 };
 
-// Runs argv[0] (searched on PATH) with `extra_env` added to this process's environment; waits.
+// Runs argv[0] (searched on PATH) with `extra_env` set in this process's environment; waits.
 CommandResult run_command(const std::vector<std::string>& argv, const std::vector<std::string>& extra_env = {});
 
 // The directory on PATH that holds `tool`, or "" when none does.

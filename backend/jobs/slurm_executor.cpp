@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <random>
 
+#include "backend/jobs/event_channel.h"
 #include "backend/jobs/slurm_commands.h"
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
@@ -27,14 +27,6 @@ struct SlurmExecutor::Tracked {
 };
 
 namespace {
-
-std::string new_secret() {
-  std::random_device device;
-  static const char* digits = "0123456789abcdef";
-  std::string out;
-  for (int i = 0; i < 32; ++i) out.push_back(digits[device() & 15]);
-  return out;
-}
 
 std::string quoted(const std::string& s) {
   std::string out = "'";
@@ -61,8 +53,7 @@ std::optional<WorkerEnd> end_of(const std::map<std::string, std::string>& r) {
     end.exit_status = std::atoi(code.substr(0, colon).c_str());
     if (const int sig = std::atoi(code.substr(colon + 1).c_str()); sig > 0 && *end.exit_status == 0) end.signal = sig;
   }
-  if (state == "COMPLETED") return end;
-  if (state == "FAILED") return end;
+  if (state == "COMPLETED" || state == "FAILED") return end;
   if (state == "CANCELLED") {
     end.cancelled = true;
     end.signal.reset();
@@ -147,7 +138,7 @@ void SlurmExecutor::start(const store::Job& job) {
   const std::string script = (dir / "slurm.sh").string();
   write_file_atomically(script, batch_script(job));
   fs::permissions(script, fs::perms::owner_all, fs::perm_options::add);
-  const std::string secret = new_secret();
+  const std::string secret = random_hex(16);
   events_.expect(job.id, secret);
   const auto result =
       run_command({"sbatch", "--parsable", "--chdir=" + dir.string(), script},

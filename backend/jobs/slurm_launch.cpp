@@ -15,13 +15,13 @@
 
 #include "backend/jobs/event_channel.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/process.h"
 #include "backend/jobs/slurm_commands.h"
 #include "backend/store/store.h"
 #include "models/rl/data_parallel.h"
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
-
-extern char** environ;
+#include "sims/core/environment.h"
 
 namespace segnav::backend::jobs {
 namespace {
@@ -38,37 +38,17 @@ void forward(int sig) {
   if (g_srun > 0) ::kill(static_cast<pid_t>(g_srun), sig);  // srun passes it on to every task
 }
 
-std::string env_or(const char* name, const std::string& fallback) {
-  const char* v = std::getenv(name);
-  return v && *v ? std::string(v) : fallback;
-}
-
 int run_srun(const std::vector<std::string>& args, const std::vector<std::string>& extra_env) {
-  std::vector<std::string> env;
-  for (char** e = environ; *e; ++e) {
-    const std::string entry(*e);
-    bool replaced = false;
-    for (const auto& x : extra_env) replaced |= entry.compare(0, x.find('=') + 1, x, 0, x.find('=') + 1) == 0;
-    if (!replaced) env.push_back(entry);
-  }
-  for (const auto& x : extra_env) env.push_back(x);
-  std::vector<char*> argv, envp;
-  std::vector<std::string> copy = args;
-  for (auto& a : copy) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  for (auto& e : env) envp.push_back(e.data());
-  envp.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = ::posix_spawnp(&pid, argv[0], nullptr, nullptr, argv.data(), envp.data());
+  const int rc = spawn_process(args, environment_with(extra_env), nullptr, pid);
   SEGNAV_CHECK(rc == 0, "cannot run srun: " + std::string(std::strerror(rc)));
   g_srun = pid;
   // A signal that came while srun was starting is passed on now.
   if (g_preempt) ::kill(pid, SIGUSR1);
   if (g_terminate) ::kill(pid, SIGTERM);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+  const int status = wait_for_exit(pid);
   g_srun = -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return status;
 }
 
 }  // namespace
@@ -87,8 +67,8 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
   SEGNAV_CHECK(job.has_value(), "job " + std::to_string(job_id) + " is not in " + data_dir + "/segnav.db");
   const int min_ranks = job->config.value("min_ranks", 1);
   const int max_restarts = job->config.value("max_restarts", 3);
-  const std::string slurm_job = env_or("SLURM_JOB_ID", "0");
-  const int requeues = std::atoi(env_or("SLURM_RESTART_COUNT", "0").c_str());
+  const std::string slurm_job = env_text("SLURM_JOB_ID", "0");
+  const int requeues = env_int("SLURM_RESTART_COUNT", 0);
   const fs::path dir = fs::path(data_dir) / "jobs" / std::to_string(job_id);
   const fs::path state_path = dir / "launch.json";
 
@@ -101,7 +81,7 @@ int run_launcher(std::int64_t job_id, const std::string& data_dir) {
   state["min_ranks"] = min_ranks;
   state.erase("error");
   // A requeued job has a fresh allocation: all its tasks again.
-  int world = std::atoi(env_or("SLURM_NTASKS", "1").c_str());
+  int world = env_int("SLURM_NTASKS", 1);
   const auto save = [&] { write_file_atomically(state_path.string(), state.dump(2)); };
   const auto fail = [&](const std::string& message) {
     std::cerr << "segnav launch: job " << job_id << ": " << message << std::endl;

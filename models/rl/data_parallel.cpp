@@ -38,7 +38,7 @@ DataParallel::DataParallel(const DistributedConfig& config) : config_(config), i
     impl_->store = c10::make_intrusive<c10d::TCPStore>(config.master_addr, opts);
     auto options = c10d::ProcessGroupGloo::Options::create(timeout);
     // Loopback rendezvous: bind Gloo to loopback too; otherwise to this host's address.
-    const bool loopback = config.master_addr == "127.0.0.1" || config.master_addr == "localhost";
+    const bool loopback = is_loopback_address(config.master_addr);
     options->devices.push_back(loopback ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
                                         : c10d::ProcessGroupGloo::createDefaultDevice());
     options->threads = 1;

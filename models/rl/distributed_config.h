@@ -31,6 +31,9 @@ class PeerLostError : public Error {
 // `config` as it is, outside Slurm: explicit flags work there.
 bool distributed_from_slurm(DistributedConfig& config);
 
+// 127.0.0.0/8, localhost, ::1: an address other machines cannot reach this one by.
+bool is_loopback_address(const std::string& addr);
+
 // The first host of a Slurm host list: "node[03-05,7],gpu1" -> "node03".
 std::string first_slurm_host(const std::string& node_list);
 

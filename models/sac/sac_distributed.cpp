@@ -120,10 +120,6 @@ std::string snapshot_file(long long updates) {
   return name;
 }
 
-bool is_loopback_address(const std::string& addr) {
-  return addr == "localhost" || addr == "::1" || addr.rfind("127.", 0) == 0;
-}
-
 LearnerResult run_learner(const LearnerOptions& options, const LearnerHooks& hooks) {
   const auto start = Clock::now();
   SacConfig config = options.config;
@@ -791,7 +787,7 @@ ClientResult run_client(const ClientOptions& o) {
   // A learner bound to loopback serves its store on every address but opens its Gloo links on
   // loopback only: a client that reached it from elsewhere would wait on links it cannot open.
   const std::string learner_addr = store.get(kLearnerAddressKey);
-  SEGNAV_CHECK(!is_loopback_address(learner_addr) || is_loopback_address(o.master_addr),
+  SEGNAV_CHECK(!rl::is_loopback_address(learner_addr) || rl::is_loopback_address(o.master_addr),
                "the learner at " + o.master_addr + ":" + std::to_string(o.master_port) + " is bound to loopback (" +
                    learner_addr + "): its links cannot be reached from another machine. Start the learner with "
                    "--master-addr set to an address this machine routes to (e.g. its host name)");

@@ -118,7 +118,5 @@ ClientResult run_client(const ClientOptions& options);
 
 // The address the learner bound (its --master-addr), as it tells its clients.
 inline constexpr const char* kLearnerAddressKey = "sac/learner_addr";
-// 127.0.0.0/8, localhost, ::1.
-bool is_loopback_address(const std::string& addr);
 
 }  // namespace segnav::models::sac

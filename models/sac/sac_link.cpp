@@ -4,6 +4,7 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
+#include "models/rl/distributed_config.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::sac {
@@ -91,7 +92,7 @@ PairLink::PairLink(ControlStore& store, std::int64_t client_id, bool learner_sid
   impl_->name = "SAC link " + std::to_string(client_id) + (learner_side ? " (learner side)" : " (client side)");
   auto prefixed = c10::make_intrusive<c10d::PrefixStore>("sac/link/" + std::to_string(client_id), store.impl().store);
   auto options = c10d::ProcessGroupGloo::Options::create(millis(store.timeout_s()));
-  const bool loopback = store.addr() == "127.0.0.1" || store.addr() == "localhost";
+  const bool loopback = rl::is_loopback_address(store.addr());
   options->devices.push_back(loopback ? c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1")
                                       : c10d::ProcessGroupGloo::createDefaultDevice());
   options->threads = 1;

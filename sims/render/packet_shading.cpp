@@ -314,8 +314,9 @@ void build_mips(ShadeTable& table) {
       for (int y = 0; y < nh; ++y)
         for (int x = 0; x < nw; ++x) {
           unsigned sum[3] = {0, 0, 0}, n = 0;
-          for (int yy = 2 * y; yy < std::min(h, 2 * y + 2 + (y == nh - 1 ? h - 2 * nh : 0)); ++yy)
-            for (int xx = 2 * x; xx < std::min(w, 2 * x + 2 + (x == nw - 1 ? w - 2 * nw : 0)); ++xx) {
+          const int y_end = y == nh - 1 ? h : 2 * y + 2, x_end = x == nw - 1 ? w : 2 * x + 2;
+          for (int yy = 2 * y; yy < y_end; ++yy)
+            for (int xx = 2 * x; xx < x_end; ++xx) {
               const std::uint32_t p = level[static_cast<std::size_t>(yy) * static_cast<std::size_t>(w) + static_cast<std::size_t>(xx)];
               for (int c = 0; c < 3; ++c) sum[c] += (p >> (8 * c)) & 255u;
               ++n;

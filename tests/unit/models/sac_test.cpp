@@ -336,7 +336,7 @@ std::string routable_address() {
     if (!a->ifa_addr || a->ifa_addr->sa_family != AF_INET) continue;
     char text[INET_ADDRSTRLEN] = {};
     ::inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(a->ifa_addr)->sin_addr, text, sizeof text);
-    if (!is_loopback_address(text)) found = text;
+    if (!rl::is_loopback_address(text)) found = text;
   }
   ::freeifaddrs(list);
   return found;
@@ -377,8 +377,8 @@ TEST(SacDistributed, AWorkerReachingALearnerBoundToLoopbackFromElsewhereIsRefuse
   EXPECT_NE(refusal.find("is bound to loopback (127.0.0.1)"), std::string::npos) << refusal;
   EXPECT_NE(refusal.find("--master-addr"), std::string::npos) << refusal;
   EXPECT_NE(learner_error.find("no rollout worker joined"), std::string::npos) << learner_error;
-  EXPECT_TRUE(is_loopback_address("127.0.0.1") && is_loopback_address("localhost") && is_loopback_address("::1"));
-  EXPECT_FALSE(is_loopback_address(elsewhere));
+  EXPECT_TRUE(rl::is_loopback_address("127.0.0.1") && rl::is_loopback_address("localhost") && rl::is_loopback_address("::1"));
+  EXPECT_FALSE(rl::is_loopback_address(elsewhere));
 }
 
 TEST(SacDistributed, TwoWorkersDeliverEveryTransitionOnceAndGetVersionsInOrder) {

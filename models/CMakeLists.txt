@@ -47,6 +47,12 @@ add_library(segnav_models
   downstream/downstream_training.cpp
   downstream/downstream_experiment.cpp
   world/world_experiment.cpp
+  agents/agent_registry.cpp
+  agents/oracle_entries.cpp
+  agents/goalreacher_entry.cpp
+  agents/segdt_entry.cpp
+  agents/lstde_entry.cpp
+  agents/sac_entry.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 # Torch's exported flags (ABI, OpenMP) come with the target; keep them PUBLIC for includers.

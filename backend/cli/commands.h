@@ -15,7 +15,7 @@ namespace segnav::backend::cli {
 
 void add_scene_commands(CLI::App& app);   // scene generate | info | stats
 void add_render_commands(CLI::App& app);  // render
-void add_nav_commands(CLI::App& app);     // episodes generate | eval | map
+void add_nav_commands(CLI::App& app);     // episodes generate | eval | agents | map
 void add_bench_commands(CLI::App& app);   // bench render | env
 void add_telemetry_commands(CLI::App& app);  // telemetry echo | list, bench dds
 void add_serve_commands(CLI::App& app);   // serve | worker

@@ -1,4 +1,4 @@
-// segnav episodes generate | eval | map
+// segnav episodes generate | eval | agents | map
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <utility>
 
+#include "backend/cli/agent_flags.h"
 #include "backend/cli/commands.h"
 #include "backend/cli/provenance.h"
 #include "backend/cli/scene_source.h"
@@ -24,6 +25,7 @@
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/check.h"
+#include "sims/core/text.h"
 #include "sims/env/evaluation.h"
 #include "sims/env/frontier_explorer.h"
 #include "sims/env/scene_library.h"
@@ -48,44 +50,6 @@ sim::LoadOptions scene_load_of(const sim::task::EpisodeDataset& dataset, const s
   take(options.stage_config, "stage_config");
   take(options.categories_file, "categories");
   return options;
-}
-
-void print_table(const nlohmann::json& summary);
-
-// `eval --agent sac`: a SAC PointGoal policy (segnav export sac, or a learner checkpoint) on the
-// file's PointGoal episodes with continuous control, as Table 2 runs it. The shortest path's
-// waypoints it reads are a privileged input, named in the agent ("sac[10 waypoints]").
-void eval_sac(const std::string& ckpt, const sim::task::EpisodeDataset& dataset, const std::string& episodes_file,
-              int envs, int threads, const std::string& device, bool sample, bool as_json,
-              const std::vector<std::string>& tested, const std::string& again) {
-  SEGNAV_CHECK(!ckpt.empty(), "--agent sac needs --ckpt CHECKPOINT (a SAC policy from segnav export sac, or a learner checkpoint)");
-  for (const auto& e : dataset.episodes)
-    SEGNAV_CHECK(e.object_category.empty(), episodes_file + ": episode " + e.episode_id + " is an object episode ('" +
-                                                e.object_category + "'); SAC navigates to points: make the file with "
-                                                "segnav episodes generate --task pointgoal");
-  models::configure_torch(threads);
-  auto loaded = models::sac::load_sac_policy(ckpt);
-  const auto result = models::sac::evaluate_sac(loaded.policy, loaded.config, dataset.episodes, envs, threads,
-                                                models::parse_device(device), !sample);
-  const float success_distance = loaded.config.task.success_distance;
-  auto out = result.to_json(success_distance);
-  const int waypoints = loaded.config.task.waypoints;
-  out["agent"] = waypoints > 0 ? "sac[" + std::to_string(waypoints) + " waypoints]" : "sac";
-  out["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
-  out["checkpoint"] = ckpt;
-  out["task"] = "pointgoal";
-  out["episodes_file"] = episodes_file;
-  out["per_scene"] = models::sac::per_scene_table(result.outcomes, success_distance);
-  if (!tested.empty())
-    models::record_test_evaluation(tested, command_line(), source_commit(),
-                                   models::evaluation_record(out, result.outcomes.size()), again);
-  if (as_json) {
-    std::cout << out.dump() << "\n";
-    return;
-  }
-  std::cout << "agent " << out["agent"].get<std::string>()
-            << (waypoints > 0 ? " (it reads the shortest path's next waypoints: a privileged input)" : "") << "\n";
-  print_table(out);
 }
 
 void print_table(const nlohmann::json& summary) {
@@ -264,6 +228,49 @@ void add_episodes_stats(CLI::App& app) {
   });
 }
 
+// L-sTDE's part of an eval's result: how it navigated and how often sTDE acted.
+nlohmann::json lstde_report(const models::lstde::LstdeAgent& agent) {
+  const auto& o = agent.options();
+  return {{"navigate", models::lstde::navigate_name(o.navigate)},
+          {"do", models::lstde::intervention_name(o.intervention)},
+          {"epsilon", o.epsilon},
+          {"stde_form", models::lstde::stde_form_name(o.stde_form)},
+          {"max_weight", o.effective_max_weight()},
+          {"counterfactual", o.counterfactual_checkpoint},
+          {"detections", o.segmenter.empty() ? "ground_truth" : "predicted"},
+          {"mean_layout_gap", agent.mean_gap()},
+          {"stde_active_fraction", static_cast<double>(agent.stde_active_steps()) / std::max(1LL, agent.steps())}};
+}
+
+// Records a test-split evaluation in its checkpoints' ledgers, then prints the result: JSON, or
+// the agent, the table and what its masks and layout did.
+void report_evaluation(const nlohmann::json& out, const std::vector<std::string>& tested, const std::string& again,
+                       bool as_json) {
+  if (!tested.empty()) {
+    models::record_test_evaluation(tested, command_line(), source_commit(),
+                                   models::evaluation_record(out, out["episodes"].size()), again);
+    std::cerr << "recorded in the test ledger of " << tested.front() << " (" << models::test_ledger_file(tested.front()) << ")\n";
+  }
+  if (as_json) {
+    std::cout << out.dump() << "\n";
+    return;
+  }
+  std::cout << "agent " << out["agent"].get<std::string>();
+  if (!out["privileged"].empty())
+    std::cout << " (privileged inputs, which a deployed agent would not have: " << joined(out["privileged"].get<std::vector<std::string>>()) << ")";
+  std::cout << "\n";
+  print_table(out);
+  if (out.contains("segmenter"))
+    std::cout << "goal masks predicted by " << out["segmenter"].get<std::string>() << ": mean goal-mask IoU "
+              << out["goal_mask_iou"].get<double>() << "\n";
+  if (out.value("goal_masks", "") == "segdt")
+    std::cout << "goal masks predicted by SegDT: mean goal-mask IoU " << out["goal_mask_iou"].get<double>() << "\n";
+  if (out.contains("lstde"))
+    std::cout << "L-sTDE navigating with " << out["lstde"]["navigate"].get<std::string>() << ": mean layout gap "
+              << out["lstde"]["mean_layout_gap"].get<double>() << ", sTDE active on "
+              << out["lstde"]["stde_active_fraction"].get<double>() << " of the steps\n";
+}
+
 void add_eval(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "evaluate an agent on an episode file");
   auto task = std::make_shared<TaskOptions>();
@@ -276,65 +283,27 @@ void add_eval(CLI::App& app) {
   auto ckpt = std::make_shared<std::string>();
   auto device = std::make_shared<std::string>("cpu");
   auto sample = std::make_shared<bool>(false);
-  auto stop_confidence = std::make_shared<float>(0.f);
+  auto stde = std::make_shared<bool>(false);
   auto segmenter_ckpt = std::make_shared<std::string>();
   auto goal_masks = std::make_shared<std::string>("predicted");
   auto load = std::make_shared<sim::LoadOptions>();
-  struct LstdeArgs {
-    std::string navigate = "a", intervention = "zero", counterfactual, detections = "ground_truth", stde_form = "paper";
-    bool stde = false;
-    double epsilon = models::lstde::kDefaultEpsilon;
-    double max_weight = -1;  // < 0: the form's own cap
-  };
-  auto lstde = std::make_shared<LstdeArgs>();
-  auto stop_distance = std::make_shared<float>(-1.f);
-  auto cue_min_lift = std::make_shared<double>(-1.0);
-  auto prior_scenes = std::make_shared<std::string>();
   auto again = std::make_shared<std::string>();
+  auto agent_flags = std::make_shared<AgentFlags>();
+  const auto& registry = models::agents::builtin_agents();
   task->add_options(*cmd);
-  cmd->add_option("--agent", *agent_name, "spf | spf-view | explorer | frontier-explorer | layout-explorer | layout-frontier-explorer | random | goalreacher | segdt | lstde | sac")->capture_default_str();
-  cmd->add_option("--stop-distance", *stop_distance,
-                  "explorer, layout-explorer: walk on inside the success region and stop this close to the goal "
-                  "(metres; default: as soon as stopping succeeds)");
-  cmd->add_option("--cue-min-lift", *cue_min_lift,
-                  "layout-explorer: a category is a cue for the goal when views of the goal show it this many times "
-                  "as often as views overall (default: the checkpoint's, else 2)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--prior-scenes", *prior_scenes,
-                  "layout-explorer without --ckpt: the scene set its layout prior is counted over (default: the L-sTDE "
-                  "config's, train:50; train-house:N for houses)");
+  cmd->add_option("--agent", *agent_name, joined(registry.names(), " | ") + " (segnav agents lists them)")->capture_default_str();
   cmd->add_option("--ckpt", *ckpt, "checkpoint of a learned agent (goalreacher, segdt, lstde, sac); layout-explorer: the L-sTDE checkpoint "
                   "whose layout prior gives the cues (default: counted over the training scenes)");
-  cmd->add_option("--navigate", lstde->navigate,
-                  "lstde: act with a (the fact logits), abar (the counterfactual), stde (a - ReLU(D - eps) abar) or "
-                  "a-nolayout (the fact model with w's goal row uniform: the layout removed)")
-      ->capture_default_str();
-  cmd->add_flag("--stde", lstde->stde, "lstde: the same as --navigate stde");
-  cmd->add_option("--epsilon", lstde->epsilon, "lstde: sTDE's layout-gap threshold")->capture_default_str();
-  cmd->add_option("--stde-form", lstde->stde_form,
-                  "lstde: paper (a - s abar, Alg. 3) | released (a + s (a - abar), the authors' released code) | "
-                  "layout (a - s (a - a_nolayout)); s = min(ReLU(D - eps), max weight)")
-      ->capture_default_str();
-  cmd->add_option("--stde-max-weight", lstde->max_weight,
-                  "lstde: cap on sTDE's weight s (default: none for paper, 0.8 for released, 1 for layout)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--do", lstde->intervention, "lstde: abar's intervention on S and G: zero | random")
-      ->capture_default_str();
-  cmd->add_option("--detections", lstde->detections,
-                  "lstde: ground_truth (instance ids) | predicted (the --segmenter's masks on RGB, no ground truth)")
-      ->capture_default_str();
-  cmd->add_option("--counterfactual", lstde->counterfactual,
-                  "lstde, setting II: a separately trained counterfactual model (default: abar from --ckpt)");
+  agent_flags->add_to(*cmd);
+  cmd->add_flag("--stde", *stde, "lstde: the same as --navigate stde");
   cmd->add_option("--goal-masks", *goal_masks,
                   "segdt: predicted (its own) | ground_truth (with --segmenter: the single-frame segmenter's)")
       ->capture_default_str();
   cmd->add_option("--device", *device, "device of a learned agent: cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--sample", *sample, "learned agents sample their actions instead of taking the most likely");
-  cmd->add_option("--stop-confidence", *stop_confidence,
-                  "goalreacher, segdt: stop only when stop's probability is at least this; a stop below it becomes "
-                  "the most likely other action (default 0: the most likely action, stop included)");
   cmd->add_option("--segmenter", *segmenter_ckpt,
-                  "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth");
+                  "segmenter checkpoint: the agent sees its predicted goal masks instead of the ground truth (lstde: with "
+                  "--detections predicted)");
   cmd->add_option("--episodes", *episodes_file, "episode file (.json.gz)");
   cmd->add_option("--again", *again,
                   "evaluate a checkpoint on test-split scenes again, for this reason (recorded in its test ledger); "
@@ -348,27 +317,36 @@ void add_eval(CLI::App& app) {
   cmd->callback([=] {
     if (!cmd->get_subcommands().empty()) return;  // eval segmenter | compare
     SEGNAV_CHECK(!episodes_file->empty(), "--episodes is required");
-    SEGNAV_CHECK(*stop_distance < 0 || *agent_name == "explorer" || *agent_name == "layout-explorer",
-                 "--stop-distance is an option of --agent explorer and layout-explorer");
-    const bool layout_guided = *agent_name == "layout-explorer" || *agent_name == "layout-frontier-explorer";
-    SEGNAV_CHECK(*cue_min_lift < 0 || layout_guided, "--cue-min-lift is an option of --agent layout-explorer and layout-frontier-explorer");
-    SEGNAV_CHECK(prior_scenes->empty() || (layout_guided && ckpt->empty()),
-                 "--prior-scenes is an option of --agent layout-explorer without --ckpt (a checkpoint carries its own prior)");
-    if (!prior_scenes->empty()) sim::env::scene_set(*prior_scenes);  // throws naming the set
-    models::policy::check_stop_confidence(*stop_confidence, "--stop-confidence");
-    SEGNAV_CHECK(*stop_confidence == 0.f || *agent_name == "goalreacher" || *agent_name == "segdt",
-                 "--stop-confidence is an option of --agent goalreacher and segdt");
-    SEGNAV_CHECK(*cue_min_lift < 0 || *cue_min_lift > 1,
-                 "--cue-min-lift must be above 1 (a lift of 1 is no tie at all), not " + std::to_string(*cue_min_lift));
+    const auto& entry = models::agents::builtin_agents().get(*agent_name);
+    auto options = agent_flags->given();
+    if (*stde) options["navigate"] = "stde";
+    models::agents::AgentInputs inputs;
+    inputs.checkpoint = *ckpt;
+    inputs.segmenter = *segmenter_ckpt;
+    inputs.device = *device;
+    inputs.threads = *threads;
+    inputs.sample = *sample;
+    // The goal masks: SegDT's own unless --goal-masks ground_truth; any other agent's the
+    // segmenter's when one is given.
+    SEGNAV_CHECK(*goal_masks == "predicted" || *goal_masks == "ground_truth",
+                 "--goal-masks: predicted or ground_truth, not '" + *goal_masks + "'");
+    using models::agents::MaskSource;
+    if (entry.name == "segdt" && *goal_masks == "predicted") inputs.masks = MaskSource::kOwn;
+    else if (!segmenter_ckpt->empty()) inputs.masks = MaskSource::kSegmenter;
+    const auto shown = [](const std::string& key) { return AgentFlags::flag(key); };
+    models::agents::check_agent(entry.name, options, inputs, shown);  // before the episodes are read
     const auto dataset = sim::task::read_episodes(*episodes_file);
     // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
     std::vector<std::string> tested;
-    const bool on_test = models::touches_test_split(dataset.episodes);
-    if (on_test && (*agent_name == "goalreacher" || *agent_name == "segdt" || *agent_name == "lstde" || *agent_name == "sac"))
-      tested = {*ckpt, lstde->counterfactual};
+    if (models::touches_test_split(dataset.episodes)) tested = models::agents::evaluated_checkpoints(entry.name, options, inputs);
     models::check_test_evaluation(tested, *again);
-    if (*agent_name == "sac") {
-      eval_sac(*ckpt, dataset, *episodes_file, *envs, *threads, *device, *sample, *json, tested, *again);
+    if (entry.evaluate_continuous) {
+      SEGNAV_CHECK(!inputs.checkpoint.empty(), "--agent " + entry.name + " needs --ckpt CHECKPOINT (a " + entry.checkpoint_model + " file)");
+      auto out = entry.evaluate_continuous(entry.options.read(options, shown), inputs, dataset.episodes, *envs);
+      out["agent_name"] = entry.name;
+      out["checkpoint"] = *ckpt;
+      out["episodes_file"] = *episodes_file;
+      report_evaluation(out, tested, *again, *json);
       return;
     }
     sim::env::EvaluationConfig config;
@@ -376,138 +354,46 @@ void add_eval(CLI::App& app) {
     config.scenes = {*scene_dir, scene_load_of(dataset, *load)};
     config.envs = *envs;
     config.threads = *threads;
-    std::unique_ptr<sim::env::Agent> agent;
-    models::segdt::SegDTAgent* segdt = nullptr;
-    models::lstde::LstdeAgent* lstde_agent = nullptr;
-    if (*agent_name == "goalreacher") {
-      SEGNAV_CHECK(!ckpt->empty(), "--agent goalreacher needs --ckpt CHECKPOINT");
+    if (entry.camera_from_checkpoint && !ckpt->empty())
       task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
-      models::configure_torch(*threads);
-      agent = models::rl::load_goalreacher_agent(*ckpt, *device, *sample, *stop_confidence);
-    } else if (*agent_name == "segdt") {
-      SEGNAV_CHECK(!ckpt->empty(), "--agent segdt needs --ckpt CHECKPOINT");
-      models::configure_torch(*threads);
-      config.task.rgb = true;  // SegDT reads RGB
-      auto made = std::make_unique<models::segdt::SegDTAgent>(*ckpt, *device, *goal_masks, *sample, 1, *stop_confidence);
-      segdt = made.get();
-      agent = std::move(made);
-    } else if (*agent_name == "lstde") {
-      SEGNAV_CHECK(!ckpt->empty(), "--agent lstde needs --ckpt CHECKPOINT");
-      models::lstde::LstdeAgentOptions o;
-      o.navigate = models::lstde::navigate_from_name(lstde->stde ? "stde" : lstde->navigate);
-      o.intervention = models::lstde::intervention_from_name(lstde->intervention);
-      o.epsilon = lstde->epsilon;
-      o.stde_form = models::lstde::stde_form_from_name(lstde->stde_form);
-      if (lstde->max_weight >= 0) o.max_weight = lstde->max_weight;
-      o.counterfactual_checkpoint = lstde->counterfactual;
-      o.device = *device;
-      o.sample = *sample;
-      SEGNAV_CHECK(lstde->detections == "ground_truth" || lstde->detections == "predicted",
-                   "--detections: ground_truth or predicted, not '" + lstde->detections + "'");
-      SEGNAV_CHECK(segmenter_ckpt->empty() || lstde->detections == "predicted",
-                   "--agent lstde reads the segmenter's masks only with --detections predicted");
-      if (lstde->detections == "predicted") {
-        SEGNAV_CHECK(!segmenter_ckpt->empty(), "--detections predicted needs --segmenter CHECKPOINT");
-        o.segmenter = *segmenter_ckpt;
-        config.task.rgb = true;  // the segmenter reads RGB
-      }
-      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
-      models::configure_torch(*threads);
-      auto made = models::lstde::load_lstde_agent(*ckpt, o);
-      lstde_agent = made.get();
-      agent = std::move(made);
-    } else if (*agent_name == "explorer") {
-      agent = std::make_unique<sim::env::ShortestPathAgent>(true, *stop_distance);
-    } else if (layout_guided) {
-      // The layout-guided oracles with an L-sTDE checkpoint's prior and cue threshold, or with the
-      // default config's (its prior counted over --prior-scenes or the training scenes first).
-      models::lstde::LstdeConfig taught;
-      if (!ckpt->empty())
-        taught = models::lstde::LstdeConfig::from_json(models::rl::checkpoint_config(*ckpt, "lstde", {}, false));
-      taught.train.teacher = "layout_explorer";
-      if (!ckpt->empty()) task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
-      if (*stop_distance >= 0) taught.train.teacher_stop_distance = *stop_distance;
-      if (*cue_min_lift > 0) taught.teacher_cue_min_lift = *cue_min_lift;
-      if (!prior_scenes->empty()) taught.prior_scenes = *prior_scenes;
-      taught.validate();
-      if (*agent_name == "layout-explorer")
-        agent = models::lstde::make_teacher_agent(taught, *threads);
-      else
-        agent = std::make_unique<sim::env::FrontierExplorerAgent>(models::lstde::layout_cues(taught, *threads));
-    } else {
-      agent = sim::env::make_baseline_agent(*agent_name, 1);
-    }
-    models::seg::PredictedMaskAgent* predicted = nullptr;
-    if (!segmenter_ckpt->empty() && !lstde_agent) {
-      models::configure_torch(*threads);
-      config.task.rgb = true;  // the segmenter reads RGB
-      auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(
-          std::move(agent), models::seg::Segmenter::load(*segmenter_ckpt, *device));
-      predicted = wrapped.get();
-      agent = std::move(wrapped);
-    }
+    if (entry.checkpoint != models::agents::CheckpointUse::kNone || !inputs.segmenter.empty()) models::configure_torch(*threads);
+    auto built = models::agents::build_agent(entry.name, options, inputs, config.task, shown);
     std::size_t finished = 0;
     sim::env::EvaluationHooks hooks;
     hooks.on_episode = [&](const auto&) {
       if (++finished % 10 == 0 || finished == dataset.episodes.size())
         std::cerr << "\repisodes " << finished << "/" << dataset.episodes.size() << std::flush;
     };
-    const auto result = sim::env::evaluate(config, dataset.episodes, *agent, hooks);
+    const auto result = sim::env::evaluate(config, dataset.episodes, *built.agent, hooks);
     std::cerr << "\n";
     for (const auto& o : result.outcomes)
       if (o.unreachable)
         std::cerr << "warning: " << *episodes_file << ": episode " << o.episode_id << " (scene " << o.scene_id
                   << "): the goal cannot be reached from the start; counted as a failure (unreachable)\n";
     auto out = result.to_json(config.task.success_distance);
-    out["agent"] = *agent_name;
+    out["agent"] = built.label;
+    out["agent_name"] = entry.name;
+    out["privileged"] = built.privileged;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
-    if (*stop_confidence > 0.f) out["stop_confidence"] = *stop_confidence;
-    out["goal_masks"] = predicted ? "predicted" : "ground_truth";
-    if (segdt && segdt->goal_masks() == "predicted") {
+    if (options.value("stop_confidence", 0.0) > 0) out["stop_confidence"] = options["stop_confidence"];
+    out["goal_masks"] = built.predicted ? "predicted" : "ground_truth";
+    if (built.segdt && built.segdt->goal_masks() == "predicted") {
       out["goal_masks"] = "segdt";
-      out["goal_mask_iou"] = segdt->mean_goal_iou();
+      out["goal_mask_iou"] = built.segdt->mean_goal_iou();
     }
-    if (segdt)
+    if (built.segdt)
       for (auto& e : out["episodes"]) {
-        auto stop = segdt->stop_record(e["scene_id"].get<std::string>(), e["episode_id"].get<std::string>());
+        auto stop = built.segdt->stop_record(e["scene_id"].get<std::string>(), e["episode_id"].get<std::string>());
         if (!stop.is_null()) e["stop"] = std::move(stop);
       }
-    if (predicted) {
+    if (built.predicted) {
       out["segmenter"] = *segmenter_ckpt;
-      out["goal_mask_iou"] = predicted->mean_goal_iou();
+      out["goal_mask_iou"] = built.predicted->mean_goal_iou();
     }
-    if (lstde_agent) {
-      const auto& o = lstde_agent->options();
-      out["lstde"] = {{"navigate", models::lstde::navigate_name(o.navigate)},
-                      {"do", models::lstde::intervention_name(o.intervention)},
-                      {"epsilon", o.epsilon},
-                      {"stde_form", models::lstde::stde_form_name(o.stde_form)},
-                      {"max_weight", o.effective_max_weight()},
-                      {"counterfactual", o.counterfactual_checkpoint},
-                      {"detections", o.segmenter.empty() ? "ground_truth" : "predicted"},
-                      {"mean_layout_gap", lstde_agent->mean_gap()},
-                      {"stde_active_fraction", static_cast<double>(lstde_agent->stde_active_steps()) /
-                                                   std::max(1LL, lstde_agent->steps())}};
-    }
+    if (built.lstde) out["lstde"] = lstde_report(*built.lstde);
     out["task"] = sim::task::task_kind_name(config.task.kind);
     out["episodes_file"] = *episodes_file;
-    if (!tested.empty()) {
-      models::record_test_evaluation(tested, command_line(), source_commit(),
-                                     models::evaluation_record(out, result.outcomes.size()), *again);
-      std::cerr << "recorded in the test ledger of " << *ckpt << " (" << models::test_ledger_file(*ckpt) << ")\n";
-    }
-    if (*json) std::cout << out.dump() << "\n";
-    else {
-      print_table(out);
-      if (predicted) std::cout << "goal masks predicted by " << *segmenter_ckpt << ": mean goal-mask IoU "
-                                << predicted->mean_goal_iou() << "\n";
-      if (segdt && segdt->goal_masks() == "predicted")
-        std::cout << "goal masks predicted by SegDT: mean goal-mask IoU " << segdt->mean_goal_iou() << "\n";
-      if (lstde_agent)
-        std::cout << "L-sTDE navigating with " << out["lstde"]["navigate"].get<std::string>() << ": mean layout gap "
-                  << lstde_agent->mean_gap() << ", sTDE active on " << out["lstde"]["stde_active_fraction"].get<double>()
-                  << " of the steps\n";
-    }
+    report_evaluation(out, tested, *again, *json);
   });
 }
 
@@ -526,7 +412,8 @@ void add_map(CLI::App& app) {
   cmd->add_option("--scene", *scene_id, "scene file or generated id (apt_<seed>); default: the episode's");
   cmd->add_option("--episodes", *episodes_file, "episode file; default: sample one episode");
   cmd->add_option("--episode", *episode_id, "episode id in the file (default: the first of the scene)");
-  cmd->add_option("--agent", *agent_name, "agent whose path is drawn: spf | random")->capture_default_str();
+  cmd->add_option("--agent", *agent_name, "agent whose path is drawn: one without a checkpoint (spf, explorer, random, ...)")
+      ->capture_default_str();
   cmd->add_option("--out", *out, "output PNG")->capture_default_str();
   cmd->callback([=] {
     const auto config = task->load();
@@ -558,7 +445,10 @@ void add_map(CLI::App& app) {
     }
     const auto& grid = env.assets().path_finder->grid();
     overlay.shortest_path = env.assets().path_finder->path_along(env.goal_field(), episode.start_position).points;
-    auto agent = sim::env::make_baseline_agent(*agent_name, 1);
+    SEGNAV_CHECK(models::agents::builtin_agents().get(*agent_name).checkpoint != models::agents::CheckpointUse::kRequired,
+                 "--agent " + *agent_name + ": map draws the path of an agent without a checkpoint (segnav eval runs learned ones)");
+    auto agent_task = config;
+    auto agent = models::agents::build_agent(*agent_name, {}, {}, agent_task, AgentFlags::flag).agent;
     std::optional<sim::task::EpisodeOutcome> outcome;
     std::vector<Eigen::Vector3f> taken;
     sim::env::SimulatorAccess sim(envs);
@@ -576,6 +466,38 @@ void add_map(CLI::App& app) {
     std::cout << *out << ": episode " << episode.episode_id << " in " << id << ", " << *agent_name
               << (outcome->success ? " succeeded" : " failed") << " in " << outcome->steps << " steps, SPL "
               << m.spl << "\n";
+  });
+}
+
+// segnav agents [--json]: the registered agents, what each reads and its options.
+void add_agents(CLI::App& app) {
+  auto* cmd = app.add_subcommand("agents", "the agents segnav eval and the eval job can run, with their options");
+  auto json = std::make_shared<bool>(false);
+  cmd->add_flag("--json", *json, "print the registry as JSON");
+  cmd->callback([=] {
+    const auto& registry = models::agents::builtin_agents();
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& e : registry.all()) {
+      const char* checkpoint = e.checkpoint == models::agents::CheckpointUse::kRequired   ? "required"
+                               : e.checkpoint == models::agents::CheckpointUse::kOptional ? "optional"
+                                                                                         : "none";
+      out.push_back({{"name", e.name}, {"summary", e.summary}, {"checkpoint", checkpoint},
+                     {"checkpoint_model", e.checkpoint_model}, {"continuous", static_cast<bool>(e.evaluate_continuous)},
+                     {"options", e.options.schema()}});
+    }
+    if (*json) {
+      std::cout << out.dump(2) << "\n";
+      return;
+    }
+    for (const auto& a : out) {
+      std::cout << a["name"].get<std::string>() << ": " << a["summary"].get<std::string>() << "\n";
+      if (a["checkpoint"] != "none")
+        std::cout << "  --ckpt (" << a["checkpoint"].get<std::string>() << "): a " << a["checkpoint_model"].get<std::string>()
+                  << " checkpoint\n";
+      for (const auto& f : a["options"])
+        std::cout << "  " << AgentFlags::flag(f["name"]) << " (default " << f["default"].dump() << "): "
+                  << f["description"].get<std::string>() << "\n";
+    }
   });
 }
 
@@ -628,6 +550,7 @@ void add_nav_commands(CLI::App& app) {
   add_episodes_check(app);
   add_episodes_stats(app);
   add_eval(app);
+  add_agents(app);
   add_eval_compare(*app.get_subcommand("eval"));
   add_map(app);
 }

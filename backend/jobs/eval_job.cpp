@@ -1,6 +1,7 @@
-// The "eval" job kind: an agent (shortest-path follower, random, a GoalReacher checkpoint on
-// ground-truth or predicted goal masks, or a SegDT checkpoint that segments for itself) on an
-// episode set, streaming one environment live and reporting every episode's metrics. With a
+// The "eval" job kind: an agent of the agent registry (models/agents/: the oracles, random, a
+// GoalReacher checkpoint on ground-truth or predicted goal masks, a SegDT checkpoint that segments
+// for itself, L-sTDE) on an episode set, streaming one environment live and reporting every
+// episode's metrics; the agents' options are the job's fields, made from the registry. With a
 // segmenter checkpoint the single-frame segmenter labels every frame: its goal mask streams as
 // baseline_mask, SegDT's as predicted_mask, each with its IoU to the ground truth per frame and
 // per episode.
@@ -23,14 +24,14 @@
 #include "backend/media/episode_video.h"
 #include "backend/media/mask_runs.h"
 #include "backend/media/stored_episode.h"
+#include "models/agents/agent_registry.h"
 #include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/checkpoint.h"
-#include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/lstde/lstde_agent.h"
-#include "models/lstde/lstde_training.h"
 #include "models/segdt/segdt_agent.h"
+#include "sims/core/text.h"
 #include "sims/env/evaluation.h"
 
 namespace segnav::backend::jobs {
@@ -149,19 +150,39 @@ std::vector<Eigen::Vector3f> expected_goal_places(sim::env::Environment& env, co
   return places;
 }
 
-// The agents that act from a checkpoint (the eval kind's "checkpoint" field is theirs).
-const std::vector<std::string> kLearnedAgents = {"goalreacher", "segdt", "lstde"};
-bool is_learned(const std::string& agent) {
-  return std::find(kLearnedAgents.begin(), kLearnedAgents.end(), agent) != kLearnedAgents.end();
+// The eval job's inputs to the agent registry: its checkpoint (learned agents only; the
+// layout-guided oracles take their default config's cues here), the segmenter and where the goal
+// masks come from ("predicted": SegDT's own, any other agent's the segmenter's).
+models::agents::AgentInputs agent_inputs(const nlohmann::json& c) {
+  const auto& entry = models::agents::builtin_agents().get(c["agent"].get<std::string>());
+  models::agents::AgentInputs inputs;
+  if (entry.learned()) inputs.checkpoint = server_path(c["checkpoint"], "checkpoint");
+  inputs.segmenter = server_path(c["segmenter"], "segmenter");
+  using models::agents::MaskSource;
+  if (c["goal_masks"].get<std::string>() == "predicted")
+    inputs.masks = entry.name == "segdt" ? MaskSource::kOwn : MaskSource::kSegmenter;
+  inputs.threads = c["threads"].get<int>();
+  inputs.seed = static_cast<std::uint64_t>(c["seed"].get<int>()) + 1;
+  inputs.watch_counterfactual = true;  // the layout panel shows a-bar beside a
+  return inputs;
 }
+
+// The chosen agent's options from the job's fields (its files resolved on the server).
+nlohmann::json agent_options(const nlohmann::json& c) {
+  const auto& entry = models::agents::builtin_agents().get(c["agent"].get<std::string>());
+  nlohmann::json options = nlohmann::json::object();
+  for (const auto& key : entry.options.names()) options[key] = c[key];
+  if (options.contains("counterfactual")) options["counterfactual"] = server_path(c["counterfactual"], "counterfactual");
+  return options;
+}
+
+std::string config_field(const std::string& key) { return "config." + key; }
 
 // The checkpoints a test-split evaluation of `config` would evaluate: a learned agent's checkpoint
 // and, for L-sTDE setting II, its counterfactual model; none off the test split.
 std::vector<std::string> tested_checkpoints(const nlohmann::json& config, const std::vector<sim::task::Episode>& episodes) {
-  const std::string agent = config["agent"].get<std::string>();
-  if (!is_learned(agent) || !models::touches_test_split(episodes)) return {};
-  return {server_path(config["checkpoint"], "checkpoint"),
-          agent == "lstde" ? server_path(config["counterfactual"], "counterfactual") : std::string()};
+  if (!models::touches_test_split(episodes)) return {};
+  return models::agents::evaluated_checkpoints(config["agent"].get<std::string>(), agent_options(config), agent_inputs(config));
 }
 
 // At submit, what cannot work is refused naming its field, instead of becoming a failed job: a
@@ -184,19 +205,20 @@ void complete_eval_config(nlohmann::json& config, const std::string&) {
     return path;
   };
   const std::string agent = config["agent"].get<std::string>();
-  const bool learned = is_learned(agent);
+  const auto& entry = models::agents::builtin_agents().get(agent);
+  const bool learned = entry.learned();
   server_file("segmenter");
   nlohmann::json trained;
   if (learned) {
     const std::string checkpoint = server_file("checkpoint");
     if (checkpoint.empty()) refuse("checkpoint", "agent " + agent + " needs a checkpoint");
     try {
-      models::rl::read_checkpoint_meta(checkpoint, agent);
+      models::rl::read_checkpoint_meta(checkpoint, entry.checkpoint_model);
     } catch (const Error& e) {
       refuse("checkpoint", e.what());
     }
     trained = models::rl::checkpoint_task(checkpoint);
-    if (agent == "lstde") server_file("counterfactual");
+    if (entry.options.has("counterfactual")) server_file("counterfactual");
   }
   for (const char* key : {"width", "height"}) {
     const int asked = config[key].get<int>();
@@ -229,79 +251,34 @@ int run_eval(JobContext& job) {
   ec.envs = c["envs"].get<int>();
   ec.threads = c["threads"].get<int>();
   ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  const std::string agent_name = c["agent"].get<std::string>();
-  std::shared_ptr<models::seg::Segmenter> segmenter;
-  const std::string segmenter_file = server_path(c["segmenter"], "segmenter");
-  const bool predicted_masks = c["goal_masks"].get<std::string>() == "predicted";
-  const bool learned = is_learned(agent_name);
   // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
   const auto tested = tested_checkpoints(c, dataset.episodes);
   models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
-  const auto stop_confidence = c["stop_confidence"].get<float>();
-  SEGNAV_CHECK(!predicted_masks || !segmenter_file.empty() || agent_name == "segdt",
-               "goal_masks 'predicted' needs a segmenter checkpoint (or agent segdt, which segments for itself)");
-  if (learned || !segmenter_file.empty()) models::configure_torch(ec.threads);
-  if (!segmenter_file.empty()) {
-    segmenter = models::seg::Segmenter::load(segmenter_file);
-    job.log("segmenter " + segmenter_file + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
-  }
-  std::unique_ptr<sim::env::Agent> agent;
-  models::segdt::SegDTAgent* segdt = nullptr;
-  models::lstde::LstdeAgent* lstde = nullptr;
-  auto check_camera = [&](const std::string& checkpoint) {
-    const auto trained = models::rl::checkpoint_task(checkpoint);
+  const auto inputs = agent_inputs(c);
+  const auto& entry = models::agents::builtin_agents().get(c["agent"].get<std::string>());
+  if (entry.camera_from_checkpoint && !inputs.checkpoint.empty()) {
+    const auto trained = models::rl::checkpoint_task(inputs.checkpoint);
     for (const char* key : {"width", "height"})
       SEGNAV_CHECK(!trained.contains(key) || trained[key].get<int>() == c[key].get<int>(),
-                   std::string(key) + " " + std::to_string(c[key].get<int>()) + " differs from the camera " + checkpoint +
-                       " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
+                   std::string(key) + " " + std::to_string(c[key].get<int>()) + " differs from the camera " +
+                       inputs.checkpoint + " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
                        "); set the job's width and height to the checkpoint's");
-  };
-  if (agent_name == "goalreacher") {
-    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
-    check_camera(checkpoint);
-    agent = models::rl::load_goalreacher_agent(checkpoint, "cpu", false, stop_confidence);
-    job.log("GoalReacher " + checkpoint + " on " + (predicted_masks ? "predicted" : "ground-truth") + " goal masks");
-  } else if (agent_name == "segdt") {
-    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
-    ec.task.rgb = true;
-    auto made = std::make_unique<models::segdt::SegDTAgent>(checkpoint, "cpu", predicted_masks ? "predicted" : "ground_truth",
-                                                             false, 1, stop_confidence);
-    segdt = made.get();
-    agent = std::move(made);
-    job.log("SegDT " + checkpoint + " on " + (predicted_masks ? "its own predicted" : "ground-truth") + " goal masks");
-  } else if (agent_name == "lstde") {
-    const std::string checkpoint = server_path(c["checkpoint"], "checkpoint");
-    check_camera(checkpoint);
-    models::lstde::LstdeAgentOptions o;
-    o.navigate = models::lstde::navigate_from_name(c["navigate"].get<std::string>());
-    o.intervention = models::lstde::intervention_from_name(c["do"].get<std::string>());
-    o.epsilon = c["epsilon"].get<double>();
-    o.stde_form = models::lstde::stde_form_from_name(c["stde_form"].get<std::string>());
-    if (c["stde_max_weight"].get<double>() >= 0) o.max_weight = c["stde_max_weight"].get<double>();
-    o.counterfactual_checkpoint = server_path(c["counterfactual"], "counterfactual");
-    o.seed = ec.seed + 1;
-    o.watch_counterfactual = true;  // the layout panel shows a-bar beside a
-    auto made = models::lstde::load_lstde_agent(checkpoint, o);
-    lstde = made.get();
-    agent = std::move(made);
-    job.log("L-sTDE " + checkpoint + " navigating with " + models::lstde::navigate_name(o.navigate) + " (do " +
-            models::lstde::intervention_name(o.intervention) + ", epsilon " + std::to_string(o.epsilon) + ", sTDE form " +
-            models::lstde::stde_form_name(o.stde_form) + ")");
-  } else if (agent_name == "layout-explorer") {
-    models::lstde::LstdeConfig taught;  // the default config's cues, its prior counted over the training scenes
-    taught.train.teacher = "layout_explorer";
-    agent = models::lstde::make_teacher_agent(taught, ec.threads);
-    job.log("layout-guided exploring oracle (cues: lift >= " + std::to_string(taught.teacher_cue_min_lift) + ")");
-  } else {
-    agent = sim::env::make_baseline_agent(agent_name, ec.seed + 1);
   }
-  const bool segdt_predicts = segdt && predicted_masks;
-  // The single-frame segmenter labels every frame: the agent's input (GoalReacher on predicted
-  // masks) or the baseline beside it.
-  models::seg::PredictedMaskAgent* baseline = nullptr;
-  if (segmenter) {
+  if (entry.learned() || !inputs.segmenter.empty()) models::configure_torch(ec.threads);
+  auto built = models::agents::build_agent(entry.name, agent_options(c), inputs, ec.task, config_field);
+  job.log(built.description + " (agent " + built.label + ")");
+  auto agent = std::move(built.agent);
+  models::segdt::SegDTAgent* segdt = built.segdt;
+  models::lstde::LstdeAgent* lstde = built.lstde;
+  const bool segdt_predicts = segdt && inputs.masks == models::agents::MaskSource::kOwn;
+  // The single-frame segmenter labels every frame: the agent's input (the registry's wrapper when
+  // the agent acts on its masks) or the baseline beside it.
+  models::seg::PredictedMaskAgent* baseline = built.predicted;
+  if (!inputs.segmenter.empty() && !baseline) {
     ec.task.rgb = true;
-    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter, predicted_masks && !segdt);
+    auto segmenter = models::seg::Segmenter::load(inputs.segmenter);
+    job.log("segmenter " + inputs.segmenter + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
+    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter, false);
     baseline = wrapped.get();
     agent = std::move(wrapped);
   }
@@ -442,6 +419,55 @@ int run_eval(JobContext& job) {
   return 0;
 }
 
+// The agents an eval job runs: every registered one with discrete actions.
+std::vector<std::string> discrete_agents() {
+  std::vector<std::string> out;
+  for (const auto& e : models::agents::builtin_agents().all())
+    if (e.make) out.push_back(e.name);
+  return out;
+}
+
+std::vector<std::string> learned_agents() {
+  std::vector<std::string> out;
+  for (const auto& e : models::agents::builtin_agents().all())
+    if (e.make && e.learned()) out.push_back(e.name);
+  return out;
+}
+
+std::string agent_field_description() {
+  std::string out = "agent:";
+  for (const auto& e : models::agents::builtin_agents().all())
+    if (e.make) out += " " + e.name + " (" + e.summary + ");";
+  out.back() = '.';
+  return out;
+}
+
+// One field per option key of the job's agents, from the registry's tables, shown with the agents
+// that take it.
+std::vector<FieldSpec> agent_option_fields() {
+  const auto& registry = models::agents::builtin_agents();
+  std::vector<FieldSpec> fields;
+  for (const auto& name : discrete_agents())
+    for (const auto& option : registry.get(name).options.schema()) {
+      const std::string key = option["name"];
+      if (std::any_of(fields.begin(), fields.end(), [&](const FieldSpec& f) { return f.name == key; })) continue;
+      std::vector<std::string> takers;
+      for (const auto& a : registry.agents_with(key))
+        if (registry.get(a).make) takers.push_back(a);
+      FieldSpec f;
+      f.name = key;
+      f.type = option["type"];
+      f.default_value = option["default"];
+      f.description = joined(takers, ", ") + ": " + option["description"].get<std::string>();
+      if (option.contains("min")) f.min = option["min"].get<double>();
+      if (option.contains("max")) f.max = option["max"].get<double>();
+      if (option.contains("choices")) f.choices = option["choices"].get<std::vector<std::string>>();
+      f.shown_when = {"agent", takers};
+      fields.push_back(std::move(f));
+    }
+  return fields;
+}
+
 }  // namespace
 
 void register_eval_job(JobKindRegistry& registry) {
@@ -451,40 +477,18 @@ void register_eval_job(JobKindRegistry& registry) {
   JobKind kind;
   kind.name = "eval";
   kind.description =
-      "Evaluate an agent (follower, random, GoalReacher, SegDT) on ObjectGoal / ObjectNav / PointGoal episodes, streaming "
+      "Evaluate an agent (an oracle, random, GoalReacher, SegDT, L-sTDE: segnav agents lists them) on ObjectGoal / ObjectNav / PointGoal episodes, streaming "
       "one environment live; SegDT's predicted goal mask and, with a segmenter, the single-frame baseline's stream next to "
       "the ground truth with their IoU.";
   kind.fields = {
-      {"agent", "enum", "spf",
-       "agent: shortest-path follower, exploring oracle or layout-guided exploring oracle (oracles), random, or a "
-       "GoalReacher, SegDT or L-sTDE checkpoint",
-       {}, {}, {"spf", "explorer", "layout-explorer", "random", "goalreacher", "segdt", "lstde"}},
+      {"agent", "enum", "spf", agent_field_description(), {}, {}, discrete_agents()},
       {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
-       "GoalReacher, SegDT or L-sTDE checkpoint on the server (agents goalreacher, segdt, lstde; SegDT: "
-       "models/checkpoints/segdt.pt)", {}, {}, {}},
-      {"navigate", "enum", "a",
-       "lstde: act with a (fact), abar (counterfactual), stde (a - ReLU(D - epsilon) abar) or a-nolayout (the fact "
-       "model with the layout removed)",
-       {}, {}, {"a", "abar", "stde", "a-nolayout"}},
-      {"do", "enum", "zero", "lstde: abar's intervention on S and G", {}, {}, {"zero", "random"}},
-      {"epsilon", "number", models::lstde::kDefaultEpsilon, "lstde: sTDE's layout-gap threshold", 0, 1000, {}},
-      {"stde_form", "enum", "paper",
-       "lstde: paper (a - s abar, Alg. 3), released (a + s (a - abar), the authors' released code) or layout "
-       "(a - s (a - a_nolayout)), s = min(ReLU(D - epsilon), max weight)",
-       {}, {}, {"paper", "released", "layout"}},
-      {"stde_max_weight", "number", -1,
-       "lstde: cap on sTDE's weight s (negative: none for paper, 0.8 for released, 1 for layout)",
-       -1, 1000, {}},
-      {"counterfactual", "string", "", "lstde, setting II: a separately trained counterfactual model (empty: abar from the "
-       "checkpoint)", {}, {}, {}},
+       "the learned agent's checkpoint on the server (GoalReacher, SegDT: models/checkpoints/segdt.pt, L-sTDE)", {}, {},
+       {}},
       {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},
       {"goal_masks", "enum", "ground_truth",
        "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)", {}, {},
        {"ground_truth", "predicted"}},
-      {"stop_confidence", "number", 0.0,
-       "goalreacher, segdt: stop only when stop's probability is at least this; a stop below it becomes the most "
-       "likely other action (0: the most likely action)",
-       0, 1, {}},
       {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
       {"width", "integer", 0, "observation width, pixels (0: a learned agent's checkpoint camera, else 128)", 0, 512, {},
        camera_side},
@@ -509,14 +513,10 @@ void register_eval_job(JobKindRegistry& registry) {
        "mask and the map always stream)", {}, {}, {},
        [](const nlohmann::json& v) { FrameComposer::sensor_streams_from(v.get<std::string>()); }},
   };
+  for (auto& f : agent_option_fields()) kind.fields.push_back(std::move(f));
   add_episode_source_fields(kind.fields);
-  // The launch form shows an agent's own options only with that agent.
-  for (auto& f : kind.fields) {
-    if (f.name == "checkpoint") f.shown_when = {"agent", kLearnedAgents};
-    if (f.name == "stop_confidence") f.shown_when = {"agent", {"goalreacher", "segdt"}};
-    for (const char* lstde : {"navigate", "do", "epsilon", "stde_form", "stde_max_weight", "counterfactual"})
-      if (f.name == lstde) f.shown_when = {"agent", {"lstde"}};
-  }
+  for (auto& f : kind.fields)
+    if (f.name == "checkpoint") f.shown_when = {"agent", learned_agents()};
   kind.complete = complete_eval_config;
   kind.run = run_eval;
   registry.add(std::move(kind));

@@ -87,6 +87,11 @@ std::vector<std::string> LstdeAgent::sensors() const {
   return names;
 }
 
+std::vector<std::string> LstdeAgent::privileged() const {
+  if (segmenter_) return {};
+  return {"semantic", "detections"};
+}
+
 const sim::env::ObservationBatch& LstdeAgent::with_predicted_semantics(const sim::env::ObservationBatch& obs) {
   predicted_ = obs;
   const int N = obs.envs, H = obs.height, W = obs.width;

@@ -96,6 +96,8 @@ class LstdeAgent : public sim::env::LearnedAgent {
   std::string name() const override { return "lstde"; }
   // The encoder's sensors, or with a segmenter RGB instead of the ground-truth semantics and detections.
   std::vector<std::string> sensors() const override;
+  // The ground-truth semantics and detections, unless the segmenter's replace them.
+  std::vector<std::string> privileged() const override;
   std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
 
   const std::vector<LayoutReading>& layout() const { return layout_; }

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "models/agents/agent_registry.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_training.h"
@@ -260,16 +261,16 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
       if (nav != Navigate::kFact && !layout_free) what += ", do " + std::string(intervention_name(how));
       if (nav == Navigate::kStde) what += ", " + std::string(stde_form_name(form)) + " form, epsilon " + short_number(eps);
       say(split.name + ": " + what);
-      LstdeAgentOptions o;
-      o.navigate = nav;
-      o.intervention = how;
-      o.epsilon = eps;
-      o.stde_form = form;
-      o.counterfactual_checkpoint = cf;
-      o.device = r.device;
-      o.sample = r.sample;
-      auto agent = load_lstde_agent(ckpt, o);
-      return runs[key] = evaluate_run(*agent, config, split);
+      agents::AgentInputs in;
+      in.checkpoint = ckpt;
+      in.device = r.device;
+      in.sample = r.sample;
+      auto task = config.task;
+      auto agent = agents::build_agent("lstde",
+                                       {{"navigate", navigate_name(nav)}, {"do", intervention_name(how)}, {"epsilon", eps},
+                                        {"stde_form", stde_form_name(form)}, {"counterfactual", cf}},
+                                       in, task, [](const std::string& key) { return "--" + key; });
+      return runs[key] = evaluate_run(*agent.agent, config, split);
     };
     auto fact_run = [&](const std::string& ckpt) -> const Run& {
       return run_of(ckpt, "", Navigate::kFact, Intervention::kZero, 0, StdeForm::kPaper);
@@ -284,10 +285,13 @@ LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& r,
             {"explorer", other_teacher ? "exploring oracle" : "exploring oracle (the teacher)"},
             {"teacher", teacher_label}}) {
         if (name == "teacher" && !other_teacher) continue;
+        // the teacher as trained (its config's cues), the others from the agent registry
         std::unique_ptr<sim::env::Agent> agent;
+        auto task = config.task;
+        const nlohmann::json options = name == "explorer" ? nlohmann::json{{"stop_distance", taught.train.teacher_stop_distance}}
+                                                          : nlohmann::json::object();
         if (name == "teacher") agent = make_teacher_agent(taught, r.threads);
-        else if (name == "explorer") agent = std::make_unique<sim::env::ShortestPathAgent>(true, taught.train.teacher_stop_distance);
-        else agent = sim::env::make_baseline_agent(name, 1);
+        else agent = agents::build_agent(name, options, {}, task, [](const std::string& key) { return key; }).agent;
         baselines.push_back({label, evaluate_run(*agent, config, split)});
       }
       md << "**Table 1, " << split.name << "** (" << split.source;

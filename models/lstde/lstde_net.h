@@ -129,6 +129,7 @@ class LstdeNetImpl : public policy::RecurrentPolicy {
   const LayoutPrior& prior() const { return prior_; }
   torch::Tensor initial_state(int batch, const torch::Device& device) const override;
   std::vector<std::string> sensors() const override { return LstdeObservationEncoder::sensors(); }
+  std::vector<std::string> privileged_sensors() const override { return {"semantic", "detections"}; }
   // Through this network's own encoder (the training loop's door; agents keep encoders of their own).
   policy::PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const override;
   policy::PolicyOutput act(const policy::PolicyInput& input, const torch::Tensor& state) override;

@@ -27,6 +27,7 @@ class GoalReacherNetImpl : public RecurrentPolicy {
   const GoalReacherModelConfig& config() const { return config_; }
   torch::Tensor initial_state(int batch, const torch::Device& device) const override;
   std::vector<std::string> sensors() const override;
+  std::vector<std::string> privileged_sensors() const override { return {"goal_mask"}; }  // unless a segmenter's replaces it
   PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const override;
   PolicyOutput act(const PolicyInput& input, const torch::Tensor& state) override;
   std::pair<torch::Tensor, torch::Tensor> act_sequence(const PolicyInput& steps, const torch::Tensor& state,
@@ -54,6 +55,7 @@ class PolicyAgent : public sim::env::LearnedAgent {
               std::uint64_t seed = 0, std::string name = "", float stop_confidence = 0.f);
   std::string name() const override { return name_; }
   std::vector<std::string> sensors() const override { return policy_->sensors(); }
+  std::vector<std::string> privileged() const override { return policy_->privileged_sensors(); }
   std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
 
  private:

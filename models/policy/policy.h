@@ -35,6 +35,8 @@ class RecurrentPolicy : public torch::nn::Module {
   virtual torch::Tensor initial_state(int batch, const torch::Device& device) const = 0;
   // The sensors make_input() reads (sensors.h names).
   virtual std::vector<std::string> sensors() const = 0;
+  // The ground-truth sensors among them (LearnedAgent::privileged): the policy's privileged inputs.
+  virtual std::vector<std::string> privileged_sensors() const { return {}; }
   // Tensors for the current observations of a vectorised environment (on `device`).
   virtual PolicyInput make_input(const sim::env::ObservationBatch& obs, const torch::Device& device) const = 0;
   // One step: resets the state where input.episode_start is set, then steps it.

@@ -80,13 +80,17 @@ std::vector<sim::nav::Action> PredictedMaskAgent::drive(sim::env::SimulatorAcces
   score_.add(sim, prediction_);
   if (!replace_masks_) return inner_->drive(sim);
   for (const auto& name : inner_->sensors())
-    SEGNAV_CHECK(!obs.has(name) || !obs.sensor(name).spec().ground_truth,
+    SEGNAV_CHECK(name == "goal_mask" || !obs.has(name) || !obs.sensor(name).spec().ground_truth,
                  "agent '" + inner_->name() + "' reads the ground-truth sensor '" + name +
                      "': an agent on predicted masks is not handed ground truth");
   std::vector<std::string> shown;  // everything but the ground truth
   for (const auto& name : obs.names())
     if (!obs.sensor(name).spec().ground_truth) shown.push_back(name);
   seen_ = obs.select(shown, name());
+  // The goal mask becomes the prediction's: no longer ground truth.
+  auto predicted_spec = obs.sensor("goal_mask").spec();
+  predicted_spec.ground_truth = false;
+  seen_.sensors.insert_or_assign("goal_mask", sim::env::SensorBuffer(predicted_spec, obs.envs));
   const std::size_t pixels = static_cast<std::size_t>(obs.height) * obs.width;
   auto mask = seen_.get<std::uint8_t>("goal_mask");
   const auto goals = obs.get<std::int32_t>("goal_category");

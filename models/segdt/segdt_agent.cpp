@@ -38,6 +38,9 @@ class SegDTPolicy : public sim::env::LearnedAgent {
     if (goal_masks == "ground_truth") names.push_back("goal_mask");
     return names;
   }
+  std::vector<std::string> privileged() const override {
+    return goal_masks == "ground_truth" ? std::vector<std::string>{"goal_mask"} : std::vector<std::string>{};
+  }
   std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override;
 };
 

@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "models/agents/agent_registry.h"
 #include "models/policy/policy.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
@@ -139,62 +140,75 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   SEGNAV_CHECK(!episodes.empty(), "experiment segdt: no episodes");
   const auto segmenter = seg::Segmenter::load(r.segmenter, r.device);
   std::vector<Run> runs;
-  // The learned agents that act, each with the request's stop rule.
-  auto segdt_agent = [&](const std::string& path, const std::string& goal_masks) {
-    return std::make_unique<SegDTAgent>(path, r.device, goal_masks, false, 1, r.stop_confidence);
+  // The agents, from the agent registry; the learned ones that act with the request's stop rule.
+  auto build = [&](const std::string& name, const std::string& checkpoint, agents::MaskSource masks, bool stop_rule = true) {
+    agents::AgentInputs in;
+    in.checkpoint = checkpoint;
+    in.segmenter = r.segmenter;
+    in.masks = masks;
+    in.device = r.device;
+    in.threads = r.threads;
+    nlohmann::json options = nlohmann::json::object();
+    if (stop_rule && checkpoint.size()) options["stop_confidence"] = r.stop_confidence;
+    auto task = config.task;
+    return agents::build_agent(name, options, in, task, [](const std::string& key) { return "--" + key; });
   };
-  auto rnn_agent = [&] { return rl::load_goalreacher_agent(r.goalreacher, r.device, false, r.stop_confidence); };
+  auto segdt_agent = [&](const std::string& path, agents::MaskSource masks) { return build("segdt", path, masks); };
+  auto rnn_agent = [&](agents::MaskSource masks) { return build("goalreacher", r.goalreacher, masks); };
 
   say("random");
   {
-    auto agent = sim::env::make_baseline_agent("random", 1);
-    runs.push_back(evaluate_run("Random", *agent, config, episodes, {}));
+    auto agent = build("random", "", agents::MaskSource::kTruth);
+    runs.push_back(evaluate_run("Random", *agent.agent, config, episodes, {}));
   }
   say("shortest-path follower, with the single-frame segmenter and SegDT segmenting along");
   {
-    auto segdt = std::make_unique<SegDTAgent>(r.segdt, r.device, "predicted");  // segments along; its actions are not taken
-    const auto* segdt_ious = &segdt->episode_iou();
-    seg::PredictedMaskAgent agent(std::make_unique<RideAlongAgent>(sim::env::make_baseline_agent("spf", 1), std::move(segdt)),
+    // SegDT segments along; its actions are not taken
+    auto segdt = build("segdt", r.segdt, agents::MaskSource::kOwn, false);
+    const auto* segdt_ious = &segdt.segdt->episode_iou();
+    seg::PredictedMaskAgent agent(std::make_unique<RideAlongAgent>(build("spf", "", agents::MaskSource::kTruth).agent,
+                                                                   std::move(segdt.agent)),
                                   segmenter, false);
     runs.push_back(evaluate_run("Shortest-path follower", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
   }
   say("RNN (GoalReacher) on ground-truth masks");
   {
-    auto agent = rnn_agent();
-    runs.push_back(evaluate_run("RNN with GT segmentation", *agent, config, episodes, {}));
+    auto agent = rnn_agent(agents::MaskSource::kTruth);
+    runs.push_back(evaluate_run("RNN with GT segmentation", *agent.agent, config, episodes, {}));
   }
   say("SegDT on ground-truth masks");
   {
-    runs.push_back(evaluate_run("SegDT with GT segmentation", *segdt_agent(r.segdt, "ground_truth"), config, episodes, {}));
+    runs.push_back(evaluate_run("SegDT with GT segmentation", *segdt_agent(r.segdt, agents::MaskSource::kTruth).agent, config,
+                                episodes, {}));
   }
   say("RNN on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(rnn_agent(), segmenter, true);
-    runs.push_back(evaluate_run("RNN with predicted segmentation", agent, config, episodes,
-                                {{"single_frame", &agent.episode_iou()}}));
+    auto agent = rnn_agent(agents::MaskSource::kSegmenter);
+    runs.push_back(evaluate_run("RNN with predicted segmentation", *agent.agent, config, episodes,
+                                {{"single_frame", &agent.predicted->episode_iou()}}));
   }
   say("SegDT on its own masks, the single-frame segmenter alongside");
   {
-    auto segdt = segdt_agent(r.segdt, "predicted");
-    const auto* segdt_ious = &segdt->episode_iou();
-    seg::PredictedMaskAgent agent(std::move(segdt), segmenter, false);
+    auto segdt = segdt_agent(r.segdt, agents::MaskSource::kOwn);
+    const auto* segdt_ious = &segdt.segdt->episode_iou();
+    seg::PredictedMaskAgent agent(std::move(segdt.agent), segmenter, false);
     runs.push_back(evaluate_run("SegDT with predicted segmentation", agent, config, episodes,
                                 {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
   }
   say("SegDT on the single-frame segmenter's masks");
   {
-    seg::PredictedMaskAgent agent(segdt_agent(r.segdt, "ground_truth"), segmenter, true);
-    runs.push_back(evaluate_run("SegDT policy on single-frame masks", agent, config, episodes,
-                                {{"single_frame", &agent.episode_iou()}}));
+    auto agent = segdt_agent(r.segdt, agents::MaskSource::kSegmenter);
+    runs.push_back(evaluate_run("SegDT policy on single-frame masks", *agent.agent, config, episodes,
+                                {{"single_frame", &agent.predicted->episode_iou()}}));
   }
   auto present = [](const std::string& path) { return !path.empty() && std::filesystem::exists(path); };
   const bool have_phases = present(r.segdt_offline) && present(r.segdt_online);
   if (have_phases) {
     for (const auto& [path, name] : {std::pair{r.segdt_offline, kOfflineRow}, std::pair{r.segdt_online, kOnlineRow}}) {
       say(std::string(name));
-      const auto agent = segdt_agent(path, "predicted");
-      runs.push_back(evaluate_run(name, *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
+      const auto agent = segdt_agent(path, agents::MaskSource::kOwn);
+      runs.push_back(evaluate_run(name, *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
     }
   }
   const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
@@ -203,15 +217,15 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   long long spf_steps = 0, rnn_steps = 0;
   if (have_spf_clone) {
     say("SegDT cloned from the follower, on its own masks");
-    const auto agent = segdt_agent(r.segdt_spf, "predicted");
-    spf_steps = clone_steps(*agent);
-    runs.push_back(evaluate_run("SegDT cloned from the follower", *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
+    const auto agent = segdt_agent(r.segdt_spf, agents::MaskSource::kOwn);
+    spf_steps = clone_steps(*agent.segdt);
+    runs.push_back(evaluate_run("SegDT cloned from the follower", *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
   }
   if (have_rnn_clone) {
     say("SegDT cloned from the RNN for Table 3, on its own masks");
-    const auto agent = segdt_agent(r.segdt_rnn_table3, "predicted");
-    rnn_steps = clone_steps(*agent);
-    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", *agent, config, episodes, {{"segdt", &agent->episode_iou()}}));
+    const auto agent = segdt_agent(r.segdt_rnn_table3, agents::MaskSource::kOwn);
+    rnn_steps = clone_steps(*agent.segdt);
+    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
   }
   auto find = [&](const std::string& name) -> const Run& {
     for (const auto& run : runs)

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "models/agents/agent_registry.h"
 #include "models/core/config_reader.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_training.h"
@@ -67,7 +68,7 @@ class WorldRunner {
     goal_task.rgb = true;  // the segmenter reads RGB
     say(w.name + ": ObjectGoal episodes on " + w.val);
     const auto goal_episodes = generate(goal_task, w.val, true, "");
-    out["runs"]["objectgoal/spf"] = evaluate(goal_task, goal_episodes, *sim::env::make_baseline_agent("spf", 1));
+    out["runs"]["objectgoal/spf"] = evaluate(goal_task, goal_episodes, *agent("spf", "", agents::MaskSource::kTruth).agent);
     say(w.name + ": the segmenter along the follower's trajectories");
     {
       auto camera_task = goal_task;
@@ -79,12 +80,13 @@ class WorldRunner {
                           {"colour_miou_goal", s["colour_baseline"].is_object() ? s["colour_baseline"]["miou_goal"] : json()}};
     }
     say(w.name + ": the GoalReacher on ground-truth masks");
-    out["runs"]["objectgoal/rnn_gt"] = evaluate(goal_task, goal_episodes, *rl::load_goalreacher_agent(w.goalreacher, r_.device));
+    out["runs"]["objectgoal/rnn_gt"] =
+        evaluate(goal_task, goal_episodes, *agent("goalreacher", w.goalreacher, agents::MaskSource::kTruth).agent);
     say(w.name + ": the GoalReacher on the segmenter's masks");
     {
-      seg::PredictedMaskAgent agent(rl::load_goalreacher_agent(w.goalreacher, r_.device), segmenter);
-      out["runs"]["objectgoal/rnn_predicted"] = evaluate(goal_task, goal_episodes, agent);
-      out["runs"]["objectgoal/rnn_predicted"]["goal_mask_iou"] = agent.mean_goal_iou();
+      auto on_predicted = agent("goalreacher", w.goalreacher, agents::MaskSource::kSegmenter, w.segmenter);
+      out["runs"]["objectgoal/rnn_predicted"] = evaluate(goal_task, goal_episodes, *on_predicted.agent);
+      out["runs"]["objectgoal/rnn_predicted"]["goal_mask_iou"] = on_predicted.predicted->mean_goal_iou();
     }
 
     say(w.name + ": ObjectNav episodes on " + w.val + " and misplaced-goal episodes on " + w.atypical);
@@ -142,6 +144,18 @@ class WorldRunner {
   }
 
   // `segnav eval --json`'s form: summary, intervals and every episode.
+  // An agent from the agent registry on the request's device.
+  agents::BuiltAgent agent(const std::string& name, const std::string& checkpoint, agents::MaskSource masks,
+                           const std::string& segmenter = "") const {
+    agents::AgentInputs in;
+    in.checkpoint = checkpoint;
+    in.segmenter = segmenter;
+    in.masks = masks;
+    in.device = r_.device;
+    auto task = objectgoal_;
+    return agents::build_agent(name, nlohmann::json::object(), in, task, [](const std::string& key) { return key; });
+  }
+
   json evaluate(const sim::task::TaskConfig& task, const std::vector<sim::task::Episode>& episodes, sim::env::Agent& agent) const {
     sim::env::EvaluationConfig config;
     config.task = task;

@@ -5,6 +5,7 @@
 // Nested objects are sections with tables of their own.
 #pragma once
 
+#include <algorithm>
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -34,6 +35,25 @@ class FieldTable {
   FieldTable& add(const char* name, O S::*outer, T O::*member, const char* help = "", Range range = {}) {
     return add_value<T>(name, help, range, [outer, member](S& s) -> T& { return (s.*outer).*member; });
   }
+  // A string field that holds one of `choices` (type "enum": the form draws a choice); any other
+  // value is an error listing them.
+  FieldTable& choice(const char* name, std::string S::*member, std::vector<std::string> choices, const char* help = "") {
+    add_value<std::string>(name, help, {}, [member](S& s) -> std::string& { return s.*member; });
+    Entry& e = entries_.back();
+    e.type = "enum";
+    e.choices = choices;
+    const auto read_string = e.read;
+    e.read = [read_string, choices, member](S& s, const nlohmann::json& j, const std::string& where) {
+      read_string(s, j, where);
+      const std::string& v = s.*member;
+      if (std::find(choices.begin(), choices.end(), v) != choices.end()) return;
+      std::string known;
+      for (const auto& c : choices) known += (known.empty() ? "" : ", ") + c;
+      throw Error(where + ": '" + v + "' is none of " + known);
+    };
+    return *this;
+  }
+
   // A section: the JSON object `name` read with `table` into the member.
   template <class O>
   FieldTable& section(const char* name, O S::*member, const FieldTable<O>& table) {
@@ -76,6 +96,12 @@ class FieldTable {
       e->read(s, value, path);
     }
   }
+  // Reads one key's value, its errors naming `shown` (a command-line flag, say) instead of the key.
+  void read_one(const std::string& key, const nlohmann::json& value, S& s, const std::string& shown) const {
+    const Entry* e = find(key);
+    SEGNAV_CHECK(e, shown + ": unknown key");
+    e->read(s, value, shown);
+  }
   // Checks the values already in `s` against the ranges (for configs built in code).
   void check(const S& s, const std::string& where) const {
     for (const auto& e : entries_) e.check(s, where.empty() ? e.name : where + "." + e.name);
@@ -97,6 +123,7 @@ class FieldTable {
         f["description"] = e.help;
         if (e.range.min) f["min"] = *e.range.min;
         if (e.range.max) f["max"] = *e.range.max;
+        if (!e.choices.empty()) f["choices"] = e.choices;
       }
       fields.push_back(std::move(f));
     }
@@ -112,6 +139,7 @@ class FieldTable {
   struct Entry {
     std::string name, type, help;
     Range range;
+    std::vector<std::string> choices;  // enum only
     std::function<void(S&, const nlohmann::json&, const std::string&)> read;
     std::function<nlohmann::json(const S&)> write;
     std::function<nlohmann::json(const S&)> schema;

@@ -1,12 +1,22 @@
 #include "sims/env/agents.h"
 
+#include <algorithm>
+
 #include "sims/core/check.h"
 #include "sims/env/frontier_explorer.h"
 
 namespace segnav::sim::env {
 
 std::vector<nav::Action> LearnedAgent::drive(SimulatorAccess& sim) {
-  const auto view = sim.observations().select(sensors(), "agent '" + name() + "'");
+  auto view = sim.observations().select(sensors(), "agent '" + name() + "'");
+  const auto declared = privileged();
+  for (const auto& [sensor, buffer] : view.sensors)
+    SEGNAV_CHECK(!buffer.spec().ground_truth || std::find(declared.begin(), declared.end(), sensor) != declared.end(),
+                 "agent '" + name() + "' reads the ground-truth sensor '" + sensor +
+                     "' without declaring it a privileged input (LearnedAgent::privileged)");
+  view.reward.clear();  // what the task scores is not an observation
+  view.done.clear();
+  view.outcome.clear();
   auto actions = act(view);
   SEGNAV_CHECK(static_cast<int>(actions.size()) == sim.size(), "agent '" + name() + "' gave " +
                                                                    std::to_string(actions.size()) + " actions for " +

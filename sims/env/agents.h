@@ -4,7 +4,7 @@
 // to the simulator's privileged state (poses, episodes, the shortest-path oracle, ground truth):
 // only agents that are meant to read it hold one. A LearnedAgent cannot: it names the sensors it
 // reads and gets act(observations) with those sensors and nothing else (drive() is final and hands
-// it only that view). Oracles (the shortest-path follower, teachers, recorders, the wrappers that
+// it only that view; ground truth only where it declares it, privileged()). Oracles (the shortest-path follower, teachers, recorders, the wrappers that
 // score predictions against ground truth) implement drive() themselves.
 #pragma once
 
@@ -53,6 +53,10 @@ class Agent {
 class LearnedAgent : public Agent {
  public:
   std::vector<std::string> sensors() const override = 0;
+  // The ground-truth sensors (SensorSpec::ground_truth) among sensors() the agent is built to read:
+  // privileged inputs it declares, which its results must name. drive() refuses to hand it any
+  // other ground truth, and never hands it the step's rewards, dones or outcomes.
+  virtual std::vector<std::string> privileged() const { return {}; }
   virtual std::vector<nav::Action> act(const ObservationBatch& observations) = 0;
   std::vector<nav::Action> drive(SimulatorAccess& sim) final;
 };

@@ -45,9 +45,11 @@ constexpr KindInfo kKinds[] = {
     {SensorKind::kSemantic, "semantic", SensorType::kUInt8, true, 1, true, render::kOutputCategory},
     {SensorKind::kInstance, "instance", SensorType::kInt32, true, 1, true, render::kOutputInstance},
     {SensorKind::kNormal, "normal", SensorType::kFloat32, true, 3, false, render::kOutputNormal},
-    {SensorKind::kGoalMask, "goal_mask", SensorType::kUInt8, true, 1, false, render::kOutputCategory},
+    // the goal's pixels in the ground-truth semantics (a wrapper may replace them by a prediction)
+    {SensorKind::kGoalMask, "goal_mask", SensorType::kUInt8, true, 1, true, render::kOutputCategory},
     {SensorKind::kGoalCategory, "goal_category", SensorType::kInt32, false, 1, false, 0},
     {SensorKind::kGpsCompass, "gps_compass", SensorType::kFloat32, false, 3, false, 0},
+    // the task's goal, given as coordinates, as Habitat's PointGoal task gives it every agent
     {SensorKind::kPointGoal, "point_goal", SensorType::kFloat32, false, 2, false, 0},
     {SensorKind::kPreviousAction, "previous_action", SensorType::kInt32, false, 1, false, 0},
     {SensorKind::kDetections, "detections", SensorType::kInt32, false, kCategoryCount, true, render::kOutputInstance},

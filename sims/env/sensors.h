@@ -24,7 +24,7 @@ enum class SensorKind {
   kSemantic,        // H x W uint8, mpcat40 ids: ground truth
   kInstance,        // H x W int32, index into Scene::instances (-1: nothing hit): ground truth
   kNormal,          // H x W x 3 float, world-frame unit normals (0: nothing hit)
-  kGoalMask,        // H x W uint8, 1 = goal category (from ground truth, or replaced by a prediction)
+  kGoalMask,        // H x W uint8, 1 = goal category: ground truth (a wrapper may replace it by a prediction)
   kGoalCategory,    // 1 int32, mpcat40 id; -1 for PointGoal
   kGpsCompass,      // 3 float: (forward, left) from the episode start in its frame, heading change
   kPointGoal,       // 2 float: goal distance and angle (positive to the left) in the agent frame
@@ -42,7 +42,9 @@ struct SensorSpec {
   SensorKind kind = SensorKind::kRgb;
   SensorType type = SensorType::kUInt8;
   std::vector<int> shape;     // per environment: {H, W, C} for images, {n} for vectors
-  bool ground_truth = false;  // privileged: withheld from an agent that acts on predicted masks
+  // privileged: a learned agent is handed it only when it declares it (LearnedAgent::privileged),
+  // and never when it acts on predicted masks
+  bool ground_truth = false;
 
   bool image() const { return shape.size() == 3; }
   std::size_t elements() const;  // per environment

@@ -306,9 +306,11 @@ TEST(PredictedMaskAgent, TheWrappedAgentSeesThePredictionOrWithoutReplacingTheTr
 // A learned agent that names `names` and records what it was handed.
 class LearnedProbe : public sim::env::LearnedAgent {
  public:
-  explicit LearnedProbe(std::vector<std::string> names) : names_(std::move(names)) {}
+  explicit LearnedProbe(std::vector<std::string> names, std::vector<std::string> declared = {})
+      : names_(std::move(names)), declared_(std::move(declared)) {}
   std::string name() const override { return "learned-probe"; }
   std::vector<std::string> sensors() const override { return names_; }
+  std::vector<std::string> privileged() const override { return declared_; }
   std::vector<sim::nav::Action> act(const sim::env::ObservationBatch& obs) override {
     seen = obs.names();
     return std::vector<sim::nav::Action>(static_cast<std::size_t>(obs.envs), sim::nav::Action::kForward);
@@ -316,7 +318,7 @@ class LearnedProbe : public sim::env::LearnedAgent {
   std::vector<std::string> seen;
 
  private:
-  std::vector<std::string> names_;
+  std::vector<std::string> names_, declared_;
 };
 
 TEST(PredictedMaskAgent, ALearnedAgentOnPredictedMasksGetsNoGroundTruthSemantics) {
@@ -342,9 +344,11 @@ TEST(PredictedMaskAgent, ALearnedAgentOnPredictedMasksGetsNoGroundTruthSemantics
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("reads the ground-truth sensor 'semantic'"), std::string::npos) << e.what();
   }
-  // Observing only (the baseline beside an agent on the truth), the same agent may read it.
-  PredictedMaskAgent observing(std::make_unique<LearnedProbe>(std::vector<std::string>{"goal_mask", "semantic"}), segmenter,
-                               false);
+  // Observing only (the baseline beside an agent on the truth), the same agent may read it when it
+  // declares it a privileged input.
+  PredictedMaskAgent observing(std::make_unique<LearnedProbe>(std::vector<std::string>{"goal_mask", "semantic"},
+                                                              std::vector<std::string>{"goal_mask", "semantic"}),
+                               segmenter, false);
   EXPECT_NO_THROW(sim::env::evaluate(config, episodes, observing));
 }
 

@@ -47,7 +47,12 @@ TEST(Sensors, TheTaskOffersEveryKindWithItsShapeAndType) {
   EXPECT_EQ(spec_named(offered, "point_goal").shape, std::vector<int>{2});
   EXPECT_TRUE(spec_named(offered, "semantic").ground_truth);
   EXPECT_TRUE(spec_named(offered, "instance").ground_truth);
-  EXPECT_FALSE(spec_named(offered, "goal_mask").ground_truth);
+  EXPECT_TRUE(spec_named(offered, "goal_mask").ground_truth);  // the truth's goal pixels, until a prediction replaces them
+  EXPECT_TRUE(spec_named(offered, "detections").ground_truth);
+  EXPECT_TRUE(spec_named(offered, "waypoints").ground_truth);
+  // the task's goal and odometry, as Habitat's tasks give every agent
+  EXPECT_FALSE(spec_named(offered, "point_goal").ground_truth);
+  EXPECT_FALSE(spec_named(offered, "gps_compass").ground_truth);
   EXPECT_FALSE(spec_named(offered, "depth").ground_truth);
   for (const auto& s : offered) EXPECT_EQ(s.name, sensor_kind_name(s.kind));
 
@@ -121,20 +126,24 @@ TEST(Sensors, TheVectorEnvFillsExactlyTheNamedSensorsWithTheEnvironmentsReadings
 // A learned agent that reads what it names, and tries one more sensor when asked to.
 class SensorProbe : public LearnedAgent {
  public:
-  explicit SensorProbe(std::vector<std::string> names, std::string extra = "")
-      : names_(std::move(names)), extra_(std::move(extra)) {}
+  explicit SensorProbe(std::vector<std::string> names, std::string extra = "", std::vector<std::string> declared = {})
+      : names_(std::move(names)), extra_(std::move(extra)), declared_(std::move(declared)) {}
   std::string name() const override { return "probe"; }
   std::vector<std::string> sensors() const override { return names_; }
+  std::vector<std::string> privileged() const override { return declared_; }
   std::vector<nav::Action> act(const ObservationBatch& obs) override {
     seen = obs.names();
+    saw_scoring = !obs.reward.empty() || !obs.done.empty() || !obs.outcome.empty();
     if (!extra_.empty()) obs.get<std::uint8_t>(extra_);
     return std::vector<nav::Action>(static_cast<std::size_t>(obs.envs), nav::Action::kForward);
   }
   std::vector<std::string> seen;
+  bool saw_scoring = false;
 
  private:
   std::vector<std::string> names_;
   std::string extra_;
+  std::vector<std::string> declared_;
 };
 
 TEST(Sensors, ALearnedAgentIsHandedOnlyTheSensorsItNames) {
@@ -146,11 +155,19 @@ TEST(Sensors, ALearnedAgentIsHandedOnlyTheSensorsItNames) {
   ASSERT_TRUE(envs.observations().has("semantic"));
   SimulatorAccess sim(envs);
 
-  SensorProbe honest({"depth", "goal_mask"});
+  SensorProbe honest({"depth", "goal_mask"}, "", {"goal_mask"});
   EXPECT_EQ(honest.drive(sim).size(), 1u);
   EXPECT_EQ(honest.seen, (std::vector<std::string>{"depth", "goal_mask"}));
+  EXPECT_FALSE(honest.saw_scoring) << "rewards, dones and outcomes are the task's, not observations";
 
-  SensorProbe peeking({"depth", "goal_mask"}, "semantic");
+  // Ground truth it does not declare a privileged input is refused, not handed.
+  SensorProbe undeclared({"depth", "goal_mask"});
+  const auto refused = error_of([&] { undeclared.drive(sim); });
+  EXPECT_NE(refused.find("reads the ground-truth sensor 'goal_mask' without declaring it"), std::string::npos) << refused;
+  SensorProbe depth_only({"depth", "rgb"});
+  EXPECT_NO_THROW(depth_only.drive(sim));
+
+  SensorProbe peeking({"depth", "goal_mask"}, "semantic", {"goal_mask"});
   const auto why = error_of([&] { peeking.drive(sim); });
   EXPECT_NE(why.find("no sensor 'semantic'"), std::string::npos) << "the ground truth it did not name is not there: " << why;
 

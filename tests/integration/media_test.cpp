@@ -52,7 +52,7 @@ class MediaTest : public ::testing::Test {
     json config = eval_config({{"episodes", episodes}, {"envs", 1}});
     config.update(more);
     const auto id = id_of(create_job(port, config));
-    EXPECT_EQ(wait_for_state(port, id, "succeeded", 120s)["state"], "succeeded");
+    EXPECT_EQ(wait_for_state_while_progressing(port, id, "succeeded")["state"], "succeeded");
     return id;
   }
   static json kept(int port, std::int64_t id) {

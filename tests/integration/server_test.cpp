@@ -726,7 +726,7 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
                                            {"dataset_scenes", "train:2"}, {"steps", 6}, {"batch", 4}, {"threads", 1},
                                            {"dds", false}}));
   ASSERT_GT(train_id, 0);
-  const auto trained = wait_for_state(port, train_id, "succeeded", 180s);
+  const auto trained = wait_for_state_while_progressing(port, train_id, "succeeded");
   ASSERT_EQ(trained["state"], "succeeded") << trained.dump();
   EXPECT_TRUE(fs::exists(data_ / "segmentation" / "tiny" / "index.json"));
   const auto train_metrics = metrics(port, train_id, "?kind=train");
@@ -781,7 +781,7 @@ TEST_F(ServerTest, SegmenterTrainsThenItsMasksStreamNextToTheGroundTruth) {
   // A stop confidence of 1 reaches the agent: no stop passes, so every episode runs to the limit.
   const auto unsure = id_of(create_job(port, eval_config({{"agent", "goalreacher"}, {"checkpoint", goalreacher.string()},
                                                           {"stop_confidence", 1.0}})));
-  const auto unsure_job = wait_for_state(port, unsure, "succeeded", 120s);
+  const auto unsure_job = wait_for_state_while_progressing(port, unsure, "succeeded");
   ASSERT_EQ(unsure_job["state"], "succeeded") << unsure_job.dump();
   EXPECT_EQ(unsure_job["summary"]["success"], 0.0) << unsure_job.dump();
   EXPECT_EQ(unsure_job["summary"]["steps"], 64) << "the ObjectGoal task's step limit: " << unsure_job.dump();
@@ -853,7 +853,7 @@ TEST_F(ServerTest, GoalReacherTrainingStreamsCurvesAndTelemetryAndRegistersItsCh
   EXPECT_EQ(registry[0]["metrics"]["phase"], "ppo");
   const auto eval_id = id_of(create_job(
       port, eval_config({{"agent", "goalreacher"}, {"checkpoint", registry[0]["path"]}, {"episodes", 2}})));
-  EXPECT_EQ(wait_for_state(port, eval_id, "succeeded", 120s)["state"], "succeeded");
+  EXPECT_EQ(wait_for_state_while_progressing(port, eval_id, "succeeded")["state"], "succeeded");
 
   // The train topic reached the subscriber, one sample per update.
   EXPECT_EQ(pclose(subscriber), 0);
@@ -886,7 +886,7 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
   const auto id = id_of(create_kind(port, "train-lstde",
                                     {{"config_file", ""}, {"setting", "III"}, {"prior_scenes", "train:2"}, {"envs", 2}, {"rollout_steps", 16},
                                      {"dagger_steps", 64}, {"ppo_steps", 0}, {"threads", 1}, {"stream_fps", 30}}));
-  const json trained = wait_for_state(port, id, "finished", 300s);
+  const json trained = wait_for_state_while_progressing(port, id, "finished");
   ASSERT_EQ(trained["state"], "succeeded") << trained.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
   const auto registry = job_checkpoints(port, id);
   ASSERT_EQ(registry.size(), 1u) << registry.dump();
@@ -907,7 +907,7 @@ TEST_F(ServerTest, LstdeTrainsThenStreamsItsLayoutReadingLiveAndOnDds) {
                          {"navigate", "stde"}, {"epsilon", 0.0}, {"stream_fps", 30}, {"steps_per_s", 200},
                          {"dds", true}, {"dds_domain", domain}, {"dds_wait_s", 60}})));
   ASSERT_EQ(created, eval_id);
-  const json done = wait_for_state(port, eval_id, "finished", 300s);
+  const json done = wait_for_state_while_progressing(port, eval_id, "finished");
   const std::string eval_log = get(port, "/api/jobs/" + std::to_string(eval_id) + "/log").body;
   ASSERT_EQ(done["state"], "succeeded") << eval_log;
   EXPECT_NE(eval_log.find("DDS: a subscriber matched after"), std::string::npos) << eval_log;
@@ -965,7 +965,7 @@ TEST_F(ServerTest, DownstreamTrainsOnTheShippedEncoderWithValCurvesAndRegistersI
                                     {{"task", "depth"}, {"init", "pretrained"}, {"encoder", encoder.string()},
                                      {"steps", 20}, {"batch", 4}, {"eval_every", 10}, {"resolution", 32},
                                      {"train_samples", 16}, {"val_samples", 8}, {"threads", 1}, {"dds", false}}));
-  const json done = wait_for_state(port, id, "finished", 300s);
+  const json done = wait_for_state_while_progressing(port, id, "finished");
   ASSERT_EQ(done["state"], "succeeded") << done.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
   EXPECT_TRUE(fs::exists(data_ / "downstream" / "geometry_train" / "index.json"));
   EXPECT_TRUE(fs::exists(data_ / "downstream" / "geometry_val" / "index.json"));
@@ -1176,7 +1176,7 @@ TEST_F(ServerTest, AnEvalThatCannotWorkIsRefusedAtSubmitAndTheCameraComesFromThe
   const auto made = create_job(port, config);
   EXPECT_EQ(made["config"]["width"], 64) << "the shipped GoalReacher's camera";
   EXPECT_EQ(made["config"]["height"], 64);
-  EXPECT_EQ(wait_for_state(port, id_of(made), "succeeded", 120s)["state"], "succeeded");
+  EXPECT_EQ(wait_for_state_while_progressing(port, id_of(made), "succeeded")["state"], "succeeded");
   const json oracle = create_job(port, eval_config({{"agent", "spf"}, {"width", 0}, {"height", 0}, {"episodes", 1}}));
   EXPECT_EQ(oracle["config"]["width"], 128) << "an oracle has no checkpoint: 128";
 
@@ -1307,7 +1307,7 @@ TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
   const int port = server.port();
   const auto id = id_of(create_job(port, eval_config({{"scenes", "mine"}, {"episodes", 4}})));
   ASSERT_GT(id, 0);
-  const auto job = wait_for_state(port, id, "succeeded", 120s);
+  const auto job = wait_for_state_while_progressing(port, id, "succeeded");
   ASSERT_EQ(job["state"], "succeeded") << job.dump() << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
   const auto episodes = metrics(port, id, "?kind=episode");
   ASSERT_EQ(episodes.size(), 4u);
@@ -1324,7 +1324,7 @@ TEST_F(ServerTest, AnEvalJobRunsOnSceneFilesUnderTheDataFolder) {
                                            status, true);
   ASSERT_EQ(WEXITSTATUS(status), 0) << generated;
   const auto from_file = id_of(create_job(port, eval_config({{"episodes_file", "mine.json.gz"}})));
-  const auto done = wait_for_state(port, from_file, "succeeded", 120s);
+  const auto done = wait_for_state_while_progressing(port, from_file, "succeeded");
   ASSERT_EQ(done["state"], "succeeded") << get(port, "/api/jobs/" + std::to_string(from_file) + "/log").body;
   EXPECT_EQ(metrics(port, from_file, "?kind=episode").size(), 3u);
   // A folder that is not there, or a path leaving DATA, is refused before a job exists.
@@ -1342,7 +1342,7 @@ TEST_F(ServerTest, TheLayoutGuidedOracleRunsAsAnEvalJob) {
   ASSERT_TRUE(server.start()) << server.output();
   const int port = server.port();
   const auto id = id_of(create_job(port, eval_config({{"agent", "layout-explorer"}, {"task", "objectnav"}, {"episodes", 2}})));
-  ASSERT_EQ(wait_for_state(port, id, "succeeded", 120s)["state"], "succeeded") << server.output();
+  ASSERT_EQ(wait_for_state_while_progressing(port, id, "succeeded")["state"], "succeeded") << server.output();
   EXPECT_EQ(metrics(port, id, "?kind=episode").size(), 2u);
 }
 
@@ -1366,7 +1366,7 @@ TEST_F(ServerTest, TheWorldExperimentRunsAsAJobWithItsTables) {
   const auto r = post(port, "/api/jobs", {{"kind", "experiment"}, {"config", config}});
   ASSERT_EQ(r.status, 201) << describe(r);
   const auto id = id_of(r.body_json());
-  ASSERT_EQ(wait_for_state(port, id, "succeeded", 300s)["state"], "succeeded") << server.output();
+  ASSERT_EQ(wait_for_state_while_progressing(port, id, "succeeded")["state"], "succeeded") << server.output();
   const auto rows = metrics(port, id, "?kind=experiment");
   ASSERT_EQ(rows.size(), 1u);
   const auto& result = rows[0]["values"];
@@ -1404,7 +1404,7 @@ TEST_F(ServerTest, TheWorldExperimentRunsAsAJobWithItsTables) {
   json bad = config;
   bad["house_goalreacher"] = "no/such/goalreacher_house.pt";
   const auto failed = id_of(post(port, "/api/jobs", {{"kind", "experiment"}, {"config", bad}}).body_json());
-  EXPECT_EQ(wait_for_state(port, failed, "finished", 120s)["state"], "failed");
+  EXPECT_EQ(wait_for_state_while_progressing(port, failed, "finished")["state"], "failed");
 }
 
 TEST_F(ServerTest, AnEvalOnTestScenesGoesIntoItsCheckpointsTestLedger) {
@@ -1416,7 +1416,7 @@ TEST_F(ServerTest, AnEvalOnTestScenesGoesIntoItsCheckpointsTestLedger) {
   const json config = eval_config({{"agent", "goalreacher"}, {"checkpoint", checkpoint.string()}, {"scenes", "test:1"},
                                    {"episodes", 1}, {"envs", 1}});
   const auto first = id_of(create_job(port, config));
-  ASSERT_EQ(wait_for_state(port, first, "succeeded", 120s)["state"], "succeeded");
+  ASSERT_EQ(wait_for_state_while_progressing(port, first, "succeeded")["state"], "succeeded");
   const auto ledger_file = dir_.path / "g.pt.test-ledger.json";
   ASSERT_TRUE(fs::exists(ledger_file));
   auto ledger = json::parse(read_text(ledger_file));
@@ -1432,7 +1432,7 @@ TEST_F(ServerTest, AnEvalOnTestScenesGoesIntoItsCheckpointsTestLedger) {
   json with_reason = config;
   with_reason["again"] = "a check of the ledger";
   const auto second = id_of(create_job(port, with_reason));
-  ASSERT_EQ(wait_for_state(port, second, "succeeded", 120s)["state"], "succeeded");
+  ASSERT_EQ(wait_for_state_while_progressing(port, second, "succeeded")["state"], "succeeded");
   ledger = json::parse(read_text(ledger_file));
   ASSERT_EQ(ledger["records"].size(), 2u);
   EXPECT_EQ(ledger["records"][1]["again"], "a check of the ledger");

@@ -28,6 +28,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "tests/support/process.h"
@@ -403,8 +404,11 @@ inline json metrics(int port, std::int64_t id, const std::string& query = "") {
   return j.is_object() && j.contains("metrics") ? j["metrics"] : json::array();
 }
 
-// Polls the job until its state is `state` (or any finished state when "finished").
-inline json wait_for_state(int port, std::int64_t id, const std::string& state, std::chrono::milliseconds timeout = 60s) {
+// Polls the job until its state is `state` (or any finished state when "finished"), for at most
+// `timeout`: the job's last reading, and whether it got there (a job finished otherwise returns
+// at once).
+inline std::pair<json, bool> poll_for_state(int port, std::int64_t id, const std::string& state,
+                                            std::chrono::milliseconds timeout) {
   static const std::set<std::string> finished = {"succeeded", "failed", "stopped", "cancelled"};
   const auto end = Clock::now() + timeout;
   json job;
@@ -412,11 +416,44 @@ inline json wait_for_state(int port, std::int64_t id, const std::string& state, 
     job = get_job(port, id);
     if (!job.is_object()) break;
     const std::string s = job.value("state", "");
-    if (s == state || (state == "finished" && finished.count(s))) return job;
+    if (s == state || (state == "finished" && finished.count(s))) return {job, true};
     if (finished.count(s) && state != s) break;  // finished otherwise: no point waiting
     std::this_thread::sleep_for(50ms);
   }
-  ADD_FAILURE() << "job " << id << " did not reach state " << state << "; last: " << job.dump();
+  return {job, false};
+}
+
+inline json wait_for_state(int port, std::int64_t id, const std::string& state, std::chrono::milliseconds timeout = 60s) {
+  auto [job, reached] = poll_for_state(port, id, state, timeout);
+  if (!reached) ADD_FAILURE() << "job " << id << " did not reach state " << state << "; last: " << job.dump();
+  return job;
+}
+
+// Waits for the job to reach `state` as long as it makes progress: it fails when neither the job's
+// log nor its metrics have grown for `idle` (a stuck job fails then, whatever the machine's speed),
+// and in any case after `cap`.
+inline json wait_for_state_while_progressing(int port, std::int64_t id, const std::string& state,
+                                             std::chrono::seconds idle = 60s, std::chrono::seconds cap = 900s) {
+  const auto start = Clock::now();
+  std::size_t seen = 0;
+  auto last_progress = start;
+  json job;
+  while (Clock::now() - start < cap) {
+    bool reached = false;
+    std::tie(job, reached) = poll_for_state(port, id, state, 1s);
+    if (reached) return job;
+    const std::string s = job.is_object() ? job.value("state", "") : "";
+    if (!job.is_object() || s == "succeeded" || s == "failed" || s == "stopped" || s == "cancelled") break;
+    const std::size_t now = get(port, "/api/jobs/" + std::to_string(id) + "/log").body.size() + metrics(port, id).size();
+    if (now != seen) {
+      seen = now;
+      last_progress = Clock::now();
+    } else if (Clock::now() - last_progress > idle) {
+      break;
+    }
+  }
+  ADD_FAILURE() << "job " << id << " did not reach state " << state << " (no progress for " << idle.count()
+                << " s, or over " << cap.count() << " s); last: " << job.dump();
   return job;
 }
 

@@ -68,8 +68,22 @@ TEST(SegDTExperiment, TableOneHasTheOnlinePhasesStartAndEndAsRowsOfTheirOwn) {
   EXPECT_EQ(rows[6]["checkpoints"], r.segdt_offline);
   EXPECT_EQ(rows[7]["checkpoints"], r.segdt_online);
   EXPECT_EQ(rows[5]["checkpoints"], r.segdt);
-  for (int k : {5, 6, 7})
-    EXPECT_EQ(rows[k]["cells"][0]["ours"], run_named(result.json, rows[k]["name"])["metrics"]["sr"]) << rows[k]["name"];
+  // Each row's SR and SPL are its own file's: computed again here, apart from the experiment, by
+  // evaluating that file on its own masks on the same episodes.
+  sim::env::EvaluationConfig ec;
+  ec.task = sim::task::TaskConfig::objectgoal();
+  ec.task.rgb = true;
+  ec.envs = r.envs;
+  ec.threads = r.threads;
+  const auto episodes = sim::env::generate_dataset(ec.task, {"val", r.episodes, 0, r.threads, r.balanced}).episodes;
+  for (int k : {5, 6, 7}) {
+    SegDTAgent agent(rows[k]["checkpoints"].get<std::string>(), "cpu", "predicted");
+    const auto again = sim::env::evaluate(ec, episodes, agent);
+    ASSERT_EQ(again.outcomes.size(), 2u);
+    EXPECT_DOUBLE_EQ(rows[k]["cells"][0]["ours"]["mean"].get<double>(), again.summary.mean.success) << rows[k]["name"];
+    EXPECT_NEAR(run_named(result.json, rows[k]["name"])["metrics"]["spl"]["mean"].get<double>(), again.summary.mean.spl, 1e-6)
+        << rows[k]["name"];
+  }
   EXPECT_EQ(result.json["checkpoints"]["segdt_online"], r.segdt_online);
   EXPECT_EQ(result.json["checkpoints"]["segdt_offline"], r.segdt_offline);
   const auto& md = result.markdown;

@@ -1,8 +1,9 @@
 // The shipped reference checkpoints load and still do their job: each is evaluated on the same 20
-// generated val episodes and must stay above a floor set well below its card's val result (a
-// broken load path, a silent format change or a changed observation would fall through it).
+// generated val episodes and must stay above a floor derived from its card's val result (a broken
+// load path, a silent format change or a changed observation falls through it).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -22,6 +23,13 @@ namespace segnav::models {
 namespace {
 
 const std::string kCheckpoints = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/";
+
+// The floor of a per-episode score in [0, 1] (success, SPL, SoftSPL) on `n` episodes, for a file
+// whose card reports a mean of `card` over ~200 episodes: the card's mean less three standard
+// errors of an n-episode mean. A score in [0, 1] with mean m has a variance of at most m (1 - m)
+// (Bhatia-Davis), so a file that still does what its card says falls below it in fewer than about
+// 1 in 700 draws of the episodes, while a file that fails every episode always does.
+double floor_of(double card, int n = 20) { return card - 3.0 * std::sqrt(card * (1.0 - card) / n); }
 
 // models/checkpoints/manifest.json names every shipped file once, with a card that exists, and
 // each floor test it names is one of this file's tests.
@@ -92,7 +100,7 @@ using ShippedCheckpoints = TwentyEpisodes<kVal, false>;
 
 // A GoalReacher file on ground-truth masks: SR and SPL at least these.
 void expect_goalreacher_floor(const std::string& file, const sim::env::EvaluationConfig& config,
-                              const std::vector<sim::task::Episode>& episodes, float sr, float spl) {
+                              const std::vector<sim::task::Episode>& episodes, double sr, double spl) {
   ASSERT_EQ(episodes.size(), 20u);
   auto agent = rl::load_goalreacher_agent(kCheckpoints + file, "cpu");
   const auto r = sim::env::evaluate(config, episodes, *agent);
@@ -114,18 +122,20 @@ void expect_segmenter_floor(const std::string& file, const sim::task::TaskConfig
 
 TEST_F(ShippedCheckpoints, GoalReacherStaysAboveItsFloor) {
   // Card (goalreacher.md): val SR 0.920, SPL 0.816 on 200 episodes.
-  expect_goalreacher_floor("goalreacher.pt", *config_, *episodes_, 0.6f, 0.45f);
+  expect_goalreacher_floor("goalreacher.pt", *config_, *episodes_, floor_of(0.920), floor_of(0.816));
 }
 
 TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
-  // Card (segdt.md): val SR 0.775, SPL 0.690, per-frame goal IoU 0.665, on 200 episodes.
+  // Card (segdt.md): on its own masks val SR 0.820, SPL 0.713 on 200 balanced episodes; per-frame
+  // goal IoU 0.665.
   segdt::SegDTAgent agent(kCheckpoints + "segdt.pt", "cpu", "predicted");
   auto config = *config_;
   const auto r = sim::env::evaluate(config, *episodes_, agent);
   EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, 0.3f);
+  EXPECT_GE(r.summary.mean.success, floor_of(0.820));
+  EXPECT_GE(r.summary.mean.spl, floor_of(0.713));
   EXPECT_GT(agent.iou_frames(), 100);
-  EXPECT_GE(agent.mean_goal_iou(), 0.35);
+  EXPECT_GE(agent.mean_goal_iou(), floor_of(0.665));
 }
 
 TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
@@ -138,7 +148,7 @@ using ShippedHouseCheckpoints = TwentyEpisodes<kValHouse, true>;
 
 TEST_F(ShippedHouseCheckpoints, TheHouseGoalReacherStaysAboveItsFloor) {
   // Card (goalreacher_house.md): val-house SR 0.895, SPL 0.754 on 200 episodes.
-  expect_goalreacher_floor("goalreacher_house.pt", *config_, *episodes_, 0.6f, 0.45f);
+  expect_goalreacher_floor("goalreacher_house.pt", *config_, *episodes_, floor_of(0.895), floor_of(0.754));
 }
 
 TEST_F(ShippedHouseCheckpoints, TheHouseSegmenterStaysAboveItsFloor) {
@@ -159,14 +169,14 @@ TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
   auto agent = lstde::load_lstde_agent(kCheckpoints + "lstde.pt", {});
   const auto r = sim::env::evaluate(config, episodes, *agent);
   EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, 0.2f);
-  EXPECT_GE(r.summary.mean.soft_spl, 0.15f);
+  EXPECT_GE(r.summary.mean.success, floor_of(0.600));
+  EXPECT_GE(r.summary.mean.spl, floor_of(0.360));
   EXPECT_GT(agent->steps(), 0);
 }
 
 // Each SAC policy on 20 val PointGoal episodes (4 scenes x 5, another seed than the cards');
 // a policy that does not move scores SR 0.
-void expect_sac_floor(const std::string& file, float min_success, float min_spl) {
+void expect_sac_floor(const std::string& file, double min_success, double min_spl) {
   configure_torch(2);
   auto loaded = sac::load_sac_policy(kCheckpoints + file);
   const auto episodes = sac::sac_episodes(loaded.config, "val:4", 5, 11, 2);
@@ -179,12 +189,12 @@ void expect_sac_floor(const std::string& file, float min_success, float min_spl)
 
 TEST(ShippedSac, PointGoalPolicyStaysAboveItsFloor) {
   // Card (sac_pointgoal.md): val:16 x 20, SR 0.600, SPL 0.448.
-  expect_sac_floor("sac_pointgoal.pt", 0.2f, 0.15f);
+  expect_sac_floor("sac_pointgoal.pt", floor_of(0.600), floor_of(0.448));
 }
 
 TEST(ShippedSac, DrqPointGoalPolicyStaysAboveItsFloor) {
   // Card (sac_pointgoal_drq.md): val:16 x 20, SR 0.869, SPL 0.810.
-  expect_sac_floor("sac_pointgoal_drq.pt", 0.6f, 0.5f);
+  expect_sac_floor("sac_pointgoal_drq.pt", floor_of(0.869), floor_of(0.810));
 }
 
 }  // namespace

@@ -61,6 +61,10 @@ add_library(segnav_backend
   http/scene_browser.cpp
   http/scene_routes.cpp
   http/server.cpp
+  http/server_app.cpp
+  http/api_routes.cpp
+  http/http_session.cpp
+  http/websocket_session.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(segnav_backend

@@ -1,7 +1,9 @@
 // The segnav HTTP/WebSocket server (Boost.Beast, one port): the dashboard's static files, the
-// REST API of docs/api.md, and /ws/jobs/{id} live streams. Shaped after Beast's advanced_server:
-// a listener accepts, an http_session reads requests and hands WebSocket upgrades to a
-// websocket_session. One io_context thread runs the network, the job supervisor and the store.
+// REST API of docs/api.md, and /ws/jobs/{id} live streams. Shaped after Beast's advanced_server,
+// one file per stage: the listener accepts (listener.h), an HTTP session reads requests
+// (http_session.h), answers /api/ through the route table (api_routes.h) and hands WebSocket
+// upgrades to a WebSocket session (websocket_session.h); server_app.h holds what they share. One
+// io_context thread runs the network, the job supervisor and the store.
 #pragma once
 
 #include <cstddef>

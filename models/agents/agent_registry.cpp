@@ -61,6 +61,20 @@ const AgentRegistry& builtin_agents() {
   return registry;
 }
 
+AgentEntry learned_agent(std::string name, std::string summary, std::string checkpoint_model) {
+  AgentEntry e;
+  e.name = std::move(name);
+  e.summary = std::move(summary);
+  e.checkpoint = CheckpointUse::kRequired;
+  e.checkpoint_model = std::move(checkpoint_model);
+  return e;
+}
+
+std::vector<std::string> goal_mask_privilege(const AgentInputs& inputs) {
+  if (inputs.masks == MaskSource::kTruth) return {"gt-goal-mask"};
+  return {};
+}
+
 std::string agent_label(const std::string& name, const std::vector<std::string>& privileged) {
   return privileged.empty() ? name : name + "[" + joined(privileged, ", ") + "]";
 }

@@ -156,6 +156,11 @@ class AgentRegistry {
 // Every agent segnav ships (builtin_agents.cpp).
 const AgentRegistry& builtin_agents();
 
+// An entry for a learned agent: its name, what it is, and the model its checkpoint must hold.
+AgentEntry learned_agent(std::string name, std::string summary, std::string checkpoint_model);
+// A goal-mask reader's privileged input: "gt-goal-mask" when its masks are the truth.
+std::vector<std::string> goal_mask_privilege(const AgentInputs& inputs);
+
 // The agent's label: its name with its privileged inputs in brackets.
 std::string agent_label(const std::string& name, const std::vector<std::string>& privileged);
 

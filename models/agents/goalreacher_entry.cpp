@@ -8,20 +8,16 @@
 namespace segnav::models::agents {
 
 void register_goalreacher_agent(AgentRegistry& registry) {
-  AgentEntry e;
-  e.name = "goalreacher";
-  e.summary = "a GoalReacher checkpoint: depth and the goal mask into a GRU (SkillFusion's goal-reaching skill)";
-  e.checkpoint = CheckpointUse::kRequired;
-  e.checkpoint_model = "goalreacher";
+  auto e = learned_agent("goalreacher",
+                         "a GoalReacher checkpoint: depth and the goal mask into a GRU (SkillFusion's goal-reaching skill)",
+                         "goalreacher");
   e.camera_from_checkpoint = true;
   e.options = AgentOptions::of(stop_options_table());
   e.check = [](const nlohmann::json&, const AgentInputs& inputs, const OptionName&) {
     SEGNAV_CHECK(inputs.masks != MaskSource::kOwn,
                  "agent goalreacher does not segment for itself: its goal masks are the truth or a segmenter's");
   };
-  e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) {
-    return inputs.masks == MaskSource::kTruth ? std::vector<std::string>{"gt-goal-mask"} : std::vector<std::string>{};
-  };
+  e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) { return goal_mask_privilege(inputs); };
   e.make = [](const nlohmann::json& options, const AgentInputs& inputs, sim::task::TaskConfig&) {
     BuiltAgent b;
     b.agent = rl::load_goalreacher_agent(inputs.checkpoint, inputs.device, inputs.sample,

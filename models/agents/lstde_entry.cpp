@@ -35,11 +35,9 @@ const FieldTable<LstdeOptions>& lstde_table() {
 }  // namespace
 
 void register_lstde_agent(AgentRegistry& registry) {
-  AgentEntry e;
-  e.name = "lstde";
-  e.summary = "an L-sTDE checkpoint: object features, the goal and the layout experience into a GRU, with sTDE";
-  e.checkpoint = CheckpointUse::kRequired;
-  e.checkpoint_model = "lstde";
+  auto e = learned_agent("lstde",
+                         "an L-sTDE checkpoint: object features, the goal and the layout experience into a GRU, with sTDE",
+                         "lstde");
   e.camera_from_checkpoint = true;
   e.reads_segmenter = true;
   e.options = AgentOptions::of(lstde_table());

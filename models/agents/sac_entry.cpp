@@ -18,11 +18,10 @@ std::vector<std::string> waypoints_read(int waypoints) {
 }  // namespace
 
 void register_sac_agent(AgentRegistry& registry) {
-  AgentEntry e;
-  e.name = "sac";
-  e.summary = "a SAC PointGoal policy: depth and the point goal, continuous linear and angular velocity";
-  e.checkpoint = CheckpointUse::kRequired;
-  e.checkpoint_model = "sac";
+  auto e = learned_agent("sac",
+                         "a SAC PointGoal policy: RGB, velocity and the point goal (and the shortest path's "
+                         "waypoints where its config reads them) into continuous linear and angular velocity",
+                         "sac");
   e.options = AgentOptions::of(FieldTable<NoOptions>());
   e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) {
     return waypoints_read(sac::load_sac_policy(inputs.checkpoint).config.task.waypoints);

@@ -8,15 +8,11 @@
 namespace segnav::models::agents {
 
 void register_segdt_agent(AgentRegistry& registry) {
-  AgentEntry e;
-  e.name = "segdt";
-  e.summary = "a SegDT checkpoint: segments the goal and acts from one transformer over the episode so far";
-  e.checkpoint = CheckpointUse::kRequired;
-  e.checkpoint_model = "segdt";
+  auto e = learned_agent("segdt",
+                         "a SegDT checkpoint: segments the goal and acts from one transformer over the episode so far",
+                         "segdt");
   e.options = AgentOptions::of(stop_options_table());
-  e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) {
-    return inputs.masks == MaskSource::kTruth ? std::vector<std::string>{"gt-goal-mask"} : std::vector<std::string>{};
-  };
+  e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) { return goal_mask_privilege(inputs); };
   e.make = [](const nlohmann::json& options, const AgentInputs& inputs, sim::task::TaskConfig& task) {
     task.rgb = true;  // SegDT reads RGB
     const bool own = inputs.masks == MaskSource::kOwn;

@@ -20,6 +20,8 @@ const el = (tag, attrs = {}, ...children) => {
 
 const CHECKPOINT_FIELDS = new Set(['checkpoint', 'resume', 'segmenter']);
 const CHECKPOINT_LIST = 'launch-checkpoints';
+// The checkpoint field of a kind with an agent offers that agent's checkpoints only.
+const AGENT_CHECKPOINT_LIST = 'launch-agent-checkpoints';
 const SCENE_FIELD = /(^|_)scenes$/;
 const SCENE_LIST = 'launch-scenes';
 
@@ -80,12 +82,12 @@ export class LaunchForm {
     const kind = this.kind();
     this.formError.textContent = '';
     this.kindDesc.textContent = kind?.description || '';
-    const list = el('datalist', { id: CHECKPOINT_LIST },
-      ...this.checkpoints.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? (c.role || 'reference') : `job ${c.job_id}`} · step ${c.step}` })));
+    const list = el('datalist', { id: CHECKPOINT_LIST }, ...this.checkpointOptions(this.checkpoints));
+    const agentList = el('datalist', { id: AGENT_CHECKPOINT_LIST });
     const scenes = el('datalist', { id: SCENE_LIST },
       ...(this.scenes.sets || []).map((s) => el('option', { value: s.name, label: `${s.count} ${s.house ? 'houses' : 'apartments'}${s.atypical ? ', atypical' : ''}` })),
       ...(this.scenes.files || []).map((f) => el('option', { value: f, label: 'file under DATA/scenes' })));
-    this.fieldsBox.replaceChildren(...this.fields().map((f) => this.fieldRow(f)), list, scenes);
+    this.fieldsBox.replaceChildren(...this.fields().map((f) => this.fieldRow(f)), list, agentList, scenes);
     const checkpoint = this.fieldsBox.querySelector('input[data-field="checkpoint"]');
     if (checkpoint) this.fillCamera(checkpoint.value);
     for (const f of this.fields())
@@ -98,8 +100,22 @@ export class LaunchForm {
 
   input(name) { return this.fieldsBox.querySelector(`[data-field="${CSS.escape(name)}"]:is(input, select)`); }
 
+  checkpointOptions(rows) {
+    return rows.map((c) => el('option', { value: c.path, label: `${c.kind} · ${c.job_id == null ? (c.role || 'reference') : `job ${c.job_id}`} · step ${c.step}` }));
+  }
+
+  /** The checkpoint field beside an agent lists the checkpoints of that agent's model (a learned
+   *  agent's name is its model's), reference files first as the server sends them. */
+  fillAgentCheckpoints() {
+    const agent = this.input('agent')?.value;
+    const list = this.fieldsBox.querySelector(`datalist#${AGENT_CHECKPOINT_LIST}`);
+    if (!list || !agent) return;
+    list.replaceChildren(...this.checkpointOptions(this.checkpoints.filter((c) => c.kind === agent || c.method === agent)));
+  }
+
   /** A field that matters only with some value of another (an agent's own options) shows only then. */
   showRelevant() {
+    this.fillAgentCheckpoints();
     for (const f of this.fields()) {
       if (!f.shown_when) continue;
       const row = this.fieldsBox.querySelector(`.field[data-field="${CSS.escape(f.name)}"]`);
@@ -126,7 +142,8 @@ export class LaunchForm {
       if (f.default != null) input.value = String(f.default);
     } else {
       input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off',
-        list: CHECKPOINT_FIELDS.has(f.name) ? CHECKPOINT_LIST : SCENE_FIELD.test(f.name) ? SCENE_LIST : undefined });
+        list: f.name === 'checkpoint' && this.kind()?.fields.some((k) => k.name === 'agent') ? AGENT_CHECKPOINT_LIST
+          : CHECKPOINT_FIELDS.has(f.name) ? CHECKPOINT_LIST : SCENE_FIELD.test(f.name) ? SCENE_LIST : undefined });
       if (f.default != null) input.value = String(f.default);
     }
     input.dataset.field = f.name;

@@ -222,6 +222,10 @@ test('the segmenter\'s goal mask streams next to the ground truth, with its IoU'
   assert.equal(await shown('stop_confidence'), false);
   await form.locator('[name="agent"]').selectOption('goalreacher');
   assert.equal(await shown('checkpoint'), true);
+  // The checkpoint field offers the chosen agent's checkpoints only.
+  assert.equal(await form.locator('[name="checkpoint"]').getAttribute('list'), 'launch-agent-checkpoints');
+  const agentOffered = await form.locator('datalist#launch-agent-checkpoints option').evaluateAll((os) => os.map((o) => o.label));
+  assert.ok(agentOffered.length > 0 && agentOffered.every((l) => l.startsWith('goalreacher · ')), JSON.stringify(agentOffered));
   assert.equal(await shown('stop_confidence'), true);
   assert.equal(await shown('epsilon'), false);
   // The Slurm placement fields mean nothing to this server's local executor: not in the form.

@@ -333,16 +333,16 @@ void add_eval(CLI::App& app) {
     using models::agents::MaskSource;
     if (entry.name == "segdt" && *goal_masks == "predicted") inputs.masks = MaskSource::kOwn;
     else if (!segmenter_ckpt->empty()) inputs.masks = MaskSource::kSegmenter;
-    const auto shown = [](const std::string& key) { return AgentFlags::flag(key); };
-    models::agents::check_agent(entry.name, options, inputs, shown);  // before the episodes are read
+    const auto shown = AgentFlags::flag;
+    // Checked before the episodes are read; every option's value, defaults filled in.
+    const auto complete = models::agents::check_agent(entry.name, options, inputs, shown);
     const auto dataset = sim::task::read_episodes(*episodes_file);
     // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
     std::vector<std::string> tested;
-    if (models::touches_test_split(dataset.episodes)) tested = models::agents::evaluated_checkpoints(entry.name, options, inputs);
+    if (models::touches_test_split(dataset.episodes)) tested = models::agents::evaluated_checkpoints(entry.name, complete, inputs);
     models::check_test_evaluation(tested, *again);
     if (entry.evaluate_continuous) {
-      SEGNAV_CHECK(!inputs.checkpoint.empty(), "--agent " + entry.name + " needs --ckpt CHECKPOINT (a " + entry.checkpoint_model + " file)");
-      auto out = entry.evaluate_continuous(entry.options.read(options, shown), inputs, dataset.episodes, *envs);
+      auto out = entry.evaluate_continuous(complete, inputs, dataset.episodes, *envs);
       out["agent_name"] = entry.name;
       out["checkpoint"] = *ckpt;
       out["episodes_file"] = *episodes_file;
@@ -375,7 +375,7 @@ void add_eval(CLI::App& app) {
     out["agent_name"] = entry.name;
     out["privileged"] = built.privileged;
     if (!ckpt->empty()) out["checkpoint"] = *ckpt;
-    if (options.value("stop_confidence", 0.0) > 0) out["stop_confidence"] = options["stop_confidence"];
+    if (complete.value("stop_confidence", 0.0) > 0) out["stop_confidence"] = complete["stop_confidence"];
     out["goal_masks"] = built.predicted ? "predicted" : "ground_truth";
     if (built.segdt && built.segdt->goal_masks() == "predicted") {
       out["goal_masks"] = "segdt";

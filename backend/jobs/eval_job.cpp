@@ -178,13 +178,6 @@ nlohmann::json agent_options(const nlohmann::json& c) {
 
 std::string config_field(const std::string& key) { return "config." + key; }
 
-// The checkpoints a test-split evaluation of `config` would evaluate: a learned agent's checkpoint
-// and, for L-sTDE setting II, its counterfactual model; none off the test split.
-std::vector<std::string> tested_checkpoints(const nlohmann::json& config, const std::vector<sim::task::Episode>& episodes) {
-  if (!models::touches_test_split(episodes)) return {};
-  return models::agents::evaluated_checkpoints(config["agent"].get<std::string>(), agent_options(config), agent_inputs(config));
-}
-
 // At submit, what cannot work is refused naming its field, instead of becoming a failed job: a
 // learned agent's checkpoint that is missing or another model's, a camera other than the one it
 // was trained with, a missing segmenter or counterfactual file, a second test evaluation without
@@ -251,10 +244,14 @@ int run_eval(JobContext& job) {
   ec.envs = c["envs"].get<int>();
   ec.threads = c["threads"].get<int>();
   ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints on test scenes.
-  const auto tested = tested_checkpoints(c, dataset.episodes);
-  models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
   const auto inputs = agent_inputs(c);
+  const auto options = agent_options(c);
+  // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints (and setting II's
+  // counterfactual) on test scenes.
+  const auto tested = models::touches_test_split(dataset.episodes)
+                          ? models::agents::evaluated_checkpoints(c["agent"].get<std::string>(), options, inputs)
+                          : std::vector<std::string>{};
+  models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
   const auto& entry = models::agents::builtin_agents().get(c["agent"].get<std::string>());
   if (entry.camera_from_checkpoint && !inputs.checkpoint.empty()) {
     const auto trained = models::rl::checkpoint_task(inputs.checkpoint);
@@ -265,7 +262,7 @@ int run_eval(JobContext& job) {
                        "); set the job's width and height to the checkpoint's");
   }
   if (entry.learned() || !inputs.segmenter.empty()) models::configure_torch(ec.threads);
-  auto built = models::agents::build_agent(entry.name, agent_options(c), inputs, ec.task, config_field);
+  auto built = models::agents::build_agent(entry.name, options, inputs, ec.task, config_field);
   job.log(built.description + " (agent " + built.label + ")");
   auto agent = std::move(built.agent);
   models::segdt::SegDTAgent* segdt = built.segdt;

@@ -435,7 +435,8 @@ inline json wait_for_state(int port, std::int64_t id, const std::string& state, 
 inline json wait_for_state_while_progressing(int port, std::int64_t id, const std::string& state,
                                              std::chrono::seconds idle = 60s, std::chrono::seconds cap = 900s) {
   const auto start = Clock::now();
-  std::size_t seen = 0;
+  std::size_t log_bytes = 0;
+  std::int64_t metric_seq = 0;  // the newest metric seen: only newer ones are fetched
   auto last_progress = start;
   json job;
   while (Clock::now() - start < cap) {
@@ -444,9 +445,11 @@ inline json wait_for_state_while_progressing(int port, std::int64_t id, const st
     if (reached) return job;
     const std::string s = job.is_object() ? job.value("state", "") : "";
     if (!job.is_object() || s == "succeeded" || s == "failed" || s == "stopped" || s == "cancelled") break;
-    const std::size_t now = get(port, "/api/jobs/" + std::to_string(id) + "/log").body.size() + metrics(port, id).size();
-    if (now != seen) {
-      seen = now;
+    const std::size_t bytes = get(port, "/api/jobs/" + std::to_string(id) + "/log").body.size();
+    const auto fresh = metrics(port, id, "?since=" + std::to_string(metric_seq));
+    if (bytes != log_bytes || !fresh.empty()) {
+      log_bytes = bytes;
+      if (!fresh.empty()) metric_seq = fresh.back().value("seq", metric_seq);
       last_progress = Clock::now();
     } else if (Clock::now() - last_progress > idle) {
       break;

@@ -67,6 +67,7 @@ add_library(segnav_backend
   http/websocket_session.cpp
 )
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
+segnav_torch_pch(segnav_backend)  # models/CMakeLists.txt
 target_link_libraries(segnav_backend
   PUBLIC segnav_sim segnav_models segnav_telemetry CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
          Boost::boost SQLite::SQLite3 PkgConfig::WEBPMUX PkgConfig::CAIRO)

@@ -26,6 +26,12 @@ add_library(segnav_sim
   scene/procgen_textures.cpp
   scene/layout_statistics.cpp
   scene/scene_io.cpp
+  scene/io/naming.cpp
+  scene/io/sidecars.cpp
+  scene/io/assimp_meshes.cpp
+  scene/io/generic_reader.cpp
+  scene/io/hm3d_reader.cpp
+  scene/io/glb_export.cpp
   scene/scene_orientation.cpp
   render/camera.cpp
   render/ray_caster.cpp

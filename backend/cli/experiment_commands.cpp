@@ -151,6 +151,9 @@ void add_lstde(CLI::App& experiment) {
   cmd->add_flag("--sample", r->sample, "the learned agents sample their actions instead of taking the most likely");
   cmd->add_option("--out", *out, "folder for lstde.md and lstde.json")->capture_default_str();
   cmd->add_option("--readme", *readme, "results page to write the tables into (empty: none)")->capture_default_str();
+  cmd->add_option("--max-steps", r->max_steps,
+                  "steps before an episode ends (0: the task's 500; fewer: a quick check, not a result)")
+      ->capture_default_str();
   cmd->add_option("--envs", r->envs, "environments run side by side")->capture_default_str();
   cmd->add_option("--threads", r->threads, "threads")->capture_default_str();
   cmd->add_option("--device", r->device, "cpu | cuda[:N]")->capture_default_str();

@@ -15,11 +15,11 @@
 #include "backend/cli/provenance.h"
 #include "backend/cli/scene_source.h"
 #include "backend/cli/task_options.h"
+#include "models/core/checkpoint.h"
 #include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_training.h"
-#include "models/rl/checkpoint.h"
 #include "models/rl/trainer.h"
 #include "models/sac/sac_evaluation.h"
 #include "models/seg/predicted_mask_agent.h"
@@ -355,7 +355,7 @@ void add_eval(CLI::App& app) {
     config.envs = *envs;
     config.threads = *threads;
     if (entry.camera_from_checkpoint && !ckpt->empty())
-      task->apply_checkpoint_camera(config.task, models::rl::checkpoint_task(*ckpt), *ckpt);
+      task->apply_checkpoint_camera(config.task, models::checkpoint_task(*ckpt), *ckpt);
     if (entry.checkpoint != models::agents::CheckpointUse::kNone || !inputs.segmenter.empty()) models::configure_torch(*threads);
     auto built = models::agents::build_agent(entry.name, options, inputs, config.task, shown);
     std::size_t finished = 0;

@@ -9,7 +9,7 @@
 #include <mutex>
 #include <vector>
 
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "sims/core/check.h"
 
 namespace segnav::backend::http {
@@ -36,7 +36,7 @@ nlohmann::json checkpoint_camera(const std::string& path) {
   if (it != cache.end() && it->second.first == written) return it->second.second;
   nlohmann::json camera;
   try {
-    camera = camera_of(models::rl::checkpoint_task(path));
+    camera = camera_of(models::checkpoint_task(path));
   } catch (const std::exception&) {
     camera = nullptr;
   }
@@ -87,7 +87,7 @@ nlohmann::json read_reference_checkpoints(const std::string& folder) {
   for (const auto& file : files) {
     const std::string path = fs::absolute(file).lexically_normal().string();
     try {
-      const auto meta = models::rl::read_checkpoint_meta(path, "");
+      const auto meta = models::read_checkpoint_meta(path, "");
       auto metrics = meta.metrics;
       if (metrics.is_object()) metrics.erase("colour_classifier");  // a lookup table, not a metric
       const auto written = fs::last_write_time(file);

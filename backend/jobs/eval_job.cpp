@@ -25,11 +25,11 @@
 #include "backend/media/mask_runs.h"
 #include "backend/media/stored_episode.h"
 #include "models/agents/agent_registry.h"
+#include "models/core/checkpoint.h"
 #include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
-#include "models/rl/checkpoint.h"
-#include "models/seg/predicted_mask_agent.h"
 #include "models/lstde/lstde_agent.h"
+#include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
 #include "sims/core/text.h"
 #include "sims/env/evaluation.h"
@@ -206,11 +206,11 @@ void complete_eval_config(nlohmann::json& config, const std::string&) {
     const std::string checkpoint = server_file("checkpoint");
     if (checkpoint.empty()) refuse("checkpoint", "agent " + agent + " needs a checkpoint");
     try {
-      models::rl::read_checkpoint_meta(checkpoint, entry.checkpoint_model);
+      models::read_checkpoint_meta(checkpoint, entry.checkpoint_model);
     } catch (const Error& e) {
       refuse("checkpoint", e.what());
     }
-    trained = models::rl::checkpoint_task(checkpoint);
+    trained = models::checkpoint_task(checkpoint);
     if (entry.options.has("counterfactual")) server_file("counterfactual");
   }
   for (const char* key : {"width", "height"}) {
@@ -233,188 +233,249 @@ void complete_eval_config(nlohmann::json& config, const std::string&) {
   }
 }
 
-int run_eval(JobContext& job) {
-  const auto& c = job.config();
-  const auto task = job_task_config(c);
-  const auto dataset = job_episodes(job, task);
+// One eval job's run: the agent as the registry builds it (and the segmenter beside it), the live
+// stream of one environment, each episode's metrics, trajectory and video, and the test ledger.
+class EvalRun {
+ public:
+  explicit EvalRun(JobContext& job);
+  int run();
 
-  sim::env::EvaluationConfig ec;
-  ec.task = task;
-  ec.scenes = job_scene_search(job);
-  ec.envs = c["envs"].get<int>();
-  ec.threads = c["threads"].get<int>();
-  ec.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  const auto inputs = agent_inputs(c);
-  const auto options = agent_options(c);
-  // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints (and setting II's
-  // counterfactual) on test scenes.
-  const auto tested = models::touches_test_split(dataset.episodes)
-                          ? models::agents::evaluated_checkpoints(c["agent"].get<std::string>(), options, inputs)
-                          : std::vector<std::string>{};
-  models::check_test_evaluation(tested, c["again"].get<std::string>(), "again");
-  const auto& entry = models::agents::builtin_agents().get(c["agent"].get<std::string>());
-  if (entry.camera_from_checkpoint && !inputs.checkpoint.empty()) {
-    const auto trained = models::rl::checkpoint_task(inputs.checkpoint);
-    for (const char* key : {"width", "height"})
-      SEGNAV_CHECK(!trained.contains(key) || trained[key].get<int>() == c[key].get<int>(),
-                   std::string(key) + " " + std::to_string(c[key].get<int>()) + " differs from the camera " +
-                       inputs.checkpoint + " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
-                       "); set the job's width and height to the checkpoint's");
-  }
-  if (entry.learned() || !inputs.segmenter.empty()) models::configure_torch(ec.threads);
-  auto built = models::agents::build_agent(entry.name, options, inputs, ec.task, config_field);
-  job.log(built.description + " (agent " + built.label + ")");
-  auto agent = std::move(built.agent);
-  models::segdt::SegDTAgent* segdt = built.segdt;
-  models::lstde::LstdeAgent* lstde = built.lstde;
-  const bool segdt_predicts = segdt && inputs.masks == models::agents::MaskSource::kOwn;
+ private:
+  void build_agent();
+  void record(sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions);
+  void write_video(const nlohmann::json& trajectory, int number);
+  void stream(sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions);
+  void finish_episode(const sim::task::EpisodeOutcome& o);
+  bool step(sim::env::VectorEnv& envs);
+  void record_in_test_ledger(const sim::env::EvaluationResult& result, const nlohmann::json& summary);
+
+  JobContext& job_;
+  const nlohmann::json& c_;
+  const sim::task::TaskConfig task_;
+  const sim::task::EpisodeDataset dataset_;
+  sim::env::EvaluationConfig ec_;
+  const models::agents::AgentInputs inputs_;
+  const nlohmann::json options_;
+  std::vector<std::string> tested_;  // the checkpoints this run evaluates on test scenes
+
+  std::unique_ptr<sim::env::Agent> agent_;
+  models::segdt::SegDTAgent* segdt_ = nullptr;
+  models::lstde::LstdeAgent* lstde_ = nullptr;
+  bool segdt_predicts_ = false;  // SegDT on its own masks: predicted_mask streams
   // The single-frame segmenter labels every frame: the agent's input (the registry's wrapper when
   // the agent acts on its masks) or the baseline beside it.
-  models::seg::PredictedMaskAgent* baseline = built.predicted;
-  if (!inputs.segmenter.empty() && !baseline) {
-    ec.task.rgb = true;
-    auto segmenter = models::seg::Segmenter::load(inputs.segmenter);
-    job.log("segmenter " + inputs.segmenter + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
-    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent), segmenter, false);
-    baseline = wrapped.get();
-    agent = std::move(wrapped);
-  }
+  models::seg::PredictedMaskAgent* baseline_ = nullptr;
 
-  const double stream_fps = c["stream_fps"].get<double>(), steps_per_s = c["steps_per_s"].get<double>();
-  const auto sensor_streams = FrameComposer::sensor_streams_from(c["streams"].get<std::string>());
-  const auto stream_specs = sim::env::resolve_sensors(ec.task, sensor_streams);
-  FrameComposer composer(80, stream_specs);
-  if (auto* t = job.telemetry())
-    for (const auto& s : sensor_streams) t->offer_image(s);
-  const auto start = Clock::now();
-  auto next_frame = start;
-  long long vector_steps = 0, env_steps = 0;
-  std::vector<sim::task::EpisodeOutcome> outcomes;
+  const double stream_fps_, steps_per_s_;
+  const std::vector<std::string> sensor_streams_;
+  std::vector<sim::env::SensorSpec> stream_specs_;
+  std::unique_ptr<FrameComposer> composer_;
+  Clock::time_point start_, next_frame_;
+  long long vector_steps_ = 0, env_steps_ = 0;
+  std::vector<sim::task::EpisodeOutcome> outcomes_;
 
   // Every episode's camera poses and actions, step by step, for replay (store::Store::add_trajectory).
-  const int trajectory_cap = c["trajectory_cap"].get<int>(), record_videos = c["record_videos"].get<int>();
-  std::map<std::pair<std::string, std::string>, nlohmann::json> recording;
-  auto record = [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
-    if (trajectory_cap <= 0 && record_videos <= 0) return;
-    for (int i = 0; i < envs.size(); ++i) {
-      auto& env = envs.env(i);
-      if (env.idle()) continue;
-      const auto& e = env.episode();
-      auto& t = recording[{e.scene_id, e.episode_id}];
-      if (t.is_null())
-        t = {{"scene_id", e.scene_id}, {"episode_id", e.episode_id}, {"goal_category", e.object_category},
-             {"poses", nlohmann::json::array()}, {"actions", nlohmann::json::array()}};
-      const auto pose = env.camera_pose();
-      t["poses"].push_back({pose.position.x(), pose.position.y(), pose.position.z(), pose.yaw, pose.pitch});
-      t["actions"].push_back(static_cast<std::size_t>(i) < actions.size() ? static_cast<int>(actions[static_cast<std::size_t>(i)]) : -1);
-      // The predicted masks themselves, as run lengths, so that a video shows them (media/episode_video.h).
-      if (segdt_predicts) {
-        t["predicted_iou"].push_back(segdt->last_goal_iou()[static_cast<std::size_t>(i)]);
-        t["predicted_mask"].push_back(media::mask_to_runs(goal_mask_of(segdt->last_prediction(), i, env)));
-      }
-      if (baseline) {
-        t["baseline_iou"].push_back(baseline->last_goal_iou()[static_cast<std::size_t>(i)]);
-        t["baseline_mask"].push_back(media::mask_to_runs(goal_mask_of(baseline->last_prediction(), i, env)));
-      }
-      if (lstde) t["layout_gap"].push_back(lstde->layout()[static_cast<std::size_t>(i)].gap);
-    }
-  };
-
+  const int trajectory_cap_, record_videos_;
+  std::map<std::pair<std::string, std::string>, nlohmann::json> recording_;
   // The first record_videos episodes' videos, written as they finish into DATA/videos/<job id>/.
-  int videos_written = 0;
-  std::unique_ptr<media::ReplayRenderer> video_renderer;
-  auto write_video = [&](const nlohmann::json& trajectory, int number) {
-    if (!video_renderer) video_renderer = std::make_unique<media::ReplayRenderer>(job.data_dir());
-    const std::string scene = trajectory["scene_id"], episode = trajectory["episode_id"];
-    const std::string name = media::episode_video_name(scene, episode, "mp4");
-    const auto path = std::filesystem::path(media::job_video_dir(job.data_dir(), job.job_id())) / name;
-    const int frames = media::write_episode_video(*video_renderer, job.config(), trajectory, path.string(), {});
-    job.metric("video", number, {{"file", name}, {"frames", frames}, {"scene_id", scene}, {"episode_id", episode},
-                                 {"url", "/api/jobs/" + std::to_string(job.job_id()) + "/videos/" + name}});
-  };
+  int videos_written_ = 0;
+  std::unique_ptr<media::ReplayRenderer> video_renderer_;
+};
 
-  AfterActAgent streaming(*agent, [&](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
-    record(envs, actions);
-    int shown = -1;
-    for (int i = 0; i < envs.size() && shown < 0; ++i)
-      if (!envs.env(i).idle()) shown = i;
-    if (shown < 0) return;
-    auto& env = envs.env(shown);
-    const auto predicted = segdt_predicts ? goal_mask_of(segdt->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
-    publish_live(job, env, predicted, stream_specs);
-    const auto now = Clock::now();
-    const bool frame_due = stream_fps > 0 && now >= next_frame;
-    if (lstde) publish_layout(job, env_steps, shown, env, lstde->layout()[static_cast<std::size_t>(shown)], frame_due);
-    if (!frame_due) return;
-    if (lstde) composer.set_map_marks(expected_goal_places(env, lstde->layout()[static_cast<std::size_t>(shown)].goal_row));
-    next_frame = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps));
-    nlohmann::json step = {{"env", shown}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
-    StreamedMask shown_predicted, shown_baseline;
-    if (segdt_predicts) {
-      shown_predicted = {&predicted, segdt->last_goal_iou()[static_cast<std::size_t>(shown)]};
-      if (shown_predicted.iou >= 0) step["predicted_iou"] = shown_predicted.iou;
-    }
-    const auto baseline_mask = baseline ? goal_mask_of(baseline->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
-    if (baseline && !baseline_mask.empty()) {
-      shown_baseline = {&baseline_mask, baseline->last_goal_iou()[static_cast<std::size_t>(shown)]};
-      if (shown_baseline.iou >= 0) step["goal_iou"] = shown_baseline.iou;
-    }
-    composer.stream(job, env, shown_predicted, shown_baseline);
-    job.metric("step", env_steps, step);
-  }, sensor_streams, sim::env::default_sensors(ec.task));
+EvalRun::EvalRun(JobContext& job)
+    : job_(job),
+      c_(job.config()),
+      task_(job_task_config(c_)),
+      dataset_(job_episodes(job, task_)),
+      inputs_(agent_inputs(c_)),
+      options_(agent_options(c_)),
+      stream_fps_(c_["stream_fps"].get<double>()),
+      steps_per_s_(c_["steps_per_s"].get<double>()),
+      sensor_streams_(FrameComposer::sensor_streams_from(c_["streams"].get<std::string>())),
+      trajectory_cap_(c_["trajectory_cap"].get<int>()),
+      record_videos_(c_["record_videos"].get<int>()) {
+  ec_.task = task_;
+  ec_.scenes = job_scene_search(job);
+  ec_.envs = c_["envs"].get<int>();
+  ec_.threads = c_["threads"].get<int>();
+  ec_.seed = static_cast<std::uint64_t>(c_["seed"].get<int>());
+  // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints (and setting II's
+  // counterfactual) on test scenes.
+  if (models::touches_test_split(dataset_.episodes))
+    tested_ = models::agents::evaluated_checkpoints(c_["agent"].get<std::string>(), options_, inputs_);
+  models::check_test_evaluation(tested_, c_["again"].get<std::string>(), "again");
+  build_agent();
+  stream_specs_ = sim::env::resolve_sensors(ec_.task, sensor_streams_);
+  composer_ = std::make_unique<FrameComposer>(80, stream_specs_);
+  if (auto* t = job.telemetry())
+    for (const auto& s : sensor_streams_) t->offer_image(s);
+}
 
-  sim::env::EvaluationHooks hooks;
-  hooks.on_episode = [&](const sim::task::EpisodeOutcome& o) {
-    outcomes.push_back(o);
-    const auto m = sim::task::compute_metrics(o, task.success_distance);
-    auto episode = sim::task::to_json(o, m);
-    const double predicted_iou = segdt_predicts ? segdt->episode_iou().iou(o.scene_id, o.episode_id) : -1;
-    const double baseline_iou = baseline ? baseline->episode_iou().iou(o.scene_id, o.episode_id) : -1;
-    if (predicted_iou >= 0) episode["predicted_iou"] = predicted_iou;
-    if (baseline_iou >= 0) episode["baseline_iou"] = baseline_iou;
-    job.metric("episode", env_steps, episode);
-    if (const auto it = recording.find({o.scene_id, o.episode_id}); it != recording.end()) {
-      it->second["success"] = o.success;
-      it->second["spl"] = m.spl;
-      if (videos_written < record_videos) write_video(it->second, ++videos_written);
-      if (trajectory_cap > 0) job.trajectory(o.scene_id, o.episode_id, it->second, trajectory_cap);
-      recording.erase(it);
-    }
-    const auto summary = sim::task::summarise(outcomes, task.success_distance);
-    auto values = sim::task::to_json(summary)["overall"];
-    values["steps_per_s"] = env_steps / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start).count());
-    values["episodes_total"] = dataset.episodes.size();
-    if (baseline) values["goal_mask_iou"] = baseline->mean_goal_iou();
-    if (segdt_predicts) values["predicted_mask_iou"] = segdt->mean_goal_iou();
-    if (lstde) values["mean_layout_gap"] = lstde->mean_gap();
-    job.metric("summary", env_steps, values);
-    if (auto* t = job.telemetry())
-      t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
-                  o.collisions, predicted_iou, baseline_iou});
-  };
-  hooks.on_step = [&](sim::env::VectorEnv& envs) {
-    ++vector_steps;
-    for (int i = 0; i < envs.size(); ++i) env_steps += !envs.env(i).idle();
-    if (steps_per_s > 0) std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<long long>(vector_steps * 1e6 / steps_per_s)));
-    return !job.stop_requested();
-  };
-  const auto result = sim::env::evaluate(ec, dataset.episodes, streaming, hooks);
-  auto final_summary = result.to_json(task.success_distance);
-  final_summary.erase("episodes");
-  if (!tested.empty()) {  // a stopped run looked at test too: it is recorded, as stopped
-    nlohmann::json described = c;
-    for (const char* key : {"dds", "dds_domain", "dds_linger_s", "dds_wait_s", "stream_fps", "steps_per_s", "trajectory_cap"})
-      described.erase(key);
-    auto recorded = models::evaluation_record(final_summary, result.outcomes.size());
-    recorded["stopped"] = job.stop_requested();
-    models::record_test_evaluation(tested, "eval job " + std::to_string(job.job_id()) + " " + described.dump(),
-                                   cli::source_commit(),
-                                   recorded, c["again"].get<std::string>());
-    job.log("recorded in the test ledger (" + models::test_ledger_file(tested.front()) + ")");
+void EvalRun::build_agent() {
+  const auto& entry = models::agents::builtin_agents().get(c_["agent"].get<std::string>());
+  if (entry.camera_from_checkpoint && !inputs_.checkpoint.empty()) {
+    const auto trained = models::checkpoint_task(inputs_.checkpoint);
+    for (const char* key : {"width", "height"})
+      SEGNAV_CHECK(!trained.contains(key) || trained[key].get<int>() == c_[key].get<int>(),
+                   std::string(key) + " " + std::to_string(c_[key].get<int>()) + " differs from the camera " +
+                       inputs_.checkpoint + " was trained with (" + key + " " + std::to_string(trained.value(key, 0)) +
+                       "); set the job's width and height to the checkpoint's");
   }
-  job.log("evaluated " + std::to_string(result.outcomes.size()) + " episodes: " + final_summary["overall"].dump());
+  if (entry.learned() || !inputs_.segmenter.empty()) models::configure_torch(ec_.threads);
+  auto built = models::agents::build_agent(entry.name, options_, inputs_, ec_.task, config_field);
+  job_.log(built.description + " (agent " + built.label + ")");
+  agent_ = std::move(built.agent);
+  segdt_ = built.segdt;
+  lstde_ = built.lstde;
+  segdt_predicts_ = segdt_ && inputs_.masks == models::agents::MaskSource::kOwn;
+  baseline_ = built.predicted;
+  if (!inputs_.segmenter.empty() && !baseline_) {
+    ec_.task.rgb = true;
+    auto segmenter = models::seg::Segmenter::load(inputs_.segmenter);
+    job_.log("segmenter " + inputs_.segmenter + " (" + std::to_string(segmenter->config().model.resolution) + " px)");
+    auto wrapped = std::make_unique<models::seg::PredictedMaskAgent>(std::move(agent_), segmenter, false);
+    baseline_ = wrapped.get();
+    agent_ = std::move(wrapped);
+  }
+}
+
+void EvalRun::record(sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
+  if (trajectory_cap_ <= 0 && record_videos_ <= 0) return;
+  for (int i = 0; i < envs.size(); ++i) {
+    auto& env = envs.env(i);
+    if (env.idle()) continue;
+    const auto& e = env.episode();
+    auto& t = recording_[{e.scene_id, e.episode_id}];
+    if (t.is_null())
+      t = {{"scene_id", e.scene_id}, {"episode_id", e.episode_id}, {"goal_category", e.object_category},
+           {"poses", nlohmann::json::array()}, {"actions", nlohmann::json::array()}};
+    const auto pose = env.camera_pose();
+    const auto k = static_cast<std::size_t>(i);
+    t["poses"].push_back({pose.position.x(), pose.position.y(), pose.position.z(), pose.yaw, pose.pitch});
+    t["actions"].push_back(k < actions.size() ? static_cast<int>(actions[k]) : -1);
+    // The predicted masks themselves, as run lengths, so that a video shows them (media/episode_video.h).
+    if (segdt_predicts_) {
+      t["predicted_iou"].push_back(segdt_->last_goal_iou()[k]);
+      t["predicted_mask"].push_back(media::mask_to_runs(goal_mask_of(segdt_->last_prediction(), i, env)));
+    }
+    if (baseline_) {
+      t["baseline_iou"].push_back(baseline_->last_goal_iou()[k]);
+      t["baseline_mask"].push_back(media::mask_to_runs(goal_mask_of(baseline_->last_prediction(), i, env)));
+    }
+    if (lstde_) t["layout_gap"].push_back(lstde_->layout()[k].gap);
+  }
+}
+
+void EvalRun::write_video(const nlohmann::json& trajectory, int number) {
+  if (!video_renderer_) video_renderer_ = std::make_unique<media::ReplayRenderer>(job_.data_dir());
+  const std::string scene = trajectory["scene_id"], episode = trajectory["episode_id"];
+  const std::string name = media::episode_video_name(scene, episode, "mp4");
+  const auto path = std::filesystem::path(media::job_video_dir(job_.data_dir(), job_.job_id())) / name;
+  const int frames = media::write_episode_video(*video_renderer_, job_.config(), trajectory, path.string(), {});
+  job_.metric("video", number, {{"file", name}, {"frames", frames}, {"scene_id", scene}, {"episode_id", episode},
+                                {"url", "/api/jobs/" + std::to_string(job_.job_id()) + "/videos/" + name}});
+}
+
+// After each act: record every environment, and stream the first busy one (DDS every step; the
+// page's frame at stream_fps).
+void EvalRun::stream(sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) {
+  record(envs, actions);
+  int shown = -1;
+  for (int i = 0; i < envs.size() && shown < 0; ++i)
+    if (!envs.env(i).idle()) shown = i;
+  if (shown < 0) return;
+  const auto k = static_cast<std::size_t>(shown);
+  auto& env = envs.env(shown);
+  const auto predicted = segdt_predicts_ ? goal_mask_of(segdt_->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
+  publish_live(job_, env, predicted, stream_specs_);
+  const auto now = Clock::now();
+  const bool frame_due = stream_fps_ > 0 && now >= next_frame_;
+  if (lstde_) publish_layout(job_, env_steps_, shown, env, lstde_->layout()[k], frame_due);
+  if (!frame_due) return;
+  if (lstde_) composer_->set_map_marks(expected_goal_places(env, lstde_->layout()[k].goal_row));
+  next_frame_ = now + std::chrono::microseconds(static_cast<long long>(1e6 / stream_fps_));
+  nlohmann::json step = {{"env", shown}, {"distance", env.distance_to_goal()}, {"goal_fraction", env.goal_fraction()}};
+  StreamedMask shown_predicted, shown_baseline;
+  if (segdt_predicts_) {
+    shown_predicted = {&predicted, segdt_->last_goal_iou()[k]};
+    if (shown_predicted.iou >= 0) step["predicted_iou"] = shown_predicted.iou;
+  }
+  const auto baseline_mask = baseline_ ? goal_mask_of(baseline_->last_prediction(), shown, env) : std::vector<std::uint8_t>{};
+  if (baseline_ && !baseline_mask.empty()) {
+    shown_baseline = {&baseline_mask, baseline_->last_goal_iou()[k]};
+    if (shown_baseline.iou >= 0) step["goal_iou"] = shown_baseline.iou;
+  }
+  composer_->stream(job_, env, shown_predicted, shown_baseline);
+  job_.metric("step", env_steps_, step);
+}
+
+void EvalRun::finish_episode(const sim::task::EpisodeOutcome& o) {
+  outcomes_.push_back(o);
+  const auto m = sim::task::compute_metrics(o, task_.success_distance);
+  auto episode = sim::task::to_json(o, m);
+  const double predicted_iou = segdt_predicts_ ? segdt_->episode_iou().iou(o.scene_id, o.episode_id) : -1;
+  const double baseline_iou = baseline_ ? baseline_->episode_iou().iou(o.scene_id, o.episode_id) : -1;
+  if (predicted_iou >= 0) episode["predicted_iou"] = predicted_iou;
+  if (baseline_iou >= 0) episode["baseline_iou"] = baseline_iou;
+  job_.metric("episode", env_steps_, episode);
+  if (const auto it = recording_.find({o.scene_id, o.episode_id}); it != recording_.end()) {
+    it->second["success"] = o.success;
+    it->second["spl"] = m.spl;
+    if (videos_written_ < record_videos_) write_video(it->second, ++videos_written_);
+    if (trajectory_cap_ > 0) job_.trajectory(o.scene_id, o.episode_id, it->second, trajectory_cap_);
+    recording_.erase(it);
+  }
+  const auto summary = sim::task::summarise(outcomes_, task_.success_distance);
+  auto values = sim::task::to_json(summary)["overall"];
+  values["steps_per_s"] = env_steps_ / std::max(1e-6, std::chrono::duration<double>(Clock::now() - start_).count());
+  values["episodes_total"] = dataset_.episodes.size();
+  if (baseline_) values["goal_mask_iou"] = baseline_->mean_goal_iou();
+  if (segdt_predicts_) values["predicted_mask_iou"] = segdt_->mean_goal_iou();
+  if (lstde_) values["mean_layout_gap"] = lstde_->mean_gap();
+  job_.metric("summary", env_steps_, values);
+  if (auto* t = job_.telemetry())
+    t->episode({o.episode_id, o.scene_id, o.goal_category, o.success, m.spl, m.soft_spl, m.dts, o.steps, m.path_length,
+                o.collisions, predicted_iou, baseline_iou});
+}
+
+bool EvalRun::step(sim::env::VectorEnv& envs) {
+  ++vector_steps_;
+  for (int i = 0; i < envs.size(); ++i) env_steps_ += !envs.env(i).idle();
+  if (steps_per_s_ > 0)
+    std::this_thread::sleep_until(start_ + std::chrono::microseconds(static_cast<long long>(vector_steps_ * 1e6 / steps_per_s_)));
+  return !job_.stop_requested();
+}
+
+// A run that looked at test is recorded, a stopped one as stopped.
+void EvalRun::record_in_test_ledger(const sim::env::EvaluationResult& result, const nlohmann::json& summary) {
+  nlohmann::json described = c_;
+  for (const char* key : {"dds", "dds_domain", "dds_linger_s", "dds_wait_s", "stream_fps", "steps_per_s", "trajectory_cap"})
+    described.erase(key);
+  auto recorded = models::evaluation_record(summary, result.outcomes.size());
+  recorded["stopped"] = job_.stop_requested();
+  models::record_test_evaluation(tested_, "eval job " + std::to_string(job_.job_id()) + " " + described.dump(),
+                                 cli::source_commit(), recorded, c_["again"].get<std::string>());
+  job_.log("recorded in the test ledger (" + models::test_ledger_file(tested_.front()) + ")");
+}
+
+int EvalRun::run() {
+  AfterActAgent streaming(
+      *agent_,
+      [this](sim::env::SimulatorAccess& envs, const std::vector<sim::nav::Action>& actions) { stream(envs, actions); },
+      sensor_streams_, sim::env::default_sensors(ec_.task));
+  sim::env::EvaluationHooks hooks;
+  hooks.on_episode = [this](const sim::task::EpisodeOutcome& o) { finish_episode(o); };
+  hooks.on_step = [this](sim::env::VectorEnv& envs) { return step(envs); };
+  start_ = next_frame_ = Clock::now();
+  const auto result = sim::env::evaluate(ec_, dataset_.episodes, streaming, hooks);
+  auto final_summary = result.to_json(task_.success_distance);
+  final_summary.erase("episodes");
+  if (!tested_.empty()) record_in_test_ledger(result, final_summary);
+  job_.log("evaluated " + std::to_string(result.outcomes.size()) + " episodes: " + final_summary["overall"].dump());
   return 0;
 }
+
+int run_eval(JobContext& job) { return EvalRun(job).run(); }
 
 // The agents an eval job runs: every registered one with discrete actions.
 std::vector<std::string> discrete_agents() {

@@ -12,7 +12,7 @@
 #include <string>
 
 #include "backend/jobs/job_context.h"
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "models/rl/distributed_config.h"
 #include "sims/core/environment.h"
 
@@ -39,7 +39,7 @@ inline void resume_from_job_state(JobContext& job, std::string& resume, const st
   } else if (!restarted) {
     return;
   }
-  const auto meta = resume.empty() ? models::rl::CheckpointMeta{} : models::rl::read_checkpoint_meta(resume, model);
+  const auto meta = resume.empty() ? models::CheckpointMeta{} : models::read_checkpoint_meta(resume, model);
   const long long step = updates_are_steps ? meta.updates : meta.step;
   job.log("continuing at step " + std::to_string(meta.step) + ", update " + std::to_string(meta.updates));
   job.metric("resume", step, {{"step", meta.step}, {"updates", meta.updates}, {"world_size", world_size}});

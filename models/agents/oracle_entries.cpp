@@ -2,8 +2,8 @@
 // exploring oracle, the frontier explorer, the two layout-guided oracles with an L-sTDE
 // checkpoint's layout prior, and uniform random moves. Every oracle reads the simulator.
 #include "models/agents/agent_registry.h"
+#include "models/core/checkpoint.h"
 #include "models/lstde/lstde_training.h"
-#include "models/rl/checkpoint.h"
 #include "sims/env/frontier_explorer.h"
 #include "sims/env/scene_library.h"
 

@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "models/core/paper_values.h"
 #include "models/core/torch_runtime.h"
 #include "models/downstream/downstream_training.h"
 #include "sims/core/atomic_file.h"
@@ -21,24 +22,15 @@ namespace fs = std::filesystem;
 namespace ds = sim::dataset;
 using Clock = std::chrono::steady_clock;
 
-// The embodiment paper, Table 3: (training from scratch, embodiment for representation learning).
+// The embodiment paper, Table 3 (models/papers/embodiment.json): training from scratch and
+// embodiment for representation learning, by our task name.
 struct PaperRow {
-  Task task;
   double scratch, pretrained;
-  const char* shown;  // how the paper writes its metric
-};
-constexpr PaperRow kPaper[] = {
-    {Task::kPose, 0.109, 0.098, "top-1 accuracy"},
-    {Task::kDepth, 0.344, 0.322, "relative difference"},
-    {Task::kNormal, 35.9, 35.2, "mean angle distance"},
-    {Task::kOpticalFlow, 0.211, 0.138, "end-point error"},
-    {Task::kSceneFlow, 0.247, 0.217, "3D end-point error"},
 };
 
-const PaperRow& paper_row(Task task) {
-  for (const auto& r : kPaper)
-    if (r.task == task) return r;
-  throw Error("no paper row");
+PaperRow paper_row(Task task) {
+  const auto values = paper_table("embodiment", "Table 3").values(task_name(task));
+  return {values.at(0), values.at(1)};
 }
 
 std::pair<int, int> sizes_of(const DownstreamDataSizes& d, ds::DownstreamKind kind) {

@@ -1,6 +1,6 @@
 #include "models/downstream/downstream_networks.h"
 
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/check.h"
 #include "sims/dataset/downstream_data.h"
@@ -129,7 +129,7 @@ torch::Tensor DownstreamNetImpl::forward(const torch::Tensor& frames) {
 sac::SacModelConfig encoder_sizes(const std::string& path) {
   // From the metadata alone: every SAC checkpoint (training, policy, encoder) records its model's
   // sizes under config.model.
-  const auto meta = rl::read_checkpoint_meta(path, "");
+  const auto meta = read_checkpoint_meta(path, "");
   SEGNAV_CHECK(meta.model == "sac" || meta.model == "sac-policy" || meta.model == "sac-encoder",
                path + ": a '" + meta.model + "' checkpoint, but a SAC one ('sac', 'sac-policy' or 'sac-encoder') is needed");
   sac::SacModelConfig sizes;
@@ -143,7 +143,7 @@ sac::SacModelConfig encoder_sizes(const std::string& path) {
 }
 
 void load_pretrained_resnet(const std::string& path, sac::ResNet9& resnet) {
-  const auto meta = rl::read_checkpoint_meta(path, "");
+  const auto meta = read_checkpoint_meta(path, "");
   sac::ResNet9 source = meta.model == "sac-encoder" ? sac::load_encoder(path)->resnet
                                                    : sac::load_sac_policy(path).policy->encoder->resnet;
   SEGNAV_CHECK(source->base_channels == resnet->base_channels,

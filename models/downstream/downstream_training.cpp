@@ -5,8 +5,8 @@
 #include <cstring>
 #include <random>
 
+#include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
-#include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::downstream {
@@ -239,20 +239,20 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
     hooks.on_progress(p);
   }
   if (!checkpoint.empty()) {
-    rl::CheckpointMeta meta;
+    CheckpointMeta meta;
     meta.model = "downstream";
     meta.updates = step;
     meta.config = {{"config", config.to_json()},
                    {"encoder_sizes", {{"base_channels", sizes.base_channels}, {"groups", sizes.groups}}}};
     meta.metrics = {{task_metric(task).name, result.metric}, {"val_samples", result.val_samples}};
     net->to(torch::kCPU);
-    rl::save_checkpoint(checkpoint, meta, *net, nullptr);
+    save_checkpoint(checkpoint, meta, *net, nullptr);
   }
   return result;
 }
 
 LoadedDownstream load_downstream(const std::string& path) {
-  const auto meta = rl::read_checkpoint_meta(path, "downstream");
+  const auto meta = read_checkpoint_meta(path, "downstream");
   LoadedDownstream out;
   sac::SacModelConfig sizes;
   try {
@@ -263,7 +263,7 @@ LoadedDownstream load_downstream(const std::string& path) {
     throw Error(path + ": the checkpoint's config is not a downstream config (" + e.what() + ")");
   }
   out.net = DownstreamNet(out.config.task_kind(), sizes, out.config);
-  rl::load_checkpoint(path, "downstream", *out.net, nullptr);
+  load_checkpoint(path, "downstream", *out.net, nullptr);
   return out;
 }
 

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
+#include "models/core/checkpoint.h"
 #include "models/core/torch_runtime.h"
-#include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
 
@@ -174,21 +174,19 @@ std::vector<sim::nav::Action> LstdeAgent::act(const sim::env::ObservationBatch& 
 }
 
 LstdeNet load_lstde_net(const std::string& checkpoint, const std::string& device) {
-  const auto meta = rl::read_checkpoint_meta(checkpoint, "lstde");
+  const auto meta = read_checkpoint_meta(checkpoint, "lstde");
   const auto config = LstdeConfig::from_json(meta.config);
   SEGNAV_CHECK(config.prior_counts.is_object(), checkpoint + ": the checkpoint carries no layout prior");
   LstdeNet net(config.model, config.layout_prior());
-  rl::load_checkpoint(checkpoint, "lstde", *net, nullptr);
+  load_checkpoint(checkpoint, "lstde", *net, nullptr);
   net->to(parse_device(device));
   net->eval();
   return net;
 }
 
 void export_lstde(const std::string& checkpoint, const std::string& out) {
-  auto meta = rl::read_checkpoint_meta(checkpoint, "lstde");
   auto net = load_lstde_net(checkpoint, "cpu");
-  meta.metrics["exported_from"] = checkpoint;
-  rl::save_checkpoint(out, meta, *net, nullptr);
+  export_checkpoint(checkpoint, out, "lstde", *net);
 }
 
 std::unique_ptr<LstdeAgent> load_lstde_agent(const std::string& checkpoint, const LstdeAgentOptions& options) {

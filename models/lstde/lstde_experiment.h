@@ -38,6 +38,9 @@ struct LstdeExperimentRequest {
   // sTDE forms (lstde_agent.h: paper | released): Table 1's rows and the sweep run each.
   std::vector<std::string> stde_forms{"paper", "released"};
   bool sample = false;  // the learned agents sample their actions (LstdeAgentOptions::sample); false: the most likely
+  // Steps before an episode ends; 0: the task's (500, as Habitat ObjectNav). Fewer make a quick
+  // check of the tables, not a result; the page says so.
+  int max_steps = 0;
   int envs = 8;
   int threads = 2;
   std::string device = "cpu";

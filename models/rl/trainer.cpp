@@ -11,9 +11,9 @@
 #include <set>
 #include <thread>
 
+#include "models/core/checkpoint.h"
 #include "models/core/torch_runtime.h"
 #include "models/policy/goalreacher.h"
-#include "models/rl/checkpoint.h"
 #include "models/rl/data_parallel.h"
 #include "models/rl/policy_training.h"
 #include "models/rl/ppo.h"

@@ -7,6 +7,10 @@
 // A client joins whenever it starts and gets the current parameters first; one that dies (its
 // link fails or stays silent for train.timeout_s) is logged and dropped, and the learner goes on.
 // At the end the learner raises the stop flag; each client sends a goodbye message and exits.
+//
+// By stage: sac_learner.cpp (the learner), sac_client.cpp (a client joining, and its inbox of
+// parameter versions), sac_worker.cpp (the rollout worker's loop), sac_evaluator.cpp (the
+// evaluation agent's loop); what both sides agree on is in sac_protocol.h.
 #pragma once
 
 #include <functional>

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "models/sac/sac_observation.h"
 #include "sims/core/check.h"
 #include "sims/task/intervals.h"
@@ -82,7 +82,7 @@ NavigationScores navigation_scores(const std::vector<sim::task::EpisodeOutcome>&
 
 namespace {
 
-SacConfig config_of(const rl::CheckpointMeta& meta, const std::string& path) {
+SacConfig config_of(const CheckpointMeta& meta, const std::string& path) {
   try {
     return SacConfig::from_json(meta.config);
   } catch (const Error& e) {
@@ -93,27 +93,27 @@ SacConfig config_of(const rl::CheckpointMeta& meta, const std::string& path) {
 }  // namespace
 
 LoadedSacPolicy load_sac_policy(const std::string& path) {
-  const auto meta = rl::read_checkpoint_meta(path, "");
+  const auto meta = read_checkpoint_meta(path, "");
   SEGNAV_CHECK(meta.model == "sac-policy" || meta.model == "sac",
                path + ": a '" + meta.model + "' checkpoint, but a SAC one ('sac-policy' or 'sac') is needed");
   LoadedSacPolicy out;
   out.config = config_of(meta, path);
   out.policy = SacPolicy(out.config.model, out.config.sensor_size());
   if (meta.model == "sac-policy") {
-    rl::load_checkpoint(path, "sac-policy", *out.policy, nullptr);
+    load_checkpoint(path, "sac-policy", *out.policy, nullptr);
     return out;
   }
   SacModel model(out.config.model, out.config.sensor_size(), out.config.sac.initial_alpha);
-  rl::load_checkpoint(path, "sac", *model, nullptr);
+  load_checkpoint(path, "sac", *model, nullptr);
   unflatten_parameters(flatten_parameters(model->acting_parameters()), out.policy->acting_parameters());
   return out;
 }
 
 void export_sac_policy(const std::string& training_checkpoint, const std::string& out) {
-  auto meta = rl::read_checkpoint_meta(training_checkpoint, "sac");
+  auto meta = read_checkpoint_meta(training_checkpoint, "sac");
   auto loaded = load_sac_policy(training_checkpoint);
   meta.model = "sac-policy";
-  rl::save_checkpoint(out, meta, *loaded.policy, nullptr);
+  save_checkpoint(out, meta, *loaded.policy, nullptr);
 }
 
 }  // namespace segnav::models::sac

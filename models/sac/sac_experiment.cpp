@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "models/core/paper_values.h"
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/marked_section.h"
@@ -12,10 +13,10 @@ namespace segnav::models::sac {
 
 namespace {
 
-// The embodiment paper's Table 2: SPL per scene (iGibson scenes 01-16), mean 0.597.
-constexpr double kPaperSpl[16] = {0.558, 0.458, 0.510, 0.662, 0.755, 0.647, 0.750, 0.837,
-                                  0.428, 0.442, 0.740, 0.812, 0.671, 0.055, 0.481, 0.746};
-constexpr double kPaperMeanSpl = 0.597;
+// The embodiment paper's Table 2 (models/papers/embodiment.json): SPL per scene (iGibson scenes
+// 01-16) and its mean.
+constexpr int kPaperScenes = 16;
+double paper_spl(const std::string& row) { return paper_table("embodiment", "Table 2").values(row).at(0); }
 
 std::string fixed(double v, int digits = 3) {
   char b[32];
@@ -35,6 +36,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   const auto& spl_ci = scores.spl;
   const auto table = per_scene_table(result.outcomes, success_distance);
 
+  const double paper_mean_spl = paper_spl("mean");
   EmbodimentNavigationResult out;
   out.json = {{"experiment", "embodiment"},
               {"part", "navigation"},
@@ -46,7 +48,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
               {"spl", spl_ci},
               {"summary", sim::task::to_json(result.summary)},
               {"per_scene", table},
-              {"paper", {{"mean_spl", kPaperMeanSpl}}},
+              {"paper", {{"mean_spl", paper_mean_spl}}},
               {"seconds", result.seconds},
               {"steps", result.steps}};
 
@@ -59,7 +61,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   std::ostringstream md;
   md << "**Table 2, PointGoal navigation, " << agent << "** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
      << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
-     << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL " << fixed(kPaperMeanSpl)
+     << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL " << fixed(paper_mean_spl)
      << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "
         "reference).\n\n";
   md << "| # | scene | episodes | SR | SPL | SoftSPL | the paper's SPL (scene k) |\n|---|---|---|---|---|---|---|\n";
@@ -67,10 +69,10 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
     const auto& row = table[k];
     md << "| " << k + 1 << " | " << row["scene"].get<std::string>() << " | " << row["episodes"].get<int>() << " | "
        << fixed(row["success"].get<double>()) << " | " << fixed(row["spl"].get<double>()) << " | "
-       << fixed(row["soft_spl"].get<double>()) << " | " << (k < 16 ? fixed(kPaperSpl[k]) : "-") << " |\n";
+       << fixed(row["soft_spl"].get<double>()) << " | " << (k < kPaperScenes ? fixed(paper_spl("scene " + std::to_string(k + 1))) : "-") << " |\n";
   }
   md << "| | **mean** | " << result.outcomes.size() << " | " << fixed(result.summary.mean.success) << " | "
-     << fixed(result.summary.mean.spl) << " | " << fixed(result.summary.mean.soft_spl) << " | " << fixed(kPaperMeanSpl)
+     << fixed(result.summary.mean.spl) << " | " << fixed(result.summary.mean.soft_spl) << " | " << fixed(paper_mean_spl)
      << " |\n";
   out.markdown = md.str();
   return out;

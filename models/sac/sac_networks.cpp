@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::sac {
@@ -113,7 +113,7 @@ torch::Tensor SacEncoderImpl::forward(const torch::Tensor& frames, const torch::
 }
 
 void save_encoder(SacEncoder& encoder, const std::string& path) {
-  rl::CheckpointMeta meta;
+  CheckpointMeta meta;
   meta.model = "sac-encoder";
   meta.config = {{"model", {{"frame_stack", encoder->model.frame_stack},
                             {"base_channels", encoder->model.base_channels},
@@ -122,11 +122,11 @@ void save_encoder(SacEncoder& encoder, const std::string& path) {
                             {"sensor_hidden", encoder->model.sensor_hidden},
                             {"fusion_dim", encoder->model.fusion_dim}}},
                  {"sensor_size", encoder->sensor_size}};
-  rl::save_checkpoint(path, meta, *encoder, nullptr);
+  save_checkpoint(path, meta, *encoder, nullptr);
 }
 
 SacEncoder load_encoder(const std::string& path) {
-  const auto meta = rl::read_checkpoint_meta(path, "sac-encoder");
+  const auto meta = read_checkpoint_meta(path, "sac-encoder");
   SacModelConfig m;
   const auto& j = meta.config.at("model");
   m.frame_stack = j.at("frame_stack");
@@ -136,7 +136,7 @@ SacEncoder load_encoder(const std::string& path) {
   m.sensor_hidden = j.at("sensor_hidden");
   m.fusion_dim = j.at("fusion_dim");
   SacEncoder encoder(m, meta.config.at("sensor_size").get<int>());
-  rl::load_checkpoint(path, "sac-encoder", *encoder, nullptr);
+  load_checkpoint(path, "sac-encoder", *encoder, nullptr);
   return encoder;
 }
 

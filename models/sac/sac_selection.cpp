@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <sstream>
 
+#include "models/core/checkpoint.h"
 #include "models/core/torch_runtime.h"
-#include "models/rl/checkpoint.h"
 #include "models/sac/sac_evaluation.h"
 #include "sims/core/check.h"
 #include "sims/task/intervals.h"
@@ -26,7 +26,7 @@ std::vector<std::string> list_snapshots(const std::string& folder) {
   for (const auto& entry : fs::directory_iterator(folder)) {
     if (!entry.is_regular_file() || entry.path().extension() != ".pt") continue;
     const auto path = entry.path().string();
-    found.emplace_back(rl::read_checkpoint_meta(path, "").updates, path);
+    found.emplace_back(read_checkpoint_meta(path, "").updates, path);
   }
   SEGNAV_CHECK(!found.empty(), "snapshot folder " + folder +
                                    ": no .pt files (train with train.snapshot_every > 0 to keep snapshots)");
@@ -46,7 +46,7 @@ SnapshotSelection select_snapshot(const SnapshotSelectionRequest& r,
   std::string episodes_task;
   for (const auto& path : r.checkpoints) {
     const auto started = std::chrono::steady_clock::now();
-    const auto meta = rl::read_checkpoint_meta(path, "");
+    const auto meta = read_checkpoint_meta(path, "");
     auto loaded = load_sac_policy(path);
     // One episode set for all: the first checkpoint's task defines it, and every other must agree.
     const auto task = loaded.config.task.to_json().dump();

@@ -9,9 +9,9 @@
 #include <numeric>
 #include <random>
 
+#include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
 #include "models/core/torch_runtime.h"
-#include "models/rl/checkpoint.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter.h"
 #include "sims/core/check.h"
@@ -99,11 +99,11 @@ const nlohmann::json& Segmenter::training_metrics() const { return state_->metri
 
 std::shared_ptr<Segmenter> Segmenter::load(const std::string& checkpoint, const std::string& device) {
   auto s = std::make_unique<State>();
-  const auto meta = rl::read_checkpoint_meta(checkpoint, kSegmenterModel);
+  const auto meta = read_checkpoint_meta(checkpoint, kSegmenterModel);
   s->config = SegmenterConfig::from_json(meta.config);
   s->device = parse_device(device);
   s->net = SegmenterNet(s->config.model);
-  rl::load_checkpoint(checkpoint, kSegmenterModel, *s->net, nullptr);
+  load_checkpoint(checkpoint, kSegmenterModel, *s->net, nullptr);
   s->net->to(s->device);
   s->net->eval();
   if (meta.metrics.contains("colour_classifier"))
@@ -137,9 +137,9 @@ std::vector<std::uint8_t> Segmenter::predict(const std::uint8_t* rgb, int n, int
 
 SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const SegmenterHooks& hooks) {
   auto config = options.config;
-  rl::CheckpointMeta meta;
+  CheckpointMeta meta;
   if (!options.resume.empty()) {
-    meta = rl::read_checkpoint_meta(options.resume, kSegmenterModel);
+    meta = read_checkpoint_meta(options.resume, kSegmenterModel);
     const auto saved = SegmenterConfig::from_json(meta.config);
     if (!options.config_given) config = saved;
     SEGNAV_CHECK(saved.to_json()["model"] == config.to_json()["model"],
@@ -173,7 +173,7 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
   auto optimizer = make_optimizer(*net, t);
   long long step = 0;
   if (!options.resume.empty()) {
-    meta = rl::load_checkpoint(options.resume, kSegmenterModel, *net, optimizer.get());
+    meta = load_checkpoint(options.resume, kSegmenterModel, *net, optimizer.get());
     step = meta.step;
   }
 
@@ -183,14 +183,14 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
   auto save = [&] {
     if (options.out_dir.empty()) return;
     std::filesystem::create_directories(options.out_dir);
-    rl::CheckpointMeta m;
+    CheckpointMeta m;
     m.model = kSegmenterModel;
     m.step = m.updates = progress.step = step;
     m.config = config.to_json();
     m.metrics = progress.to_json();
     m.metrics["colour_classifier"] = colour.to_json();
     result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
-    rl::save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    save_checkpoint(result.checkpoint, m, *net, optimizer.get());
     if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
   };
   auto validate = [&] {
@@ -272,11 +272,8 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
 }
 
 void export_segmenter(const std::string& checkpoint, const std::string& out) {
-  auto meta = rl::read_checkpoint_meta(checkpoint, kSegmenterModel);
-  SegmenterNet net(SegmenterConfig::from_json(meta.config).model);
-  rl::load_checkpoint(checkpoint, kSegmenterModel, *net, nullptr);
-  meta.metrics["exported_from"] = checkpoint;
-  rl::save_checkpoint(out, meta, *net, nullptr);
+  SegmenterNet net(SegmenterConfig::from_json(read_checkpoint_meta(checkpoint, kSegmenterModel).config).model);
+  export_checkpoint(checkpoint, out, kSegmenterModel, *net);
 }
 
 nlohmann::json evaluate_segmenter(Segmenter& segmenter, const std::vector<SegFrame>& frames, int batch,

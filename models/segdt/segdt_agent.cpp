@@ -5,11 +5,11 @@
 #include <map>
 #include <utility>
 
+#include "models/core/checkpoint.h"
 #include "models/core/sensor_tensor.h"
 #include "models/core/torch_runtime.h"
 #include "models/policy/goalreacher.h"
 #include "models/policy/policy.h"
-#include "models/rl/checkpoint.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt.h"
 #include "models/segdt/segdt_trainer.h"
@@ -54,9 +54,9 @@ struct SegDTAgent::State {
 namespace {
 
 std::shared_ptr<SegDTNetImpl> load_net(const std::string& checkpoint, const std::string& device) {
-  const auto meta = rl::read_checkpoint_meta(checkpoint, kSegDTModel);
+  const auto meta = read_checkpoint_meta(checkpoint, kSegDTModel);
   auto net = std::make_shared<SegDTNetImpl>(SegDTConfig::from_json(meta.config).model);
-  rl::load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
+  load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
   net->to(parse_device(device));
   net->eval();
   return net;
@@ -67,7 +67,7 @@ std::shared_ptr<SegDTNetImpl> load_net(const std::string& checkpoint, const std:
 SegDTAgent::SegDTAgent(const std::string& checkpoint, const std::string& device, const std::string& goal_masks,
                        bool sample, std::uint64_t seed, float stop_confidence)
     : SegDTAgent(load_net(checkpoint, device), device, goal_masks, sample, seed, stop_confidence) {
-  state_->metrics = rl::read_checkpoint_meta(checkpoint, kSegDTModel).metrics;
+  state_->metrics = read_checkpoint_meta(checkpoint, kSegDTModel).metrics;
 }
 
 SegDTAgent::SegDTAgent(std::shared_ptr<SegDTNetImpl> net, const std::string& device, const std::string& goal_masks,

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "models/agents/agent_registry.h"
+#include "models/core/paper_values.h"
 #include "models/policy/policy.h"
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
@@ -118,287 +119,348 @@ std::string signed_cell(const nlohmann::json& m) { return sim::task::interval_ce
 
 std::string cell(const nlohmann::json& m) { return sim::task::interval_cell(m); }
 
-}  // namespace
+// Paper values (SegDT, Tables 1-3: models/papers/segdt.json), in percent as printed there (NaN:
+// the paper has no number).
+using Paper = std::vector<double>;
 
-SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress) {
-  auto say = [&](const std::string& s) {
-    if (progress) progress(s);
-  };
+std::string paper_text(const Paper& p, std::size_t first = 0) {
+  std::string s;
+  for (std::size_t k = first; k < p.size(); ++k) {
+    std::ostringstream v;
+    v << std::fixed << std::setprecision(1) << p[k];
+    s += (k > first ? " / " : "") + (std::isnan(p[k]) ? std::string("—") : v.str());
+  }
+  return s;
+}
+
+// One `experiment segdt` run: every agent on the same episodes, then Tables 1-3 as Markdown and
+// as data for the dashboard's experiment page.
+class SegDTExperiment {
+ public:
+  SegDTExperiment(const SegDTExperimentRequest& request, const std::function<void(const std::string&)>& progress);
+  SegDTExperimentResult run();
+
+ private:
+  void say(const std::string& s) const {
+    if (progress_) progress_(s);
+  }
+  agents::BuiltAgent build(const std::string& name, const std::string& checkpoint, agents::MaskSource masks,
+                           bool stop_rule = true) const;
+  void evaluate_agents();
+  void evaluate_clones();
+  const Run& find(const std::string& name) const;
+  void write_caption();
+  void table_one();
+  void table_two();
+  void table_three();
+  nlohmann::json result_json() const;
+  // The tables as data: per cell ours (a mean with its interval) and the paper's (a fraction, null
+  // when it has none), per row the checkpoints behind it.
+  void add_table(const std::string& title, const std::vector<std::string>& columns) {
+    tables_.push_back({{"title", title}, {"columns", columns}, {"rows", nlohmann::json::array()}});
+  }
+  void add_row(const std::string& name, const std::string& checkpoints, const std::vector<nlohmann::json>& ours,
+               const Paper& paper);
+
+  const SegDTExperimentRequest& r_;
+  const std::function<void(const std::string&)>& progress_;
+  sim::env::EvaluationConfig config_;
+  std::vector<sim::task::Episode> episodes_;
+  std::shared_ptr<seg::Segmenter> segmenter_;  // the single-frame segmenter beside the agents
+  std::vector<Run> runs_;
+  bool have_phases_ = false, have_spf_clone_ = false, have_rnn_clone_ = false;
+  long long spf_steps_ = 0, rnn_steps_ = 0;
+  std::ostringstream md_;
+  nlohmann::json tables_ = nlohmann::json::array();
+};
+
+SegDTExperiment::SegDTExperiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress)
+    : r_(r), progress_(progress) {
   policy::check_stop_confidence(r.stop_confidence, "experiment segdt: --stop-confidence");
-  sim::env::EvaluationConfig config;
-  config.task = sim::task::TaskConfig::objectgoal();
-  config.task.rgb = true;
-  config.envs = r.envs;
-  config.threads = r.threads;
-  sim::task::EpisodeDataset dataset;
+  config_.task = sim::task::TaskConfig::objectgoal();
+  config_.task.rgb = true;
+  config_.envs = r.envs;
+  config_.threads = r.threads;
   if (r.episodes_file.empty()) {
-    dataset = sim::env::generate_dataset(config.task, {"val", r.episodes, 0, r.threads, r.balanced});
+    sim::env::DatasetRequest request;
+    request.scenes = "val";
+    request.count = r.episodes;
+    request.threads = r.threads;
+    request.balanced = r.balanced;
+    episodes_ = sim::env::generate_dataset(config_.task, request).episodes;
   } else {
-    dataset = sim::task::read_episodes(r.episodes_file);
+    episodes_ = sim::task::read_episodes(r.episodes_file).episodes;
   }
-  const auto& episodes = dataset.episodes;
-  SEGNAV_CHECK(!episodes.empty(), "experiment segdt: no episodes");
-  const auto segmenter = seg::Segmenter::load(r.segmenter, r.device);
-  std::vector<Run> runs;
-  // The agents, from the agent registry; the learned ones that act with the request's stop rule.
-  auto build = [&](const std::string& name, const std::string& checkpoint, agents::MaskSource masks, bool stop_rule = true) {
-    agents::AgentInputs in;
-    in.checkpoint = checkpoint;
-    in.segmenter = r.segmenter;
-    in.masks = masks;
-    in.device = r.device;
-    in.threads = r.threads;
-    nlohmann::json options = nlohmann::json::object();
-    if (stop_rule && checkpoint.size()) options["stop_confidence"] = r.stop_confidence;
-    auto task = config.task;
-    return agents::build_agent(name, options, in, task, [](const std::string& key) { return "--" + key; });
-  };
-  auto segdt_agent = [&](const std::string& path, agents::MaskSource masks) { return build("segdt", path, masks); };
-  auto rnn_agent = [&](agents::MaskSource masks) { return build("goalreacher", r.goalreacher, masks); };
+  SEGNAV_CHECK(!episodes_.empty(), "experiment segdt: no episodes");
+  segmenter_ = seg::Segmenter::load(r.segmenter, r.device);
+}
 
+// An agent from the agent registry; the learned ones act with the request's stop rule.
+agents::BuiltAgent SegDTExperiment::build(const std::string& name, const std::string& checkpoint,
+                                          agents::MaskSource masks, bool stop_rule) const {
+  agents::AgentInputs in;
+  in.checkpoint = checkpoint;
+  in.segmenter = r_.segmenter;
+  in.masks = masks;
+  in.device = r_.device;
+  in.threads = r_.threads;
+  nlohmann::json options = nlohmann::json::object();
+  if (stop_rule && checkpoint.size()) options["stop_confidence"] = r_.stop_confidence;
+  auto task = config_.task;
+  return agents::build_agent(name, options, in, task, [](const std::string& key) { return "--" + key; });
+}
+
+void SegDTExperiment::evaluate_agents() {
   say("random");
-  {
-    auto agent = build("random", "", agents::MaskSource::kTruth);
-    runs.push_back(evaluate_run("Random", *agent.agent, config, episodes, {}));
-  }
+  runs_.push_back(evaluate_run("Random", *build("random", "", agents::MaskSource::kTruth).agent, config_, episodes_, {}));
   say("shortest-path follower, with the single-frame segmenter and SegDT segmenting along");
   {
     // SegDT segments along; its actions are not taken
-    auto segdt = build("segdt", r.segdt, agents::MaskSource::kOwn, false);
+    auto segdt = build("segdt", r_.segdt, agents::MaskSource::kOwn, false);
     const auto* segdt_ious = &segdt.segdt->episode_iou();
     seg::PredictedMaskAgent agent(std::make_unique<RideAlongAgent>(build("spf", "", agents::MaskSource::kTruth).agent,
                                                                    std::move(segdt.agent)),
-                                  segmenter, false);
-    runs.push_back(evaluate_run("Shortest-path follower", agent, config, episodes,
-                                {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
+                                  segmenter_, false);
+    runs_.push_back(evaluate_run("Shortest-path follower", agent, config_, episodes_,
+                                 {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
   }
   say("RNN (GoalReacher) on ground-truth masks");
-  {
-    auto agent = rnn_agent(agents::MaskSource::kTruth);
-    runs.push_back(evaluate_run("RNN with GT segmentation", *agent.agent, config, episodes, {}));
-  }
+  runs_.push_back(evaluate_run("RNN with GT segmentation", *build("goalreacher", r_.goalreacher, agents::MaskSource::kTruth).agent,
+                               config_, episodes_, {}));
   say("SegDT on ground-truth masks");
-  {
-    runs.push_back(evaluate_run("SegDT with GT segmentation", *segdt_agent(r.segdt, agents::MaskSource::kTruth).agent, config,
-                                episodes, {}));
-  }
+  runs_.push_back(evaluate_run("SegDT with GT segmentation", *build("segdt", r_.segdt, agents::MaskSource::kTruth).agent,
+                               config_, episodes_, {}));
   say("RNN on the single-frame segmenter's masks");
   {
-    auto agent = rnn_agent(agents::MaskSource::kSegmenter);
-    runs.push_back(evaluate_run("RNN with predicted segmentation", *agent.agent, config, episodes,
-                                {{"single_frame", &agent.predicted->episode_iou()}}));
+    auto agent = build("goalreacher", r_.goalreacher, agents::MaskSource::kSegmenter);
+    runs_.push_back(evaluate_run("RNN with predicted segmentation", *agent.agent, config_, episodes_,
+                                 {{"single_frame", &agent.predicted->episode_iou()}}));
   }
   say("SegDT on its own masks, the single-frame segmenter alongside");
   {
-    auto segdt = segdt_agent(r.segdt, agents::MaskSource::kOwn);
+    auto segdt = build("segdt", r_.segdt, agents::MaskSource::kOwn);
     const auto* segdt_ious = &segdt.segdt->episode_iou();
-    seg::PredictedMaskAgent agent(std::move(segdt.agent), segmenter, false);
-    runs.push_back(evaluate_run("SegDT with predicted segmentation", agent, config, episodes,
-                                {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
+    seg::PredictedMaskAgent agent(std::move(segdt.agent), segmenter_, false);
+    runs_.push_back(evaluate_run("SegDT with predicted segmentation", agent, config_, episodes_,
+                                 {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
   }
   say("SegDT on the single-frame segmenter's masks");
   {
-    auto agent = segdt_agent(r.segdt, agents::MaskSource::kSegmenter);
-    runs.push_back(evaluate_run("SegDT policy on single-frame masks", *agent.agent, config, episodes,
-                                {{"single_frame", &agent.predicted->episode_iou()}}));
+    auto agent = build("segdt", r_.segdt, agents::MaskSource::kSegmenter);
+    runs_.push_back(evaluate_run("SegDT policy on single-frame masks", *agent.agent, config_, episodes_,
+                                 {{"single_frame", &agent.predicted->episode_iou()}}));
   }
   auto present = [](const std::string& path) { return !path.empty() && std::filesystem::exists(path); };
-  const bool have_phases = present(r.segdt_offline) && present(r.segdt_online);
-  if (have_phases) {
-    for (const auto& [path, name] : {std::pair{r.segdt_offline, kOfflineRow}, std::pair{r.segdt_online, kOnlineRow}}) {
+  have_phases_ = present(r_.segdt_offline) && present(r_.segdt_online);
+  if (have_phases_) {
+    for (const auto& [path, name] : {std::pair{r_.segdt_offline, kOfflineRow}, std::pair{r_.segdt_online, kOnlineRow}}) {
       say(std::string(name));
-      const auto agent = segdt_agent(path, agents::MaskSource::kOwn);
-      runs.push_back(evaluate_run(name, *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
+      const auto agent = build("segdt", path, agents::MaskSource::kOwn);
+      runs_.push_back(evaluate_run(name, *agent.agent, config_, episodes_, {{"segdt", &agent.segdt->episode_iou()}}));
     }
   }
-  const bool have_spf_clone = std::filesystem::exists(r.segdt_spf);
-  const bool have_rnn_clone = std::filesystem::exists(r.segdt_rnn_table3);
-  auto clone_steps = [](const SegDTAgent& a) { return a.training_metrics().value("step", 0LL); };
-  long long spf_steps = 0, rnn_steps = 0;
-  if (have_spf_clone) {
-    say("SegDT cloned from the follower, on its own masks");
-    const auto agent = segdt_agent(r.segdt_spf, agents::MaskSource::kOwn);
-    spf_steps = clone_steps(*agent.segdt);
-    runs.push_back(evaluate_run("SegDT cloned from the follower", *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
-  }
-  if (have_rnn_clone) {
-    say("SegDT cloned from the RNN for Table 3, on its own masks");
-    const auto agent = segdt_agent(r.segdt_rnn_table3, agents::MaskSource::kOwn);
-    rnn_steps = clone_steps(*agent.segdt);
-    runs.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", *agent.agent, config, episodes, {{"segdt", &agent.segdt->episode_iou()}}));
-  }
-  auto find = [&](const std::string& name) -> const Run& {
-    for (const auto& run : runs)
-      if (run.name == name) return run;
-    throw Error("experiment segdt: no run named " + name);
-  };
+  evaluate_clones();
+}
 
-  // Paper values (SegDT, Tables 1-3), in percent as printed there (NaN: the paper has no number).
-  using Paper = std::vector<double>;
-  const double none = std::numeric_limits<double>::quiet_NaN();
-  const std::map<std::string, Paper> paper1 = {
-      {"RNN with GT segmentation", {49.1, 36.4, 58.5}},  {"SegDT with GT segmentation", {47.3, 44.7, 56.3}},
-      {"RNN with predicted segmentation", {31.2, 28.2, 46.2}}, {"SegDT with predicted segmentation", {40.2, 38.3, 51.5}}};
-  const Paper paper2_gt = {none, none, 47.3, 44.7, 56.3}, paper2_single = {51.8, 59.2, 38.0, 36.2, 49.9},
-              paper2_own = {53.7, 70.4, 40.2, 38.3, 51.5};
-  const Paper paper3_spf = {8.0, 6.7, 27.3}, paper3_rnn = {18.0, 16.3, 33.9};
-  auto paper_text = [](const Paper& p, std::size_t first = 0) {
-    std::string s;
-    for (std::size_t k = first; k < p.size(); ++k) {
-      std::ostringstream v;
-      v << std::fixed << std::setprecision(1) << p[k];
-      s += (k > first ? " / " : "") + (std::isnan(p[k]) ? std::string("—") : v.str());
-    }
-    return s;
-  };
-  // The same tables as data, for the dashboard's experiment page: per cell ours (a mean with its
-  // interval) and the paper's (a fraction, null when it has none), per row the checkpoints behind it.
-  nlohmann::json tables = nlohmann::json::array();
-  auto add_table = [&](const std::string& title, const std::vector<std::string>& columns) {
-    tables.push_back({{"title", title}, {"columns", columns}, {"rows", nlohmann::json::array()}});
-  };
-  auto add_row = [&](const std::string& name, const std::string& checkpoints, const std::vector<nlohmann::json>& ours,
-                     const Paper& paper) {
-    nlohmann::json cells = nlohmann::json::array();
-    for (std::size_t k = 0; k < ours.size(); ++k)
-      cells.push_back({{"ours", ours[k]},
-                       {"paper", k < paper.size() && !std::isnan(paper[k]) ? nlohmann::json(paper[k] / 100) : nlohmann::json()}});
-    tables.back()["rows"].push_back({{"name", name}, {"checkpoints", checkpoints}, {"cells", cells}});
-  };
-  const std::map<std::string, std::string> table1_checkpoints = {
-      {"RNN with GT segmentation", r.goalreacher}, {"SegDT with GT segmentation", r.segdt},
-      {"RNN with predicted segmentation", r.goalreacher + " + " + r.segmenter},
-      {"SegDT with predicted segmentation", r.segdt},
-      {kOfflineRow, r.segdt_offline},
-      {kOnlineRow, r.segdt_online}};
-  add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
-  std::ostringstream md;
+// Table 3's clones, where their files are present.
+void SegDTExperiment::evaluate_clones() {
+  have_spf_clone_ = std::filesystem::exists(r_.segdt_spf);
+  have_rnn_clone_ = std::filesystem::exists(r_.segdt_rnn_table3);
+  auto clone_steps = [](const SegDTAgent& a) { return a.training_metrics().value("step", 0LL); };
+  if (have_spf_clone_) {
+    say("SegDT cloned from the follower, on its own masks");
+    const auto agent = build("segdt", r_.segdt_spf, agents::MaskSource::kOwn);
+    spf_steps_ = clone_steps(*agent.segdt);
+    runs_.push_back(evaluate_run("SegDT cloned from the follower", *agent.agent, config_, episodes_,
+                                 {{"segdt", &agent.segdt->episode_iou()}}));
+  }
+  if (have_rnn_clone_) {
+    say("SegDT cloned from the RNN for Table 3, on its own masks");
+    const auto agent = build("segdt", r_.segdt_rnn_table3, agents::MaskSource::kOwn);
+    rnn_steps_ = clone_steps(*agent.segdt);
+    runs_.push_back(evaluate_run("SegDT cloned from the RNN (Table 3)", *agent.agent, config_, episodes_,
+                                 {{"segdt", &agent.segdt->episode_iou()}}));
+  }
+}
+
+const Run& SegDTExperiment::find(const std::string& name) const {
+  for (const auto& run : runs_)
+    if (run.name == name) return run;
+  throw Error("experiment segdt: no run named " + name);
+}
+
+void SegDTExperiment::add_row(const std::string& name, const std::string& checkpoints,
+                              const std::vector<nlohmann::json>& ours, const Paper& paper) {
+  nlohmann::json cells = nlohmann::json::array();
+  for (std::size_t k = 0; k < ours.size(); ++k)
+    cells.push_back({{"ours", ours[k]},
+                     {"paper", k < paper.size() && !std::isnan(paper[k]) ? nlohmann::json(paper[k] / 100) : nlohmann::json()}});
+  tables_.back()["rows"].push_back({{"name", name}, {"checkpoints", checkpoints}, {"cells", cells}});
+}
+
+void SegDTExperiment::write_caption() {
   std::ostringstream stop_confidence;  // empty without a stop rule
-  if (r.stop_confidence > 0.f) stop_confidence << r.stop_confidence;
+  if (r_.stop_confidence > 0.f) stop_confidence << r_.stop_confidence;
   const auto stop_rule = stop_confidence.str();
-  md << "Produced by `segnav experiment segdt" << (stop_rule.empty() ? "" : " --stop-confidence " + stop_rule) << "` on "
-     << episodes.size()
-     << " ObjectGoal episodes"
-     << (r.episodes_file.empty()
-             ? std::string(" generated on the val scenes (seed 0") + (r.balanced ? ", equal episodes per goal category)" : ")")
-             : " from " + r.episodes_file)
-     << "; checkpoints `" << r.segdt << "`, `" << r.goalreacher << "`, `" << r.segmenter << "`"
-     << (stop_rule.empty() ? "" : "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule)
-     << ". Brackets: 95 % intervals (bootstrap over scenes). "
-     << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
-  md << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
-  std::vector<std::string> table1_rows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
-                                          "SegDT with GT segmentation", "RNN with predicted segmentation",
-                                          "SegDT with predicted segmentation"};
-  if (have_phases) table1_rows.insert(table1_rows.end(), {kOfflineRow, kOnlineRow});
-  for (const auto& name : table1_rows) {
+  md_ << "Produced by `segnav experiment segdt" << (stop_rule.empty() ? "" : " --stop-confidence " + stop_rule) << "` on "
+      << episodes_.size() << " ObjectGoal episodes"
+      << (r_.episodes_file.empty()
+              ? std::string(" generated on the val scenes (seed 0") + (r_.balanced ? ", equal episodes per goal category)" : ")")
+              : " from " + r_.episodes_file)
+      << "; checkpoints `" << r_.segdt << "`, `" << r_.goalreacher << "`, `" << r_.segmenter << "`"
+      << (stop_rule.empty() ? "" : "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule)
+      << ". Brackets: 95 % intervals (bootstrap over scenes). "
+      << "Paper values are the SegDT paper's (Habitat, HM3D), in percent.\n\n";
+}
+
+void SegDTExperiment::table_one() {
+  const auto& paper1 = paper_table("segdt", "Table 1");
+  const std::map<std::string, std::string> checkpoints = {
+      {"RNN with GT segmentation", r_.goalreacher}, {"SegDT with GT segmentation", r_.segdt},
+      {"RNN with predicted segmentation", r_.goalreacher + " + " + r_.segmenter},
+      {"SegDT with predicted segmentation", r_.segdt},
+      {kOfflineRow, r_.segdt_offline},
+      {kOnlineRow, r_.segdt_online}};
+  add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
+  md_ << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
+  std::vector<std::string> rows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
+                                   "SegDT with GT segmentation", "RNN with predicted segmentation",
+                                   "SegDT with predicted segmentation"};
+  if (have_phases_) rows.insert(rows.end(), {kOfflineRow, kOnlineRow});
+  for (const auto& name : rows) {
     const auto& m = find(name).metrics;
-    const auto p = paper1.find(name);
-    md << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
-       << (p == paper1.end() ? "—" : paper_text(p->second)) << " |\n";
-    const auto c = table1_checkpoints.find(name);
-    add_row(name, c == table1_checkpoints.end() ? "" : c->second, {m["sr"], m["spl"], m["soft_spl"]},
-            p == paper1.end() ? Paper{} : p->second);
+    const Paper paper = paper1.find(name) ? paper1.values(name) : Paper{};
+    md_ << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
+        << (paper.empty() ? "—" : paper_text(paper)) << " |\n";
+    const auto c = checkpoints.find(name);
+    add_row(name, c == checkpoints.end() ? "" : c->second, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   }
-  {
-    const auto& own = find("SegDT with predicted segmentation");
-    const auto& rnn = find("RNN with predicted segmentation");
-    md << "\nPaired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
-          "RNN on the single-frame segmenter's, SR "
-       << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
-       << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
-    if (have_phases) {
-      const auto& offline = find(kOfflineRow);
-      const auto& online = find(kOnlineRow);
-      md << " What the online phase adds to its start (`" << r.segdt_online << "` minus `" << r.segdt_offline
-         << "`), on their own masks: SR " << signed_cell(paired_difference(online, online.success, offline, offline.success))
-         << ", SPL " << signed_cell(paired_difference(online, online.spl, offline, offline.spl)) << ".";
-      if (r.segdt != r.segdt_online)
-        md << " `" << r.segdt << "` minus `" << r.segdt_online << "`, on their own masks: SR "
-           << signed_cell(paired_difference(own, own.success, online, online.success)) << ", SPL "
-           << signed_cell(paired_difference(own, own.spl, online, online.spl)) << ".";
-    }
-    md << "\n";
-  }
-  const auto& spf = find("Shortest-path follower");
-  md << "\n**Table 2.** Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT "
-        "policy on each kind of mask.\n\n"
-        "| SegDT policy's masks | segmentation | mIoU, follower trajectories | mIoU, successful trajectories | SR | SPL | "
-        "SoftSPL | paper mIoU SPF / success, SR / SPL / SoftSPL |\n|---|---|---|---|---|---|---|---|\n";
-  const auto& gt = find("SegDT with GT segmentation").metrics;
-  auto paper2_text = [&](const Paper& p) { return paper_text({p[0], p[1]}) + ", " + paper_text(p, 2); };
-  md << "| ground truth | — | — | — | " << cell(gt["sr"]) << " | " << cell(gt["spl"]) << " | " << cell(gt["soft_spl"])
-     << " | " << paper2_text(paper2_gt) << " |\n";
-  const auto& single = find("SegDT policy on single-frame masks");
-  md << "| single-frame segmenter | single frame | " << cell(miou(spf, "single_frame", false)) << " | "
-     << cell(miou(single, "single_frame", true)) << " | " << cell(single.metrics["sr"]) << " | "
-     << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | " << paper2_text(paper2_single)
-     << " |\n";
   const auto& own = find("SegDT with predicted segmentation");
-  md << "| SegDT's own | navigation history | " << cell(miou(spf, "segdt", false)) << " | " << cell(miou(own, "segdt", true))
-     << " | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | " << cell(own.metrics["soft_spl"])
-     << " | " << paper2_text(paper2_own) << " |\n";
+  const auto& rnn = find("RNN with predicted segmentation");
+  md_ << "\nPaired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
+         "RNN on the single-frame segmenter's, SR "
+      << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
+      << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
+  if (have_phases_) {
+    const auto& offline = find(kOfflineRow);
+    const auto& online = find(kOnlineRow);
+    md_ << " What the online phase adds to its start (`" << r_.segdt_online << "` minus `" << r_.segdt_offline
+        << "`), on their own masks: SR " << signed_cell(paired_difference(online, online.success, offline, offline.success))
+        << ", SPL " << signed_cell(paired_difference(online, online.spl, offline, offline.spl)) << ".";
+    if (r_.segdt != r_.segdt_online)
+      md_ << " `" << r_.segdt << "` minus `" << r_.segdt_online << "`, on their own masks: SR "
+          << signed_cell(paired_difference(own, own.success, online, online.success)) << ", SPL "
+          << signed_cell(paired_difference(own, own.spl, online, online.spl)) << ".";
+  }
+  md_ << "\n";
+}
+
+void SegDTExperiment::table_two() {
+  const auto& paper2 = paper_table("segdt", "Table 2");
+  const Paper paper_gt = paper2.values("ground-truth masks"), paper_single = paper2.values("single-frame segmenter's masks"),
+              paper_own = paper2.values("SegDT's own masks");
+  auto paper2_text = [&](const Paper& p) { return paper_text({p[0], p[1]}) + ", " + paper_text(p, 2); };
+  const auto& spf = find("Shortest-path follower");
+  md_ << "\n**Table 2.** Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT "
+         "policy on each kind of mask.\n\n"
+         "| SegDT policy's masks | segmentation | mIoU, follower trajectories | mIoU, successful trajectories | SR | SPL | "
+         "SoftSPL | paper mIoU SPF / success, SR / SPL / SoftSPL |\n|---|---|---|---|---|---|---|---|\n";
+  const auto& gt = find("SegDT with GT segmentation").metrics;
+  md_ << "| ground truth | — | — | — | " << cell(gt["sr"]) << " | " << cell(gt["spl"]) << " | " << cell(gt["soft_spl"])
+      << " | " << paper2_text(paper_gt) << " |\n";
+  const auto& single = find("SegDT policy on single-frame masks");
+  md_ << "| single-frame segmenter | single frame | " << cell(miou(spf, "single_frame", false)) << " | "
+      << cell(miou(single, "single_frame", true)) << " | " << cell(single.metrics["sr"]) << " | "
+      << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | " << paper2_text(paper_single)
+      << " |\n";
+  const auto& own = find("SegDT with predicted segmentation");
+  md_ << "| SegDT's own | navigation history | " << cell(miou(spf, "segdt", false)) << " | " << cell(miou(own, "segdt", true))
+      << " | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | " << cell(own.metrics["soft_spl"])
+      << " | " << paper2_text(paper_own) << " |\n";
   add_table("Table 2. Goal mIoU and the SegDT policy on each kind of mask",
             {"mIoU, follower trajectories", "mIoU, successful trajectories", "SR", "SPL", "SoftSPL"});
-  add_row("ground-truth masks", r.segdt, {nullptr, nullptr, gt["sr"], gt["spl"], gt["soft_spl"]}, paper2_gt);
-  add_row("single-frame segmenter's masks", r.segdt + " + " + r.segmenter,
+  add_row("ground-truth masks", r_.segdt, {nullptr, nullptr, gt["sr"], gt["spl"], gt["soft_spl"]}, paper_gt);
+  add_row("single-frame segmenter's masks", r_.segdt + " + " + r_.segmenter,
           {miou(spf, "single_frame", false), miou(single, "single_frame", true), single.metrics["sr"],
            single.metrics["spl"], single.metrics["soft_spl"]},
-          paper2_single);
-  add_row("SegDT's own masks", r.segdt,
+          paper_single);
+  add_row("SegDT's own masks", r_.segdt,
           {miou(spf, "segdt", false), miou(own, "segdt", true), own.metrics["sr"], own.metrics["spl"],
            own.metrics["soft_spl"]},
-          paper2_own);
-  md << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
-     << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
-     << cell(miou(find("RNN with predicted segmentation"), "single_frame", true))
-     << ". SegDT minus the single-frame segmenter, paired per episode: on the follower's trajectories "
-     << signed_cell(paired_difference(spf, spf.ious.at("segdt"), spf, spf.ious.at("single_frame")))
-     << ", on SegDT's successful episodes "
-     << signed_cell(paired_difference(own, successful_ious(own, "segdt"), own, successful_ious(own, "single_frame"))) << ".\n";
-  md << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; both "
-        "clones trained with one config for the same number of steps).\n\n"
-        "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
-        "|---|---|---|---|---|---|\n";
+          paper_own);
+  md_ << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
+      << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
+      << cell(miou(find("RNN with predicted segmentation"), "single_frame", true))
+      << ". SegDT minus the single-frame segmenter, paired per episode: on the follower's trajectories "
+      << signed_cell(paired_difference(spf, spf.ious.at("segdt"), spf, spf.ious.at("single_frame")))
+      << ", on SegDT's successful episodes "
+      << signed_cell(paired_difference(own, successful_ious(own, "segdt"), own, successful_ious(own, "single_frame")))
+      << ".\n";
+}
+
+void SegDTExperiment::table_three() {
+  const auto& paper3 = paper_table("segdt", "Table 3");
+  const Paper paper_spf = paper3.values("shortest-path follower"), paper_rnn = paper3.values("RNN (GoalReacher)");
+  md_ << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; both "
+         "clones trained with one config for the same number of steps).\n\n"
+         "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
+         "|---|---|---|---|---|---|\n";
   add_table("Table 3. Offline behaviour cloning: where the trajectories come from", {"SR", "SPL", "SoftSPL"});
-  auto table3_row = [&](const char* label, bool present, const std::string& path, long long steps, const char* run,
-                        const Paper& paper) {
+  auto row = [&](const char* label, bool present, const std::string& path, long long steps, const char* run,
+                 const Paper& paper) {
     if (!present) {
-      md << "| " << label << " | not run: " << path << " is missing | | | | " << paper_text(paper) << " |\n";
+      md_ << "| " << label << " | not run: " << path << " is missing | | | | " << paper_text(paper) << " |\n";
       add_row(label, "", {nullptr, nullptr, nullptr}, paper);
       return;
     }
     const auto& m = find(run).metrics;
-    md << "| " << label << " | `" << path << "` (" << steps << ") | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | "
-       << cell(m["soft_spl"]) << " | " << paper_text(paper) << " |\n";
+    md_ << "| " << label << " | `" << path << "` (" << steps << ") | " << cell(m["sr"]) << " | " << cell(m["spl"])
+        << " | " << cell(m["soft_spl"]) << " | " << paper_text(paper) << " |\n";
     add_row(label, path, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   };
-  table3_row("shortest-path follower", have_spf_clone, r.segdt_spf, spf_steps, "SegDT cloned from the follower", paper3_spf);
-  table3_row("RNN (GoalReacher)", have_rnn_clone, r.segdt_rnn_table3, rnn_steps, "SegDT cloned from the RNN (Table 3)",
-             paper3_rnn);
+  row("shortest-path follower", have_spf_clone_, r_.segdt_spf, spf_steps_, "SegDT cloned from the follower", paper_spf);
+  row("RNN (GoalReacher)", have_rnn_clone_, r_.segdt_rnn_table3, rnn_steps_, "SegDT cloned from the RNN (Table 3)",
+      paper_rnn);
+}
 
-  SegDTExperimentResult out;
-  out.markdown = md.str();
+nlohmann::json SegDTExperiment::result_json() const {
   nlohmann::json rows = nlohmann::json::array();
-  for (const auto& run : runs) {
+  for (const auto& run : runs_) {
     nlohmann::json row = {{"name", run.name}, {"metrics", run.metrics}};
     for (const auto& [predictor, values] : run.ious)
       row["miou"][predictor] = {{"all", miou(run, predictor, false)}, {"successful", miou(run, predictor, true)}};
     rows.push_back(row);
   }
-  out.json = {{"experiment", "segdt"},
-              {"episodes", episodes.size()},
-              {"episodes_file", r.episodes_file},
-              {"balanced", r.episodes_file.empty() && r.balanced},
-              {"stop_confidence", r.stop_confidence},
-              {"checkpoints", {{"segdt", r.segdt}, {"segdt_offline", have_phases ? r.segdt_offline : ""},
-                               {"segdt_online", have_phases ? r.segdt_online : ""},
-                               {"segdt_spf", have_spf_clone ? r.segdt_spf : ""},
-                               {"segdt_rnn_table3", have_rnn_clone ? r.segdt_rnn_table3 : ""},
-                               {"goalreacher", r.goalreacher}, {"segmenter", r.segmenter}}},
-              {"runs", rows},
-              {"tables", tables}};
+  return {{"experiment", "segdt"},
+          {"episodes", episodes_.size()},
+          {"episodes_file", r_.episodes_file},
+          {"balanced", r_.episodes_file.empty() && r_.balanced},
+          {"stop_confidence", r_.stop_confidence},
+          {"checkpoints", {{"segdt", r_.segdt}, {"segdt_offline", have_phases_ ? r_.segdt_offline : ""},
+                           {"segdt_online", have_phases_ ? r_.segdt_online : ""},
+                           {"segdt_spf", have_spf_clone_ ? r_.segdt_spf : ""},
+                           {"segdt_rnn_table3", have_rnn_clone_ ? r_.segdt_rnn_table3 : ""},
+                           {"goalreacher", r_.goalreacher}, {"segmenter", r_.segmenter}}},
+          {"runs", rows},
+          {"tables", tables_}};
+}
+
+SegDTExperimentResult SegDTExperiment::run() {
+  evaluate_agents();
+  write_caption();
+  table_one();
+  table_two();
+  table_three();
+  SegDTExperimentResult out;
+  out.markdown = md_.str();
+  out.json = result_json();
   return out;
+}
+
+}  // namespace
+
+SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress) {
+  return SegDTExperiment(r, progress).run();
 }
 
 void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule) {

@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <random>
 
+#include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
 #include "models/core/torch_runtime.h"
-#include "models/rl/checkpoint.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter_trainer.h"
 #include "models/segdt/segdt.h"
@@ -86,10 +86,10 @@ nlohmann::json SegDTProgress::to_json() const {
 
 SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const SegDTHooks& hooks) {
   auto config = options.config;
-  rl::CheckpointMeta meta;
+  CheckpointMeta meta;
   const bool resuming = !options.resume.empty();
   if (resuming) {
-    meta = rl::read_checkpoint_meta(options.resume, kSegDTModel);
+    meta = read_checkpoint_meta(options.resume, kSegDTModel);
     const auto saved = SegDTConfig::from_json(meta.config);
     if (!options.config_given) config = saved;
     config.model.segmenter = saved.model.segmenter;
@@ -104,7 +104,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   std::mt19937_64 rng(t.seed);
 
   if (!resuming) {
-    const auto seg_meta = rl::read_checkpoint_meta(t.segmenter, seg::kSegmenterModel);
+    const auto seg_meta = read_checkpoint_meta(t.segmenter, seg::kSegmenterModel);
     config.model.segmenter = seg::SegmenterConfig::from_json(seg_meta.config).model;
   }
   const auto data = sim::dataset::TrajectoryDataset::open(t.dataset);
@@ -121,14 +121,14 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   SegDTNet net(config.model);
   if (!resuming) {
     seg::SegmenterNet segmenter(config.model.segmenter);
-    rl::load_checkpoint(t.segmenter, seg::kSegmenterModel, *segmenter, nullptr);
+    load_checkpoint(t.segmenter, seg::kSegmenterModel, *segmenter, nullptr);
     load_segmenter_modules(*net, *segmenter);
   }
   net->to(device);
   auto [optimizer, factors] = make_optimizer(*net, t);
   const auto [trainable, decoder_params] = learned_parameters(*net);
   long long step = 0;
-  if (resuming) step = rl::load_checkpoint(options.resume, kSegDTModel, *net, optimizer.get()).step;
+  if (resuming) step = load_checkpoint(options.resume, kSegDTModel, *net, optimizer.get()).step;
 
   SegDTTrainResult result;
   SegDTProgress progress;
@@ -136,7 +136,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   auto save = [&] {
     if (options.out_dir.empty()) return;
     std::filesystem::create_directories(options.out_dir);
-    rl::CheckpointMeta m;
+    CheckpointMeta m;
     m.model = kSegDTModel;
     m.step = m.updates = progress.step = step;
     m.config = config.to_json();
@@ -144,7 +144,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     m.metrics["phase"] = "offline";
     m.metrics["dataset"] = data.meta_json.empty() ? nlohmann::json() : nlohmann::json::parse(data.meta_json);
     result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
-    rl::save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    save_checkpoint(result.checkpoint, m, *net, optimizer.get());
     if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
   };
 
@@ -218,11 +218,8 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
 }
 
 void export_segdt(const std::string& checkpoint, const std::string& out) {
-  auto meta = rl::read_checkpoint_meta(checkpoint, kSegDTModel);
-  SegDTNet net(SegDTConfig::from_json(meta.config).model);
-  rl::load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
-  meta.metrics["exported_from"] = checkpoint;
-  rl::save_checkpoint(out, meta, *net, nullptr);
+  SegDTNet net(SegDTConfig::from_json(read_checkpoint_meta(checkpoint, kSegDTModel).config).model);
+  export_checkpoint(checkpoint, out, kSegDTModel, *net);
 }
 
 }  // namespace segnav::models::segdt
@@ -233,7 +230,7 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
   const auto runtime = configure_torch(threads);
   auto config = given;
   try {
-    const auto meta = rl::read_checkpoint_meta(config.train.segmenter, seg::kSegmenterModel);
+    const auto meta = read_checkpoint_meta(config.train.segmenter, seg::kSegmenterModel);
     config.model.segmenter = seg::SegmenterConfig::from_json(meta.config).model;
   } catch (const Error&) {
     // No segmenter checkpoint: the defaults' sizes.

@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <map>
 
+#include "models/core/checkpoint.h"
 #include "models/core/torch_runtime.h"
 #include "models/policy/goalreacher.h"
-#include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
 #include "sims/task/metrics.h"
@@ -110,9 +110,9 @@ std::vector<Trajectory> record_trajectories(const RecordRequest& request, const 
 
   std::shared_ptr<policy::GoalReacherNetImpl> net;
   if (request.teacher == "goalreacher") {
-    const auto meta = rl::read_checkpoint_meta(request.teacher_checkpoint, "goalreacher");
+    const auto meta = read_checkpoint_meta(request.teacher_checkpoint, "goalreacher");
     net = std::make_shared<policy::GoalReacherNetImpl>(policy::GoalReacherConfig::from_json(meta.config).model);
-    rl::load_checkpoint(request.teacher_checkpoint, "goalreacher", *net, nullptr);
+    load_checkpoint(request.teacher_checkpoint, "goalreacher", *net, nullptr);
     net->to(parse_device(request.device));
     net->eval();
   }

@@ -7,6 +7,7 @@
 
 #include "models/agents/agent_registry.h"
 #include "models/core/config_reader.h"
+#include "models/core/paper_values.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_training.h"
 #include "models/rl/trainer.h"
@@ -27,9 +28,9 @@ namespace {
 using nlohmann::json;
 using sim::task::interval_cell;
 
-// SegDT paper, Table 1 (Habitat, HM3D ObjectGoal): the RNN's SR with ground-truth and with
-// Mask2Former's masks, in percent.
-constexpr double kPaperRnnGtSr = 49.1, kPaperRnnPredictedSr = 31.2;
+// SegDT paper, Table 1 (Habitat, HM3D ObjectGoal; models/papers/segdt.json): the RNN's SR with
+// ground-truth and with Mask2Former's masks, in percent.
+double paper_rnn_sr(const std::string& row) { return paper_table("segdt", "Table 1").values(row).at(0); }
 
 // The targets, each printed beside its number.
 constexpr double kFollowerSrTarget = 0.98, kRnnGtSrTarget = 0.80, kPerceptionGapTarget = 0.15,
@@ -263,7 +264,7 @@ std::string markdown_of(const WorldExperimentRequest& r, const std::vector<json>
   row("3. perception costs", "RNN, the segmenter's masks", sr_spl("objectgoal/rnn_predicted"), "");
   const auto gap = perception_gap(houses);
   std::ostringstream paper_gap;
-  paper_gap << "≥ 0.15, interval above 0.10 (paper " << kPaperRnnGtSr << " → " << kPaperRnnPredictedSr << "): "
+  paper_gap << "≥ 0.15, interval above 0.10 (paper " << paper_rnn_sr("RNN with GT segmentation") << " → " << paper_rnn_sr("RNN with predicted segmentation") << "): "
             << verdict(gap, kPerceptionGapTarget) << "; low end "
             << (gap["low"].is_number() && gap["low"].get<double>() > kPerceptionGapLowTarget ? "above 0.10" : "**not above 0.10**");
   row("3. perception costs", "RNN GT − RNN predicted, SR", [](const json& w) { return signed_cell(perception_gap(w)); },
@@ -314,10 +315,10 @@ json tables_of(const WorldExperimentRequest& r, const std::vector<json>& worlds)
   add("1. follower (spf-view) SR, ObjectNav", "", sr_of("objectnav/spf-view"), none);
   add("2. segmenter goal mIoU, follower trajectories", r.houses.segmenter,
       [](const json& w) { return w["segmenter"]["miou_goal_interval"]; }, none);
-  add("3. RNN SR, ground-truth masks", r.houses.goalreacher, sr_of("objectgoal/rnn_gt"), kPaperRnnGtSr / 100);
+  add("3. RNN SR, ground-truth masks", r.houses.goalreacher, sr_of("objectgoal/rnn_gt"), paper_rnn_sr("RNN with GT segmentation") / 100);
   add("3. RNN SR, predicted masks", r.houses.goalreacher + " + " + r.houses.segmenter, sr_of("objectgoal/rnn_predicted"),
-      kPaperRnnPredictedSr / 100);
-  add("3. RNN GT − predicted, SR (paired)", "", perception_gap, (kPaperRnnGtSr - kPaperRnnPredictedSr) / 100);
+      paper_rnn_sr("RNN with predicted segmentation") / 100);
+  add("3. RNN GT − predicted, SR (paired)", "", perception_gap, (paper_rnn_sr("RNN with GT segmentation") - paper_rnn_sr("RNN with predicted segmentation")) / 100);
   for (const auto& [free, guided, label] : {std::tuple{"frontier-explorer", "layout-frontier-explorer", "frontier"},
                                             std::tuple{"explorer", "layout-explorer", "depth-band"}}) {
     const std::string f = free, g = guided;

@@ -105,6 +105,174 @@ std::string format_heights(const std::set<int>& centimetres) {
   return s.str();
 }
 
+// The grid's cells in world terms: cell (i, j) spans [x0, x0 + cs) x [z0, z0 + cs) with
+// x0 = origin.x + i cs, z0 = origin.y + j cs.
+struct CellFrame {
+  Eigen::Vector2f origin;
+  int width = 0, height = 0;
+  float cs = 0, eps = 0;
+  int index(int i, int j) const { return j * width + i; }
+  float x0(int i) const { return origin.x() + static_cast<float>(i) * cs; }
+  float z0(int j) const { return origin.y() + static_cast<float>(j) * cs; }
+  float centre_x(int i) const { return origin.x() + (static_cast<float>(i) + 0.5f) * cs; }
+  float centre_z(int j) const { return origin.y() + (static_cast<float>(j) + 0.5f) * cs; }
+};
+
+constexpr float kNoFloor = -std::numeric_limits<float>::infinity();
+
+// Prepares triangles once. Vertical faces are nudged a hair towards their back side (into the
+// solid they bound) so that a face lying exactly on a cell border blocks the cell behind it and
+// not the free cell in front of it. Only geometry that can be a floor or can be inside some
+// agent's body is kept; the heights of every upward face go to `up_heights_cm` for the error
+// that names them.
+std::vector<PreparedTriangle> prepare_triangles(const Scene& scene, const AgentSpec& agent, float eps,
+                                                std::set<int>& up_heights_cm) {
+  const float fh = agent.floor_height, climb = agent.max_climb, body = agent.height;
+  std::vector<PreparedTriangle> tris;
+  tris.reserve(scene.triangles.size());
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    const auto& idx = scene.triangles[t];
+    const Eigen::Vector3f a = scene.positions[idx[0]], b = scene.positions[idx[1]],
+                          c = scene.positions[idx[2]];
+    const Eigen::Vector3f cross = (b - a).cross(c - a);
+    const float len = cross.norm();
+    if (!(len > 1e-12f)) continue;  // degenerate: no surface
+    const Eigen::Vector3f normal = cross / len;
+    PreparedTriangle p;
+    p.facing = normal.y() > kWalkableNormalY ? Facing::kUp : Facing::kSide;
+    if (normal.y() < -kWalkableNormalY) {
+      const int inst = t < scene.triangle_instance.size() ? scene.triangle_instance[t] : -1;
+      // The back of a double-sided floor is not a solid resting on the floor.
+      const bool is_floor = inst >= 0 && static_cast<std::size_t>(inst) < scene.instances.size() &&
+                            scene.instances[static_cast<std::size_t>(inst)].category ==
+                                category::kFloor;
+      if (!is_floor) p.facing = Facing::kDown;
+    }
+    Eigen::Vector3f shift = Eigen::Vector3f::Zero();
+    const Eigen::Vector2f nxz(normal.x(), normal.z());
+    if (nxz.norm() > 1e-3f) {
+      const Eigen::Vector2f d = -nxz.normalized() * (2.f * eps);
+      shift = Eigen::Vector3f(d.x(), 0.f, d.y());
+    }
+    p.v = {a + shift, b + shift, c + shift};
+    p.y0 = std::min({a.y(), b.y(), c.y()});
+    p.y1 = std::max({a.y(), b.y(), c.y()});
+    for (const auto& v : p.v) p.box.extend(v.x(), v.z());
+    if (p.facing == Facing::kUp) up_heights_cm.insert(static_cast<int>(std::lround((p.y0 + p.y1) * 50.f)));
+    if (p.y1 < fh - climb - kRestingTolerance || p.y0 > fh + climb + body) continue;
+    tris.push_back(p);
+  }
+  return tris;
+}
+
+// Calls fn(cell index, clipped polygon) for every cell t overlaps.
+template <typename Fn>
+void for_each_cell(const CellFrame& g, const PreparedTriangle& t, Fn&& fn) {
+  const int i0 = std::max(0, static_cast<int>(std::floor((t.box.x0 - g.origin.x()) / g.cs)));
+  const int i1 = std::min(g.width - 1, static_cast<int>(std::floor((t.box.x1 - g.origin.x()) / g.cs)));
+  const int j0 = std::max(0, static_cast<int>(std::floor((t.box.z0 - g.origin.y()) / g.cs)));
+  const int j1 = std::min(g.height - 1, static_cast<int>(std::floor((t.box.z1 - g.origin.y()) / g.cs)));
+  Poly part;
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i)
+      if (clip_to_cell(t, g.x0(i), g.z0(j), g.cs, g.eps, part)) fn(g.index(i, j), part);
+}
+
+std::pair<float, float> y_range(const Poly& p) {
+  float lo = p.v[0].y(), hi = lo;
+  for (int k = 1; k < p.n; ++k) {
+    lo = std::min(lo, p.v[static_cast<std::size_t>(k)].y());
+    hi = std::max(hi, p.v[static_cast<std::size_t>(k)].y());
+  }
+  return {lo, hi};
+}
+
+// Step 1: each cell's floor, the highest upward surface within max_climb of floor_height
+// (kNoFloor where there is none).
+std::vector<float> floor_heights(const CellFrame& g, const std::vector<PreparedTriangle>& tris, const AgentSpec& agent) {
+  const float fh = agent.floor_height, climb = agent.max_climb;
+  std::vector<float> floor_y(static_cast<std::size_t>(g.width) * g.height, kNoFloor);
+  for (const auto& t : tris) {
+    if (t.facing != Facing::kUp || t.y1 < fh - climb || t.y0 > fh + climb) continue;
+    for_each_cell(g, t, [&](int c, const Poly& part) {
+      const auto [lo, hi] = y_range(part);
+      if (hi < fh - climb || lo > fh + climb) return;
+      floor_y[static_cast<std::size_t>(c)] = std::max(floor_y[static_cast<std::size_t>(c)], std::min(hi, fh + climb));
+    });
+  }
+  return floor_y;
+}
+
+// Step 2: body clearance. A cell is blocked by geometry inside the agent's body above its floor,
+// or resting on it; blocked cells remember which part of them is covered (`cover`), which
+// erosion measures against. A cell without floor is covered whole.
+void block_cells(const CellFrame& g, const std::vector<PreparedTriangle>& tris, const AgentSpec& agent,
+                 const std::vector<float>& floor_y, std::vector<std::uint8_t>& blocked, std::vector<Box2>& cover) {
+  const float climb = agent.max_climb, body = agent.height, eps = g.eps;
+  const std::size_t n = floor_y.size();
+  blocked.assign(n, 0);
+  cover.assign(n, Box2{});
+  for (const auto& t : tris) {
+    for_each_cell(g, t, [&](int c, const Poly& part) {
+      const float f = floor_y[static_cast<std::size_t>(c)];
+      if (f == kNoFloor) return;
+      const auto [lo, hi] = y_range(part);
+      const bool in_body = hi > f + climb + eps && lo < f + body - eps;
+      const bool resting = t.facing == Facing::kDown && hi >= f - kRestingTolerance && lo < f + body;
+      if (!in_body && !resting) return;
+      blocked[static_cast<std::size_t>(c)] = 1;
+      for (int k = 0; k < part.n; ++k)
+        cover[static_cast<std::size_t>(c)].extend(part.v[static_cast<std::size_t>(k)].x(),
+                                                  part.v[static_cast<std::size_t>(k)].z());
+    });
+  }
+  for (std::size_t c = 0; c < n; ++c)
+    if (floor_y[c] == kNoFloor) {
+      const int i = static_cast<int>(c) % g.width, j = static_cast<int>(c) / g.width;
+      cover[c] = Box2{g.x0(i), g.z0(j), g.x0(i) + g.cs, g.z0(j) + g.cs};
+    }
+}
+
+// Step 3: erosion. Each walkable cell's clearance is the distance from its centre to the nearest
+// covered part of an obstacle cell within `reach` cells (beyond that it cannot matter).
+std::vector<float> clearances(const CellFrame& g, const std::vector<std::uint8_t>& walkable,
+                              const std::vector<Box2>& cover, int reach) {
+  const std::size_t n = walkable.size();
+  const int w = g.width, h = g.height;
+  auto at = [&](int i, int j) { return static_cast<std::size_t>(g.index(i, j)); };
+  // Obstacles that have a walkable cell within `reach` (a separable max filter) are the only
+  // ones that can erode anything.
+  std::vector<std::uint8_t> near_rows(n, 0), near(n, 0);
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      if (!walkable[at(i, j)]) continue;
+      for (int di = std::max(0, i - reach); di <= std::min(w - 1, i + reach); ++di) near_rows[at(di, j)] = 1;
+    }
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      if (!near_rows[at(i, j)]) continue;
+      for (int dj = std::max(0, j - reach); dj <= std::min(h - 1, j + reach); ++dj) near[at(i, dj)] = 1;
+    }
+  std::vector<float> clearance(n, std::numeric_limits<float>::infinity());
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const std::size_t o = at(i, j);
+      if (walkable[o] || !near[o]) continue;
+      const Box2& b = cover[o];
+      for (int cj = std::max(0, j - reach); cj <= std::min(h - 1, j + reach); ++cj) {
+        const float cz = g.centre_z(cj);
+        const float dz = std::max({b.z0 - cz, 0.f, cz - b.z1});
+        for (int ci = std::max(0, i - reach); ci <= std::min(w - 1, i + reach); ++ci) {
+          const std::size_t c = at(ci, cj);
+          if (!walkable[c]) continue;
+          const float cx = g.centre_x(ci);
+          const float dx = std::max({b.x0 - cx, 0.f, cx - b.x1});
+          clearance[c] = std::min(clearance[c], std::sqrt(dx * dx + dz * dz));
+        }
+      }
+    }
+  return clearance;
+}
 }  // namespace
 
 NavGrid::NavGrid(const Scene& scene, const AgentSpec& agent) : agent_(agent) {
@@ -138,86 +306,13 @@ void NavGrid::build(const Scene& scene) {
   width_ = static_cast<int>(w);
   height_ = static_cast<int>(h);
   const std::size_t n = static_cast<std::size_t>(w * h);
-
   const float fh = agent_.floor_height, climb = agent_.max_climb, body = agent_.height;
-  const float eps = 1e-4f * cs;
+  const CellFrame frame{origin_, width_, height_, cs, 1e-4f * cs};
 
-  // Prepare triangles once. Vertical faces are nudged a hair towards their back side (into the
-  // solid they bound) so that a face lying exactly on a cell border blocks the cell behind it
-  // and not the free cell in front of it.
-  std::vector<PreparedTriangle> tris;
-  tris.reserve(scene.triangles.size());
   std::set<int> up_heights_cm;
-  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
-    const auto& idx = scene.triangles[t];
-    const Eigen::Vector3f a = scene.positions[idx[0]], b = scene.positions[idx[1]],
-                          c = scene.positions[idx[2]];
-    const Eigen::Vector3f cross = (b - a).cross(c - a);
-    const float len = cross.norm();
-    if (!(len > 1e-12f)) continue;  // degenerate: no surface
-    const Eigen::Vector3f normal = cross / len;
-    PreparedTriangle p;
-    p.facing = normal.y() > kWalkableNormalY ? Facing::kUp : Facing::kSide;
-    if (normal.y() < -kWalkableNormalY) {
-      const int inst = t < scene.triangle_instance.size() ? scene.triangle_instance[t] : -1;
-      // The back of a double-sided floor is not a solid resting on the floor.
-      const bool is_floor = inst >= 0 && static_cast<std::size_t>(inst) < scene.instances.size() &&
-                            scene.instances[static_cast<std::size_t>(inst)].category ==
-                                category::kFloor;
-      if (!is_floor) p.facing = Facing::kDown;
-    }
-    Eigen::Vector3f shift = Eigen::Vector3f::Zero();
-    const Eigen::Vector2f nxz(normal.x(), normal.z());
-    if (nxz.norm() > 1e-3f) {
-      const Eigen::Vector2f d = -nxz.normalized() * (2.f * eps);
-      shift = Eigen::Vector3f(d.x(), 0.f, d.y());
-    }
-    p.v = {a + shift, b + shift, c + shift};
-    p.y0 = std::min({a.y(), b.y(), c.y()});
-    p.y1 = std::max({a.y(), b.y(), c.y()});
-    for (const auto& v : p.v) p.box.extend(v.x(), v.z());
-    if (p.facing == Facing::kUp) up_heights_cm.insert(static_cast<int>(std::lround((p.y0 + p.y1) * 50.f)));
-    // Only geometry that can be a floor or can be inside some agent's body matters.
-    if (p.y1 < fh - climb - kRestingTolerance || p.y0 > fh + climb + body) continue;
-    tris.push_back(p);
-  }
+  const auto tris = prepare_triangles(scene, agent_, frame.eps, up_heights_cm);
 
-  // Calls fn(cell index, cell x0, cell z0, clipped polygon) for every cell t overlaps.
-  auto for_each_cell = [&](const PreparedTriangle& t, auto&& fn) {
-    const int i0 = std::max(0, static_cast<int>(std::floor((t.box.x0 - origin_.x()) / cs)));
-    const int i1 = std::min(width_ - 1, static_cast<int>(std::floor((t.box.x1 - origin_.x()) / cs)));
-    const int j0 = std::max(0, static_cast<int>(std::floor((t.box.z0 - origin_.y()) / cs)));
-    const int j1 = std::min(height_ - 1, static_cast<int>(std::floor((t.box.z1 - origin_.y()) / cs)));
-    Poly part;
-    for (int j = j0; j <= j1; ++j) {
-      const float z0 = origin_.y() + static_cast<float>(j) * cs;
-      for (int i = i0; i <= i1; ++i) {
-        const float x0 = origin_.x() + static_cast<float>(i) * cs;
-        if (clip_to_cell(t, x0, z0, cs, eps, part)) fn(index(i, j), x0, z0, part);
-      }
-    }
-  };
-  auto y_range = [](const Poly& p) {
-    float lo = p.v[0].y(), hi = lo;
-    for (int k = 1; k < p.n; ++k) {
-      lo = std::min(lo, p.v[static_cast<std::size_t>(k)].y());
-      hi = std::max(hi, p.v[static_cast<std::size_t>(k)].y());
-    }
-    return std::pair<float, float>(lo, hi);
-  };
-
-  // 1. Floor.
-  constexpr float kNoFloor = -std::numeric_limits<float>::infinity();
-  std::vector<float> floor_y(n, kNoFloor);
-  for (const auto& t : tris) {
-    if (t.facing != Facing::kUp || t.y1 < fh - climb || t.y0 > fh + climb) continue;
-    for_each_cell(t, [&](int c, float, float, const Poly& part) {
-      const auto [lo, hi] = y_range(part);
-      if (hi < fh - climb || lo > fh + climb) return;
-      floor_y[static_cast<std::size_t>(c)] =
-          std::max(floor_y[static_cast<std::size_t>(c)], std::min(hi, fh + climb));
-    });
-  }
+  const std::vector<float> floor_y = floor_heights(frame, tris, agent_);
   std::size_t floor_cells = 0;
   for (float y : floor_y) floor_cells += y != kNoFloor;
   if (floor_cells == 0) {
@@ -230,35 +325,14 @@ void NavGrid::build(const Scene& scene) {
                 format_heights(up_heights_cm) + "; set the agent's floor_height to one of them");
   }
 
-  // 2. Body clearance. Blocked cells remember which part of them is covered (`cover`), which
-  // erosion measures against.
-  std::vector<std::uint8_t> blocked(n, 0);
-  std::vector<Box2> cover(n);
-  for (const auto& t : tris) {
-    for_each_cell(t, [&](int c, float, float, const Poly& part) {
-      const float f = floor_y[static_cast<std::size_t>(c)];
-      if (f == kNoFloor) return;
-      const auto [lo, hi] = y_range(part);
-      const bool in_body = hi > f + climb + eps && lo < f + body - eps;
-      const bool resting = t.facing == Facing::kDown && hi >= f - kRestingTolerance && lo < f + body;
-      if (!in_body && !resting) return;
-      blocked[static_cast<std::size_t>(c)] = 1;
-      for (int k = 0; k < part.n; ++k)
-        cover[static_cast<std::size_t>(c)].extend(part.v[static_cast<std::size_t>(k)].x(),
-                                                  part.v[static_cast<std::size_t>(k)].z());
-    });
-  }
+  std::vector<std::uint8_t> blocked;
+  std::vector<Box2> cover;
+  block_cells(frame, tris, agent_, floor_y, blocked, cover);
   std::vector<std::uint8_t> walkable(n, 0);
   std::size_t walkable_cells = 0;
   for (std::size_t c = 0; c < n; ++c) {
     walkable[c] = floor_y[c] != kNoFloor && !blocked[c];
     walkable_cells += walkable[c];
-    if (floor_y[c] == kNoFloor) {  // no floor: the whole cell is an obstacle
-      const Eigen::Vector2i ij = cell_of_index(static_cast<int>(c));
-      const float x0 = origin_.x() + static_cast<float>(ij.x()) * cs;
-      const float z0 = origin_.y() + static_cast<float>(ij.y()) * cs;
-      cover[c] = Box2{x0, z0, x0 + cs, z0 + cs};
-    }
   }
   SEGNAV_CHECK(walkable_cells > 0,
                "scene '" + scene.name + "': floor found at " + std::to_string(floor_cells) +
@@ -267,42 +341,8 @@ void NavGrid::build(const Scene& scene) {
                    " m) and the agent height (" + std::to_string(body) +
                    " m) above it; is there a low ceiling or a lid over the floor?");
 
-  // 3. Erosion: clearance = distance from a cell centre to the nearest covered part of an
-  // obstacle cell within reach (beyond `reach` cells it cannot matter).
   const int reach = static_cast<int>(std::ceil(agent_.radius / cs)) + 1;
-  // Obstacles that have a walkable cell within `reach` (a separable max filter) are the only
-  // ones that can erode anything.
-  std::vector<std::uint8_t> near_rows(n, 0), near(n, 0);
-  for (int j = 0; j < height_; ++j)
-    for (int i = 0; i < width_; ++i) {
-      if (!walkable[static_cast<std::size_t>(index(i, j))]) continue;
-      for (int di = std::max(0, i - reach); di <= std::min(width_ - 1, i + reach); ++di)
-        near_rows[static_cast<std::size_t>(index(di, j))] = 1;
-    }
-  for (int j = 0; j < height_; ++j)
-    for (int i = 0; i < width_; ++i) {
-      if (!near_rows[static_cast<std::size_t>(index(i, j))]) continue;
-      for (int dj = std::max(0, j - reach); dj <= std::min(height_ - 1, j + reach); ++dj)
-        near[static_cast<std::size_t>(index(i, dj))] = 1;
-    }
-  std::vector<float> clearance(n, std::numeric_limits<float>::infinity());
-  for (int j = 0; j < height_; ++j)
-    for (int i = 0; i < width_; ++i) {
-      const std::size_t o = static_cast<std::size_t>(index(i, j));
-      if (walkable[o] || !near[o]) continue;
-      const Box2& b = cover[o];
-      for (int cj = std::max(0, j - reach); cj <= std::min(height_ - 1, j + reach); ++cj) {
-        const float cz = origin_.y() + (static_cast<float>(cj) + 0.5f) * cs;
-        const float dz = std::max({b.z0 - cz, 0.f, cz - b.z1});
-        for (int ci = std::max(0, i - reach); ci <= std::min(width_ - 1, i + reach); ++ci) {
-          const std::size_t c = static_cast<std::size_t>(index(ci, cj));
-          if (!walkable[c]) continue;
-          const float cx = origin_.x() + (static_cast<float>(ci) + 0.5f) * cs;
-          const float dx = std::max({b.x0 - cx, 0.f, cx - b.x1});
-          clearance[c] = std::min(clearance[c], std::sqrt(dx * dx + dz * dz));
-        }
-      }
-    }
+  const std::vector<float> clearance = clearances(frame, walkable, cover, reach);
   free_.assign(n, 0);
   std::size_t free_cells = 0;
   float best_clearance = 0.f;

@@ -1,7 +1,7 @@
 // Packet shading, the renderer's inner loop: what the 16 lanes of one traced Embree packet resolve
 // to (triangle, depth, packed colour and category, instance, pattern-shaded RGB). Two paths: the
 // scalar reference and, when the build targets AVX-512, all 16 lanes at once with gathers; the
-// renderer uses the fastest built, and tests/unit/sims/packet_shading_test.cpp holds the two equal.
+// renderer uses the fastest built, and tests/unit/sims/render/packet_shading_test.cpp holds the two equal.
 #pragma once
 
 #include <embree3/rtcore.h>

@@ -1,4 +1,4 @@
-segnav_add_test(store_test store_test.cpp segnav_backend)
-segnav_add_test(job_kind_test job_kind_test.cpp segnav_backend)
-segnav_add_test(mask_runs_test mask_runs_test.cpp segnav_backend)
-segnav_add_test(event_channel_test event_channel_test.cpp segnav_backend)
+segnav_add_test(store_test store/store_test.cpp segnav_backend)
+segnav_add_test(job_kind_test jobs/job_kind_test.cpp segnav_backend)
+segnav_add_test(mask_runs_test media/mask_runs_test.cpp segnav_backend)
+segnav_add_test(event_channel_test jobs/event_channel_test.cpp segnav_backend)

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <set>
 
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 #include "sims/env/evaluation.h"
 #include "tests/support/error_of.h"
 
@@ -33,7 +33,7 @@ struct Seen {
 Seen build_and_run(const std::string& name, const AgentInputs& inputs) {
   sim::env::EvaluationConfig config;
   config.task = sim::task::TaskConfig::objectgoal();
-  const auto trained = rl::checkpoint_task(inputs.checkpoint);
+  const auto trained = checkpoint_task(inputs.checkpoint);
   if (trained.is_object()) {
     config.task.camera.width = trained.value("width", config.task.camera.width);
     config.task.camera.height = trained.value("height", config.task.camera.height);

@@ -1,4 +1,4 @@
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 
 #include <gtest/gtest.h>
 
@@ -6,8 +6,9 @@
 
 #include "models/policy/goalreacher_config.h"
 #include "models/rl/trainer.h"
+#include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
-#include "test_policy.h"
+#include "tests/unit/models/rl/test_policy.h"
 
 namespace segnav::models::rl {
 namespace {

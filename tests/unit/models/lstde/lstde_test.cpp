@@ -9,11 +9,11 @@
 #include <cmath>
 #include <set>
 
+#include "models/core/checkpoint.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_net.h"
 #include "models/lstde/lstde_training.h"
-#include "models/rl/checkpoint.h"
 #include "sims/core/check.h"
 #include "sims/env/co_detection.h"
 #include "sims/env/observations.h"

@@ -1,4 +1,4 @@
-#include "models/rl/checkpoint.h"
+#include "models/core/checkpoint.h"
 
 #include <filesystem>
 #include <fstream>
@@ -7,7 +7,7 @@
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
 
-namespace segnav::models::rl {
+namespace segnav::models {
 namespace {
 
 nlohmann::json meta_json(const CheckpointMeta& m) {
@@ -99,4 +99,11 @@ CheckpointMeta load_checkpoint(const std::string& path, const std::string& expec
   return meta;
 }
 
-}  // namespace segnav::models::rl
+void export_checkpoint(const std::string& checkpoint, const std::string& out, const std::string& model,
+                       torch::nn::Module& net) {
+  auto meta = load_checkpoint(checkpoint, model, net, nullptr);
+  meta.metrics["exported_from"] = checkpoint;
+  save_checkpoint(out, meta, net, nullptr);
+}
+
+}  // namespace segnav::models

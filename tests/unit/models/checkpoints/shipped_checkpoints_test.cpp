@@ -37,7 +37,7 @@ TEST(ShippedManifest, NamesEveryShippedFileWithItsCardAndFloorTest) {
   std::ifstream in(kCheckpoints + "manifest.json");
   ASSERT_TRUE(in.good());
   const auto doc = nlohmann::json::parse(in);
-  std::ifstream self(std::string(SEGNAV_SOURCE_DIR) + "/tests/unit/models/shipped_checkpoints_test.cpp");
+  std::ifstream self(std::string(SEGNAV_SOURCE_DIR) + "/tests/unit/models/checkpoints/shipped_checkpoints_test.cpp");
   const std::string source((std::istreambuf_iterator<char>(self)), std::istreambuf_iterator<char>());
   std::set<std::string> listed;
   for (const auto& e : doc["files"]) {

@@ -38,6 +38,7 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   r.setting_ii = {shipped_checkpoint("lstde_setting_ii.pt")};
   r.setting_iii = {shipped_checkpoint("lstde.pt")};
   r.episodes = 1;
+  r.max_steps = 100;  // a successful episode ends well inside it; a failing one costs a fifth of 500
   // val-atypical: one episode whose goal stands where the layouts put it, one misplaced.
   const auto task = LstdeConfig::default_task();
   sim::env::DatasetRequest pick{"val-atypical", 1, 0, 2};
@@ -56,6 +57,8 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   std::filesystem::remove(atypical_file);
 
   const auto& md = result.markdown;
+  EXPECT_EQ(count_of(md, "ObjectNav (100 steps, fewer than the task's 500: a quick check, not a result"), 1);
+  EXPECT_EQ(result.json["max_steps"], 100);
   EXPECT_EQ(count_of(md, "**Table 1, val**"), 1);
   EXPECT_EQ(count_of(md, "**Table 1, val-atypical**"), 1);
   EXPECT_EQ(count_of(md, "**Table 1, val-atypical, misplaced goals**"), 1);
@@ -125,6 +128,7 @@ TEST(LstdeExperiment, OnlyTheSplitsAskedForRun) {
   LstdeExperimentRequest r;
   r.setting_i = {shipped_checkpoint("lstde_setting_i.pt")};
   r.episodes = 1;
+  r.max_steps = 100;  // a successful episode ends well inside it; a failing one costs a fifth of 500
   r.epsilons = {2};
   r.stde_forms = {"released"};
   r.envs = 1;
@@ -152,6 +156,7 @@ TEST(LstdeExperiment, TheSelectionSplitChoosesEachFormsEpsilon) {
   LstdeExperimentRequest r;
   r.setting_iii = {shipped_checkpoint("lstde.pt")};
   r.episodes = 1;
+  r.max_steps = 100;  // a successful episode ends well inside it; a failing one costs a fifth of 500
   r.epsilons = {1, 4};
   r.stde_forms = {"paper", "released"};
   r.envs = 1;

@@ -9,9 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "sims/core/atomic_file.h"
-
-namespace segnav::models::rl {
+namespace segnav::models {
 
 inline constexpr int kCheckpointFormat = 1;
 
@@ -39,7 +37,10 @@ CheckpointMeta load_checkpoint(const std::string& path, const std::string& expec
 // its config records none.
 nlohmann::json checkpoint_task(const std::string& path);
 
-// Checkpoints are written with segnav::write_file_atomically (sims/core/atomic_file.h).
-using segnav::write_file_atomically;
+// The checkpoint's parameters, config and metrics without the optimiser state, written to `out`
+// with metrics.exported_from naming the file: what a reference checkpoint ships. `net` is a module
+// of the checkpoint's config, into which its parameters are loaded on the way.
+void export_checkpoint(const std::string& checkpoint, const std::string& out, const std::string& model,
+                       torch::nn::Module& net);
 
-}  // namespace segnav::models::rl
+}  // namespace segnav::models

@@ -10,8 +10,8 @@
 #include <fstream>
 #include <thread>
 
+#include "models/core/checkpoint.h"
 #include "models/policy/goalreacher.h"
-#include "models/rl/checkpoint.h"
 #include "models/rl/data_parallel.h"
 #include "models/seg/segmenter.h"
 #include "models/seg/segmenter_trainer.h"
@@ -364,11 +364,11 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   policy::GoalReacherConfig g;
   g.task.camera.width = g.task.camera.height = kR;
   policy::GoalReacherNet rnn(g.model);
-  rl::CheckpointMeta rm;
+  CheckpointMeta rm;
   rm.model = "goalreacher";
   rm.config = g.to_json();
   const auto teacher = (root_ / "rnn_init.pt").string();
-  rl::save_checkpoint(teacher, rm, *rnn, nullptr);
+  save_checkpoint(teacher, rm, *rnn, nullptr);
 
   SegDTTrainOptions o;
   o.config = offline.config;
@@ -409,13 +409,13 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   const auto online_dir = fs::path(o.out_dir);
   ASSERT_TRUE(fs::exists(online_dir / "latest.pt") && fs::exists(online_dir / "rnn.pt"));
   SegDTNet before(tiny_model()), after(tiny_model());
-  rl::load_checkpoint(init, kSegDTModel, *before, nullptr);
-  const auto meta = rl::load_checkpoint((online_dir / "latest.pt").string(), kSegDTModel, *after, nullptr);
+  load_checkpoint(init, kSegDTModel, *before, nullptr);
+  const auto meta = load_checkpoint((online_dir / "latest.pt").string(), kSegDTModel, *after, nullptr);
   EXPECT_EQ(meta.metrics["phase"], "online");
   EXPECT_EQ(meta.updates, 3);
   EXPECT_GT((parameters_of(*before) - parameters_of(*after)).abs().max().item<float>(), 0.f);
   policy::GoalReacherNet trained(g.model);
-  rl::load_checkpoint((online_dir / "rnn.pt").string(), "goalreacher", *trained, nullptr);
+  load_checkpoint((online_dir / "rnn.pt").string(), "goalreacher", *trained, nullptr);
   EXPECT_GT((parameters_of(*rnn) - parameters_of(*trained)).abs().max().item<float>(), 0.f);
 
   // It resumes with both models; an offline checkpoint is not a run to resume.
@@ -464,7 +464,7 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   o.resume.clear();
   g.task.camera.width = g.task.camera.height = 2 * kR;
   rm.config = g.to_json();
-  rl::save_checkpoint(teacher, rm, *rnn, nullptr);
+  save_checkpoint(teacher, rm, *rnn, nullptr);
   try {
     train_segdt_online(o);
     ADD_FAILURE() << "a 64 px teacher for a 32 px SegDT";
@@ -490,7 +490,7 @@ TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {
 TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   const SegDTExperimentRequest r;
   auto meta = [](const std::string& file) {
-    return rl::read_checkpoint_meta(std::string(SEGNAV_SOURCE_DIR) + "/" + file, kSegDTModel);
+    return read_checkpoint_meta(std::string(SEGNAV_SOURCE_DIR) + "/" + file, kSegDTModel);
   };
   const auto shipped = meta(r.segdt), offline = meta(r.segdt_offline), online = meta(r.segdt_online);
   EXPECT_EQ(shipped.metrics.value("phase", ""), "offline");

@@ -15,6 +15,17 @@ if(SEGNAV_NATIVE)
   add_compile_options(-march=native)
 endif()
 
+# lld links each of the ~90 executables (every test is one, most on libtorch) in about a third of
+# the default linker's time; scripts/install_deps.sh installs it. Without it the default is used.
+option(SEGNAV_LLD "Link with lld when the compiler can use it" ON)
+if(SEGNAV_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=lld" SEGNAV_HAVE_LLD)
+  if(SEGNAV_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 # Every dependency of the design is found here, once, so that modules only link targets.
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git lld
   libeigen3-dev libopencv-dev libembree-dev libassimp-dev
   libfastrtps-dev fastddsgen fastdds-tools
   libtorch-dev libopenblas0-pthread libgloo-dev

@@ -6,6 +6,7 @@ target_link_libraries(slurm_test PRIVATE segnav_backend GTest::gtest GTest::gtes
 target_include_directories(slurm_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(slurm_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FILE:segnav>"
                            SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+segnav_test_options(slurm_test)
 add_dependencies(slurm_test segnav)
 gtest_discover_tests(slurm_test DISCOVERY_TIMEOUT 60
                      PROPERTIES LABELS "integration;slurm" TIMEOUT 420 RESOURCE_LOCK slurm

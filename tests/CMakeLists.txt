@@ -1,6 +1,6 @@
 # Tests mirror the source tree: tests/unit/<module>/<folder>/<file>_test.cpp tests
 # <module>/<folder>/<file>, with the helpers a folder's tests share beside them.
-# Adding a test is one line: segnav_add_test(<name> <source> <library>).
+# Adding a test is one line: segnav_add_test(<name> <source> <library> [COST <seconds>]).
 include(GoogleTest)
 
 # Test code compiles at -O1: it calls into the libraries (built -O3) and is mostly assertions,

@@ -16,7 +16,6 @@ namespace {
 // The embodiment paper's Table 2 (models/papers/embodiment.json): SPL per scene (iGibson scenes
 // 01-16) and its mean.
 constexpr int kPaperScenes = 16;
-double paper_spl(const std::string& row) { return paper_table("embodiment", "Table 2").values(row).at(0); }
 
 std::string fixed(double v, int digits = 3) {
   char b[32];
@@ -36,6 +35,8 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   const auto& spl_ci = scores.spl;
   const auto table = per_scene_table(result.outcomes, success_distance);
 
+  const auto& paper = paper_table("embodiment", "Table 2");
+  auto paper_spl = [&](const std::string& row) { return paper.values(row).at(0); };
   const double paper_mean_spl = paper_spl("mean");
   EmbodimentNavigationResult out;
   out.json = {{"experiment", "embodiment"},

@@ -135,9 +135,15 @@ class OnlineTrainer {
   void assign_advantages(const rl::Rollout& rollout, const std::vector<char>& by_segdt,
                          const std::vector<StepPlace>& where);
   void update_rnn(const rl::Rollout& rollout, const std::vector<char>& by_segdt);
-  void update_segdt();
+  struct SegDTUpdate {
+    LossTerms sum;  // summed over the optimiser steps
+    double ppo_sum = 0;
+    int batches = 0;
+    SegDTPreview preview;
+  };
+  SegDTUpdate update_segdt();
   void end_rollout();
-  void report(const LossTerms& sum, double ppo_sum, int batches);
+  void report(const SegDTUpdate& done);
   void save();
 
   const SegDTTrainOptions& options_;
@@ -457,13 +463,11 @@ void OnlineTrainer::update_rnn(const rl::Rollout& rollout, const std::vector<cha
 }
 
 // SegDT: distillation, values, segmentation and PPO on windows of the new steps.
-void OnlineTrainer::update_segdt() {
+OnlineTrainer::SegDTUpdate OnlineTrainer::update_segdt() {
   const auto& o = config_.online;
   auto windows = rollout_windows(touched_, context_);
-  LossTerms sum;
-  double ppo_sum = 0;
-  int batches = 0;
-  SegDTPreview preview;
+  SegDTUpdate done;
+  auto& sum = done.sum;
   // Every rank takes as many optimiser steps as the one with the most windows (the others go
   // round their windows again), so that their all-reduces pair up.
   const auto batch_size = static_cast<std::size_t>(o.batch);
@@ -514,17 +518,12 @@ void OnlineTrainer::update_segdt() {
       sum.segmentation += terms.segmentation;
       sum.accuracy += terms.accuracy;
       sum.goal_iou += terms.goal_iou;
-      ppo_sum += ppo_value;
-      ++batches;
-      if (c == 0 && epoch == 0) preview = preview_of(batch, terms, chunk.front(), update_ + 1);
+      done.ppo_sum += ppo_value;
+      ++done.batches;
+      if (c == 0 && epoch == 0) done.preview = preview_of(batch, terms, chunk.front(), update_ + 1);
     }
   }
-  end_rollout();
-  report(sum, ppo_sum, batches);
-  if (rank_ == 0 && (update_ % o.log_every == 0 || update_ == o.updates)) {
-    if (hooks_.on_progress) hooks_.on_progress(progress_);
-    if (hooks_.on_preview) hooks_.on_preview(preview);
-  }
+  return done;
 }
 
 // Finished episodes leave; the open ones keep their frames as the next rollout's context.
@@ -538,16 +537,18 @@ void OnlineTrainer::end_rollout() {
   ++update_;
 }
 
-void OnlineTrainer::report(const LossTerms& sum, double ppo_sum, int batches) {
+// The update's progress, and the hooks' calls every log_every updates.
+void OnlineTrainer::report(const SegDTUpdate& done) {
   const auto& o = config_.online;
+  const auto& sum = done.sum;
   progress_.step = update_;
   progress_.env_steps = env_steps_;
   progress_.learning_rate = o.lr;
-  const double n = std::max(1, batches);
+  const double n = std::max(1, done.batches);
   progress_.action_loss = sum.action / n;
   progress_.value_loss = sum.value / n;
   progress_.segmentation_loss = sum.segmentation / n;
-  progress_.ppo_loss = ppo_sum / n;
+  progress_.ppo_loss = done.ppo_sum / n;
   progress_.loss = config_.loss.action_weight * progress_.action_loss + config_.loss.value_weight * progress_.value_loss +
                    config_.loss.segmentation_weight * progress_.segmentation_loss + o.ppo_weight * progress_.ppo_loss;
   progress_.action_accuracy = sum.accuracy / n;
@@ -561,6 +562,10 @@ void OnlineTrainer::report(const LossTerms& sum, double ppo_sum, int batches) {
   progress_.elapsed_s = since(start_);
   progress_.steps_per_s = static_cast<double>(update_ - first_) / std::max(1e-9, progress_.elapsed_s);
   progress_.eta_s = static_cast<double>(o.updates - update_) / std::max(1e-9, progress_.steps_per_s);
+  if (rank_ == 0 && (update_ % o.log_every == 0 || update_ == o.updates)) {
+    if (hooks_.on_progress) hooks_.on_progress(progress_);
+    if (hooks_.on_preview) hooks_.on_preview(done.preview);
+  }
 }
 
 SegDTTrainResult OnlineTrainer::train() {
@@ -579,7 +584,9 @@ SegDTTrainResult OnlineTrainer::train() {
     assign_advantages(rollout, by_segdt, where);
     net_->train();
     update_rnn(rollout, by_segdt);
-    update_segdt();
+    const auto done = update_segdt();
+    end_rollout();
+    report(done);
     if (update_ % o.checkpoint_every == 0) save();
   }
   progress_.elapsed_s = since(start_);

@@ -10,6 +10,7 @@ add_library(segnav_backend
   cli/task_options.cpp
   cli/nav_commands.cpp
   cli/agent_flags.cpp
+  cli/field_flags.cpp
   cli/dataset_commands.cpp
   cli/serve_commands.cpp
   cli/bench_stream.cpp

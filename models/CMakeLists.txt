@@ -57,6 +57,11 @@ add_library(segnav_models
   agents/segdt_entry.cpp
   agents/lstde_entry.cpp
   agents/sac_entry.cpp
+  experiments/experiment_registry.cpp
+  experiments/segdt_entry.cpp
+  experiments/lstde_entry.cpp
+  experiments/embodiment_entry.cpp
+  experiments/world_entry.cpp
 )
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 

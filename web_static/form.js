@@ -1,6 +1,6 @@
 // The launch form, built from GET /api/job-kinds: one input per FIELD of the chosen kind, defaults
 // filled in. enum -> select, boolean -> checkbox, integer/number -> number input with min/max,
-// string -> text. Errors (ours or the server's 400 with `field`) are shown next to the field.
+// list -> comma-separated text, string -> text. Errors (ours or the server's 400 with `field`) are shown next to the field.
 // Fields that name a checkpoint offer the ones training jobs registered (GET /api/checkpoints);
 // fields that name scenes (scenes, dataset_scenes, prior_scenes, ...) offer the scene sets and the
 // scene files under DATA/scenes (GET /api/scenes), while still taking any text (e.g. "val-house:5").
@@ -140,6 +140,10 @@ export class LaunchForm {
         step: f.type === 'integer' ? '1' : 'any', min: f.min, max: f.max,
       });
       if (f.default != null) input.value = String(f.default);
+    } else if (f.type === 'list') {
+      input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off',
+        placeholder: `${f.items} values, comma-separated` });
+      if (Array.isArray(f.default)) input.value = f.default.join(', ');
     } else {
       input = el('input', { id, name: f.name, type: 'text', spellcheck: 'false', autocomplete: 'off',
         list: f.name === 'checkpoint' && this.kind()?.fields.some((k) => k.name === 'agent') ? AGENT_CHECKPOINT_LIST
@@ -188,6 +192,17 @@ export class LaunchForm {
       if (!input || input.closest('.field')?.hidden) continue;  // a hidden field takes its default
       if (f.type === 'boolean') { config[f.name] = input.checked; continue; }
       const raw = input.value.trim();
+      if (f.type === 'list') {
+        const items = raw === '' ? [] : raw.split(',').map((x) => x.trim()).filter((x) => x !== '');
+        const numeric = f.items === 'integer' || f.items === 'number';
+        const values = numeric ? items.map(Number) : items;
+        if (numeric && values.some((v) => !Number.isFinite(v) || (f.items === 'integer' && !Number.isInteger(v)))) {
+          errors[f.name] = `must be ${f.items === 'integer' ? 'integers' : 'numbers'}, comma-separated`;
+        } else {
+          config[f.name] = values;
+        }
+        continue;
+      }
       if (f.type === 'integer' || f.type === 'number') {
         if (raw === '') continue; // the server fills in the default
         const v = Number(raw);

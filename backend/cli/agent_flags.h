@@ -1,18 +1,13 @@
-// The agents' options as command-line flags, made from the agent registry's tables: option
-// "stde_max_weight" is --stde-max-weight, its help names the agents that take it.
+// The agents' options as command-line flags, made from the agent registry's tables
+// (field_flags.h): option "stde_max_weight" is --stde-max-weight, its help names the agents that
+// take it.
 #pragma once
 
-#include <map>
-#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "backend/cli/field_flags.h"
 #include "models/agents/agent_registry.h"
-
-namespace CLI {
-class App;
-class Option;
-}  // namespace CLI
 
 namespace segnav::backend::cli {
 
@@ -22,17 +17,12 @@ class AgentFlags {
   void add_to(CLI::App& command);
   // The options given on the command line, typed by their schema (a value of the wrong type is a
   // segnav::Error naming the flag).
-  nlohmann::json given() const;
+  nlohmann::json given() const { return flags_.given(); }
   // "--stde-max-weight" for "stde_max_weight"; "--ckpt" for the checkpoint.
   static std::string flag(const std::string& key);
 
  private:
-  struct Flag {
-    std::string type;
-    std::shared_ptr<std::string> value = std::make_shared<std::string>();
-    CLI::Option* option = nullptr;
-  };
-  std::map<std::string, Flag> flags_;
+  FieldFlags flags_;
 };
 
 }  // namespace segnav::backend::cli

@@ -28,9 +28,9 @@ void add_bench_all_command(CLI::App& bench);     // bench all (called by add_ben
 void add_bench_events_command(CLI::App& bench);  // bench events (called by add_bench_commands)
 void add_dataset_commands(CLI::App& app);  // dataset segmentation
 void add_segdt_commands(CLI::App& app);    // dataset trajectories, train | export | bench segdt (after segmenter)
-void add_experiment_commands(CLI::App& app);  // experiment segdt
+void add_experiment_commands(CLI::App& app);  // experiment NAME, one per registered experiment
 void add_downstream_commands(CLI::App& app);  // train downstream (after train)
-void add_sac_commands(CLI::App& app);  // train | export | bench sac, experiment embodiment (after train, export, bench, experiment)
+void add_sac_commands(CLI::App& app);  // train | export | bench sac (after train, export, bench)
 void add_media_commands(CLI::App& app);  // replay (episode videos), plot (chart images)
 
 // --world-size, --rank, --master-addr, --master-port, --dist-timeout (DD-PPO over Gloo).

@@ -1,4 +1,4 @@
-// segnav train sac | export sac | bench sac | experiment embodiment: SAC PointGoal with
+// segnav train sac | export sac | bench sac: SAC PointGoal with
 // distributed rollout workers (models/sac).
 #include <unistd.h>
 

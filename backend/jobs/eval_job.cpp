@@ -512,14 +512,8 @@ std::vector<FieldSpec> agent_option_fields() {
       std::vector<std::string> takers;
       for (const auto& a : registry.agents_with(key))
         if (registry.get(a).make) takers.push_back(a);
-      FieldSpec f;
-      f.name = key;
-      f.type = option["type"];
-      f.default_value = option["default"];
-      f.description = joined(takers, ", ") + ": " + option["description"].get<std::string>();
-      if (option.contains("min")) f.min = option["min"].get<double>();
-      if (option.contains("max")) f.max = option["max"].get<double>();
-      if (option.contains("choices")) f.choices = option["choices"].get<std::vector<std::string>>();
+      FieldSpec f = fields_from_schema(nlohmann::json::array({option})).front();
+      f.description = joined(takers, ", ") + ": " + f.description;
       f.shown_when = {"agent", takers};
       fields.push_back(std::move(f));
     }

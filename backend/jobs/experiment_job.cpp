@@ -1,73 +1,114 @@
-// The "experiment" job kind: `segnav experiment <name>` as a job. It re-runs SegDT's Tables 1-3
-// from the shipped checkpoints (segdt) or measures the premises in houses and apartments (world),
-// and reports them as one "experiment" metric, the tables as data (ours with 95 % intervals
-// beside the paper's numbers, the checkpoints behind each row), which the dashboard's experiment
-// page renders.
+// The "experiment" job kind: `segnav experiment <name>` as a job, for every registered experiment
+// (models/experiments/): SegDT's Tables 1-3, L-sTDE's Table 1, the embodiment paper's Tables 2 and
+// 3, the premises in houses and apartments. Its fields are the experiments' option tables, each
+// shown for the experiments that take it; files resolve on the server (checkpoints and configs
+// from its folder or the source tree, episode files under DATA/episodes, data folders under DATA).
+// It reports one "experiment" metric: the result's JSON with the tables as data where the
+// experiment draws them (the dashboard's experiment page renders them) and its Markdown.
+#include <filesystem>
+
+#include "backend/cli/provenance.h"
 #include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
+#include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
-#include "models/segdt/segdt_experiment.h"
-#include "models/world/world_experiment.h"
+#include "models/experiments/experiment.h"
+#include "sims/core/text.h"
 
 namespace segnav::backend::jobs {
 namespace {
 
-// Runs an experiment with the job's log as its progress (a stop request ends it), then reports its
-// result: the JSON (with its tables) as the one "experiment" metric, the Markdown in the log.
-template <typename Experiment>
-int report_experiment(JobContext& job, int threads, const std::string& what, const Experiment& run) {
-  models::configure_torch(threads);
-  job.log("experiment " + job.config()["name"].get<std::string>() + " on " + what);
-  const auto result = run([&](const std::string& line) {
+namespace ex = models::experiments;
+
+// One option's value with its files resolved on the server (`data_dir`: DATA).
+nlohmann::json resolved(const nlohmann::json& option, nlohmann::json value, const std::string& data_dir) {
+  const std::string where = option.value("path", "");
+  if (where.empty()) return value;
+  const std::string key = option["name"];
+  const auto one = [&](const nlohmann::json& v) -> nlohmann::json {
+    const std::string file = v.get<std::string>();
+    if (where == "server") return server_path(v, key.c_str());
+    if (file.empty()) return file;
+    SEGNAV_CHECK(file.find("..") == std::string::npos, key + " must not contain '..'");
+    if (where == "episodes") {
+      SEGNAV_CHECK(file.find('/') == std::string::npos, key + " must be a file name under DATA/episodes, got '" + file + "'");
+      return (std::filesystem::path(data_dir) / "episodes" / file).string();
+    }
+    return (std::filesystem::path(data_dir) / file).string();  // "data"
+  };
+  if (!value.is_array()) return one(value);
+  for (auto& item : value) item = one(item);
+  return value;
+}
+
+// The experiment's plan from a validated config: its options with files resolved. An error names
+// the field it came from.
+ex::ExperimentPlan plan_of(const nlohmann::json& config, const std::string& data_dir) {
+  const auto& entry = ex::builtin_experiments().get(config["name"]);
+  nlohmann::json options = nlohmann::json::object();
+  for (const auto& option : entry.options) {
+    const std::string key = option["name"];
+    try {
+      options[key] = resolved(option, config[key], data_dir);
+    } catch (const Error& e) {
+      throw ConfigError("config." + key, e.what());
+    }
+  }
+  try {
+    return entry.plan(options, [](const std::string& key) { return "config." + key; });
+  } catch (const ex::OptionError& e) {
+    throw ConfigError("config." + e.key, e.what());
+  }
+}
+
+int run_experiment(JobContext& job) {
+  const auto& c = job.config();
+  const std::string name = c["name"];
+  const auto plan = plan_of(c, job.data_dir());
+  models::configure_torch(plan.threads);
+  const std::string again = c["again"];
+  models::check_test_evaluation(plan.test_checkpoints, again, "again");
+  job.log("experiment " + name + " on " + plan.describe);
+  const auto result = plan.run([&](const std::string& line) {
     job.log(line);
     if (job.stop_requested()) throw Error("stopped");
   });
-  job.metric("experiment", 0, result.json);
+  auto reported = result.json;
+  if (!reported.contains("experiment")) reported["experiment"] = name;
+  reported["markdown"] = result.markdown;
+  job.metric("experiment", 0, reported);
+  if (!plan.test_checkpoints.empty()) {
+    nlohmann::json kept = nlohmann::json::object();
+    for (const char* key : {"episodes", "success", "spl", "tables"})
+      if (result.json.contains(key)) kept[key] = result.json[key];
+    models::record_test_evaluation(plan.test_checkpoints, "experiment job " + std::to_string(job.job_id()) + " " + name,
+                                   cli::source_commit(), kept, again);
+    job.log("recorded in the test ledger (" + models::test_ledger_file(plan.test_checkpoints.front()) + ")");
+  }
   job.log(result.markdown);
   return 0;
 }
 
-// `segnav experiment world`: the premises in houses and apartments, from the shipped checkpoints.
-int run_world(JobContext& job) {
-  const auto& c = job.config();
-  models::world::WorldExperimentRequest r;
-  r.episodes = c["episodes"].get<int>();
-  r.envs = c["envs"].get<int>();
-  r.threads = c["threads"].get<int>();
-  r.houses.segmenter = server_path(c["house_segmenter"], "house_segmenter");
-  r.houses.goalreacher = server_path(c["house_goalreacher"], "house_goalreacher");
-  r.apartments.segmenter = server_path(c["segmenter"], "segmenter");
-  r.apartments.goalreacher = server_path(c["goalreacher"], "goalreacher");
-  r.houses.prior_scenes = c["house_prior_scenes"].get<std::string>();
-  r.apartments.prior_scenes = c["prior_scenes"].get<std::string>();
-  r.objectgoal_config = server_path(r.objectgoal_config, "objectgoal_config");
-  r.objectnav_config = server_path(r.objectnav_config, "objectnav_config");
-  return report_experiment(job, r.threads, std::to_string(r.episodes) + " generated episodes per split",
-                           [&](const auto& progress) { return models::world::run_world_experiment(r, progress); });
-}
-
-// `segnav experiment segdt`: SegDT's Tables 1-3.
-int run_segdt(JobContext& job) {
-  const auto& c = job.config();
-  models::segdt::SegDTExperimentRequest r;
-  r.episodes = c["episodes"].get<int>();
-  r.balanced = c["balanced"].get<bool>();
-  r.envs = c["envs"].get<int>();
-  r.threads = c["threads"].get<int>();
-  const std::string file = c["episodes_file"].get<std::string>();
-  if (!file.empty()) r.episodes_file = data_episodes_file(job, file);
-  r.segdt = server_path(c["segdt"], "segdt");
-  r.goalreacher = server_path(c["goalreacher"], "goalreacher");
-  r.segmenter = server_path(c["segmenter"], "segmenter");
-  r.stop_confidence = c["stop_confidence"].get<float>();
-  return report_experiment(job, r.threads,
-                           r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file,
-                           [&](const auto& progress) { return models::segdt::run_segdt_experiment(r, progress); });
-}
-
-int run_experiment(JobContext& job) {
-  return job.config()["name"].get<std::string>() == "world" ? run_world(job) : run_segdt(job);
+// One field per option key of the experiments, shown with the experiments that take it.
+std::vector<FieldSpec> experiment_fields() {
+  const auto& registry = ex::builtin_experiments();
+  std::vector<FieldSpec> fields = {
+      {"name", "enum", registry.all().front().name, "the experiment: " + joined(registry.names(), ", "), {}, {}, registry.names()}};
+  for (const auto& entry : registry.all())
+    for (auto& f : fields_from_schema(entry.options)) {
+      if (std::any_of(fields.begin(), fields.end(), [&](const FieldSpec& g) { return g.name == f.name; })) continue;
+      const auto takers = registry.with_option(f.name);
+      if (takers.size() < registry.all().size()) {
+        f.description = joined(takers, ", ") + ": " + f.description;
+        f.shown_when = {"name", takers};
+      }
+      fields.push_back(std::move(f));
+    }
+  fields.push_back({"again", "string", "",
+                    "evaluate checkpoints on test-split scenes again, for this reason (recorded in their test ledgers); "
+                    "without it a second test evaluation is refused", {}, {}, {}});
+  return fields;
 }
 
 }  // namespace
@@ -76,24 +117,18 @@ void register_experiment_job(JobKindRegistry& registry) {
   JobKind kind;
   kind.name = "experiment";
   kind.description =
-      "Re-run a method's paper tables in this world (segnav experiment NAME): SegDT's Tables 1-3 from the shipped "
-      "checkpoints, ours with 95 % intervals beside the paper's numbers.";
-  kind.fields = {
-      {"name", "enum", "segdt", "segdt: SegDT's tables; world: the premises in houses and apartments", {}, {}, {"segdt", "world"}},
-      {"episodes", "integer", 200, "segdt: ObjectGoal episodes generated on the val scenes (when no episodes_file); world: episodes per split", 1, 100000, {}},
-      {"episodes_file", "string", "", "episode file under DATA/episodes (empty: generate)", {}, {}, {}},
-      {"balanced", "boolean", true, "generated episodes: equal numbers per goal category (the paper's splits)", {}, {}, {}},
-      {"segdt", "string", "models/checkpoints/segdt.pt", "the SegDT checkpoint of Tables 1 and 2", {}, {}, {}},
-      {"goalreacher", "string", "models/checkpoints/goalreacher.pt", "GoalReacher (RNN) checkpoint (world: the apartments')", {}, {}, {}},
-      {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter checkpoint (world: the apartments')", {}, {}, {}},
-      {"house_segmenter", "string", "models/checkpoints/segmenter_house.pt", "world: the house segmenter", {}, {}, {}},
-      {"house_goalreacher", "string", "models/checkpoints/goalreacher_house.pt", "world: the house GoalReacher", {}, {}, {}},
-      {"house_prior_scenes", "string", "train-house:50", "world: houses the layout oracles' prior is counted over", {}, {}, {}},
-      {"prior_scenes", "string", "train:50", "world: apartments the layout oracles' prior is counted over", {}, {}, {}},
-      {"stop_confidence", "number", 0.0,
-       "the RNN and SegDT stop only when stop's probability is at least this (0: the most likely action)", 0, 1, {}},
-      {"envs", "integer", 8, "environments run side by side", 1, 64, {}},
-      {"threads", "integer", 2, "worker and torch threads", 1, 64, {}},
+      "Re-run a method's paper tables in this world (segnav experiment NAME): SegDT's Tables 1-3, L-sTDE's Table 1, the "
+      "embodiment paper's Tables 2 and 3, or the premises in houses and apartments; ours with 95 % intervals beside "
+      "the paper's numbers.";
+  kind.fields = experiment_fields();
+  // At submit: the options read (a wrong value names its field) and the test ledger checked.
+  kind.complete = [](nlohmann::json& config, const std::string& data_dir) {
+    const auto plan = plan_of(config, data_dir);
+    try {
+      models::check_test_evaluation(plan.test_checkpoints, config["again"].get<std::string>(), "again");
+    } catch (const Error& e) {
+      throw ConfigError("config.again", e.what());
+    }
   };
   kind.run = run_experiment;
   registry.add(std::move(kind));

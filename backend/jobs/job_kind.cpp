@@ -12,6 +12,8 @@ nlohmann::json FieldSpec::to_json() const {
   if (min) j["min"] = *min;
   if (max) j["max"] = *max;
   if (!choices.empty()) j["choices"] = choices;
+  if (!items.empty()) j["items"] = items;
+  if (!path.empty()) j["path"] = path;
   if (!shown_when.first.empty()) j["shown_when"] = {{"field", shown_when.first}, {"values", shown_when.second}};
   if (!executor.empty()) j["executor"] = executor;
   return j;
@@ -32,6 +34,55 @@ nlohmann::json JobKind::to_json() const {
   return j;
 }
 
+std::vector<FieldSpec> fields_from_schema(const nlohmann::json& schema) {
+  std::vector<FieldSpec> fields;
+  for (const auto& option : schema) {
+    SEGNAV_ASSERT(option["type"] != "object");  // sections are not job fields
+    FieldSpec f;
+    f.name = option["name"];
+    f.type = option["type"];
+    f.default_value = option["default"];
+    f.description = option.value("description", "");
+    if (option.contains("min")) f.min = option["min"].get<double>();
+    if (option.contains("max")) f.max = option["max"].get<double>();
+    if (option.contains("choices")) f.choices = option["choices"].get<std::vector<std::string>>();
+    f.items = option.value("items", "");
+    f.path = option.value("path", "");
+    fields.push_back(std::move(f));
+  }
+  return fields;
+}
+
+FieldSpec& field_named(std::vector<FieldSpec>& fields, const std::string& name) {
+  const auto f = std::find_if(fields.begin(), fields.end(), [&](const FieldSpec& x) { return x.name == name; });
+  SEGNAV_ASSERT(f != fields.end());
+  return *f;
+}
+
+namespace {
+
+// Checks one value of a scalar type (integer | number | boolean | string) and its range.
+void check_scalar(const FieldSpec& f, const std::string& type, const nlohmann::json& v, const std::string& where) {
+  auto range = [&](double x) {
+    if ((f.min && x < *f.min) || (f.max && x > *f.max) || !std::isfinite(x))
+      throw ConfigError(where, where + " must be in [" + (f.min ? nlohmann::json(*f.min).dump() : "-inf") + ", " +
+                                   (f.max ? nlohmann::json(*f.max).dump() : "inf") + "], got " + v.dump());
+  };
+  if (type == "integer") {
+    if (!v.is_number_integer()) throw ConfigError(where, where + " must be an integer, got " + v.dump());
+    range(v.get<double>());
+  } else if (type == "number") {
+    if (!v.is_number()) throw ConfigError(where, where + " must be a number, got " + v.dump());
+    range(v.get<double>());
+  } else if (type == "boolean") {
+    if (!v.is_boolean()) throw ConfigError(where, where + " must be true or false, got " + v.dump());
+  } else if (type == "string") {
+    if (!v.is_string()) throw ConfigError(where, where + " must be a string, got " + v.dump());
+  }
+}
+
+}  // namespace
+
 nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config, const std::string& data_dir) {
   if (!config.is_object()) throw ConfigError("config", "config must be a JSON object");
   for (const auto& [key, value] : config.items()) {
@@ -46,27 +97,17 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
       continue;
     }
     const auto& v = config[f.name];
-    auto range = [&](double x) {
-      if ((f.min && x < *f.min) || (f.max && x > *f.max) || !std::isfinite(x))
-        throw ConfigError(where, where + " must be in [" + (f.min ? nlohmann::json(*f.min).dump() : "-inf") + ", " +
-                                     (f.max ? nlohmann::json(*f.max).dump() : "inf") + "], got " + v.dump());
-    };
-    if (f.type == "integer") {
-      if (!v.is_number_integer()) throw ConfigError(where, where + " must be an integer, got " + v.dump());
-      range(v.get<double>());
-    } else if (f.type == "number") {
-      if (!v.is_number()) throw ConfigError(where, where + " must be a number, got " + v.dump());
-      range(v.get<double>());
-    } else if (f.type == "boolean") {
-      if (!v.is_boolean()) throw ConfigError(where, where + " must be true or false, got " + v.dump());
-    } else if (f.type == "string") {
-      if (!v.is_string()) throw ConfigError(where, where + " must be a string, got " + v.dump());
+    if (f.type == "list") {
+      if (!v.is_array()) throw ConfigError(where, where + " must be a list of " + f.items + " values, got " + v.dump());
+      for (std::size_t k = 0; k < v.size(); ++k) check_scalar(f, f.items, v[k], where + "[" + std::to_string(k) + "]");
     } else if (f.type == "enum") {
       if (!v.is_string() || std::find(f.choices.begin(), f.choices.end(), v.get<std::string>()) == f.choices.end()) {
         std::string list;
         for (const auto& c : f.choices) list += (list.empty() ? "" : ", ") + c;
         throw ConfigError(where, where + " must be one of " + list + ", got " + v.dump());
       }
+    } else {
+      check_scalar(f, f.type, v, where);
     }
     try {
       if (f.check) f.check(v);

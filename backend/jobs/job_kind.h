@@ -17,10 +17,10 @@ class JobContext;
 
 struct FieldSpec {
   std::string name;
-  std::string type;  // integer | number | string | boolean | enum
+  std::string type;  // integer | number | string | boolean | enum | list
   nlohmann::json default_value;
   std::string description;
-  std::optional<double> min, max;
+  std::optional<double> min, max;    // a number's, or every item's of a list of numbers
   std::vector<std::string> choices;  // enum only
   // More checks of a value of the right type (throws segnav::Error saying what is wrong); a job
   // whose config fails one is refused with 400 naming the field, before it is queued.
@@ -34,6 +34,10 @@ struct FieldSpec {
   // Non-empty: the field means something only under that executor ("slurm"); the launch form
   // shows it only when the server runs it.
   std::string executor = {};
+  std::string items = {};  // list only: the items' type (integer | number | string | boolean)
+  // The value names a file (FieldTable::path): "server" (from the server's folder or the source
+  // tree), "episodes" (under DATA/episodes) or "data" (under DATA); empty: not a file.
+  std::string path = {};
   nlohmann::json to_json() const;
 };
 
@@ -71,6 +75,12 @@ struct JobKind {
   std::function<int(JobContext&)> run;
   nlohmann::json to_json() const;
 };
+
+// Job fields from a FieldTable's schema (segnav::FieldTable::schema): one per value field, with
+// its type, default, range, choices, list item type and file kind.
+std::vector<FieldSpec> fields_from_schema(const nlohmann::json& schema);
+// The field named `name` of `fields` (asserted to exist), to add a check or a condition to it.
+FieldSpec& field_named(std::vector<FieldSpec>& fields, const std::string& name);
 
 // A config that does not fit the schema; `field` is "config.<name>".
 class ConfigError : public Error {

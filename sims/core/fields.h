@@ -1,11 +1,13 @@
 // Configs as data: one declarative table per config struct names each field, the member it lives
 // in, its range and a help line. From the table come JSON parsing (an unknown key, a wrong type or
 // a value out of range is a segnav::Error naming the field), JSON output, and the form schema the
-// dashboard draws (the job kinds' field format: name, type, default, description, min, max).
+// dashboard draws and the command-line flags are made from (the job kinds' field format: name,
+// type, default, description, min, max, choices, items).
 // Nested objects are sections with tables of their own.
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -30,6 +32,12 @@ class FieldTable {
   FieldTable& add(const char* name, T S::*member, const char* help = "", Range range = {}) {
     return add_value<T>(name, help, range, [member](S& s) -> T& { return s.*member; });
   }
+  // A list field: a JSON array whose items are each a bool, a number or a string (type "list",
+  // "items" the item type); `range` bounds every numeric item.
+  template <class T>
+  FieldTable& add(const char* name, std::vector<T> S::*member, const char* help = "", Range range = {}) {
+    return add_list<T>(name, help, range, [member](S& s) -> std::vector<T>& { return s.*member; });
+  }
   // A value field of a struct inside S (for configs that keep a few fields in a sub-struct).
   template <class O, class T>
   FieldTable& add(const char* name, O S::*outer, T O::*member, const char* help = "", Range range = {}) {
@@ -51,6 +59,22 @@ class FieldTable {
       for (const auto& c : choices) known += (known.empty() ? "" : ", ") + c;
       throw Error(where + ": '" + v + "' is none of " + known);
     };
+    return *this;
+  }
+
+  // Marks the field added last. `flag`: its command-line flag, when it is not "--" + the name with
+  // '_' as '-' (a boolean's flag sets the opposite of its default, e.g. "--unbalanced" for
+  // balanced = true). `path`: the value names a file, and where a server job finds it ("server":
+  // from the server's folder or the source tree; "episodes": under DATA/episodes; "data": under
+  // DATA). Both go into the schema.
+  FieldTable& flag(const char* flag) {
+    SEGNAV_ASSERT(!entries_.empty());
+    entries_.back().flag = flag;
+    return *this;
+  }
+  FieldTable& path(const char* where) {
+    SEGNAV_ASSERT(!entries_.empty());
+    entries_.back().path = where;
     return *this;
   }
 
@@ -124,6 +148,9 @@ class FieldTable {
         if (e.range.min) f["min"] = *e.range.min;
         if (e.range.max) f["max"] = *e.range.max;
         if (!e.choices.empty()) f["choices"] = e.choices;
+        if (!e.items.empty()) f["items"] = e.items;
+        if (!e.flag.empty()) f["flag"] = e.flag;
+        if (!e.path.empty()) f["path"] = e.path;
       }
       fields.push_back(std::move(f));
     }
@@ -138,6 +165,7 @@ class FieldTable {
  private:
   struct Entry {
     std::string name, type, help;
+    std::string items, flag, path;  // a list's item type; the command-line flag and file kind, when marked
     Range range;
     std::vector<std::string> choices;  // enum only
     std::function<void(S&, const nlohmann::json&, const std::string&)> read;
@@ -170,29 +198,59 @@ class FieldTable {
     e.help = help;
     e.range = range;
     e.read = [get, range](S& s, const nlohmann::json& j, const std::string& where) {
-      T& field = get(s);
-      if constexpr (std::is_same_v<T, bool>) {
-        SEGNAV_CHECK(j.is_boolean(), where + " must be true or false, got " + j.dump());
-        field = j.get<bool>();
-      } else if constexpr (std::is_same_v<T, std::string>) {
-        SEGNAV_CHECK(j.is_string(), where + " must be a string, got " + j.dump());
-        field = j.get<std::string>();
-      } else {
-        if constexpr (std::is_integral_v<T>) {
-          SEGNAV_CHECK(j.is_number_integer(), where + " must be an integer, got " + j.dump());
-          if constexpr (std::is_unsigned_v<T>) SEGNAV_CHECK(j.get<long long>() >= 0, where + " must not be negative");
-        } else {
-          SEGNAV_CHECK(j.is_number(), where + " must be a number, got " + j.dump());
-        }
-        check_range(j.get<double>(), range, where, j.dump());
-        field = j.get<T>();
-      }
+      get(s) = read_item<T>(j, range, where);
     };
     e.write = [get](const S& s) { return nlohmann::json(get(const_cast<S&>(s))); };
     e.check = [get, range](const S& s, const std::string& where) {
       if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
         const T v = get(const_cast<S&>(s));
         check_range(static_cast<double>(v), range, where, nlohmann::json(v).dump());
+      }
+    };
+    entries_.push_back(std::move(e));
+    return *this;
+  }
+
+  // Reads one JSON value as T (the checks of a value field), `where` naming it in errors.
+  template <class T>
+  static T read_item(const nlohmann::json& j, const Range& range, const std::string& where) {
+    if constexpr (std::is_same_v<T, bool>) {
+      SEGNAV_CHECK(j.is_boolean(), where + " must be true or false, got " + j.dump());
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      SEGNAV_CHECK(j.is_string(), where + " must be a string, got " + j.dump());
+    } else {
+      if constexpr (std::is_integral_v<T>) {
+        SEGNAV_CHECK(j.is_number_integer(), where + " must be an integer, got " + j.dump());
+        if constexpr (std::is_unsigned_v<T>) SEGNAV_CHECK(j.get<long long>() >= 0, where + " must not be negative");
+      } else {
+        SEGNAV_CHECK(j.is_number(), where + " must be a number, got " + j.dump());
+      }
+      check_range(j.get<double>(), range, where, j.dump());
+    }
+    return j.get<T>();
+  }
+
+  template <class T, class Get>
+  FieldTable& add_list(const char* name, const char* help, Range range, Get get) {
+    static_assert(std::is_same_v<T, bool> || std::is_arithmetic_v<T> || std::is_same_v<T, std::string>,
+                  "a list holds bools, numbers or strings");
+    Entry e;
+    e.name = name;
+    e.type = "list";
+    e.items = type_name<T>();
+    e.help = help;
+    e.range = range;
+    e.read = [get, range](S& s, const nlohmann::json& j, const std::string& where) {
+      SEGNAV_CHECK(j.is_array(), where + " must be a list, got " + j.dump());
+      std::vector<T> values;
+      for (std::size_t k = 0; k < j.size(); ++k)
+        values.push_back(read_item<T>(j[k], range, where + "[" + std::to_string(k) + "]"));
+      get(s) = std::move(values);
+    };
+    e.write = [get](const S& s) { return nlohmann::json(get(const_cast<S&>(s))); };
+    e.check = [get, range](const S& s, const std::string& where) {
+      if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+        for (const T v : get(const_cast<S&>(s))) check_range(static_cast<double>(v), range, where, nlohmann::json(v).dump());
       }
     };
     entries_.push_back(std::move(e));
@@ -206,6 +264,7 @@ class FieldTable {
 
   static std::string bound(const std::optional<double>& b, const char* none) {
     if (!b) return none;
+    if (*b == std::floor(*b) && std::fabs(*b) < 1e15) return std::to_string(static_cast<long long>(*b));  // 1, not 1.0
     nlohmann::json j = *b;
     return j.dump();
   }

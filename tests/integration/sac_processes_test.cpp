@@ -185,7 +185,7 @@ TEST_F(SacProcessesTest, BadInputIsAClearError) {
   EXPECT_NE(out.find("continuous"), std::string::npos) << out;
   out = run(segnav_binary() + " experiment embodiment --part tables --ckpt x.pt --readme ''", s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << out;
-  EXPECT_NE(out.find("'navigation' (Table 2) or 'downstream' (Table 3)"), std::string::npos) << out;
+  EXPECT_NE(out.find("--part: 'tables' is none of navigation, downstream"), std::string::npos) << out;
 }
 
 }  // namespace

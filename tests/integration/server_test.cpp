@@ -1438,6 +1438,49 @@ TEST_F(ServerTest, AnEvalOnTestScenesGoesIntoItsCheckpointsTestLedger) {
   EXPECT_EQ(ledger["records"][1]["again"], "a check of the ledger");
 }
 
+// An experiment whose tables are Markdown (the embodiment paper's Table 2) runs as a job too: its
+// metric holds the Markdown, the paper-ready downloads come from its tables, and on test scenes
+// it goes through the policy's test ledger like an eval job.
+TEST_F(ServerTest, TheEmbodimentExperimentRunsAsAJobThroughTheTestLedger) {
+  Server server(data_);
+  ASSERT_TRUE(server.start()) << server.output();
+  const int port = server.port();
+  const auto policy = dir_.path / "p.pt";
+  fs::copy_file(fs::path(SEGNAV_SOURCE_DIR) / "models" / "checkpoints" / "sac_pointgoal_drq.pt", policy);
+  const json config = {{"name", "embodiment"}, {"part", "navigation"}, {"checkpoint", policy.string()},
+                       {"scenes", "test:1"},   {"episodes_per_scene", 1}, {"envs", 1}, {"threads", 1}};
+  const auto r = post(port, "/api/jobs", {{"kind", "experiment"}, {"config", config}});
+  ASSERT_EQ(r.status, 201) << describe(r);
+  const auto id = id_of(r.body_json());
+  ASSERT_EQ(wait_for_state_while_progressing(port, id, "succeeded")["state"], "succeeded")
+      << get(port, "/api/jobs/" + std::to_string(id) + "/log").body;
+  const auto rows = metrics(port, id, "?kind=experiment");
+  ASSERT_EQ(rows.size(), 1u);
+  const auto& result = rows[0]["values"];
+  EXPECT_EQ(result["experiment"], "embodiment");
+  EXPECT_EQ(result["episodes"], 1);
+  EXPECT_NE(result["markdown"].get<std::string>().find("Table 2"), std::string::npos) << result.dump();
+  const auto csv = get(port, "/api/jobs/" + std::to_string(id) + "/tables?format=csv");
+  ASSERT_EQ(csv.status, 200) << describe(csv);
+  EXPECT_EQ(csv.body.rfind("# Made by experiment job " + std::to_string(id) + " (`segnav experiment embodiment`, 1 episodes)", 0), 0u)
+      << csv.body;
+  EXPECT_NE(csv.body.find("\"Table 2, PointGoal navigation, SAC [10 waypoints]\",1,scene,apt_"), std::string::npos)
+      << "a row per scene: " << csv.body;
+
+  // The evaluation is in the policy's ledger, and a second one is refused at submit.
+  const auto ledger = json::parse(read_text(dir_.path / "p.pt.test-ledger.json"));
+  ASSERT_EQ(ledger["records"].size(), 1u);
+  EXPECT_EQ(ledger["records"][0]["command"], "experiment job " + std::to_string(id) + " embodiment");
+  EXPECT_EQ(ledger["records"][0]["result"]["episodes"], 1);
+  const auto again = post(port, "/api/jobs", {{"kind", "experiment"}, {"config", config}});
+  expect_error(again, 400, "config.again");
+  // An option of the wrong type or out of range is refused at submit, naming its field.
+  json bad = config;
+  bad["scenes"] = "val:1";
+  bad["epsilons"] = {1, "x"};
+  expect_error(post(port, "/api/jobs", {{"kind", "experiment"}, {"config", bad}}), 400, "config.epsilons[1]");
+}
+
 TEST_F(ServerTest, CompareListsTheJobsAndOnlyTheConfigFieldsThatDiffer) {
   Server server(data_);
   ASSERT_TRUE(server.start()) << server.output();

@@ -11,8 +11,17 @@ export function renderExperimentTables(jobId, result) {
     $(id).href = `/api/jobs/${jobId}/tables?format=${format}`;
     $(id).download = `experiment_${jobId}.${ext}`;
   }
-  $('#experiment-note').textContent = `${result.experiment} · ${result.episodes} episodes${result.episodes_file ? ` from ${result.episodes_file}` : ''} · percent; ours with 95 % intervals (scenes resampled)`;
   const el = (tag, text, cls) => { const e = document.createElement(tag); if (text != null) e.textContent = text; if (cls) e.className = cls; return e; };
+  if (!result.tables) {
+    // An experiment that gives its tables as Markdown only (L-sTDE, the embodiment paper): the
+    // results page's section as written.
+    $('#experiment-note').textContent = `${result.experiment} · as its results page shows it`;
+    const pre = el('pre', result.markdown || '', 'experiment-markdown mono');
+    pre.dataset.testid = 'experiment-markdown';
+    box.append(pre);
+    return;
+  }
+  $('#experiment-note').textContent = `${result.experiment} · ${result.episodes} episodes${result.episodes_file ? ` from ${result.episodes_file}` : ''} · percent; ours with 95 % intervals (scenes resampled)`;
   for (const table of result.tables || []) {
     box.append(el('h3', table.title, 'experiment-title'));
     const t = el('table', null, 'episodes experiment-table');

@@ -69,7 +69,7 @@ TEST(FieldTable, ErrorsNameTheField) {
   EXPECT_NE(read(R"({"flip": 1})").find("config.flip must be true or false"), std::string::npos);
   EXPECT_NE(read(R"({"name": 3})").find("config.name must be a string"), std::string::npos);
   EXPECT_NE(read(R"({"seed": -1})").find("config.seed must not be negative"), std::string::npos);
-  EXPECT_NE(read(R"({"steps": 0})").find("config.steps must be in [1.0, 1000.0], got 0"), std::string::npos)
+  EXPECT_NE(read(R"({"steps": 0})").find("config.steps must be in [1, 1000], got 0"), std::string::npos)
       << read(R"({"steps": 0})");
   EXPECT_NE(read(R"({"inner": {"layers": 9}})").find("config.inner.layers must be in"), std::string::npos);
   EXPECT_NE(read(R"({"inner": 3})").find("config.inner: expected an object"), std::string::npos);
@@ -77,7 +77,7 @@ TEST(FieldTable, ErrorsNameTheField) {
 
   Outer set_in_code;
   set_in_code.inner.width = 2.f;
-  EXPECT_NE(error_of([&] { outer_fields().check(set_in_code, "config"); }).find("config.inner.width must be in [0.0, 1.0]"),
+  EXPECT_NE(error_of([&] { outer_fields().check(set_in_code, "config"); }).find("config.inner.width must be in [0, 1]"),
             std::string::npos);
 }
 
@@ -104,6 +104,53 @@ TEST(FieldTable, TheSchemaHasDefaultsRangesAndHelp) {
   EXPECT_EQ(find("width")["type"], "integer");
   EXPECT_EQ(sim::task::TaskConfig::from_json(nlohmann::json::object()).to_json().size(), task.size() + 1)
       << "every field of to_json (and the task kind) is in the schema";
+}
+
+struct Sweep {
+  std::vector<double> epsilons{0.5, 1};
+  std::vector<std::string> splits{"val"};
+  std::string episodes_file;
+  bool balanced = true;
+};
+
+const FieldTable<Sweep>& sweep_fields() {
+  static const auto t = FieldTable<Sweep>()
+      .add("epsilons", &Sweep::epsilons, "thresholds", {0, 10})
+      .add("splits", &Sweep::splits, "splits")
+      .add("episodes_file", &Sweep::episodes_file, "episode file").flag("--episodes").path("episodes")
+      .add("balanced", &Sweep::balanced, "balanced").flag("--unbalanced");
+  return t;
+}
+
+TEST(FieldTable, AListReadsEveryItemAndAnErrorNamesTheItem) {
+  Sweep s;
+  sweep_fields().read(nlohmann::json::parse(R"({"epsilons": [2, 4.5, 8], "splits": ["select", "val"]})"), s, "");
+  EXPECT_EQ(s.epsilons, (std::vector<double>{2, 4.5, 8}));
+  EXPECT_EQ(s.splits, (std::vector<std::string>{"select", "val"}));
+  EXPECT_EQ(sweep_fields().write(s)["epsilons"], nlohmann::json::parse("[2.0, 4.5, 8.0]"));
+  EXPECT_NE(error_of([&] { sweep_fields().read({{"epsilons", {1, 11}}}, s, "x"); }).find("x.epsilons[1] must be in [0, 10], got 11"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { sweep_fields().read({{"splits", {"val", 3}}}, s, ""); }).find("splits[1] must be a string, got 3"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { sweep_fields().read({{"splits", "val"}}, s, ""); }).find("splits must be a list"),
+            std::string::npos);
+  Sweep out_of_range;
+  out_of_range.epsilons = {-1};
+  EXPECT_NE(error_of([&] { sweep_fields().check(out_of_range, ""); }).find("epsilons must be in [0, 10], got -1"),
+            std::string::npos) << "values set in code are checked too";
+}
+
+TEST(FieldTable, TheSchemaCarriesListItemTypesFlagsAndFileKinds) {
+  const auto schema = sweep_fields().schema(Sweep{});
+  EXPECT_EQ(schema[0]["type"], "list");
+  EXPECT_EQ(schema[0]["items"], "number");
+  EXPECT_EQ(schema[0]["default"], nlohmann::json::parse("[0.5, 1.0]"));
+  EXPECT_EQ(schema[1]["items"], "string");
+  EXPECT_FALSE(schema[1].contains("flag"));
+  EXPECT_EQ(schema[2]["flag"], "--episodes");
+  EXPECT_EQ(schema[2]["path"], "episodes");
+  EXPECT_EQ(schema[3]["flag"], "--unbalanced");
+  EXPECT_FALSE(schema[3].contains("path"));
 }
 
 }  // namespace

@@ -1,0 +1,68 @@
+#include <algorithm>
+
+#include "models/experiments/experiment.h"
+#include "sims/core/text.h"
+
+namespace segnav::models::experiments {
+
+ExperimentOutput output_of(nlohmann::json json, std::string markdown) {
+  ExperimentOutput out;
+  out.tables = json.contains("tables") ? tables_from_json(json["tables"]) : tables_from_markdown(markdown);
+  out.json = std::move(json);
+  out.markdown = std::move(markdown);
+  return out;
+}
+
+void ExperimentRegistry::add(ExperimentEntry entry) {
+  SEGNAV_CHECK(!find(entry.name), "experiment '" + entry.name + "' is registered twice");
+  SEGNAV_CHECK(static_cast<bool>(entry.plan), "experiment '" + entry.name + "' has no planner");
+  for (const auto& option : entry.options) {
+    const std::string key = option["name"];
+    // One key means one thing across experiments: the job kind has one field per key.
+    for (const auto& other : entries_)
+      for (const auto& o : other.options)
+        SEGNAV_CHECK(o["name"] != key || o["type"] == option["type"],
+                     "experiment option '" + key + "' is a " + option["type"].get<std::string>() + " in " + entry.name +
+                         " but a " + o["type"].get<std::string>() + " in " + other.name);
+  }
+  entries_.push_back(std::move(entry));
+}
+
+const ExperimentEntry* ExperimentRegistry::find(const std::string& name) const {
+  for (const auto& e : entries_)
+    if (e.name == name) return &e;
+  return nullptr;
+}
+
+const ExperimentEntry& ExperimentRegistry::get(const std::string& name) const {
+  if (const auto* e = find(name)) return *e;
+  throw Error("unknown experiment '" + name + "': use " + joined(names(), ", "));
+}
+
+std::vector<std::string> ExperimentRegistry::names() const {
+  std::vector<std::string> out;
+  for (const auto& e : entries_) out.push_back(e.name);
+  return out;
+}
+
+std::vector<std::string> ExperimentRegistry::with_option(const std::string& key) const {
+  std::vector<std::string> out;
+  for (const auto& e : entries_)
+    if (std::any_of(e.options.begin(), e.options.end(), [&](const nlohmann::json& o) { return o["name"] == key; }))
+      out.push_back(e.name);
+  return out;
+}
+
+const ExperimentRegistry& builtin_experiments() {
+  static const ExperimentRegistry registry = [] {
+    ExperimentRegistry r;
+    register_segdt_experiment(r);
+    register_lstde_experiment(r);
+    register_embodiment_experiment(r);
+    register_world_experiment(r);
+    return r;
+  }();
+  return registry;
+}
+
+}  // namespace segnav::models::experiments

@@ -39,14 +39,7 @@ add_library(segnav_backend
   jobs/slurm_launch.cpp
   jobs/frame_composer.cpp
   jobs/job_episodes.cpp
-  jobs/eval_job.cpp
-  jobs/segmenter_jobs.cpp
-  jobs/segdt_jobs.cpp
-  jobs/experiment_job.cpp
-  jobs/video_job.cpp
-  jobs/train_job.cpp
-  jobs/sac_job.cpp
-  jobs/downstream_job.cpp
+  jobs/job_request.cpp
   jobs/sac_clients.cpp
   http/static_files.cpp
   http/reference_checkpoints.cpp
@@ -67,6 +60,11 @@ add_library(segnav_backend
   http/http_session.cpp
   http/websocket_session.cpp
 )
+# The job kinds: a new kind is one jobs/<name>_job.cpp (found by this glob) and its line in
+# jobs/builtin_kinds.cpp.
+file(GLOB segnav_job_kinds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*_job.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*_jobs.cpp)
+target_sources(segnav_backend PRIVATE ${segnav_job_kinds})
 target_include_directories(segnav_backend PUBLIC ${PROJECT_SOURCE_DIR})
 segnav_torch_pch(segnav_backend)  # models/CMakeLists.txt
 target_link_libraries(segnav_backend

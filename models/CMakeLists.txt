@@ -6,6 +6,7 @@ add_library(segnav_models
   core/test_ledger.cpp
   core/checkpoint.cpp
   core/paper_values.cpp
+  core/supervised_loop.cpp
   policy/goalreacher_config.cpp
   policy/goalreacher.cpp
   rl/ppo.cpp
@@ -52,17 +53,13 @@ add_library(segnav_models
   downstream/downstream_experiment.cpp
   world/world_experiment.cpp
   agents/agent_registry.cpp
-  agents/oracle_entries.cpp
-  agents/goalreacher_entry.cpp
-  agents/segdt_entry.cpp
-  agents/lstde_entry.cpp
-  agents/sac_entry.cpp
   experiments/experiment_registry.cpp
-  experiments/segdt_entry.cpp
-  experiments/lstde_entry.cpp
-  experiments/embodiment_entry.cpp
-  experiments/world_entry.cpp
 )
+# The registries' entries: a new agent or experiment is one file here (and its line in the
+# registry's .cpp), found by this glob.
+file(GLOB segnav_registry_entries CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/agents/*_entr*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_entry.cpp)
+target_sources(segnav_models PRIVATE ${segnav_registry_entries})
 target_include_directories(segnav_models PUBLIC ${PROJECT_SOURCE_DIR})
 
 # The papers' numbers (papers/*.json, core/paper_values.h) are compiled in: a run never depends on

@@ -4,9 +4,9 @@
 // network's val metric ends the run, and the checkpoint goes to the job's folder.
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/job_context.h"
-#include "backend/jobs/job_episodes.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "models/core/torch_runtime.h"
 #include "models/downstream/downstream_experiment.h"
 #include "models/downstream/downstream_training.h"
@@ -16,30 +16,57 @@ namespace {
 
 namespace dn = models::downstream;
 
+struct TrainDownstreamRequest {
+  std::string task = "depth", init = "pretrained", encoder = "models/checkpoints/sac_pointgoal.pt";
+  bool freeze_encoder = false;
+  long long steps = 1500;
+  int batch = 32;
+  double learning_rate = 1e-3;
+  int eval_every = 500, resolution = 64, train_samples = 4096, val_samples = 1024, threads = 2, seed = 0;
+};
+
+const FieldTable<TrainDownstreamRequest>& downstream_table() {
+  using R = TrainDownstreamRequest;
+  static const auto t = FieldTable<R>()
+      .choice("task", &R::task, {"pose", "depth", "normal", "optical_flow", "scene_flow"}, "downstream task")
+      .choice("init", &R::init, {"pretrained", "scratch"}, "encoder initialisation")
+      .add("encoder", &R::encoder, "SAC checkpoint on the server (weights and sizes)").path("server")
+      .add("freeze_encoder", &R::freeze_encoder, "train the decoder only")
+      .add("steps", &R::steps, "optimiser steps", {1, 1e9})
+      .add("batch", &R::batch, "samples per step", {1, 4096})
+      .add("learning_rate", &R::learning_rate, "Adam learning rate (warm-up, then linear decay)", {0, 1})
+      .add("eval_every", &R::eval_every, "steps between validation passes (0: at the end only)", {0, 1e9})
+      .add("resolution", &R::resolution, "image width and height of generated datasets", {16, 512})
+      .add("train_samples", &R::train_samples, "samples of a generated training dataset", {8, 10000000})
+      .add("val_samples", &R::val_samples, "samples of a generated val dataset", {8, 10000000})
+      .add("threads", &R::threads, "torch and rendering threads", {1, 64})
+      .add("seed", &R::seed, "seed", {0, 1000000000});
+  return t;
+}
+
 int run_train_downstream(JobContext& job) {
-  const auto& c = job.config();
-  models::configure_torch(c["threads"].get<int>());
+  const auto r = read_job_request(downstream_table(), job.config(), job.data_dir());
+  models::configure_torch(r.threads);
   dn::DownstreamConfig config;
-  config.task = c["task"].get<std::string>();
-  config.init = c["init"].get<std::string>();
-  config.encoder = server_path(c["encoder"], "encoder");
-  config.freeze_encoder = c["freeze_encoder"].get<bool>();
-  config.steps = c["steps"].get<long long>();
-  config.batch = c["batch"].get<int>();
-  config.learning_rate = c["learning_rate"].get<double>();
-  config.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  config.eval_every = c["eval_every"].get<int>();
+  config.task = r.task;
+  config.init = r.init;
+  config.encoder = r.encoder;
+  config.freeze_encoder = r.freeze_encoder;
+  config.steps = r.steps;
+  config.batch = r.batch;
+  config.learning_rate = r.learning_rate;
+  config.seed = static_cast<std::uint64_t>(r.seed);
+  config.eval_every = r.eval_every;
   config.log_every = std::max(1, std::min<int>(config.log_every, static_cast<int>(config.steps) / 20));
   const auto task = config.task_kind();
 
   // The datasets: DATA/downstream/<kind>_train and _val, as the experiment lays them out.
   dn::DownstreamExperimentRequest data;
   data.data_dir = (std::filesystem::path(job.data_dir()) / "downstream").string();
-  data.threads = c["threads"].get<int>();
-  data.data.width = data.data.height = c["resolution"].get<int>();
-  const int train_count = c["train_samples"].get<int>(), val_count = c["val_samples"].get<int>();
-  data.data.pose_train = data.data.geometry_train = data.data.motion_train = train_count;
-  data.data.pose_val = data.data.geometry_val = data.data.motion_val = val_count;
+  data.threads = r.threads;
+  data.data.width = data.data.height = r.resolution;
+  data.data.pose_train = data.data.geometry_train = data.data.motion_train = r.train_samples;
+  data.data.pose_val = data.data.geometry_val = data.data.motion_val = r.val_samples;
   const auto log = [&](const std::string& line) { job.log(line); };
   config.train_data = dn::ensure_downstream_dataset(data, dn::dataset_kind(task), "train", log);
   config.val_data = dn::ensure_downstream_dataset(data, dn::dataset_kind(task), "val", log);
@@ -84,21 +111,7 @@ void register_train_downstream_job(JobKindRegistry& registry) {
                   {"Optimisation", {"learning_rate"}, false, ""},
                   {"Throughput", {"samples_per_s"}, false, ""}},
                  {"step", "total_steps", "elapsed_s"}};
-  kind.fields = {
-      {"task", "enum", "depth", "downstream task", {}, {}, {"pose", "depth", "normal", "optical_flow", "scene_flow"}},
-      {"init", "enum", "pretrained", "encoder initialisation", {}, {}, {"pretrained", "scratch"}},
-      {"encoder", "string", "models/checkpoints/sac_pointgoal.pt", "SAC checkpoint on the server (weights and sizes)", {}, {}, {}},
-      {"freeze_encoder", "boolean", false, "train the decoder only", {}, {}, {}},
-      {"steps", "integer", 1500, "optimiser steps", 1, 1e9, {}},
-      {"batch", "integer", 32, "samples per step", 1, 4096, {}},
-      {"learning_rate", "number", 1e-3, "Adam learning rate (warm-up, then linear decay)", 0, 1, {}},
-      {"eval_every", "integer", 500, "steps between validation passes (0: at the end only)", 0, 1e9, {}},
-      {"resolution", "integer", 64, "image width and height of generated datasets", 16, 512, {}},
-      {"train_samples", "integer", 4096, "samples of a generated training dataset", 8, 10000000, {}},
-      {"val_samples", "integer", 1024, "samples of a generated val dataset", 8, 10000000, {}},
-      {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
-      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-  };
+  kind.fields = job_fields(downstream_table());
   kind.run = run_train_downstream;
   registry.add(std::move(kind));
 }

@@ -17,10 +17,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "backend/cli/provenance.h"
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "backend/media/episode_video.h"
 #include "backend/media/mask_runs.h"
 #include "backend/media/stored_episode.h"
@@ -38,6 +39,21 @@ namespace segnav::backend::jobs {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The eval job's own fields; the chosen agent's options follow them (agent_option_fields).
+struct EvalJobRequest {
+  std::string agent = "spf", checkpoint = "models/checkpoints/goalreacher.pt", segmenter, goal_masks = "ground_truth",
+              task = "objectgoal";
+  EpisodeSource source;
+  int width = 0, height = 0, envs = 4, threads = 2;
+  double stream_fps = 10.0, steps_per_s = 30.0;
+  int seed = 0, trajectory_cap = 200;
+  std::string again;
+  int record_videos = 0;
+  std::string streams;
+};
+
+const FieldTable<EvalJobRequest>& eval_table();  // the fields' table, with their help and ranges
 
 // Runs the wrapped agent, then `after` with the observations it acted on: the environments still
 // show those frames, so anything streamed here pairs each frame with the predictions made on it.
@@ -250,7 +266,8 @@ class EvalRun {
   void record_in_test_ledger(const sim::env::EvaluationResult& result, const nlohmann::json& summary);
 
   JobContext& job_;
-  const nlohmann::json& c_;
+  const nlohmann::json& c_;  // the agent's options and inputs are read from it by key
+  const EvalJobRequest r_;
   const sim::task::TaskConfig task_;
   const sim::task::EpisodeDataset dataset_;
   sim::env::EvaluationConfig ec_;
@@ -285,25 +302,26 @@ class EvalRun {
 EvalRun::EvalRun(JobContext& job)
     : job_(job),
       c_(job.config()),
+      r_(read_job_request(eval_table(), c_, job.data_dir())),
       task_(job_task_config(c_)),
       dataset_(job_episodes(job, task_)),
       inputs_(agent_inputs(c_)),
       options_(agent_options(c_)),
-      stream_fps_(c_["stream_fps"].get<double>()),
-      steps_per_s_(c_["steps_per_s"].get<double>()),
-      sensor_streams_(FrameComposer::sensor_streams_from(c_["streams"].get<std::string>())),
-      trajectory_cap_(c_["trajectory_cap"].get<int>()),
-      record_videos_(c_["record_videos"].get<int>()) {
+      stream_fps_(r_.stream_fps),
+      steps_per_s_(r_.steps_per_s),
+      sensor_streams_(FrameComposer::sensor_streams_from(r_.streams)),
+      trajectory_cap_(r_.trajectory_cap),
+      record_videos_(r_.record_videos) {
   ec_.task = task_;
   ec_.scenes = job_scene_search(job);
-  ec_.envs = c_["envs"].get<int>();
-  ec_.threads = c_["threads"].get<int>();
-  ec_.seed = static_cast<std::uint64_t>(c_["seed"].get<int>());
+  ec_.envs = r_.envs;
+  ec_.threads = r_.threads;
+  ec_.seed = static_cast<std::uint64_t>(r_.seed);
   // The test ledger (models/core/test_ledger.h): a learned agent's checkpoints (and setting II's
   // counterfactual) on test scenes.
   if (models::touches_test_split(dataset_.episodes))
-    tested_ = models::agents::evaluated_checkpoints(c_["agent"].get<std::string>(), options_, inputs_);
-  models::check_test_evaluation(tested_, c_["again"].get<std::string>(), "again");
+    tested_ = models::agents::evaluated_checkpoints(r_.agent, options_, inputs_);
+  models::check_test_evaluation(tested_, r_.again, "again");
   build_agent();
   stream_specs_ = sim::env::resolve_sensors(ec_.task, sensor_streams_);
   composer_ = std::make_unique<FrameComposer>(80, stream_specs_);
@@ -312,7 +330,7 @@ EvalRun::EvalRun(JobContext& job)
 }
 
 void EvalRun::build_agent() {
-  const auto& entry = models::agents::builtin_agents().get(c_["agent"].get<std::string>());
+  const auto& entry = models::agents::builtin_agents().get(r_.agent);
   if (entry.camera_from_checkpoint && !inputs_.checkpoint.empty()) {
     const auto trained = models::checkpoint_task(inputs_.checkpoint);
     for (const char* key : {"width", "height"})
@@ -454,7 +472,7 @@ void EvalRun::record_in_test_ledger(const sim::env::EvaluationResult& result, co
   auto recorded = models::evaluation_record(summary, result.outcomes.size());
   recorded["stopped"] = job_.stop_requested();
   models::record_test_evaluation(tested_, "eval job " + std::to_string(job_.job_id()) + " " + described.dump(),
-                                 cli::source_commit(), recorded, c_["again"].get<std::string>());
+                                 cli::source_commit(), recorded, r_.again);
   job_.log("recorded in the test ledger (" + models::test_ledger_file(tested_.front()) + ")");
 }
 
@@ -520,55 +538,67 @@ std::vector<FieldSpec> agent_option_fields() {
   return fields;
 }
 
+const FieldTable<EvalJobRequest>& eval_table() {
+  using R = EvalJobRequest;
+  static const std::string agent_help = agent_field_description();
+  static const auto t = [] {
+    FieldTable<R> t;
+    t.choice("agent", &R::agent, discrete_agents(), agent_help.c_str())
+        .add("checkpoint", &R::checkpoint,
+             "the learned agent's checkpoint on the server (GoalReacher, SegDT: models/checkpoints/segdt.pt, L-sTDE)")
+        .path("server")
+        .add("segmenter", &R::segmenter, "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU")
+        .path("server")
+        .choice("goal_masks", &R::goal_masks, {"ground_truth", "predicted"},
+                "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)")
+        .choice("task", &R::task, {"objectgoal", "objectnav", "pointgoal"}, "task");
+    add_episode_source(t, &R::source)
+        .add("width", &R::width, "observation width, pixels (0: a learned agent's checkpoint camera, else 128)", {0, 512})
+        .add("height", &R::height, "observation height, pixels (0: a learned agent's checkpoint camera, else 128)", {0, 512})
+        .add("envs", &R::envs, "environments (scenes) run side by side", {1, 64})
+        .add("threads", &R::threads, "worker threads", {1, 64})
+        .add("stream_fps", &R::stream_fps, "live frames per second (0: no frames)", {0, 60})
+        .add("steps_per_s", &R::steps_per_s, "pace of the environment steps for watching (0: as fast as possible)",
+             {0, 100000})
+        .add("seed", &R::seed, "seed of episode generation and the agent", {0, 1000000000})
+        .add("trajectory_cap", &R::trajectory_cap,
+             "finished episodes whose trajectories are kept for replay (the newest; older ones are dropped; 0: none)",
+             {0, 100000})
+        .add("again", &R::again,
+             "evaluate a checkpoint on test-split scenes again, for this reason (recorded in its test ledger); without "
+             "it a second test evaluation is refused")
+        .add("record_videos", &R::record_videos,
+             "write videos of the first N episodes as they finish (rgb, goal mask, stored predicted masks, map), listed "
+             "on the job page",
+             {0, 1000})
+        .add("streams", &R::streams,
+             "more image sensors to stream live, by name, comma-separated: semantic, instance, normal (rgb, depth, the "
+             "goal mask and the map always stream)");
+    return t;
+  }();
+  return t;
+}
+
 }  // namespace
 
 void register_eval_job(JobKindRegistry& registry) {
-  const auto camera_side = [](const nlohmann::json& v) {
-    SEGNAV_CHECK(v.get<int>() == 0 || v.get<int>() >= 16, "0 (the checkpoint's) or at least 16 pixels");
-  };
   JobKind kind;
   kind.name = "eval";
   kind.description =
       "Evaluate an agent (an oracle, random, GoalReacher, SegDT, L-sTDE: segnav agents lists them) on ObjectGoal / ObjectNav / PointGoal episodes, streaming "
       "one environment live; SegDT's predicted goal mask and, with a segmenter, the single-frame baseline's stream next to "
       "the ground truth with their IoU.";
-  kind.fields = {
-      {"agent", "enum", "spf", agent_field_description(), {}, {}, discrete_agents()},
-      {"checkpoint", "string", "models/checkpoints/goalreacher.pt",
-       "the learned agent's checkpoint on the server (GoalReacher, SegDT: models/checkpoints/segdt.pt, L-sTDE)", {}, {},
-       {}},
-      {"segmenter", "string", "", "segmenter checkpoint on the server: streams its goal mask (baseline) and IoU", {}, {}, {}},
-      {"goal_masks", "enum", "ground_truth",
-       "goal masks the agent sees: ground truth, or predicted (SegDT: its own; GoalReacher: the segmenter's)", {}, {},
-       {"ground_truth", "predicted"}},
-      {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav", "pointgoal"}},
-      {"width", "integer", 0, "observation width, pixels (0: a learned agent's checkpoint camera, else 128)", 0, 512, {},
-       camera_side},
-      {"height", "integer", 0, "observation height, pixels (0: a learned agent's checkpoint camera, else 128)", 0, 512,
-       {}, camera_side},
-      {"envs", "integer", 4, "environments (scenes) run side by side", 1, 64, {}},
-      {"threads", "integer", 2, "worker threads", 1, 64, {}},
-      {"stream_fps", "number", 10.0, "live frames per second (0: no frames)", 0, 60, {}},
-      {"steps_per_s", "number", 30.0, "pace of the environment steps for watching (0: as fast as possible)", 0, 100000, {}},
-      {"seed", "integer", 0, "seed of episode generation and the agent", 0, 1000000000, {}},
-      {"trajectory_cap", "integer", 200,
-       "finished episodes whose trajectories are kept for replay (the newest; older ones are dropped; 0: none)", 0,
-       100000, {}},
-      {"again", "string", "",
-       "evaluate a checkpoint on test-split scenes again, for this reason (recorded in its test ledger); without "
-       "it a second test evaluation is refused", {}, {}, {}},
-      {"record_videos", "integer", 0,
-       "write videos of the first N episodes as they finish (rgb, goal mask, stored predicted masks, map), listed on "
-       "the job page", 0, 1000, {}},
-      {"streams", "string", "",
-       "more image sensors to stream live, by name, comma-separated: semantic, instance, normal (rgb, depth, the goal "
-       "mask and the map always stream)", {}, {}, {},
-       [](const nlohmann::json& v) { FrameComposer::sensor_streams_from(v.get<std::string>()); }},
+  kind.fields = job_fields(eval_table());
+  for (const char* side : {"width", "height"})
+    field_named(kind.fields, side).check = [](const nlohmann::json& v) {
+      SEGNAV_CHECK(v.get<int>() == 0 || v.get<int>() >= 16, "0 (the checkpoint's) or at least 16 pixels");
+    };
+  field_named(kind.fields, "streams").check = [](const nlohmann::json& v) {
+    FrameComposer::sensor_streams_from(v.get<std::string>());
   };
+  check_episode_source_fields(kind.fields);
   for (auto& f : agent_option_fields()) kind.fields.push_back(std::move(f));
-  add_episode_source_fields(kind.fields);
-  for (auto& f : kind.fields)
-    if (f.name == "checkpoint") f.shown_when = {"agent", learned_agents()};
+  field_named(kind.fields, "checkpoint").shown_when = {"agent", learned_agents()};
   kind.complete = complete_eval_config;
   kind.run = run_eval;
   registry.add(std::move(kind));

@@ -5,12 +5,10 @@
 // from its folder or the source tree, episode files under DATA/episodes, data folders under DATA).
 // It reports one "experiment" metric: the result's JSON with the tables as data where the
 // experiment draws them (the dashboard's experiment page renders them) and its Markdown.
-#include <filesystem>
-
 #include "backend/cli/provenance.h"
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/job_context.h"
-#include "backend/jobs/job_episodes.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/experiments/experiment.h"
@@ -21,27 +19,6 @@ namespace {
 
 namespace ex = models::experiments;
 
-// One option's value with its files resolved on the server (`data_dir`: DATA).
-nlohmann::json resolved(const nlohmann::json& option, nlohmann::json value, const std::string& data_dir) {
-  const std::string where = option.value("path", "");
-  if (where.empty()) return value;
-  const std::string key = option["name"];
-  const auto one = [&](const nlohmann::json& v) -> nlohmann::json {
-    const std::string file = v.get<std::string>();
-    if (where == "server") return server_path(v, key.c_str());
-    if (file.empty()) return file;
-    SEGNAV_CHECK(file.find("..") == std::string::npos, key + " must not contain '..'");
-    if (where == "episodes") {
-      SEGNAV_CHECK(file.find('/') == std::string::npos, key + " must be a file name under DATA/episodes, got '" + file + "'");
-      return (std::filesystem::path(data_dir) / "episodes" / file).string();
-    }
-    return (std::filesystem::path(data_dir) / file).string();  // "data"
-  };
-  if (!value.is_array()) return one(value);
-  for (auto& item : value) item = one(item);
-  return value;
-}
-
 // The experiment's plan from a validated config: its options with files resolved. An error names
 // the field it came from.
 ex::ExperimentPlan plan_of(const nlohmann::json& config, const std::string& data_dir) {
@@ -50,7 +27,7 @@ ex::ExperimentPlan plan_of(const nlohmann::json& config, const std::string& data
   for (const auto& option : entry.options) {
     const std::string key = option["name"];
     try {
-      options[key] = resolved(option, config[key], data_dir);
+      options[key] = resolve_file_field(option, config[key], data_dir);
     } catch (const Error& e) {
       throw ConfigError("config." + key, e.what());
     }
@@ -90,24 +67,47 @@ int run_experiment(JobContext& job) {
   return 0;
 }
 
-// One field per option key of the experiments, shown with the experiments that take it.
+// The job's own fields around the experiments' options.
+struct ExperimentJobFields {
+  std::string name, again;
+};
+
+const FieldTable<ExperimentJobFields>& job_table() {
+  using R = ExperimentJobFields;
+  static const auto names = ex::builtin_experiments().names();
+  static const std::string help = "the experiment: " + joined(names, ", ");
+  static const auto t = FieldTable<R>()
+      .choice("name", &R::name, names, help.c_str())
+      .add("again", &R::again,
+           "evaluate checkpoints on test-split scenes again, for this reason (recorded in their test ledgers); without "
+           "it a second test evaluation is refused");
+  return t;
+}
+
+// The name, one field per option key of the experiments (shown with the experiments that take
+// it), then `again`.
 std::vector<FieldSpec> experiment_fields() {
   const auto& registry = ex::builtin_experiments();
-  std::vector<FieldSpec> fields = {
-      {"name", "enum", registry.all().front().name, "the experiment: " + joined(registry.names(), ", "), {}, {}, registry.names()}};
+  auto own = job_fields(job_table(), {registry.names().front(), ""});
+  std::vector<FieldSpec> fields = {own.front()};
   for (const auto& entry : registry.all())
     for (auto& f : fields_from_schema(entry.options)) {
       if (std::any_of(fields.begin(), fields.end(), [&](const FieldSpec& g) { return g.name == f.name; })) continue;
       const auto takers = registry.with_option(f.name);
-      if (takers.size() < registry.all().size()) {
-        f.description = joined(takers, ", ") + ": " + f.description;
-        f.shown_when = {"name", takers};
+      // Each experiment's own help where they differ ("world: episodes generated per split").
+      std::vector<std::string> helps;
+      for (const auto& name : takers)
+        for (const auto& option : registry.get(name).options)
+          if (option["name"] == f.name) helps.push_back(name + ": " + option.value("description", ""));
+      if (std::all_of(helps.begin(), helps.end(), [&](const std::string& h) { return h.substr(h.find(": ")) == ": " + f.description; })) {
+        if (takers.size() < registry.all().size()) f.description = joined(takers, ", ") + ": " + f.description;
+      } else {
+        f.description = joined(helps, "; ");
       }
+      if (takers.size() < registry.all().size()) f.shown_when = {"name", takers};
       fields.push_back(std::move(f));
     }
-  fields.push_back({"again", "string", "",
-                    "evaluate checkpoints on test-split scenes again, for this reason (recorded in their test ledgers); "
-                    "without it a second test evaluation is refused", {}, {}, {}});
+  fields.push_back(own.back());
   return fields;
 }
 

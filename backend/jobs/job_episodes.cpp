@@ -59,38 +59,27 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
   return dataset;
 }
 
-void add_episode_source_fields(std::vector<FieldSpec>& fields) {
-  auto task = std::find_if(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.name == "task"; });
-  fields.insert(task == fields.end() ? task : task + 1, {
-      {"scenes", "string", "val",
-       "scenes of generated episodes: a set (train | val | test, their -atypical and -house variants, optionally :N), or a scene file, folder or list "
-       "under DATA/scenes", {}, {}, {},
-       [](const nlohmann::json& v) {
-         const auto spec = v.get<std::string>();
-         if (sim::env::is_scene_set(spec)) sim::env::scene_set(spec);
-         SEGNAV_CHECK(!spec.empty(), "unknown scene set '': use train, val or test (optionally :N), or a scene file, "
-                                     "folder or list under DATA/scenes");
-         SEGNAV_CHECK(spec.find("..") == std::string::npos, "a scene path under DATA/scenes must not contain '..'");
-       },
-       [](const nlohmann::json& v, const std::string& data_dir) {
-         const auto spec = v.get<std::string>();
-         if (sim::env::is_scene_set(spec)) return;
-         std::error_code ec;
-         SEGNAV_CHECK(std::filesystem::exists(std::filesystem::path(data_dir) / "scenes" / spec, ec),
-                      "unknown scene set '" + spec + "': not train, val or test (optionally :N), and DATA/scenes/" + spec +
-                          " does not exist");
-       }},
-      {"episodes", "integer", 20, "episodes generated over the scene set (when no episodes_file)", 1, 100000, {}},
-      {"episodes_file", "string", "", "episode file under DATA/episodes (Habitat json.gz); empty: generate", {}, {}, {}},
-      {"up", "string", "", "up axis of scene files (y | z | -z ...; empty: from their Habitat configs, else y)", {}, {}, {},
-       [](const nlohmann::json& v) {
-         if (!v.get<std::string>().empty()) sim::parse_axis(v.get<std::string>(), "up");
-       }},
-      {"front", "string", "", "front axis of scene files (empty: +y for z up, else -z)", {}, {}, {},
-       [](const nlohmann::json& v) {
-         if (!v.get<std::string>().empty()) sim::parse_axis(v.get<std::string>(), "front");
-       }},
-  });
+void check_episode_source_fields(std::vector<FieldSpec>& fields) {
+  auto& scenes = field_named(fields, "scenes");
+  scenes.check = [](const nlohmann::json& v) {
+    const auto spec = v.get<std::string>();
+    if (sim::env::is_scene_set(spec)) sim::env::scene_set(spec);
+    SEGNAV_CHECK(!spec.empty(), "unknown scene set '': use train, val or test (optionally :N), or a scene file, "
+                                "folder or list under DATA/scenes");
+    SEGNAV_CHECK(spec.find("..") == std::string::npos, "a scene path under DATA/scenes must not contain '..'");
+  };
+  scenes.check_in_data = [](const nlohmann::json& v, const std::string& data_dir) {
+    const auto spec = v.get<std::string>();
+    if (sim::env::is_scene_set(spec)) return;
+    std::error_code ec;
+    SEGNAV_CHECK(std::filesystem::exists(std::filesystem::path(data_dir) / "scenes" / spec, ec),
+                 "unknown scene set '" + spec + "': not train, val or test (optionally :N), and DATA/scenes/" + spec +
+                     " does not exist");
+  };
+  for (const char* axis : {"up", "front"})
+    field_named(fields, axis).check = [axis](const nlohmann::json& v) {
+      if (!v.get<std::string>().empty()) sim::parse_axis(v.get<std::string>(), axis);
+    };
 }
 
 std::string server_path(const nlohmann::json& value, const char* field) {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "backend/jobs/slurm_commands.h"
+#include "sims/core/fields.h"
 
 namespace segnav::backend::jobs {
 
@@ -121,30 +122,63 @@ nlohmann::json validate_config(const JobKind& kind, const nlohmann::json& config
   return out;
 }
 
+namespace {
+
+// The fields every kind has: where its telemetry goes (job_context.cpp reads them) and, under the
+// Slurm executor, how its tasks are placed (slurm_executor.cpp, slurm_launch.cpp).
+struct TelemetryFields {
+  bool dds = true;
+  int dds_domain = 0;
+  double dds_linger_s = 0, dds_wait_s = 0;
+};
+
+const FieldTable<TelemetryFields>& telemetry_table() {
+  using R = TelemetryFields;
+  static const auto t = FieldTable<R>()
+      .add("dds", &R::dds, "publish telemetry on DDS")
+      .add("dds_domain", &R::dds_domain, "DDS domain id", {0, 232})
+      .add("dds_linger_s", &R::dds_linger_s,
+           "after the job, keep its DDS history up to this long until a subscriber has matched", {0, 600})
+      .add("dds_wait_s", &R::dds_wait_s,
+           "before the job runs, wait up to this long for a DDS subscriber on any of its topics (per-step topics are "
+           "best effort: what is sent before a match is lost)",
+           {0, 600});
+  return t;
+}
+
+struct SlurmFields {
+  int nodes = 1, tasks_per_node = 1, cpus_per_task = 1;
+  std::string time_limit;
+  int min_ranks = 1, max_restarts = 3;
+};
+
+const FieldTable<SlurmFields>& slurm_table() {
+  using R = SlurmFields;
+  static const auto t = FieldTable<R>()
+      .add("nodes", &R::nodes, "Slurm: nodes (sbatch --nodes)", {1, 4096})
+      .add("tasks_per_node", &R::tasks_per_node, "Slurm: tasks per node; a distributed kind runs one rank per task", {1, 256})
+      .add("cpus_per_task", &R::cpus_per_task, "Slurm: CPUs per task (sbatch --cpus-per-task)", {1, 1024})
+      .add("time_limit", &R::time_limit, "Slurm: time limit, e.g. 2:00:00 or 1-00:00:00 (empty: the server's default)")
+      .add("min_ranks", &R::min_ranks, "Slurm: after a lost rank, restart only while at least this many remain", {1, 4096})
+      .add("max_restarts", &R::max_restarts, "Slurm: restarts after lost ranks before the job fails", {0, 100});
+  return t;
+}
+
+}  // namespace
+
 void JobKindRegistry::add(JobKind kind) {
   SEGNAV_ASSERT(find(kind.name) == nullptr);
-  kind.fields.push_back({"dds", "boolean", true, "publish telemetry on DDS", {}, {}, {}});
-  kind.fields.push_back({"dds_domain", "integer", 0, "DDS domain id", 0, 232, {}});
-  kind.fields.push_back({"dds_linger_s", "number", 0.0,
-                         "after the job, keep its DDS history up to this long until a subscriber has matched", 0, 600, {}});
-  kind.fields.push_back({"dds_wait_s", "number", 0.0,
-                         "before the job runs, wait up to this long for a DDS subscriber on any of its topics "
-                         "(per-step topics are best effort: what is sent before a match is lost)", 0, 600, {}});
-  const auto slurm = [&](FieldSpec f) {
-    f.executor = "slurm";
-    kind.fields.push_back(std::move(f));
+  for (auto& f : fields_from_schema(telemetry_table().schema({}))) kind.fields.push_back(std::move(f));
+  auto slurm = fields_from_schema(slurm_table().schema({}));
+  field_named(slurm, "time_limit").check = [](const nlohmann::json& v) {
+    const std::string t = v.get<std::string>();
+    SEGNAV_CHECK(t.empty() || slurm_time_seconds(t) > 0,
+                 "'" + t + "' is not a Slurm time (minutes, MM:SS, HH:MM:SS or D-HH[:MM[:SS]])");
   };
-  slurm({"nodes", "integer", 1, "Slurm: nodes (sbatch --nodes)", 1, 4096, {}});
-  slurm({"tasks_per_node", "integer", 1, "Slurm: tasks per node; a distributed kind runs one rank per task", 1, 256, {}});
-  slurm({"cpus_per_task", "integer", 1, "Slurm: CPUs per task (sbatch --cpus-per-task)", 1, 1024, {}});
-  slurm({"time_limit", "string", "", "Slurm: time limit, e.g. 2:00:00 or 1-00:00:00 (empty: the server's default)", {}, {}, {},
-         [](const nlohmann::json& v) {
-           const std::string t = v.get<std::string>();
-           SEGNAV_CHECK(t.empty() || slurm_time_seconds(t) > 0,
-                        "'" + t + "' is not a Slurm time (minutes, MM:SS, HH:MM:SS or D-HH[:MM[:SS]])");
-         }});
-  slurm({"min_ranks", "integer", 1, "Slurm: after a lost rank, restart only while at least this many remain", 1, 4096, {}});
-  slurm({"max_restarts", "integer", 3, "Slurm: restarts after lost ranks before the job fails", 0, 100, {}});
+  for (auto& f : slurm) {
+    f.executor = "slurm";  // the launch form shows them only when the server runs Slurm
+    kind.fields.push_back(std::move(f));
+  }
   kinds_.push_back(std::move(kind));
 }
 

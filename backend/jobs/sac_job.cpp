@@ -4,9 +4,10 @@
 // and the train/episode DDS topics. Checkpoints go to the job's folder.
 #include <chrono>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "backend/jobs/run_placement.h"
 #include "backend/jobs/sac_clients.h"
 #include "models/core/torch_runtime.h"
@@ -16,21 +17,43 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+struct TrainSacRequest {
+  std::string config_file = "models/configs/sac.json", resume;
+  int workers = 1, evaluators = 1;
+  long long updates = 2000;
+  double client_steps_per_s = 20.0;
+  int threads = 2, seed = 0;
+  double stream_fps = 5.0;
+};
+
+const FieldTable<TrainSacRequest>& sac_table() {
+  using R = TrainSacRequest;
+  static const auto t = FieldTable<R>()
+      .add("config_file", &R::config_file, "SAC config JSON on the server (empty: built-in defaults)").path("server")
+      .add("resume", &R::resume, "learner checkpoint to continue from (empty: start fresh)").path("server")
+      .add("workers", &R::workers, "rollout worker processes", {0, 64})
+      .add("evaluators", &R::evaluators, "evaluation agent processes", {0, 16})
+      .add("updates", &R::updates, "learner updates", {1, 1e12})
+      .add("client_steps_per_s", &R::client_steps_per_s, "steps/s cap per worker and evaluator (0: none)", {0, 1e6})
+      .add("threads", &R::threads, "learner torch threads", {1, 64})
+      .add("seed", &R::seed, "seed", {0, 1000000000})
+      .add("stream_fps", &R::stream_fps, "live frames per second of one worker's environment 0 (0: no frames)", {0, 60});
+  return t;
+}
+
 int run_train_sac(JobContext& job) {
-  const auto& c = job.config();
+  const auto request = read_job_request(sac_table(), job.config(), job.data_dir());
   models::sac::LearnerOptions o;
-  const std::string file = c["config_file"].get<std::string>();
-  SEGNAV_CHECK(file.find("..") == std::string::npos, "config_file must not contain '..'");
-  if (!file.empty()) o.config = models::sac::SacConfig::load(file);
+  if (!request.config_file.empty()) o.config = models::sac::SacConfig::load(request.config_file);
   auto& t = o.config.train;
-  t.workers = c["workers"].get<int>();
-  t.evaluators = c["evaluators"].get<int>();
-  t.updates = c["updates"].get<long long>();
-  t.client_steps_per_s = c["client_steps_per_s"].get<double>();
-  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
+  t.workers = request.workers;
+  t.evaluators = request.evaluators;
+  t.updates = request.updates;
+  t.client_steps_per_s = request.client_steps_per_s;
+  t.seed = static_cast<std::uint64_t>(request.seed);
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = c["resume"].get<std::string>();
+  o.resume = request.resume;
   // Under srun the learner is rank 0; the other tasks are its clients, the last `evaluators` of
   // them evaluation agents and the rest rollout workers, joining it at the rendezvous address.
   models::rl::DistributedConfig ranks;
@@ -46,18 +69,18 @@ int run_train_sac(JobContext& job) {
     models::configure_torch(t.worker_threads);
     job.log(std::string("SAC ") + (client.role == models::sac::ClientRole::kEvaluator ? "evaluator" : "rollout worker") +
             " for the learner at " + client.master_addr + ":" + std::to_string(client.master_port));
-    const auto r = models::sac::run_client(client);
-    job.log("client " + std::to_string(r.id) + " ended (" + r.ended + ") after " + std::to_string(r.transitions) +
-            " transitions");
+    const auto ended = models::sac::run_client(client);
+    job.log("client " + std::to_string(ended.id) + " ended (" + ended.ended + ") after " +
+            std::to_string(ended.transitions) + " transitions");
     return 0;
   }
   resume_from_job_state(job, o.resume, o.out_dir, "sac", ranks.world_size, true);
-  models::configure_torch(c["threads"].get<int>());
+  models::configure_torch(request.threads);
   job.log("training SAC PointGoal: " + std::to_string(t.updates) + " updates, " + std::to_string(t.workers) +
           " workers x " + std::to_string(t.envs_per_worker) + " environments, " + std::to_string(t.evaluators) +
           " evaluators, checkpoints in " + o.out_dir);
 
-  const double stream_fps = c["stream_fps"].get<double>();
+  const double stream_fps = request.stream_fps;
   FrameComposer composer(80);
   auto next_frame = Clock::now();
   long long updates = 0;
@@ -129,18 +152,7 @@ void register_train_sac_job(JobKindRegistry& registry) {
                    "learner updates/s, transitions delivered/s, the learner's share of time on transport"}},
                  {"updates", "total_updates", "env_steps", "version", "workers_alive", "evaluators_alive", "elapsed_s",
                   "phase"}};
-  kind.fields = {
-      {"config_file", "string", "models/configs/sac.json", "SAC config JSON on the server (empty: built-in defaults)", {},
-       {}, {}},
-      {"resume", "string", "", "learner checkpoint to continue from (empty: start fresh)", {}, {}, {}},
-      {"workers", "integer", 1, "rollout worker processes", 0, 64, {}},
-      {"evaluators", "integer", 1, "evaluation agent processes", 0, 16, {}},
-      {"updates", "integer", 2000, "learner updates", 1, 1e12, {}},
-      {"client_steps_per_s", "number", 20.0, "steps/s cap per worker and evaluator (0: none)", 0, 1e6, {}},
-      {"threads", "integer", 2, "learner torch threads", 1, 64, {}},
-      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-      {"stream_fps", "number", 5.0, "live frames per second of one worker's environment 0 (0: no frames)", 0, 60, {}},
-  };
+  kind.fields = job_fields(sac_table());
   kind.run = run_train_sac;
   kind.distributed = true;  // under Slurm: the learner and its clients as the job's tasks
   registry.add(std::move(kind));

@@ -6,11 +6,12 @@
 // DDS topic; checkpoints go to the job's folder.
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
-#include "backend/jobs/run_placement.h"
 #include "backend/jobs/job_episodes.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
+#include "backend/jobs/run_placement.h"
 #include "models/core/torch_runtime.h"
 #include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
@@ -19,53 +20,94 @@
 namespace segnav::backend::jobs {
 namespace {
 
+struct TrainSegDTRequest {
+  std::string phase = "offline";
+  std::string config_file = "models/configs/segdt.json";
+  std::string dataset = "trajectories/goalreacher";
+  std::string dataset_teacher = "goalreacher";
+  std::string teacher_checkpoint = "models/checkpoints/goalreacher.pt";
+  int dataset_episodes = 200;
+  std::string dataset_scenes = "train";
+  std::string segmenter = "models/checkpoints/segmenter.pt";
+  std::string resume;
+  long long steps = 200;
+  std::string init = "models/checkpoints/segdt_offline.pt";
+  long long updates = 20;
+  int envs = 8, rollout_steps = 64;
+  float segdt_acts = 0.5f;
+  int batch = 8, threads = 2, seed = 0;
+};
+
+const FieldTable<TrainSegDTRequest>& segdt_table() {
+  using R = TrainSegDTRequest;
+  static const auto t = FieldTable<R>()
+      .choice("phase", &R::phase, {"offline", "online"}, "training phase")
+      .add("config_file", &R::config_file, "SegDT config JSON on the server (empty: defaults)").path("server")
+      .add("dataset", &R::dataset, "trajectory folder under DATA (`segnav dataset trajectories`)").path("data")
+      .choice("dataset_teacher", &R::dataset_teacher, {"goalreacher", "spf"}, "teacher recorded when the folder has none")
+      .add("teacher_checkpoint", &R::teacher_checkpoint, "GoalReacher checkpoint of the teacher").path("server")
+      .add("dataset_episodes", &R::dataset_episodes, "episodes recorded when the folder has none", {1, 1000000})
+      .add("dataset_scenes", &R::dataset_scenes, "scene set the recorded episodes come from")
+      .add("segmenter", &R::segmenter, "single-frame segmenter the segmentation modules start from").path("server")
+      .add("resume", &R::resume, "checkpoint to continue from (empty: start fresh)").path("server")
+      .add("steps", &R::steps, "offline: optimiser steps", {1, 1e9})
+      .add("init", &R::init, "online: the offline SegDT checkpoint it starts from").path("server")
+      .add("updates", &R::updates, "online: updates (each one rollout of the RNN, then learning)", {1, 1e9})
+      .add("envs", &R::envs, "online: environments collecting side by side", {1, 256})
+      .add("rollout_steps", &R::rollout_steps, "online: steps per environment per rollout", {1, 4096})
+      .add("segdt_acts", &R::segdt_acts, "online: fraction of environments SegDT drives (the RNN labels every step)", {0, 1})
+      .add("batch", &R::batch, "trajectory windows per step", {1, 1024})
+      .add("threads", &R::threads, "torch and rendering threads", {1, 64})
+      .add("seed", &R::seed, "seed", {0, 1000000000});
+  return t;
+}
+
 int run_train_segdt(JobContext& job) {
-  const auto& c = job.config();
-  const bool online = c["phase"].get<std::string>() == "online";
+  const auto r = read_job_request(segdt_table(), job.config(), job.data_dir());
+  const bool online = r.phase == "online";
   models::segdt::SegDTTrainOptions o;
-  const std::string file = server_path(c["config_file"], "config_file");
-  if (!file.empty()) o.config = models::segdt::SegDTConfig::load(file);
+  if (!r.config_file.empty()) o.config = models::segdt::SegDTConfig::load(r.config_file);
   auto& t = o.config.train;
-  t.steps = c["steps"].get<long long>();
-  t.batch = c["batch"].get<int>();
-  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  t.dataset = (std::filesystem::path(job.data_dir()) / server_path(c["dataset"], "dataset")).string();
-  t.segmenter = server_path(c["segmenter"], "segmenter");
+  t.steps = r.steps;
+  t.batch = r.batch;
+  t.seed = static_cast<std::uint64_t>(r.seed);
+  t.dataset = r.dataset;
+  t.segmenter = r.segmenter;
   t.val_dataset.clear();
   t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps)));
   auto& online_config = o.config.online;
-  online_config.updates = c["updates"].get<long long>();
-  online_config.init = server_path(c["init"], "init");
-  online_config.teacher = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
-  online_config.segdt_acts = c["segdt_acts"].get<float>();
-  online_config.envs = c["envs"].get<int>();
-  online_config.rollout_steps = c["rollout_steps"].get<int>();
+  online_config.updates = r.updates;
+  online_config.init = r.init;
+  online_config.teacher = r.teacher_checkpoint;
+  online_config.segdt_acts = r.segdt_acts;
+  online_config.envs = r.envs;
+  online_config.rollout_steps = r.rollout_steps;
   online_config.seed = t.seed;
   online_config.log_every = 1;
   online_config.checkpoint_every = std::max(1, std::min<int>(online_config.checkpoint_every, static_cast<int>(online_config.updates)));
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = server_path(c["resume"], "resume");
+  o.resume = r.resume;
   if (online) place_run(job, o, models::segdt::kSegDTModel);
   SEGNAV_CHECK(online || o.distributed.world_size == 1, "the offline phase runs as one task; run the online phase on several");
-  const int threads = c["threads"].get<int>();
-  models::configure_torch(threads);
+  models::configure_torch(r.threads);
 
   if (!online && !std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
-    models::segdt::RecordRequest r;
-    r.teacher = c["dataset_teacher"].get<std::string>();
-    r.teacher_checkpoint = server_path(c["teacher_checkpoint"], "teacher_checkpoint");
-    r.scenes = c["dataset_scenes"].get<std::string>();
-    r.episodes = c["dataset_episodes"].get<int>();
-    r.seed = t.seed;
-    r.threads = threads;
-    job.log("recording " + std::to_string(r.episodes) + " " + r.teacher + " episodes over " + r.scenes + " into " + t.dataset);
-    const auto trajectories = models::segdt::record_trajectories(r, [&](int done, int total) {
+    models::segdt::RecordRequest record;
+    record.teacher = r.dataset_teacher;
+    record.teacher_checkpoint = r.teacher_checkpoint;
+    record.scenes = r.dataset_scenes;
+    record.episodes = r.dataset_episodes;
+    record.seed = t.seed;
+    record.threads = r.threads;
+    job.log("recording " + std::to_string(record.episodes) + " " + record.teacher + " episodes over " + record.scenes +
+            " into " + t.dataset);
+    const auto trajectories = models::segdt::record_trajectories(record, [&](int done, int total) {
       job.metric("dataset", done, {{"episodes", done}, {"total", total}});
       if (job.stop_requested()) throw Error("stopped while recording the trajectories");
     });
     sim::dataset::write_trajectory_dataset(trajectories, t.dataset,
-                                           nlohmann::json{{"teacher", r.teacher}, {"scenes", r.scenes}}.dump());
+                                           nlohmann::json{{"teacher", record.teacher}, {"scenes", record.scenes}}.dump());
   }
   if (online)
     job.log("training SegDT online: " + std::to_string(online_config.updates) + " updates from " + online_config.init +
@@ -121,26 +163,7 @@ void register_segdt_jobs(JobKindRegistry& registry) {
                    {"Optimisation", {"learning_rate"}, false, ""},
                    {"Throughput", {"steps_per_s"}, false, ""}},
                   {"step", "total_steps", "env_steps", "episodes", "rnn_episodes", "elapsed_s", "eta_s", "phase"}};
-  train.fields = {
-      {"phase", "enum", "offline", "training phase", {}, {}, {"offline", "online"}},
-      {"config_file", "string", "models/configs/segdt.json", "SegDT config JSON on the server (empty: defaults)", {}, {}, {}},
-      {"dataset", "string", "trajectories/goalreacher", "trajectory folder under DATA (`segnav dataset trajectories`)", {}, {}, {}},
-      {"dataset_teacher", "enum", "goalreacher", "teacher recorded when the folder has none", {}, {}, {"goalreacher", "spf"}},
-      {"teacher_checkpoint", "string", "models/checkpoints/goalreacher.pt", "GoalReacher checkpoint of the teacher", {}, {}, {}},
-      {"dataset_episodes", "integer", 200, "episodes recorded when the folder has none", 1, 1000000, {}},
-      {"dataset_scenes", "string", "train", "scene set the recorded episodes come from", {}, {}, {}},
-      {"segmenter", "string", "models/checkpoints/segmenter.pt", "single-frame segmenter the segmentation modules start from", {}, {}, {}},
-      {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
-      {"steps", "integer", 200, "offline: optimiser steps", 1, 1e9, {}},
-      {"init", "string", "models/checkpoints/segdt_offline.pt", "online: the offline SegDT checkpoint it starts from", {}, {}, {}},
-      {"updates", "integer", 20, "online: updates (each one rollout of the RNN, then learning)", 1, 1e9, {}},
-      {"envs", "integer", 8, "online: environments collecting side by side", 1, 256, {}},
-      {"rollout_steps", "integer", 64, "online: steps per environment per rollout", 1, 4096, {}},
-      {"segdt_acts", "number", 0.5, "online: fraction of environments SegDT drives (the RNN labels every step)", 0, 1, {}},
-      {"batch", "integer", 8, "trajectory windows per step", 1, 1024, {}},
-      {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
-      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-  };
+  train.fields = job_fields(segdt_table());
   train.run = run_train_segdt;
   train.distributed = true;  // the online phase's DD-PPO ranks
   train.complete = [](nlohmann::json& config, const std::string&) {

@@ -6,10 +6,11 @@
 #include <chrono>
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
 #include "backend/jobs/job_episodes.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "models/core/torch_runtime.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/seg/segmenter_trainer.h"
@@ -20,34 +21,88 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+struct TrainSegmenterRequest {
+  std::string config_file = "models/configs/segmenter.json";
+  std::string dataset = "segmentation/train";
+  int dataset_frames = 2000;
+  std::string dataset_scenes = "train";
+  std::string resume;
+  long long steps = 500;
+  int batch = 16, eval_every = 1000, threads = 2, seed = 0;
+};
+
+const FieldTable<TrainSegmenterRequest>& train_table() {
+  using R = TrainSegmenterRequest;
+  static const auto t = FieldTable<R>()
+      .add("config_file", &R::config_file, "segmenter config JSON on the server (empty: defaults)").path("server")
+      .add("dataset", &R::dataset, "dataset folder under DATA (`segnav dataset segmentation`)").path("data")
+      .add("dataset_frames", &R::dataset_frames, "frames generated when the dataset folder has none", {16, 10000000})
+      .add("dataset_scenes", &R::dataset_scenes, "scene set the generated frames come from")
+      .add("resume", &R::resume, "checkpoint to continue from (empty: start fresh)").path("server")
+      .add("steps", &R::steps, "optimiser steps", {1, 1e9})
+      .add("batch", &R::batch, "frames per step", {1, 1024})
+      .add("eval_every", &R::eval_every, "steps between validations (needs val_dataset in the config)", {1, 1e9})
+      .add("threads", &R::threads, "torch and rendering threads", {1, 64})
+      .add("seed", &R::seed, "seed", {0, 1000000000});
+  return t;
+}
+
+// The task (task, width, height) and the episodes (job_episodes.h) are read by job_task_config
+// and job_episodes.
+struct EvalSegmenterRequest {
+  std::string checkpoint = "models/checkpoints/segmenter.pt";
+  std::string task = "objectgoal";
+  EpisodeSource source;
+  int width = 64, height = 64, max_frames_per_episode = 0, threads = 2;
+  double stream_fps = 5.0;
+  int seed = 0;
+};
+
+const FieldTable<EvalSegmenterRequest>& eval_table() {
+  using R = EvalSegmenterRequest;
+  static const auto t = [] {
+    FieldTable<R> t;
+    t.add("checkpoint", &R::checkpoint, "segmenter checkpoint on the server").path("server");
+    t.choice("task", &R::task, {"objectgoal", "objectnav"}, "task");
+    add_episode_source(t, &R::source)
+        .add("width", &R::width, "frame width, pixels", {16, 512})
+        .add("height", &R::height, "frame height, pixels", {16, 512})
+        .add("max_frames_per_episode", &R::max_frames_per_episode, "frames kept per episode (0: every step)", {0, 10000})
+        .add("threads", &R::threads, "worker threads", {1, 64})
+        .add("stream_fps", &R::stream_fps, "frames per second streamed with their masks (0: none)", {0, 60})
+        .add("seed", &R::seed, "seed of episode generation", {0, 1000000000});
+    return t;
+  }();
+  return t;
+}
+
 int run_train_segmenter(JobContext& job) {
-  const auto& c = job.config();
+  const auto r = read_job_request(train_table(), job.config(), job.data_dir());
   models::seg::SegmenterTrainOptions o;
-  const std::string file = server_path(c["config_file"], "config_file");
-  if (!file.empty()) o.config = models::seg::SegmenterConfig::load(file);
+  if (!r.config_file.empty()) o.config = models::seg::SegmenterConfig::load(r.config_file);
   auto& t = o.config.train;
-  t.steps = c["steps"].get<long long>();
-  t.batch = c["batch"].get<int>();
-  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  t.dataset = (std::filesystem::path(job.data_dir()) / server_path(c["dataset"], "dataset")).string();
+  t.steps = r.steps;
+  t.batch = r.batch;
+  t.seed = static_cast<std::uint64_t>(r.seed);
+  t.dataset = r.dataset;
   t.val_dataset.clear();
-  t.eval_every = std::max(1, c["eval_every"].get<int>());
+  t.eval_every = std::max(1, r.eval_every);
   // At least about 20 points on the curves, however short the run.
   t.log_every = std::max(1, std::min<int>(t.log_every, static_cast<int>(t.steps) / 20));
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = server_path(c["resume"], "resume");
-  models::configure_torch(c["threads"].get<int>());
+  o.resume = r.resume;
+  models::configure_torch(r.threads);
 
   if (!std::filesystem::exists(std::filesystem::path(t.dataset) / "index.json")) {
-    sim::dataset::SegDatasetRequest r;
-    r.scenes = c["dataset_scenes"].get<std::string>();
-    r.count = c["dataset_frames"].get<int>();
-    r.width = r.height = o.config.model.resolution;
-    r.threads = c["threads"].get<int>();
-    r.seed = t.seed;
-    job.log("generating " + std::to_string(r.count) + " frames over " + r.scenes + " into " + t.dataset);
-    sim::dataset::write_segmentation_dataset(r, t.dataset, [&](int done, int total) {
+    sim::dataset::SegDatasetRequest frames;
+    frames.scenes = r.dataset_scenes;
+    frames.count = r.dataset_frames;
+    frames.width = frames.height = o.config.model.resolution;
+    frames.threads = r.threads;
+    frames.seed = t.seed;
+    job.log("generating " + std::to_string(frames.count) + " frames over " + frames.scenes + " into " + t.dataset);
+    sim::dataset::write_segmentation_dataset(frames, t.dataset, [&](int done, int total) {
       job.metric("dataset", done, {{"frames", done}, {"total", total}});
       if (job.stop_requested()) throw Error("stopped while generating the dataset");
     });
@@ -75,18 +130,18 @@ int run_train_segmenter(JobContext& job) {
 }
 
 int run_eval_segmenter(JobContext& job) {
-  const auto& c = job.config();
-  models::configure_torch(c["threads"].get<int>());
-  const auto checkpoint = server_path(c["checkpoint"], "checkpoint");
+  const auto r = read_job_request(eval_table(), job.config(), job.data_dir());
+  models::configure_torch(r.threads);
+  const auto& checkpoint = r.checkpoint;
   auto segmenter = models::seg::Segmenter::load(checkpoint);
-  auto task = job_task_config(c);
+  auto task = job_task_config(job.config());
   const auto dataset = job_episodes(job, task);
   job.log("rendering the follower's trajectories");
-  const auto frames = sim::dataset::spf_trajectory_frames(task, dataset.episodes, "", c["threads"].get<int>(),
-                                                          c["max_frames_per_episode"].get<int>());
+  const auto frames =
+      sim::dataset::spf_trajectory_frames(task, dataset.episodes, "", r.threads, r.max_frames_per_episode);
   job.log(std::to_string(frames.size()) + " frames; segmenting with " + checkpoint);
 
-  const double stream_fps = c["stream_fps"].get<double>();
+  const double stream_fps = r.stream_fps;
   FrameComposer composer;
   auto next_frame = Clock::now();
   long long index = 0;
@@ -142,35 +197,15 @@ void register_segmenter_jobs(JobKindRegistry& registry) {
                    {"Optimisation", {"learning_rate"}, false, ""},
                    {"Throughput", {"images_per_s"}, false, ""}},
                   {"step", "total_steps", "elapsed_s", "eta_s"}};
-  train.fields = {
-      {"config_file", "string", "models/configs/segmenter.json", "segmenter config JSON on the server (empty: defaults)", {}, {}, {}},
-      {"dataset", "string", "segmentation/train", "dataset folder under DATA (`segnav dataset segmentation`)", {}, {}, {}},
-      {"dataset_frames", "integer", 2000, "frames generated when the dataset folder has none", 16, 10000000, {}},
-      {"dataset_scenes", "string", "train", "scene set the generated frames come from", {}, {}, {}},
-      {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
-      {"steps", "integer", 500, "optimiser steps", 1, 1e9, {}},
-      {"batch", "integer", 16, "frames per step", 1, 1024, {}},
-      {"eval_every", "integer", 1000, "steps between validations (needs val_dataset in the config)", 1, 1e9, {}},
-      {"threads", "integer", 2, "torch and rendering threads", 1, 64, {}},
-      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-  };
+  train.fields = job_fields(train_table());
   train.run = run_train_segmenter;
   registry.add(std::move(train));
 
   JobKind eval;
   eval.name = "eval-segmenter";
   eval.description = "Segmenter mIoU (6 goal categories, all 40) on shortest-path-follower trajectories, with the colour-only floor.";
-  eval.fields = {
-      {"checkpoint", "string", "models/checkpoints/segmenter.pt", "segmenter checkpoint on the server", {}, {}, {}},
-      {"task", "enum", "objectgoal", "task", {}, {}, {"objectgoal", "objectnav"}},
-      {"width", "integer", 64, "frame width, pixels", 16, 512, {}},
-      {"height", "integer", 64, "frame height, pixels", 16, 512, {}},
-      {"max_frames_per_episode", "integer", 0, "frames kept per episode (0: every step)", 0, 10000, {}},
-      {"threads", "integer", 2, "worker threads", 1, 64, {}},
-      {"stream_fps", "number", 5.0, "frames per second streamed with their masks (0: none)", 0, 60, {}},
-      {"seed", "integer", 0, "seed of episode generation", 0, 1000000000, {}},
-  };
-  add_episode_source_fields(eval.fields);
+  eval.fields = job_fields(eval_table());
+  check_episode_source_fields(eval.fields);
   eval.run = run_eval_segmenter;
   registry.add(std::move(eval));
 }

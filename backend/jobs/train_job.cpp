@@ -5,9 +5,10 @@
 #include <chrono>
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/frame_composer.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "backend/jobs/run_placement.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_training.h"
@@ -63,20 +64,86 @@ struct TrainStreaming {
   }
 };
 
-// The job fields every policy-training kind applies to its schedule.
-void apply_schedule_fields(const nlohmann::json& c, models::policy::TrainScheduleConfig& t) {
-  t.envs = c["envs"].get<int>();
-  t.rollout_steps = c["rollout_steps"].get<int>();
-  t.dagger_steps = c["dagger_steps"].get<long long>();
-  t.ppo_steps = c["ppo_steps"].get<long long>();
-  t.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
-  t.threads = c["threads"].get<int>();
+// The fields the policy-training kinds share (their defaults sized for a watched run).
+struct ScheduleRequest {
+  std::string config_file, resume;
+  int envs = 8, rollout_steps = 64;
+  long long dagger_steps = 200000, ppo_steps = 0;
+  int threads = 2, seed = 0;
+  double stream_fps = 5.0;
+};
+
+struct TrainGoalReacherRequest {
+  ScheduleRequest schedule;
+};
+
+struct TrainLstdeRequest {
+  ScheduleRequest schedule = [] {
+    ScheduleRequest s;
+    s.config_file = "models/configs/lstde.json";
+    return s;
+  }();
+  std::string setting = "III";
+  float mask_probability = 0.5f;
+  std::string prior_scenes = "train:50";
+};
+
+// Adds the config file's field to a kind's table.
+template <class R>
+FieldTable<R>& add_config_file_field(FieldTable<R>& t, const char* help) {
+  return t.add("config_file", &R::schedule, &ScheduleRequest::config_file, help).path("server");
 }
 
-std::string config_file_of(const nlohmann::json& c) {
-  const std::string file = c["config_file"].get<std::string>();
-  SEGNAV_CHECK(file.find("..") == std::string::npos, "config_file must not contain '..'");
-  return file;
+// Adds the schedule's fields to a kind's table.
+template <class R>
+FieldTable<R>& add_schedule_fields(FieldTable<R>& t) {
+  using S = ScheduleRequest;
+  return t.add("resume", &R::schedule, &S::resume, "checkpoint to continue from (empty: start fresh)")
+      .path("server")
+      .add("envs", &R::schedule, &S::envs, "environments (scenes) run side by side", {1, 64})
+      .add("rollout_steps", &R::schedule, &S::rollout_steps, "rollout length T per update", {8, 1024})
+      .add("dagger_steps", &R::schedule, &S::dagger_steps, "environment steps of DAgger from the follower", {0, 1e12})
+      .add("ppo_steps", &R::schedule, &S::ppo_steps, "environment steps of PPO fine-tuning after DAgger", {0, 1e12})
+      .add("threads", &R::schedule, &S::threads, "worker and torch threads", {1, 64})
+      .add("seed", &R::schedule, &S::seed, "seed", {0, 1000000000})
+      .add("stream_fps", &R::schedule, &S::stream_fps, "live frames per second of environment 0 (0: no frames)", {0, 60});
+}
+
+const FieldTable<TrainGoalReacherRequest>& goalreacher_table() {
+  static const auto t = [] {
+    FieldTable<TrainGoalReacherRequest> t;
+    add_config_file_field(t, "GoalReacher config JSON on the server (empty: built-in defaults)");
+    add_schedule_fields(t);
+    return t;
+  }();
+  return t;
+}
+
+const FieldTable<TrainLstdeRequest>& lstde_table() {
+  static const auto t = [] {
+    using R = TrainLstdeRequest;
+    FieldTable<R> t;
+    add_config_file_field(t, "L-sTDE config JSON on the server (empty: built-in defaults)")
+        .choice("setting", &R::setting, {"I", "II", "III"},
+                "counterfactual setting: I (fact model), II (the counterfactual model: S and G always masked), III "
+                "(randomly masked)")
+        .add("mask_probability", &R::mask_probability, "setting III: the share of training episodes with S and G masked",
+             {0, 1})
+        .add("prior_scenes", &R::prior_scenes, "training scenes whose views are counted for the layout prior alpha*");
+    add_schedule_fields(t);
+    return t;
+  }();
+  return t;
+}
+
+// The request's schedule applied to a config's.
+void apply_schedule(const ScheduleRequest& r, models::policy::TrainScheduleConfig& t) {
+  t.envs = r.envs;
+  t.rollout_steps = r.rollout_steps;
+  t.dagger_steps = r.dagger_steps;
+  t.ppo_steps = r.ppo_steps;
+  t.seed = static_cast<std::uint64_t>(r.seed);
+  t.threads = r.threads;
 }
 
 void log_result(JobContext& job, const models::rl::TrainResult& result) {
@@ -85,57 +152,43 @@ void log_result(JobContext& job, const models::rl::TrainResult& result) {
 }
 
 int run_train_goalreacher(JobContext& job) {
-  const auto& c = job.config();
+  const auto r = read_job_request(goalreacher_table(), job.config(), job.data_dir()).schedule;
   models::rl::TrainOptions o;
-  if (const auto file = config_file_of(c); !file.empty()) o.config = models::policy::GoalReacherConfig::load(file);
-  apply_schedule_fields(c, o.config.train);
+  if (!r.config_file.empty()) o.config = models::policy::GoalReacherConfig::load(r.config_file);
+  apply_schedule(r, o.config.train);
   o.config.task.rgb = true;  // the live view shows RGB
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = c["resume"].get<std::string>();
+  o.resume = r.resume;
   place_run(job, o, "goalreacher");
-  models::configure_torch(c["threads"].get<int>());
+  models::configure_torch(r.threads);
   job.log("training GoalReacher: " + std::to_string(o.config.total_steps()) + " steps, " +
           std::to_string(o.config.train.envs) + " environments, checkpoints in " + o.out_dir);
-  TrainStreaming streaming{job, "goalreacher", o.config.task.success_distance, c["stream_fps"].get<double>()};
+  TrainStreaming streaming{job, "goalreacher", o.config.task.success_distance, r.stream_fps};
   log_result(job, models::rl::train_goalreacher(o, streaming.hooks()));
   return 0;
 }
 
 int run_train_lstde(JobContext& job) {
-  const auto& c = job.config();
+  const auto r = read_job_request(lstde_table(), job.config(), job.data_dir());
   models::lstde::LstdeTrainOptions o;
-  if (const auto file = config_file_of(c); !file.empty()) o.config = models::lstde::LstdeConfig::load(file);
-  apply_schedule_fields(c, o.config.train);
-  o.config.setting = models::lstde::setting_from_name(c["setting"].get<std::string>());
-  o.config.mask_probability = c["mask_probability"].get<float>();
-  o.config.prior_scenes = c["prior_scenes"].get<std::string>();
+  if (!r.schedule.config_file.empty()) o.config = models::lstde::LstdeConfig::load(r.schedule.config_file);
+  apply_schedule(r.schedule, o.config.train);
+  o.config.setting = models::lstde::setting_from_name(r.setting);
+  o.config.mask_probability = r.mask_probability;
+  o.config.prior_scenes = r.prior_scenes;
   o.config.task.rgb = true;  // the live view shows RGB
   o.config.validate();
   o.out_dir = job.job_dir();
-  o.resume = c["resume"].get<std::string>();
+  o.resume = r.schedule.resume;
   place_run(job, o, "lstde");
-  models::configure_torch(c["threads"].get<int>());
+  models::configure_torch(r.schedule.threads);
   job.log("training L-sTDE (setting " + std::string(models::lstde::setting_name(o.config.setting)) + ", S and G masked in " +
           std::to_string(o.config.training_mask_probability()) + " of the episodes): " +
           std::to_string(o.config.train.total_steps()) + " steps, checkpoints in " + o.out_dir);
-  TrainStreaming streaming{job, "lstde", o.config.task.success_distance, c["stream_fps"].get<double>()};
+  TrainStreaming streaming{job, "lstde", o.config.task.success_distance, r.schedule.stream_fps};
   log_result(job, models::lstde::train_lstde(o, streaming.hooks()));
   return 0;
-}
-
-// The fields the policy-training kinds share (their defaults sized for a watched run).
-std::vector<FieldSpec> schedule_fields() {
-  return {
-      {"resume", "string", "", "checkpoint to continue from (empty: start fresh)", {}, {}, {}},
-      {"envs", "integer", 8, "environments (scenes) run side by side", 1, 64, {}},
-      {"rollout_steps", "integer", 64, "rollout length T per update", 8, 1024, {}},
-      {"dagger_steps", "integer", 200000, "environment steps of DAgger from the follower", 0, 1e12, {}},
-      {"ppo_steps", "integer", 0, "environment steps of PPO fine-tuning after DAgger", 0, 1e12, {}},
-      {"threads", "integer", 2, "worker and torch threads", 1, 64, {}},
-      {"seed", "integer", 0, "seed", 0, 1000000000, {}},
-      {"stream_fps", "number", 5.0, "live frames per second of environment 0 (0: no frames)", 0, 60, {}},
-  };
 }
 
 TrainCharts training_charts() {
@@ -157,8 +210,7 @@ void register_train_goalreacher_job(JobKindRegistry& registry) {
   kind.description =
       "Train GoalReacher (RNN policy on ground-truth goal masks): DAgger from the shortest-path follower, then PPO.";
   kind.charts = training_charts();
-  kind.fields = {{"config_file", "string", "", "GoalReacher config JSON on the server (empty: built-in defaults)", {}, {}, {}}};
-  for (auto& f : schedule_fields()) kind.fields.push_back(std::move(f));
+  kind.fields = job_fields(goalreacher_table());
   kind.run = run_train_goalreacher;
   kind.distributed = true;
   registry.add(std::move(kind));
@@ -171,17 +223,7 @@ void register_train_lstde_job(JobKindRegistry& registry) {
       "Train L-sTDE's navigation model on ObjectNav (object-relation features gated by the layout expectation, depth, "
       "GRU): DAgger from the shortest-path follower, then PPO; S and G masked as the counterfactual setting asks.";
   kind.charts = training_charts();
-  kind.fields = {
-      {"config_file", "string", "models/configs/lstde.json", "L-sTDE config JSON on the server (empty: built-in defaults)",
-       {}, {}, {}},
-      {"setting", "enum", "III",
-       "counterfactual setting: I (fact model), II (the counterfactual model: S and G always masked), III (randomly "
-       "masked)", {}, {}, {"I", "II", "III"}},
-      {"mask_probability", "number", 0.5, "setting III: the share of training episodes with S and G masked", 0, 1, {}},
-      {"prior_scenes", "string", "train:50", "training scenes whose views are counted for the layout prior alpha*", {}, {},
-       {}},
-  };
-  for (auto& f : schedule_fields()) kind.fields.push_back(std::move(f));
+  kind.fields = job_fields(lstde_table());
   kind.run = run_train_lstde;
   kind.distributed = true;
   registry.add(std::move(kind));

@@ -4,27 +4,53 @@
 // naming the file, which GET /api/jobs/{id}/videos/{file} serves.
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "backend/jobs/job_context.h"
+#include "backend/jobs/job_kind.h"
+#include "backend/jobs/job_request.h"
 #include "backend/media/episode_video.h"
 #include "backend/media/stored_episode.h"
 
 namespace segnav::backend::jobs {
 namespace {
 
+struct RenderVideoRequest {
+  long long job = 1;
+  std::string episode, scene, layout, format = "mp4";
+  double fps = 10.0;
+  int width = 0;
+};
+
+const FieldTable<RenderVideoRequest>& video_table() {
+  using R = RenderVideoRequest;
+  static const std::string layout_help = [] {
+    std::string panels;
+    for (const auto& p : media::video_panels()) panels += (panels.empty() ? "" : ", ") + p;
+    return "panels side by side, comma-separated, of " + panels +
+           " (empty: rgb, goal_mask, map and the stored predicted and baseline masks)";
+  }();
+  static const auto t = FieldTable<R>()
+      .add("job", &R::job, "the job whose episode it is", {1, 1e15})
+      .add("episode", &R::episode, "the episode id")
+      .add("scene", &R::scene, "the episode's scene (needed only when the id was kept in several)")
+      .add("layout", &R::layout, layout_help.c_str())
+      .choice("format", &R::format, {"mp4", "gif", "webp", "avi"},
+              "file format: mp4 (H.264), gif or webp (animated, for slides), avi (Motion JPEG)")
+      .add("fps", &R::fps, "frames (steps) per second", {0.5, 60})
+      .add("width", &R::width, "width of the whole video, pixels (0: 256 per panel)", {0, 4096});
+  return t;
+}
+
 int run_render_video(JobContext& job) {
-  const auto& c = job.config();
-  const auto source = c["job"].get<std::int64_t>();
-  const auto stored = media::load_stored_episode(job.data_dir(), source, c["scene"].get<std::string>(),
-                                                 c["episode"].get<std::string>());
+  const auto r = read_job_request(video_table(), job.config(), job.data_dir());
+  const auto stored = media::load_stored_episode(job.data_dir(), r.job, r.scene, r.episode);
   media::EpisodeVideoOptions options;
-  const std::string layout = c["layout"].get<std::string>();
-  if (!layout.empty()) options.layout = media::parse_video_layout(layout);
-  options.fps = c["fps"].get<double>();
-  options.width = c["width"].get<int>();
+  if (!r.layout.empty()) options.layout = media::parse_video_layout(r.layout);
+  options.fps = r.fps;
+  options.width = r.width;
   const std::string scene = stored.trajectory.value("scene_id", std::string());
-  const std::string episode = c["episode"].get<std::string>();
-  const std::string name = media::episode_video_name(scene, episode, c["format"].get<std::string>());
+  const std::string& episode = r.episode;
+  const auto source = r.job;
+  const std::string name = media::episode_video_name(scene, episode, r.format);
   const auto path = std::filesystem::path(media::job_video_dir(job.data_dir(), job.job_id())) / name;
   job.log("rendering episode " + episode + " (" + scene + ") of job " + std::to_string(source) + " into " + name);
   media::ReplayRenderer renderer(job.data_dir());
@@ -48,21 +74,9 @@ void register_video_job(JobKindRegistry& registry) {
   kind.description =
       "Write a stored episode's video (segnav replay): its steps rendered again from the stored poses, the chosen panels "
       "side by side over a caption with the step, action and outcome.";
-  std::string panels;
-  for (const auto& p : media::video_panels()) panels += (panels.empty() ? "" : ", ") + p;
-  kind.fields = {
-      {"job", "integer", 1, "the job whose episode it is", 1, 1e15, {}},
-      {"episode", "string", "", "the episode id", {}, {}, {}},
-      {"scene", "string", "", "the episode's scene (needed only when the id was kept in several)", {}, {}, {}},
-      {"layout", "string", "", "panels side by side, comma-separated, of " + panels +
-                                   " (empty: rgb, goal_mask, map and the stored predicted and baseline masks)",
-       {}, {}, {}, [](const nlohmann::json& v) {
-         if (!v.get<std::string>().empty()) media::parse_video_layout(v.get<std::string>());
-       }},
-      {"format", "enum", "mp4", "file format: mp4 (H.264), gif or webp (animated, for slides), avi (Motion JPEG)", {}, {},
-       {"mp4", "gif", "webp", "avi"}},
-      {"fps", "number", 10.0, "frames (steps) per second", 0.5, 60, {}},
-      {"width", "integer", 0, "width of the whole video, pixels (0: 256 per panel)", 0, 4096, {}},
+  kind.fields = job_fields(video_table());
+  field_named(kind.fields, "layout").check = [](const nlohmann::json& v) {
+    if (!v.get<std::string>().empty()) media::parse_video_layout(v.get<std::string>());
   };
   // The episode must be kept by its job: refused at submit, naming what the job keeps.
   kind.complete = [](nlohmann::json& config, const std::string& data_dir) {

@@ -48,6 +48,13 @@ std::vector<std::string> AgentRegistry::agents_with(const std::string& key) cons
   return out;
 }
 
+// The registrations builtin_agents() makes, one per *_entry.cpp file.
+void register_oracle_agents(AgentRegistry& registry);
+void register_goalreacher_agent(AgentRegistry& registry);
+void register_segdt_agent(AgentRegistry& registry);
+void register_lstde_agent(AgentRegistry& registry);
+void register_sac_agent(AgentRegistry& registry);
+
 const AgentRegistry& builtin_agents() {
   static const AgentRegistry registry = [] {
     AgentRegistry r;

@@ -6,7 +6,7 @@
 // build agents only through it.
 //
 // Adding an agent: a file models/agents/<name>_entry.cpp with its options struct, its table and an entry
-// (register_*), one line in builtin_agents.cpp, and its test.
+// (register_*), its declaration and call in agent_registry.cpp, and its test.
 #pragma once
 
 #include <functional>
@@ -180,12 +180,5 @@ BuiltAgent build_agent(const std::string& name, const nlohmann::json& options, c
 // the entry's more_checkpoints; none for agents without a checkpoint.
 std::vector<std::string> evaluated_checkpoints(const std::string& name, const nlohmann::json& options,
                                                const AgentInputs& inputs);
-
-// The registrations builtin_agents() makes, one per file.
-void register_oracle_agents(AgentRegistry& registry);
-void register_goalreacher_agent(AgentRegistry& registry);
-void register_segdt_agent(AgentRegistry& registry);
-void register_lstde_agent(AgentRegistry& registry);
-void register_sac_agent(AgentRegistry& registry);
 
 }  // namespace segnav::models::agents

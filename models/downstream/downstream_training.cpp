@@ -1,19 +1,18 @@
 #include "models/downstream/downstream_training.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <random>
 
 #include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
+#include "models/core/supervised_loop.h"
 #include "sims/core/check.h"
 
 namespace segnav::models::downstream {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 namespace ds = sim::dataset;
 
 // Interleaved per-pixel values (H * W * C) of one sample -> [C, H, W].
@@ -182,12 +181,19 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
 
   std::mt19937_64 rng(config.seed * 2654435761ull + 17);
   std::uniform_int_distribution<std::int64_t> pick(0, train.size() - 1);
-  const auto start = Clock::now();
-  double average = 0;
-  long long step = 0;
-  net->train();
-  while (step < config.steps) {
-    const double lr = core::warmup_linear_decay(config.learning_rate, config.steps / 20, config.steps, 0.0, step);
+  double average = 0, value = 0, lr = 0;
+  std::optional<double> val_metric;
+  core::SupervisedSchedule schedule;
+  schedule.total_steps = config.steps;
+  schedule.log_every = config.log_every;
+  schedule.eval_every = config.eval_every;
+  schedule.items_per_step = config.batch;
+  schedule.report_validations = true;  // a validation's number rides on its own row
+  schedule.skip_final_row = true;      // the last row comes with the final metric
+  core::SupervisedSteps loop;
+  loop.should_stop = hooks.should_stop;
+  loop.step = [&](long long step) {
+    lr = core::warmup_linear_decay(config.learning_rate, config.steps / 20, config.steps, 0.0, step);
     for (std::size_t g = 0; g < peak_lr.size(); ++g)
       static_cast<torch::optim::AdamOptions&>(optimiser.param_groups()[g].options())
           .lr(core::warmup_linear_decay(peak_lr[g], config.steps / 20, config.steps, 0.0, step));
@@ -201,29 +207,30 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
     optimiser.zero_grad();
     loss.backward();
     optimiser.step();
-    ++step;
-    const double value = loss.item<double>();
-    average = step == 1 ? value : 0.95 * average + 0.05 * value;
-    const bool last = step == config.steps || (hooks.should_stop && hooks.should_stop());
-    const bool log = step % config.log_every == 0 && !last;  // the last row comes with the final metric
-    const bool eval = config.eval_every > 0 && step % config.eval_every == 0 && !last;
-    if ((log || eval) && hooks.on_progress) {
-      DownstreamProgress p;
-      p.step = step;
-      p.total_steps = config.steps;
-      p.loss = value;
-      p.loss_average = average;
-      p.learning_rate = lr;
-      p.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
-      p.samples_per_s = static_cast<double>(step) * config.batch / std::max(1e-9, p.elapsed_s);
-      if (eval) p.val_metric = evaluate_task(net, val, task, config.eval_samples, config.batch, device);
-      hooks.on_progress(p);
-    }
-    if (last) break;
-  }
+    value = loss.item<double>();
+    average = step == 0 ? value : 0.95 * average + 0.05 * value;
+  };
+  loop.validate = [&](long long) { val_metric = evaluate_task(net, val, task, config.eval_samples, config.batch, device); };
+  loop.report = [&](long long step, const core::SupervisedTiming& timing) {
+    if (!hooks.on_progress) return;
+    DownstreamProgress p;
+    p.step = step;
+    p.total_steps = config.steps;
+    p.loss = value;
+    p.loss_average = average;
+    p.learning_rate = lr;
+    p.elapsed_s = timing.elapsed_s;
+    p.samples_per_s = timing.items_per_s;
+    p.val_metric = val_metric;
+    val_metric.reset();
+    hooks.on_progress(p);
+  };
+  net->train();
+  const auto ran = core::run_supervised_loop(schedule, loop);
+  const long long step = ran.step;
   DownstreamResult result;
   result.steps = step;
-  result.train_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  result.train_seconds = ran.seconds;
   result.metric = evaluate_task(net, val, task, 0, config.batch, device);
   result.floor = mean_target_floor(train, val, task);
   result.train_samples = train.size();

@@ -8,7 +8,9 @@
 //     returns the plan: the checkpoints it evaluates on test-split scenes (their test ledgers),
 //     the run, and the writer of its page section.
 // Every run returns the same output: its JSON, its Markdown and its tables as data. A new
-// experiment is its method's request and run (two files) plus one entry file here.
+// experiment is one entry file here (its options table and planner; the request and the run may
+// live in it, or in its method's folder when other code calls the run), plus its declaration and
+// call in experiment_registry.cpp.
 // Torch-free interface.
 #pragma once
 
@@ -109,10 +111,5 @@ class ExperimentRegistry {
 
 // segdt, lstde, embodiment (Tables 2 and 3 of the embodiment paper), world.
 const ExperimentRegistry& builtin_experiments();
-
-void register_segdt_experiment(ExperimentRegistry& registry);
-void register_lstde_experiment(ExperimentRegistry& registry);
-void register_embodiment_experiment(ExperimentRegistry& registry);
-void register_world_experiment(ExperimentRegistry& registry);
 
 }  // namespace segnav::models::experiments

@@ -53,6 +53,12 @@ std::vector<std::string> ExperimentRegistry::with_option(const std::string& key)
   return out;
 }
 
+// The registrations builtin_experiments() makes, one per *_entry.cpp file.
+void register_segdt_experiment(ExperimentRegistry& registry);
+void register_lstde_experiment(ExperimentRegistry& registry);
+void register_embodiment_experiment(ExperimentRegistry& registry);
+void register_world_experiment(ExperimentRegistry& registry);
+
 const ExperimentRegistry& builtin_experiments() {
   static const ExperimentRegistry registry = [] {
     ExperimentRegistry r;

@@ -37,6 +37,45 @@ PpoLoss ppo_loss(const torch::Tensor& logits, const torch::Tensor& values, const
   return loss;
 }
 
+RolloutBuilder::RolloutBuilder(int T, int B, torch::Tensor state0) {
+  rollout_.T = T;
+  rollout_.B = B;
+  rollout_.state0 = std::move(state0);
+}
+
+void RolloutBuilder::add_step(const policy::PolicyInput& in, torch::Tensor actions, torch::Tensor log_probs,
+                              torch::Tensor values, torch::Tensor labels) {
+  visual_.push_back(in.visual);
+  category_.push_back(in.category);
+  previous_.push_back(in.previous_action);
+  starts_.push_back(in.episode_start);
+  features_.push_back(in.features);
+  actions_.push_back(std::move(actions));
+  log_probs_.push_back(std::move(log_probs));
+  values_.push_back(std::move(values));
+  if (labels.defined()) labels_.push_back(std::move(labels));
+}
+
+void RolloutBuilder::add_outcome(const std::vector<float>& rewards, const std::vector<std::uint8_t>& dones,
+                                 const torch::Device& device) {
+  rewards_.push_back(torch::tensor(rewards).to(device));
+  dones_.push_back(torch::tensor(std::vector<float>(dones.begin(), dones.end())).to(device));
+}
+
+Rollout RolloutBuilder::finish(torch::Tensor last_value) {
+  SEGNAV_ASSERT(static_cast<int>(actions_.size()) == rollout_.T && rewards_.size() == actions_.size());
+  rollout_.last_value = std::move(last_value);
+  rollout_.steps = {torch::cat(visual_), torch::cat(category_), torch::cat(previous_), torch::cat(starts_),
+                    torch::cat(features_)};
+  rollout_.actions = torch::stack(actions_);
+  rollout_.log_probs = torch::stack(log_probs_);
+  rollout_.values = torch::stack(values_);
+  rollout_.rewards = torch::stack(rewards_);
+  rollout_.dones = torch::stack(dones_);
+  if (!labels_.empty()) rollout_.labels = torch::stack(labels_);
+  return std::move(rollout_);
+}
+
 Rollout Rollout::select_envs(const torch::Tensor& envs) const {
   Rollout r;
   r.T = T;

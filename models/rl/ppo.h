@@ -39,6 +39,23 @@ struct Rollout {
   Rollout select_envs(const torch::Tensor& envs) const;
 };
 
+// Builds a Rollout step by step: each step's policy input with the actions taken, their
+// log-probabilities and the critic's values (and the teacher's labels, for behaviour cloning), then
+// the rewards and dones the environments returned; `finish` stacks them time-major.
+class RolloutBuilder {
+ public:
+  RolloutBuilder(int T, int B, torch::Tensor state0);
+  void add_step(const policy::PolicyInput& in, torch::Tensor actions, torch::Tensor log_probs, torch::Tensor values,
+                torch::Tensor labels = {});
+  void add_outcome(const std::vector<float>& rewards, const std::vector<std::uint8_t>& dones, const torch::Device& device);
+  Rollout finish(torch::Tensor last_value);
+
+ private:
+  Rollout rollout_;
+  std::vector<torch::Tensor> visual_, category_, previous_, starts_, features_;
+  std::vector<torch::Tensor> actions_, log_probs_, values_, labels_, rewards_, dones_;
+};
+
 struct UpdateStats {
   double total_loss = 0, policy_loss = 0, value_loss = 0, entropy = 0, clip_fraction = 0;
   double accuracy = 0;  // behaviour cloning: agreement with the teacher's labels

@@ -197,11 +197,7 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
 
   const int T = t.rollout_steps, N = env_->size();
   torch::NoGradGuard no_grad;
-  Rollout& r = c.rollout;
-  r.T = T;
-  r.B = N;
-  r.state0 = state_.clone();
-  std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones, labels;
+  RolloutBuilder rollout(T, N, state_.clone());
   std::uniform_real_distribution<double> coin(0, 1);
   const bool exploring = t.teacher == "explorer", cue_guided = t.teacher == "layout_explorer",
              frontier = t.teacher == "frontier_explorer";
@@ -246,22 +242,13 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
       act[k] = policy::to_action(static_cast<int>(a));
     }
     auto taken_dev = taken.to(device_);
-    visual.push_back(in.visual);
-    category.push_back(in.category);
-    previous.push_back(in.previous_action);
-    starts.push_back(in.episode_start);
-    features.push_back(in.features);
-    actions.push_back(taken_dev);
-    log_probs.push_back(log_probs_all.gather(1, taken_dev.unsqueeze(1)).squeeze(1));
-    values.push_back(out.value);
-    labels.push_back(torch::tensor(label, long_cpu).to(device_));
+    rollout.add_step(in, taken_dev, log_probs_all.gather(1, taken_dev.unsqueeze(1)).squeeze(1), out.value,
+                     torch::tensor(label, long_cpu).to(device_));
 
     begin = Clock::now();
     const auto& next = env_->step(act);
     c.phases.env += since(begin);
-    rewards.push_back(torch::tensor(next.reward).to(device_));
-    std::vector<float> done(next.done.begin(), next.done.end());
-    dones.push_back(torch::tensor(done).to(device_));
+    rollout.add_outcome(next.reward, next.done, device_);
     for (int i = 0; i < N; ++i) {
       const auto k = static_cast<std::size_t>(i);
       episode_return_[k] += next.reward[k];
@@ -279,15 +266,8 @@ Collected Trainer::collect(policy::RecurrentPolicy& net, long long update) {
   }
   if (c.stop) return c;  // an incomplete rollout is not learned from
   begin = Clock::now();
-  r.last_value = net.act(net.make_input(env_->observations(), device_), state_).value;
+  c.rollout = rollout.finish(net.act(net.make_input(env_->observations(), device_), state_).value);
   c.phases.policy += since(begin);
-  r.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts), torch::cat(features)};
-  r.actions = torch::stack(actions);
-  r.log_probs = torch::stack(log_probs);
-  r.values = torch::stack(values);
-  r.rewards = torch::stack(rewards);
-  r.dones = torch::stack(dones);
-  r.labels = torch::stack(labels);
   return c;
 }
 

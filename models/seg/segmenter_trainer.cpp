@@ -11,6 +11,7 @@
 
 #include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
+#include "models/core/supervised_loop.h"
 #include "models/core/torch_runtime.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter.h"
@@ -210,16 +211,22 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
     net->train();
   };
 
-  const auto start = Clock::now();
-  const long long first = step;
   double loss_sum = 0;
   int loss_count = 0;
   std::uniform_int_distribution<int> pick(0, data.size() - 1);
   std::bernoulli_distribution flip(0.5);
-  net->train();
-  while (step < t.steps && (options.max_steps < 0 || step - first < options.max_steps)) {
-    if (hooks.should_stop && hooks.should_stop()) break;
-    const double lr = learning_rate(t, step);
+  core::SupervisedSchedule schedule;
+  schedule.total_steps = t.steps;
+  schedule.first_step = step;
+  schedule.max_steps = options.max_steps;
+  schedule.log_every = t.log_every;
+  schedule.eval_every = t.eval_every;
+  schedule.checkpoint_every = t.checkpoint_every;
+  schedule.items_per_step = t.batch;
+  core::SupervisedSteps loop;
+  loop.should_stop = hooks.should_stop;
+  loop.step = [&](long long done) {
+    const double lr = learning_rate(t, done);
     for (auto& group : optimizer->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
     std::vector<const SegFrame*> batch;
     for (int i = 0; i < t.batch; ++i) batch.push_back(&data.frame(pick(rng)));
@@ -241,8 +248,7 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
     terms.total.backward();
     torch::nn::utils::clip_grad_norm_(net->parameters(), t.max_grad_norm);
     optimizer->step();
-    ++step;
-
+    step = done + 1;
     progress.step = step;
     progress.loss = terms.total.item<double>();
     progress.class_loss = terms.class_loss;
@@ -251,22 +257,26 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
     progress.learning_rate = lr;
     loss_sum += progress.loss;
     ++loss_count;
-    if (step % t.eval_every == 0) validate();
-    if (step % t.log_every == 0 || step == t.steps) {
-      progress.elapsed_s = since(start);
-      progress.images_per_s = static_cast<double>((step - first) * t.batch) / std::max(1e-9, progress.elapsed_s);
-      progress.eta_s = progress.images_per_s > 0 ? static_cast<double>((t.steps - step) * t.batch) / progress.images_per_s : 0;
-      progress.loss_average = loss_sum / loss_count;
-      loss_sum = 0;
-      loss_count = 0;
-      if (hooks.on_progress) hooks.on_progress(progress);
-    }
-    if (step % t.checkpoint_every == 0) save();
-  }
-  progress.elapsed_s = since(start);
-  save();
+  };
+  loop.validate = [&](long long) { validate(); };
+  loop.report = [&](long long, const core::SupervisedTiming& timing) {
+    progress.elapsed_s = timing.elapsed_s;
+    progress.images_per_s = timing.items_per_s;
+    progress.eta_s = timing.eta_s;
+    progress.loss_average = loss_sum / loss_count;
+    loss_sum = 0;
+    loss_count = 0;
+    if (hooks.on_progress) hooks.on_progress(progress);
+  };
+  loop.checkpoint = [&](long long, double elapsed_s) {
+    progress.elapsed_s = elapsed_s;
+    save();
+  };
+  net->train();
+  const auto ran = core::run_supervised_loop(schedule, loop);
+  progress.elapsed_s = ran.seconds;
   result.step = step;
-  result.seconds = since(start);
+  result.seconds = ran.seconds;
   result.last = progress;
   return result;
 }

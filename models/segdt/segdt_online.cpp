@@ -343,11 +343,7 @@ std::vector<char> OnlineTrainer::draw_segdt_envs() {
 // environments drawn for it this rollout.
 rl::Rollout OnlineTrainer::collect(const std::vector<char>& by_segdt, std::vector<StepPlace>& where) {
   const bool segdt_acting = std::any_of(by_segdt.begin(), by_segdt.end(), [](char d) { return d != 0; });
-  rl::Rollout rollout;
-  rollout.T = T_;
-  rollout.B = N_;
-  rollout.state0 = rnn_state_.clone();
-  std::vector<torch::Tensor> visual, category, previous, starts, features, actions, log_probs, values, rewards, dones;
+  rl::RolloutBuilder rollout(T_, N_, rnn_state_.clone());
   where.reserve(static_cast<std::size_t>(T_ * N_));
   net_->eval();
   torch::NoGradGuard no_grad;
@@ -388,19 +384,12 @@ rl::Rollout OnlineTrainer::collect(const std::vector<char>& by_segdt, std::vecto
       ep.log_prob.push_back(behaviour);
       ep.by_segdt.push_back(segdt);
     }
-    visual.push_back(in.visual);
-    category.push_back(in.category);
-    previous.push_back(in.previous_action);
-    starts.push_back(in.episode_start);
-    features.push_back(in.features);
-    actions.push_back(torch::tensor(taken, torch::kLong).to(device_));
-    log_probs.push_back(torch::tensor(rnn_taken_log_prob).to(device_));
-    values.push_back(out.value);
+    rollout.add_step(in, torch::tensor(taken, torch::kLong).to(device_), torch::tensor(rnn_taken_log_prob).to(device_),
+                     out.value);
 
     const auto& next = envs_->step(act);
     env_steps_ += static_cast<long long>(N_) * world_;
-    rewards.push_back(torch::tensor(next.reward).to(device_));
-    dones.push_back(torch::tensor(std::vector<float>(next.done.begin(), next.done.end())).to(device_));
+    rollout.add_outcome(next.reward, next.done, device_);
     for (int e = 0; e < N_; ++e) {
       const auto k = static_cast<std::size_t>(e);
       auto& ep = touched_[k].back();
@@ -414,14 +403,7 @@ rl::Rollout OnlineTrainer::collect(const std::vector<char>& by_segdt, std::vecto
       if (driven == 0) rnn_episodes_.add(m.success, m.spl);
     }
   }
-  rollout.last_value = rnn_->act(rnn_->make_input(envs_->observations(), device_), rnn_state_).value;
-  rollout.steps = {torch::cat(visual), torch::cat(category), torch::cat(previous), torch::cat(starts), torch::cat(features)};
-  rollout.actions = torch::stack(actions);
-  rollout.log_probs = torch::stack(log_probs);
-  rollout.values = torch::stack(values);
-  rollout.rewards = torch::stack(rewards);
-  rollout.dones = torch::stack(dones);
-  return rollout;
+  return rollout.finish(rnn_->act(rnn_->make_input(envs_->observations(), device_), rnn_state_).value);
 }
 
 // GAE from the RNN's critic, written into the episodes: advantages for SegDT's surrogate, returns

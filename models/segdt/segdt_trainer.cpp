@@ -10,6 +10,7 @@
 
 #include "models/core/checkpoint.h"
 #include "models/core/schedule.h"
+#include "models/core/supervised_loop.h"
 #include "models/core/torch_runtime.h"
 #include "models/seg/segmentation_loss.h"
 #include "models/seg/segmenter_trainer.h"
@@ -151,25 +152,33 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   // Windows start anywhere a full context fits, so every step is seen.
   std::uniform_int_distribution<std::size_t> pick(0, data.trajectories.size() - 1);
   const int context = config.model.context_steps;
-  const auto start = Clock::now();
-  const long long first = step;
   LossTerms sum;
   int reported = 0;
-  net->train();
-  while (step < t.steps && (options.max_steps < 0 || step - first < options.max_steps)) {
-    if (hooks.should_stop && hooks.should_stop()) break;
-    const double lr = core::warmup_linear_decay(t.lr, t.warmup_steps, t.steps, t.lr_end_fraction, step);
+  std::vector<Window> windows;
+  Batch batch;
+  LossTerms terms;
+  core::SupervisedSchedule schedule;
+  schedule.total_steps = t.steps;
+  schedule.first_step = step;
+  schedule.max_steps = options.max_steps;
+  schedule.log_every = t.log_every;
+  schedule.eval_every = val.empty() ? 0 : t.eval_every;
+  schedule.checkpoint_every = t.checkpoint_every;
+  core::SupervisedSteps loop;
+  loop.should_stop = hooks.should_stop;
+  loop.step = [&](long long done) {
+    const double lr = core::warmup_linear_decay(t.lr, t.warmup_steps, t.steps, t.lr_end_fraction, done);
     for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
       static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(lr * factors[g]);
-    std::vector<Window> windows;
+    windows.clear();
     for (int i = 0; i < t.batch; ++i) {
       const auto& trajectory = data.trajectories[pick(rng)];
       const int span = std::max(0, trajectory.steps() - context);
       const int begin = std::uniform_int_distribution<int>(0, span)(rng);
       windows.push_back({&trajectory, begin, std::min(context, trajectory.steps() - begin)});
     }
-    const auto batch = make_batch(windows, t.ground_truth_mask_fraction, rng, device);
-    auto terms = training_loss(*net, batch, config.loss, rng, generator);
+    batch = make_batch(windows, t.ground_truth_mask_fraction, rng, device);
+    terms = training_loss(*net, batch, config.loss, rng, generator);
     optimizer->zero_grad();
     terms.total.backward();
     // The decoder's gradients (from the segmentation loss, an order of magnitude larger than the
@@ -177,8 +186,8 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     torch::nn::utils::clip_grad_norm_(trainable, t.max_grad_norm);
     torch::nn::utils::clip_grad_norm_(decoder_params, t.max_grad_norm);
     optimizer->step();
-    ++step;
-
+    terms.total = torch::Tensor();  // the preview keeps the masks, not the graph
+    step = done + 1;
     sum.action += terms.action;
     sum.value += terms.value;
     sum.segmentation += terms.segmentation;
@@ -187,32 +196,35 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     ++reported;
     progress.step = step;
     progress.learning_rate = lr;
-    if (!val.empty() && step % t.eval_every == 0) {
-      progress.validation = validate(*net, val, t.eval_episodes, context, device);
-      progress.validation["step"] = step;
-    }
-    if (step % t.log_every == 0 || step == t.steps) {
-      progress.action_loss = sum.action / reported;
-      progress.value_loss = sum.value / reported;
-      progress.segmentation_loss = sum.segmentation / reported;
-      progress.loss = config.loss.action_weight * progress.action_loss + config.loss.value_weight * progress.value_loss +
-                      config.loss.segmentation_weight * progress.segmentation_loss;
-      progress.action_accuracy = sum.accuracy / reported;
-      progress.goal_iou = sum.goal_iou / reported;
-      progress.elapsed_s = since(start);
-      progress.steps_per_s = static_cast<double>(step - first) / std::max(1e-9, progress.elapsed_s);
-      progress.eta_s = progress.steps_per_s > 0 ? static_cast<double>(t.steps - step) / progress.steps_per_s : 0;
-      sum = {};
-      reported = 0;
-      if (hooks.on_progress) hooks.on_progress(progress);
-      if (hooks.on_preview) hooks.on_preview(preview_of(batch, terms, windows.front(), step));
-    }
-    if (step % t.checkpoint_every == 0) save();
-  }
-  progress.elapsed_s = since(start);
-  save();
+  };
+  loop.validate = [&](long long) {
+    progress.validation = validate(*net, val, t.eval_episodes, context, device);
+    progress.validation["step"] = step;
+  };
+  loop.report = [&](long long, const core::SupervisedTiming& timing) {
+    progress.action_loss = sum.action / reported;
+    progress.value_loss = sum.value / reported;
+    progress.segmentation_loss = sum.segmentation / reported;
+    progress.loss = config.loss.action_weight * progress.action_loss + config.loss.value_weight * progress.value_loss +
+                    config.loss.segmentation_weight * progress.segmentation_loss;
+    progress.action_accuracy = sum.accuracy / reported;
+    progress.goal_iou = sum.goal_iou / reported;
+    progress.elapsed_s = timing.elapsed_s;
+    progress.steps_per_s = timing.items_per_s;
+    progress.eta_s = timing.eta_s;
+    sum = {};
+    reported = 0;
+    if (hooks.on_progress) hooks.on_progress(progress);
+    if (hooks.on_preview) hooks.on_preview(preview_of(batch, terms, windows.front(), step));
+  };
+  loop.checkpoint = [&](long long, double elapsed_s) {
+    progress.elapsed_s = elapsed_s;
+    save();
+  };
+  net->train();
+  const auto ran = core::run_supervised_loop(schedule, loop);
   result.step = step;
-  result.seconds = since(start);
+  result.seconds = ran.seconds;
   result.last = progress;
   return result;
 }

@@ -116,7 +116,12 @@ std::vector<Trajectory> record_trajectories(const RecordRequest& request, const 
     net->to(parse_device(request.device));
     net->eval();
   }
-  const auto dataset = sim::env::generate_dataset(task, {request.scenes, request.episodes, request.seed, request.threads});
+  sim::env::DatasetRequest episodes;
+  episodes.scenes = request.scenes;
+  episodes.count = request.episodes;
+  episodes.seed = request.seed;
+  episodes.threads = request.threads;
+  const auto dataset = sim::env::generate_dataset(task, episodes);
   RecordingAgent agent(request, net, task.success_distance);
   sim::env::EvaluationConfig config;
   config.task = task;

@@ -7,7 +7,6 @@
 
 #include <filesystem>
 
-#include "backend/jobs/builtin_kinds.h"
 #include "sims/core/fields.h"
 
 namespace segnav::backend::jobs {

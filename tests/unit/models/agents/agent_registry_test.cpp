@@ -42,7 +42,11 @@ Seen build_and_run(const std::string& name, const AgentInputs& inputs) {
   config.envs = 1;
   config.threads = 1;
   auto built = build_agent(name, {}, inputs, config.task, flag);
-  auto episodes = sim::env::generate_dataset(config.task, {"val:1", 1, 0, 1}).episodes;
+  sim::env::DatasetRequest one;
+  one.scenes = "val:1";
+  one.count = 1;
+  one.threads = 1;
+  auto episodes = sim::env::generate_dataset(config.task, one).episodes;
   const auto result = sim::env::evaluate(config, episodes, *built.agent);
   EXPECT_EQ(result.outcomes.size(), 1u) << name;
   auto sensors = built.agent->sensors();
@@ -102,8 +106,11 @@ TEST(AgentRegistry, EveryLearnedAgentListsExactlyWhatItSees) {
   EXPECT_EQ(sac.privileged({}, sc), std::vector<std::string>{"10 waypoints"});
   covered.insert("sac");
 
-  for (const auto& e : builtin_agents().all())
-    if (e.learned()) EXPECT_TRUE(covered.count(e.name)) << "learned agent " << e.name << " has no check of what it sees";
+  for (const auto& e : builtin_agents().all()) {
+    if (e.learned()) {
+      EXPECT_TRUE(covered.count(e.name)) << "learned agent " << e.name << " has no check of what it sees";
+    }
+  }
 }
 
 TEST(AgentRegistry, OraclesAreLabelledAsReadingTheSimulator) {

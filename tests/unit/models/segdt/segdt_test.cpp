@@ -320,7 +320,11 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   ec.threads = 1;
   for (const int side : {kR, 2 * kR}) {
     ec.task.camera.width = ec.task.camera.height = side;
-    const auto episodes = sim::env::generate_dataset(ec.task, {"train:2", 4, 0, 1}).episodes;
+    sim::env::DatasetRequest request;
+    request.scenes = "train:2";
+    request.count = 4;
+    request.threads = 1;
+    const auto episodes = sim::env::generate_dataset(ec.task, request).episodes;
     SegDTAgent predicted(result.checkpoint, "cpu", "predicted");
     const auto run = sim::env::evaluate(ec, episodes, predicted);
     EXPECT_EQ(run.outcomes.size(), episodes.size());

@@ -1,6 +1,6 @@
 #include "models/downstream/downstream_config.h"
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/check.h"
 #include "sims/core/fields.h"
 
@@ -89,7 +89,7 @@ DownstreamConfig DownstreamConfig::from_json(const nlohmann::json& json) {
 }
 
 DownstreamConfig DownstreamConfig::load(const std::string& path) {
-  return core::load_config_file<DownstreamConfig>(path, "downstream");
+  return load_config_file<DownstreamConfig>(path, "downstream");
 }
 
 nlohmann::json DownstreamConfig::schema() { return fields().schema(DownstreamConfig{}); }

@@ -1,6 +1,6 @@
 #include "models/lstde/lstde_config.h"
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/check.h"
 #include "sims/core/fields.h"
 
@@ -140,6 +140,6 @@ std::vector<std::vector<float>> LstdeConfig::teacher_cues() const {
   return layout_cues(prior_counts, teacher_cue_min_lift);
 }
 
-LstdeConfig LstdeConfig::load(const std::string& path) { return core::load_config_file<LstdeConfig>(path, "L-sTDE"); }
+LstdeConfig LstdeConfig::load(const std::string& path) { return load_config_file<LstdeConfig>(path, "L-sTDE"); }
 
 }  // namespace segnav::models::lstde

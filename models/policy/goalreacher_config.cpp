@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/fields.h"
 #include "sims/core/check.h"
 
@@ -161,7 +161,7 @@ GoalReacherConfig GoalReacherConfig::from_json(const nlohmann::json& json) {
 }
 
 GoalReacherConfig GoalReacherConfig::load(const std::string& path) {
-  return core::load_config_file<GoalReacherConfig>(path, "GoalReacher");
+  return load_config_file<GoalReacherConfig>(path, "GoalReacher");
 }
 
 }  // namespace segnav::models::policy

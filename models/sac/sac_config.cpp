@@ -1,6 +1,6 @@
 #include "models/sac/sac_config.h"
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/check.h"
 #include "sims/core/fields.h"
 
@@ -151,7 +151,7 @@ SacConfig SacConfig::from_json(const nlohmann::json& json) {
   return c;
 }
 
-SacConfig SacConfig::load(const std::string& path) { return core::load_config_file<SacConfig>(path, "SAC"); }
+SacConfig SacConfig::load(const std::string& path) { return load_config_file<SacConfig>(path, "SAC"); }
 
 nlohmann::json SacConfig::schema() { return config_fields().schema(SacConfig{}); }
 

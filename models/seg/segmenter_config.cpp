@@ -1,6 +1,6 @@
 #include "models/seg/segmenter_config.h"
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/fields.h"
 #include "sims/core/check.h"
 
@@ -121,7 +121,7 @@ SegmenterConfig SegmenterConfig::from_json(const nlohmann::json& json) {
 }
 
 SegmenterConfig SegmenterConfig::load(const std::string& path) {
-  return core::load_config_file<SegmenterConfig>(path, "segmenter");
+  return load_config_file<SegmenterConfig>(path, "segmenter");
 }
 
 }  // namespace segnav::models::seg

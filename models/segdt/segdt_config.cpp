@@ -1,6 +1,6 @@
 #include "models/segdt/segdt_config.h"
 
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 #include "sims/core/fields.h"
 #include "sims/core/check.h"
 
@@ -162,6 +162,6 @@ SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
   return c;
 }
 
-SegDTConfig SegDTConfig::load(const std::string& path) { return core::load_config_file<SegDTConfig>(path, "SegDT"); }
+SegDTConfig SegDTConfig::load(const std::string& path) { return load_config_file<SegDTConfig>(path, "SegDT"); }
 
 }  // namespace segnav::models::segdt

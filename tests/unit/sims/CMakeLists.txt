@@ -33,6 +33,7 @@ add_test(NAME PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimula
 set_tests_properties(PrivilegeBoundary.ALearnedAgentCannotOverrideDriveToReachTheSimulator PROPERTIES
                      LABELS unit PASS_REGULAR_EXPRESSION "overriding final function")
 segnav_add_test(fields_test core/fields_test.cpp segnav_sim)
+segnav_add_test(config_file_test core/config_file_test.cpp segnav_models)  # reads the shipped model configs too
 segnav_add_test(user_scenes_test env/user_scenes_test.cpp segnav_sim)
 segnav_add_test(co_detection_test env/co_detection_test.cpp segnav_sim)
 segnav_add_test(atypical_test scene/atypical_test.cpp segnav_sim)

@@ -4,7 +4,6 @@
 #include "models/core/checkpoint.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <string>
@@ -12,6 +11,7 @@
 #include "models/policy/goalreacher_config.h"
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
+#include "tests/support/temp_dir_test.h"
 #include "tests/unit/models/rl/test_policy.h"
 
 namespace segnav::models::rl {
@@ -19,14 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CheckpointTest : ::testing::Test {
-  void SetUp() override {
-    dir = fs::temp_directory_path() / ("segnav_ckpt_" + std::to_string(::getpid()) + "_" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir);
-  }
-  void TearDown() override { fs::remove_all(dir); }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
+struct CheckpointTest : segnav::test::TempDirTest {
   CheckpointMeta meta(const std::string& model = "goalreacher") const {
     CheckpointMeta m;
     m.model = model;
@@ -42,7 +35,6 @@ struct CheckpointTest : ::testing::Test {
     auto in = testing::random_input(6, 16, 42);
     return net.act(in, torch::zeros({6, 16})).logits;
   }
-  fs::path dir;
 };
 
 TEST_F(CheckpointTest, SaveLoadGivesIdenticalActionDistributionsAndOptimizerState) {

@@ -3,7 +3,6 @@
 #include "models/rl/trainer.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <string>
@@ -12,6 +11,7 @@
 #include "models/core/checkpoint.h"
 #include "models/policy/goalreacher.h"
 #include "sims/core/check.h"
+#include "tests/support/temp_dir_test.h"
 #include "test_policy.h"
 
 namespace segnav::models::rl {
@@ -19,16 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CheckpointTest : ::testing::Test {
-  void SetUp() override {
-    dir = fs::temp_directory_path() / ("segnav_ckpt_" + std::to_string(::getpid()) + "_" +
-                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir);
-  }
-  void TearDown() override { fs::remove_all(dir); }
-  std::string path(const std::string& name) const { return (dir / name).string(); }
-  fs::path dir;
-};
+struct TrainerTest : segnav::test::TempDirTest {};
 
 // A tiny network on 2 environments × 8 steps (16 steps per update), DAgger for dagger_steps.
 policy::GoalReacherConfig tiny_training(long long dagger_steps, long long ppo_steps) {
@@ -46,7 +37,7 @@ policy::GoalReacherConfig tiny_training(long long dagger_steps, long long ppo_st
   return c;
 }
 
-TEST_F(CheckpointTest, TrainingWritesACheckpointAndResumesFromIt) {
+TEST_F(TrainerTest, TrainingWritesACheckpointAndResumesFromIt) {
   auto c = tiny_training(32, 16);  // two DAgger updates, then PPO
   c.train.checkpoint_every = 1;
   TrainOptions o;
@@ -96,7 +87,7 @@ torch::Tensor trained_parameters(bool overlap, int updates, const std::string& o
   return torch::cat(flat);
 }
 
-TEST_F(CheckpointTest, OverlappedTrainingActsWithParametersOneUpdateOldAndIsDeterministic) {
+TEST_F(TrainerTest, OverlappedTrainingActsWithParametersOneUpdateOldAndIsDeterministic) {
   // Rollout 0 is collected with the initial parameters either way, so one update gives the same
   // network; rollout 1 is collected with the initial parameters when overlapped and with those
   // after update 1 when serial, so from then on the two differ.
@@ -112,7 +103,7 @@ TEST_F(CheckpointTest, OverlappedTrainingActsWithParametersOneUpdateOldAndIsDete
   EXPECT_FALSE(torch::equal(serial_4, overlap_a));
 }
 
-TEST_F(CheckpointTest, AStopRequestEndsAnOverlappedRunWithACheckpoint) {
+TEST_F(TrainerTest, AStopRequestEndsAnOverlappedRunWithACheckpoint) {
   TrainOptions o;
   o.config = tiny_training(1'000'000, 0);
   o.out_dir = dir.string();

@@ -1,6 +1,6 @@
 // Config files that extend a base: keys laid over the base's, objects merged, chains followed,
 // and every way it can go wrong named; the shipped stage configs read as the same configs.
-#include "models/core/config_reader.h"
+#include "sims/core/config_file.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -13,7 +13,7 @@
 #include "models/policy/goalreacher_config.h"
 #include "models/segdt/segdt_config.h"
 
-namespace segnav::models::core {
+namespace segnav {
 namespace {
 
 namespace fs = std::filesystem;
@@ -68,8 +68,8 @@ TEST(ShippedConfigs, StageConfigsThatExtendTheBaseReadAsTheirFullForm) {
   // goalreacher_ppo.json extends goalreacher.json with stage 3's schedule (models/checkpoints/
   // goalreacher.md): 1,262,592 DAgger steps at bc_lr 3e-4, then 700k PPO steps at lr 1e-4.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto base = policy::GoalReacherConfig::load(dir + "goalreacher.json").to_json();
-  const auto ppo = policy::GoalReacherConfig::load(dir + "goalreacher_ppo.json").to_json();
+  const auto base = models::policy::GoalReacherConfig::load(dir + "goalreacher.json").to_json();
+  const auto ppo = models::policy::GoalReacherConfig::load(dir + "goalreacher_ppo.json").to_json();
   EXPECT_EQ(ppo["model"], base["model"]);
   EXPECT_EQ(ppo["task"], base["task"]);
   EXPECT_EQ(ppo["train"]["dagger_steps"], 1262592);
@@ -82,7 +82,7 @@ TEST(ShippedConfigs, StageConfigsThatExtendTheBaseReadAsTheirFullForm) {
 
 // A seed's config (models/configs/FILE) differs from seed 0's only in its seed.
 void only_the_seed(const std::string& file, int seed, const nlohmann::json& of_seed0) {
-  auto c = lstde::LstdeConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/" + file).to_json();
+  auto c = models::lstde::LstdeConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/" + file).to_json();
   EXPECT_EQ(c["train"]["seed"], seed) << file;
   c["train"]["seed"] = 0;
   EXPECT_EQ(c, of_seed0) << file << " differs only in its seed";
@@ -92,8 +92,8 @@ TEST(ShippedConfigs, LstdeSeedConfigsAreTheReferenceScheduleWithAnotherSeed) {
   // lstde_ppo_seedN.json -> lstde_ppo.json -> lstde.json (models/checkpoints/lstde.md): the same
   // network and DAgger schedule, then 1.2M PPO steps at lr 1e-4; only the seed differs.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto base = lstde::LstdeConfig::load(dir + "lstde.json").to_json();
-  const auto ppo = lstde::LstdeConfig::load(dir + "lstde_ppo.json").to_json();
+  const auto base = models::lstde::LstdeConfig::load(dir + "lstde.json").to_json();
+  const auto ppo = models::lstde::LstdeConfig::load(dir + "lstde_ppo.json").to_json();
   EXPECT_EQ(ppo["model"], base["model"]);
   EXPECT_EQ(ppo["train"]["dagger_steps"], base["train"]["dagger_steps"]);
   EXPECT_EQ(ppo["train"]["ppo_steps"], 1200000);
@@ -111,7 +111,7 @@ TEST(ShippedConfigs, TheLstdeHouseConfigsTrainInHousesWithTheExperiencePath) {
   // lstde_house.json -> lstde.json: train-house, the frontier explorer as teacher, the experience
   // path and w over objects; one budget for every setting and seed (_seed1.json, _seed2.json).
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto house = lstde::LstdeConfig::load(dir + "lstde_house.json");
+  const auto house = models::lstde::LstdeConfig::load(dir + "lstde_house.json");
   EXPECT_TRUE(house.model.experience_path);
   EXPECT_TRUE(house.model.layout_objects_only);
   EXPECT_EQ(house.train.scenes, "train-house");
@@ -128,8 +128,8 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   // teacher's schedule; only the network's layout input is new (the retired variants' history in
   // docs/results/lstde.md). lstde_layout_input_seed1.json, _seed2.json: the same with seeds 1, 2.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto teacher = lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
-  auto input = lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
+  const auto teacher = models::lstde::LstdeConfig::load(dir + "lstde_layout_teacher.json").to_json();
+  auto input = models::lstde::LstdeConfig::load(dir + "lstde_layout_input.json").to_json();
   EXPECT_EQ(teacher["model"]["layout_input"], false);
   EXPECT_EQ(input["model"]["layout_input"], true);
   EXPECT_EQ(input["train"]["teacher"], "layout_explorer");
@@ -138,7 +138,7 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
 
   // lstde_layout_input_long.json: the same run with 2.4M more PPO steps (the shipped long files
   // continued the two runs above with --resume).
-  auto long_run = lstde::LstdeConfig::load(dir + "lstde_layout_input_long.json").to_json();
+  auto long_run = models::lstde::LstdeConfig::load(dir + "lstde_layout_input_long.json").to_json();
   EXPECT_EQ(long_run["train"]["ppo_steps"], 3600000);
   EXPECT_EQ(input["train"]["ppo_steps"], 1200000);
   only_the_seed("lstde_layout_input_long_seed1.json", 1, long_run);
@@ -146,8 +146,8 @@ TEST(ShippedConfigs, TheLstdeLayoutInputConfigsAreTheLayoutTaughtScheduleWithWAs
   // lstde_layout_free.json: the long run continued for 1.2M more PPO steps with a quarter of the
   // episodes run without the layout; lstde_layout_free_dagger.json: the same 1.2M steps, the first
   // half DAgger at PPO's rate, and _seed1.json its seed 1.
-  auto layout_free = lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
-  auto dagger = lstde::LstdeConfig::load(dir + "lstde_layout_free_dagger.json").to_json();
+  auto layout_free = models::lstde::LstdeConfig::load(dir + "lstde_layout_free.json").to_json();
+  auto dagger = models::lstde::LstdeConfig::load(dir + "lstde_layout_free_dagger.json").to_json();
   EXPECT_EQ(dagger["train"]["dagger_steps"], 5400000);
   EXPECT_EQ(dagger["train"]["ppo_steps"], 600000);
   EXPECT_FLOAT_EQ(dagger["train"]["bc_lr"].get<float>(), dagger["train"]["ppo"]["lr"].get<float>());
@@ -174,11 +174,11 @@ TEST(ShippedConfigs, TheSegdtSampledConfigsContinueTheOfflineScheduleOnSampledTr
   // segdt_offline.pt at step 1,800 on trajectories the GoalReacher sampled, to step 4,200, then on
   // a second such set to step 6,600 and on a third to step 10,200.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto offline = segdt::SegDTConfig::load(dir + "segdt.json").to_json();
+  const auto offline = models::segdt::SegDTConfig::load(dir + "segdt.json").to_json();
   for (const auto& [file, dataset, steps] : {std::tuple{"segdt_sampled.json", "goalreacher_sampled", 4200},
                                              std::tuple{"segdt_sampled_2.json", "goalreacher_sampled_2", 6600},
                                              std::tuple{"segdt_sampled_3.json", "goalreacher_sampled_3", 10200}}) {
-    auto sampled = segdt::SegDTConfig::load(dir + file).to_json();
+    auto sampled = models::segdt::SegDTConfig::load(dir + file).to_json();
     EXPECT_EQ(sampled["train"]["dataset"], std::string("data/trajectories/") + dataset) << file;
     EXPECT_EQ(sampled["train"]["steps"], steps) << file;
     for (const char* key : {"dataset", "steps"}) sampled["train"][key] = offline["train"][key];
@@ -190,8 +190,8 @@ TEST(ShippedConfigs, TheSegdtDaggerConfigIsTheOnlinePhaseWithSegdtDrivingAndNoSu
   // segdt_online_dagger.json (models/checkpoints/segdt.md): the online phase continued from its
   // end (segdt_online.pt) with SegDT driving every environment, learning by distillation alone.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto online = segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
-  auto dagger = segdt::SegDTConfig::load(dir + "segdt_online_dagger.json").to_json();
+  const auto online = models::segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
+  auto dagger = models::segdt::SegDTConfig::load(dir + "segdt_online_dagger.json").to_json();
   EXPECT_EQ(dagger["online"]["init"], "models/checkpoints/segdt_online.pt");
   EXPECT_FLOAT_EQ(dagger["online"]["segdt_acts"].get<float>(), 1.f);
   EXPECT_FLOAT_EQ(dagger["online"]["ppo_weight"].get<float>(), 0.f);
@@ -204,12 +204,12 @@ TEST(ShippedConfigs, TheSegdtOnlineSampledConfigIsTheOnlinePhaseFromTheShippedSe
   // segdt_online_sampled.json (models/checkpoints/segdt.md): the online phase as run before, but
   // starting from the longer offline phase (segdt.pt) instead of the 1,800-step clone.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
-  const auto online = segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
-  auto sampled = segdt::SegDTConfig::load(dir + "segdt_online_sampled.json").to_json();
+  const auto online = models::segdt::SegDTConfig::load(dir + "segdt_online.json").to_json();
+  auto sampled = models::segdt::SegDTConfig::load(dir + "segdt_online_sampled.json").to_json();
   EXPECT_EQ(sampled["online"]["init"], "models/checkpoints/segdt.pt");
   sampled["online"]["init"] = online["online"]["init"];
   EXPECT_EQ(sampled, online) << "the rest is the online phase's";
 }
 
 }  // namespace
-}  // namespace segnav::models::core
+}  // namespace segnav

@@ -1,5 +1,5 @@
 // Reading config files: JSON with "extends" resolved, then Config::from_json (whose field tables,
-// sims/core/fields.h, name any unknown key, wrong type or value out of range).
+// fields.h beside this file, name any unknown key, wrong type or value out of range).
 #pragma once
 
 #include <filesystem>
@@ -10,7 +10,7 @@
 
 #include "sims/core/check.h"
 
-namespace segnav::models::core {
+namespace segnav {
 
 // A null anywhere in an overlay is an error naming its key.
 inline void reject_nulls(const nlohmann::json& j, const std::string& file, const std::string& where) {
@@ -64,4 +64,4 @@ Config load_config_file(const std::string& path, const std::string& what) {
   }
 }
 
-}  // namespace segnav::models::core
+}  // namespace segnav

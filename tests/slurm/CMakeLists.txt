@@ -8,6 +8,8 @@ target_compile_definitions(slurm_test PRIVATE SEGNAV_BINARY_DEFAULT="$<TARGET_FI
                            SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segnav_test_options(slurm_test)
 add_dependencies(slurm_test segnav)
+# PROPERTIES is one flat list of names and values: a property's value may not be a list, or it
+# splits into names (one label only here, so RESOURCE_LOCK and TIMEOUT hold).
 gtest_discover_tests(slurm_test DISCOVERY_TIMEOUT 60
-                     PROPERTIES LABELS "integration;slurm" TIMEOUT 420 RESOURCE_LOCK slurm
+                     PROPERTIES LABELS integration TIMEOUT 420 RESOURCE_LOCK slurm
                                 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)

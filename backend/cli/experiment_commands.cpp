@@ -32,10 +32,7 @@ class TestLedgerGuard {
   }
   void record(const nlohmann::json& result) const {
     if (checkpoints_.empty()) return;
-    nlohmann::json kept = nlohmann::json::object();
-    for (const char* key : {"episodes", "success", "spl", "tables"})
-      if (result.contains(key)) kept[key] = result[key];
-    models::record_test_evaluation(checkpoints_, command_line(), source_commit(), kept, again_);
+    models::record_test_evaluation(checkpoints_, command_line(), source_commit(), ex::ledger_record(result), again_);
     std::cerr << "recorded in the test ledger of " << checkpoints_.size() << " checkpoint(s)\n";
   }
 

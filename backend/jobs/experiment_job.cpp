@@ -56,11 +56,8 @@ int run_experiment(JobContext& job) {
   reported["markdown"] = result.markdown;
   job.metric("experiment", 0, reported);
   if (!plan.test_checkpoints.empty()) {
-    nlohmann::json kept = nlohmann::json::object();
-    for (const char* key : {"episodes", "success", "spl", "tables"})
-      if (result.json.contains(key)) kept[key] = result.json[key];
     models::record_test_evaluation(plan.test_checkpoints, "experiment job " + std::to_string(job.job_id()) + " " + name,
-                                   cli::source_commit(), kept, again);
+                                   cli::source_commit(), ex::ledger_record(result.json), again);
     job.log("recorded in the test ledger (" + models::test_ledger_file(plan.test_checkpoints.front()) + ")");
   }
   job.log(result.markdown);

@@ -75,6 +75,14 @@ nlohmann::json checkpoint_task(const std::string& path) {
   return meta.config.is_object() && meta.config.contains("task") ? meta.config["task"] : nlohmann::json();
 }
 
+std::string save_latest_checkpoint(const std::string& out_dir, const CheckpointMeta& meta, torch::nn::Module& model,
+                                   torch::optim::Optimizer* optimizer) {
+  std::filesystem::create_directories(out_dir);
+  const auto path = (std::filesystem::path(out_dir) / "latest.pt").string();
+  save_checkpoint(path, meta, model, optimizer);
+  return path;
+}
+
 CheckpointMeta read_checkpoint_meta(const std::string& path, const std::string& expected_model) {
   auto archive = open_archive(path);
   return check_meta(archive, path, expected_model);

@@ -24,6 +24,9 @@ struct CheckpointMeta {
 
 void save_checkpoint(const std::string& path, const CheckpointMeta& meta, torch::nn::Module& model,
                      torch::optim::Optimizer* optimizer);
+// A trainer's checkpoint: <out_dir>/latest.pt (the folder made when missing); returns its path.
+std::string save_latest_checkpoint(const std::string& out_dir, const CheckpointMeta& meta, torch::nn::Module& model,
+                                   torch::optim::Optimizer* optimizer);
 
 // Reads the metadata only; throws segnav::Error when the file is not a segnav checkpoint, is
 // another model's (expected_model non-empty) or has a newer format.

@@ -38,6 +38,9 @@ struct ExperimentOutput {
 
 // Output from a run's JSON and Markdown.
 ExperimentOutput output_of(nlohmann::json json, std::string markdown);
+// What a test ledger keeps of a run (models/core/test_ledger.h): its episode count, SR and SPL
+// where it reports them, and its tables.
+nlohmann::json ledger_record(const nlohmann::json& result);
 
 // An experiment with its options read.
 struct ExperimentPlan {

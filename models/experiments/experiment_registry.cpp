@@ -13,6 +13,13 @@ ExperimentOutput output_of(nlohmann::json json, std::string markdown) {
   return out;
 }
 
+nlohmann::json ledger_record(const nlohmann::json& result) {
+  nlohmann::json kept = nlohmann::json::object();
+  for (const char* key : {"episodes", "success", "spl", "tables"})
+    if (result.contains(key)) kept[key] = result[key];
+  return kept;
+}
+
 void ExperimentRegistry::add(ExperimentEntry entry) {
   SEGNAV_CHECK(!find(entry.name), "experiment '" + entry.name + "' is registered twice");
   SEGNAV_CHECK(static_cast<bool>(entry.plan), "experiment '" + entry.name + "' has no planner");

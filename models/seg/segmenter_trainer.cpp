@@ -183,15 +183,13 @@ SegmenterTrainResult train_segmenter(const SegmenterTrainOptions& options, const
   progress.total_steps = t.steps;
   auto save = [&] {
     if (options.out_dir.empty()) return;
-    std::filesystem::create_directories(options.out_dir);
     CheckpointMeta m;
     m.model = kSegmenterModel;
     m.step = m.updates = progress.step = step;
     m.config = config.to_json();
     m.metrics = progress.to_json();
     m.metrics["colour_classifier"] = colour.to_json();
-    result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
-    save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    result.checkpoint = save_latest_checkpoint(options.out_dir, m, *net, optimizer.get());
     if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
   };
   auto validate = [&] {

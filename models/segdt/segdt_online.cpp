@@ -306,8 +306,7 @@ void OnlineTrainer::save() {
   r.step = env_steps_;
   r.updates = update_;
   save_checkpoint((std::filesystem::path(options_.out_dir) / kRnnFile).string(), r, *rnn_, rnn_optimizer_.get());
-  result_.checkpoint = (std::filesystem::path(options_.out_dir) / "latest.pt").string();
-  save_checkpoint(result_.checkpoint, m, *net_, optimizer_.get());
+  result_.checkpoint = save_latest_checkpoint(options_.out_dir, m, *net_, optimizer_.get());
   if (hooks_.on_checkpoint) hooks_.on_checkpoint(result_.checkpoint, progress_);
 }
 

@@ -136,7 +136,6 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   progress.total_steps = t.steps;
   auto save = [&] {
     if (options.out_dir.empty()) return;
-    std::filesystem::create_directories(options.out_dir);
     CheckpointMeta m;
     m.model = kSegDTModel;
     m.step = m.updates = progress.step = step;
@@ -144,8 +143,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     m.metrics = progress.to_json();
     m.metrics["phase"] = "offline";
     m.metrics["dataset"] = data.meta_json.empty() ? nlohmann::json() : nlohmann::json::parse(data.meta_json);
-    result.checkpoint = (std::filesystem::path(options.out_dir) / "latest.pt").string();
-    save_checkpoint(result.checkpoint, m, *net, optimizer.get());
+    result.checkpoint = save_latest_checkpoint(options.out_dir, m, *net, optimizer.get());
     if (hooks.on_checkpoint) hooks.on_checkpoint(result.checkpoint, progress);
   };
 

@@ -90,18 +90,21 @@ std::vector<FieldSpec> experiment_fields() {
   for (const auto& entry : registry.all())
     for (auto& f : fields_from_schema(entry.options)) {
       if (std::any_of(fields.begin(), fields.end(), [&](const FieldSpec& g) { return g.name == f.name; })) continue;
-      const auto takers = registry.with_option(f.name);
-      // Each experiment's own help where they differ ("world: episodes generated per split").
-      std::vector<std::string> helps;
-      for (const auto& name : takers)
-        for (const auto& option : registry.get(name).options)
-          if (option["name"] == f.name) helps.push_back(name + ": " + option.value("description", ""));
-      if (std::all_of(helps.begin(), helps.end(), [&](const std::string& h) { return h.substr(h.find(": ")) == ": " + f.description; })) {
-        if (takers.size() < registry.all().size()) f.description = joined(takers, ", ") + ": " + f.description;
-      } else {
-        f.description = joined(helps, "; ");
-      }
-      if (takers.size() < registry.all().size()) f.shown_when = {"name", takers};
+      // The experiments that take it, each with its own help ("world: episodes generated per split").
+      std::vector<std::string> takers, helps;
+      bool same_help = true;
+      for (const auto& other : registry.all())
+        for (const auto& option : other.options)
+          if (option["name"] == f.name) {
+            const std::string help = option.value("description", "");
+            takers.push_back(other.name);
+            helps.push_back(other.name + ": " + help);
+            same_help = same_help && help == f.description;
+          }
+      const bool for_some = takers.size() < registry.all().size();
+      if (!same_help) f.description = joined(helps, "; ");
+      else if (for_some) f.description = joined(takers, ", ") + ": " + f.description;
+      if (for_some) f.shown_when = {"name", takers};
       fields.push_back(std::move(f));
     }
   fields.push_back(own.back());

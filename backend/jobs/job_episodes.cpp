@@ -19,10 +19,10 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& c) {
   return task;
 }
 
-std::string data_episodes_file(const JobContext& job, const std::string& file) {
+std::string data_episodes_file(const std::string& data_dir, const std::string& file, const std::string& field) {
   SEGNAV_CHECK(file.find("..") == std::string::npos && file.find('/') == std::string::npos,
-               "episodes_file must be a file name under DATA/episodes, got '" + file + "'");
-  return (std::filesystem::path(job.data_dir()) / "episodes" / file).string();
+               field + " must be a file name under DATA/episodes, got '" + file + "'");
+  return (std::filesystem::path(data_dir) / "episodes" / file).string();
 }
 
 sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::string& data_dir) {
@@ -40,14 +40,19 @@ sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskCon
   sim::task::EpisodeDataset dataset;
   const std::string file = c["episodes_file"].get<std::string>();
   if (!file.empty()) {
-    dataset = sim::task::read_episodes(data_episodes_file(job, file));
+    dataset = sim::task::read_episodes(data_episodes_file(job.data_dir(), file));
   } else {
     job.log("generating " + std::to_string(c["episodes"].get<int>()) + " " + sim::task::task_kind_name(task.kind) +
             " episodes over scene set " + c["scenes"].get<std::string>());
     std::vector<std::string> skipped;
+    sim::env::DatasetRequest request;
+    request.scenes = c["scenes"].get<std::string>();
+    request.count = c["episodes"].get<int>();
+    request.seed = static_cast<std::uint64_t>(c["seed"].get<int>());
+    request.threads = c["threads"].get<int>();
+    request.search = job_scene_search(job);
     dataset = sim::env::generate_dataset(
-        task, {c["scenes"].get<std::string>(), c["episodes"].get<int>(), static_cast<std::uint64_t>(c["seed"].get<int>()),
-               c["threads"].get<int>(), false, job_scene_search(job)},
+        task, request,
         [&](int done, int total) {
           job.log("generated episodes for " + std::to_string(done) + "/" + std::to_string(total) + " scenes");
           if (job.stop_requested()) throw Error("stopped while generating episodes");

@@ -18,9 +18,10 @@ sim::task::TaskConfig job_task_config(const nlohmann::json& config);
 // episodes_file (a file name under DATA/episodes) or, when empty, `episodes` generated over
 // `scenes` with `seed` and `threads`; logs what it does and stops when the job is stopped.
 sim::task::EpisodeDataset job_episodes(JobContext& job, const sim::task::TaskConfig& task);
-// The path of an episode file named by a job config (a file name under DATA/episodes; '/' and
-// '..' are refused).
-std::string data_episodes_file(const JobContext& job, const std::string& file);
+// The path of an episode file named by a job config's field `field` (a file name under
+// DATA/episodes, `data_dir` being DATA; '/' and '..' are refused).
+std::string data_episodes_file(const std::string& data_dir, const std::string& file,
+                               const std::string& field = "episodes_file");
 // Scene files of a job: ids relative to DATA/scenes (or absolute), loaded with the job's up/front.
 sim::env::SceneSearch job_scene_search(const JobContext& job);
 sim::env::SceneSearch job_scene_search(const nlohmann::json& config, const std::string& data_dir);

@@ -14,12 +14,9 @@ nlohmann::json resolve_file_field(const nlohmann::json& field, nlohmann::json va
     const std::string file = v.get<std::string>();
     if (where == "server") return server_path(v, key.c_str());
     if (file.empty()) return file;
-    SEGNAV_CHECK(file.find("..") == std::string::npos, key + " must not contain '..'");
-    if (where == "episodes") {
-      SEGNAV_CHECK(file.find('/') == std::string::npos, key + " must be a file name under DATA/episodes, got '" + file + "'");
-      return (std::filesystem::path(data_dir) / "episodes" / file).string();
-    }
+    if (where == "episodes") return data_episodes_file(data_dir, file, key);
     SEGNAV_ASSERT(where == "data");
+    SEGNAV_CHECK(file.find("..") == std::string::npos, key + " must not contain '..'");
     return (std::filesystem::path(data_dir) / file).string();
   };
   if (!value.is_array()) return one(value);

@@ -105,8 +105,6 @@ class ExperimentRegistry {
   const ExperimentEntry& get(const std::string& name) const;
   const std::vector<ExperimentEntry>& all() const { return entries_; }
   std::vector<std::string> names() const;
-  // The experiments that take option `key`.
-  std::vector<std::string> with_option(const std::string& key) const;
 
  private:
   std::vector<ExperimentEntry> entries_;

@@ -1,5 +1,3 @@
-#include <algorithm>
-
 #include "models/experiments/experiment.h"
 #include "sims/core/text.h"
 
@@ -49,14 +47,6 @@ const ExperimentEntry& ExperimentRegistry::get(const std::string& name) const {
 std::vector<std::string> ExperimentRegistry::names() const {
   std::vector<std::string> out;
   for (const auto& e : entries_) out.push_back(e.name);
-  return out;
-}
-
-std::vector<std::string> ExperimentRegistry::with_option(const std::string& key) const {
-  std::vector<std::string> out;
-  for (const auto& e : entries_)
-    if (std::any_of(e.options.begin(), e.options.end(), [&](const nlohmann::json& o) { return o["name"] == key; }))
-      out.push_back(e.name);
   return out;
 }
 

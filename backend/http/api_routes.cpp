@@ -104,20 +104,23 @@ Response experiment_tables_response(const App& app, const Request& req, const st
   if (format != "csv" && format != "latex")
     return error_response(req, bhttp::status::bad_request, "bad_request", "format must be csv or latex", "format");
   const auto reported = app.store.metrics(job.id, 0, "experiment");
-  if (reported.empty() || !(reported.back().values.contains("tables") || reported.back().values.contains("markdown")))
+  if (reported.empty() || !(reported.back().values.contains("result_tables") || reported.back().values.contains("tables") ||
+                            reported.back().values.contains("markdown")))
     return error_response(req, bhttp::status::not_found, "not_found",
                           "job " + std::to_string(job.id) + " has reported no experiment tables" +
                               (job.kind == "experiment" ? " yet" : " (it is not an experiment job)"));
   const auto& result = reported.back().values;
-  // The tables as data where the experiment draws them, else its Markdown's tables.
-  const bool data = result.contains("tables");
-  const auto tables = data ? models::tables_from_json(result["tables"])
-                           : models::tables_from_markdown(result["markdown"].get<std::string>());
+  // The tables as the run gave them (where it draws page tables, those: in percent); a job recorded
+  // before its metric carried them: its page tables, else its Markdown's.
+  const bool percent = result.contains("tables");
+  const auto tables = result.contains("result_tables") ? models::tables_from_data(result["result_tables"])
+                      : percent                        ? models::tables_from_json(result["tables"])
+                                                       : models::tables_from_markdown(result["markdown"].get<std::string>());
   const std::string caption = "Made by experiment job " + std::to_string(job.id) + " (`segnav experiment " +
                               job.config.value("name", std::string("?")) + "`" +
                               (result.contains("episodes") && result["episodes"].is_number()
                                    ? ", " + std::to_string(result["episodes"].get<long long>()) + " episodes" : "") +
-                              ") at commit " + cli::source_commit() + (data ? "; percent" : "; numbers as in the results page");
+                              ") at commit " + cli::source_commit() + (percent ? "; percent" : "; numbers as in the results page");
   const std::string name = "experiment_" + std::to_string(job.id) + (format == "csv" ? ".csv" : ".tex");
   Response res{bhttp::status::ok, req.version()};
   res.set(bhttp::field::content_type, mime_type(name));

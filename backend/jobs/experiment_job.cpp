@@ -54,6 +54,7 @@ int run_experiment(JobContext& job) {
   auto reported = result.json;
   if (!reported.contains("experiment")) reported["experiment"] = name;
   reported["markdown"] = result.markdown;
+  reported["result_tables"] = models::tables_to_data(result.tables);
   job.metric("experiment", 0, reported);
   if (!plan.test_checkpoints.empty()) {
     models::record_test_evaluation(plan.test_checkpoints, "experiment job " + std::to_string(job.job_id()) + " " + name,

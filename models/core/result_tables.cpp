@@ -5,6 +5,7 @@
 #include <regex>
 #include <sstream>
 
+#include "sims/core/check.h"
 #include "sims/core/text.h"
 
 namespace segnav::models {
@@ -174,6 +175,113 @@ std::vector<ResultTable> tables_from_markdown(const std::string& markdown) {
     i = k - 1;
   }
   return out;
+}
+
+TableRow& ResultTable::add_row(const std::string& name, const std::vector<std::string>& cells) {
+  SEGNAV_CHECK(cells.size() <= columns.size(), "table '" + title + "': row '" + name + "' has " +
+                                                   std::to_string(cells.size()) + " cells for " +
+                                                   std::to_string(columns.size()) + " columns");
+  TableRow row;
+  row.name = name;
+  for (std::size_t c = 0; c < columns.size(); ++c)
+    row.cells.push_back(c < cells.size() ? parse_table_cell(cells[c]) : TableCell{"", {}, {}, {}});
+  rows.push_back(std::move(row));
+  return rows.back();
+}
+
+ResultTable make_table(std::string title, std::string caption, std::string row_header,
+                       const std::vector<std::string>& columns) {
+  ResultTable table;
+  table.title = std::move(title);
+  table.caption = std::move(caption);
+  table.row_header = std::move(row_header);
+  for (const auto& name : columns) {
+    std::string lower = name;
+    for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    table.columns.push_back({name, lower.find("paper") != std::string::npos});
+  }
+  return table;
+}
+
+namespace {
+
+// " a |" for a cell, " |" for an empty one; '|' escaped.
+std::string pipe_cell(const std::string& text) {
+  if (text.empty()) return " |";
+  std::string out = " ";
+  for (const char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+  return out + " |";
+}
+
+}  // namespace
+
+std::string table_markdown(const ResultTable& t) {
+  std::string out = "**" + t.title + "**" + t.caption + "\n\n|" + pipe_cell(t.row_header);
+  for (const auto& c : t.columns) out += pipe_cell(c.name);
+  out += "\n|---|";
+  for (std::size_t c = 0; c < t.columns.size(); ++c) out += "---|";
+  out += "\n";
+  for (const auto& r : t.rows) {
+    out += "|" + pipe_cell(row_label(r));
+    for (const auto& cell : r.cells) out += pipe_cell(cell.text);
+    out += "\n";
+  }
+  return out + "\n";
+}
+
+nlohmann::json tables_to_data(const std::vector<ResultTable>& tables) {
+  nlohmann::json out = nlohmann::json::array();
+  auto number = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  for (const auto& t : tables) {
+    nlohmann::json columns = nlohmann::json::array(), rows = nlohmann::json::array();
+    for (const auto& c : t.columns) columns.push_back({{"name", c.name}, {"paper", c.paper}});
+    for (const auto& r : t.rows) {
+      nlohmann::json cells = nlohmann::json::array();
+      for (const auto& c : r.cells)
+        cells.push_back({{"text", c.text}, {"mean", number(c.mean)}, {"low", number(c.low)}, {"high", number(c.high)}});
+      rows.push_back({{"name", r.name}, {"privileged", r.privileged}, {"cells", cells}});
+    }
+    out.push_back({{"title", t.title}, {"caption", t.caption}, {"row_header", t.row_header}, {"columns", columns},
+                   {"rows", rows}});
+  }
+  return out;
+}
+
+std::vector<ResultTable> tables_from_data(const nlohmann::json& data) {
+  std::vector<ResultTable> out;
+  auto number = [](const nlohmann::json& v) { return v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt; };
+  for (const auto& t : data) {
+    ResultTable table;
+    table.title = t.at("title").get<std::string>();
+    table.caption = t.value("caption", std::string());
+    table.row_header = t.value("row_header", std::string("row"));
+    for (const auto& c : t.at("columns")) table.columns.push_back({c.at("name").get<std::string>(), c.value("paper", false)});
+    for (const auto& r : t.at("rows")) {
+      TableRow row;
+      row.name = r.at("name").get<std::string>();
+      if (r.contains("privileged"))
+        for (const auto& p : r["privileged"]) row.privileged.push_back(p.get<std::string>());
+      for (const auto& c : r.at("cells"))
+        row.cells.push_back({c.value("text", std::string()), number(c.value("mean", nlohmann::json())),
+                             number(c.value("low", nlohmann::json())), number(c.value("high", nlohmann::json()))});
+      table.rows.push_back(std::move(row));
+    }
+    out.push_back(std::move(table));
+  }
+  return out;
+}
+
+ResultTable& ResultReport::table(ResultTable table) {
+  prose_before_.push_back(prose_.str());
+  prose_.str("");
+  tables_.push_back(std::move(table));
+  return tables_.back();
+}
+
+std::string ResultReport::markdown() const {
+  std::string out;
+  for (std::size_t k = 0; k < tables_.size(); ++k) out += prose_before_[k] + table_markdown(tables_[k]);
+  return out + prose_.str();
 }
 
 std::string tables_csv(const std::vector<ResultTable>& tables, const std::string& caption) {

@@ -128,9 +128,11 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   double train_seconds = 0;
   int trained_here = 0;
   int pretrained_better = 0, compared = 0;
-  std::ostringstream md;
-  md << "| task | metric | floor: one prediction | from scratch | SAC-pretrained | better | paper: scratch | paper: embodiment |\n"
-     << "|---|---|---|---|---|---|---|---|\n";
+  ResultReport md;
+  auto& table = md.table(make_table(
+      "Table 3, downstream tasks", std::string(" (") + (r.schedule.freeze_encoder ? "both encoders frozen" : "encoders fine-tuned") +
+                                       "; the val scenes' data).",
+      "task", {"metric", "floor: one prediction", "from scratch", "SAC-pretrained", "better", "paper: scratch", "paper: embodiment"}));
   for (const auto& name : r.tasks) {
     const Task task = task_from_string(name);
     const auto kind = dataset_kind(task);
@@ -181,10 +183,9 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
       ++compared;
     }
     const auto& paper = paper_row(task);
-    md << "| " << name << " | " << metric.description << " | " << format_value(task, floor) << " | "
-       << format_stats(task, scratch, by_init["scratch"].size())
-       << " | " << format_stats(task, pretrained, by_init["pretrained"].size()) << " | " << better << " | "
-       << format_value(task, paper.scratch) << " | " << format_value(task, paper.pretrained) << " |\n";
+    table.add_row(name, {metric.description, format_value(task, floor), format_stats(task, scratch, by_init["scratch"].size()),
+                         format_stats(task, pretrained, by_init["pretrained"].size()), better,
+                         format_value(task, paper.scratch), format_value(task, paper.pretrained)});
     rows.push_back({{"task", name}, {"metric", metric.name}, {"higher_is_better", metric.higher_is_better}, {"floor", floor},
                     {"scratch", by_init["scratch"]}, {"pretrained", by_init["pretrained"]},
                     {"scratch_mean", scratch.mean}, {"scratch_std", scratch.std},
@@ -195,7 +196,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   const auto& s = r.schedule;
   char tail[1024];
   std::snprintf(tail, sizeof tail,
-                "\nMean ± standard deviation over %d seed(s) per cell, each the final network after %lld steps of %d "
+                "Mean ± standard deviation over %d seed(s) per cell, each the final network after %lld steps of %d "
                 "samples (Adam %g, %s encoder), measured once on the val scenes' dataset. The SAC-pretrained encoder "
                 "is better on %d of %d tasks (the paper: 4 of 5). The floor is one prediction for every val sample: "
                 "the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose %d / %d pairs, depth and normals "
@@ -208,7 +209,8 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
                 static_cast<int>(runs.size()), train_seconds / 60, trained_here, wall / 60);
   md << tail;
   DownstreamExperimentResult out;
-  out.markdown = md.str();
+  out.markdown = md.markdown();
+  out.tables = md.table_list();
   out.json = {{"rows", rows}, {"runs", runs}, {"seeds", r.seeds}, {"pretrained_better", pretrained_better},
               {"tasks_compared", compared}, {"wall_seconds", wall}, {"train_seconds", train_seconds},
               {"runs_trained_here", trained_here},

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "models/core/result_tables.h"
 #include "models/downstream/downstream_config.h"
 
 namespace segnav::models::downstream {
@@ -43,6 +44,7 @@ struct DownstreamExperimentRequest {
 struct DownstreamExperimentResult {
   nlohmann::json json;
   std::string markdown;
+  std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
 // The dataset folder for a kind and split ("<data_dir>/<kind>_<split>"), generated when missing

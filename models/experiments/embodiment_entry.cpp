@@ -82,7 +82,7 @@ ExperimentPlan plan_navigation(const O& o) {
   if (touches_test_split(r.scenes)) plan.test_checkpoints = {r.checkpoint};
   plan.run = [r](const Progress&) {
     auto result = sac::run_embodiment_navigation(r);
-    return output_of(std::move(result.json), std::move(result.markdown));
+    return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
   plan.write_page = sac::write_embodiment_into_readme;
   return plan;
@@ -112,7 +112,7 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
   plan.threads = o.threads;
   plan.run = [r](const Progress& progress) {
     auto result = downstream::run_downstream_experiment(r, progress);
-    return output_of(std::move(result.json), std::move(result.markdown));
+    return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
   plan.write_page = [frozen](const std::string& page, const std::string& markdown) {
     downstream::write_downstream_into_readme(page, markdown, frozen);

@@ -32,12 +32,13 @@ struct ExperimentOutput {
   nlohmann::json json;  // every number with its inputs ("tables" as data where the run draws them)
   std::string markdown;  // the results page's section
   // The tables as data (title, columns, rows of cells with mean and interval, the paper's values
-  // as their own columns): the JSON's "tables" where the run gives them, else its Markdown's.
+  // as their own columns): the JSON's "tables" where the run gives them (the dashboard's page
+  // tables, paper value per cell), else the Markdown's (ResultReport).
   std::vector<ResultTable> tables;
 };
 
-// Output from a run's JSON and Markdown.
-ExperimentOutput output_of(nlohmann::json json, std::string markdown);
+// Output from a run's JSON, its Markdown and the Markdown's tables.
+ExperimentOutput output_of(nlohmann::json json, std::string markdown, std::vector<ResultTable> tables);
 // What a test ledger keeps of a run (models/core/test_ledger.h): its episode count, SR and SPL
 // where it reports them, and its tables.
 nlohmann::json ledger_record(const nlohmann::json& result);

@@ -3,9 +3,9 @@
 
 namespace segnav::models::experiments {
 
-ExperimentOutput output_of(nlohmann::json json, std::string markdown) {
+ExperimentOutput output_of(nlohmann::json json, std::string markdown, std::vector<ResultTable> tables) {
   ExperimentOutput out;
-  out.tables = json.contains("tables") ? tables_from_json(json["tables"]) : tables_from_markdown(markdown);
+  out.tables = json.contains("tables") ? tables_from_json(json["tables"]) : std::move(tables);
   out.json = std::move(json);
   out.markdown = std::move(markdown);
   return out;

@@ -63,7 +63,7 @@ ExperimentPlan plan_lstde(const nlohmann::json& options, const OptionName& shown
       plan.test_checkpoints.insert(plan.test_checkpoints.end(), setting->begin(), setting->end());
   plan.run = [r](const Progress& progress) {
     auto result = lstde::run_lstde_experiment(r, progress);
-    return output_of(std::move(result.json), std::move(result.markdown));
+    return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
   const std::string world = r.world;
   plan.write_page = [world](const std::string& page, const std::string& markdown) {

@@ -58,7 +58,7 @@ ExperimentPlan plan_segdt(const nlohmann::json& options, const OptionName& shown
       if (std::filesystem::is_regular_file(*file)) plan.test_checkpoints.push_back(*file);
   plan.run = [r](const Progress& progress) {
     auto result = segdt::run_segdt_experiment(r, progress);
-    return output_of(std::move(result.json), std::move(result.markdown));
+    return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
   plan.write_page = [stop_rule](const std::string& page, const std::string& markdown) {
     segdt::write_into_readme(page, markdown, stop_rule);

@@ -37,7 +37,7 @@ ExperimentPlan plan_world(const nlohmann::json& options, const OptionName& shown
   plan.threads = r.threads;
   plan.run = [r](const Progress& progress) {
     auto result = world::run_world_experiment(r, progress);
-    return output_of(std::move(result.json), std::move(result.markdown));
+    return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
   plan.write_page = world::write_world_into_page;
   return plan;

@@ -170,7 +170,7 @@ class LstdeExperiment {
   std::vector<std::pair<std::string, Run>> baselines(const Split& split);
   void table_one(const Split& split, nlohmann::json& sj);
   void table_one_row(const Split& split, const Setting& s, Intervention how, StdeForm form, nlohmann::json& sj,
-                     std::ostringstream& misplaced);
+                     ResultTable& table, ResultTable& misplaced);
   void epsilon_sweep(const Split& split, nlohmann::json& sj);
   void choose_epsilons(const Split& split, const nlohmann::json& sj);
 
@@ -187,7 +187,7 @@ class LstdeExperiment {
   std::vector<StdeForm> reported_forms_;
   LstdeConfig taught_;  // the first fact model's teacher, as it was configured
   nlohmann::json json_;
-  std::ostringstream md_;
+  ResultReport md_;
   using RunKey = std::tuple<std::string, std::string, Navigate, Intervention, double, StdeForm>;
   std::map<RunKey, Run> runs_;  // the current split's
 };
@@ -344,7 +344,7 @@ std::vector<std::pair<std::string, Run>> LstdeExperiment::baselines(const Split&
 // One row of Table 1: a, a-bar and sTDE of a setting under one intervention and form; on a split
 // that holds misplaced goals and others, its row of the misplaced-goal table too (first seed).
 void LstdeExperiment::table_one_row(const Split& split, const Setting& s, Intervention how, StdeForm form,
-                                    nlohmann::json& sj, std::ostringstream& misplaced) {
+                                    nlohmann::json& sj, ResultTable& table, ResultTable& misplaced) {
   const std::string how_cell = form == StdeForm::kLayout ? "—" : intervention_name(how);
   std::vector<const Run*> fact, abar, stde;
   for (std::size_t k = 0; k < s.fact.size(); ++k) {
@@ -356,12 +356,10 @@ void LstdeExperiment::table_one_row(const Split& split, const Setting& s, Interv
   const auto dsr = paired(*fact[0], *stde[0], &Run::success), dspl = paired(*fact[0], *stde[0], &Run::spl);
   char gap[32];
   std::snprintf(gap, sizeof gap, "%.2f", stde[0]->mean_gap);
-  md_ << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
-      << mean_std(fact, &Run::success) << " | " << mean_std(fact, &Run::spl) << " | " << mean_std(fact, &Run::dts)
-      << " | " << mean_std(abar, &Run::success) << " | " << mean_std(abar, &Run::spl) << " | "
-      << mean_std(abar, &Run::dts) << " | " << mean_std(stde, &Run::success) << " | " << mean_std(stde, &Run::spl)
-      << " | " << mean_std(stde, &Run::dts) << " | " << signed_cell(dsr) << " | " << signed_cell(dspl) << " | "
-      << gap << " |\n";
+  table.add_row(s.name, {how_cell, stde_form_name(form), mean_std(fact, &Run::success), mean_std(fact, &Run::spl),
+                         mean_std(fact, &Run::dts), mean_std(abar, &Run::success), mean_std(abar, &Run::spl),
+                         mean_std(abar, &Run::dts), mean_std(stde, &Run::success), mean_std(stde, &Run::spl),
+                         mean_std(stde, &Run::dts), signed_cell(dsr), signed_cell(dspl), gap});
   nlohmann::json row{{"setting", s.name},      {"do", intervention_name(how)},
                      {"stde_form", stde_form_name(form)}, {"fact", s.fact},
                      {"counterfactual", s.counterfactual}, {"stde_minus_a", {{"sr", dsr}, {"spl", dspl}}}};
@@ -373,9 +371,8 @@ void LstdeExperiment::table_one_row(const Split& split, const Setting& s, Interv
     const double stde_sr = mean_where(*stde[0], &Run::success, "atypical").first;
     const auto msr = paired(*fact[0], *stde[0], &Run::success, "atypical");
     const auto mspl = paired(*fact[0], *stde[0], &Run::spl, "atypical");
-    misplaced << "| " << s.name << " | " << how_cell << " | " << stde_form_name(form) << " | "
-              << count << " | " << fixed3(a_sr) << " | " << fixed3(abar_sr) << " | " << fixed3(stde_sr) << " | "
-              << signed_cell(msr) << " | " << signed_cell(mspl) << " |\n";
+    misplaced.add_row(s.name, {how_cell, stde_form_name(form), std::to_string(count), fixed3(a_sr), fixed3(abar_sr),
+                               fixed3(stde_sr), signed_cell(msr), signed_cell(mspl)});
     row["misplaced_goals"] = {{"episodes", count},
                               {"a_sr", a_sr},
                               {"abar_sr", abar_sr},
@@ -387,15 +384,15 @@ void LstdeExperiment::table_one_row(const Split& split, const Setting& s, Interv
 
 void LstdeExperiment::table_one(const Split& split, nlohmann::json& sj) {
   const auto floor_and_ceiling = baselines(split);
-  md_ << "**Table 1, " << split.name << "** (" << split.source;
+  std::string caption = " (" + split.source;
   if (choose_)
-    for (auto form : reported_forms_) md_ << "; " << stde_form_name(form) << " form, epsilon " << short_number(epsilon_of_[form]);
-  md_ << ").\n\n"
-      << "| setting | do | sTDE form | a SR | a SPL | a DTS | ā SR | ā SPL | ā DTS | sTDE SR | sTDE SPL | sTDE DTS | "
-         "sTDE − a SR | sTDE − a SPL | mean D |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (auto form : reported_forms_)
+      caption += "; " + std::string(stde_form_name(form)) + " form, epsilon " + short_number(epsilon_of_[form]);
+  auto& table = md_.table(make_table("Table 1, " + split.name, caption + ").", "setting",
+                                     {"do", "sTDE form", "a SR", "a SPL", "a DTS", "ā SR", "ā SPL", "ā DTS", "sTDE SR",
+                                      "sTDE SPL", "sTDE DTS", "sTDE − a SR", "sTDE − a SPL", "mean D"}));
   auto row_of = [&](const std::string& name, const std::vector<const Run*>& seeds) {
-    md_ << "| " << name << " | — | — | " << mean_std(seeds, &Run::success) << " | " << mean_std(seeds, &Run::spl) << " | "
-        << mean_std(seeds, &Run::dts) << " | | | | | | | | | |\n";
+    table.add_row(name, {"—", "—", mean_std(seeds, &Run::success), mean_std(seeds, &Run::spl), mean_std(seeds, &Run::dts)});
     nlohmann::json row{{"name", name}, {"a", seeds.front()->to_json()}};
     for (const auto* run : seeds) row["a_seeds"].push_back(run->to_json());
     sj["rows"].push_back(row);
@@ -411,38 +408,37 @@ void LstdeExperiment::table_one(const Split& split, nlohmann::json& sj) {
       free.push_back(&run_of(split, ckpt, "", Navigate::kLayoutFree, Intervention::kZero, 0, StdeForm::kPaper));
     row_of("setting " + s.name + ": a_z̄ (the fact model, w uniform)", free);
   }
-  std::ostringstream misplaced;
+  auto misplaced = make_table("Misplaced goals, " + split.name,
+                              ": the episodes whose goal category stands in no room of the kind the generator puts it in "
+                              "(a bed outside every bedroom), first seed.",
+                              "setting",
+                              {"do", "sTDE form", "episodes", "a SR", "ā SR", "sTDE SR", "sTDE − a SR", "sTDE − a SPL"});
   for (auto form : reported_forms_)
     for (const auto& s : settings_) {
       if (form == StdeForm::kLayout && s.name == "II") continue;
       for (auto how : {Intervention::kZero, Intervention::kRandom})
-        if (form != StdeForm::kLayout || how == Intervention::kZero) table_one_row(split, s, how, form, sj, misplaced);
+        if (form != StdeForm::kLayout || how == Intervention::kZero)
+          table_one_row(split, s, how, form, sj, table, misplaced);
     }
-  md_ << "\n";
-  if (!misplaced.str().empty())
-    md_ << "**Misplaced goals, " << split.name << "**: the episodes whose goal category stands in no room of the kind "
-        << "the generator puts it in (a bed outside every bedroom), first seed.\n\n"
-        << "| setting | do | sTDE form | episodes | a SR | ā SR | sTDE SR | sTDE − a SR | sTDE − a SPL |\n"
-           "|---|---|---|---|---|---|---|---|---|\n"
-        << misplaced.str() << "\n";
+  if (!misplaced.rows.empty()) md_.table(std::move(misplaced));
 }
 
 // The epsilon sweep per form: setting III (else I), do zero, first seed.
 void LstdeExperiment::epsilon_sweep(const Split& split, nlohmann::json& sj) {
   const auto& sweep_ckpt = !r_.setting_iii.empty() ? r_.setting_iii.front() : r_.setting_i.front();
-  md_ << "**epsilon sweep, " << split.name << (split.key == "select" ? ", the selection split" : "") << "** (setting "
-      << (!r_.setting_iii.empty() ? "III" : "I") << ", do zero, `" << sweep_ckpt
-      << "`; a: " << mean_std({&fact_run(split, sweep_ckpt)}, &Run::success) << " SR).\n\n"
-      << "| form | epsilon | SR | SPL | DTS | sTDE − a SR | sTDE − a SPL | steps with sTDE active |\n"
-         "|---|---|---|---|---|---|---|---|\n";
+  auto& table = md_.table(make_table(
+      "epsilon sweep, " + split.name + (split.key == "select" ? ", the selection split" : ""),
+      " (setting " + std::string(!r_.setting_iii.empty() ? "III" : "I") + ", do zero, `" + sweep_ckpt +
+          "`; a: " + mean_std({&fact_run(split, sweep_ckpt)}, &Run::success) + " SR).",
+      "form", {"epsilon", "SR", "SPL", "DTS", "sTDE − a SR", "sTDE − a SPL", "steps with sTDE active"}));
   for (auto form : table_forms_) {
     for (double eps : r_.epsilons) {
       const auto& run = run_of(split, sweep_ckpt, "", Navigate::kStde, Intervention::kZero, eps, form);
       const auto d = paired(fact_run(split, sweep_ckpt), run, &Run::success);
       const auto dspl = paired(fact_run(split, sweep_ckpt), run, &Run::spl);
-      md_ << "| " << stde_form_name(form) << " | " << eps << " | " << mean_std({&run}, &Run::success) << " | "
-          << mean_std({&run}, &Run::spl) << " | " << mean_std({&run}, &Run::dts) << " | " << signed_cell(d) << " | "
-          << signed_cell(dspl) << " | " << fixed3(run.stde_active) << " |\n";
+      table.add_row(stde_form_name(form), {short_number(eps), mean_std({&run}, &Run::success), mean_std({&run}, &Run::spl),
+                                           mean_std({&run}, &Run::dts), signed_cell(d), signed_cell(dspl),
+                                           fixed3(run.stde_active)});
       sj["epsilon_sweep"].push_back({{"form", stde_form_name(form)},
                                      {"epsilon", eps},
                                      {"stde", run.to_json()},
@@ -450,7 +446,6 @@ void LstdeExperiment::epsilon_sweep(const Split& split, nlohmann::json& sj) {
                                      {"stde_minus_a_spl", dspl}});
     }
   }
-  md_ << "\n";
 }
 
 // Each form's threshold: the highest sTDE SR over the selection split's sweep, the larger epsilon
@@ -496,7 +491,7 @@ LstdeExperimentResult LstdeExperiment::run() {
   write_caption();
   taught_ = checkpoint_lstde_config(settings_.front().fact.front());
   for (const auto& split : splits) run_split(split);
-  return {json_, md_.str()};
+  return {json_, md_.markdown(), md_.table_list()};
 }
 
 }  // namespace

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "models/core/result_tables.h"
+
 namespace segnav::models::lstde {
 
 struct LstdeExperimentRequest {
@@ -49,6 +51,7 @@ struct LstdeExperimentRequest {
 struct LstdeExperimentResult {
   nlohmann::json json;   // every run with its numbers and inputs
   std::string markdown;  // Table 1 per split and the epsilon sweep
+  std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
 LstdeExperimentResult run_lstde_experiment(const LstdeExperimentRequest& request,

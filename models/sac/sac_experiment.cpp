@@ -59,23 +59,28 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   const std::string agent = waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
   out.json["agent"] = agent;
   out.json["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
-  std::ostringstream md;
-  md << "**Table 2, PointGoal navigation, " << agent << "** (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
-     << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
-     << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL " << fixed(paper_mean_spl)
-     << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "
-        "reference).\n\n";
-  md << "| # | scene | episodes | SR | SPL | SoftSPL | the paper's SPL (scene k) |\n|---|---|---|---|---|---|---|\n";
+  ResultReport md;
+  std::ostringstream caption;
+  caption << " (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
+          << " episodes, deterministic actions; 95 % intervals by the cluster bootstrap over scenes). Ours: SR "
+          << sim::task::interval_cell(sr_ci) << ", SPL " << sim::task::interval_cell(spl_ci) << "; the paper: mean SPL "
+          << fixed(paper_mean_spl)
+          << " over its 16 iGibson scenes (its scene k is not our scene k: the columns sit side by side only as "
+             "reference).";
+  auto& per_scene = md.table(make_table("Table 2, PointGoal navigation, " + agent, caption.str(), "#",
+                                        {"scene", "episodes", "SR", "SPL", "SoftSPL", "the paper's SPL (scene k)"}));
   for (std::size_t k = 0; k < table.size(); ++k) {
     const auto& row = table[k];
-    md << "| " << k + 1 << " | " << row["scene"].get<std::string>() << " | " << row["episodes"].get<int>() << " | "
-       << fixed(row["success"].get<double>()) << " | " << fixed(row["spl"].get<double>()) << " | "
-       << fixed(row["soft_spl"].get<double>()) << " | " << (k < kPaperScenes ? fixed(paper_spl("scene " + std::to_string(k + 1))) : "-") << " |\n";
+    per_scene.add_row(std::to_string(k + 1),
+                      {row["scene"].get<std::string>(), std::to_string(row["episodes"].get<int>()),
+                       fixed(row["success"].get<double>()), fixed(row["spl"].get<double>()),
+                       fixed(row["soft_spl"].get<double>()),
+                       k < kPaperScenes ? fixed(paper_spl("scene " + std::to_string(k + 1))) : "-"});
   }
-  md << "| | **mean** | " << result.outcomes.size() << " | " << fixed(result.summary.mean.success) << " | "
-     << fixed(result.summary.mean.spl) << " | " << fixed(result.summary.mean.soft_spl) << " | " << fixed(paper_mean_spl)
-     << " |\n";
-  out.markdown = md.str();
+  per_scene.add_row("", {"**mean**", std::to_string(result.outcomes.size()), fixed(result.summary.mean.success),
+                         fixed(result.summary.mean.spl), fixed(result.summary.mean.soft_spl), fixed(paper_mean_spl)});
+  out.markdown = md.markdown();
+  out.tables = md.table_list();
   return out;
 }
 

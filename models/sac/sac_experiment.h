@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/core/result_tables.h"
 #include "models/sac/sac_evaluation.h"
 
 namespace segnav::models::sac {
@@ -19,6 +20,7 @@ struct EmbodimentNavigationRequest : SacEvaluationPlan {
 struct EmbodimentNavigationResult {
   nlohmann::json json;
   std::string markdown;
+  std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
 EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationRequest& request);

@@ -170,7 +170,7 @@ class SegDTExperiment {
   std::vector<Run> runs_;
   bool have_phases_ = false, have_spf_clone_ = false, have_rnn_clone_ = false;
   long long spf_steps_ = 0, rnn_steps_ = 0;
-  std::ostringstream md_;
+  ResultReport md_;
   nlohmann::json tables_ = nlohmann::json::array();
 };
 
@@ -322,7 +322,7 @@ void SegDTExperiment::table_one() {
       {kOfflineRow, r_.segdt_offline},
       {kOnlineRow, r_.segdt_online}};
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
-  md_ << "**Table 1.** Goal reaching.\n\n| method | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n|---|---|---|---|---|\n";
+  auto& table = md_.table(make_table("Table 1.", " Goal reaching.", "method", {"SR", "SPL", "SoftSPL", "paper SR / SPL / SoftSPL"}));
   std::vector<std::string> rows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
                                    "SegDT with GT segmentation", "RNN with predicted segmentation",
                                    "SegDT with predicted segmentation"};
@@ -330,14 +330,13 @@ void SegDTExperiment::table_one() {
   for (const auto& name : rows) {
     const auto& m = find(name).metrics;
     const Paper paper = paper1.find(name) ? paper1.values(name) : Paper{};
-    md_ << "| " << name << " | " << cell(m["sr"]) << " | " << cell(m["spl"]) << " | " << cell(m["soft_spl"]) << " | "
-        << (paper.empty() ? "—" : paper_text(paper)) << " |\n";
+    table.add_row(name, {cell(m["sr"]), cell(m["spl"]), cell(m["soft_spl"]), paper.empty() ? "—" : paper_text(paper)});
     const auto c = checkpoints.find(name);
     add_row(name, c == checkpoints.end() ? "" : c->second, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   }
   const auto& own = find("SegDT with predicted segmentation");
   const auto& rnn = find("RNN with predicted segmentation");
-  md_ << "\nPaired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
+  md_ << "Paired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
          "RNN on the single-frame segmenter's, SR "
       << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
       << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
@@ -361,22 +360,24 @@ void SegDTExperiment::table_two() {
               paper_own = paper2.values("SegDT's own masks");
   auto paper2_text = [&](const Paper& p) { return paper_text({p[0], p[1]}) + ", " + paper_text(p, 2); };
   const auto& spf = find("Shortest-path follower");
-  md_ << "\n**Table 2.** Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT "
-         "policy on each kind of mask.\n\n"
-         "| SegDT policy's masks | segmentation | mIoU, follower trajectories | mIoU, successful trajectories | SR | SPL | "
-         "SoftSPL | paper mIoU SPF / success, SR / SPL / SoftSPL |\n|---|---|---|---|---|---|---|---|\n";
+  md_ << "\n";
+  auto& table = md_.table(make_table(
+      "Table 2.",
+      " Goal mIoU (per-episode IoU of the goal category, averaged over episodes) and the SegDT policy on each kind of mask.",
+      "SegDT policy's masks",
+      {"segmentation", "mIoU, follower trajectories", "mIoU, successful trajectories", "SR", "SPL", "SoftSPL",
+       "paper mIoU SPF / success, SR / SPL / SoftSPL"}));
   const auto& gt = find("SegDT with GT segmentation").metrics;
-  md_ << "| ground truth | — | — | — | " << cell(gt["sr"]) << " | " << cell(gt["spl"]) << " | " << cell(gt["soft_spl"])
-      << " | " << paper2_text(paper_gt) << " |\n";
+  table.add_row("ground truth", {"—", "—", "—", cell(gt["sr"]), cell(gt["spl"]), cell(gt["soft_spl"]), paper2_text(paper_gt)});
   const auto& single = find("SegDT policy on single-frame masks");
-  md_ << "| single-frame segmenter | single frame | " << cell(miou(spf, "single_frame", false)) << " | "
-      << cell(miou(single, "single_frame", true)) << " | " << cell(single.metrics["sr"]) << " | "
-      << cell(single.metrics["spl"]) << " | " << cell(single.metrics["soft_spl"]) << " | " << paper2_text(paper_single)
-      << " |\n";
+  table.add_row("single-frame segmenter",
+                {"single frame", cell(miou(spf, "single_frame", false)), cell(miou(single, "single_frame", true)),
+                 cell(single.metrics["sr"]), cell(single.metrics["spl"]), cell(single.metrics["soft_spl"]),
+                 paper2_text(paper_single)});
   const auto& own = find("SegDT with predicted segmentation");
-  md_ << "| SegDT's own | navigation history | " << cell(miou(spf, "segdt", false)) << " | " << cell(miou(own, "segdt", true))
-      << " | " << cell(own.metrics["sr"]) << " | " << cell(own.metrics["spl"]) << " | " << cell(own.metrics["soft_spl"])
-      << " | " << paper2_text(paper_own) << " |\n";
+  table.add_row("SegDT's own", {"navigation history", cell(miou(spf, "segdt", false)), cell(miou(own, "segdt", true)),
+                                cell(own.metrics["sr"]), cell(own.metrics["spl"]), cell(own.metrics["soft_spl"]),
+                                paper2_text(paper_own)});
   add_table("Table 2. Goal mIoU and the SegDT policy on each kind of mask",
             {"mIoU, follower trajectories", "mIoU, successful trajectories", "SR", "SPL", "SoftSPL"});
   add_row("ground-truth masks", r_.segdt, {nullptr, nullptr, gt["sr"], gt["spl"], gt["soft_spl"]}, paper_gt);
@@ -388,7 +389,7 @@ void SegDTExperiment::table_two() {
           {miou(spf, "segdt", false), miou(own, "segdt", true), own.metrics["sr"], own.metrics["spl"],
            own.metrics["soft_spl"]},
           paper_own);
-  md_ << "\nOn the same successful SegDT episodes the single-frame segmenter's mIoU is "
+  md_ << "On the same successful SegDT episodes the single-frame segmenter's mIoU is "
       << cell(miou(own, "single_frame", true)) << "; on the RNN's successful episodes (RNN on single-frame masks) "
       << cell(miou(find("RNN with predicted segmentation"), "single_frame", true))
       << ". SegDT minus the single-frame segmenter, paired per episode: on the follower's trajectories "
@@ -401,21 +402,23 @@ void SegDTExperiment::table_two() {
 void SegDTExperiment::table_three() {
   const auto& paper3 = paper_table("segdt", "Table 3");
   const Paper paper_spf = paper3.values("shortest-path follower"), paper_rnn = paper3.values("RNN (GoalReacher)");
-  md_ << "\n**Table 3.** Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; both "
-         "clones trained with one config for the same number of steps).\n\n"
-         "| trajectories cloned | checkpoint (optimiser steps) | SR | SPL | SoftSPL | paper SR / SPL / SoftSPL |\n"
-         "|---|---|---|---|---|---|\n";
+  md_ << "\n";
+  auto& table = md_.table(make_table("Table 3.",
+                                     " Offline behaviour cloning: where the trajectories come from (SegDT on its own masks; "
+                                     "both clones trained with one config for the same number of steps).",
+                                     "trajectories cloned",
+                                     {"checkpoint (optimiser steps)", "SR", "SPL", "SoftSPL", "paper SR / SPL / SoftSPL"}));
   add_table("Table 3. Offline behaviour cloning: where the trajectories come from", {"SR", "SPL", "SoftSPL"});
   auto row = [&](const char* label, bool present, const std::string& path, long long steps, const char* run,
                  const Paper& paper) {
     if (!present) {
-      md_ << "| " << label << " | not run: " << path << " is missing | | | | " << paper_text(paper) << " |\n";
+      table.add_row(label, {"not run: " + path + " is missing", "", "", "", paper_text(paper)});
       add_row(label, "", {nullptr, nullptr, nullptr}, paper);
       return;
     }
     const auto& m = find(run).metrics;
-    md_ << "| " << label << " | `" << path << "` (" << steps << ") | " << cell(m["sr"]) << " | " << cell(m["spl"])
-        << " | " << cell(m["soft_spl"]) << " | " << paper_text(paper) << " |\n";
+    table.add_row(label, {"`" + path + "` (" + std::to_string(steps) + ")", cell(m["sr"]), cell(m["spl"]),
+                          cell(m["soft_spl"]), paper_text(paper)});
     add_row(label, path, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   };
   row("shortest-path follower", have_spf_clone_, r_.segdt_spf, spf_steps_, "SegDT cloned from the follower", paper_spf);
@@ -452,7 +455,8 @@ SegDTExperimentResult SegDTExperiment::run() {
   table_two();
   table_three();
   SegDTExperimentResult out;
-  out.markdown = md_.str();
+  out.markdown = md_.markdown();
+  out.tables = md_.table_list();
   out.json = result_json();
   return out;
 }

@@ -15,6 +15,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/core/result_tables.h"
+
 namespace segnav::models::segdt {
 
 struct SegDTExperimentRequest {
@@ -43,6 +45,7 @@ struct SegDTExperimentRequest {
 struct SegDTExperimentResult {
   nlohmann::json json;   // every row with its numbers, intervals and the inputs
   std::string markdown;  // the three tables
+  std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
 SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& request,

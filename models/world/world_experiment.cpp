@@ -221,23 +221,25 @@ json negated(const json& d) {
 
 json perception_gap(const json& world) { return paired_sr(world, "objectgoal/rnn_predicted", "objectgoal/rnn_gt"); }
 
-std::string markdown_of(const WorldExperimentRequest& r, const std::vector<json>& worlds) {
+ResultReport report_of(const WorldExperimentRequest& r, const std::vector<json>& worlds) {
   const auto& houses = worlds.front();
   const bool contrast = worlds.size() > 1;
-  std::ostringstream md;
+  ResultReport md;
   md << "Produced by `segnav experiment world` on " << r.episodes << " episodes per split (seed 0; ObjectGoal "
      << "balanced over the goal categories), task configs `" << r.objectgoal_config << "` and `" << r.objectnav_config
      << "` (view points must see their object), no sensor noise, no agent reading anything privileged but the "
      << "ground-truth goal masks of the GT rows and the oracles' map and pose. Brackets: 95 % intervals (bootstrap over "
      << "scenes); differences are paired per episode unless marked unpaired.\n\n";
-  md << "| premise | measure | houses (`" << r.houses.val << "`) |";
-  if (contrast) md << " apartments (`" << r.apartments.val << "`) |";
-  md << " target (houses) |\n|---|---|---|" << (contrast ? "---|" : "") << "---|\n";
+  std::vector<std::string> columns = {"measure", "houses (`" + r.houses.val + "`)"};
+  if (contrast) columns.push_back("apartments (`" + r.apartments.val + "`)");
+  columns.push_back("target (houses)");
+  auto& table = md.table(make_table("The premises", contrast ? ", houses beside apartments." : ", houses.", "premise", columns));
   auto row = [&](const std::string& premise, const std::string& measure, const std::function<std::string(const json&)>& of,
                  const std::string& target) {
-    md << "| " << premise << " | " << measure << " | " << of(houses) << " |";
-    if (contrast) md << " " << of(worlds[1]) << " |";
-    md << " " << target << " |\n";
+    std::vector<std::string> cells = {measure, of(houses)};
+    if (contrast) cells.push_back(of(worlds[1]));
+    cells.push_back(target);
+    table.add_row(premise, cells);
   };
   auto sr_spl = [](const std::string& key) {
     return [key](const json& w) { return "SR " + interval_cell(sr(w, key)) + ", SPL " + interval_cell(spl(w, key)); };
@@ -284,7 +286,7 @@ std::string markdown_of(const WorldExperimentRequest& r, const std::vector<json>
         [&](const json& w) { return signed_cell(negated(layout_numbers(w, f, g).fall)); },
         "≥ 0.10: " + verdict(negated(h.fall), kMisleadTarget));
   }
-  md << "\nCheckpoints: houses `" << r.houses.segmenter << "`, `" << r.houses.goalreacher << "`, layout prior over `"
+  md << "Checkpoints: houses `" << r.houses.segmenter << "`, `" << r.houses.goalreacher << "`, layout prior over `"
      << r.houses.prior_scenes << "`";
   if (contrast)
     md << "; apartments `" << r.apartments.segmenter << "`, `" << r.apartments.goalreacher << "`, prior over `"
@@ -296,7 +298,7 @@ std::string markdown_of(const WorldExperimentRequest& r, const std::vector<json>
        << run_of(worlds[k], "objectnav/spf-view")["overall"]["episodes"] << ", misplaced "
        << run_of(worlds[k], "misplaced/explorer")["overall"]["episodes"];
   md << ".\n";
-  return md.str();
+  return md;
 }
 
 // The premises as the dashboard's experiment tables: per row a cell per world, ours (a mean with
@@ -339,7 +341,9 @@ WorldExperimentResult run_world_experiment(const WorldExperimentRequest& r, cons
   std::vector<json> worlds{runner.run_world(r.houses)};
   if (r.with_apartments) worlds.push_back(runner.run_world(r.apartments));
   WorldExperimentResult out;
-  out.markdown = markdown_of(r, worlds);
+  const auto report = report_of(r, worlds);
+  out.markdown = report.markdown();
+  out.tables = report.table_list();
   json premises = json::object();
   for (const auto& w : worlds) {
     const auto name = w["world"].get<std::string>();

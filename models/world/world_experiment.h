@@ -16,6 +16,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "models/core/result_tables.h"
+
 namespace segnav::models::world {
 
 // One world's scene sets and the checkpoints trained in it.
@@ -47,6 +49,7 @@ struct WorldExperimentRequest {
 struct WorldExperimentResult {
   nlohmann::json json;   // every run's metrics (per episode) and the premises' numbers
   std::string markdown;  // the premises table and the runs behind it
+  std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
 // Throws segnav::Error naming a missing checkpoint, config or scene set before anything runs.

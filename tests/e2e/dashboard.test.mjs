@@ -523,6 +523,27 @@ test('an experiment job\'s page shows the paper\'s tables, ours with intervals b
   assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
 });
 
+test('an experiment without page tables shows its results page\'s tables as tables, the paper\'s column muted', { timeout: 120_000 }, async () => {
+  const job = await api('/api/jobs', { kind: 'experiment', config: {
+    name: 'embodiment', part: 'navigation', scenes: 'val:1', episodes_per_scene: 1, envs: 1, threads: 1 } });
+  await finished(job.id, 90_000);
+  await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${job.id}`);
+  const table = page.locator('[data-testid=experiment] table[data-testid=experiment-table]');
+  await table.first().waitFor({ timeout: 30_000 });
+  assert.equal(await table.count(), 1, 'Table 2');
+  assert.deepEqual(await table.locator('thead th').allTextContents(),
+    ['#', 'scene', 'episodes', 'SR', 'SPL', 'SoftSPL', "the paper's SPL (scene k)"]);
+  assert.equal(await table.locator('thead th.paper').count(), 1);
+  // One row per scene, then the mean; the paper's scene-1 SPL from models/papers/embodiment.json.
+  const rows = table.locator('tbody tr');
+  assert.equal(await rows.count(), 2);
+  assert.match(await rows.first().locator('td').nth(1).textContent(), /^apt_/);
+  assert.match(await rows.first().locator('td.paper').textContent(), /^0\.\d{3}$/);
+  assert.equal(await rows.nth(1).locator('td').nth(1).textContent(), 'mean');
+  assert.equal(await page.locator('[data-testid=experiment-markdown]').count(), 0);
+  assert.deepEqual(pageErrors, [], 'no uncaught errors in the page');
+});
+
 test('an L-sTDE eval shows the layout panel live: the goal row of w as bars, D over the episode, sTDE on or off', { timeout: 240_000 }, async () => {
   // A tiny L-sTDE trained as a job, then evaluated with sTDE at epsilon 0 (active wherever D > 0).
   const trained = await api('/api/jobs', { kind: 'train-lstde', config: {

@@ -1460,6 +1460,9 @@ TEST_F(ServerTest, TheEmbodimentExperimentRunsAsAJobThroughTheTestLedger) {
   EXPECT_EQ(result["experiment"], "embodiment");
   EXPECT_EQ(result["episodes"], 1);
   EXPECT_NE(result["markdown"].get<std::string>().find("Table 2"), std::string::npos) << result.dump();
+  ASSERT_EQ(result["result_tables"].size(), 1u) << "its tables as data, for the page and the downloads";
+  EXPECT_EQ(result["result_tables"][0]["row_header"], "#");
+  EXPECT_EQ(result["result_tables"][0]["rows"].size(), 2u) << "the scene and the mean";
   const auto csv = get(port, "/api/jobs/" + std::to_string(id) + "/tables?format=csv");
   ASSERT_EQ(csv.status, 200) << describe(csv);
   EXPECT_EQ(csv.body.rfind("# Made by experiment job " + std::to_string(id) + " (`segnav experiment embodiment`, 1 episodes)", 0), 0u)

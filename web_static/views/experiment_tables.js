@@ -12,9 +12,15 @@ export function renderExperimentTables(jobId, result) {
     $(id).download = `experiment_${jobId}.${ext}`;
   }
   const el = (tag, text, cls) => { const e = document.createElement(tag); if (text != null) e.textContent = text; if (cls) e.className = cls; return e; };
+  if (!result.tables && result.result_tables) {
+    // An experiment without page tables (L-sTDE, the embodiment paper): its results page's tables
+    // as data, numbers as the page prints them, the paper's columns muted.
+    $('#experiment-note').textContent = `${result.experiment} · as its results page shows it`;
+    for (const table of result.result_tables) box.append(...resultTable(table, el));
+    return;
+  }
   if (!result.tables) {
-    // An experiment that gives its tables as Markdown only (L-sTDE, the embodiment paper): the
-    // results page's section as written.
+    // A job recorded before its tables were data: the results page's section as written.
     $('#experiment-note').textContent = `${result.experiment} · as its results page shows it`;
     const pre = el('pre', result.markdown || '', 'experiment-markdown mono');
     pre.dataset.testid = 'experiment-markdown';
@@ -62,4 +68,30 @@ export function renderExperimentTables(jobId, result) {
     t.append(head, body);
     box.append(t);
   }
+}
+
+/** One results-page table (models/core/result_tables.h's data): its title and caption, then the table. */
+function resultTable(table, el) {
+  const title = el('h3', table.title, 'experiment-title');
+  const caption = el('div', table.caption.replace(/^[\s:,.]+/, '').replace(/[`*]/g, ''), 'experiment-ckpt');
+  const t = el('table', null, 'episodes experiment-table');
+  t.dataset.testid = 'experiment-table';
+  const head = el('tr');
+  head.append(el('th', table.row_header));
+  for (const c of table.columns) head.append(el('th', c.name, c.paper ? 'r paper' : 'r'));
+  const thead = el('thead');
+  thead.append(head);
+  const body = el('tbody');
+  for (const row of table.rows) {
+    const tr = el('tr');
+    const privileged = row.privileged && row.privileged.length ? ` [${row.privileged.join(', ')}]` : '';
+    tr.append(el('td', `${row.name}${privileged}`.replace(/[`*]/g, '')));
+    row.cells.forEach((cell, k) => {
+      const paper = table.columns[k] && table.columns[k].paper;
+      tr.append(el('td', (cell.text || '').replace(/[`*]/g, ''), `r mono ${paper ? 'paper' : 'ours'}`));
+    });
+    body.append(tr);
+  }
+  t.append(thead, body);
+  return [title, caption, t];
 }

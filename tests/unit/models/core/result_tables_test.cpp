@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "sims/core/check.h"
+
 namespace segnav::models {
 namespace {
 
@@ -112,6 +114,57 @@ TEST(ResultTables, MarkdownTablesKeepTheirTitlesPaperColumnsAndIntervals) {
             "# Made by `segnav experiment lstde`\ntable,row,column,cell,mean,low,high\n");
   EXPECT_NE(csv.find("Table 1: ObjectGoal,Random,SR,\"0.145 [0.091, 0.206]\",0.145,0.091,0.206\n"), std::string::npos) << csv;
   EXPECT_NE(csv.find("Table 1: ObjectGoal,sTDE − a,paper SR / SPL,49.1 / 36.4,,,\n"), std::string::npos) << csv;
+}
+
+// The one Markdown writer: prose and tables in order, each table under its bold title, cells'
+// numbers read from their text, and what it writes reads back as the same tables.
+TEST(ResultTables, AReportWritesItsTablesAsMarkdownThatReadsBackAsTheSameTables) {
+  ResultReport report;
+  report << "Produced by a test.\n\n";
+  auto& t1 = report.table(make_table("Table 1, val", " (200 episodes).", "setting", {"a SR", "sTDE − a SR", "paper SR"}));
+  t1.add_row("I", {"0.303 ± 0.048", "−0.005 [−0.015, 0.010]", "0.71"});
+  t1.add_row("random", {"0.020"});
+  report << "Between the tables.\n\n";
+  auto& t2 = report.table(make_table("epsilon sweep", ":", "form", {"epsilon"}));
+  t2.add_row("a|b", {"2"});
+  report << "After.\n";
+  EXPECT_EQ(report.markdown(),
+            "Produced by a test.\n\n"
+            "**Table 1, val** (200 episodes).\n\n"
+            "| setting | a SR | sTDE − a SR | paper SR |\n|---|---|---|---|\n"
+            "| I | 0.303 ± 0.048 | −0.005 [−0.015, 0.010] | 0.71 |\n"
+            "| random | 0.020 | | |\n\n"
+            "Between the tables.\n\n"
+            "**epsilon sweep**:\n\n| form | epsilon |\n|---|---|\n| a\\|b | 2 |\n\n"
+            "After.\n");
+  ASSERT_EQ(report.tables().size(), 2u);
+  const auto& data = report.tables()[0];
+  EXPECT_TRUE(data.columns[2].paper);
+  EXPECT_FALSE(data.columns[1].paper);
+  EXPECT_DOUBLE_EQ(*data.rows[0].cells[1].low, -0.015);
+  EXPECT_FALSE(data.rows[0].cells[0].mean.has_value()) << "a mean ± std is text, not an interval";
+  EXPECT_EQ(data.rows[1].cells[2].text, "");
+
+  const auto back = tables_from_markdown(report.markdown());
+  ASSERT_EQ(back.size(), 2u);
+  for (std::size_t k = 0; k < back.size(); ++k) {
+    const auto& ours = report.tables()[k];
+    EXPECT_EQ(back[k].title, ours.title);
+    EXPECT_EQ(back[k].row_header, ours.row_header);
+    ASSERT_EQ(back[k].rows.size(), ours.rows.size());
+    for (std::size_t r = 0; r < ours.rows.size(); ++r) {
+      EXPECT_EQ(back[k].rows[r].name, ours.rows[r].name);
+      for (std::size_t c = 0; c < ours.columns.size(); ++c) EXPECT_EQ(back[k].rows[r].cells[c].text, ours.rows[r].cells[c].text);
+    }
+  }
+  // As a job's metric carries them, and back.
+  const auto again = tables_from_data(tables_to_data(report.table_list()));
+  ASSERT_EQ(again.size(), 2u);
+  EXPECT_EQ(again[0].caption, " (200 episodes).");
+  EXPECT_EQ(table_markdown(again[0]), table_markdown(report.tables()[0]));
+  EXPECT_DOUBLE_EQ(*again[0].rows[0].cells[1].high, 0.010);
+
+  EXPECT_THROW(t2.add_row("x", {"1", "2"}), Error) << "more cells than columns";
 }
 
 }  // namespace

@@ -64,6 +64,15 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
   EXPECT_EQ(count_of(md, "**Table 1, val-atypical, misplaced goals**"), 1);
   EXPECT_EQ(count_of(md, "**Misplaced goals, val-atypical**"), 1) << "only the split that mixes both";
   EXPECT_EQ(count_of(md, "**epsilon sweep, "), 3);
+  // The tables as data are the Markdown's: three Table 1s, the misplaced goals, three sweeps.
+  ASSERT_EQ(result.tables.size(), 7u);
+  EXPECT_EQ(result.tables[3].title, "Misplaced goals, val-atypical");
+  const auto written = tables_from_markdown(md);
+  ASSERT_EQ(written.size(), result.tables.size());
+  for (std::size_t k = 0; k < written.size(); ++k) {
+    EXPECT_EQ(written[k].title, result.tables[k].title);
+    EXPECT_EQ(written[k].rows.size(), result.tables[k].rows.size()) << written[k].title;
+  }
   for (const std::string setting : {"I", "II", "III"})
     for (const std::string how : {"zero", "random"})
       EXPECT_EQ(count_of(md, "| " + setting + " | " + how + " | released |"), 3 + 1)

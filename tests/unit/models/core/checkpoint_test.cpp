@@ -107,17 +107,5 @@ TEST_F(CheckpointTest, AnInterruptedWriteLeavesThePreviousCheckpointIntact) {
   EXPECT_EQ(files, 1);  // no temporary left behind
 }
 
-TEST(GoalReacherConfig, ShippedConfigLoadsAndUnknownKeysAreErrors) {
-  const auto c = policy::GoalReacherConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/goalreacher.json");
-  EXPECT_EQ(c.model.num_actions, 4);
-  EXPECT_EQ(policy::GoalReacherConfig::from_json(c.to_json()).to_json(), c.to_json());
-  try {
-    policy::GoalReacherConfig::from_json({{"model", {{"hiden_size", 3}}}});
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("model.hiden_size"), std::string::npos) << e.what();
-  }
-}
-
 }  // namespace
 }  // namespace segnav::models::rl

@@ -1,6 +1,5 @@
-// The L-sTDE agent: sTDE's forms and ReLU gate, detections predicted from a segmenter's masks, greedy
-// or sampled actions, navigating without the layout, the shipped files it loads, and the a-bar it
-// runs for the live layout panel.
+// The L-sTDE agent: sTDE's forms and ReLU gate, greedy or sampled actions, navigating without the
+// layout, the shipped files it loads, and the a-bar it runs for the live layout panel.
 #include "models/lstde/lstde_agent.h"
 
 #include <gtest/gtest.h>
@@ -12,7 +11,6 @@
 
 #include "models/policy/policy.h"
 #include "sims/core/check.h"
-#include "sims/env/co_detection.h"
 #include "sims/scene/categories.h"
 #include "tests/unit/models/lstde/lstde_test_support.h"
 
@@ -73,26 +71,6 @@ TEST(Lstde, TheLayoutStdeFormMovesAToTheLayoutFreeLogitsByTheGap) {
   EXPECT_TRUE(torch::allclose(stde_logits(a, free, torch::tensor({9.f, 9.f}), 2.0, StdeForm::kLayout, cap), free));
   EXPECT_EQ(stde_form_from_name("layout"), StdeForm::kLayout);
   EXPECT_EQ(navigate_from_name("a-nolayout"), Navigate::kLayoutFree);
-}
-
-TEST(Lstde, PredictedDetectionsCountConnectedRegions) {
-  // 16 x 16 walls with two chair blocks of 5 x 4 pixels and a 2 x 2 speck (too small), and a
-  // bed touching the first chair (a region of its own).
-  const int side = 16;
-  std::vector<std::uint8_t> map(side * side, sim::category::kWall);
-  auto fill = [&](int x0, int y0, int w, int h, std::uint8_t c) {
-    for (int y = y0; y < y0 + h; ++y)
-      for (int x = x0; x < x0 + w; ++x) map[static_cast<std::size_t>(y * side + x)] = c;
-  };
-  fill(0, 0, 5, 4, sim::category::kChair);
-  fill(8, 8, 5, 4, sim::category::kChair);
-  fill(14, 0, 2, 2, sim::category::kChair);
-  fill(5, 0, 4, 4, sim::category::kBed);
-  const auto n = sim::env::detections_in_category_map(map.data(), side, side, 16);
-  EXPECT_EQ(n[sim::category::kChair], 2);
-  EXPECT_EQ(n[sim::category::kBed], 1);
-  EXPECT_EQ(n[sim::category::kWall], 1);  // one connected wall region
-  EXPECT_EQ(n[sim::category::kSofa], 0);
 }
 
 // Learned agents take the most likely action, or with sampling one drawn from the softmax: the

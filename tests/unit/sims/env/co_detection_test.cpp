@@ -1,8 +1,12 @@
 // Per-observation co-detections (L-sTDE's layout prior): instances count when they cover enough
-// pixels, and the counts over frames are symmetric with each category's frames on the diagonal.
+// pixels, a predicted category map's connected regions count as detections, and the counts over
+// frames are symmetric with each category's frames on the diagonal.
 #include "sims/env/co_detection.h"
 
 #include <gtest/gtest.h>
+
+#include <cstdint>
+#include <vector>
 
 #include "tests/unit/sims/nav_test_scenes.h"
 
@@ -25,6 +29,26 @@ TEST(CoDetection, AnInstanceCountsWhenItCoversEnoughPixels) {
   render::Frame no_instances;
   renderer.render(camera, {{7.5f, 0.88f, 3.f}, 0.f, 0.f}, render::kOutputRgb, no_instances);
   EXPECT_THROW(detections_in_frame(no_instances, scene, 8), Error);
+}
+
+TEST(CoDetection, PredictedDetectionsCountConnectedRegions) {
+  // 16 x 16 walls with two chair blocks of 5 x 4 pixels and a 2 x 2 speck (too small), and a
+  // bed touching the first chair (a region of its own).
+  const int side = 16;
+  std::vector<std::uint8_t> map(side * side, category::kWall);
+  auto fill = [&](int x0, int y0, int w, int h, std::uint8_t c) {
+    for (int y = y0; y < y0 + h; ++y)
+      for (int x = x0; x < x0 + w; ++x) map[static_cast<std::size_t>(y * side + x)] = c;
+  };
+  fill(0, 0, 5, 4, category::kChair);
+  fill(8, 8, 5, 4, category::kChair);
+  fill(14, 0, 2, 2, category::kChair);
+  fill(5, 0, 4, 4, category::kBed);
+  const auto n = detections_in_category_map(map.data(), side, side, 16);
+  EXPECT_EQ(n[category::kChair], 2);
+  EXPECT_EQ(n[category::kBed], 1);
+  EXPECT_EQ(n[category::kWall], 1);  // one connected wall region
+  EXPECT_EQ(n[category::kSofa], 0);
 }
 
 TEST(CoDetection, CountsOverFramesAreSymmetricWithEachCategorysFramesOnTheDiagonal) {

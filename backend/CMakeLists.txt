@@ -16,6 +16,7 @@ add_library(segnav_backend
   cli/bench_stream.cpp
   cli/bench_events.cpp
   cli/telemetry_commands.cpp
+  cli/train_flags.cpp
   cli/train_commands.cpp
   cli/segmenter_commands.cpp
   cli/segdt_commands.cpp

@@ -7,9 +7,6 @@
 namespace CLI {
 class App;
 }
-namespace segnav::models::rl {
-struct DistributedConfig;
-}
 
 namespace segnav::backend::cli {
 
@@ -32,9 +29,6 @@ void add_experiment_commands(CLI::App& app);  // experiment NAME, one per regist
 void add_downstream_commands(CLI::App& app);  // train downstream (after train)
 void add_sac_commands(CLI::App& app);  // train | export | bench sac (after train, export, bench)
 void add_media_commands(CLI::App& app);  // replay (episode videos), plot (chart images)
-
-// --world-size, --rank, --master-addr, --master-port, --dist-timeout (DD-PPO over Gloo).
-void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d);
 
 // Prints a benchmark's result with the machine it ran on ("machine": CPU, vector extensions,
 // Embree's packet path), on one line or indented.

@@ -85,6 +85,16 @@ void FieldFlags::add(CLI::App& command, const nlohmann::json& field, const std::
   flags_.emplace(key, std::move(f));
 }
 
+bool FieldFlags::given(const std::string& key) const {
+  const auto it = flags_.find(key);
+  return it != flags_.end() && it->second.option->count() > 0;
+}
+
+std::string FieldFlags::flag_for(const std::string& key) const {
+  const auto it = flags_.find(key);
+  return it == flags_.end() ? "--" + key : flag_of(it->second.field);
+}
+
 nlohmann::json FieldFlags::given() const {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [key, f] : flags_) {

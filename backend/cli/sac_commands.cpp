@@ -12,6 +12,7 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
+#include "backend/cli/train_flags.h"
 #include "backend/jobs/sac_clients.h"
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_distributed.h"
@@ -47,12 +48,12 @@ void print_sac_progress(const models::sac::SacProgress& p, bool tty) {
   std::fflush(stderr);
 }
 
+// The options of train sac beside the shared ones (train_flags.h): the role and the learner's store.
 struct SacTrainArgs {
-  std::string config, resume, out = "runs/sac", device = "cpu", role = "learner";
+  std::string role = "learner";
   std::string master_addr = "127.0.0.1";
-  int master_port = 0, threads = 2;
+  int master_port = 0;
   int workers = -1, evaluators = -1;
-  long long max_updates = -1;
   double join_timeout_s = 60;
 };
 
@@ -62,22 +63,24 @@ void add_train_sac(CLI::App& train) {
   auto* cmd = train.add_subcommand("sac", "SAC PointGoal: a learner with rollout workers and evaluation agents "
                                           "(c10d TCPStore + Gloo links)");
   auto a = std::make_shared<SacTrainArgs>();
-  cmd->add_option("--config", a->config, "SAC config JSON (models/configs/sac.json)");
-  cmd->add_option("--resume", a->resume, "learner checkpoint to continue from (the replay starts empty)");
-  cmd->add_option("--out", a->out, "folder for latest.pt")->capture_default_str();
+  const auto flags = std::make_shared<TrainFlags>(
+      *cmd, "runs/sac", std::vector<std::string>{"config", "resume", "out", "threads", "device", "max_updates"},
+      std::map<std::string, std::string>{{"config", "SAC config JSON (models/configs/sac.json)"},
+                                         {"resume", "learner checkpoint to continue from (the replay starts empty)"},
+                                         {"threads", "torch threads"},
+                                         {"device", "learner: cpu | cuda[:N]"},
+                                         {"max_updates", "learner: stop after this many more updates"}});
   cmd->add_option("--role", a->role, "learner | worker | evaluator")->capture_default_str();
   cmd->add_option("--workers", a->workers, "local rollout workers the learner starts (default: the config's)");
   cmd->add_option("--evaluators", a->evaluators, "local evaluation agents the learner starts (default: the config's)");
   cmd->add_option("--master-addr", a->master_addr, "the learner's store address")->capture_default_str();
   cmd->add_option("--master-port", a->master_port, "the learner's store port (learner: 0 picks a free one)")
       ->capture_default_str();
-  cmd->add_option("--threads", a->threads, "torch threads")->capture_default_str();
-  cmd->add_option("--device", a->device, "learner: cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--max-updates", a->max_updates, "learner: stop after this many more updates");
   cmd->add_option("--join-timeout", a->join_timeout_s, "client: seconds to wait for the learner")->capture_default_str();
-  cmd->callback([a] {
+  cmd->callback([a, flags] {
+    const auto run = flags->read();
     if (a->role == "worker" || a->role == "evaluator") {
-      SEGNAV_CHECK(a->config.empty() && a->resume.empty(),
+      SEGNAV_CHECK(run.config.empty() && run.resume.empty(),
                    "train sac --role " + a->role + ": clients read the config from the learner; drop --config/--resume");
       SEGNAV_CHECK(a->master_port > 0, "train sac --role " + a->role + ": give the learner's --master-port");
       models::sac::ClientOptions o;
@@ -85,23 +88,23 @@ void add_train_sac(CLI::App& train) {
       o.master_addr = a->master_addr;
       o.master_port = a->master_port;
       o.join_timeout_s = a->join_timeout_s;
-      o.threads = a->threads;
-      models::configure_torch(a->threads);
+      o.threads = run.threads;
+      models::configure_torch(run.threads);
       std::cout << models::sac::run_client(o).to_json().dump() << "\n";
       return;
     }
     SEGNAV_CHECK(a->role == "learner", "train sac --role: learner, worker or evaluator, not '" + a->role + "'");
-    SEGNAV_CHECK(!a->config.empty() || !a->resume.empty(), "train sac: give --config FILE (or --resume CKPT)");
+    SEGNAV_CHECK(!run.config.empty() || !run.resume.empty(), "train sac: give --config FILE (or --resume CKPT)");
     models::sac::LearnerOptions o;
-    o.config_given = !a->config.empty();
-    if (o.config_given) o.config = models::sac::SacConfig::load(a->config);
-    o.resume = a->resume;
-    o.out_dir = a->out;
-    o.device = a->device;
+    o.config_given = !run.config.empty();
+    if (o.config_given) o.config = models::sac::SacConfig::load(run.config);
+    o.resume = run.resume;
+    o.out_dir = run.out;
+    o.device = run.device;
     o.master_addr = a->master_addr;
     o.master_port = a->master_port;
-    o.max_updates = a->max_updates;
-    const auto info = models::configure_torch(a->threads);
+    o.max_updates = run.max_steps;
+    const auto info = models::configure_torch(run.threads);
     const int workers = a->workers >= 0 ? a->workers : o.config.train.workers;
     const int evaluators = a->evaluators >= 0 ? a->evaluators : o.config.train.evaluators;
     const bool tty = ::isatty(2);

@@ -10,6 +10,7 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
+#include "backend/cli/train_flags.h"
 #include "models/core/torch_runtime.h"
 #include "models/rl/distributed_config.h"
 #include "models/segdt/segdt_online.h"
@@ -94,41 +95,26 @@ void print_progress(const models::segdt::SegDTProgress& p, bool tty) {
 void add_train(CLI::App& train) {
   auto* cmd = train.add_subcommand("segdt", "SegDT: offline behaviour cloning on teacher trajectories, then online "
                                              "fine-tuning on the RNN's rollouts (PPO + distillation)");
-  struct Args {
-    std::string phase = "offline", config, resume, out = "runs/segdt", device = "cpu", dataset;
-    int threads = 2;
-    long long max_steps = -1;
-    models::rl::DistributedConfig distributed;
-  };
-  auto args = std::make_shared<Args>();
-  cmd->add_option("--phase", args->phase, "offline | online (starts from the config's online.init)")
-      ->capture_default_str();
-  cmd->add_option("--config", args->config, "SegDT config JSON (models/configs/segdt.json)");
-  cmd->add_option("--dataset", args->dataset, "trajectory folder (overrides the config's train.dataset)");
-  cmd->add_option("--resume", args->resume, "checkpoint to continue from");
-  cmd->add_option("--out", args->out, "folder for latest.pt")->capture_default_str();
-  cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
-  cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--max-steps", args->max_steps, "stop after this many steps or updates (default: the config's)");
-  add_distributed_options(*cmd, args->distributed);
-  cmd->callback([args] {
-    SEGNAV_CHECK(args->phase == "offline" || args->phase == "online", "--phase: offline or online, not '" + args->phase + "'");
-    SEGNAV_CHECK(args->phase == "online" || args->distributed.world_size == 1,
+  auto phase = std::make_shared<std::string>("offline");
+  cmd->add_option("--phase", *phase, "offline | online (starts from the config's online.init)")->capture_default_str();
+  std::vector<std::string> keys = {"config", "dataset", "resume", "out", "threads", "device", "max_steps"};
+  keys.insert(keys.end(), rank_keys().begin(), rank_keys().end());
+  const auto flags = std::make_shared<TrainFlags>(
+      *cmd, "runs/segdt", keys,
+      std::map<std::string, std::string>{{"config", "SegDT config JSON (models/configs/segdt.json)"},
+                                         {"dataset", "trajectory folder (overrides the config's train.dataset)"},
+                                         {"max_steps", "stop after this many steps or updates (default: the config's)"}});
+  cmd->callback([flags, phase] {
+    const auto args = flags->read();
+    SEGNAV_CHECK(*phase == "offline" || *phase == "online", "--phase: offline or online, not '" + *phase + "'");
+    SEGNAV_CHECK(*phase == "online" || args.distributed.world_size == 1,
                  "--world-size: the offline phase runs in one process (the online phase is DD-PPO)");
-    SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
-    const auto info = models::configure_torch(args->threads);
-    models::segdt::SegDTTrainOptions o;
-    o.config_given = !args->config.empty();
-    if (o.config_given) o.config = models::segdt::SegDTConfig::load(args->config);
-    if (!args->dataset.empty()) o.config.train.dataset = args->dataset;
-    o.resume = args->resume;
-    o.out_dir = args->out;
-    o.device = args->device;
-    o.max_steps = args->max_steps;
-    o.distributed = args->distributed;
+    auto o = trainer_options<models::segdt::SegDTTrainOptions>(args);
+    o.distributed = args.distributed;
+    const auto info = models::configure_torch(args.threads);
     const bool tty = ::isatty(2);
-    const bool online = args->phase == "online";
-    std::cerr << "segnav train segdt --phase " << args->phase << ": " << info.intra_op_threads << " torch threads, "
+    const bool online = *phase == "online";
+    std::cerr << "segnav train segdt --phase " << *phase << ": " << info.intra_op_threads << " torch threads, "
               << (online ? "from " + o.config.online.init + " with the RNN " + o.config.online.teacher
                          : "dataset " + o.config.train.dataset)
               << ", out " << o.out_dir << "\n";
@@ -136,22 +122,12 @@ void add_train(CLI::App& train) {
     hooks.on_progress = [tty](const models::segdt::SegDTProgress& p) { print_progress(p, tty); };  // rank 0
     const auto result = online ? models::segdt::train_segdt_online(o, hooks) : models::segdt::train_segdt_offline(o, hooks);
     if (tty) std::cerr << "\n";
-    auto out = result.last.to_json();
-    out["checkpoint"] = result.checkpoint;
-    out["seconds"] = result.seconds;
-    std::cout << out.dump() << "\n";
+    print_train_result(result);
   });
 }
 
 void add_export(CLI::App& exp) {
-  auto* cmd = exp.add_subcommand("segdt", "a SegDT checkpoint's weights, config and metrics");
-  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
-  cmd->add_option("--ckpt", *in, "training checkpoint")->required();
-  cmd->add_option("--out", *out, "output file")->required();
-  cmd->callback([in, out] {
-    models::segdt::export_segdt(*in, *out);
-    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
-  });
+  add_export_command(exp, "segdt", "a SegDT checkpoint's weights, config and metrics", models::segdt::export_segdt);
 }
 
 void add_bench(CLI::App& bench) {

@@ -10,6 +10,7 @@
 #include "backend/cli/progress.h"
 #include "backend/cli/provenance.h"
 #include "backend/cli/task_options.h"
+#include "backend/cli/train_flags.h"
 #include "models/core/test_ledger.h"
 #include "models/core/torch_runtime.h"
 #include "models/seg/segmenter_trainer.h"
@@ -36,30 +37,13 @@ void print_progress(const models::seg::SegmenterProgress& p, bool tty) {
 
 void add_train(CLI::App& train) {
   auto* cmd = train.add_subcommand("segmenter", "the single-frame Mask2Former-style segmenter on a segmentation dataset");
-  struct Args {
-    std::string config, resume, out = "runs/segmenter", device = "cpu", dataset;
-    int threads = 2;
-    long long max_steps = -1;
-  };
-  auto args = std::make_shared<Args>();
-  cmd->add_option("--config", args->config, "segmenter config JSON (models/configs/segmenter.json)");
-  cmd->add_option("--dataset", args->dataset, "dataset folder (overrides the config's train.dataset)");
-  cmd->add_option("--resume", args->resume, "checkpoint to continue from");
-  cmd->add_option("--out", args->out, "folder for latest.pt")->capture_default_str();
-  cmd->add_option("--threads", args->threads, "torch intra-op threads")->capture_default_str();
-  cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
-  cmd->add_option("--max-steps", args->max_steps, "stop after this many steps (default: the config's)");
-  cmd->callback([args] {
-    SEGNAV_CHECK(!args->config.empty() || !args->resume.empty(), "give --config FILE (or --resume CKPT)");
-    const auto info = models::configure_torch(args->threads);
-    models::seg::SegmenterTrainOptions o;
-    o.config_given = !args->config.empty();
-    if (o.config_given) o.config = models::seg::SegmenterConfig::load(args->config);
-    if (!args->dataset.empty()) o.config.train.dataset = args->dataset;
-    o.resume = args->resume;
-    o.out_dir = args->out;
-    o.device = args->device;
-    o.max_steps = args->max_steps;
+  const auto flags = std::make_shared<TrainFlags>(
+      *cmd, "runs/segmenter", std::vector<std::string>{"config", "dataset", "resume", "out", "threads", "device", "max_steps"},
+      std::map<std::string, std::string>{{"config", "segmenter config JSON (models/configs/segmenter.json)"}});
+  cmd->callback([flags] {
+    const auto args = flags->read();
+    const auto o = trainer_options<models::seg::SegmenterTrainOptions>(args);
+    const auto info = models::configure_torch(args.threads);
     const bool tty = ::isatty(2);
     std::cerr << "segnav train segmenter: " << info.intra_op_threads << " torch threads, dataset "
               << o.config.train.dataset << ", out " << o.out_dir << "\n";
@@ -67,10 +51,7 @@ void add_train(CLI::App& train) {
     hooks.on_progress = [tty](const models::seg::SegmenterProgress& p) { print_progress(p, tty); };
     const auto result = models::seg::train_segmenter(o, hooks);
     if (tty) std::cerr << "\n";
-    auto out = result.last.to_json();
-    out["checkpoint"] = result.checkpoint;
-    out["seconds"] = result.seconds;
-    std::cout << out.dump() << "\n";
+    print_train_result(result);
   });
 }
 
@@ -171,14 +152,8 @@ void add_bench(CLI::App& bench) {
 void add_export(CLI::App& app) {
   auto* exp = app.add_subcommand("export", "checkpoints for inference, without optimiser state");
   exp->require_subcommand(1);
-  auto* cmd = exp->add_subcommand("segmenter", "a segmenter checkpoint's weights, config and colour floor");
-  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
-  cmd->add_option("--ckpt", *in, "training checkpoint")->required();
-  cmd->add_option("--out", *out, "output file")->required();
-  cmd->callback([in, out] {
-    models::seg::export_segmenter(*in, *out);
-    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
-  });
+  add_export_command(*exp, "segmenter", "a segmenter checkpoint's weights, config and colour floor",
+                     models::seg::export_segmenter);
 }
 
 }  // namespace

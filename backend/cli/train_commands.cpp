@@ -9,6 +9,7 @@
 
 #include "backend/cli/commands.h"
 #include "backend/cli/progress.h"
+#include "backend/cli/train_flags.h"
 #include "models/core/torch_runtime.h"
 #include "models/lstde/lstde_agent.h"
 #include "models/lstde/lstde_training.h"
@@ -31,46 +32,16 @@ void print_progress(const models::rl::TrainProgress& p, bool tty) {
   std::fflush(stderr);
 }
 
-}  // namespace
-
-void add_distributed_options(CLI::App& cmd, models::rl::DistributedConfig& d) {
-  cmd.add_option("--world-size", d.world_size, "data-parallel ranks (DD-PPO over Gloo)")->capture_default_str();
-  cmd.add_option("--rank", d.rank, "this process's rank")->capture_default_str();
-  cmd.add_option("--master-addr", d.master_addr, "TCPStore rendezvous address (rank 0 serves it)")->capture_default_str();
-  cmd.add_option("--master-port", d.master_port, "TCPStore rendezvous port")->capture_default_str();
-  cmd.add_option("--dist-timeout", d.timeout_s, "seconds before a missing or dead rank fails the others")
-      ->capture_default_str();
-  // Under srun no rank flags are needed: SLURM_PROCID, SLURM_NTASKS and the node list say it all.
-  cmd.parse_complete_callback([&cmd, &d] {
-    if (cmd.count("--world-size") == 0 && cmd.count("--rank") == 0 && models::rl::distributed_from_slurm(d))
-      std::cerr << "under Slurm: rank " << d.rank << " of " << d.world_size << ", rendezvous at " << d.master_addr << ":"
-                << d.master_port << "\n";
-  });
-}
-
-namespace {
-
-// The options every policy-training command takes.
-struct TrainArgs {
-  std::string config, resume, out, device = "cpu";
-  int threads = 2;
-  long long max_updates = -1;
-  models::rl::DistributedConfig distributed;
-};
-
-void add_train_options(CLI::App& cmd, TrainArgs& a, const std::string& config_help) {
-  cmd.add_option("--config", a.config, config_help);
-  cmd.add_option("--resume", a.resume, "checkpoint to continue from");
-  cmd.add_option("--out", a.out, "folder for latest.pt / best.pt")->capture_default_str();
-  cmd.add_option("--threads", a.threads, "torch intra-op threads")->capture_default_str();
-  cmd.add_option("--device", a.device, "cpu | cuda[:N]")->capture_default_str();
-  cmd.add_option("--max-updates", a.max_updates, "stop after this many updates (default: the config's steps)");
-  add_distributed_options(cmd, a.distributed);
+// The flags of a policy-training command: its config, where it writes, how many updates, its ranks.
+std::shared_ptr<TrainFlags> policy_train_flags(CLI::App& cmd, const std::string& out, const std::string& config_help) {
+  std::vector<std::string> keys = {"config", "resume", "out", "threads", "device", "max_updates"};
+  keys.insert(keys.end(), rank_keys().begin(), rank_keys().end());
+  return std::make_shared<TrainFlags>(cmd, out, keys, std::map<std::string, std::string>{{"config", config_help}});
 }
 
 // Sets up torch and the run from `a`, trains with progress lines on stderr, prints the result as
 // JSON on stdout.
-void run_training(const std::string& name, const TrainArgs& a, models::rl::TrainRun& run,
+void run_training(const std::string& name, const TrainCommandOptions& a, models::rl::TrainRun& run,
                   const std::function<models::rl::TrainResult(const models::rl::TrainHooks&)>& train) {
   SEGNAV_CHECK(!a.config.empty() || !a.resume.empty(), "give --config FILE (or --resume CKPT)");
   const auto info = models::configure_torch(a.threads);
@@ -78,7 +49,7 @@ void run_training(const std::string& name, const TrainArgs& a, models::rl::Train
   run.out_dir = a.out;
   run.device = a.device;
   run.distributed = a.distributed;
-  run.max_updates = a.max_updates;
+  run.max_updates = a.max_steps;
   const bool tty = ::isatty(2);
   std::cerr << "segnav train " << name << ": rank " << run.distributed.rank << "/" << run.distributed.world_size << ", "
             << info.intra_op_threads << " torch threads, libtorch " << info.version << ", out " << run.out_dir << "\n";
@@ -86,10 +57,7 @@ void run_training(const std::string& name, const TrainArgs& a, models::rl::Train
   hooks.on_update = [tty](const models::rl::TrainProgress& p) { print_progress(p, tty); };
   const auto result = train(hooks);
   if (tty) std::cerr << "\n";
-  nlohmann::json out = result.last.to_json();
-  out["checkpoint"] = result.checkpoint;
-  out["seconds"] = result.seconds;
-  std::cout << out.dump() << "\n";
+  print_train_result(result);
 }
 
 }  // namespace
@@ -98,31 +66,29 @@ void add_train_commands(CLI::App& app) {
   auto* train = app.add_subcommand("train", "train a learned agent");
   train->require_subcommand(1);
   auto* cmd = train->add_subcommand("goalreacher", "GoalReacher: DAgger from the follower, then PPO (DD-PPO ranks)");
-  auto args = std::make_shared<TrainArgs>();
-  args->out = "runs/goalreacher";
-  add_train_options(*cmd, *args, "GoalReacher config JSON (models/configs/goalreacher.json)");
-  cmd->callback([args] {
+  const auto flags = policy_train_flags(*cmd, "runs/goalreacher", "GoalReacher config JSON (models/configs/goalreacher.json)");
+  cmd->callback([flags] {
+    const auto args = flags->read();
     auto o = std::make_shared<models::rl::TrainOptions>();
-    o->config_given = !args->config.empty();
-    if (o->config_given) o->config = models::policy::GoalReacherConfig::load(args->config);
-    run_training("goalreacher", *args, *o, [o](const auto& hooks) { return models::rl::train_goalreacher(*o, hooks); });
+    o->config_given = !args.config.empty();
+    if (o->config_given) o->config = models::policy::GoalReacherConfig::load(args.config);
+    run_training("goalreacher", args, *o, [o](const auto& hooks) { return models::rl::train_goalreacher(*o, hooks); });
   });
 
   auto* lcmd = train->add_subcommand("lstde", "L-sTDE navigation model: DAgger from the exploring oracle, then PPO, "
                                                "S and G masked as the counterfactual setting asks");
-  auto largs = std::make_shared<TrainArgs>();
-  largs->out = "runs/lstde";
+  const auto lflags = policy_train_flags(*lcmd, "runs/lstde", "L-sTDE config JSON (models/configs/lstde.json)");
   auto setting = std::make_shared<std::string>();
-  add_train_options(*lcmd, *largs, "L-sTDE config JSON (models/configs/lstde.json)");
   lcmd->add_option("--setting", *setting,
                    "I (fact model), II (the counterfactual model pi-bar: S and G always masked) or III (randomly "
                    "masked); default: the config's");
-  lcmd->callback([largs, setting] {
+  lcmd->callback([lflags, setting] {
+    const auto args = lflags->read();
     auto o = std::make_shared<models::lstde::LstdeTrainOptions>();
-    o->config_given = !largs->config.empty();
-    if (o->config_given) o->config = models::lstde::LstdeConfig::load(largs->config);
+    o->config_given = !args.config.empty();
+    if (o->config_given) o->config = models::lstde::LstdeConfig::load(args.config);
     if (!setting->empty()) o->setting = models::lstde::setting_from_name(*setting);
-    run_training("lstde", *largs, *o, [o](const auto& hooks) { return models::lstde::train_lstde(*o, hooks); });
+    run_training("lstde", args, *o, [o](const auto& hooks) { return models::lstde::train_lstde(*o, hooks); });
   });
 
   auto* bench = app.get_subcommand("bench");
@@ -160,14 +126,8 @@ void add_train_commands(CLI::App& app) {
 }
 
 void add_export_lstde(CLI::App& app) {
-  auto* exported = app.get_subcommand("export")->add_subcommand("lstde", "an L-sTDE checkpoint's weights, config and metrics");
-  auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
-  exported->add_option("--ckpt", *in, "training checkpoint")->required();
-  exported->add_option("--out", *out, "output file")->required();
-  exported->callback([in, out] {
-    models::lstde::export_lstde(*in, *out);
-    std::cout << "wrote " << *out << " (" << std::filesystem::file_size(*out) << " bytes)\n";
-  });
+  add_export_command(*app.get_subcommand("export"), "lstde", "an L-sTDE checkpoint's weights, config and metrics",
+                     models::lstde::export_lstde);
 }
 
 }  // namespace segnav::backend::cli

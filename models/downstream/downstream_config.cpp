@@ -30,7 +30,9 @@ const TaskRow& row(Task task) {
   throw Error("unknown downstream task");
 }
 
-const FieldTable<DownstreamConfig>& fields() {
+}  // namespace
+
+const FieldTable<DownstreamConfig>& DownstreamConfig::fields() {
   using R = FieldTable<DownstreamConfig>::Range;
   static const FieldTable<DownstreamConfig> table = [] {
     FieldTable<DownstreamConfig> t;
@@ -58,8 +60,6 @@ const FieldTable<DownstreamConfig>& fields() {
   }();
   return table;
 }
-
-}  // namespace
 
 Task task_from_string(const std::string& name) {
   for (const auto& r : kTasks)

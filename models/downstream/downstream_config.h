@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "sims/core/fields.h"
 #include "sims/dataset/downstream_data.h"
 
 namespace segnav::models::downstream {
@@ -62,6 +63,8 @@ struct DownstreamConfig {
   static DownstreamConfig from_json(const nlohmann::json& json);
   static DownstreamConfig load(const std::string& path);
   static nlohmann::json schema();
+  // The fields' table (sims/core/fields.h): the command line's flags come from it.
+  static const FieldTable<DownstreamConfig>& fields();
 };
 
 }  // namespace segnav::models::downstream

@@ -17,7 +17,7 @@ packages=(
 )
 # --test: what only the tests need besides: a real one-node Slurm cluster (tests/slurm).
 if [ "${1:-}" = "--test" ]; then
-  packages+=(slurm-wlm slurm-client munge)
+  packages+=(slurm-wlm slurm-client munge iproute2)
 fi
 # Node.js and npm: Debian's, unless the machine already has a node with npm.
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)

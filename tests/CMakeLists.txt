@@ -9,6 +9,11 @@ function(segnav_test_options name)
   target_compile_options(${name} PRIVATE -O1)
 endfunction()
 
+# Every test runs with OpenMP's idle threads asleep (OMP_WAIT_POLICY=PASSIVE, as the server gives
+# its jobs: backend/jobs/process.h): under ctest -j2 two libtorch processes whose threads spin
+# starve each other, a 10 s test taking 90 s.
+set(SEGNAV_TEST_OMP "OMP_WAIT_POLICY=set:PASSIVE")
+
 # COST (optional, seconds): the longest tests start first, so that a fresh build without CTest's
 # timing records still keeps both cores busy to the end.
 function(segnav_add_test name source library)
@@ -22,7 +27,8 @@ function(segnav_add_test name source library)
   if(ARG_COST)
     set(cost ${ARG_COST})
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit COST ${cost})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS unit COST ${cost} ENVIRONMENT_MODIFICATION ${SEGNAV_TEST_OMP})
 endfunction()
 
 add_subdirectory(unit)

@@ -70,7 +70,7 @@ void LocalExecutor::start(const store::Job& job) {
   pid_t pid = -1;
   const int rc = spawn_process(
       {config_.worker_executable, "worker", "--job", std::to_string(job.id), "--data", config_.data_dir},
-      environment_with({"SEGNAV_EVENT_FD=3"}, "SEGNAV_EVENT_"), &actions, pid);
+      job_environment({"SEGNAV_EVENT_FD=3"}, "SEGNAV_EVENT_"), &actions, pid);
   posix_spawn_file_actions_destroy(&actions);
   ::close(fds[1]);
   if (rc != 0) {

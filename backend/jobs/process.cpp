@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <cerrno>
+#include <cstdlib>
 
 extern char** environ;
 
@@ -19,6 +20,11 @@ std::vector<std::string> environment_with(const std::vector<std::string>& set, c
   }
   out.insert(out.end(), set.begin(), set.end());
   return out;
+}
+
+std::vector<std::string> job_environment(std::vector<std::string> set, const std::string& drop_prefix) {
+  if (!std::getenv("OMP_WAIT_POLICY")) set.push_back("OMP_WAIT_POLICY=PASSIVE");
+  return environment_with(set, drop_prefix);
 }
 
 int spawn_process(const std::vector<std::string>& argv, const std::vector<std::string>& environment,

@@ -40,7 +40,7 @@ void forward(int sig) {
 
 int run_srun(const std::vector<std::string>& args, const std::vector<std::string>& extra_env) {
   pid_t pid = -1;
-  const int rc = spawn_process(args, environment_with(extra_env), nullptr, pid);
+  const int rc = spawn_process(args, job_environment(extra_env), nullptr, pid);
   SEGNAV_CHECK(rc == 0, "cannot run srun: " + std::string(std::strerror(rc)));
   g_srun = pid;
   // A signal that came while srun was starting is passed on now.

@@ -528,9 +528,10 @@ test('an experiment without page tables shows its results page\'s tables as tabl
     name: 'embodiment', part: 'navigation', scenes: 'val:1', episodes_per_scene: 1, envs: 1, threads: 1 } });
   await finished(job.id, 90_000);
   await page.goto(`${BASE}/${TOKEN ? `?token=${TOKEN}` : ''}#/jobs/${job.id}`);
-  const table = page.locator('[data-testid=experiment] table[data-testid=experiment-table]');
-  await table.first().waitFor({ timeout: 30_000 });
-  assert.equal(await table.count(), 1, 'Table 2');
+  // The page the last test left shows SegDT's tables until this job's view replaces them.
+  const table = page.locator('[data-testid=experiment] table[data-testid=experiment-table]', { hasText: "the paper's SPL" });
+  await table.waitFor({ timeout: 30_000 });
+  assert.equal(await page.locator('[data-testid=experiment] table[data-testid=experiment-table]').count(), 1, 'Table 2 alone');
   assert.deepEqual(await table.locator('thead th').allTextContents(),
     ['#', 'scene', 'episodes', 'SR', 'SPL', 'SoftSPL', "the paper's SPL (scene k)"]);
   assert.equal(await table.locator('thead th.paper').count(), 1);

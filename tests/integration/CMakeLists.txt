@@ -7,7 +7,8 @@ function(segnav_add_integration_test name source library)
   target_compile_definitions(${name} PRIVATE SEGNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   segnav_test_options(${name})
   segnav_torch_pch(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS integration TIMEOUT 120 ENVIRONMENT_MODIFICATION ${SEGNAV_TEST_OMP})
 endfunction()
 
 # A test that drives the real `segnav` executable (CTest passes it in SEGNAV_BINARY; the build
@@ -21,7 +22,8 @@ function(segnav_add_executable_test name source)
   segnav_test_options(${name})
   add_dependencies(${name} segnav)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>)
+                       PROPERTIES LABELS integration TIMEOUT 300 ENVIRONMENT SEGNAV_BINARY=$<TARGET_FILE:segnav>
+                                  ENVIRONMENT_MODIFICATION ${SEGNAV_TEST_OMP})
 endfunction()
 
 # DDS telemetry: the test drives segnav_telemetry_tool (segnav's telemetry commands alone) as

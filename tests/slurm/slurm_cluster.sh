@@ -34,11 +34,16 @@ stop_cluster() {
   done
 }
 
+# A TCP port no socket here uses (listening or connected), below the kernel's ephemeral range: the
+# tests that run beside this cluster take their outgoing connections' ports from that range, and a
+# port taken between the check and slurmctld's bind is a controller that never starts.
 free_port() {
-  local port
+  local low high port
+  read -r low high < /proc/sys/net/ipv4/ip_local_port_range
+  [ "$low" -gt 11000 ] || low=61000
   for _ in $(seq 200); do
-    port=$((20000 + RANDOM % 30000))
-    if ! (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then echo "$port"; return; fi
+    port=$((10000 + RANDOM % (low - 10000)))
+    if [ -z "$(ss -Htan "sport = :$port")" ]; then echo "$port"; return; fi
   done
   echo "no free port found" >&2
   return 1
@@ -108,12 +113,15 @@ export SLURM_CONF="$dir/slurm.conf"
 slurmctld -f "$SLURM_CONF"
 slurmd -f "$SLURM_CONF"
 
-# Ready: the node is idle in the partition.
-for _ in $(seq 150); do
-  if sinfo -h -N -o "%t" 2>/dev/null | grep -q "idle"; then
+# Ready: the node is idle in the partition, within 30 s (each sinfo bounded: without a controller
+# it waits for one), unless the controller has already given up.
+deadline=$((SECONDS + 30))
+while [ "$SECONDS" -lt "$deadline" ]; do
+  if timeout 5 sinfo -h -N -o "%t" 2>/dev/null | grep -q "idle"; then
     echo "export SLURM_CONF=$SLURM_CONF"
     exit 0
   fi
+  grep -q "fatal:" "$dir/log/slurmctld.log" 2>/dev/null && break
   sleep 0.2
 done
 echo "slurm_cluster.sh: the node did not come up idle in 30 s; logs in $dir/log" >&2

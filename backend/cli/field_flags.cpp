@@ -63,10 +63,16 @@ void FieldFlags::add(CLI::App& command, const nlohmann::json& field, const std::
   f.field = field;
   std::string text = help.empty() ? field.value("description", "") : help;
   if (field.contains("choices")) text += " (" + joined(field["choices"].get<std::vector<std::string>>(), " | ") + ")";
-  if (field.contains("min") || field.contains("max"))
-    text += " [" + (field.contains("min") ? field["min"].dump() : "-inf") + ", " +
-            (field.contains("max") ? field["max"].dump() : "inf") + "]";
   const std::string type = field["type"];
+  if (field.contains("min") || field.contains("max")) {
+    // An integer's bounds as integers: [1, 256], not [1.0, 256.0].
+    const bool integral = type == "integer" || (type == "list" && field.value("items", "") == "integer");
+    const auto bound = [&](const char* key, const char* none) {
+      if (!field.contains(key)) return std::string(none);
+      return integral ? std::to_string(field[key].get<long long>()) : field[key].dump();
+    };
+    text += " [" + bound("min", "-inf") + ", " + bound("max", "inf") + "]";
+  }
   const auto type_name = [](const std::string& t) {
     return t == "integer" ? "INT" : t == "number" ? "NUMBER" : t == "boolean" ? "BOOL" : t == "enum" ? "CHOICE" : "TEXT";
   };

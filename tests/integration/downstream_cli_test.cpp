@@ -47,6 +47,18 @@ TEST_F(DownstreamCliTest, ADatasetThenATrainingRunOnTheShippedEncoder) {
                          s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << wrong;
   EXPECT_NE(wrong.find("--kind pose"), std::string::npos) << wrong;
+  // Every config key is a flag, with the config table's help and range; a given one overrides
+  // the config file's value, and one out of range names its flag.
+  const auto help = run(segnav_binary() + " train downstream --help", s, true);
+  EXPECT_NE(help.find("samples per step [1, 4096]"), std::string::npos) << help;
+  EXPECT_NE(help.find("--freeze-encoder"), std::string::npos) << help;
+  std::ofstream(path("schedule.json")) << R"({"task": "scene_flow", "steps": 500, "batch": 4})";
+  const auto overridden = run(segnav_binary() + " train downstream --config " + path("schedule.json") + " --encoder " +
+                                  kEncoder + " --train-data " + path("motion_train") + " --val-data " +
+                                  path("motion_val") + " --steps 2 --threads 1",
+                              s, true);
+  ASSERT_EQ(s, 0) << overridden;
+  EXPECT_NE(overridden.find("after 2 steps"), std::string::npos) << "--steps over the file's 500: " << overridden;
 }
 
 TEST_F(DownstreamCliTest, RenderWritesTheFlowToASecondPose) {

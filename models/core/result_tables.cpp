@@ -281,7 +281,9 @@ ResultTable& ResultReport::table(ResultTable table) {
 std::string ResultReport::markdown() const {
   std::string out;
   for (std::size_t k = 0; k < tables_.size(); ++k) out += prose_before_[k] + table_markdown(tables_[k]);
-  return out + prose_.str();
+  const std::string tail = prose_.str();
+  if (tail.empty() && !tables_.empty()) out.pop_back();  // a section that ends with a table ends with its last row
+  return out + tail;
 }
 
 std::string tables_csv(const std::vector<ResultTable>& tables, const std::string& caption) {

@@ -71,6 +71,7 @@ class ResultReport {
   // Appends a table after the prose so far; add its rows through the reference (valid for the
   // report's life).
   ResultTable& table(ResultTable table);
+  // The prose and the tables in order; a blank line after each table unless it ends the report.
   std::string markdown() const;
   const std::deque<ResultTable>& tables() const { return tables_; }
   std::vector<ResultTable> table_list() const { return {tables_.begin(), tables_.end()}; }

@@ -165,6 +165,11 @@ TEST(ResultTables, AReportWritesItsTablesAsMarkdownThatReadsBackAsTheSameTables)
   EXPECT_DOUBLE_EQ(*again[0].rows[0].cells[1].high, 0.010);
 
   EXPECT_THROW(t2.add_row("x", {"1", "2"}), Error) << "more cells than columns";
+
+  // A report that ends with a table ends with its last row.
+  ResultReport last;
+  last.table(make_table("T", ".", "row", {"a"})).add_row("r", {"1"});
+  EXPECT_EQ(last.markdown(), "**T**.\n\n| row | a |\n|---|---|\n| r | 1 |\n");
 }
 
 }  // namespace

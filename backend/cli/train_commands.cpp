@@ -43,7 +43,7 @@ std::shared_ptr<TrainFlags> policy_train_flags(CLI::App& cmd, const std::string&
 // JSON on stdout.
 void run_training(const std::string& name, const TrainCommandOptions& a, models::rl::TrainRun& run,
                   const std::function<models::rl::TrainResult(const models::rl::TrainHooks&)>& train) {
-  SEGNAV_CHECK(!a.config.empty() || !a.resume.empty(), "give --config FILE (or --resume CKPT)");
+  check_config_given(a);
   const auto info = models::configure_torch(a.threads);
   run.resume = a.resume;
   run.out_dir = a.out;

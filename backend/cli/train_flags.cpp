@@ -48,6 +48,10 @@ TrainCommandOptions TrainFlags::read() const {
   return o;
 }
 
+void check_config_given(const TrainCommandOptions& a) {
+  SEGNAV_CHECK(!a.config.empty() || !a.resume.empty(), "give --config FILE (or --resume CKPT)");
+}
+
 void add_export_command(CLI::App& exports, const std::string& name, const std::string& summary,
                         std::function<void(const std::string& checkpoint, const std::string& out)> write) {
   auto* cmd = exports.add_subcommand(name, summary);

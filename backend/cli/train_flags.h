@@ -49,11 +49,14 @@ class TrainFlags {
 void add_export_command(CLI::App& exports, const std::string& name, const std::string& summary,
                         std::function<void(const std::string& checkpoint, const std::string& out)> write);
 
+// A training run starts from --config or continues from --resume: an error naming both otherwise.
+void check_config_given(const TrainCommandOptions& a);
+
 // A supervised trainer's options (the segmenter's, SegDT's) from the command's: its config from
 // --config (without it, --resume's checkpoint's), --dataset over the config's train.dataset.
 template <class TrainerOptions>
 TrainerOptions trainer_options(const TrainCommandOptions& a) {
-  SEGNAV_CHECK(!a.config.empty() || !a.resume.empty(), "give --config FILE (or --resume CKPT)");
+  check_config_given(a);
   TrainerOptions o;
   o.config_given = !a.config.empty();
   if (o.config_given) o.config = decltype(o.config)::load(a.config);

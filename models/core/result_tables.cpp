@@ -39,6 +39,13 @@ std::vector<std::string> pipe_cells(const std::string& line) {
   return cells;
 }
 
+// A column of the paper's values: its name says "paper", in any case.
+bool is_paper_column(const std::string& name) {
+  std::string lower = name;
+  for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return lower.find("paper") != std::string::npos;
+}
+
 // Markdown emphasis and code marks dropped: **a** -> a, `b` -> b.
 std::string plain(std::string s) {
   for (const char* mark : {"**", "`"})
@@ -158,9 +165,7 @@ std::vector<ResultTable> tables_from_markdown(const std::string& markdown) {
     const auto header = pipe_cells(lines[i]);
     table.row_header = header.empty() || header[0].empty() ? "row" : plain(header[0]);
     for (std::size_t c = 1; c < header.size(); ++c) {
-      std::string lower = header[c];
-      for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      table.columns.push_back({plain(header[c]), lower.find("paper") != std::string::npos});
+      table.columns.push_back({plain(header[c]), is_paper_column(header[c])});
     }
     std::size_t k = i + 2;
     for (; k < lines.size() && trim(lines[k]).rfind('|', 0) == 0; ++k) {
@@ -195,11 +200,7 @@ ResultTable make_table(std::string title, std::string caption, std::string row_h
   table.title = std::move(title);
   table.caption = std::move(caption);
   table.row_header = std::move(row_header);
-  for (const auto& name : columns) {
-    std::string lower = name;
-    for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    table.columns.push_back({name, lower.find("paper") != std::string::npos});
-  }
+  for (const auto& name : columns) table.columns.push_back({name, is_paper_column(name)});
   return table;
 }
 

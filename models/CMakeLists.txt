@@ -7,6 +7,7 @@ add_library(segnav_models
   core/checkpoint.cpp
   core/paper_values.cpp
   core/supervised_loop.cpp
+  core/seed_statistics.cpp
   policy/goalreacher_config.cpp
   policy/goalreacher.cpp
   rl/ppo.cpp

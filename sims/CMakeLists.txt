@@ -12,6 +12,7 @@ add_library(segnav_sim
   core/thread_pool.cpp
   core/marked_section.cpp
   core/atomic_file.cpp
+  core/file_hash.cpp
   scene/categories.cpp
   scene/scene.cpp
   scene/subdivide.cpp

@@ -46,6 +46,9 @@ void add_train_downstream(CLI::App& train) {
                 config.task.c_str(), config.init.c_str(), metric.name, result.metric, result.floor,
                 static_cast<long long>(result.val_samples), result.steps,
                 result.train_seconds, options.out.empty() ? "" : ("; wrote " + options.out).c_str());
+    if (result.test_metric)
+      std::printf("%s (%s encoder): test %s %.4f over %lld samples\n", config.task.c_str(), config.init.c_str(), metric.name,
+                  *result.test_metric, static_cast<long long>(result.test_samples));
   });
 }
 

@@ -138,7 +138,8 @@ void add_export_sac(CLI::App& app) {
   ckpt->excludes(select);
   cmd->add_option("--out", a->out, "policy file")->required();
   cmd->add_option("--encoder", a->encoder, "also write the encoder alone here (the downstream tasks start from it)");
-  cmd->add_option("--scenes", a->request.scenes, "--select: scenes scored on (val only: test is for the final number)")
+  cmd->add_option("--select-on,--scenes", a->request.scenes,
+                  "--select: scenes scored on (the selection split by default; never test, which is for the final number)")
       ->capture_default_str();
   cmd->add_option("--episodes-per-scene", a->request.episodes_per_scene, "--select: episodes per scene")
       ->capture_default_str();
@@ -167,7 +168,7 @@ void add_export_sac(CLI::App& app) {
         file << selection.to_json().dump(2) << "\n";
       }
       source = selection.scores[selection.best].checkpoint;
-      std::cout << "best by val SPL: " << source << "\n";
+      std::cout << "best by SPL on " << a->request.scenes << ": " << source << "\n";
     }
     models::sac::export_sac_policy(source, a->out);
     std::cout << "wrote " << a->out << " (" << std::filesystem::file_size(a->out) << " bytes)\n";

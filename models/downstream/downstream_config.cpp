@@ -55,7 +55,9 @@ const FieldTable<DownstreamConfig>& DownstreamConfig::fields() {
         .add("eval_samples", &DownstreamConfig::eval_samples, "validation samples of the periodic passes", R{1, 1e9})
         .add("seed", &DownstreamConfig::seed, "seed of initialisation and sampling")
         .add("train_data", &DownstreamConfig::train_data, "training dataset folder")
-        .add("val_data", &DownstreamConfig::val_data, "validation dataset folder");
+        .add("val_data", &DownstreamConfig::val_data, "validation dataset folder")
+        .add("test_data", &DownstreamConfig::test_data,
+             "optional test dataset folder: the final network is also measured on it, once");
     return t;
   }();
   return table;

@@ -55,6 +55,9 @@ struct DownstreamConfig {
   std::uint64_t seed = 0;
   std::string train_data;       // dataset folders (`segnav dataset downstream`)
   std::string val_data;
+  // Optional: the final network is also measured once on this dataset (the test scenes' data of
+  // the experiment's test table); nothing during training reads it.
+  std::string test_data;
 
   Task task_kind() const { return task_from_string(task); }
   bool pretrained() const { return init == "pretrained"; }

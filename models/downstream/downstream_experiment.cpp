@@ -8,10 +8,13 @@
 #include <sstream>
 
 #include "models/core/paper_values.h"
+#include "models/core/seed_statistics.h"
 #include "models/core/torch_runtime.h"
 #include "models/downstream/downstream_training.h"
 #include "sims/core/atomic_file.h"
 #include "sims/core/check.h"
+#include "sims/core/file_hash.h"
+#include "sims/core/text.h"
 #include "sims/core/marked_section.h"
 
 namespace segnav::models::downstream {
@@ -42,61 +45,173 @@ std::pair<int, int> sizes_of(const DownstreamDataSizes& d, ds::DownstreamKind ki
 }
 
 // Whether the folder's index describes the dataset the request asks for.
-bool dataset_matches(const std::string& dir, ds::DownstreamKind kind, int count, const DownstreamDataSizes& d) {
+bool dataset_matches(const std::string& dir, ds::DownstreamKind kind, const std::string& split, int count,
+                     const DownstreamDataSizes& d) {
   std::ifstream in(fs::path(dir) / "index.json");
   if (!in) return false;
   const auto j = nlohmann::json::parse(in, nullptr, false);
-  return j.is_object() && j.value("kind", "") == ds::downstream_kind_name(kind) && j.value("count", -1) == count &&
+  return j.is_object() && j.value("kind", "") == ds::downstream_kind_name(kind) && j.value("scenes", "") == split &&
+         j.value("count", -1) == count &&
          j.value("width", -1) == d.width && j.value("height", -1) == d.height && j.value("seed", -1LL) == static_cast<long long>(d.seed);
 }
 
-struct Stats {
-  double mean = 0, std = 0;
-};
-Stats stats_of(const std::vector<double>& v) {
-  Stats s;
-  if (v.empty()) return s;
-  for (double x : v) s.mean += x;
-  s.mean /= static_cast<double>(v.size());
-  if (v.size() > 1) {
-    for (double x : v) s.std += (x - s.mean) * (x - s.mean);
-    s.std = std::sqrt(s.std / static_cast<double>(v.size() - 1));
-  }
-  return s;
-}
+// Pose accuracy is printed in percent (the metric's description says so), the rest as measured.
+double shown(Task task, double v) { return task == Task::kPose ? 100 * v : v; }
 
-std::string format_value(Task task, double v) {
+std::string format_value(Task task, double v, bool with_sign = false) {
   char buf[32];
-  if (task == Task::kPose) std::snprintf(buf, sizeof buf, "%.1f %%", 100 * v);
-  else if (task == Task::kNormal) std::snprintf(buf, sizeof buf, "%.1f", v);
-  else std::snprintf(buf, sizeof buf, "%.3f", v);
+  const char* format = task == Task::kNormal || task == Task::kPose ? (with_sign ? "%+.1f" : "%.1f")
+                                                                    : (with_sign ? "%+.3f" : "%.3f");
+  std::snprintf(buf, sizeof buf, format, shown(task, v));
   return buf;
 }
 
-std::string format_stats(Task task, const Stats& s, std::size_t n) {
-  if (n == 0) return "–";
-  return format_value(task, s.mean) + (n > 1 ? " ± " + format_value(task, s.std) : "");
+// "mean [low, high]" over the seeds; the mean alone for one seed; "–" for none.
+std::string format_interval(Task task, const SeedInterval& s, bool with_sign = false) {
+  if (s.runs == 0) return "–";
+  if (s.runs == 1) return format_value(task, s.mean, with_sign);
+  return format_value(task, s.mean, with_sign) + " [" + format_value(task, s.low, with_sign) + ", " +
+         format_value(task, s.high, with_sign) + "]";
 }
 
-// A finished run's record when it was trained with config `c` (read through from_json, so a record
-// written before a field existed matches when the field has its default); null otherwise.
-nlohmann::json kept_run(const nlohmann::json& record, const DownstreamConfig& c) {
-  if (!record.is_object() || !record.contains("config") || !record.contains("metric")) return nullptr;
+// The generator's parameters of a dataset folder: its index without the shard list.
+nlohmann::json dataset_parameters(const std::string& dir) {
+  const auto path = (fs::path(dir) / "index.json").string();
+  std::ifstream in(path);
+  SEGNAV_CHECK(in, path + ": cannot read the dataset's index");
+  auto j = nlohmann::json::parse(in, nullptr, false);
+  SEGNAV_CHECK(j.is_object(), path + ": not a JSON object");
+  j.erase("shards");
+  return j;
+}
+
+// What a kept run must match to stand for a new one: the config without its data folders (read
+// through from_json, so a field added since takes its default), the encoder's content and the
+// train and val datasets' generator parameters. The test data does not change the run; its
+// parameters are kept beside the test metric (test_dataset) and must match where it is read.
+nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash) {
+  auto config = DownstreamConfig::from_json(c.to_json()).to_json();
+  for (const char* k : {"train_data", "val_data", "test_data"}) config.erase(k);
+  return {{"config", config},
+          {"encoder_hash", encoder_hash},
+          {"datasets", {{"train", dataset_parameters(c.train_data)}, {"val", dataset_parameters(c.val_data)}}}};
+}
+
+// A finished run's record when its key is `key` (and, with `test`, its test metric is on the
+// dataset whose parameters are `test`); null otherwise.
+nlohmann::json kept_run(const nlohmann::json& record, const nlohmann::json& key, const nlohmann::json& test) {
+  if (!record.is_object() || !record.contains("key") || !record.contains("metric")) return nullptr;
+  if (!test.is_null() && (!record.contains("test_metric") || record.value("test_dataset", nlohmann::json()) != test))
+    return nullptr;
+  auto kept = record["key"];
   try {
-    if (DownstreamConfig::from_json(record["config"]).to_json() == c.to_json()) return record;
-  } catch (const Error&) {
+    // Normalised like run_key: a record from before a config field existed still matches.
+    auto config = kept.at("config");
+    config["train_data"] = config["val_data"] = config["test_data"] = "";
+    kept["config"] = DownstreamConfig::from_json(config).to_json();
+    for (const char* k : {"train_data", "val_data", "test_data"}) kept["config"].erase(k);
+  } catch (const std::exception&) {
+    return nullptr;
   }
-  return nullptr;
+  return kept == key ? record : nullptr;
+}
+
+// Within 5 % of the floor: no better than predicting the training mean (or the commonest class).
+bool at_floor(const TaskMetric& metric, double value, double floor) {
+  return metric.higher_is_better ? value <= 1.05 * floor : value >= 0.95 * floor;
+}
+
+// One task's runs on one split, seed by seed per initialisation.
+struct SplitRuns {
+  double floor = 0;
+  std::map<std::string, std::vector<double>> by_init;
+};
+
+// The verdict of a row: "not learned" when both initialisations end at the floor; otherwise the
+// side the paired interval of pretrained − scratch points to, or "neither" when it spans 0.
+std::string verdict_of(const TaskMetric& metric, const SplitRuns& runs, const SeedInterval& scratch,
+                       const SeedInterval& pretrained, const SeedInterval& difference) {
+  if (scratch.runs == 0 || pretrained.runs == 0) return "–";
+  if (at_floor(metric, scratch.mean, runs.floor) && at_floor(metric, pretrained.mean, runs.floor)) return "not learned";
+  if (difference.runs < 2) return (metric.higher_is_better ? difference.mean > 0 : difference.mean < 0) ? "pretrained (1 seed)" : "scratch (1 seed)";
+  if (difference.low > 0) return metric.higher_is_better ? "pretrained" : "scratch";
+  if (difference.high < 0) return metric.higher_is_better ? "scratch" : "pretrained";
+  return "neither";
+}
+
+struct SplitSummary {
+  int pretrained = 0, scratch = 0, neither = 0, not_learned = 0;
+  std::vector<std::string> flows_learned, flows_missed;  // EPE <= 0.8 x floor for both initialisations
+};
+
+// One split's table (val or test) and its rows as data.
+nlohmann::json add_split_table(ResultReport& md, const std::string& title, const std::string& caption,
+                               const std::vector<std::string>& tasks, const std::map<std::string, SplitRuns>& splits,
+                               SplitSummary& summary) {
+  auto& table = md.table(make_table(title, caption, "task",
+                                    {"metric", "floor: one prediction", "from scratch", "SAC-pretrained",
+                                     "pretrained − scratch (paired)", "÷ floor (scratch / pretrained)", "better",
+                                     "paper: scratch", "paper: embodiment"}));
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& name : tasks) {
+    const Task task = task_from_string(name);
+    const auto metric = task_metric(task);
+    const auto& runs = splits.at(name);
+    const auto find = [&](const char* init) {
+      const auto it = runs.by_init.find(init);
+      return it == runs.by_init.end() ? std::vector<double>{} : it->second;
+    };
+    const auto scratch_runs = find("scratch"), pretrained_runs = find("pretrained");
+    const auto scratch = seed_interval(scratch_runs), pretrained = seed_interval(pretrained_runs);
+    const auto difference = paired_seed_difference(scratch_runs, pretrained_runs);
+    const auto verdict = verdict_of(metric, runs, scratch, pretrained, difference);
+    if (verdict == "not learned") ++summary.not_learned;
+    else if (verdict.rfind("pretrained", 0) == 0) ++summary.pretrained;
+    else if (verdict.rfind("scratch", 0) == 0) ++summary.scratch;
+    else if (verdict == "neither") ++summary.neither;
+    char ratio[64] = "–";
+    if (scratch.runs > 0 && pretrained.runs > 0 && runs.floor > 0)
+      std::snprintf(ratio, sizeof ratio, "%.2f / %.2f", scratch.mean / runs.floor, pretrained.mean / runs.floor);
+    if ((task == Task::kOpticalFlow || task == Task::kSceneFlow) && scratch.runs > 0 && pretrained.runs > 0) {
+      const bool learned = scratch.mean <= 0.8 * runs.floor && pretrained.mean <= 0.8 * runs.floor;
+      (learned ? summary.flows_learned : summary.flows_missed).push_back(name);
+    }
+    const auto& paper = paper_row(task);
+    table.add_row(name, {std::string(metric.description) + (task == Task::kPose ? " (%)" : ""),
+                         format_value(task, runs.floor), format_interval(task, scratch), format_interval(task, pretrained),
+                         format_interval(task, difference, true), ratio, verdict, format_value(task, paper.scratch),
+                         format_value(task, paper.pretrained)});
+    rows.push_back({{"task", name}, {"metric", metric.name}, {"higher_is_better", metric.higher_is_better},
+                    {"floor", runs.floor}, {"scratch", scratch_runs}, {"pretrained", pretrained_runs},
+                    {"scratch_interval", scratch.to_json()}, {"pretrained_interval", pretrained.to_json()},
+                    {"pretrained_minus_scratch", difference.to_json()}, {"better", verdict},
+                    {"paper_scratch", paper.scratch}, {"paper_pretrained", paper.pretrained}});
+  }
+  return rows;
+}
+
+std::string summary_text(const SplitSummary& s, int tasks) {
+  std::string text = "Of " + std::to_string(tasks) + " tasks the SAC-pretrained encoder is better on " +
+                     std::to_string(s.pretrained) + ", training from scratch on " + std::to_string(s.scratch) +
+                     ", neither (the paired interval spans 0) on " + std::to_string(s.neither) + ", and " +
+                     std::to_string(s.not_learned) + " are not learned (the paper: pretrained better on 4 of 5).";
+  if (!s.flows_learned.empty() || !s.flows_missed.empty()) {
+    text += " Flows learned by both initialisations (EPE ≤ 0.8 × floor): " +
+            (s.flows_learned.empty() ? std::string("none") : joined(s.flows_learned, ", ")) + "; not: " +
+            (s.flows_missed.empty() ? std::string("none") : joined(s.flows_missed, ", ")) + ".";
+  }
+  return text;
 }
 
 }  // namespace
 
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& r, ds::DownstreamKind kind,
                                       const std::string& split, const std::function<void(const std::string&)>& log) {
+  SEGNAV_CHECK(split == "train" || split == "val" || split == "test", "downstream dataset split: train, val or test, not '" + split + "'");
   const auto [train_count, val_count] = sizes_of(r.data, kind);
   const int count = split == "train" ? train_count : val_count;
   const std::string dir = (fs::path(r.data_dir) / (std::string(ds::downstream_kind_name(kind)) + "_" + split)).string();
-  if (dataset_matches(dir, kind, count, r.data)) return dir;
+  if (dataset_matches(dir, kind, split, count, r.data)) return dir;
   ds::DownstreamRequest g;
   g.kind = kind;
   g.scenes = split;
@@ -122,25 +237,22 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   const auto start = Clock::now();
   const torch::Device device = parse_device(r.device);
   fs::create_directories(r.runs_dir);
+  const std::string encoder_hash = file_content_hash(r.schedule.encoder);
 
   nlohmann::json runs = nlohmann::json::array();
-  nlohmann::json rows = nlohmann::json::array();
   double train_seconds = 0;
   int trained_here = 0;
-  int pretrained_better = 0, compared = 0;
-  ResultReport md;
-  auto& table = md.table(make_table(
-      "Table 3, downstream tasks", std::string(" (") + (r.schedule.freeze_encoder ? "both encoders frozen" : "encoders fine-tuned") +
-                                       "; the val scenes' data).",
-      "task", {"metric", "floor: one prediction", "from scratch", "SAC-pretrained", "better", "paper: scratch", "paper: embodiment"}));
+  std::map<std::string, SplitRuns> val_runs, test_runs;
   for (const auto& name : r.tasks) {
     const Task task = task_from_string(name);
     const auto kind = dataset_kind(task);
     const auto train_dir = ensure_downstream_dataset(r, kind, "train", log);
     const auto val_dir = ensure_downstream_dataset(r, kind, "val", log);
-    const double floor = mean_target_floor(task_tensors(open_task_dataset(train_dir, task), task, train_dir),
-                                           task_tensors(open_task_dataset(val_dir, task), task, val_dir), task);
-    std::map<std::string, std::vector<double>> by_init;
+    const auto test_dir = r.test ? ensure_downstream_dataset(r, kind, "test", log) : std::string();
+    const auto train_tensors = task_tensors(open_task_dataset(train_dir, task), task, train_dir);
+    val_runs[name].floor = mean_target_floor(train_tensors, task_tensors(open_task_dataset(val_dir, task), task, val_dir), task);
+    if (r.test)
+      test_runs[name].floor = mean_target_floor(train_tensors, task_tensors(open_task_dataset(test_dir, task), task, test_dir), task);
     for (const auto& init : r.inits) {
       for (int seed = 0; seed < r.seeds; ++seed) {
         DownstreamConfig c = r.schedule;
@@ -149,17 +261,27 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
         c.seed = static_cast<std::uint64_t>(seed);
         c.train_data = train_dir;
         c.val_data = val_dir;
+        c.test_data = test_dir;
         c.validate();
         const std::string run = name + "_" + init + (c.freeze_encoder ? "_frozen" : "") + "_seed" + std::to_string(seed);
         const fs::path run_file = fs::path(r.runs_dir) / (run + ".json");
+        const auto key = run_key(c, encoder_hash);
+        const auto test_dataset = r.test ? dataset_parameters(test_dir) : nlohmann::json();
         nlohmann::json record;
-        if (std::ifstream in(run_file); in) record = kept_run(nlohmann::json::parse(in, nullptr, false), c);
+        if (std::ifstream in(run_file); in)
+          record = kept_run(nlohmann::json::parse(in, nullptr, false), key, test_dataset);
         if (record.is_null()) {
           ++trained_here;
           log("training " + run + " (" + std::to_string(c.steps) + " steps)");
           const auto result = train_downstream(c, "", device);
-          record = {{"run", run}, {"config", c.to_json()}, {"metric", result.metric}, {"train_seconds", result.train_seconds},
+          record = {{"run", run}, {"key", key}, {"config", c.to_json()}, {"metric", result.metric},
+                    {"floor", result.floor}, {"train_seconds", result.train_seconds},
                     {"train_samples", result.train_samples}, {"val_samples", result.val_samples}};
+          if (result.test_metric) {
+            record["test_metric"] = *result.test_metric;
+            record["test_samples"] = result.test_samples;
+            record["test_dataset"] = test_dataset;
+          }
           write_file_atomically(run_file.string(), record.dump(2) + "\n");
         } else {
           log("kept " + run + " from " + run_file.string());
@@ -169,52 +291,50 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
                       record["metric"].get<double>(), record["train_seconds"].get<double>());
         log(line);
         train_seconds += record["train_seconds"].get<double>();
-        by_init[init].push_back(record["metric"].get<double>());
+        val_runs[name].by_init[init].push_back(record["metric"].get<double>());
+        if (r.test) test_runs[name].by_init[init].push_back(record["test_metric"].get<double>());
         runs.push_back(record);
       }
     }
-    const auto metric = task_metric(task);
-    const auto scratch = stats_of(by_init["scratch"]), pretrained = stats_of(by_init["pretrained"]);
-    std::string better = "–";
-    if (!by_init["scratch"].empty() && !by_init["pretrained"].empty()) {
-      const bool p = metric.higher_is_better ? pretrained.mean > scratch.mean : pretrained.mean < scratch.mean;
-      better = p ? "pretrained" : "scratch";
-      pretrained_better += p ? 1 : 0;
-      ++compared;
-    }
-    const auto& paper = paper_row(task);
-    table.add_row(name, {metric.description, format_value(task, floor), format_stats(task, scratch, by_init["scratch"].size()),
-                         format_stats(task, pretrained, by_init["pretrained"].size()), better,
-                         format_value(task, paper.scratch), format_value(task, paper.pretrained)});
-    rows.push_back({{"task", name}, {"metric", metric.name}, {"higher_is_better", metric.higher_is_better}, {"floor", floor},
-                    {"scratch", by_init["scratch"]}, {"pretrained", by_init["pretrained"]},
-                    {"scratch_mean", scratch.mean}, {"scratch_std", scratch.std},
-                    {"pretrained_mean", pretrained.mean}, {"pretrained_std", pretrained.std}, {"better", better},
-                    {"paper_scratch", paper.scratch}, {"paper_pretrained", paper.pretrained}});
   }
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
   const auto& s = r.schedule;
+  const std::string mode = s.freeze_encoder ? "both encoders frozen" : "encoders fine-tuned";
+  ResultReport md;
+  SplitSummary val_summary, test_summary;
+  const auto val_rows = add_split_table(md, "Table 3, downstream tasks", " (" + mode + "; the val scenes' data).", r.tasks,
+                                        val_runs, val_summary);
+  nlohmann::json test_rows;
+  if (r.test)
+    test_rows = add_split_table(md, "Table 3 on the test scenes' data", " (" + mode + "; measured once, nothing chosen on it).",
+                                r.tasks, test_runs, test_summary);
+  char encoder_lr[64] = "";
+  if (!s.freeze_encoder && s.encoder_learning_rate > 0) std::snprintf(encoder_lr, sizeof encoder_lr, ", the encoder's %g", s.encoder_learning_rate);
   char tail[1024];
   std::snprintf(tail, sizeof tail,
-                "Mean ± standard deviation over %d seed(s) per cell, each the final network after %lld steps of %d "
-                "samples (Adam %g, %s encoder), measured once on the val scenes' dataset. The SAC-pretrained encoder "
-                "is better on %d of %d tasks (the paper: 4 of 5). The floor is one prediction for every val sample: "
-                "the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose %d / %d pairs, depth and normals "
-                "%d / %d frames, flows %d / %d clips (train / val). Encoder: `%s`. Training time of the %d runs %.0f "
-                "min; this invocation trained %d of them in %.0f min of wall time (the others were kept from an "
-                "earlier one).\n",
-                r.seeds, static_cast<long long>(s.steps), s.batch, s.learning_rate, s.freeze_encoder ? "frozen" : "fine-tuned",
-                pretrained_better, compared, r.data.width, r.data.height, r.data.pose_train, r.data.pose_val,
-                r.data.geometry_train, r.data.geometry_val, r.data.motion_train, r.data.motion_val, s.encoder.c_str(),
+                "Mean over %d seed(s) per cell with its 95 %% interval (Student's t), each the final network after %lld "
+                "steps of %d samples (Adam %g%s, %s encoder); pretrained − scratch is paired by seed, and a task whose "
+                "two initialisations both end within 5 %% of the floor is not learned. The floor is one prediction for "
+                "every sample: the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose "
+                "%d / %d pairs, depth and normals %d / %d frames, flows %d / %d clips (train / val%s). Encoder: `%s` "
+                "(content %s). Training time of the %d runs %.0f min; this invocation trained %d of them in %.0f min "
+                "of wall time (the others were kept from an earlier one).",
+                r.seeds, static_cast<long long>(s.steps), s.batch, s.learning_rate, encoder_lr, s.freeze_encoder ? "frozen" : "fine-tuned",
+                r.data.width, r.data.height, r.data.pose_train, r.data.pose_val, r.data.geometry_train, r.data.geometry_val,
+                r.data.motion_train, r.data.motion_val, r.test ? "; test as val" : "", s.encoder.c_str(), encoder_hash.c_str(),
                 static_cast<int>(runs.size()), train_seconds / 60, trained_here, wall / 60);
-  md << tail;
+  md << tail << " Val: " << summary_text(val_summary, static_cast<int>(r.tasks.size()));
+  if (r.test) md << " Test: " << summary_text(test_summary, static_cast<int>(r.tasks.size()));
+  md << "\n";
   DownstreamExperimentResult out;
   out.markdown = md.markdown();
   out.tables = md.table_list();
-  out.json = {{"rows", rows}, {"runs", runs}, {"seeds", r.seeds}, {"pretrained_better", pretrained_better},
-              {"tasks_compared", compared}, {"wall_seconds", wall}, {"train_seconds", train_seconds},
-              {"runs_trained_here", trained_here},
+  out.json = {{"rows", val_rows}, {"runs", runs}, {"seeds", r.seeds}, {"encoder_hash", encoder_hash},
+              {"pretrained_better", val_summary.pretrained}, {"scratch_better", val_summary.scratch},
+              {"neither", val_summary.neither}, {"not_learned", val_summary.not_learned},
+              {"wall_seconds", wall}, {"train_seconds", train_seconds}, {"runs_trained_here", trained_here},
               {"schedule", s.to_json()}};
+  if (r.test) out.json["test_rows"] = test_rows;
   return out;
 }
 

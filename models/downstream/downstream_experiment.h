@@ -1,12 +1,17 @@
 // `segnav experiment embodiment --part downstream`: the embodiment paper's Table 3 in our world.
 // Each of the five tasks is trained with the same schedule twice, its encoder starting from the SAC
 // PointGoal checkpoint ("pretrained") and from scratch, over `seeds` seeds; the final network of
-// every run is measured once on the val scenes' dataset (no selection). The table gives mean and
-// standard deviation over the seeds beside the paper's numbers, and the total wall time.
+// every run is measured once on the val scenes' dataset (no selection), and with `test` once more
+// on the test scenes' dataset. Each cell is the mean over seeds with its 95 % interval (Student's
+// t); pretrained − scratch is paired by seed. A task where both initialisations end within 5 % of
+// the floor (one prediction for every sample) is "not learned", neither a win nor a loss.
 //
 // Datasets are generated under data_dir when missing (or when their index disagrees with the
-// request); every finished run is kept as runs_dir/<task>_<init>[_frozen]_seed<k>.json, and a run whose
-// file holds the same config is not trained again (an interrupted experiment continues).
+// request). Every finished run is kept as runs_dir/<task>_<init>[_frozen]_seed<k>.json (the run
+// records, committed under docs/results/runs/); a run is not trained again when its record's key
+// matches: the config without its data folders, the encoder file's content hash, and the train and
+// val datasets' generator parameters (their index without the shard list); with `test`, the
+// record's test metric must also be on test data of the same parameters.
 #pragma once
 
 #include <functional>
@@ -33,10 +38,13 @@ struct DownstreamExperimentRequest {
   DownstreamConfig schedule;  // everything but task, init, seed and the data folders
   std::vector<std::string> tasks = {"pose", "depth", "normal", "optical_flow", "scene_flow"};
   std::vector<std::string> inits = {"scratch", "pretrained"};
-  int seeds = 3;
-  DownstreamDataSizes data;
+  int seeds = 5;
+  DownstreamDataSizes data;  // the test split's sizes are val's
+  // Also measure every run's final network on the test scenes' data (the test table). Nothing is
+  // chosen from it; a kept run without a test measurement is trained again.
+  bool test = false;
   std::string data_dir = "data/downstream";
-  std::string runs_dir = "out/experiments/downstream";
+  std::string runs_dir = "docs/results/runs/embodiment_downstream";
   int threads = 2;
   std::string device = "cpu";
 };
@@ -47,8 +55,8 @@ struct DownstreamExperimentResult {
   std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
-// The dataset folder for a kind and split ("<data_dir>/<kind>_<split>"), generated when missing
-// or different from the request.
+// The dataset folder for a kind and split (train | val | test: "<data_dir>/<kind>_<split>"),
+// generated when missing or different from the request.
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& request, sim::dataset::DownstreamKind kind,
                                       const std::string& split, const std::function<void(const std::string&)>& log);
 

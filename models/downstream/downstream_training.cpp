@@ -160,6 +160,12 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   const auto val = task_tensors(open_task_dataset(config.val_data, task), task, config.val_data);
   SEGNAV_CHECK(train.frames.sizes().slice(1) == val.frames.sizes().slice(1),
                config.val_data + ": its samples differ in size from " + config.train_data + "'s");
+  std::optional<TaskTensors> test;
+  if (!config.test_data.empty()) {
+    test = task_tensors(open_task_dataset(config.test_data, task), task, config.test_data);
+    SEGNAV_CHECK(train.frames.sizes().slice(1) == test->frames.sizes().slice(1),
+                 config.test_data + ": its samples differ in size from " + config.train_data + "'s");
+  }
 
   torch::manual_seed(config.seed);
   const auto sizes = encoder_sizes(config.encoder);
@@ -235,6 +241,10 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   result.floor = mean_target_floor(train, val, task);
   result.train_samples = train.size();
   result.val_samples = val.size();
+  if (test) {
+    result.test_metric = evaluate_task(net, *test, task, 0, config.batch, device);
+    result.test_samples = test->size();
+  }
   if (hooks.on_progress) {
     DownstreamProgress p;
     p.step = step;

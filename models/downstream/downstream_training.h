@@ -61,12 +61,15 @@ struct DownstreamHooks {
 struct DownstreamResult {
   double metric = 0;      // on the whole val dataset after the last step (no selection)
   double floor = 0;       // mean_target_floor on the same data
+  std::optional<double> test_metric;  // the final network on test_data, when the config names it
+  std::int64_t test_samples = 0;
   long long steps = 0;
   double train_seconds = 0;
   std::int64_t train_samples = 0, val_samples = 0;
 };
 
-// Trains one task from `config` and evaluates the final network on val_data; writes the
+// Trains one task from `config` and evaluates the final network on val_data (and test_data when
+// given); writes the
 // checkpoint (model "downstream") to `checkpoint` when it is not empty.
 DownstreamResult train_downstream(const DownstreamConfig& config, const std::string& checkpoint, torch::Device device,
                                   const DownstreamHooks& hooks = {});

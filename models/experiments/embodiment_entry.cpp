@@ -11,16 +11,18 @@ namespace {
 
 struct EmbodimentOptions {
   std::string part = "navigation";
-  // Navigation's policy (default: the reference, sac_pointgoal_drq.pt), or downstream's pretrained
-  // encoder (default: sac_pointgoal.pt, the file its published runs used).
+  // Navigation's policy, or downstream's pretrained encoder (default for both: the reference,
+  // sac_pointgoal_drq.pt).
   std::string checkpoint;
   sac::SacEvaluationPlan navigation;
+  std::vector<std::string> compare;  // navigation: further policies on the same episodes
   std::vector<std::string> tasks = downstream::DownstreamExperimentRequest{}.tasks;
   std::vector<std::string> inits = downstream::DownstreamExperimentRequest{}.inits;
   int seeds = downstream::DownstreamExperimentRequest{}.seeds;
   std::string schedule;  // downstream config JSON (empty: the built-in DownstreamConfig)
   long long steps = 0;   // 0: the schedule's
   bool freeze_encoder = false;
+  bool test = false;
   std::string data_dir = downstream::DownstreamExperimentRequest{}.data_dir;
   std::string runs_dir = downstream::DownstreamExperimentRequest{}.runs_dir;
   downstream::DownstreamDataSizes data;
@@ -35,15 +37,18 @@ const FieldTable<O>& embodiment_table() {
   static const auto t = FieldTable<O>()
       .choice("part", &O::part, {"navigation", "downstream"}, "navigation (Table 2) or downstream (Table 3)")
       .add("checkpoint", &O::checkpoint,
-           "SAC policy (segnav export sac) or learner checkpoint: navigation's policy (empty: "
-           "models/checkpoints/sac_pointgoal_drq.pt, the reference), downstream's pretrained encoder (empty: "
-           "models/checkpoints/sac_pointgoal.pt)")
+           "SAC policy (segnav export sac) or learner checkpoint: navigation's policy, or downstream's pretrained "
+           "encoder (empty: models/checkpoints/sac_pointgoal_drq.pt, the reference)")
       .flag("--ckpt").path("server")
       .add("scenes", &O::navigation, &sac::SacEvaluationPlan::scenes, "navigation: evaluation scenes")
       .add("episodes_per_scene", &O::navigation, &sac::SacEvaluationPlan::episodes_per_scene,
            "navigation: PointGoal episodes per scene", {1, 100000})
       .add("seed", &O::navigation, &sac::SacEvaluationPlan::seed, "navigation: episode seed")
       .add("envs", &O::navigation, &sac::SacEvaluationPlan::envs, "navigation: environments run side by side", {1, 64})
+      .add("compare", &O::compare,
+           "navigation: further SAC policies run on the same episodes, one row each in the table by what the "
+           "policy reads (e.g. models/checkpoints/sac_pointgoal_no_waypoints.pt)")
+      .path("server")
       .add("tasks", &O::tasks, "downstream: tasks")
       .add("inits", &O::inits, "downstream: encoder initialisations (scratch, pretrained)")
       .add("seeds", &O::seeds, "downstream: seeds per task and initialisation", {1, 100})
@@ -54,6 +59,10 @@ const FieldTable<O>& embodiment_table() {
       .add("freeze_encoder", &O::freeze_encoder,
            "downstream: train the heads only, over fixed encoders (the results page's section 'experiment "
            "embodiment downstream frozen')")
+      .add("test", &O::test,
+           "downstream: also measure every run's final network on the test scenes' data, once (the test table; "
+           "the encoder goes through its test ledger)")
+      .flag("--with-test")
       .add("data_dir", &O::data_dir, "downstream: dataset folder (generated when missing)").flag("--data").path("data")
       .add("runs_dir", &O::runs_dir, "downstream: finished runs, kept so an interrupted experiment continues")
       .flag("--runs").path("data")
@@ -75,11 +84,15 @@ ExperimentPlan plan_navigation(const O& o) {
   r.threads = o.threads;
   r.device = o.device;
   r.checkpoint = o.checkpoint.empty() ? "models/checkpoints/sac_pointgoal_drq.pt" : o.checkpoint;
+  r.compare = o.compare;
   ExperimentPlan plan;
   plan.output_name = "embodiment_navigation";
   plan.describe = std::to_string(r.episodes_per_scene) + " PointGoal episodes per scene of " + r.scenes;
   plan.threads = o.threads;
-  if (touches_test_split(r.scenes)) plan.test_checkpoints = {r.checkpoint};
+  if (touches_test_split(r.scenes)) {
+    plan.test_checkpoints = r.compare;
+    plan.test_checkpoints.insert(plan.test_checkpoints.begin(), r.checkpoint);
+  }
   plan.run = [r](const Progress&) {
     auto result = sac::run_embodiment_navigation(r);
     return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
@@ -94,10 +107,11 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
     r.schedule = read_option_file("schedule", shown, [&] { return downstream::DownstreamConfig::load(o.schedule); });
   if (o.steps > 0) r.schedule.steps = o.steps;
   if (o.freeze_encoder) r.schedule.freeze_encoder = true;
-  r.schedule.encoder = o.checkpoint.empty() ? "models/checkpoints/sac_pointgoal.pt" : o.checkpoint;
+  r.schedule.encoder = o.checkpoint.empty() ? "models/checkpoints/sac_pointgoal_drq.pt" : o.checkpoint;
   r.tasks = o.tasks;
   r.inits = o.inits;
   r.seeds = o.seeds;
+  r.test = o.test;
   r.data = o.data;
   r.data.height = r.data.width;
   r.data_dir = o.data_dir;
@@ -110,6 +124,7 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
   plan.describe = std::to_string(r.tasks.size()) + " tasks x " + std::to_string(r.inits.size()) + " initialisations x " +
                   std::to_string(r.seeds) + " seeds";
   plan.threads = o.threads;
+  if (r.test) plan.test_checkpoints = {r.schedule.encoder};
   plan.run = [r](const Progress& progress) {
     auto result = downstream::run_downstream_experiment(r, progress);
     return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));

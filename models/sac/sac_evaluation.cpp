@@ -49,7 +49,7 @@ sim::env::EvaluationResult evaluate_sac(SacPolicy& policy, const SacConfig& conf
     for (int i = 0; i < obs.envs; ++i) out[static_cast<std::size_t>(i)] = velocity_command(a + 2 * i, config.task);
     return out;
   };
-  return sim::env::evaluate_continuous(ec, episodes, sac_sensors(), act, wave_hooks);
+  return sim::env::evaluate_continuous(ec, episodes, sac_sensors(config.task), act, wave_hooks);
 }
 
 nlohmann::json per_scene_table(const std::vector<sim::task::EpisodeOutcome>& outcomes, float success_distance) {

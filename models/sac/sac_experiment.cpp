@@ -23,6 +23,18 @@ std::string fixed(double v, int digits = 3) {
   return b;
 }
 
+// The agent as a result row names it: the shortest path's waypoints are a privileged input
+// (the paper's §3.3 feeds them too), so the row says it reads them.
+std::string agent_label(const SacConfig& config) {
+  const int waypoints = config.task.waypoints;
+  return waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
+}
+std::string reads(const SacConfig& config) {
+  return "RGB, velocity, point goal" +
+         (config.task.waypoints > 0 ? ", the shortest path's next " + std::to_string(config.task.waypoints) + " waypoints"
+                                    : std::string());
+}
+
 }  // namespace
 
 EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationRequest& r) {
@@ -53,10 +65,8 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
               {"seconds", result.seconds},
               {"steps", result.steps}};
 
-  // The agent as a result row names it: the shortest path's waypoints are a privileged input
-  // (the paper's §3.3 feeds them too), so the table says it reads them.
   const int waypoints = loaded.config.task.waypoints;
-  const std::string agent = waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
+  const std::string agent = agent_label(loaded.config);
   out.json["agent"] = agent;
   out.json["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
   ResultReport md;
@@ -79,6 +89,38 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
   }
   per_scene.add_row("", {"**mean**", std::to_string(result.outcomes.size()), fixed(result.summary.mean.success),
                          fixed(result.summary.mean.spl), fixed(result.summary.mean.soft_spl), fixed(paper_mean_spl)});
+  if (!r.compare.empty()) {
+    auto& by_input = md.table(make_table(
+        "Table 2 by what the policy reads", " (the same " + std::to_string(result.outcomes.size()) +
+                                                " episodes; differences from the first row paired by episode, 95 % "
+                                                "intervals clustered by scene).",
+        "policy", {"file", "reads", "SR", "SPL", "SoftSPL", "SR − first row", "SPL − first row"}));
+    const auto first = result.to_json(success_distance);
+    const auto row_of = [&](const std::string& checkpoint, const SacConfig& config, const nlohmann::json& eval,
+                            const nlohmann::json* difference) {
+      auto& row = by_input.add_row("SAC", {"`" + checkpoint + "`", reads(config),
+                                          sim::task::interval_cell(eval["intervals"]["success"]),
+                                    sim::task::interval_cell(eval["intervals"]["spl"]),
+                                    sim::task::interval_cell(eval["intervals"]["soft_spl"]),
+                                    difference ? sim::task::interval_cell((*difference)["success"]["b_minus_a"], true) : "–",
+                                    difference ? sim::task::interval_cell((*difference)["spl"]["b_minus_a"], true) : "–"});
+      if (config.task.waypoints > 0) row.privileged = {std::to_string(config.task.waypoints) + " waypoints"};
+    };
+    row_of(r.checkpoint, loaded.config, first, nullptr);
+    out.json["compared"] = nlohmann::json::array();
+    for (const auto& checkpoint : r.compare) {
+      auto other = load_sac_policy(checkpoint);
+      const auto eval = evaluate_sac(other.policy, other.config, episodes, r.envs, r.threads, parse_device(r.device))
+                            .to_json(success_distance);
+      const auto difference = sim::task::paired_differences(first, eval)["metrics"];
+      row_of(checkpoint, other.config, eval, &difference);
+      out.json["compared"].push_back({{"checkpoint", checkpoint}, {"agent", agent_label(other.config)},
+                                      {"privileged", other.config.task.waypoints > 0 ? nlohmann::json::array({"waypoints"})
+                                                                                      : nlohmann::json::array()},
+                                      {"success", eval["intervals"]["success"]}, {"spl", eval["intervals"]["spl"]},
+                                      {"minus_first", difference}});
+    }
+  }
   out.markdown = md.markdown();
   out.tables = md.table_list();
   return out;

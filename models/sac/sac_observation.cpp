@@ -7,21 +7,25 @@
 
 namespace segnav::models::sac {
 
-std::vector<std::string> sac_sensors() { return {"rgb", "velocity", "point_goal", "waypoints"}; }
+std::vector<std::string> sac_sensors(const sim::task::TaskConfig& task) {
+  std::vector<std::string> names{"rgb", "velocity", "point_goal"};
+  if (task.waypoints > 0) names.push_back("waypoints");
+  return names;
+}
 
 void sensor_vector(const sim::env::ObservationBatch& obs, int i, float* out) {
   const auto velocity = obs.sensor("velocity").values<float>();
   const auto goal = obs.sensor("point_goal").values<float>();
-  const auto& waypoints = obs.sensor("waypoints");
-  const auto w = waypoints.values<float>();
-  const auto n = waypoints.spec().elements();
   const auto k = static_cast<std::size_t>(i);
   out[0] = velocity[2 * k];
   out[1] = velocity[2 * k + 1];
   const float distance = goal[2 * k], angle = goal[2 * k + 1];
   out[2] = distance * std::cos(angle);
   out[3] = distance * std::sin(angle);
-  std::memcpy(out + 4, w.data() + k * n, sizeof(float) * n);
+  if (!obs.has("waypoints")) return;
+  const auto& waypoints = obs.sensor("waypoints");
+  const auto n = waypoints.spec().elements();
+  std::memcpy(out + 4, waypoints.values<float>().data() + k * n, sizeof(float) * n);
 }
 
 FrameStacker::FrameStacker(int envs, int frame_stack, int height, int width, int sensor_size)

@@ -13,11 +13,12 @@
 
 namespace segnav::models::sac {
 
-// rgb, velocity, point_goal, waypoints.
-std::vector<std::string> sac_sensors();
+// rgb, velocity, point_goal, and waypoints unless the task reads none (task.waypoints 0: the
+// policy sees RGB, velocity and the point goal only, nothing privileged).
+std::vector<std::string> sac_sensors(const sim::task::TaskConfig& task);
 
 // Environment i's step vector (config.sensor_size() floats) into `out`: velocity (m/s, rad/s),
-// the goal as (forward, left) metres, the waypoints as (forward, left) pairs.
+// the goal as (forward, left) metres, the waypoints (if any) as (forward, left) pairs.
 void sensor_vector(const sim::env::ObservationBatch& obs, int i, float* out);
 
 class FrameStacker {

@@ -16,7 +16,11 @@
 namespace segnav::models::sac {
 
 struct SnapshotSelectionRequest : SacEvaluationPlan {
-  SnapshotSelectionRequest() { episodes_per_scene = 5; }
+  // Snapshots are chosen on the selection split (seeds no result reports), 16 scenes x 5.
+  SnapshotSelectionRequest() {
+    scenes = "val-select:16";
+    episodes_per_scene = 5;
+  }
   std::vector<std::string> checkpoints;  // learner checkpoints or exported policies
 };
 

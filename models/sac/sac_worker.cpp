@@ -22,7 +22,7 @@ void run_worker_loop(const SacConfig& config, ClientSession& session, const Clie
   auto make_envs = [&] {
     sim::env::VectorEnvConfig vc;
     vc.task = config.task;
-    vc.sensors = sac_sensors();
+    vc.sensors = sac_sensors(config.task);
     vc.threads = 1;
     vc.seed = tc.seed * 1000003 + static_cast<std::uint64_t>(id) * 1009 + static_cast<std::uint64_t>(rotation);
     const long long first = (id - 1) * envs + rotation * envs * std::max(1, tc.workers);

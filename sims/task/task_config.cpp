@@ -86,7 +86,7 @@ const FieldTable<TaskConfig>& fields() {
         .add("time_step_s", &TaskConfig::time_step_s, "seconds per continuous step", Range{0.01, 10})
         .add("max_linear_mps", &TaskConfig::max_linear_mps, "continuous control: top speed, m/s")
         .add("max_angular_dps", &TaskConfig::max_angular_dps, "continuous control: top turn rate, degrees/s")
-        .add("waypoints", &TaskConfig::waypoints, "shortest-path waypoints in the waypoints sensor", Range{1, 100})
+        .add("waypoints", &TaskConfig::waypoints, "shortest-path waypoints in the waypoints sensor (0: none; SAC then reads RGB, velocity and the goal only)", Range{0, 100})
         .add("waypoint_spacing_m", &TaskConfig::waypoint_spacing_m, "metres between waypoints", Range{0.01, 5})
         .add("width", &TaskConfig::camera, &render::CameraSpec::width, "camera width, pixels")
         .add("height", &TaskConfig::camera, &render::CameraSpec::height, "camera height, pixels")

@@ -1,9 +1,11 @@
 // The downstream 3D tasks from the command line, as real processes on the shipped SAC checkpoint:
 // `segnav dataset downstream` then `segnav train downstream`; `segnav experiment embodiment --part
 // downstream` writing all five rows into a README and keeping its finished runs, so that a second
-// call trains nothing again; bad input as one clear error.
+// call trains nothing again, while a changed encoder file under the same name trains again; the
+// test table measured once, through the encoder's test ledger; bad input as one clear error.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -18,6 +20,7 @@ using segnav::test::segnav_binary;
 namespace fs = std::filesystem;
 
 const std::string kEncoder = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/sac_pointgoal.pt";
+const std::string kReferenceEncoder = std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/sac_pointgoal_drq.pt";
 
 class DownstreamCliTest : public ::testing::Test {
  protected:
@@ -111,6 +114,51 @@ TEST_F(DownstreamCliTest, TheExperimentWritesAllFiveTasksAndKeepsItsRuns) {
   const auto bad = run(segnav_binary() + " experiment embodiment --part downstream --tasks segmentation --readme ''", s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << bad;
   EXPECT_NE(bad.find("unknown downstream task 'segmentation'"), std::string::npos) << bad;
+}
+
+TEST_F(DownstreamCliTest, TheTestTableIsMeasuredOnceAndTheRunCacheKeysOnTheEncodersContent) {
+  // A copy of an encoder under a name of its own: its test ledger is a file beside it.
+  fs::copy_file(kEncoder, path("encoder.pt"));
+  std::ofstream(path("page.md")) << "<!-- segnav experiment embodiment downstream: begin -->\n"
+                                    "<!-- segnav experiment embodiment downstream: end -->\n";
+  const std::string command = segnav_binary() + " experiment embodiment --part downstream --ckpt " + path("encoder.pt") +
+                              " --tasks pose --inits pretrained --seeds 2 --steps 2 --resolution 32 --pose-pairs 8 "
+                              "--val-pose-pairs 4 --threads 1 --data " + path("data") + " --runs " + path("runs") +
+                              " --out " + path("out") + " --readme " + path("page.md");
+  int s = 0;
+  const auto first = run(command + " --with-test", s, true);
+  ASSERT_EQ(s, 0) << first;
+  EXPECT_TRUE(fs::exists(path("data/pose_test/index.json")));
+  const auto page = text("page.md");
+  EXPECT_NE(page.find("**Table 3 on the test scenes' data**"), std::string::npos) << page;
+  const auto record = nlohmann::json::parse(text("runs/pose_pretrained_seed1.json"));
+  EXPECT_TRUE(record.contains("test_metric")) << record.dump();
+  EXPECT_EQ(record["test_dataset"]["scenes"], "test");
+  EXPECT_FALSE(record["key"]["datasets"].contains("test")) << "the test data does not change the run";
+  EXPECT_EQ(record["key"]["datasets"]["train"]["count"], 8);
+  EXPECT_FALSE(record["key"]["datasets"]["train"].contains("shards"));
+  const auto json = nlohmann::json::parse(text("out/embodiment_downstream.json"));
+  ASSERT_EQ(json["test_rows"].size(), 1u);
+  EXPECT_EQ(json["test_rows"][0]["pretrained"][1], record["test_metric"]);
+  // Two seeds: the interval is the mean ± t(0.975, 1) · std / sqrt(2).
+  const auto& interval = json["rows"][0]["pretrained_interval"];
+  const double a = json["rows"][0]["pretrained"][0], b = json["rows"][0]["pretrained"][1];
+  EXPECT_NEAR(interval["mean"].get<double>(), (a + b) / 2, 1e-12);
+  EXPECT_NEAR(interval["high"].get<double>() - interval["mean"].get<double>(), 12.706 * std::abs(a - b) / 2, 1e-9);
+  // The test table is measured once: a second look is refused before anything runs, unless a reason is given.
+  const auto again = run(command + " --with-test", s, true);
+  EXPECT_EQ(WEXITSTATUS(s), 2) << again;
+  EXPECT_NE(again.find("--again"), std::string::npos) << again;
+  EXPECT_EQ(nlohmann::json::parse(text("encoder.pt.test-ledger.json"))["records"].size(), 1u);
+  // Without the test table the kept runs serve: nothing is trained.
+  const auto kept = run(command, s, true);
+  ASSERT_EQ(s, 0) << kept;
+  EXPECT_NE(text("page.md").find("this invocation trained 0 of them"), std::string::npos) << kept;
+  // Another encoder's bytes under the same name: every run is trained again.
+  fs::copy_file(kReferenceEncoder, path("encoder.pt"), fs::copy_options::overwrite_existing);
+  const auto changed = run(command, s, true);
+  ASSERT_EQ(s, 0) << changed;
+  EXPECT_NE(text("page.md").find("this invocation trained 2 of them"), std::string::npos) << changed;
 }
 
 }  // namespace

@@ -18,6 +18,7 @@ segnav_add_test(trajectory_data_test dataset/trajectory_data_test.cpp segnav_sim
 segnav_add_test(downstream_data_test dataset/downstream_data_test.cpp segnav_sim)
 segnav_add_test(marked_section_test core/marked_section_test.cpp segnav_sim)
 segnav_add_test(atomic_file_test core/atomic_file_test.cpp segnav_sim)
+segnav_add_test(file_hash_test core/file_hash_test.cpp segnav_sim)
 segnav_add_test(sensors_test env/sensors_test.cpp segnav_sim)
 segnav_add_test(sensor_noise_test env/sensor_noise_test.cpp segnav_sim)
 

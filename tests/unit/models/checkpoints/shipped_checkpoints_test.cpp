@@ -197,5 +197,11 @@ TEST(ShippedSac, DrqPointGoalPolicyStaysAboveItsFloor) {
   expect_sac_floor("sac_pointgoal_drq.pt", floor_of(0.869), floor_of(0.810));
 }
 
+TEST(ShippedSac, NoWaypointsPolicyStaysAboveItsFloor) {
+  // Card (sac_pointgoal_no_waypoints.md): val:16 x 20, SR 0.369, SPL 0.283 (the SPL floor is
+  // below 0 at 20 episodes; the SR floor, 0.045, still fails a policy that never arrives).
+  expect_sac_floor("sac_pointgoal_no_waypoints.pt", floor_of(0.369), floor_of(0.283));
+}
+
 }  // namespace
 }  // namespace segnav::models

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <fstream>
@@ -118,9 +119,6 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
           EXPECT_EQ(row["misplaced_goals"]["stde_minus_a"]["sr"]["episodes"], 1) << "paired over that episode only";
         }
         ASSERT_EQ(row["seeds"].size(), 1u);
-        const double sr = row["seeds"][0]["stde"]["sr"].get<double>();
-        EXPECT_GE(sr, 0.0);
-        EXPECT_LE(sr, 1.0);
       }
     ASSERT_EQ(split["epsilon_sweep"].size(), 4u) << "2 forms x 2 epsilons";
     for (const auto& point : split["epsilon_sweep"])
@@ -128,6 +126,23 @@ TEST(LstdeExperiment, TablesHaveARowPerSettingInterventionAndFormAndShareTheirRu
                   fact_sr("III"), 1e-9)
           << "the sweep's a is setting III's";
   }
+  // val-atypical's two episodes: its SRs are one typical and one misplaced episode's successes, so
+  // each whole-split SR times 2, less the misplaced episode's own (the misplaced-goal columns),
+  // leaves the typical episode's outcome: exactly 0 or 1.
+  const auto is_outcome = [](double v) { return std::abs(v) < 1e-9 || std::abs(v - 1) < 1e-9; };
+  int checked = 0;
+  for (const auto& row : splits[1]["rows"]) {
+    if (!row.contains("misplaced_goals")) continue;
+    const auto& seed = row["seeds"][0];
+    ASSERT_EQ(seed["stde"]["episodes"], 2);
+    for (const auto& [cell, misplaced] : {std::pair<const char*, const char*>{"a", "a_sr"}, {"abar", "abar_sr"}, {"stde", "stde_sr"}}) {
+      const double own = row["misplaced_goals"][misplaced].get<double>();
+      EXPECT_TRUE(is_outcome(own)) << row.dump();
+      EXPECT_TRUE(is_outcome(2 * seed[cell]["sr"].get<double>() - own)) << cell << ": " << row.dump();
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 3) << "settings I, II and III at least";
 }
 
 // --splits: only the splits asked for run, and a name that is none of them is an error before any

@@ -93,8 +93,9 @@ TEST(SacDistributed, TwoWorkersDeliverEveryTransitionOnceAndGetVersionsInOrder) 
   const auto snapshots = list_snapshots(o.out_dir + "/snapshots");
   ASSERT_EQ(snapshots.size(), 3u);
   SnapshotSelectionRequest request;
+  EXPECT_EQ(request.scenes, "val-select:16") << "snapshots are chosen on the selection split";
   request.checkpoints = snapshots;
-  request.scenes = "val:2";
+  request.scenes = "val-select:2";
   request.episodes_per_scene = 1;
   request.envs = 2;
   request.threads = 1;

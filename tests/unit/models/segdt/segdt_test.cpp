@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include "models/core/checkpoint.h"
@@ -29,6 +30,39 @@ namespace segnav::models::segdt {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Drives a SegDT agent and recounts, step by step and apart from the agent's own scoring, each
+// episode's pooled intersection and union of its predicted goal pixels (the category map equal to
+// the goal category) with the true goal mask.
+class IouRecount : public sim::env::Agent {
+ public:
+  explicit IouRecount(SegDTAgent& inner) : inner_(inner) {}
+  std::string name() const override { return inner_.name(); }
+  std::vector<std::string> sensors() const override { return inner_.sensors(); }
+  std::vector<sim::nav::Action> drive(sim::env::SimulatorAccess& sim) override {
+    auto actions = inner_.drive(sim);
+    const auto& obs = sim.observations();
+    const auto pixels = static_cast<std::size_t>(obs.height) * obs.width;
+    const auto truth = obs.get<std::uint8_t>("goal_mask");
+    const auto goals = obs.get<std::int32_t>("goal_category");
+    const auto& maps = inner_.last_prediction();
+    for (int e = 0; e < obs.envs; ++e) {
+      if (sim.env(e).idle()) continue;
+      auto& [intersection, union_] = counts[sim.env(e).episode().scene_id + "/" + sim.env(e).episode().episode_id];
+      for (std::size_t p = 0; p < pixels; ++p) {
+        const std::size_t i = static_cast<std::size_t>(e) * pixels + p;
+        const bool predicted = maps[i] == goals[static_cast<std::size_t>(e)], real = truth[i] != 0;
+        intersection += predicted && real;
+        union_ += predicted || real;
+      }
+    }
+    return actions;
+  }
+  std::map<std::string, std::pair<long long, long long>> counts;
+
+ private:
+  SegDTAgent& inner_;
+};
 
 constexpr int kR = 32;
 
@@ -326,15 +360,19 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
     request.threads = 1;
     const auto episodes = sim::env::generate_dataset(ec.task, request).episodes;
     SegDTAgent predicted(result.checkpoint, "cpu", "predicted");
-    const auto run = sim::env::evaluate(ec, episodes, predicted);
+    IouRecount recount(predicted);
+    const auto run = sim::env::evaluate(ec, episodes, recount);
     EXPECT_EQ(run.outcomes.size(), episodes.size());
     EXPECT_GT(predicted.iou_frames(), 0);
     EXPECT_EQ(predicted.last_prediction().size(), static_cast<std::size_t>(2 * side * side));
     int measured = 0;
     for (const auto& o : run.outcomes) {
+      // Each episode's IoU is the recount's pooled intersection over union, or -1 where both
+      // masks were empty throughout.
       const double iou = predicted.episode_iou().iou(o.scene_id, o.episode_id);
-      EXPECT_LE(iou, 1.0);
-      EXPECT_TRUE(iou == -1.0 || iou >= 0.0) << iou;
+      const auto [intersection, union_] = recount.counts.at(o.scene_id + "/" + o.episode_id);
+      if (union_ == 0) EXPECT_EQ(iou, -1.0);
+      else EXPECT_DOUBLE_EQ(iou, static_cast<double>(intersection) / static_cast<double>(union_));
       measured += iou >= 0;
     }
     EXPECT_GT(measured, 0) << "some episode saw its goal, predicted or true";

@@ -29,6 +29,9 @@ std::string agent_label(const SacConfig& config) {
   const int waypoints = config.task.waypoints;
   return waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
 }
+nlohmann::json privileged_of(const SacConfig& config) {
+  return config.task.waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
+}
 std::string reads(const SacConfig& config) {
   return "RGB, velocity, point goal" +
          (config.task.waypoints > 0 ? ", the shortest path's next " + std::to_string(config.task.waypoints) + " waypoints"
@@ -65,10 +68,9 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
               {"seconds", result.seconds},
               {"steps", result.steps}};
 
-  const int waypoints = loaded.config.task.waypoints;
   const std::string agent = agent_label(loaded.config);
   out.json["agent"] = agent;
-  out.json["privileged"] = waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
+  out.json["privileged"] = privileged_of(loaded.config);
   ResultReport md;
   std::ostringstream caption;
   caption << " (`" << r.checkpoint << "`, " << r.scenes << " x " << r.episodes_per_scene
@@ -98,12 +100,14 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
     const auto first = result.to_json(success_distance);
     const auto row_of = [&](const std::string& checkpoint, const SacConfig& config, const nlohmann::json& eval,
                             const nlohmann::json* difference) {
-      auto& row = by_input.add_row("SAC", {"`" + checkpoint + "`", reads(config),
-                                          sim::task::interval_cell(eval["intervals"]["success"]),
-                                    sim::task::interval_cell(eval["intervals"]["spl"]),
-                                    sim::task::interval_cell(eval["intervals"]["soft_spl"]),
-                                    difference ? sim::task::interval_cell((*difference)["success"]["b_minus_a"], true) : "–",
-                                    difference ? sim::task::interval_cell((*difference)["spl"]["b_minus_a"], true) : "–"});
+      const auto minus_first = [&](const char* metric) {
+        return difference ? sim::task::interval_cell((*difference)[metric]["b_minus_a"], true) : std::string("–");
+      };
+      const auto& intervals = eval["intervals"];
+      auto& row = by_input.add_row(
+          "SAC", {"`" + checkpoint + "`", reads(config), sim::task::interval_cell(intervals["success"]),
+                  sim::task::interval_cell(intervals["spl"]), sim::task::interval_cell(intervals["soft_spl"]),
+                  minus_first("success"), minus_first("spl")});
       if (config.task.waypoints > 0) row.privileged = {std::to_string(config.task.waypoints) + " waypoints"};
     };
     row_of(r.checkpoint, loaded.config, first, nullptr);
@@ -115,8 +119,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
       const auto difference = sim::task::paired_differences(first, eval)["metrics"];
       row_of(checkpoint, other.config, eval, &difference);
       out.json["compared"].push_back({{"checkpoint", checkpoint}, {"agent", agent_label(other.config)},
-                                      {"privileged", other.config.task.waypoints > 0 ? nlohmann::json::array({"waypoints"})
-                                                                                      : nlohmann::json::array()},
+                                      {"privileged", privileged_of(other.config)},
                                       {"success", eval["intervals"]["success"]}, {"spl", eval["intervals"]["spl"]},
                                       {"minus_first", difference}});
     }

@@ -154,15 +154,31 @@ TEST_F(SacProcessesTest, ALearnerWhoseWorkersAreAllGoneStopsWithAnErrorNamingThe
 }
 
 // Table 2 without --ckpt evaluates the reference policy, not the weaker first file.
-TEST_F(SacProcessesTest, TableTwoDefaultsToTheReferencePolicy) {
+TEST_F(SacProcessesTest, TableTwoDefaultsToTheReferencePolicyAndComparesByWhatEachReads) {
   int s = 0;
   const auto out = run("cd " + std::string(SEGNAV_SOURCE_DIR) + " && " + segnav_binary() +
-                           " experiment embodiment --part navigation --scenes val:1 --episodes-per-scene 1 --threads 1 "
-                           "--readme '' --out " + path("exp"),
+                           " experiment embodiment --part navigation --scenes val:1 --episodes-per-scene 2 --threads 1 "
+                           "--compare models/checkpoints/sac_pointgoal_no_waypoints.pt --readme '' --out " + path("exp"),
                        s, true);
   ASSERT_EQ(WEXITSTATUS(s), 0) << out;
-  EXPECT_EQ(nlohmann::json::parse(text("exp/embodiment_navigation.json"))["checkpoint"],
-            "models/checkpoints/sac_pointgoal_drq.pt");
+  const auto table = nlohmann::json::parse(text("exp/embodiment_navigation.json"));
+  EXPECT_EQ(table["checkpoint"], "models/checkpoints/sac_pointgoal_drq.pt");
+  EXPECT_EQ(table["privileged"], nlohmann::json::array({"waypoints"}));
+  // The policy without waypoints ran the same two episodes, and reads nothing privileged.
+  ASSERT_EQ(table["compared"].size(), 1u);
+  const auto& other = table["compared"][0];
+  EXPECT_EQ(other["agent"], "SAC");
+  EXPECT_EQ(other["privileged"], nlohmann::json::array());
+  EXPECT_EQ(other["success"]["episodes"], 2);
+  EXPECT_EQ(other["minus_first"]["success"]["b_minus_a"]["episodes"], 2) << other.dump();
+  const auto md = text("exp/embodiment_navigation.md");
+  EXPECT_NE(md.find("| SAC [10 waypoints] | `models/checkpoints/sac_pointgoal_drq.pt` | RGB, velocity, point goal, the "
+                    "shortest path's next 10 waypoints |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| SAC | `models/checkpoints/sac_pointgoal_no_waypoints.pt` | RGB, velocity, point goal |"),
+            std::string::npos)
+      << md;
 }
 
 TEST_F(SacProcessesTest, BadInputIsAClearError) {

@@ -133,10 +133,11 @@ std::string verdict_of(const TaskMetric& metric, const SplitRuns& runs, const Se
                        const SeedInterval& pretrained, const SeedInterval& difference) {
   if (scratch.runs == 0 || pretrained.runs == 0) return "–";
   if (at_floor(metric, scratch.mean, runs.floor) && at_floor(metric, pretrained.mean, runs.floor)) return "not learned";
-  if (difference.runs < 2) return (metric.higher_is_better ? difference.mean > 0 : difference.mean < 0) ? "pretrained (1 seed)" : "scratch (1 seed)";
-  if (difference.low > 0) return metric.higher_is_better ? "pretrained" : "scratch";
-  if (difference.high < 0) return metric.higher_is_better ? "scratch" : "pretrained";
-  return "neither";
+  // One seed has no interval: the sign alone, marked as such.
+  const std::string suffix = difference.runs < 2 ? " (1 seed)" : "";
+  if (difference.low > 0) return (metric.higher_is_better ? "pretrained" : "scratch") + suffix;
+  if (difference.high < 0) return (metric.higher_is_better ? "scratch" : "pretrained") + suffix;
+  return "neither" + suffix;
 }
 
 struct SplitSummary {
@@ -168,7 +169,7 @@ nlohmann::json add_split_table(ResultReport& md, const std::string& title, const
     if (verdict == "not learned") ++summary.not_learned;
     else if (verdict.rfind("pretrained", 0) == 0) ++summary.pretrained;
     else if (verdict.rfind("scratch", 0) == 0) ++summary.scratch;
-    else if (verdict == "neither") ++summary.neither;
+    else if (verdict.rfind("neither", 0) == 0) ++summary.neither;
     char ratio[64] = "–";
     if (scratch.runs > 0 && pretrained.runs > 0 && runs.floor > 0)
       std::snprintf(ratio, sizeof ratio, "%.2f / %.2f", scratch.mean / runs.floor, pretrained.mean / runs.floor);
@@ -207,7 +208,8 @@ std::string summary_text(const SplitSummary& s, int tasks) {
 
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& r, ds::DownstreamKind kind,
                                       const std::string& split, const std::function<void(const std::string&)>& log) {
-  SEGNAV_CHECK(split == "train" || split == "val" || split == "test", "downstream dataset split: train, val or test, not '" + split + "'");
+  SEGNAV_CHECK(split == "train" || split == "val" || split == "test",
+               "downstream dataset split: train, val or test, not '" + split + "'");
   const auto [train_count, val_count] = sizes_of(r.data, kind);
   const int count = split == "train" ? train_count : val_count;
   const std::string dir = (fs::path(r.data_dir) / (std::string(ds::downstream_kind_name(kind)) + "_" + split)).string();
@@ -309,7 +311,8 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
     test_rows = add_split_table(md, "Table 3 on the test scenes' data", " (" + mode + "; measured once, nothing chosen on it).",
                                 r.tasks, test_runs, test_summary);
   char encoder_lr[64] = "";
-  if (!s.freeze_encoder && s.encoder_learning_rate > 0) std::snprintf(encoder_lr, sizeof encoder_lr, ", the encoder's %g", s.encoder_learning_rate);
+  if (!s.freeze_encoder && s.encoder_learning_rate > 0)
+    std::snprintf(encoder_lr, sizeof encoder_lr, ", the encoder's %g", s.encoder_learning_rate);
   char tail[1024];
   std::snprintf(tail, sizeof tail,
                 "Mean over %d seed(s) per cell with its 95 %% interval (Student's t), each the final network after %lld "

@@ -40,7 +40,8 @@ struct ExperimentOutput {
 // Output from a run's JSON, its Markdown and the Markdown's tables.
 ExperimentOutput output_of(nlohmann::json json, std::string markdown, std::vector<ResultTable> tables);
 // What a test ledger keeps of a run (models/core/test_ledger.h): its episode count, SR and SPL
-// where it reports them, and its tables.
+// where it reports them, its tables, and the rows of a table measured on test data
+// ("test_rows": Table 3's test table).
 nlohmann::json ledger_record(const nlohmann::json& result);
 
 // An experiment with its options read.

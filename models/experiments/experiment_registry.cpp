@@ -13,7 +13,7 @@ ExperimentOutput output_of(nlohmann::json json, std::string markdown, std::vecto
 
 nlohmann::json ledger_record(const nlohmann::json& result) {
   nlohmann::json kept = nlohmann::json::object();
-  for (const char* key : {"episodes", "success", "spl", "tables"})
+  for (const char* key : {"episodes", "success", "spl", "tables", "test_rows"})
     if (result.contains(key)) kept[key] = result[key];
   return kept;
 }

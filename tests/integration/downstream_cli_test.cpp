@@ -149,7 +149,9 @@ TEST_F(DownstreamCliTest, TheTestTableIsMeasuredOnceAndTheRunCacheKeysOnTheEncod
   const auto again = run(command + " --with-test", s, true);
   EXPECT_EQ(WEXITSTATUS(s), 2) << again;
   EXPECT_NE(again.find("--again"), std::string::npos) << again;
-  EXPECT_EQ(nlohmann::json::parse(text("encoder.pt.test-ledger.json"))["records"].size(), 1u);
+  const auto ledger = nlohmann::json::parse(text("encoder.pt.test-ledger.json"))["records"];
+  ASSERT_EQ(ledger.size(), 1u);
+  EXPECT_EQ(ledger[0]["result"]["test_rows"], json["test_rows"]) << "the record keeps what test gave";
   // Without the test table the kept runs serve: nothing is trained.
   const auto kept = run(command, s, true);
   ASSERT_EQ(s, 0) << kept;

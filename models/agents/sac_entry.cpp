@@ -4,16 +4,12 @@
 #include "models/agents/agent_registry.h"
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_evaluation.h"
+#include "models/sac/sac_observation.h"
 
 namespace segnav::models::agents {
 namespace {
 
 struct NoOptions {};
-
-std::vector<std::string> waypoints_read(int waypoints) {
-  if (waypoints <= 0) return {};
-  return {std::to_string(waypoints) + " waypoints"};
-}
 
 }  // namespace
 
@@ -24,7 +20,7 @@ void register_sac_agent(AgentRegistry& registry) {
                          "sac");
   e.options = AgentOptions::of(FieldTable<NoOptions>());
   e.privileged = [](const nlohmann::json&, const AgentInputs& inputs) {
-    return waypoints_read(sac::load_sac_policy(inputs.checkpoint).config.task.waypoints);
+    return sac::privileged_inputs(sac::load_sac_policy(inputs.checkpoint).config.task);
   };
   e.evaluate_continuous = [](const nlohmann::json&, const AgentInputs& inputs, const std::vector<sim::task::Episode>& episodes,
                              int envs) {
@@ -38,7 +34,7 @@ void register_sac_agent(AgentRegistry& registry) {
                                           parse_device(inputs.device), !inputs.sample);
     const float success_distance = loaded.config.task.success_distance;
     auto out = result.to_json(success_distance);
-    const auto privileged = waypoints_read(loaded.config.task.waypoints);
+    const auto privileged = sac::privileged_inputs(loaded.config.task);
     out["privileged"] = privileged;
     out["agent"] = agent_label("sac", privileged);
     out["task"] = "pointgoal";

@@ -89,12 +89,11 @@ nlohmann::json dataset_parameters(const std::string& dir) {
 // through from_json, so a field added since takes its default), the encoder's content and the
 // train and val datasets' generator parameters. The test data does not change the run; its
 // parameters are kept beside the test metric (test_dataset) and must match where it is read.
-nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash) {
-  auto config = DownstreamConfig::from_json(c.to_json()).to_json();
+// `datasets`: {"train", "val"} dataset_parameters of the config's folders.
+nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash, const nlohmann::json& datasets) {
+  auto config = c.to_json();
   for (const char* k : {"train_data", "val_data", "test_data"}) config.erase(k);
-  return {{"config", config},
-          {"encoder_hash", encoder_hash},
-          {"datasets", {{"train", dataset_parameters(c.train_data)}, {"val", dataset_parameters(c.val_data)}}}};
+  return {{"config", config}, {"encoder_hash", encoder_hash}, {"datasets", datasets}};
 }
 
 // A finished run's record when its key is `key` (and, with `test`, its test metric is on the
@@ -106,9 +105,7 @@ nlohmann::json kept_run(const nlohmann::json& record, const nlohmann::json& key,
   auto kept = record["key"];
   try {
     // Normalised like run_key: a record from before a config field existed still matches.
-    auto config = kept.at("config");
-    config["train_data"] = config["val_data"] = config["test_data"] = "";
-    kept["config"] = DownstreamConfig::from_json(config).to_json();
+    kept["config"] = DownstreamConfig::from_json(kept.at("config")).to_json();
     for (const char* k : {"train_data", "val_data", "test_data"}) kept["config"].erase(k);
   } catch (const std::exception&) {
     return nullptr;
@@ -255,6 +252,9 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
     val_runs[name].floor = mean_target_floor(train_tensors, task_tensors(open_task_dataset(val_dir, task), task, val_dir), task);
     if (r.test)
       test_runs[name].floor = mean_target_floor(train_tensors, task_tensors(open_task_dataset(test_dir, task), task, test_dir), task);
+    // What the run cache keys on, read once per task.
+    const nlohmann::json datasets = {{"train", dataset_parameters(train_dir)}, {"val", dataset_parameters(val_dir)}};
+    const auto test_dataset = r.test ? dataset_parameters(test_dir) : nlohmann::json();
     for (const auto& init : r.inits) {
       for (int seed = 0; seed < r.seeds; ++seed) {
         DownstreamConfig c = r.schedule;
@@ -267,8 +267,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
         c.validate();
         const std::string run = name + "_" + init + (c.freeze_encoder ? "_frozen" : "") + "_seed" + std::to_string(seed);
         const fs::path run_file = fs::path(r.runs_dir) / (run + ".json");
-        const auto key = run_key(c, encoder_hash);
-        const auto test_dataset = r.test ? dataset_parameters(test_dir) : nlohmann::json();
+        const auto key = run_key(c, encoder_hash, datasets);
         nlohmann::json record;
         if (std::ifstream in(run_file); in)
           record = kept_run(nlohmann::json::parse(in, nullptr, false), key, test_dataset);

@@ -6,7 +6,9 @@
 #include "models/core/paper_values.h"
 #include "models/core/torch_runtime.h"
 #include "models/sac/sac_evaluation.h"
+#include "models/sac/sac_observation.h"
 #include "sims/core/marked_section.h"
+#include "sims/core/text.h"
 #include "sims/task/intervals.h"
 
 namespace segnav::models::sac {
@@ -26,8 +28,8 @@ std::string fixed(double v, int digits = 3) {
 // The agent as a result row names it: the shortest path's waypoints are a privileged input
 // (the paper's §3.3 feeds them too), so the row says it reads them.
 std::string agent_label(const SacConfig& config) {
-  const int waypoints = config.task.waypoints;
-  return waypoints > 0 ? "SAC [" + std::to_string(waypoints) + " waypoints]" : "SAC";
+  const auto privileged = privileged_inputs(config.task);
+  return privileged.empty() ? "SAC" : "SAC [" + joined(privileged) + "]";
 }
 nlohmann::json privileged_of(const SacConfig& config) {
   return config.task.waypoints > 0 ? nlohmann::json::array({"waypoints"}) : nlohmann::json::array();
@@ -108,7 +110,7 @@ EmbodimentNavigationResult run_embodiment_navigation(const EmbodimentNavigationR
           "SAC", {"`" + checkpoint + "`", reads(config), sim::task::interval_cell(intervals["success"]),
                   sim::task::interval_cell(intervals["spl"]), sim::task::interval_cell(intervals["soft_spl"]),
                   minus_first("success"), minus_first("spl")});
-      if (config.task.waypoints > 0) row.privileged = {std::to_string(config.task.waypoints) + " waypoints"};
+      row.privileged = privileged_inputs(config.task);
     };
     row_of(r.checkpoint, loaded.config, first, nullptr);
     out.json["compared"] = nlohmann::json::array();

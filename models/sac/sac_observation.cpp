@@ -13,6 +13,11 @@ std::vector<std::string> sac_sensors(const sim::task::TaskConfig& task) {
   return names;
 }
 
+std::vector<std::string> privileged_inputs(const sim::task::TaskConfig& task) {
+  if (task.waypoints <= 0) return {};
+  return {std::to_string(task.waypoints) + " waypoints"};
+}
+
 void sensor_vector(const sim::env::ObservationBatch& obs, int i, float* out) {
   const auto velocity = obs.sensor("velocity").values<float>();
   const auto goal = obs.sensor("point_goal").values<float>();

@@ -16,6 +16,8 @@ namespace segnav::models::sac {
 // rgb, velocity, point_goal, and waypoints unless the task reads none (task.waypoints 0: the
 // policy sees RGB, velocity and the point goal only, nothing privileged).
 std::vector<std::string> sac_sensors(const sim::task::TaskConfig& task);
+// The privileged inputs among them, as a result row names them: {"10 waypoints"}, or none.
+std::vector<std::string> privileged_inputs(const sim::task::TaskConfig& task);
 
 // Environment i's step vector (config.sensor_size() floats) into `out`: velocity (m/s, rad/s),
 // the goal as (forward, left) metres, the waypoints (if any) as (forward, left) pairs.

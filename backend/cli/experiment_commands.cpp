@@ -53,9 +53,10 @@ void write_experiment(const std::string& out, const ex::ExperimentPlan& plan, co
                               (result.json.contains("tables") ? "; percent" : "; numbers as in the results page");
   std::ofstream(path(".csv")) << models::tables_csv(result.tables, caption);
   std::ofstream(path(".tex")) << models::tables_latex(result.tables, caption);
-  if (!page.empty()) plan.write_page(page, result.markdown);
+  const bool to_page = !page.empty() && plan.write_page;
+  if (to_page) plan.write_page(page, result.markdown);
   std::cout << result.markdown << "\nwrote " << path(".md") << ", " << path(".json") << ", " << path(".csv") << ", "
-            << path(".tex") << (page.empty() ? "" : " and the tables in " + page) << "\n";
+            << path(".tex") << (to_page ? " and the tables in " + page : "") << "\n";
 }
 
 void add_experiment(CLI::App& experiment, const ex::ExperimentEntry& entry) {

@@ -44,7 +44,11 @@ const FieldTable<DownstreamConfig>& DownstreamConfig::fields() {
         .add("pose_hidden", &DownstreamConfig::pose_hidden, "pose classifier MLP width", R{1, 8192})
         .add("temporal_spatial_kernel", &DownstreamConfig::temporal_spatial_kernel,
              "flows: the Conv3D kernel is 3 x k x k (1: the paper's 3 x 1 x 1)", R{1, 7})
+        .choice("flow_fusion", &DownstreamConfig::flow_fusion, {"late", "early"},
+                "flows: late, the paper's (each frame through the encoder, then a Conv3D over time), or early "
+                "(the frames stacked along the channels before the encoder)")
         .add("steps", &DownstreamConfig::steps, "optimiser steps", R{1, 1e9})
+        .add("flow_steps", &DownstreamConfig::flow_steps, "the flows' optimiser steps (0: steps)", R{0, 1e9})
         .add("batch", &DownstreamConfig::batch, "samples per step", R{1, 4096})
         .add("learning_rate", &DownstreamConfig::learning_rate, "Adam learning rate (warm-up, then linear decay)", R{0, 1})
         .add("encoder_learning_rate", &DownstreamConfig::encoder_learning_rate,
@@ -73,11 +77,17 @@ const char* task_name(Task task) { return row(task).name; }
 sim::dataset::DownstreamKind dataset_kind(Task task) { return row(task).kind; }
 TaskMetric task_metric(Task task) { return row(task).metric; }
 
+bool DownstreamConfig::is_flow() const {
+  const Task t = task_kind();
+  return t == Task::kOpticalFlow || t == Task::kSceneFlow;
+}
+
 void DownstreamConfig::validate() const {
   task_from_string(task);
   SEGNAV_CHECK(init == "pretrained" || init == "scratch", "init: 'pretrained' or 'scratch', not '" + init + "'");
   SEGNAV_CHECK(temporal_spatial_kernel % 2 == 1, "temporal_spatial_kernel: an odd size (1, 3, 5 or 7), not " +
                                                      std::to_string(temporal_spatial_kernel));
+  SEGNAV_CHECK(flow_fusion == "late" || flow_fusion == "early", "flow_fusion: 'late' or 'early', not '" + flow_fusion + "'");
   SEGNAV_CHECK(!encoder.empty(), "encoder: a SAC checkpoint is needed (its sizes, and its weights when pretrained)");
 }
 

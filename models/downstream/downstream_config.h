@@ -43,7 +43,16 @@ struct DownstreamConfig {
   // The flows' Conv3D kernel is 3 x k x k: k = 1 is the paper's 3 x 1 x 1 (time only); an odd k > 1
   // lets it compare neighbouring positions across frames.
   int temporal_spatial_kernel = 1;
+  // How the flows see their clip. "late", the paper's (Sec. 3.5): each frame through the ResNet and
+  // the FPN, then the Conv3D over time. "early": the clip's frames stacked along the channels into
+  // the ResNet's first convolution (pretrained, its filters are inflated over the frames, each
+  // divided by the frame count, as I3D inflates 2D filters, Carreira & Zisserman 2017), then the
+  // FPN on the one map; there is no Conv3D.
+  std::string flow_fusion = "late";
   long long steps = 1500;
+  // The flows' own step count (0: steps): their clips teach motion more slowly than a frame
+  // teaches depth (Table 3's scene flow leaves the floor only with more steps and clips).
+  long long flow_steps = 0;
   int batch = 32;
   double learning_rate = 1e-3;  // Adam; linear warm-up over the first 5 % of the steps, then linear decay to zero
   // The encoder's own learning rate when fine-tuned (0: learning_rate), on the same schedule.
@@ -60,6 +69,8 @@ struct DownstreamConfig {
   std::string test_data;
 
   Task task_kind() const { return task_from_string(task); }
+  bool is_flow() const;
+  long long total_steps() const { return is_flow() && flow_steps > 0 ? flow_steps : steps; }
   bool pretrained() const { return init == "pretrained"; }
   void validate() const;  // throws segnav::Error naming the bad field
   nlohmann::json to_json() const;

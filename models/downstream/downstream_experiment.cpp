@@ -16,6 +16,7 @@
 #include "sims/core/file_hash.h"
 #include "sims/core/text.h"
 #include "sims/core/marked_section.h"
+#include "sims/env/scene_library.h"
 
 namespace segnav::models::downstream {
 
@@ -90,10 +91,18 @@ nlohmann::json dataset_parameters(const std::string& dir) {
 // train and val datasets' generator parameters. The test data does not change the run; its
 // parameters are kept beside the test metric (test_dataset) and must match where it is read.
 // `datasets`: {"train", "val"} dataset_parameters of the config's folders.
-nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash, const nlohmann::json& datasets) {
+// What of a run's config its network and schedule read: without the data folders, and without
+// the flows' fields for the other tasks (so a new flow choice keeps their runs).
+nlohmann::json key_config(const DownstreamConfig& c) {
   auto config = c.to_json();
   for (const char* k : {"train_data", "val_data", "test_data"}) config.erase(k);
-  return {{"config", config}, {"encoder_hash", encoder_hash}, {"datasets", datasets}};
+  if (!c.is_flow())
+    for (const char* k : {"temporal_spatial_kernel", "flow_fusion", "flow_steps"}) config.erase(k);
+  return config;
+}
+
+nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash, const nlohmann::json& datasets) {
+  return {{"config", key_config(c)}, {"encoder_hash", encoder_hash}, {"datasets", datasets}};
 }
 
 // A finished run's record when its key is `key` (and, with `test`, its test metric is on the
@@ -105,8 +114,7 @@ nlohmann::json kept_run(const nlohmann::json& record, const nlohmann::json& key,
   auto kept = record["key"];
   try {
     // Normalised like run_key: a record from before a config field existed still matches.
-    kept["config"] = DownstreamConfig::from_json(kept.at("config")).to_json();
-    for (const char* k : {"train_data", "val_data", "test_data"}) kept["config"].erase(k);
+    kept["config"] = key_config(DownstreamConfig::from_json(kept.at("config")));
   } catch (const std::exception&) {
     return nullptr;
   }
@@ -205,8 +213,9 @@ std::string summary_text(const SplitSummary& s, int tasks) {
 
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& r, ds::DownstreamKind kind,
                                       const std::string& split, const std::function<void(const std::string&)>& log) {
-  SEGNAV_CHECK(split == "train" || split == "val" || split == "test",
-               "downstream dataset split: train, val or test, not '" + split + "'");
+  SEGNAV_CHECK(split == "train" || split == "val" || split == "test" || sim::env::is_selection_set(split),
+               "downstream dataset split: train, val, test or a selection split (val-select, val-house-select), not '" +
+                   split + "'");
   const auto [train_count, val_count] = sizes_of(r.data, kind);
   const int count = split == "train" ? train_count : val_count;
   const std::string dir = (fs::path(r.data_dir) / (std::string(ds::downstream_kind_name(kind)) + "_" + split)).string();
@@ -231,6 +240,10 @@ std::string ensure_downstream_dataset(const DownstreamExperimentRequest& r, ds::
 DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentRequest& r,
                                                      const std::function<void(const std::string&)>& log) {
   SEGNAV_CHECK(r.seeds >= 1, "seeds: at least 1");
+  SEGNAV_CHECK(r.measure_on == "val" || sim::env::is_selection_set(r.measure_on),
+               "measure_on: val or a selection split (val-select, val-house-select), not '" + r.measure_on + "'");
+  SEGNAV_CHECK(!(r.test && r.measure_on != "val"),
+               "a choice made on " + r.measure_on + " does not measure test: leave out the test table, or measure on val");
   SEGNAV_CHECK(!r.tasks.empty() && !r.inits.empty(), "tasks and inits: at least one each");
   for (const auto& t : r.tasks) task_from_string(t);
   const auto start = Clock::now();
@@ -246,7 +259,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
     const Task task = task_from_string(name);
     const auto kind = dataset_kind(task);
     const auto train_dir = ensure_downstream_dataset(r, kind, "train", log);
-    const auto val_dir = ensure_downstream_dataset(r, kind, "val", log);
+    const auto val_dir = ensure_downstream_dataset(r, kind, r.measure_on, log);
     const auto test_dir = r.test ? ensure_downstream_dataset(r, kind, "test", log) : std::string();
     const auto train_tensors = task_tensors(open_task_dataset(train_dir, task), task, train_dir);
     val_runs[name].floor = mean_target_floor(train_tensors, task_tensors(open_task_dataset(val_dir, task), task, val_dir), task);
@@ -273,7 +286,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
           record = kept_run(nlohmann::json::parse(in, nullptr, false), key, test_dataset);
         if (record.is_null()) {
           ++trained_here;
-          log("training " + run + " (" + std::to_string(c.steps) + " steps)");
+          log("training " + run + " (" + std::to_string(c.total_steps()) + " steps)");
           const auto result = train_downstream(c, "", device);
           record = {{"run", run}, {"key", key}, {"config", c.to_json()}, {"metric", result.metric},
                     {"floor", result.floor}, {"train_seconds", result.train_seconds},
@@ -303,8 +316,11 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   const std::string mode = s.freeze_encoder ? "both encoders frozen" : "encoders fine-tuned";
   ResultReport md;
   SplitSummary val_summary, test_summary;
-  const auto val_rows = add_split_table(md, "Table 3, downstream tasks", " (" + mode + "; the val scenes' data).", r.tasks,
-                                        val_runs, val_summary);
+  const bool selection = r.measure_on != "val";
+  const auto val_rows = add_split_table(
+      md, selection ? "Table 3's choice on the selection split" : "Table 3, downstream tasks",
+      " (" + mode + "; the " + r.measure_on + " scenes' data" + (selection ? ", for a choice: not a result" : "") + ").",
+      r.tasks, val_runs, val_summary);
   nlohmann::json test_rows;
   if (r.test)
     test_rows = add_split_table(md, "Table 3 on the test scenes' data", " (" + mode + "; measured once, nothing chosen on it).",
@@ -312,20 +328,23 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
   char encoder_lr[64] = "";
   if (!s.freeze_encoder && s.encoder_learning_rate > 0)
     std::snprintf(encoder_lr, sizeof encoder_lr, ", the encoder's %g", s.encoder_learning_rate);
+  std::string steps_text = std::to_string(s.steps) + " steps";
+  if (s.flow_steps > 0 && s.flow_steps != s.steps) steps_text += " (the flows " + std::to_string(s.flow_steps) + ")";
+  const std::string fusion = s.flow_fusion == "early" ? "; the flows' frames stacked before the encoder (early fusion)" : "";
   char tail[1024];
   std::snprintf(tail, sizeof tail,
-                "Mean over %d seed(s) per cell with its 95 %% interval (Student's t), each the final network after %lld "
-                "steps of %d samples (Adam %g%s, %s encoder); pretrained − scratch is paired by seed, and a task whose "
+                "Mean over %d seed(s) per cell with its 95 %% interval (Student's t), each the final network after %s "
+                "of %d samples (Adam %g%s, %s encoder%s); pretrained − scratch is paired by seed, and a task whose "
                 "two initialisations both end within 5 %% of the floor is not learned. The floor is one prediction for "
                 "every sample: the training targets' per-pixel mean (pose: the most frequent class). Data %dx%d: pose "
-                "%d / %d pairs, depth and normals %d / %d frames, flows %d / %d clips (train / val%s). Encoder: `%s` "
+                "%d / %d pairs, depth and normals %d / %d frames, flows %d / %d clips (train / %s%s). Encoder: `%s` "
                 "(content %s). Training time of the %d runs %.0f min; this invocation trained %d of them in %.0f min "
                 "of wall time (the others were kept from an earlier one).",
-                r.seeds, static_cast<long long>(s.steps), s.batch, s.learning_rate, encoder_lr, s.freeze_encoder ? "frozen" : "fine-tuned",
-                r.data.width, r.data.height, r.data.pose_train, r.data.pose_val, r.data.geometry_train, r.data.geometry_val,
-                r.data.motion_train, r.data.motion_val, r.test ? "; test as val" : "", s.encoder.c_str(), encoder_hash.c_str(),
+                r.seeds, steps_text.c_str(), s.batch, s.learning_rate, encoder_lr, s.freeze_encoder ? "frozen" : "fine-tuned",
+                fusion.c_str(), r.data.width, r.data.height, r.data.pose_train, r.data.pose_val, r.data.geometry_train, r.data.geometry_val,
+                r.data.motion_train, r.data.motion_val, r.measure_on.c_str(), r.test ? "; test as val" : "", s.encoder.c_str(), encoder_hash.c_str(),
                 static_cast<int>(runs.size()), train_seconds / 60, trained_here, wall / 60);
-  md << tail << " Val: " << summary_text(val_summary, static_cast<int>(r.tasks.size()));
+  md << tail << (selection ? " " + r.measure_on + ": " : std::string(" Val: ")) << summary_text(val_summary, static_cast<int>(r.tasks.size()));
   if (r.test) md << " Test: " << summary_text(test_summary, static_cast<int>(r.tasks.size()));
   md << "\n";
   DownstreamExperimentResult out;
@@ -335,7 +354,7 @@ DownstreamExperimentResult run_downstream_experiment(const DownstreamExperimentR
               {"pretrained_better", val_summary.pretrained}, {"scratch_better", val_summary.scratch},
               {"neither", val_summary.neither}, {"not_learned", val_summary.not_learned},
               {"wall_seconds", wall}, {"train_seconds", train_seconds}, {"runs_trained_here", trained_here},
-              {"schedule", s.to_json()}};
+              {"schedule", s.to_json()}, {"measured_on", r.measure_on}};
   if (r.test) out.json["test_rows"] = test_rows;
   return out;
 }

@@ -9,9 +9,10 @@
 // Datasets are generated under data_dir when missing (or when their index disagrees with the
 // request). Every finished run is kept as runs_dir/<task>_<init>[_frozen]_seed<k>.json (the run
 // records, committed under docs/results/runs/); a run is not trained again when its record's key
-// matches: the config without its data folders, the encoder file's content hash, and the train and
-// val datasets' generator parameters (their index without the shard list); with `test`, the
-// record's test metric must also be on test data of the same parameters.
+// matches: the config without its data folders (and, but for the flows, without the flows'
+// fields), the encoder file's content hash, and the train and val datasets' generator parameters
+// (their index without the shard list); with `test`, the record's test metric must also be on
+// test data of the same parameters.
 #pragma once
 
 #include <functional>
@@ -43,6 +44,10 @@ struct DownstreamExperimentRequest {
   // Also measure every run's final network on the test scenes' data (the test table). Nothing is
   // chosen from it; a kept run without a test measurement is trained again.
   bool test = false;
+  // The scenes whose data the val table is measured on: "val", or a selection split
+  // ("val-select", "val-house-select") when a choice is made (a schedule, a data size, a fusion);
+  // nothing measured there is reported, and it cannot go with `test`.
+  std::string measure_on = "val";
   std::string data_dir = "data/downstream";
   std::string runs_dir = "docs/results/runs/embodiment_downstream";
   int threads = 2;
@@ -55,8 +60,8 @@ struct DownstreamExperimentResult {
   std::vector<ResultTable> tables;  // the Markdown's tables as data
 };
 
-// The dataset folder for a kind and split (train | val | test: "<data_dir>/<kind>_<split>"),
-// generated when missing or different from the request.
+// The dataset folder for a kind and split (train | val | test | a selection split:
+// "<data_dir>/<kind>_<split>"), generated when missing or different from the request.
 std::string ensure_downstream_dataset(const DownstreamExperimentRequest& request, sim::dataset::DownstreamKind kind,
                                       const std::string& split, const std::function<void(const std::string&)>& log);
 

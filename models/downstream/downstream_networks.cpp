@@ -72,8 +72,9 @@ torch::Tensor FpnDecoderImpl::decode(const torch::Tensor& stride4, std::vector<s
   return up2->forward(bilinear(x, size));
 }
 
-DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, const DownstreamConfig& config) : task(t) {
-  resnet = register_module("resnet", sac::ResNet9(sizes.base_channels, sizes.groups));
+DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, const DownstreamConfig& config)
+    : task(t), early_fusion((t == Task::kOpticalFlow || t == Task::kSceneFlow) && config.flow_fusion == "early") {
+  resnet = register_module("resnet", sac::ResNet9(sizes.base_channels, sizes.groups, early_fusion ? 3 * frames_of(task) : 3));
   const int c = sizes.base_channels, d = config.fpn_channels;
   if (task == Task::kPose) {
     // Siamese: both frames through the same ResNet; the classifier reads their pooled last stages
@@ -85,7 +86,7 @@ DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, c
     return;
   }
   fpn = register_module("fpn", FpnDecoder(c, d, sizes.groups, out_channels_of(task)));
-  if (task == Task::kOpticalFlow || task == Task::kSceneFlow) {
+  if ((task == Task::kOpticalFlow || task == Task::kSceneFlow) && !early_fusion) {
     const std::int64_t k = config.temporal_spatial_kernel, pad = k / 2;
     auto conv3d = [&] { return nn::Conv3d(nn::Conv3dOptions(d, d, {3, k, k}).padding({1, pad, pad})); };
     temporal = register_module("temporal", nn::Sequential(conv3d(), nn::Functional(torch::relu), conv3d(),
@@ -107,6 +108,11 @@ torch::Tensor DownstreamNetImpl::forward(const torch::Tensor& frames) {
                                                       std::to_string(frames.size(1)));
   const auto b = frames.size(0), f = frames.size(1);
   const std::vector<std::int64_t> size{frames.size(2), frames.size(3)};
+  if (early_fusion) {
+    // [B, F * 3, H, W]: frame k's RGB in channels 3k..3k+2, the inflated stem's order.
+    const auto stacked = encoder_input(frames.flatten(0, 1)).reshape({b, f * 3, size[0], size[1]});
+    return torch::tanh(fpn->decode(fpn->pyramid(resnet->stages(stacked)), size));
+  }
   const auto stages = resnet->stages(encoder_input(frames.flatten(0, 1)));
   if (task == Task::kPose) {
     const auto pooled = torch::adaptive_avg_pool2d(stages.back(), {2, 2});  // [B * 2, 8c, 2, 2]
@@ -154,7 +160,19 @@ void load_pretrained_resnet(const std::string& path, sac::ResNet9& resnet) {
   SEGNAV_CHECK(from.size() == to.size(), path + ": its encoder's parameters do not match the network's");
   for (const auto& item : to) {
     const auto* src = from.find(item.key());
-    SEGNAV_CHECK(src && src->sizes() == item.value().sizes(), path + ": encoder parameter " + item.key() + " does not match");
+    SEGNAV_CHECK(src, path + ": encoder parameter " + item.key() + " does not match");
+    const auto want = item.value().sizes();
+    if (item.key() == "stem.weight" && src->dim() == 4 && want.size() == 4 && want[1] != src->size(1) &&
+        want[1] % src->size(1) == 0 && want[0] == src->size(0) && want[2] == src->size(2) && want[3] == src->size(3)) {
+      // Early fusion: the RGB filters inflated over the stacked frames, each divided by the frame
+      // count (Carreira & Zisserman 2017). Weight standardisation makes them the standardised RGB
+      // filters side by side, and the group norm after the stem scales a clip of one repeated frame
+      // back to the encoder's response to that frame.
+      const auto frames = want[1] / src->size(1);
+      item.value().copy_(src->repeat({1, frames, 1, 1}) / static_cast<double>(frames));
+      continue;
+    }
+    SEGNAV_CHECK(src->sizes() == want, path + ": encoder parameter " + item.key() + " does not match");
     item.value().copy_(*src);
   }
 }

@@ -1,8 +1,9 @@
 // The downstream networks of the embodiment paper (Sec. 3.5, Fig. 3): the SAC encoder's ResNet as
 // the bottom-up pathway of a Feature Pyramid Network (Lin et al. 2017) whose top-down pathway
 // returns to full resolution for depth and surface normals; the same FPN per frame of a clip with
-// Conv3D layers of kernel 3 x 1 x 1 over time for optical and scene flow; a siamese encoder with an
-// MLP classifier for the relative camera pose.
+// Conv3D layers of kernel 3 x 1 x 1 over time for optical and scene flow (or, with early fusion,
+// one FPN over the clip's frames stacked along the channels); a siamese encoder with an MLP
+// classifier for the relative camera pose.
 #pragma once
 
 #include <torch/torch.h>
@@ -42,6 +43,7 @@ struct DownstreamNetImpl : torch::nn::Module {
   std::vector<torch::Tensor> head_parameters();
 
   Task task;
+  bool early_fusion;  // flows with flow_fusion "early": one ResNet pass over the stacked clip
   sac::ResNet9 resnet{nullptr};
   FpnDecoder fpn{nullptr};
   torch::nn::Sequential temporal{nullptr};    // flows: Conv3D 3x1x1 over the clip
@@ -50,7 +52,8 @@ struct DownstreamNetImpl : torch::nn::Module {
 TORCH_MODULE(DownstreamNet);
 
 // The SAC checkpoint's encoder sizes, and its ResNet's weights copied into `resnet` (training
-// checkpoint, exported policy or exported encoder). Errors name the file.
+// checkpoint, exported policy or exported encoder). Errors name the file. A stem with k times the
+// RGB channels (early fusion) gets the RGB filters inflated over the k frames.
 sac::SacModelConfig encoder_sizes(const std::string& sac_checkpoint);
 void load_pretrained_resnet(const std::string& sac_checkpoint, sac::ResNet9& resnet);
 

@@ -190,7 +190,7 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   double average = 0, value = 0, lr = 0;
   std::optional<double> val_metric;
   core::SupervisedSchedule schedule;
-  schedule.total_steps = config.steps;
+  schedule.total_steps = config.total_steps();
   schedule.log_every = config.log_every;
   schedule.eval_every = config.eval_every;
   schedule.items_per_step = config.batch;
@@ -199,10 +199,10 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   core::SupervisedSteps loop;
   loop.should_stop = hooks.should_stop;
   loop.step = [&](long long step) {
-    lr = core::warmup_linear_decay(config.learning_rate, config.steps / 20, config.steps, 0.0, step);
+    lr = core::warmup_linear_decay(config.learning_rate, config.total_steps() / 20, config.total_steps(), 0.0, step);
     for (std::size_t g = 0; g < peak_lr.size(); ++g)
       static_cast<torch::optim::AdamOptions&>(optimiser.param_groups()[g].options())
-          .lr(core::warmup_linear_decay(peak_lr[g], config.steps / 20, config.steps, 0.0, step));
+          .lr(core::warmup_linear_decay(peak_lr[g], config.total_steps() / 20, config.total_steps(), 0.0, step));
     std::vector<std::int64_t> idx(static_cast<std::size_t>(config.batch));
     for (auto& i : idx) i = pick(rng);
     const auto index = torch::tensor(idx, torch::kLong);
@@ -221,7 +221,7 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
     if (!hooks.on_progress) return;
     DownstreamProgress p;
     p.step = step;
-    p.total_steps = config.steps;
+    p.total_steps = config.total_steps();
     p.loss = value;
     p.loss_average = average;
     p.learning_rate = lr;
@@ -248,7 +248,7 @@ DownstreamResult train_downstream(const DownstreamConfig& config, const std::str
   if (hooks.on_progress) {
     DownstreamProgress p;
     p.step = step;
-    p.total_steps = config.steps;
+    p.total_steps = config.total_steps();
     p.loss = p.loss_average = average;
     p.elapsed_s = result.train_seconds;
     p.samples_per_s = static_cast<double>(step) * config.batch / std::max(1e-9, result.train_seconds);

@@ -5,6 +5,7 @@
 #include "models/downstream/downstream_experiment.h"
 #include "models/experiments/experiment.h"
 #include "models/sac/sac_experiment.h"
+#include "sims/env/scene_library.h"
 
 namespace segnav::models::experiments {
 namespace {
@@ -23,6 +24,7 @@ struct EmbodimentOptions {
   long long steps = 0;   // 0: the schedule's
   bool freeze_encoder = false;
   bool test = false;
+  std::string select_on;  // downstream: a selection split measured instead of val, for a choice
   std::string data_dir = downstream::DownstreamExperimentRequest{}.data_dir;
   std::string runs_dir = downstream::DownstreamExperimentRequest{}.runs_dir;
   downstream::DownstreamDataSizes data;
@@ -55,7 +57,7 @@ const FieldTable<O>& embodiment_table() {
       .add("schedule", &O::schedule,
            "downstream: the training schedule, a downstream config JSON (empty: the built-in DownstreamConfig)")
       .flag("--config").path("server")
-      .add("steps", &O::steps, "downstream: optimiser steps per run (0: the schedule's)", {0, 1e9})
+      .add("steps", &O::steps, "downstream: optimiser steps per run, the flows' too (0: the schedule's)", {0, 1e9})
       .add("freeze_encoder", &O::freeze_encoder,
            "downstream: train the heads only, over fixed encoders (the results page's section 'experiment "
            "embodiment downstream frozen')")
@@ -63,6 +65,9 @@ const FieldTable<O>& embodiment_table() {
            "downstream: also measure every run's final network on the test scenes' data, once (the test table; "
            "the encoder goes through its test ledger)")
       .flag("--with-test")
+      .add("select_on", &O::select_on,
+           "downstream: measure on this selection split's data instead of val's, for a choice (val-select or "
+           "val-house-select; the results page is not written, and nothing from it is reported)")
       .add("data_dir", &O::data_dir, "downstream: dataset folder (generated when missing)").flag("--data").path("data")
       .add("runs_dir", &O::runs_dir, "downstream: finished runs, kept so an interrupted experiment continues")
       .flag("--runs").path("data")
@@ -105,13 +110,23 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
   downstream::DownstreamExperimentRequest r;
   if (!o.schedule.empty())
     r.schedule = read_option_file("schedule", shown, [&] { return downstream::DownstreamConfig::load(o.schedule); });
-  if (o.steps > 0) r.schedule.steps = o.steps;
+  if (o.steps > 0) {  // every task's, the flows' too
+    r.schedule.steps = o.steps;
+    r.schedule.flow_steps = 0;
+  }
   if (o.freeze_encoder) r.schedule.freeze_encoder = true;
   r.schedule.encoder = o.checkpoint.empty() ? "models/checkpoints/sac_pointgoal_drq.pt" : o.checkpoint;
   r.tasks = o.tasks;
   r.inits = o.inits;
   r.seeds = o.seeds;
   r.test = o.test;
+  if (!o.select_on.empty()) {
+    if (!sim::env::is_selection_set(o.select_on))
+      throw OptionError("select_on", shown("select_on") + ": a selection split (val-select, val-house-select), not '" +
+                                         o.select_on + "'");
+    if (o.test) throw OptionError("select_on", shown("select_on") + ": a choice does not measure test; leave out " + shown("test"));
+    r.measure_on = o.select_on;
+  }
   r.data = o.data;
   r.data.height = r.data.width;
   r.data_dir = o.data_dir;
@@ -120,7 +135,8 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
   r.device = o.device;
   ExperimentPlan plan;
   const bool frozen = r.schedule.freeze_encoder;
-  plan.output_name = frozen ? "embodiment_downstream_frozen" : "embodiment_downstream";
+  const bool selection = r.measure_on != "val";
+  plan.output_name = std::string(frozen ? "embodiment_downstream_frozen" : "embodiment_downstream") + (selection ? "_select" : "");
   plan.describe = std::to_string(r.tasks.size()) + " tasks x " + std::to_string(r.inits.size()) + " initialisations x " +
                   std::to_string(r.seeds) + " seeds";
   plan.threads = o.threads;
@@ -129,9 +145,10 @@ ExperimentPlan plan_downstream(const O& o, const OptionName& shown) {
     auto result = downstream::run_downstream_experiment(r, progress);
     return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
-  plan.write_page = [frozen](const std::string& page, const std::string& markdown) {
-    downstream::write_downstream_into_readme(page, markdown, frozen);
-  };
+  if (!selection)  // a choice is not reported: no page
+    plan.write_page = [frozen](const std::string& page, const std::string& markdown) {
+      downstream::write_downstream_into_readme(page, markdown, frozen);
+    };
   return plan;
 }
 

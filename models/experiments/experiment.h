@@ -53,7 +53,8 @@ struct ExperimentPlan {
   // (models/core/test_ledger.h) before anything runs, and is recorded once the results are in.
   std::vector<std::string> test_checkpoints;
   std::function<ExperimentOutput(const Progress&)> run;
-  // Writes the Markdown into its section of a results page (sims/core/marked_section.h).
+  // Writes the Markdown into its section of a results page (sims/core/marked_section.h); empty
+  // for a run that reports nothing (a choice on a selection split).
   std::function<void(const std::string& page, const std::string& markdown)> write_page;
 };
 

@@ -51,8 +51,8 @@ torch::Tensor WsBlockImpl::forward(const torch::Tensor& x) {
   return torch::relu(y + shortcut);
 }
 
-ResNet9Impl::ResNet9Impl(int c, int groups) : base_channels(c) {
-  stem = register_module("stem", WSConv2d(3, c, 3, 2, 1));
+ResNet9Impl::ResNet9Impl(int c, int groups, int in_channels) : base_channels(c) {
+  stem = register_module("stem", WSConv2d(in_channels, c, 3, 2, 1));
   stem_norm = register_module("stem_norm", group_norm(groups, c));
   block1 = register_module("block1", WsBlock(c, c, 1, groups));
   block2 = register_module("block2", WsBlock(c, 2 * c, 2, groups));

@@ -43,8 +43,9 @@ TORCH_MODULE(WsBlock);
 
 // The 9-layer ResNet: [N, 3, H, W] float -> [N, 8c] (global average pool), and the feature maps
 // of each stage for decoders (strides 4, 8, 16, 32: the stem convolves at stride 2 and max-pools).
+// in_channels other than 3: frames stacked along the channels (the downstream flows' early fusion).
 struct ResNet9Impl : torch::nn::Module {
-  ResNet9Impl(int base_channels, int groups);
+  ResNet9Impl(int base_channels, int groups, int in_channels = 3);
   torch::Tensor forward(const torch::Tensor& x);
   std::vector<torch::Tensor> stages(const torch::Tensor& x);
   int out_channels() const { return 8 * base_channels; }

@@ -73,6 +73,11 @@ std::vector<std::string> scene_ids(const SceneSet& set) {
   return ids;
 }
 
+bool is_selection_set(const std::string& name) {
+  const std::string set = name.substr(0, name.find(':'));
+  return set == "val-select" || set == "val-house-select";
+}
+
 bool is_test_scene(const std::string& scene_id) {
   static const std::regex generated(R"((?:^|.*/)(?:apt|house)_(\d+)(?:_atypical)?(?:\.glb)?$)");
   std::smatch m;

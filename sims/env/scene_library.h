@@ -38,6 +38,8 @@ std::vector<std::string> scene_ids(const SceneSet& set);
 // Whether a scene id is a generated scene of a test set (test, test-atypical, test-house,
 // test-house-atypical), with or without folders and a .glb suffix: results on it report only.
 bool is_test_scene(const std::string& scene_id);
+// Whether a name is a selection split (val-select, val-house-select, also as "<set>:N").
+bool is_selection_set(const std::string& name);
 
 // Where scene ids are looked up, and how their files are loaded.
 struct SceneSearch {

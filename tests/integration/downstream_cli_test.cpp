@@ -2,7 +2,8 @@
 // `segnav dataset downstream` then `segnav train downstream`; `segnav experiment embodiment --part
 // downstream` writing all five rows into a README and keeping its finished runs, so that a second
 // call trains nothing again, while a changed encoder file under the same name trains again; the
-// test table measured once, through the encoder's test ledger; bad input as one clear error.
+// test table measured once, through the encoder's test ledger; a choice measured on the selection
+// split's data, which writes no page; bad input as one clear error.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -156,11 +157,44 @@ TEST_F(DownstreamCliTest, TheTestTableIsMeasuredOnceAndTheRunCacheKeysOnTheEncod
   const auto kept = run(command, s, true);
   ASSERT_EQ(s, 0) << kept;
   EXPECT_NE(text("page.md").find("this invocation trained 0 of them"), std::string::npos) << kept;
+  // Nor when only the flows' fields change: pose does not read them.
+  std::ofstream(path("flows.json")) << R"({"flow_fusion": "early", "flow_steps": 5, "temporal_spatial_kernel": 3})";
+  const auto flows = run(command + " --config " + path("flows.json"), s, true);
+  ASSERT_EQ(s, 0) << flows;
+  EXPECT_NE(text("page.md").find("this invocation trained 0 of them"), std::string::npos) << flows;
   // Another encoder's bytes under the same name: every run is trained again.
   fs::copy_file(kReferenceEncoder, path("encoder.pt"), fs::copy_options::overwrite_existing);
   const auto changed = run(command, s, true);
   ASSERT_EQ(s, 0) << changed;
   EXPECT_NE(text("page.md").find("this invocation trained 2 of them"), std::string::npos) << changed;
+}
+
+TEST_F(DownstreamCliTest, AChoiceIsMeasuredOnTheSelectionSplitAndWritesNoPage) {
+  const std::string marked = "<!-- segnav experiment embodiment downstream: begin -->\n"
+                             "<!-- segnav experiment embodiment downstream: end -->\n";
+  std::ofstream(path("page.md")) << marked;
+  const std::string command = segnav_binary() + " experiment embodiment --part downstream --ckpt " + kEncoder +
+                              " --tasks scene_flow --inits pretrained --seeds 1 --steps 2 --resolution 32 "
+                              "--motion-clips 4 --val-motion-clips 4 --threads 1 --data " + path("data") + " --runs " +
+                              path("runs") + " --out " + path("out") + " --readme " + path("page.md");
+  int s = 0;
+  const auto chose = run(command + " --select-on val-select", s, true);
+  ASSERT_EQ(s, 0) << chose;
+  EXPECT_TRUE(fs::exists(path("data/motion_val-select/index.json")));
+  EXPECT_FALSE(fs::exists(path("data/motion_val"))) << "val is not looked at";
+  EXPECT_EQ(text("page.md"), marked) << "a choice is not reported";
+  EXPECT_EQ(chose.find("the tables in"), std::string::npos) << chose;
+  const auto json = nlohmann::json::parse(text("out/embodiment_downstream_select.json"));
+  EXPECT_EQ(json["measured_on"], "val-select");
+  const auto record = nlohmann::json::parse(text("runs/scene_flow_pretrained_seed0.json"));
+  EXPECT_EQ(record["key"]["datasets"]["val"]["scenes"], "val-select");
+  EXPECT_NE(text("out/embodiment_downstream_select.md").find("Table 3's choice on the selection split"), std::string::npos);
+  // Only a selection split, and never with the test table.
+  for (const std::string bad : {" --select-on val", " --select-on test", " --select-on val-select --with-test"}) {
+    const auto refused = run(command + bad, s, true);
+    EXPECT_EQ(WEXITSTATUS(s), 2) << bad << ": " << refused;
+    EXPECT_NE(refused.find("--select-on"), std::string::npos) << refused;
+  }
 }
 
 }  // namespace

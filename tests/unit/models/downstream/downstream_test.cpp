@@ -1,5 +1,6 @@
 // The downstream 3D tasks: each head's shapes and ranges, the metrics on crafted pairs (normal
-// angle, abs rel, end-point error, top-1), the SAC encoder's weights copied into the network, and
+// angle, abs rel, end-point error, top-1), the SAC encoder's weights copied into the network (and
+// inflated over a clip for the flows' early fusion), and
 // short runs on a rendered dataset that lower their loss and save a checkpoint that reloads to the
 // same metric.
 #include <gtest/gtest.h>
@@ -158,6 +159,38 @@ TEST(Downstream, ThePretrainedEncoderIsCopiedIntoTheNetwork) {
   }
 }
 
+TEST(Downstream, EarlyFusionInflatesThePretrainedStemOverTheClip) {
+  TempDir dir;
+  torch::manual_seed(2);
+  sac::SacEncoder encoder(tiny_sizes(), 4);
+  const auto file = (dir.path / "encoder.pt").string();
+  sac::save_encoder(encoder, file);
+  auto c = tiny_config("scene_flow");
+  c.flow_fusion = "early";
+  DownstreamNet net(Task::kSceneFlow, encoder_sizes(file), c);
+  EXPECT_FALSE(net->temporal) << "early fusion has no Conv3D";
+  EXPECT_EQ(net->resnet->stem->weight.size(1), 12) << "4 RGB frames stacked";
+  load_pretrained_resnet(file, net->resnet);
+  // Every frame's slot holds the RGB filters divided by the 4 frames; the rest is copied as is.
+  const auto rgb = encoder->resnet->stem->weight;
+  for (int k = 0; k < 4; ++k)
+    EXPECT_TRUE(torch::allclose(net->resnet->stem->weight.slice(1, 3 * k, 3 * k + 3), rgb / 4.0)) << "frame " << k;
+  EXPECT_TRUE(torch::equal(net->resnet->block4->conv2->weight, encoder->resnet->block4->conv2->weight));
+  // So a clip of one repeated frame meets the encoder's features of that frame at every stage
+  // (weight standardisation and the group norm after the stem take the division out). Only the
+  // standardisation's epsilon differs: against the inflated filters' variance, 16 times smaller,
+  // it weighs 16 times more, about 0.1 % of the features here.
+  torch::NoGradGuard no_grad;
+  const auto frame = torch::randint(0, 256, {2, 32, 32, 3}).to(torch::kUInt8);
+  const auto clip = frame.unsqueeze(1).expand({2, 4, 32, 32, 3}).contiguous();
+  const auto single = encoder->resnet->stages(encoder_input(frame));
+  const auto stacked = net->resnet->stages(encoder_input(clip.flatten(0, 1)).reshape({2, 12, 32, 32}));
+  for (std::size_t i = 0; i < single.size(); ++i)
+    EXPECT_LT(((single[i] - stacked[i]).norm() / single[i].norm()).item<float>(), 5e-3f) << "stage " << i << " (relative)";
+  EXPECT_EQ(net->forward(clip).sizes().vec(), (std::vector<std::int64_t>{2, 3, 32, 32}));
+  EXPECT_THROW(DownstreamConfig::from_json({{"flow_fusion", "middle"}}), Error);
+}
+
 // A tiny rendered dataset of `kind` at 32 x 32 from 2 scenes of `split`.
 std::string make_dataset(const fs::path& dir, sim::dataset::DownstreamKind kind, const std::string& split, int count) {
   sim::dataset::DownstreamRequest r;
@@ -234,6 +267,15 @@ TEST(Downstream, ConfigErrorsNameTheField) {
   EXPECT_THROW(DownstreamConfig::from_json({{"steps", 0}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"encoder", ""}}), Error);
   EXPECT_THROW(DownstreamConfig::from_json({{"temporal_spatial_kernel", 2}}), Error);
+  EXPECT_THROW(DownstreamConfig::from_json({{"flow_steps", -1}}), Error);
+  // The flows' own step count reaches the flows only.
+  auto c = DownstreamConfig::from_json({{"steps", 100}, {"flow_steps", 300}, {"task", "scene_flow"}});
+  EXPECT_EQ(c.total_steps(), 300);
+  c.task = "depth";
+  EXPECT_EQ(c.total_steps(), 100);
+  c.task = "optical_flow";
+  c.flow_steps = 0;
+  EXPECT_EQ(c.total_steps(), 100);
   try {
     DownstreamConfig::from_json({{"batchsize", 3}});
     ADD_FAILURE();

@@ -169,10 +169,40 @@ TEST_F(SegDTNetTest, TheCacheKeepsOnlyTheContext) {
   const int T = 20;
   const auto in = random_inputs(1, T, 3);
   const auto pixels = net_->frame_features(in.images);
+  // What each step added to the cache, kept as it was when the step ran.
+  struct Added {
+    std::vector<torch::Tensor> keys, values;
+    torch::Tensor position, is_mask;
+  };
+  const auto entries_of = [](const KVCache& c, int64_t t) {
+    const auto at = c.step.eq(t).nonzero().squeeze(1);
+    Added a;
+    for (const auto& k : c.keys) a.keys.push_back(k.index_select(2, at));
+    for (const auto& v : c.values) a.values.push_back(v.index_select(2, at));
+    a.position = c.position.index_select(0, at);
+    a.is_mask = c.is_mask.index_select(0, at);
+    return a;
+  };
   KVCache cache;
-  for (int t = 0; t < T; ++t) net_->step(pixels_of(pixels, t), frame_of(in, t), cache);
-  EXPECT_EQ(cache.length(), 8 * tiny_model().slots_per_step());
+  std::vector<Added> added;
+  for (int t = 0; t < T; ++t) {
+    net_->step(pixels_of(pixels, t), frame_of(in, t), cache);
+    added.push_back(entries_of(cache, t));
+    ASSERT_EQ(added.back().position.size(0), tiny_model().slots_per_step()) << "step " << t;
+  }
+  // The window slid: the last 8 steps' entries, in step order, each exactly as its step wrote it.
+  ASSERT_EQ(cache.length(), 8 * tiny_model().slots_per_step());
   EXPECT_EQ(cache.step.min().item<int64_t>(), T - 8);
+  EXPECT_TRUE(torch::equal(cache.step, std::get<0>(cache.step.sort()))) << "steps out of order";
+  for (int t = T - 8; t < T; ++t) {
+    const auto now = entries_of(cache, t);
+    const auto& then = added[static_cast<std::size_t>(t)];
+    EXPECT_TRUE(torch::equal(now.position, then.position) && torch::equal(now.is_mask, then.is_mask)) << "step " << t;
+    ASSERT_EQ(now.keys.size(), then.keys.size());
+    for (std::size_t l = 0; l < now.keys.size(); ++l)
+      EXPECT_TRUE(torch::equal(now.keys[l], then.keys[l]) && torch::equal(now.values[l], then.values[l]))
+          << "layer " << l << ", step " << t;
+  }
 }
 
 TEST_F(SegDTNetTest, LaterStepsAndMaskTokensDoNotReachEarlierOutputs) {

@@ -77,11 +77,6 @@ const char* task_name(Task task) { return row(task).name; }
 sim::dataset::DownstreamKind dataset_kind(Task task) { return row(task).kind; }
 TaskMetric task_metric(Task task) { return row(task).metric; }
 
-bool DownstreamConfig::is_flow() const {
-  const Task t = task_kind();
-  return t == Task::kOpticalFlow || t == Task::kSceneFlow;
-}
-
 void DownstreamConfig::validate() const {
   task_from_string(task);
   SEGNAV_CHECK(init == "pretrained" || init == "scratch", "init: 'pretrained' or 'scratch', not '" + init + "'");

@@ -16,6 +16,8 @@ inline constexpr Task kAllTasks[] = {Task::kPose, Task::kDepth, Task::kNormal, T
 
 Task task_from_string(const std::string& name);  // pose | depth | normal | optical_flow | scene_flow
 const char* task_name(Task task);
+// Optical and scene flow: the tasks that read a clip.
+inline bool is_flow_task(Task task) { return task == Task::kOpticalFlow || task == Task::kSceneFlow; }
 // The dataset kind a task reads (depth and normals share frames, the flows share clips).
 sim::dataset::DownstreamKind dataset_kind(Task task);
 
@@ -69,7 +71,7 @@ struct DownstreamConfig {
   std::string test_data;
 
   Task task_kind() const { return task_from_string(task); }
-  bool is_flow() const;
+  bool is_flow() const { return is_flow_task(task_kind()); }
   long long total_steps() const { return is_flow() && flow_steps > 0 ? flow_steps : steps; }
   bool pretrained() const { return init == "pretrained"; }
   void validate() const;  // throws segnav::Error naming the bad field

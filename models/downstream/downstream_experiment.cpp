@@ -178,7 +178,7 @@ nlohmann::json add_split_table(ResultReport& md, const std::string& title, const
     char ratio[64] = "–";
     if (scratch.runs > 0 && pretrained.runs > 0 && runs.floor > 0)
       std::snprintf(ratio, sizeof ratio, "%.2f / %.2f", scratch.mean / runs.floor, pretrained.mean / runs.floor);
-    if ((task == Task::kOpticalFlow || task == Task::kSceneFlow) && scratch.runs > 0 && pretrained.runs > 0) {
+    if (is_flow_task(task) && scratch.runs > 0 && pretrained.runs > 0) {
       const bool learned = scratch.mean <= 0.8 * runs.floor && pretrained.mean <= 0.8 * runs.floor;
       (learned ? summary.flows_learned : summary.flows_missed).push_back(name);
     }

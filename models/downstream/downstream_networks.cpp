@@ -73,7 +73,7 @@ torch::Tensor FpnDecoderImpl::decode(const torch::Tensor& stride4, std::vector<s
 }
 
 DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, const DownstreamConfig& config)
-    : task(t), early_fusion((t == Task::kOpticalFlow || t == Task::kSceneFlow) && config.flow_fusion == "early") {
+    : task(t), early_fusion(is_flow_task(t) && config.flow_fusion == "early") {
   resnet = register_module("resnet", sac::ResNet9(sizes.base_channels, sizes.groups, early_fusion ? 3 * frames_of(task) : 3));
   const int c = sizes.base_channels, d = config.fpn_channels;
   if (task == Task::kPose) {
@@ -86,7 +86,7 @@ DownstreamNetImpl::DownstreamNetImpl(Task t, const sac::SacModelConfig& sizes, c
     return;
   }
   fpn = register_module("fpn", FpnDecoder(c, d, sizes.groups, out_channels_of(task)));
-  if ((task == Task::kOpticalFlow || task == Task::kSceneFlow) && !early_fusion) {
+  if (is_flow_task(task) && !early_fusion) {
     const std::int64_t k = config.temporal_spatial_kernel, pad = k / 2;
     auto conv3d = [&] { return nn::Conv3d(nn::Conv3dOptions(d, d, {3, k, k}).padding({1, pad, pad})); };
     temporal = register_module("temporal", nn::Sequential(conv3d(), nn::Functional(torch::relu), conv3d(),

@@ -86,11 +86,6 @@ nlohmann::json dataset_parameters(const std::string& dir) {
   return j;
 }
 
-// What a kept run must match to stand for a new one: the config without its data folders (read
-// through from_json, so a field added since takes its default), the encoder's content and the
-// train and val datasets' generator parameters. The test data does not change the run; its
-// parameters are kept beside the test metric (test_dataset) and must match where it is read.
-// `datasets`: {"train", "val"} dataset_parameters of the config's folders.
 // What of a run's config its network and schedule read: without the data folders, and without
 // the flows' fields for the other tasks (so a new flow choice keeps their runs).
 nlohmann::json key_config(const DownstreamConfig& c) {
@@ -101,6 +96,10 @@ nlohmann::json key_config(const DownstreamConfig& c) {
   return config;
 }
 
+// What a kept run must match to stand for a new one: key_config, the encoder's content and the
+// train and val datasets' generator parameters (`datasets`: {"train", "val"} dataset_parameters
+// of the config's folders). The test data does not change the run; its parameters are kept
+// beside the test metric (test_dataset) and must match where it is read.
 nlohmann::json run_key(const DownstreamConfig& c, const std::string& encoder_hash, const nlohmann::json& datasets) {
   return {{"config", key_config(c)}, {"encoder_hash", encoder_hash}, {"datasets", datasets}};
 }
@@ -113,7 +112,8 @@ nlohmann::json kept_run(const nlohmann::json& record, const nlohmann::json& key,
     return nullptr;
   auto kept = record["key"];
   try {
-    // Normalised like run_key: a record from before a config field existed still matches.
+    // Normalised like run_key, through from_json: a record from before a config field existed
+    // takes its default and still matches.
     kept["config"] = key_config(DownstreamConfig::from_json(kept.at("config")));
   } catch (const std::exception&) {
     return nullptr;

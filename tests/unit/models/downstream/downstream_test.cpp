@@ -137,12 +137,21 @@ TEST(Downstream, TheFloorIsTheTrainingMeanOrTheMostFrequentClass) {
   EXPECT_NEAR(mean_target_floor(train, val, Task::kPose), 0.5, 1e-9);
 }
 
+// A tiny SAC encoder drawn from `seed`, saved as dir/encoder.pt.
+struct SavedEncoder {
+  sac::SacEncoder encoder;
+  std::string file;
+};
+SavedEncoder saved_encoder(const TempDir& dir, std::uint64_t seed) {
+  torch::manual_seed(seed);
+  SavedEncoder out{sac::SacEncoder(tiny_sizes(), 4), (dir.path / "encoder.pt").string()};
+  sac::save_encoder(out.encoder, out.file);
+  return out;
+}
+
 TEST(Downstream, ThePretrainedEncoderIsCopiedIntoTheNetwork) {
   TempDir dir;
-  torch::manual_seed(1);
-  sac::SacEncoder encoder(tiny_sizes(), 4);
-  const auto file = (dir.path / "encoder.pt").string();
-  sac::save_encoder(encoder, file);
+  auto [encoder, file] = saved_encoder(dir, 1);
   EXPECT_EQ(encoder_sizes(file).base_channels, 4);
   DownstreamNet net(Task::kDepth, encoder_sizes(file), tiny_config("depth"));
   load_pretrained_resnet(file, net->resnet);
@@ -161,10 +170,7 @@ TEST(Downstream, ThePretrainedEncoderIsCopiedIntoTheNetwork) {
 
 TEST(Downstream, EarlyFusionInflatesThePretrainedStemOverTheClip) {
   TempDir dir;
-  torch::manual_seed(2);
-  sac::SacEncoder encoder(tiny_sizes(), 4);
-  const auto file = (dir.path / "encoder.pt").string();
-  sac::save_encoder(encoder, file);
+  auto [encoder, file] = saved_encoder(dir, 2);
   auto c = tiny_config("scene_flow");
   c.flow_fusion = "early";
   DownstreamNet net(Task::kSceneFlow, encoder_sizes(file), c);

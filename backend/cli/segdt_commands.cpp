@@ -29,6 +29,8 @@ void add_trajectories(CLI::App& dataset) {
       ->capture_default_str();
   cmd->add_option("--teacher-ckpt", r->teacher_checkpoint, "GoalReacher checkpoint")->capture_default_str();
   cmd->add_option("--scenes", r->scenes, "scene set: train | val | test (or a -house set)[:N]")->capture_default_str();
+  cmd->add_option("--task-config", r->task_config,
+                  "ObjectGoal task config JSON (houses: models/configs/task_objectgoal_house.json)");
   cmd->add_option("--episodes", r->episodes, "episodes in all, spread over the scenes")->capture_default_str();
   cmd->add_option("--seed", r->seed, "episode seed")->capture_default_str();
   cmd->add_option("--width", r->width, "frame width")->capture_default_str();
@@ -57,6 +59,7 @@ void add_trajectories(CLI::App& dataset) {
     const nlohmann::json meta = {{"teacher", r->teacher},
                                  {"teacher_checkpoint", r->teacher == "spf" ? "" : r->teacher_checkpoint},
                                  {"scenes", r->scenes},
+                                 {"task_config", r->task_config},
                                  {"seed", r->seed},
                                  {"sample", r->sample},
                                  {"teacher_sr", successes / n},
@@ -135,6 +138,7 @@ void add_bench(CLI::App& bench) {
   struct Args {
     std::string config;
     int threads = 2, repeats = 20, steps = 5;
+    std::string device = "cpu";
     bool json = false;
   };
   auto args = std::make_shared<Args>();
@@ -142,10 +146,11 @@ void add_bench(CLI::App& bench) {
   cmd->add_option("--threads", args->threads, "torch threads")->capture_default_str();
   cmd->add_option("--repeats", args->repeats, "timed steps per history length")->capture_default_str();
   cmd->add_option("--steps", args->steps, "timed training steps")->capture_default_str();
+  cmd->add_option("--device", args->device, "cpu | cuda[:N]")->capture_default_str();
   cmd->add_flag("--json", args->json, "print JSON on one line");
   cmd->callback([args] {
     const auto config = args->config.empty() ? models::segdt::SegDTConfig{} : models::segdt::SegDTConfig::load(args->config);
-    const auto result = models::segdt::bench_segdt(config, args->threads, args->repeats, args->steps);
+    const auto result = models::segdt::bench_segdt(config, args->threads, args->repeats, args->steps, args->device);
     print_bench(result, args->json);
   });
 }

@@ -213,7 +213,8 @@ MaskedDecoderImpl::Heads MaskedDecoderImpl::predict(const torch::Tensor& queries
   return h;
 }
 
-DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset) {
+DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset,
+                                         const torch::Tensor& query_features) {
   const auto B = pixels.mask_features.size(0);
   std::vector<torch::Tensor> memory, positions;
   std::vector<std::vector<int64_t>> sizes;
@@ -227,7 +228,8 @@ DecoderOutput MaskedDecoderImpl::forward(const PixelDecoderOutput& pixels, const
     positions.push_back(pos.t().unsqueeze(1).expand({-1, B, -1}));
   }
   auto query_pos = query_positions_->weight.unsqueeze(1).expand({-1, B, -1});  // [Q, B, D]
-  auto output = query_features_->weight.unsqueeze(1).expand({-1, B, -1}).contiguous();
+  auto output = query_features.defined() ? query_features.transpose(0, 1)
+                                          : query_features_->weight.unsqueeze(1).expand({-1, B, -1}).contiguous();
   if (query_offset.defined()) output = output + query_offset.transpose(0, 1);
 
   DecoderOutput out;

@@ -70,9 +70,11 @@ struct DecoderOutput {
 class MaskedDecoderImpl : public torch::nn::Module {
  public:
   MaskedDecoderImpl(int in_channels, const SegmenterModelConfig& config);
-  // query_offset [B, Q, hidden_dim], when given, is added to the learned query features (SegDT
-  // conditions the queries on its transformer's history this way).
-  DecoderOutput forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset = {});
+  // The decoder's input queries are its learned query features, unless query_features
+  // [B, Q, hidden_dim] replace them (SegDT's query tokens, Mask2Former's decoder input);
+  // query_offset [B, Q, hidden_dim], when given, is added to them (SegDT's earlier conditioning).
+  DecoderOutput forward(const PixelDecoderOutput& pixels, const torch::Tensor& query_offset = {},
+                        const torch::Tensor& query_features = {});
 
  private:
   struct Heads {

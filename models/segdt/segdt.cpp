@@ -65,6 +65,11 @@ void KVCache::drop_before(int64_t first_step) {
 SegDTNetImpl::SegDTNetImpl(const SegDTModelConfig& config) : config_(config) {
   config_.validate();
   const auto& sc = config_.segmenter;
+  // Checked here rather than in validate(): a training config's segmenter section is filled from
+  // the segmenter's checkpoint when training starts.
+  SEGNAV_CHECK(config_.query_path != "decoder_input" || config_.queries == sc.queries,
+               "model.queries (" + std::to_string(config_.queries) + ") must equal the segmenter's decoder queries (" +
+                   std::to_string(sc.queries) + ") when the query tokens are the decoder's input queries");
   const int d = config_.d_model;
   backbone = register_module("backbone", seg::ResNetBackbone(sc));
   pixel_decoder = register_module("pixel_decoder", seg::PixelDecoder(backbone->channels(), sc));
@@ -77,11 +82,12 @@ SegDTNetImpl::SegDTNetImpl(const SegDTModelConfig& config) : config_(config) {
   query_projection_ = register_module("query_projection", nn::Linear(d, sc.hidden_dim));
   // Zero: at initialisation the decoder's queries are the segmenter's own, so SegDT starts as the
   // single-frame segmenter and learns what the history adds.
-  query_mix_ = register_parameter("query_mix", torch::zeros({sc.queries, config_.queries}));
+  if (config_.query_path == "offset")
+    query_mix_ = register_parameter("query_mix", torch::zeros({sc.queries, config_.queries}));
   depth_encoder_ = register_module("depth_encoder", small_resnet(config_.depth_channels));
   depth_fc_ = register_module("depth_fc", nn::Linear(4 * config_.depth_channels, d));
   mask_encoder_ = register_module("mask_encoder", small_resnet(config_.mask_channels));
-  mask_fc_ = register_module("mask_fc", nn::Linear(4 * config_.mask_channels + policy::kMaskFeatures, d));
+  mask_fc_ = register_module("mask_fc", nn::Linear(4 * config_.mask_channels + (config_.mask_statistics ? policy::kMaskFeatures : 0), d));
   category_ = register_module("category", nn::Embedding(policy::kCategoryVocabulary, d));
   action_ = register_module("previous_action", nn::Embedding(sim::nav::kActionCount + 1, d));
   timestep_ = register_module("timestep", nn::Embedding(config_.max_timestep, d));
@@ -129,10 +135,18 @@ seg::PixelDecoderOutput SegDTNetImpl::frame_features(const torch::Tensor& images
 }
 
 torch::Tensor SegDTNetImpl::observation_tokens(const seg::PixelDecoderOutput& pixels, const FrameInputs& in) {
-  const int G = config_.image_grid, S1 = config_.slots_per_step() - 1;
+  const int G = config_.image_side(), S1 = config_.slots_per_step() - 1;
   const auto N = in.category.size(0);
-  auto coarse = torch::adaptive_avg_pool2d(pixels.multi_scale.front(), {G, G}).flatten(2).transpose(1, 2);
-  auto image = image_projection_->forward(coarse);                                 // [N, G*G, d]
+  auto coarse = pixels.multi_scale.front();
+  if (config_.image_grid > 0) {
+    coarse = torch::adaptive_avg_pool2d(coarse, {G, G});
+  } else {
+    SEGNAV_CHECK(coarse.size(2) == G && coarse.size(3) == G,
+                 "the coarsest pixel-decoder map is " + std::to_string(coarse.size(2)) + "x" +
+                     std::to_string(coarse.size(3)) + ", not the " + std::to_string(G) + "x" + std::to_string(G) +
+                     " the image tokens were sized for");
+  }
+  auto image = image_projection_->forward(coarse.flatten(2).transpose(1, 2));       // [N, G*G, d]
   auto action = action_->forward(in.previous_action).unsqueeze(1);                 // [N, 1, d]
   auto depth = depth_fc_->forward(depth_encoder_->forward((in.depth / config_.max_depth).clamp(0, 1))).unsqueeze(1);
   auto category = category_->forward(in.category.clamp(0, policy::kCategoryVocabulary - 1)).unsqueeze(1);
@@ -143,9 +157,11 @@ torch::Tensor SegDTNetImpl::observation_tokens(const seg::PixelDecoderOutput& pi
 }
 
 torch::Tensor SegDTNetImpl::mask_tokens(const torch::Tensor& masks, const FrameInputs& in) {
-  const auto depth_m = in.depth.squeeze(1).clamp(0, config_.max_depth);
-  auto statistics = policy::goal_mask_statistics(masks, depth_m, config_.max_depth);
-  auto features = torch::cat({mask_encoder_->forward(masks.unsqueeze(1)), statistics}, 1);
+  auto features = mask_encoder_->forward(masks.unsqueeze(1));
+  if (config_.mask_statistics) {
+    const auto depth_m = in.depth.squeeze(1).clamp(0, config_.max_depth);
+    features = torch::cat({features, policy::goal_mask_statistics(masks, depth_m, config_.max_depth)}, 1);
+  }
   auto time = timestep_->forward(in.timestep.clamp(0, config_.max_timestep - 1));
   return mask_fc_->forward(features) + slot_->weight[config_.slots_per_step() - 1].unsqueeze(0) + time;
 }
@@ -192,8 +208,10 @@ torch::Tensor SegDTNetImpl::transformer(const torch::Tensor& input, const torch:
     }
     cache.keys[l] = k;
     cache.values[l] = v;
-    auto scores = torch::matmul(q, k.transpose(-2, -1)) * scale;  // [B, h, n, L]
-    scores = scores.masked_fill(blocked, -std::numeric_limits<float>::infinity());
+    // In place: the [B, h, n, L] scores are the largest tensors of a long sequence, and neither
+    // the scaling nor the masking needs its input kept for the backward pass.
+    auto scores = torch::matmul(q, k.transpose(-2, -1));  // [B, h, n, L]
+    scores.mul_(scale).masked_fill_(blocked, -std::numeric_limits<float>::infinity());
     auto mixed = torch::matmul(torch::softmax(scores, -1), v).transpose(1, 2).reshape({B, n, d});
     x = x + attention_out_[l]->forward(mixed);
     x = x + ffn_[l]->forward(ffn_norm_[l]->forward(x));
@@ -205,8 +223,9 @@ torch::Tensor SegDTNetImpl::transformer(const torch::Tensor& input, const torch:
 }
 
 seg::DecoderOutput SegDTNetImpl::segment(const torch::Tensor& query_tokens, const seg::PixelDecoderOutput& pixels) {
-  auto offset = torch::einsum("kq,nqh->nkh", {query_mix_, query_projection_->forward(query_tokens)});
-  return decoder->forward(pixels, offset);
+  auto projected = query_projection_->forward(query_tokens);  // [N, Q, hidden]
+  if (config_.query_path == "decoder_input") return decoder->forward(pixels, {}, projected);
+  return decoder->forward(pixels, torch::einsum("kq,nqh->nkh", {query_mix_, projected}));
 }
 
 torch::Tensor SegDTNetImpl::goal_masks_of(const seg::DecoderOutput& out, const torch::Tensor& category, int resolution) {

@@ -1,13 +1,15 @@
 // SegDT, the segmenting decision transformer (SegDT §4): per step t the observation becomes
-// tokens — the previous action, pooled image tokens from the coarsest pixel-decoder map, depth, the
-// goal category, N segmentation query tokens — and a causal GPT runs over {o_0, a_0, ..., o_t}.
-// Pass 1: the query tokens' outputs condition Mask2Former's decoder on frame t's multi-scale maps,
-// which predicts frame t's masks; the goal category's mask is embedded as the observation's last
-// token. Pass 2: that token, attending to the whole history, feeds the actor and critic heads.
+// tokens — the previous action, image tokens from the coarsest pixel-decoder map, depth, the goal
+// category, N segmentation query tokens — and a causal GPT runs over {o_0, a_0, ..., o_t}.
+// Pass 1: the query tokens' outputs are the input queries of Mask2Former's decoder on frame t's
+// multi-scale maps, which predicts frame t's masks; the goal category's mask is embedded as the
+// observation's last token. Pass 2: that token, attending to the whole history, feeds the actor
+// and critic heads.
 //
 // The two passes share one key/value cache: no token but a goal-mask token attends to a goal-mask
 // token, so pass 1 never depends on a pass-2 result and a whole sequence is two batched calls in
-// training, while an episode step costs O(t) at inference and equals the full forward.
+// training, while an episode step costs O(t) at inference and equals the full forward while the
+// episode fits the context (the default context is a whole episode).
 #pragma once
 
 #include <torch/torch.h>
@@ -106,7 +108,7 @@ class SegDTNetImpl : public torch::nn::Module {
  private:
   SegDTModelConfig config_;
   torch::nn::Linear image_projection_{nullptr}, query_projection_{nullptr};
-  torch::Tensor query_mix_;  // [decoder queries, Q]
+  torch::Tensor query_mix_;  // [decoder queries, Q]; query_path "offset" only
   torch::nn::Sequential depth_encoder_{nullptr}, mask_encoder_{nullptr};
   torch::nn::Linear depth_fc_{nullptr}, mask_fc_{nullptr};
   torch::nn::Embedding category_{nullptr}, action_{nullptr}, timestep_{nullptr}, slot_{nullptr}, queries_{nullptr};

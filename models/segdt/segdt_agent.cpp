@@ -55,7 +55,7 @@ namespace {
 
 std::shared_ptr<SegDTNetImpl> load_net(const std::string& checkpoint, const std::string& device) {
   const auto meta = read_checkpoint_meta(checkpoint, kSegDTModel);
-  auto net = std::make_shared<SegDTNetImpl>(SegDTConfig::from_json(meta.config).model);
+  auto net = std::make_shared<SegDTNetImpl>(SegDTConfig::from_checkpoint(meta.config).model);
   load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
   net->to(parse_device(device));
   net->eval();

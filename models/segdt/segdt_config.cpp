@@ -18,6 +18,8 @@ const FieldTable<SegDTModelConfig>& model_fields() {
         .add("max_timestep", &SegDTModelConfig::max_timestep)
         .add("image_grid", &SegDTModelConfig::image_grid)
         .add("queries", &SegDTModelConfig::queries)
+        .add("query_path", &SegDTModelConfig::query_path)
+        .add("mask_statistics", &SegDTModelConfig::mask_statistics)
         .add("depth_channels", &SegDTModelConfig::depth_channels)
         .add("mask_channels", &SegDTModelConfig::mask_channels)
         .add("head_hidden", &SegDTModelConfig::head_hidden)
@@ -59,6 +61,7 @@ const FieldTable<SegDTTrainConfig>& train_fields() {
         .add("decoder_lr_scale", &SegDTTrainConfig::decoder_lr_scale)
         .add("max_grad_norm", &SegDTTrainConfig::max_grad_norm)
         .add("ground_truth_mask_fraction", &SegDTTrainConfig::ground_truth_mask_fraction)
+        .add("group_by_length", &SegDTTrainConfig::group_by_length)
         .add("seed", &SegDTTrainConfig::seed)
         .add("checkpoint_every", &SegDTTrainConfig::checkpoint_every)
         .add("eval_every", &SegDTTrainConfig::eval_every)
@@ -103,11 +106,23 @@ void SegDTModelConfig::validate() const {
   SEGNAV_CHECK(d_model >= 8 && heads >= 1 && d_model % heads == 0, "model.d_model must be >= 8 and a multiple of model.heads");
   SEGNAV_CHECK(layers >= 1 && ffn_dim >= 8, "model.layers >= 1, model.ffn_dim >= 8");
   SEGNAV_CHECK(context_steps >= 1 && max_timestep >= 1, "model.context_steps and model.max_timestep must be >= 1");
-  SEGNAV_CHECK(image_grid >= 1 && queries >= 1, "model.image_grid and model.queries must be >= 1");
+  SEGNAV_CHECK(image_grid >= 0 && queries >= 1, "model.image_grid must be >= 0 (0: the whole coarsest map), model.queries >= 1");
+  SEGNAV_CHECK(query_path == "decoder_input" || query_path == "offset",
+               "model.query_path is \"decoder_input\" or \"offset\", not \"" + query_path + "\"");
   SEGNAV_CHECK(depth_channels >= 4 && mask_channels >= 4 && head_hidden >= 4, "model encoder and head widths must be >= 4");
   SEGNAV_CHECK(num_actions >= 2 && num_actions <= 6, "model.num_actions: 2..6");
   SEGNAV_CHECK(max_depth > 0, "model.max_depth must be positive");
   segmenter.validate();
+}
+
+int SegDTModelConfig::image_side() const {
+  if (image_grid > 0) return image_grid;
+  // Each stride-2 layer (padded) rounds up: the stem (conv, plus max-pool at stem_stride 4), then
+  // the three downsampling stages.
+  int side = segmenter.resolution;
+  const int halvings = (segmenter.stem_stride == 4 ? 2 : 1) + 3;
+  for (int i = 0; i < halvings; ++i) side = (side + 1) / 2;
+  return side;
 }
 
 void SegDTConfig::validate() const {
@@ -160,6 +175,16 @@ SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
   config_fields().read(json, c, "");
   c.validate();
   return c;
+}
+
+SegDTConfig SegDTConfig::from_checkpoint(const nlohmann::json& json) {
+  auto upgraded = json;
+  if (upgraded.is_object() && upgraded.contains("model") && upgraded["model"].is_object()) {
+    auto& model = upgraded["model"];
+    if (!model.contains("query_path")) model["query_path"] = "offset";
+    if (!model.contains("mask_statistics")) model["mask_statistics"] = true;
+  }
+  return from_json(upgraded);
 }
 
 SegDTConfig SegDTConfig::load(const std::string& path) { return load_config_file<SegDTConfig>(path, "SegDT"); }

@@ -21,14 +21,28 @@ struct SegDTModelConfig {
   int layers = 3;
   int heads = 4;
   int ffn_dim = 512;
-  int context_steps = 32;   // steps the transformer sees; older steps leave the cache
+  // Steps the transformer sees; older steps leave the cache. 64 covers a whole ObjectGoal episode
+  // (task.max_steps), as the paper trains on up to 64 frames (SegDT §5.1), so a cached episode
+  // step is exactly the forward the model was trained on; a shorter context slides, and past it a
+  // cached step differs from the uncached forward over the last context_steps steps.
+  int context_steps = 64;
   int max_timestep = 128;   // vocabulary of the timestep embedding (episode steps, clamped)
-  // Tokens per step: previous action, image_grid^2 image tokens (the coarsest pixel-decoder map
-  // average-pooled; the paper keeps all H*W/32^2), depth, goal category, `queries` segmentation
-  // query tokens (the paper: 50), then the goal-mask token, the last token of the observation,
-  // which the actor and critic read.
-  int image_grid = 2;
-  int queries = 8;
+  // Tokens per step: previous action, the image tokens, depth, goal category, `queries`
+  // segmentation query tokens, then the goal-mask token, the last token of the observation, which
+  // the actor and critic read. The image tokens are every cell of the coarsest pixel-decoder map
+  // (image_grid 0: H*W/32^2 at the paper's 160 px, SegDT §4.1) or that map average-pooled to
+  // image_grid x image_grid.
+  int image_grid = 0;
+  // The paper: 50 learnable queries. With query_path "decoder_input" they are the masked decoder's
+  // input queries (Mask2Former), so their count is the segmenter decoder's.
+  int queries = 16;
+  // "decoder_input": the query tokens' outputs, projected to the decoder's width, are its input
+  // queries. "offset": the decoder keeps its learned queries and adds a zero-initialised mix of
+  // the projected outputs (SegDT starts as the single-frame segmenter).
+  std::string query_path = "decoder_input";
+  // The goal-mask token also reads hand-made statistics of the mask (area, centroid, mean and min
+  // depth), as the GoalReacher RNN does; the paper's mask token is the encoder's alone.
+  bool mask_statistics = false;
   int depth_channels = 16;  // the depth and mask encoders' first-stage width (4 residual stages)
   int mask_channels = 16;
   int head_hidden = 128;    // actor and critic MLPs
@@ -38,8 +52,11 @@ struct SegDTModelConfig {
   // its checkpoint at the start of training).
   seg::SegmenterModelConfig segmenter;
 
-  int slots_per_step() const { return 1 + image_grid * image_grid + 2 + queries + 1; }
-  int query_slot() const { return 1 + image_grid * image_grid + 2; }
+  // The side of the image-token grid: image_grid, or the coarsest map's (the backbone's last stage).
+  int image_side() const;
+  int image_tokens() const { return image_side() * image_side(); }
+  int slots_per_step() const { return 1 + image_tokens() + 2 + queries + 1; }
+  int query_slot() const { return 1 + image_tokens() + 2; }
   void validate() const;
 };
 
@@ -71,6 +88,10 @@ struct SegDTTrainConfig {
   // Fraction of the trajectories whose mask token reads the ground-truth goal mask instead of the
   // predicted one, so one checkpoint acts on either (Table 2's GT / SegDT / single-frame rows).
   float ground_truth_mask_fraction = 0.25f;
+  // A batch's windows come from trajectories of neighbouring lengths (a random one and the
+  // batch - 1 nearest to it in length), so padding to the longest costs little: a window is a
+  // whole episode when the context covers it, and attention grows with the square of its length.
+  bool group_by_length = true;
   std::uint64_t seed = 0;
   int checkpoint_every = 200;
   int eval_every = 500;
@@ -119,6 +140,9 @@ struct SegDTConfig {
   void validate() const;
   nlohmann::json to_json() const;
   static SegDTConfig from_json(const nlohmann::json& json);  // throws segnav::Error
+  // A checkpoint's config: the complete to_json of its training, so a model key it lacks predates
+  // that key and takes the value the file was trained with (query_path "offset", mask_statistics).
+  static SegDTConfig from_checkpoint(const nlohmann::json& json);
   static SegDTConfig load(const std::string& path);          // names the file in errors
 };
 

@@ -226,7 +226,7 @@ void OnlineTrainer::resolve_config() {
     meta_ = read_checkpoint_meta(options_.resume, kSegDTModel);
     SEGNAV_CHECK(meta_.metrics.value("phase", "") == "online",
                  options_.resume + ": not an online-phase checkpoint; start the online phase from it with online.init");
-    const auto saved = SegDTConfig::from_json(meta_.config);
+    const auto saved = SegDTConfig::from_checkpoint(meta_.config);
     if (!options_.config_given) config_ = saved;
     config_.model = saved.model;
     const auto rnn = std::filesystem::path(options_.resume).parent_path() / kRnnFile;
@@ -234,7 +234,7 @@ void OnlineTrainer::resolve_config() {
     rnn_checkpoint_ = rnn.string();
   } else {
     const auto init = read_checkpoint_meta(config_.online.init, kSegDTModel);
-    config_.model = SegDTConfig::from_json(init.config).model;
+    config_.model = SegDTConfig::from_checkpoint(init.config).model;
     rnn_checkpoint_ = config_.online.teacher;
   }
 }

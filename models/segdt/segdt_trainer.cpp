@@ -26,8 +26,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using sim::dataset::Trajectory;
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
 // Windows of every trajectory, from their first step, for evaluation.
 nlohmann::json validate(SegDTNetImpl& net, const std::vector<Trajectory>& val, int episodes, int context,
                         const torch::Device& device) {
@@ -52,6 +50,24 @@ nlohmann::json validate(SegDTNetImpl& net, const std::vector<Trajectory>& val, i
           {"frames", frames},
           {"action_accuracy", frames > 0 ? agree / frames : 0.0},
           {"goal_iou", iou_frames > 0 ? iou_sum / iou_frames : 0.0}};
+}
+
+// For each trajectory, the batch trajectories nearest to it in length (itself included): a window
+// of `batch` neighbours in length order, centred on it where the ends allow.
+std::vector<std::vector<std::size_t>> length_groups(const std::vector<Trajectory>& trajectories, int batch) {
+  const std::size_t n = trajectories.size(), b = std::min<std::size_t>(n, static_cast<std::size_t>(batch));
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t x, std::size_t y) { return trajectories[x].steps() < trajectories[y].steps(); });
+  std::vector<std::vector<std::size_t>> groups(n);
+  for (std::size_t rank = 0; rank < n; ++rank) {
+    const std::size_t first = std::min(rank > b / 2 ? rank - b / 2 : 0, n - b);
+    auto& g = groups[order[rank]];
+    g.assign(order.begin() + static_cast<std::ptrdiff_t>(first), order.begin() + static_cast<std::ptrdiff_t>(first + b));
+    while (g.size() < static_cast<std::size_t>(batch)) g.push_back(g[g.size() % b]);  // fewer trajectories than a batch
+  }
+  return groups;
 }
 
 }  // namespace
@@ -91,7 +107,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
   const bool resuming = !options.resume.empty();
   if (resuming) {
     meta = read_checkpoint_meta(options.resume, kSegDTModel);
-    const auto saved = SegDTConfig::from_json(meta.config);
+    const auto saved = SegDTConfig::from_checkpoint(meta.config);
     if (!options.config_given) config = saved;
     config.model.segmenter = saved.model.segmenter;
     SEGNAV_CHECK(saved.to_json()["model"] == config.to_json()["model"],
@@ -149,6 +165,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
 
   // Windows start anywhere a full context fits, so every step is seen.
   std::uniform_int_distribution<std::size_t> pick(0, data.trajectories.size() - 1);
+  const auto grouped = length_groups(data.trajectories, t.batch);
   const int context = config.model.context_steps;
   LossTerms sum;
   int reported = 0;
@@ -169,8 +186,9 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
       static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(lr * factors[g]);
     windows.clear();
+    const auto anchor = pick(rng);
     for (int i = 0; i < t.batch; ++i) {
-      const auto& trajectory = data.trajectories[pick(rng)];
+      const auto& trajectory = data.trajectories[t.group_by_length ? grouped[anchor][static_cast<std::size_t>(i)] : pick(rng)];
       const int span = std::max(0, trajectory.steps() - context);
       const int begin = std::uniform_int_distribution<int>(0, span)(rng);
       windows.push_back({&trajectory, begin, std::min(context, trajectory.steps() - begin)});
@@ -228,7 +246,7 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
 }
 
 void export_segdt(const std::string& checkpoint, const std::string& out) {
-  SegDTNet net(SegDTConfig::from_json(read_checkpoint_meta(checkpoint, kSegDTModel).config).model);
+  SegDTNet net(SegDTConfig::from_checkpoint(read_checkpoint_meta(checkpoint, kSegDTModel).config).model);
   export_checkpoint(checkpoint, out, kSegDTModel, *net);
 }
 
@@ -236,14 +254,21 @@ void export_segdt(const std::string& checkpoint, const std::string& out) {
 
 namespace segnav::models::segdt {
 
-nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, int train_steps) {
+nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, int train_steps,
+                           const std::string& device_name) {
   const auto runtime = configure_torch(threads);
+  const auto device = parse_device(device_name);
+  // Kernels on a GPU run asynchronously: each timing waits for them.
+  const auto seconds_since = [&](Clock::time_point begin) {
+    if (device.is_cuda()) torch::cuda::synchronize();
+    return std::chrono::duration<double>(Clock::now() - begin).count();
+  };
   auto config = given;
   try {
     const auto meta = read_checkpoint_meta(config.train.segmenter, seg::kSegmenterModel);
     config.model.segmenter = seg::SegmenterConfig::from_json(meta.config).model;
   } catch (const Error&) {
-    // No segmenter checkpoint: the defaults' sizes.
+    // No segmenter checkpoint: the config's own segmenter sizes.
   }
   const int R = config.model.segmenter.resolution, A = config.model.num_actions;
   torch::manual_seed(0);
@@ -271,10 +296,11 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
   auto latency_model = config.model;
   latency_model.context_steps = std::max(64, latency_model.context_steps);
   SegDTNet net(latency_model);
+  net->to(device);
   net->eval();
   const int longest = 64;
   const auto episode = make_trajectory(longest + 1);
-  const Batch all = make_batch({{&episode, 0, longest + 1}}, 0.f, rng, torch::kCPU);
+  const Batch all = make_batch({{&episode, 0, longest + 1}}, 0.f, rng, device);
   nlohmann::json latency = nlohmann::json::array();
   {
     torch::NoGradGuard no_grad;
@@ -303,7 +329,7 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
         KVCache copy = cache;
         auto begin = Clock::now();
         net->step(one, in, copy);
-        if (r >= 2) cached.push_back(1000 * since(begin));
+        if (r >= 2) cached.push_back(1000 * seconds_since(begin));
         begin = Clock::now();
         KVCache fresh;
         const auto l1 = net->layout(0, t, false);
@@ -318,7 +344,7 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
                                     mask_tokens});
         const auto l2 = net->layout(0, t, true);
         net->heads(net->transformer(mask_tokens.unsqueeze(0), l2.position, l2.step, l2.is_mask, fresh));
-        if (r >= 2) uncached.push_back(1000 * since(begin));
+        if (r >= 2) uncached.push_back(1000 * seconds_since(begin));
       }
       std::sort(cached.begin(), cached.end());
       std::sort(uncached.begin(), uncached.end());
@@ -330,11 +356,12 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
 
   // Offline training steps/s: batches of config.train.batch windows of context_steps steps.
   SegDTNet train_net(config.model);
+  train_net->to(device);
   train_net->train();
   auto [optimizer, factors] = make_optimizer(*train_net, config.train);
   const auto long_episode = make_trajectory(config.model.context_steps);
   std::vector<Window> windows(static_cast<std::size_t>(config.train.batch), Window{&long_episode, 0, config.model.context_steps});
-  const Batch batch = make_batch(windows, config.train.ground_truth_mask_fraction, rng, torch::kCPU);
+  const Batch batch = make_batch(windows, config.train.ground_truth_mask_fraction, rng, device);
   double train_s = 0;
   for (int i = 0; i < 1 + train_steps; ++i) {
     const auto begin = Clock::now();
@@ -342,7 +369,7 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
     optimizer->zero_grad();
     terms.total.backward();
     optimizer->step();
-    if (i > 0) train_s += since(begin);
+    if (i > 0) train_s += seconds_since(begin);
   }
   long long parameters = 0, trainable = 0;
   for (const auto& p : train_net->parameters()) {
@@ -350,6 +377,7 @@ nlohmann::json bench_segdt(const SegDTConfig& given, int threads, int repeats, i
     if (p.requires_grad()) trainable += p.numel();
   }
   return {{"threads", runtime.intra_op_threads},
+          {"device", device.str()},
           {"resolution", R},
           {"d_model", config.model.d_model},
           {"layers", config.model.layers},

@@ -76,7 +76,8 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
 void export_segdt(const std::string& checkpoint, const std::string& out);
 
 // Per-step latency at history lengths 1, 16 and 64 with and without the key/value cache, and
-// offline training steps/s on synthetic batches of the config's sizes.
-nlohmann::json bench_segdt(const SegDTConfig& config, int threads, int repeats, int train_steps);
+// offline training steps/s on synthetic batches of the config's sizes, on `device` (cpu | cuda[:N]).
+nlohmann::json bench_segdt(const SegDTConfig& config, int threads, int repeats, int train_steps,
+                           const std::string& device = "cpu");
 
 }  // namespace segnav::models::segdt

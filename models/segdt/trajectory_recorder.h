@@ -21,6 +21,10 @@ struct RecordRequest {
   std::string teacher = "goalreacher";  // goalreacher | spf
   std::string teacher_checkpoint = "models/checkpoints/goalreacher.pt";
   std::string scenes = "train:200";
+  // An ObjectGoal task config JSON (empty: TaskConfig's ObjectGoal defaults); the houses' is
+  // models/configs/task_objectgoal_house.json (view points that see their object). The frame
+  // size and RGB come from this request.
+  std::string task_config;
   int episodes = 2000;
   std::uint64_t seed = 0;
   int width = 64, height = 64;

@@ -21,6 +21,7 @@
 #include "models/segdt/segdt_experiment.h"
 #include "models/segdt/segdt_online.h"
 #include "models/segdt/segdt_trainer.h"
+#include "models/segdt/segdt_training.h"
 #include "models/segdt/trajectory_recorder.h"
 #include "sims/core/check.h"
 #include "sims/dataset/trajectory_data.h"
@@ -72,9 +73,8 @@ SegDTModelConfig tiny_model() {
   m.layers = 2;
   m.heads = 2;
   m.ffn_dim = 64;
-  m.context_steps = 8;
-  m.image_grid = 2;
-  m.queries = 3;
+  m.context_steps = 8;  // shorter than an episode, so that the window slides in these tests
+  m.queries = 6;        // the decoder's: the query tokens are its input queries
   m.depth_channels = 4;
   m.mask_channels = 4;
   m.head_hidden = 16;
@@ -89,6 +89,17 @@ SegDTModelConfig tiny_model() {
   s.ffn_dim = 32;
   s.decoder_layers = 2;
   s.queries = 6;
+  return m;
+}
+
+// The apartments' shipped model: pooled image tokens, query tokens as an offset to the decoder's
+// own queries, and the goal-mask statistics.
+SegDTModelConfig tiny_offset_model() {
+  auto m = tiny_model();
+  m.image_grid = 1;
+  m.queries = 3;
+  m.query_path = "offset";
+  m.mask_statistics = true;
   return m;
 }
 
@@ -122,12 +133,14 @@ class SegDTNetTest : public ::testing::Test {
     torch::manual_seed(0);
     net_ = SegDTNet(tiny_model());
     net_->eval();
+    offset_net_ = SegDTNet(tiny_offset_model());
+    offset_net_->eval();
     torch::NoGradGuard no_grad;
     // Non-zero query mixing, so the history reaches the decoder in these tests.
-    for (auto& p : net_->named_parameters())
+    for (auto& p : offset_net_->named_parameters())
       if (p.key() == "query_mix") p.value().normal_(0, 0.5);
   }
-  SegDTNet net_{nullptr};
+  SegDTNet net_{nullptr}, offset_net_{nullptr};
 };
 
 TEST_F(SegDTNetTest, ShapesOfASequence) {
@@ -137,12 +150,40 @@ TEST_F(SegDTNetTest, ShapesOfASequence) {
   const auto out = net_->forward_sequence(in, B, T, {}, {});
   EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{B, T, 4}));
   EXPECT_EQ(out.value.sizes(), (std::vector<int64_t>{B, T}));
-  EXPECT_EQ(out.query_tokens.sizes(), (std::vector<int64_t>{B * T, 3, 32}));
+  EXPECT_EQ(out.query_tokens.sizes(), (std::vector<int64_t>{B * T, 6, 32}));
   EXPECT_EQ(out.goal_masks.sizes(), (std::vector<int64_t>{B * T, kR, kR}));
   const auto decoded = net_->segment(out.query_tokens, out.pixels);
   EXPECT_EQ(decoded.mask_logits.back().sizes(), (std::vector<int64_t>{B * T, 6, kR / 2, kR / 2}));
   EXPECT_EQ(decoded.class_logits.back().sizes(), (std::vector<int64_t>{B * T, 6, seg::kSemanticClasses + 1}));
-  EXPECT_EQ(tiny_model().slots_per_step(), 1 + 4 + 2 + 3 + 1);
+  // The whole coarsest map: 32 px, stem stride 2, three more halvings -> 2 x 2 image tokens.
+  EXPECT_EQ(tiny_model().image_side(), 2);
+  EXPECT_EQ(tiny_model().slots_per_step(), 1 + 4 + 2 + 6 + 1);
+  EXPECT_EQ(tiny_offset_model().slots_per_step(), 1 + 1 + 2 + 3 + 1);
+  // The paper's frames: 160 px with ResNet's stride-4 stem -> the 5 x 5 map of 1/32 (SegDT §4.1).
+  SegDTModelConfig paper;
+  paper.segmenter.resolution = 160;
+  paper.segmenter.stem_stride = 4;
+  EXPECT_EQ(paper.image_tokens(), 25);
+  // The offset path's module reads pooled tokens and still starts as the single-frame decoder.
+  const auto offset = offset_net_->forward_sequence(random_inputs(B, T, 1), B, T, {}, {});
+  EXPECT_EQ(offset.query_tokens.sizes(), (std::vector<int64_t>{B * T, 3, 32}));
+}
+
+TEST_F(SegDTNetTest, TheQueryTokensAreTheDecodersInputQueries) {
+  torch::NoGradGuard no_grad;
+  const auto in = random_inputs(1, 3, 5);
+  const auto out = net_->forward_sequence(in, 1, 3, {}, {});
+  // The decoder run on the projected query tokens as its input queries is SegDT's segmentation...
+  const auto mine = net_->segment(out.query_tokens, out.pixels);
+  auto* projection = net_->named_modules()["query_projection"]->as<torch::nn::LinearImpl>();
+  ASSERT_NE(projection, nullptr);
+  const auto direct = net_->decoder->forward(out.pixels, {}, projection->forward(out.query_tokens));
+  EXPECT_TRUE(torch::equal(mine.mask_logits.back(), direct.mask_logits.back()));
+  // ... and other query tokens give other masks: the decoder's own learned queries are not read.
+  const auto other = net_->segment(out.query_tokens + torch::randn_like(out.query_tokens), out.pixels);
+  EXPECT_GT((other.mask_logits.back() - mine.mask_logits.back()).abs().max().item<float>(), 1e-4f);
+  const auto learned = net_->decoder->forward(out.pixels);
+  EXPECT_GT((learned.mask_logits.back() - mine.mask_logits.back()).abs().max().item<float>(), 1e-4f);
 }
 
 TEST_F(SegDTNetTest, CachedStepsEqualTheFullForward) {
@@ -150,18 +191,21 @@ TEST_F(SegDTNetTest, CachedStepsEqualTheFullForward) {
   const int T = 7;  // within the 8-step context
   const auto in = random_inputs(1, T, 2);
   const auto truth = (torch::rand({T, kR, kR}) > 0.7).to(torch::kFloat);
-  for (const bool given : {true, false}) {
-    const auto full = net_->forward_sequence(in, 1, T, given ? truth : torch::Tensor(), {});
-    const auto pixels = net_->frame_features(in.images);
-    KVCache cache;
-    for (int t = 0; t < T; ++t) {
-      const auto step = net_->step(pixels_of(pixels, t), frame_of(in, t), cache, given ? truth.slice(0, t, t + 1) : torch::Tensor());
-      ASSERT_TRUE(torch::equal(step.goal_mask, full.goal_masks[t])) << "step " << t << (given ? " (given masks)" : "");
-      EXPECT_LT((step.logits - full.logits[0][t]).abs().max().item<float>(), 1e-5f) << "step " << t;
-      EXPECT_LT((step.value - full.value[0][t]).abs().item<float>(), 1e-5f) << "step " << t;
+  for (auto* net : {&net_, &offset_net_})
+    for (const bool given : {true, false}) {
+      const auto what = std::string((*net)->config().query_path) + (given ? ", given masks" : "");
+      const auto full = (*net)->forward_sequence(in, 1, T, given ? truth : torch::Tensor(), {});
+      const auto pixels = (*net)->frame_features(in.images);
+      KVCache cache;
+      for (int t = 0; t < T; ++t) {
+        const auto step =
+            (*net)->step(pixels_of(pixels, t), frame_of(in, t), cache, given ? truth.slice(0, t, t + 1) : torch::Tensor());
+        ASSERT_TRUE(torch::equal(step.goal_mask, full.goal_masks[t])) << "step " << t << " (" << what << ")";
+        EXPECT_LT((step.logits - full.logits[0][t]).abs().max().item<float>(), 1e-5f) << "step " << t << " (" << what << ")";
+        EXPECT_LT((step.value - full.value[0][t]).abs().item<float>(), 1e-5f) << "step " << t << " (" << what << ")";
+      }
+      EXPECT_EQ(cache.length(), T * (*net)->config().slots_per_step());
     }
-    EXPECT_EQ(cache.length(), T * tiny_model().slots_per_step());
-  }
 }
 
 TEST_F(SegDTNetTest, TheCacheKeepsOnlyTheContext) {
@@ -268,6 +312,114 @@ TEST(SegDTConfig, RoundTripsAndNamesBadFields) {
   EXPECT_THROW(SegDTConfig::from_json(j), Error);
 }
 
+TEST(SegDTConfig, ACheckpointFromBeforeTheQueryPathKeepsTheModelItWasTrainedWith) {
+  SegDTConfig c;
+  c.model = tiny_model();
+  auto old = c.to_json();
+  old["model"].erase("query_path");
+  old["model"].erase("mask_statistics");
+  // A checkpoint's config is a full dump, so a missing key means a file from before it existed.
+  const auto from_file = SegDTConfig::from_checkpoint(old).model;
+  EXPECT_EQ(from_file.query_path, "offset");
+  EXPECT_TRUE(from_file.mask_statistics);
+  // A config a user writes takes the defaults; a checkpoint that has the keys keeps them.
+  const auto written = SegDTConfig::from_json(old).model;
+  EXPECT_EQ(written.query_path, "decoder_input");
+  EXPECT_FALSE(written.mask_statistics);
+  EXPECT_EQ(SegDTConfig::from_checkpoint(c.to_json()).to_json(), c.to_json());
+  // The shipped apartment checkpoints load as trained (pooled 2x2 tokens, 8 queries, the offset).
+  const auto shipped = SegDTConfig::from_checkpoint(
+      read_checkpoint_meta(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/segdt.pt", kSegDTModel).config);
+  EXPECT_EQ(shipped.model.query_path, "offset");
+  EXPECT_EQ(shipped.model.queries, 8);
+  EXPECT_EQ(shipped.model.image_tokens(), 4);
+  SegDTNet net(shipped.model);
+  load_checkpoint(std::string(SEGNAV_SOURCE_DIR) + "/models/checkpoints/segdt.pt", kSegDTModel, *net, nullptr);
+  // A bad path is named; so is a query count the decoder cannot take as its input.
+  auto j = c.to_json();
+  j["model"]["query_path"] = "sideways";
+  try {
+    SegDTConfig::from_json(j);
+    ADD_FAILURE() << "query_path sideways was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model.query_path"), std::string::npos) << e.what();
+  }
+  auto mismatched = tiny_model();
+  mismatched.queries = 5;
+  try {
+    SegDTNet wrong(mismatched);
+    ADD_FAILURE() << "5 query tokens for a 6-query decoder";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model.queries (5)"), std::string::npos) << e.what();
+  }
+}
+
+torch::Tensor parameters_of(torch::nn::Module& module) {
+  std::vector<torch::Tensor> all;
+  for (const auto& p : module.parameters()) all.push_back(p.detach().flatten());
+  return torch::cat(all);
+}
+
+// A trajectory of random frames of the given size (the GoalReacher's 4 actions, uniform teacher).
+sim::dataset::Trajectory random_trajectory(int steps, int size, int goal) {
+  sim::dataset::Trajectory t;
+  t.goal_category = goal;
+  t.width = t.height = size;
+  t.num_actions = 4;
+  std::mt19937 rng(1);
+  const std::size_t px = static_cast<std::size_t>(size) * size;
+  std::vector<std::uint8_t> rgb(px * 3), semantic(px);
+  std::vector<float> depth(px);
+  const std::vector<float> probs{0.25f, 0.25f, 0.25f, 0.25f};
+  for (int s = 0; s < steps; ++s) {
+    for (auto& v : rgb) v = static_cast<std::uint8_t>(rng() % 256);
+    for (std::size_t i = 0; i < px; ++i) {
+      semantic[i] = static_cast<std::uint8_t>(i < px / 3 ? goal : 1 + rng() % 20);
+      depth[i] = static_cast<float>(rng() % 5000) / 1000.f;
+    }
+    t.add_step(rgb.data(), depth.data(), semantic.data(), 1, s == 0 ? -1 : 1, s, probs.data(), 0.5f, -0.01f);
+  }
+  return t;
+}
+
+TEST(SegDTPaperScale, ConstructsTakesATrainingStepAndRunsACachedStep) {
+  // SegDT §4-5 sizes: d 768 (GPT-2), 12 layers, 160 px, the whole 5 x 5 map of 1/32, 50 queries,
+  // 64 frames of context. One training step on a 2-step window at batch 1 (64 frames of this
+  // model are for a GPU), then one cached episode step.
+  const auto config = SegDTConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/segdt_paper.json");
+  const auto& m = config.model;
+  EXPECT_EQ(m.d_model, 768);
+  EXPECT_EQ(m.context_steps, 64);
+  EXPECT_EQ(m.queries, 50);
+  EXPECT_EQ(m.segmenter.resolution, 160);
+  EXPECT_EQ(m.image_tokens(), 25);
+  EXPECT_EQ(m.slots_per_step(), 1 + 25 + 2 + 50 + 1);
+  torch::manual_seed(0);
+  SegDTNet net(m);
+  net->train();
+  const auto episode = random_trajectory(2, m.segmenter.resolution, 3);
+  std::mt19937_64 rng(0);
+  auto generator = at::detail::createCPUGenerator(1);
+  const auto batch = make_batch({Window{&episode, 0, 2}}, 0.f, rng, torch::kCPU);
+  auto [optimizer, factors] = make_optimizer(*net, config.train);
+  const auto before = parameters_of(*net);
+  const auto terms = training_loss(*net, batch, config.loss, rng, generator);
+  ASSERT_TRUE(std::isfinite(terms.total.item<double>()));
+  EXPECT_GT(terms.segmentation, 0);
+  optimizer->zero_grad();
+  terms.total.backward();
+  optimizer->step();
+  EXPECT_GT((parameters_of(*net) - before).abs().max().item<float>(), 0.f);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  KVCache cache;
+  const auto pixels = net->frame_features(batch.in.images.slice(0, 0, 1));
+  const auto step = net->step(pixels, frame_of(batch.in, 0), cache);
+  EXPECT_EQ(step.logits.sizes(), (std::vector<int64_t>{4}));
+  EXPECT_EQ(step.goal_mask.sizes(), (std::vector<int64_t>{160, 160}));
+  EXPECT_EQ(cache.length(), m.slots_per_step());
+}
+
 class SegDTTrainingTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -337,6 +489,63 @@ TEST_F(SegDTTrainingTest, RecordedFollowerEpisodesAreCompleteAndThreadIndependen
   }
   for (const auto& entry : fs::directory_iterator(root_ / "one"))
     EXPECT_EQ(read_bytes(entry.path()), read_bytes(root_ / "two" / entry.path().filename())) << entry.path();
+}
+
+// 64 steps of recorded frames as one episode: the fixture's follower episodes one after another,
+// their steps numbered 0..63 (each episode is shorter than the 64 steps an episode may last).
+sim::dataset::Trajectory episode_of_64_steps(const std::vector<sim::dataset::Trajectory>& recorded) {
+  sim::dataset::Trajectory out;
+  out.goal_category = recorded.front().goal_category;
+  out.width = recorded.front().width;
+  out.height = recorded.front().height;
+  out.num_actions = recorded.front().num_actions;
+  const std::size_t px = static_cast<std::size_t>(out.width) * out.height;
+  for (int t = 0, k = 0, s = 0; t < 64; ++t, ++s) {
+    if (s == recorded[static_cast<std::size_t>(k)].steps()) k = (k + 1) % static_cast<int>(recorded.size()), s = 0;
+    const auto& r = recorded[static_cast<std::size_t>(k)];
+    const auto ss = static_cast<std::size_t>(s);
+    out.add_step(r.rgb.data() + ss * px * 3, r.depth.data() + ss * px, r.semantic.data() + ss * px, r.action[ss],
+                 t == 0 ? -1 : out.action.back(), t, r.probs.data() + ss * static_cast<std::size_t>(r.num_actions),
+                 r.value[ss], r.reward[ss]);
+  }
+  return out;
+}
+
+TEST_F(SegDTTrainingTest, ACachedStepEqualsTheFullForwardAtEveryStepOfAWholeEpisode) {
+  torch::NoGradGuard no_grad;
+  const auto episode = episode_of_64_steps(one_thread_);
+  ASSERT_EQ(episode.steps(), 64);
+  std::mt19937_64 rng(0);
+  const auto batch = make_batch({Window{&episode, 0, 64}}, 0.f, rng, torch::kCPU);
+  // The shipped context covers the whole episode: at every step t = 1..64 the cached step is the
+  // forward the model trains on. A context of 8 slides, and past it the cached step is not.
+  for (const int context : {64, 8}) {
+    auto model = tiny_model();
+    model.context_steps = context;
+    torch::manual_seed(7);
+    SegDTNet net(model);
+    net->eval();
+    const auto full = net->forward_sequence(batch.in, 1, 64, {}, {});
+    const auto pixels = net->frame_features(batch.in.images);
+    KVCache cache;
+    float worst_within = 0, worst_past = 0;
+    for (int t = 0; t < 64; ++t) {
+      const auto step = net->step(pixels_of(pixels, t), frame_of(batch.in, t), cache);
+      const float gap = std::max((step.logits - full.logits[0][t]).abs().max().item<float>(),
+                                 (step.value - full.value[0][t]).abs().item<float>());
+      if (t < context) {
+        ASSERT_TRUE(torch::equal(step.goal_mask, full.goal_masks[t])) << "context " << context << ", step " << t + 1;
+        ASSERT_LT(gap, 1e-5f) << "context " << context << ", step " << t + 1;
+        worst_within = std::max(worst_within, gap);
+      } else {
+        worst_past = std::max(worst_past, gap);
+      }
+    }
+    EXPECT_LT(worst_within, 1e-5f);
+    if (context < 64) {
+      EXPECT_GT(worst_past, 1e-4f) << "a sliding window's cached step past the window";
+    }
+  }
 }
 
 TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
@@ -416,11 +625,6 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
 }
 
 // Parameters of a checkpoint's module, flattened into one vector.
-torch::Tensor parameters_of(torch::nn::Module& module) {
-  std::vector<torch::Tensor> all;
-  for (const auto& p : module.parameters()) all.push_back(p.detach().flatten());
-  return torch::cat(all);
-}
 
 TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   // The offline SegDT it starts from, briefly cloned, and an untrained RNN at the same resolution.

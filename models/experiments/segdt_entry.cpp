@@ -13,6 +13,10 @@ using Request = segdt::SegDTExperimentRequest;
 
 const FieldTable<Request>& segdt_table() {
   static const auto t = FieldTable<Request>()
+      .choice("world", &Request::world, {"apartments", "houses"},
+              "houses: val-house, the houses' ObjectGoal task and, for every checkpoint left at its default, the "
+              "house file")
+      .add("house_task_config", &Request::house_task_config, "the houses' ObjectGoal task config").path("server")
       .add("episodes_file", &Request::episodes_file, "episode file (empty: generate `episodes` on the val scenes)")
       .flag("--episodes").path("episodes")
       .add("episodes", &Request::episodes, "ObjectGoal episodes generated on the val scenes when no file is given",
@@ -44,11 +48,13 @@ const FieldTable<Request>& segdt_table() {
 }
 
 ExperimentPlan plan_segdt(const nlohmann::json& options, const OptionName& shown) {
-  const auto r = read_request(segdt_table(), options, shown);
+  const auto r = segdt::with_world_defaults(read_request(segdt_table(), options, shown));
   ExperimentPlan plan;
-  const bool stop_rule = r.stop_confidence > 0.f;
-  plan.output_name = stop_rule ? "segdt_stop_confidence" : "segdt";
-  plan.describe = r.episodes_file.empty() ? std::to_string(r.episodes) + " generated val episodes" : r.episodes_file;
+  const bool stop_rule = r.stop_confidence > 0.f, houses = segdt::is_house_world(r);
+  plan.output_name = std::string(houses ? "segdt_house" : "segdt") + (stop_rule ? "_stop_confidence" : "");
+  plan.describe = r.episodes_file.empty()
+                      ? std::to_string(r.episodes) + " generated " + (houses ? "val-house" : "val") + " episodes"
+                      : r.episodes_file;
   plan.threads = r.threads;
   const bool on_test = !r.episodes_file.empty() && read_option_file("episodes_file", shown, [&] {
     return touches_test_split(sim::task::read_episodes(r.episodes_file).episodes);
@@ -60,8 +66,8 @@ ExperimentPlan plan_segdt(const nlohmann::json& options, const OptionName& shown
     auto result = segdt::run_segdt_experiment(r, progress);
     return output_of(std::move(result.json), std::move(result.markdown), std::move(result.tables));
   };
-  plan.write_page = [stop_rule](const std::string& page, const std::string& markdown) {
-    segdt::write_into_readme(page, markdown, stop_rule);
+  plan.write_page = [stop_rule, houses](const std::string& page, const std::string& markdown) {
+    segdt::write_into_readme(page, markdown, stop_rule, houses);
   };
   return plan;
 }
@@ -70,7 +76,7 @@ ExperimentPlan plan_segdt(const nlohmann::json& options, const OptionName& shown
 
 void register_segdt_experiment(ExperimentRegistry& registry) {
   registry.add({"segdt",
-                "SegDT Tables 1-3 from the shipped checkpoints (200 val episodes)",
+                "SegDT Tables 1-3 from the shipped checkpoints (200 val episodes; --world houses: val-house)",
                 "docs/results/segdt.md",
                 segdt_table().schema(Request{}),
                 plan_segdt});

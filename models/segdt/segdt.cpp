@@ -208,11 +208,16 @@ torch::Tensor SegDTNetImpl::transformer(const torch::Tensor& input, const torch:
     }
     cache.keys[l] = k;
     cache.values[l] = v;
-    // In place: the [B, h, n, L] scores are the largest tensors of a long sequence, and neither
-    // the scaling nor the masking needs its input kept for the backward pass.
-    auto scores = torch::matmul(q, k.transpose(-2, -1));  // [B, h, n, L]
-    scores.mul_(scale).masked_fill_(blocked, -std::numeric_limits<float>::infinity());
-    auto mixed = torch::matmul(torch::softmax(scores, -1), v).transpose(1, 2).reshape({B, n, d});
+    // One sequence at a time: a batch's [B, h, n, L] scores of long sequences pass the allocator's
+    // mmap threshold (32 MB), and each would be fresh pages faulted in; one sequence's are reused.
+    // In place: neither the scaling nor the masking needs its input kept for the backward pass.
+    std::vector<torch::Tensor> mixed_parts;
+    for (int64_t b = 0; b < B; ++b) {
+      auto scores = torch::matmul(q[b], k[b].transpose(-2, -1));  // [h, n, L]
+      scores.mul_(scale).masked_fill_(blocked, -std::numeric_limits<float>::infinity());
+      mixed_parts.push_back(torch::matmul(torch::softmax(scores, -1), v[b]));
+    }
+    auto mixed = torch::stack(mixed_parts).transpose(1, 2).reshape({B, n, d});
     x = x + attention_out_[l]->forward(mixed);
     x = x + ffn_[l]->forward(ffn_norm_[l]->forward(x));
   }

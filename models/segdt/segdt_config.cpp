@@ -184,6 +184,9 @@ SegDTConfig SegDTConfig::from_checkpoint(const nlohmann::json& json) {
     if (!model.contains("query_path")) model["query_path"] = "offset";
     if (!model.contains("mask_statistics")) model["mask_statistics"] = true;
   }
+  if (upgraded.is_object() && upgraded.contains("train") && upgraded["train"].is_object() &&
+      !upgraded["train"].contains("group_by_length"))
+    upgraded["train"]["group_by_length"] = false;
   return from_json(upgraded);
 }
 

@@ -141,7 +141,8 @@ struct SegDTConfig {
   nlohmann::json to_json() const;
   static SegDTConfig from_json(const nlohmann::json& json);  // throws segnav::Error
   // A checkpoint's config: the complete to_json of its training, so a model key it lacks predates
-  // that key and takes the value the file was trained with (query_path "offset", mask_statistics).
+  // that key and takes the value the file was trained with (query_path "offset", mask_statistics,
+  // train.group_by_length false).
   static SegDTConfig from_checkpoint(const nlohmann::json& json);
   static SegDTConfig load(const std::string& path);          // names the file in errors
 };

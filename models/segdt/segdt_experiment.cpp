@@ -17,7 +17,10 @@
 #include "models/rl/trainer.h"
 #include "models/seg/predicted_mask_agent.h"
 #include "models/segdt/segdt_agent.h"
+#include "models/segdt/segdt_trainer.h"
+#include "models/core/checkpoint.h"
 #include "sims/core/check.h"
+#include "sims/core/config_file.h"
 #include "sims/core/marked_section.h"
 #include "sims/env/evaluation.h"
 #include "sims/task/intervals.h"
@@ -31,6 +34,18 @@ using sim::task::EpisodeOutcome;
 // Table 1's rows of the online phase's start and end.
 constexpr const char* kOfflineRow = "SegDT offline phase only (the online phase's start), predicted segmentation";
 constexpr const char* kOnlineRow = "SegDT after the online phase, predicted segmentation";
+// Table 1's rows of sampled actions (the paper samples; the other rows take the most likely action).
+constexpr const char* kSegDTSampledRow = "SegDT with predicted segmentation, sampled actions";
+constexpr const char* kRnnSampledRow = "RNN with predicted segmentation, sampled actions";
+
+// Which training phases made a SegDT checkpoint, from its recorded metrics.
+std::string phases_of(const std::string& checkpoint) {
+  const auto metrics = read_checkpoint_meta(checkpoint, kSegDTModel).metrics;
+  const auto steps = metrics.value("step", 0LL);
+  if (metrics.value("phase", std::string("offline")) == "online")
+    return "offline + online phases, " + std::to_string(steps) + " updates";
+  return "offline phase only, " + std::to_string(steps) + " steps";
+}
 
 // Acts with `actor` while the observers see the same observations and act too (their actions are
 // dropped): SegDT segmenting along the follower's trajectories.
@@ -145,7 +160,7 @@ class SegDTExperiment {
     if (progress_) progress_(s);
   }
   agents::BuiltAgent build(const std::string& name, const std::string& checkpoint, agents::MaskSource masks,
-                           bool stop_rule = true) const;
+                           bool stop_rule = true, bool sample = false) const;
   void evaluate_agents();
   void evaluate_clones();
   const Run& find(const std::string& name) const;
@@ -167,6 +182,7 @@ class SegDTExperiment {
   sim::env::EvaluationConfig config_;
   std::vector<sim::task::Episode> episodes_;
   std::shared_ptr<seg::Segmenter> segmenter_;  // the single-frame segmenter beside the agents
+  std::string segdt_phases_;                    // which phases made r_.segdt (its rows' labels say)
   std::vector<Run> runs_;
   bool have_phases_ = false, have_spf_clone_ = false, have_rnn_clone_ = false;
   long long spf_steps_ = 0, rnn_steps_ = 0;
@@ -177,13 +193,16 @@ class SegDTExperiment {
 SegDTExperiment::SegDTExperiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress)
     : r_(r), progress_(progress) {
   policy::check_stop_confidence(r.stop_confidence, "experiment segdt: --stop-confidence");
-  config_.task = sim::task::TaskConfig::objectgoal();
+  config_.task = is_house_world(r) ? load_config_file<sim::task::TaskConfig>(r.house_task_config, "task")
+                                    : sim::task::TaskConfig::objectgoal();
+  SEGNAV_CHECK(config_.task.kind == sim::task::TaskKind::kObjectGoal,
+               r.house_task_config + ": an ObjectGoal task config expected");
   config_.task.rgb = true;
   config_.envs = r.envs;
   config_.threads = r.threads;
   if (r.episodes_file.empty()) {
     sim::env::DatasetRequest request;
-    request.scenes = "val";
+    request.scenes = is_house_world(r) ? "val-house" : "val";
     request.count = r.episodes;
     request.threads = r.threads;
     request.balanced = r.balanced;
@@ -193,12 +212,14 @@ SegDTExperiment::SegDTExperiment(const SegDTExperimentRequest& r, const std::fun
   }
   SEGNAV_CHECK(!episodes_.empty(), "experiment segdt: no episodes");
   segmenter_ = seg::Segmenter::load(r.segmenter, r.device);
+  segdt_phases_ = phases_of(r.segdt);
 }
 
 // An agent from the agent registry; the learned ones act with the request's stop rule.
 agents::BuiltAgent SegDTExperiment::build(const std::string& name, const std::string& checkpoint,
-                                          agents::MaskSource masks, bool stop_rule) const {
+                                          agents::MaskSource masks, bool stop_rule, bool sample) const {
   agents::AgentInputs in;
+  in.sample = sample;
   in.checkpoint = checkpoint;
   in.segmenter = r_.segmenter;
   in.masks = masks;
@@ -244,6 +265,12 @@ void SegDTExperiment::evaluate_agents() {
     runs_.push_back(evaluate_run("SegDT with predicted segmentation", agent, config_, episodes_,
                                  {{"single_frame", &agent.episode_iou()}, {"segdt", segdt_ious}}));
   }
+  say("SegDT on its own masks and the RNN on the single-frame segmenter's, sampling their actions");
+  runs_.push_back(evaluate_run(kSegDTSampledRow, *build("segdt", r_.segdt, agents::MaskSource::kOwn, true, true).agent,
+                               config_, episodes_, {}));
+  runs_.push_back(evaluate_run(kRnnSampledRow,
+                               *build("goalreacher", r_.goalreacher, agents::MaskSource::kSegmenter, true, true).agent,
+                               config_, episodes_, {}));
   say("SegDT on the single-frame segmenter's masks");
   {
     auto agent = build("segdt", r_.segdt, agents::MaskSource::kSegmenter);
@@ -302,10 +329,13 @@ void SegDTExperiment::write_caption() {
   std::ostringstream stop_confidence;  // empty without a stop rule
   if (r_.stop_confidence > 0.f) stop_confidence << r_.stop_confidence;
   const auto stop_rule = stop_confidence.str();
-  md_ << "Produced by `segnav experiment segdt" << (stop_rule.empty() ? "" : " --stop-confidence " + stop_rule) << "` on "
+  md_ << "Produced by `segnav experiment segdt" << (is_house_world(r_) ? " --world houses" : "")
+      << (stop_rule.empty() ? "" : " --stop-confidence " + stop_rule) << "` on "
       << episodes_.size() << " ObjectGoal episodes"
       << (r_.episodes_file.empty()
-              ? std::string(" generated on the val scenes (seed 0") + (r_.balanced ? ", equal episodes per goal category)" : ")")
+              ? std::string(" generated on the ") + (is_house_world(r_) ? "val-house" : "val") + " scenes (seed 0" +
+                    (r_.balanced ? ", equal episodes per goal category)" : ")") +
+                    (is_house_world(r_) ? ", task `" + r_.house_task_config + "`" : "")
               : " from " + r_.episodes_file)
       << "; checkpoints `" << r_.segdt << "`, `" << r_.goalreacher << "`, `" << r_.segmenter << "`"
       << (stop_rule.empty() ? "" : "; the RNN and SegDT stop only when stop's probability is at least " + stop_rule)
@@ -319,18 +349,22 @@ void SegDTExperiment::table_one() {
       {"RNN with GT segmentation", r_.goalreacher}, {"SegDT with GT segmentation", r_.segdt},
       {"RNN with predicted segmentation", r_.goalreacher + " + " + r_.segmenter},
       {"SegDT with predicted segmentation", r_.segdt},
+      {kSegDTSampledRow, r_.segdt},
+      {kRnnSampledRow, r_.goalreacher + " + " + r_.segmenter},
       {kOfflineRow, r_.segdt_offline},
       {kOnlineRow, r_.segdt_online}};
   add_table("Table 1. Goal reaching", {"SR", "SPL", "SoftSPL"});
   auto& table = md_.table(make_table("Table 1.", " Goal reaching.", "method", {"SR", "SPL", "SoftSPL", "paper SR / SPL / SoftSPL"}));
   std::vector<std::string> rows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
                                    "SegDT with GT segmentation", "RNN with predicted segmentation",
-                                   "SegDT with predicted segmentation"};
+                                   "SegDT with predicted segmentation", kRnnSampledRow, kSegDTSampledRow};
   if (have_phases_) rows.insert(rows.end(), {kOfflineRow, kOnlineRow});
   for (const auto& name : rows) {
     const auto& m = find(name).metrics;
     const Paper paper = paper1.find(name) ? paper1.values(name) : Paper{};
-    table.add_row(name, {cell(m["sr"]), cell(m["spl"]), cell(m["soft_spl"]), paper.empty() ? "—" : paper_text(paper)});
+    // The rows of r_.segdt say which phases made it; the phase rows say so in their names.
+    const bool shipped_segdt = name.rfind("SegDT with", 0) == 0;
+    table.add_row(shipped_segdt ? name + " (" + segdt_phases_ + ")" : name, {cell(m["sr"]), cell(m["spl"]), cell(m["soft_spl"]), paper.empty() ? "—" : paper_text(paper)});
     const auto c = checkpoints.find(name);
     add_row(name, c == checkpoints.end() ? "" : c->second, {m["sr"], m["spl"], m["soft_spl"]}, paper);
   }
@@ -339,7 +373,10 @@ void SegDTExperiment::table_one() {
   md_ << "Paired over the same episodes (95 % intervals, bootstrap over scenes): SegDT on its own masks minus the "
          "RNN on the single-frame segmenter's, SR "
       << signed_cell(paired_difference(own, own.success, rnn, rnn.success)) << ", SPL "
-      << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << ".";
+      << signed_cell(paired_difference(own, own.spl, rnn, rnn.spl)) << "; both sampling their actions, SR "
+      << signed_cell(paired_difference(find(kSegDTSampledRow), find(kSegDTSampledRow).success, find(kRnnSampledRow),
+                                       find(kRnnSampledRow).success))
+      << ". The other rows take the most likely action.";
   if (have_phases_) {
     const auto& offline = find(kOfflineRow);
     const auto& online = find(kOnlineRow);
@@ -435,6 +472,8 @@ nlohmann::json SegDTExperiment::result_json() const {
     rows.push_back(row);
   }
   return {{"experiment", "segdt"},
+          {"world", r_.world},
+          {"segdt_phases", segdt_phases_},
           {"episodes", episodes_.size()},
           {"episodes_file", r_.episodes_file},
           {"balanced", r_.episodes_file.empty() && r_.balanced},
@@ -467,8 +506,31 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& r, cons
   return SegDTExperiment(r, progress).run();
 }
 
-void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule) {
-  replace_marked_section(path, with_stop_rule ? "experiment segdt --stop-confidence" : "experiment segdt", markdown);
+void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule, bool houses) {
+  replace_marked_section(path,
+                         std::string("experiment segdt") + (houses ? " --world houses" : "") +
+                             (with_stop_rule ? " --stop-confidence" : ""),
+                         markdown);
+}
+
+bool is_house_world(const SegDTExperimentRequest& r) { return r.world == "houses"; }
+
+SegDTExperimentRequest with_world_defaults(SegDTExperimentRequest r) {
+  SEGNAV_CHECK(r.world == "apartments" || r.world == "houses",
+               "experiment segdt: --world is apartments or houses, not '" + r.world + "'");
+  if (!is_house_world(r)) return r;
+  const SegDTExperimentRequest apartments;
+  const std::pair<std::string SegDTExperimentRequest::*, const char*> house_files[] = {
+      {&SegDTExperimentRequest::segdt, "models/checkpoints/segdt_house.pt"},
+      {&SegDTExperimentRequest::segdt_offline, "models/checkpoints/segdt_house_offline.pt"},
+      {&SegDTExperimentRequest::segdt_online, "models/checkpoints/segdt_house_online.pt"},
+      {&SegDTExperimentRequest::segdt_spf, "models/checkpoints/segdt_house_spf.pt"},
+      {&SegDTExperimentRequest::segdt_rnn_table3, "models/checkpoints/segdt_house_rnn_clone.pt"},
+      {&SegDTExperimentRequest::goalreacher, "models/checkpoints/goalreacher_house.pt"},
+      {&SegDTExperimentRequest::segmenter, "models/checkpoints/segmenter_house.pt"}};
+  for (const auto& [field, house] : house_files)
+    if (r.*field == apartments.*field) r.*field = house;
+  return r;
 }
 
 }  // namespace segnav::models::segdt

@@ -20,7 +20,12 @@
 namespace segnav::models::segdt {
 
 struct SegDTExperimentRequest {
-  std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the val scenes (seed 0)
+  // "apartments": the val scenes and ObjectGoal task. "houses": the val-house scenes, the houses'
+  // ObjectGoal task (view points that see their object, house_task_config) and, for every
+  // checkpoint left at its apartment default, its house counterpart (with_world_defaults).
+  std::string world = "apartments";
+  std::string house_task_config = "models/configs/task_objectgoal_house.json";
+  std::string episodes_file;  // empty: generate `episodes` ObjectGoal episodes on the world's val scenes (seed 0)
   int episodes = 200;
   bool balanced = true;  // generated episodes: equal numbers per goal category, as the paper's splits
   std::string segdt = "models/checkpoints/segdt.pt";  // the shipped SegDT (Tables 1 and 2)
@@ -42,6 +47,12 @@ struct SegDTExperimentRequest {
   std::string device = "cpu";
 };
 
+// The request with its world's defaults: in houses each checkpoint still at its apartment default
+// becomes the house file (segdt_house*.pt, goalreacher_house.pt, segmenter_house.pt). Throws
+// segnav::Error for an unknown world.
+SegDTExperimentRequest with_world_defaults(SegDTExperimentRequest request);
+bool is_house_world(const SegDTExperimentRequest& request);
+
 struct SegDTExperimentResult {
   nlohmann::json json;   // every row with its numbers, intervals and the inputs
   std::string markdown;  // the three tables
@@ -53,7 +64,9 @@ SegDTExperimentResult run_segdt_experiment(const SegDTExperimentRequest& request
 
 // Replaces the text between "<!-- segnav experiment segdt: begin -->" and its "end" marker in the
 // file at `path` with `markdown` (the section "experiment segdt --stop-confidence" for a run with
-// a stop rule); throws segnav::Error naming the file when a marker is missing.
-void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule = false);
+// a stop rule, "experiment segdt --world houses" for the houses); throws segnav::Error naming the
+// file when a marker is missing.
+void write_into_readme(const std::string& path, const std::string& markdown, bool with_stop_rule = false,
+                       bool houses = false);
 
 }  // namespace segnav::models::segdt

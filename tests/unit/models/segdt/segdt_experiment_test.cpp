@@ -53,7 +53,9 @@ const nlohmann::json& run_named(const nlohmann::json& result, const std::string&
 
 const std::vector<std::string> kSegDTRows = {"Random", "Shortest-path follower", "RNN with GT segmentation",
                                              "SegDT with GT segmentation", "RNN with predicted segmentation",
-                                             "SegDT with predicted segmentation"};
+                                             "SegDT with predicted segmentation",
+                                             "RNN with predicted segmentation, sampled actions",
+                                             "SegDT with predicted segmentation, sampled actions"};
 const std::string kOfflineRow = "SegDT offline phase only (the online phase's start), predicted segmentation";
 const std::string kOnlineRow = "SegDT after the online phase, predicted segmentation";
 
@@ -65,9 +67,10 @@ TEST(SegDTExperiment, TableOneHasTheOnlinePhasesStartAndEndAsRowsOfTheirOwn) {
   expected.insert(expected.end(), {kOfflineRow, kOnlineRow});
   EXPECT_EQ(table1_names(result.json), expected);
   const auto& rows = result.json["tables"][0]["rows"];
-  EXPECT_EQ(rows[6]["checkpoints"], r.segdt_offline);
-  EXPECT_EQ(rows[7]["checkpoints"], r.segdt_online);
+  EXPECT_EQ(rows[8]["checkpoints"], r.segdt_offline);
+  EXPECT_EQ(rows[9]["checkpoints"], r.segdt_online);
   EXPECT_EQ(rows[5]["checkpoints"], r.segdt);
+  EXPECT_EQ(rows[7]["checkpoints"], r.segdt);
   // Each row's SR and SPL are its own file's: computed again here, apart from the experiment, by
   // evaluating that file on its own masks on the same episodes.
   sim::env::EvaluationConfig ec;
@@ -76,8 +79,9 @@ TEST(SegDTExperiment, TableOneHasTheOnlinePhasesStartAndEndAsRowsOfTheirOwn) {
   ec.envs = r.envs;
   ec.threads = r.threads;
   const auto episodes = sim::env::generate_dataset(ec.task, {"val", r.episodes, 0, r.threads, r.balanced}).episodes;
-  for (int k : {5, 6, 7}) {
-    SegDTAgent agent(rows[k]["checkpoints"].get<std::string>(), "cpu", "predicted");
+  for (int k : {5, 7, 8, 9}) {
+    // Row 7 samples its actions (the registry's SegDT agent draws with seed 1).
+    SegDTAgent agent(rows[k]["checkpoints"].get<std::string>(), "cpu", "predicted", k == 7, 1);
     const auto again = sim::env::evaluate(ec, episodes, agent);
     ASSERT_EQ(again.outcomes.size(), 2u);
     EXPECT_DOUBLE_EQ(rows[k]["cells"][0]["ours"]["mean"].get<double>(), again.summary.mean.success) << rows[k]["name"];
@@ -87,6 +91,9 @@ TEST(SegDTExperiment, TableOneHasTheOnlinePhasesStartAndEndAsRowsOfTheirOwn) {
   EXPECT_EQ(result.json["checkpoints"]["segdt_online"], r.segdt_online);
   EXPECT_EQ(result.json["checkpoints"]["segdt_offline"], r.segdt_offline);
   const auto& md = result.markdown;
+  // The shipped SegDT's rows say which phases made it (segdt.pt: the longer offline phase).
+  EXPECT_EQ(result.json["segdt_phases"], "offline phase only, 10200 steps");
+  EXPECT_NE(md.find("| SegDT with predicted segmentation (offline phase only, 10200 steps) | "), std::string::npos);
   EXPECT_NE(md.find("| " + kOfflineRow + " | "), std::string::npos);
   EXPECT_NE(md.find("| " + kOnlineRow + " | "), std::string::npos);
   EXPECT_NE(md.find("What the online phase adds to its start (`" + r.segdt_online + "` minus `" + r.segdt_offline + "`)"),

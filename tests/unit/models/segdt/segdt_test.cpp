@@ -318,14 +318,17 @@ TEST(SegDTConfig, ACheckpointFromBeforeTheQueryPathKeepsTheModelItWasTrainedWith
   auto old = c.to_json();
   old["model"].erase("query_path");
   old["model"].erase("mask_statistics");
+  old["train"].erase("group_by_length");
   // A checkpoint's config is a full dump, so a missing key means a file from before it existed.
-  const auto from_file = SegDTConfig::from_checkpoint(old).model;
-  EXPECT_EQ(from_file.query_path, "offset");
-  EXPECT_TRUE(from_file.mask_statistics);
+  const auto from_file = SegDTConfig::from_checkpoint(old);
+  EXPECT_EQ(from_file.model.query_path, "offset");
+  EXPECT_TRUE(from_file.model.mask_statistics);
+  EXPECT_FALSE(from_file.train.group_by_length);
   // A config a user writes takes the defaults; a checkpoint that has the keys keeps them.
-  const auto written = SegDTConfig::from_json(old).model;
-  EXPECT_EQ(written.query_path, "decoder_input");
-  EXPECT_FALSE(written.mask_statistics);
+  const auto written = SegDTConfig::from_json(old);
+  EXPECT_EQ(written.model.query_path, "decoder_input");
+  EXPECT_FALSE(written.model.mask_statistics);
+  EXPECT_TRUE(written.train.group_by_length);
   EXPECT_EQ(SegDTConfig::from_checkpoint(c.to_json()).to_json(), c.to_json());
   // The shipped apartment checkpoints load as trained (pooled 2x2 tokens, 8 queries, the offset).
   const auto shipped = SegDTConfig::from_checkpoint(
@@ -773,8 +776,9 @@ TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   EXPECT_EQ(shipped.step, 10200);
   EXPECT_EQ(shipped.config["train"]["dataset"], "data/trajectories/goalreacher_sampled_3");
   const auto trained_with = SegDTConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/segdt_sampled_3.json").to_json();
-  EXPECT_EQ(shipped.config["train"], trained_with["train"]) << "the card's config is the one the file was trained with";
-  EXPECT_EQ(shipped.config["loss"], trained_with["loss"]);
+  const auto as_trained = SegDTConfig::from_checkpoint(shipped.config).to_json();
+  EXPECT_EQ(as_trained["train"], trained_with["train"]) << "the card's config is the one the file was trained with";
+  EXPECT_EQ(as_trained["loss"], trained_with["loss"]);
   EXPECT_EQ(offline.metrics.value("phase", ""), "offline");
   EXPECT_EQ(offline.step, 1800);
   EXPECT_EQ(online.metrics.value("phase", ""), "online");

@@ -156,6 +156,19 @@ TEST_F(ShippedHouseCheckpoints, TheHouseSegmenterStaysAboveItsFloor) {
   expect_segmenter_floor("segmenter_house.pt", config_->task, *episodes_, 0.4);
 }
 
+TEST_F(ShippedHouseCheckpoints, TheHouseSegDTStaysAboveItsFloor) {
+  // Card (segdt_house.md): on its own masks val-house SR 0.370, SPL 0.287 on 200 balanced
+  // episodes; goal mIoU 0.692 per episode on the follower's trajectories. The SR floor fails a
+  // policy that never arrives; the mask floor is the segmenters' (0.4).
+  segdt::SegDTAgent agent(kCheckpoints + "segdt_house.pt", "cpu", "predicted");
+  auto config = *config_;
+  const auto r = sim::env::evaluate(config, *episodes_, agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, floor_of(0.370));
+  EXPECT_GT(agent.iou_frames(), 100);
+  EXPECT_GE(agent.mean_goal_iou(), 0.4);
+}
+
 TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {
   // Card (lstde.md): val SR 0.600, SPL 0.360 on 100 ObjectNav episodes (DAgger then PPO; the
   // DAgger clone alone: 0.340); the random agent 0.030.

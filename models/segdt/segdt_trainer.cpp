@@ -186,7 +186,8 @@ SegDTTrainResult train_segdt_offline(const SegDTTrainOptions& options, const Seg
     for (std::size_t g = 0; g < optimizer->param_groups().size(); ++g)
       static_cast<torch::optim::AdamWOptions&>(optimizer->param_groups()[g].options()).lr(lr * factors[g]);
     windows.clear();
-    const auto anchor = pick(rng);
+    // Drawn only when grouping, so that a run without it draws the windows it always drew.
+    const std::size_t anchor = t.group_by_length ? pick(rng) : 0;
     for (int i = 0; i < t.batch; ++i) {
       const auto& trajectory = data.trajectories[t.group_by_length ? grouped[anchor][static_cast<std::size_t>(i)] : pick(rng)];
       const int span = std::max(0, trajectory.steps() - context);

@@ -109,6 +109,19 @@ void expect_goalreacher_floor(const std::string& file, const sim::env::Evaluatio
   EXPECT_GE(r.summary.mean.spl, spl) << file;
 }
 
+// A SegDT file on its own masks: SR, SPL and per-frame goal IoU at least these.
+void expect_segdt_floor(const std::string& file, const sim::env::EvaluationConfig& config,
+                        const std::vector<sim::task::Episode>& episodes, double sr, double spl, double iou) {
+  ASSERT_EQ(episodes.size(), 20u);
+  segdt::SegDTAgent agent(kCheckpoints + file, "cpu", "predicted");
+  const auto r = sim::env::evaluate(config, episodes, agent);
+  EXPECT_EQ(r.outcomes.size(), 20u);
+  EXPECT_GE(r.summary.mean.success, sr) << file;
+  EXPECT_GE(r.summary.mean.spl, spl) << file;
+  EXPECT_GT(agent.iou_frames(), 100) << file;
+  EXPECT_GE(agent.mean_goal_iou(), iou) << file;
+}
+
 // A segmenter file on the follower's frames: goal mIoU at least `miou`, and 0.2 above its colour floor.
 void expect_segmenter_floor(const std::string& file, const sim::task::TaskConfig& task,
                             const std::vector<sim::task::Episode>& episodes, double miou) {
@@ -128,14 +141,7 @@ TEST_F(ShippedCheckpoints, GoalReacherStaysAboveItsFloor) {
 TEST_F(ShippedCheckpoints, SegDTOnItsOwnMasksStaysAboveItsFloor) {
   // Card (segdt.md): on its own masks val SR 0.820, SPL 0.713 on 200 balanced episodes; per-frame
   // goal IoU 0.665.
-  segdt::SegDTAgent agent(kCheckpoints + "segdt.pt", "cpu", "predicted");
-  auto config = *config_;
-  const auto r = sim::env::evaluate(config, *episodes_, agent);
-  EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, floor_of(0.820));
-  EXPECT_GE(r.summary.mean.spl, floor_of(0.713));
-  EXPECT_GT(agent.iou_frames(), 100);
-  EXPECT_GE(agent.mean_goal_iou(), floor_of(0.665));
+  expect_segdt_floor("segdt.pt", *config_, *episodes_, floor_of(0.820), floor_of(0.713), floor_of(0.665));
 }
 
 TEST_F(ShippedCheckpoints, TheSegmenterStaysAboveItsFloor) {
@@ -160,13 +166,8 @@ TEST_F(ShippedHouseCheckpoints, TheHouseSegDTStaysAboveItsFloor) {
   // Card (segdt_house.md): on its own masks val-house SR 0.370, SPL 0.287 on 200 balanced
   // episodes; goal mIoU 0.692 per episode on the follower's trajectories. The SR floor fails a
   // policy that never arrives; the mask floor is the segmenters' (0.4).
-  segdt::SegDTAgent agent(kCheckpoints + "segdt_house.pt", "cpu", "predicted");
-  auto config = *config_;
-  const auto r = sim::env::evaluate(config, *episodes_, agent);
-  EXPECT_EQ(r.outcomes.size(), 20u);
-  EXPECT_GE(r.summary.mean.success, floor_of(0.370));
-  EXPECT_GT(agent.iou_frames(), 100);
-  EXPECT_GE(agent.mean_goal_iou(), 0.4);
+  // (SPL's formula floor, 0.287 - 0.303, is below 0.)
+  expect_segdt_floor("segdt_house.pt", *config_, *episodes_, floor_of(0.370), 0.0, 0.4);
 }
 
 TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {

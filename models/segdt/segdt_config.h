@@ -16,7 +16,9 @@ namespace segnav::models::segdt {
 struct SegDTModelConfig {
   // The GPT. The paper uses d 768 (GPT-2's); the layer count, heads and positional scheme are not
   // given, so they follow Decision Transformer (GPT-2 pre-norm blocks, learned timestep embedding
-  // per step added to every token of that step) plus a learned embedding per token slot.
+  // per step added to every token of that step) plus a learned embedding per token slot. These
+  // defaults are sized for 2 cores; models/configs/segdt_paper.json has d 768 with GPT-2 small's
+  // 12 layers and 12 heads, the GPT-2 default Decision Transformer builds on.
   int d_model = 128;
   int layers = 3;
   int heads = 4;

@@ -397,6 +397,9 @@ TEST(SegDTPaperScale, ConstructsTakesATrainingStepAndRunsACachedStep) {
   EXPECT_EQ(m.segmenter.resolution, 160);
   EXPECT_EQ(m.image_tokens(), 25);
   EXPECT_EQ(m.slots_per_step(), 1 + 25 + 2 + 50 + 1);
+  // Its segmenter section is the segmenter config that trains the file it starts from.
+  const auto segmenter = seg::SegmenterConfig::load(std::string(SEGNAV_SOURCE_DIR) + "/models/configs/segmenter_paper.json");
+  EXPECT_EQ(segmenter.to_json()["model"], config.to_json()["model"]["segmenter"]);
   torch::manual_seed(0);
   SegDTNet net(m);
   net->train();

@@ -66,6 +66,22 @@ Batch make_batch(const std::vector<Window>& windows, float ground_truth_fraction
   return b;
 }
 
+std::vector<std::vector<std::size_t>> length_groups(const std::vector<Trajectory>& trajectories, int batch) {
+  const std::size_t n = trajectories.size(), b = std::min<std::size_t>(n, static_cast<std::size_t>(batch));
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t x, std::size_t y) { return trajectories[x].steps() < trajectories[y].steps(); });
+  std::vector<std::vector<std::size_t>> groups(n);
+  for (std::size_t rank = 0; rank < n; ++rank) {
+    const std::size_t first = std::min(rank > b / 2 ? rank - b / 2 : 0, n - b);
+    auto& g = groups[order[rank]];
+    g.assign(order.begin() + static_cast<std::ptrdiff_t>(first), order.begin() + static_cast<std::ptrdiff_t>(first + b));
+    while (g.size() < static_cast<std::size_t>(batch)) g.push_back(g[g.size() % b]);  // fewer trajectories than a batch
+  }
+  return groups;
+}
+
 torch::Tensor mask_ious(const torch::Tensor& a, const torch::Tensor& b) {
   auto inter = (a * b).sum({1, 2}), uni = ((a + b) > 0).to(torch::kFloat).sum({1, 2});
   return torch::where(uni > 0, inter / uni.clamp_min(1), torch::full_like(uni, -1));

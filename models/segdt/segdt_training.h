@@ -39,6 +39,11 @@ struct Window {
 Batch make_batch(const std::vector<Window>& windows, float ground_truth_fraction, std::mt19937_64& rng,
                  const torch::Device& device);
 
+// For each trajectory, the `batch` trajectories nearest to it in length, itself included: a window
+// of neighbours in length order, centred on it where the ends allow (repeating some when there are
+// fewer trajectories than a batch). Batches of similar lengths pad little.
+std::vector<std::vector<std::size_t>> length_groups(const std::vector<sim::dataset::Trajectory>& trajectories, int batch);
+
 // Per-frame IoU of binary masks [N, R, R]; -1 where both are empty. The mean of the others.
 torch::Tensor mask_ious(const torch::Tensor& a, const torch::Tensor& b);
 double mean_of_valid(const torch::Tensor& iou);

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "models/core/checkpoint.h"
@@ -383,6 +384,23 @@ sim::dataset::Trajectory random_trajectory(int steps, int size, int goal) {
     t.add_step(rgb.data(), depth.data(), semantic.data(), 1, s == 0 ? -1 : 1, s, probs.data(), 0.5f, -0.01f);
   }
   return t;
+}
+
+TEST(SegDTBatches, LengthGroupsAreEachTrajectorysNeighboursInLength) {
+  std::vector<sim::dataset::Trajectory> t;
+  for (int steps : {5, 1, 9, 3, 7, 2}) t.push_back(random_trajectory(steps, 4, 3));
+  // By length: #1 (1), #5 (2), #3 (3), #0 (5), #4 (7), #2 (9).
+  const auto groups = length_groups(t, 3);
+  ASSERT_EQ(groups.size(), 6u);
+  EXPECT_EQ(groups[1], (std::vector<std::size_t>{1, 5, 3}));  // the shortest: the window starts at it
+  EXPECT_EQ(groups[0], (std::vector<std::size_t>{3, 0, 4}));  // centred
+  EXPECT_EQ(groups[2], (std::vector<std::size_t>{0, 4, 2}));  // the longest: the window ends at it
+  // A batch larger than the data repeats trajectories, every one of them in every group.
+  const auto all = length_groups(t, 8);
+  for (const auto& g : all) {
+    EXPECT_EQ(g.size(), 8u);
+    EXPECT_EQ(std::set<std::size_t>(g.begin(), g.end()).size(), 6u);
+  }
 }
 
 TEST(SegDTPaperScale, ConstructsTakesATrainingStepAndRunsACachedStep) {

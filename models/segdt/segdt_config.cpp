@@ -178,15 +178,15 @@ SegDTConfig SegDTConfig::from_json(const nlohmann::json& json) {
 }
 
 SegDTConfig SegDTConfig::from_checkpoint(const nlohmann::json& json) {
+  // Keys added after files were shipped, with the values those files were trained with.
+  static const std::pair<const char*, std::pair<const char*, nlohmann::json>> kLegacy[] = {
+      {"model", {"query_path", "offset"}}, {"model", {"mask_statistics", true}}, {"train", {"group_by_length", false}}};
   auto upgraded = json;
-  if (upgraded.is_object() && upgraded.contains("model") && upgraded["model"].is_object()) {
-    auto& model = upgraded["model"];
-    if (!model.contains("query_path")) model["query_path"] = "offset";
-    if (!model.contains("mask_statistics")) model["mask_statistics"] = true;
+  for (const auto& [section, entry] : kLegacy) {
+    if (!upgraded.is_object() || !upgraded.contains(section) || !upgraded[section].is_object()) continue;
+    auto& part = upgraded[section];
+    if (!part.contains(entry.first)) part[entry.first] = entry.second;
   }
-  if (upgraded.is_object() && upgraded.contains("train") && upgraded["train"].is_object() &&
-      !upgraded["train"].contains("group_by_length"))
-    upgraded["train"]["group_by_length"] = false;
   return from_json(upgraded);
 }
 

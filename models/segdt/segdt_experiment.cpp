@@ -20,7 +20,6 @@
 #include "models/segdt/segdt_trainer.h"
 #include "models/core/checkpoint.h"
 #include "sims/core/check.h"
-#include "sims/core/config_file.h"
 #include "sims/core/marked_section.h"
 #include "sims/env/evaluation.h"
 #include "sims/task/intervals.h"
@@ -193,10 +192,8 @@ class SegDTExperiment {
 SegDTExperiment::SegDTExperiment(const SegDTExperimentRequest& r, const std::function<void(const std::string&)>& progress)
     : r_(r), progress_(progress) {
   policy::check_stop_confidence(r.stop_confidence, "experiment segdt: --stop-confidence");
-  config_.task = is_house_world(r) ? load_config_file<sim::task::TaskConfig>(r.house_task_config, "task")
+  config_.task = is_house_world(r) ? sim::task::TaskConfig::load(r.house_task_config, sim::task::TaskKind::kObjectGoal)
                                     : sim::task::TaskConfig::objectgoal();
-  SEGNAV_CHECK(config_.task.kind == sim::task::TaskKind::kObjectGoal,
-               r.house_task_config + ": an ObjectGoal task config expected");
   config_.task.rgb = true;
   config_.envs = r.envs;
   config_.threads = r.threads;

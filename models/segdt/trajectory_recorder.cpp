@@ -10,7 +10,6 @@
 #include "models/policy/goalreacher.h"
 #include "sims/core/check.h"
 #include "sims/env/evaluation.h"
-#include "sims/core/config_file.h"
 #include "sims/task/metrics.h"
 
 namespace segnav::models::segdt {
@@ -104,11 +103,7 @@ std::vector<Trajectory> record_trajectories(const RecordRequest& request, const 
                "--teacher: goalreacher or spf, not '" + request.teacher + "'");
   SEGNAV_CHECK(request.episodes >= 1, "--episodes must be at least 1");
   auto task = sim::task::TaskConfig::objectgoal();
-  if (!request.task_config.empty()) {
-    task = load_config_file<sim::task::TaskConfig>(request.task_config, "task");
-    SEGNAV_CHECK(task.kind == sim::task::TaskKind::kObjectGoal,
-                 request.task_config + ": teacher trajectories are ObjectGoal episodes; an ObjectGoal task config expected");
-  }
+  if (!request.task_config.empty()) task = sim::task::TaskConfig::load(request.task_config, sim::task::TaskKind::kObjectGoal);
   task.camera.width = request.width;
   task.camera.height = request.height;
   task.rgb = true;

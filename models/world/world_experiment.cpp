@@ -6,7 +6,6 @@
 #include <sstream>
 
 #include "models/agents/agent_registry.h"
-#include "sims/core/config_file.h"
 #include "models/core/paper_values.h"
 #include "models/lstde/lstde_config.h"
 #include "models/lstde/lstde_training.h"
@@ -49,11 +48,8 @@ class WorldRunner {
  public:
   WorldRunner(const WorldExperimentRequest& r, const std::function<void(const std::string&)>& progress)
       : r_(r), progress_(progress) {
-    objectgoal_ = load_config_file<sim::task::TaskConfig>(r.objectgoal_config, "task");
-    objectnav_ = load_config_file<sim::task::TaskConfig>(r.objectnav_config, "task");
-    SEGNAV_CHECK(objectgoal_.kind == sim::task::TaskKind::kObjectGoal,
-                 r.objectgoal_config + ": an ObjectGoal task config expected");
-    SEGNAV_CHECK(objectnav_.kind == sim::task::TaskKind::kObjectNav, r.objectnav_config + ": an ObjectNav task config expected");
+    objectgoal_ = sim::task::TaskConfig::load(r.objectgoal_config, sim::task::TaskKind::kObjectGoal);
+    objectnav_ = sim::task::TaskConfig::load(r.objectnav_config, sim::task::TaskKind::kObjectNav);
     SEGNAV_CHECK(r.episodes >= 1, "experiment world: --count must be at least 1");
     check_world(r.houses);
     if (r.with_apartments) check_world(r.apartments);

@@ -1,6 +1,7 @@
 #include "sims/task/task_config.h"
 
 #include "sims/core/check.h"
+#include "sims/core/config_file.h"
 #include "sims/core/fields.h"
 
 namespace segnav::sim::task {
@@ -139,6 +140,14 @@ TaskConfig TaskConfig::from_json(const nlohmann::json& json) {
   fields().read(rest, c, "task");
   c.validate();
   return c;
+}
+
+TaskConfig TaskConfig::load(const std::string& path, TaskKind expected) {
+  auto task = load_config_file<TaskConfig>(path, "task");
+  const char* title = expected == TaskKind::kObjectGoal ? "an ObjectGoal" : expected == TaskKind::kObjectNav ? "an ObjectNav" : "a PointGoal";
+  SEGNAV_CHECK(task.kind == expected,
+               path + ": " + title + " task config expected, not " + task_kind_name(task.kind));
+  return task;
 }
 
 }  // namespace segnav::sim::task

@@ -68,6 +68,8 @@ struct TaskConfig {
   nlohmann::json to_json() const;
   // Starts from the defaults of json["task"] (or `kind`), then applies the given keys.
   static TaskConfig from_json(const nlohmann::json& json);
+  // A task config file of the given kind; errors name the file, and another kind is refused.
+  static TaskConfig load(const std::string& path, TaskKind expected);
   // The fields with their ObjectGoal defaults, ranges and help (sims/core/fields.h's form schema).
   static nlohmann::json schema();
 };

@@ -278,6 +278,12 @@ void SegDTExperiment::evaluate_agents() {
   have_phases_ = present(r_.segdt_offline) && present(r_.segdt_online);
   if (have_phases_) {
     for (const auto& [path, name] : {std::pair{r_.segdt_offline, kOfflineRow}, std::pair{r_.segdt_online, kOnlineRow}}) {
+      if (path == r_.segdt) {  // the shipped file itself (houses: the two-phase model): the same greedy run
+        auto same = find("SegDT with predicted segmentation");
+        same.name = name;
+        runs_.push_back(std::move(same));
+        continue;
+      }
       say(std::string(name));
       const auto agent = build("segdt", path, agents::MaskSource::kOwn);
       runs_.push_back(evaluate_run(name, *agent.agent, config_, episodes_, {{"segdt", &agent.segdt->episode_iou()}}));
@@ -520,7 +526,7 @@ SegDTExperimentRequest with_world_defaults(SegDTExperimentRequest r) {
   const std::pair<std::string SegDTExperimentRequest::*, const char*> house_files[] = {
       {&SegDTExperimentRequest::segdt, "models/checkpoints/segdt_house.pt"},
       {&SegDTExperimentRequest::segdt_offline, "models/checkpoints/segdt_house_offline.pt"},
-      {&SegDTExperimentRequest::segdt_online, "models/checkpoints/segdt_house_online.pt"},
+      {&SegDTExperimentRequest::segdt_online, "models/checkpoints/segdt_house.pt"},  // the shipped file is two-phase
       {&SegDTExperimentRequest::segdt_spf, "models/checkpoints/segdt_house_spf.pt"},
       {&SegDTExperimentRequest::segdt_rnn_table3, "models/checkpoints/segdt_house_rnn_clone.pt"},
       {&SegDTExperimentRequest::goalreacher, "models/checkpoints/goalreacher_house.pt"},

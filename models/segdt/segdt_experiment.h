@@ -48,8 +48,9 @@ struct SegDTExperimentRequest {
 };
 
 // The request with its world's defaults: in houses each checkpoint still at its apartment default
-// becomes the house file (segdt_house*.pt, goalreacher_house.pt, segmenter_house.pt). Throws
-// segnav::Error for an unknown world.
+// becomes the house file (segdt_house*.pt, goalreacher_house.pt, segmenter_house.pt). The shipped
+// house SegDT is the two-phase model, so the online phase's end is segdt_house.pt itself and its
+// row repeats that run. Throws segnav::Error for an unknown world.
 SegDTExperimentRequest with_world_defaults(SegDTExperimentRequest request);
 bool is_house_world(const SegDTExperimentRequest& request);
 

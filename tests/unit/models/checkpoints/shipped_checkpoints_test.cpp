@@ -163,11 +163,10 @@ TEST_F(ShippedHouseCheckpoints, TheHouseSegmenterStaysAboveItsFloor) {
 }
 
 TEST_F(ShippedHouseCheckpoints, TheHouseSegDTStaysAboveItsFloor) {
-  // Card (segdt_house.md): on its own masks val-house SR 0.370, SPL 0.287 on 200 balanced
-  // episodes; goal mIoU 0.692 per episode on the follower's trajectories. The SR floor fails a
-  // policy that never arrives; the mask floor is the segmenters' (0.4).
-  // (SPL's formula floor, 0.287 - 0.303, is below 0.)
-  expect_segdt_floor("segdt_house.pt", *config_, *episodes_, floor_of(0.370), 0.0, 0.4);
+  // Card (segdt_house.md, both phases): on its own masks val-house SR 0.410, SPL 0.327 on 200
+  // balanced episodes; goal mIoU 0.695 per episode on the follower's trajectories. The SR and SPL
+  // floors fail a policy that never arrives; the mask floor is the segmenters' (0.4).
+  expect_segdt_floor("segdt_house.pt", *config_, *episodes_, floor_of(0.410), floor_of(0.327), 0.4);
 }
 
 TEST(ShippedLstde, FactNavigationStaysAboveItsFloor) {

@@ -114,6 +114,25 @@ TEST(SegDTExperiment, WithoutTheOnlinePhasesEndTableOneHasNeitherPhaseRow) {
   EXPECT_EQ(result.markdown.find(kOfflineRow), std::string::npos);
 }
 
+// The house world ships the two-phase model as SegDT, so the online phase's end is the shipped
+// file: its row is the shipped row's run (the same episodes, the same numbers), not a second one.
+TEST(SegDTExperiment, WhenTheShippedFileIsTheOnlinePhasesEndItsRowRepeatsTheShippedRun) {
+  configure_torch(2);
+  auto r = two_episodes();
+  r.episodes = 1;
+  r.segdt_online = r.segdt;
+  const auto result = run_segdt_experiment(r);
+  auto expected = kSegDTRows;
+  expected.insert(expected.end(), {kOfflineRow, kOnlineRow});
+  EXPECT_EQ(table1_names(result.json), expected);
+  const auto& shipped = run_named(result.json, "SegDT with predicted segmentation");
+  const auto& online = run_named(result.json, kOnlineRow);
+  EXPECT_EQ(online["metrics"], shipped["metrics"]);
+  EXPECT_NE(result.markdown.find("What the online phase adds to its start (`" + r.segdt + "` minus `"), std::string::npos);
+  EXPECT_EQ(result.markdown.find("`" + r.segdt + "` minus `" + r.segdt + "`"), std::string::npos)
+      << "no difference of a file with itself";
+}
+
 // With a stop confidence of 1 the learned stop is off (pick_actions: even a saturated softmax's
 // 1.0 does not pass), so every RNN and SegDT row runs its episode to the step limit and fails,
 // the follower and the random agent are as before, and the tables say so and go to README's own

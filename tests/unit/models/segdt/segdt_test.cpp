@@ -648,8 +648,6 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   EXPECT_THROW(SegDTAgent(segmenter_, "cpu", "predicted"), Error) << "a segmenter checkpoint is not SegDT's";
 }
 
-// Parameters of a checkpoint's module, flattened into one vector.
-
 TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   // The offline SegDT it starts from, briefly cloned, and an untrained RNN at the same resolution.
   SegDTTrainOptions offline;
@@ -773,6 +771,77 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   }
 }
 
+
+// The online phase's distillation, as the paper runs it (the RNN acts, SegDT never drives): a
+// teacher whose distribution leans to one action everywhere (its actor's weights zero, its bias
+// peaked: p = 0.95) and that does not learn itself. After three updates SegDT gives that action a
+// clearly higher log-probability on the recorded follower episodes (frames of other trajectories).
+TEST_F(SegDTTrainingTest, TheOnlinePhaseDistilsTheRnnsDistributionIntoSegDT) {
+  constexpr int kLeaned = 2;
+  SegDTTrainOptions offline;
+  offline.config.model = tiny_model();
+  offline.config.loss.seg.points = 64;
+  offline.config.train.dataset = (root_ / "one").string();
+  offline.config.train.segmenter = segmenter_;
+  offline.config.train.batch = 2;
+  offline.config.train.steps = 1;
+  offline.out_dir = (root_ / "distil_offline").string();
+  const auto init = train_segdt_offline(offline).checkpoint;
+  policy::GoalReacherConfig g;
+  g.task.camera.width = g.task.camera.height = kR;
+  policy::GoalReacherNet rnn(g.model);
+  {
+    torch::NoGradGuard no_grad;
+    const auto parameters = rnn->named_parameters();
+    parameters["actor.weight"].zero_();
+    parameters["actor.bias"].zero_().index_put_({kLeaned}, std::log(0.95f / 0.05f * 3.f));
+  }
+  CheckpointMeta rm;
+  rm.model = "goalreacher";
+  rm.config = g.to_json();
+  const auto teacher = (root_ / "rnn_leaning.pt").string();
+  save_checkpoint(teacher, rm, *rnn, nullptr);
+
+  // The online phase from `init`, distilling at `action_weight`; its last checkpoint.
+  auto online = [&](float action_weight, const std::string& out) {
+    SegDTTrainOptions o;
+    o.config = offline.config;
+    o.config.loss.action_weight = action_weight;
+    auto& c = o.config.online;
+    c.init = init;
+    c.teacher = teacher;
+    c.scenes = "train:2";
+    c.envs = 2;
+    c.rollout_steps = 16;
+    c.updates = 3;
+    c.epochs = 3;
+    c.batch = 4;
+    c.lr = 3e-3f;
+    c.rnn_lr = 0.f;
+    c.segdt_acts = 0.f;
+    o.out_dir = (root_ / out).string();
+    train_segdt_online(o);
+    return (root_ / out / "latest.pt").string();
+  };
+  const auto distilled = online(1.f, "distil_online"), undistilled = online(0.f, "undistilled_online");
+
+  torch::NoGradGuard no_grad;
+  const auto episode = episode_of_64_steps(one_thread_);
+  std::mt19937_64 rng(0);
+  const auto batch = make_batch({Window{&episode, 0, 64}}, 0.f, rng, torch::kCPU);
+  auto leaned_log_prob = [&](const std::string& checkpoint) {
+    SegDTNet net(tiny_model());
+    load_checkpoint(checkpoint, kSegDTModel, *net, nullptr);
+    net->eval();
+    const auto logits = net->forward_sequence(batch.in, 1, 64, {}, {}).logits;
+    return torch::log_softmax(logits, -1).select(-1, kLeaned).mean().item<float>();
+  };
+  const float before = leaned_log_prob(init);
+  const float gain = leaned_log_prob(distilled) - before, control = leaned_log_prob(undistilled) - before;
+  EXPECT_GT(gain, 0.15f) << "mean log p(action " << kLeaned << ") from " << before;
+  // The same updates without the distillation term (segmentation, value) move it far less.
+  EXPECT_LT(std::abs(control), gain / 3) << "gain " << gain;
+}
 TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {
   const auto path = fs::temp_directory_path() / ("segnav_readme_" + std::to_string(::getpid()) + ".md");
   std::ofstream(path) << "# x\n<!-- segnav experiment segdt: begin -->\nold\n<!-- segnav experiment segdt: end -->\ntail\n";
@@ -803,6 +872,27 @@ TEST(SegDTExperiment, TheDefaultFilesAreThePhasesTheirCardNames) {
   EXPECT_EQ(offline.metrics.value("phase", ""), "offline");
   EXPECT_EQ(offline.step, 1800);
   EXPECT_EQ(online.metrics.value("phase", ""), "online");
+}
+
+// In houses the shipped SegDT is the two-phase model: the online phase's end is that file, which
+// started from the offline file, and the offline file is its own row.
+TEST(SegDTExperiment, TheHouseFilesAreTheTwoPhaseModelAndItsStart) {
+  SegDTExperimentRequest houses;
+  houses.world = "houses";
+  const auto r = with_world_defaults(houses);
+  EXPECT_EQ(r.segdt, "models/checkpoints/segdt_house.pt");
+  EXPECT_EQ(r.segdt_online, r.segdt);
+  EXPECT_EQ(r.segdt_offline, "models/checkpoints/segdt_house_offline.pt");
+  auto meta = [](const std::string& file) {
+    return read_checkpoint_meta(std::string(SEGNAV_SOURCE_DIR) + "/" + file, kSegDTModel);
+  };
+  const auto shipped = meta(r.segdt), offline = meta(r.segdt_offline);
+  EXPECT_EQ(shipped.metrics.value("phase", ""), "online");
+  EXPECT_EQ(shipped.config["online"]["init"], r.segdt_offline);
+  EXPECT_EQ(shipped.config["online"]["segdt_acts"], 0.0) << "the RNN acts (SegDT §4.2.2)";
+  EXPECT_EQ(offline.metrics.value("phase", ""), "offline");
+  EXPECT_EQ(offline.step, 1600);
+  EXPECT_EQ(offline.config["train"]["dataset"], "data/trajectories/goalreacher_house_sampled");
 }
 
 }  // namespace

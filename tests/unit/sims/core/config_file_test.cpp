@@ -211,5 +211,31 @@ TEST(ShippedConfigs, TheSegdtOnlineSampledConfigIsTheOnlinePhaseFromTheShippedSe
   EXPECT_EQ(sampled, online) << "the rest is the online phase's";
 }
 
+TEST(ShippedConfigs, TheHouseOnlineConfigIsThePapersOnlinePhase) {
+  // segdt_house_online.json (models/checkpoints/segdt_house.md): SegDT §4.2.2 in houses. The
+  // house RNN acts on every step (SegDT never drives), PPO with GAE (gamma 0.99, tau 0.95), 5
+  // epochs, Adam at 1e-5 for both models; loss and model are the house offline phase's.
+  const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
+  const auto offline = models::segdt::SegDTConfig::load(dir + "segdt_house.json").to_json();
+  const auto online = models::segdt::SegDTConfig::load(dir + "segdt_house_online.json").to_json();
+  const auto& o = online["online"];
+  EXPECT_EQ(o["init"], "models/checkpoints/segdt_house_offline.pt");
+  EXPECT_EQ(o["teacher"], "models/checkpoints/goalreacher_house.pt");
+  EXPECT_EQ(o["scenes"], "train-house");
+  EXPECT_FLOAT_EQ(o["segdt_acts"].get<float>(), 0.f);
+  EXPECT_EQ(o["epochs"], 5);
+  EXPECT_FLOAT_EQ(o["lr"].get<float>(), 1e-5f);
+  EXPECT_FLOAT_EQ(o["rnn_lr"].get<float>(), 1e-5f);
+  EXPECT_FLOAT_EQ(o["gamma"].get<float>(), 0.99f);
+  EXPECT_FLOAT_EQ(o["tau"].get<float>(), 0.95f);
+  for (const char* section : {"model", "loss", "train"}) EXPECT_EQ(online[section], offline[section]) << section;
+  // The DAgger variant: the same phase with SegDT driving every environment, by distillation alone.
+  auto dagger = models::segdt::SegDTConfig::load(dir + "segdt_house_online_dagger.json").to_json();
+  EXPECT_FLOAT_EQ(dagger["online"]["segdt_acts"].get<float>(), 1.f);
+  EXPECT_FLOAT_EQ(dagger["online"]["ppo_weight"].get<float>(), 0.f);
+  for (const char* key : {"segdt_acts", "ppo_weight"}) dagger["online"][key] = o[key];
+  EXPECT_EQ(dagger, online) << "the rest is the house online phase's";
+}
+
 }  // namespace
 }  // namespace segnav

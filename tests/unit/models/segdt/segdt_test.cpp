@@ -481,6 +481,12 @@ class SegDTTrainingTest : public ::testing::Test {
     segmenter_ = seg::train_segmenter(s).checkpoint;
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
+
+ public:
+  static const fs::path& root() { return root_; }
+  static const std::string& segmenter() { return segmenter_; }
+
+ protected:
   static fs::path root_;
   static std::vector<sim::dataset::Trajectory> one_thread_;
   static std::string segmenter_;
@@ -648,26 +654,29 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   EXPECT_THROW(SegDTAgent(segmenter_, "cpu", "predicted"), Error) << "a segmenter checkpoint is not SegDT's";
 }
 
-TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
-  // The offline SegDT it starts from, briefly cloned, and an untrained RNN at the same resolution.
+// A tiny SegDT cloned for `steps` from the fixture's follower episodes (the online phase's start).
+SegDTTrainOptions tiny_offline(const fs::path& out, long long steps) {
   SegDTTrainOptions offline;
   offline.config.model = tiny_model();
   offline.config.loss.seg.points = 64;
-  offline.config.train.dataset = (root_ / "one").string();
-  offline.config.train.segmenter = segmenter_;
+  offline.config.train.dataset = (SegDTTrainingTest::root() / "one").string();
+  offline.config.train.segmenter = SegDTTrainingTest::segmenter();
   offline.config.train.batch = 2;
-  offline.config.train.steps = 3;
-  offline.out_dir = (root_ / "offline").string();
-  const auto init = train_segdt_offline(offline).checkpoint;
-  policy::GoalReacherConfig g;
-  g.task.camera.width = g.task.camera.height = kR;
-  policy::GoalReacherNet rnn(g.model);
+  offline.config.train.steps = steps;
+  offline.out_dir = out.string();
+  return offline;
+}
+
+// An RNN teacher's checkpoint at the fixture's resolution.
+void save_rnn(policy::GoalReacherNet& rnn, const policy::GoalReacherConfig& g, const std::string& path) {
   CheckpointMeta rm;
   rm.model = "goalreacher";
   rm.config = g.to_json();
-  const auto teacher = (root_ / "rnn_init.pt").string();
-  save_checkpoint(teacher, rm, *rnn, nullptr);
+  save_checkpoint(path, rm, *rnn, nullptr);
+}
 
+// The online phase from `init` with `teacher` on two training scenes, two environments at a time.
+SegDTTrainOptions tiny_online(const SegDTTrainOptions& offline, const std::string& init, const std::string& teacher) {
   SegDTTrainOptions o;
   o.config = offline.config;
   auto& c = o.config.online;
@@ -675,10 +684,25 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   c.teacher = teacher;
   c.scenes = "train:2";
   c.envs = 2;
+  c.batch = 4;
+  return o;
+}
+
+TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
+  // The offline SegDT it starts from, briefly cloned, and an untrained RNN at the same resolution.
+  const auto offline = tiny_offline(root_ / "offline", 3);
+  const auto init = train_segdt_offline(offline).checkpoint;
+  policy::GoalReacherConfig g;
+  g.task.camera.width = g.task.camera.height = kR;
+  policy::GoalReacherNet rnn(g.model);
+  const auto teacher = (root_ / "rnn_init.pt").string();
+  save_rnn(rnn, g, teacher);
+
+  auto o = tiny_online(offline, init, teacher);
+  auto& c = o.config.online;
   c.rollout_steps = 12;
   c.updates = 3;
   c.epochs = 1;
-  c.batch = 4;
   c.lr = 1e-3f;
   c.rnn_lr = 1e-3f;
   c.segdt_acts = 0.5f;
@@ -761,8 +785,7 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   // A teacher of another resolution is refused, naming both sizes.
   o.resume.clear();
   g.task.camera.width = g.task.camera.height = 2 * kR;
-  rm.config = g.to_json();
-  save_checkpoint(teacher, rm, *rnn, nullptr);
+  save_rnn(rnn, g, teacher);
   try {
     train_segdt_online(o);
     ADD_FAILURE() << "a 64 px teacher for a 32 px SegDT";
@@ -778,14 +801,7 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
 // clearly higher log-probability on the recorded follower episodes (frames of other trajectories).
 TEST_F(SegDTTrainingTest, TheOnlinePhaseDistilsTheRnnsDistributionIntoSegDT) {
   constexpr int kLeaned = 2;
-  SegDTTrainOptions offline;
-  offline.config.model = tiny_model();
-  offline.config.loss.seg.points = 64;
-  offline.config.train.dataset = (root_ / "one").string();
-  offline.config.train.segmenter = segmenter_;
-  offline.config.train.batch = 2;
-  offline.config.train.steps = 1;
-  offline.out_dir = (root_ / "distil_offline").string();
+  const auto offline = tiny_offline(root_ / "distil_offline", 1);
   const auto init = train_segdt_offline(offline).checkpoint;
   policy::GoalReacherConfig g;
   g.task.camera.width = g.task.camera.height = kR;
@@ -796,26 +812,17 @@ TEST_F(SegDTTrainingTest, TheOnlinePhaseDistilsTheRnnsDistributionIntoSegDT) {
     parameters["actor.weight"].zero_();
     parameters["actor.bias"].zero_().index_put_({kLeaned}, std::log(0.95f / 0.05f * 3.f));
   }
-  CheckpointMeta rm;
-  rm.model = "goalreacher";
-  rm.config = g.to_json();
   const auto teacher = (root_ / "rnn_leaning.pt").string();
-  save_checkpoint(teacher, rm, *rnn, nullptr);
+  save_rnn(rnn, g, teacher);
 
   // The online phase from `init`, distilling at `action_weight`; its last checkpoint.
   auto online = [&](float action_weight, const std::string& out) {
-    SegDTTrainOptions o;
-    o.config = offline.config;
+    auto o = tiny_online(offline, init, teacher);
     o.config.loss.action_weight = action_weight;
     auto& c = o.config.online;
-    c.init = init;
-    c.teacher = teacher;
-    c.scenes = "train:2";
-    c.envs = 2;
     c.rollout_steps = 16;
     c.updates = 3;
     c.epochs = 3;
-    c.batch = 4;
     c.lr = 3e-3f;
     c.rnn_lr = 0.f;
     c.segdt_acts = 0.f;

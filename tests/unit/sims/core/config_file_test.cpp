@@ -229,11 +229,13 @@ TEST(ShippedConfigs, TheHouseOnlineConfigIsThePapersOnlinePhase) {
   EXPECT_FLOAT_EQ(o["gamma"].get<float>(), 0.99f);
   EXPECT_FLOAT_EQ(o["tau"].get<float>(), 0.95f);
   for (const char* section : {"model", "loss", "train"}) EXPECT_EQ(online[section], offline[section]) << section;
-  // The DAgger variant: the same phase with SegDT driving every environment, by distillation alone.
+  // The DAgger variant: the same phase with SegDT driving every environment, by distillation
+  // alone, for 10 updates.
   auto dagger = models::segdt::SegDTConfig::load(dir + "segdt_house_online_dagger.json").to_json();
   EXPECT_FLOAT_EQ(dagger["online"]["segdt_acts"].get<float>(), 1.f);
   EXPECT_FLOAT_EQ(dagger["online"]["ppo_weight"].get<float>(), 0.f);
-  for (const char* key : {"segdt_acts", "ppo_weight"}) dagger["online"][key] = o[key];
+  EXPECT_EQ(dagger["online"]["updates"], 10);
+  for (const char* key : {"segdt_acts", "ppo_weight", "updates"}) dagger["online"][key] = o[key];
   EXPECT_EQ(dagger, online) << "the rest is the house online phase's";
 }
 

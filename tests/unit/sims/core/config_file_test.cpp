@@ -214,7 +214,8 @@ TEST(ShippedConfigs, TheSegdtOnlineSampledConfigIsTheOnlinePhaseFromTheShippedSe
 TEST(ShippedConfigs, TheHouseOnlineConfigIsThePapersOnlinePhase) {
   // segdt_house_online.json (models/checkpoints/segdt_house.md): SegDT §4.2.2 in houses. The
   // house RNN acts on every step (SegDT never drives), PPO with GAE (gamma 0.99, tau 0.95), 5
-  // epochs, Adam at 1e-5 for both models; loss and model are the house offline phase's.
+  // epochs, a rate of 1e-5 for both models (the RNN Adam, SegDT AdamW); loss and model are the
+  // house offline phase's.
   const std::string dir = std::string(SEGNAV_SOURCE_DIR) + "/models/configs/";
   const auto offline = models::segdt::SegDTConfig::load(dir + "segdt_house.json").to_json();
   const auto online = models::segdt::SegDTConfig::load(dir + "segdt_house_online.json").to_json();

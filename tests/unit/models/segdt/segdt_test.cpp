@@ -481,12 +481,18 @@ class SegDTTrainingTest : public ::testing::Test {
     segmenter_ = seg::train_segmenter(s).checkpoint;
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
-
- public:
-  static const fs::path& root() { return root_; }
-  static const std::string& segmenter() { return segmenter_; }
-
- protected:
+  // A tiny SegDT cloned for `steps` from the follower episodes (an online phase's start).
+  static SegDTTrainOptions tiny_offline(const fs::path& out, long long steps) {
+    SegDTTrainOptions offline;
+    offline.config.model = tiny_model();
+    offline.config.loss.seg.points = 64;
+    offline.config.train.dataset = (root_ / "one").string();
+    offline.config.train.segmenter = segmenter_;
+    offline.config.train.batch = 2;
+    offline.config.train.steps = steps;
+    offline.out_dir = out.string();
+    return offline;
+  }
   static fs::path root_;
   static std::vector<sim::dataset::Trajectory> one_thread_;
   static std::string segmenter_;
@@ -654,19 +660,6 @@ TEST_F(SegDTTrainingTest, OverfitsFourEpisodes) {
   EXPECT_THROW(SegDTAgent(segmenter_, "cpu", "predicted"), Error) << "a segmenter checkpoint is not SegDT's";
 }
 
-// A tiny SegDT cloned for `steps` from the fixture's follower episodes (the online phase's start).
-SegDTTrainOptions tiny_offline(const fs::path& out, long long steps) {
-  SegDTTrainOptions offline;
-  offline.config.model = tiny_model();
-  offline.config.loss.seg.points = 64;
-  offline.config.train.dataset = (SegDTTrainingTest::root() / "one").string();
-  offline.config.train.segmenter = SegDTTrainingTest::segmenter();
-  offline.config.train.batch = 2;
-  offline.config.train.steps = steps;
-  offline.out_dir = out.string();
-  return offline;
-}
-
 // An RNN teacher's checkpoint at the fixture's resolution.
 void save_rnn(policy::GoalReacherNet& rnn, const policy::GoalReacherConfig& g, const std::string& path) {
   CheckpointMeta rm;
@@ -794,7 +787,6 @@ TEST_F(SegDTTrainingTest, OnlinePhaseLearnsBothModelsFromTheRnnsRollouts) {
   }
 }
 
-
 // The online phase's distillation, as the paper runs it (the RNN acts, SegDT never drives): a
 // teacher whose distribution leans to one action everywhere (its actor's weights zero, its bias
 // peaked: p = 0.95) and that does not learn itself. After three updates SegDT gives that action a
@@ -849,6 +841,7 @@ TEST_F(SegDTTrainingTest, TheOnlinePhaseDistilsTheRnnsDistributionIntoSegDT) {
   // The same updates without the distillation term (segmentation, value) move it far less.
   EXPECT_LT(std::abs(control), gain / 3) << "gain " << gain;
 }
+
 TEST(SegDTExperiment, TablesGoBetweenTheReadmeMarkers) {
   const auto path = fs::temp_directory_path() / ("segnav_readme_" + std::to_string(::getpid()) + ".md");
   std::ofstream(path) << "# x\n<!-- segnav experiment segdt: begin -->\nold\n<!-- segnav experiment segdt: end -->\ntail\n";
